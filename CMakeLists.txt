@@ -1,0 +1,33 @@
+cmake_minimum_required(VERSION 3.22)
+project(tracevol VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(TRACEVOL_BUILD_TESTS "Build the GoogleTest suites" ON)
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+
+find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(nlohmann_json 3.10 REQUIRED)
+
+# Every target includes from the repository root: #include "core/field/vector_field.h".
+set(TRACEVOL_ROOT ${CMAKE_CURRENT_SOURCE_DIR})
+
+if(TRACEVOL_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+endif()
+
+add_subdirectory(core)
+add_subdirectory(jobs)
+if(TRACEVOL_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()

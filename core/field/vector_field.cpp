@@ -1,0 +1,105 @@
+#include "core/field/vector_field.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "core/util/error.h"
+
+namespace tracevol {
+
+VectorField::VectorField(Dims dims, Vec3 origin, Vec3 spacing, std::vector<float> data)
+    : dims_(dims), origin_(origin), spacing_(spacing), data_(std::move(data)) {
+    if (dims.x < 1 || dims.y < 1 || dims.z < 1) {
+        throw Error(ErrorKind::InvalidArgument, "field",
+                    "dimensions must be positive, got " + std::to_string(dims.x) + " x " +
+                        std::to_string(dims.y) + " x " + std::to_string(dims.z));
+    }
+    for (int a = 0; a < 3; ++a) {
+        if (!(spacing[a] > 0) || !std::isfinite(spacing[a]) || !std::isfinite(origin[a])) {
+            throw Error(ErrorKind::InvalidArgument, "field",
+                        "spacing must be positive and finite and origin finite");
+        }
+    }
+    if (data_.size() != 3 * dims.count()) {
+        throw Error(ErrorKind::InvalidArgument, "field",
+                    "expected " + std::to_string(3 * dims.count()) + " floats, got " +
+                        std::to_string(data_.size()));
+    }
+    const std::size_t n = dims.count();
+    double sum = 0;
+    double lo = INFINITY, hi = 0;
+    std::size_t invalid = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+        const float* v = &data_[3 * i];
+        const bool ok = std::isfinite(v[0]) && std::isfinite(v[1]) && std::isfinite(v[2]);
+        if (!ok) {
+            if (mask_.empty()) mask_.assign(n, 1);
+            mask_[i] = 0;
+            ++invalid;
+            continue;
+        }
+        const double s = std::sqrt(double(v[0]) * v[0] + double(v[1]) * v[1] + double(v[2]) * v[2]);
+        sum += s;
+        lo = std::min(lo, s);
+        hi = std::max(hi, s);
+    }
+    stats_.invalid_count = invalid;
+    if (invalid < n) {
+        stats_.min_speed = lo;
+        stats_.max_speed = hi;
+        stats_.mean_speed = sum / double(n - invalid);
+    }
+}
+
+std::size_t VectorField::memory_bytes() const {
+    return data_.size() * sizeof(float) + mask_.size();
+}
+
+Box VectorField::bounds() const {
+    return {origin_, position(dims_.x - 1, dims_.y - 1, dims_.z - 1)};
+}
+
+SampleStatus VectorField::sample(const Vec3& p, Vec3* v) const {
+    if (data_.empty()) return SampleStatus::OutOfDomain;
+    int i0[3];
+    double f[3];
+    for (int a = 0; a < 3; ++a) {
+        const double u = (p[a] - origin_[a]) / spacing_[a];
+        const int n = dims_[a];
+        // A small slack absorbs round-off at the far face (origin + (n-1) * spacing).
+        if (!(u >= -1e-9) || !(u <= (n - 1) + 1e-9)) return SampleStatus::OutOfDomain;
+        if (n == 1) {
+            i0[a] = 0;
+            f[a] = 0;
+            continue;
+        }
+        int c = static_cast<int>(std::floor(u));
+        c = std::clamp(c, 0, n - 2);
+        i0[a] = c;
+        f[a] = std::clamp(u - c, 0.0, 1.0);
+    }
+    const int di = dims_.x > 1 ? 1 : 0;
+    const int dj = dims_.y > 1 ? 1 : 0;
+    const int dk = dims_.z > 1 ? 1 : 0;
+    double acc[3] = {0, 0, 0};
+    for (int c = 0; c < 8; ++c) {
+        const int ci = (c & 1) ? di : 0, cj = (c & 2) ? dj : 0, ck = (c & 4) ? dk : 0;
+        const double w = ((c & 1) ? f[0] : 1 - f[0]) * ((c & 2) ? f[1] : 1 - f[1]) *
+                         ((c & 4) ? f[2] : 1 - f[2]);
+        const std::size_t idx = index(i0[0] + ci, i0[1] + cj, i0[2] + ck);
+        if (!mask_.empty() && mask_[idx] == 0) {
+            // A zero-weight invalid corner still makes the cell invalid: the data there is
+            // undefined, and a line must not skim along a NaN face.
+            return SampleStatus::Invalid;
+        }
+        const float* s = &data_[3 * idx];
+        acc[0] += w * s[0];
+        acc[1] += w * s[1];
+        acc[2] += w * s[2];
+    }
+    *v = {acc[0], acc[1], acc[2]};
+    return SampleStatus::Ok;
+}
+
+}  // namespace tracevol

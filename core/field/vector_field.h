@@ -1,0 +1,72 @@
+// VectorField: a 3D vector field on a regular grid (dimensions, origin, spacing), float32
+// vectors stored x fastest, with trilinear sampling in world coordinates and a validity mask
+// for samples that hold NaN or Inf. Depends on core/math and the FieldSampler interface.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "core/field/field_sampler.h"
+#include "core/math/vec3.h"
+
+namespace tracevol {
+
+struct Dims {
+    int x = 0, y = 0, z = 0;
+    constexpr std::size_t count() const {
+        return static_cast<std::size_t>(x) * static_cast<std::size_t>(y) *
+               static_cast<std::size_t>(z);
+    }
+    constexpr int operator[](int i) const { return i == 0 ? x : (i == 1 ? y : z); }
+    constexpr bool operator==(const Dims&) const = default;
+};
+
+struct FieldStats {
+    double min_speed = 0, max_speed = 0, mean_speed = 0;  // over valid samples
+    std::size_t invalid_count = 0;                         // samples holding NaN or Inf
+};
+
+class VectorField final : public FieldSampler {
+public:
+    VectorField() = default;
+    // `data` holds 3 * dims.count() floats (vx, vy, vz per sample, x fastest). Spacing must be
+    // positive and finite; throws Error(InvalidArgument) otherwise.
+    VectorField(Dims dims, Vec3 origin, Vec3 spacing, std::vector<float> data);
+
+    const Dims& dims() const { return dims_; }
+    const Vec3& origin() const { return origin_; }
+    const Vec3& spacing() const { return spacing_; }
+    std::size_t num_samples() const { return dims_.count(); }
+    const std::vector<float>& data() const { return data_; }
+    const FieldStats& stats() const { return stats_; }
+    // Bytes held by the samples and the validity mask.
+    std::size_t memory_bytes() const;
+
+    std::size_t index(int i, int j, int k) const {
+        return (static_cast<std::size_t>(k) * dims_.y + j) * dims_.x + i;
+    }
+    Vec3 at(int i, int j, int k) const {
+        const float* v = &data_[3 * index(i, j, k)];
+        return {v[0], v[1], v[2]};
+    }
+    bool valid(int i, int j, int k) const { return mask_.empty() || mask_[index(i, j, k)] != 0; }
+    Vec3 position(int i, int j, int k) const {
+        return {origin_.x + i * spacing_.x, origin_.y + j * spacing_.y, origin_.z + k * spacing_.z};
+    }
+
+    // FieldSampler
+    SampleStatus sample(const Vec3& p, Vec3* v) const override;
+    Box bounds() const override;
+    Vec3 cell_size() const override { return spacing_; }
+    double max_speed() const override { return stats_.max_speed; }
+
+private:
+    Dims dims_;
+    Vec3 origin_, spacing_{1, 1, 1};
+    std::vector<float> data_;
+    std::vector<std::uint8_t> mask_;  // empty when every sample is valid
+    FieldStats stats_;
+};
+
+}  // namespace tracevol

@@ -1,0 +1,79 @@
+#include "core/field/vector_field.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "core/util/error.h"
+
+namespace tracevol {
+namespace {
+
+// A linear field v = (x + 2y, 3z, -x) is reproduced exactly by trilinear interpolation.
+VectorField linear_field(Dims d, Vec3 origin, Vec3 spacing) {
+    std::vector<float> data;
+    for (int k = 0; k < d.z; ++k)
+        for (int j = 0; j < d.y; ++j)
+            for (int i = 0; i < d.x; ++i) {
+                const Vec3 p{origin.x + i * spacing.x, origin.y + j * spacing.y,
+                             origin.z + k * spacing.z};
+                data.insert(data.end(), {float(p.x + 2 * p.y), float(3 * p.z), float(-p.x)});
+            }
+    return VectorField(d, origin, spacing, std::move(data));
+}
+
+TEST(VectorField, TrilinearIsExactForLinearFields) {
+    const VectorField f = linear_field({5, 4, 3}, {-1, 0.5, 2}, {0.5, 0.25, 1});
+    for (const Vec3 p : {Vec3{-1, 0.5, 2}, Vec3{0.3, 0.77, 3.1}, Vec3{1, 1.25, 4}}) {
+        Vec3 v;
+        ASSERT_EQ(f.sample(p, &v), SampleStatus::Ok);
+        EXPECT_NEAR(v.x, p.x + 2 * p.y, 1e-6);
+        EXPECT_NEAR(v.y, 3 * p.z, 1e-6);
+        EXPECT_NEAR(v.z, -p.x, 1e-6);
+    }
+    Vec3 c;
+    ASSERT_EQ(f.curl({0, 1, 3}, &c), SampleStatus::Ok);
+    // curl of (x + 2y, 3z, -x) = (0 - 3, 0 - (-1), 0 - 2)
+    EXPECT_NEAR(c.x, -3, 1e-5);
+    EXPECT_NEAR(c.y, 1, 1e-5);
+    EXPECT_NEAR(c.z, -2, 1e-5);
+}
+
+TEST(VectorField, OutsideTheBoxIsOutOfDomain) {
+    const VectorField f = linear_field({3, 3, 3}, {0, 0, 0}, {1, 1, 1});
+    Vec3 v;
+    EXPECT_EQ(f.sample({-0.01, 1, 1}, &v), SampleStatus::OutOfDomain);
+    EXPECT_EQ(f.sample({1, 2.01, 1}, &v), SampleStatus::OutOfDomain);
+    EXPECT_EQ(f.sample({2, 2, 2}, &v), SampleStatus::Ok);
+    EXPECT_EQ(f.sample({NAN, 1, 1}, &v), SampleStatus::OutOfDomain);
+}
+
+TEST(VectorField, NanSamplesAreMaskedAndCounted) {
+    std::vector<float> data(3 * 27, 1.0f);
+    data[3 * 13 + 1] = NAN;  // the centre sample (1,1,1)
+    data[3 * 0 + 2] = INFINITY;
+    const VectorField f({3, 3, 3}, {0, 0, 0}, {1, 1, 1}, std::move(data));
+    EXPECT_EQ(f.stats().invalid_count, 2u);
+    EXPECT_FALSE(f.valid(1, 1, 1));
+    EXPECT_TRUE(f.valid(2, 1, 1));
+    Vec3 v;
+    EXPECT_EQ(f.sample({0.5, 0.5, 0.5}, &v), SampleStatus::Invalid);
+    EXPECT_EQ(f.sample({1.5, 1.5, 1.5}, &v), SampleStatus::Invalid);
+    EXPECT_DOUBLE_EQ(f.stats().max_speed, std::sqrt(3.0));
+}
+
+TEST(VectorField, RejectsBadGeometry) {
+    EXPECT_THROW(VectorField({2, 2, 0}, {}, {1, 1, 1}, {}), Error);
+    EXPECT_THROW(VectorField({2, 2, 2}, {}, {1, -1, 1}, std::vector<float>(24)), Error);
+    EXPECT_THROW(VectorField({2, 2, 2}, {}, {1, 1, 1}, std::vector<float>(23)), Error);
+}
+
+TEST(VectorField, StatsAndMemory) {
+    const VectorField f = linear_field({4, 4, 4}, {0, 0, 0}, {1, 1, 1});
+    EXPECT_EQ(f.memory_bytes(), 4u * 4 * 4 * 3 * sizeof(float));
+    EXPECT_DOUBLE_EQ(f.stats().min_speed, 0.0);  // at the origin
+    EXPECT_GT(f.stats().mean_speed, 0.0);
+}
+
+}  // namespace
+}  // namespace tracevol

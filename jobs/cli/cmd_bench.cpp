@@ -1,0 +1,5 @@
+#include "jobs/cli/commands.h"
+
+namespace tracevol::cli {
+int cmd_bench(const std::vector<std::string>&) { return 1; }
+}  // namespace tracevol::cli

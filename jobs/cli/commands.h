@@ -1,0 +1,16 @@
+// The `tracevol` subcommands. Each takes its argument list (after the subcommand name) and
+// returns the process exit code; library errors are translated to messages in run_cli().
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace tracevol::cli {
+
+int run_cli(int argc, char** argv);
+
+int cmd_info(const std::vector<std::string>& args);
+int cmd_trace(const std::vector<std::string>& args);
+int cmd_bench(const std::vector<std::string>& args);
+
+}  // namespace tracevol::cli

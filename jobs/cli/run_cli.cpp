@@ -1,0 +1,50 @@
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <string>
+#include <vector>
+
+#include "core/util/error.h"
+#include "jobs/cli/commands.h"
+
+namespace tracevol::cli {
+
+namespace {
+
+constexpr const char* kUsage =
+    "usage: tracevol <command> [options]\n"
+    "\n"
+    "commands:\n"
+    "  info FIELD [--json]            dimensions, bounds, speed range, invalid samples, memory\n"
+    "  trace --field FIELD ...        integrate streamlines and write VTK POLYDATA\n"
+    "  bench trace                    work-precision table of the integrators\n"
+    "\n"
+    "FIELD is a file (.vtk .vti .nrrd .nhdr .vec .raw) or builtin:NAME[:N][:key=value...]\n"
+    "Run 'tracevol <command> --help' for a command's options.\n";
+
+}  // namespace
+
+int run_cli(int argc, char** argv) {
+    if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h") ||
+        !std::strcmp(argv[1], "help")) {
+        std::fputs(kUsage, argc < 2 ? stderr : stdout);
+        return argc < 2 ? 2 : 0;
+    }
+    const std::string command = argv[1];
+    const std::vector<std::string> args(argv + 2, argv + argc);
+    try {
+        if (command == "info") return cmd_info(args);
+        if (command == "trace") return cmd_trace(args);
+        if (command == "bench") return cmd_bench(args);
+        std::fprintf(stderr, "tracevol: unknown command '%s'\n\n%s", command.c_str(), kUsage);
+        return 2;
+    } catch (const Error& e) {
+        std::fprintf(stderr, "tracevol %s: error: %s\n", command.c_str(), e.what());
+        return e.kind() == ErrorKind::InvalidArgument ? 2 : 1;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "tracevol %s: internal error: %s\n", command.c_str(), e.what());
+        return 1;
+    }
+}
+
+}  // namespace tracevol::cli
