@@ -1,0 +1,50 @@
+// Vector field readers: VTK legacy (.vtk), VTK XML image data (.vti), NRRD (.nrrd/.nhdr), the
+// OSU .vec and headerless raw. read_field_file() picks the reader by extension and each reader
+// checks the content (magic, header) before trusting it. Every size computed from a header is
+// checked against ReadOptions::memory_limit before anything is allocated; errors are
+// tracevol::Error naming the file and the byte offset or line.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "core/field/vector_field.h"
+#include "core/io/file_bytes.h"
+
+namespace tracevol {
+
+enum class ScalarType { Float32, Float64 };
+
+// Layout of a headerless raw file: vx vy vz per sample, x fastest.
+struct RawLayout {
+    Dims dims;
+    Vec3 origin{0, 0, 0};
+    Vec3 spacing{1, 1, 1};
+    ScalarType type = ScalarType::Float32;
+    bool big_endian = false;
+    std::uint64_t header_bytes = 0;  // bytes to skip before the data
+};
+
+struct ReadOptions {
+    // The most one field may allocate (samples plus decoding buffers).
+    std::uint64_t memory_limit = kDefaultMemoryLimit;
+    // For .raw files (required there) and as an explicit override for any extension.
+    std::optional<RawLayout> raw;
+    // Name of the array to load when a file holds several vector arrays; empty = the first
+    // 3-component array (VTK: the active VECTORS, then any 3-component array).
+    std::string array_name;
+};
+
+// Chooses the reader by extension (.vtk, .vti, .nrrd, .nhdr, .vec, .raw); an unknown
+// extension is an error listing the known ones.
+VectorField read_field_file(const std::string& path, const ReadOptions& options = {});
+
+VectorField read_vtk_legacy(const std::string& path, const ReadOptions& options = {});
+VectorField read_vti(const std::string& path, const ReadOptions& options = {});
+VectorField read_nrrd(const std::string& path, const ReadOptions& options = {});
+VectorField read_osu_vec(const std::string& path, const ReadOptions& options = {});
+VectorField read_raw(const std::string& path, const RawLayout& layout,
+                     const ReadOptions& options = {});
+
+}  // namespace tracevol
