@@ -1,5 +1,139 @@
+// tracevol trace: integrate streamlines from seeds and write them as VTK POLYDATA.
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "core/field/load_field.h"
+#include "core/io/seed_file.h"
+#include "core/io/vtk_polydata_writer.h"
+#include "core/streamline/tracer.h"
+#include "core/util/error.h"
+#include "core/util/parallel.h"
 #include "jobs/cli/commands.h"
+#include "jobs/cli/field_options.h"
+#include "jobs/cli/integration_options.h"
 
 namespace tracevol::cli {
-int cmd_trace(const std::vector<std::string>&) { return 1; }
+
+namespace {
+
+std::vector<OptionSpec> trace_specs() {
+    std::vector<OptionSpec> s = {
+        {"field", true, false, "FIELD  file or builtin:NAME[:N] (required)"},
+        {"seed", true, true, "X,Y,Z  a seed point in world coordinates (repeatable)"},
+        {"seeds", true, false, "FILE  seed points, one 'x y z' per line"},
+        {"out", true, false, "FILE  output .vtk (POLYDATA)"},
+        {"ascii", false, false, "write ASCII VTK instead of binary"},
+        {"exact", false, false, "builtin fields: integrate the analytic field, not its grid"},
+        {"json", false, false, "print a JSON summary on stdout"},
+        {"help", false, false, "show this help"},
+    };
+    for (auto& o : integration_option_specs()) s.push_back(o);
+    for (auto& o : field_option_specs()) s.push_back(o);
+    return s;
+}
+
+}  // namespace
+
+int cmd_trace(const std::vector<std::string>& argv) {
+    const auto specs = trace_specs();
+    const Args args(argv, specs);
+    if (args.flag("help")) {
+        std::cout << "usage: tracevol trace --field FIELD (--seed X,Y,Z ... | --seeds FILE) "
+                     "[options] --out lines.vtk\n\n"
+                  << format_options(specs);
+        return 0;
+    }
+    if (!args.positional().empty()) {
+        throw Error(ErrorKind::InvalidArgument, args.positional()[0], "unexpected argument");
+    }
+    const auto field_name = args.str("field");
+    if (!field_name) throw Error(ErrorKind::InvalidArgument, "--field", "is required");
+    if (!args.has("out") && !args.flag("json")) {
+        throw Error(ErrorKind::InvalidArgument, "--out", "is required (or --json for a summary only)");
+    }
+    std::vector<Vec3> seeds;
+    for (const auto& s : args.all("seed")) seeds.push_back(parse_vec3(s, "--seed"));
+    if (auto file = args.str("seeds")) {
+        const auto more = read_seed_file(*file);
+        seeds.insert(seeds.end(), more.begin(), more.end());
+    }
+    if (seeds.empty()) throw Error(ErrorKind::InvalidArgument, "--seed", "give --seed or --seeds");
+    const IntegrationOptions options = integration_options_from(args);
+    const int threads = threads_from(args);
+
+    const auto t0 = std::chrono::steady_clock::now();
+    std::unique_ptr<AnalyticField> exact;
+    VectorField grid;
+    const FieldSampler* field = nullptr;
+    if (args.flag("exact")) {
+        exact = load_analytic_field(*field_name);
+        if (!exact) throw Error(ErrorKind::InvalidArgument, "--exact", "needs a builtin: field");
+        field = exact.get();
+    } else {
+        grid = load_field(*field_name, read_options_from(args), threads);
+        field = &grid;
+    }
+    const auto t1 = std::chrono::steady_clock::now();
+    const auto lines = trace_streamlines(*field, seeds, options, threads);
+    const auto t2 = std::chrono::steady_clock::now();
+    if (auto out = args.str("out")) {
+        PolydataWriteOptions w;
+        w.binary = !args.flag("ascii");
+        write_streamlines_vtk(*out, lines, w);
+    }
+    const auto t3 = std::chrono::steady_clock::now();
+    auto secs = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
+
+    std::array<int, kTerminationCount> reasons{};
+    std::size_t points = 0;
+    std::int64_t evals = 0;
+    for (const auto& l : lines) {
+        points += l.points.size();
+        evals += l.field_evals;
+        if (options.direction != Direction::Forward) ++reasons[int(l.begin_reason)];
+        if (options.direction != Direction::Backward) ++reasons[int(l.end_reason)];
+    }
+    if (args.flag("json")) {
+        nlohmann::ordered_json j;
+        j["field"] = *field_name;
+        j["exact"] = args.flag("exact");
+        j["integrator"] = std::string(to_string(options.integrator));
+        j["direction"] = std::string(to_string(options.direction));
+        j["threads"] = resolve_threads(threads);
+        j["lines"] = lines.size();
+        j["points"] = points;
+        j["field_evaluations"] = evals;
+        nlohmann::ordered_json r = nlohmann::ordered_json::object();
+        for (int t = 0; t < kTerminationCount; ++t)
+            if (reasons[t]) r[std::string(to_string(Termination(t)))] = reasons[t];
+        j["terminations"] = r;
+        j["seconds"] = {{"load", secs(t0, t1)}, {"trace", secs(t1, t2)}, {"write", secs(t2, t3)}};
+        if (auto out = args.str("out")) j["output"] = *out;
+        auto& arr = j["per_line"] = nlohmann::ordered_json::array();
+        for (const auto& l : lines) {
+            arr.push_back({{"seed", {l.seed.x, l.seed.y, l.seed.z}},
+                           {"points", l.points.size()},
+                           {"length", l.length()},
+                           {"begin", std::string(to_string(l.begin_reason))},
+                           {"end", std::string(to_string(l.end_reason))},
+                           {"steps", l.steps_backward + l.steps_forward},
+                           {"rejected", l.rejected_steps},
+                           {"field_evaluations", l.field_evals}});
+        }
+        std::cout << j.dump(2) << "\n";
+    } else {
+        std::fprintf(stderr, "traced %zu lines (%zu points, %lld field evaluations) in %.3f s",
+                     lines.size(), points, static_cast<long long>(evals), secs(t1, t2));
+        if (auto out = args.str("out")) std::fprintf(stderr, "; wrote %s", out->c_str());
+        std::fprintf(stderr, "\nends:");
+        for (int t = 0; t < kTerminationCount; ++t)
+            if (reasons[t]) std::fprintf(stderr, " %s %d", std::string(to_string(Termination(t))).c_str(), reasons[t]);
+        std::fprintf(stderr, "\n");
+    }
+    return 0;
+}
+
 }  // namespace tracevol::cli

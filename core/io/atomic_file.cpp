@@ -1,0 +1,46 @@
+#include "core/io/atomic_file.h"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include "core/util/error.h"
+
+namespace tracevol {
+
+void write_file_atomically(const std::string& path,
+                           const std::function<void(std::ostream&)>& write) {
+    namespace fs = std::filesystem;
+    static std::atomic<unsigned> counter{0};
+    const fs::path target(path);
+    std::error_code ec;
+    if (target.has_parent_path()) {
+        fs::create_directories(target.parent_path(), ec);
+        if (ec) throw Error(ErrorKind::Io, target.parent_path().string(), "cannot create folder: " + ec.message());
+    }
+    const fs::path tmp = target.string() + ".tmp-" + std::to_string(::getpid()) + "-" +
+                         std::to_string(counter.fetch_add(1));
+    try {
+        {
+            std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+            if (!out) {
+                throw Error(ErrorKind::Io, path,
+                            std::string("cannot open for writing: ") + std::strerror(errno));
+            }
+            write(out);
+            out.flush();
+            if (!out) throw Error(ErrorKind::Io, path, "write failed (disk full?)");
+        }
+        fs::rename(tmp, target, ec);
+        if (ec) throw Error(ErrorKind::Io, path, "cannot rename into place: " + ec.message());
+    } catch (...) {
+        fs::remove(tmp, ec);
+        throw;
+    }
+}
+
+}  // namespace tracevol

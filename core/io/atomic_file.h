@@ -1,0 +1,17 @@
+// Writing an output file so that nobody ever sees half of it: data goes to a temporary name in
+// the same directory and is renamed over the target only after a successful flush and close.
+// Depends on core/util/error.
+#pragma once
+
+#include <functional>
+#include <ostream>
+#include <string>
+
+namespace tracevol {
+
+// Calls write(stream) on a temporary file beside `path`, then renames it to `path`. On any
+// failure (including an exception from `write`) the temporary is removed, the old `path` is
+// left untouched and Error(Io) (or the exception) propagates. Creates missing parent folders.
+void write_file_atomically(const std::string& path, const std::function<void(std::ostream&)>& write);
+
+}  // namespace tracevol

@@ -1,0 +1,115 @@
+#include "core/io/vtk_polydata_writer.h"
+
+#include <cstdint>
+#include <cstring>
+#include <cstdio>
+#include <ostream>
+#include <type_traits>
+
+#include "core/io/atomic_file.h"
+
+namespace tracevol {
+
+namespace {
+
+// Writes values as ASCII (nine per line) or big-endian binary.
+class ArrayWriter {
+public:
+    ArrayWriter(std::ostream& out, bool binary) : out_(out), binary_(binary) {}
+
+    template <typename T>
+    void put(T value) {
+        if (binary_) {
+            unsigned char b[sizeof(T)];
+            std::memcpy(b, &value, sizeof(T));
+            for (std::size_t i = 0; i < sizeof(T); ++i) out_.put(static_cast<char>(b[sizeof(T) - 1 - i]));
+            return;
+        }
+        if (count_ > 0) out_ << ((count_ % 9) == 0 ? '\n' : ' ');
+        if constexpr (std::is_floating_point_v<T>) {
+            char buf[32];
+            std::snprintf(buf, sizeof buf, "%.9g", double(value));
+            out_ << buf;
+        } else {
+            out_ << static_cast<long long>(value);
+        }
+        ++count_;
+    }
+    void put3(const Vec3& v) {
+        put(float(v.x));
+        put(float(v.y));
+        put(float(v.z));
+    }
+    void end() {
+        out_ << '\n';
+        count_ = 0;
+    }
+
+private:
+    std::ostream& out_;
+    bool binary_;
+    std::size_t count_ = 0;
+};
+
+Vec3 tangent_of(const StreamlinePoint& p) { return normalize(p.velocity); }
+
+}  // namespace
+
+void write_streamlines_vtk(const std::string& path, const std::vector<Streamline>& lines,
+                           const PolydataWriteOptions& options) {
+    std::size_t npoints = 0, ncells = 0;
+    for (const auto& l : lines) {
+        npoints += l.points.size();
+        ncells += l.points.empty() ? 0 : 1;
+    }
+    write_file_atomically(path, [&](std::ostream& out) {
+        ArrayWriter w(out, options.binary);
+        out << "# vtk DataFile Version 4.2\n";
+        out << "tracevol streamlines; termination codes: 0 seed 1 out_of_domain 2 critical_point "
+               "3 loop 4 max_steps 5 max_length 6 invalid_value 7 step_underflow\n";
+        out << (options.binary ? "BINARY\n" : "ASCII\n");
+        out << "DATASET POLYDATA\n";
+        out << "POINTS " << npoints << " float\n";
+        for (const auto& l : lines)
+            for (const auto& p : l.points) w.put3(p.position);
+        w.end();
+        out << "LINES " << ncells << ' ' << (ncells + npoints) << '\n';
+        std::int32_t next = 0;
+        for (const auto& l : lines) {
+            if (l.points.empty()) continue;
+            w.put(static_cast<std::int32_t>(l.points.size()));
+            for (std::size_t i = 0; i < l.points.size(); ++i) w.put(next++);
+        }
+        w.end();
+        out << "CELL_DATA " << ncells << '\n';
+        auto cell_array = [&](const char* name, auto value_of) {
+            out << "SCALARS " << name << " int 1\nLOOKUP_TABLE default\n";
+            for (std::size_t i = 0; i < lines.size(); ++i)
+                if (!lines[i].points.empty()) w.put(static_cast<std::int32_t>(value_of(i)));
+            w.end();
+        };
+        cell_array("seed_id", [](std::size_t i) { return i; });
+        cell_array("termination_begin", [&](std::size_t i) { return int(lines[i].begin_reason); });
+        cell_array("termination_end", [&](std::size_t i) { return int(lines[i].end_reason); });
+        out << "POINT_DATA " << npoints << '\n';
+        auto vectors = [&](const char* name, auto value_of) {
+            out << "VECTORS " << name << " float\n";
+            for (const auto& l : lines)
+                for (const auto& p : l.points) w.put3(value_of(p));
+            w.end();
+        };
+        vectors("velocity", [](const StreamlinePoint& p) { return p.velocity; });
+        vectors("tangent", tangent_of);
+        vectors("up", [](const StreamlinePoint& p) { return p.up; });
+        auto scalars = [&](const char* name, auto value_of) {
+            out << "SCALARS " << name << " float 1\nLOOKUP_TABLE default\n";
+            for (const auto& l : lines)
+                for (const auto& p : l.points) w.put(float(value_of(p)));
+            w.end();
+        };
+        scalars("arc_length", [](const StreamlinePoint& p) { return p.arc_length; });
+        scalars("l", [](const StreamlinePoint& p) { return p.l; });
+    });
+}
+
+}  // namespace tracevol

@@ -1,0 +1,20 @@
+// Streamlines as VTK legacy POLYDATA (file version 4.2, which ParaView, VisIt and VTK 5-9 all
+// read): one polyline cell per seed, point arrays velocity, tangent, up, arc_length and l, cell
+// arrays seed_id and the two termination codes. Written atomically. Depends on streamline.h.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "core/streamline/streamline.h"
+
+namespace tracevol {
+
+struct PolydataWriteOptions {
+    bool binary = true;  // big-endian binary, as the legacy format specifies; false = ASCII
+};
+
+void write_streamlines_vtk(const std::string& path, const std::vector<Streamline>& lines,
+                           const PolydataWriteOptions& options = {});
+
+}  // namespace tracevol

@@ -1,0 +1,20 @@
+// Geometric error of a traced streamline against the exact solution of an analytic field with
+// a closed-form flow map: for each point, the distance to the nearest point of the exact curve
+// through the seed. Used by the accuracy tests and `tracevol bench trace`.
+#pragma once
+
+#include "core/field/builtin/analytic_field.h"
+#include "core/streamline/streamline.h"
+
+namespace tracevol {
+
+struct CurveError {
+    double mean = 0, max = 0;  // world units
+    std::size_t points = 0;
+};
+
+// Requires field.has_flow_map(). The exact curve is x(t) = flow_map(seed, t); each point's
+// nearest parameter is found by Newton's method starting from its neighbour's.
+CurveError flow_curve_error(const AnalyticField& field, const Streamline& line);
+
+}  // namespace tracevol

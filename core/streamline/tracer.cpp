@@ -1,0 +1,64 @@
+#include "core/streamline/tracer.h"
+
+#include "core/streamline/integrator.h"
+#include "core/streamline/up_vector.h"
+#include "core/util/parallel.h"
+
+namespace tracevol {
+
+Streamline trace_streamline(const FieldSampler& field, const Vec3& seed,
+                            const IntegrationOptions& o) {
+    Streamline line;
+    line.seed = seed;
+    HalfLine back, fwd;
+    if (o.direction != Direction::Forward) back = integrate_half_line(field, seed, -1.0, o);
+    if (o.direction != Direction::Backward) fwd = integrate_half_line(field, seed, +1.0, o);
+    // The seed's own status (outside, invalid) is the same for both halves.
+    const HalfLine& any = o.direction == Direction::Backward ? back : fwd;
+    if (any.positions.empty()) {
+        line.begin_reason = line.end_reason = any.reason;
+        line.field_evals = back.evals + fwd.evals;
+        return line;
+    }
+    const std::size_t nb = o.direction == Direction::Forward ? 0 : back.positions.size() - 1;
+    const std::size_t nf = o.direction == Direction::Backward ? 0 : fwd.positions.size() - 1;
+    line.points.resize(nb + 1 + nf);
+    for (std::size_t i = 0; i < nb; ++i) {
+        line.points[i].position = back.positions[nb - i];
+        line.points[i].velocity = back.velocities[nb - i];
+    }
+    const HalfLine& at_seed = o.direction == Direction::Backward ? back : fwd;
+    line.points[nb].position = at_seed.positions[0];
+    line.points[nb].velocity = at_seed.velocities[0];
+    for (std::size_t i = 1; i <= nf; ++i) {
+        line.points[nb + i].position = fwd.positions[i];
+        line.points[nb + i].velocity = fwd.velocities[i];
+    }
+    line.seed_index = nb;
+    line.begin_reason = o.direction == Direction::Forward ? Termination::Seed : back.reason;
+    line.end_reason = o.direction == Direction::Backward ? Termination::Seed : fwd.reason;
+    line.steps_backward = back.steps;
+    line.steps_forward = fwd.steps;
+    line.rejected_steps = back.rejected + fwd.rejected;
+    line.field_evals = back.evals + fwd.evals;
+
+    double s = 0;
+    for (std::size_t i = 0; i < line.points.size(); ++i) {
+        if (i > 0) s += distance(line.points[i - 1].position, line.points[i].position);
+        line.points[i].arc_length = s;
+    }
+    for (auto& pt : line.points) pt.l = s > 0 ? pt.arc_length / s : 0.0;
+    if (o.compute_up) compute_up_vectors(field, line.points, line.seed_index);
+    return line;
+}
+
+std::vector<Streamline> trace_streamlines(const FieldSampler& field, const std::vector<Vec3>& seeds,
+                                          const IntegrationOptions& options, int threads) {
+    std::vector<Streamline> lines(seeds.size());
+    parallel_for(seeds.size(), threads, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t i = begin; i < end; ++i) lines[i] = trace_streamline(field, seeds[i], options);
+    });
+    return lines;
+}
+
+}  // namespace tracevol

@@ -1,0 +1,50 @@
+// A small command-line parser for the subcommands: --name value, --name=value, repeated
+// options and flags, positional arguments. Unknown options are errors naming the option, and
+// every value is checked where it is converted, so a typo never passes silently.
+#pragma once
+
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/math/vec3.h"
+
+namespace tracevol::cli {
+
+struct OptionSpec {
+    std::string name;  // without the leading dashes
+    bool takes_value = true;
+    bool repeatable = false;
+    std::string help;  // "VALUE  what it does"
+};
+
+class Args {
+public:
+    // Parses `args` against the known options; throws Error(InvalidArgument, "--name").
+    Args(const std::vector<std::string>& args, const std::vector<OptionSpec>& specs);
+
+    bool has(const std::string& name) const { return values_.count(name) > 0; }
+    bool flag(const std::string& name) const { return has(name); }
+    const std::vector<std::string>& positional() const { return positional_; }
+    std::vector<std::string> all(const std::string& name) const;
+
+    std::optional<std::string> str(const std::string& name) const;
+    std::string str_or(const std::string& name, const std::string& fallback) const;
+    double number_or(const std::string& name, double fallback) const;
+    int int_or(const std::string& name, int fallback, int lo, int hi) const;
+    double positive_or(const std::string& name, double fallback) const;
+
+private:
+    std::map<std::string, std::vector<std::string>> values_;
+    std::vector<std::string> positional_;
+};
+
+// "x,y,z" (or "x y z") to a Vec3; throws Error(InvalidArgument, context).
+Vec3 parse_vec3(const std::string& text, const std::string& context);
+double parse_number(const std::string& text, const std::string& context);
+
+// Usage text: one line per option.
+std::string format_options(const std::vector<OptionSpec>& specs);
+
+}  // namespace tracevol::cli

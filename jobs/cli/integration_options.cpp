@@ -1,0 +1,76 @@
+#include "jobs/cli/integration_options.h"
+
+#include "core/util/error.h"
+
+namespace tracevol::cli {
+
+std::vector<OptionSpec> integration_option_specs() {
+    const IntegrationOptions d;
+    auto num = [](double v) {
+        char b[32];
+        std::snprintf(b, sizeof b, "%g", v);
+        return std::string(b);
+    };
+    return {
+        {"integrator", true, false, "NAME  dp54 (default), rk4 (fixed step) or rk4-angle"},
+        {"tolerance", true, false, "T  absolute error tolerance, cell units (default " + num(d.abs_tolerance) + ")"},
+        {"rel-tolerance", true, false, "T  relative error tolerance (default 0)"},
+        {"step", true, false, "H  rk4 step / first adaptive step, cells (default " + num(d.fixed_step) + ")"},
+        {"min-step", true, false, "H  smallest adaptive step, cells (default " + num(d.min_step) + ")"},
+        {"max-step", true, false, "H  largest adaptive step, cells (default " + num(d.max_step) + ")"},
+        {"max-angle", true, false, "DEG  rk4-angle: halve the step above this turn (default " + num(d.max_angle_deg) + ")"},
+        {"min-angle", true, false, "DEG  rk4-angle: double the step below this turn (default " + num(d.min_angle_deg) + ")"},
+        {"direction", true, false, "DIR  forward, backward or both (default)"},
+        {"time", false, false, "integrate dx/dt = v instead of arc length"},
+        {"max-steps", true, false, "N  per direction (default " + std::to_string(d.max_steps) + ")"},
+        {"max-length", true, false, "L  per direction, world units (default 10 x diagonal)"},
+        {"critical-speed", true, false, "F  stop below this fraction of the max speed (default " + num(d.critical_speed) + ")"},
+        {"loop-visits", true, false, "N  stop after entering one voxel N+1 times (default " + std::to_string(d.loop_visits) + ")"},
+        {"no-up", false, false, "skip the up vector (saves a curl per point)"},
+    };
+}
+
+Integrator parse_integrator(const std::string& text, const std::string& context) {
+    if (text == "dp54" || text == "dopri5") return Integrator::DormandPrince54;
+    if (text == "rk4") return Integrator::Rk4;
+    if (text == "rk4-angle") return Integrator::Rk4AngleAdaptive;
+    throw Error(ErrorKind::InvalidArgument, context,
+                "'" + text + "' is not one of dp54, rk4, rk4-angle");
+}
+
+IntegrationOptions integration_options_from(const Args& args) {
+    IntegrationOptions o;
+    if (auto i = args.str("integrator")) o.integrator = parse_integrator(*i, "--integrator");
+    o.abs_tolerance = args.positive_or("tolerance", o.abs_tolerance);
+    o.rel_tolerance = args.number_or("rel-tolerance", o.rel_tolerance);
+    if (o.rel_tolerance < 0) throw Error(ErrorKind::InvalidArgument, "--rel-tolerance", "must be >= 0");
+    if (args.has("step")) o.fixed_step = o.initial_step = args.positive_or("step", o.fixed_step);
+    o.min_step = args.positive_or("min-step", o.min_step);
+    o.max_step = args.positive_or("max-step", o.max_step);
+    if (o.min_step > o.max_step) {
+        throw Error(ErrorKind::InvalidArgument, "--min-step", "must not exceed --max-step");
+    }
+    o.max_angle_deg = args.positive_or("max-angle", o.max_angle_deg);
+    o.min_angle_deg = args.positive_or("min-angle", o.min_angle_deg);
+    if (o.min_angle_deg >= o.max_angle_deg || o.max_angle_deg >= 90) {
+        throw Error(ErrorKind::InvalidArgument, "--max-angle",
+                    "need 0 < --min-angle < --max-angle < 90");
+    }
+    const std::string dir = args.str_or("direction", "both");
+    if (dir == "forward") o.direction = Direction::Forward;
+    else if (dir == "backward") o.direction = Direction::Backward;
+    else if (dir == "both") o.direction = Direction::Both;
+    else throw Error(ErrorKind::InvalidArgument, "--direction", "'" + dir + "' is not forward, backward or both");
+    o.normalize = !args.flag("time");
+    o.max_steps = args.int_or("max-steps", o.max_steps, 1, 100000000);
+    o.max_length = args.has("max-length") ? args.positive_or("max-length", 1) : 0;
+    o.critical_speed = args.number_or("critical-speed", o.critical_speed);
+    if (o.critical_speed < 0 || o.critical_speed >= 1) {
+        throw Error(ErrorKind::InvalidArgument, "--critical-speed", "must be in [0, 1)");
+    }
+    o.loop_visits = args.int_or("loop-visits", o.loop_visits, 1, 1000000);
+    o.compute_up = !args.flag("no-up");
+    return o;
+}
+
+}  // namespace tracevol::cli
