@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace tracevol {
 
@@ -52,6 +53,39 @@ CurveError flow_curve_error(const AnalyticField& f, const Streamline& line) {
         }
     }
     ++e.points;  // the seed itself has zero error
+    e.mean = sum / double(e.points);
+    return e;
+}
+
+CurveError polyline_error(const Streamline& reference, const Streamline& line) {
+    CurveError e;
+    const auto& ref = reference.points;
+    if (line.points.empty() || ref.size() < 2) return e;
+    auto segment_distance = [&](std::size_t k, const Vec3& p) {
+        const Vec3 a = ref[k].position, ab = ref[k + 1].position - a;
+        const double len2 = dot(ab, ab);
+        const double t = len2 > 0 ? std::clamp(dot(p - a, ab) / len2, 0.0, 1.0) : 0.0;
+        return distance(a + t * ab, p);
+    };
+    // Both lines run from their first point in the same direction, so the nearest reference
+    // segment moves forward; search a window around the previous one.
+    std::size_t k = 0;
+    double sum = 0;
+    for (const auto& pt : line.points) {
+        const std::size_t lo = k > 64 ? k - 64 : 0;
+        const std::size_t hi = std::min(ref.size() - 1, k + 4096);
+        double best = std::numeric_limits<double>::infinity();
+        for (std::size_t s = lo; s < hi; ++s) {
+            const double d = segment_distance(s, pt.position);
+            if (d < best) {
+                best = d;
+                k = s;
+            }
+        }
+        sum += best;
+        e.max = std::max(e.max, best);
+        ++e.points;
+    }
     e.mean = sum / double(e.points);
     return e;
 }

@@ -17,4 +17,9 @@ struct CurveError {
 // nearest parameter is found by Newton's method starting from its neighbour's.
 CurveError flow_curve_error(const AnalyticField& field, const Streamline& line);
 
+// Error against a reference line (e.g. traced with a far tighter tolerance from the same
+// seed): for each point, the distance to the reference polyline. The reference's own chord
+// error sets the floor of what this can resolve.
+CurveError polyline_error(const Streamline& reference, const Streamline& line);
+
 }  // namespace tracevol

@@ -1,5 +1,255 @@
+// tracevol bench trace: the integrators' work-precision table. For each field, integrator and
+// tolerance (or step), lines from fixed seeds are traced to a fixed length and compared with
+// the exact solution (spiral, burgers: closed-form flow maps) or with a reference traced at a
+// far tighter tolerance (tornado). Prints a table, writes CSV, and compares field evaluations
+// at equal error against fixed-step RK4.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <memory>
+
+#include "core/field/builtin/analytic_field.h"
+#include "core/field/load_field.h"
+#include "core/io/atomic_file.h"
+#include "core/streamline/curve_error.h"
+#include "core/streamline/tracer.h"
+#include "core/util/error.h"
+#include "core/util/parallel.h"
+#include "jobs/cli/args.h"
 #include "jobs/cli/commands.h"
+#include "jobs/cli/machine_info.h"
 
 namespace tracevol::cli {
-int cmd_bench(const std::vector<std::string>&) { return 1; }
+
+namespace {
+
+struct BenchField {
+    std::string label;     // as printed
+    std::string name;      // builtin name
+    bool exact;            // integrate the analytic field (true) or its grid
+    double length;         // arc length each line is traced to (forward)
+};
+
+struct Setting {
+    Integrator integrator;
+    double value;  // tolerance (dp54), step in cells (rk4), max angle in degrees (rk4-angle)
+};
+
+struct Row {
+    std::string field;
+    Setting setting;
+    std::size_t lines = 0, points = 0;
+    std::int64_t evals = 0, steps = 0;
+    double mean_err = 0, max_err = 0, seconds = 0;
+};
+
+IntegrationOptions options_for(const Setting& s, double length) {
+    IntegrationOptions o;
+    o.integrator = s.integrator;
+    o.direction = Direction::Forward;
+    o.max_length = length;
+    o.max_steps = 10'000'000;
+    o.compute_up = false;  // the table measures the integrator alone
+    o.loop_visits = 1'000'000;
+    switch (s.integrator) {
+        case Integrator::DormandPrince54: o.abs_tolerance = s.value; o.min_step = 1e-7; break;
+        case Integrator::Rk4: o.fixed_step = s.value; break;
+        case Integrator::Rk4AngleAdaptive:
+            o.max_angle_deg = s.value;
+            o.min_angle_deg = s.value / 4;
+            o.min_step = 1e-5;
+            break;
+    }
+    return o;
+}
+
+// Deterministic seeds well inside the box (a fixed LCG).
+std::vector<Vec3> bench_seeds(const Box& box, int count) {
+    std::vector<Vec3> seeds;
+    std::uint64_t state = 0x9E3779B97F4A7C15ull;
+    auto next = [&] {
+        state = state * 6364136223846793005ull + 1442695040888963407ull;
+        return double(state >> 11) / double(1ull << 53);
+    };
+    for (int i = 0; i < count; ++i) {
+        Vec3 p;
+        for (int a = 0; a < 3; ++a) p[a] = box.lo[a] + box.size()[a] * (0.2 + 0.6 * next());
+        seeds.push_back(p);
+    }
+    return seeds;
+}
+
+std::string setting_label(const Setting& s) {
+    char b[48];
+    switch (s.integrator) {
+        case Integrator::DormandPrince54: std::snprintf(b, sizeof b, "tol %.0e", s.value); break;
+        case Integrator::Rk4: std::snprintf(b, sizeof b, "step %g", s.value); break;
+        case Integrator::Rk4AngleAdaptive: std::snprintf(b, sizeof b, "angle %g", s.value); break;
+    }
+    return b;
+}
+
+// Field evaluations fixed-step RK4 needs for error `err`, interpolated log-log between the
+// bracketing RK4 rows; negative when `err` lies outside their range.
+double rk4_evals_at(const std::vector<Row>& rk4, double err) {
+    for (std::size_t i = 0; i + 1 < rk4.size(); ++i) {
+        const Row& a = rk4[i];
+        const Row& b = rk4[i + 1];
+        const double lo = std::min(a.max_err, b.max_err), hi = std::max(a.max_err, b.max_err);
+        if (err < lo || err > hi || a.max_err <= 0 || b.max_err <= 0) continue;
+        const double t = (std::log(err) - std::log(a.max_err)) / (std::log(b.max_err) - std::log(a.max_err));
+        return std::exp(std::log(double(a.evals)) + t * (std::log(double(b.evals)) - std::log(double(a.evals))));
+    }
+    return -1;
+}
+
+int bench_trace(const std::vector<std::string>& argv) {
+    const std::vector<OptionSpec> specs = {
+        {"csv", true, false, "FILE  write the table as CSV (default out/bench/trace.csv)"},
+        {"seeds", true, false, "N  lines per field (default 16)"},
+        {"threads", true, false, "N  threads (default 1, so times are per core)"},
+        {"quick", false, false, "fewer settings (for smoke tests)"},
+        {"help", false, false, "show this help"},
+    };
+    const Args args(argv, specs);
+    if (args.flag("help")) {
+        std::cout << "usage: tracevol bench trace [options]\n\n" << format_options(specs);
+        return 0;
+    }
+    const int nseeds = args.int_or("seeds", 16, 1, 10000);
+    const int threads = args.int_or("threads", 1, 0, 1024);
+    const bool quick = args.flag("quick");
+    const std::string csv_path = args.str_or("csv", "out/bench/trace.csv");
+
+    const std::vector<BenchField> fields = {
+        {"spiral (exact)", "builtin:spiral", true, 4.0},
+        {"burgers (exact)", "builtin:burgers", true, 2.0},
+        {"tornado (exact)", "builtin:tornado", true, 1.5},
+        {"tornado 64^3 grid", "builtin:tornado:64", false, 1.5},
+    };
+    std::vector<Setting> settings;
+    const std::vector<double> tols = quick ? std::vector<double>{1e-2, 1e-4}
+                                           : std::vector<double>{1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7};
+    const std::vector<double> steps = quick ? std::vector<double>{1, 0.25}
+                                            : std::vector<double>{2, 1, 0.5, 0.25, 0.125, 0.0625, 0.03125, 0.015625};
+    const std::vector<double> angles = quick ? std::vector<double>{8} : std::vector<double>{16, 8, 4, 2, 1};
+    for (double t : tols) settings.push_back({Integrator::DormandPrince54, t});
+    for (double s : steps) settings.push_back({Integrator::Rk4, s});
+    for (double a : angles) settings.push_back({Integrator::Rk4AngleAdaptive, a});
+
+    std::printf("tracevol bench trace\nmachine: %s\nthreads: %d, %d seeds per field, lines "
+                "traced forward to a fixed arc length; errors in world units\n",
+                machine_description().c_str(), resolve_threads(threads), nseeds);
+    std::printf("reference: closed-form flow map (exact fields) or DP5(4) at tol 1e-10 (grid)\n\n");
+    std::printf("%-18s %-10s %-10s %7s %10s %10s %10s %10s %9s %12s\n", "field", "integrator",
+                "setting", "lines", "points", "evals", "mean err", "max err", "ms",
+                "steps/s/core");
+
+    std::vector<Row> rows;
+    for (const BenchField& bf : fields) {
+        const auto analytic = load_analytic_field(bf.name);
+        VectorField grid;
+        const FieldSampler* field = analytic.get();
+        if (!bf.exact) {
+            grid = load_field(bf.name, {}, threads);
+            field = &grid;
+        }
+        const auto seeds = bench_seeds(field->bounds(), nseeds);
+        std::vector<Streamline> reference;
+        if (!analytic->has_flow_map() || !bf.exact) {
+            Setting ref{Integrator::DormandPrince54, 1e-10};
+            IntegrationOptions o = options_for(ref, bf.length);
+            o.min_step = 1e-9;
+            reference = trace_streamlines(*field, seeds, o, threads);
+        }
+        for (const Setting& s : settings) {
+            const IntegrationOptions o = options_for(s, bf.length);
+            const auto t0 = std::chrono::steady_clock::now();
+            const auto lines = trace_streamlines(*field, seeds, o, threads);
+            const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            Row r;
+            r.field = bf.label;
+            r.setting = s;
+            r.seconds = secs;
+            double err_sum = 0;
+            std::size_t err_points = 0;
+            for (std::size_t i = 0; i < lines.size(); ++i) {
+                const Streamline& l = lines[i];
+                ++r.lines;
+                r.points += l.points.size();
+                r.evals += l.field_evals;
+                r.steps += l.steps_forward + l.steps_backward;
+                const CurveError e = reference.empty() ? flow_curve_error(*analytic, l)
+                                                       : polyline_error(reference[i], l);
+                err_sum += e.mean * double(e.points);
+                err_points += e.points;
+                r.max_err = std::max(r.max_err, e.max);
+            }
+            r.mean_err = err_points ? err_sum / double(err_points) : 0;
+            const double per_core = double(r.steps) / (secs * resolve_threads(threads));
+            std::printf("%-18s %-10s %-10s %7zu %10zu %10lld %10.2e %10.2e %9.2f %12.3g\n",
+                        r.field.c_str(), std::string(to_string(s.integrator)).c_str(),
+                        setting_label(s).c_str(), r.lines, r.points,
+                        static_cast<long long>(r.evals), r.mean_err, r.max_err, 1e3 * secs,
+                        per_core);
+            rows.push_back(r);
+        }
+        std::printf("\n");
+    }
+
+    // Equal-error comparison: DP5(4) and angle-adaptive RK4 against fixed-step RK4.
+    std::printf("field evaluations at equal max error, relative to fixed-step RK4:\n");
+    std::printf("%-18s %-10s %-10s %10s %12s %12s %8s\n", "field", "integrator", "setting",
+                "max err", "evals", "rk4 evals", "ratio");
+    for (const BenchField& bf : fields) {
+        std::vector<Row> rk4;
+        for (const Row& r : rows)
+            if (r.field == bf.label && r.setting.integrator == Integrator::Rk4) rk4.push_back(r);
+        for (const Row& r : rows) {
+            if (r.field != bf.label || r.setting.integrator == Integrator::Rk4) continue;
+            const double e = rk4_evals_at(rk4, r.max_err);
+            if (e < 0) {
+                std::printf("%-18s %-10s %-10s %10.2e %12lld %12s %8s\n", r.field.c_str(),
+                            std::string(to_string(r.setting.integrator)).c_str(),
+                            setting_label(r.setting).c_str(), r.max_err,
+                            static_cast<long long>(r.evals), "out of range", "-");
+                continue;
+            }
+            std::printf("%-18s %-10s %-10s %10.2e %12lld %12.0f %7.1fx\n", r.field.c_str(),
+                        std::string(to_string(r.setting.integrator)).c_str(),
+                        setting_label(r.setting).c_str(), r.max_err,
+                        static_cast<long long>(r.evals), e, e / double(r.evals));
+        }
+    }
+
+    write_file_atomically(csv_path, [&](std::ostream& out) {
+        out << "field,integrator,setting,value,lines,points,field_evals,steps,mean_err,max_err,seconds\n";
+        for (const Row& r : rows) {
+            char buf[320];
+            std::snprintf(buf, sizeof buf, "%s,%s,%s,%g,%zu,%zu,%lld,%lld,%.6e,%.6e,%.6f\n",
+                          r.field.c_str(), std::string(to_string(r.setting.integrator)).c_str(),
+                          setting_label(r.setting).c_str(), r.setting.value, r.lines, r.points,
+                          static_cast<long long>(r.evals), static_cast<long long>(r.steps),
+                          r.mean_err, r.max_err, r.seconds);
+            out << buf;
+        }
+    });
+    std::printf("\nCSV written to %s\n", csv_path.c_str());
+    return 0;
+}
+
+}  // namespace
+
+int cmd_bench(const std::vector<std::string>& argv) {
+    if (argv.empty() || argv[0] == "--help") {
+        std::cout << "usage: tracevol bench trace [options]\n";
+        return argv.empty() ? 2 : 0;
+    }
+    if (argv[0] == "trace") return bench_trace({argv.begin() + 1, argv.end()});
+    throw Error(ErrorKind::InvalidArgument, argv[0], "unknown benchmark (known: trace)");
+}
+
 }  // namespace tracevol::cli
