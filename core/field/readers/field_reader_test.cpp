@@ -1,0 +1,161 @@
+#include "core/field/readers/field_reader.h"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+
+#include "core/util/error.h"
+
+namespace tracevol {
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kNrrdDir = std::string(TRACEVOL_TEST_DATA_DIR) + "/nrrd/";
+
+// The NRRD fixtures' field: 5 x 4 x 3, v(i,j,k) = (i + 10j + 100k, -i, 0.5k).
+Vec3 expected_value(int i, int j, int k) { return {i + 10.0 * j + 100.0 * k, -1.0 * i, 0.5 * k}; }
+
+void expect_values(const VectorField& f) {
+    ASSERT_EQ(f.dims(), (Dims{5, 4, 3}));
+    for (int k = 0; k < 3; ++k)
+        for (int j = 0; j < 4; ++j)
+            for (int i = 0; i < 5; ++i) ASSERT_EQ(f.at(i, j, k), expected_value(i, j, k));
+}
+
+// Little-endian float32 samples (the test host is little-endian; checked in SetUp).
+std::string samples() {
+    std::string out;
+    for (int k = 0; k < 3; ++k)
+        for (int j = 0; j < 4; ++j)
+            for (int i = 0; i < 5; ++i) {
+                const Vec3 v = expected_value(i, j, k);
+                for (int c = 0; c < 3; ++c) {
+                    const float x = float(v[c]);
+                    out.append(reinterpret_cast<const char*>(&x), 4);
+                }
+            }
+    return out;
+}
+
+std::string le_int32(std::int32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); }
+
+class FieldReader : public ::testing::Test {
+protected:
+    void SetUp() override {
+        ASSERT_TRUE(host_is_little_endian());
+        static std::atomic<int> counter{0};
+        dir_ = fs::temp_directory_path() /
+               ("tracevol_dispatch_" + std::to_string(std::random_device{}()) + "_" +
+                std::to_string(counter++));
+        fs::create_directories(dir_);
+    }
+    void TearDown() override {
+        std::error_code ec;
+        fs::remove_all(dir_, ec);
+    }
+    std::string write(const std::string& name, const std::string& bytes) {
+        const std::string path = (dir_ / name).string();
+        std::ofstream(path, std::ios::binary) << bytes;
+        return path;
+    }
+    std::string copy_fixture(const std::string& fixture, const std::string& name) {
+        const std::string path = (dir_ / name).string();
+        fs::copy_file(kNrrdDir + fixture, path);
+        return path;
+    }
+    fs::path dir_;
+};
+
+TEST_F(FieldReader, NrrdAndNhdrByExtensionInAnyCase) {
+    expect_values(read_field_file(kNrrdDir + "raw_le.nrrd"));
+    expect_values(read_field_file(kNrrdDir + "detached.nhdr"));
+    expect_values(read_field_file(copy_fixture("gzip.nrrd", "UPPER.NRRD")));
+    const VectorField f = read_field_file(copy_fixture("raw_be.nrrd", "Mixed.NrRd"));
+    expect_values(f);
+    EXPECT_EQ(f.origin(), Vec3(-1, 2, 0.5));
+    EXPECT_EQ(f.spacing(), Vec3(0.5, 0.25, 2));
+}
+
+TEST_F(FieldReader, VecByExtension) {
+    const std::string path =
+        write("f.VEC", le_int32(5) + le_int32(4) + le_int32(3) + samples());
+    const VectorField f = read_field_file(path);
+    expect_values(f);
+    EXPECT_EQ(f.spacing(), Vec3(1, 1, 1));
+}
+
+TEST_F(FieldReader, RawNeedsALayout) {
+    const std::string path = write("f.raw", samples());
+    try {
+        read_field_file(path);
+        FAIL() << "no error";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::InvalidArgument);
+        EXPECT_NE(std::string(e.what()).find("f.raw"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("dims"), std::string::npos) << e.what();
+    }
+    ReadOptions options;
+    options.raw = RawLayout{};
+    options.raw->dims = {5, 4, 3};
+    options.raw->spacing = {2, 2, 2};
+    const VectorField f = read_field_file(path, options);
+    expect_values(f);
+    EXPECT_EQ(f.spacing(), Vec3(2, 2, 2));
+}
+
+TEST_F(FieldReader, RawLayoutOverridesTheExtension) {
+    // The bytes after an NRRD header are plain samples: read the file as raw, skipping it.
+    const std::string path = copy_fixture("raw_le.nrrd", "f.nrrd");
+    ReadOptions options;
+    options.raw = RawLayout{};
+    options.raw->dims = {5, 4, 3};
+    options.raw->header_bytes = fs::file_size(path) - 720;
+    const VectorField f = read_field_file(path, options);
+    expect_values(f);
+    EXPECT_EQ(f.origin(), Vec3(0, 0, 0));  // the layout's, not the NRRD header's
+    options.raw->header_bytes = 0;
+    EXPECT_THROW(read_field_file(path, options), Error);  // sized for raw, not for this file
+}
+
+TEST_F(FieldReader, UnknownExtensionListsTheKnownOnes) {
+    for (const char* name : {"field.xyz", "noextension", "field.nrrd.bak"}) {
+        SCOPED_TRACE(name);
+        const std::string path = write(name, samples());
+        try {
+            read_field_file(path);
+            ADD_FAILURE() << "no error";
+        } catch (const Error& e) {
+            EXPECT_EQ(e.kind(), ErrorKind::Unsupported);
+            const std::string what = e.what();
+            EXPECT_NE(what.find(name), std::string::npos) << what;
+            for (const char* ext : {".vtk", ".vti", ".nrrd", ".nhdr", ".vec", ".raw"}) {
+                EXPECT_NE(what.find(ext), std::string::npos) << ext << " missing in " << what;
+            }
+        }
+    }
+}
+
+TEST_F(FieldReader, VtkExtensionsReachTheVtkReaders) {
+    // Garbage content: the VTK readers must refuse it themselves (not as an unknown extension).
+    for (const char* name : {"f.vtk", "f.VTI"}) {
+        SCOPED_TRACE(name);
+        const std::string path = write(name, "not a VTK file\n");
+        try {
+            read_field_file(path);
+            ADD_FAILURE() << "no error";
+        } catch (const Error& e) {
+            EXPECT_EQ(std::string(e.what()).find("known:"), std::string::npos) << e.what();
+            EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+        }
+    }
+}
+
+}  // namespace
+}  // namespace tracevol
