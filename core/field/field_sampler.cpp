@@ -1,8 +1,14 @@
 #include "core/field/field_sampler.h"
 
+#include <limits>
+
 #include <algorithm>
 
 namespace tracevol {
+
+double FieldSampler::distance_to_cell_face(const Vec3&, const Vec3&) const {
+    return std::numeric_limits<double>::infinity();
+}
 
 SampleStatus FieldSampler::curl(const Vec3& p, Vec3* c) const {
     const Vec3 h = curl_step();

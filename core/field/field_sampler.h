@@ -29,6 +29,11 @@ public:
     // fields). Critical-point thresholds are relative to it, so they scale with the field.
     virtual double max_speed() const = 0;
 
+    // Distance from p along the unit direction d to the next face of the interpolation cell
+    // holding p, for fields that are smooth only inside cells (trilinear grids: the derivative
+    // jumps across faces). Smooth fields have no such faces: +infinity, the default.
+    virtual double distance_to_cell_face(const Vec3& p, const Vec3& d) const;
+
 protected:
     // Finite-difference step for the default curl().
     virtual Vec3 curl_step() const { return cell_size(); }

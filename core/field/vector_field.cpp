@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "core/util/error.h"
@@ -58,6 +59,18 @@ std::size_t VectorField::memory_bytes() const {
 
 Box VectorField::bounds() const {
     return {origin_, position(dims_.x - 1, dims_.y - 1, dims_.z - 1)};
+}
+
+double VectorField::distance_to_cell_face(const Vec3& p, const Vec3& d) const {
+    double t = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < 3; ++a) {
+        if (d[a] == 0 || spacing_[a] <= 0) continue;
+        const double u = (p[a] - origin_[a]) / spacing_[a];
+        // The next face strictly ahead: a point on a face belongs to the cell it moves into.
+        const double face = d[a] > 0 ? std::floor(u) + 1 : std::ceil(u) - 1;
+        t = std::min(t, (origin_[a] + face * spacing_[a] - p[a]) / d[a]);
+    }
+    return t;
 }
 
 SampleStatus VectorField::sample(const Vec3& p, Vec3* v) const {

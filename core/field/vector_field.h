@@ -59,6 +59,7 @@ public:
     SampleStatus sample(const Vec3& p, Vec3* v) const override;
     Box bounds() const override;
     Vec3 cell_size() const override { return spacing_; }
+    double distance_to_cell_face(const Vec3& p, const Vec3& d) const override;
     double max_speed() const override { return stats_.max_speed; }
 
 private:

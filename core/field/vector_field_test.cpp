@@ -75,5 +75,18 @@ TEST(VectorField, StatsAndMemory) {
     EXPECT_GT(f.stats().mean_speed, 0.0);
 }
 
+TEST(VectorField, DistanceToTheNextCellFace) {
+    const VectorField f = linear_field({5, 4, 3}, {-1, 0.5, 2}, {0.5, 0.25, 1});
+    // From (-0.9, 0.6, 2.5) in cell (0, 0, 0): faces at x = -0.5, y = 0.75, z = 3.
+    EXPECT_NEAR(f.distance_to_cell_face({-0.9, 0.6, 2.5}, {1, 0, 0}), 0.4, 1e-12);
+    EXPECT_NEAR(f.distance_to_cell_face({-0.9, 0.6, 2.5}, {0, 1, 0}), 0.15, 1e-12);
+    EXPECT_NEAR(f.distance_to_cell_face({-0.9, 0.6, 2.5}, {0, 0, -1}), 0.5, 1e-12);
+    const Vec3 d = normalize(Vec3{1, 1, 0});
+    EXPECT_NEAR(f.distance_to_cell_face({-0.9, 0.6, 2.5}, d), 0.15 * std::sqrt(2.0), 1e-12);
+    // A point on a face belongs to the cell it moves into: the next face is a whole cell on.
+    EXPECT_NEAR(f.distance_to_cell_face({-0.5, 0.6, 2.5}, {1, 0, 0}), 0.5, 1e-12);
+    EXPECT_NEAR(f.distance_to_cell_face({-0.5, 0.6, 2.5}, {-1, 0, 0}), 0.5, 1e-12);
+}
+
 }  // namespace
 }  // namespace tracevol

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "core/field/builtin/analytic_field.h"
+#include "core/field/vector_field.h"
 #include "core/streamline/curve_error.h"
 #include "core/streamline/tracer.h"
 #include "core/streamline/up_vector.h"
@@ -111,6 +112,30 @@ TEST(ClosedForm, AbcTwistOnTheSampledGrid) {
         ++n;
     }
     EXPECT_NEAR(sum / n, 0.5, 0.005);
+}
+
+TEST(ClosedForm, CellStepsAreMoreAccurateOnATrilinearGrid) {
+    // The trilinear tornado's derivative jumps at cell faces; steps that end at faces keep
+    // Dormand-Prince at high order (docs/accuracy.md measures about 40x on max error).
+    const VectorField g = field("tornado")->sample_grid({32, 32, 32});
+    IntegrationOptions o = tight(1e-3);
+    o.direction = Direction::Forward;
+    o.max_length = 1.0;
+    o.compute_up = false;
+    IntegrationOptions ref = o;
+    ref.abs_tolerance = 1e-10;
+    ref.min_step = 1e-9;
+    ref.max_step = 0.01;
+    IntegrationOptions cell = o;
+    cell.cell_steps = true;
+    double plain_err = 0, cell_err = 0;
+    for (const Vec3 seed : {Vec3{0.3, 0.4, 0.3}, Vec3{0.6, 0.5, 0.7}, Vec3{0.45, 0.7, 0.5}}) {
+        const Streamline r = trace_streamline(g, seed, ref);
+        plain_err = std::max(plain_err, polyline_error(r, trace_streamline(g, seed, o)).max);
+        cell_err = std::max(cell_err, polyline_error(r, trace_streamline(g, seed, cell)).max);
+    }
+    EXPECT_GT(plain_err, 0);
+    EXPECT_LT(cell_err, 0.2 * plain_err) << "plain " << plain_err << " cell " << cell_err;
 }
 
 }  // namespace

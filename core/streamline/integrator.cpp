@@ -182,6 +182,18 @@ double ray_exit_distance(const Box& box, const Vec3& p, const Vec3& d) {
     return std::max(0.0, t);
 }
 
+namespace {
+
+// World distance from p along unit d to the next cell face of a field that is smooth only
+// inside cells; near an edge or a corner, where that face is very close, to the one after.
+double face_ahead(const FieldSampler& field, const Vec3& p, const Vec3& d, double unit) {
+    double t = field.distance_to_cell_face(p, d);
+    if (t < 0.1 * unit) t += field.distance_to_cell_face(p + (t + 1e-9 * unit) * d, d);
+    return t;
+}
+
+}  // namespace
+
 HalfLine integrate_half_line(const FieldSampler& field, const Vec3& seed, double sign,
                              const IntegrationOptions& o) {
     HalfLine out;
@@ -211,6 +223,7 @@ HalfLine integrate_half_line(const FieldSampler& field, const Vec3& seed, double
     };
     if (first == Eval::OutOfDomain || first == Eval::Invalid) return finish(termination_of(first));
     out.positions.push_back(p);
+    out.arc_lengths.push_back(0.0);
     if (first == Eval::Critical) {
         Vec3 v;
         out.velocities.push_back(field.sample(p, &v) == SampleStatus::Ok ? v : Vec3{});
@@ -219,6 +232,8 @@ HalfLine integrate_half_line(const FieldSampler& field, const Vec3& seed, double
     out.velocities.push_back(v1);
 
     VisitCounter visits(box, cell);
+    double face_cap = std::numeric_limits<double>::infinity();  // see cell_steps
+    int face_retries = 0;
     visits.start(p);
     double len = 0;
     for (;;) {
@@ -228,7 +243,18 @@ HalfLine integrate_half_line(const FieldSampler& field, const Vec3& seed, double
         const double speed_scale = o.normalize ? 1.0 : length(k1);
         double h_try = std::min(h, h_max);
         h_try = std::min(h_try, std::max(remaining / speed_scale, h_min));
-
+        // Cell-aligned steps: the first face ahead along the direction, or the cap left by a
+        // step that crossed a face before its end.
+        bool to_face = false;
+        const bool cell_steps = o.cell_steps && o.integrator == Integrator::DormandPrince54;
+        if (cell_steps) {
+            const double t_face = (face_ahead(field, p, normalize(k1), unit) + 1e-6 * unit) / speed_scale;
+            const double cap = std::min(t_face, face_cap);
+            if (cap < h_try) {
+                h_try = std::max(cap, h_min);
+                to_face = true;
+            }
+        }
         StepResult r = adaptive && o.integrator == Integrator::DormandPrince54
                            ? dp54_step(f, p, k1, h_try, atol, o.rel_tolerance * 1.0)
                            : rk4_step(f, p, k1, h_try);
@@ -270,6 +296,7 @@ HalfLine integrate_half_line(const FieldSampler& field, const Vec3& seed, double
                 ++f.evals;
                 if (distance(q, p) > 0) {
                     out.positions.push_back(q);
+                    out.arc_lengths.push_back(len + distance(q, p));
                     out.velocities.push_back(ok ? v : out.velocities.back());
                     ++out.steps;
                 }
@@ -292,6 +319,20 @@ HalfLine integrate_half_line(const FieldSampler& field, const Vec3& seed, double
             ++out.rejected;
             continue;
         }
+        if (cell_steps && !at_min && face_retries < 3) {
+            // The line curved across a face before the step's end: retry up to where the chord
+            // meets that face (overshooting it by a sliver is harmless: the error it brings
+            // grows with the square of the overshoot).
+            const Vec3 chord = r.p - p;
+            const double len_chord = length(chord);
+            const double cross = len_chord > 0 ? face_ahead(field, p, chord / len_chord, unit) : 0;
+            if (len_chord - cross > 1e-3 * unit) {
+                face_cap = h_try * (cross + 1e-6 * unit) / len_chord;
+                ++face_retries;
+                ++out.rejected;
+                continue;
+            }
+        }
         if (folded || (o.integrator == Integrator::Rk4AngleAdaptive && turn < cos_max_angle)) {
             // A reversal across one step straddles a zero of the field; an angle-adaptive step
             // that turns too far is retried at half the size.
@@ -303,23 +344,31 @@ HalfLine integrate_half_line(const FieldSampler& field, const Vec3& seed, double
             if (folded) return finish(Termination::CriticalPoint);
         }
 
+        // In arc-length mode the parameter step is the arc length travelled; chords would
+        // undercount it by about h^2 * curvature^2 / 24 per step.
+        const double step_len = o.normalize ? h_try : distance(p, r.p);
         if (visits.walk(p, r.p) > o.loop_visits) {
             // Keep the step that closed the loop: the line ends where it met itself.
             out.positions.push_back(r.p);
+            out.arc_lengths.push_back(len + step_len);
             out.velocities.push_back(r.v);
             ++out.steps;
             return finish(Termination::Loop);
         }
-        len += distance(p, r.p);
+        len += step_len;
+        face_cap = std::numeric_limits<double>::infinity();
+        face_retries = 0;
         p = r.p;
         k1 = r.k;
         out.positions.push_back(p);
+        out.arc_lengths.push_back(len);
         out.velocities.push_back(r.v);
         ++out.steps;
 
         if (o.integrator == Integrator::DormandPrince54) {
             const double grow = r.err > 0 ? 0.9 * std::pow(r.err, -0.2) : 5.0;
-            h = std::clamp(h_try * std::min(5.0, grow), h_min, h_max);
+            // A step cut short at a face says nothing against the step the controller wanted.
+            if (!(to_face && grow >= 1)) h = std::clamp(h_try * std::min(5.0, grow), h_min, h_max);
         } else if (o.integrator == Integrator::Rk4AngleAdaptive) {
             h = turn > cos_min_angle ? std::min(2 * h_try, h_max) : h_try;
         } else {

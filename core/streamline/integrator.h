@@ -15,6 +15,9 @@ namespace tracevol {
 struct HalfLine {
     std::vector<Vec3> positions;
     std::vector<Vec3> velocities;  // field vector at each position
+    // Arc length from the seed to each position: the integration parameter in arc-length
+    // mode (exact to the integrator's tolerance), the sum of chords in time mode.
+    std::vector<double> arc_lengths;
     Termination reason = Termination::Seed;
     int steps = 0;
     int rejected = 0;

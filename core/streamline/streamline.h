@@ -54,6 +54,12 @@ struct IntegrationOptions {
     double initial_step = 0.25;
     double min_step = 1e-4;
     double max_step = 2.0;
+    // Dormand-Prince on fields that are smooth only inside cells (trilinear grids): end each
+    // step just past the next cell face, so no step straddles a jump of the field's
+    // derivative, which caps every Runge-Kutta method at second order there. About an order of
+    // magnitude more accurate for 1.4x to 3x the evaluations, and then nearly independent of
+    // the tolerance (docs/accuracy.md); off by default.
+    bool cell_steps = false;
     // Step of the fixed-step RK4, in cell units.
     double fixed_step = 0.25;
     // Angle-adaptive RK4: halve the step when the direction turns more than max_angle_deg in
@@ -78,7 +84,7 @@ struct StreamlinePoint {
     Vec3 position;
     Vec3 velocity;  // the field vector at the point (not normalised)
     Vec3 up;        // unit, perpendicular to the tangent; follows the flow's rotation
-    double arc_length = 0;  // from the line's first point
+    double arc_length = 0;  // from the line's first point; see HalfLine::arc_lengths
     double l = 0;           // arc_length / total length, in [0, 1]
 };
 

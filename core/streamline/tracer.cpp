@@ -23,16 +23,21 @@ Streamline trace_streamline(const FieldSampler& field, const Vec3& seed,
     const std::size_t nb = o.direction == Direction::Forward ? 0 : back.positions.size() - 1;
     const std::size_t nf = o.direction == Direction::Backward ? 0 : fwd.positions.size() - 1;
     line.points.resize(nb + 1 + nf);
+    // Arc length runs from the backward end: the seed sits at the backward half's length.
+    const double seed_arc = nb > 0 ? back.arc_lengths[nb] : 0.0;
     for (std::size_t i = 0; i < nb; ++i) {
         line.points[i].position = back.positions[nb - i];
         line.points[i].velocity = back.velocities[nb - i];
+        line.points[i].arc_length = seed_arc - back.arc_lengths[nb - i];
     }
     const HalfLine& at_seed = o.direction == Direction::Backward ? back : fwd;
     line.points[nb].position = at_seed.positions[0];
     line.points[nb].velocity = at_seed.velocities[0];
+    line.points[nb].arc_length = seed_arc;
     for (std::size_t i = 1; i <= nf; ++i) {
         line.points[nb + i].position = fwd.positions[i];
         line.points[nb + i].velocity = fwd.velocities[i];
+        line.points[nb + i].arc_length = seed_arc + fwd.arc_lengths[i];
     }
     line.seed_index = nb;
     line.begin_reason = o.direction == Direction::Forward ? Termination::Seed : back.reason;
@@ -42,11 +47,7 @@ Streamline trace_streamline(const FieldSampler& field, const Vec3& seed,
     line.rejected_steps = back.rejected + fwd.rejected;
     line.field_evals = back.evals + fwd.evals;
 
-    double s = 0;
-    for (std::size_t i = 0; i < line.points.size(); ++i) {
-        if (i > 0) s += distance(line.points[i - 1].position, line.points[i].position);
-        line.points[i].arc_length = s;
-    }
+    const double s = line.points.back().arc_length;
     for (auto& pt : line.points) pt.l = s > 0 ? pt.arc_length / s : 0.0;
     if (o.compute_up) compute_up_vectors(field, line.points, line.seed_index);
     return line;

@@ -67,7 +67,7 @@ void compute_up_vectors(const FieldSampler& field, std::vector<StreamlinePoint>&
     // step from i to j (j = i +/- 1); the turn angle's sign follows the direction of travel.
     auto step = [&](std::size_t i, std::size_t j, double sign) {
         Vec3 r = transport(pts[i].position, tangent[i], pts[i].up, pts[j].position, tangent[j]);
-        const double ds = distance(pts[i].position, pts[j].position);
+        const double ds = std::abs(pts[j].arc_length - pts[i].arc_length);
         const double dtheta = sign * 0.5 * (rate[i] + rate[j]) * ds;  // trapezoid rule
         if (dtheta != 0) r = rotate_about(r, tangent[j], dtheta);
         r = normalize(r - tangent[j] * dot(tangent[j], r));

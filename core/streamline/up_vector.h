@@ -15,7 +15,8 @@ namespace tracevol {
 // Twist rate 0.5 (curl v . v) / |v|^2 at p, radians per unit arc length (0 where undefined).
 double twist_rate(const FieldSampler& field, const Vec3& p, const Vec3& v);
 
-// Fills points[i].up for all points from their positions and velocities. With twist = false
+// Fills points[i].up for all points from their positions, velocities and arc lengths (the twist
+// is integrated over arc_length). With twist = false
 // the frame is the bare rotation-minimising frame (used by tests to isolate the twist).
 void compute_up_vectors(const FieldSampler& field, std::vector<StreamlinePoint>& points,
                         std::size_t seed_index, bool twist = true);

@@ -36,7 +36,12 @@ struct BenchField {
 struct Setting {
     Integrator integrator;
     double value;  // tolerance (dp54), step in cells (rk4), max angle in degrees (rk4-angle)
+    bool cell_steps = false;  // dp54 with steps ended at cell faces (grid fields only)
 };
+
+std::string integrator_label(const Setting& s) {
+    return std::string(to_string(s.integrator)) + (s.cell_steps ? "-cell" : "");
+}
 
 struct Row {
     std::string field;
@@ -46,8 +51,10 @@ struct Row {
     double mean_err = 0, max_err = 0, seconds = 0;
 };
 
-IntegrationOptions options_for(const Setting& s, double length) {
+IntegrationOptions options_for(const Setting& s, double length, double max_step) {
     IntegrationOptions o;
+    o.max_step = max_step;
+    o.cell_steps = s.cell_steps;
     o.integrator = s.integrator;
     o.direction = Direction::Forward;
     o.max_length = length;
@@ -111,6 +118,7 @@ int bench_trace(const std::vector<std::string>& argv) {
         {"csv", true, false, "FILE  write the table as CSV (default out/bench/trace.csv)"},
         {"seeds", true, false, "N  lines per field (default 16)"},
         {"threads", true, false, "N  threads (default 1, so times are per core)"},
+        {"max-step", true, false, "H  largest adaptive step, cells (default 2, as in trace)"},
         {"quick", false, false, "fewer settings (for smoke tests)"},
         {"help", false, false, "show this help"},
     };
@@ -122,6 +130,7 @@ int bench_trace(const std::vector<std::string>& argv) {
     const int nseeds = args.int_or("seeds", 16, 1, 10000);
     const int threads = args.int_or("threads", 1, 0, 1024);
     const bool quick = args.flag("quick");
+    const double max_step = args.positive_or("max-step", IntegrationOptions{}.max_step);
     const std::string csv_path = args.str_or("csv", "out/bench/trace.csv");
 
     const std::vector<BenchField> fields = {
@@ -137,6 +146,7 @@ int bench_trace(const std::vector<std::string>& argv) {
                                             : std::vector<double>{2, 1, 0.5, 0.25, 0.125, 0.0625, 0.03125, 0.015625};
     const std::vector<double> angles = quick ? std::vector<double>{8} : std::vector<double>{16, 8, 4, 2, 1};
     for (double t : tols) settings.push_back({Integrator::DormandPrince54, t});
+    for (double t : tols) settings.push_back({Integrator::DormandPrince54, t, true});
     for (double s : steps) settings.push_back({Integrator::Rk4, s});
     for (double a : angles) settings.push_back({Integrator::Rk4AngleAdaptive, a});
 
@@ -144,7 +154,7 @@ int bench_trace(const std::vector<std::string>& argv) {
                 "traced forward to a fixed arc length; errors in world units\n",
                 machine_description().c_str(), resolve_threads(threads), nseeds);
     std::printf("reference: closed-form flow map (exact fields) or DP5(4) at tol 1e-10 (grid)\n\n");
-    std::printf("%-18s %-10s %-10s %7s %10s %10s %10s %10s %9s %12s\n", "field", "integrator",
+    std::printf("%-18s %-10s %-13s %7s %10s %10s %10s %10s %9s %12s\n", "field", "integrator",
                 "setting", "lines", "points", "evals", "mean err", "max err", "ms",
                 "steps/s/core");
 
@@ -161,12 +171,16 @@ int bench_trace(const std::vector<std::string>& argv) {
         std::vector<Streamline> reference;
         if (!analytic->has_flow_map() || !bf.exact) {
             Setting ref{Integrator::DormandPrince54, 1e-10};
-            IntegrationOptions o = options_for(ref, bf.length);
+            IntegrationOptions o = options_for(ref, bf.length, max_step);
             o.min_step = 1e-9;
+            // Short steps keep the reference polyline's own chord error (h^2 curvature / 8)
+            // far below the errors measured against it.
+            o.max_step = 0.005;
             reference = trace_streamlines(*field, seeds, o, threads);
         }
         for (const Setting& s : settings) {
-            const IntegrationOptions o = options_for(s, bf.length);
+            if (s.cell_steps && bf.exact) continue;  // smooth fields have no cell faces
+            const IntegrationOptions o = options_for(s, bf.length, max_step);
             const auto t0 = std::chrono::steady_clock::now();
             const auto lines = trace_streamlines(*field, seeds, o, threads);
             const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -190,8 +204,8 @@ int bench_trace(const std::vector<std::string>& argv) {
             }
             r.mean_err = err_points ? err_sum / double(err_points) : 0;
             const double per_core = double(r.steps) / (secs * resolve_threads(threads));
-            std::printf("%-18s %-10s %-10s %7zu %10zu %10lld %10.2e %10.2e %9.2f %12.3g\n",
-                        r.field.c_str(), std::string(to_string(s.integrator)).c_str(),
+            std::printf("%-18s %-10s %-13s %7zu %10zu %10lld %10.2e %10.2e %9.2f %12.3g\n",
+                        r.field.c_str(), integrator_label(s).c_str(),
                         setting_label(s).c_str(), r.lines, r.points,
                         static_cast<long long>(r.evals), r.mean_err, r.max_err, 1e3 * secs,
                         per_core);
@@ -202,7 +216,7 @@ int bench_trace(const std::vector<std::string>& argv) {
 
     // Equal-error comparison: DP5(4) and angle-adaptive RK4 against fixed-step RK4.
     std::printf("field evaluations at equal max error, relative to fixed-step RK4:\n");
-    std::printf("%-18s %-10s %-10s %10s %12s %12s %8s\n", "field", "integrator", "setting",
+    std::printf("%-18s %-10s %-13s %10s %12s %12s %8s\n", "field", "integrator", "setting",
                 "max err", "evals", "rk4 evals", "ratio");
     for (const BenchField& bf : fields) {
         std::vector<Row> rk4;
@@ -212,14 +226,14 @@ int bench_trace(const std::vector<std::string>& argv) {
             if (r.field != bf.label || r.setting.integrator == Integrator::Rk4) continue;
             const double e = rk4_evals_at(rk4, r.max_err);
             if (e < 0) {
-                std::printf("%-18s %-10s %-10s %10.2e %12lld %12s %8s\n", r.field.c_str(),
-                            std::string(to_string(r.setting.integrator)).c_str(),
+                std::printf("%-18s %-10s %-13s %10.2e %12lld %12s %8s\n", r.field.c_str(),
+                            integrator_label(r.setting).c_str(),
                             setting_label(r.setting).c_str(), r.max_err,
                             static_cast<long long>(r.evals), "out of range", "-");
                 continue;
             }
-            std::printf("%-18s %-10s %-10s %10.2e %12lld %12.0f %7.1fx\n", r.field.c_str(),
-                        std::string(to_string(r.setting.integrator)).c_str(),
+            std::printf("%-18s %-10s %-13s %10.2e %12lld %12.0f %7.1fx\n", r.field.c_str(),
+                        integrator_label(r.setting).c_str(),
                         setting_label(r.setting).c_str(), r.max_err,
                         static_cast<long long>(r.evals), e, e / double(r.evals));
         }
@@ -230,7 +244,7 @@ int bench_trace(const std::vector<std::string>& argv) {
         for (const Row& r : rows) {
             char buf[320];
             std::snprintf(buf, sizeof buf, "%s,%s,%s,%g,%zu,%zu,%lld,%lld,%.6e,%.6e,%.6f\n",
-                          r.field.c_str(), std::string(to_string(r.setting.integrator)).c_str(),
+                          r.field.c_str(), integrator_label(r.setting).c_str(),
                           setting_label(r.setting).c_str(), r.setting.value, r.lines, r.points,
                           static_cast<long long>(r.evals), static_cast<long long>(r.steps),
                           r.mean_err, r.max_err, r.seconds);

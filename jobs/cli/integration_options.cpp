@@ -18,6 +18,7 @@ std::vector<OptionSpec> integration_option_specs() {
         {"step", true, false, "H  rk4 step / first adaptive step, cells (default " + num(d.fixed_step) + ")"},
         {"min-step", true, false, "H  smallest adaptive step, cells (default " + num(d.min_step) + ")"},
         {"max-step", true, false, "H  largest adaptive step, cells (default " + num(d.max_step) + ")"},
+        {"cell-steps", false, false, "dp54 on grids: end steps at cell faces (more accurate, slower)"},
         {"max-angle", true, false, "DEG  rk4-angle: halve the step above this turn (default " + num(d.max_angle_deg) + ")"},
         {"min-angle", true, false, "DEG  rk4-angle: double the step below this turn (default " + num(d.min_angle_deg) + ")"},
         {"direction", true, false, "DIR  forward, backward or both (default)"},
@@ -50,6 +51,7 @@ IntegrationOptions integration_options_from(const Args& args) {
     if (o.min_step > o.max_step) {
         throw Error(ErrorKind::InvalidArgument, "--min-step", "must not exceed --max-step");
     }
+    o.cell_steps = args.flag("cell-steps");
     o.max_angle_deg = args.positive_or("max-angle", o.max_angle_deg);
     o.min_angle_deg = args.positive_or("min-angle", o.min_angle_deg);
     if (o.min_angle_deg >= o.max_angle_deg || o.max_angle_deg >= 90) {
