@@ -1,5 +1,6 @@
 #include "core/io/vtk_polydata_writer.h"
 
+#include <climits>
 #include <cstdint>
 #include <cstring>
 #include <cstdio>
@@ -7,6 +8,7 @@
 #include <type_traits>
 
 #include "core/io/atomic_file.h"
+#include "core/util/error.h"
 
 namespace tracevol {
 
@@ -62,6 +64,11 @@ void write_streamlines_vtk(const std::string& path, const std::vector<Streamline
         npoints += l.points.size();
         ncells += l.points.empty() ? 0 : 1;
     }
+    // Legacy VTK connectivity is int32.
+    if (npoints + ncells > std::uint64_t(INT32_MAX)) {
+        throw Error(ErrorKind::LimitExceeded, path,
+                    std::to_string(npoints) + " points are more than VTK legacy POLYDATA can index");
+    }
     write_file_atomically(path, [&](std::ostream& out) {
         ArrayWriter w(out, options.binary);
         out << "# vtk DataFile Version 4.2\n";
@@ -100,7 +107,7 @@ void write_streamlines_vtk(const std::string& path, const std::vector<Streamline
         };
         vectors("velocity", [](const StreamlinePoint& p) { return p.velocity; });
         vectors("tangent", tangent_of);
-        vectors("up", [](const StreamlinePoint& p) { return p.up; });
+        if (options.up) vectors("up", [](const StreamlinePoint& p) { return p.up; });
         auto scalars = [&](const char* name, auto value_of) {
             out << "SCALARS " << name << " float 1\nLOOKUP_TABLE default\n";
             for (const auto& l : lines)

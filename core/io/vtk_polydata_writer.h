@@ -12,6 +12,7 @@ namespace tracevol {
 
 struct PolydataWriteOptions {
     bool binary = true;  // big-endian binary, as the legacy format specifies; false = ASCII
+    bool up = true;      // write the up vectors (false when they were not computed)
 };
 
 void write_streamlines_vtk(const std::string& path, const std::vector<Streamline>& lines,

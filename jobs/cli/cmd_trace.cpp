@@ -82,6 +82,7 @@ int cmd_trace(const std::vector<std::string>& argv) {
     if (auto out = args.str("out")) {
         PolydataWriteOptions w;
         w.binary = !args.flag("ascii");
+        w.up = options.compute_up;
         write_streamlines_vtk(*out, lines, w);
     }
     const auto t3 = std::chrono::steady_clock::now();

@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "core/field/builtin/analytic_field.h"
 #include "core/util/error.h"
 #include "jobs/cli/commands.h"
 
@@ -27,8 +28,12 @@ constexpr const char* kUsage =
 int run_cli(int argc, char** argv) {
     if (argc < 2 || !std::strcmp(argv[1], "--help") || !std::strcmp(argv[1], "-h") ||
         !std::strcmp(argv[1], "help")) {
-        std::fputs(kUsage, argc < 2 ? stderr : stdout);
-        return argc < 2 ? 2 : 0;
+        if (argc < 2) {
+            std::fputs(kUsage, stderr);
+            return 2;
+        }
+        std::printf("%s\nbuilt-in fields:\n%s\n", kUsage, builtin_field_help().c_str());
+        return 0;
     }
     const std::string command = argv[1];
     const std::vector<std::string> args(argv + 2, argv + argc);

@@ -1,0 +1,187 @@
+// End-to-end: the real `tracevol` binary, as a user or a cluster script runs it.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+    int status = -1;  // exit code
+    std::string out, err;
+};
+
+fs::path work_dir() {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    const fs::path d = fs::temp_directory_path() /
+                       (std::string("tracevol_e2e_") + info->test_suite_name() + "_" + info->name());
+    fs::remove_all(d);
+    fs::create_directories(d);
+    return d;
+}
+
+std::string slurp(const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    std::ostringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
+
+// Runs `tracevol ARGS` through the shell, capturing stdout and stderr.
+Result tracevol(const std::string& args) {
+    const fs::path err = fs::temp_directory_path() / ("tracevol_e2e_stderr_" + std::to_string(::getpid()));
+    const std::string cmd = std::string(TRACEVOL_BINARY) + " " + args + " 2>" + err.string();
+    Result r;
+    FILE* p = ::popen(cmd.c_str(), "r");
+    if (!p) return r;
+    char buf[4096];
+    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) r.out.append(buf, n);
+    const int st = ::pclose(p);
+    r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    r.err = slurp(err);
+    fs::remove(err);
+    return r;
+}
+
+const std::string kData = TRACEVOL_TEST_DATA_DIR;
+
+TEST(Cli, UsageWithoutArguments) {
+    const Result r = tracevol("");
+    EXPECT_EQ(r.status, 2);
+    EXPECT_NE(r.err.find("usage: tracevol"), std::string::npos);
+    EXPECT_EQ(tracevol("--help").status, 0);
+    const Result bad = tracevol("frobnicate");
+    EXPECT_EQ(bad.status, 2);
+    EXPECT_NE(bad.err.find("unknown command 'frobnicate'"), std::string::npos);
+}
+
+TEST(Cli, InfoOnABuiltinAsJson) {
+    const Result r = tracevol("info builtin:tornado:24 --json");
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["dims"], nlohmann::json::array({24, 24, 24}));
+    EXPECT_EQ(j["samples"], 24 * 24 * 24);
+    EXPECT_EQ(j["invalid_samples"], 0);
+    EXPECT_EQ(j["memory_bytes"], 24 * 24 * 24 * 12);
+    EXPECT_GT(j["speed"]["max"].get<double>(), j["speed"]["mean"].get<double>());
+    EXPECT_DOUBLE_EQ(j["bounds"][0][1].get<double>(), 1.0);
+}
+
+TEST(Cli, InfoOnFilesOfEachFormat) {
+    for (const char* f : {"/nrrd/raw_le.nrrd", "/vtk/legacy_binary_v42.vtk", "/vtk/vti_appended_raw_u32.vti"}) {
+        const Result r = tracevol("info " + kData + f + " --json");
+        ASSERT_EQ(r.status, 0) << f << ": " << r.err;
+        const auto j = nlohmann::json::parse(r.out);
+        EXPECT_EQ(j["samples"].get<int>(), j["dims"][0].get<int>() * j["dims"][1].get<int>() * j["dims"][2].get<int>()) << f;
+    }
+    // Plain text names the fields a user looks for.
+    const Result t = tracevol("info builtin:abc:16");
+    ASSERT_EQ(t.status, 0);
+    for (const char* key : {"dims", "spacing", "bounds", "speed", "invalid", "memory"})
+        EXPECT_NE(t.out.find(key), std::string::npos) << key;
+}
+
+TEST(Cli, TraceWritesPolydataAndAJsonSummary) {
+    const fs::path dir = work_dir();
+    const fs::path out = dir / "lines.vtk";
+    const Result r = tracevol("trace --field builtin:tornado:32 --seed 0.5,0.5,0.2 --seed 0.3,0.6,0.5 "
+                           "--seed 5,5,5 --ascii --json --out " + out.string());
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["lines"], 3);
+    ASSERT_EQ(j["per_line"].size(), 3u);
+    EXPECT_EQ(j["per_line"][2]["points"], 0);  // the seed outside the box
+    EXPECT_EQ(j["per_line"][2]["end"], "out_of_domain");
+    const int points = j["points"];
+    EXPECT_GT(points, 20);
+    const std::string vtk = slurp(out);
+    EXPECT_EQ(vtk.rfind("# vtk DataFile Version 4.2\n", 0), 0u);
+    EXPECT_NE(vtk.find("DATASET POLYDATA\nPOINTS " + std::to_string(points) + " float\n"), std::string::npos);
+    EXPECT_NE(vtk.find("LINES 2 " + std::to_string(points + 2) + "\n"), std::string::npos);
+    for (const char* a : {"termination_begin", "termination_end", "VECTORS tangent", "VECTORS up",
+                          "SCALARS arc_length", "SCALARS l "})
+        EXPECT_NE(vtk.find(a), std::string::npos) << a;
+}
+
+TEST(Cli, SameBytesForAnyThreadCount) {
+    const fs::path dir = work_dir();
+    std::ofstream(dir / "seeds.txt") << "# x y z\n0.5 0.5 0.1\n0.3 0.5 0.5\n0.7 0.5 0.5\n0.5 0.3 0.8\n"
+                                        "0.2 0.2 0.2\n0.8 0.8 0.6\n0.5 0.7 0.3\n0.5 0.5 0.9\n";
+    std::string first;
+    for (const char* threads : {"1", "2", "7"}) {
+        const fs::path out = dir / (std::string("t") + threads + ".vtk");
+        const Result r = tracevol("trace --field builtin:tornado:32 --seeds " + (dir / "seeds.txt").string() +
+                               " --threads " + threads + " --out " + out.string());
+        ASSERT_EQ(r.status, 0) << r.err;
+        const std::string bytes = slurp(out);
+        ASSERT_GT(bytes.size(), 1000u);
+        if (first.empty()) first = bytes;
+        EXPECT_EQ(bytes, first) << "threads " << threads;
+    }
+}
+
+TEST(Cli, BadInputGivesAClearErrorAndKeepsTheOldOutput) {
+    const fs::path dir = work_dir();
+    const fs::path out = dir / "lines.vtk";
+    std::ofstream(out) << "previous result";
+    std::ofstream(dir / "short.vtk") << "# vtk DataFile Version 3.0\nx\nBINARY\nDATASET STRUCTURED_POINTS\n"
+                                        "DIMENSIONS 4 4 4\nPOINT_DATA 64\nVECTORS v float\nabc";
+    struct Case {
+        std::string args, expect;
+        int status;
+    };
+    const std::vector<Case> cases = {
+        {"trace --field " + (dir / "missing.nrrd").string() + " --seed 0,0,0", "missing.nrrd", 1},
+        {"trace --field " + (dir / "short.vtk").string() + " --seed 0,0,0", "short.vtk", 1},
+        {"trace --field builtin:nosuch --seed 0,0,0", "nosuch", 2},
+        {"trace --field builtin:tornado:16 --seed 1,2", "--seed", 2},
+        {"trace --field builtin:tornado:16 --seed 0.5,0.5,0.5 --integrator euler", "euler", 2},
+        {"trace --field builtin:tornado:16 --seed 0.5,0.5,0.5 --tolerance -1", "--tolerance", 2},
+        {"trace --field builtin:tornado:16 --seed 0.5,0.5,0.5 --bogus", "--bogus", 2},
+        {"trace --field builtin:tornado:16 --seeds " + (dir / "none.txt").string(), "none.txt", 1},
+        {"trace --field builtin:tornado:100000 --seed 0.5,0.5,0.5", "out of range", 2},
+        {"trace --field builtin:tornado:1024 --max-memory 1G --seed 0.5,0.5,0.5", "memory limit", 1},
+    };
+    for (const Case& c : cases) {
+        const Result r = tracevol(c.args + " --out " + out.string());
+        EXPECT_EQ(r.status, c.status) << c.args << "\n" << r.err;
+        EXPECT_NE(r.err.find(c.expect), std::string::npos) << c.args << "\n" << r.err;
+        EXPECT_NE(r.err.find("error"), std::string::npos) << c.args;
+        EXPECT_EQ(slurp(out), "previous result") << c.args;
+    }
+    std::size_t files = 0;
+    for (const auto& e : fs::directory_iterator(dir)) files += e.is_regular_file();
+    EXPECT_EQ(files, 2u);  // lines.vtk and short.vtk: no temporaries left behind
+}
+
+TEST(Cli, MemoryLimitRefusesBeforeAllocating) {
+    const Result r = tracevol("info builtin:tornado:512 --max-memory 64M");
+    EXPECT_EQ(r.status, 1);
+    EXPECT_NE(r.err.find("limit"), std::string::npos) << r.err;
+}
+
+TEST(Cli, BenchTraceQuickPrintsATableAndWritesCsv) {
+    const fs::path dir = work_dir();
+    const fs::path csv = dir / "trace.csv";
+    const Result r = tracevol("bench trace --quick --seeds 4 --csv " + csv.string());
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("steps/s/core"), std::string::npos);
+    EXPECT_NE(r.out.find("machine:"), std::string::npos);
+    EXPECT_NE(r.out.find("relative to fixed-step RK4"), std::string::npos);
+    const std::string text = slurp(csv);
+    EXPECT_EQ(text.rfind("field,integrator,setting,value,lines,points,field_evals,steps,mean_err,max_err,seconds\n", 0), 0u);
+    std::size_t rows = 0;
+    for (char c : text) rows += c == '\n';
+    EXPECT_GT(rows, 10u);
+    EXPECT_NE(text.find("tornado (exact),dp54,"), std::string::npos);
+    EXPECT_NE(text.find("tornado 64^3 grid,rk4,"), std::string::npos);
+}
+
+}  // namespace
