@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
+#include <type_traits>
+#include <limits>
 #include <cstring>
 #include <memory>
 
@@ -21,10 +23,24 @@ struct FileCloser {
     void operator()(std::FILE* f) const { std::fclose(f); }
 };
 
+// Doubles beyond float range become +-inf (a plain cast would be undefined); the validity
+// mask then treats them like any other non-finite sample.
+float to_float(double v) {
+    constexpr double kMax = std::numeric_limits<float>::max();
+    if (v > kMax) return std::numeric_limits<float>::infinity();
+    if (v < -kMax) return -std::numeric_limits<float>::infinity();
+    return static_cast<float>(v);
+}
+
 template <typename T>
 void decode_as(const std::uint8_t* src, std::size_t count, bool big_endian, float* dst) {
     for (std::size_t i = 0; i < count; ++i) {
-        dst[i] = static_cast<float>(load_scalar<T>(src + i * sizeof(T), big_endian));
+        const T v = load_scalar<T>(src + i * sizeof(T), big_endian);
+        if constexpr (std::is_same_v<T, double>) {
+            dst[i] = to_float(v);
+        } else {
+            dst[i] = static_cast<float>(v);
+        }
     }
 }
 
