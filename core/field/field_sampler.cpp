@@ -1,8 +1,7 @@
 #include "core/field/field_sampler.h"
 
-#include <limits>
-
 #include <algorithm>
+#include <limits>
 
 namespace tracevol {
 

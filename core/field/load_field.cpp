@@ -9,7 +9,8 @@ VectorField load_field(const std::string& name, const ReadOptions& options, int 
         const int n = field->default_resolution();
         const Dims dims = spec.dims.count() > 0 ? spec.dims : Dims{n, n, n};
         checked_product(name, options.memory_limit,
-                                                 {std::uint64_t(dims.x), std::uint64_t(dims.y), std::uint64_t(dims.z), 3, sizeof(float)});
+                        {std::uint64_t(dims.x), std::uint64_t(dims.y), std::uint64_t(dims.z), 3,
+                         sizeof(float)});
         return field->sample_grid(dims, threads);
     }
     return read_field_file(name, options);

@@ -98,8 +98,8 @@ SampleStatus VectorField::sample(const Vec3& p, Vec3* v) const {
     double acc[3] = {0, 0, 0};
     for (int c = 0; c < 8; ++c) {
         const int ci = (c & 1) ? di : 0, cj = (c & 2) ? dj : 0, ck = (c & 4) ? dk : 0;
-        const double w = ((c & 1) ? f[0] : 1 - f[0]) * ((c & 2) ? f[1] : 1 - f[1]) *
-                         ((c & 4) ? f[2] : 1 - f[2]);
+        const double w =
+            ((c & 1) ? f[0] : 1 - f[0]) * ((c & 2) ? f[1] : 1 - f[1]) * ((c & 4) ? f[2] : 1 - f[2]);
         const std::size_t idx = index(i0[0] + ci, i0[1] + cj, i0[2] + ck);
         if (!mask_.empty() && mask_[idx] == 0) {
             // A zero-weight invalid corner still makes the cell invalid: the data there is

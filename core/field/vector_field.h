@@ -24,7 +24,7 @@ struct Dims {
 
 struct FieldStats {
     double min_speed = 0, max_speed = 0, mean_speed = 0;  // over valid samples
-    std::size_t invalid_count = 0;                         // samples holding NaN or Inf
+    std::size_t invalid_count = 0;                        // samples holding NaN or Inf
 };
 
 class VectorField final : public FieldSampler {

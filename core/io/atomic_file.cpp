@@ -20,7 +20,9 @@ void write_file_atomically(const std::string& path,
     std::error_code ec;
     if (target.has_parent_path()) {
         fs::create_directories(target.parent_path(), ec);
-        if (ec) throw Error(ErrorKind::Io, target.parent_path().string(), "cannot create folder: " + ec.message());
+        if (ec)
+            throw Error(ErrorKind::Io, target.parent_path().string(),
+                        "cannot create folder: " + ec.message());
     }
     const fs::path tmp = target.string() + ".tmp-" + std::to_string(::getpid()) + "-" +
                          std::to_string(counter.fetch_add(1));

@@ -12,6 +12,7 @@ namespace tracevol {
 // Calls write(stream) on a temporary file beside `path`, then renames it to `path`. On any
 // failure (including an exception from `write`) the temporary is removed, the old `path` is
 // left untouched and Error(Io) (or the exception) propagates. Creates missing parent folders.
-void write_file_atomically(const std::string& path, const std::function<void(std::ostream&)>& write);
+void write_file_atomically(const std::string& path,
+                           const std::function<void(std::ostream&)>& write);
 
 }  // namespace tracevol

@@ -31,10 +31,12 @@ std::vector<Vec3> read_seed_file(const std::string& path, std::size_t max_seeds)
             errno = 0;
             const double x = std::strtod(p, &end);
             if (end == p || errno == ERANGE || !std::isfinite(x) || (*end && *end != ' ')) {
-                throw Error(ErrorKind::Format, at_line(path, number),
-                            "expected a number, found '" + std::string(p, std::strcspn(p, " ")) + "'");
+                throw Error(
+                    ErrorKind::Format, at_line(path, number),
+                    "expected a number, found '" + std::string(p, std::strcspn(p, " ")) + "'");
             }
-            if (count == 3) throw Error(ErrorKind::Format, at_line(path, number), "more than 3 coordinates");
+            if (count == 3)
+                throw Error(ErrorKind::Format, at_line(path, number), "more than 3 coordinates");
             v[count++] = x;
             p = end;
         }

@@ -2,8 +2,8 @@
 
 #include <climits>
 #include <cstdint>
-#include <cstring>
 #include <cstdio>
+#include <cstring>
 #include <ostream>
 #include <type_traits>
 
@@ -24,7 +24,8 @@ public:
         if (binary_) {
             unsigned char b[sizeof(T)];
             std::memcpy(b, &value, sizeof(T));
-            for (std::size_t i = 0; i < sizeof(T); ++i) out_.put(static_cast<char>(b[sizeof(T) - 1 - i]));
+            for (std::size_t i = 0; i < sizeof(T); ++i)
+                out_.put(static_cast<char>(b[sizeof(T) - 1 - i]));
             return;
         }
         if (count_ > 0) out_ << ((count_ % 9) == 0 ? '\n' : ' ');
@@ -66,8 +67,9 @@ void write_streamlines_vtk(const std::string& path, const std::vector<Streamline
     }
     // Legacy VTK connectivity is int32.
     if (npoints + ncells > std::uint64_t(INT32_MAX)) {
-        throw Error(ErrorKind::LimitExceeded, path,
-                    std::to_string(npoints) + " points are more than VTK legacy POLYDATA can index");
+        throw Error(
+            ErrorKind::LimitExceeded, path,
+            std::to_string(npoints) + " points are more than VTK legacy POLYDATA can index");
     }
     write_file_atomically(path, [&](std::ostream& out) {
         ArrayWriter w(out, options.binary);

@@ -16,8 +16,9 @@ namespace fs = std::filesystem;
 
 fs::path temp_dir() {
     const fs::path d = fs::temp_directory_path() /
-                       ("tracevol_vtk_writer_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
-                        "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+                       ("tracevol_vtk_writer_" +
+                        std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "_" +
+                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::create_directories(d);
     return d;
 }
@@ -137,9 +138,7 @@ TEST(VtkPolydataWriter, UpArrayCanBeLeftOut) {
 TEST(VtkPolydataWriter, FailureLeavesTheOldFileAndNoTemporary) {
     const fs::path dir = temp_dir();
     const fs::path out = dir / "lines.vtk";
-    {
-        std::ofstream(out) << "previous";
-    }
+    { std::ofstream(out) << "previous"; }
     // A directory where the output should go: the rename fails, nothing is half-written.
     const fs::path blocked = dir / "is_a_dir.vtk";
     fs::create_directories(blocked / "child");

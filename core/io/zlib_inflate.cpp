@@ -31,12 +31,11 @@ std::vector<std::uint8_t> inflate_bytes(const std::uint8_t* data, std::size_t si
         if (out_pos == out.size()) {
             if (expected_size > 0 || out.size() >= limit) {
                 // More output than declared (or allowed): the stream does not match its header.
-                throw Error(expected_size > 0 ? ErrorKind::Format : ErrorKind::LimitExceeded,
-                            context,
-                            expected_size > 0
-                                ? "compressed data inflates to more than the declared " +
-                                      std::to_string(expected_size) + " bytes"
-                                : "compressed data inflates past the memory limit");
+                throw Error(
+                    expected_size > 0 ? ErrorKind::Format : ErrorKind::LimitExceeded, context,
+                    expected_size > 0 ? "compressed data inflates to more than the declared " +
+                                            std::to_string(expected_size) + " bytes"
+                                      : "compressed data inflates past the memory limit");
             }
             out.resize(std::min<std::uint64_t>(limit, 2 * out.size()));
         }
@@ -60,12 +59,13 @@ std::vector<std::uint8_t> inflate_bytes(const std::uint8_t* data, std::size_t si
         }
         if (rc == Z_BUF_ERROR && zs.avail_in == 0 && in_pos >= size) {
             throw Error(ErrorKind::Format, context,
-                        "compressed data ends early (truncated after " +
-                            std::to_string(out_pos) + " output bytes)");
+                        "compressed data ends early (truncated after " + std::to_string(out_pos) +
+                            " output bytes)");
         }
         if (rc != Z_OK && rc != Z_BUF_ERROR) {
-            throw Error(ErrorKind::Format, context,
-                        std::string("corrupt compressed data: ") + (zs.msg ? zs.msg : "zlib error"));
+            throw Error(
+                ErrorKind::Format, context,
+                std::string("corrupt compressed data: ") + (zs.msg ? zs.msg : "zlib error"));
         }
     }
     if (expected_size > 0 && out_pos != expected_size) {

@@ -42,8 +42,8 @@ private:
 
 struct StepResult {
     Eval status = Eval::Ok;
-    Vec3 p, k, v;     // new position, derivative there (FSAL) and field vector
-    double err = 0;   // scaled error norm (Dormand-Prince only)
+    Vec3 p, k, v;    // new position, derivative there (FSAL) and field vector
+    double err = 0;  // scaled error norm (Dormand-Prince only)
 };
 
 // Dormand-Prince 5(4) coefficients (Dormand & Prince 1980).
@@ -100,10 +100,14 @@ StepResult rk4_step(Rhs& f, const Vec3& p, const Vec3& k1, double h) {
 
 Termination termination_of(Eval e) {
     switch (e) {
-        case Eval::OutOfDomain: return Termination::OutOfDomain;
-        case Eval::Invalid: return Termination::InvalidValue;
-        case Eval::Critical: return Termination::CriticalPoint;
-        case Eval::Ok: break;
+        case Eval::OutOfDomain:
+            return Termination::OutOfDomain;
+        case Eval::Invalid:
+            return Termination::InvalidValue;
+        case Eval::Critical:
+            return Termination::CriticalPoint;
+        case Eval::Ok:
+            break;
     }
     return Termination::Seed;
 }
@@ -139,8 +143,8 @@ public:
         int worst = 0;
         // A segment spans a few voxels; the bound only guards against pathological input.
         for (int guard = 0; v != end && guard < 64; ++guard) {
-            const int i = t_max[0] < t_max[1] ? (t_max[0] < t_max[2] ? 0 : 2)
-                                               : (t_max[1] < t_max[2] ? 1 : 2);
+            const int i =
+                t_max[0] < t_max[1] ? (t_max[0] < t_max[2] ? 0 : 2) : (t_max[1] < t_max[2] ? 1 : 2);
             if (t_max[i] > 1) break;
             v[i] += step[i];
             t_max[i] += t_delta[i];
@@ -154,7 +158,8 @@ private:
     std::array<std::int64_t, 3> voxel_of(const Vec3& p) const {
         std::array<std::int64_t, 3> v;
         for (int i = 0; i < 3; ++i) {
-            v[i] = static_cast<std::int64_t>(std::clamp(std::floor((p[i] - lo_[i]) / cell_[i]), -1.0, 2097150.0));
+            v[i] = static_cast<std::int64_t>(
+                std::clamp(std::floor((p[i] - lo_[i]) / cell_[i]), -1.0, 2097150.0));
         }
         return v;
     }
@@ -248,7 +253,8 @@ HalfLine integrate_half_line(const FieldSampler& field, const Vec3& seed, double
         bool to_face = false;
         const bool cell_steps = o.cell_steps && o.integrator == Integrator::DormandPrince54;
         if (cell_steps) {
-            const double t_face = (face_ahead(field, p, normalize(k1), unit) + 1e-6 * unit) / speed_scale;
+            const double t_face =
+                (face_ahead(field, p, normalize(k1), unit) + 1e-6 * unit) / speed_scale;
             const double cap = std::min(t_face, face_cap);
             if (cap < h_try) {
                 h_try = std::max(cap, h_min);
@@ -285,8 +291,16 @@ HalfLine integrate_half_line(const FieldSampler& field, const Vec3& seed, double
                     double best = std::numeric_limits<double>::infinity();
                     bool high = false;
                     for (int a = 0; a < 3; ++a) {
-                        if (q[a] - box.lo[a] < best) { best = q[a] - box.lo[a]; axis = a; high = false; }
-                        if (box.hi[a] - q[a] < best) { best = box.hi[a] - q[a]; axis = a; high = true; }
+                        if (q[a] - box.lo[a] < best) {
+                            best = q[a] - box.lo[a];
+                            axis = a;
+                            high = false;
+                        }
+                        if (box.hi[a] - q[a] < best) {
+                            best = box.hi[a] - q[a];
+                            axis = a;
+                            high = true;
+                        }
                     }
                     q[axis] = high ? box.hi[axis] : box.lo[axis];
                 }
@@ -307,8 +321,7 @@ HalfLine integrate_half_line(const FieldSampler& field, const Vec3& seed, double
         const double turn = dot(normalize(k1), normalize(r.k));
         // In arc length a step of size h moves about h; much less means the line folded back
         // on itself inside the step, which happens only across a zero of the field.
-        const bool folded =
-            turn < 0 || (o.normalize && distance(p, r.p) < 0.5 * h_try);
+        const bool folded = turn < 0 || (o.normalize && distance(p, r.p) < 0.5 * h_try);
         if (o.integrator == Integrator::DormandPrince54 && r.err > 1) {
             if (at_min) {
                 // The direction reversing within the minimum step means a zero (or a

@@ -82,8 +82,8 @@ struct IntegrationOptions {
 
 struct StreamlinePoint {
     Vec3 position;
-    Vec3 velocity;  // the field vector at the point (not normalised)
-    Vec3 up;        // unit, perpendicular to the tangent; follows the flow's rotation
+    Vec3 velocity;          // the field vector at the point (not normalised)
+    Vec3 up;                // unit, perpendicular to the tangent; follows the flow's rotation
     double arc_length = 0;  // from the line's first point; see HalfLine::arc_lengths
     double l = 0;           // arc_length / total length, in [0, 1]
 };

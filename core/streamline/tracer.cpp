@@ -57,7 +57,8 @@ std::vector<Streamline> trace_streamlines(const FieldSampler& field, const std::
                                           const IntegrationOptions& options, int threads) {
     std::vector<Streamline> lines(seeds.size());
     parallel_for(seeds.size(), threads, [&](std::size_t begin, std::size_t end) {
-        for (std::size_t i = begin; i < end; ++i) lines[i] = trace_streamline(field, seeds[i], options);
+        for (std::size_t i = begin; i < end; ++i)
+            lines[i] = trace_streamline(field, seeds[i], options);
     });
     return lines;
 }

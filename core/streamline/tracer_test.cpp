@@ -49,7 +49,8 @@ VectorField grid_of(const std::function<Vec3(const Vec3&)>& f, int n, Box box) {
 
 TEST(Tracer, UniformFieldGivesAStraightLineClippedToTheBoundary) {
     const FunctionField f([](const Vec3&) { return Vec3{1, 0, 0}; }, kCube, 0.05, 1);
-    for (Integrator integ : {Integrator::DormandPrince54, Integrator::Rk4, Integrator::Rk4AngleAdaptive}) {
+    for (Integrator integ :
+         {Integrator::DormandPrince54, Integrator::Rk4, Integrator::Rk4AngleAdaptive}) {
         IntegrationOptions o;
         o.integrator = integ;
         const Streamline l = trace_streamline(f, {0.1, 0.2, 0.3}, o);
@@ -80,7 +81,8 @@ TEST(Tracer, CircleFieldStaysOnItsCircleAndEndsInALoop) {
     EXPECT_EQ(l.end_reason, Termination::Loop);
     EXPECT_EQ(l.begin_reason, Termination::Loop);
     double worst = 0;
-    for (const auto& p : l.points) worst = std::max(worst, std::abs(std::hypot(p.position.x, p.position.y) - 0.5));
+    for (const auto& p : l.points)
+        worst = std::max(worst, std::abs(std::hypot(p.position.x, p.position.y) - 0.5));
     // Local error per step <= 1e-6 cells = 5e-8; a few hundred steps stay well under 1e-5.
     EXPECT_LT(worst, 1e-5);
     // Each half goes round about loop_visits times (the seed's voxel counts as the first
@@ -92,9 +94,14 @@ TEST(Tracer, CircleFieldStaysOnItsCircleAndEndsInALoop) {
 
 TEST(Tracer, PointSinkEndsAtACriticalPoint) {
     const FunctionField f([](const Vec3& p) { return -p; }, kCube, 2.0 / 63, std::sqrt(3.0));
-    for (Integrator integ : {Integrator::DormandPrince54, Integrator::Rk4, Integrator::Rk4AngleAdaptive}) {
+    for (Integrator integ :
+         {Integrator::DormandPrince54, Integrator::Rk4, Integrator::Rk4AngleAdaptive}) {
         SCOPED_TRACE(std::string(to_string(integ)));
-        const IntegrationOptions o = [&] { IntegrationOptions x; x.integrator = integ; return x; }();
+        const IntegrationOptions o = [&] {
+            IntegrationOptions x;
+            x.integrator = integ;
+            return x;
+        }();
         const Streamline l = trace_streamline(f, {0.4, -0.3, 0.2}, o);
         EXPECT_EQ(l.end_reason, Termination::CriticalPoint);
         EXPECT_EQ(l.begin_reason, Termination::OutOfDomain);
@@ -119,8 +126,10 @@ TEST(Tracer, ZeroFieldGivesOnePointAtACriticalPoint) {
 TEST(Tracer, NanHalfDomainEndsWithInvalidValue) {
     // +x flow on [0,1]^3 with every sample at x > 0.5 NaN.
     const VectorField f = grid_of(
-        [](const Vec3& p) { return p.x > 0.5 ? Vec3{NAN, NAN, NAN} : Vec3{1, 0, 0}; }, 21,
-        {{0, 0, 0}, {1, 1, 1}});
+        [](const Vec3& p) {
+            return p.x > 0.5 ? Vec3{NAN, NAN, NAN} : Vec3{1, 0, 0};
+        },
+        21, {{0, 0, 0}, {1, 1, 1}});
     const Streamline l = trace_streamline(f, {0.1, 0.5, 0.5}, {});
     EXPECT_EQ(l.end_reason, Termination::InvalidValue);
     EXPECT_EQ(l.begin_reason, Termination::OutOfDomain);
@@ -131,8 +140,11 @@ TEST(Tracer, NanHalfDomainEndsWithInvalidValue) {
 }
 
 TEST(Tracer, SeedOutsideOrInvalidGivesNoPoints) {
-    const FunctionField f([](const Vec3& p) { return p.x > 0.5 ? Vec3{NAN, 0, 0} : Vec3{1, 0, 0}; },
-                          kCube, 0.1, 1);
+    const FunctionField f(
+        [](const Vec3& p) {
+            return p.x > 0.5 ? Vec3{NAN, 0, 0} : Vec3{1, 0, 0};
+        },
+        kCube, 0.1, 1);
     const Streamline out = trace_streamline(f, {2, 0, 0}, {});
     EXPECT_TRUE(out.points.empty());
     EXPECT_EQ(out.end_reason, Termination::OutOfDomain);
@@ -183,9 +195,13 @@ TEST(Tracer, StepUnderflowWhenTheToleranceCannotBeMet) {
 
 TEST(Tracer, SameLinesForAnyThreadCount) {
     const VectorField f = grid_of(
-        [](const Vec3& p) { return Vec3{-p.y + 0.1 * p.z, p.x, 0.3 * std::sin(3 * p.x)}; }, 17, kCube);
+        [](const Vec3& p) {
+            return Vec3{-p.y + 0.1 * p.z, p.x, 0.3 * std::sin(3 * p.x)};
+        },
+        17, kCube);
     std::vector<Vec3> seeds;
-    for (int i = 0; i < 40; ++i) seeds.push_back({-0.9 + 0.045 * i, 0.3 * std::cos(i), 0.5 * std::sin(i)});
+    for (int i = 0; i < 40; ++i)
+        seeds.push_back({-0.9 + 0.045 * i, 0.3 * std::cos(i), 0.5 * std::sin(i)});
     const auto a = trace_streamlines(f, seeds, {}, 1);
     const auto b = trace_streamlines(f, seeds, {}, 2);
     const auto c = trace_streamlines(f, seeds, {}, 7);

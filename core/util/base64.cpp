@@ -43,8 +43,8 @@ std::size_t base64_decode(std::string_view text, std::uint8_t* out, const std::s
     for (std::size_t q = 0; q < n; q += 4) {
         if (n - q < 4) {
             throw Error(ErrorKind::Format, at_byte(path, base_offset + q),
-                        "base64 data ends inside a 4-character group (" +
-                            std::to_string(n) + " characters)");
+                        "base64 data ends inside a 4-character group (" + std::to_string(n) +
+                            " characters)");
         }
         std::uint8_t v[4];
         int pads = 0;

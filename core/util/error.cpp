@@ -4,13 +4,20 @@ namespace tracevol {
 
 const char* to_string(ErrorKind kind) {
     switch (kind) {
-        case ErrorKind::InvalidArgument: return "invalid argument";
-        case ErrorKind::Io: return "i/o error";
-        case ErrorKind::Format: return "format error";
-        case ErrorKind::LimitExceeded: return "limit exceeded";
-        case ErrorKind::Unsupported: return "unsupported";
-        case ErrorKind::Cancelled: return "cancelled";
-        case ErrorKind::Internal: return "internal error";
+        case ErrorKind::InvalidArgument:
+            return "invalid argument";
+        case ErrorKind::Io:
+            return "i/o error";
+        case ErrorKind::Format:
+            return "format error";
+        case ErrorKind::LimitExceeded:
+            return "limit exceeded";
+        case ErrorKind::Unsupported:
+            return "unsupported";
+        case ErrorKind::Cancelled:
+            return "cancelled";
+        case ErrorKind::Internal:
+            return "internal error";
     }
     return "error";
 }

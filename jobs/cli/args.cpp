@@ -15,7 +15,8 @@ Args::Args(const std::vector<std::string>& args, const std::vector<OptionSpec>& 
         if (a.size() < 3 || a.compare(0, 2, "--") != 0) {
             if (a.size() > 1 && a[0] == '-' && !std::isdigit(static_cast<unsigned char>(a[1])) &&
                 a[1] != '.') {
-                throw Error(ErrorKind::InvalidArgument, a, "unknown option (options start with --)");
+                throw Error(ErrorKind::InvalidArgument, a,
+                            "unknown option (options start with --)");
             }
             positional_.push_back(a);
             continue;
@@ -113,13 +114,19 @@ Vec3 parse_vec3(const std::string& text, const std::string& context) {
 std::string format_options(const std::vector<OptionSpec>& specs) {
     std::string out;
     for (const auto& s : specs) {
-        std::string left = "  --" + s.name;
+        // Help text is "META  description" for options that take a value.
+        std::string left = "  --";
+        left += s.name;
         const auto sp = s.help.find("  ");
-        std::string meta = s.takes_value && sp != std::string::npos ? " " + s.help.substr(0, sp) : "";
-        std::string text = sp != std::string::npos ? s.help.substr(sp + 2) : s.help;
-        left += meta;
-        if (left.size() < 30) left.resize(30, ' ');
-        else left += "  ";
+        if (s.takes_value && sp != std::string::npos) {
+            left += ' ';
+            left.append(s.help, 0, sp);
+        }
+        const std::string text = sp != std::string::npos ? s.help.substr(sp + 2) : s.help;
+        if (left.size() < 30)
+            left.resize(30, ' ');
+        else
+            left += "  ";
         out += left + text + "\n";
     }
     return out;

@@ -27,10 +27,10 @@ namespace tracevol::cli {
 namespace {
 
 struct BenchField {
-    std::string label;     // as printed
-    std::string name;      // builtin name
-    bool exact;            // integrate the analytic field (true) or its grid
-    double length;         // arc length each line is traced to (forward)
+    std::string label;  // as printed
+    std::string name;   // builtin name
+    bool exact;         // integrate the analytic field (true) or its grid
+    double length;      // arc length each line is traced to (forward)
 };
 
 struct Setting {
@@ -62,8 +62,13 @@ IntegrationOptions options_for(const Setting& s, double length, double max_step)
     o.compute_up = false;  // the table measures the integrator alone
     o.loop_visits = 1'000'000;
     switch (s.integrator) {
-        case Integrator::DormandPrince54: o.abs_tolerance = s.value; o.min_step = 1e-7; break;
-        case Integrator::Rk4: o.fixed_step = s.value; break;
+        case Integrator::DormandPrince54:
+            o.abs_tolerance = s.value;
+            o.min_step = 1e-7;
+            break;
+        case Integrator::Rk4:
+            o.fixed_step = s.value;
+            break;
         case Integrator::Rk4AngleAdaptive:
             o.max_angle_deg = s.value;
             o.min_angle_deg = s.value / 4;
@@ -92,9 +97,15 @@ std::vector<Vec3> bench_seeds(const Box& box, int count) {
 std::string setting_label(const Setting& s) {
     char b[48];
     switch (s.integrator) {
-        case Integrator::DormandPrince54: std::snprintf(b, sizeof b, "tol %.0e", s.value); break;
-        case Integrator::Rk4: std::snprintf(b, sizeof b, "step %g", s.value); break;
-        case Integrator::Rk4AngleAdaptive: std::snprintf(b, sizeof b, "angle %g", s.value); break;
+        case Integrator::DormandPrince54:
+            std::snprintf(b, sizeof b, "tol %.0e", s.value);
+            break;
+        case Integrator::Rk4:
+            std::snprintf(b, sizeof b, "step %g", s.value);
+            break;
+        case Integrator::Rk4AngleAdaptive:
+            std::snprintf(b, sizeof b, "angle %g", s.value);
+            break;
     }
     return b;
 }
@@ -107,8 +118,10 @@ double rk4_evals_at(const std::vector<Row>& rk4, double err) {
         const Row& b = rk4[i + 1];
         const double lo = std::min(a.max_err, b.max_err), hi = std::max(a.max_err, b.max_err);
         if (err < lo || err > hi || a.max_err <= 0 || b.max_err <= 0) continue;
-        const double t = (std::log(err) - std::log(a.max_err)) / (std::log(b.max_err) - std::log(a.max_err));
-        return std::exp(std::log(double(a.evals)) + t * (std::log(double(b.evals)) - std::log(double(a.evals))));
+        const double t =
+            (std::log(err) - std::log(a.max_err)) / (std::log(b.max_err) - std::log(a.max_err));
+        return std::exp(std::log(double(a.evals)) +
+                        t * (std::log(double(b.evals)) - std::log(double(a.evals))));
     }
     return -1;
 }
@@ -140,23 +153,26 @@ int bench_trace(const std::vector<std::string>& argv) {
         {"tornado 64^3 grid", "builtin:tornado:64", false, 1.5},
     };
     std::vector<Setting> settings;
-    const std::vector<double> tols = quick ? std::vector<double>{1e-2, 1e-4}
-                                           : std::vector<double>{1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7};
-    const std::vector<double> steps = quick ? std::vector<double>{1, 0.25}
-                                            : std::vector<double>{2, 1, 0.5, 0.25, 0.125, 0.0625, 0.03125, 0.015625};
-    const std::vector<double> angles = quick ? std::vector<double>{8} : std::vector<double>{16, 8, 4, 2, 1};
+    const std::vector<double> tols =
+        quick ? std::vector<double>{1e-2, 1e-4}
+              : std::vector<double>{1e-1, 1e-2, 1e-3, 1e-4, 1e-5, 1e-6, 1e-7};
+    const std::vector<double> steps =
+        quick ? std::vector<double>{1, 0.25}
+              : std::vector<double>{2, 1, 0.5, 0.25, 0.125, 0.0625, 0.03125, 0.015625};
+    const std::vector<double> angles =
+        quick ? std::vector<double>{8} : std::vector<double>{16, 8, 4, 2, 1};
     for (double t : tols) settings.push_back({Integrator::DormandPrince54, t});
     for (double t : tols) settings.push_back({Integrator::DormandPrince54, t, true});
     for (double s : steps) settings.push_back({Integrator::Rk4, s});
     for (double a : angles) settings.push_back({Integrator::Rk4AngleAdaptive, a});
 
-    std::printf("tracevol bench trace\nmachine: %s\nthreads: %d, %d seeds per field, lines "
-                "traced forward to a fixed arc length; errors in world units\n",
-                machine_description().c_str(), resolve_threads(threads), nseeds);
+    std::printf(
+        "tracevol bench trace\nmachine: %s\nthreads: %d, %d seeds per field, lines "
+        "traced forward to a fixed arc length; errors in world units\n",
+        machine_description().c_str(), resolve_threads(threads), nseeds);
     std::printf("reference: closed-form flow map (exact fields) or DP5(4) at tol 1e-10 (grid)\n\n");
     std::printf("%-18s %-10s %-13s %7s %10s %10s %10s %10s %9s %12s\n", "field", "integrator",
-                "setting", "lines", "points", "evals", "mean err", "max err", "ms",
-                "steps/s/core");
+                "setting", "lines", "points", "evals", "mean err", "max err", "ms", "steps/s/core");
 
     std::vector<Row> rows;
     for (const BenchField& bf : fields) {
@@ -183,7 +199,8 @@ int bench_trace(const std::vector<std::string>& argv) {
             const IntegrationOptions o = options_for(s, bf.length, max_step);
             const auto t0 = std::chrono::steady_clock::now();
             const auto lines = trace_streamlines(*field, seeds, o, threads);
-            const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            const double secs =
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
             Row r;
             r.field = bf.label;
             r.setting = s;
@@ -205,10 +222,9 @@ int bench_trace(const std::vector<std::string>& argv) {
             r.mean_err = err_points ? err_sum / double(err_points) : 0;
             const double per_core = double(r.steps) / (secs * resolve_threads(threads));
             std::printf("%-18s %-10s %-13s %7zu %10zu %10lld %10.2e %10.2e %9.2f %12.3g\n",
-                        r.field.c_str(), integrator_label(s).c_str(),
-                        setting_label(s).c_str(), r.lines, r.points,
-                        static_cast<long long>(r.evals), r.mean_err, r.max_err, 1e3 * secs,
-                        per_core);
+                        r.field.c_str(), integrator_label(s).c_str(), setting_label(s).c_str(),
+                        r.lines, r.points, static_cast<long long>(r.evals), r.mean_err, r.max_err,
+                        1e3 * secs, per_core);
             rows.push_back(r);
         }
         std::printf("\n");
@@ -227,20 +243,19 @@ int bench_trace(const std::vector<std::string>& argv) {
             const double e = rk4_evals_at(rk4, r.max_err);
             if (e < 0) {
                 std::printf("%-18s %-10s %-13s %10.2e %12lld %12s %8s\n", r.field.c_str(),
-                            integrator_label(r.setting).c_str(),
-                            setting_label(r.setting).c_str(), r.max_err,
-                            static_cast<long long>(r.evals), "out of range", "-");
+                            integrator_label(r.setting).c_str(), setting_label(r.setting).c_str(),
+                            r.max_err, static_cast<long long>(r.evals), "out of range", "-");
                 continue;
             }
             std::printf("%-18s %-10s %-13s %10.2e %12lld %12.0f %7.1fx\n", r.field.c_str(),
-                        integrator_label(r.setting).c_str(),
-                        setting_label(r.setting).c_str(), r.max_err,
-                        static_cast<long long>(r.evals), e, e / double(r.evals));
+                        integrator_label(r.setting).c_str(), setting_label(r.setting).c_str(),
+                        r.max_err, static_cast<long long>(r.evals), e, e / double(r.evals));
         }
     }
 
     write_file_atomically(csv_path, [&](std::ostream& out) {
-        out << "field,integrator,setting,value,lines,points,field_evals,steps,mean_err,max_err,seconds\n";
+        out << "field,integrator,setting,value,lines,points,field_evals,steps,mean_err,max_err,"
+               "seconds\n";
         for (const Row& r : rows) {
             char buf[320];
             std::snprintf(buf, sizeof buf, "%s,%s,%s,%g,%zu,%zu,%lld,%lld,%.6e,%.6e,%.6f\n",

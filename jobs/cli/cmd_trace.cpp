@@ -52,7 +52,8 @@ int cmd_trace(const std::vector<std::string>& argv) {
     const auto field_name = args.str("field");
     if (!field_name) throw Error(ErrorKind::InvalidArgument, "--field", "is required");
     if (!args.has("out") && !args.flag("json")) {
-        throw Error(ErrorKind::InvalidArgument, "--out", "is required (or --json for a summary only)");
+        throw Error(ErrorKind::InvalidArgument, "--out",
+                    "is required (or --json for a summary only)");
     }
     std::vector<Vec3> seeds;
     for (const auto& s : args.all("seed")) seeds.push_back(parse_vec3(s, "--seed"));
@@ -131,7 +132,9 @@ int cmd_trace(const std::vector<std::string>& argv) {
         if (auto out = args.str("out")) std::fprintf(stderr, "; wrote %s", out->c_str());
         std::fprintf(stderr, "\nends:");
         for (int t = 0; t < kTerminationCount; ++t)
-            if (reasons[t]) std::fprintf(stderr, " %s %d", std::string(to_string(Termination(t))).c_str(), reasons[t]);
+            if (reasons[t])
+                std::fprintf(stderr, " %s %d", std::string(to_string(Termination(t))).c_str(),
+                             reasons[t]);
         std::fprintf(stderr, "\n");
     }
     return 0;

@@ -9,7 +9,8 @@ namespace tracevol::cli {
 std::vector<OptionSpec> field_option_specs() {
     return {
         {"threads", true, false, "N  worker threads (default: all cores)"},
-        {"max-memory", true, false, "BYTES  refuse fields needing more (default 8G; K/M/G suffixes)"},
+        {"max-memory", true, false,
+         "BYTES  refuse fields needing more (default 8G; K/M/G suffixes)"},
         {"array", true, false, "NAME  which vector array to load from a file with several"},
         {"raw-dims", true, false, "NXxNYxNZ  read the file as headerless raw with these dims"},
         {"raw-type", true, false, "TYPE  raw sample type: float32 (default) or float64"},
@@ -26,7 +27,10 @@ std::uint64_t parse_bytes(const std::string& text, const std::string& context) {
     if (!digits.empty()) {
         const char s = static_cast<char>(std::toupper(static_cast<unsigned char>(digits.back())));
         if (s == 'K' || s == 'M' || s == 'G' || s == 'T') {
-            scale = s == 'K' ? 1024.0 : s == 'M' ? 1048576.0 : s == 'G' ? 1073741824.0 : 1099511627776.0;
+            scale = s == 'K'   ? 1024.0
+                    : s == 'M' ? 1048576.0
+                    : s == 'G' ? 1073741824.0
+                               : 1099511627776.0;
             digits.pop_back();
         }
     }
@@ -51,14 +55,19 @@ ReadOptions read_options_from(const Args& args) {
     if (auto m = args.str("max-memory")) r.memory_limit = parse_bytes(*m, "--max-memory");
     r.array_name = args.str_or("array", "");
     const bool any_raw = args.has("raw-type") || args.has("raw-big-endian") ||
-                         args.has("raw-header") || args.has("raw-origin") || args.has("raw-spacing");
+                         args.has("raw-header") || args.has("raw-origin") ||
+                         args.has("raw-spacing");
     if (args.has("raw-dims")) {
         RawLayout raw;
         raw.dims = parse_dims(*args.str("raw-dims"), "--raw-dims");
         const std::string type = args.str_or("raw-type", "float32");
-        if (type == "float32") raw.type = ScalarType::Float32;
-        else if (type == "float64") raw.type = ScalarType::Float64;
-        else throw Error(ErrorKind::InvalidArgument, "--raw-type", "'" + type + "' is not float32 or float64");
+        if (type == "float32")
+            raw.type = ScalarType::Float32;
+        else if (type == "float64")
+            raw.type = ScalarType::Float64;
+        else
+            throw Error(ErrorKind::InvalidArgument, "--raw-type",
+                        "'" + type + "' is not float32 or float64");
         raw.big_endian = args.flag("raw-big-endian");
         if (auto h = args.str("raw-header")) raw.header_bytes = parse_bytes(*h, "--raw-header");
         if (auto o = args.str("raw-origin")) raw.origin = parse_vec3(*o, "--raw-origin");

@@ -13,20 +13,31 @@ std::vector<OptionSpec> integration_option_specs() {
     };
     return {
         {"integrator", true, false, "NAME  dp54 (default), rk4 (fixed step) or rk4-angle"},
-        {"tolerance", true, false, "T  absolute error tolerance, cell units (default " + num(d.abs_tolerance) + ")"},
+        {"tolerance", true, false,
+         "T  absolute error tolerance, cell units (default " + num(d.abs_tolerance) + ")"},
         {"rel-tolerance", true, false, "T  relative error tolerance (default 0)"},
-        {"step", true, false, "H  rk4 step / first adaptive step, cells (default " + num(d.fixed_step) + ")"},
-        {"min-step", true, false, "H  smallest adaptive step, cells (default " + num(d.min_step) + ")"},
-        {"max-step", true, false, "H  largest adaptive step, cells (default " + num(d.max_step) + ")"},
-        {"cell-steps", false, false, "dp54 on grids: end steps at cell faces (more accurate, slower)"},
-        {"max-angle", true, false, "DEG  rk4-angle: halve the step above this turn (default " + num(d.max_angle_deg) + ")"},
-        {"min-angle", true, false, "DEG  rk4-angle: double the step below this turn (default " + num(d.min_angle_deg) + ")"},
+        {"step", true, false,
+         "H  rk4 step / first adaptive step, cells (default " + num(d.fixed_step) + ")"},
+        {"min-step", true, false,
+         "H  smallest adaptive step, cells (default " + num(d.min_step) + ")"},
+        {"max-step", true, false,
+         "H  largest adaptive step, cells (default " + num(d.max_step) + ")"},
+        {"cell-steps", false, false,
+         "dp54 on grids: end steps at cell faces (more accurate, slower)"},
+        {"max-angle", true, false,
+         "DEG  rk4-angle: halve the step above this turn (default " + num(d.max_angle_deg) + ")"},
+        {"min-angle", true, false,
+         "DEG  rk4-angle: double the step below this turn (default " + num(d.min_angle_deg) + ")"},
         {"direction", true, false, "DIR  forward, backward or both (default)"},
         {"time", false, false, "integrate dx/dt = v instead of arc length"},
-        {"max-steps", true, false, "N  per direction (default " + std::to_string(d.max_steps) + ")"},
+        {"max-steps", true, false,
+         "N  per direction (default " + std::to_string(d.max_steps) + ")"},
         {"max-length", true, false, "L  per direction, world units (default 10 x diagonal)"},
-        {"critical-speed", true, false, "F  stop below this fraction of the max speed (default " + num(d.critical_speed) + ")"},
-        {"loop-visits", true, false, "N  stop after entering one voxel N+1 times (default " + std::to_string(d.loop_visits) + ")"},
+        {"critical-speed", true, false,
+         "F  stop below this fraction of the max speed (default " + num(d.critical_speed) + ")"},
+        {"loop-visits", true, false,
+         "N  stop after entering one voxel N+1 times (default " + std::to_string(d.loop_visits) +
+             ")"},
         {"no-up", false, false, "skip the up vector (saves a curl per point)"},
     };
 }
@@ -44,7 +55,8 @@ IntegrationOptions integration_options_from(const Args& args) {
     if (auto i = args.str("integrator")) o.integrator = parse_integrator(*i, "--integrator");
     o.abs_tolerance = args.positive_or("tolerance", o.abs_tolerance);
     o.rel_tolerance = args.number_or("rel-tolerance", o.rel_tolerance);
-    if (o.rel_tolerance < 0) throw Error(ErrorKind::InvalidArgument, "--rel-tolerance", "must be >= 0");
+    if (o.rel_tolerance < 0)
+        throw Error(ErrorKind::InvalidArgument, "--rel-tolerance", "must be >= 0");
     if (args.has("step")) o.fixed_step = o.initial_step = args.positive_or("step", o.fixed_step);
     o.min_step = args.positive_or("min-step", o.min_step);
     o.max_step = args.positive_or("max-step", o.max_step);
@@ -59,10 +71,15 @@ IntegrationOptions integration_options_from(const Args& args) {
                     "need 0 < --min-angle < --max-angle < 90");
     }
     const std::string dir = args.str_or("direction", "both");
-    if (dir == "forward") o.direction = Direction::Forward;
-    else if (dir == "backward") o.direction = Direction::Backward;
-    else if (dir == "both") o.direction = Direction::Both;
-    else throw Error(ErrorKind::InvalidArgument, "--direction", "'" + dir + "' is not forward, backward or both");
+    if (dir == "forward")
+        o.direction = Direction::Forward;
+    else if (dir == "backward")
+        o.direction = Direction::Backward;
+    else if (dir == "both")
+        o.direction = Direction::Both;
+    else
+        throw Error(ErrorKind::InvalidArgument, "--direction",
+                    "'" + dir + "' is not forward, backward or both");
     o.normalize = !args.flag("time");
     o.max_steps = args.int_or("max-steps", o.max_steps, 1, 100000000);
     o.max_length = args.has("max-length") ? args.positive_or("max-length", 1) : 0;

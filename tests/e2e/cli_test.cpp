@@ -20,8 +20,8 @@ struct Result {
 
 fs::path work_dir() {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    const fs::path d = fs::temp_directory_path() /
-                       (std::string("tracevol_e2e_") + info->test_suite_name() + "_" + info->name());
+    const fs::path d = fs::temp_directory_path() / (std::string("tracevol_e2e_") +
+                                                    info->test_suite_name() + "_" + info->name());
     fs::remove_all(d);
     fs::create_directories(d);
     return d;
@@ -36,7 +36,8 @@ std::string slurp(const fs::path& p) {
 
 // Runs `tracevol ARGS` through the shell, capturing stdout and stderr.
 Result tracevol(const std::string& args) {
-    const fs::path err = fs::temp_directory_path() / ("tracevol_e2e_stderr_" + std::to_string(::getpid()));
+    const fs::path err =
+        fs::temp_directory_path() / ("tracevol_e2e_stderr_" + std::to_string(::getpid()));
     const std::string cmd = std::string(TRACEVOL_BINARY) + " " + args + " 2>" + err.string();
     Result r;
     FILE* p = ::popen(cmd.c_str(), "r");
@@ -75,11 +76,14 @@ TEST(Cli, InfoOnABuiltinAsJson) {
 }
 
 TEST(Cli, InfoOnFilesOfEachFormat) {
-    for (const char* f : {"/nrrd/raw_le.nrrd", "/vtk/legacy_binary_v42.vtk", "/vtk/vti_appended_raw_u32.vti"}) {
+    for (const char* f :
+         {"/nrrd/raw_le.nrrd", "/vtk/legacy_binary_v42.vtk", "/vtk/vti_appended_raw_u32.vti"}) {
         const Result r = tracevol("info " + kData + f + " --json");
         ASSERT_EQ(r.status, 0) << f << ": " << r.err;
         const auto j = nlohmann::json::parse(r.out);
-        EXPECT_EQ(j["samples"].get<int>(), j["dims"][0].get<int>() * j["dims"][1].get<int>() * j["dims"][2].get<int>()) << f;
+        EXPECT_EQ(j["samples"].get<int>(),
+                  j["dims"][0].get<int>() * j["dims"][1].get<int>() * j["dims"][2].get<int>())
+            << f;
     }
     // Plain text names the fields a user looks for.
     const Result t = tracevol("info builtin:abc:16");
@@ -91,8 +95,10 @@ TEST(Cli, InfoOnFilesOfEachFormat) {
 TEST(Cli, TraceWritesPolydataAndAJsonSummary) {
     const fs::path dir = work_dir();
     const fs::path out = dir / "lines.vtk";
-    const Result r = tracevol("trace --field builtin:tornado:32 --seed 0.5,0.5,0.2 --seed 0.3,0.6,0.5 "
-                           "--seed 5,5,5 --ascii --json --out " + out.string());
+    const Result r = tracevol(
+        "trace --field builtin:tornado:32 --seed 0.5,0.5,0.2 --seed 0.3,0.6,0.5 "
+        "--seed 5,5,5 --ascii --json --out " +
+        out.string());
     ASSERT_EQ(r.status, 0) << r.err;
     const auto j = nlohmann::json::parse(r.out);
     EXPECT_EQ(j["lines"], 3);
@@ -103,7 +109,8 @@ TEST(Cli, TraceWritesPolydataAndAJsonSummary) {
     EXPECT_GT(points, 20);
     const std::string vtk = slurp(out);
     EXPECT_EQ(vtk.rfind("# vtk DataFile Version 4.2\n", 0), 0u);
-    EXPECT_NE(vtk.find("DATASET POLYDATA\nPOINTS " + std::to_string(points) + " float\n"), std::string::npos);
+    EXPECT_NE(vtk.find("DATASET POLYDATA\nPOINTS " + std::to_string(points) + " float\n"),
+              std::string::npos);
     EXPECT_NE(vtk.find("LINES 2 " + std::to_string(points + 2) + "\n"), std::string::npos);
     for (const char* a : {"termination_begin", "termination_end", "VECTORS tangent", "VECTORS up",
                           "SCALARS arc_length", "SCALARS l "})
@@ -112,13 +119,15 @@ TEST(Cli, TraceWritesPolydataAndAJsonSummary) {
 
 TEST(Cli, SameBytesForAnyThreadCount) {
     const fs::path dir = work_dir();
-    std::ofstream(dir / "seeds.txt") << "# x y z\n0.5 0.5 0.1\n0.3 0.5 0.5\n0.7 0.5 0.5\n0.5 0.3 0.8\n"
-                                        "0.2 0.2 0.2\n0.8 0.8 0.6\n0.5 0.7 0.3\n0.5 0.5 0.9\n";
+    std::ofstream(dir / "seeds.txt")
+        << "# x y z\n0.5 0.5 0.1\n0.3 0.5 0.5\n0.7 0.5 0.5\n0.5 0.3 0.8\n"
+           "0.2 0.2 0.2\n0.8 0.8 0.6\n0.5 0.7 0.3\n0.5 0.5 0.9\n";
     std::string first;
     for (const char* threads : {"1", "2", "7"}) {
         const fs::path out = dir / (std::string("t") + threads + ".vtk");
-        const Result r = tracevol("trace --field builtin:tornado:32 --seeds " + (dir / "seeds.txt").string() +
-                               " --threads " + threads + " --out " + out.string());
+        const Result r =
+            tracevol("trace --field builtin:tornado:32 --seeds " + (dir / "seeds.txt").string() +
+                     " --threads " + threads + " --out " + out.string());
         ASSERT_EQ(r.status, 0) << r.err;
         const std::string bytes = slurp(out);
         ASSERT_GT(bytes.size(), 1000u);
@@ -131,8 +140,9 @@ TEST(Cli, BadInputGivesAClearErrorAndKeepsTheOldOutput) {
     const fs::path dir = work_dir();
     const fs::path out = dir / "lines.vtk";
     std::ofstream(out) << "previous result";
-    std::ofstream(dir / "short.vtk") << "# vtk DataFile Version 3.0\nx\nBINARY\nDATASET STRUCTURED_POINTS\n"
-                                        "DIMENSIONS 4 4 4\nPOINT_DATA 64\nVECTORS v float\nabc";
+    std::ofstream(dir / "short.vtk")
+        << "# vtk DataFile Version 3.0\nx\nBINARY\nDATASET STRUCTURED_POINTS\n"
+           "DIMENSIONS 4 4 4\nPOINT_DATA 64\nVECTORS v float\nabc";
     struct Case {
         std::string args, expect;
         int status;
@@ -147,7 +157,8 @@ TEST(Cli, BadInputGivesAClearErrorAndKeepsTheOldOutput) {
         {"trace --field builtin:tornado:16 --seed 0.5,0.5,0.5 --bogus", "--bogus", 2},
         {"trace --field builtin:tornado:16 --seeds " + (dir / "none.txt").string(), "none.txt", 1},
         {"trace --field builtin:tornado:100000 --seed 0.5,0.5,0.5", "out of range", 2},
-        {"trace --field builtin:tornado:1024 --max-memory 1G --seed 0.5,0.5,0.5", "memory limit", 1},
+        {"trace --field builtin:tornado:1024 --max-memory 1G --seed 0.5,0.5,0.5", "memory limit",
+         1},
     };
     for (const Case& c : cases) {
         const Result r = tracevol(c.args + " --out " + out.string());
@@ -176,7 +187,10 @@ TEST(Cli, BenchTraceQuickPrintsATableAndWritesCsv) {
     EXPECT_NE(r.out.find("machine:"), std::string::npos);
     EXPECT_NE(r.out.find("relative to fixed-step RK4"), std::string::npos);
     const std::string text = slurp(csv);
-    EXPECT_EQ(text.rfind("field,integrator,setting,value,lines,points,field_evals,steps,mean_err,max_err,seconds\n", 0), 0u);
+    EXPECT_EQ(text.rfind("field,integrator,setting,value,lines,points,field_evals,steps,mean_err,"
+                         "max_err,seconds\n",
+                         0),
+              0u);
     std::size_t rows = 0;
     for (char c : text) rows += c == '\n';
     EXPECT_GT(rows, 10u);

@@ -9,7 +9,7 @@ namespace tracevol::builtin {
 namespace {
 
 class AbcField final : public AnalyticField {
-  public:
+public:
     explicit AbcField(const Params& p)
         : AnalyticField(
               {{0, 0, 0}, {2 * std::numbers::pi, 2 * std::numbers::pi, 2 * std::numbers::pi}},
@@ -29,7 +29,7 @@ class AbcField final : public AnalyticField {
         return exact_curl(*this, p, evaluate(p), c);  // Beltrami: curl v = v
     }
 
-  private:
+private:
     double a_, b_, c_;
 };
 

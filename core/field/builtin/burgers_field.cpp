@@ -29,7 +29,7 @@ double ein(double x) {
 double swirl_factor(double k, double u) { return u > 0 ? -std::expm1(-k * u) / u : k; }
 
 class BurgersField final : public AnalyticField {
-  public:
+public:
     explicit BurgersField(const Params& p)
         : AnalyticField({{-1, -1, -1}, {1, 1, 1}}, kDefaultResolution),
           alpha_(p.at("alpha")),
@@ -62,7 +62,7 @@ class BurgersField final : public AnalyticField {
                 s.z * std::exp(alpha_ * t)};
     }
 
-  private:
+private:
     double h(double u) const { return -swirl_factor(k_, u) - k_ * ein(k_ * u); }
 
     double alpha_, gamma_, nu_;

@@ -13,7 +13,7 @@ namespace tracevol::builtin {
 namespace {
 
 class HillField final : public AnalyticField {
-  public:
+public:
     explicit HillField(const Params& p)
         : AnalyticField({{-2 * p.at("a"), -2 * p.at("a"), -2 * p.at("a")},
                          {2 * p.at("a"), 2 * p.at("a"), 2 * p.at("a")}},
@@ -40,7 +40,7 @@ class HillField final : public AnalyticField {
         return {q * p.x * p.z, q * p.y * p.z, -u_ * (1 - a3 / (r2 * r)) - q * rho2};
     }
 
-  private:
+private:
     double a_, u_;
 };
 

@@ -6,7 +6,7 @@ namespace tracevol::builtin {
 namespace {
 
 class LorenzField final : public AnalyticField {
-  public:
+public:
     explicit LorenzField(const Params& p)
         : AnalyticField({{-25, -30, 0}, {25, 30, 55}}, kDefaultResolution),
           sigma_(p.at("sigma")),
@@ -20,7 +20,7 @@ class LorenzField final : public AnalyticField {
         return {sigma_ * (p.y - p.x), p.x * (rho_ - p.z) - p.y, p.x * p.y - beta_ * p.z};
     }
 
-  private:
+private:
     double sigma_, rho_, beta_;
 };
 

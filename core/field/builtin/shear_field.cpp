@@ -9,7 +9,7 @@ namespace tracevol::builtin {
 namespace {
 
 class ShearField final : public AnalyticField {
-  public:
+public:
     explicit ShearField(const Params& p)
         : AnalyticField({{-1, -1, -1}, {1, 1, 1}}, kDefaultResolution), delta_(p.at("delta")) {
         init_max_speed();
@@ -19,7 +19,7 @@ class ShearField final : public AnalyticField {
         return {std::tanh(p.y / delta_), 0.05 * std::sin(std::numbers::pi * p.x), 0};
     }
 
-  private:
+private:
     double delta_;
 };
 

@@ -6,7 +6,7 @@ namespace tracevol::builtin {
 namespace {
 
 class SinkField final : public AnalyticField {
-  public:
+public:
     explicit SinkField(const Params&)
         : AnalyticField({{-1, -1, -1}, {1, 1, 1}}, kDefaultResolution) {
         init_max_speed();

@@ -8,7 +8,7 @@ namespace tracevol::builtin {
 namespace {
 
 class SourceField final : public AnalyticField {
-  public:
+public:
     explicit SourceField(const Params&)
         : AnalyticField({{-1, -1, -1}, {1, 1, 1}}, kDefaultResolution) {
         init_max_speed();

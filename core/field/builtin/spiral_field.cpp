@@ -8,7 +8,7 @@ namespace tracevol::builtin {
 namespace {
 
 class SpiralField final : public AnalyticField {
-  public:
+public:
     explicit SpiralField(const Params& p)
         : AnalyticField({{-1, -1, -1}, {1, 1, 1}}, kDefaultResolution),
           a_(p.at("a")),
@@ -31,7 +31,7 @@ class SpiralField final : public AnalyticField {
         return {e * (s.x * cw - s.y * sw), e * (s.x * sw + s.y * cw), s.z * std::exp(b_ * t)};
     }
 
-  private:
+private:
     double a_, w_, b_;
 };
 

@@ -9,7 +9,7 @@ namespace tracevol::builtin {
 namespace {
 
 class TornadoField final : public AnalyticField {
-  public:
+public:
     explicit TornadoField(const Params& p)
         : AnalyticField({{0, 0, 0}, {1, 1, 1}}, kDefaultResolution), t_(p.at("t")) {
         init_max_speed();
@@ -33,7 +33,7 @@ class TornadoField final : public AnalyticField {
         return {s * dy + 0.1 * dx, -s * dx + 0.1 * dy, s * z0};
     }
 
-  private:
+private:
     double t_;
 };
 

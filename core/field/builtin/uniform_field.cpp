@@ -5,7 +5,7 @@ namespace tracevol::builtin {
 namespace {
 
 class UniformField final : public AnalyticField {
-  public:
+public:
     explicit UniformField(const Params& p)
         : AnalyticField({{0, 0, 0}, {1, 1, 1}}, kDefaultResolution),
           v_{p.at("vx"), p.at("vy"), p.at("vz")} {
@@ -17,7 +17,7 @@ class UniformField final : public AnalyticField {
         return exact_curl(*this, p, {0, 0, 0}, c);
     }
 
-  private:
+private:
     Vec3 v_;
 };
 

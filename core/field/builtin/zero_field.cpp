@@ -5,7 +5,7 @@ namespace tracevol::builtin {
 namespace {
 
 class ZeroField final : public AnalyticField {
-  public:
+public:
     explicit ZeroField(const Params&) : AnalyticField({{0, 0, 0}, {1, 1, 1}}, kDefaultResolution) {
         init_max_speed();
     }

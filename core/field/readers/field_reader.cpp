@@ -1,11 +1,12 @@
 // read_field_file: picks a reader by file extension (case-insensitive). An explicit raw layout
 // overrides the extension, so any file can be read as headerless samples.
+#include "core/field/readers/field_reader.h"
+
 #include <algorithm>
 #include <cctype>
 #include <filesystem>
 #include <string>
 
-#include "core/field/readers/field_reader.h"
 #include "core/util/error.h"
 
 namespace tracevol {
@@ -25,10 +26,10 @@ VectorField read_field_file(const std::string& path, const ReadOptions& options)
                     "a .raw file has no header: its layout (dims, and optionally origin, "
                     "spacing, type, endianness, header bytes) must be given");
     }
-    throw Error(ErrorKind::Unsupported, path,
-                (ext.empty() ? std::string("no file extension")
-                             : "unknown file extension '" + ext + "'") +
-                    "; known: .vtk, .vti, .nrrd, .nhdr, .vec, .raw");
+    throw Error(
+        ErrorKind::Unsupported, path,
+        (ext.empty() ? std::string("no file extension") : "unknown file extension '" + ext + "'") +
+            "; known: .vtk, .vti, .nrrd, .nhdr, .vec, .raw");
 }
 
 }  // namespace tracevol

@@ -84,8 +84,7 @@ TEST_F(FieldReader, NrrdAndNhdrByExtensionInAnyCase) {
 }
 
 TEST_F(FieldReader, VecByExtension) {
-    const std::string path =
-        write("f.VEC", le_int32(5) + le_int32(4) + le_int32(3) + samples());
+    const std::string path = write("f.VEC", le_int32(5) + le_int32(4) + le_int32(3) + samples());
     const VectorField f = read_field_file(path);
     expect_values(f);
     EXPECT_EQ(f.spacing(), Vec3(1, 1, 1));

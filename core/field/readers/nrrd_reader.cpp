@@ -218,9 +218,9 @@ std::vector<std::uint8_t> read_header_bytes(const std::string& path, std::uint64
             check_memory_limit(at_byte(path, 0), n + 1, limit);  // the header alone is too big
         }
         if (n == kMaxHeaderBytes) {
-            throw Error(ErrorKind::Format, at_byte(path, n),
-                        "no blank line ends the header within its first " + std::to_string(n) +
-                            " bytes");
+            throw Error(
+                ErrorKind::Format, at_byte(path, n),
+                "no blank line ends the header within its first " + std::to_string(n) + " bytes");
         }
         want *= 4;
     }
@@ -393,11 +393,23 @@ int space_dimension(const Header& h) {
     }
     if (!space) return 0;
     static const std::map<std::string, int> spaces = {
-        {"right-anterior-superior", 3}, {"ras", 3}, {"left-anterior-superior", 3}, {"las", 3},
-        {"left-posterior-superior", 3}, {"lps", 3}, {"scanner-xyz", 3}, {"3d-right-handed", 3},
-        {"3d-left-handed", 3}, {"right-anterior-superior-time", 4}, {"rast", 4},
-        {"left-anterior-superior-time", 4}, {"last", 4}, {"left-posterior-superior-time", 4},
-        {"lpst", 4}, {"scanner-xyz-time", 4}, {"3d-right-handed-time", 4},
+        {"right-anterior-superior", 3},
+        {"ras", 3},
+        {"left-anterior-superior", 3},
+        {"las", 3},
+        {"left-posterior-superior", 3},
+        {"lps", 3},
+        {"scanner-xyz", 3},
+        {"3d-right-handed", 3},
+        {"3d-left-handed", 3},
+        {"right-anterior-superior-time", 4},
+        {"rast", 4},
+        {"left-anterior-superior-time", 4},
+        {"last", 4},
+        {"left-posterior-superior-time", 4},
+        {"lpst", 4},
+        {"scanner-xyz-time", 4},
+        {"3d-right-handed-time", 4},
         {"3d-left-handed-time", 4},
     };
     const auto it = spaces.find(lower(space->value));
@@ -424,9 +436,9 @@ Geometry parse_geometry(const Header& h) {
                     "'space directions' and 'space origin' need a 'space' or 'space dimension'");
     }
     if (space_dim != 0 && space_dim != 3) {
-        throw Error(ErrorKind::Unsupported, h.path,
-                    "space of dimension " + std::to_string(space_dim) +
-                        ": only 3D spaces are supported");
+        throw Error(
+            ErrorKind::Unsupported, h.path,
+            "space of dimension " + std::to_string(space_dim) + ": only 3D spaces are supported");
     }
     if (dirs_field && spacings) {
         throw Error(ErrorKind::Format, h.where(*spacings),
@@ -473,8 +485,9 @@ Geometry parse_geometry(const Header& h) {
             if (std::isnan(s)) continue;  // unknown: keep 1
             if (!std::isfinite(s) || s == 0) {
                 throw Error(ErrorKind::Format, h.where(*spacings),
-                            "spacing of axis " + std::to_string(a + 1) + " must be finite and "
-                            "non-zero");
+                            "spacing of axis " + std::to_string(a + 1) +
+                                " must be finite and "
+                                "non-zero");
             }
             if (s < 0) {
                 throw Error(ErrorKind::Unsupported, h.where(*spacings),
@@ -487,8 +500,7 @@ Geometry parse_geometry(const Header& h) {
 
     if (origin_field) {
         const std::vector<double> o = parse_vector(h, *origin_field, origin_field->value);
-        if (o.size() != 3 || !std::isfinite(o[0]) || !std::isfinite(o[1]) ||
-            !std::isfinite(o[2])) {
+        if (o.size() != 3 || !std::isfinite(o[0]) || !std::isfinite(o[1]) || !std::isfinite(o[2])) {
             throw Error(ErrorKind::Format, h.where(*origin_field),
                         "'space origin' must be a finite 3-vector like (0,0,0)");
         }
@@ -566,8 +578,8 @@ std::uint64_t skip_lines(const std::string& path, std::uint64_t start, std::int6
     return pos;
 }
 
-std::vector<float> parse_ascii(const std::string& path, std::uint64_t offset,
-                               std::uint64_t count, std::uint64_t limit) {
+std::vector<float> parse_ascii(const std::string& path, std::uint64_t offset, std::uint64_t count,
+                               std::uint64_t limit) {
     const std::uint64_t size = file_size(path);
     const std::uint64_t text_bytes = offset < size ? size - offset : 0;
     check_memory_limit(path, text_bytes + 4 * count, limit);
@@ -677,9 +689,9 @@ VectorField read_nrrd(const std::string& path, const ReadOptions& options) {
                     "encoding '" + enc_field.value +
                         "' is not supported; re-save with raw, gzip or ascii (unu save -e gzip)");
     } else {
-        throw Error(ErrorKind::Format, h.where(enc_field),
-                    "unknown encoding '" + enc_field.value +
-                        "' (NRRD knows raw, ascii, hex, gzip, bzip2)");
+        throw Error(
+            ErrorKind::Format, h.where(enc_field),
+            "unknown encoding '" + enc_field.value + "' (NRRD knows raw, ascii, hex, gzip, bzip2)");
     }
 
     bool big_endian = false;
@@ -726,7 +738,8 @@ VectorField read_nrrd(const std::string& path, const ReadOptions& options) {
     std::vector<float> data;
     switch (encoding) {
         case Encoding::Raw: {
-            std::uint64_t offset = after_lines + std::uint64_t(std::max<std::int64_t>(0, byte_skip));
+            std::uint64_t offset =
+                after_lines + std::uint64_t(std::max<std::int64_t>(0, byte_skip));
             if (byte_skip == -1) {
                 const std::uint64_t size = file_size(data_path);
                 if (size < after_lines || size - after_lines < data_bytes) {
@@ -749,9 +762,9 @@ VectorField read_nrrd(const std::string& path, const ReadOptions& options) {
             const std::vector<std::uint8_t> compressed =
                 read_file_range(data_path, after_lines, packed, limit);
             // byte skip counts bytes of the decompressed stream (as teem reads it).
-            const std::vector<std::uint8_t> raw = inflate_bytes(
-                compressed.data(), compressed.size(), inflated, limit,
-                at_byte(data_path, after_lines) + " (gzip data)");
+            const std::vector<std::uint8_t> raw =
+                inflate_bytes(compressed.data(), compressed.size(), inflated, limit,
+                              at_byte(data_path, after_lines) + " (gzip data)");
             data.resize(values);
             decode_samples(raw.data() + byte_skip, values, *type, big_endian, data.data());
             break;

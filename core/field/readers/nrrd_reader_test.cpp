@@ -83,9 +83,9 @@ protected:
     void SetUp() override {
         ASSERT_TRUE(host_is_little_endian());
         static std::atomic<int> counter{0};
-        dir_ = fs::temp_directory_path() /
-               ("tracevol_nrrd_" + std::to_string(std::random_device{}()) + "_" +
-                std::to_string(counter++));
+        dir_ =
+            fs::temp_directory_path() / ("tracevol_nrrd_" + std::to_string(std::random_device{}()) +
+                                         "_" + std::to_string(counter++));
         fs::create_directories(dir_);
     }
     void TearDown() override {
@@ -192,8 +192,9 @@ TEST_F(NrrdReader, IntegerTypesAreConvertedToFloat) {
 
 TEST_F(NrrdReader, CellCenteredAxisMinsPlaceTheFirstSampleHalfACellIn) {
     std::string header = replaced(
-        kHeader, "space: RAS\nspace directions: none (0.5,0,0) (0,0.25,0) (0,0,2)\n"
-                 "space origin: (-1,2,0.5)\n",
+        kHeader,
+        "space: RAS\nspace directions: none (0.5,0,0) (0,0.25,0) (0,0,2)\n"
+        "space origin: (-1,2,0.5)\n",
         "spacings: nan 0.5 0.25 2\naxis mins: nan -1 2 0.5\ncenters: none cell node cell\n");
     const VectorField f = read_nrrd(write("cell.nrrd", header + "\n" + field_f32()));
     expect_fixture_field(f, {-0.75, 2, 1.5}, kSpacing);
@@ -238,18 +239,17 @@ TEST_F(NrrdReader, AbsurdSizesAreRefusedBeforeAllocating) {
     const Error e = expect_error(path, ErrorKind::LimitExceeded, "memory limit", small);
     EXPECT_NE(e.context().find(":line 4"), std::string::npos) << e.context();
     // Sizes whose product overflows 64 bits are refused too, whatever the limit.
-    expect_error(write("overflow.nrrd",
-                       replaced(kHeader, "sizes: 3 5 4 3",
-                                "sizes: 3 4611686018427387904 4611686018427387904 3") +
-                           "\n"),
-                 ErrorKind::LimitExceeded, "overflow");
+    expect_error(
+        write("overflow.nrrd", replaced(kHeader, "sizes: 3 5 4 3",
+                                        "sizes: 3 4611686018427387904 4611686018427387904 3") +
+                                   "\n"),
+        ErrorKind::LimitExceeded, "overflow");
 }
 
 TEST_F(NrrdReader, NegativeSizes) {
-    const Error e =
-        expect_error(write("negative.nrrd",
-                           replaced(kHeader, "sizes: 3 5 4 3", "sizes: 3 5 -4 3") + "\n"),
-                     ErrorKind::Format, "positive");
+    const Error e = expect_error(
+        write("negative.nrrd", replaced(kHeader, "sizes: 3 5 4 3", "sizes: 3 5 -4 3") + "\n"),
+        ErrorKind::Format, "positive");
     EXPECT_NE(e.context().find(":line 4"), std::string::npos) << e.context();
 }
 
@@ -273,8 +273,8 @@ TEST_F(NrrdReader, MissingDetachedDataFile) {
 TEST_F(NrrdReader, DetachedDataFileIsFoundBesideTheHeader) {
     write("beside.raw", field_f32());
     const std::string path =
-        write("beside.nhdr", replaced(kHeader, "encoding: raw\n",
-                                      "encoding: raw\ndata file: beside.raw\n"));
+        write("beside.nhdr",
+              replaced(kHeader, "encoding: raw\n", "encoding: raw\ndata file: beside.raw\n"));
     expect_fixture_field(read_nrrd(path), kOrigin, kSpacing);
 }
 

@@ -45,9 +45,9 @@ class OsuVecReader : public ::testing::Test {
 protected:
     void SetUp() override {
         static std::atomic<int> counter{0};
-        dir_ = fs::temp_directory_path() /
-               ("tracevol_vec_" + std::to_string(std::random_device{}()) + "_" +
-                std::to_string(counter++));
+        dir_ =
+            fs::temp_directory_path() / ("tracevol_vec_" + std::to_string(std::random_device{}()) +
+                                         "_" + std::to_string(counter++));
         fs::create_directories(dir_);
     }
     void TearDown() override {
@@ -79,8 +79,7 @@ TEST_F(OsuVecReader, ByteSwappedFileIsDetected) {
     expect_field(read_osu_vec(write("swapped.vec", vec_file({5, 4, 3}, true))), {5, 4, 3});
     // Dims sane both ways round would be ambiguous; 256 x 1 x 1 swapped reads as 65536 x
     // 16777216 x 16777216, which the size rules out.
-    expect_field(read_osu_vec(write("swapped256.vec", vec_file({256, 1, 1}, true))),
-                 {256, 1, 1});
+    expect_field(read_osu_vec(write("swapped256.vec", vec_file({256, 1, 1}, true))), {256, 1, 1});
 }
 
 TEST_F(OsuVecReader, WrongFileSizeSaysExpectedAndActual) {

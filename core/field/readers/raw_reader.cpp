@@ -9,8 +9,7 @@
 
 namespace tracevol {
 
-VectorField read_raw(const std::string& path, const RawLayout& layout,
-                     const ReadOptions& options) {
+VectorField read_raw(const std::string& path, const RawLayout& layout, const ReadOptions& options) {
     const Dims& d = layout.dims;
     if (d.x < 1 || d.y < 1 || d.z < 1) {
         throw Error(ErrorKind::InvalidArgument, path,
@@ -25,9 +24,8 @@ VectorField read_raw(const std::string& path, const RawLayout& layout,
         }
     }
     const SampleType type = to_sample_type(layout.type);
-    const std::uint64_t values =
-        checked_product(path, UINT64_MAX, {std::uint64_t(d.x), std::uint64_t(d.y),
-                                           std::uint64_t(d.z), 3});
+    const std::uint64_t values = checked_product(
+        path, UINT64_MAX, {std::uint64_t(d.x), std::uint64_t(d.y), std::uint64_t(d.z), 3});
     const std::uint64_t data_bytes = checked_product(path, UINT64_MAX, {values, sample_size(type)});
     const std::uint64_t expected = layout.header_bytes + data_bytes;
     const std::uint64_t actual = file_size(path);

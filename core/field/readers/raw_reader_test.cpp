@@ -42,9 +42,9 @@ class RawReader : public ::testing::Test {
 protected:
     void SetUp() override {
         static std::atomic<int> counter{0};
-        dir_ = fs::temp_directory_path() /
-               ("tracevol_raw_" + std::to_string(std::random_device{}()) + "_" +
-                std::to_string(counter++));
+        dir_ =
+            fs::temp_directory_path() / ("tracevol_raw_" + std::to_string(std::random_device{}()) +
+                                         "_" + std::to_string(counter++));
         fs::create_directories(dir_);
     }
     void TearDown() override {
@@ -80,8 +80,9 @@ TEST_F(RawReader, EveryTypeAndByteOrder) {
                          (big ? " big" : " little"));
             layout.type = type;
             layout.big_endian = big;
-            const std::string data = type == ScalarType::Float32 ? samples<float>(layout.dims, big)
-                                                                 : samples<double>(layout.dims, big);
+            const std::string data = type == ScalarType::Float32
+                                         ? samples<float>(layout.dims, big)
+                                         : samples<double>(layout.dims, big);
             expect_field(read_raw(write("f.raw", data), layout), layout);
         }
     }

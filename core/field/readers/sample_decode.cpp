@@ -3,10 +3,10 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstdio>
-#include <type_traits>
-#include <limits>
 #include <cstring>
+#include <limits>
 #include <memory>
+#include <type_traits>
 
 #include "core/io/file_bytes.h"
 #include "core/util/error.h"
@@ -49,31 +49,45 @@ void decode_as(const std::uint8_t* src, std::size_t count, bool big_endian, floa
 std::size_t sample_size(SampleType type) {
     switch (type) {
         case SampleType::Int8:
-        case SampleType::UInt8: return 1;
+        case SampleType::UInt8:
+            return 1;
         case SampleType::Int16:
-        case SampleType::UInt16: return 2;
+        case SampleType::UInt16:
+            return 2;
         case SampleType::Int32:
         case SampleType::UInt32:
-        case SampleType::Float32: return 4;
+        case SampleType::Float32:
+            return 4;
         case SampleType::Int64:
         case SampleType::UInt64:
-        case SampleType::Float64: return 8;
+        case SampleType::Float64:
+            return 8;
     }
     return 1;
 }
 
 const char* to_string(SampleType type) {
     switch (type) {
-        case SampleType::Int8: return "int8";
-        case SampleType::UInt8: return "uint8";
-        case SampleType::Int16: return "int16";
-        case SampleType::UInt16: return "uint16";
-        case SampleType::Int32: return "int32";
-        case SampleType::UInt32: return "uint32";
-        case SampleType::Int64: return "int64";
-        case SampleType::UInt64: return "uint64";
-        case SampleType::Float32: return "float32";
-        case SampleType::Float64: return "float64";
+        case SampleType::Int8:
+            return "int8";
+        case SampleType::UInt8:
+            return "uint8";
+        case SampleType::Int16:
+            return "int16";
+        case SampleType::UInt16:
+            return "uint16";
+        case SampleType::Int32:
+            return "int32";
+        case SampleType::UInt32:
+            return "uint32";
+        case SampleType::Int64:
+            return "int64";
+        case SampleType::UInt64:
+            return "uint64";
+        case SampleType::Float32:
+            return "float32";
+        case SampleType::Float64:
+            return "float64";
     }
     return "?";
 }
@@ -85,16 +99,26 @@ SampleType to_sample_type(ScalarType type) {
 void decode_samples(const std::uint8_t* src, std::size_t count, SampleType type, bool big_endian,
                     float* dst) {
     switch (type) {
-        case SampleType::Int8: return decode_as<std::int8_t>(src, count, big_endian, dst);
-        case SampleType::UInt8: return decode_as<std::uint8_t>(src, count, big_endian, dst);
-        case SampleType::Int16: return decode_as<std::int16_t>(src, count, big_endian, dst);
-        case SampleType::UInt16: return decode_as<std::uint16_t>(src, count, big_endian, dst);
-        case SampleType::Int32: return decode_as<std::int32_t>(src, count, big_endian, dst);
-        case SampleType::UInt32: return decode_as<std::uint32_t>(src, count, big_endian, dst);
-        case SampleType::Int64: return decode_as<std::int64_t>(src, count, big_endian, dst);
-        case SampleType::UInt64: return decode_as<std::uint64_t>(src, count, big_endian, dst);
-        case SampleType::Float32: return decode_as<float>(src, count, big_endian, dst);
-        case SampleType::Float64: return decode_as<double>(src, count, big_endian, dst);
+        case SampleType::Int8:
+            return decode_as<std::int8_t>(src, count, big_endian, dst);
+        case SampleType::UInt8:
+            return decode_as<std::uint8_t>(src, count, big_endian, dst);
+        case SampleType::Int16:
+            return decode_as<std::int16_t>(src, count, big_endian, dst);
+        case SampleType::UInt16:
+            return decode_as<std::uint16_t>(src, count, big_endian, dst);
+        case SampleType::Int32:
+            return decode_as<std::int32_t>(src, count, big_endian, dst);
+        case SampleType::UInt32:
+            return decode_as<std::uint32_t>(src, count, big_endian, dst);
+        case SampleType::Int64:
+            return decode_as<std::int64_t>(src, count, big_endian, dst);
+        case SampleType::UInt64:
+            return decode_as<std::uint64_t>(src, count, big_endian, dst);
+        case SampleType::Float32:
+            return decode_as<float>(src, count, big_endian, dst);
+        case SampleType::Float64:
+            return decode_as<double>(src, count, big_endian, dst);
     }
 }
 

@@ -12,7 +12,18 @@
 
 namespace tracevol {
 
-enum class SampleType { Int8, UInt8, Int16, UInt16, Int32, UInt32, Int64, UInt64, Float32, Float64 };
+enum class SampleType {
+    Int8,
+    UInt8,
+    Int16,
+    UInt16,
+    Int32,
+    UInt32,
+    Int64,
+    UInt64,
+    Float32,
+    Float64
+};
 
 std::size_t sample_size(SampleType type);
 const char* to_string(SampleType type);  // "int8", ..., "float32", "float64"

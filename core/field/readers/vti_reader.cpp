@@ -189,7 +189,7 @@ struct NeedMoreInput {};
 // Just enough XML for VTK's output: elements, quoted attributes, character data; skips the
 // declaration, processing instructions, comments and DOCTYPE. Offsets are file offsets.
 class XmlScanner {
-  public:
+public:
     XmlScanner(std::string_view text, bool complete, const std::string& path)
         : text_(text), complete_(complete), path_(path) {}
 
@@ -294,7 +294,7 @@ class XmlScanner {
     }
     void set_pos(std::uint64_t p) { pos_ = static_cast<std::size_t>(p); }
 
-  private:
+private:
     [[noreturn]] void fail(std::uint64_t at, const std::string& message) const {
         throw Error(ErrorKind::Format, at_byte(path_, at), message);
     }
@@ -439,7 +439,7 @@ struct Payload {
 };
 
 class VtiReader {
-  public:
+public:
     VtiReader(const std::string& path, const ReadOptions& options)
         : path_(path), options_(options), size_(file_size(path)) {}
 
@@ -453,7 +453,7 @@ class VtiReader {
         return load();
     }
 
-  private:
+private:
     // Reads the file's start until it holds all of the markup (everything, for inline data).
     void read_markup() {
         std::uint64_t want = kFirstReadBytes;

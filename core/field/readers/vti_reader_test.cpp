@@ -75,7 +75,7 @@ std::string header_u32(std::initializer_list<std::uint32_t> words) {
 }
 
 class VtiReader : public ::testing::Test {
-  protected:
+protected:
     void SetUp() override {
         static std::atomic<int> counter{0};
         dir_ =

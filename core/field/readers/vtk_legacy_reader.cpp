@@ -60,7 +60,7 @@ std::string decode_name(const std::string& s) {
 
 // Buffered reading with line counting, byte offsets and cheap seeks within the buffer.
 class Scanner {
-  public:
+public:
     explicit Scanner(const std::string& path) : path_(path), size_(file_size(path)) {
         file_.reset(std::fopen(path.c_str(), "rb"));
         if (!file_) {
@@ -151,7 +151,7 @@ class Scanner {
         }
     }
 
-  private:
+private:
     int peek() {
         if (pos_ == len_ && !fill()) return -1;
         return buf_[pos_];
@@ -223,7 +223,7 @@ struct ArrayInfo {
 };
 
 class LegacyReader {
-  public:
+public:
     LegacyReader(const std::string& path, const ReadOptions& options)
         : path_(path), options_(options), s_(path) {}
 
@@ -238,7 +238,7 @@ class LegacyReader {
         return load_chosen();
     }
 
-  private:
+private:
     // Where the last token began: a line while lines are meaningful, else a byte offset.
     std::string where() const {
         return lines_valid_ ? at_line(path_, s_.token_line()) : at_byte(path_, s_.token_offset());

@@ -113,7 +113,7 @@ const char* const kFixtures[] = {"legacy_ascii_v42.vtk",       "legacy_ascii_v51
                                  "legacy_v20_handwritten.vtk", "legacy_v30_handwritten.vtk"};
 
 class VtkLegacy : public ::testing::Test {
-  protected:
+protected:
     void SetUp() override {
         static std::atomic<int> counter{0};
         dir_ = fs::temp_directory_path() /
