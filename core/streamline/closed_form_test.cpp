@@ -38,8 +38,8 @@ TEST(ClosedForm, SpiralMatchesItsFlowMap) {
 }
 
 TEST(ClosedForm, ErrorFollowsTheTolerance) {
-    // Loosening the tolerance by 1e3 must grow the error, and both must stay within ~their
-    // tolerance times the step count.
+    // Loosening the tolerance by 1e3 must grow the error by well over 10x (DP5(4) is fifth
+    // order: the step grows about 4x, the error about 1000x).
     const auto f = field("spiral");
     const Vec3 seed{0.5, 0.1, 0.2};
     const double tight_err = flow_curve_error(*f, trace_streamline(*f, seed, tight(1e-7))).max;
