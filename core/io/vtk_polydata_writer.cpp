@@ -90,34 +90,45 @@ void write_streamlines_vtk(const std::string& path, const std::vector<Streamline
             for (std::size_t i = 0; i < l.points.size(); ++i) w.put(next++);
         }
         w.end();
+        // Attributes: one active SCALARS (cells) and VECTORS (points); every other array goes
+        // in a FIELD block, which VTK's legacy reader loads without ReadAllScalars/Vectors.
         out << "CELL_DATA " << ncells << '\n';
-        auto cell_array = [&](const char* name, auto value_of) {
-            out << "SCALARS " << name << " int 1\nLOOKUP_TABLE default\n";
-            for (std::size_t i = 0; i < lines.size(); ++i)
-                if (!lines[i].points.empty()) w.put(static_cast<std::int32_t>(value_of(i)));
+        out << "SCALARS seed_id int 1\nLOOKUP_TABLE default\n";
+        for (std::size_t i = 0; i < lines.size(); ++i)
+            if (!lines[i].points.empty()) w.put(static_cast<std::int32_t>(i));
+        w.end();
+        out << "FIELD FieldData 2\n";
+        auto cell_field = [&](const char* name, auto value_of) {
+            out << name << " 1 " << ncells << " int\n";
+            for (const auto& l : lines)
+                if (!l.points.empty()) w.put(static_cast<std::int32_t>(value_of(l)));
             w.end();
         };
-        cell_array("seed_id", [](std::size_t i) { return i; });
-        cell_array("termination_begin", [&](std::size_t i) { return int(lines[i].begin_reason); });
-        cell_array("termination_end", [&](std::size_t i) { return int(lines[i].end_reason); });
+        cell_field("termination_begin", [](const Streamline& l) { return int(l.begin_reason); });
+        cell_field("termination_end", [](const Streamline& l) { return int(l.end_reason); });
+
         out << "POINT_DATA " << npoints << '\n';
-        auto vectors = [&](const char* name, auto value_of) {
-            out << "VECTORS " << name << " float\n";
+        out << "VECTORS velocity float\n";
+        for (const auto& l : lines)
+            for (const auto& p : l.points) w.put3(p.velocity);
+        w.end();
+        out << "FIELD FieldData " << (options.up ? 4 : 3) << '\n';
+        auto vector_field = [&](const char* name, auto value_of) {
+            out << name << " 3 " << npoints << " float\n";
             for (const auto& l : lines)
                 for (const auto& p : l.points) w.put3(value_of(p));
             w.end();
         };
-        vectors("velocity", [](const StreamlinePoint& p) { return p.velocity; });
-        vectors("tangent", tangent_of);
-        if (options.up) vectors("up", [](const StreamlinePoint& p) { return p.up; });
-        auto scalars = [&](const char* name, auto value_of) {
-            out << "SCALARS " << name << " float 1\nLOOKUP_TABLE default\n";
+        auto scalar_field = [&](const char* name, auto value_of) {
+            out << name << " 1 " << npoints << " float\n";
             for (const auto& l : lines)
                 for (const auto& p : l.points) w.put(float(value_of(p)));
             w.end();
         };
-        scalars("arc_length", [](const StreamlinePoint& p) { return p.arc_length; });
-        scalars("l", [](const StreamlinePoint& p) { return p.l; });
+        vector_field("tangent", tangent_of);
+        if (options.up) vector_field("up", [](const StreamlinePoint& p) { return p.up; });
+        scalar_field("arc_length", [](const StreamlinePoint& p) { return p.arc_length; });
+        scalar_field("l", [](const StreamlinePoint& p) { return p.l; });
     });
 }
 

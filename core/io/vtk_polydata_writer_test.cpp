@@ -85,23 +85,27 @@ TEST(VtkPolydataWriter, AsciiLayoutCountsAndArrays) {
     EXPECT_EQ(t[i + 2] + t[i + 3], "SCALARSseed_id");
     EXPECT_EQ(t[i + 8], "0");
     EXPECT_EQ(t[i + 9], "2");
-    EXPECT_EQ(t[i + 11], "termination_begin");
-    EXPECT_EQ(t[i + 16], "2");  // critical_point
-    EXPECT_EQ(t[i + 17], "3");  // loop
+    // The other cell arrays are FIELD data: name, components, tuples, type, values.
+    EXPECT_EQ(t[i + 10] + " " + t[i + 11] + " " + t[i + 12], "FIELD FieldData 2");
+    EXPECT_EQ(t[i + 13] + t[i + 14] + t[i + 15] + t[i + 16], "termination_begin12int");
+    EXPECT_EQ(t[i + 17], "2");  // critical_point
+    EXPECT_EQ(t[i + 18], "3");  // loop
     EXPECT_EQ(t[i + 19], "termination_end");
-    EXPECT_EQ(t[i + 24], "1");  // out_of_domain
-    EXPECT_EQ(t[i + 25], "5");  // max_length
-    i += 26;
+    EXPECT_EQ(t[i + 23], "1");  // out_of_domain
+    EXPECT_EQ(t[i + 24], "5");  // max_length
+    i += 25;
     ASSERT_EQ(t[i], "POINT_DATA");
     EXPECT_EQ(t[i + 1], "5");
+    EXPECT_EQ(t[i + 2] + t[i + 3], "VECTORSvelocity");
     std::vector<std::string> names;
-    for (std::size_t k = i; k + 1 < t.size(); ++k)
-        if (t[k] == "VECTORS" || t[k] == "SCALARS") names.push_back(t[k + 1]);
-    EXPECT_EQ(names, (std::vector<std::string>{"velocity", "tangent", "up", "arc_length", "l"}));
+    for (std::size_t k = i; k + 3 < t.size(); ++k)
+        if (t[k + 2] == "5" && (t[k + 3] == "float") && (t[k + 1] == "1" || t[k + 1] == "3"))
+            names.push_back(t[k]);
+    EXPECT_EQ(names, (std::vector<std::string>{"tangent", "up", "arc_length", "l"}));
     // The tangent is the unit velocity.
     const auto tangent = std::find(t.begin(), t.end(), "tangent") - t.begin();
-    EXPECT_EQ(t[tangent + 2], "1");
-    EXPECT_EQ(t[tangent + 3], "0");
+    EXPECT_EQ(t[tangent + 4], "1");
+    EXPECT_EQ(t[tangent + 5], "0");
 }
 
 TEST(VtkPolydataWriter, BinaryIsBigEndianWithTheSameLayout) {
@@ -121,7 +125,8 @@ TEST(VtkPolydataWriter, BinaryIsBigEndianWithTheSameLayout) {
     // Every array is there, binary sized: 5 x 12 bytes per vector array, 5 x 4 per scalar.
     const auto pd = text.find("POINT_DATA 5\nVECTORS velocity float\n");
     ASSERT_NE(pd, std::string::npos);
-    EXPECT_NE(text.find("SCALARS l float 1\nLOOKUP_TABLE default\n"), std::string::npos);
+    EXPECT_NE(text.find("FIELD FieldData 4\ntangent 3 5 float\n"), std::string::npos);
+    EXPECT_NE(text.find("\nl 1 5 float\n"), std::string::npos);
 }
 
 TEST(VtkPolydataWriter, UpArrayCanBeLeftOut) {

@@ -112,8 +112,9 @@ TEST(Cli, TraceWritesPolydataAndAJsonSummary) {
     EXPECT_NE(vtk.find("DATASET POLYDATA\nPOINTS " + std::to_string(points) + " float\n"),
               std::string::npos);
     EXPECT_NE(vtk.find("LINES 2 " + std::to_string(points + 2) + "\n"), std::string::npos);
-    for (const char* a : {"termination_begin", "termination_end", "VECTORS tangent", "VECTORS up",
-                          "SCALARS arc_length", "SCALARS l "})
+    for (const char* a :
+         {"\ntermination_begin 1 2 int\n", "\ntermination_end 1 2 int\n",
+          "VECTORS velocity float\n", "\ntangent 3 ", "\nup 3 ", "\narc_length 1 ", "\nl 1 "})
         EXPECT_NE(vtk.find(a), std::string::npos) << a;
 }
 
