@@ -10,6 +10,7 @@
 #include <random>
 #include <string>
 
+#include "core/testing/scratch_dir.h"
 #include "core/util/error.h"
 
 namespace tracevol {
@@ -46,31 +47,17 @@ std::string samples() {
 
 std::string le_int32(std::int32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); }
 
-class FieldReader : public ::testing::Test {
+class FieldReader : public test_support::ScratchDirTest {
 protected:
     void SetUp() override {
+        ScratchDirTest::SetUp();
         ASSERT_TRUE(host_is_little_endian());
-        static std::atomic<int> counter{0};
-        dir_ = fs::temp_directory_path() /
-               ("tracevol_dispatch_" + std::to_string(std::random_device{}()) + "_" +
-                std::to_string(counter++));
-        fs::create_directories(dir_);
-    }
-    void TearDown() override {
-        std::error_code ec;
-        fs::remove_all(dir_, ec);
-    }
-    std::string write(const std::string& name, const std::string& bytes) {
-        const std::string path = (dir_ / name).string();
-        std::ofstream(path, std::ios::binary) << bytes;
-        return path;
     }
     std::string copy_fixture(const std::string& fixture, const std::string& name) {
         const std::string path = (dir_ / name).string();
         fs::copy_file(kNrrdDir + fixture, path);
         return path;
     }
-    fs::path dir_;
 };
 
 TEST_F(FieldReader, NrrdAndNhdrByExtensionInAnyCase) {

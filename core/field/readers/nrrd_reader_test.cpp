@@ -10,6 +10,7 @@
 #include <string>
 
 #include "core/field/readers/field_reader.h"
+#include "core/testing/scratch_dir.h"
 #include "core/util/error.h"
 
 namespace tracevol {
@@ -78,24 +79,11 @@ std::string slurp(const std::string& path) {
     return {std::istreambuf_iterator<char>(in), {}};
 }
 
-class NrrdReader : public ::testing::Test {
+class NrrdReader : public test_support::ScratchDirTest {
 protected:
     void SetUp() override {
+        ScratchDirTest::SetUp();
         ASSERT_TRUE(host_is_little_endian());
-        static std::atomic<int> counter{0};
-        dir_ =
-            fs::temp_directory_path() / ("tracevol_nrrd_" + std::to_string(std::random_device{}()) +
-                                         "_" + std::to_string(counter++));
-        fs::create_directories(dir_);
-    }
-    void TearDown() override {
-        std::error_code ec;
-        fs::remove_all(dir_, ec);
-    }
-    std::string write(const std::string& name, const std::string& bytes) {
-        const std::string path = (dir_ / name).string();
-        std::ofstream(path, std::ios::binary) << bytes;
-        return path;
     }
     // Reads `path` expecting an Error of `kind` whose text names the file and contains `needle`.
     Error expect_error(const std::string& path, ErrorKind kind, const std::string& needle,
@@ -114,7 +102,6 @@ protected:
         ADD_FAILURE() << "no error reading " << path;
         return Error(ErrorKind::Internal, "", "");
     }
-    fs::path dir_;
 };
 
 // --- Fixtures written by teem (unu make / unu save) ---

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "core/field/readers/field_reader.h"
+#include "core/testing/scratch_dir.h"
 #include "core/util/error.h"
 
 namespace tracevol {
@@ -38,26 +39,7 @@ std::string samples(Dims d, bool big_endian) {
     return out;
 }
 
-class RawReader : public ::testing::Test {
-protected:
-    void SetUp() override {
-        static std::atomic<int> counter{0};
-        dir_ =
-            fs::temp_directory_path() / ("tracevol_raw_" + std::to_string(std::random_device{}()) +
-                                         "_" + std::to_string(counter++));
-        fs::create_directories(dir_);
-    }
-    void TearDown() override {
-        std::error_code ec;
-        fs::remove_all(dir_, ec);
-    }
-    std::string write(const std::string& name, const std::string& bytes) {
-        const std::string path = (dir_ / name).string();
-        std::ofstream(path, std::ios::binary) << bytes;
-        return path;
-    }
-    fs::path dir_;
-};
+class RawReader : public test_support::ScratchDirTest {};
 
 void expect_field(const VectorField& f, const RawLayout& layout) {
     ASSERT_EQ(f.dims(), layout.dims);

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/field/readers/field_reader.h"
+#include "core/testing/scratch_dir.h"
 #include "core/util/base64.h"
 #include "core/util/error.h"
 
@@ -74,24 +75,8 @@ std::string header_u32(std::initializer_list<std::uint32_t> words) {
     return base64_encode(bytes.data(), bytes.size());
 }
 
-class VtiReader : public ::testing::Test {
+class VtiReader : public test_support::ScratchDirTest {
 protected:
-    void SetUp() override {
-        static std::atomic<int> counter{0};
-        dir_ =
-            fs::temp_directory_path() / ("tracevol_vti_" + std::to_string(std::random_device{}()) +
-                                         "_" + std::to_string(counter++));
-        fs::create_directories(dir_);
-    }
-    void TearDown() override {
-        std::error_code ec;
-        fs::remove_all(dir_, ec);
-    }
-    std::string write(const std::string& name, const std::string& bytes) {
-        const std::string path = (dir_ / name).string();
-        std::ofstream(path, std::ios::binary) << bytes;
-        return path;
-    }
     // Reads `path` expecting an Error of `kind` whose text names the file and contains every
     // one of `needles`.
     Error expect_error(const std::string& path, ErrorKind kind,
@@ -113,7 +98,6 @@ protected:
         ADD_FAILURE() << "no error reading " << path;
         return Error(ErrorKind::Internal, "", "");
     }
-    fs::path dir_;
 };
 
 // --- Every fixture written by VTK loads with exact values ---

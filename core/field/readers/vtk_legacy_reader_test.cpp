@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "core/field/readers/field_reader.h"
+#include "core/testing/scratch_dir.h"
 #include "core/util/error.h"
 
 namespace tracevol {
@@ -112,24 +113,8 @@ const char* const kFixtures[] = {"legacy_ascii_v42.vtk",       "legacy_ascii_v51
                                  "legacy_field_binary.vtk",    "legacy_scalars3_binary.vtk",
                                  "legacy_v20_handwritten.vtk", "legacy_v30_handwritten.vtk"};
 
-class VtkLegacy : public ::testing::Test {
+class VtkLegacy : public test_support::ScratchDirTest {
 protected:
-    void SetUp() override {
-        static std::atomic<int> counter{0};
-        dir_ = fs::temp_directory_path() /
-               ("tracevol_vtk_legacy_" + std::to_string(std::random_device{}()) + "_" +
-                std::to_string(counter++));
-        fs::create_directories(dir_);
-    }
-    void TearDown() override {
-        std::error_code ec;
-        fs::remove_all(dir_, ec);
-    }
-    std::string write(const std::string& name, const std::string& bytes) {
-        const std::string path = (dir_ / name).string();
-        std::ofstream(path, std::ios::binary) << bytes;
-        return path;
-    }
     // Reads `path` expecting an Error of `kind` whose text names the file, contains `needle`
     // and whose context contains `where` (":line 5", ":byte 1168").
     Error expect_error(const std::string& path, ErrorKind kind, const std::string& needle,
@@ -149,7 +134,6 @@ protected:
         ADD_FAILURE() << "no error reading " << path;
         return Error(ErrorKind::Internal, "", "");
     }
-    fs::path dir_;
 };
 
 // --- The fixtures, written by VTK 9.1's vtkStructuredPointsWriter (and two by hand) ---
