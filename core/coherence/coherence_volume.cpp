@@ -1,0 +1,213 @@
+#include "core/coherence/coherence_volume.h"
+
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+#include "core/field/vector_field.h"
+#include "core/io/file_bytes.h"
+#include "core/io/vti_writer.h"
+#include "core/util/error.h"
+#include "core/util/parallel.h"
+
+namespace tracevol {
+
+CoherenceVolume::CoherenceVolume(const FieldSampler& field, const VoxelGrid& grid,
+                                 const CoherenceOptions& options)
+    : grid_(grid), options_(options) {
+    validate_voxel_grid(grid, "coherence grid");
+    const std::uint64_t n = grid.count();
+    checked_product("coherence grid", options.memory_limit, {n, kBytesPerVoxel});
+    direction_.assign(3 * n, 0.0f);
+    coherence_.assign(n, 1.0f);
+    state_.assign(n, VoxelState::NoLine);
+
+    const auto* own = dynamic_cast<const VectorField*>(&field);
+    if (own && VoxelGrid::of(*own) != grid) own = nullptr;
+    const double zero = options.zero_speed * field.max_speed();
+    parallel_for(static_cast<std::size_t>(grid.dims.z), options.threads,
+                 [&](std::size_t k0, std::size_t k1) {
+                     for (int k = int(k0); k < int(k1); ++k) {
+                         for (int j = 0; j < grid.dims.y; ++j) {
+                             for (int i = 0; i < grid.dims.x; ++i) {
+                                 const std::size_t v = grid.index(i, j, k);
+                                 Vec3 u;
+                                 if (own) {
+                                     if (!own->valid(i, j, k)) {
+                                         state_[v] = VoxelState::InvalidValue;
+                                         continue;
+                                     }
+                                     u = own->at(i, j, k);
+                                 } else {
+                                     const SampleStatus s =
+                                         field.sample(grid.position(i, j, k), &u);
+                                     if (s != SampleStatus::Ok) {
+                                         state_[v] = s == SampleStatus::OutOfDomain
+                                                         ? VoxelState::OutOfDomain
+                                                         : VoxelState::InvalidValue;
+                                         continue;
+                                     }
+                                 }
+                                 if (!is_finite(u)) {
+                                     state_[v] = VoxelState::InvalidValue;
+                                     continue;
+                                 }
+                                 // "<=" so that an all-zero field (max speed 0) is all ZeroVector.
+                                 if (length(u) <= zero) {
+                                     state_[v] = VoxelState::ZeroVector;
+                                     continue;
+                                 }
+                                 const Vec3 d = normalize(u);
+                                 for (int a = 0; a < 3; ++a) direction_[3 * v + a] = float(d[a]);
+                             }
+                         }
+                     }
+                 });
+}
+
+void CoherenceVolume::compute(const NearestLineField& nearest, std::size_t v) {
+    const VoxelState s = state_[v];
+    if (s != VoxelState::Valid && s != VoxelState::NoLine) return;
+    if (nearest.segment_id()[v] < 0) {
+        state_[v] = VoxelState::NoLine;
+        coherence_[v] = 1.0f;
+        return;
+    }
+    const Vec3 vp{direction_[3 * v], direction_[3 * v + 1], direction_[3 * v + 2]};
+    const double c = dot(vp, nearest.tangent(v));  // eq. (1): both unit vectors
+    coherence_[v] = static_cast<float>(std::clamp(c, -1.0, 1.0));
+    state_[v] = VoxelState::Valid;
+}
+
+void CoherenceVolume::update(const NearestLineField& nearest,
+                             std::span<const std::uint32_t> changed) {
+    if (!(nearest.grid() == grid_)) {
+        throw Error(ErrorKind::InvalidArgument, "coherence volume",
+                    "the nearest-line field is on a different grid");
+    }
+    parallel_for(
+        changed.size(), options_.threads,
+        [&](std::size_t b, std::size_t e) {
+            for (std::size_t i = b; i < e; ++i) compute(nearest, changed[i]);
+        },
+        1 << 14);
+}
+
+void CoherenceVolume::update(const NearestLineField& nearest, const NearestLineUpdate& update) {
+    if (update.all_changed) {
+        update_all(nearest);
+    } else {
+        this->update(nearest, std::span<const std::uint32_t>(update.changed));
+    }
+}
+
+void CoherenceVolume::update_all(const NearestLineField& nearest) {
+    if (!(nearest.grid() == grid_)) {
+        throw Error(ErrorKind::InvalidArgument, "coherence volume",
+                    "the nearest-line field is on a different grid");
+    }
+    parallel_for(
+        coherence_.size(), options_.threads,
+        [&](std::size_t b, std::size_t e) {
+            for (std::size_t v = b; v < e; ++v) compute(nearest, v);
+        },
+        1 << 14);
+}
+
+CoherenceStats CoherenceVolume::stats(double threshold) const {
+    // One partial sum per z slice, added in slice order: the same bits for any thread count.
+    struct Partial {
+        double sum = 0;
+        std::size_t valid = 0, below = 0;
+    };
+    const std::size_t slice = static_cast<std::size_t>(grid_.dims.x) * grid_.dims.y;
+    std::vector<Partial> partial(grid_.dims.z);
+    parallel_for(partial.size(), options_.threads, [&](std::size_t k0, std::size_t k1) {
+        for (std::size_t k = k0; k < k1; ++k) {
+            Partial p;
+            for (std::size_t v = k * slice; v < (k + 1) * slice; ++v) {
+                if (state_[v] != VoxelState::Valid) continue;
+                p.sum += coherence_[v];
+                ++p.valid;
+                p.below += coherence_[v] < threshold;
+            }
+            partial[k] = p;
+        }
+    });
+    CoherenceStats s;
+    double sum = 0;
+    for (const Partial& p : partial) {
+        sum += p.sum;
+        s.valid += p.valid;
+        s.below += p.below;
+    }
+    if (s.valid > 0) {
+        s.mean = sum / double(s.valid);
+        s.fraction_below = double(s.below) / double(s.valid);
+    }
+    return s;
+}
+
+std::vector<std::uint32_t> CoherenceVolume::lowest(std::size_t k, double threshold,
+                                                   std::span<const std::uint8_t> taken) const {
+    if (!taken.empty() && taken.size() != coherence_.size()) {
+        throw Error(ErrorKind::InvalidArgument, "lowest coherence",
+                    "taken mask has " + std::to_string(taken.size()) + " entries, expected " +
+                        std::to_string(coherence_.size()));
+    }
+    using Entry = std::pair<float, std::uint32_t>;  // (c, voxel): a total order
+    const std::size_t slice = static_cast<std::size_t>(grid_.dims.x) * grid_.dims.y;
+    std::vector<std::vector<Entry>> per_slice(grid_.dims.z);
+    if (k == 0) return {};
+    parallel_for(per_slice.size(), options_.threads, [&](std::size_t k0, std::size_t k1) {
+        for (std::size_t z = k0; z < k1; ++z) {
+            std::vector<Entry>& out = per_slice[z];
+            for (std::size_t v = z * slice; v < (z + 1) * slice; ++v) {
+                if (state_[v] != VoxelState::Valid || !(coherence_[v] < threshold)) continue;
+                if (!taken.empty() && taken[v]) continue;
+                out.push_back({coherence_[v], static_cast<std::uint32_t>(v)});
+            }
+            // No slice can contribute more than k: keep the memory to k per slice.
+            if (out.size() > k) {
+                std::nth_element(out.begin(), out.begin() + k, out.end());
+                out.resize(k);
+            }
+        }
+    });
+    std::vector<Entry> all;
+    for (const auto& s : per_slice) all.insert(all.end(), s.begin(), s.end());
+    const std::size_t n = std::min(k, all.size());
+    std::partial_sort(all.begin(), all.begin() + n, all.end());
+    std::vector<std::uint32_t> out(n);
+    for (std::size_t i = 0; i < n; ++i) out[i] = all[i].second;
+    return out;
+}
+
+std::size_t CoherenceVolume::memory_bytes() const {
+    return direction_.size() * sizeof(float) + coherence_.size() * sizeof(float) + state_.size();
+}
+
+void write_coherence_vti(const std::string& path, const NearestLineField& nearest,
+                         const CoherenceVolume& coherence) {
+    if (!(nearest.grid() == coherence.grid())) {
+        throw Error(ErrorKind::InvalidArgument, path,
+                    "the nearest-line field and the coherence volume are on different grids");
+    }
+    const std::vector<std::int32_t> line = nearest.line_volume();
+    const std::vector<std::int32_t> segment = nearest.segment_volume();
+    const std::vector<float> tangent = nearest.tangent_volume();
+    const auto* state = reinterpret_cast<const std::uint8_t*>(coherence.state().data());
+    const VoxelGrid& g = nearest.grid();
+    VtiImage image{g.dims, g.origin, g.spacing, {}, "coherence", "tangent"};
+    image.arrays.push_back(VtiArray::of("coherence", coherence.coherence()));
+    image.arrays.push_back(VtiArray::of("distance", nearest.distance()));
+    image.arrays.push_back(VtiArray::of("t", nearest.t()));
+    image.arrays.push_back(VtiArray::of("line", line));
+    image.arrays.push_back(VtiArray::of("segment", segment));
+    image.arrays.push_back(
+        VtiArray::of("state", std::span<const std::uint8_t>(state, coherence.state().size())));
+    image.arrays.push_back(VtiArray::of("tangent", tangent, 3));
+    write_vti(path, image);
+}
+
+}  // namespace tracevol

@@ -1,0 +1,189 @@
+// Tests of CoherenceVolume: eq. (1) on fields and lines with known answers, the masks for
+// invalid, zero and out-of-domain voxels, the statistics and the lowest-coherence list, and
+// incremental updates against a full recomputation byte for byte.
+#include "core/coherence/coherence_volume.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+
+#include "core/field/builtin/analytic_field.h"
+#include "core/field/readers/field_reader.h"
+#include "core/streamline/tracer.h"
+#include "core/util/error.h"
+
+namespace tracevol {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr double kPi = 3.14159265358979323846;
+
+Streamline straight(const Vec3& a, const Vec3& b) {
+    Streamline s;
+    for (const Vec3& p : {a, b}) {
+        StreamlinePoint q;
+        q.position = p;
+        q.velocity = b - a;
+        s.points.push_back(q);
+    }
+    return s;
+}
+
+// v = (cos θ, sin θ, 0) with θ = angle_step * i on grid column i.
+VectorField turning_field(Dims dims, double angle_step) {
+    std::vector<float> data;
+    for (int k = 0; k < dims.z; ++k) {
+        for (int j = 0; j < dims.y; ++j) {
+            for (int i = 0; i < dims.x; ++i) {
+                data.push_back(float(std::cos(angle_step * i)));
+                data.push_back(float(std::sin(angle_step * i)));
+                data.push_back(0);
+            }
+        }
+    }
+    return VectorField(dims, {0, 0, 0}, {1, 1, 1}, std::move(data));
+}
+
+TEST(Coherence, CosineOfTheAngleToTheNearestLine) {
+    // A line along x through the grid: c = cos θ on every voxel.
+    const VectorField field = turning_field({9, 3, 3}, kPi / 8);
+    const VoxelGrid grid = VoxelGrid::of(field);
+    NearestLineField nearest(grid);
+    CoherenceVolume coherence(field, grid);
+    coherence.update(nearest, nearest.add_line(straight({-1, 1, 1}, {10, 1, 1})));
+    for (int i = 0; i < 9; ++i) {
+        for (int k = 0; k < 3; ++k) {
+            const std::size_t v = grid.index(i, 2, k);
+            EXPECT_EQ(coherence.state()[v], VoxelState::Valid);
+            EXPECT_NEAR(coherence.coherence()[v], std::cos(kPi / 8 * i), 1e-6) << i;
+        }
+    }
+    // The mean over the grid and the share below cos(40°) (columns with θ >= 45°).
+    const CoherenceStats s = coherence.stats(std::cos(40 * kPi / 180));
+    double sum = 0;
+    for (int i = 0; i < 9; ++i) sum += std::cos(kPi / 8 * i);
+    EXPECT_EQ(s.valid, grid.count());
+    EXPECT_NEAR(s.mean, sum / 9, 1e-6);
+    EXPECT_EQ(s.below, 9u * 7);
+    EXPECT_NEAR(s.fraction_below, 7.0 / 9, 1e-12);
+}
+
+TEST(Coherence, LowestFirstSkippingTakenVoxels) {
+    const VectorField field = turning_field({9, 2, 1}, kPi / 8);
+    const VoxelGrid grid = VoxelGrid::of(field);
+    NearestLineField nearest(grid);
+    CoherenceVolume coherence(field, grid);
+    coherence.update(nearest, nearest.add_line(straight({-1, 0.5, 0}, {10, 0.5, 0})));
+    // θ = π (i = 8) is lowest, then i = 7 (twice each: j = 0 and 1), ties by voxel index.
+    const std::vector<std::uint32_t> low = coherence.lowest(3, 0.0);
+    ASSERT_EQ(low.size(), 3u);
+    EXPECT_EQ(low[0], grid.index(8, 0, 0));
+    EXPECT_EQ(low[1], grid.index(8, 1, 0));
+    EXPECT_EQ(low[2], grid.index(7, 0, 0));
+    std::vector<std::uint8_t> taken(grid.count(), 0);
+    taken[grid.index(8, 0, 0)] = 1;
+    EXPECT_EQ(coherence.lowest(1, 0.0, taken)[0], grid.index(8, 1, 0));
+    // Only columns 5..8 have c < 0 (θ > 90°): 8 voxels at most.
+    EXPECT_EQ(coherence.lowest(100, 0.0).size(), 8u);
+    EXPECT_TRUE(coherence.lowest(0, 0.0).empty());
+    EXPECT_THROW(coherence.lowest(1, 0.0, std::vector<std::uint8_t>(3)), Error);
+}
+
+TEST(Coherence, MasksInvalidZeroAndOutsideVoxels) {
+    std::vector<float> data(3 * 4 * 4 * 4, 0.0f);
+    for (std::size_t i = 0; i < data.size(); i += 3) data[i] = 1;  // v = x
+    data[3 * 5] = NAN;                                             // voxel 5: invalid
+    data[3 * 6] = 0;                                               // voxel 6: zero
+    data[3 * 7] = 1e-8f;                                           // voxel 7: below 1e-6 |v|max
+    const VectorField field({4, 4, 4}, {0, 0, 0}, {1, 1, 1}, std::move(data));
+    NearestLineField nearest(VoxelGrid::of(field));
+    CoherenceVolume coherence(field, VoxelGrid::of(field));
+    EXPECT_EQ(coherence.state()[0], VoxelState::NoLine);
+    EXPECT_EQ(coherence.stats(0.5).valid, 0u);
+    coherence.update(nearest, nearest.add_line(straight({0, 0, 0}, {0, 1, 0})));  // along y
+    EXPECT_EQ(coherence.state()[5], VoxelState::InvalidValue);
+    EXPECT_EQ(coherence.state()[6], VoxelState::ZeroVector);
+    EXPECT_EQ(coherence.state()[7], VoxelState::ZeroVector);
+    EXPECT_EQ(coherence.coherence()[5], 1.0f);  // masked voxels read as coherent
+    const CoherenceStats s = coherence.stats(0.5);
+    EXPECT_EQ(s.valid, 64u - 3);
+    EXPECT_NEAR(s.mean, 0, 1e-7);  // x against y everywhere else
+    EXPECT_EQ(s.below, 64u - 3);
+
+    // On a grid larger than the field's domain, sampling the field: outside voxels are masked.
+    const VoxelGrid wide{{6, 4, 4}, {-1, 0, 0}, {1, 1, 1}};
+    NearestLineField n2(wide);
+    CoherenceVolume c2(field, wide);
+    c2.update(n2, n2.add_line(straight({0, 0, 0}, {3, 0, 0})));
+    EXPECT_EQ(c2.state()[wide.index(0, 0, 0)], VoxelState::OutOfDomain);
+    EXPECT_EQ(c2.state()[wide.index(5, 1, 1)], VoxelState::OutOfDomain);
+    EXPECT_EQ(c2.state()[wide.index(1, 1, 1)], VoxelState::Valid);
+    EXPECT_NEAR(c2.coherence()[wide.index(1, 1, 1)], 1, 1e-7);
+}
+
+TEST(Coherence, IncrementalEqualsFullAndAnyThreadCount) {
+    const auto tornado = make_analytic_field("tornado", {});
+    const VectorField field = tornado->sample_grid({24, 24, 24}, 2);
+    IntegrationOptions o;
+    o.max_steps = 200;
+    o.compute_up = false;
+    const std::vector<Streamline> lines = trace_streamlines(
+        field, {{0.3, 0.4, 0.2}, {0.6, 0.5, 0.5}, {0.45, 0.7, 0.8}, {0.2, 0.2, 0.6}}, o, 2);
+    const VoxelGrid grid = VoxelGrid::of(field);
+
+    NearestLineField full(grid);
+    CoherenceVolume c_full(field, grid);
+    full.add_lines(lines);
+    c_full.update_all(full);
+
+    for (int threads : {1, 3}) {
+        NearestLineOptions no;
+        no.threads = threads;
+        CoherenceOptions co;
+        co.threads = threads;
+        NearestLineField step(grid, no);
+        CoherenceVolume c_step(field, grid, co);
+        for (const Streamline& l : lines) c_step.update(step, step.add_line(l));
+        EXPECT_EQ(std::memcmp(c_full.coherence().data(), c_step.coherence().data(),
+                              grid.count() * sizeof(float)),
+                  0);
+        EXPECT_EQ(c_full.state(), c_step.state());
+        const CoherenceStats a = c_full.stats(0.766), b = c_step.stats(0.766);
+        EXPECT_EQ(a.mean, b.mean);
+        EXPECT_EQ(a.below, b.below);
+        EXPECT_EQ(c_full.lowest(50, 0.766), c_step.lowest(50, 0.766));
+    }
+    const CoherenceStats s = c_full.stats(0.766);
+    EXPECT_GT(s.mean, 0.0);
+    EXPECT_LE(s.mean, 1.0);
+    for (float c : c_full.coherence()) {
+        ASSERT_GE(c, -1.0f);
+        ASSERT_LE(c, 1.0f);
+    }
+}
+
+TEST(Coherence, WritesVtiThatReadsBack) {
+    const VectorField field = turning_field({5, 4, 3}, kPi / 6);
+    const VoxelGrid grid = VoxelGrid::of(field);
+    NearestLineField nearest(grid);
+    CoherenceVolume coherence(field, grid);
+    coherence.update(nearest, nearest.add_line(straight({-1, 1, 1}, {6, 1, 1})));
+    const fs::path dir =
+        fs::temp_directory_path() /
+        ("tracevol_coherence_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()));
+    const std::string path = (dir / "coherence.vti").string();
+    write_coherence_vti(path, nearest, coherence);
+    ReadOptions ro;
+    ro.array_name = "tangent";
+    const VectorField back = read_vti(path, ro);
+    EXPECT_EQ(back.dims(), grid.dims);
+    const std::vector<float> tangent = nearest.tangent_volume();
+    EXPECT_EQ(back.data(), tangent);
+    fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace tracevol

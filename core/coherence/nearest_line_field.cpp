@@ -1,0 +1,402 @@
+#include "core/coherence/nearest_line_field.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "core/util/error.h"
+#include "core/util/parallel.h"
+
+namespace tracevol {
+
+// How it stays exact without costing voxels x segments. The grid is cut into blocks of
+// kBlock^3 voxels. Take a block (or any part of one) with centre c and half-extents e, h = |e|,
+// and for a segment s let q_s be its point nearest to c, d_s = |c - q_s| and n_s the unit
+// vector from q_s to c. A segment is convex, so it lies wholly in the half-space
+// (x - q_s)·n_s <= 0, and every voxel p = c + δ of the block has
+//   d_s + δ·n_s <= D(p, s) <= |c + δ - q_s|.                                        (*)
+// With s* the candidate of least d_s, a segment s can be nearest to some voxel only if
+//   d_s - d* <= sum_a e_a |n*_a - n_s,a| + h^2 / (2 (d* - h))   (when d* > h)  and
+//   d_s - d* <= sum_a e_a |n_s,a| + h,
+// and, when updating, only if d_s - sum_a e_a |n_s,a| <= the largest current distance in the
+// block (all from (*), the first with sqrt(a^2 + b) <= a + b / 2a). Where d_s is so small
+// that rounding leaves n_s untrustworthy, (*) falls back to d_s - |δ| <= D(p, s).
+// A ring search in a bucket grid of the new segments finds every segment within d* + 2h of
+// the block centre (no farther one can pass). The block is then halved down to kLeaf^3
+// voxels, each part keeping the candidates that pass the tests at its own centre, and the
+// voxels of the last level take the exact minimum over what is left, skipping a candidate
+// whose lower bound in (*) already exceeds the best distance found. Every test has eps of
+// slack, far above the rounding of any distance, so the minimum is the brute-force one.
+// Each voxel belongs to one block and is written by one worker: the bytes do not depend on the
+// thread count. An update sees only the new segments, whose ids exceed every old one, so a new
+// segment replaces the current one only if strictly nearer: exactly the full rebuild's choice.
+
+namespace {
+
+constexpr int kBlock = 8;   // voxels per block edge
+constexpr int kLeaf = 2;    // voxels per edge of the parts that evaluate voxels
+constexpr int kBucket = 8;  // voxels per bucket edge in the ring search's grid
+
+struct Node {
+    int lo[3], hi[3];  // half-open voxel ranges
+};
+
+// A candidate segment seen from the centre of the node being refined.
+struct Candidate {
+    std::int32_t id;
+    double d;  // distance from the centre
+    Vec3 n;    // unit vector from the nearest point to the centre, or zero (see iso)
+    // 1 where d is too small for n to be trusted (rounding could turn it any way): the bound
+    // (*) then falls back to d - |δ| >= d - h, written d + δ·n - iso h with n = 0.
+    double iso;
+};
+
+struct UpdateContext {
+    const VoxelGrid& grid;
+    const std::vector<Segment>& segments;
+    const SegmentGrid& buckets;
+    Box new_bounds;    // of the new segments
+    bool incremental;  // voxels already hold a nearest segment
+    double eps;        // slack on every pruning test, far above the rounding of any distance
+    // Below this distance the direction n is not trusted: its rounding error, about 1e-15 of
+    // the box over d, times |δ| must stay below eps.
+    double d_direction;
+    int blocks[3];
+    std::int32_t* segment_id;
+    float* t;
+    float* distance;
+};
+
+double distance_to_box(const Vec3& p, const Box& b) {
+    Vec3 d;
+    for (int a = 0; a < 3; ++a) d[a] = std::max({b.lo[a] - p[a], 0.0, p[a] - b.hi[a]});
+    return length(d);
+}
+
+Candidate candidate(const Segment& s, std::int32_t id, const Vec3& c, double d_direction) {
+    double t;
+    segment_distance2(s, c, &t);
+    const Vec3 v = (c - s.a) - s.ab * t;
+    const double d = length(v);
+    if (d < d_direction) return {id, d, Vec3{}, 1};
+    return {id, d, v / d, 0};
+}
+
+double abs_dot(const Vec3& e, const Vec3& n) {
+    return e.x * std::abs(n.x) + e.y * std::abs(n.y) + e.z * std::abs(n.z);
+}
+
+class BlockWorker {
+public:
+    explicit BlockWorker(const UpdateContext& ctx)
+        : ctx_(ctx), stamp_(ctx.buckets.last() - ctx.buckets.first(), 0), levels_(8) {}
+
+    void run(std::size_t block, std::vector<std::uint32_t>* changed) {
+        changed_ = changed;
+        const int b[3] = {static_cast<int>(block % ctx_.blocks[0]),
+                          static_cast<int>(block / ctx_.blocks[0] % ctx_.blocks[1]),
+                          static_cast<int>(block / ctx_.blocks[0] / ctx_.blocks[1])};
+        Node node;
+        for (int a = 0; a < 3; ++a) {
+            node.lo[a] = b[a] * kBlock;
+            node.hi[a] = std::min(node.lo[a] + kBlock, ctx_.grid.dims[a]);
+        }
+        const Vec3 c = centre(node);
+        const Vec3 e = half_extent(node);
+        const double h = length(e);
+        const double current = current_bound(node);
+        if (distance_to_box(c, ctx_.new_bounds) - h > current + ctx_.eps) return;
+
+        std::vector<Candidate>& cands = levels_[0];
+        cands.clear();
+        double d_min = std::numeric_limits<double>::infinity();
+        ctx_.buckets.ring_search(
+            c, stamp_, ++stamp_value_,
+            [&](std::int32_t id) {
+                const Candidate k = candidate(ctx_.segments[id], id, c, ctx_.d_direction);
+                cands.push_back(k);
+                d_min = std::min(d_min, k.d);
+            },
+            [&] { return std::min(d_min + 2 * h, current + h) + ctx_.eps; });
+        refine(node, c, e, current, 0);
+    }
+
+private:
+    Vec3 centre(const Node& n) const {
+        const VoxelGrid& g = ctx_.grid;
+        return {g.origin.x + 0.5 * (n.lo[0] + n.hi[0] - 1) * g.spacing.x,
+                g.origin.y + 0.5 * (n.lo[1] + n.hi[1] - 1) * g.spacing.y,
+                g.origin.z + 0.5 * (n.lo[2] + n.hi[2] - 1) * g.spacing.z};
+    }
+    Vec3 half_extent(const Node& n) const {
+        const VoxelGrid& g = ctx_.grid;
+        return {0.5 * (n.hi[0] - 1 - n.lo[0]) * g.spacing.x,
+                0.5 * (n.hi[1] - 1 - n.lo[1]) * g.spacing.y,
+                0.5 * (n.hi[2] - 1 - n.lo[2]) * g.spacing.z};
+    }
+    // The largest current distance in the node, rounded up past the float storage's rounding;
+    // infinite on the first build (no voxel has a segment yet).
+    double current_bound(const Node& n) const {
+        if (!ctx_.incremental) return std::numeric_limits<double>::infinity();
+        float m = 0;
+        for (int k = n.lo[2]; k < n.hi[2]; ++k) {
+            for (int j = n.lo[1]; j < n.hi[1]; ++j) {
+                const float* d = ctx_.distance + ctx_.grid.index(n.lo[0], j, k);
+                for (int i = 0; i < n.hi[0] - n.lo[0]; ++i) m = std::max(m, d[i]);
+            }
+        }
+        return double(m) * (1 + 1e-6);
+    }
+
+    // levels_[depth] holds the candidates seen from c, the node's centre.
+    void refine(const Node& node, const Vec3& c, const Vec3& e, double current, int depth) {
+        std::vector<Candidate>& cands = levels_[depth];
+        if (cands.empty()) return;
+        const double h = length(e);
+        const Candidate* best = &cands[0];
+        for (const Candidate& k : cands) {
+            if (k.d < best->d) best = &k;
+        }
+        const double d_best = best->d;
+        const Vec3 n_best = best->n;
+        const bool far = d_best > h && best->iso == 0;
+        const double curvature = far ? h * h / (2 * (d_best - h)) : 0;
+        const double eps = ctx_.eps;
+        cands.erase(std::remove_if(cands.begin(), cands.end(),
+                                   [&](const Candidate& k) {
+                                       const double spread = abs_dot(e, k.n) + k.iso * h;
+                                       if (k.d - spread > current + eps) return true;
+                                       double bound = spread + h;
+                                       if (far) {
+                                           bound = std::min(bound, abs_dot(e, n_best - k.n) +
+                                                                       k.iso * h + curvature);
+                                       }
+                                       return k.d - d_best > bound + eps;
+                                   }),
+                    cands.end());
+        if (cands.empty()) return;
+
+        int mid[3];
+        bool split = false;
+        for (int a = 0; a < 3; ++a) {
+            const int n = node.hi[a] - node.lo[a];
+            mid[a] = n > kLeaf ? node.lo[a] + (n + 1) / 2 : node.hi[a];
+            split = split || n > kLeaf;
+        }
+        if (!split) {
+            leaf(node, c, cands);
+            return;
+        }
+        std::vector<Candidate>& next = levels_[depth + 1];
+        for (int oz = 0; oz < 2; ++oz) {
+            for (int oy = 0; oy < 2; ++oy) {
+                for (int ox = 0; ox < 2; ++ox) {
+                    const int o[3] = {ox, oy, oz};
+                    Node child;
+                    bool empty = false;
+                    for (int a = 0; a < 3; ++a) {
+                        child.lo[a] = o[a] == 0 ? node.lo[a] : mid[a];
+                        child.hi[a] = o[a] == 0 ? mid[a] : node.hi[a];
+                        empty = empty || child.lo[a] >= child.hi[a];
+                    }
+                    if (empty) continue;
+                    const Vec3 cc = centre(child);
+                    next.clear();
+                    for (const Candidate& k : cands) {
+                        next.push_back(candidate(ctx_.segments[k.id], k.id, cc, ctx_.d_direction));
+                    }
+                    refine(child, cc, half_extent(child), current_bound(child), depth + 1);
+                }
+            }
+        }
+    }
+
+    // The exact minimum per voxel p = c + δ. Candidates sorted by d let the scan stop at the
+    // first with d - h beyond the best distance; (*) skips others without evaluating them.
+    // Bounds are compared squared, so that the loop takes no square root.
+    void leaf(const Node& node, const Vec3& c, std::vector<Candidate>& cands) {
+        std::sort(cands.begin(), cands.end(), [](const Candidate& a, const Candidate& b) {
+            return a.d < b.d || (a.d == b.d && a.id < b.id);
+        });
+        const double eps = ctx_.eps;
+        const double h = length(half_extent(node));
+        auto beyond = [](double lower, double d2) { return lower > 0 && lower * lower > d2; };
+        for (int k = node.lo[2]; k < node.hi[2]; ++k) {
+            for (int j = node.lo[1]; j < node.hi[1]; ++j) {
+                for (int i = node.lo[0]; i < node.hi[0]; ++i) {
+                    const std::size_t v = ctx_.grid.index(i, j, k);
+                    const Vec3 p = ctx_.grid.position(i, j, k);
+                    const Vec3 delta = p - c;
+                    const std::int32_t current = ctx_.segment_id[v];
+                    std::int32_t best = current;
+                    double best_d2 = std::numeric_limits<double>::infinity(), best_t = 0;
+                    if (current >= 0)
+                        best_d2 = segment_distance2(ctx_.segments[current], p, &best_t);
+                    for (const Candidate& cand : cands) {
+                        if (beyond(cand.d - h - eps, best_d2)) break;
+                        if (beyond(cand.d + dot(delta, cand.n) - cand.iso * h - eps, best_d2)) {
+                            continue;
+                        }
+                        double t;
+                        const double d2 = segment_distance2(ctx_.segments[cand.id], p, &t);
+                        if (d2 < best_d2 || (d2 == best_d2 && cand.id < best)) {
+                            best = cand.id;
+                            best_d2 = d2;
+                            best_t = t;
+                        }
+                    }
+                    if (best == current) continue;
+                    ctx_.segment_id[v] = best;
+                    ctx_.t[v] = static_cast<float>(best_t);
+                    ctx_.distance[v] = static_cast<float>(std::sqrt(best_d2));
+                    if (changed_) changed_->push_back(static_cast<std::uint32_t>(v));
+                }
+            }
+        }
+    }
+
+    const UpdateContext& ctx_;
+    std::vector<std::uint32_t> stamp_;
+    std::uint32_t stamp_value_ = 0;
+    std::vector<std::vector<Candidate>> levels_;  // one candidate list per refinement depth
+    std::vector<std::uint32_t>* changed_ = nullptr;
+};
+
+Box bounds_of(const std::vector<Segment>& segments, std::size_t first, std::size_t last) {
+    constexpr double inf = std::numeric_limits<double>::infinity();
+    Box b{{inf, inf, inf}, {-inf, -inf, -inf}};
+    for (std::size_t s = first; s < last; ++s) {
+        for (const Vec3& p : {segments[s].a, segments[s].a + segments[s].ab}) {
+            for (int a = 0; a < 3; ++a) {
+                b.lo[a] = std::min(b.lo[a], p[a]);
+                b.hi[a] = std::max(b.hi[a], p[a]);
+            }
+        }
+    }
+    return b;
+}
+
+Box union_of(const Box& a, const Box& b) {
+    Box u;
+    for (int i = 0; i < 3; ++i) {
+        u.lo[i] = std::min(a.lo[i], b.lo[i]);
+        u.hi[i] = std::max(a.hi[i], b.hi[i]);
+    }
+    return u;
+}
+
+}  // namespace
+
+NearestLineField::NearestLineField(const VoxelGrid& grid, const NearestLineOptions& options)
+    : grid_(grid), options_(options) {
+    validate_voxel_grid(grid, "nearest-line grid");
+    const std::uint64_t n = grid.count();
+    checked_product("nearest-line grid", options.memory_limit,
+                    {n, kBytesPerVoxel + kUpdateBytesPerVoxel});
+    if (n > std::numeric_limits<std::uint32_t>::max()) {
+        throw Error(ErrorKind::LimitExceeded, "nearest-line grid", "more than 2^32 - 1 voxels");
+    }
+    segment_id_.assign(n, -1);
+    t_.assign(n, 0.0f);
+    distance_.assign(n, kNoDistance);
+}
+
+NearestLineUpdate NearestLineField::add_lines(std::span<const Streamline> lines) {
+    const std::size_t first = table_.size();
+    const int lines_before = table_.line_count();
+    try {
+        for (const Streamline& line : lines) table_.append(line);
+    } catch (...) {
+        table_.truncate(lines_before);  // a bad line leaves the set as it was
+        throw;
+    }
+    NearestLineUpdate update;
+    update.segments_added = table_.size() - first;
+    if (update.segments_added == 0) return update;
+
+    const Box new_bounds = bounds_of(table_.segments, first, table_.size());
+    const Box box = union_of(new_bounds, grid_.bounds());
+    const SegmentGrid buckets(table_.segments, static_cast<std::int32_t>(first),
+                              static_cast<std::int32_t>(table_.size()), box,
+                              grid_.spacing * double(kBucket));
+    UpdateContext ctx{grid_,
+                      table_.segments,
+                      buckets,
+                      new_bounds,
+                      first > 0,
+                      1e-9 * length(box.size()),
+                      1e-5 * length(box.size()),
+                      {},
+                      segment_id_.data(),
+                      t_.data(),
+                      distance_.data()};
+    for (int a = 0; a < 3; ++a) ctx.blocks[a] = (grid_.dims[a] + kBlock - 1) / kBlock;
+    const std::size_t block_count =
+        static_cast<std::size_t>(ctx.blocks[0]) * ctx.blocks[1] * ctx.blocks[2];
+    // The first build changes every voxel: no list to collect.
+    update.all_changed = first == 0;
+    std::vector<std::vector<std::uint32_t>> changed(update.all_changed ? 0 : block_count);
+    const int threads = resolve_threads(options_.threads);
+    // Several chunks per thread balance blocks of very different cost; each chunk pays for one
+    // worker's scratch.
+    const std::size_t grain = std::max<std::size_t>(1, block_count / (8 * std::size_t(threads)));
+    parallel_for(
+        block_count, threads,
+        [&](std::size_t begin, std::size_t end) {
+            BlockWorker worker(ctx);
+            for (std::size_t b = begin; b < end; ++b) {
+                worker.run(b, update.all_changed ? nullptr : &changed[b]);
+            }
+        },
+        grain);
+
+    std::size_t total = 0;
+    for (const auto& c : changed) total += c.size();
+    update.changed.reserve(total);
+    for (const auto& c : changed) update.changed.insert(update.changed.end(), c.begin(), c.end());
+    return update;
+}
+
+std::vector<std::int32_t> NearestLineField::line_volume() const {
+    std::vector<std::int32_t> out(segment_id_.size());
+    parallel_for(
+        out.size(), options_.threads,
+        [&](std::size_t b, std::size_t e) {
+            for (std::size_t v = b; v < e; ++v) out[v] = line_of(v);
+        },
+        1 << 16);
+    return out;
+}
+
+std::vector<std::int32_t> NearestLineField::segment_volume() const {
+    std::vector<std::int32_t> out(segment_id_.size());
+    parallel_for(
+        out.size(), options_.threads,
+        [&](std::size_t b, std::size_t e) {
+            for (std::size_t v = b; v < e; ++v) out[v] = segment_of(v);
+        },
+        1 << 16);
+    return out;
+}
+
+std::vector<float> NearestLineField::tangent_volume() const {
+    std::vector<float> out(3 * segment_id_.size());
+    parallel_for(
+        segment_id_.size(), options_.threads,
+        [&](std::size_t b, std::size_t e) {
+            for (std::size_t v = b; v < e; ++v) {
+                const Vec3 t = tangent(v);
+                for (int a = 0; a < 3; ++a) out[3 * v + a] = static_cast<float>(t[a]);
+            }
+        },
+        1 << 16);
+    return out;
+}
+
+std::size_t NearestLineField::memory_bytes() const {
+    return segment_id_.size() * kBytesPerVoxel +
+           table_.size() * (sizeof(Segment) + 2 * sizeof(std::int32_t) + 2 * sizeof(Vec3));
+}
+
+}  // namespace tracevol

@@ -1,0 +1,96 @@
+// NearestLineField: for every voxel of a grid, the exact nearest segment of a growing
+// streamline set (paper §3.1): its line and segment, the parameter t of the nearest point, the
+// distance and (derived) the tangent there by eq. (1). Lines are added incrementally and only
+// the voxels whose nearest segment changes are touched; the result is bit-for-bit the full
+// rebuild's, for any thread count. Depends on segment_grid.h, voxel_grid.h and core/util.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <span>
+#include <vector>
+
+#include "core/coherence/segment_grid.h"
+#include "core/coherence/voxel_grid.h"
+#include "core/io/file_bytes.h"
+#include "core/streamline/streamline.h"
+
+namespace tracevol {
+
+struct NearestLineOptions {
+    int threads = 0;  // 0 = all hardware threads; the result does not depend on it
+    // Refuse grids whose volumes (and update buffers) would need more than this.
+    std::uint64_t memory_limit = kDefaultMemoryLimit;
+};
+
+struct NearestLineUpdate {
+    // Every voxel changed (the first segments arrived); `changed` is then left empty.
+    bool all_changed = false;
+    // Otherwise the voxels whose nearest segment changed, grouped by 8^3 block in block order
+    // (x fastest within blocks and across them); the same list for any thread count.
+    std::vector<std::uint32_t> changed;
+    std::size_t segments_added = 0;
+
+    std::size_t changed_count(std::size_t voxels) const {
+        return all_changed ? voxels : changed.size();
+    }
+};
+
+class NearestLineField {
+public:
+    // Distance of a voxel that has no line yet (the set is empty): finite, so it sorts and
+    // prints, and larger than any real distance.
+    static constexpr float kNoDistance = std::numeric_limits<float>::max();
+    // What the field holds per voxel: segment id, t and distance.
+    static constexpr std::size_t kBytesPerVoxel = 12;
+    // The most an update adds transiently: one changed-list entry per voxel.
+    static constexpr std::size_t kUpdateBytesPerVoxel = 4;
+
+    // An empty set on `grid`. Throws Error(InvalidArgument) for a bad grid and
+    // Error(LimitExceeded) when the volumes would exceed options.memory_limit.
+    explicit NearestLineField(const VoxelGrid& grid, const NearestLineOptions& options = {});
+
+    // Appends lines (their indices continue from line_count()) and updates the voxels they are
+    // now nearest to. Any split of a set into add_lines calls gives the same bytes.
+    NearestLineUpdate add_lines(std::span<const Streamline> lines);
+    NearestLineUpdate add_line(const Streamline& line) { return add_lines({&line, 1}); }
+
+    const VoxelGrid& grid() const { return grid_; }
+    const SegmentTable& segments() const { return table_; }
+    int line_count() const { return table_.line_count(); }
+
+    // Per voxel, x fastest. segment_id indexes segments() and is -1 while the set has no
+    // segment; ties between equally near segments go to the lowest (line, segment).
+    const std::vector<std::int32_t>& segment_id() const { return segment_id_; }
+    const std::vector<float>& t() const { return t_; }  // in [0, 1] along the segment
+    // World units; kNoDistance without a line.
+    const std::vector<float>& distance() const { return distance_; }
+
+    std::int32_t line_of(std::size_t voxel) const {
+        return segment_id_[voxel] < 0 ? -1 : table_.line[segment_id_[voxel]];
+    }
+    std::int32_t segment_of(std::size_t voxel) const {
+        return segment_id_[voxel] < 0 ? -1 : table_.index[segment_id_[voxel]];
+    }
+    // eq. (1) at the voxel's nearest point; zero without a line.
+    Vec3 tangent(std::size_t voxel) const {
+        return segment_id_[voxel] < 0 ? Vec3{} : table_.tangent(segment_id_[voxel], t_[voxel]);
+    }
+
+    // Whole volumes of the derived values, for writing out (multithreaded).
+    std::vector<std::int32_t> line_volume() const;
+    std::vector<std::int32_t> segment_volume() const;
+    std::vector<float> tangent_volume() const;  // 3 floats per voxel
+
+    std::size_t memory_bytes() const;
+
+private:
+    VoxelGrid grid_;
+    NearestLineOptions options_;
+    SegmentTable table_;
+    std::vector<std::int32_t> segment_id_;
+    std::vector<float> t_, distance_;
+};
+
+}  // namespace tracevol
