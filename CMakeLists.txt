@@ -16,6 +16,7 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
+find_package(nanoflann 1.4 REQUIRED)
 
 # Every target includes from the repository root: #include "core/field/vector_field.h".
 set(TRACEVOL_ROOT ${CMAKE_CURRENT_SOURCE_DIR})

@@ -6,7 +6,7 @@ file(GLOB_RECURSE core_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_tes
 
 add_library(tracevol_core STATIC ${core_sources})
 target_include_directories(tracevol_core PUBLIC ${TRACEVOL_ROOT})
-target_link_libraries(tracevol_core PUBLIC Threads::Threads PRIVATE ZLIB::ZLIB)
+target_link_libraries(tracevol_core PUBLIC Threads::Threads PRIVATE ZLIB::ZLIB nanoflann::nanoflann)
 
 if(TRACEVOL_BUILD_TESTS AND core_tests)
   add_executable(tracevol_core_tests ${core_tests})

@@ -11,6 +11,7 @@ int run_cli(int argc, char** argv);
 
 int cmd_info(const std::vector<std::string>& args);
 int cmd_trace(const std::vector<std::string>& args);
+int cmd_seed(const std::vector<std::string>& args);
 int cmd_bench(const std::vector<std::string>& args);
 
 }  // namespace tracevol::cli

@@ -18,6 +18,7 @@ constexpr const char* kUsage =
     "commands:\n"
     "  info FIELD [--json]            dimensions, bounds, speed range, invalid samples, memory\n"
     "  trace --field FIELD ...        integrate streamlines and write VTK POLYDATA\n"
+    "  seed --field FIELD --out DIR   place streamlines by coherence (or random/grid baselines)\n"
     "  bench trace                    work-precision table of the integrators\n"
     "\n"
     "FIELD is a file (.vtk .vti .nrrd .nhdr .vec .raw) or builtin:NAME[:N][:key=value...]\n"
@@ -40,6 +41,7 @@ int run_cli(int argc, char** argv) {
     try {
         if (command == "info") return cmd_info(args);
         if (command == "trace") return cmd_trace(args);
+        if (command == "seed") return cmd_seed(args);
         if (command == "bench") return cmd_bench(args);
         std::fprintf(stderr, "tracevol: unknown command '%s'\n\n%s", command.c_str(), kUsage);
         return 2;

@@ -1,0 +1,377 @@
+#include "core/seeding/coherence_seeder.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+
+#include "core/seeding/candidate_cache.h"
+#include "core/streamline/tracer.h"
+#include "core/streamline/up_vector.h"
+#include "core/util/error.h"
+#include "core/util/parallel.h"
+
+namespace tracevol {
+
+std::string_view to_string(LineScore score) {
+    return score == LineScore::Mean ? "mean" : "accumulated";
+}
+
+std::string_view to_string(SeedingStop stop) {
+    switch (stop) {
+        case SeedingStop::Target:
+            return "target";
+        case SeedingStop::LineBudget:
+            return "line_budget";
+        case SeedingStop::Iterations:
+            return "iterations";
+        case SeedingStop::WallTime:
+            return "wall_time";
+        case SeedingStop::Exhausted:
+            return "exhausted";
+    }
+    return "?";
+}
+
+namespace {
+
+// Calls visit(p) at points spaced `step` apart in arc length along the line (from its start,
+// and its end point), interpolating linearly between the line's points.
+template <typename Visit>
+void walk_line(const Streamline& line, double step, Visit&& visit) {
+    const auto& pts = line.points;
+    if (pts.empty()) return;
+    if (pts.size() == 1) {
+        visit(pts[0].position);
+        return;
+    }
+    const double start = pts.front().arc_length;
+    const double total = pts.back().arc_length - start;
+    std::size_t i = 0;
+    for (double s = 0; s < total; s += step) {
+        const double at = start + s;
+        while (i + 2 < pts.size() && pts[i + 1].arc_length < at) ++i;
+        const double a = pts[i].arc_length, b = pts[i + 1].arc_length;
+        const double t = b > a ? std::clamp((at - a) / (b - a), 0.0, 1.0) : 0.0;
+        visit(pts[i].position + (pts[i + 1].position - pts[i].position) * t);
+    }
+    visit(pts.back().position);
+}
+
+// Index of the voxel nearest to p, clamped into the grid.
+std::size_t nearest_voxel(const VoxelGrid& g, const Vec3& p) {
+    int ijk[3];
+    for (int a = 0; a < 3; ++a) {
+        const double u = std::round((p[a] - g.origin[a]) / g.spacing[a]);
+        ijk[a] = static_cast<int>(std::clamp(u, 0.0, double(g.dims[a] - 1)));
+    }
+    return g.index(ijk[0], ijk[1], ijk[2]);
+}
+
+Vec3 voxel_position(const VoxelGrid& g, std::size_t v) {
+    const std::size_t nx = g.dims.x, ny = g.dims.y;
+    return g.position(int(v % nx), int(v / nx % ny), int(v / (nx * ny)));
+}
+
+// Lower is a better candidate. Mean: eq. (2), the mean of (c + 1) / 2 over points spaced one
+// voxel apart. Accumulated: minus the sum of the incoherence (1 - c) / 2 over the same points.
+double line_score(const Streamline& line, const CoherenceVolume& coh, double voxel,
+                  LineScore score) {
+    double sum = 0;
+    std::size_t n = 0;
+    walk_line(line, voxel, [&](const Vec3& p) {
+        sum += 0.5 * (coh.coherence()[nearest_voxel(coh.grid(), p)] + 1.0);
+        ++n;
+    });
+    if (score == LineScore::Accumulated) return -(double(n) - sum);
+    return n ? sum / double(n) : 1.0;
+}
+
+// Marks the voxels within one voxel (the 3x3x3 block) of every point of the line.
+void mark_line(const Streamline& line, const VoxelGrid& g, double voxel,
+               std::vector<std::uint8_t>& taken) {
+    walk_line(line, 0.5 * voxel, [&](const Vec3& p) {
+        const std::size_t c = nearest_voxel(g, p);
+        const int nx = g.dims.x, ny = g.dims.y;
+        const int i = int(c % nx), j = int(c / nx % ny), k = int(c / (std::size_t(nx) * ny));
+        for (int dk = -1; dk <= 1; ++dk)
+            for (int dj = -1; dj <= 1; ++dj)
+                for (int di = -1; di <= 1; ++di) {
+                    const int x = i + di, y = j + dj, z = k + dk;
+                    if (x < 0 || y < 0 || z < 0 || x >= nx || y >= ny || z >= g.dims.z) continue;
+                    taken[g.index(x, y, z)] = 1;
+                }
+    });
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid,
+                                const SeedingOptions& o) {
+    if (!(o.theta_deg > 0 && o.theta_deg < 90)) {
+        throw Error(ErrorKind::InvalidArgument, "theta_deg", "must be in (0, 90) degrees");
+    }
+    if (o.k_min < 1 || o.k_max < o.k_min || o.insert_per_iteration < 1 || !(o.k_factor > 1)) {
+        throw Error(ErrorKind::InvalidArgument, "k_min",
+                    "need 1 <= k_min <= k_max, k_factor > 1 and insert_per_iteration >= 1");
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    SeedingResult res;
+    res.target = std::cos(o.theta_deg * M_PI / 180);
+
+    NearestLineOptions nearest_options;
+    nearest_options.threads = o.threads;
+    nearest_options.memory_limit = o.memory_limit;
+    res.nearest = std::make_unique<NearestLineField>(grid, nearest_options);
+    NearestLineField& nearest = *res.nearest;
+    CoherenceOptions coherence_options;
+    coherence_options.threads = o.threads;
+    coherence_options.memory_limit = o.memory_limit;
+    res.coherence = std::make_unique<CoherenceVolume>(field, grid, coherence_options);
+    CoherenceVolume& coh = *res.coherence;
+
+    const double voxel = min_component(grid.spacing);
+    IntegrationOptions trace_options = o.integration;
+    trace_options.compute_up = false;  // only the inserted lines need it
+    std::vector<std::uint8_t> taken(grid.count(), 0);
+    CandidateCache cache(0.5 * voxel);
+    double update_seconds = 0;  // of the last insertion
+
+    auto insert = [&](std::vector<Streamline> lines) {
+        if (o.integration.compute_up) {
+            for (auto& l : lines) compute_up_vectors(field, l.points, l.seed_index);
+        }
+        const auto u0 = std::chrono::steady_clock::now();
+        const NearestLineUpdate update = nearest.add_lines(lines);
+        coh.update(nearest, update);
+        update_seconds = seconds_since(u0);
+        for (const auto& l : lines) mark_line(l, grid, voxel, taken);
+        for (auto& l : lines) res.lines.push_back(std::move(l));
+        return update.changed_count(grid.count());
+    };
+    auto record = [&](int k, std::size_t traced, std::size_t reused, std::size_t changed) {
+        const CoherenceStats s = coh.stats(res.target);
+        SeedingIteration it;
+        it.lines = int(res.lines.size());
+        it.k = k;
+        it.mean_coherence = s.mean;
+        it.fraction_below = s.fraction_below;
+        it.seconds = seconds_since(t0);
+        it.traced = traced;
+        it.reused = reused;
+        it.changed_voxels = changed;
+        it.update_seconds = update_seconds;
+        res.iterations.push_back(it);
+        res.traced += traced;
+        res.reused += reused;
+    };
+
+    // The initial set.
+    std::vector<Vec3> initial;
+    if (o.initial == InitialLines::Centre) {
+        const Box b = field.bounds();
+        initial.push_back((b.lo + b.hi) * 0.5);
+    } else if (o.initial == InitialLines::Seeds) {
+        initial = o.seeds;
+    }
+    std::size_t changed = 0;
+    if (!initial.empty()) {
+        std::vector<Streamline> lines = trace_streamlines(field, initial, o.integration, o.threads);
+        std::vector<Streamline> kept;
+        for (auto& l : lines)
+            if (l.points.size() >= 2) kept.push_back(std::move(l));
+        // compute_up was already honoured by the trace.
+        const auto u0 = std::chrono::steady_clock::now();
+        const NearestLineUpdate update = nearest.add_lines(kept);
+        coh.update(nearest, update);
+        update_seconds = seconds_since(u0);
+        changed = update.changed_count(grid.count());
+        for (const auto& l : kept) mark_line(l, grid, voxel, taken);
+        for (auto& l : kept) res.lines.push_back(std::move(l));
+    }
+    record(0, initial.size(), 0, changed);
+
+    int k = std::clamp(o.k_initial, o.k_min, o.k_max);
+    std::vector<long> live;  // cache ids kept from the previous iteration
+    for (int iteration = 1;; ++iteration) {
+        const SeedingIteration& last = res.iterations.back();
+        if (!res.lines.empty() && last.mean_coherence >= res.target) {
+            res.stop = SeedingStop::Target;
+            break;
+        }
+        if (o.max_lines > 0 && int(res.lines.size()) >= o.max_lines) {
+            res.stop = SeedingStop::LineBudget;
+            break;
+        }
+        if (o.max_iterations > 0 && iteration > o.max_iterations) {
+            res.stop = SeedingStop::Iterations;
+            break;
+        }
+        if (o.max_seconds > 0 && seconds_since(t0) >= o.max_seconds) {
+            res.stop = SeedingStop::WallTime;
+            break;
+        }
+
+        // Candidate voxels: the K worst below the target; with no line yet, K valid voxels
+        // spread evenly over the grid.
+        std::vector<std::uint32_t> voxels;
+        if (!res.lines.empty()) {
+            voxels = coh.lowest(std::size_t(k), res.target, taken);
+        } else {
+            std::vector<std::uint32_t> open;
+            for (std::size_t v = 0; v < grid.count(); ++v)
+                if (coh.state()[v] == VoxelState::NoLine && !taken[v])
+                    open.push_back(std::uint32_t(v));
+            const std::size_t n = std::min<std::size_t>(std::size_t(k), open.size());
+            for (std::size_t i = 0; i < n; ++i) voxels.push_back(open[i * open.size() / n]);
+        }
+        if (voxels.empty()) {
+            res.stop = SeedingStop::Exhausted;
+            break;
+        }
+
+        // Reuse cached candidates, trace the rest.
+        std::vector<long> ids(voxels.size(), -1);
+        std::vector<Vec3> to_trace;
+        std::vector<std::size_t> slot_of;  // to_trace[i] fills ids[slot_of[i]]
+        std::size_t reused = 0;
+        for (std::size_t i = 0; i < voxels.size(); ++i) {
+            const std::uint32_t v = voxels[i];
+            if (!res.lines.empty() && nearest.distance()[v] < o.min_spacing_voxels * voxel) {
+                taken[v] = 1;  // too close to a line already there
+                continue;
+            }
+            const Vec3 p = voxel_position(grid, v);
+            const long id = cache.find(p);
+            if (id >= 0) {
+                ids[i] = id;
+                ++reused;
+            } else {
+                slot_of.push_back(i);
+                to_trace.push_back(p);
+            }
+        }
+        std::vector<Streamline> traced =
+            trace_streamlines(field, to_trace, trace_options, o.threads);
+        for (std::size_t j = 0; j < traced.size(); ++j)
+            ids[slot_of[j]] = cache.add(std::move(traced[j]));
+
+        // Too short a line never qualifies; its voxel is not offered again.
+        std::vector<std::size_t> usable;
+        for (std::size_t i = 0; i < ids.size(); ++i) {
+            if (ids[i] < 0) continue;
+            if (cache.line(ids[i]).length() < o.min_length_voxels * voxel) {
+                taken[voxels[i]] = 1;
+                cache.remove(ids[i]);
+                ids[i] = -1;
+                continue;
+            }
+            usable.push_back(i);
+        }
+        // Keep only this iteration's candidates cached: the next K worst voxels are mostly
+        // the same ones, and the cache stays at most K_max lines.
+        std::vector<long> now;
+        for (std::size_t i : usable) now.push_back(ids[i]);
+        std::sort(now.begin(), now.end());
+        for (long id : live)
+            if (!std::binary_search(now.begin(), now.end(), id)) cache.remove(id);
+        live = now;
+        if (usable.empty()) {
+            update_seconds = 0;
+            record(k, to_trace.size(), reused, 0);
+            continue;
+        }
+
+        // Score (eq. 2; with no line yet, the longest first) and insert the m lowest.
+        std::vector<double> score(usable.size());
+        const bool empty = res.lines.empty();
+        parallel_for(usable.size(), o.threads, [&](std::size_t begin, std::size_t end) {
+            for (std::size_t u = begin; u < end; ++u) {
+                const Streamline& l = cache.line(ids[usable[u]]);
+                score[u] = empty ? -l.length() : line_score(l, coh, voxel, o.score);
+            }
+        });
+        std::vector<std::size_t> order(usable.size());
+        std::iota(order.begin(), order.end(), 0);
+        std::stable_sort(order.begin(), order.end(),
+                         [&](std::size_t a, std::size_t b) { return score[a] < score[b]; });
+        const std::size_t m =
+            std::min<std::size_t>(std::size_t(o.insert_per_iteration), order.size());
+        std::vector<Streamline> chosen;
+        for (std::size_t r = 0; r < m; ++r) {
+            const long id = ids[usable[order[r]]];
+            chosen.push_back(cache.line(id));
+            cache.remove(id);
+        }
+        const double before = last.mean_coherence;
+        changed = insert(std::move(chosen));
+        record(k, to_trace.size(), reused, changed);
+        const double gain = res.iterations.back().mean_coherence - before;
+        k = gain < o.k_improvement ? std::min(o.k_max, int(std::ceil(k * o.k_factor)))
+                                   : std::max(o.k_min, int(std::floor(k / o.k_factor)));
+    }
+    return res;
+}
+
+std::vector<Vec3> random_seeds(const Box& box, int count, std::uint64_t rng_seed) {
+    // SplitMix64: small, fast, and the same numbers on every platform.
+    std::uint64_t state = rng_seed;
+    auto next = [&] {
+        std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+        z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+        z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+        return double((z ^ (z >> 31)) >> 11) / double(1ull << 53);
+    };
+    std::vector<Vec3> seeds(std::size_t(std::max(count, 0)));
+    for (auto& p : seeds)
+        for (int a = 0; a < 3; ++a) p[a] = box.lo[a] + (box.hi[a] - box.lo[a]) * next();
+    return seeds;
+}
+
+std::vector<Vec3> grid_seeds(const Box& box, int count) {
+    std::vector<Vec3> seeds;
+    if (count <= 0) return seeds;
+    // The most balanced a * b * c = count (a >= b >= c); a prime count gives a row.
+    int best[3] = {count, 1, 1};
+    for (int c = 1; c * c * c <= count; ++c) {
+        if (count % c) continue;
+        for (int b = c; b * b <= count / c; ++b) {
+            if ((count / c) % b) continue;
+            const int a = count / c / b;
+            if (a + b + c < best[0] + best[1] + best[2]) best[0] = a, best[1] = b, best[2] = c;
+        }
+    }
+    // The most seeds along the longest side of the box.
+    int axis[3] = {0, 1, 2};
+    const Vec3 size = box.hi - box.lo;
+    std::stable_sort(axis, axis + 3, [&](int p, int q) { return size[p] > size[q]; });
+    int n[3];
+    for (int r = 0; r < 3; ++r) n[axis[r]] = best[r];
+    for (int k = 0; k < n[2]; ++k)
+        for (int j = 0; j < n[1]; ++j)
+            for (int i = 0; i < n[0]; ++i) {
+                const int idx[3] = {i, j, k};
+                Vec3 p;
+                for (int a = 0; a < 3; ++a) p[a] = box.lo[a] + size[a] * (idx[a] + 0.5) / n[a];
+                seeds.push_back(p);
+            }
+    return seeds;
+}
+
+double mean_coherence_of(const FieldSampler& field, const VoxelGrid& grid,
+                         const std::vector<Streamline>& lines, int threads) {
+    NearestLineOptions no;
+    no.threads = threads;
+    NearestLineField nearest(grid, no);
+    CoherenceOptions co;
+    co.threads = threads;
+    CoherenceVolume coh(field, grid, co);
+    coh.update(nearest, nearest.add_lines(lines));
+    return coh.stats(0).mean;
+}
+
+}  // namespace tracevol

@@ -1,0 +1,114 @@
+// Automatic streamline seeding by vector coherence (paper §3.2): lines are inserted where the
+// coherence volume is worst until its mean reaches cos(theta) or a budget runs out, and two
+// baselines (uniform random, regular grid) that place the same number of lines. Depends on
+// core/coherence, core/streamline and candidate_cache.h.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string_view>
+#include <vector>
+
+#include "core/coherence/coherence_volume.h"
+#include "core/coherence/nearest_line_field.h"
+#include "core/coherence/voxel_grid.h"
+#include "core/field/field_sampler.h"
+#include "core/streamline/streamline.h"
+
+namespace tracevol {
+
+enum class InitialLines {
+    Centre,  // one line through the centre of the domain (the paper's start)
+    Seeds,   // the lines through SeedingOptions::seeds
+    None,    // start empty: the first line is the longest of the first batch
+};
+
+// How a candidate line is scored against the current coherence volume, from its points one
+// voxel apart. Mean is eq. (2) as NOTES.md repairs it: the mean of (c + 1) / 2, lowest
+// inserted. Accumulated inserts the line with the largest sum of incoherence (1 - c) / 2, the
+// "accumulated coherence errors along the streamlines" of the paper's §5: the mean prefers
+// short stubs in bad regions (on the 128^3 tornado it needs 14 lines for cos 40 degrees and
+// trails a regular grid at 8 lines), the sum prefers lines that repair the most (10 lines).
+enum class LineScore { Accumulated, Mean };
+std::string_view to_string(LineScore score);
+
+enum class SeedingStop {
+    Target,      // mean coherence reached cos(theta)
+    LineBudget,  // max_lines inserted
+    Iterations,  // max_iterations done
+    WallTime,    // max_seconds spent
+    Exhausted,   // no voxel below cos(theta) could seed an acceptable line
+};
+std::string_view to_string(SeedingStop stop);
+
+struct SeedingOptions {
+    double theta_deg = 40;  // target: mean coherence >= cos(theta)
+    InitialLines initial = InitialLines::Centre;
+    std::vector<Vec3> seeds;  // for InitialLines::Seeds
+
+    // Candidates per iteration: the K lowest-coherence unmarked voxels below cos(theta). K
+    // grows by k_factor when an iteration raised the mean coherence by less than
+    // k_improvement, and shrinks by it otherwise, within [k_min, k_max] (paper: 1000-3000).
+    int k_initial = 1000;
+    int k_min = 1000;
+    int k_max = 3000;
+    double k_factor = 1.5;
+    double k_improvement = 0.01;
+    int insert_per_iteration = 1;  // m, the best-scoring candidates inserted each time
+    LineScore score = LineScore::Accumulated;
+
+    // Budgets; 0 means none (max_lines 0 still stops at the target).
+    int max_lines = 0;
+    int max_iterations = 1000;
+    double max_seconds = 0;
+
+    // A candidate must be at least this long (voxels of arc length) and its seed at least
+    // this far from every inserted line (voxels), so no line is inserted twice.
+    double min_length_voxels = 4;
+    double min_spacing_voxels = 1;
+
+    IntegrationOptions integration;  // compute_up is honoured for the inserted lines only
+    int threads = 0;
+    std::uint64_t memory_limit = kDefaultMemoryLimit;
+};
+
+struct SeedingIteration {
+    int lines = 0;  // inserted so far
+    int k = 0;      // candidates asked for this iteration
+    double mean_coherence = 0;
+    double fraction_below = 0;  // valid voxels with c < cos(theta)
+    double seconds = 0;         // since the start
+    std::size_t traced = 0;     // candidate lines traced this iteration
+    std::size_t reused = 0;     // candidates taken from the cache
+    std::size_t changed_voxels = 0;
+    double update_seconds =
+        0;  // adding the inserted lines to the nearest-line and coherence volumes
+};
+
+struct SeedingResult {
+    std::vector<Streamline> lines;             // in insertion order
+    std::vector<SeedingIteration> iterations;  // [0] is the initial set
+    SeedingStop stop = SeedingStop::Exhausted;
+    double target = 0;  // cos(theta)
+    std::size_t traced = 0, reused = 0;
+    // The final nearest-line and coherence volumes (for coherence.vti).
+    std::unique_ptr<NearestLineField> nearest;
+    std::unique_ptr<CoherenceVolume> coherence;
+};
+
+// The coherence seeding loop on `grid` (use VoxelGrid::of(field) for the field's own grid).
+// Deterministic: the same lines for any thread count.
+SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid,
+                                const SeedingOptions& options);
+
+// Baselines with the same tracing options: `count` seeds uniformly at random in the domain
+// (from `rng_seed`), or on a regular a x b x c grid of cell centres with a * b * c = count as
+// balanced as count allows (a prime count gives a row), the most seeds along the longest side.
+std::vector<Vec3> random_seeds(const Box& box, int count, std::uint64_t rng_seed);
+std::vector<Vec3> grid_seeds(const Box& box, int count);
+
+// Mean coherence (over valid voxels) of a set of lines.
+double mean_coherence_of(const FieldSampler& field, const VoxelGrid& grid,
+                         const std::vector<Streamline>& lines, int threads);
+
+}  // namespace tracevol
