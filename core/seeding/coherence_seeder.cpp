@@ -362,6 +362,41 @@ std::vector<Vec3> grid_seeds(const Box& box, int count) {
     return seeds;
 }
 
+SeedingResult seed_baseline(const FieldSampler& field, const VoxelGrid& grid,
+                            const SeedingOptions& o, BaselineSeeding method, int count) {
+    const auto t0 = std::chrono::steady_clock::now();
+    SeedingResult r;
+    r.target = std::cos(o.theta_deg * M_PI / 180);
+    const std::vector<Vec3> seeds = method == BaselineSeeding::Random
+                                        ? random_seeds(field.bounds(), count, o.rng_seed)
+                                        : grid_seeds(field.bounds(), count);
+    r.lines = trace_streamlines(field, seeds, o.integration, o.threads);
+    NearestLineOptions no;
+    no.threads = o.threads;
+    no.memory_limit = o.memory_limit;
+    r.nearest = std::make_unique<NearestLineField>(grid, no);
+    CoherenceOptions co;
+    co.threads = o.threads;
+    co.memory_limit = o.memory_limit;
+    r.coherence = std::make_unique<CoherenceVolume>(field, grid, co);
+    const auto u0 = std::chrono::steady_clock::now();
+    const NearestLineUpdate update = r.nearest->add_lines(r.lines);
+    r.coherence->update(*r.nearest, update);
+    const CoherenceStats s = r.coherence->stats(r.target);
+    SeedingIteration it;
+    it.lines = int(r.lines.size());
+    it.mean_coherence = s.mean;
+    it.fraction_below = s.fraction_below;
+    it.traced = seeds.size();
+    it.changed_voxels = update.changed_count(grid.count());
+    it.update_seconds = seconds_since(u0);
+    it.seconds = seconds_since(t0);
+    r.iterations.push_back(it);
+    r.traced = seeds.size();
+    r.stop = s.mean >= r.target ? SeedingStop::Target : SeedingStop::LineBudget;
+    return r;
+}
+
 double mean_coherence_of(const FieldSampler& field, const VoxelGrid& grid,
                          const std::vector<Streamline>& lines, int threads) {
     NearestLineOptions no;

@@ -70,6 +70,7 @@ struct SeedingOptions {
     IntegrationOptions integration;  // compute_up is honoured for the inserted lines only
     int threads = 0;
     std::uint64_t memory_limit = kDefaultMemoryLimit;
+    std::uint64_t rng_seed = 1;  // for the random baseline
 };
 
 struct SeedingIteration {
@@ -106,6 +107,15 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
 // balanced as count allows (a prime count gives a row), the most seeds along the longest side.
 std::vector<Vec3> random_seeds(const Box& box, int count, std::uint64_t rng_seed);
 std::vector<Vec3> grid_seeds(const Box& box, int count);
+
+enum class BaselineSeeding { Random, Grid };
+
+// A baseline with the coherence seeder's interface: `count` lines from random_seeds (with
+// options.rng_seed) or grid_seeds, traced with options.integration, and the coherence they
+// reach as the one iteration record. Stops at Target if that reaches cos(theta), else
+// LineBudget.
+SeedingResult seed_baseline(const FieldSampler& field, const VoxelGrid& grid,
+                            const SeedingOptions& options, BaselineSeeding method, int count);
 
 // Mean coherence (over valid voxels) of a set of lines.
 double mean_coherence_of(const FieldSampler& field, const VoxelGrid& grid,

@@ -2,6 +2,7 @@
 
 #include <cerrno>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <sstream>
 
@@ -109,6 +110,24 @@ Vec3 parse_vec3(const std::string& text, const std::string& context) {
         throw Error(ErrorKind::InvalidArgument, context, "'" + text + "' is not x,y,z");
     }
     return {v[0], v[1], v[2]};
+}
+
+std::string Args::required(const std::string& name) const {
+    const auto v = str(name);
+    if (!v) throw Error(ErrorKind::InvalidArgument, "--" + name, "is required");
+    return *v;
+}
+
+void Args::expect_no_positional() const {
+    if (!positional_.empty()) {
+        throw Error(ErrorKind::InvalidArgument, positional_[0], "unexpected argument");
+    }
+}
+
+std::string format_number(double value) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%g", value);
+    return b;
 }
 
 std::string format_options(const std::vector<OptionSpec>& specs) {

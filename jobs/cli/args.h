@@ -34,6 +34,10 @@ public:
     double number_or(const std::string& name, double fallback) const;
     int int_or(const std::string& name, int fallback, int lo, int hi) const;
     double positive_or(const std::string& name, double fallback) const;
+    // The value of a required option; throws Error(InvalidArgument, "--name", "is required").
+    std::string required(const std::string& name) const;
+    // Throws Error(InvalidArgument) naming the first positional argument, if there is one.
+    void expect_no_positional() const;
 
 private:
     std::map<std::string, std::vector<std::string>> values_;
@@ -43,6 +47,9 @@ private:
 // "x,y,z" (or "x y z") to a Vec3; throws Error(InvalidArgument, context).
 Vec3 parse_vec3(const std::string& text, const std::string& context);
 double parse_number(const std::string& text, const std::string& context);
+
+// "%g" of a default value, for help texts.
+std::string format_number(double value);
 
 // Usage text: one line per option.
 std::string format_options(const std::vector<OptionSpec>& specs);

@@ -24,17 +24,12 @@ namespace {
 
 std::vector<OptionSpec> seed_specs() {
     const SeedingOptions d;
-    auto num = [](double v) {
-        char b[32];
-        std::snprintf(b, sizeof b, "%g", v);
-        return std::string(b);
-    };
     std::vector<OptionSpec> s = {
         {"field", true, false, "FIELD  file or builtin:NAME[:N] (required)"},
         {"out", true, false, "DIR  output folder: lines.vtk, coherence.vti, seeding.json"},
         {"method", true, false, "NAME  coherence (default), random or grid"},
         {"theta-deg", true, false,
-         "DEG  target mean coherence cos(theta) (default " + num(d.theta_deg) + ")"},
+         "DEG  target mean coherence cos(theta) (default " + format_number(d.theta_deg) + ")"},
         {"max-lines", true, false, "N  line budget (random and grid: the line count; required)"},
         {"max-iterations", true, false,
          "N  iteration budget (default " + std::to_string(d.max_iterations) + ")"},
@@ -52,10 +47,11 @@ std::vector<OptionSpec> seed_specs() {
         {"score", true, false,
          "NAME  accumulated (default: most incoherence repaired) or mean (eq. 2)"},
         {"min-length", true, false,
-         "V  shortest acceptable line, voxels (default " + num(d.min_length_voxels) + ")"},
-        {"min-spacing", true, false,
-         "V  closest a new seed may be to a line, voxels (default " + num(d.min_spacing_voxels) +
+         "V  shortest acceptable line, voxels (default " + format_number(d.min_length_voxels) +
              ")"},
+        {"min-spacing", true, false,
+         "V  closest a new seed may be to a line, voxels (default " +
+             format_number(d.min_spacing_voxels) + ")"},
         {"resolution", true, false,
          "N|NXxNYxNZ  coherence grid over the field's box (default: the field's grid)"},
         {"rng-seed", true, false, "N  random baseline seed (default 1)"},
@@ -110,13 +106,9 @@ int cmd_seed(const std::vector<std::string>& argv) {
                   << format_options(specs);
         return 0;
     }
-    if (!args.positional().empty()) {
-        throw Error(ErrorKind::InvalidArgument, args.positional()[0], "unexpected argument");
-    }
-    const auto field_name = args.str("field");
-    if (!field_name) throw Error(ErrorKind::InvalidArgument, "--field", "is required");
-    const auto out_dir = args.str("out");
-    if (!out_dir) throw Error(ErrorKind::InvalidArgument, "--out", "is required");
+    args.expect_no_positional();
+    const std::string field_name = args.required("field");
+    const std::string out_dir = args.required("out");
     const std::string method = args.str_or("method", "coherence");
     if (method != "coherence" && method != "random" && method != "grid") {
         throw Error(ErrorKind::InvalidArgument, "--method",
@@ -170,7 +162,7 @@ int cmd_seed(const std::vector<std::string>& argv) {
     }
 
     const auto t0 = std::chrono::steady_clock::now();
-    const VectorField field = load_field(*field_name, read, o.threads);
+    const VectorField field = load_field(field_name, read, o.threads);
     const VoxelGrid grid =
         args.has("resolution")
             ? VoxelGrid::spanning(field.bounds(), parse_resolution(*args.str("resolution")))
@@ -181,37 +173,14 @@ int cmd_seed(const std::vector<std::string>& argv) {
     if (method == "coherence") {
         result = seed_by_coherence(field, grid, o);
     } else {
-        const std::vector<Vec3> seeds =
-            method == "random"
-                ? random_seeds(field.bounds(), o.max_lines,
-                               std::uint64_t(args.int_or("rng-seed", 1, 0, 2147483647)))
-                : grid_seeds(field.bounds(), o.max_lines);
-        result.lines = trace_streamlines(field, seeds, o.integration, o.threads);
-        result.target = std::cos(o.theta_deg * M_PI / 180);
-        NearestLineOptions no;
-        no.threads = o.threads;
-        no.memory_limit = o.memory_limit;
-        result.nearest = std::make_unique<NearestLineField>(grid, no);
-        CoherenceOptions co;
-        co.threads = o.threads;
-        co.memory_limit = o.memory_limit;
-        result.coherence = std::make_unique<CoherenceVolume>(field, grid, co);
-        const NearestLineUpdate update = result.nearest->add_lines(result.lines);
-        result.coherence->update(*result.nearest, update);
-        const CoherenceStats s = result.coherence->stats(result.target);
-        SeedingIteration it;
-        it.lines = int(result.lines.size());
-        it.mean_coherence = s.mean;
-        it.fraction_below = s.fraction_below;
-        it.traced = seeds.size();
-        it.changed_voxels = update.changed_count(grid.count());
-        result.iterations.push_back(it);
-        result.traced = seeds.size();
-        result.stop = s.mean >= result.target ? SeedingStop::Target : SeedingStop::LineBudget;
+        o.rng_seed = std::uint64_t(args.int_or("rng-seed", 1, 0, 2147483647));
+        result = seed_baseline(field, grid, o,
+                               method == "random" ? BaselineSeeding::Random : BaselineSeeding::Grid,
+                               o.max_lines);
     }
     const auto t2 = std::chrono::steady_clock::now();
 
-    const std::filesystem::path dir(*out_dir);
+    const std::filesystem::path dir(out_dir);
     PolydataWriteOptions w;
     w.up = o.integration.compute_up;
     write_streamlines_vtk((dir / "lines.vtk").string(), result.lines, w);
@@ -220,7 +189,7 @@ int cmd_seed(const std::vector<std::string>& argv) {
     auto secs = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
 
     nlohmann::ordered_json j;
-    j["field"] = *field_name;
+    j["field"] = field_name;
     j["method"] = method;
     j["theta_deg"] = o.theta_deg;
     if (method == "coherence") j["score"] = std::string(to_string(o.score));
@@ -247,7 +216,7 @@ int cmd_seed(const std::vector<std::string>& argv) {
                  "wrote %s/{lines.vtk,coherence.vti,seeding.json}\n",
                  method.c_str(), result.lines.size(), j["mean_coherence"].get<double>(),
                  result.target, std::string(to_string(result.stop)).c_str(), secs(t1, t2),
-                 out_dir->c_str());
+                 out_dir.c_str());
     return 0;
 }
 

@@ -46,11 +46,8 @@ int cmd_trace(const std::vector<std::string>& argv) {
                   << format_options(specs);
         return 0;
     }
-    if (!args.positional().empty()) {
-        throw Error(ErrorKind::InvalidArgument, args.positional()[0], "unexpected argument");
-    }
-    const auto field_name = args.str("field");
-    if (!field_name) throw Error(ErrorKind::InvalidArgument, "--field", "is required");
+    args.expect_no_positional();
+    const std::string field_name = args.required("field");
     if (!args.has("out") && !args.flag("json")) {
         throw Error(ErrorKind::InvalidArgument, "--out",
                     "is required (or --json for a summary only)");
@@ -70,11 +67,11 @@ int cmd_trace(const std::vector<std::string>& argv) {
     VectorField grid;
     const FieldSampler* field = nullptr;
     if (args.flag("exact")) {
-        exact = load_analytic_field(*field_name);
+        exact = load_analytic_field(field_name);
         if (!exact) throw Error(ErrorKind::InvalidArgument, "--exact", "needs a builtin: field");
         field = exact.get();
     } else {
-        grid = load_field(*field_name, read_options_from(args), threads);
+        grid = load_field(field_name, read_options_from(args), threads);
         field = &grid;
     }
     const auto t1 = std::chrono::steady_clock::now();
@@ -100,7 +97,7 @@ int cmd_trace(const std::vector<std::string>& argv) {
     }
     if (args.flag("json")) {
         nlohmann::ordered_json j;
-        j["field"] = *field_name;
+        j["field"] = field_name;
         j["exact"] = args.flag("exact");
         j["integrator"] = std::string(to_string(options.integrator));
         j["direction"] = std::string(to_string(options.direction));

@@ -13,5 +13,7 @@ int cmd_info(const std::vector<std::string>& args);
 int cmd_trace(const std::vector<std::string>& args);
 int cmd_seed(const std::vector<std::string>& args);
 int cmd_bench(const std::vector<std::string>& args);
+// `tracevol bench seeding` (cmd_bench_seeding.cpp).
+int bench_seeding(const std::vector<std::string>& args);
 
 }  // namespace tracevol::cli

@@ -6,35 +6,34 @@ namespace tracevol::cli {
 
 std::vector<OptionSpec> integration_option_specs() {
     const IntegrationOptions d;
-    auto num = [](double v) {
-        char b[32];
-        std::snprintf(b, sizeof b, "%g", v);
-        return std::string(b);
-    };
     return {
         {"integrator", true, false, "NAME  dp54 (default), rk4 (fixed step) or rk4-angle"},
         {"tolerance", true, false,
-         "T  absolute error tolerance, cell units (default " + num(d.abs_tolerance) + ")"},
+         "T  absolute error tolerance, cell units (default " + format_number(d.abs_tolerance) +
+             ")"},
         {"rel-tolerance", true, false, "T  relative error tolerance (default 0)"},
         {"step", true, false,
-         "H  rk4 step / first adaptive step, cells (default " + num(d.fixed_step) + ")"},
+         "H  rk4 step / first adaptive step, cells (default " + format_number(d.fixed_step) + ")"},
         {"min-step", true, false,
-         "H  smallest adaptive step, cells (default " + num(d.min_step) + ")"},
+         "H  smallest adaptive step, cells (default " + format_number(d.min_step) + ")"},
         {"max-step", true, false,
-         "H  largest adaptive step, cells (default " + num(d.max_step) + ")"},
+         "H  largest adaptive step, cells (default " + format_number(d.max_step) + ")"},
         {"cell-steps", false, false,
          "dp54 on grids: end steps at cell faces (more accurate, slower)"},
         {"max-angle", true, false,
-         "DEG  rk4-angle: halve the step above this turn (default " + num(d.max_angle_deg) + ")"},
+         "DEG  rk4-angle: halve the step above this turn (default " +
+             format_number(d.max_angle_deg) + ")"},
         {"min-angle", true, false,
-         "DEG  rk4-angle: double the step below this turn (default " + num(d.min_angle_deg) + ")"},
+         "DEG  rk4-angle: double the step below this turn (default " +
+             format_number(d.min_angle_deg) + ")"},
         {"direction", true, false, "DIR  forward, backward or both (default)"},
         {"time", false, false, "integrate dx/dt = v instead of arc length"},
         {"max-steps", true, false,
          "N  per direction (default " + std::to_string(d.max_steps) + ")"},
         {"max-length", true, false, "L  per direction, world units (default 10 x diagonal)"},
         {"critical-speed", true, false,
-         "F  stop below this fraction of the max speed (default " + num(d.critical_speed) + ")"},
+         "F  stop below this fraction of the max speed (default " +
+             format_number(d.critical_speed) + ")"},
         {"loop-visits", true, false,
          "N  stop after entering one voxel N+1 times (default " + std::to_string(d.loop_visits) +
              ")"},

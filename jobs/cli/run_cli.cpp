@@ -20,6 +20,7 @@ constexpr const char* kUsage =
     "  trace --field FIELD ...        integrate streamlines and write VTK POLYDATA\n"
     "  seed --field FIELD --out DIR   place streamlines by coherence (or random/grid baselines)\n"
     "  bench trace                    work-precision table of the integrators\n"
+    "  bench seeding                  seeding runs, coherence update times, baselines\n"
     "\n"
     "FIELD is a file (.vtk .vti .nrrd .nhdr .vec .raw) or builtin:NAME[:N][:key=value...]\n"
     "Run 'tracevol <command> --help' for a command's options.\n";

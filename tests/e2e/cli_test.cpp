@@ -199,4 +199,48 @@ TEST(Cli, BenchTraceQuickPrintsATableAndWritesCsv) {
     EXPECT_NE(text.find("tornado 64^3 grid,rk4,"), std::string::npos);
 }
 
+TEST(Cli, SeedWritesLinesCoherenceAndAReport) {
+    const fs::path dir = work_dir();
+    const std::string common =
+        "seed --field builtin:tornado:24 --k-initial 200 --k-min 200 --k-max 600 ";
+    const Result r = tracevol(common + "--json --threads 1 --out " + (dir / "a").string());
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["method"], "coherence");
+    EXPECT_EQ(j["stop"], "target");
+    EXPECT_GE(j["mean_coherence"].get<double>(), j["target"].get<double>());
+    const int lines = j["lines"];
+    EXPECT_GE(lines, 2);
+    EXPECT_EQ(j["iterations"].size(), std::size_t(lines));
+    EXPECT_EQ(nlohmann::json::parse(slurp(dir / "a" / "seeding.json")), j);
+    const std::string vtk = slurp(dir / "a" / "lines.vtk");
+    EXPECT_NE(vtk.find("DATASET POLYDATA"), std::string::npos);
+    EXPECT_NE(vtk.find("LINES " + std::to_string(lines) + " "), std::string::npos);
+    // coherence.vti is VTK XML image data; tracevol reads it back (its 3-component array is the
+    // interpolated tangent).
+    const Result info = tracevol("info --json " + (dir / "a" / "coherence.vti").string());
+    ASSERT_EQ(info.status, 0) << info.err;
+    EXPECT_EQ(nlohmann::json::parse(info.out)["dims"], nlohmann::json::array({24, 24, 24}));
+    // The same bytes with more threads.
+    ASSERT_EQ(tracevol(common + "--threads 2 --out " + (dir / "b").string()).status, 0);
+    EXPECT_EQ(slurp(dir / "b" / "lines.vtk"), vtk);
+    EXPECT_EQ(slurp(dir / "b" / "coherence.vti"), slurp(dir / "a" / "coherence.vti"));
+}
+
+TEST(Cli, SeedBaselinesNeedALineCount) {
+    const fs::path dir = work_dir();
+    Result r = tracevol("seed --field builtin:tornado:16 --method random --out " + dir.string());
+    EXPECT_EQ(r.status, 2);
+    EXPECT_NE(r.err.find("--max-lines"), std::string::npos) << r.err;
+    r = tracevol("seed --field builtin:tornado:16 --method grid --max-lines 6 --json --out " +
+                 dir.string());
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["lines"], 6);
+    EXPECT_EQ(j["stop"], "line_budget");
+    r = tracevol("seed --field builtin:tornado:16 --theta-deg 95 --out " + dir.string());
+    EXPECT_EQ(r.status, 2);
+    EXPECT_NE(r.err.find("--theta-deg"), std::string::npos);
+}
+
 }  // namespace
