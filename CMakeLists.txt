@@ -30,6 +30,7 @@ if(TRACEVOL_BUILD_TESTS)
   include(GoogleTest)
 endif()
 
+add_subdirectory(shaders)
 add_subdirectory(core)
 add_subdirectory(jobs)
 if(TRACEVOL_BUILD_TESTS)

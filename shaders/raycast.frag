@@ -1,0 +1,157 @@
+#version 450 core
+// Volume raycaster for trace and coherence volumes (paper §4). Front-to-back compositing with
+// early termination; every lookup is textureLod at level 0, so results do not depend on
+// derivative estimates. Outputs premultiplied colour and the depth of the first sample that
+// contributed (distance along the ray in world units; 3e38 where nothing was hit).
+in vec2 v_ndc;
+layout(location = 0) out vec4 o_color;
+layout(location = 1) out float o_depth;
+
+// Volumes: the trace volume (d, l, U, V), the distance gradient for lighting (eq. 6), the
+// appearance texture, and coherence (c, d-scale) for the coherence views.
+uniform sampler3D u_trace;
+uniform sampler3D u_normals;
+uniform sampler3D u_appearance;
+uniform sampler3D u_coherence;
+
+uniform mat4 u_inv_view_proj;  // clip space to world
+uniform vec3 u_eye;
+uniform vec3 u_box_lo;  // world box of the volumes (voxel centres at the corners)
+uniform vec3 u_box_hi;
+uniform vec3 u_dims;    // voxels per axis
+uniform float u_step;   // world units per ray step
+
+// 0 trace, 1 coherence slice, 2 coherence volume, 3 blend of coherence and trace
+uniform int u_mode;
+uniform float u_thickness;  // T
+uniform float u_fade;       // t, eq. (5)
+uniform bool u_halo;
+uniform float u_l_offset;   // animation: l + offset, the texture repeats in l
+uniform float u_l_scale;    // repeats of the appearance texture along a line
+
+uniform bool u_lighting;
+uniform vec3 u_light_dir;  // towards the light, unit
+uniform vec4 u_phong;      // ka, kd, ks, shininess
+
+uniform int u_clip_count;
+uniform vec4 u_clip[8];  // keep points with dot(n, p) + w >= 0
+
+uniform float u_depth_cue;  // 0 = off; fraction of brightness lost at the far end of the box
+uniform vec4 u_background;  // straight alpha
+
+uniform int u_slice_axis;       // coherence slice: 0 x, 1 y, 2 z
+uniform float u_slice_position; // world coordinate along that axis
+uniform float u_coherence_k;    // alpha = k (1 - c) / 2
+uniform float u_distance_scale; // B = clamp(d / scale, 0, 1)
+
+vec3 to_texture(vec3 p) {
+    // Voxel centres sit at the box corners: map them to texel centres.
+    vec3 f = (p - u_box_lo) / max(u_box_hi - u_box_lo, vec3(1e-30));
+    return (f * (u_dims - 1.0) + 0.5) / u_dims;
+}
+
+bool clipped(vec3 p) {
+    for (int i = 0; i < u_clip_count; ++i)
+        if (dot(u_clip[i].xyz, p) + u_clip[i].w < 0.0) return true;
+    return false;
+}
+
+// The coherence transfer function of §4.2: R = (1 - c)/2, G = (c + 1)/2, B = Scale(d).
+vec4 coherence_color(vec3 tc) {
+    vec2 cd = textureLod(u_coherence, tc, 0.0).rg;
+    float c = cd.r;
+    vec3 rgb = vec3(0.5 * (1.0 - c), 0.5 * (c + 1.0), clamp(cd.g / max(u_distance_scale, 1e-30), 0.0, 1.0));
+    return vec4(rgb, clamp(u_coherence_k * 0.5 * (1.0 - c), 0.0, 1.0));
+}
+
+// The trace volume sample at p: appearance colour with alpha from eq. (5), lit by eq. (7).
+vec4 trace_color(vec3 tc, vec3 ray_dir) {
+    vec4 t = textureLod(u_trace, tc, 0.0);  // d, l, U, V
+    float d = t.r;
+    if (d >= u_thickness) return vec4(0.0);
+    float alpha = clamp((u_thickness - d) / max(u_fade, 1e-6), 0.0, 1.0);
+    vec3 lookup = vec3(t.b / (2.0 * u_thickness) + 0.5, t.a / (2.0 * u_thickness) + 0.5,
+                       t.g * u_l_scale + u_l_offset);
+    vec4 a = textureLod(u_appearance, lookup, 0.0);
+    vec3 rgb = a.rgb;
+    alpha *= a.a;
+    if (u_halo) rgb *= alpha;  // halo: the colour darkens with alpha towards the edge
+    if (u_lighting) {
+        vec3 g = textureLod(u_normals, tc, 0.0).rgb;
+        float len = length(g);
+        if (len > 1e-12) {
+            vec3 n = g / len;
+            vec3 l = u_light_dir;
+            vec3 v = -ray_dir;
+            if (dot(n, v) < 0.0) n = -n;  // two-sided: the tube's surface faces the viewer
+            vec3 r = -l - 2.0 * n * dot(-l, n);  // ref(i, n) = i - 2 n (i . n)
+            float diffuse = max(dot(n, l), 0.0);
+            float specular = pow(max(dot(r, v), 0.0), u_phong.w);
+            rgb = rgb * (u_phong.x + u_phong.y * diffuse) + vec3(u_phong.z * specular);
+        }
+    }
+    return vec4(rgb, alpha);
+}
+
+void main() {
+    vec4 near = u_inv_view_proj * vec4(v_ndc, -1.0, 1.0);
+    vec4 far = u_inv_view_proj * vec4(v_ndc, 1.0, 1.0);
+    vec3 origin = u_eye;
+    vec3 dir = normalize(far.xyz / far.w - near.xyz / near.w);
+
+    // Slab test against the box.
+    vec3 inv = 1.0 / dir;
+    vec3 t0 = (u_box_lo - origin) * inv, t1 = (u_box_hi - origin) * inv;
+    vec3 tmin = min(t0, t1), tmax = max(t0, t1);
+    float enter = max(max(tmin.x, tmin.y), max(tmin.z, 0.0));
+    float leave = min(min(tmax.x, tmax.y), tmax.z);
+
+    vec4 acc = vec4(0.0);
+    const float kNoHit = 3.0e38;  // read back as +inf
+    float first_hit = kNoHit;
+    float box_depth = length(u_box_hi - u_box_lo);
+
+    if (u_mode == 1) {
+        // An opaque axis slice through the coherence volume.
+        float denom = dir[u_slice_axis];
+        if (abs(denom) > 1e-12) {
+            float t = (u_slice_position - origin[u_slice_axis]) / denom;
+            vec3 p = origin + t * dir;
+            if (t > 0.0 && t >= enter - 1e-6 && t <= leave + 1e-6 && !clipped(p)) {
+                acc = vec4(coherence_color(to_texture(p)).rgb, 1.0);
+                first_hit = t;
+            }
+        }
+    } else if (enter < leave) {
+        // Start on a fixed lattice along the ray so that moving the near end does not shimmer.
+        float t = enter + u_step * 0.5;
+        for (int i = 0; i < 100000 && t < leave; ++i, t += u_step) {
+            vec3 p = origin + t * dir;
+            if (clipped(p)) continue;
+            vec3 tc = to_texture(p);
+            vec4 s = vec4(0.0);
+            if (u_mode == 0) {
+                s = trace_color(tc, dir);
+            } else if (u_mode == 2) {
+                s = coherence_color(tc);
+            } else {
+                vec4 c = coherence_color(tc);
+                vec4 tr = trace_color(tc, dir);
+                s = vec4(c.a * c.rgb + (1.0 - c.a) * tr.rgb, clamp(c.a + tr.a, 0.0, 1.0));
+            }
+            if (s.a <= 0.0) continue;
+            if (u_depth_cue > 0.0) s.rgb *= 1.0 - u_depth_cue * clamp((t - enter) / box_depth, 0.0, 1.0);
+            // Opacity correction: alpha is defined per voxel, the step may be finer or coarser.
+            float voxel = length((u_box_hi - u_box_lo) / max(u_dims - 1.0, vec3(1.0))) / sqrt(3.0);
+            float a = 1.0 - pow(1.0 - clamp(s.a, 0.0, 1.0), u_step / voxel);
+            if (first_hit == kNoHit) first_hit = t;
+            acc.rgb += (1.0 - acc.a) * a * s.rgb;
+            acc.a += (1.0 - acc.a) * a;
+            if (acc.a >= 0.995) break;  // early termination
+        }
+    }
+    // Composite over the background (straight alpha in, premultiplied out).
+    vec3 bg = u_background.rgb * u_background.a;
+    o_color = vec4(acc.rgb + (1.0 - acc.a) * bg, acc.a + (1.0 - acc.a) * u_background.a);
+    o_depth = first_hit;
+}
