@@ -1,0 +1,57 @@
+// Writing and reading tracevol::Image files through OpenImageIO: 8-bit straight-alpha PNG for
+// frames and golden images, half-float EXR with a float depth channel. Writes are atomic and
+// repeatable (same image, same bytes). OIIO stays behind this header; callers never include it.
+// Depends on core/image/image.h and core/util/error.h.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "core/image/image.h"
+
+namespace tracevol {
+
+// 8-bit RGBA PNG, straight alpha as PNG defines it (OIIO is told the data is unassociated, so
+// it neither premultiplies nor divides), values quantised by quantize_unorm8, no colour-space
+// chunk, no timestamp, zlib level 6. Depth is not stored. Throws Error naming `path`.
+void write_png(const std::string& path, const Image& image);
+
+// OpenEXR, zip compression, scanlines, and the fixed capture date 2000:01:01 00:00:00 (OIIO
+// would otherwise stamp the current time). Channels R G B A as half floats holding
+// *premultiplied* colour (the OpenEXR convention, so compositors read it right; colour under
+// alpha 0 is therefore lost), plus Z as 32-bit float first-hit depth when the image has depth
+// (float, not half: half keeps only ~3 significant digits of a world-space distance; +inf kept).
+void write_exr(const std::string& path, const Image& image);
+
+// write_png or write_exr by the extension of `path` (.png, .exr; case-insensitive); any other
+// extension is Error(Unsupported).
+void write_image(const std::string& path, const Image& image);
+
+// Reads subimage 0 of a PNG or EXR (or anything else OIIO reads) as float RGBA with straight
+// alpha: channels are found by name (R G B A, or Y for grey; missing colour -> 0, missing
+// alpha -> 1), associated-alpha files (EXR) are divided by alpha, 8-bit values become
+// unorm8_to_float(q) exactly. A Z channel, if present, becomes depth. Throws Error(Io) if the
+// file cannot be opened, Error(Format) if OIIO cannot decode it.
+Image read_image(const std::string& path);
+
+// What a file holds, for checks and for a `compare` command: OIIO's format name ("png",
+// "openexr"), size, channel names in file order and each channel's type ("uint8", "half",
+// "float").
+struct ImageFileInfo {
+    std::string format;
+    int width = 0, height = 0;
+    std::vector<std::string> channel_names;
+    std::vector<std::string> channel_types;
+};
+ImageFileInfo read_image_info(const std::string& path);
+
+// For writers that need a file name rather than a stream (OIIO picks the format by extension):
+// calls write(tmp_path) with a hidden temporary beside `path` that keeps its extension
+// (".frame.tmp<pid>-<n>.png"), then renames it over `path`. Creates missing parent folders. On
+// any failure (an exception from `write`, a failed rename) the temporary is removed, an
+// existing `path` is left as it was, and the exception propagates.
+void write_named_file_atomically(const std::string& path,
+                                 const std::function<void(const std::string& tmp_path)>& write);
+
+}  // namespace tracevol
