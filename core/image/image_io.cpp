@@ -81,8 +81,10 @@ void write_named_file_atomically(const std::string& path,
     // chooses the format from it.
     std::string tmp_name = ".";
     tmp_name += target.stem().string();
-    tmp_name += ".tmp" + std::to_string(::getpid());
-    tmp_name += "-" + std::to_string(counter.fetch_add(1));
+    tmp_name += ".tmp";
+    tmp_name += std::to_string(::getpid());
+    tmp_name += '-';
+    tmp_name += std::to_string(counter.fetch_add(1));
     tmp_name += target.extension().string();
     const fs::path tmp = target.parent_path() / tmp_name;
     try {
