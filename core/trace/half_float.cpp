@@ -1,0 +1,85 @@
+#include "core/trace/half_float.h"
+
+#include <cstring>
+
+#include "core/trace/large_array.h"
+#include "core/util/parallel.h"
+
+namespace tracevol {
+
+std::uint16_t float_to_half(float f) {
+    std::uint32_t x;
+    std::memcpy(&x, &f, 4);
+    const auto sign = static_cast<std::uint16_t>((x >> 16) & 0x8000u);
+    const std::uint32_t a = x & 0x7fffffffu;
+    if (a >= 0x7f800000u) {
+        if (a == 0x7f800000u) return sign | 0x7c00u;
+        // NaN: set the quiet bit so that a payload living in the low bits cannot turn into inf.
+        return static_cast<std::uint16_t>(sign | 0x7e00u | ((a >> 13) & 0x3ffu));
+    }
+    // 65520 = 65504 + half an ulp: the tie goes to the even neighbour, 65536 = inf.
+    if (a >= 0x477ff000u) return sign | 0x7c00u;
+    const int e = static_cast<int>(a >> 23);       // biased float exponent
+    if (e >= 113) {                                // |f| >= 2^-14: a normal half
+        const std::uint32_t r = a - (112u << 23);  // rebias the exponent from 127 to 15
+        std::uint32_t q = r >> 13;
+        const std::uint32_t rem = r & 0x1fffu;
+        if (rem > 0x1000u || (rem == 0x1000u && (q & 1u))) ++q;  // a carry bumps the exponent
+        return static_cast<std::uint16_t>(sign | q);
+    }
+    if (e < 102) return sign;  // below 2^-25, half the smallest subnormal: rounds to zero
+    // Subnormal half: the value in units of 2^-24, m 2^(e - 150) / 2^-24 = m >> (126 - e).
+    const std::uint32_t m = (a & 0x7fffffu) | 0x800000u;
+    const int shift = 126 - e;  // 14 .. 24
+    std::uint32_t q = m >> shift;
+    const std::uint32_t rem = m & ((1u << shift) - 1);
+    const std::uint32_t mid = 1u << (shift - 1);
+    if (rem > mid || (rem == mid && (q & 1u))) ++q;  // q = 0x400 is the smallest normal
+    return static_cast<std::uint16_t>(sign | q);
+}
+
+float half_to_float(std::uint16_t h) {
+    const std::uint32_t sign = static_cast<std::uint32_t>(h & 0x8000u) << 16;
+    const std::uint32_t e = (h >> 10) & 0x1fu;
+    std::uint32_t m = h & 0x3ffu;
+    std::uint32_t x;
+    if (e == 31) {
+        x = sign | 0x7f800000u | (m << 13);
+    } else if (e != 0) {
+        x = sign | ((e + 112) << 23) | (m << 13);
+    } else if (m == 0) {
+        x = sign;
+    } else {
+        // Subnormal: shift the leading one up to the implicit bit, one exponent step each.
+        int shift = 0;
+        while (!(m & 0x400u)) {
+            m <<= 1;
+            ++shift;
+        }
+        x = sign | static_cast<std::uint32_t>(113 - shift) << 23 | ((m & 0x3ffu) << 13);
+    }
+    float f;
+    std::memcpy(&f, &x, 4);
+    return f;
+}
+
+std::uint16_t float_to_half_up(float f) {
+    const std::uint16_t h = float_to_half(f);
+    if (!(half_to_float(h) < f)) return h;  // also NaN
+    if (h == 0x8000u) return 0x0001u;       // -0 -> the smallest positive subnormal
+    return h & 0x8000u ? static_cast<std::uint16_t>(h - 1) : static_cast<std::uint16_t>(h + 1);
+}
+
+std::vector<std::uint16_t> floats_to_half(std::span<const float> values, int threads) {
+    std::vector<std::uint16_t> out;
+    assign_large(out, values.size(), std::uint16_t(0));
+    parallel_for(
+        values.size(), threads,
+        [&](std::size_t b, std::size_t e) {
+            for (std::size_t i = b; i < e; ++i) out[i] = float_to_half(values[i]);
+        },
+        1 << 16);
+    return out;
+}
+
+}  // namespace tracevol

@@ -1,0 +1,87 @@
+// TraceVolume: the paper's trace volume (§3.3). Per voxel the four-tuple (d, l, U, V): the
+// distance to the nearest streamline segment, the line parameter l at the nearest point, and
+// the voxel's coordinates in the local frame there (eq. 3-4). It is a band-limited field: exact
+// wherever the nearest segment is closer than `band`, empty beyond. Normals (eq. 6) are a
+// separate volume built only on request. Depends on core/coherence (SegmentTable, VoxelGrid),
+// core/streamline and core/util.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/coherence/voxel_grid.h"
+#include "core/io/file_bytes.h"
+#include "core/streamline/streamline.h"
+
+namespace tracevol {
+
+struct TraceVolumeOptions {
+    // World units: voxels at least this far from every segment are empty. Use the largest
+    // thickness plus fade (eq. 5) the scene renders with, never less than the thickness T:
+    // empty voxels hold d = band, which a raycaster testing d < T would draw. The cost grows
+    // with band^2.
+    double band = 0;
+    int threads = 0;  // 0 = all hardware threads; the result does not depend on it
+    // Refuse grids whose volume (and build scratch) would need more than this.
+    std::uint64_t memory_limit = kDefaultMemoryLimit;
+};
+
+// Voxels are those of `grid` (x fastest). A voxel is inside when its nearest segment is closer
+// than band (line >= 0); then d is that distance, ties going to the lowest line, then segment.
+// Empty voxels hold d = band, l = U = V = 0, line = -1, so d = min(true distance, band) on the
+// whole grid (continuous, which keeps trilinear filtering sane) and `d >= band` is the
+// renderer's outside test (an inside voxel within float rounding of band may pass it too; eq. 5
+// gives it alpha 0 when band >= T + t).
+//
+// The frame at the nearest point p' = a + t (b - a): t̂ the tangent of eq. (1) (interpolated
+// unit field vectors, or the segment's direction where they cancel), û the interpolated up
+// vector re-orthogonalised against t̂ and normalised, x̂ = û × t̂, so that (x̂, û, t̂) is
+// right-handed; then U = (p - p')·x̂ and V = (p - p')·û (eq. 4) and l = l_a + t (l_b - l_a).
+// Where the up vectors give no direction (lines traced without them, or û parallel to t̂), û
+// falls back to the world axis least aligned with t̂, made perpendicular to it.
+struct TraceVolume {
+    // float32 d, l, U, V and int32 line.
+    static constexpr std::size_t kBytesPerVoxel = 20;
+    // rgba16f(): four binary16 values.
+    static constexpr std::size_t kHalfBytesPerVoxel = 8;
+
+    VoxelGrid grid;
+    float band = 0;
+    std::vector<float> d, l, u, v;
+    std::vector<std::int32_t> line;  // nearest line, -1 where empty
+    std::size_t segments = 0;        // segments the volume was built from
+    std::size_t inside = 0;          // voxels with line >= 0
+
+    // Interleaved (d, l, U, V) as IEEE binary16 (round to nearest even), for a GL RGBA16F 3D
+    // texture: kHalfBytesPerVoxel bytes per voxel, x fastest. Empty voxels hold d =
+    // float_to_half_up(band), so that `d >= band` still holds for them against the float band.
+    std::vector<std::uint16_t> rgba16f(int threads = 0) const;
+    // Bytes held by the arrays.
+    std::size_t memory_bytes() const;
+};
+
+// Builds the trace volume of `lines` on `grid`. Throws Error(InvalidArgument) for a bad grid, a
+// band that is not positive and finite, or a line with a non-finite position or l, and
+// Error(LimitExceeded) before allocating when the volume would exceed options.memory_limit.
+TraceVolume build_trace_volume(const std::vector<Streamline>& lines, const VoxelGrid& grid,
+                               const TraceVolumeOptions& options);
+// The same into `out`, reusing its arrays' storage where it is large enough (a loop that
+// rebuilds the volume, as the seeding loop does per iteration, then touches no new memory).
+void build_trace_volume(const std::vector<Streamline>& lines, const VoxelGrid& grid,
+                        const TraceVolumeOptions& options, TraceVolume& out);
+
+// The gradient of d by central differences over one voxel per axis (eq. 6; one-sided on the
+// grid's faces, 0 along an axis with one voxel), in world units: 3 floats per voxel (x, y, z),
+// x fastest, unnormalised (normalise after filtering). About unit length inside the band away
+// from the lines; zero where the band's clamp makes d flat. 12 bytes per voxel; convert with
+// floats_to_half() for an RGB16F texture (6 bytes per voxel).
+std::vector<float> distance_gradient(const TraceVolume& volume, int threads = 0);
+
+// A .vti with point arrays d, l, U, V and line (and the gradient as "gradient" when given), for
+// ParaView. Throws Error(Io) when the file cannot be written.
+void write_trace_volume_vti(const std::string& path, const TraceVolume& volume,
+                            const std::vector<float>* gradient = nullptr);
+
+}  // namespace tracevol
