@@ -5,7 +5,7 @@ list(FILTER jobs_sources EXCLUDE REGEX "_test\\.cpp$|/cli/main\\.cpp$")
 
 add_library(tracevol_jobs STATIC ${jobs_sources})
 target_include_directories(tracevol_jobs PUBLIC ${TRACEVOL_ROOT})
-target_link_libraries(tracevol_jobs PUBLIC tracevol_core PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(tracevol_jobs PUBLIC tracevol_core tracevol_render PRIVATE nlohmann_json::nlohmann_json)
 
 add_executable(tracevol cli/main.cpp)
 target_link_libraries(tracevol PRIVATE tracevol_jobs)

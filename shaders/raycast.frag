@@ -13,6 +13,12 @@ uniform sampler3D u_trace;
 uniform sampler3D u_normals;
 uniform sampler3D u_appearance;
 uniform sampler3D u_coherence;
+// Empty-space skipping for trace views: per block of voxels, the chessboard distance in blocks
+// to the nearest block with anything in it (0: this block may hold something).
+uniform usampler3D u_skip;
+uniform bool u_skip_empty;
+uniform ivec3 u_skip_dims;
+uniform vec3 u_block;  // world size of a block
 
 uniform mat4 u_inv_view_proj;  // clip space to world
 uniform vec3 u_eye;
@@ -123,10 +129,27 @@ void main() {
             }
         }
     } else if (enter < leave) {
-        // Start on a fixed lattice along the ray so that moving the near end does not shimmer.
-        float t = enter + u_step * 0.5;
-        for (int i = 0; i < 100000 && t < leave; ++i, t += u_step) {
+        // Samples sit on a fixed lattice along the ray, t_i = enter + (i + 1/2) step, computed
+        // from i (not accumulated), so skipping samples cannot move the others.
+        for (int i = 0; i < 1000000; ++i) {
+            float t = enter + (float(i) + 0.5) * u_step;
+            if (t >= leave) break;
             vec3 p = origin + t * dir;
+            if (u_skip_empty) {
+                ivec3 b = clamp(ivec3(floor((p - u_box_lo) / u_block)), ivec3(0), u_skip_dims - 1);
+                uint k = texelFetch(u_skip, b, 0).r;
+                if (k > 0u) {
+                    // Every block within k - 1 rings is empty: go on from the last lattice
+                    // point inside that box (the loop's ++i then takes the first beyond it).
+                    vec3 lo = u_box_lo + (vec3(b) - float(k - 1u)) * u_block;
+                    vec3 hi = u_box_lo + (vec3(b) + float(k)) * u_block;
+                    vec3 exit_t = mix(lo - p, hi - p, step(0.0, dir)) / dir;
+                    float leave_box = t + min(min(exit_t.x, exit_t.y), exit_t.z);
+                    int last = int(floor((leave_box - enter) / u_step - 0.5));
+                    i = max(i, last - 1);
+                    continue;
+                }
+            }
             if (clipped(p)) continue;
             vec3 tc = to_texture(p);
             vec4 s = vec4(0.0);
@@ -135,9 +158,13 @@ void main() {
             } else if (u_mode == 2) {
                 s = coherence_color(tc);
             } else {
+                // §4.2's blend, C over T: rgb = C.a C.rgb + (1 - C.a) T.rgb where the tube is
+                // opaque, weighted by T's alpha elsewhere so empty space keeps C's colour.
                 vec4 c = coherence_color(tc);
                 vec4 tr = trace_color(tc, dir);
-                s = vec4(c.a * c.rgb + (1.0 - c.a) * tr.rgb, clamp(c.a + tr.a, 0.0, 1.0));
+                float a = c.a + (1.0 - c.a) * tr.a;
+                vec3 rgb = c.a * c.rgb + (1.0 - c.a) * tr.a * tr.rgb;
+                s = vec4(a > 0.0 ? rgb / a : vec3(0.0), a);
             }
             if (s.a <= 0.0) continue;
             if (u_depth_cue > 0.0) s.rgb *= 1.0 - u_depth_cue * clamp((t - enter) / box_depth, 0.0, 1.0);

@@ -26,7 +26,8 @@ double smooth(double e0, double e1, double x) {
 
 // A reproducible hash of a lattice point to [0, 1).
 double lattice(int i, int j, int k) {
-    std::uint32_t h = std::uint32_t(i) * 73856093u ^ std::uint32_t(j) * 19349663u ^ std::uint32_t(k) * 83492791u;
+    std::uint32_t h =
+        std::uint32_t(i) * 73856093u ^ std::uint32_t(j) * 19349663u ^ std::uint32_t(k) * 83492791u;
     h ^= h >> 13;
     h *= 0x5bd1e995u;
     h ^= h >> 15;
@@ -57,8 +58,10 @@ Rgba pattern(Appearance a, double x, double y, double r) {
             return {g, g, g, 1};
         }
         case Appearance::Lines: {
-            static constexpr std::array<Rgba, 4> kColours = {
-                {{0.9, 0.15, 0.1, 1}, {0.15, 0.75, 0.2, 1}, {0.15, 0.3, 0.95, 1}, {0.95, 0.8, 0.1, 1}}};
+            static constexpr std::array<Rgba, 4> kColours = {{{0.9, 0.15, 0.1, 1},
+                                                              {0.15, 0.75, 0.2, 1},
+                                                              {0.15, 0.3, 0.95, 1},
+                                                              {0.95, 0.8, 0.1, 1}}};
             const double phi = std::atan2(y, x);  // (-pi, pi]
             Rgba c{0.85, 0.85, 0.85, 1};
             for (int q = 0; q < 4; ++q) {
@@ -96,7 +99,8 @@ Rgba pattern(Appearance a, double x, double y, double r) {
             }
             return {1.0, 0.85 + 0.15 * best, 0.5 + 0.5 * best, 0.12 + 0.88 * best};
         }
-        case Appearance::Solid: return {1, 1, 1, 1};
+        case Appearance::Solid:
+            return {1, 1, 1, 1};
     }
     return {1, 1, 1, 1};
 }
@@ -105,21 +109,28 @@ Rgba pattern(Appearance a, double x, double y, double r) {
 
 std::string_view to_string(Appearance a) {
     switch (a) {
-        case Appearance::Strips: return "strips";
-        case Appearance::Lines: return "lines";
-        case Appearance::Noise: return "noise";
-        case Appearance::Arrows: return "arrows";
-        case Appearance::Bands: return "bands";
-        case Appearance::Particles: return "particles";
-        case Appearance::Solid: return "solid";
+        case Appearance::Strips:
+            return "strips";
+        case Appearance::Lines:
+            return "lines";
+        case Appearance::Noise:
+            return "noise";
+        case Appearance::Arrows:
+            return "arrows";
+        case Appearance::Bands:
+            return "bands";
+        case Appearance::Particles:
+            return "particles";
+        case Appearance::Solid:
+            return "solid";
     }
     return "?";
 }
 
 Appearance parse_appearance(std::string_view name, const std::string& context) {
-    for (Appearance a : {Appearance::Strips, Appearance::Lines, Appearance::Noise,
-                         Appearance::Arrows, Appearance::Bands, Appearance::Particles,
-                         Appearance::Solid}) {
+    for (Appearance a :
+         {Appearance::Strips, Appearance::Lines, Appearance::Noise, Appearance::Arrows,
+          Appearance::Bands, Appearance::Particles, Appearance::Solid}) {
         if (to_string(a) == name) return a;
     }
     throw Error(ErrorKind::InvalidArgument, context,
@@ -129,7 +140,8 @@ Appearance parse_appearance(std::string_view name, const std::string& context) {
 
 AppearanceTexture make_appearance(Appearance a, int along) {
     if (along < 1 || along > 4096) {
-        throw Error(ErrorKind::InvalidArgument, "appearance", "resolution along l must be in [1, 4096]");
+        throw Error(ErrorKind::InvalidArgument, "appearance",
+                    "resolution along l must be in [1, 4096]");
     }
     AppearanceTexture t;
     t.dims = {kAcross, kAcross, along};
@@ -152,20 +164,22 @@ AppearanceTexture make_appearance(Appearance a, int along) {
     return t;
 }
 
-AppearanceTexture read_appearance_raw(const std::string& path, Dims dims, std::uint64_t header_bytes) {
+AppearanceTexture read_appearance_raw(const std::string& path, Dims dims,
+                                      std::uint64_t header_bytes) {
     if (dims.x < 1 || dims.y < 1 || dims.z < 1 || dims.x > 4096 || dims.y > 4096 || dims.z > 4096) {
-        throw Error(ErrorKind::InvalidArgument, path, "appearance texture sizes must be in [1, 4096]");
+        throw Error(ErrorKind::InvalidArgument, path,
+                    "appearance texture sizes must be in [1, 4096]");
     }
-    const std::uint64_t bytes = checked_product(path, kDefaultMemoryLimit,
-                                                {std::uint64_t(dims.x), std::uint64_t(dims.y),
-                                                 std::uint64_t(dims.z), 4});
+    const std::uint64_t bytes =
+        checked_product(path, kDefaultMemoryLimit,
+                        {std::uint64_t(dims.x), std::uint64_t(dims.y), std::uint64_t(dims.z), 4});
     const std::uint64_t size = file_size(path);
     if (size != header_bytes + bytes) {
         throw Error(ErrorKind::Format, path,
-                    "an RGBA8 texture of " + std::to_string(dims.x) + " x " + std::to_string(dims.y) +
-                        " x " + std::to_string(dims.z) + " needs " + std::to_string(bytes) +
-                        " bytes after a header of " + std::to_string(header_bytes) +
-                        "; the file has " + std::to_string(size));
+                    "an RGBA8 texture of " + std::to_string(dims.x) + " x " +
+                        std::to_string(dims.y) + " x " + std::to_string(dims.z) + " needs " +
+                        std::to_string(bytes) + " bytes after a header of " +
+                        std::to_string(header_bytes) + "; the file has " + std::to_string(size));
     }
     AppearanceTexture t;
     t.dims = dims;

@@ -17,8 +17,9 @@ std::array<int, 4> texel(const AppearanceTexture& t, int i, int j, int k) {
 }
 
 TEST(Appearance, EveryBuiltInIsDeterministicAndNamed) {
-    for (Appearance a : {Appearance::Strips, Appearance::Lines, Appearance::Noise, Appearance::Arrows,
-                         Appearance::Bands, Appearance::Particles, Appearance::Solid}) {
+    for (Appearance a :
+         {Appearance::Strips, Appearance::Lines, Appearance::Noise, Appearance::Arrows,
+          Appearance::Bands, Appearance::Particles, Appearance::Solid}) {
         const AppearanceTexture t = make_appearance(a, 64);
         EXPECT_EQ(t.dims, (Dims{32, 32, 64}));
         EXPECT_EQ(t.rgba.size(), 32u * 32 * 64 * 4);
@@ -52,7 +53,8 @@ TEST(Appearance, PatternsVaryAsDocumented) {
     const AppearanceTexture a = make_appearance(Appearance::Arrows, 128);
     EXPECT_EQ(texel(a, 5, 9, 40), texel(a, 26, 9, 40));
     bool asymmetric = false;
-    for (int k = 0; k < 16 && !asymmetric; ++k) asymmetric = texel(a, 2, 16, k) != texel(a, 2, 16, 15 - k);
+    for (int k = 0; k < 16 && !asymmetric; ++k)
+        asymmetric = texel(a, 2, 16, k) != texel(a, 2, 16, 15 - k);
     EXPECT_TRUE(asymmetric);
     // Lines: four distinct colours around the tube.
     const AppearanceTexture l = make_appearance(Appearance::Lines, 8);

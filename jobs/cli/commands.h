@@ -15,5 +15,7 @@ int cmd_seed(const std::vector<std::string>& args);
 int cmd_bench(const std::vector<std::string>& args);
 // `tracevol bench seeding` (cmd_bench_seeding.cpp).
 int bench_seeding(const std::vector<std::string>& args);
+// `tracevol bench render` (cmd_bench_render.cpp).
+int bench_render(const std::vector<std::string>& args);
 
 }  // namespace tracevol::cli

@@ -21,6 +21,7 @@ constexpr const char* kUsage =
     "  seed --field FIELD --out DIR   place streamlines by coherence (or random/grid baselines)\n"
     "  bench trace                    work-precision table of the integrators\n"
     "  bench seeding                  seeding runs, coherence update times, baselines\n"
+    "  bench render                   trace-volume builds and ms per frame per GL backend\n"
     "\n"
     "FIELD is a file (.vtk .vti .nrrd .nhdr .vec .raw) or builtin:NAME[:N][:key=value...]\n"
     "Run 'tracevol <command> --help' for a command's options.\n";

@@ -1,0 +1,268 @@
+#include "core/render/raycaster.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "core/trace/half_float.h"
+#include "core/util/error.h"
+#include "shaders/embedded_shaders.h"
+
+namespace tracevol {
+
+namespace {
+
+constexpr int kSkipBlock = 8;  // voxels per empty-space block, per axis
+
+// Per block of kSkipBlock^3 voxels, the chessboard distance in blocks to the nearest block
+// that holds a voxel with d < band (0 for such a block), capped at 255. A block counts as
+// occupied if any voxel its samples can interpolate from (one voxel beyond it, plus one of
+// margin) is inside.
+std::vector<std::uint8_t> empty_block_distance(const std::uint16_t* trace, const Dims& dims,
+                                               double band, Dims* blocks) {
+    *blocks = {(dims.x + kSkipBlock - 1) / kSkipBlock, (dims.y + kSkipBlock - 1) / kSkipBlock,
+               (dims.z + kSkipBlock - 1) / kSkipBlock};
+    const Dims& b = *blocks;
+    std::vector<std::uint8_t> dist(b.count(), 255);
+    auto bidx = [&](int i, int j, int k) { return (std::size_t(k) * b.y + j) * b.x + i; };
+    for (int z = 0; z < dims.z; ++z)
+        for (int y = 0; y < dims.y; ++y)
+            for (int x = 0; x < dims.x; ++x) {
+                const std::size_t v = (std::size_t(z) * dims.y + y) * dims.x + x;
+                if (!(half_to_float(trace[4 * v]) < band)) continue;
+                // Voxel x serves samples in blocks (x - 1) / B .. x / B along each axis; one
+                // more voxel of margin on each side absorbs rounding in the block lookup.
+                const int x0 = std::max(0, (x - 2) / kSkipBlock),
+                          x1 = std::min(b.x - 1, (x + 1) / kSkipBlock);
+                const int y0 = std::max(0, (y - 2) / kSkipBlock),
+                          y1 = std::min(b.y - 1, (y + 1) / kSkipBlock);
+                const int z0 = std::max(0, (z - 2) / kSkipBlock),
+                          z1 = std::min(b.z - 1, (z + 1) / kSkipBlock);
+                for (int k = z0; k <= z1; ++k)
+                    for (int j = y0; j <= y1; ++j)
+                        for (int i = x0; i <= x1; ++i) dist[bidx(i, j, k)] = 0;
+            }
+    // Chessboard distance: repeated relaxation over the 26-neighbourhood (the grid is small).
+    for (bool changed = true; changed;) {
+        changed = false;
+        for (int k = 0; k < b.z; ++k)
+            for (int j = 0; j < b.y; ++j)
+                for (int i = 0; i < b.x; ++i) {
+                    std::uint8_t& d = dist[bidx(i, j, k)];
+                    for (int dk = -1; dk <= 1; ++dk)
+                        for (int dj = -1; dj <= 1; ++dj)
+                            for (int di = -1; di <= 1; ++di) {
+                                const int x = i + di, y = j + dj, z = k + dk;
+                                if (x < 0 || y < 0 || z < 0 || x >= b.x || y >= b.y || z >= b.z)
+                                    continue;
+                                const int n = dist[bidx(x, y, z)] + 1;
+                                if (n < d) {
+                                    d = std::uint8_t(n);
+                                    changed = true;
+                                }
+                            }
+                }
+    }
+    return dist;
+}
+
+std::string_view embedded(const char* name) {
+    const std::string_view source = shader_source(name);
+    if (source.empty())
+        throw Error(ErrorKind::Internal, name, "shader is not embedded in this binary");
+    return source;
+}
+
+}  // namespace
+
+Raycaster::Raycaster(GlContext& context)
+    : context_((context.make_current(), context)),
+      gl_(context.gl()),
+      program_(gl_, "raycast", embedded("fullscreen.vert"), embedded("raycast.frag")) {
+    gl_.glGenVertexArrays(1, &vao_);
+    check_gl_error(gl_, "raycaster set-up");
+}
+
+Raycaster::~Raycaster() {
+    context_.make_current();
+    for (GLuint* t : {&trace_tex_, &normals_tex_, &coherence_tex_, &appearance_tex_, &skip_tex_})
+        if (*t) gl_.glDeleteTextures(1, t);
+    target_.reset();
+    if (vao_) gl_.glDeleteVertexArrays(1, &vao_);
+}
+
+void Raycaster::upload(unsigned& texture, int components, const void* data, bool half, bool wrap_r,
+                       const Dims& dims, bool rgba8) {
+    static constexpr GLenum kFormats[] = {GL_RED, GL_RG, GL_RGB, GL_RGBA};
+    static constexpr GLenum kHalf[] = {GL_R16F, GL_RG16F, GL_RGB16F, GL_RGBA16F};
+    static constexpr GLenum kFloat[] = {GL_R32F, GL_RG32F, GL_RGB32F, GL_RGBA32F};
+    if (!texture) gl_.glGenTextures(1, &texture);
+    gl_.glBindTexture(GL_TEXTURE_3D, texture);
+    gl_.glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+    const GLenum internal = rgba8 ? GL_RGBA8 : (half ? kHalf : kFloat)[components - 1];
+    const GLenum type = rgba8 ? GL_UNSIGNED_BYTE : (half ? GL_HALF_FLOAT : GL_FLOAT);
+    gl_.glTexImage3D(GL_TEXTURE_3D, 0, GLint(internal), dims.x, dims.y, dims.z, 0,
+                     kFormats[components - 1], type, data);
+    gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+    gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+    gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+    gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_R, wrap_r ? GL_REPEAT : GL_CLAMP_TO_EDGE);
+    gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
+    check_gl_error(gl_, "3D texture upload");
+}
+
+void Raycaster::set_volumes(const RaycastVolumes& v) {
+    context_.make_current();
+    if (v.grid.dims.x < 2 || v.grid.dims.y < 2 || v.grid.dims.z < 2) {
+        throw Error(ErrorKind::InvalidArgument, "raycaster",
+                    "volumes need at least 2 voxels per axis");
+    }
+    grid_ = v.grid;
+    has_trace_ = v.trace != nullptr;
+    has_normals_ = v.normals != nullptr;
+    has_coherence_ = v.coherence != nullptr;
+    if (has_trace_) upload(trace_tex_, 4, v.trace, true, false, grid_.dims);
+    skip_dims_ = {};
+    if (has_trace_ && v.band > 0) {
+        const std::vector<std::uint8_t> skip =
+            empty_block_distance(v.trace, grid_.dims, v.band, &skip_dims_);
+        if (!skip_tex_) gl_.glGenTextures(1, &skip_tex_);
+        gl_.glBindTexture(GL_TEXTURE_3D, skip_tex_);
+        gl_.glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+        gl_.glTexImage3D(GL_TEXTURE_3D, 0, GL_R8UI, skip_dims_.x, skip_dims_.y, skip_dims_.z, 0,
+                         GL_RED_INTEGER, GL_UNSIGNED_BYTE, skip.data());
+        gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+        gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+        gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
+        check_gl_error(gl_, "empty-space texture upload");
+    }
+    if (has_normals_) upload(normals_tex_, 3, v.normals, false, false, grid_.dims);
+    if (has_coherence_) {
+        // c and d interleaved for one RG texture.
+        std::vector<float> cd(2 * grid_.count());
+        for (std::size_t i = 0; i < grid_.count(); ++i) {
+            cd[2 * i] = v.coherence[i];
+            cd[2 * i + 1] = v.coherence_distance ? v.coherence_distance[i] : 0.0f;
+        }
+        upload(coherence_tex_, 2, cd.data(), false, false, grid_.dims);
+    }
+}
+
+void Raycaster::set_appearance(const AppearanceTexture& t) {
+    context_.make_current();
+    if (t.rgba.size() != t.dims.count() * 4 || t.dims.count() == 0) {
+        throw Error(ErrorKind::InvalidArgument, "appearance",
+                    "texture size does not match its dims");
+    }
+    upload(appearance_tex_, 4, t.rgba.data(), false, true, t.dims, /*rgba8=*/true);
+    has_appearance_ = true;
+}
+
+Image Raycaster::render(const RaycastView& v) {
+    context_.make_current();
+    if (v.width < 1 || v.height < 1 || v.width > 16384 || v.height > 16384) {
+        throw Error(ErrorKind::InvalidArgument, "size", "width and height must be in [1, 16384]");
+    }
+    const bool needs_trace = v.mode == RenderMode::Trace || v.mode == RenderMode::Blend;
+    const bool needs_coherence = v.mode != RenderMode::Trace;
+    if (needs_trace && (!has_trace_ || !has_appearance_)) {
+        throw Error(ErrorKind::InvalidArgument, "raycaster",
+                    "this view needs a trace volume and an appearance texture");
+    }
+    if (needs_trace && v.lighting && !has_normals_) {
+        throw Error(ErrorKind::InvalidArgument, "raycaster",
+                    "lighting needs the distance gradient volume");
+    }
+    if (needs_coherence && !has_coherence_) {
+        throw Error(ErrorKind::InvalidArgument, "raycaster",
+                    "this view needs the coherence volume");
+    }
+    if (v.clip_planes.size() > 8)
+        throw Error(ErrorKind::InvalidArgument, "clip_planes", "at most 8");
+    if (!(v.thickness > 0) || !(v.fade > 0) || !(v.step_voxels > 0)) {
+        throw Error(ErrorKind::InvalidArgument, "raycaster",
+                    "thickness, fade and step must be positive");
+    }
+
+    if (!target_ || target_->width() != v.width || target_->height() != v.height) {
+        FramebufferOptions fo;
+        fo.width = v.width;
+        fo.height = v.height;
+        fo.color = ColorFormat::Rgba32f;  // premultiplied float: no quantisation before output
+        fo.first_hit = true;
+        target_.reset();
+        target_.emplace(gl_, fo);
+    }
+    target_->bind();
+    gl_.glDisable(GL_BLEND);
+    gl_.glDisable(GL_DEPTH_TEST);
+    program_.use();
+
+    const Box box = grid_.bounds();
+    const Mat4 inv = inverse(view_projection(v.camera, double(v.width) / v.height, box));
+    float m[16];
+    for (int i = 0; i < 16; ++i) m[i] = float(inv[i]);
+    auto loc = [&](const char* name) { return program_.uniform_location(name); };
+    gl_.glUniformMatrix4fv(loc("u_inv_view_proj"), 1, GL_FALSE, m);
+    gl_.glUniform3f(loc("u_eye"), float(v.camera.eye.x), float(v.camera.eye.y),
+                    float(v.camera.eye.z));
+    gl_.glUniform3f(loc("u_box_lo"), float(box.lo.x), float(box.lo.y), float(box.lo.z));
+    gl_.glUniform3f(loc("u_box_hi"), float(box.hi.x), float(box.hi.y), float(box.hi.z));
+    gl_.glUniform3f(loc("u_dims"), float(grid_.dims.x), float(grid_.dims.y), float(grid_.dims.z));
+    gl_.glUniform1f(loc("u_step"), float(v.step_voxels * min_component(grid_.spacing)));
+    gl_.glUniform1i(loc("u_mode"), int(v.mode));
+    gl_.glUniform1f(loc("u_thickness"), float(v.thickness));
+    gl_.glUniform1f(loc("u_fade"), float(v.fade));
+    gl_.glUniform1i(loc("u_halo"), v.halo ? 1 : 0);
+    gl_.glUniform1f(loc("u_l_offset"), float(v.l_offset));
+    gl_.glUniform1f(loc("u_l_scale"), float(v.l_repeat));
+    gl_.glUniform1i(loc("u_lighting"), v.lighting && needs_trace ? 1 : 0);
+    const Vec3 light = normalize(v.light_dir);
+    gl_.glUniform3f(loc("u_light_dir"), float(light.x), float(light.y), float(light.z));
+    gl_.glUniform4f(loc("u_phong"), float(v.ambient), float(v.diffuse), float(v.specular),
+                    float(v.shininess));
+    float planes[32] = {};
+    for (std::size_t i = 0; i < v.clip_planes.size(); ++i) {
+        const Vec3 n = normalize(v.clip_planes[i].normal);
+        planes[4 * i] = float(n.x), planes[4 * i + 1] = float(n.y), planes[4 * i + 2] = float(n.z);
+        planes[4 * i + 3] = float(v.clip_planes[i].offset);
+    }
+    gl_.glUniform1i(loc("u_clip_count"), int(v.clip_planes.size()));
+    gl_.glUniform4fv(loc("u_clip"), 8, planes);
+    gl_.glUniform1f(loc("u_depth_cue"), float(v.depth_cue));
+    gl_.glUniform4f(loc("u_background"), float(v.background[0]), float(v.background[1]),
+                    float(v.background[2]), float(v.background[3]));
+    gl_.glUniform1i(loc("u_slice_axis"), std::clamp(v.slice_axis, 0, 2));
+    gl_.glUniform1f(loc("u_slice_position"), float(v.slice_position));
+    gl_.glUniform1f(loc("u_coherence_k"), float(v.coherence_k));
+    gl_.glUniform1f(loc("u_distance_scale"), float(v.distance_scale));
+    const bool skip = v.skip_empty && v.mode == RenderMode::Trace && skip_dims_.count() > 0;
+    gl_.glUniform1i(loc("u_skip_empty"), skip ? 1 : 0);
+    gl_.glUniform3i(loc("u_skip_dims"), skip_dims_.x, skip_dims_.y, skip_dims_.z);
+    gl_.glUniform3f(loc("u_block"), float(kSkipBlock * grid_.spacing.x),
+                    float(kSkipBlock * grid_.spacing.y), float(kSkipBlock * grid_.spacing.z));
+    gl_.glActiveTexture(GL_TEXTURE4);
+    gl_.glBindTexture(GL_TEXTURE_3D, skip_tex_);
+    gl_.glUniform1i(loc("u_skip"), 4);
+    const std::pair<const char*, GLuint> units[] = {{"u_trace", trace_tex_},
+                                                    {"u_normals", normals_tex_},
+                                                    {"u_appearance", appearance_tex_},
+                                                    {"u_coherence", coherence_tex_}};
+    for (int u = 0; u < 4; ++u) {
+        gl_.glActiveTexture(GL_TEXTURE0 + u);
+        gl_.glBindTexture(GL_TEXTURE_3D, units[u].second);
+        gl_.glUniform1i(loc(units[u].first), u);
+    }
+    gl_.glBindVertexArray(vao_);
+    gl_.glDrawArrays(GL_TRIANGLES, 0, 3);
+    check_gl_error(gl_, "raycast draw");
+
+    std::vector<float> depth = target_->read_first_hit();  // both top row first
+    for (float& d : depth)
+        if (d >= 1e38f) d = std::numeric_limits<float>::infinity();
+    return from_premultiplied(v.width, v.height, target_->read_rgba_f32(), std::move(depth));
+}
+
+}  // namespace tracevol

@@ -1,0 +1,95 @@
+// Raycaster: renders trace and coherence volumes (paper §4) with shaders/raycast.frag into an
+// offscreen float framebuffer and reads the frame back as a tracevol::Image (straight alpha,
+// first-hit depth). Volumes are uploaded once and rendered from any number of views.
+// Depends on gl_context.h, shaders/embedded_shaders.h, core/image and core/appearance.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <vector>
+
+#include "core/appearance/appearance_texture.h"
+#include "core/coherence/voxel_grid.h"
+#include "core/image/image.h"
+#include "core/math/camera.h"
+#include "core/render/framebuffer.h"
+#include "core/render/gl_context.h"
+#include "core/render/shader_program.h"
+
+namespace tracevol {
+
+enum class RenderMode { Trace, CoherenceSlice, CoherenceVolume, Blend };
+
+// What the views draw from; every pointer addresses grid.count() voxels (x fastest) and must
+// stay valid during set_volumes(). Only what a mode needs has to be given.
+struct RaycastVolumes {
+    VoxelGrid grid;
+    const std::uint16_t* trace = nullptr;  // binary16 RGBA (d, l, U, V): Trace and Blend
+    // The trace volume's band: voxels with d >= band are empty. When positive, trace views skip
+    // blocks of empty voxels (the image stays the same bit for bit).
+    double band = 0;
+    const float* normals = nullptr;             // 3 floats, the gradient of d (eq. 6): lighting
+    const float* coherence = nullptr;           // c in [-1, 1]: the coherence modes
+    const float* coherence_distance = nullptr;  // d of the nearest line, for B = Scale(d)
+};
+
+struct ClipPlane {
+    Vec3 normal{0, 0, 1};
+    double offset = 0;  // keeps points with dot(normal, p) + offset >= 0
+};
+
+struct RaycastView {
+    int width = 640, height = 480;
+    Camera camera;
+    RenderMode mode = RenderMode::Trace;
+    double step_voxels = 0.5;  // ray step in voxels of the smallest spacing
+    bool skip_empty = true;    // trace mode: jump over empty blocks (needs RaycastVolumes::band)
+    // Trace: thickness T and fade t in world units (eq. 5); halo darkens the colour by alpha.
+    double thickness = 0.01, fade = 0.005;
+    bool halo = false;
+    double l_offset = 0;  // animation: added to l, the appearance texture repeats along l
+    double l_repeat = 4;  // appearance texture repeats along a whole line
+    bool lighting = false;
+    Vec3 light_dir{-0.4, -0.6, 0.7};                                         // towards the light
+    double ambient = 0.35, diffuse = 0.65, specular = 0.35, shininess = 24;  // eq. (7)
+    std::vector<ClipPlane> clip_planes;                                      // at most 8
+    double depth_cue = 0;                 // fraction of brightness lost across the box
+    double background[4] = {1, 1, 1, 1};  // straight alpha
+    // Coherence views.
+    int slice_axis = 2;
+    double slice_position = 0.5;  // world coordinate along slice_axis
+    double coherence_k = 0.8;     // alpha = k (1 - c) / 2
+    double distance_scale = 0.1;  // B = clamp(d / scale, 0, 1)
+};
+
+class Raycaster {
+public:
+    // Compiles the shaders in `context` (current on this thread); throws Error with the
+    // compiler's log.
+    explicit Raycaster(GlContext& context);
+    ~Raycaster();
+    Raycaster(const Raycaster&) = delete;
+    Raycaster& operator=(const Raycaster&) = delete;
+
+    void set_volumes(const RaycastVolumes& volumes);
+    void set_appearance(const AppearanceTexture& texture);
+    // Throws Error(InvalidArgument) when the view needs a volume that was not given.
+    Image render(const RaycastView& view);
+
+private:
+    void upload(unsigned& texture, int components, const void* data, bool half, bool wrap_r,
+                const Dims& dims, bool rgba8 = false);
+
+    GlContext& context_;
+    const GlFunctions& gl_;
+    ShaderProgram program_;
+    unsigned vao_ = 0;
+    unsigned trace_tex_ = 0, normals_tex_ = 0, coherence_tex_ = 0, appearance_tex_ = 0;
+    unsigned skip_tex_ = 0;  // per block of kSkipBlock^3 voxels: empty blocks around it (R8UI)
+    Dims skip_dims_;
+    std::optional<Framebuffer> target_;  // float colour + first-hit depth, resized on demand
+    VoxelGrid grid_;
+    bool has_trace_ = false, has_normals_ = false, has_coherence_ = false, has_appearance_ = false;
+};
+
+}  // namespace tracevol

@@ -1,0 +1,151 @@
+// tracevol bench render: trace-volume build times for 20/40/60 tornado lines at 128^3 and
+// 256^3 (the paper's Table 2), and ms per 640 x 480 frame of the raycaster, unlit and lit, for
+// each GL backend that works here. Prints tables and writes CSV.
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+
+#include "core/field/builtin/analytic_field.h"
+#include "core/io/atomic_file.h"
+#include "core/render/raycaster.h"
+#include "core/seeding/coherence_seeder.h"
+#include "core/streamline/tracer.h"
+#include "core/trace/trace_volume.h"
+#include "core/util/error.h"
+#include "core/util/parallel.h"
+#include "jobs/cli/args.h"
+#include "jobs/cli/commands.h"
+#include "jobs/cli/machine_info.h"
+
+namespace tracevol::cli {
+
+namespace {
+
+double since(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+int bench_render(const std::vector<std::string>& argv) {
+    const std::vector<OptionSpec> specs = {
+        {"csv", true, false, "FILE  CSV (default out/bench/render.csv)"},
+        {"threads", true, false, "N  threads for the volume builds (default: all cores)"},
+        {"frames", true, false, "N  frames timed per setting (default 5)"},
+        {"backend", true, false, "NAME  egl, osmesa or all (default all that work here)"},
+        {"quick", false, false, "64^3 and 96^3, 160 x 120 frames (for smoke tests)"},
+        {"help", false, false, "show this help"},
+    };
+    const Args args(argv, specs);
+    if (args.flag("help")) {
+        std::cout << "usage: tracevol bench render [options]\n\n" << format_options(specs);
+        return 0;
+    }
+    const int threads = args.int_or("threads", 0, 0, 1024);
+    const int frames = args.int_or("frames", 5, 1, 1000);
+    const bool quick = args.flag("quick");
+    const std::string csv = args.str_or("csv", "out/bench/render.csv");
+    const std::string backend_arg = args.str_or("backend", "all");
+    const std::vector<int> sizes = quick ? std::vector<int>{64, 96} : std::vector<int>{128, 256};
+    const int width = quick ? 160 : 640, height = quick ? 120 : 480;
+
+    // 60 tornado lines from fixed random seeds, traced on the 64^3 grid.
+    const auto analytic = make_analytic_field("tornado", {});
+    const VectorField field = analytic->sample_grid({64, 64, 64});
+    const auto all_lines =
+        trace_streamlines(field, random_seeds(field.bounds(), 60, 7), {}, threads);
+    // Thickness 1.5 voxels of a 128^3 grid, fade half of it; the band is the thickness.
+    const double thickness = 1.5 / 127, fade = 0.5 * thickness;
+
+    std::printf(
+        "tracevol bench render\nmachine: %s\nthreads: %d (volume builds); lines: tornado, "
+        "random seeds, traced on 64^3; thickness %.4f, fade %.4f\n\n",
+        machine_description().c_str(), resolve_threads(threads), thickness, fade);
+    std::string out = "table,backend,renderer,grid,lines,lighting,ms\n";
+
+    std::printf("trace-volume build (band = thickness):\n%-8s %6s %10s %10s %12s\n", "grid",
+                "lines", "seconds", "inside", "MB (half)");
+    std::vector<TraceVolume> volumes;
+    for (int n : sizes) {
+        const VoxelGrid grid = VoxelGrid::spanning(field.bounds(), {n, n, n});
+        for (int count : {20, 40, 60}) {
+            const std::vector<Streamline> lines(all_lines.begin(), all_lines.begin() + count);
+            TraceVolumeOptions o;
+            o.band = thickness;
+            o.threads = threads;
+            double best = 1e30;
+            TraceVolume v;
+            for (int rep = 0; rep < 2; ++rep) {
+                const auto t0 = std::chrono::steady_clock::now();
+                v = build_trace_volume(lines, grid, o);
+                best = std::min(best, since(t0));
+            }
+            std::printf("%5d^3 %6d %10.3f %10zu %12.1f\n", n, count, best, v.inside,
+                        grid.count() * TraceVolume::kHalfBytesPerVoxel / 1048576.0);
+            char row[160];
+            std::snprintf(row, sizeof row, "build,,,%d,%d,,%.3f\n", n, count, 1e3 * best);
+            out += row;
+            if (count == 60) volumes.push_back(std::move(v));
+        }
+    }
+
+    std::vector<std::string> backends;
+    if (backend_arg == "all") {
+        backends = gl_backend_names();
+    } else {
+        backends = {backend_arg};
+    }
+    std::printf(
+        "\nraycasting %d x %d, 60 lines, strips texture, step 0.5 voxel (mean of %d frames "
+        "after one warm-up):\n%-8s %-36s %8s %10s %10s %8s\n",
+        width, height, frames, "backend", "renderer", "grid", "unlit ms", "lit ms", "lit/unlit");
+    for (const std::string& b : backends) {
+        std::unique_ptr<GlContext> context;
+        try {
+            GlContextOptions go;
+            go.backend = b;
+            context = create_gl_context(go);
+        } catch (const Error& e) {
+            std::printf("%-8s unavailable: %s\n", b.c_str(), e.what());
+            continue;
+        }
+        Raycaster raycaster(*context);
+        raycaster.set_appearance(make_appearance(Appearance::Strips));
+        for (const TraceVolume& tv : volumes) {
+            const std::vector<std::uint16_t> half = tv.rgba16f(threads);
+            const std::vector<float> gradient = distance_gradient(tv, threads);
+            RaycastVolumes rv;
+            rv.grid = tv.grid;
+            rv.trace = half.data();
+            rv.band = tv.band;
+            rv.normals = gradient.data();
+            raycaster.set_volumes(rv);
+            RaycastView view;
+            view.width = width;
+            view.height = height;
+            view.camera = default_camera(tv.grid.bounds());
+            view.thickness = thickness;
+            view.fade = fade;
+            double ms[2];
+            for (int lit = 0; lit < 2; ++lit) {
+                view.lighting = lit == 1;
+                raycaster.render(view);  // warm-up: shader variants, texture residency
+                const auto t0 = std::chrono::steady_clock::now();
+                for (int f = 0; f < frames; ++f) raycaster.render(view);
+                ms[lit] = 1e3 * since(t0) / frames;
+                char row[256];
+                std::snprintf(row, sizeof row, "frame,%s,\"%s\",%d,60,%d,%.2f\n", b.c_str(),
+                              context->info().renderer.c_str(), tv.grid.dims.x, lit, ms[lit]);
+                out += row;
+            }
+            std::printf("%-8s %-36s %5d^3 %10.1f %10.1f %8.2f\n", b.c_str(),
+                        context->info().renderer.substr(0, 36).c_str(), tv.grid.dims.x, ms[0],
+                        ms[1], ms[1] / ms[0]);
+        }
+    }
+    write_file_atomically(csv, [&](std::ostream& o) { o << out; });
+    std::printf("\nCSV written to %s\n", csv.c_str());
+    return 0;
+}
+
+}  // namespace tracevol::cli
