@@ -13,12 +13,13 @@ uniform sampler3D u_trace;
 uniform sampler3D u_normals;
 uniform sampler3D u_appearance;
 uniform sampler3D u_coherence;
-// Empty-space skipping for trace views: per block of voxels, the chessboard distance in blocks
-// to the nearest block with anything in it (0: this block may hold something).
-uniform usampler3D u_skip;
+// Empty-space skipping for trace views (core/trace/empty_space.h): at the coarse node nearest
+// to a sample, R such that nothing within R - T of the sample can be drawn.
+uniform sampler3D u_skip;
 uniform bool u_skip_empty;
 uniform ivec3 u_skip_dims;
-uniform vec3 u_block;  // world size of a block
+uniform vec3 u_skip_spacing;
+uniform float u_voxel_diagonal;  // of the trace volume's voxels: the reach of trilinear filtering
 
 uniform mat4 u_inv_view_proj;  // clip space to world
 uniform vec3 u_eye;
@@ -135,17 +136,13 @@ void main() {
             float t = enter + (float(i) + 0.5) * u_step;
             if (t >= leave) break;
             vec3 p = origin + t * dir;
-            if (u_skip_empty) {
-                ivec3 b = clamp(ivec3(floor((p - u_box_lo) / u_block)), ivec3(0), u_skip_dims - 1);
-                uint k = texelFetch(u_skip, b, 0).r;
-                if (k > 0u) {
-                    // Every block within k - 1 rings is empty: go on from the last lattice
-                    // point inside that box (the loop's ++i then takes the first beyond it).
-                    vec3 lo = u_box_lo + (vec3(b) - float(k - 1u)) * u_block;
-                    vec3 hi = u_box_lo + (vec3(b) + float(k)) * u_block;
-                    vec3 exit_t = mix(lo - p, hi - p, step(0.0, dir)) / dir;
-                    float leave_box = t + min(min(exit_t.x, exit_t.y), exit_t.z);
-                    int last = int(floor((leave_box - enter) / u_step - 0.5));
+            if (u_skip_empty && u_skip_dims.x > 0) {
+                ivec3 c = clamp(ivec3(round((p - u_box_lo) / u_skip_spacing)), ivec3(0), u_skip_dims - 1);
+                float r = texelFetch(u_skip, c, 0).r - u_thickness;
+                if (r > u_step) {
+                    // Go on from the last lattice point within r (the loop's ++i takes the
+                    // next), so the samples that are taken are the unskipped ones.
+                    int last = int(min(floor((t + r - enter) / u_step - 0.5), 1.0e6));
                     i = max(i, last - 1);
                     continue;
                 }
@@ -154,6 +151,17 @@ void main() {
             vec3 tc = to_texture(p);
             vec4 s = vec4(0.0);
             if (u_mode == 0) {
+                // Inside the band d is the exact distance to the nearest line, and trilinear
+                // filtering of a 1-Lipschitz distance is off by at most half a voxel diagonal,
+                // so nothing within d - T - one diagonal of here is drawn: skip those samples
+                // (the image does not change).
+                float d = textureLod(u_trace, tc, 0.0).r;
+                float r = d - u_thickness - u_voxel_diagonal;
+                if (u_skip_empty && r > u_step) {
+                    int last = int(min(floor((t + r - enter) / u_step - 0.5), 1.0e6));
+                    i = max(i, last - 1);
+                    continue;
+                }
                 s = trace_color(tc, dir);
             } else if (u_mode == 2) {
                 s = coherence_color(tc);

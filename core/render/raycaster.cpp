@@ -5,67 +5,12 @@
 #include <limits>
 #include <string>
 
-#include "core/trace/half_float.h"
 #include "core/util/error.h"
 #include "shaders/embedded_shaders.h"
 
 namespace tracevol {
 
 namespace {
-
-constexpr int kSkipBlock = 8;  // voxels per empty-space block, per axis
-
-// Per block of kSkipBlock^3 voxels, the chessboard distance in blocks to the nearest block
-// that holds a voxel with d < band (0 for such a block), capped at 255. A block counts as
-// occupied if any voxel its samples can interpolate from (one voxel beyond it, plus one of
-// margin) is inside.
-std::vector<std::uint8_t> empty_block_distance(const std::uint16_t* trace, const Dims& dims,
-                                               double band, Dims* blocks) {
-    *blocks = {(dims.x + kSkipBlock - 1) / kSkipBlock, (dims.y + kSkipBlock - 1) / kSkipBlock,
-               (dims.z + kSkipBlock - 1) / kSkipBlock};
-    const Dims& b = *blocks;
-    std::vector<std::uint8_t> dist(b.count(), 255);
-    auto bidx = [&](int i, int j, int k) { return (std::size_t(k) * b.y + j) * b.x + i; };
-    for (int z = 0; z < dims.z; ++z)
-        for (int y = 0; y < dims.y; ++y)
-            for (int x = 0; x < dims.x; ++x) {
-                const std::size_t v = (std::size_t(z) * dims.y + y) * dims.x + x;
-                if (!(half_to_float(trace[4 * v]) < band)) continue;
-                // Voxel x serves samples in blocks (x - 1) / B .. x / B along each axis; one
-                // more voxel of margin on each side absorbs rounding in the block lookup.
-                const int x0 = std::max(0, (x - 2) / kSkipBlock),
-                          x1 = std::min(b.x - 1, (x + 1) / kSkipBlock);
-                const int y0 = std::max(0, (y - 2) / kSkipBlock),
-                          y1 = std::min(b.y - 1, (y + 1) / kSkipBlock);
-                const int z0 = std::max(0, (z - 2) / kSkipBlock),
-                          z1 = std::min(b.z - 1, (z + 1) / kSkipBlock);
-                for (int k = z0; k <= z1; ++k)
-                    for (int j = y0; j <= y1; ++j)
-                        for (int i = x0; i <= x1; ++i) dist[bidx(i, j, k)] = 0;
-            }
-    // Chessboard distance: repeated relaxation over the 26-neighbourhood (the grid is small).
-    for (bool changed = true; changed;) {
-        changed = false;
-        for (int k = 0; k < b.z; ++k)
-            for (int j = 0; j < b.y; ++j)
-                for (int i = 0; i < b.x; ++i) {
-                    std::uint8_t& d = dist[bidx(i, j, k)];
-                    for (int dk = -1; dk <= 1; ++dk)
-                        for (int dj = -1; dj <= 1; ++dj)
-                            for (int di = -1; di <= 1; ++di) {
-                                const int x = i + di, y = j + dj, z = k + dk;
-                                if (x < 0 || y < 0 || z < 0 || x >= b.x || y >= b.y || z >= b.z)
-                                    continue;
-                                const int n = dist[bidx(x, y, z)] + 1;
-                                if (n < d) {
-                                    d = std::uint8_t(n);
-                                    changed = true;
-                                }
-                            }
-                }
-    }
-    return dist;
-}
 
 std::string_view embedded(const char* name) {
     const std::string_view source = shader_source(name);
@@ -124,19 +69,17 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
     has_normals_ = v.normals != nullptr;
     has_coherence_ = v.coherence != nullptr;
     if (has_trace_) upload(trace_tex_, 4, v.trace, true, false, grid_.dims);
-    skip_dims_ = {};
-    if (has_trace_ && v.band > 0) {
-        const std::vector<std::uint8_t> skip =
-            empty_block_distance(v.trace, grid_.dims, v.band, &skip_dims_);
-        if (!skip_tex_) gl_.glGenTextures(1, &skip_tex_);
-        gl_.glBindTexture(GL_TEXTURE_3D, skip_tex_);
-        gl_.glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-        gl_.glTexImage3D(GL_TEXTURE_3D, 0, GL_R8UI, skip_dims_.x, skip_dims_.y, skip_dims_.z, 0,
-                         GL_RED_INTEGER, GL_UNSIGNED_BYTE, skip.data());
+    skip_grid_ = {};
+    if (has_trace_ && v.empty_space) {
+        const EmptySpaceVolume& e = *v.empty_space;
+        if (e.radius.size() != e.grid.count() || !(e.grid.bounds().lo == grid_.bounds().lo)) {
+            throw Error(ErrorKind::InvalidArgument, "raycaster",
+                        "the empty-space volume does not match the grid");
+        }
+        skip_grid_ = e.grid;
+        upload(skip_tex_, 1, e.radius.data(), false, false, e.grid.dims);
         gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
         gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-        gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
-        check_gl_error(gl_, "empty-space texture upload");
     }
     if (has_normals_) upload(normals_tex_, 3, v.normals, false, false, grid_.dims);
     if (has_coherence_) {
@@ -238,11 +181,14 @@ Image Raycaster::render(const RaycastView& v) {
     gl_.glUniform1f(loc("u_slice_position"), float(v.slice_position));
     gl_.glUniform1f(loc("u_coherence_k"), float(v.coherence_k));
     gl_.glUniform1f(loc("u_distance_scale"), float(v.distance_scale));
-    const bool skip = v.skip_empty && v.mode == RenderMode::Trace && skip_dims_.count() > 0;
+    // Skipping by the trace volume's own d needs no extra volume; the coarse empty-space
+    // volume, when given, adds long jumps far from every line.
+    const bool skip = v.skip_empty && v.mode == RenderMode::Trace;
     gl_.glUniform1i(loc("u_skip_empty"), skip ? 1 : 0);
-    gl_.glUniform3i(loc("u_skip_dims"), skip_dims_.x, skip_dims_.y, skip_dims_.z);
-    gl_.glUniform3f(loc("u_block"), float(kSkipBlock * grid_.spacing.x),
-                    float(kSkipBlock * grid_.spacing.y), float(kSkipBlock * grid_.spacing.z));
+    gl_.glUniform1f(loc("u_voxel_diagonal"), float(length(grid_.spacing)));
+    gl_.glUniform3i(loc("u_skip_dims"), skip_grid_.dims.x, skip_grid_.dims.y, skip_grid_.dims.z);
+    gl_.glUniform3f(loc("u_skip_spacing"), float(skip_grid_.spacing.x), float(skip_grid_.spacing.y),
+                    float(skip_grid_.spacing.z));
     gl_.glActiveTexture(GL_TEXTURE4);
     gl_.glBindTexture(GL_TEXTURE_3D, skip_tex_);
     gl_.glUniform1i(loc("u_skip"), 4);

@@ -15,6 +15,7 @@
 #include "core/render/framebuffer.h"
 #include "core/render/gl_context.h"
 #include "core/render/shader_program.h"
+#include "core/trace/empty_space.h"
 
 namespace tracevol {
 
@@ -25,9 +26,9 @@ enum class RenderMode { Trace, CoherenceSlice, CoherenceVolume, Blend };
 struct RaycastVolumes {
     VoxelGrid grid;
     const std::uint16_t* trace = nullptr;  // binary16 RGBA (d, l, U, V): Trace and Blend
-    // The trace volume's band: voxels with d >= band are empty. When positive, trace views skip
-    // blocks of empty voxels (the image stays the same bit for bit).
-    double band = 0;
+    // Optional: where trace views may jump over empty space (the image stays the same bit
+    // for bit, only faster).
+    const EmptySpaceVolume* empty_space = nullptr;
     const float* normals = nullptr;             // 3 floats, the gradient of d (eq. 6): lighting
     const float* coherence = nullptr;           // c in [-1, 1]: the coherence modes
     const float* coherence_distance = nullptr;  // d of the nearest line, for B = Scale(d)
@@ -43,7 +44,8 @@ struct RaycastView {
     Camera camera;
     RenderMode mode = RenderMode::Trace;
     double step_voxels = 0.5;  // ray step in voxels of the smallest spacing
-    bool skip_empty = true;    // trace mode: jump over empty blocks (needs RaycastVolumes::band)
+    bool skip_empty =
+        true;  // trace mode: jump over empty space (needs RaycastVolumes::empty_space)
     // Trace: thickness T and fade t in world units (eq. 5); halo darkens the colour by alpha.
     double thickness = 0.01, fade = 0.005;
     bool halo = false;
@@ -85,8 +87,8 @@ private:
     ShaderProgram program_;
     unsigned vao_ = 0;
     unsigned trace_tex_ = 0, normals_tex_ = 0, coherence_tex_ = 0, appearance_tex_ = 0;
-    unsigned skip_tex_ = 0;  // per block of kSkipBlock^3 voxels: empty blocks around it (R8UI)
-    Dims skip_dims_;
+    unsigned skip_tex_ = 0;  // EmptySpaceVolume::radius (R32F)
+    VoxelGrid skip_grid_;
     std::optional<Framebuffer> target_;  // float colour + first-hit depth, resized on demand
     VoxelGrid grid_;
     bool has_trace_ = false, has_normals_ = false, has_coherence_ = false, has_appearance_ = false;

@@ -32,6 +32,7 @@ struct Scene {
     TraceVolume trace;
     std::vector<std::uint16_t> trace16;
     std::vector<float> gradient;
+    EmptySpaceVolume empty;
     std::unique_ptr<NearestLineField> nearest;
     std::unique_ptr<CoherenceVolume> coherence;
 };
@@ -55,6 +56,7 @@ Scene& scene() {
         s->trace = build_trace_volume(s->lines, s->grid, to);
         s->trace16 = s->trace.rgba16f();
         s->gradient = distance_gradient(s->trace);
+        s->empty = build_empty_space(s->lines, s->grid);
         s->nearest = std::make_unique<NearestLineField>(s->grid);
         s->coherence = std::make_unique<CoherenceVolume>(field, s->grid);
         s->coherence->update(*s->nearest, s->nearest->add_lines(s->lines));
@@ -64,7 +66,7 @@ Scene& scene() {
         RaycastVolumes v;
         v.grid = s->grid;
         v.trace = s->trace16.data();
-        v.band = s->trace.band;
+        v.empty_space = &s->empty;
         v.normals = s->gradient.data();
         v.coherence = s->coherence->coherence().data();
         v.coherence_distance = s->nearest->distance().data();

@@ -10,6 +10,7 @@
 #include "core/render/raycaster.h"
 #include "core/seeding/coherence_seeder.h"
 #include "core/streamline/tracer.h"
+#include "core/trace/empty_space.h"
 #include "core/trace/trace_volume.h"
 #include "core/util/error.h"
 #include "core/util/parallel.h"
@@ -33,6 +34,8 @@ int bench_render(const std::vector<std::string>& argv) {
         {"threads", true, false, "N  threads for the volume builds (default: all cores)"},
         {"frames", true, false, "N  frames timed per setting (default 5)"},
         {"backend", true, false, "NAME  egl, osmesa or all (default all that work here)"},
+        {"no-skip", false, false, "turn empty-space skipping off (to measure what it saves)"},
+        {"lines", true, false, "N  lines in the frames' volumes (default 60)"},
         {"quick", false, false, "64^3 and 96^3, 160 x 120 frames (for smoke tests)"},
         {"help", false, false, "show this help"},
     };
@@ -44,6 +47,7 @@ int bench_render(const std::vector<std::string>& argv) {
     const int threads = args.int_or("threads", 0, 0, 1024);
     const int frames = args.int_or("frames", 5, 1, 1000);
     const bool quick = args.flag("quick");
+    const int frame_lines = args.int_or("lines", 60, 0, 60);
     const std::string csv = args.str_or("csv", "out/bench/render.csv");
     const std::string backend_arg = args.str_or("backend", "all");
     const std::vector<int> sizes = quick ? std::vector<int>{64, 96} : std::vector<int>{128, 256};
@@ -54,8 +58,9 @@ int bench_render(const std::vector<std::string>& argv) {
     const VectorField field = analytic->sample_grid({64, 64, 64});
     const auto all_lines =
         trace_streamlines(field, random_seeds(field.bounds(), 60, 7), {}, threads);
-    // Thickness 1.5 voxels of a 128^3 grid, fade half of it; the band is the thickness.
-    const double thickness = 1.5 / 127, fade = 0.5 * thickness;
+    // Thickness 1.5 voxels of a 128^3 grid, fade half of it; the band is the paper's 3 voxels of
+    // a 128^3 grid (Table 2), which covers thickness plus fade.
+    const double thickness = 1.5 / 127, fade = 0.5 * thickness, band = 3.0 / 127;
 
     std::printf(
         "tracevol bench render\nmachine: %s\nthreads: %d (volume builds); lines: tornado, "
@@ -63,15 +68,16 @@ int bench_render(const std::vector<std::string>& argv) {
         machine_description().c_str(), resolve_threads(threads), thickness, fade);
     std::string out = "table,backend,renderer,grid,lines,lighting,ms\n";
 
-    std::printf("trace-volume build (band = thickness):\n%-8s %6s %10s %10s %12s\n", "grid",
-                "lines", "seconds", "inside", "MB (half)");
+    std::printf(
+        "trace-volume build (band = 3 voxels of 128^3, as in the paper's Table 2):\n%-8s %6s %10s %10s %12s\n",
+        "grid", "lines", "seconds", "inside", "MB (half)");
     std::vector<TraceVolume> volumes;
     for (int n : sizes) {
         const VoxelGrid grid = VoxelGrid::spanning(field.bounds(), {n, n, n});
         for (int count : {20, 40, 60}) {
             const std::vector<Streamline> lines(all_lines.begin(), all_lines.begin() + count);
             TraceVolumeOptions o;
-            o.band = thickness;
+            o.band = band;
             o.threads = threads;
             double best = 1e30;
             TraceVolume v;
@@ -87,6 +93,14 @@ int bench_render(const std::vector<std::string>& argv) {
             out += row;
             if (count == 60) volumes.push_back(std::move(v));
         }
+        if (frame_lines != 60) {
+            TraceVolumeOptions o;
+            o.band = band;
+            o.threads = threads;
+            volumes.back() = build_trace_volume(
+                std::vector<Streamline>(all_lines.begin(), all_lines.begin() + frame_lines), grid,
+                o);
+        }
     }
 
     std::vector<std::string> backends;
@@ -96,9 +110,10 @@ int bench_render(const std::vector<std::string>& argv) {
         backends = {backend_arg};
     }
     std::printf(
-        "\nraycasting %d x %d, 60 lines, strips texture, step 0.5 voxel (mean of %d frames "
+        "\nraycasting %d x %d, %d lines, strips texture, step 0.5 voxel (mean of %d frames "
         "after one warm-up):\n%-8s %-36s %8s %10s %10s %8s\n",
-        width, height, frames, "backend", "renderer", "grid", "unlit ms", "lit ms", "lit/unlit");
+        width, height, frame_lines, frames, "backend", "renderer", "grid", "unlit ms", "lit ms",
+        "lit/unlit");
     for (const std::string& b : backends) {
         std::unique_ptr<GlContext> context;
         try {
@@ -114,10 +129,13 @@ int bench_render(const std::vector<std::string>& argv) {
         for (const TraceVolume& tv : volumes) {
             const std::vector<std::uint16_t> half = tv.rgba16f(threads);
             const std::vector<float> gradient = distance_gradient(tv, threads);
+            const EmptySpaceVolume empty = build_empty_space(
+                std::vector<Streamline>(all_lines.begin(), all_lines.begin() + frame_lines),
+                tv.grid, 2, threads);
             RaycastVolumes rv;
             rv.grid = tv.grid;
             rv.trace = half.data();
-            rv.band = tv.band;
+            rv.empty_space = &empty;
             rv.normals = gradient.data();
             raycaster.set_volumes(rv);
             RaycastView view;
@@ -126,6 +144,7 @@ int bench_render(const std::vector<std::string>& argv) {
             view.camera = default_camera(tv.grid.bounds());
             view.thickness = thickness;
             view.fade = fade;
+            view.skip_empty = !args.flag("no-skip");
             double ms[2];
             for (int lit = 0; lit < 2; ++lit) {
                 view.lighting = lit == 1;
@@ -134,8 +153,9 @@ int bench_render(const std::vector<std::string>& argv) {
                 for (int f = 0; f < frames; ++f) raycaster.render(view);
                 ms[lit] = 1e3 * since(t0) / frames;
                 char row[256];
-                std::snprintf(row, sizeof row, "frame,%s,\"%s\",%d,60,%d,%.2f\n", b.c_str(),
-                              context->info().renderer.c_str(), tv.grid.dims.x, lit, ms[lit]);
+                std::snprintf(row, sizeof row, "frame,%s,\"%s\",%d,%d,%d,%.2f\n", b.c_str(),
+                              context->info().renderer.c_str(), tv.grid.dims.x, frame_lines, lit,
+                              ms[lit]);
                 out += row;
             }
             std::printf("%-8s %-36s %5d^3 %10.1f %10.1f %8.2f\n", b.c_str(),
