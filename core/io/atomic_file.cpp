@@ -24,8 +24,15 @@ void write_file_atomically(const std::string& path,
             throw Error(ErrorKind::Io, target.parent_path().string(),
                         "cannot create folder: " + ec.message());
     }
-    const fs::path tmp = target.string() + ".tmp-" + std::to_string(::getpid()) + "-" +
-                         std::to_string(counter.fetch_add(1));
+    // Hidden, beside the target (same file system, so the rename is atomic): a run killed
+    // mid-write leaves at most a dot file, never a partial file under the target's name.
+    std::string name = ".";
+    name += target.filename().string();
+    name += ".tmp-";
+    name += std::to_string(::getpid());
+    name += '-';
+    name += std::to_string(counter.fetch_add(1));
+    const fs::path tmp = target.parent_path() / name;
     try {
         {
             std::ofstream out(tmp, std::ios::binary | std::ios::trunc);

@@ -1,0 +1,656 @@
+#include "jobs/pipeline/pipeline.h"
+
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "core/coherence/coherence_volume.h"
+#include "core/coherence/nearest_line_field.h"
+#include "core/field/builtin/analytic_field.h"
+#include "core/field/load_field.h"
+#include "core/image/image_io.h"
+#include "core/io/atomic_file.h"
+#include "core/io/vtk_polydata_writer.h"
+#include "core/render/raycaster.h"
+#include "core/streamline/tracer.h"
+#include "core/trace/empty_space.h"
+#include "core/trace/trace_volume.h"
+#include "core/util/error.h"
+#include "core/util/parallel.h"
+
+namespace tracevol {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// --- content keys -------------------------------------------------------------------------
+
+// FNV-1a, 64 bits: a content key, not a security boundary (the cache is the user's own).
+struct Hasher {
+    std::uint64_t h = 0xcbf29ce484222325ull;
+    void bytes(const void* p, std::size_t n) {
+        const auto* b = static_cast<const unsigned char*>(p);
+        for (std::size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 0x100000001b3ull;
+    }
+    Hasher& add(const std::string& s) {
+        const std::uint64_t n = s.size();
+        bytes(&n, sizeof n);
+        bytes(s.data(), s.size());
+        return *this;
+    }
+    Hasher& add(double v) {
+        bytes(&v, sizeof v);
+        return *this;
+    }
+    Hasher& add(std::int64_t v) {
+        bytes(&v, sizeof v);
+        return *this;
+    }
+    Hasher& add(const Vec3& v) { return add(v.x).add(v.y).add(v.z); }
+    std::string hex() const {
+        char b[17];
+        std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(h));
+        return b;
+    }
+};
+
+void hash_integration(Hasher& h, const IntegrationOptions& o) {
+    h.add(std::int64_t(o.integrator)).add(std::int64_t(o.direction)).add(std::int64_t(o.normalize));
+    h.add(o.abs_tolerance).add(o.rel_tolerance).add(o.initial_step).add(o.min_step).add(o.max_step);
+    h.add(std::int64_t(o.cell_steps)).add(o.fixed_step).add(o.max_angle_deg).add(o.min_angle_deg);
+    h.add(std::int64_t(o.max_steps)).add(o.max_length).add(o.critical_speed);
+    h.add(std::int64_t(o.loop_visits)).add(std::int64_t(o.compute_up));
+}
+
+// The field's identity: a builtin's spec string, or a file's bytes.
+std::string field_key(const FieldSpec& f) {
+    Hasher h;
+    h.add(f.source).add(f.array);
+    if (!is_builtin_name(f.source)) {
+        std::ifstream in(f.source, std::ios::binary);
+        std::vector<char> buf(1 << 20);
+        while (in) {
+            in.read(buf.data(), std::streamsize(buf.size()));
+            h.bytes(buf.data(), std::size_t(in.gcount()));
+        }
+    }
+    return h.hex();
+}
+
+std::string lines_key(const std::string& field, const LinesSpec& l) {
+    Hasher h;
+    h.add(std::string("lines/1")).add(field).add(std::int64_t(l.source));
+    const SeedingOptions& s = l.seeding;
+    if (l.source == LinesSource::Automatic) {
+        h.add(s.theta_deg).add(std::int64_t(s.initial)).add(std::int64_t(s.k_initial));
+        h.add(std::int64_t(s.k_min))
+            .add(std::int64_t(s.k_max))
+            .add(s.k_factor)
+            .add(s.k_improvement);
+        h.add(std::int64_t(s.insert_per_iteration)).add(std::int64_t(s.score));
+        h.add(std::int64_t(s.max_lines)).add(std::int64_t(s.max_iterations)).add(s.max_seconds);
+        h.add(s.min_length_voxels).add(s.min_spacing_voxels);
+        for (const Vec3& p : s.seeds) h.add(p);
+    }
+    for (const Vec3& p : l.seeds) h.add(p);
+    h.add(l.file);
+    hash_integration(h, l.source == LinesSource::Automatic ? s.integration : l.integration);
+    return h.hex();
+}
+
+// --- cache files ----------------------------------------------------------------------------
+
+constexpr char kLinesMagic[8] = {'T', 'V', 'L', 'I', 'N', 'E', 'S', '1'};
+constexpr char kTraceMagic[8] = {'T', 'V', 'T', 'R', 'A', 'C', 'E', '1'};
+
+template <typename T>
+void put(std::ostream& o, const T& v) {
+    o.write(reinterpret_cast<const char*>(&v), sizeof v);
+}
+template <typename T>
+bool get(std::istream& i, T& v) {
+    return bool(i.read(reinterpret_cast<char*>(&v), sizeof v));
+}
+
+void save_lines(const std::string& path, const std::vector<Streamline>& lines) {
+    write_file_atomically(path, [&](std::ostream& o) {
+        o.write(kLinesMagic, 8);
+        put(o, std::uint64_t(lines.size()));
+        for (const Streamline& l : lines) {
+            put(o, l.seed);
+            put(o, std::uint64_t(l.seed_index));
+            put(o, std::int32_t(l.begin_reason));
+            put(o, std::int32_t(l.end_reason));
+            put(o, std::int32_t(l.steps_backward));
+            put(o, std::int32_t(l.steps_forward));
+            put(o, std::int32_t(l.rejected_steps));
+            put(o, l.field_evals);
+            put(o, std::uint64_t(l.points.size()));
+            for (const StreamlinePoint& p : l.points) put(o, p);
+        }
+    });
+}
+
+// Empty when the file is missing, truncated or of another format: the stage then runs.
+std::optional<std::vector<Streamline>> load_lines(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    char magic[8];
+    std::uint64_t n = 0;
+    if (!in.read(magic, 8) || std::memcmp(magic, kLinesMagic, 8) != 0 || !get(in, n) ||
+        n > (1u << 24))
+        return {};
+    std::vector<Streamline> lines(n);
+    for (Streamline& l : lines) {
+        std::uint64_t seed_index = 0, points = 0;
+        std::int32_t b = 0, e = 0;
+        if (!get(in, l.seed) || !get(in, seed_index) || !get(in, b) || !get(in, e) ||
+            !get(in, l.steps_backward) || !get(in, l.steps_forward) || !get(in, l.rejected_steps) ||
+            !get(in, l.field_evals) || !get(in, points) || points > (1u << 26)) {
+            return {};
+        }
+        l.seed_index = seed_index;
+        l.begin_reason = Termination(b);
+        l.end_reason = Termination(e);
+        l.points.resize(points);
+        if (points && !in.read(reinterpret_cast<char*>(l.points.data()),
+                               std::streamsize(points * sizeof(StreamlinePoint))))
+            return {};
+    }
+    return lines;
+}
+
+void save_trace(const std::string& path, const TraceVolume& t) {
+    write_file_atomically(path, [&](std::ostream& o) {
+        o.write(kTraceMagic, 8);
+        put(o, t.grid.dims);
+        put(o, t.grid.origin);
+        put(o, t.grid.spacing);
+        put(o, t.band);
+        put(o, std::uint64_t(t.segments));
+        put(o, std::uint64_t(t.inside));
+        for (const auto* a : {&t.d, &t.l, &t.u, &t.v})
+            o.write(reinterpret_cast<const char*>(a->data()),
+                    std::streamsize(a->size() * sizeof(float)));
+        o.write(reinterpret_cast<const char*>(t.line.data()),
+                std::streamsize(t.line.size() * sizeof(std::int32_t)));
+    });
+}
+
+std::optional<TraceVolume> load_trace(const std::string& path, const VoxelGrid& grid) {
+    std::ifstream in(path, std::ios::binary);
+    char magic[8];
+    TraceVolume t;
+    std::uint64_t segments = 0, inside = 0;
+    if (!in.read(magic, 8) || std::memcmp(magic, kTraceMagic, 8) != 0 || !get(in, t.grid.dims) ||
+        !get(in, t.grid.origin) || !get(in, t.grid.spacing) || !get(in, t.band) ||
+        !get(in, segments) || !get(in, inside) || !(t.grid == grid)) {
+        return {};
+    }
+    t.segments = segments;
+    t.inside = inside;
+    for (auto* a : {&t.d, &t.l, &t.u, &t.v}) {
+        a->resize(grid.count());
+        if (!in.read(reinterpret_cast<char*>(a->data()),
+                     std::streamsize(a->size() * sizeof(float))))
+            return {};
+    }
+    t.line.resize(grid.count());
+    if (!in.read(reinterpret_cast<char*>(t.line.data()),
+                 std::streamsize(t.line.size() * sizeof(std::int32_t))))
+        return {};
+    return t;
+}
+
+// Keeps the cache folder under `limit` bytes, dropping the least recently used files.
+void trim_cache(const std::string& dir, std::uint64_t limit) {
+    std::error_code ec;
+    std::vector<std::pair<fs::file_time_type, fs::path>> files;
+    std::uint64_t total = 0;
+    for (const auto& e : fs::directory_iterator(dir, ec)) {
+        if (!e.is_regular_file(ec)) continue;
+        files.push_back({e.last_write_time(ec), e.path()});
+        total += e.file_size(ec);
+    }
+    std::sort(files.begin(), files.end());
+    for (const auto& [t, p] : files) {
+        if (total <= limit) break;
+        const auto size = fs::file_size(p, ec);
+        if (fs::remove(p, ec)) total -= size;
+    }
+}
+
+std::uint64_t peak_rss() {
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    return std::uint64_t(u.ru_maxrss) * 1024;
+}
+
+const char* mode_name(RenderMode m) {
+    switch (m) {
+        case RenderMode::Trace:
+            return "trace";
+        case RenderMode::CoherenceSlice:
+            return "coherence_slice";
+        case RenderMode::CoherenceVolume:
+            return "coherence_volume";
+        case RenderMode::Blend:
+            return "blend";
+    }
+    return "?";
+}
+
+}  // namespace
+
+std::uint64_t estimate_memory(const RenderSpec& spec, Dims field_dims) {
+    auto count = [](Dims d) { return std::uint64_t(d.x) * d.y * d.z; };
+    std::uint64_t bytes = count(field_dims) * (12 + 1);  // samples and validity
+    bool coherence = spec.lines.source == LinesSource::Automatic || spec.output.coherence_vti;
+    bool trace = spec.output.trace_vti, lit = false;
+    for (const ViewSpec& v : spec.views) {
+        coherence |= v.view.mode != RenderMode::Trace;
+        trace |= v.view.mode == RenderMode::Trace || v.view.mode == RenderMode::Blend;
+        lit |= v.view.lighting;
+    }
+    const Dims cd = spec.volumes.coherence.x > 0 ? spec.volumes.coherence : field_dims;
+    if (coherence)
+        bytes +=
+            count(cd) * (NearestLineField::kBytesPerVoxel + CoherenceVolume::kBytesPerVoxel + 4);
+    if (trace)
+        bytes += count(spec.volumes.trace) *
+                 (TraceVolume::kBytesPerVoxel + TraceVolume::kHalfBytesPerVoxel + (lit ? 12 : 0));
+    bytes += std::uint64_t(spec.output.width) * spec.output.height * 4 * 4 *
+             3;  // frame, readback, image
+    return bytes;
+}
+
+PipelineResult run_pipeline(const RenderSpec& spec, const PipelineOptions& options) {
+    PipelineResult result;
+    const auto t_start = std::chrono::steady_clock::now();
+    auto cancelled = [&] {
+        if (options.cancel && options.cancel->load())
+            throw Error(ErrorKind::Cancelled, "render", "cancelled");
+    };
+    auto report = [&](const std::string& stage, double fraction) {
+        if (options.progress) options.progress({stage, fraction, -1});
+    };
+    // What the views and outputs need.
+    bool need_coherence = spec.output.coherence_vti, need_trace = spec.output.trace_vti,
+         need_normals = false;
+    std::string coherence_why = spec.output.coherence_vti ? "output coherence.vti" : "";
+    std::string trace_why = spec.output.trace_vti ? "output trace.vti" : "";
+    double band = 0;
+    for (std::size_t i = 0; i < spec.views.size(); ++i) {
+        const RaycastView& v = spec.views[i].view;
+        if (v.mode != RenderMode::Trace) {
+            need_coherence = true;
+            if (coherence_why.empty())
+                coherence_why = std::string("view ") + std::to_string(i) + " shows coherence";
+        }
+        if (v.mode == RenderMode::Trace || v.mode == RenderMode::Blend) {
+            need_trace = true;
+            band = std::max(band, v.thickness);
+            if (trace_why.empty())
+                trace_why = std::string("view ") + std::to_string(i) + " draws lines";
+            need_normals |= v.lighting;
+        }
+    }
+    const bool need_frames = !spec.views.empty() && (spec.output.png || spec.output.exr);
+    if (band == 0) band = 0.01;
+
+    auto stage = [&](const std::string& name, bool run, const std::string& why, auto&& body) {
+        StageReport r;
+        r.name = name;
+        r.run = run;
+        r.why = why;
+        cancelled();
+        const auto t0 = std::chrono::steady_clock::now();
+        if (run) {
+            report(name, 0);
+            r.cached = body();
+            report(name, 1);
+        }
+        r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        r.peak_rss_bytes = peak_rss();
+        result.stages.push_back(r);
+    };
+    const fs::path out(options.out_dir);
+    // Temporaries a killed run left behind (hidden ".NAME.tmp..." files) go first.
+    for (const fs::path& d : {out, out / "frames"}) {
+        std::error_code ec;
+        for (const auto& e : fs::directory_iterator(d, ec)) {
+            const std::string n = e.path().filename().string();
+            if (n.size() > 1 && n[0] == '.' && n.find(".tmp") != std::string::npos)
+                fs::remove(e.path(), ec);
+        }
+    }
+    const bool use_cache = !options.cache_dir.empty();
+    if (use_cache) fs::create_directories(options.cache_dir);
+
+    // 1. Field.
+    VectorField field;
+    std::string field_id;
+    stage("field", true, "every stage needs the domain", [&] {
+        ReadOptions ro;
+        ro.memory_limit = spec.field.max_memory;
+        ro.array_name = spec.field.array;
+        field = load_field(spec.field.source, ro, options.threads);
+        field_id = field_key(spec.field);
+        return false;
+    });
+    const std::uint64_t estimate = estimate_memory(spec, field.dims());
+    if (estimate > options.memory_limit) {
+        throw Error(ErrorKind::LimitExceeded, "render",
+                    "the spec's volumes and frames need about " + std::to_string(estimate >> 20) +
+                        " MiB, more than the limit of " +
+                        std::to_string(options.memory_limit >> 20) + " MiB");
+    }
+
+    // 2. Lines.
+    std::vector<Streamline> lines;
+    SeedingResult seeding;
+    const std::string lkey = lines_key(field_id, spec.lines);
+    const std::string lines_cache =
+        use_cache ? (fs::path(options.cache_dir) / ("lines-" + lkey + ".bin")).string() : "";
+    const char* lines_why = spec.lines.source == LinesSource::Automatic ? "automatic seeding"
+                            : spec.lines.source == LinesSource::Seeds   ? "trace the given seeds"
+                                                                        : "read the lines file";
+    bool lines_cached = false;
+    stage("lines", true, lines_why, [&] {
+        if (use_cache) {
+            if (auto cached = load_lines(lines_cache)) {
+                lines = std::move(*cached);
+                lines_cached = true;
+                return true;
+            }
+        }
+        if (spec.lines.source == LinesSource::Automatic) {
+            const VoxelGrid grid = spec.volumes.coherence.x > 0
+                                       ? VoxelGrid::spanning(field.bounds(), spec.volumes.coherence)
+                                       : VoxelGrid::of(field);
+            SeedingOptions so = spec.lines.seeding;
+            so.threads = options.threads;
+            seeding = seed_by_coherence(field, grid, so);
+            lines = seeding.lines;
+        } else if (spec.lines.source == LinesSource::Seeds) {
+            lines =
+                trace_streamlines(field, spec.lines.seeds, spec.lines.integration, options.threads);
+        } else {
+            throw Error(ErrorKind::Unsupported, spec.lines.file,
+                        "reading lines from a file is not supported yet; give seeds or use "
+                        "automatic seeding");
+        }
+        if (use_cache) save_lines(lines_cache, lines);
+        return false;
+    });
+    if (lines_cached) result.stages.back().why += " (cached: " + lkey + ")";
+
+    // 3. Coherence volume (the seeding loop's own, when it ran; else from the lines).
+    std::unique_ptr<NearestLineField> nearest;
+    std::unique_ptr<CoherenceVolume> coherence;
+    stage("coherence", need_coherence,
+          need_coherence ? coherence_why : "no view or output shows coherence", [&] {
+              if (seeding.coherence) {
+                  nearest = std::move(seeding.nearest);
+                  coherence = std::move(seeding.coherence);
+                  return false;
+              }
+              const VoxelGrid grid =
+                  spec.volumes.coherence.x > 0
+                      ? VoxelGrid::spanning(field.bounds(), spec.volumes.coherence)
+                      : VoxelGrid::of(field);
+              NearestLineOptions no;
+              no.threads = options.threads;
+              nearest = std::make_unique<NearestLineField>(grid, no);
+              CoherenceOptions co;
+              co.threads = options.threads;
+              coherence = std::make_unique<CoherenceVolume>(field, grid, co);
+              coherence->update(*nearest, nearest->add_lines(lines));
+              return false;
+          });
+
+    // 4. Trace volume, 5. normals. Both on the trace grid over the field's box.
+    const VoxelGrid trace_grid = VoxelGrid::spanning(field.bounds(), spec.volumes.trace);
+    TraceVolume trace;
+    std::vector<float> normals;
+    Hasher tk;
+    tk.add(std::string("trace/1"))
+        .add(lkey)
+        .add(std::int64_t(trace_grid.dims.x))
+        .add(std::int64_t(trace_grid.dims.y));
+    tk.add(std::int64_t(trace_grid.dims.z)).add(band);
+    const std::string trace_cache =
+        use_cache ? (fs::path(options.cache_dir) / ("trace-" + tk.hex() + ".bin")).string() : "";
+    bool trace_cached = false;
+    stage("trace_volume", need_trace,
+          need_trace ? trace_why : "no view draws lines and trace.vti is not asked for", [&] {
+              if (use_cache) {
+                  if (auto cached = load_trace(trace_cache, trace_grid)) {
+                      trace = std::move(*cached);
+                      trace_cached = true;
+                      return true;
+                  }
+              }
+              TraceVolumeOptions to;
+              to.band = band;
+              to.threads = options.threads;
+              trace = build_trace_volume(lines, trace_grid, to);
+              if (use_cache) save_trace(trace_cache, trace);
+              return false;
+          });
+    if (trace_cached) result.stages.back().why += " (cached: " + tk.hex() + ")";
+    stage("normals", need_trace && need_normals,
+          need_normals ? "a view is lit (eq. 6)" : "no view is lit", [&] {
+              normals = distance_gradient(trace, options.threads);
+              return false;
+          });
+    if (use_cache) trim_cache(options.cache_dir, options.cache_limit);
+
+    // 6. Frames.
+    const int total_frames = spec.animation.frames;
+    int first = 0, last = total_frames - 1;
+    if (options.frames) {
+        first = options.frames->first;
+        last = options.frames->second;
+        if (first < 0 || last >= total_frames || first > last) {
+            throw Error(ErrorKind::InvalidArgument, "--frames",
+                        std::to_string(first) + ":" + std::to_string(last) +
+                            " is not within 0:" + std::to_string(total_frames - 1));
+        }
+    }
+    std::string gl_backend, gl_renderer, gl_version;
+    stage(
+        "frames", need_frames,
+        need_frames ? "the spec has views and asks for PNG or EXR" : "no frames asked for", [&] {
+            GlContextOptions go;
+            go.backend = options.backend;
+            auto context = create_gl_context(go);
+            gl_backend = context->info().backend;
+            gl_renderer = context->info().renderer;
+            gl_version = context->info().version;
+            Raycaster raycaster(*context);
+            const std::vector<std::uint16_t> half =
+                need_trace ? trace.rgba16f(options.threads) : std::vector<std::uint16_t>{};
+            EmptySpaceVolume empty;
+            if (need_trace) empty = build_empty_space(lines, trace_grid, 2, options.threads);
+            // The trace volume's grid is the render grid; coherence is drawn from its own grid,
+            // so a coherence-only scene uses the coherence grid.
+            RaycastVolumes rv;
+            rv.grid = need_trace ? trace_grid : coherence->grid();
+            if (need_trace) {
+                rv.trace = half.data();
+                rv.normals = need_normals ? normals.data() : nullptr;
+                rv.empty_space = &empty;
+            }
+            std::vector<float> coherence_on_grid, distance_on_grid;
+            if (need_coherence) {
+                if (coherence->grid() == rv.grid) {
+                    rv.coherence = coherence->coherence().data();
+                    rv.coherence_distance = nearest->distance().data();
+                } else {
+                    // Resample coherence onto the trace grid (nearest voxel).
+                    const VoxelGrid& cg = coherence->grid();
+                    coherence_on_grid.resize(rv.grid.count());
+                    distance_on_grid.resize(rv.grid.count());
+                    for (int k = 0; k < rv.grid.dims.z; ++k)
+                        for (int j = 0; j < rv.grid.dims.y; ++j)
+                            for (int i = 0; i < rv.grid.dims.x; ++i) {
+                                const Vec3 p = rv.grid.position(i, j, k);
+                                int c[3];
+                                for (int a = 0; a < 3; ++a)
+                                    c[a] = std::clamp(
+                                        int(std::lround((p[a] - cg.origin[a]) / cg.spacing[a])), 0,
+                                        cg.dims[a] - 1);
+                                const std::size_t src = cg.index(c[0], c[1], c[2]),
+                                                  dst = rv.grid.index(i, j, k);
+                                coherence_on_grid[dst] = coherence->coherence()[src];
+                                distance_on_grid[dst] = nearest->distance()[src];
+                            }
+                    rv.coherence = coherence_on_grid.data();
+                    rv.coherence_distance = distance_on_grid.data();
+                }
+            }
+            raycaster.set_volumes(rv);
+            fs::create_directories(out / "frames");
+            const std::size_t work = std::size_t(last - first + 1) * spec.views.size();
+            std::size_t done = 0;
+            for (int f = first; f <= last; ++f) {
+                for (std::size_t vi = 0; vi < spec.views.size(); ++vi) {
+                    cancelled();
+                    const ViewSpec& vs = spec.views[vi];
+                    if (vs.appearance.file.empty()) {
+                        raycaster.set_appearance(make_appearance(vs.appearance.builtin));
+                    } else {
+                        raycaster.set_appearance(
+                            read_appearance_raw(vs.appearance.file, vs.appearance.file_dims));
+                    }
+                    RaycastView v = vs.view;
+                    if (!vs.camera_given) v.camera = default_camera(field.bounds());
+                    v.width = spec.output.width;
+                    v.height = spec.output.height;
+                    v.l_offset += f * spec.animation.l_offset_per_frame;
+                    if (spec.animation.orbit_deg_per_frame != 0)
+                        v.camera = orbit(v.camera, f * spec.animation.orbit_deg_per_frame,
+                                         spec.animation.orbit_axis);
+                    const Image image = raycaster.render(v);
+                    char name[64];
+                    if (spec.views.size() == 1) {
+                        std::snprintf(name, sizeof name, "frame_%04d", f);
+                    } else {
+                        std::snprintf(
+                            name, sizeof name, "frame_%04d_%s", f,
+                            vs.name.empty() ? std::to_string(vi).c_str() : vs.name.c_str());
+                    }
+                    if (spec.output.png) {
+                        write_png((out / "frames" / (std::string(name) + ".png")).string(), image);
+                        result.files.push_back("frames/" + std::string(name) + ".png");
+                    }
+                    if (spec.output.exr) {
+                        write_exr((out / "frames" / (std::string(name) + ".exr")).string(), image);
+                        result.files.push_back("frames/" + std::string(name) + ".exr");
+                    }
+                    report("frames", double(++done) / double(work));
+                }
+            }
+            return false;
+        });
+
+    // 7. Artifacts and the report.
+    stage("outputs", true, "lines, volumes and report.json", [&] {
+        if (spec.output.lines_vtk) {
+            write_streamlines_vtk((out / "lines.vtk").string(), lines);
+            result.files.push_back("lines.vtk");
+        }
+        if (spec.output.coherence_vti && coherence) {
+            write_coherence_vti((out / "coherence.vti").string(), *nearest, *coherence);
+            result.files.push_back("coherence.vti");
+        }
+        if (spec.output.trace_vti && need_trace) {
+            write_trace_volume_vti((out / "trace.vti").string(), trace,
+                                   normals.empty() ? nullptr : &normals);
+            result.files.push_back("trace.vti");
+        }
+        return false;
+    });
+
+    nlohmann::ordered_json j;
+    j["tracevol"] = {{"version", "0.1.0"}, {"report", 1}};
+    j["gl"] = {{"backend", gl_backend}, {"renderer", gl_renderer}, {"version", gl_version}};
+    auto& st = j["stages"] = nlohmann::ordered_json::array();
+    for (const StageReport& s : result.stages)
+        st.push_back({{"name", s.name},
+                      {"run", s.run},
+                      {"cached", s.cached},
+                      {"why", s.why},
+                      {"seconds", s.seconds},
+                      {"peak_rss_bytes", s.peak_rss_bytes}});
+    j["memory_estimate_bytes"] = estimate;
+    std::map<std::string, int> reasons;
+    std::int64_t steps = 0, rejected = 0, evals = 0;
+    std::size_t points = 0;
+    for (const Streamline& l : lines) {
+        ++reasons[std::string(to_string(l.begin_reason))];
+        ++reasons[std::string(to_string(l.end_reason))];
+        steps += l.steps_backward + l.steps_forward;
+        rejected += l.rejected_steps;
+        evals += l.field_evals;
+        points += l.points.size();
+    }
+    const IntegrationOptions& io = spec.lines.source == LinesSource::Automatic
+                                       ? spec.lines.seeding.integration
+                                       : spec.lines.integration;
+    j["integration"] = {{"lines", lines.size()},
+                        {"points", points},
+                        {"accepted_steps", steps},
+                        {"rejected_steps", rejected},
+                        {"field_evaluations", evals},
+                        {"terminations", reasons},
+                        {"integrator", std::string(to_string(io.integrator))},
+                        // Per-step error bound the controller held (DP5(4)), in world units.
+                        {"local_error_bound", io.abs_tolerance * min_component(field.cell_size())}};
+    if (!seeding.iterations.empty()) {
+        auto& it = j["seeding"] = nlohmann::ordered_json::object();
+        it["stop"] = std::string(to_string(seeding.stop));
+        it["target"] = seeding.target;
+        it["reached"] = seeding.iterations.back().mean_coherence;
+        it["traced"] = seeding.traced;
+        it["reused"] = seeding.reused;
+        auto& h = it["history"] = nlohmann::ordered_json::array();
+        for (const SeedingIteration& s : seeding.iterations)
+            h.push_back({{"lines", s.lines},
+                         {"k", s.k},
+                         {"mean_coherence", s.mean_coherence},
+                         {"fraction_below", s.fraction_below},
+                         {"seconds", s.seconds}});
+    }
+    if (coherence) {
+        const CoherenceStats s =
+            coherence->stats(std::cos(spec.lines.seeding.theta_deg * M_PI / 180));
+        j["coherence"] = {{"mean", s.mean},
+                          {"fraction_below_target", s.fraction_below},
+                          {"target", std::cos(spec.lines.seeding.theta_deg * M_PI / 180)}};
+    }
+    auto& views = j["views"] = nlohmann::ordered_json::array();
+    for (const ViewSpec& v : spec.views)
+        views.push_back({{"name", v.name}, {"mode", mode_name(v.view.mode)}});
+    j["frames"] = {{"first", first}, {"last", last}, {"of", total_frames}};
+    j["files"] = result.files;
+    j["seconds"] =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+    result.report_json = j.dump(2) + "\n";
+    write_file_atomically((out / "report.json").string(),
+                          [&](std::ostream& o) { o << result.report_json; });
+    result.files.push_back("report.json");
+    return result;
+}
+
+}  // namespace tracevol
