@@ -19,9 +19,11 @@
 #include "core/field/load_field.h"
 #include "core/image/image_io.h"
 #include "core/io/atomic_file.h"
+#include "core/io/vtk_polydata_reader.h"
 #include "core/io/vtk_polydata_writer.h"
 #include "core/render/raycaster.h"
 #include "core/streamline/tracer.h"
+#include "core/streamline/up_vector.h"
 #include "core/trace/empty_space.h"
 #include "core/trace/trace_volume.h"
 #include "core/util/error.h"
@@ -72,18 +74,20 @@ void hash_integration(Hasher& h, const IntegrationOptions& o) {
     h.add(std::int64_t(o.loop_visits)).add(std::int64_t(o.compute_up));
 }
 
+void hash_file(Hasher& h, const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    std::vector<char> buf(1 << 20);
+    while (in) {
+        in.read(buf.data(), std::streamsize(buf.size()));
+        h.bytes(buf.data(), std::size_t(in.gcount()));
+    }
+}
+
 // The field's identity: a builtin's spec string, or a file's bytes.
 std::string field_key(const FieldSpec& f) {
     Hasher h;
     h.add(f.source).add(f.array);
-    if (!is_builtin_name(f.source)) {
-        std::ifstream in(f.source, std::ios::binary);
-        std::vector<char> buf(1 << 20);
-        while (in) {
-            in.read(buf.data(), std::streamsize(buf.size()));
-            h.bytes(buf.data(), std::size_t(in.gcount()));
-        }
-    }
+    if (!is_builtin_name(f.source)) hash_file(h, f.source);
     return h.hex();
 }
 
@@ -103,7 +107,7 @@ std::string lines_key(const std::string& field, const LinesSpec& l) {
         for (const Vec3& p : s.seeds) h.add(p);
     }
     for (const Vec3& p : l.seeds) h.add(p);
-    h.add(l.file);
+    if (l.source == LinesSource::File) hash_file(h.add(l.file), l.file);
     hash_integration(h, l.source == LinesSource::Automatic ? s.integration : l.integration);
     return h.hex();
 }
@@ -385,9 +389,14 @@ PipelineResult run_pipeline(const RenderSpec& spec, const PipelineOptions& optio
             lines =
                 trace_streamlines(field, spec.lines.seeds, spec.lines.integration, options.threads);
         } else {
-            throw Error(ErrorKind::Unsupported, spec.lines.file,
-                        "reading lines from a file is not supported yet; give seeds or use "
-                        "automatic seeding");
+            lines = read_streamlines_vtk(spec.lines.file, spec.field.max_memory);
+            // Files without an up array get the flow-following frame from this field.
+            for (Streamline& l : lines) {
+                const bool has_up =
+                    std::any_of(l.points.begin(), l.points.end(),
+                                [](const StreamlinePoint& p) { return length(p.up) > 0; });
+                if (!has_up && !l.points.empty()) compute_up_vectors(field, l.points, l.seed_index);
+            }
         }
         if (use_cache) save_lines(lines_cache, lines);
         return false;
