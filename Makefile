@@ -12,11 +12,11 @@ build: deps
 	cmake -S . -B $(BUILD_DIR) -DCMAKE_BUILD_TYPE=Release
 	cmake --build $(BUILD_DIR) -j $(JOBS)
 
-# The most complete job that exists so far: automatic seeding of the built-in tornado.
+# The main job: render the built-in example spec (tornado, automatic seeding, lit gray strips,
+# a short orbit).
 demo: build
-	$(BUILD_DIR)/tracevol seed --field builtin:tornado:128 --theta-deg 40 --out out/demo
-	@echo "demo: out/demo/lines.vtk (streamlines), out/demo/coherence.vti (coherence volume),"
-	@echo "      out/demo/seeding.json (per-iteration report); open the first two in ParaView"
+	$(BUILD_DIR)/tracevol render docs/examples/tornado_lit_orbit.json --out out/demo
+	@echo "demo: frames in out/demo/frames/ (frame_0000.png ...), report in out/demo/report.json"
 
 test: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS) $(CTEST_ARGS)

@@ -10,3 +10,15 @@ target_link_libraries(tracevol_jobs PUBLIC tracevol_core tracevol_render PRIVATE
 add_executable(tracevol cli/main.cpp)
 target_link_libraries(tracevol PRIVATE tracevol_jobs)
 set_target_properties(tracevol PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+
+# Unit tests of jobs/ (`*_test.cpp` beside their sources): the render spec and, later, the
+# pipeline's pieces. TRACEVOL_DOCS_DIR lets them read docs/ (the schema and the examples).
+file(GLOB_RECURSE jobs_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
+if(TRACEVOL_BUILD_TESTS AND jobs_tests)
+  add_executable(tracevol_jobs_tests ${jobs_tests})
+  target_link_libraries(tracevol_jobs_tests PRIVATE tracevol_jobs GTest::gtest_main
+    nlohmann_json::nlohmann_json)
+  target_compile_definitions(tracevol_jobs_tests PRIVATE
+    TRACEVOL_DOCS_DIR="${TRACEVOL_ROOT}/docs")
+  gtest_discover_tests(tracevol_jobs_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+endif()

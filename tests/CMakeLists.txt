@@ -2,11 +2,14 @@
 file(GLOB e2e_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/*_test.cpp)
 if(e2e_tests)
   add_executable(tracevol_e2e_tests ${e2e_tests})
-  target_link_libraries(tracevol_e2e_tests PRIVATE tracevol_core GTest::gtest_main
+  target_link_libraries(tracevol_e2e_tests PRIVATE tracevol_core tracevol_image GTest::gtest_main
     nlohmann_json::nlohmann_json)
   target_compile_definitions(tracevol_e2e_tests PRIVATE
     TRACEVOL_BINARY="$<TARGET_FILE:tracevol>"
-    TRACEVOL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+    TRACEVOL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    TRACEVOL_DOCS_DIR="${TRACEVOL_ROOT}/docs"
+    TRACEVOL_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden"
+    TRACEVOL_GOLDEN_OUT="${CMAKE_BINARY_DIR}/golden_out")
   add_dependencies(tracevol_e2e_tests tracevol)
   gtest_discover_tests(tracevol_e2e_tests PROPERTIES LABELS e2e DISCOVERY_TIMEOUT 60)
 endif()

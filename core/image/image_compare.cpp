@@ -38,7 +38,86 @@ std::string levels(double v) {
     return buf;
 }
 
+// The normalised 1-D Gaussian of the SSIM window, `size` taps centred on the middle one; the
+// 2-D window is its outer product (also normalised, as the 2-D Gaussian is separable).
+std::vector<double> ssim_weights(int size) {
+    constexpr double kSigma = 1.5;
+    std::vector<double> w(static_cast<std::size_t>(size));
+    double sum = 0;
+    for (int i = 0; i < size; ++i) {
+        const double t = i - (size - 1) / 2.0;
+        sum += w[std::size_t(i)] = std::exp(-t * t / (2 * kSigma * kSigma));
+    }
+    for (double& v : w) v /= sum;
+    return w;
+}
+
 }  // namespace
+
+double ssim(const Image& a, const Image& b) {
+    check_image(a, "ssim: first image");
+    check_image(b, "ssim: second image");
+    if (a.width != b.width || a.height != b.height)
+        throw Error(ErrorKind::InvalidArgument, "ssim",
+                    "sizes differ: " + size_text(a) + " and " + size_text(b));
+    constexpr double kC1 = 0.01 * 0.01, kC2 = 0.03 * 0.03;  // (K L)^2 with L = 1
+    const int width = a.width, height = a.height;
+    const int wx = std::min(11, width), wy = std::min(11, height);
+    const std::vector<double> gx = ssim_weights(wx), gy = ssim_weights(wy);
+    const int out_w = width - wx + 1, out_h = height - wy + 1;
+    const std::vector<float> pa = premultiplied_rgba(a);
+    const std::vector<float> pb = premultiplied_rgba(b);
+
+    // Per window, the weighted means of x, y, x y and (x - y)^2: four quantities, filtered along
+    // each row and then down the columns through a ring of the last wy filtered rows, so memory
+    // stays O(width) whatever the image size.
+    enum { kX, kY, kXY, kD2, kQuantities };
+    const std::size_t ring_row = std::size_t(out_w) * kQuantities;
+    std::vector<double> ring(ring_row * std::size_t(wy));
+    double total = 0;
+    for (int c = 0; c < 4; ++c) {
+        for (int row = 0; row < height; ++row) {
+            double* h = &ring[ring_row * std::size_t(row % wy)];
+            const std::size_t base = std::size_t(row) * std::size_t(width);
+            for (int x0 = 0; x0 < out_w; ++x0) {
+                double sx = 0, sy = 0, sxy = 0, sd2 = 0;
+                for (int k = 0; k < wx; ++k) {
+                    const std::size_t i = (base + std::size_t(x0 + k)) * 4 + std::size_t(c);
+                    const double x = pa[i], y = pb[i], d = x - y, g = gx[std::size_t(k)];
+                    sx += g * x;
+                    sy += g * y;
+                    sxy += g * (x * y);
+                    sd2 += g * (d * d);
+                }
+                double* q = &h[std::size_t(x0) * kQuantities];
+                q[kX] = sx, q[kY] = sy, q[kXY] = sxy, q[kD2] = sd2;
+            }
+            if (row < wy - 1) continue;
+            const int top = row - wy + 1;
+            for (int x0 = 0; x0 < out_w; ++x0) {
+                double m[kQuantities] = {};
+                for (int k = 0; k < wy; ++k) {
+                    const double* q = &ring[ring_row * std::size_t((top + k) % wy) +
+                                            std::size_t(x0) * kQuantities];
+                    for (int j = 0; j < kQuantities; ++j) m[j] += gy[std::size_t(k)] * q[j];
+                }
+                // Eq. (13) rewritten with mu_x^2 + mu_y^2 = 2 mu_x mu_y + (mu_x - mu_y)^2 and
+                // sigma_x^2 + sigma_y^2 = 2 sigma_xy + var(x - y): both correction terms are
+                // exactly 0 for identical windows, so identical images give exactly 1 (and the
+                // value is exactly symmetric) however the compiler contracts the arithmetic.
+                const double mu_d = m[kX] - m[kY];
+                const double sigma_xy = m[kXY] - m[kX] * m[kY];
+                double var_d = m[kD2] - mu_d * mu_d;
+                if (var_d < 0) var_d = 0;  // rounding; written so that NaN stays NaN
+                const double luminance = 2 * m[kX] * m[kY] + kC1;
+                const double structure = 2 * sigma_xy + kC2;
+                total +=
+                    (luminance * structure) / ((luminance + mu_d * mu_d) * (structure + var_d));
+            }
+        }
+    }
+    return total / (4.0 * double(out_w) * double(out_h));
+}
 
 CompareResult compare_images(const Image& rendered, const Image& golden,
                              const CompareOptions& options) {
@@ -76,15 +155,16 @@ CompareResult compare_images(const Image& rendered, const Image& golden,
     r.psnr = r.rmse == 0 ? kInf : 20.0 * std::log10(1.0 / r.rmse);
     r.bad_fraction = double(r.bad_pixels) / double(n);
     r.pass = r.bad_fraction <= options.max_bad_fraction;
+    r.ssim = ssim(rendered, golden);
 
     char buf[512];
     std::snprintf(buf, sizeof buf,
                   "%s: %zu of %zu pixels (%.3f%%) differ by more than %s (limit %.3f%%); "
-                  "max %s at (%d, %d), RMSE %s, PSNR %.1f dB [premultiplied RGBA, %s]",
+                  "max %s at (%d, %d), RMSE %s, PSNR %.1f dB, SSIM %.4f [premultiplied RGBA, %s]",
                   r.pass ? "PASS" : "FAIL", r.bad_pixels, n, 100.0 * r.bad_fraction,
                   levels(options.pixel_threshold).c_str(), 100.0 * options.max_bad_fraction,
                   levels(r.max_abs).c_str(), r.max_x, r.max_y, levels(r.rmse).c_str(), r.psnr,
-                  size_text(rendered).c_str());
+                  r.ssim, size_text(rendered).c_str());
     r.summary = buf;
     return r;
 }

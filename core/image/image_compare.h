@@ -1,7 +1,8 @@
-// Golden-image comparison: a stated metric with thresholds (compare_images), a picture of where
-// two images differ (diff_image), and the golden-test helper that either regenerates a golden or
-// compares against it and leaves _rendered and _diff images for a failure (check_golden). No
-// gtest here, so tests and a `tracevol compare` command share it. Depends on core/image.
+// Golden-image comparison: a stated metric with thresholds (compare_images), structural
+// similarity (ssim), a picture of where two images differ (diff_image), and the golden-test helper
+// that either regenerates a golden or compares against it and leaves _rendered and _diff images for
+// a failure (check_golden). No gtest here, so tests and a `tracevol compare` command share it.
+// Depends on core/image.
 #pragma once
 
 #include <cstddef>
@@ -35,6 +36,7 @@ struct CompareResult {
     int max_x = -1, max_y = -1;  // where max_abs occurs (first such pixel, row 0 = top)
     double rmse = 0;             // sqrt(mean of squared differences over all 4 channels)
     double psnr = 0;             // 20 log10(1 / rmse) dB; +inf when identical
+    double ssim = 0;             // ssim(rendered, golden); 0 when the sizes differ
     std::size_t bad_pixels = 0;
     double bad_fraction = 0;  // bad_pixels / pixel count (1 when the sizes differ)
     std::string summary;      // one line: verdict, metric values and thresholds
@@ -44,6 +46,18 @@ struct CompareResult {
 // Throws Error(InvalidArgument) only for a malformed Image (see check_image).
 CompareResult compare_images(const Image& rendered, const Image& golden,
                              const CompareOptions& options);
+
+// Mean structural similarity (Wang, Bovik, Sheikh, Simoncelli 2004, "Image quality assessment: from
+// error visibility to structural similarity", eq. (13) with the paper's constants): an 11x11
+// Gaussian window (sigma 1.5, normalised), C1 = (0.01 L)^2, C2 = (0.03 L)^2, L = 1, each window's
+// SSIM averaged over every position where the window lies inside the image (no padding, as the
+// paper's reference code does) and over the four channels of *premultiplied* RGBA, for the same
+// reason as the metric above (and so alpha changes count, which a luma-only SSIM would miss). An
+// image narrower or shorter than 11 pixels uses a window of its full width or height (the Gaussian
+// truncated there and renormalised). 1 exactly for identical images, symmetric in a and b, at most
+// 1 for non-negative data; NaN when any value is NaN. Values are not clamped: L = 1 assumes [0, 1]
+// data. Throws Error(InvalidArgument) when the sizes differ.
+double ssim(const Image& a, const Image& b);
 
 // Where a and b differ: per pixel, colour channel c is min(1, gain * max(|dc|, |dA|)) of the
 // premultiplied differences (so alpha-only differences show as grey), alpha 1; NaN shows as 1.

@@ -1,5 +1,6 @@
-// Tests of compare_images, diff_image and check_golden: the metric's numbers on hand-made
-// differences (one level, a block, transparent colour, NaN, a size mismatch), and the golden
+// Tests of compare_images, ssim, diff_image and check_golden: the metric's numbers on hand-made
+// differences (one level, a block, transparent colour, NaN, a size mismatch), SSIM against its
+// closed form on constant images and against a direct reference implementation, and the golden
 // workflow: update writes the golden, a match passes quietly, a mismatch leaves _rendered and
 // _diff images in the output folder and names them.
 #include "core/image/image_compare.h"
@@ -7,9 +8,12 @@
 #include <gtest/gtest.h>
 #include <stdlib.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <random>
+#include <vector>
 
 #include "core/image/image.h"
 #include "core/image/image_io.h"
@@ -134,6 +138,164 @@ TEST(ImageCompare, DiffImageAmplifiesDifferencesWithOpaqueAlpha) {
     const float* alpha = &d.rgba[std::size_t(2 * 32 + 2) * 4];
     for (int c = 0; c < 3; ++c) EXPECT_GE(alpha[c], 0.5f - 1e-5f);  // >= 10 * 0.05
     EXPECT_EQ(d.rgba[0], 0.0f);
+}
+
+// SSIM straight from Wang et al. 2004 with nothing shared with the library's version: the 2-D
+// Gaussian evaluated directly (not as a product of 1-D passes), means and (co)variances as
+// centred weighted sums, eq. (13) as printed. Same window rule: 11x11, or the image's full width
+// or height when that is smaller.
+double reference_ssim(const Image& a, const Image& b) {
+    const double c1 = 0.01 * 0.01, c2 = 0.03 * 0.03;
+    const std::vector<float> pa = premultiplied_rgba(a), pb = premultiplied_rgba(b);
+    const int wx = std::min(11, a.width), wy = std::min(11, a.height);
+    std::vector<double> w(std::size_t(wx * wy));
+    double wsum = 0;
+    for (int j = 0; j < wy; ++j)
+        for (int i = 0; i < wx; ++i) {
+            const double dx = i - (wx - 1) / 2.0, dy = j - (wy - 1) / 2.0;
+            wsum += w[std::size_t(j * wx + i)] = std::exp(-(dx * dx + dy * dy) / (2 * 1.5 * 1.5));
+        }
+    for (double& v : w) v /= wsum;
+    double total = 0;
+    int windows = 0;
+    for (int c = 0; c < 4; ++c)
+        for (int y0 = 0; y0 + wy <= a.height; ++y0)
+            for (int x0 = 0; x0 + wx <= a.width; ++x0) {
+                const auto at = [&](const std::vector<float>& v, int i, int j) {
+                    return double(v[std::size_t((y0 + j) * a.width + x0 + i) * 4 + c]);
+                };
+                double mx = 0, my = 0;
+                for (int j = 0; j < wy; ++j)
+                    for (int i = 0; i < wx; ++i) {
+                        mx += w[std::size_t(j * wx + i)] * at(pa, i, j);
+                        my += w[std::size_t(j * wx + i)] * at(pb, i, j);
+                    }
+                double vx = 0, vy = 0, cxy = 0;
+                for (int j = 0; j < wy; ++j)
+                    for (int i = 0; i < wx; ++i) {
+                        const double g = w[std::size_t(j * wx + i)];
+                        const double dx = at(pa, i, j) - mx, dy = at(pb, i, j) - my;
+                        vx += g * dx * dx;
+                        vy += g * dy * dy;
+                        cxy += g * dx * dy;
+                    }
+                total += ((2 * mx * my + c1) * (2 * cxy + c2)) /
+                         ((mx * mx + my * my + c1) * (vx + vy + c2));
+                ++windows;
+            }
+    return total / windows;
+}
+
+// A width x height image of uniform noise in colour and alpha (so premultiplication matters).
+Image noise_image(int width, int height, unsigned seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<float> u(0.0f, 1.0f);
+    Image im = make_image(width, height);
+    for (float& v : im.rgba) v = u(rng);
+    return im;
+}
+
+// `im` plus Gaussian noise of standard deviation `sigma` on every value, clamped to [0, 1].
+Image with_noise(Image im, double sigma, unsigned seed) {
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> n(0.0, sigma);
+    for (float& v : im.rgba) v = float(std::clamp(v + n(rng), 0.0, 1.0));
+    return im;
+}
+
+Image constant_image(int width, int height, float colour, float alpha) {
+    Image im = make_image(width, height);
+    for (std::size_t i = 0; i < im.rgba.size(); i += 4) {
+        im.rgba[i] = im.rgba[i + 1] = im.rgba[i + 2] = colour;
+        im.rgba[i + 3] = alpha;
+    }
+    return im;
+}
+
+TEST(Ssim, IdenticalImagesGiveExactlyOne) {
+    for (const Image& im : {base_image(), noise_image(37, 23, 1), noise_image(3, 2, 2),
+                            constant_image(12, 12, 0.25f, 0.5f), make_image(16, 16)}) {
+        const Image copy = im;
+        EXPECT_EQ(ssim(im, copy), 1.0) << im.width << "x" << im.height;
+    }
+}
+
+TEST(Ssim, ConstantImagesMatchTheClosedForm) {
+    // Every window is flat: sigma_x = sigma_y = sigma_xy = 0, so eq. (13) reduces to the
+    // luminance term (2 mu_x mu_y + C1) / (mu_x^2 + mu_y^2 + C1) for R, G, B, and alpha (1 in
+    // both) contributes 1. Tolerance: the window means of a constant carry a few roundings, and
+    // rounding leaves ~1e-16 in the (co)variances next to C2 = 9e-4.
+    const double c1 = 1e-4, x = double(0.5f), y = double(0.6f);
+    const double luminance = (2 * x * y + c1) / (x * x + y * y + c1);
+    EXPECT_NEAR(ssim(constant_image(20, 14, 0.5f, 1.0f), constant_image(20, 14, 0.6f, 1.0f)),
+                (3 * luminance + 1) / 4, 1e-12);
+}
+
+TEST(Ssim, NoiseMatchesTheReferenceImplementation) {
+    // Both sum at most 121 O(1) terms in double per window; they differ only in summation order
+    // and in computing variances as E[x^2] - mu^2 against centred sums, i.e. by ~1e-15 next to
+    // C2 = 9e-4 in the denominators, so 1e-12 is generous.
+    const Image a = noise_image(40, 30, 3);
+    for (const double sigma : {0.01, 0.1, 0.5}) {
+        const Image b = with_noise(a, sigma, 4);
+        const double s = ssim(a, b);
+        EXPECT_NEAR(s, reference_ssim(a, b), 1e-12) << "sigma " << sigma;
+        EXPECT_LT(s, 1.0);
+        EXPECT_GT(s, 0.0);
+    }
+    // Two unrelated noise images: near 0 (uncorrelated structure), still matching.
+    const Image c = noise_image(40, 30, 5);
+    EXPECT_NEAR(ssim(a, c), reference_ssim(a, c), 1e-12);
+    EXPECT_LT(std::fabs(ssim(a, c)), 0.1);
+    // Smaller than the window in both directions: the window shrinks to 7x5.
+    const Image small = noise_image(7, 5, 6);
+    EXPECT_NEAR(ssim(small, with_noise(small, 0.1, 7)),
+                reference_ssim(small, with_noise(small, 0.1, 7)), 1e-12);
+}
+
+TEST(Ssim, DecreasesAsNoiseGrows) {
+    const Image a = base_image();
+    double previous = ssim(a, a);
+    for (const double sigma : {0.005, 0.02, 0.1, 0.3}) {
+        const double s = ssim(a, with_noise(a, sigma, 8));
+        EXPECT_LT(s, previous) << "sigma " << sigma;
+        previous = s;
+    }
+}
+
+TEST(Ssim, IsSymmetric) {
+    const Image a = noise_image(33, 17, 9), b = with_noise(a, 0.2, 10);
+    EXPECT_EQ(ssim(a, b), ssim(b, a));
+    EXPECT_EQ(ssim(base_image(), constant_image(32, 32, 0.3f, 0.7f)),
+              ssim(constant_image(32, 32, 0.3f, 0.7f), base_image()));
+}
+
+TEST(Ssim, ColourUnderTransparentPixelsIsIgnoredButAlphaCounts) {
+    Image a = base_image(), b = base_image();
+    pixel(a, 3, 3)[3] = pixel(b, 3, 3)[3] = 0;
+    pixel(a, 3, 3)[0] = 1, pixel(b, 3, 3)[0] = 0;
+    EXPECT_EQ(ssim(a, b), 1.0);
+    pixel(a, 20, 20)[3] = 0.5f;
+    EXPECT_LT(ssim(a, b), 1.0);
+}
+
+TEST(Ssim, NanMakesItNan) {
+    Image a = base_image();
+    pixel(a, 16, 16)[1] = std::numeric_limits<float>::quiet_NaN();
+    EXPECT_TRUE(std::isnan(ssim(a, base_image())));
+}
+
+TEST(Ssim, SizeMismatchThrowsAndCompareReportsZero) {
+    EXPECT_THROW(ssim(make_image(32, 16), base_image()), Error);
+    EXPECT_EQ(compare_images(make_image(32, 16), base_image(), {}).ssim, 0.0);
+}
+
+TEST(ImageCompare, ResultAndSummaryCarrySsim) {
+    const Image a = base_image(), b = with_noise(a, 0.05, 11);
+    const CompareResult r = compare_images(a, b, {});
+    EXPECT_EQ(r.ssim, ssim(a, b));
+    EXPECT_NE(r.summary.find("SSIM 0."), std::string::npos) << r.summary;
+    EXPECT_EQ(compare_images(a, a, {}).ssim, 1.0);
 }
 
 class ImageCompareGolden : public test_support::ScratchDirTest {

@@ -12,7 +12,11 @@ int run_cli(int argc, char** argv);
 int cmd_info(const std::vector<std::string>& args);
 int cmd_trace(const std::vector<std::string>& args);
 int cmd_seed(const std::vector<std::string>& args);
+int cmd_render(const std::vector<std::string>& args);
 int cmd_bench(const std::vector<std::string>& args);
+int cmd_validate(const std::vector<std::string>& args);
+// Exits 0 pass, 1 fail, 2 error: its own rule, not run_cli's (cmd_compare.cpp).
+int cmd_compare(const std::vector<std::string>& args);
 // `tracevol bench seeding` (cmd_bench_seeding.cpp).
 int bench_seeding(const std::vector<std::string>& args);
 // `tracevol bench render` (cmd_bench_render.cpp).

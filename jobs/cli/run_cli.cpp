@@ -19,9 +19,12 @@ constexpr const char* kUsage =
     "  info FIELD [--json]            dimensions, bounds, speed range, invalid samples, memory\n"
     "  trace --field FIELD ...        integrate streamlines and write VTK POLYDATA\n"
     "  seed --field FIELD --out DIR   place streamlines by coherence (or random/grid baselines)\n"
+    "  render SPEC.json [--out DIR]   run a render spec: lines, volumes, frames, report.json\n"
+    "  validate SPEC [--field FIELD]  check a render spec; print it with every default filled\n"
     "  bench trace                    work-precision table of the integrators\n"
     "  bench seeding                  seeding runs, coherence update times, baselines\n"
     "  bench render                   trace-volume builds and ms per frame per GL backend\n"
+    "  compare A B [--metric M]       golden-image test: RMSE, PSNR, SSIM; exit 0 pass, 1 fail\n"
     "\n"
     "FIELD is a file (.vtk .vti .nrrd .nhdr .vec .raw) or builtin:NAME[:N][:key=value...]\n"
     "Run 'tracevol <command> --help' for a command's options.\n";
@@ -44,7 +47,10 @@ int run_cli(int argc, char** argv) {
         if (command == "info") return cmd_info(args);
         if (command == "trace") return cmd_trace(args);
         if (command == "seed") return cmd_seed(args);
+        if (command == "render") return cmd_render(args);
         if (command == "bench") return cmd_bench(args);
+        if (command == "validate") return cmd_validate(args);
+        if (command == "compare") return cmd_compare(args);
         std::fprintf(stderr, "tracevol: unknown command '%s'\n\n%s", command.c_str(), kUsage);
         return 2;
     } catch (const Error& e) {

@@ -28,6 +28,7 @@
 #include "core/trace/trace_volume.h"
 #include "core/util/error.h"
 #include "core/util/parallel.h"
+#include "jobs/spec/spec_json.h"
 
 namespace tracevol {
 
@@ -277,7 +278,8 @@ std::uint64_t estimate_memory(const RenderSpec& spec, Dims field_dims) {
     return bytes;
 }
 
-PipelineResult run_pipeline(const RenderSpec& spec, const PipelineOptions& options) {
+PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& options) {
+    RenderSpec spec = input;  // the box-dependent defaults are filled once the field is loaded
     PipelineResult result;
     const auto t_start = std::chrono::steady_clock::now();
     auto cancelled = [&] {
@@ -308,6 +310,12 @@ PipelineResult run_pipeline(const RenderSpec& spec, const PipelineOptions& optio
             need_normals |= v.lighting;
         }
     }
+    // The same rule the spec parser applies to volume resolutions.
+    if (!need_coherence && spec_uses_coherence_volume(spec)) {
+        need_coherence = true;
+        coherence_why = "automatic seeding builds it";
+    }
+    need_trace = need_trace || spec_uses_trace_volume(spec);
     const bool need_frames = !spec.views.empty() && (spec.output.png || spec.output.exr);
     if (band == 0) band = 0.01;
 
@@ -349,6 +357,7 @@ PipelineResult run_pipeline(const RenderSpec& spec, const PipelineOptions& optio
         ro.array_name = spec.field.array;
         field = load_field(spec.field.source, ro, options.threads);
         field_id = field_key(spec.field);
+        throw_spec_errors(resolve_field_box(&spec, field.bounds()), spec.field.source);
         return false;
     });
     const std::uint64_t estimate = estimate_memory(spec, field.dims());
@@ -543,7 +552,6 @@ PipelineResult run_pipeline(const RenderSpec& spec, const PipelineOptions& optio
                             read_appearance_raw(vs.appearance.file, vs.appearance.file_dims));
                     }
                     RaycastView v = vs.view;
-                    if (!vs.camera_given) v.camera = default_camera(field.bounds());
                     v.width = spec.output.width;
                     v.height = spec.output.height;
                     v.l_offset += f * spec.animation.l_offset_per_frame;

@@ -55,6 +55,9 @@ struct ViewSpec {
     RaycastView view;  // camera, mode, thickness, fade, halo, lighting, clipping, background...
     // False: the pipeline uses default_camera(field box) instead of view.camera.
     bool camera_given = false;
+    // False when a coherence slice left its position out: the pipeline uses the centre of the
+    // field's box along view.slice_axis (resolve_field_box() in spec_json.h fills both).
+    bool slice_position_given = false;
     AppearanceSpec appearance;
 };
 

@@ -1,0 +1,1516 @@
+#include "jobs/spec/spec_json.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <set>
+#include <string_view>
+#include <utility>
+
+#include "core/field/builtin/analytic_field.h"
+#include "core/io/file_bytes.h"
+#include "core/util/error.h"
+
+namespace tracevol {
+
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::ordered_json;
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr std::uint64_t kMaxSpecBytes = std::uint64_t(16) << 20;
+
+// ---- Formatting ---------------------------------------------------------------------------
+
+// The shortest text that reads back as v; integers without an exponent.
+std::string num(double v) {
+    if (std::isinf(v)) return v > 0 ? "inf" : "-inf";
+    if (v == std::floor(v) && std::fabs(v) < 1e15) return std::to_string(static_cast<long long>(v));
+    char buf[32];
+    const auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general);
+    return std::string(buf, r.ptr);
+}
+
+// A value as an error message shows it: scalars as JSON, containers by kind.
+std::string describe(const Json& v) {
+    if (v.is_object()) return "an object";
+    if (v.is_array()) return "an array";
+    std::string s = v.dump();
+    if (s.size() > 60) s = s.substr(0, 57) + "...";
+    return s;
+}
+
+std::string in_quotes(std::string_view s) {
+    std::string out;  // appended, not "\"" + s: GCC 12 warns falsely (-Wrestrict) on that
+    out.reserve(s.size() + 2);
+    out += '"';
+    out += s;
+    out += '"';
+    return out;
+}
+
+std::string vec_text(const Vec3& v) {
+    std::string out = "[";  // appended: see in_quotes
+    out += num(v.x);
+    out += ", ";
+    out += num(v.y);
+    out += ", ";
+    out += num(v.z);
+    out += ']';
+    return out;
+}
+
+std::string escape_token(std::string_view key) {
+    std::string out;
+    for (char ch : key) {
+        if (ch == '~')
+            out += "~0";
+        else if (ch == '/')
+            out += "~1";
+        else
+            out += ch;
+    }
+    return out;
+}
+
+std::string child(const std::string& ptr, std::string_view key) {
+    return ptr + "/" + escape_token(key);
+}
+std::string child(const std::string& ptr, std::size_t index) {
+    return ptr + "/" + std::to_string(index);
+}
+
+// Levenshtein distance, for "did you mean".
+std::size_t edit_distance(std::string_view a, std::string_view b) {
+    std::vector<std::size_t> row(b.size() + 1);
+    for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+    for (std::size_t i = 1; i <= a.size(); ++i) {
+        std::size_t diag = row[0];
+        row[0] = i;
+        for (std::size_t j = 1; j <= b.size(); ++j) {
+            const std::size_t up = row[j];
+            row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] != b[j - 1])});
+            diag = up;
+        }
+    }
+    return row[b.size()];
+}
+
+// ---- Ranges -------------------------------------------------------------------------------
+
+struct Range {
+    double lo, hi;
+    bool lo_open = false, hi_open = false;
+
+    bool contains(double v) const {
+        return (lo_open ? v > lo : v >= lo) && (hi_open ? v < hi : v <= hi);
+    }
+    std::string text() const {
+        return std::string(lo_open ? "(" : "[") + num(lo) + ", " + num(hi) + (hi_open ? ")" : "]");
+    }
+};
+
+Range closed(double lo, double hi) { return {lo, hi, false, false}; }
+Range open(double lo, double hi) { return {lo, hi, true, true}; }
+Range left_open(double lo, double hi) { return {lo, hi, true, false}; }
+const Range kPositive = open(0, kInf);
+const Range kNonNegative{0, kInf, false, true};
+const Range kAnyFinite = open(-kInf, kInf);
+
+// Ranges shared by the checker and docs/spec.md (keep them in step).
+const Range kThetaDeg = open(0, 90);
+const Range kStepCells = left_open(0, 100);
+const Range kAngleDeg = open(0, 90);
+const Range kUnit = closed(0, 1);
+const Range kPhong = closed(0, 4);
+const Range kShininess = closed(1, 1000);
+const Range kStepVoxels = closed(0.05, 8);
+const Range kLRepeat = left_open(0, 1000);
+const Range kLOffset = closed(-1e6, 1e6);
+const Range kCoherenceK = left_open(0, 10);
+const Range kFovDeg = open(0, 180);
+const Range kLOffsetPerFrame = closed(-100, 100);
+const Range kOrbitDeg = closed(-360, 360);
+constexpr int kMaxVolume = 2048;  // GL 4.5 guarantees 3D textures of 2048 per axis
+constexpr int kMaxTexture = 2048;
+constexpr int kMaxViews = 64;
+constexpr int kMaxClipPlanes = 8;
+constexpr std::size_t kMaxSeeds = 1000000;
+constexpr std::uint64_t kMinMemory = std::uint64_t(1) << 20;
+constexpr std::uint64_t kMaxMemory = std::uint64_t(1) << 40;
+
+// ---- The checker ---------------------------------------------------------------------------
+
+struct Checker {
+    std::vector<SpecError> errors;
+    void error(std::string ptr, std::string message) {
+        errors.push_back({std::move(ptr), std::move(message)});
+    }
+};
+
+bool read_number(Checker& c, const Json& v, const std::string& ptr, const Range& r, double* out) {
+    if (!v.is_number()) {
+        c.error(ptr, "expected a number, got " + describe(v));
+        return false;
+    }
+    const double x = v.get<double>();
+    if (!std::isfinite(x)) {
+        c.error(ptr, "expected a finite number, got " + describe(v));
+        return false;
+    }
+    if (!r.contains(x)) {
+        c.error(ptr, num(x) + " is not in " + r.text());
+        return false;
+    }
+    *out = x;
+    return true;
+}
+
+// An integer (10 or 10.0) in [lo, hi].
+bool read_integer(Checker& c, const Json& v, const std::string& ptr, std::int64_t lo,
+                  std::int64_t hi, std::int64_t* out) {
+    const bool integral =
+        v.is_number_integer() || (v.is_number_float() && std::isfinite(v.get<double>()) &&
+                                  v.get<double>() == std::floor(v.get<double>()));
+    if (!integral) {
+        c.error(ptr, "expected an integer, got " + describe(v));
+        return false;
+    }
+    const std::string range = "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+    if (v.is_number_unsigned() && v.get<std::uint64_t>() > std::uint64_t(hi)) {
+        c.error(ptr, v.dump() + " is not in " + range);
+        return false;
+    }
+    const double d = v.get<double>();
+    if (d < double(lo) || d > double(hi)) {
+        c.error(ptr, describe(v) + " is not in " + range);
+        return false;
+    }
+    *out = v.is_number_float() ? static_cast<std::int64_t>(d) : v.get<std::int64_t>();
+    return true;
+}
+
+bool read_int(Checker& c, const Json& v, const std::string& ptr, int lo, int hi, int* out) {
+    std::int64_t x = 0;
+    if (!read_integer(c, v, ptr, lo, hi, &x)) return false;
+    *out = static_cast<int>(x);
+    return true;
+}
+
+bool read_bool(Checker& c, const Json& v, const std::string& ptr, bool* out) {
+    if (!v.is_boolean()) {
+        c.error(ptr, "expected true or false, got " + describe(v));
+        return false;
+    }
+    *out = v.get<bool>();
+    return true;
+}
+
+bool read_string(Checker& c, const Json& v, const std::string& ptr, bool nonempty,
+                 std::string* out) {
+    if (!v.is_string()) {
+        c.error(ptr, "expected a string, got " + describe(v));
+        return false;
+    }
+    if (nonempty && v.get_ref<const std::string&>().empty()) {
+        c.error(ptr, "must not be empty");
+        return false;
+    }
+    *out = v.get<std::string>();
+    return true;
+}
+
+bool read_vec3(Checker& c, const Json& v, const std::string& ptr, bool nonzero, Vec3* out) {
+    if (!v.is_array() || v.size() != 3) {
+        c.error(ptr, "expected [x, y, z], got " + describe(v));
+        return false;
+    }
+    Vec3 p;
+    bool ok = true;
+    for (int i = 0; i < 3; ++i) ok &= read_number(c, v[i], child(ptr, i), kAnyFinite, &p[i]);
+    if (!ok) return false;
+    if (nonzero && p == Vec3{}) {
+        c.error(ptr, "must not be [0, 0, 0]");
+        return false;
+    }
+    *out = p;
+    return true;
+}
+
+template <class E>
+using Names = std::vector<std::pair<std::string_view, E>>;
+
+template <class E>
+bool read_choice(Checker& c, const Json& v, const std::string& ptr, const Names<E>& names, E* out) {
+    std::string list;
+    for (std::size_t i = 0; i < names.size(); ++i) {
+        if (i > 0 && names[i].second == names[i - 1].second) continue;  // aliases
+        list += (list.empty() ? "" : ", ") + in_quotes(names[i].first);
+    }
+    if (v.is_string()) {
+        for (const auto& [name, value] : names) {
+            if (v.get_ref<const std::string&>() == name) {
+                *out = value;
+                return true;
+            }
+        }
+    }
+    c.error(ptr, "expected one of " + list + ", got " + describe(v));
+    return false;
+}
+
+// Bytes: an integer, or a string with a K/M/G/T suffix (binary units).
+bool read_bytes(Checker& c, const Json& v, const std::string& ptr, std::uint64_t* out) {
+    double bytes = -1;
+    if (v.is_number_integer()) {
+        bytes = v.get<double>();
+    } else if (v.is_string()) {
+        std::string s = v.get<std::string>();
+        double scale = 1;
+        if (!s.empty()) {
+            const char u = static_cast<char>(std::toupper(static_cast<unsigned char>(s.back())));
+            const std::string_view units = "KMGT";
+            if (const auto k = units.find(u); k != std::string_view::npos) {
+                scale = std::ldexp(1.0, 10 * int(k + 1));
+                s.pop_back();
+            }
+        }
+        double x = 0;
+        const auto r = std::from_chars(s.data(), s.data() + s.size(), x);
+        if (!s.empty() && r.ec == std::errc() && r.ptr == s.data() + s.size()) bytes = x * scale;
+    }
+    if (bytes < 0) {
+        c.error(ptr,
+                "expected a byte count (an integer, or a string like \"512M\" or \"8G\"), got " +
+                    describe(v));
+        return false;
+    }
+    if (bytes < double(kMinMemory) || bytes > double(kMaxMemory)) {
+        c.error(ptr, describe(v) + " is not in [1M, 1T] (" + std::to_string(kMinMemory) + " to " +
+                         std::to_string(kMaxMemory) + " bytes)");
+        return false;
+    }
+    *out = static_cast<std::uint64_t>(bytes);
+    return true;
+}
+
+// N (the same on every axis) or [NX, NY, NZ], each in [lo, hi]; 0 too when allow_zero.
+bool read_dims(Checker& c, const Json& v, const std::string& ptr, int lo, int hi, bool allow_zero,
+               Dims* out) {
+    const std::string range =
+        (allow_zero ? "0 or in [" : "[") + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+    auto one = [&](const Json& e, const std::string& p, int* n) {
+        std::int64_t x = 0;
+        if (!read_integer(c, e, p, std::numeric_limits<int>::min(), std::numeric_limits<int>::max(),
+                          &x)) {
+            return false;
+        }
+        if (!((x >= lo && x <= hi) || (allow_zero && x == 0))) {
+            c.error(p, std::to_string(x) + " is not " + (allow_zero ? "" : "in ") + range);
+            return false;
+        }
+        *n = static_cast<int>(x);
+        return true;
+    };
+    if (v.is_number()) {
+        int n = 0;
+        if (!one(v, ptr, &n)) return false;
+        *out = {n, n, n};
+        return true;
+    }
+    if (v.is_array() && v.size() == 3) {
+        Dims d;
+        bool ok = one(v[0], child(ptr, 0), &d.x);
+        ok &= one(v[1], child(ptr, 1), &d.y);
+        ok &= one(v[2], child(ptr, 2), &d.z);
+        if (!ok) return false;
+        if (allow_zero && (d.x == 0 || d.y == 0 || d.z == 0) && !(d == Dims{0, 0, 0})) {
+            c.error(ptr, "0 means the field's grid: give it as 0, not per axis");
+            return false;
+        }
+        *out = d;
+        return true;
+    }
+    c.error(ptr, "expected an integer N or [NX, NY, NZ], got " + describe(v));
+    return false;
+}
+
+// One JSON object being read: remembers which keys were read (or deliberately refused), so
+// that finish() can report the rest as unknown, with a suggestion.
+class Obj {
+public:
+    Obj(Checker& c, const Json& j, std::string ptr) : c_(c), j_(j), ptr_(std::move(ptr)) {}
+
+    Checker& checker() { return c_; }
+    std::string at(std::string_view key) const { return child(ptr_, key); }
+    const std::string& ptr() const { return ptr_; }
+    bool has(std::string_view key) {
+        known_.insert(std::string(key));
+        return j_.contains(std::string(key));
+    }
+
+    const Json* get(std::string_view key) {
+        known_.insert(std::string(key));
+        const auto it = j_.find(std::string(key));
+        if (it == j_.end()) return nullptr;
+        used_.insert(std::string(key));
+        return &*it;
+    }
+    // A known key that must not be here: an error saying why, if present.
+    void forbid(std::string_view key, const std::string& why) {
+        if (get(key)) c_.error(at(key), why);
+    }
+
+    bool number(std::string_view key, const Range& r, double* out) {
+        const Json* v = get(key);
+        return v && read_number(c_, *v, at(key), r, out);
+    }
+    bool integer(std::string_view key, int lo, int hi, int* out) {
+        const Json* v = get(key);
+        return v && read_int(c_, *v, at(key), lo, hi, out);
+    }
+    bool boolean(std::string_view key, bool* out) {
+        const Json* v = get(key);
+        return v && read_bool(c_, *v, at(key), out);
+    }
+    bool string(std::string_view key, bool nonempty, std::string* out) {
+        const Json* v = get(key);
+        return v && read_string(c_, *v, at(key), nonempty, out);
+    }
+    bool vec3(std::string_view key, bool nonzero, Vec3* out) {
+        const Json* v = get(key);
+        return v && read_vec3(c_, *v, at(key), nonzero, out);
+    }
+    template <class E>
+    bool choice(std::string_view key, const Names<E>& names, E* out) {
+        const Json* v = get(key);
+        return v && read_choice(c_, *v, at(key), names, out);
+    }
+
+    void finish() {
+        for (auto it = j_.begin(); it != j_.end(); ++it) {
+            if (used_.count(it.key())) continue;
+            std::string best;
+            std::size_t best_d = 3;
+            for (const auto& k : known_) {
+                const std::size_t d = edit_distance(it.key(), k);
+                if (d < best_d) best_d = d, best = k;
+            }
+            std::string message = "unknown key";
+            if (!best.empty()) {
+                message += "; did you mean " + in_quotes(best) + "?";
+            } else {
+                message += " (known here:";
+                for (const auto& k : known_) message += " " + k;
+                message += ")";
+            }
+            c_.error(at(it.key()), message);
+        }
+    }
+
+private:
+    Checker& c_;
+    const Json& j_;
+    std::string ptr_;
+    std::set<std::string> known_, used_;
+};
+
+const Json& empty_object() {
+    static const Json e = Json::object();
+    return e;
+}
+
+// The object at v (an empty one when v is null), or null after reporting a non-object.
+const Json* object_or_null(Checker& c, const Json* v, const std::string& ptr) {
+    if (!v) return &empty_object();
+    if (!v->is_object()) {
+        c.error(ptr, "expected an object, got " + describe(*v));
+        return nullptr;
+    }
+    return v;
+}
+
+// Keys that exist only under some values of a choice key (lines source, integrator, mode):
+// use() says whether `key` applies, and refuses it with the reason when it does not.
+class Variant {
+public:
+    // `value` is shown quoted unless it is a JSON literal (true, false).
+    Variant(Obj& obj, std::string key, std::string value, bool quote = true)
+        : obj_(obj), key_(std::move(key)), value_(std::move(value)), quote_(quote) {}
+
+    bool use(std::string_view key, std::initializer_list<std::string_view> where) {
+        for (auto w : where)
+            if (w == value_) return true;
+        auto show = [&](std::string_view v) { return quote_ ? in_quotes(v) : std::string(v); };
+        std::string list;
+        for (auto w : where) list += (list.empty() ? "" : ", ") + show(w);
+        obj_.forbid(
+            key, "has no effect with " + key_ + " " + show(value_) + " (only with " + list + ")");
+        return false;
+    }
+
+private:
+    Obj& obj_;
+    std::string key_, value_;
+    bool quote_;
+};
+
+// ---- Names ---------------------------------------------------------------------------------
+
+const Names<LinesSource> kLinesSources = {{"automatic", LinesSource::Automatic},
+                                          {"seeds", LinesSource::Seeds},
+                                          {"file", LinesSource::File}};
+const Names<InitialLines> kInitial = {{"centre", InitialLines::Centre},
+                                      {"center", InitialLines::Centre},
+                                      {"seeds", InitialLines::Seeds},
+                                      {"none", InitialLines::None}};
+const Names<LineScore> kScores = {{"accumulated", LineScore::Accumulated},
+                                  {"mean", LineScore::Mean}};
+const Names<Integrator> kIntegrators = {{"dp54", Integrator::DormandPrince54},
+                                        {"dopri5", Integrator::DormandPrince54},
+                                        {"rk4", Integrator::Rk4},
+                                        {"rk4-angle", Integrator::Rk4AngleAdaptive}};
+const Names<Direction> kDirections = {
+    {"both", Direction::Both}, {"forward", Direction::Forward}, {"backward", Direction::Backward}};
+const Names<RenderMode> kModes = {{"trace", RenderMode::Trace},
+                                  {"coherence_slice", RenderMode::CoherenceSlice},
+                                  {"coherence_volume", RenderMode::CoherenceVolume},
+                                  {"blend", RenderMode::Blend}};
+const char* const kAxisNames[3] = {"x", "y", "z"};
+
+bool mode_draws_trace(RenderMode m) { return m == RenderMode::Trace || m == RenderMode::Blend; }
+bool mode_needs_coherence(RenderMode m) { return m != RenderMode::Trace; }
+
+std::string lower_extension(const std::string& path) {
+    std::string ext = fs::path(path).extension().string();
+    for (char& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    return ext;
+}
+
+// ---- Sections ------------------------------------------------------------------------------
+
+void check_field_source(Checker& c, const std::string& ptr, const FieldSpec& f) {
+    if (is_builtin_name(f.source)) {
+        try {
+            const BuiltinSpec b = parse_builtin_spec(f.source);
+            const auto field = make_analytic_field(b.name, b.params);
+            const int n = field->default_resolution();
+            const Dims d = b.dims.x > 0 ? b.dims : Dims{n, n, n};
+            const double bytes = double(d.count()) * 3 * sizeof(float);
+            if (bytes > double(f.max_memory)) {
+                c.error(ptr, "a " + std::to_string(d.x) + " x " + std::to_string(d.y) + " x " +
+                                 std::to_string(d.z) + " grid needs " + num(bytes) +
+                                 " bytes, more than max_memory (" + std::to_string(f.max_memory) +
+                                 ")");
+            }
+        } catch (const Error& e) {
+            c.error(ptr, e.what());
+        }
+        return;
+    }
+    const std::string ext = lower_extension(f.source);
+    if (ext == ".raw") {
+        c.error(ptr,
+                "headerless .raw files need a layout that spec version 1 cannot give; convert "
+                "to .vti or .nrrd (or describe it with a .nhdr header)");
+    } else if (ext != ".vtk" && ext != ".vti" && ext != ".nrrd" && ext != ".nhdr" &&
+               ext != ".vec") {
+        c.error(ptr, in_quotes(f.source) +
+                         " is neither builtin:NAME nor a file ending in .vtk, .vti, .nrrd, "
+                         ".nhdr or .vec");
+    }
+}
+
+void check_field(Checker& c, const Json* v, FieldSpec* f) {
+    const std::string ptr = "/field";
+    if (v && v->is_string()) {  // shorthand: "field": "builtin:tornado:64"
+        if (read_string(c, *v, ptr, true, &f->source)) check_field_source(c, ptr, *f);
+        return;
+    }
+    if (v && !v->is_object()) {
+        c.error(ptr, "expected a field name or an object, got " + describe(*v));
+        return;
+    }
+    Obj o(c, v ? *v : empty_object(), ptr);
+    const bool source_ok = !o.has("source") || o.string("source", true, &f->source);
+    if (source_ok && is_builtin_name(f->source)) {
+        o.forbid("array", "builtin fields have one vector array; array is for files");
+    } else {
+        o.string("array", false, &f->array);
+    }
+    if (const Json* m = o.get("max_memory")) read_bytes(c, *m, o.at("max_memory"), &f->max_memory);
+    o.finish();
+    if (source_ok) check_field_source(c, o.at("source"), *f);
+}
+
+bool read_points(Checker& c, const Json& v, const std::string& ptr, std::vector<Vec3>* out) {
+    if (!v.is_array()) {
+        c.error(ptr, "expected a list of [x, y, z] points, got " + describe(v));
+        return false;
+    }
+    if (v.empty() || v.size() > kMaxSeeds) {
+        c.error(ptr, std::to_string(v.size()) + " points; need 1 to " + std::to_string(kMaxSeeds));
+        return false;
+    }
+    out->clear();
+    bool ok = true;
+    for (std::size_t i = 0; i < v.size(); ++i) {
+        Vec3 p;
+        if (read_vec3(c, v[i], child(ptr, i), false, &p))
+            out->push_back(p);
+        else
+            ok = false;
+    }
+    return ok;
+}
+
+void check_integration(Checker& c, const Json* v, const std::string& ptr, IntegrationOptions* o) {
+    const Json* j = object_or_null(c, v, ptr);
+    if (!j) return;
+    Obj ob(c, *j, ptr);
+    ob.choice("integrator", kIntegrators, &o->integrator);
+    Variant var(ob, "integrator", std::string(to_string(o->integrator)));
+    const bool adaptive = o->integrator != Integrator::Rk4;
+    if (var.use("tolerance", {"dp54"})) ob.number("tolerance", left_open(0, 1), &o->abs_tolerance);
+    if (var.use("rel_tolerance", {"dp54"})) ob.number("rel_tolerance", kUnit, &o->rel_tolerance);
+    double step = o->initial_step;
+    const bool step_given = ob.number("step", kStepCells, &step);
+    bool steps_ok = true;
+    if (var.use("min_step", {"dp54", "rk4-angle"}))
+        steps_ok &= !ob.has("min_step") || ob.number("min_step", kStepCells, &o->min_step);
+    if (var.use("max_step", {"dp54", "rk4-angle"}))
+        steps_ok &= !ob.has("max_step") || ob.number("max_step", kStepCells, &o->max_step);
+    if (var.use("cell_steps", {"dp54"})) ob.boolean("cell_steps", &o->cell_steps);
+    bool angles_ok = true;
+    if (var.use("max_angle_deg", {"rk4-angle"}))
+        angles_ok &=
+            !ob.has("max_angle_deg") || ob.number("max_angle_deg", kAngleDeg, &o->max_angle_deg);
+    if (var.use("min_angle_deg", {"rk4-angle"}))
+        angles_ok &=
+            !ob.has("min_angle_deg") || ob.number("min_angle_deg", kAngleDeg, &o->min_angle_deg);
+    ob.choice("direction", kDirections, &o->direction);
+    bool time = !o->normalize;
+    if (ob.boolean("time", &time)) o->normalize = !time;
+    ob.integer("max_steps", 1, 100000000, &o->max_steps);
+    ob.number("max_length", kNonNegative, &o->max_length);
+    ob.number("critical_speed", Range{0, 1, false, true}, &o->critical_speed);
+    ob.integer("loop_visits", 1, 1000000, &o->loop_visits);
+    ob.finish();
+
+    if (adaptive && steps_ok) {
+        if (o->min_step > o->max_step) {
+            c.error(ob.at("min_step"),
+                    num(o->min_step) + " exceeds max_step (" + num(o->max_step) + ")");
+        } else if (step_given && (step < o->min_step || step > o->max_step)) {
+            c.error(ob.at("step"), num(step) + " is not in [min_step, max_step] = [" +
+                                       num(o->min_step) + ", " + num(o->max_step) + "]");
+        } else if (!step_given) {
+            step = std::clamp(step, o->min_step, o->max_step);
+        }
+    }
+    // The fixed step is capped by max_step inside the integrator; rk4 has no max_step key, so
+    // the step the spec asks for is the step it gets.
+    if (!adaptive) o->max_step = std::max(o->max_step, step);
+    o->initial_step = o->fixed_step = step;
+    if (angles_ok && o->integrator == Integrator::Rk4AngleAdaptive &&
+        o->min_angle_deg >= o->max_angle_deg) {
+        c.error(ob.at("min_angle_deg"), num(o->min_angle_deg) + " is not below max_angle_deg (" +
+                                            num(o->max_angle_deg) + ")");
+    }
+}
+
+void check_lines(Checker& c, const Json* v, LinesSpec* l) {
+    const std::string ptr = "/lines";
+    const Json* j = object_or_null(c, v, ptr);
+    if (!j) return;
+    Obj o(c, *j, ptr);
+    o.choice("source", kLinesSources, &l->source);
+    Variant var(o, "source", std::string(to_string(l->source)));
+    SeedingOptions& s = l->seeding;
+    const bool automatic = l->source == LinesSource::Automatic;
+
+    if (var.use("theta_deg", {"automatic"})) o.number("theta_deg", kThetaDeg, &s.theta_deg);
+    bool initial_given = false;
+    if (var.use("initial", {"automatic"})) {
+        initial_given = o.has("initial");
+        if (!o.choice("initial", kInitial, &s.initial)) initial_given = false;
+        // Seeds without an explicit initial set mean "start from these", as --seed does.
+        if (!o.has("initial") && o.has("seeds")) s.initial = InitialLines::Seeds;
+    }
+    // K bounds follow an explicit k_initial unless given (as `tracevol seed` does).
+    bool k_ok = true, k_min_given = false, k_max_given = false;
+    if (var.use("k_initial", {"automatic"}))
+        k_ok &= !o.has("k_initial") || o.integer("k_initial", 1, 10000000, &s.k_initial);
+    if (var.use("k_min", {"automatic"})) {
+        k_min_given = o.has("k_min");
+        k_ok &= !k_min_given || o.integer("k_min", 1, 10000000, &s.k_min);
+    }
+    if (var.use("k_max", {"automatic"})) {
+        k_max_given = o.has("k_max");
+        k_ok &= !k_max_given || o.integer("k_max", 1, 10000000, &s.k_max);
+    }
+    if (!k_min_given) s.k_min = std::min(s.k_min, s.k_initial);
+    if (!k_max_given) s.k_max = std::max(s.k_max, s.k_initial);
+    if (var.use("k_factor", {"automatic"})) o.number("k_factor", closed(1, 100), &s.k_factor);
+    if (var.use("k_improvement", {"automatic"})) o.number("k_improvement", kUnit, &s.k_improvement);
+    if (var.use("insert_per_iteration", {"automatic"}))
+        o.integer("insert_per_iteration", 1, 1000, &s.insert_per_iteration);
+    if (var.use("score", {"automatic"})) o.choice("score", kScores, &s.score);
+    if (var.use("max_lines", {"automatic"})) o.integer("max_lines", 0, 1000000, &s.max_lines);
+    if (var.use("max_iterations", {"automatic"}))
+        o.integer("max_iterations", 1, 100000000, &s.max_iterations);
+    if (var.use("max_seconds", {"automatic"}))
+        o.number("max_seconds", closed(0, 1e7), &s.max_seconds);
+    if (var.use("min_length_voxels", {"automatic"}))
+        o.number("min_length_voxels", closed(0, 1e6), &s.min_length_voxels);
+    if (var.use("min_spacing_voxels", {"automatic"}))
+        o.number("min_spacing_voxels", closed(0, 1e6), &s.min_spacing_voxels);
+    if (automatic && k_ok) {
+        if (s.k_min > s.k_max) {
+            c.error(o.at("k_min"),
+                    std::to_string(s.k_min) + " exceeds k_max (" + std::to_string(s.k_max) + ")");
+        } else if (s.k_initial < s.k_min || s.k_initial > s.k_max) {
+            c.error(o.at("k_initial"),
+                    std::to_string(s.k_initial) + " is not in [k_min, k_max] = [" +
+                        std::to_string(s.k_min) + ", " + std::to_string(s.k_max) + "]");
+        }
+    }
+
+    // seeds: the lines of source "seeds", or the initial set of automatic seeding.
+    const std::string seeds_ptr = o.at("seeds");
+    if (l->source == LinesSource::Seeds) {
+        if (const Json* p = o.get("seeds"))
+            read_points(c, *p, seeds_ptr, &l->seeds);
+        else
+            c.error(seeds_ptr, "missing: source \"seeds\" needs a list of [x, y, z] points");
+    } else if (automatic && s.initial == InitialLines::Seeds) {
+        if (const Json* p = o.get("seeds"))
+            read_points(c, *p, seeds_ptr, &s.seeds);
+        else if (initial_given)
+            c.error(seeds_ptr, "missing: initial \"seeds\" needs a list of [x, y, z] points");
+    } else if (automatic) {
+        o.forbid("seeds", "has no effect with initial " + in_quotes(to_string(s.initial)) +
+                              " (only with initial \"seeds\")");
+    } else {
+        o.forbid("seeds",
+                 "has no effect with source \"file\" (only with \"seeds\", or "
+                 "\"automatic\" with initial \"seeds\")");
+    }
+
+    if (var.use("file", {"file"})) {
+        if (!o.has("file")) {
+            c.error(o.at("file"), "missing: source \"file\" needs the path of a VTK POLYDATA file");
+        } else if (o.string("file", true, &l->file) && lower_extension(l->file) != ".vtk") {
+            c.error(o.at("file"), in_quotes(l->file) +
+                                      " does not end in .vtk (VTK legacy POLYDATA, as `tracevol "
+                                      "trace` writes)");
+        }
+    }
+    if (var.use("integration", {"automatic", "seeds"}))
+        check_integration(c, o.get("integration"), o.at("integration"), &l->integration);
+    s.integration = l->integration;
+    o.finish();
+}
+
+struct VolumesGiven {
+    bool coherence = false, trace = false;
+};
+
+VolumesGiven check_volumes(Checker& c, const Json* v, VolumesSpec* vol) {
+    VolumesGiven given;
+    const std::string ptr = "/volumes";
+    const Json* j = object_or_null(c, v, ptr);
+    if (!j) return given;
+    Obj o(c, *j, ptr);
+    if (const Json* x = o.get("coherence")) {
+        given.coherence = true;
+        read_dims(c, *x, o.at("coherence"), 2, kMaxVolume, true, &vol->coherence);
+    }
+    if (const Json* x = o.get("trace")) {
+        given.trace = true;
+        read_dims(c, *x, o.at("trace"), 2, kMaxVolume, false, &vol->trace);
+    }
+    o.finish();
+    return given;
+}
+
+void check_camera(Checker& c, const Json* v, const std::string& ptr, ViewSpec* vs) {
+    Camera& cam = vs->view.camera;
+    vs->camera_given = false;
+    if (!v) return;
+    const Json* j = object_or_null(c, v, ptr);
+    if (!j) return;
+    Obj o(c, *j, ptr);
+    const bool has_eye = o.has("eye"), has_target = o.has("target");
+    o.number("fov_deg", kFovDeg, &cam.fov_deg);
+    if (has_eye && has_target) {
+        bool ok = o.vec3("eye", false, &cam.eye);
+        ok &= o.vec3("target", false, &cam.target);
+        const bool up_ok = !o.has("up") || o.vec3("up", true, &cam.up);
+        if (ok && cam.eye == cam.target) {
+            c.error(o.at("eye"), vec_text(cam.eye) + " is the target too: no view direction");
+        } else if (ok && up_ok) {
+            const Vec3 d = normalize(cam.target - cam.eye);
+            if (length(cross(d, normalize(cam.up))) < 1e-6)
+                c.error(o.at("up"), vec_text(cam.up) + " is parallel to the view direction");
+        }
+        vs->camera_given = true;
+    } else if (has_eye || has_target) {
+        o.get(has_eye ? "eye" : "target");
+        o.get("up");
+        c.error(o.at(has_eye ? "target" : "eye"),
+                "missing: eye and target go together (leave both out for the default view "
+                "of the field's box)");
+    } else {
+        o.forbid("up", "has no effect without eye and target (the default view has +z up)");
+    }
+    o.finish();
+}
+
+void check_appearance(Checker& c, const Json& v, const std::string& ptr, AppearanceSpec* a) {
+    if (v.is_string()) {
+        try {
+            a->builtin = parse_appearance(v.get<std::string>(), ptr);
+        } catch (const Error& e) {
+            c.error(ptr, e.message());
+        }
+        return;
+    }
+    if (!v.is_object()) {
+        c.error(ptr, "expected an appearance name or {\"file\", \"dims\"}, got " + describe(v));
+        return;
+    }
+    Obj o(c, v, ptr);
+    if (!o.has("file")) c.error(o.at("file"), "missing: the path of a raw RGBA8 texture");
+    o.string("file", true, &a->file);
+    if (const Json* d = o.get("dims"))
+        read_dims(c, *d, o.at("dims"), 1, kMaxTexture, false, &a->file_dims);
+    else
+        c.error(o.at("dims"), "missing: the texture's [NX, NY, NZ] (NZ runs along the line)");
+    o.finish();
+}
+
+void check_lighting(Checker& c, const Json& v, const std::string& ptr, RaycastView* view) {
+    if (v.is_boolean()) {
+        view->lighting = v.get<bool>();
+        return;
+    }
+    if (!v.is_object()) {
+        c.error(ptr, "expected true, false or an object, got " + describe(v));
+        return;
+    }
+    Obj o(c, v, ptr);
+    view->lighting = true;  // an object means lighting, unless it says enabled: false
+    o.boolean("enabled", &view->lighting);
+    Variant var(o, "enabled", view->lighting ? "true" : "false", false);
+    if (var.use("light_dir", {"true"})) o.vec3("light_dir", true, &view->light_dir);
+    if (var.use("ambient", {"true"})) o.number("ambient", kPhong, &view->ambient);
+    if (var.use("diffuse", {"true"})) o.number("diffuse", kPhong, &view->diffuse);
+    if (var.use("specular", {"true"})) o.number("specular", kPhong, &view->specular);
+    if (var.use("shininess", {"true"})) o.number("shininess", kShininess, &view->shininess);
+    o.finish();
+}
+
+void check_clip_planes(Checker& c, const Json& v, const std::string& ptr,
+                       std::vector<ClipPlane>* planes) {
+    if (!v.is_array()) {
+        c.error(ptr, "expected a list of {\"normal\", \"offset\"}, got " + describe(v));
+        return;
+    }
+    if (v.size() > std::size_t(kMaxClipPlanes)) {
+        c.error(ptr,
+                std::to_string(v.size()) + " planes; at most " + std::to_string(kMaxClipPlanes));
+        return;
+    }
+    planes->clear();
+    for (std::size_t i = 0; i < v.size(); ++i) {
+        const std::string p = child(ptr, i);
+        const Json* j = object_or_null(c, &v[i], p);
+        if (!j) continue;
+        Obj o(c, *j, p);
+        ClipPlane plane;
+        o.vec3("normal", true, &plane.normal);
+        o.number("offset", kAnyFinite, &plane.offset);
+        o.finish();
+        planes->push_back(plane);
+    }
+}
+
+void check_background(Checker& c, const Json& v, const std::string& ptr, double* rgba) {
+    if (!v.is_array() || (v.size() != 3 && v.size() != 4)) {
+        c.error(ptr, "expected [r, g, b] or [r, g, b, a] in [0, 1], got " + describe(v));
+        return;
+    }
+    double out[4] = {0, 0, 0, 1};
+    bool ok = true;
+    for (std::size_t i = 0; i < v.size(); ++i)
+        ok &= read_number(c, v[i], child(ptr, i), kUnit, &out[i]);
+    if (ok) std::copy(out, out + 4, rgba);
+}
+
+void check_slice(Checker& c, const Json& v, const std::string& ptr, ViewSpec* vs) {
+    if (!v.is_object()) {
+        c.error(ptr, "expected {\"axis\", \"position\"}, got " + describe(v));
+        return;
+    }
+    Obj o(c, v, ptr);
+    if (const Json* a = o.get("axis")) {
+        const std::string p = o.at("axis");
+        bool ok = false;
+        if (a->is_string()) {
+            for (int i = 0; i < 3; ++i) {
+                if (a->get_ref<const std::string&>() == kAxisNames[i]) {
+                    vs->view.slice_axis = i;
+                    ok = true;
+                }
+            }
+        } else if (a->is_number_integer() && a->get<std::int64_t>() >= 0 &&
+                   a->get<std::int64_t>() <= 2) {
+            vs->view.slice_axis = a->get<int>();
+            ok = true;
+        }
+        if (!ok) c.error(p, "expected \"x\", \"y\", \"z\" or 0, 1, 2, got " + describe(*a));
+    }
+    if (o.number("position", kAnyFinite, &vs->view.slice_position)) vs->slice_position_given = true;
+    o.finish();
+}
+
+bool valid_view_name(const std::string& name) {
+    if (name.empty() || name.size() > 64) return false;
+    return std::all_of(name.begin(), name.end(), [](char ch) {
+        return std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '-';
+    });
+}
+
+void check_view(Checker& c, const Json& v, const std::string& ptr, ViewSpec* vs) {
+    const Json* j = object_or_null(c, &v, ptr);
+    if (!j) return;
+    Obj o(c, *j, ptr);
+    RaycastView& view = vs->view;
+    if (o.string("name", true, &vs->name) && !valid_view_name(vs->name)) {
+        c.error(o.at("name"), in_quotes(vs->name) +
+                                  " is not 1 to 64 letters, digits, '_' or '-' (it names files)");
+    }
+    check_camera(c, o.get("camera"), o.at("camera"), vs);
+    o.choice("mode", kModes, &view.mode);
+    Variant var(o, "mode", std::string(to_string(view.mode)));
+
+    if (var.use("appearance", {"trace", "blend"})) {
+        if (const Json* a = o.get("appearance"))
+            check_appearance(c, *a, o.at("appearance"), &vs->appearance);
+    }
+    bool thickness_ok = true;
+    const bool thickness_given = o.has("thickness");
+    if (var.use("thickness", {"trace", "blend"}))
+        thickness_ok = !thickness_given || o.number("thickness", kPositive, &view.thickness);
+    if (var.use("fade", {"trace", "blend"})) {
+        if (!o.has("fade")) {
+            if (thickness_given) view.fade = view.thickness / 2;
+        } else if (o.number("fade", kNonNegative, &view.fade) && thickness_ok &&
+                   view.fade > view.thickness) {
+            c.error(o.at("fade"), num(view.fade) + " is not in [0, " + num(view.thickness) +
+                                      "] (at most thickness)");
+        }
+    }
+    if (var.use("halo", {"trace", "blend"})) o.boolean("halo", &view.halo);
+    if (var.use("l_offset", {"trace", "blend"})) o.number("l_offset", kLOffset, &view.l_offset);
+    if (var.use("l_repeat", {"trace", "blend"})) o.number("l_repeat", kLRepeat, &view.l_repeat);
+    if (var.use("lighting", {"trace", "blend"})) {
+        if (const Json* l = o.get("lighting")) check_lighting(c, *l, o.at("lighting"), &view);
+    }
+    if (const Json* p = o.get("clip_planes"))
+        check_clip_planes(c, *p, o.at("clip_planes"), &view.clip_planes);
+    if (var.use("depth_cue", {"trace", "coherence_volume", "blend"}))
+        o.number("depth_cue", kUnit, &view.depth_cue);
+    if (const Json* b = o.get("background"))
+        check_background(c, *b, o.at("background"), view.background);
+    if (var.use("step_voxels", {"trace", "coherence_volume", "blend"}))
+        o.number("step_voxels", kStepVoxels, &view.step_voxels);
+    if (var.use("slice", {"coherence_slice"})) {
+        if (const Json* s = o.get("slice")) check_slice(c, *s, o.at("slice"), vs);
+    }
+    if (var.use("coherence_k", {"coherence_volume", "blend"}))
+        o.number("coherence_k", kCoherenceK, &view.coherence_k);
+    if (var.use("distance_scale", {"coherence_slice", "coherence_volume", "blend"}))
+        o.number("distance_scale", kPositive, &view.distance_scale);
+    o.finish();
+}
+
+void check_views(Checker& c, const Json* v, std::vector<ViewSpec>* views) {
+    const std::string ptr = "/views";
+    views->assign(1, ViewSpec{});
+    (*views)[0].name = "view0";
+    if (!v) return;
+    if (!v->is_array()) {
+        c.error(ptr, "expected a list of views, got " + describe(*v));
+        return;
+    }
+    if (v->empty() || v->size() > std::size_t(kMaxViews)) {
+        c.error(ptr, std::to_string(v->size()) + " views; need 1 to " + std::to_string(kMaxViews));
+        return;
+    }
+    views->clear();
+    for (std::size_t i = 0; i < v->size(); ++i) {
+        ViewSpec vs;
+        vs.name = "view" + std::to_string(i);
+        check_view(c, (*v)[i], child(ptr, i), &vs);
+        views->push_back(vs);
+    }
+    for (std::size_t i = 0; i < views->size(); ++i) {
+        for (std::size_t k = 0; k < i; ++k) {
+            if ((*views)[i].name == (*views)[k].name) {
+                c.error(child(child(ptr, i), "name"),
+                        in_quotes((*views)[i].name) + " is already the name of " + child(ptr, k));
+                break;
+            }
+        }
+    }
+}
+
+void check_animation(Checker& c, const Json* v, AnimationSpec* a) {
+    const std::string ptr = "/animation";
+    const Json* j = object_or_null(c, v, ptr);
+    if (!j) return;
+    Obj o(c, *j, ptr);
+    o.integer("frames", 1, 100000, &a->frames);
+    o.number("l_offset_per_frame", kLOffsetPerFrame, &a->l_offset_per_frame);
+    o.number("orbit_deg_per_frame", kOrbitDeg, &a->orbit_deg_per_frame);
+    o.vec3("orbit_axis", true, &a->orbit_axis);
+    o.finish();
+}
+
+void check_output(Checker& c, const Json* v, OutputSpec* out) {
+    const std::string ptr = "/output";
+    const Json* j = object_or_null(c, v, ptr);
+    if (!j) return;
+    Obj o(c, *j, ptr);
+    o.boolean("png", &out->png);
+    o.boolean("exr", &out->exr);
+    o.integer("width", 1, 8192, &out->width);
+    o.integer("height", 1, 8192, &out->height);
+    o.boolean("lines_vtk", &out->lines_vtk);
+    o.boolean("coherence_vti", &out->coherence_vti);
+    o.boolean("trace_vti", &out->trace_vti);
+    o.finish();
+    if (!out->png && !out->exr)
+        c.error(ptr, "png and exr are both false: the views would draw nothing");
+}
+
+void check_document(Checker& c, const Json& j, RenderSpec* spec) {
+    if (!j.is_object()) {
+        c.error("", "expected an object (a render spec), got " + describe(j));
+        return;
+    }
+    Obj top(c, j, "");
+    // Editors find the schema through "$schema"; it has no effect on the render.
+    if (const Json* schema = top.get("$schema")) {
+        std::string ignored;
+        read_string(c, *schema, "/$schema", true, &ignored);
+    }
+    if (const Json* ver = top.get("version")) {
+        int version = 0;
+        if (read_int(c, *ver, "/version", std::numeric_limits<int>::min(),
+                     std::numeric_limits<int>::max(), &version) &&
+            version != kRenderSpecVersion) {
+            c.error("/version", std::to_string(version) + " is not a version this build reads (" +
+                                    std::to_string(kRenderSpecVersion) + ")");
+        }
+    } else {
+        c.error("/version", "missing: a render spec starts with \"version\": " +
+                                std::to_string(kRenderSpecVersion));
+    }
+    spec->version = kRenderSpecVersion;
+    check_field(c, top.get("field"), &spec->field);
+    check_lines(c, top.get("lines"), &spec->lines);
+    const VolumesGiven given = check_volumes(c, top.get("volumes"), &spec->volumes);
+    check_views(c, top.get("views"), &spec->views);
+    check_animation(c, top.get("animation"), &spec->animation);
+    check_output(c, top.get("output"), &spec->output);
+    top.finish();
+
+    if (given.coherence && !spec_uses_coherence_volume(*spec)) {
+        c.error("/volumes/coherence",
+                "has no effect: no stage uses the coherence volume (it is built for lines "
+                "source \"automatic\", coherence and blend views, and output coherence_vti)");
+    }
+    if (given.trace && !spec_uses_trace_volume(*spec)) {
+        c.error("/volumes/trace",
+                "has no effect: no stage uses the trace volume (it is built for trace and "
+                "blend views and output trace_vti)");
+    }
+}
+
+// ---- Writing -------------------------------------------------------------------------------
+
+Json vec_json(const Vec3& v) { return Json::array({v.x, v.y, v.z}); }
+Json dims_json(const Dims& d) { return Json::array({d.x, d.y, d.z}); }
+
+Json integration_json(const IntegrationOptions& o) {
+    Json j;
+    j["integrator"] = std::string(to_string(o.integrator));
+    if (o.integrator == Integrator::DormandPrince54) {
+        j["tolerance"] = o.abs_tolerance;
+        j["rel_tolerance"] = o.rel_tolerance;
+    }
+    j["step"] = o.integrator == Integrator::Rk4 ? o.fixed_step : o.initial_step;
+    if (o.integrator != Integrator::Rk4) {
+        j["min_step"] = o.min_step;
+        j["max_step"] = o.max_step;
+    }
+    if (o.integrator == Integrator::DormandPrince54) j["cell_steps"] = o.cell_steps;
+    if (o.integrator == Integrator::Rk4AngleAdaptive) {
+        j["max_angle_deg"] = o.max_angle_deg;
+        j["min_angle_deg"] = o.min_angle_deg;
+    }
+    j["direction"] = std::string(to_string(o.direction));
+    j["time"] = !o.normalize;
+    j["max_steps"] = o.max_steps;
+    j["max_length"] = o.max_length;
+    j["critical_speed"] = o.critical_speed;
+    j["loop_visits"] = o.loop_visits;
+    return j;
+}
+
+Json points_json(const std::vector<Vec3>& points) {
+    Json a = Json::array();
+    for (const Vec3& p : points) a.push_back(vec_json(p));
+    return a;
+}
+
+Json lines_json(const LinesSpec& l) {
+    Json j;
+    j["source"] = std::string(to_string(l.source));
+    if (l.source == LinesSource::Automatic) {
+        const SeedingOptions& s = l.seeding;
+        j["theta_deg"] = s.theta_deg;
+        j["initial"] = std::string(to_string(s.initial));
+        if (s.initial == InitialLines::Seeds) j["seeds"] = points_json(s.seeds);
+        j["k_initial"] = s.k_initial;
+        j["k_min"] = s.k_min;
+        j["k_max"] = s.k_max;
+        j["k_factor"] = s.k_factor;
+        j["k_improvement"] = s.k_improvement;
+        j["insert_per_iteration"] = s.insert_per_iteration;
+        j["score"] = std::string(to_string(s.score));
+        j["max_lines"] = s.max_lines;
+        j["max_iterations"] = s.max_iterations;
+        j["max_seconds"] = s.max_seconds;
+        j["min_length_voxels"] = s.min_length_voxels;
+        j["min_spacing_voxels"] = s.min_spacing_voxels;
+        j["integration"] = integration_json(s.integration);
+    } else if (l.source == LinesSource::Seeds) {
+        j["seeds"] = points_json(l.seeds);
+        j["integration"] = integration_json(l.integration);
+    } else {
+        j["file"] = l.file;
+    }
+    return j;
+}
+
+Json view_json(const ViewSpec& vs) {
+    const RaycastView& v = vs.view;
+    Json j;
+    j["name"] = vs.name;
+    Json cam;
+    if (vs.camera_given) {
+        cam["eye"] = vec_json(v.camera.eye);
+        cam["target"] = vec_json(v.camera.target);
+        cam["up"] = vec_json(v.camera.up);
+    }
+    cam["fov_deg"] = v.camera.fov_deg;
+    j["camera"] = cam;
+    j["mode"] = std::string(to_string(v.mode));
+    const bool trace = mode_draws_trace(v.mode);
+    if (trace) {
+        if (vs.appearance.file.empty()) {
+            j["appearance"] = std::string(to_string(vs.appearance.builtin));
+        } else {
+            j["appearance"] = {{"file", vs.appearance.file},
+                               {"dims", dims_json(vs.appearance.file_dims)}};
+        }
+        j["thickness"] = v.thickness;
+        j["fade"] = v.fade;
+        j["halo"] = v.halo;
+        j["l_offset"] = v.l_offset;
+        j["l_repeat"] = v.l_repeat;
+        Json light;
+        light["enabled"] = v.lighting;
+        if (v.lighting) {
+            light["light_dir"] = vec_json(v.light_dir);
+            light["ambient"] = v.ambient;
+            light["diffuse"] = v.diffuse;
+            light["specular"] = v.specular;
+            light["shininess"] = v.shininess;
+        }
+        j["lighting"] = light;
+    }
+    Json planes = Json::array();
+    for (const ClipPlane& p : v.clip_planes)
+        planes.push_back({{"normal", vec_json(p.normal)}, {"offset", p.offset}});
+    j["clip_planes"] = planes;
+    if (v.mode != RenderMode::CoherenceSlice) j["depth_cue"] = v.depth_cue;
+    j["background"] =
+        Json::array({v.background[0], v.background[1], v.background[2], v.background[3]});
+    if (v.mode != RenderMode::CoherenceSlice) j["step_voxels"] = v.step_voxels;
+    if (v.mode == RenderMode::CoherenceSlice) {
+        Json s;
+        s["axis"] = kAxisNames[std::clamp(v.slice_axis, 0, 2)];
+        if (vs.slice_position_given) s["position"] = v.slice_position;
+        j["slice"] = s;
+    }
+    if (v.mode == RenderMode::CoherenceVolume || v.mode == RenderMode::Blend)
+        j["coherence_k"] = v.coherence_k;
+    if (mode_needs_coherence(v.mode)) j["distance_scale"] = v.distance_scale;
+    return j;
+}
+
+// Duplicate keys, found while parsing (JSON keeps the last one silently).
+class DuplicateKeys {
+public:
+    explicit DuplicateKeys(std::vector<SpecError>* errors) : errors_(errors) {}
+
+    bool operator()(int /*depth*/, Json::parse_event_t event, Json& parsed) {
+        using E = Json::parse_event_t;
+        switch (event) {
+            case E::object_start:
+                stack_.push_back({false, 0, {}, {}});
+                break;
+            case E::array_start:
+                stack_.push_back({true, 0, {}, {}});
+                break;
+            case E::key: {
+                Frame& f = stack_.back();
+                f.key = parsed.get<std::string>();
+                if (!f.keys.insert(f.key).second && errors_) {
+                    errors_->push_back({pointer(),
+                                        "duplicate key (JSON would keep the last "
+                                        "one and ignore the others)"});
+                }
+                break;
+            }
+            case E::object_end:
+            case E::array_end:
+                stack_.pop_back();
+                element_done();
+                break;
+            case E::value:
+                element_done();
+                break;
+        }
+        return true;
+    }
+
+private:
+    struct Frame {
+        bool array;
+        std::size_t index;
+        std::string key;
+        std::set<std::string> keys;
+    };
+
+    void element_done() {
+        if (!stack_.empty() && stack_.back().array) ++stack_.back().index;
+    }
+    std::string pointer() const {
+        std::string p;
+        for (const Frame& f : stack_) p = f.array ? child(p, f.index) : child(p, f.key);
+        return p;
+    }
+
+    std::vector<SpecError>* errors_;
+    std::vector<Frame> stack_;
+};
+
+}  // namespace
+
+// ---- Public API ----------------------------------------------------------------------------
+
+std::string SpecError::to_string() const {
+    return pointer.empty() ? message : pointer + ": " + message;
+}
+
+void throw_spec_errors(const std::vector<SpecError>& errors, const std::string& context) {
+    if (errors.empty()) return;
+    std::string message;
+    if (errors.size() > 1) message = std::to_string(errors.size()) + " errors:";
+    for (const SpecError& e : errors) {
+        if (!message.empty()) message += '\n';
+        message += e.to_string();
+    }
+    throw Error(ErrorKind::InvalidArgument, context, message);
+}
+
+nlohmann::ordered_json parse_spec_text(const std::string& text, const std::string& source_name,
+                                       std::vector<SpecError>* errors) {
+    try {
+        return Json::parse(text, DuplicateKeys(errors));
+    } catch (const Json::parse_error& e) {
+        // e.byte counts from 1 and points at the character that failed (one past the end at
+        // the end of input).
+        const std::size_t i = e.byte == 0 ? 0 : std::min<std::size_t>(e.byte - 1, text.size());
+        const std::size_t line = 1 + std::count(text.begin(), text.begin() + i, '\n');
+        const std::size_t nl = i == 0 ? std::string::npos : text.rfind('\n', i - 1);
+        const std::size_t column = i - (nl == std::string::npos ? 0 : nl + 1) + 1;
+        std::string what = e.what();
+        // Drop nlohmann's "[json.exception.parse_error.101] parse error at line 1, column 2: ".
+        if (const auto p = what.find("parse error"); p != std::string::npos) {
+            if (const auto colon = what.find(": ", p); colon != std::string::npos)
+                what = what.substr(colon + 2);
+        }
+        throw Error(
+            ErrorKind::InvalidArgument,
+            source_name + ":line " + std::to_string(line) + ", column " + std::to_string(column),
+            "JSON syntax error: " + what);
+    }
+}
+
+std::vector<SpecError> check_render_spec(const nlohmann::ordered_json& j, RenderSpec* out) {
+    Checker c;
+    RenderSpec spec;
+    check_document(c, j, &spec);
+    if (out) *out = std::move(spec);
+    return std::move(c.errors);
+}
+
+std::vector<SpecError> check_render_spec(const nlohmann::json& j, RenderSpec* out) {
+    return check_render_spec(Json::parse(j.dump()), out);
+}
+
+RenderSpec parse_render_spec(const std::string& json_text, const std::string& source_name) {
+    std::vector<SpecError> errors;
+    const Json j = parse_spec_text(json_text, source_name, &errors);
+    RenderSpec spec;
+    const auto more = check_render_spec(j, &spec);
+    errors.insert(errors.end(), more.begin(), more.end());
+    throw_spec_errors(errors, source_name);
+    return spec;
+}
+
+RenderSpec read_render_spec(const std::string& path) {
+    const auto bytes = read_file_bytes(path, kMaxSpecBytes);
+    RenderSpec spec = parse_render_spec(std::string(bytes.begin(), bytes.end()), path);
+    resolve_spec_paths(&spec, fs::path(path).parent_path().string());
+    return spec;
+}
+
+void resolve_spec_paths(RenderSpec* spec, const std::string& base_dir) {
+    if (base_dir.empty()) return;
+    auto fix = [&](std::string& p) {
+        if (p.empty() || fs::path(p).is_absolute()) return;
+        p = (fs::path(base_dir) / p).lexically_normal().string();
+    };
+    if (!is_builtin_name(spec->field.source)) fix(spec->field.source);
+    if (spec->lines.source == LinesSource::File) fix(spec->lines.file);
+    for (ViewSpec& v : spec->views) fix(v.appearance.file);
+}
+
+nlohmann::ordered_json resolved_spec_json(const RenderSpec& spec) {
+    Json j;
+    j["version"] = spec.version;
+    Json field;
+    field["source"] = spec.field.source;
+    if (!is_builtin_name(spec.field.source)) field["array"] = spec.field.array;
+    field["max_memory"] = spec.field.max_memory;
+    j["field"] = field;
+    j["lines"] = lines_json(spec.lines);
+    Json volumes = Json::object();
+    if (spec_uses_coherence_volume(spec)) {
+        volumes["coherence"] =
+            spec.volumes.coherence == Dims{0, 0, 0} ? Json(0) : dims_json(spec.volumes.coherence);
+    }
+    if (spec_uses_trace_volume(spec)) volumes["trace"] = dims_json(spec.volumes.trace);
+    j["volumes"] = volumes;
+    Json views = Json::array();
+    for (const ViewSpec& v : spec.views) views.push_back(view_json(v));
+    j["views"] = views;
+    const AnimationSpec& a = spec.animation;
+    j["animation"] = {{"frames", a.frames},
+                      {"l_offset_per_frame", a.l_offset_per_frame},
+                      {"orbit_deg_per_frame", a.orbit_deg_per_frame},
+                      {"orbit_axis", vec_json(a.orbit_axis)}};
+    const OutputSpec& o = spec.output;
+    j["output"] = {{"png", o.png},
+                   {"exr", o.exr},
+                   {"width", o.width},
+                   {"height", o.height},
+                   {"lines_vtk", o.lines_vtk},
+                   {"coherence_vti", o.coherence_vti},
+                   {"trace_vti", o.trace_vti}};
+    return j;
+}
+
+namespace {
+
+void format_into(const Json& j, int indent, std::string* out) {
+    const std::string pad(std::size_t(indent) + 2, ' ');
+    if (j.is_object() && !j.empty()) {
+        *out += "{\n";
+        for (auto it = j.begin(); it != j.end(); ++it) {
+            if (it != j.begin()) *out += ",\n";
+            *out += pad;
+            *out += Json(it.key()).dump();
+            *out += ": ";
+            format_into(it.value(), indent + 2, out);
+        }
+        *out += '\n';
+        *out += std::string(std::size_t(indent), ' ');
+        *out += '}';
+    } else if (j.is_array() && !j.empty() &&
+               std::any_of(j.begin(), j.end(), [](const Json& e) { return e.is_structured(); })) {
+        *out += "[\n";
+        for (std::size_t i = 0; i < j.size(); ++i) {
+            if (i > 0) *out += ",\n";
+            *out += pad;
+            format_into(j[i], indent + 2, out);
+        }
+        *out += '\n';
+        *out += std::string(std::size_t(indent), ' ');
+        *out += ']';
+    } else if (j.is_array()) {
+        *out += '[';
+        for (std::size_t i = 0; i < j.size(); ++i) {
+            if (i > 0) *out += ", ";
+            *out += j[i].dump();
+        }
+        *out += ']';
+    } else {
+        *out += j.dump();
+    }
+}
+
+}  // namespace
+
+std::string format_spec_json(const nlohmann::ordered_json& j) {
+    std::string out;
+    format_into(j, 0, &out);
+    return out;
+}
+
+std::vector<SpecError> resolve_field_box(RenderSpec* spec, const Box& box) {
+    Checker c;
+    const std::string box_text = vec_text(box.lo) + " to " + vec_text(box.hi);
+    auto check_points = [&](const std::vector<Vec3>& points) {
+        for (std::size_t i = 0; i < points.size(); ++i) {
+            if (!box.contains(points[i])) {
+                c.error("/lines/seeds/" + std::to_string(i),
+                        vec_text(points[i]) + " is outside the field's box " + box_text);
+            }
+        }
+    };
+    if (spec->lines.source == LinesSource::Seeds) check_points(spec->lines.seeds);
+    if (spec->lines.source == LinesSource::Automatic &&
+        spec->lines.seeding.initial == InitialLines::Seeds) {
+        check_points(spec->lines.seeding.seeds);
+    }
+    const double half_diagonal = 0.5 * length(box.size());
+    for (std::size_t i = 0; i < spec->views.size(); ++i) {
+        ViewSpec& vs = spec->views[i];
+        RaycastView& v = vs.view;
+        const std::string ptr = "/views/" + std::to_string(i);
+        if (!vs.camera_given) {
+            const double fov = v.camera.fov_deg;
+            v.camera = default_camera(box);
+            v.camera.fov_deg = fov;
+            vs.camera_given = true;
+        }
+        if (mode_draws_trace(v.mode) && v.thickness > half_diagonal) {
+            c.error(ptr + "/thickness", num(v.thickness) + " is not in (0, " + num(half_diagonal) +
+                                            "] (half the diagonal of the field's box)");
+        }
+        if (v.mode == RenderMode::CoherenceSlice) {
+            const int a = std::clamp(v.slice_axis, 0, 2);
+            if (!vs.slice_position_given) {
+                v.slice_position = box.center()[a];
+                vs.slice_position_given = true;
+            } else if (v.slice_position < box.lo[a] || v.slice_position > box.hi[a]) {
+                c.error(ptr + "/slice/position",
+                        num(v.slice_position) + " is not in [" + num(box.lo[a]) + ", " +
+                            num(box.hi[a]) + "] (the field's box along " + kAxisNames[a] + ")");
+            }
+        }
+    }
+    return std::move(c.errors);
+}
+
+std::vector<SpecError> check_spec_files(const RenderSpec& spec) {
+    Checker c;
+    auto exists = [&](const std::string& ptr, const std::string& path) {
+        std::error_code ec;
+        if (fs::is_regular_file(path, ec)) return true;
+        c.error(ptr, "no such file: " + in_quotes(path));
+        return false;
+    };
+    if (!is_builtin_name(spec.field.source)) exists("/field/source", spec.field.source);
+    if (spec.lines.source == LinesSource::File) exists("/lines/file", spec.lines.file);
+    for (std::size_t i = 0; i < spec.views.size(); ++i) {
+        const AppearanceSpec& a = spec.views[i].appearance;
+        if (a.file.empty() || !mode_draws_trace(spec.views[i].view.mode)) continue;
+        const std::string ptr = "/views/" + std::to_string(i) + "/appearance/file";
+        if (!exists(ptr, a.file)) continue;
+        std::error_code ec;
+        const std::uint64_t size = fs::file_size(a.file, ec);
+        const std::uint64_t need = std::uint64_t(a.file_dims.count()) * 4;
+        if (!ec && size != need) {
+            c.error(ptr, in_quotes(a.file) + " holds " + std::to_string(size) + " bytes; " +
+                             std::to_string(a.file_dims.x) + " x " + std::to_string(a.file_dims.y) +
+                             " x " + std::to_string(a.file_dims.z) + " RGBA8 texels need " +
+                             std::to_string(need));
+        }
+    }
+    return std::move(c.errors);
+}
+
+bool spec_uses_coherence_volume(const RenderSpec& spec) {
+    if (spec.lines.source == LinesSource::Automatic || spec.output.coherence_vti) return true;
+    return std::any_of(spec.views.begin(), spec.views.end(),
+                       [](const ViewSpec& v) { return mode_needs_coherence(v.view.mode); });
+}
+
+bool spec_uses_trace_volume(const RenderSpec& spec) {
+    if (spec.output.trace_vti) return true;
+    return std::any_of(spec.views.begin(), spec.views.end(),
+                       [](const ViewSpec& v) { return mode_draws_trace(v.view.mode); });
+}
+
+std::string_view to_string(LinesSource source) {
+    switch (source) {
+        case LinesSource::Automatic:
+            return "automatic";
+        case LinesSource::Seeds:
+            return "seeds";
+        case LinesSource::File:
+            return "file";
+    }
+    return "?";
+}
+
+std::string_view to_string(RenderMode mode) {
+    switch (mode) {
+        case RenderMode::Trace:
+            return "trace";
+        case RenderMode::CoherenceSlice:
+            return "coherence_slice";
+        case RenderMode::CoherenceVolume:
+            return "coherence_volume";
+        case RenderMode::Blend:
+            return "blend";
+    }
+    return "?";
+}
+
+std::string_view to_string(InitialLines initial) {
+    switch (initial) {
+        case InitialLines::Centre:
+            return "centre";
+        case InitialLines::Seeds:
+            return "seeds";
+        case InitialLines::None:
+            return "none";
+    }
+    return "?";
+}
+
+}  // namespace tracevol

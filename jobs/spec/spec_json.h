@@ -1,0 +1,74 @@
+// The render spec's JSON edge (version 1, docs/spec.md): JSON text or a parsed document to the
+// plain structs of render_spec.h with every default filled, and back as the resolved spec.
+// Unknown keys, keys that have no effect under the chosen variant (lines source, integrator,
+// view mode), wrong types and out-of-range values are all reported at once, each with its JSON
+// pointer. Depends on nlohmann-json and jobs/spec/render_spec.h.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "jobs/spec/render_spec.h"
+
+namespace tracevol {
+
+inline constexpr int kRenderSpecVersion = 1;
+
+struct SpecError {
+    std::string pointer;  // JSON pointer ("" for the whole document), or a file:line place
+    std::string message;  // "0 is not in (0, 0.5]"
+    std::string to_string() const;  // "/views/0/thickness: 0 is not in (0, 0.5]"
+};
+
+// Throws Error(InvalidArgument, context) listing every error on its own line; no-op if empty.
+void throw_spec_errors(const std::vector<SpecError>& errors, const std::string& context);
+
+// JSON text to a document. A syntax error throws Error(InvalidArgument, "NAME:line L, column
+// C"); duplicate keys (where JSON would silently keep the last) are appended to *errors.
+nlohmann::ordered_json parse_spec_text(const std::string& text, const std::string& source_name,
+                                       std::vector<SpecError>* errors);
+
+// Checks a document and fills *out (when not null) with every default; returns every error, in
+// the order of docs/spec.md. *out is only meaningful when the list is empty.
+std::vector<SpecError> check_render_spec(const nlohmann::ordered_json& j, RenderSpec* out);
+std::vector<SpecError> check_render_spec(const nlohmann::json& j, RenderSpec* out);
+
+// parse_spec_text + check_render_spec; throws Error(InvalidArgument, source_name) with all errors.
+RenderSpec parse_render_spec(const std::string& json_text, const std::string& source_name = "spec");
+
+// Reads a spec file (at most 16 MiB) and makes its relative file paths (field, lines file,
+// appearance textures) relative to the spec's folder, as resolve_spec_paths() does.
+RenderSpec read_render_spec(const std::string& path);
+
+// Prefixes relative file paths in the spec with base_dir (a spec's paths are relative to
+// where the spec lives, not to the working directory). Builtin field names are left alone.
+void resolve_spec_paths(RenderSpec* spec, const std::string& base_dir);
+
+// The resolved spec: every key that has an effect under the spec's variants, with its value,
+// in the order of docs/spec.md. Parsing it gives the same spec (and the same JSON) back.
+nlohmann::ordered_json resolved_spec_json(const RenderSpec& spec);
+
+// A spec as text for people: two-space indents, arrays of numbers ([x, y, z]) on one line.
+std::string format_spec_json(const nlohmann::ordered_json& j);
+
+// What needs the field's box, once it is known: fills the default cameras (default_camera(box)
+// with the view's fov_deg) and coherence-slice positions (the box's centre), and checks seeds
+// (inside the box), thickness (at most half the box's diagonal) and slice positions (inside).
+std::vector<SpecError> resolve_field_box(RenderSpec* spec, const Box& box);
+
+// Files the spec names: the field file (if not builtin) and the lines file exist, an appearance
+// texture exists and holds dims.x * dims.y * dims.z RGBA8 texels. Reads no data.
+std::vector<SpecError> check_spec_files(const RenderSpec& spec);
+
+// Whether a stage runs: the coherence volume for automatic seeding, coherence views or
+// coherence.vti; the trace volume for trace and blend views or trace.vti.
+bool spec_uses_coherence_volume(const RenderSpec& spec);
+bool spec_uses_trace_volume(const RenderSpec& spec);
+
+// Spec names of enums (strings only at the edge).
+std::string_view to_string(LinesSource source);
+std::string_view to_string(RenderMode mode);
+std::string_view to_string(InitialLines initial);
+
+}  // namespace tracevol

@@ -1,0 +1,596 @@
+#include "jobs/spec/spec_json.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "core/field/load_field.h"
+#include "core/util/error.h"
+
+namespace tracevol {
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::ordered_json;
+
+const std::string kDocs = TRACEVOL_DOCS_DIR;
+
+std::vector<SpecError> check(const std::string& text, RenderSpec* out = nullptr) {
+    std::vector<SpecError> errors;
+    const Json j = parse_spec_text(text, "test.json", &errors);
+    RenderSpec spec;
+    const auto more = check_render_spec(j, &spec);
+    errors.insert(errors.end(), more.begin(), more.end());
+    if (out) *out = spec;
+    return errors;
+}
+
+std::string joined(const std::vector<SpecError>& errors) {
+    std::string s;
+    for (const auto& e : errors) s += e.to_string() + "\n";
+    return s;
+}
+
+std::set<std::string> pointers(const std::vector<SpecError>& errors) {
+    std::set<std::string> p;
+    for (const auto& e : errors) p.insert(e.pointer);
+    return p;
+}
+
+// The one error of a spec, as "pointer: message".
+std::string only_error(const std::string& text) {
+    const auto errors = check(text);
+    EXPECT_EQ(errors.size(), 1u) << joined(errors);
+    return errors.empty() ? "" : errors[0].to_string();
+}
+
+std::string read_text(const std::string& path) {
+    std::ifstream in(path);
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
+
+std::vector<std::string> example_paths() {
+    std::vector<std::string> paths;
+    for (const auto& e : fs::directory_iterator(kDocs + "/examples"))
+        if (e.path().extension() == ".json") paths.push_back(e.path().string());
+    std::sort(paths.begin(), paths.end());
+    return paths;
+}
+
+TEST(SpecJson, DefaultsResolve) {
+    RenderSpec spec;
+    const auto errors = check(R"({"version": 1})", &spec);
+    ASSERT_TRUE(errors.empty()) << joined(errors);
+    const RenderSpec d;
+    EXPECT_EQ(spec.field.source, d.field.source);
+    EXPECT_EQ(spec.field.max_memory, kDefaultMemoryLimit);
+    EXPECT_EQ(spec.lines.source, LinesSource::Automatic);
+    EXPECT_EQ(spec.lines.seeding.theta_deg, SeedingOptions{}.theta_deg);
+    EXPECT_EQ(spec.lines.seeding.k_min, SeedingOptions{}.k_min);
+    EXPECT_EQ(spec.lines.seeding.integration.abs_tolerance, IntegrationOptions{}.abs_tolerance);
+    EXPECT_EQ(spec.volumes.trace, d.volumes.trace);
+    ASSERT_EQ(spec.views.size(), 1u);
+    EXPECT_EQ(spec.views[0].name, "view0");
+    EXPECT_FALSE(spec.views[0].camera_given);
+    EXPECT_EQ(spec.views[0].view.thickness, RaycastView{}.thickness);
+    EXPECT_EQ(spec.views[0].view.fade, RaycastView{}.fade);
+    EXPECT_EQ(spec.animation.frames, 1);
+    EXPECT_EQ(spec.output.width, 640);
+
+    const Json r = resolved_spec_json(spec);
+    EXPECT_EQ(r["version"], 1);
+    EXPECT_EQ(r["lines"]["theta_deg"], 40);
+    EXPECT_EQ(r["lines"]["integration"]["integrator"], "dp54");
+    EXPECT_EQ(r["volumes"]["coherence"], 0);                      // the field's own grid
+    EXPECT_EQ(r["views"][0]["camera"], Json({{"fov_deg", 40}}));  // eye/target from the box
+    EXPECT_EQ(r["views"][0]["lighting"], Json({{"enabled", false}}));
+    EXPECT_EQ(r["output"]["png"], true);
+}
+
+TEST(SpecJson, ShorthandsAndAliases) {
+    RenderSpec spec;
+    const auto errors = check(R"({"version": 1, "field": {"source": "builtin:abc:32",
+        "max_memory": "512M"}, "lines": {"initial": "center"},
+        "views": [{"lighting": {"ambient": 0.2}, "appearance": "bands"}]})",
+                              &spec);
+    ASSERT_TRUE(errors.empty()) << joined(errors);
+    EXPECT_EQ(spec.field.max_memory, std::uint64_t(512) << 20);
+    EXPECT_EQ(spec.lines.seeding.initial, InitialLines::Centre);
+    EXPECT_TRUE(spec.views[0].view.lighting);  // an object means on
+    EXPECT_EQ(spec.views[0].view.ambient, 0.2);
+    EXPECT_EQ(spec.views[0].appearance.builtin, Appearance::Bands);
+}
+
+TEST(SpecJson, SeedsImplyInitialSeeds) {
+    RenderSpec spec;
+    ASSERT_TRUE(check(R"({"version": 1, "lines": {"seeds": [[0.5, 0.5, 0.5]]}})", &spec).empty());
+    EXPECT_EQ(spec.lines.seeding.initial, InitialLines::Seeds);
+    ASSERT_EQ(spec.lines.seeding.seeds.size(), 1u);
+    EXPECT_TRUE(spec.lines.seeds.empty());
+}
+
+TEST(SpecJson, FadeDefaultsToHalfTheThickness) {
+    RenderSpec spec;
+    ASSERT_TRUE(check(R"({"version": 1, "views": [{"thickness": 0.004}]})", &spec).empty());
+    EXPECT_EQ(spec.views[0].view.fade, 0.002);
+    EXPECT_EQ(only_error(R"({"version": 1, "views": [{"thickness": 0.01, "fade": 0.02}]})"),
+              "/views/0/fade: 0.02 is not in [0, 0.01] (at most thickness)");
+}
+
+TEST(SpecJson, UnknownKey) {
+    EXPECT_EQ(only_error(R"({"version": 1, "views": [{"thicknes": 0.02}]})"),
+              "/views/0/thicknes: unknown key; did you mean \"thickness\"?");
+    const std::string far = only_error(R"({"version": 1, "output": {"zzzzzzzz": 1}})");
+    EXPECT_NE(far.find("/output/zzzzzzzz: unknown key (known here:"), std::string::npos) << far;
+    EXPECT_NE(far.find("width"), std::string::npos) << far;
+}
+
+TEST(SpecJson, WrongType) {
+    EXPECT_EQ(only_error(R"({"version": 1, "animation": {"frames": "ten"}})"),
+              "/animation/frames: expected an integer, got \"ten\"");
+    EXPECT_EQ(only_error(R"({"version": 1, "animation": {"frames": 2.5}})"),
+              "/animation/frames: expected an integer, got 2.5");
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"png": 1}})"),
+              "/output/png: expected true or false, got 1");
+    EXPECT_EQ(only_error(R"({"version": 1, "views": {}})"),
+              "/views: expected a list of views, got an object");
+    EXPECT_EQ(only_error(R"({"version": 1, "lines": {"integration": {"direction": "up"}}})"),
+              "/lines/integration/direction: expected one of \"both\", \"forward\", "
+              "\"backward\", got \"up\"");
+    EXPECT_EQ(only_error(R"([1, 2])"), "expected an object (a render spec), got an array");
+}
+
+TEST(SpecJson, OutOfRange) {
+    EXPECT_EQ(only_error(R"({"version": 1, "views": [{"thickness": 0}]})"),
+              "/views/0/thickness: 0 is not in (0, inf)");
+    EXPECT_EQ(only_error(R"({"version": 1, "lines": {"theta_deg": 90}})"),
+              "/lines/theta_deg: 90 is not in (0, 90)");
+    EXPECT_EQ(only_error(R"({"version": 1, "animation": {"frames": 0}})"),
+              "/animation/frames: 0 is not in [1, 100000]");
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"height": 10000000000000000000}})"),
+              "/output/height: 10000000000000000000 is not in [1, 8192]");  // uint64
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"height": 100000000000000000000}})"),
+              "/output/height: 1e+20 is not in [1, 8192]");  // beyond uint64: a double
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"height": -3}})"),
+              "/output/height: -3 is not in [1, 8192]");
+    EXPECT_EQ(only_error(R"({"version": 1, "volumes": {"trace": [64, 1, 64]}})"),
+              "/volumes/trace/1: 1 is not in [2, 2048]");
+    EXPECT_EQ(only_error(R"({"version": 1, "volumes": {"coherence": 1}})"),
+              "/volumes/coherence: 1 is not 0 or in [2, 2048]");
+    EXPECT_EQ(only_error(R"({"version": 1, "views": [{"background": [0, 0, 2]}]})"),
+              "/views/0/background/2: 2 is not in [0, 1]");
+    EXPECT_EQ(
+        only_error(R"({"version": 1, "views": [{"clip_planes": [{}, {}, {}, {}, {}, {}, {}, {},
+            {}]}]})"),
+        "/views/0/clip_planes: 9 planes; at most 8");
+    EXPECT_EQ(only_error(R"({"version": 1, "lines": {"k_min": 4000}})"),
+              "/lines/k_min: 4000 exceeds k_max (3000)");
+    EXPECT_EQ(only_error(R"({"version": 1, "lines": {"integration": {"step": 5}}})"),
+              "/lines/integration/step: 5 is not in [min_step, max_step] = [0.0001, 2]");
+    EXPECT_EQ(only_error(R"({"version": 1, "field": {"max_memory": 10}})"),
+              "/field/max_memory: 10 is not in [1M, 1T] (1048576 to 1099511627776 bytes)");
+}
+
+TEST(SpecJson, KeysWithoutEffectAreErrors) {
+    EXPECT_EQ(only_error(R"({"version": 1, "lines": {"source": "seeds", "seeds": [[0, 0, 0]],
+        "theta_deg": 30}})"),
+              "/lines/theta_deg: has no effect with source \"seeds\" (only with \"automatic\")");
+    EXPECT_EQ(only_error(R"({"version": 1, "lines": {"integration": {"integrator": "rk4",
+        "tolerance": 1e-4}}})"),
+              "/lines/integration/tolerance: has no effect with integrator \"rk4\" (only with "
+              "\"dp54\")");
+    EXPECT_EQ(only_error(R"({"version": 1, "views": [{"mode": "coherence_slice",
+        "thickness": 0.02}]})"),
+              "/views/0/thickness: has no effect with mode \"coherence_slice\" (only with "
+              "\"trace\", \"blend\")");
+    EXPECT_EQ(only_error(R"({"version": 1, "views": [{"lighting": {"enabled": false,
+        "ambient": 0.2}}]})"),
+              "/views/0/lighting/ambient: has no effect with enabled false (only with true)");
+    EXPECT_EQ(only_error(R"({"version": 1, "lines": {"initial": "none", "seeds": [[0, 0, 0]]}})"),
+              "/lines/seeds: has no effect with initial \"none\" (only with initial \"seeds\")");
+    EXPECT_EQ(only_error(R"({"version": 1, "lines": {"source": "file", "file": "a.vtk",
+        "integration": {}}, "volumes": {"trace": 64}})"),
+              "/lines/integration: has no effect with source \"file\" (only with \"automatic\", "
+              "\"seeds\")");
+    EXPECT_EQ(only_error(R"({"version": 1, "field": "builtin:abc", "lines": {"source": "seeds",
+        "seeds": [[1, 1, 1]]}, "volumes": {"coherence": 32}})"),
+              "/volumes/coherence: has no effect: no stage uses the coherence volume (it is "
+              "built for lines source \"automatic\", coherence and blend views, and output "
+              "coherence_vti)");
+    EXPECT_EQ(only_error(R"({"version": 1, "field": {"source": "builtin:abc", "array": "v"}})"),
+              "/field/array: builtin fields have one vector array; array is for files");
+    EXPECT_EQ(only_error(R"({"version": 1, "views": [{"camera": {"up": [0, 1, 0]}}]})"),
+              "/views/0/camera/up: has no effect without eye and target (the default view has "
+              "+z up)");
+}
+
+TEST(SpecJson, MissingAndInconsistent) {
+    EXPECT_EQ(only_error(R"({})"), "/version: missing: a render spec starts with \"version\": 1");
+    EXPECT_EQ(only_error(R"({"version": 2})"), "/version: 2 is not a version this build reads (1)");
+    EXPECT_EQ(only_error(R"({"version": 1, "lines": {"source": "seeds"}})"),
+              "/lines/seeds: missing: source \"seeds\" needs a list of [x, y, z] points");
+    EXPECT_EQ(only_error(R"({"version": 1, "lines": {"source": "file"}})"),
+              "/lines/file: missing: source \"file\" needs the path of a VTK POLYDATA file");
+    EXPECT_EQ(only_error(R"({"version": 1, "views": [{"camera": {"eye": [0, 0, 3]}}]})"),
+              "/views/0/camera/target: missing: eye and target go together (leave both out for "
+              "the default view of the field's box)");
+    EXPECT_EQ(only_error(R"({"version": 1, "views": [{"camera": {"eye": [0, 0, 3],
+        "target": [0, 0, 0], "up": [0, 0, 1]}}]})"),
+              "/views/0/camera/up: [0, 0, 1] is parallel to the view direction");
+    EXPECT_EQ(only_error(R"({"version": 1, "views": [{"name": "a"}, {"name": "a"}]})"),
+              "/views/1/name: \"a\" is already the name of /views/0");
+    EXPECT_EQ(only_error(R"({"version": 1, "views": [{"name": "a b"}]})"),
+              "/views/0/name: \"a b\" is not 1 to 64 letters, digits, '_' or '-' (it names "
+              "files)");
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"png": false}})"),
+              "/output: png and exr are both false: the views would draw nothing");
+    EXPECT_EQ(only_error(R"({"version": 1, "field": "flow.raw"})").substr(0, 48),
+              "/field: headerless .raw files need a layout that");
+    EXPECT_EQ(only_error(R"({"version": 1, "field": "builtin:tornado:64:q=1"})").substr(0, 15),
+              "/field: builtin");
+}
+
+TEST(SpecJson, DuplicateKey) {
+    EXPECT_EQ(only_error(R"({"version": 1, "views": [{}, {"halo": true, "halo": false}]})"),
+              "/views/1/halo: duplicate key (JSON would keep the last one and ignore the "
+              "others)");
+}
+
+TEST(SpecJson, TenMistakesAllReported) {
+    const std::string text = R"({
+  "version": 1,
+  "field": {"source": "builtin:nosuch:64"},
+  "lines": {
+    "theta_deg": 95,
+    "score": "median",
+    "integration": {"integrator": "rk4", "tolerance": 0.001}
+  },
+  "volumes": {"trace": 1},
+  "views": [
+    {"mode": "trace", "thickness": 0, "backgroud": [0, 0, 0]},
+    {"mode": "coherence_slice", "slice": {"axis": "w"}}
+  ],
+  "animation": {"frames": "ten"},
+  "output": {"width": 10000}
+})";
+    const auto errors = check(text);
+    EXPECT_EQ(errors.size(), 10u) << joined(errors);
+    EXPECT_EQ(pointers(errors), (std::set<std::string>{
+                                    "/field/source",
+                                    "/lines/theta_deg",
+                                    "/lines/score",
+                                    "/lines/integration/tolerance",
+                                    "/volumes/trace",
+                                    "/views/0/thickness",
+                                    "/views/0/backgroud",
+                                    "/views/1/slice/axis",
+                                    "/animation/frames",
+                                    "/output/width",
+                                }))
+        << joined(errors);
+
+    // parse_render_spec throws one Error with every error on its own line.
+    try {
+        parse_render_spec(text, "ten.json");
+        FAIL() << "no error";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::InvalidArgument);
+        EXPECT_EQ(e.context(), "ten.json");
+        const std::string m = e.message();
+        EXPECT_EQ(std::count(m.begin(), m.end(), '\n'), 10) << m;
+        EXPECT_EQ(m.substr(0, 10), "10 errors:");
+        for (const auto& err : errors) EXPECT_NE(m.find(err.to_string()), std::string::npos);
+    }
+}
+
+TEST(SpecJson, SyntaxErrorNamesLineAndColumn) {
+    const std::string text = "{\n  \"version\": 1,\n  \"views\": [{\"halo\": tru}]\n}\n";
+    try {
+        parse_render_spec(text, "bad.json");
+        FAIL() << "no error";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::InvalidArgument);
+        // nlohmann reads "tru}" before it fails: the '}' in column 25.
+        EXPECT_EQ(e.context(), "bad.json:line 3, column 25");
+        EXPECT_NE(e.message().find("JSON syntax error"), std::string::npos) << e.message();
+        EXPECT_EQ(e.message().find("json.exception"), std::string::npos) << e.message();
+    }
+    try {
+        parse_render_spec("{\"version\": 1,\n", "cut.json");
+        FAIL() << "no error";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.context(), "cut.json:line 2, column 1");  // end of input
+    }
+    // The same place nlohmann's own message gives.
+    try {
+        const Json ignored = Json::parse(text);
+    } catch (const Json::parse_error& e) {
+        EXPECT_NE(std::string(e.what()).find("line 3, column 25"), std::string::npos) << e.what();
+    }
+}
+
+// Specs that between them select every variant (lines source, initial set, integrator, view
+// mode, lighting, appearance kind, camera given or not).
+std::vector<std::string> variant_specs() {
+    return {
+        R"({"version": 1})",
+        R"({"version": 1, "lines": {"initial": "seeds", "seeds": [[0.5, 0.5, 0.5]]}})",
+        R"({"version": 1, "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5]],
+            "integration": {"integrator": "rk4"}}})",
+        R"({"version": 1, "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5]],
+            "integration": {"integrator": "rk4-angle"}}})",
+        R"({"version": 1, "lines": {"source": "file", "file": "lines.vtk"}})",
+        R"({"version": 1, "views": [{"mode": "coherence_slice"}]})",
+        R"({"version": 1, "views": [{"mode": "coherence_slice", "slice": {"position": 0.2}}]})",
+        R"({"version": 1, "views": [{"mode": "coherence_volume"}]})",
+        R"({"version": 1, "views": [{"mode": "blend", "lighting": true}]})",
+        R"({"version": 1, "views": [{"camera": {"eye": [0, -2, 1], "target": [0.5, 0.5, 0.5]},
+            "clip_planes": [{"normal": [1, 0, 0], "offset": -0.5}],
+            "appearance": {"file": "t.raw", "dims": [32, 32, 64]}}]})",
+        R"({"version": 1, "field": "data/flow.vti", "output": {"coherence_vti": true,
+            "trace_vti": true, "exr": true}})",
+    };
+}
+
+TEST(SpecJson, RoundTrip) {
+    std::vector<std::string> texts = variant_specs();
+    for (const auto& p : example_paths()) texts.push_back(read_text(p));
+    for (const auto& text : texts) {
+        RenderSpec spec;
+        const auto errors = check(text, &spec);
+        ASSERT_TRUE(errors.empty()) << text << "\n" << joined(errors);
+        const Json once = resolved_spec_json(spec);
+        RenderSpec again;
+        const std::string text2 = format_spec_json(once);
+        EXPECT_EQ(Json::parse(text2), once);
+        const auto errors2 = check(text2, &again);
+        ASSERT_TRUE(errors2.empty()) << text2 << "\n" << joined(errors2);
+        EXPECT_EQ(resolved_spec_json(again), once) << text;
+    }
+}
+
+TEST(SpecJson, EveryExampleParses) {
+    const auto paths = example_paths();
+    EXPECT_GE(paths.size(), 10u);
+    for (const auto& path : paths) {
+        SCOPED_TRACE(path);
+        RenderSpec spec;
+        ASSERT_NO_THROW(spec = read_render_spec(path));
+        EXPECT_TRUE(check_spec_files(spec).empty()) << joined(check_spec_files(spec));
+        // Every example uses a builtin field, so its box is known here.
+        ASSERT_TRUE(is_builtin_name(spec.field.source));
+        const auto errors =
+            resolve_field_box(&spec, load_analytic_field(spec.field.source)->bounds());
+        EXPECT_TRUE(errors.empty()) << joined(errors);
+        for (const ViewSpec& v : spec.views) EXPECT_TRUE(v.camera_given);
+    }
+}
+
+TEST(SpecJson, RelativePathsFollowTheSpecFile) {
+    const RenderSpec spec = read_render_spec(kDocs + "/examples/lines_from_file.json");
+    EXPECT_EQ(spec.lines.file,
+              (fs::path(kDocs) / "examples" / "tornado_lines.vtk").lexically_normal().string());
+    RenderSpec s;
+    s.field.source = "flow.vti";
+    s.views[0].appearance.file = "/abs/t.raw";
+    resolve_spec_paths(&s, "specs");
+    EXPECT_EQ(s.field.source, "specs/flow.vti");
+    EXPECT_EQ(s.views[0].appearance.file, "/abs/t.raw");
+}
+
+TEST(SpecJson, FieldBoxFillsDefaultsAndChecks) {
+    RenderSpec spec;
+    ASSERT_TRUE(check(R"({"version": 1, "lines": {"source": "seeds",
+        "seeds": [[0.5, 0.5, 0.5], [2, 0, 0]]},
+        "views": [{"camera": {"fov_deg": 30}, "thickness": 5},
+                  {"mode": "coherence_slice", "slice": {"axis": "x"}}]})",
+                      &spec)
+                    .empty());
+    const Box box{{0, 0, 0}, {1, 2, 3}};
+    const auto errors = resolve_field_box(&spec, box);
+    EXPECT_EQ(pointers(errors), (std::set<std::string>{"/lines/seeds/1", "/views/0/thickness"}))
+        << joined(errors);
+    const Camera expected = default_camera(box);
+    EXPECT_TRUE(spec.views[0].camera_given);
+    EXPECT_EQ(spec.views[0].view.camera.eye, expected.eye);
+    EXPECT_EQ(spec.views[0].view.camera.fov_deg, 30);  // the spec's fov kept
+    EXPECT_TRUE(spec.views[1].slice_position_given);
+    EXPECT_EQ(spec.views[1].view.slice_position, 0.5);  // the box's centre along x
+}
+
+TEST(SpecJson, JsonOverloadAndNull) {
+    const nlohmann::json j = nlohmann::json::parse(R"({"version": 1, "animation": {"frames": 3}})");
+    RenderSpec spec;
+    EXPECT_TRUE(check_render_spec(j, &spec).empty());
+    EXPECT_EQ(spec.animation.frames, 3);
+    EXPECT_TRUE(check_render_spec(j, nullptr).empty());
+}
+
+TEST(SpecJson, SpecPageShowsEveryExampleAndKey) {
+    const std::string page = read_text(kDocs + "/spec.md");
+    for (const auto& path : example_paths()) {
+        std::string body = read_text(path);
+        while (!body.empty() && body.back() == '\n') body.pop_back();
+        EXPECT_NE(page.find("```json\n" + body + "\n```"), std::string::npos)
+            << path << " is not shown verbatim in docs/spec.md";
+    }
+    // Every key of the schema has a row (or a mention) in backticks.
+    const Json root = Json::parse(read_text(kDocs + "/render-spec.schema.json"));
+    std::function<void(const Json&)> keys = [&](const Json& n) {
+        if (n.is_object()) {
+            if (n.contains("properties")) {
+                for (auto it = n["properties"].begin(); it != n["properties"].end(); ++it)
+                    EXPECT_NE(page.find("`" + it.key() + "`"), std::string::npos)
+                        << it.key() << " is not documented in docs/spec.md";
+            }
+            for (auto it = n.begin(); it != n.end(); ++it) keys(it.value());
+        } else if (n.is_array()) {
+            for (const Json& e : n) keys(e);
+        }
+    };
+    keys(root);
+}
+
+// ---- The schema ------------------------------------------------------------------------------
+
+class Schema {
+public:
+    explicit Schema(Json root) : root_(std::move(root)) {}
+
+    // The subschemas a node stands for: itself (after $ref) and its oneOf/anyOf/allOf branches.
+    std::vector<const Json*> branches(const Json& node) const {
+        std::vector<const Json*> out;
+        const Json* n = &node;
+        if (n->contains("$ref"))
+            n = &root_.at(Json::json_pointer(n->at("$ref").get<std::string>().substr(1)));
+        out.push_back(n);
+        for (const char* k : {"oneOf", "anyOf", "allOf"}) {
+            if (!n->contains(k)) continue;
+            for (const Json& b : n->at(k)) {
+                const auto sub = branches(b);
+                out.insert(out.end(), sub.begin(), sub.end());
+            }
+        }
+        return out;
+    }
+    std::vector<const Json*> property(const Json& node, const std::string& key) const {
+        std::vector<const Json*> out;
+        for (const Json* b : branches(node))
+            if (b->contains("properties") && b->at("properties").contains(key))
+                out.push_back(&b->at("properties").at(key));
+        return out;
+    }
+    std::vector<const Json*> items(const Json& node) const {
+        std::vector<const Json*> out;
+        for (const Json* b : branches(node))
+            if (b->contains("items") && b->at("items").is_object()) out.push_back(&b->at("items"));
+        return out;
+    }
+
+    // Walks a resolved spec: every key must be a property; collects the key paths ("/views/*/
+    // thickness") and, where `defaults` (the paths the input did not set, nor any of their
+    // parents), checks the schema's "default" against the value.
+    void walk(const Json& value, const Json& node, const std::string& path,
+              const std::set<std::string>* defaults, std::set<std::string>* seen,
+              std::vector<std::string>* problems) const {
+        if (value.is_object()) {
+            for (auto it = value.begin(); it != value.end(); ++it) {
+                const std::string p = path + "/" + it.key();
+                const auto props = property(node, it.key());
+                if (props.empty()) {
+                    problems->push_back(p + ": not in the schema");
+                    continue;
+                }
+                seen->insert(p);
+                for (const Json* s : props) {
+                    if (defaults && is_default(p, *defaults) && s->contains("default") &&
+                        s->at("default") != it.value()) {
+                        problems->push_back(p + ": schema default " + s->at("default").dump() +
+                                            ", parser " + it.value().dump());
+                    }
+                    walk(it.value(), *s, p, defaults, seen, problems);
+                }
+            }
+        } else if (value.is_array()) {
+            for (const Json* s : items(node))
+                for (const Json& e : value) walk(e, *s, path + "/*", defaults, seen, problems);
+        }
+    }
+
+    // Every property path the schema declares.
+    void declared(const Json& node, const std::string& path, std::set<std::string>* out) const {
+        for (const Json* b : branches(node)) {
+            if (b->contains("properties")) {
+                for (auto it = b->at("properties").begin(); it != b->at("properties").end(); ++it) {
+                    out->insert(path + "/" + it.key());
+                    declared(it.value(), path + "/" + it.key(), out);
+                }
+            }
+            if (b->contains("items") && b->at("items").is_object())
+                declared(b->at("items"), path + "/*", out);
+        }
+    }
+
+    // Paths the input gave ("/views/*/mode"), so that their values are not defaults.
+    static void given(const Json& v, const std::string& path, std::set<std::string>* out) {
+        if (v.is_object()) {
+            for (auto it = v.begin(); it != v.end(); ++it) {
+                out->insert(path + "/" + it.key());
+                given(it.value(), path + "/" + it.key(), out);
+            }
+        } else if (v.is_array()) {
+            for (const Json& e : v) given(e, path + "/*", out);
+        }
+    }
+    static bool is_default(const std::string& path, const std::set<std::string>& given) {
+        for (std::size_t end = path.size(); end != std::string::npos && end > 0;
+             end = path.rfind('/', end - 1)) {
+            if (given.count(path.substr(0, end))) return false;
+        }
+        return true;
+    }
+
+private:
+    Json root_;
+};
+
+TEST(SpecJson, SchemaCoversEveryKey) {
+    const Json root = Json::parse(read_text(kDocs + "/render-spec.schema.json"));
+    ASSERT_EQ(root["$schema"], "https://json-schema.org/draft/2020-12/schema");
+    const Schema schema(root);
+    std::set<std::string> seen;
+    std::vector<std::string> problems;
+    for (const auto& text : variant_specs()) {
+        RenderSpec spec;
+        ASSERT_TRUE(check(text, &spec).empty()) << text;
+        // The variant specs set little beyond what selects a variant: the rest are defaults.
+        std::set<std::string> given;
+        Schema::given(Json::parse(text), "", &given);
+        schema.walk(resolved_spec_json(spec), root, "", &given, &seen, &problems);
+    }
+    for (const auto& p : example_paths()) {
+        RenderSpec spec;
+        ASSERT_TRUE(check(read_text(p), &spec).empty()) << p;
+        schema.walk(resolved_spec_json(spec), root, "", nullptr, &seen, &problems);
+    }
+    for (const auto& p : problems) ADD_FAILURE() << p;
+
+    // And the other way: the schema declares nothing the parser does not write back ($schema
+    // is for editors and is not echoed).
+    std::set<std::string> declared;
+    schema.declared(root, "", &declared);
+    declared.erase("/$schema");
+    for (const auto& d : declared) EXPECT_TRUE(seen.count(d)) << d << ": in the schema only";
+}
+
+TEST(SpecJson, SchemaForbidsUnknownKeys) {
+    // "additionalProperties": false on every object, so an editor flags typos as we do.
+    const Json root = Json::parse(read_text(kDocs + "/render-spec.schema.json"));
+    std::vector<std::string> loose;
+    std::function<void(const Json&, const std::string&)> visit = [&](const Json& n,
+                                                                     const std::string& p) {
+        if (n.is_object()) {
+            if (n.contains("properties") && n.value("additionalProperties", true) != false)
+                loose.push_back(p);
+            for (auto it = n.begin(); it != n.end(); ++it) {
+                // An "if" matches a partial object on purpose.
+                if (it.key() != "if") visit(it.value(), p + "/" + it.key());
+            }
+        } else if (n.is_array()) {
+            for (std::size_t i = 0; i < n.size(); ++i) visit(n[i], p + "/" + std::to_string(i));
+        }
+    };
+    visit(root, "");
+    EXPECT_TRUE(loose.empty()) << loose.front();
+}
+
+}  // namespace
+}  // namespace tracevol

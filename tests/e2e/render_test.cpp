@@ -1,0 +1,206 @@
+// End-to-end: `tracevol render` on the example specs in docs/examples, frame ranges, the
+// artifact cache, golden frames, and a run killed with SIGKILL.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include "core/image/image_compare.h"
+#include "core/image/image_io.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+    int status = -1;
+    std::string out, err;
+};
+
+std::string slurp(const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    std::ostringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
+
+fs::path work_dir() {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    const fs::path d = fs::temp_directory_path() / (std::string("tracevol_render_e2e_") +
+                                                    info->test_suite_name() + "_" + info->name());
+    fs::remove_all(d);
+    fs::create_directories(d);
+    return d;
+}
+
+Result tracevol(const std::string& args) {
+    const fs::path err =
+        fs::temp_directory_path() / ("tracevol_render_stderr_" + std::to_string(::getpid()));
+    const std::string cmd = std::string(TRACEVOL_BINARY) + " " + args + " 2>" + err.string();
+    Result r;
+    FILE* p = ::popen(cmd.c_str(), "r");
+    if (!p) return r;
+    char buf[4096];
+    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) r.out.append(buf, n);
+    const int st = ::pclose(p);
+    r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    r.err = slurp(err);
+    fs::remove(err);
+    return r;
+}
+
+const std::string kExamples = std::string(TRACEVOL_DOCS_DIR) + "/examples";
+
+// A copy of an example with a small frame size and volumes, so CI renders it quickly.
+fs::path small_copy(const fs::path& example, const fs::path& dir, int frames = -1) {
+    nlohmann::json j = nlohmann::json::parse(slurp(example));
+    j["output"]["width"] = 96;
+    j["output"]["height"] = 72;
+    if (frames > 0) j["animation"]["frames"] = frames;
+    // Files the spec names are relative to its own folder: point them at the original.
+    if (j.contains("lines") && j["lines"].contains("file")) {
+        const fs::path f = j["lines"]["file"].get<std::string>();
+        if (f.is_relative()) j["lines"]["file"] = (example.parent_path() / f).string();
+    }
+    const fs::path p = dir / example.filename();
+    std::ofstream(p) << j.dump(2);
+    return p;
+}
+
+std::string common(const fs::path& dir) {
+    return " --quiet --cache-dir " + (dir / "cache").string() + " --out " + (dir / "out").string();
+}
+
+TEST(RenderCli, EveryExampleSpecRenders) {
+    std::size_t examples = 0;
+    for (const auto& e : fs::directory_iterator(kExamples)) {
+        if (e.path().extension() != ".json") continue;
+        ++examples;
+        const fs::path dir = work_dir() / e.path().stem();
+        fs::create_directories(dir);
+        const fs::path spec = small_copy(e.path(), dir, 2);
+        const Result r = tracevol("render " + spec.string() + common(dir));
+        ASSERT_EQ(r.status, 0) << e.path() << "\n" << r.err;
+        const auto report = nlohmann::json::parse(slurp(dir / "out" / "report.json"));
+        EXPECT_FALSE(report["files"].empty()) << e.path();
+        for (const auto& f : report["files"])
+            EXPECT_TRUE(fs::exists(dir / "out" / f.get<std::string>())) << f;
+    }
+    EXPECT_GE(examples, 5u);
+}
+
+TEST(RenderCli, GoldenFramesOfTwoExamples) {
+    for (const char* name : {"tornado_lit_orbit", "coherence_slice"}) {
+        const fs::path dir = work_dir() / name;
+        fs::create_directories(dir);
+        const fs::path spec = small_copy(kExamples + "/" + name + ".json", dir, 1);
+        const Result r = tracevol("render " + spec.string() + common(dir));
+        ASSERT_EQ(r.status, 0) << r.err;
+        const tracevol::Image frame =
+            tracevol::read_image((dir / "out" / "frames" / "frame_0000.png").string());
+        const tracevol::GoldenCheck g = tracevol::check_golden(
+            frame, std::string(TRACEVOL_GOLDEN_DIR) + "/render_" + name + ".png", {},
+            tracevol::golden_update_requested(), TRACEVOL_GOLDEN_OUT);
+        EXPECT_TRUE(g.pass) << g.message;
+    }
+}
+
+TEST(RenderCli, AFrameRangeEqualsThoseFramesOfTheFullRun) {
+    const fs::path dir = work_dir();
+    const fs::path spec = small_copy(kExamples + "/tornado_lit_orbit.json", dir, 3);
+    ASSERT_EQ(tracevol("render " + spec.string() + common(dir)).status, 0);
+    fs::rename(dir / "out", dir / "full");
+    const Result r = tracevol("render " + spec.string() + common(dir) + " --frames 1:2");
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_FALSE(fs::exists(dir / "out" / "frames" / "frame_0000.png"));
+    for (const char* f : {"frame_0001.png", "frame_0002.png"})
+        EXPECT_EQ(slurp(dir / "out" / "frames" / f), slurp(dir / "full" / "frames" / f)) << f;
+}
+
+TEST(RenderCli, ChangingOnlyTheCameraReusesLinesAndTraceVolume) {
+    const fs::path dir = work_dir();
+    const fs::path spec = small_copy(kExamples + "/tornado_lit_orbit.json", dir, 1);
+    ASSERT_EQ(tracevol("render " + spec.string() + common(dir)).status, 0);
+    nlohmann::json j = nlohmann::json::parse(slurp(spec));
+    j["views"][0]["camera"] = {
+        {"eye", {2.0, -1.0, 1.2}}, {"target", {0.5, 0.5, 0.5}}, {"up", {0, 0, 1}}, {"fov_deg", 35}};
+    std::ofstream(spec) << j.dump(2);
+    const Result r = tracevol("render " + spec.string() + common(dir));
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto report = nlohmann::json::parse(slurp(dir / "out" / "report.json"));
+    std::map<std::string, bool> cached;
+    for (const auto& s : report["stages"]) cached[s["name"]] = s["cached"];
+    EXPECT_TRUE(cached["lines"]);
+    EXPECT_TRUE(cached["trace_volume"]);
+}
+
+TEST(RenderCli, BadSpecsAndFieldsAreBadInput) {
+    const fs::path dir = work_dir();
+    std::ofstream(dir / "broken.json")
+        << "{\"version\": 1, \"views\": [{\"thickness\": 0, \"mode\": \"sketch\"}],"
+           " \"animation\": {\"frames\": \"ten\"}, \"colour\": 3}";
+    Result r = tracevol("render " + (dir / "broken.json").string() + common(dir));
+    EXPECT_EQ(r.status, 2);
+    for (const char* p : {"/views/0/thickness", "/views/0/mode", "/animation/frames", "/colour"})
+        EXPECT_NE(r.err.find(p), std::string::npos) << p << "\n" << r.err;
+    const fs::path spec = small_copy(kExamples + "/tornado_lit_orbit.json", dir, 1);
+    r = tracevol("render " + spec.string() + common(dir) + " --field " +
+                 (dir / "nothere.vti").string());
+    EXPECT_EQ(r.status, 2);
+    EXPECT_NE(r.err.find("nothere.vti"), std::string::npos);
+    EXPECT_FALSE(fs::exists(dir / "out" / "report.json"));
+}
+
+TEST(RenderCli, AKilledRunLeavesNoPartialFileAndARerunCompletes) {
+    const fs::path dir = work_dir();
+    const fs::path spec = small_copy(kExamples + "/tornado_lit_orbit.json", dir, 40);
+    const std::string cmd = std::string(TRACEVOL_BINARY) + " render " + spec.string() + common(dir);
+    const pid_t pid = ::fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+        ::execl("/bin/sh", "sh", "-c", ("exec " + cmd + " 2>/dev/null").c_str(), nullptr);
+        ::_exit(127);
+    }
+    // Kill it once a few frames are out.
+    const fs::path frames = dir / "out" / "frames";
+    for (int i = 0; i < 600; ++i) {
+        std::error_code ec;
+        std::size_t n = 0;
+        for (const auto& e : fs::directory_iterator(frames, ec))
+            n += e.path().extension() == ".png";
+        if (n >= 3) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    ::kill(pid, SIGKILL);
+    int st = 0;
+    ::waitpid(pid, &st, 0);
+    ASSERT_TRUE(WIFSIGNALED(st));
+    // Every file under its own name is complete (a hidden temporary may remain: the kill can
+    // land mid-write), and every PNG decodes.
+    for (const auto& e : fs::recursive_directory_iterator(dir / "out")) {
+        if (!e.is_regular_file() || e.path().filename().string()[0] == '.') continue;
+        if (e.path().extension() == ".png") {
+            EXPECT_NO_THROW(tracevol::read_image(e.path().string())) << e.path();
+        }
+    }
+    EXPECT_FALSE(fs::exists(dir / "out" / "report.json"));
+    const Result r = tracevol("render " + spec.string() + common(dir));
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_TRUE(fs::exists(frames / "frame_0039.png"));
+    EXPECT_TRUE(fs::exists(dir / "out" / "report.json"));
+    for (const auto& e : fs::recursive_directory_iterator(dir / "out"))
+        EXPECT_NE(e.path().filename().string()[0], '.')
+            << "temporary left after the rerun: " << e.path();
+}
+
+}  // namespace
