@@ -85,6 +85,7 @@ int cmd_render(const std::vector<std::string>& argv) {
             std::fprintf(stderr, "\r%-13s [%s%s] %3.0f%%", p.stage.c_str(),
                          std::string(filled, '#').c_str(), std::string(width - filled, ' ').c_str(),
                          100 * p.fraction);
+            if (p.eta_seconds > 0) std::fprintf(stderr, "  %.0f s left ", p.eta_seconds);
             if (p.fraction >= 1) std::fputc('\n', stderr);
         } else if (log) {
             const std::string state = p.stage + (p.fraction >= 1 ? " done" : " started");

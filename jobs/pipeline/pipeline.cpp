@@ -286,8 +286,16 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         if (options.cancel && options.cancel->load())
             throw Error(ErrorKind::Cancelled, "render", "cancelled");
     };
+    auto stage_start = std::chrono::steady_clock::now();
     auto report = [&](const std::string& stage, double fraction) {
-        if (options.progress) options.progress({stage, fraction, -1});
+        if (!options.progress) return;
+        // A linear estimate from the stage's progress so far; unknown until it has some.
+        const double elapsed =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - stage_start).count();
+        const double eta = fraction > 0 && fraction < 1 ? elapsed * (1 - fraction) / fraction
+                           : fraction >= 1              ? 0.0
+                                                        : -1.0;
+        options.progress({stage, fraction, eta});
     };
     // What the views and outputs need.
     bool need_coherence = spec.output.coherence_vti, need_trace = spec.output.trace_vti,
@@ -326,6 +334,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         r.why = why;
         cancelled();
         const auto t0 = std::chrono::steady_clock::now();
+        stage_start = t0;
         if (run) {
             report(name, 0);
             r.cached = body();
@@ -601,6 +610,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
 
     nlohmann::ordered_json j;
     j["tracevol"] = {{"version", "0.1.0"}, {"report", 1}};
+    j["spec"] = resolved_spec_json(spec);  // with every default and the box-dependent ones
     j["gl"] = {{"backend", gl_backend}, {"renderer", gl_renderer}, {"version", gl_version}};
     auto& st = j["stages"] = nlohmann::ordered_json::array();
     for (const StageReport& s : result.stages)
