@@ -20,178 +20,22 @@
 #include <string>
 #include <vector>
 
+#include "core/io/vtk_scanner.h"
 #include "core/util/error.h"
 
 namespace tracevol {
 
 namespace {
 
-constexpr std::size_t kBufferBytes = 1 << 16;
-// No line of a legacy header is anywhere near this long; a longer one means binary garbage.
-constexpr std::size_t kMaxLineBytes = 1 << 16;
 // Binary arrays are decoded through a staging buffer of this size.
 constexpr std::size_t kStagingBytes = 1 << 16;
 constexpr std::uint64_t kMaxCount = std::numeric_limits<std::int64_t>::max();
 
-struct FileCloser {
-    void operator()(std::FILE* f) const { std::fclose(f); }
-};
-
-bool is_space(int c) {
-    return c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\f' || c == '\v';
-}
-
-std::string lower(std::string s) {
-    for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-    return s;
-}
-
-// VTK writes names with '%XX' escapes for spaces and other special characters.
-std::string decode_name(const std::string& s) {
-    std::string out;
-    for (std::size_t i = 0; i < s.size(); ++i) {
-        if (s[i] == '%' && i + 2 < s.size() &&
-            std::isxdigit(static_cast<unsigned char>(s[i + 1])) &&
-            std::isxdigit(static_cast<unsigned char>(s[i + 2]))) {
-            out += static_cast<char>(std::stoi(s.substr(i + 1, 2), nullptr, 16));
-            i += 2;
-        } else {
-            out += s[i];
-        }
-    }
-    return out;
-}
-
-// Buffered reading with line counting, byte offsets and cheap seeks within the buffer: the
-// scanner of core/field/readers/vtk_legacy_reader.cpp (private there), plus peek_bytes.
-class Scanner {
-public:
-    explicit Scanner(const std::string& path) : path_(path), size_(file_size(path)) {
-        file_.reset(std::fopen(path.c_str(), "rb"));
-        if (!file_) {
-            throw Error(ErrorKind::Io, path, std::string("cannot open: ") + std::strerror(errno));
-        }
-        buf_.resize(kBufferBytes);
-    }
-
-    std::uint64_t size() const { return size_; }
-    std::uint64_t offset() const { return buf_start_ + pos_; }
-    std::uint64_t line() const { return line_; }
-    std::uint64_t remaining() const { return size_ - std::min(size_, offset()); }
-    // Line and offset where the last token began.
-    std::uint64_t token_line() const { return tok_line_; }
-    std::uint64_t token_offset() const { return tok_offset_; }
-
-    // Next whitespace-separated token; false at the end of the file.
-    bool next_token(std::string* tok) {
-        tok->clear();
-        int c;
-        while ((c = peek()) >= 0 && is_space(c)) advance();
-        if (c < 0) return false;
-        tok_line_ = line_;
-        tok_offset_ = offset();
-        for (;;) {
-            std::size_t end = pos_;
-            while (end < len_ && !is_space(buf_[end])) ++end;
-            tok->append(reinterpret_cast<const char*>(&buf_[pos_]), end - pos_);
-            pos_ = end;
-            if (tok->size() > kMaxLineBytes) {
-                throw Error(ErrorKind::Format, at_line(path_, tok_line_),
-                            "token longer than " + std::to_string(kMaxLineBytes) +
-                                " bytes: not a VTK legacy file, or corrupt");
-            }
-            if (pos_ < len_ || !fill()) return true;
-        }
-    }
-
-    // The rest of the current line, without its '\n' (and a trailing '\r'); false at the end
-    // of the file when nothing is left.
-    bool read_line(std::string* line) {
-        line->clear();
-        if (peek() < 0) return false;
-        tok_line_ = line_;
-        tok_offset_ = offset();
-        int c;
-        while ((c = peek()) >= 0) {
-            advance();
-            if (c == '\n') break;
-            line->push_back(static_cast<char>(c));
-            if (line->size() > kMaxLineBytes) {
-                throw Error(ErrorKind::Format, at_line(path_, tok_line_),
-                            "line longer than " + std::to_string(kMaxLineBytes) +
-                                " bytes: not a VTK legacy file, or corrupt");
-            }
-        }
-        if (!line->empty() && line->back() == '\r') line->pop_back();
-        return true;
-    }
-
-    // Moves to `target`, where the line number is `line` (both from earlier calls).
-    void seek(std::uint64_t target, std::uint64_t line) {
-        line_ = line;
-        if (target >= buf_start_ && target <= buf_start_ + len_) {
-            pos_ = static_cast<std::size_t>(target - buf_start_);
-            return;
-        }
-        if (fseeko(file_.get(), static_cast<off_t>(target), SEEK_SET) != 0) {
-            throw Error(ErrorKind::Io, at_byte(path_, target), "cannot seek");
-        }
-        buf_start_ = target;
-        pos_ = len_ = 0;
-    }
-
-    void skip_bytes(std::uint64_t n) { seek(offset() + n, line_); }
-
-    void read_bytes(std::uint8_t* dst, std::size_t n) {
-        while (n > 0) {
-            if (pos_ == len_ && !fill()) {
-                throw Error(ErrorKind::Format, at_byte(path_, offset()), "file ends early");
-            }
-            const std::size_t k = std::min(n, len_ - pos_);
-            std::memcpy(dst, &buf_[pos_], k);
-            pos_ += k;
-            dst += k;
-            n -= k;
-        }
-    }
-
-    // Up to n of the next bytes, without moving.
-    std::string peek_bytes(std::size_t n) {
-        const std::uint64_t at = offset(), line = line_;
-        std::string out(static_cast<std::size_t>(std::min<std::uint64_t>(n, remaining())), '\0');
-        read_bytes(reinterpret_cast<std::uint8_t*>(out.data()), out.size());
-        seek(at, line);
-        return out;
-    }
-
-private:
-    int peek() {
-        if (pos_ == len_ && !fill()) return -1;
-        return buf_[pos_];
-    }
-    void advance() {
-        if (buf_[pos_] == '\n') ++line_;
-        ++pos_;
-    }
-    bool fill() {
-        buf_start_ += len_;
-        pos_ = 0;
-        len_ = std::fread(buf_.data(), 1, buf_.size(), file_.get());
-        if (len_ == 0 && std::ferror(file_.get())) {
-            throw Error(ErrorKind::Io, at_byte(path_, buf_start_), "read error");
-        }
-        return len_ > 0;
-    }
-
-    std::string path_;
-    std::uint64_t size_;
-    std::unique_ptr<std::FILE, FileCloser> file_;
-    std::vector<std::uint8_t> buf_;
-    std::uint64_t buf_start_ = 0;  // file offset of buf_[0]
-    std::size_t pos_ = 0, len_ = 0;
-    std::uint64_t line_ = 1;
-    std::uint64_t tok_line_ = 1, tok_offset_ = 0;
-};
+using vtk_legacy::decode_name;
+using vtk_legacy::kMaxLineBytes;
+using vtk_legacy::is_space;
+using vtk_legacy::lower;
+using vtk_legacy::Scanner;
 
 enum class ValueKind { Number, Bit, String };
 enum class NumType { Int8, UInt8, Int16, UInt16, Int32, UInt32, Int64, UInt64, Float32, Float64 };
