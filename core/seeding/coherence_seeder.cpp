@@ -198,6 +198,7 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
     int k = std::clamp(o.k_initial, o.k_min, o.k_max);
     std::vector<long> live;  // cache ids kept from the previous iteration
     for (int iteration = 1;; ++iteration) {
+        if (o.cancel && o.cancel->load()) throw Error(ErrorKind::Cancelled, "seeding", "cancelled");
         const SeedingIteration& last = res.iterations.back();
         if (!res.lines.empty() && last.mean_coherence >= res.target) {
             res.stop = SeedingStop::Target;

@@ -4,6 +4,7 @@
 // core/coherence, core/streamline and candidate_cache.h.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <string_view>
@@ -71,6 +72,8 @@ struct SeedingOptions {
     int threads = 0;
     std::uint64_t memory_limit = kDefaultMemoryLimit;
     std::uint64_t rng_seed = 1;  // for the random baseline
+    // Checked at every iteration: when set, the loop throws Error(Cancelled).
+    const std::atomic<bool>* cancel = nullptr;
 };
 
 struct SeedingIteration {

@@ -401,6 +401,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                                        : VoxelGrid::of(field);
             SeedingOptions so = spec.lines.seeding;
             so.threads = options.threads;
+            so.cancel = options.cancel;
             seeding = seed_by_coherence(field, grid, so);
             lines = seeding.lines;
         } else if (spec.lines.source == LinesSource::Seeds) {

@@ -31,7 +31,9 @@ struct PipelineOptions {
     std::uint64_t cache_limit = std::uint64_t(2) << 30;  // bytes kept in cache_dir
     std::uint64_t memory_limit = kDefaultMemoryLimit;    // refuse specs estimated above it
     std::function<void(const PipelineProgress&)> progress;
-    const std::atomic<bool>* cancel = nullptr;  // set to stop at the next check
+    // Set to stop at the next check: between stages, at every seeding iteration and before
+    // every frame (a trace-volume build or one batch of candidates runs to its end).
+    const std::atomic<bool>* cancel = nullptr;
 };
 
 struct StageReport {
