@@ -303,7 +303,8 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     std::string coherence_why = spec.output.coherence_vti ? "output coherence.vti" : "";
     std::string trace_why = spec.output.trace_vti ? "output trace.vti" : "";
     double band = 0;
-    for (std::size_t i = 0; i < spec.views.size(); ++i) {
+    const bool need_frames = !spec.views.empty() && (spec.output.png || spec.output.exr);
+    for (std::size_t i = 0; need_frames && i < spec.views.size(); ++i) {
         const RaycastView& v = spec.views[i].view;
         if (v.mode != RenderMode::Trace) {
             need_coherence = true;
@@ -324,7 +325,6 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         coherence_why = "automatic seeding builds it";
     }
     need_trace = need_trace || spec_uses_trace_volume(spec);
-    const bool need_frames = !spec.views.empty() && (spec.output.png || spec.output.exr);
     if (band == 0) band = 0.01;
 
     auto stage = [&](const std::string& name, bool run, const std::string& why, auto&& body) {

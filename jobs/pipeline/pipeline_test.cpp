@@ -45,6 +45,24 @@ TEST(Pipeline, RunsOnlyTheStagesTheSpecNeeds) {
     EXPECT_TRUE(fs::exists(fs::path(o.out_dir) / "report.json"));
 }
 
+TEST(Pipeline, ALinesOnlyJobMakesNoVolumesAndNoGlContext) {
+    PipelineOptions o;
+    o.out_dir = out_dir("lines_only").string();
+    const PipelineResult r =
+        run_pipeline(parse_render_spec(R"({"version": 1, "field": "builtin:tornado:24",
+            "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.2], [0.3, 0.6, 0.5]]},
+            "output": {"png": false, "lines_vtk": true}})",
+                                       "lines-only"),
+                     o);
+    for (const StageReport& s : r.stages) {
+        const bool expected = s.name == "field" || s.name == "lines" || s.name == "outputs";
+        EXPECT_EQ(s.run, expected) << s.name << ": " << s.why;
+    }
+    EXPECT_TRUE(fs::exists(fs::path(o.out_dir) / "lines.vtk"));
+    EXPECT_FALSE(fs::exists(fs::path(o.out_dir) / "frames"));
+    EXPECT_NE(r.report_json.find("\"backend\": \"\""), std::string::npos);  // no GL context
+}
+
 TEST(Pipeline, CancellingStopsTheSeedingLoopAndWritesNoReport) {
     std::atomic<bool> cancel{false};
     PipelineOptions o;

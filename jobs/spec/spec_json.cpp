@@ -995,8 +995,12 @@ void check_output(Checker& c, const Json* v, OutputSpec* out) {
     o.boolean("coherence_vti", &out->coherence_vti);
     o.boolean("trace_vti", &out->trace_vti);
     o.finish();
-    if (!out->png && !out->exr)
-        c.error(ptr, "png and exr are both false: the views would draw nothing");
+    // No frames is fine for a job that only wants lines or volumes (no GL context is made);
+    // a spec that writes nothing at all is a mistake.
+    if (!out->png && !out->exr && !out->lines_vtk && !out->coherence_vti && !out->trace_vti)
+        c.error(ptr,
+                "png, exr, lines_vtk, coherence_vti and trace_vti are all false: nothing would be "
+                "written");
 }
 
 void check_document(Checker& c, const Json& j, RenderSpec* spec) {
@@ -1463,15 +1467,20 @@ std::vector<SpecError> check_spec_files(const RenderSpec& spec) {
     return std::move(c.errors);
 }
 
+// Views draw only when frames are written.
+static bool spec_draws_frames(const RenderSpec& spec) { return spec.output.png || spec.output.exr; }
+
 bool spec_uses_coherence_volume(const RenderSpec& spec) {
     if (spec.lines.source == LinesSource::Automatic || spec.output.coherence_vti) return true;
-    return std::any_of(spec.views.begin(), spec.views.end(),
+    return spec_draws_frames(spec) &&
+           std::any_of(spec.views.begin(), spec.views.end(),
                        [](const ViewSpec& v) { return mode_needs_coherence(v.view.mode); });
 }
 
 bool spec_uses_trace_volume(const RenderSpec& spec) {
     if (spec.output.trace_vti) return true;
-    return std::any_of(spec.views.begin(), spec.views.end(),
+    return spec_draws_frames(spec) &&
+           std::any_of(spec.views.begin(), spec.views.end(),
                        [](const ViewSpec& v) { return mode_draws_trace(v.view.mode); });
 }
 

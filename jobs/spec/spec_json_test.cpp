@@ -231,7 +231,10 @@ TEST(SpecJson, MissingAndInconsistent) {
               "/views/0/name: \"a b\" is not 1 to 64 letters, digits, '_' or '-' (it names "
               "files)");
     EXPECT_EQ(only_error(R"({"version": 1, "output": {"png": false}})"),
-              "/output: png and exr are both false: the views would draw nothing");
+              "/output: png, exr, lines_vtk, coherence_vti and trace_vti are all false: nothing "
+              "would be written");
+    // Lines or volumes alone are a valid job (no GL context is made for it).
+    EXPECT_TRUE(check(R"({"version": 1, "output": {"png": false, "lines_vtk": true}})").empty());
     EXPECT_EQ(only_error(R"({"version": 1, "field": "flow.raw"})").substr(0, 48),
               "/field: headerless .raw files need a layout that");
     EXPECT_EQ(only_error(R"({"version": 1, "field": "builtin:tornado:64:q=1"})").substr(0, 15),
