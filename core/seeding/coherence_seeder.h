@@ -28,8 +28,9 @@ enum class InitialLines {
 // voxel apart. Mean is eq. (2) as NOTES.md repairs it: the mean of (c + 1) / 2, lowest
 // inserted. Accumulated inserts the line with the largest sum of incoherence (1 - c) / 2, the
 // "accumulated coherence errors along the streamlines" of the paper's §5: the mean prefers
-// short stubs in bad regions (on the 128^3 tornado it needs 14 lines for cos 40 degrees and
-// trails a regular grid at 8 lines), the sum prefers lines that repair the most (10 lines).
+// short lines that leave the box after a few voxels (on the 128^3 tornado it needs 14 lines for cos
+// 40 degrees and trails a regular grid at 8 lines), the sum prefers lines that repair the most (10
+// lines).
 enum class LineScore { Accumulated, Mean };
 std::string_view to_string(LineScore score);
 

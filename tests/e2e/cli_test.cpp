@@ -9,47 +9,15 @@
 #include <sstream>
 #include <string>
 
+#include "tests/e2e/e2e_support.h"
+
 namespace {
 
 namespace fs = std::filesystem;
-
-struct Result {
-    int status = -1;  // exit code
-    std::string out, err;
-};
-
-fs::path work_dir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    const fs::path d = fs::temp_directory_path() / (std::string("tracevol_e2e_") +
-                                                    info->test_suite_name() + "_" + info->name());
-    fs::remove_all(d);
-    fs::create_directories(d);
-    return d;
-}
-
-std::string slurp(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    std::ostringstream s;
-    s << in.rdbuf();
-    return s.str();
-}
-
-// Runs `tracevol ARGS` through the shell, capturing stdout and stderr.
-Result tracevol(const std::string& args) {
-    const fs::path err =
-        fs::temp_directory_path() / ("tracevol_e2e_stderr_" + std::to_string(::getpid()));
-    const std::string cmd = std::string(TRACEVOL_BINARY) + " " + args + " 2>" + err.string();
-    Result r;
-    FILE* p = ::popen(cmd.c_str(), "r");
-    if (!p) return r;
-    char buf[4096];
-    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) r.out.append(buf, n);
-    const int st = ::pclose(p);
-    r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-    r.err = slurp(err);
-    fs::remove(err);
-    return r;
-}
+using tracevol::e2e::Result;
+using tracevol::e2e::slurp;
+using tracevol::e2e::tracevol;
+using tracevol::e2e::work_dir;
 
 const std::string kData = TRACEVOL_TEST_DATA_DIR;
 

@@ -15,40 +15,18 @@
 
 #include "core/image/image.h"
 #include "core/image/image_io.h"
+#include "tests/e2e/e2e_support.h"
 
 namespace {
 
 namespace fs = std::filesystem;
+using tracevol::e2e::Result;
+using tracevol::e2e::slurp;
+using tracevol::e2e::tracevol;
+using tracevol::e2e::work_dir;
 
-struct Result {
-    int status = -1;  // exit code
-    std::string out, err;
-};
-
-std::string slurp(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    std::ostringstream s;
-    s << in.rdbuf();
-    return s.str();
-}
-
-// Runs `tracevol compare ARGS` through the shell, capturing stdout and stderr.
-Result compare(const std::string& args) {
-    const fs::path err =
-        fs::temp_directory_path() / ("tracevol_e2e_compare_stderr_" + std::to_string(::getpid()));
-    const std::string cmd =
-        std::string(TRACEVOL_BINARY) + " compare " + args + " 2>" + err.string();
-    Result r;
-    FILE* p = ::popen(cmd.c_str(), "r");
-    if (!p) return r;
-    char buf[4096];
-    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) r.out.append(buf, n);
-    const int st = ::pclose(p);
-    r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-    r.err = slurp(err);
-    fs::remove(err);
-    return r;
-}
+// Runs `tracevol compare ARGS`.
+Result compare(const std::string& args) { return tracevol("compare " + args); }
 
 // 48x40 opaque gradient; `changed` adds a white 12x12 square (every metric far from its default).
 tracevol::Image test_image(bool changed) {
