@@ -32,8 +32,8 @@ constexpr std::size_t kStagingBytes = 1 << 16;
 constexpr std::uint64_t kMaxCount = std::numeric_limits<std::int64_t>::max();
 
 using vtk_legacy::decode_name;
-using vtk_legacy::kMaxLineBytes;
 using vtk_legacy::is_space;
+using vtk_legacy::kMaxLineBytes;
 using vtk_legacy::lower;
 using vtk_legacy::Scanner;
 
@@ -267,69 +267,9 @@ private:
 
     // --- Header ---
 
-    // " x.y " with from_chars. A part too large for an int reads as INT_MAX, which the caller
-    // reports as an unsupported version.
-    static bool parse_version(const std::string& v, int* major, int* minor) {
-        const char* p = v.data();
-        const char* const end = v.data() + v.size();
-        const auto part = [&](int* out) {
-            const auto [next, ec] = std::from_chars(p, end, *out);
-            if (ec == std::errc::result_out_of_range) {
-                *out = std::numeric_limits<int>::max();
-            } else if (ec != std::errc()) {
-                return false;
-            }
-            p = next;
-            return true;
-        };
-        while (p < end && is_space(*p)) ++p;
-        if (!part(major) || p == end || *p++ != '.' || !part(minor)) return false;
-        while (p < end && is_space(*p)) ++p;
-        return p == end;
-    }
-
     void read_preamble() {
-        std::string line;
-        s_.read_line(&line);
-        static constexpr char kMagic[] = "# vtk DataFile Version";
-        if (line.compare(0, sizeof(kMagic) - 1, kMagic) != 0) {
-            throw Error(ErrorKind::Format, at_line(path_, 1),
-                        "not a VTK legacy file: the first line must start with '" +
-                            std::string(kMagic) + "'");
-        }
-        const std::string version = line.substr(sizeof(kMagic) - 1);
-        int major = 0, minor = 0;
-        if (!parse_version(version, &major, &minor)) {
-            throw Error(ErrorKind::Format, at_line(path_, 1),
-                        "garbled version '" + version + "' in the VTK legacy header");
-        }
-        if (major < 2 || major > 5 || minor < 0 || minor > 9 || major * 10 + minor > 51) {
-            throw Error(ErrorKind::Unsupported, at_line(path_, 1),
-                        "VTK legacy file version " + std::to_string(major) + "." +
-                            std::to_string(minor) + "; supported are 2.0 to 5.1");
-        }
-        if (!s_.read_line(&line)) {
-            throw Error(ErrorKind::Format, at_line(path_, 2), "file ends after the header line");
-        }
-        const std::string mode = lower(token("ASCII or BINARY"));
-        if (mode == "binary") {
-            binary_ = true;
-        } else if (mode != "ascii") {
-            fail(ErrorKind::Format, "expected ASCII or BINARY on line 3, got '" + mode + "'");
-        }
-        const std::string dataset = lower(token("DATASET"));
-        if (dataset == "field") {
-            fail(ErrorKind::Unsupported,
-                 "file holds only FIELD data (a vtkDataObject); streamlines need DATASET "
-                 "POLYDATA");
-        }
-        if (dataset != "dataset")
-            fail(ErrorKind::Format, "expected DATASET, got '" + dataset + "'");
-        const std::string type = token("dataset type");
-        if (lower(type) != "polydata") {
-            fail(ErrorKind::Unsupported,
-                 "dataset type is " + type + "; streamlines are read only from POLYDATA");
-        }
+        binary_ = vtk_legacy::read_preamble(s_, path_, "polydata",
+                                            "streamlines are read only from POLYDATA");
     }
 
     // --- The body: geometry, then CELL_DATA and POINT_DATA in either order ---

@@ -7,9 +7,11 @@
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
+#include <charconv>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -181,5 +183,83 @@ private:
     std::uint64_t line_ = 1;
     std::uint64_t tok_line_ = 1, tok_offset_ = 0;
 };
+
+// " x.y " with from_chars (sscanf's %d is undefined on overflow). A part too large for an int
+// reads as INT_MAX, which read_preamble reports as an unsupported version.
+inline bool parse_version(const std::string& v, int* major, int* minor) {
+    const char* p = v.data();
+    const char* const end = v.data() + v.size();
+    const auto part = [&](int* out) {
+        const auto [next, ec] = std::from_chars(p, end, *out);
+        if (ec == std::errc::result_out_of_range) {
+            *out = std::numeric_limits<int>::max();
+        } else if (ec != std::errc()) {
+            return false;
+        }
+        p = next;
+        return true;
+    };
+    while (p < end && is_space(*p)) ++p;
+    if (!part(major) || p == end || *p++ != '.' || !part(minor)) return false;
+    while (p < end && is_space(*p)) ++p;
+    return p == end;
+}
+
+// The four header lines of a legacy file: magic and version (2.0 to 5.1), title, ASCII or
+// BINARY, and DATASET `dataset` (lower case, e.g. "polydata"). Returns true for BINARY.
+// `needs` ends the message for another dataset type ("only STRUCTURED_POINTS is supported").
+inline bool read_preamble(Scanner& s, const std::string& path, const std::string& dataset,
+                          const std::string& needs) {
+    auto fail = [&](ErrorKind kind, const std::string& message) {
+        throw Error(kind, at_line(path, s.token_line()), message);
+    };
+    auto token = [&](const char* what) {
+        std::string t;
+        if (!s.next_token(&t)) {
+            throw Error(ErrorKind::Format, at_line(path, s.line()),
+                        std::string("file ends early: expected ") + what);
+        }
+        return t;
+    };
+    std::string line;
+    s.read_line(&line);
+    static constexpr char kMagic[] = "# vtk DataFile Version";
+    if (line.compare(0, sizeof(kMagic) - 1, kMagic) != 0) {
+        throw Error(
+            ErrorKind::Format, at_line(path, 1),
+            "not a VTK legacy file: the first line must start with '" + std::string(kMagic) + "'");
+    }
+    const std::string version = line.substr(sizeof(kMagic) - 1);
+    int major = 0, minor = 0;
+    if (!parse_version(version, &major, &minor)) {
+        throw Error(ErrorKind::Format, at_line(path, 1),
+                    "garbled version '" + version + "' in the VTK legacy header");
+    }
+    // Range-check the parts before combining them: a huge major would overflow.
+    if (major < 2 || major > 5 || minor < 0 || minor > 9 || major * 10 + minor > 51) {
+        throw Error(ErrorKind::Unsupported, at_line(path, 1),
+                    "VTK legacy file version " + std::to_string(major) + "." +
+                        std::to_string(minor) + "; supported are 2.0 to 5.1");
+    }
+    if (!s.read_line(&line)) {
+        throw Error(ErrorKind::Format, at_line(path, 2), "file ends after the header line");
+    }
+    bool binary = false;
+    const std::string mode = lower(token("ASCII or BINARY"));
+    if (mode == "binary") {
+        binary = true;
+    } else if (mode != "ascii") {
+        fail(ErrorKind::Format, "expected ASCII or BINARY on line 3, got '" + mode + "'");
+    }
+    const std::string keyword = lower(token("DATASET"));
+    if (keyword == "field") {
+        fail(ErrorKind::Unsupported, "file holds only FIELD data (a vtkDataObject); " + needs);
+    }
+    if (keyword != "dataset") fail(ErrorKind::Format, "expected DATASET, got '" + keyword + "'");
+    const std::string type = token("dataset type");
+    if (lower(type) != dataset)
+        fail(ErrorKind::Unsupported, "dataset type is " + type + "; " + needs);
+    return binary;
+}
 
 }  // namespace tracevol::vtk_legacy
