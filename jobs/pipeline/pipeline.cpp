@@ -240,20 +240,6 @@ std::uint64_t peak_rss() {
     return std::uint64_t(u.ru_maxrss) * 1024;
 }
 
-const char* mode_name(RenderMode m) {
-    switch (m) {
-        case RenderMode::Trace:
-            return "trace";
-        case RenderMode::CoherenceSlice:
-            return "coherence_slice";
-        case RenderMode::CoherenceVolume:
-            return "coherence_volume";
-        case RenderMode::Blend:
-            return "blend";
-    }
-    return "?";
-}
-
 }  // namespace
 
 std::uint64_t estimate_memory(const RenderSpec& spec, Dims field_dims) {
@@ -669,7 +655,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     }
     auto& views = j["views"] = nlohmann::ordered_json::array();
     for (const ViewSpec& v : spec.views)
-        views.push_back({{"name", v.name}, {"mode", mode_name(v.view.mode)}});
+        views.push_back({{"name", v.name}, {"mode", std::string(to_string(v.view.mode))}});
     j["frames"] = {{"first", first}, {"last", last}, {"of", total_frames}};
     j["files"] = result.files;
     j["seconds"] =
