@@ -537,15 +537,23 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
             fs::create_directories(out / "frames");
             const std::size_t work = std::size_t(last - first + 1) * spec.views.size();
             std::size_t done = 0;
+            // Each view's appearance texture is made (or read) once; it is uploaded again only
+            // when the view changes.
+            std::vector<AppearanceTexture> textures;
+            for (const ViewSpec& vs : spec.views) {
+                textures.push_back(
+                    vs.appearance.file.empty()
+                        ? make_appearance(vs.appearance.builtin)
+                        : read_appearance_raw(vs.appearance.file, vs.appearance.file_dims));
+            }
+            std::size_t bound = textures.size();
             for (int f = first; f <= last; ++f) {
                 for (std::size_t vi = 0; vi < spec.views.size(); ++vi) {
                     cancelled();
                     const ViewSpec& vs = spec.views[vi];
-                    if (vs.appearance.file.empty()) {
-                        raycaster.set_appearance(make_appearance(vs.appearance.builtin));
-                    } else {
-                        raycaster.set_appearance(
-                            read_appearance_raw(vs.appearance.file, vs.appearance.file_dims));
+                    if (bound != vi) {
+                        raycaster.set_appearance(textures[vi]);
+                        bound = vi;
                     }
                     RaycastView v = vs.view;
                     v.width = spec.output.width;
