@@ -17,6 +17,8 @@ find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(nanoflann 1.4 REQUIRED)
+# The job server's persistent job store (jobs/store); CMake's own FindSQLite3.
+find_package(SQLite3 REQUIRED)
 # OpenImageIO's CMake config on Debian 12 wants openimageio-tools; pkg-config does not.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO>=2.2)

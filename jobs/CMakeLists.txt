@@ -1,11 +1,12 @@
-# tracevol_jobs: the command-line front end (and, later, the render spec and pipeline). The only
-# place that knows JSON. The `tracevol` binary is built from cli/main.cpp.
+# tracevol_jobs: the command-line front end, the render spec, the pipeline and the job store
+# (SQLite). The only place that knows JSON. The `tracevol` binary is built from cli/main.cpp.
 file(GLOB_RECURSE jobs_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(FILTER jobs_sources EXCLUDE REGEX "_test\\.cpp$|/cli/main\\.cpp$")
 
 add_library(tracevol_jobs STATIC ${jobs_sources})
 target_include_directories(tracevol_jobs PUBLIC ${TRACEVOL_ROOT})
-target_link_libraries(tracevol_jobs PUBLIC tracevol_core tracevol_render PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(tracevol_jobs PUBLIC tracevol_core tracevol_render PRIVATE nlohmann_json::nlohmann_json
+  SQLite::SQLite3)
 
 add_executable(tracevol cli/main.cpp)
 target_link_libraries(tracevol PRIVATE tracevol_jobs)
@@ -16,8 +17,9 @@ set_target_properties(tracevol PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINAR
 file(GLOB_RECURSE jobs_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 if(TRACEVOL_BUILD_TESTS AND jobs_tests)
   add_executable(tracevol_jobs_tests ${jobs_tests})
+  # SQLite directly too: the job store's tests fake databases of other schema versions.
   target_link_libraries(tracevol_jobs_tests PRIVATE tracevol_jobs GTest::gtest_main
-    nlohmann_json::nlohmann_json)
+    nlohmann_json::nlohmann_json SQLite::SQLite3)
   target_compile_definitions(tracevol_jobs_tests PRIVATE
     TRACEVOL_DOCS_DIR="${TRACEVOL_ROOT}/docs")
   gtest_discover_tests(tracevol_jobs_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
