@@ -26,6 +26,7 @@
 #include "core/streamline/up_vector.h"
 #include "core/trace/empty_space.h"
 #include "core/trace/trace_volume.h"
+#include "core/util/content_hash.h"
 #include "core/util/error.h"
 #include "core/util/parallel.h"
 #include "jobs/spec/spec_json.h"
@@ -38,34 +39,7 @@ namespace {
 
 // --- content keys -------------------------------------------------------------------------
 
-// FNV-1a, 64 bits: a content key, not a security boundary (the cache is the user's own).
-struct Hasher {
-    std::uint64_t h = 0xcbf29ce484222325ull;
-    void bytes(const void* p, std::size_t n) {
-        const auto* b = static_cast<const unsigned char*>(p);
-        for (std::size_t i = 0; i < n; ++i) h = (h ^ b[i]) * 0x100000001b3ull;
-    }
-    Hasher& add(const std::string& s) {
-        const std::uint64_t n = s.size();
-        bytes(&n, sizeof n);
-        bytes(s.data(), s.size());
-        return *this;
-    }
-    Hasher& add(double v) {
-        bytes(&v, sizeof v);
-        return *this;
-    }
-    Hasher& add(std::int64_t v) {
-        bytes(&v, sizeof v);
-        return *this;
-    }
-    Hasher& add(const Vec3& v) { return add(v.x).add(v.y).add(v.z); }
-    std::string hex() const {
-        char b[17];
-        std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(h));
-        return b;
-    }
-};
+using Hasher = ContentHash;
 
 void hash_integration(Hasher& h, const IntegrationOptions& o) {
     h.add(std::int64_t(o.integrator)).add(std::int64_t(o.direction)).add(std::int64_t(o.normalize));
@@ -75,14 +49,7 @@ void hash_integration(Hasher& h, const IntegrationOptions& o) {
     h.add(std::int64_t(o.loop_visits)).add(std::int64_t(o.compute_up));
 }
 
-void hash_file(Hasher& h, const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    std::vector<char> buf(1 << 20);
-    while (in) {
-        in.read(buf.data(), std::streamsize(buf.size()));
-        h.bytes(buf.data(), std::size_t(in.gcount()));
-    }
-}
+void hash_file(Hasher& h, const std::string& path) { h.add_file(path); }
 
 // The field's identity: a builtin's spec string, or a file's bytes.
 std::string field_key(const FieldSpec& f) {
@@ -485,9 +452,16 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     stage(
         "frames", need_frames,
         need_frames ? "the spec has views and asks for PNG or EXR" : "no frames asked for", [&] {
-            GlContextOptions go;
-            go.backend = options.backend;
-            auto context = create_gl_context(go);
+            std::unique_ptr<GlContext> own_context;
+            GlContext* context = options.gl_context;
+            if (context) {
+                context->make_current();
+            } else {
+                GlContextOptions go;
+                go.backend = options.backend;
+                own_context = create_gl_context(go);
+                context = own_context.get();
+            }
             gl_backend = context->info().backend;
             gl_renderer = context->info().renderer;
             gl_version = context->info().version;

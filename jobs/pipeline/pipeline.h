@@ -15,6 +15,8 @@
 
 namespace tracevol {
 
+class GlContext;
+
 struct PipelineProgress {
     std::string stage;
     double fraction = 0;      // of that stage, in [0, 1]
@@ -26,6 +28,9 @@ struct PipelineOptions {
     // Frames [first, last] of the animation; empty = all. Frames equal those of a full run.
     std::optional<std::pair<int, int>> frames;
     std::string backend;  // GL backend; empty = $TRACEVOL_GL_BACKEND or auto
+    // A context to render with (a server worker keeps one for its life); it is made current
+    // on the calling thread. Null: the frames stage creates its own from `backend`.
+    GlContext* gl_context = nullptr;
     int threads = 0;
     std::string cache_dir;                               // empty = no cache
     std::uint64_t cache_limit = std::uint64_t(2) << 30;  // bytes kept in cache_dir
