@@ -22,6 +22,8 @@ find_package(SQLite3 REQUIRED)
 # OpenImageIO's CMake config on Debian 12 wants openimageio-tools; pkg-config does not.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO>=2.2)
+# Debian 12's cpp-httplib is a compiled library (with OpenSSL, zlib, brotli) found by pkg-config.
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib>=0.11)
 
 # Every target includes from the repository root: #include "core/field/vector_field.h".
 set(TRACEVOL_ROOT ${CMAKE_CURRENT_SOURCE_DIR})
@@ -35,6 +37,12 @@ endif()
 add_subdirectory(shaders)
 add_subdirectory(core)
 add_subdirectory(jobs)
+add_subdirectory(server)
+
+# The one binary: every subcommand, the server's included (jobs/cli/main.cpp composes them).
+add_executable(tracevol jobs/cli/main.cpp)
+target_link_libraries(tracevol PRIVATE tracevol_server tracevol_jobs)
+set_target_properties(tracevol PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 if(TRACEVOL_BUILD_TESTS)
   add_subdirectory(tests)
 endif()

@@ -1,5 +1,6 @@
-# tracevol_jobs: the command-line front end, the render spec, the pipeline and the job store
-# (SQLite). The only place that knows JSON. The `tracevol` binary is built from cli/main.cpp.
+# tracevol_jobs: the command-line front end, the render spec, the pipeline, the job store
+# (SQLite) and the job service. The only place that knows JSON. The `tracevol` binary is built
+# from cli/main.cpp at the top level, with the server's commands.
 file(GLOB_RECURSE jobs_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 list(FILTER jobs_sources EXCLUDE REGEX "_test\\.cpp$|/cli/main\\.cpp$")
 
@@ -7,10 +8,6 @@ add_library(tracevol_jobs STATIC ${jobs_sources})
 target_include_directories(tracevol_jobs PUBLIC ${TRACEVOL_ROOT})
 target_link_libraries(tracevol_jobs PUBLIC tracevol_core tracevol_render PRIVATE nlohmann_json::nlohmann_json
   SQLite::SQLite3)
-
-add_executable(tracevol cli/main.cpp)
-target_link_libraries(tracevol PRIVATE tracevol_jobs)
-set_target_properties(tracevol PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 
 # Unit tests of jobs/ (`*_test.cpp` beside their sources): the render spec and, later, the
 # pipeline's pieces. TRACEVOL_DOCS_DIR lets them read docs/ (the schema and the examples).

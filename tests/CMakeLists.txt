@@ -13,3 +13,16 @@ if(e2e_tests)
   add_dependencies(tracevol_e2e_tests tracevol)
   gtest_discover_tests(tracevol_e2e_tests PROPERTIES LABELS e2e DISCOVERY_TIMEOUT 60)
 endif()
+
+# Server tests: the real `tracevol serve` on loopback, driven by cpp-httplib's client.
+file(GLOB server_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/server/*_test.cpp)
+if(server_tests)
+  add_executable(tracevol_server_tests ${server_tests})
+  target_link_libraries(tracevol_server_tests PRIVATE GTest::gtest_main PkgConfig::HTTPLIB
+    nlohmann_json::nlohmann_json Threads::Threads)
+  target_compile_definitions(tracevol_server_tests PRIVATE
+    TRACEVOL_BINARY="$<TARGET_FILE:tracevol>"
+    TRACEVOL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  add_dependencies(tracevol_server_tests tracevol)
+  gtest_discover_tests(tracevol_server_tests PROPERTIES LABELS server DISCOVERY_TIMEOUT 60)
+endif()

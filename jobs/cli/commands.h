@@ -7,7 +7,15 @@
 
 namespace tracevol::cli {
 
-int run_cli(int argc, char** argv);
+// A command defined outside jobs/ (the server's `serve` and `bench serve`), handed to run_cli
+// by main() so that jobs/ does not depend on server/. `name` may be "bench NAME".
+struct ExtraCommand {
+    std::string name;
+    std::string usage;  // its line in the command list
+    int (*run)(const std::vector<std::string>& args);
+};
+
+int run_cli(int argc, char** argv, const std::vector<ExtraCommand>& extra = {});
 
 int cmd_info(const std::vector<std::string>& args);
 int cmd_trace(const std::vector<std::string>& args);

@@ -1,0 +1,774 @@
+#include "jobs/service/job_service.h"
+
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <thread>
+
+#include "core/field/builtin/analytic_field.h"
+#include "core/field/load_field.h"
+#include "core/io/atomic_file.h"
+#include "core/render/gl_context.h"
+#include "core/util/content_hash.h"
+#include "core/util/error.h"
+#include "jobs/pipeline/pipeline.h"
+#include "jobs/service/service_metrics.h"
+#include "jobs/spec/spec_json.h"
+#include "jobs/store/job_store.h"
+#include "jobs/store/uuid.h"
+
+namespace tracevol {
+
+namespace fs = std::filesystem;
+using json = nlohmann::ordered_json;
+
+namespace {
+
+std::int64_t now_ms() {
+    using namespace std::chrono;
+    return duration_cast<milliseconds>(system_clock::now().time_since_epoch()).count();
+}
+
+// "2026-12-14T05:01:02.345Z"; null for 0 (not yet).
+json iso_time(std::int64_t ms) {
+    if (ms <= 0) return nullptr;
+    const std::time_t s = std::time_t(ms / 1000);
+    std::tm tm{};
+    gmtime_r(&s, &tm);
+    char b[80];
+    std::snprintf(b, sizeof b, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", tm.tm_year + 1900,
+                  tm.tm_mon + 1, tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec, int(ms % 1000));
+    return b;
+}
+
+std::string error_body(const std::string& code, const std::string& detail,
+                       const std::string& pointer = "") {
+    json j = {{"error", code}, {"detail", detail}};
+    if (!pointer.empty()) j["pointer"] = pointer;
+    return j.dump();
+}
+
+// The short code a failed job's error carries, by library error kind.
+std::string error_code(ErrorKind kind) {
+    switch (kind) {
+        case ErrorKind::InvalidArgument:
+            return "bad_spec";
+        case ErrorKind::Format:
+            return "bad_field";
+        case ErrorKind::LimitExceeded:
+            return "too_large";
+        case ErrorKind::Unsupported:
+            return "unsupported";
+        case ErrorKind::Io:
+            return "io_error";
+        case ErrorKind::Cancelled:
+            return "cancelled";
+        case ErrorKind::Internal:
+            return "internal";
+    }
+    return "internal";
+}
+
+ServiceError spec_errors(const std::vector<SpecError>& errors) {
+    std::string detail;
+    json all = json::array();
+    for (const SpecError& e : errors) {
+        detail += (detail.empty() ? "" : "\n") + e.to_string();
+        all.push_back({{"pointer", e.pointer}, {"message", e.message}});
+    }
+    ServiceError err(ServiceErrorKind::BadRequest, "bad_spec", detail, errors.front().pointer);
+    err.errors_json = all.dump();
+    return err;
+}
+
+// Field files a client may upload: the formats whose one file holds the data (a detached
+// .nhdr needs a second file; .raw needs a layout the spec cannot give).
+const std::set<std::string> kUploadExtensions = {".vtk", ".vti", ".nrrd", ".vec"};
+
+std::string lower(std::string s) {
+    for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
+    return s;
+}
+
+std::string content_type_of(const std::string& name) {
+    const std::string ext = lower(fs::path(name).extension().string());
+    if (ext == ".png") return "image/png";
+    if (ext == ".exr") return "image/x-exr";
+    if (ext == ".json") return "application/json";
+    if (ext == ".vti") return "application/xml";
+    return "application/octet-stream";
+}
+
+// A name from report.json's file list, relative and inside the folder: no absolute path, no
+// "..", no empty or odd components.
+bool safe_relative_name(const std::string& name) {
+    if (name.empty() || name.size() > 255 || name.front() == '/') return false;
+    for (char c : name)
+        if (c == '\\' || c == '\0' || static_cast<unsigned char>(c) < 0x20) return false;
+    for (const auto& part : fs::path(name))
+        if (part == ".." || part == "." || part.empty()) return false;
+    return true;
+}
+
+enum class StopReason { None, User, Timeout, Shutdown };
+
+struct RunningJob {
+    std::atomic<bool> cancel{false};
+    std::atomic<StopReason> reason{StopReason::None};
+    std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
+};
+
+struct WorkerStatus {
+    bool started = false;  // has tried to make its GL context
+    bool busy = false;
+    std::string gl_backend, gl_renderer, gl_version, gl_error;
+};
+
+}  // namespace
+
+ServiceError::ServiceError(ServiceErrorKind kind, std::string code, std::string detail,
+                           std::string pointer)
+    : std::runtime_error(std::move(detail)),
+      kind_(kind),
+      code_(std::move(code)),
+      pointer_(std::move(pointer)) {}
+
+std::string ServiceError::body_json() const {
+    json j = {{"error", code_}, {"detail", what()}};
+    if (!pointer_.empty()) j["pointer"] = pointer_;
+    if (!errors_json.empty()) j["errors"] = json::parse(errors_json);
+    if (retry_after_s > 0) j["retry_after_s"] = retry_after_s;
+    return j.dump();
+}
+
+struct JobService::Impl {
+    ServiceOptions options;
+    fs::path data, jobs_dir, uploads_dir;
+    int lock_fd = -1;
+    std::unique_ptr<JobStore> store;
+    ServiceMetrics metrics;
+
+    std::mutex m;
+    std::condition_variable work_cv;     // a job was queued, or stopping
+    std::condition_variable monitor_cv;  // stopping
+    std::uint64_t generation = 0;        // bumped on each submission
+    bool stopping = false;
+    std::map<std::string, std::shared_ptr<RunningJob>> running;
+    std::set<std::string> early_cancels;  // cancelled between claim and registration
+    std::vector<WorkerStatus> workers;
+    std::vector<std::thread> threads;
+    std::thread monitor;
+    std::map<std::string, std::string> etags;  // path -> ETag of finished outputs
+
+    explicit Impl(const ServiceOptions& o);
+    ~Impl();
+    void lock_data_dir();
+    void clean_after_restart();
+    void worker_main(int index);
+    void monitor_main();
+    void run_job(const JobRecord& job, GlContext* gl);
+    JobRecord require(const std::string& id);
+    json job_view(const JobRecord& r, bool with_report) const;
+    std::vector<std::string> output_names(const JobRecord& r);
+    OutputFile output(const JobRecord& r, const std::string& name);
+    double retry_after_s();
+};
+
+JobService::Impl::Impl(const ServiceOptions& o) : options(o) {
+    if (options.workers < 1) options.workers = 1;
+    if (options.threads_per_job <= 0)
+        options.threads_per_job =
+            std::max(1, int(std::thread::hardware_concurrency()) / options.workers);
+    data = options.data_dir;
+    jobs_dir = data / "jobs";
+    uploads_dir = data / "uploads";
+    if (options.cache_dir.empty()) options.cache_dir = (data / "cache").string();
+    std::error_code ec;
+    fs::create_directories(jobs_dir, ec);
+    fs::create_directories(uploads_dir, ec);
+    if (ec)
+        throw Error(ErrorKind::Io, data.string(), "cannot create the data folder: " + ec.message());
+    lock_data_dir();
+    store = std::make_unique<JobStore>((data / "jobs.sqlite").string());
+    clean_after_restart();
+    workers.resize(std::size_t(options.workers));
+    for (int i = 0; i < options.workers; ++i) threads.emplace_back([this, i] { worker_main(i); });
+    monitor = std::thread([this] { monitor_main(); });
+}
+
+JobService::Impl::~Impl() {
+    {
+        std::lock_guard lk(m);
+        stopping = true;
+        for (auto& [id, rj] : running) {
+            rj->reason = StopReason::Shutdown;
+            rj->cancel = true;
+        }
+    }
+    work_cv.notify_all();
+    monitor_cv.notify_all();
+    for (std::thread& t : threads) t.join();
+    monitor.join();
+    store.reset();
+    if (lock_fd >= 0) ::close(lock_fd);
+}
+
+// One server per data folder: two would run each job twice.
+void JobService::Impl::lock_data_dir() {
+    const std::string path = (data / "lock").string();
+    lock_fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (lock_fd < 0) throw Error(ErrorKind::Io, path, "cannot open the lock file");
+    if (::flock(lock_fd, LOCK_EX | LOCK_NB) != 0) {
+        ::close(lock_fd);
+        lock_fd = -1;
+        throw Error(ErrorKind::InvalidArgument, data.string(),
+                    "another tracevol serve is using this data folder");
+    }
+}
+
+// After a crash: jobs that were running go back to the queue; uploads that never became a
+// job and job folders whose submission never committed are removed; a re-run starts from an
+// empty output folder (in run_job).
+void JobService::Impl::clean_after_restart() {
+    const std::vector<std::string> requeued = store->recover_after_restart(now_ms());
+    if (!requeued.empty())
+        std::fprintf(stderr, "tracevol serve: %zu interrupted job(s) queued again\n",
+                     requeued.size());
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(uploads_dir, ec)) fs::remove_all(e.path(), ec);
+    for (const auto& e : fs::directory_iterator(jobs_dir, ec)) {
+        const std::string name = e.path().filename().string();
+        if (!is_uuid(name) || !store->get(name)) fs::remove_all(e.path(), ec);
+    }
+}
+
+void JobService::Impl::worker_main(int index) {
+    std::unique_ptr<GlContext> gl;
+    WorkerStatus status;
+    try {
+        GlContextOptions go;
+        go.backend = options.backend;
+        gl = create_gl_context(go);
+        status.gl_backend = gl->info().backend;
+        status.gl_renderer = gl->info().renderer;
+        status.gl_version = gl->info().version;
+    } catch (const std::exception& e) {
+        status.gl_error = e.what();  // jobs with frames will fail with the same error
+    }
+    status.started = true;
+    {
+        std::lock_guard lk(m);
+        workers[std::size_t(index)] = status;
+    }
+    for (;;) {
+        std::uint64_t seen;
+        {
+            std::lock_guard lk(m);
+            if (stopping) break;
+            seen = generation;
+        }
+        std::optional<JobRecord> job = store->claim_next(now_ms());
+        if (!job) {
+            std::unique_lock lk(m);
+            work_cv.wait_for(lk, std::chrono::milliseconds(500),
+                             [&] { return stopping || generation != seen; });
+            continue;
+        }
+        {
+            std::lock_guard lk(m);
+            workers[std::size_t(index)].busy = true;
+        }
+        run_job(*job, gl.get());
+        std::lock_guard lk(m);
+        workers[std::size_t(index)].busy = false;
+    }
+    gl.reset();  // on the thread where it is current
+}
+
+// Enforces the wall-time limit: a job past it is stopped like a cancelled one.
+void JobService::Impl::monitor_main() {
+    std::unique_lock lk(m);
+    const auto limit = std::chrono::duration<double>(options.job_timeout_s);
+    while (!stopping) {
+        monitor_cv.wait_for(lk, std::chrono::milliseconds(100));
+        const auto now = std::chrono::steady_clock::now();
+        for (auto& [id, rj] : running)
+            if (!rj->cancel && now - rj->start > limit) {
+                rj->reason = StopReason::Timeout;
+                rj->cancel = true;
+            }
+    }
+}
+
+void JobService::Impl::run_job(const JobRecord& job, GlContext* gl) {
+    auto rj = std::make_shared<RunningJob>();
+    {
+        std::lock_guard lk(m);
+        running[job.id] = rj;
+        if (early_cancels.erase(job.id)) {
+            rj->reason = StopReason::User;
+            rj->cancel = true;
+        }
+        if (stopping) {
+            rj->reason = StopReason::Shutdown;
+            rj->cancel = true;
+        }
+    }
+    const fs::path folder = jobs_dir / job.id, out = folder / "out";
+    std::error_code ec;
+    fs::remove_all(out, ec);  // a re-run after a crash starts clean
+    std::string stage;
+    auto finish = [&](JobState state, const std::string& error, const std::string& report) {
+        store->finish(job.id, state, now_ms(), error, report);
+        metrics.count_finished(state);
+    };
+    try {
+        RenderSpec spec = parse_render_spec(job.spec_json, "spec");
+        if (!job.field_file.empty()) spec.field.source = (folder / job.field_file).string();
+        PipelineOptions po;
+        po.out_dir = out.string();
+        po.backend = options.backend;
+        po.gl_context = gl;
+        po.threads = options.threads_per_job;
+        po.cache_dir = options.cache_dir;
+        po.cache_limit = options.cache_limit;
+        po.memory_limit = options.job_memory;
+        po.cancel = &rj->cancel;
+        auto last_write = std::chrono::steady_clock::now();
+        po.progress = [&](const PipelineProgress& p) {
+            // At most a few writes a second, but every stage change.
+            const auto now = std::chrono::steady_clock::now();
+            if (p.stage == stage && p.fraction < 1 &&
+                now - last_write < std::chrono::milliseconds(250))
+                return;
+            stage = p.stage;
+            last_write = now;
+            store->set_progress(job.id, p.stage, p.fraction);
+        };
+        const PipelineResult r = run_pipeline(spec, po);
+        for (const StageReport& s : r.stages)
+            if (s.run) metrics.add_stage(s.name, s.seconds);
+        metrics.add_job_seconds(
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - rj->start).count());
+        finish(JobState::Succeeded, "", r.report_json);
+    } catch (const Error& e) {
+        fs::remove_all(out, ec);  // no partial outputs
+        if (e.kind() == ErrorKind::Cancelled) {
+            switch (rj->reason.load()) {
+                case StopReason::Shutdown:
+                    break;  // stays running: queued again at next start
+                case StopReason::Timeout:
+                    finish(JobState::Failed,
+                           error_body("timeout", "stopped after the wall-time limit of " +
+                                                     std::to_string(int(options.job_timeout_s)) +
+                                                     " s (in stage " + stage + ")"),
+                           "");
+                    break;
+                default:
+                    finish(JobState::Cancelled,
+                           error_body("cancelled", "cancelled while running (stage " + stage + ")"),
+                           "");
+            }
+        } else {
+            const std::string pointer = e.context().rfind('/', 0) == 0 ? e.context() : "";
+            finish(JobState::Failed, error_body(error_code(e.kind()), e.what(), pointer), "");
+        }
+    } catch (const std::exception& e) {
+        fs::remove_all(out, ec);
+        finish(JobState::Failed, error_body("internal", e.what()), "");
+    }
+    std::lock_guard lk(m);
+    running.erase(job.id);
+}
+
+JobRecord JobService::Impl::require(const std::string& id) {
+    std::optional<JobRecord> r;
+    if (is_uuid(id)) r = store->get(id);
+    if (!r) throw ServiceError(ServiceErrorKind::NotFound, "not_found", "no job " + id);
+    return *r;
+}
+
+json JobService::Impl::job_view(const JobRecord& r, bool with_report) const {
+    const std::string url = "/v1/jobs/" + r.id;
+    json j = {{"id", r.id},
+              {"url", url},
+              {"state", std::string(to_string(r.state))},
+              {"stage", r.stage.empty() ? json(nullptr) : json(r.stage)},
+              {"progress", r.progress},
+              {"created", iso_time(r.created_ms)},
+              {"started", iso_time(r.started_ms)},
+              {"finished", iso_time(r.finished_ms)},
+              {"attempts", r.attempts},
+              {"upload_bytes", r.upload_bytes}};
+    if (r.cancel_requested && !is_final(r.state)) j["cancel_requested"] = true;
+    if (!r.error_json.empty()) j["error"] = json::parse(r.error_json);
+    if (r.state == JobState::Succeeded) {
+        j["links"] = {{"frames", url + "/frames"},
+                      {"archive", url + "/archive"},
+                      {"report", url + "/artifacts/report.json"}};
+        if (with_report && !r.report_json.empty()) j["report"] = json::parse(r.report_json);
+    }
+    return j;
+}
+
+std::vector<std::string> JobService::Impl::output_names(const JobRecord& r) {
+    if (r.state != JobState::Succeeded) {
+        throw ServiceError(
+            ServiceErrorKind::Conflict, "no_outputs",
+            "job " + r.id + " is " + std::string(to_string(r.state)) +
+                (is_final(r.state) ? " and has no outputs" : ": outputs come when it succeeds"));
+    }
+    std::vector<std::string> names;
+    const json report = json::parse(r.report_json, nullptr, false);
+    if (report.is_object() && report.contains("files") && report["files"].is_array())
+        for (const json& f : report["files"])
+            if (f.is_string() && safe_relative_name(f.get<std::string>()))
+                names.push_back(f.get<std::string>());
+    names.push_back("report.json");  // the report lists what it describes, not itself
+    return names;
+}
+
+OutputFile JobService::Impl::output(const JobRecord& r, const std::string& name) {
+    OutputFile f;
+    f.name = name;
+    f.path = (jobs_dir / r.id / "out" / name).string();
+    f.content_type = content_type_of(name);
+    std::error_code ec;
+    f.size = fs::file_size(f.path, ec);
+    if (ec)
+        throw ServiceError(ServiceErrorKind::NotFound, "not_found", "output " + name + " is gone");
+    std::lock_guard lk(m);
+    auto it = etags.find(f.path);
+    if (it == etags.end())
+        it = etags.emplace(f.path, "\"" + ContentHash().add_file(f.path).hex() + "\"").first;
+    f.etag = it->second;
+    return f;
+}
+
+// When a refused client should try again: the queue's expected drain time.
+double JobService::Impl::retry_after_s() {
+    const double mean = metrics.mean_job_seconds(5.0);
+    const double queued = double(store->count_by_state()[JobState::Queued]);
+    return std::clamp(std::ceil(mean * std::max(1.0, queued) / options.workers / 4), 1.0, 3600.0);
+}
+
+JobService::JobService(const ServiceOptions& options) : impl_(std::make_unique<Impl>(options)) {}
+JobService::~JobService() = default;
+
+const ServiceOptions& JobService::options() const { return impl_->options; }
+
+std::string JobService::new_upload_path() {
+    return (impl_->uploads_dir / (random_uuid() + ".part")).string();
+}
+
+SubmitResult JobService::submit(const SubmitRequest& req) {
+    Impl& s = *impl_;
+    std::string field_path = req.field_path;
+    struct RemoveOnExit {
+        std::string* path;
+        ~RemoveOnExit() {
+            std::error_code ec;
+            if (!path->empty()) fs::remove(*path, ec);
+        }
+    } remove_upload{&field_path};
+
+    // 1. The spec: every error at once, each with its pointer.
+    std::vector<SpecError> errors;
+    json doc;
+    try {
+        doc = parse_spec_text(req.spec_text, "spec", &errors);
+    } catch (const Error& e) {
+        throw ServiceError(ServiceErrorKind::BadRequest, "bad_spec", e.what());
+    }
+    RenderSpec spec;
+    for (SpecError& e : check_render_spec(doc, &spec)) errors.push_back(std::move(e));
+    if (!errors.empty()) throw spec_errors(errors);
+
+    // 2. The server reads no file a spec names, only what was uploaded with it.
+    const bool uploaded = !field_path.empty();
+    if (!uploaded && !is_builtin_name(spec.field.source))
+        errors.push_back({"/field/source",
+                          "names a file; upload the field as the 'field' part of a "
+                          "multipart/form-data request, or name a builtin field"});
+    if (spec.lines.source == LinesSource::File)
+        errors.push_back(
+            {"/lines/file", "the server reads no lines files; use automatic seeding or seeds"});
+    for (std::size_t i = 0; i < spec.views.size(); ++i)
+        if (!spec.views[i].appearance.file.empty())
+            errors.push_back({"/views/" + std::to_string(i) + "/appearance",
+                              "the server reads no texture files; use a builtin appearance"});
+    if (!errors.empty()) throw spec_errors(errors);
+
+    // 3. The field, read here so that a bad one is refused now, not after a wait in the queue.
+    Box box;
+    Dims dims{0, 0, 0};
+    std::string ext;
+    if (uploaded) {
+        ext = lower(fs::path(req.field_filename).extension().string());
+        if (!kUploadExtensions.count(ext))
+            throw ServiceError(ServiceErrorKind::BadRequest, "bad_field",
+                               "field file '" + req.field_filename +
+                                   "': upload a .vtk, .vti, .nrrd (data attached) or .vec file");
+        const std::string named = field_path.substr(0, field_path.size() - 5) + ext;  // .part
+        fs::rename(field_path, named);
+        field_path = named;
+        try {
+            ReadOptions ro;
+            ro.memory_limit = std::min(spec.field.max_memory, s.options.job_memory);
+            ro.array_name = spec.field.array;
+            const VectorField f = read_field_file(field_path, ro);
+            box = f.bounds();
+            dims = f.dims();
+        } catch (const Error& e) {
+            // Name the client's file, not the server's upload path.
+            std::string detail = e.what();
+            for (std::size_t at; (at = detail.find(field_path)) != std::string::npos;)
+                detail.replace(at, field_path.size(), req.field_filename);
+            const bool big = e.kind() == ErrorKind::LimitExceeded;
+            throw ServiceError(big ? ServiceErrorKind::TooLarge : ServiceErrorKind::BadRequest,
+                               big ? "field_too_large" : "bad_field", detail);
+        }
+    } else {
+        try {
+            const BuiltinSpec b = parse_builtin_spec(spec.field.source);
+            const auto f = make_analytic_field(b.name, b.params);
+            box = f->bounds();
+            const int n = f->default_resolution();
+            dims = b.dims == Dims{} ? Dims{n, n, n} : b.dims;
+        } catch (const Error& e) {
+            throw ServiceError(ServiceErrorKind::BadRequest, "bad_spec", e.what(), "/field/source");
+        }
+    }
+    errors = resolve_field_box(&spec, box);
+    if (!errors.empty()) throw spec_errors(errors);
+    const std::uint64_t need = estimate_memory(spec, dims);
+    if (need > s.options.job_memory)
+        throw ServiceError(ServiceErrorKind::TooLarge, "job_too_large",
+                           "the spec's volumes and frames need about " +
+                               std::to_string(need >> 20) + " MiB, more than the server's " +
+                               std::to_string(s.options.job_memory >> 20) + " MiB per job");
+
+    // 4. Into the job's folder, then into the store: a crash between the two leaves a folder
+    // without a job, which the next start removes; the client got no answer and retries.
+    JobRecord rec;
+    rec.id = random_uuid();
+    rec.created_ms = now_ms();
+    rec.spec_json = req.spec_text;
+    rec.upload_bytes = req.upload_bytes;
+    rec.idempotency_key = req.idempotency_key;
+    ContentHash h;
+    h.add(req.spec_text);
+    if (uploaded) h.add_file(field_path);
+    rec.request_hash = h.hex();
+    const fs::path folder = s.jobs_dir / rec.id;
+    fs::create_directories(folder);
+    write_file_atomically((folder / "spec.json").string(),
+                          [&](std::ostream& o) { o << req.spec_text; });
+    if (uploaded) {
+        rec.field_file = "field" + ext;
+        fs::rename(field_path, folder / rec.field_file);
+        field_path.clear();
+    }
+    std::optional<JobStore::InsertResult> r = s.store->insert_if_room(rec, s.options.max_queue);
+    std::error_code ec;
+    if (!r || !r->inserted) fs::remove_all(folder, ec);
+    if (!r) {
+        ServiceError e(
+            ServiceErrorKind::QueueFull, "queue_full",
+            "the queue holds " + std::to_string(s.options.max_queue) + " jobs; try again later");
+        e.retry_after_s = s.retry_after_s();
+        throw e;
+    }
+    if (!r->inserted && r->job.request_hash != rec.request_hash)
+        throw ServiceError(ServiceErrorKind::Conflict, "idempotency_key_reused",
+                           "Idempotency-Key '" + req.idempotency_key +
+                               "' was used for a different request (job " + r->job.id + ")");
+    if (r->inserted) {
+        std::lock_guard lk(s.m);
+        ++s.generation;
+    }
+    s.work_cv.notify_one();
+    return {r->job.id, r->inserted, s.job_view(r->job, false).dump()};
+}
+
+std::string JobService::job_json(const std::string& id) {
+    return impl_->job_view(impl_->require(id), true).dump();
+}
+
+std::string JobService::list_json(const std::string& state, const std::string& page_token,
+                                  int limit) {
+    std::optional<JobState> filter;
+    if (!state.empty()) {
+        filter = job_state_from_string(state);
+        if (!filter)
+            throw ServiceError(
+                ServiceErrorKind::BadRequest, "bad_query",
+                "state '" + state + "' is not queued, running, succeeded, failed or cancelled");
+    }
+    std::int64_t after = 0;
+    if (!page_token.empty()) {
+        const bool digits =
+            page_token.size() < 19 && std::all_of(page_token.begin(), page_token.end(), ::isdigit);
+        if (!digits)
+            throw ServiceError(ServiceErrorKind::BadRequest, "bad_query",
+                               "page_token '" + page_token + "' is not one this server gave");
+        after = std::stoll(page_token);
+    }
+    if (limit < 1 || limit > 1000)
+        throw ServiceError(ServiceErrorKind::BadRequest, "bad_query", "limit must be in [1, 1000]");
+    std::vector<JobRecord> rows = impl_->store->list(filter, after, limit + 1);
+    json j = {{"jobs", json::array()}, {"next_page_token", nullptr}};
+    const bool more = int(rows.size()) > limit;
+    if (more) rows.resize(std::size_t(limit));
+    for (const JobRecord& r : rows) j["jobs"].push_back(impl_->job_view(r, false));
+    if (more) j["next_page_token"] = std::to_string(rows.back().seq);
+    return j.dump();
+}
+
+std::string JobService::cancel(const std::string& id) {
+    Impl& s = *impl_;
+    const JobRecord before = s.require(id);
+    switch (s.store->cancel(before.id, now_ms())) {
+        case JobStore::CancelResult::NotFound:
+            throw ServiceError(ServiceErrorKind::NotFound, "not_found", "no job " + id);
+        case JobStore::CancelResult::AlreadyFinished: {
+            const JobRecord r = s.require(id);
+            throw ServiceError(ServiceErrorKind::Conflict, "already_finished",
+                               "job " + id + " already " + std::string(to_string(r.state)));
+        }
+        case JobStore::CancelResult::Requested: {
+            std::lock_guard lk(s.m);
+            auto it = s.running.find(id);
+            if (it == s.running.end()) {
+                s.early_cancels.insert(id);
+            } else {
+                it->second->reason = StopReason::User;
+                it->second->cancel = true;
+            }
+            break;
+        }
+        case JobStore::CancelResult::Cancelled: {
+            std::error_code ec;  // it never ran: its upload is not needed any more
+            for (const auto& e : fs::directory_iterator(s.jobs_dir / id, ec))
+                if (e.path().filename() != "spec.json") fs::remove_all(e.path(), ec);
+            break;
+        }
+    }
+    return job_json(id);
+}
+
+std::string JobService::frames_json(const std::string& id) {
+    const JobRecord r = impl_->require(id);
+    json frames = json::array();
+    std::map<std::string, int> index;  // per format
+    for (const std::string& name : impl_->output_names(r)) {
+        if (name.rfind("frames/", 0) != 0) continue;
+        const OutputFile f = impl_->output(r, name);
+        const std::string format = lower(fs::path(name).extension().string()).substr(1);
+        const int n = index[format]++;
+        frames.push_back({{"index", n},
+                          {"format", format},
+                          {"name", name},
+                          {"url", "/v1/jobs/" + id + "/frames/" + std::to_string(n) +
+                                      (format == "exr" ? "?format=exr" : "")},
+                          {"content_type", f.content_type},
+                          {"bytes", f.size},
+                          {"etag", f.etag}});
+    }
+    return json({{"id", id}, {"frames", frames}}).dump();
+}
+
+OutputFile JobService::frame(const std::string& id, int n, const std::string& format) {
+    const JobRecord r = impl_->require(id);
+    if (!format.empty() && format != "png" && format != "exr")
+        throw ServiceError(ServiceErrorKind::BadRequest, "bad_query", "format must be png or exr");
+    std::map<std::string, std::vector<std::string>> by_format;
+    for (const std::string& name : impl_->output_names(r))
+        if (name.rfind("frames/", 0) == 0)
+            by_format[lower(fs::path(name).extension().string()).substr(1)].push_back(name);
+    const std::string f = !format.empty() ? format : by_format.count("png") ? "png" : "exr";
+    const std::vector<std::string>& list = by_format[f];
+    if (n < 0 || n >= int(list.size()))
+        throw ServiceError(ServiceErrorKind::NotFound, "not_found",
+                           "job " + id + " has " + std::to_string(list.size()) + " " + f +
+                               " frames; there is no frame " + std::to_string(n));
+    return impl_->output(r, list[std::size_t(n)]);
+}
+
+OutputFile JobService::artifact(const std::string& id, const std::string& name) {
+    const JobRecord r = impl_->require(id);
+    const std::vector<std::string> names = impl_->output_names(r);
+    if (!safe_relative_name(name) || std::find(names.begin(), names.end(), name) == names.end())
+        throw ServiceError(ServiceErrorKind::NotFound, "not_found",
+                           "job " + id + " wrote no file named '" + name + "'");
+    return impl_->output(r, name);
+}
+
+std::vector<OutputFile> JobService::outputs(const std::string& id) {
+    const JobRecord r = impl_->require(id);
+    std::vector<OutputFile> files;
+    for (const std::string& name : impl_->output_names(r)) files.push_back(impl_->output(r, name));
+    return files;
+}
+
+void JobService::count_upload(std::uint64_t bytes) { impl_->metrics.add_upload(bytes); }
+void JobService::count_request(int status) { impl_->metrics.count_request(status); }
+
+std::string JobService::metrics_text() {
+    Impl& s = *impl_;
+    int busy = 0;
+    {
+        std::lock_guard lk(s.m);
+        for (const WorkerStatus& w : s.workers) busy += w.busy;
+    }
+    return s.metrics.text(s.store->count_by_state(), int(s.workers.size()), busy);
+}
+
+Readiness JobService::readiness() {
+    Impl& s = *impl_;
+    std::lock_guard lk(s.m);
+    json workers = json::array();
+    bool all_started = true, any_gl = false;
+    for (const WorkerStatus& w : s.workers) {
+        all_started &= w.started;
+        any_gl |= !w.gl_backend.empty();
+        if (!w.started)
+            workers.push_back({{"state", "starting"}});
+        else if (!w.gl_error.empty())
+            workers.push_back({{"state", "no_gl"}, {"error", w.gl_error}});
+        else
+            workers.push_back({{"state", w.busy ? "busy" : "idle"},
+                               {"gl",
+                                {{"backend", w.gl_backend},
+                                 {"renderer", w.gl_renderer},
+                                 {"version", w.gl_version}}}});
+    }
+    Readiness r;
+    r.ready = all_started && any_gl && !s.stopping;
+    r.json = json({{"ready", r.ready}, {"workers", workers}}).dump();
+    return r;
+}
+
+std::string JobService::wait(const std::string& id, double timeout_s) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    for (;;) {
+        const JobRecord r = impl_->require(id);
+        if (is_final(r.state) || std::chrono::steady_clock::now() > end)
+            return std::string(to_string(r.state));
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+}
+
+}  // namespace tracevol

@@ -1,0 +1,453 @@
+#include "server/http_server.h"
+
+#include <arpa/inet.h>
+#include <httplib.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include "core/util/error.h"
+#include "jobs/service/job_service.h"
+
+namespace tracevol {
+
+namespace {
+
+constexpr std::size_t kMaxSpecBytes = std::size_t(16) << 20;
+constexpr const char* kJson = "application/json";
+const std::string kId = "([0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12})";
+
+int status_of(ServiceErrorKind kind) {
+    switch (kind) {
+        case ServiceErrorKind::BadRequest:
+            return 400;
+        case ServiceErrorKind::NotFound:
+            return 404;
+        case ServiceErrorKind::Conflict:
+            return 409;
+        case ServiceErrorKind::TooLarge:
+            return 413;
+        case ServiceErrorKind::QueueFull:
+            return 429;
+        case ServiceErrorKind::Internal:
+            return 500;
+    }
+    return 500;
+}
+
+void send_error(httplib::Response& res, int status, const std::string& code,
+                const std::string& detail) {
+    res.status = status;
+    res.set_content(ServiceError(ServiceErrorKind::Internal, code, detail).body_json(), kJson);
+}
+
+void send_error(httplib::Response& res, const ServiceError& e) {
+    res.status = status_of(e.kind());
+    if (e.kind() == ServiceErrorKind::QueueFull)
+        res.set_header("Retry-After", std::to_string(int(std::ceil(e.retry_after_s))));
+    res.set_content(e.body_json(), kJson);
+}
+
+// Runs a handler; whatever it throws becomes a JSON error with its status.
+template <class F>
+void guarded(httplib::Response& res, F&& f) {
+    try {
+        f();
+    } catch (const ServiceError& e) {
+        send_error(res, e);
+    } catch (const Error& e) {
+        send_error(res, 500, "internal", e.what());
+    } catch (const std::exception& e) {
+        send_error(res, 500, "internal", e.what());
+    }
+}
+
+// Constant-time comparison, so a token cannot be guessed byte by byte from timings.
+bool same_secret(const std::string& a, const std::string& b) {
+    unsigned char diff = a.size() == b.size() ? 0 : 1;
+    for (std::size_t i = 0; i < a.size(); ++i)
+        diff |= a[i] ^ b[i % std::max<std::size_t>(1, b.size())];
+    return diff == 0;
+}
+
+// A finished output, with ETag / If-None-Match and Range (httplib applies ranges to a
+// provider of known length).
+void send_file(const httplib::Request& req, httplib::Response& res, const OutputFile& f) {
+    res.set_header("ETag", f.etag);
+    res.set_header("Cache-Control", "private, max-age=31536000, immutable");
+    if (req.get_header_value("If-None-Match") == f.etag) {
+        res.status = 304;
+        return;
+    }
+    const std::string base = std::filesystem::path(f.name).filename().string();
+    res.set_header("Content-Disposition", "inline; filename=\"" + base + "\"");
+    auto in = std::make_shared<std::ifstream>(f.path, std::ios::binary);
+    res.set_content_provider(f.size, f.content_type,
+                             [in](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+                                 std::vector<char> buf(std::min<std::size_t>(length, 1 << 16));
+                                 in->clear();
+                                 in->seekg(std::streamoff(offset));
+                                 in->read(buf.data(), std::streamsize(buf.size()));
+                                 const auto n = std::size_t(in->gcount());
+                                 return n > 0 && sink.write(buf.data(), n);
+                             });
+}
+
+// A ustar archive of files, streamed: header, data padded to 512 bytes, per file; two zero
+// blocks at the end. Its size is known in advance, so clients see a Content-Length.
+struct TarArchive {
+    struct Entry {
+        OutputFile file;
+        std::string header;
+        std::uint64_t start = 0;  // of the header in the archive
+    };
+    std::vector<Entry> entries;
+    std::uint64_t size = 0;
+
+    static std::string header(const std::string& name, std::uint64_t size, std::int64_t mtime) {
+        char h[512] = {};
+        std::string n = name, prefix;
+        if (n.size() > 100) {  // ustar: split at a '/' into prefix (155) and name (100)
+            const auto cut = n.rfind('/', n.size() - 1);
+            if (cut != std::string::npos && cut <= 155 && n.size() - cut - 1 <= 100) {
+                prefix = n.substr(0, cut);
+                n = n.substr(cut + 1);
+            }
+        }
+        std::memcpy(h, n.data(), std::min<std::size_t>(n.size(), 100));
+        std::snprintf(h + 100, 8, "%07o", 0644);
+        std::snprintf(h + 108, 8, "%07o", 0);
+        std::snprintf(h + 116, 8, "%07o", 0);
+        std::snprintf(h + 124, 12, "%011llo", static_cast<unsigned long long>(size));
+        std::snprintf(h + 136, 12, "%011llo", static_cast<unsigned long long>(mtime));
+        std::memset(h + 148, ' ', 8);
+        h[156] = '0';
+        std::memcpy(h + 257, "ustar", 6);
+        std::memcpy(h + 263, "00", 2);
+        std::memcpy(h + 265, "tracevol", 8);
+        std::memcpy(h + 297, "tracevol", 8);
+        std::memcpy(h + 345, prefix.data(), std::min<std::size_t>(prefix.size(), 155));
+        unsigned sum = 0;
+        for (unsigned char c : h) sum += c;
+        std::snprintf(h + 148, 8, "%06o", sum);
+        h[155] = ' ';
+        return std::string(h, 512);
+    }
+
+    TarArchive(const std::string& folder, const std::vector<OutputFile>& files) {
+        for (const OutputFile& f : files) {
+            struct stat st {};
+            const std::int64_t mtime = ::stat(f.path.c_str(), &st) == 0 ? st.st_mtime : 0;
+            entries.push_back({f, header(folder + "/" + f.name, f.size, mtime), size});
+            size += 512 + (f.size + 511) / 512 * 512;
+        }
+        size += 1024;
+    }
+
+    // Writes up to `length` bytes from `offset`.
+    bool write(std::uint64_t offset, std::uint64_t length, httplib::DataSink& sink) const {
+        auto it = std::upper_bound(entries.begin(), entries.end(), offset,
+                                   [](std::uint64_t o, const Entry& e) { return o < e.start; });
+        std::string chunk;
+        if (it == entries.begin()) return false;
+        const Entry& e = *(it - 1);
+        const std::uint64_t in_entry = offset - e.start;
+        const std::uint64_t data_end = 512 + e.file.size;
+        const std::uint64_t padded = 512 + (e.file.size + 511) / 512 * 512;
+        if (in_entry < 512) {
+            chunk = e.header.substr(std::size_t(in_entry));
+        } else if (in_entry < data_end) {
+            std::ifstream in(e.file.path, std::ios::binary);
+            in.seekg(std::streamoff(in_entry - 512));
+            chunk.resize(std::size_t(std::min<std::uint64_t>(data_end - in_entry, 1 << 16)));
+            in.read(chunk.data(), std::streamsize(chunk.size()));
+            if (std::size_t(in.gcount()) != chunk.size()) return false;  // file changed
+        } else if (in_entry < padded) {
+            chunk.assign(std::size_t(padded - in_entry), '\0');
+        } else {  // the end blocks
+            chunk.assign(std::size_t(std::min<std::uint64_t>(size - offset, 1024)), '\0');
+        }
+        if (chunk.size() > length) chunk.resize(std::size_t(length));
+        return sink.write(chunk.data(), chunk.size());
+    }
+};
+
+// cpp-httplib 0.11 listens with a backlog of 5: a burst of clients (50 at once in the tests)
+// overflows it and some connections are dropped after they sent their request. Listening
+// again on the bound socket raises the backlog (Linux allows it); the socket is found by its
+// port among this process's listening sockets.
+void raise_listen_backlog(int port) {
+    for (int fd = 3; fd < 4096; ++fd) {
+        int listening = 0;
+        socklen_t len = sizeof listening;
+        if (::getsockopt(fd, SOL_SOCKET, SO_ACCEPTCONN, &listening, &len) != 0 || !listening)
+            continue;
+        sockaddr_storage addr{};
+        socklen_t alen = sizeof addr;
+        if (::getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &alen) != 0) continue;
+        int p = -1;
+        if (addr.ss_family == AF_INET) p = ntohs(reinterpret_cast<sockaddr_in*>(&addr)->sin_port);
+        if (addr.ss_family == AF_INET6)
+            p = ntohs(reinterpret_cast<sockaddr_in6*>(&addr)->sin6_port);
+        if (p == port) ::listen(fd, SOMAXCONN);
+    }
+}
+
+bool parse_int(const std::string& text, int lo, int hi, int* out) {
+    if (text.empty() || text.size() > 9 || !std::all_of(text.begin(), text.end(), ::isdigit))
+        return false;
+    *out = std::stoi(text);
+    return *out >= lo && *out <= hi;
+}
+
+}  // namespace
+
+struct HttpServer::Impl {
+    JobService& service;
+    HttpServerOptions options;
+    httplib::Server http;
+    int port = -1;
+
+    Impl(JobService& s, const HttpServerOptions& o) : service(s), options(o) { routes(); }
+    void routes();
+    void submit(const httplib::Request& req, httplib::Response& res,
+                const httplib::ContentReader& reader);
+};
+
+void HttpServer::Impl::routes() {
+    const int threads = std::max(2, options.threads);
+    http.new_task_queue = [threads] { return new httplib::ThreadPool(std::size_t(threads)); };
+    // Uploads beyond the limit are refused by the handler with 413; the slack covers the
+    // spec part and the multipart framing.
+    http.set_payload_max_length(std::size_t(service.options().max_upload) + kMaxSpecBytes +
+                                (1 << 20));
+    http.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+        if (options.token.empty() || req.path == "/healthz" || req.path == "/readyz")
+            return httplib::Server::HandlerResponse::Unhandled;
+        const std::string auth = req.get_header_value("Authorization");
+        if (auth.rfind("Bearer ", 0) == 0 && same_secret(auth.substr(7), options.token))
+            return httplib::Server::HandlerResponse::Unhandled;
+        res.set_header("WWW-Authenticate", "Bearer realm=\"tracevol\"");
+        send_error(res, 401, "unauthorized",
+                   auth.empty() ? "this server wants 'Authorization: Bearer TOKEN'"
+                                : "the bearer token is not this server's");
+        return httplib::Server::HandlerResponse::Handled;
+    });
+    // Statuses httplib sets itself (no route, body too large, bad request) get a JSON body too.
+    http.set_error_handler(httplib::Server::HandlerWithResponse(
+        [](const httplib::Request& req, httplib::Response& res) {
+            if (!res.body.empty() || res.status == 304)
+                return httplib::Server::HandlerResponse::Unhandled;
+            const std::string code = res.status == 404   ? "not_found"
+                                     : res.status == 413 ? "upload_too_large"
+                                     : res.status == 405 ? "method_not_allowed"
+                                                         : "bad_request";
+            send_error(res, res.status, code,
+                       res.status == 404 ? "no route " + req.method + " " + req.path
+                                         : "the request could not be handled (HTTP " +
+                                               std::to_string(res.status) + ")");
+            return httplib::Server::HandlerResponse::Handled;
+        }));
+    http.set_exception_handler(
+        [](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
+            try {
+                std::rethrow_exception(ep);
+            } catch (const std::exception& e) {
+                send_error(res, 500, "internal", e.what());
+            } catch (...) {
+                send_error(res, 500, "internal", "unknown exception");
+            }
+        });
+    http.set_logger([this](const httplib::Request&, const httplib::Response& res) {
+        service.count_request(res.status);
+    });
+
+    http.Get("/healthz", [](const httplib::Request&, httplib::Response& res) {
+        res.set_content(R"({"status":"ok"})", kJson);
+    });
+    http.Get("/readyz", [this](const httplib::Request&, httplib::Response& res) {
+        const Readiness r = service.readiness();
+        res.status = r.ready ? 200 : 503;
+        res.set_content(r.json, kJson);
+    });
+    http.Get("/metrics", [this](const httplib::Request&, httplib::Response& res) {
+        guarded(res, [&] {
+            res.set_content(service.metrics_text(), "text/plain; version=0.0.4; charset=utf-8");
+        });
+    });
+    http.Post("/v1/jobs", [this](const httplib::Request& req, httplib::Response& res,
+                                 const httplib::ContentReader& reader) {
+        guarded(res, [&] { submit(req, res, reader); });
+    });
+    http.Get("/v1/jobs", [this](const httplib::Request& req, httplib::Response& res) {
+        guarded(res, [&] {
+            int limit = 50;
+            if (req.has_param("limit") && !parse_int(req.get_param_value("limit"), 1, 1000, &limit))
+                throw ServiceError(ServiceErrorKind::BadRequest, "bad_query",
+                                   "limit must be an integer in [1, 1000]");
+            res.set_content(service.list_json(req.get_param_value("state"),
+                                              req.get_param_value("page_token"), limit),
+                            kJson);
+        });
+    });
+    http.Get("/v1/jobs/" + kId, [this](const httplib::Request& req, httplib::Response& res) {
+        guarded(res, [&] { res.set_content(service.job_json(req.matches[1]), kJson); });
+    });
+    http.Delete("/v1/jobs/" + kId, [this](const httplib::Request& req, httplib::Response& res) {
+        guarded(res, [&] {
+            const std::string body = service.cancel(req.matches[1]);
+            // 200: cancelled; 202: a running job was asked to stop.
+            res.status = body.find("\"state\":\"cancelled\"") != std::string::npos ? 200 : 202;
+            res.set_content(body, kJson);
+        });
+    });
+    http.Get("/v1/jobs/" + kId + "/frames",
+             [this](const httplib::Request& req, httplib::Response& res) {
+                 guarded(res, [&] { res.set_content(service.frames_json(req.matches[1]), kJson); });
+             });
+    http.Get("/v1/jobs/" + kId + "/frames/([0-9]{1,9})",
+             [this](const httplib::Request& req, httplib::Response& res) {
+                 guarded(res, [&] {
+                     send_file(req, res,
+                               service.frame(req.matches[1], std::stoi(req.matches[2]),
+                                             req.get_param_value("format")));
+                 });
+             });
+    http.Get("/v1/jobs/" + kId + "/artifacts/(.+)",
+             [this](const httplib::Request& req, httplib::Response& res) {
+                 guarded(res, [&] {
+                     send_file(req, res, service.artifact(req.matches[1], req.matches[2]));
+                 });
+             });
+    http.Get("/v1/jobs/" + kId + "/archive", [this](const httplib::Request& req,
+                                                    httplib::Response& res) {
+        guarded(res, [&] {
+            const std::string id = req.matches[1];
+            auto tar = std::make_shared<TarArchive>(id, service.outputs(id));
+            res.set_header("Content-Disposition", "attachment; filename=\"" + id + ".tar\"");
+            res.set_content_provider(
+                std::size_t(tar->size), "application/x-tar",
+                [tar](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+                    return tar->write(offset, length, sink);
+                });
+        });
+    });
+}
+
+// POST /v1/jobs: multipart/form-data (a "spec" part and an optional "field" part, the field
+// streamed to disk) or application/json (the spec alone).
+void HttpServer::Impl::submit(const httplib::Request& req, httplib::Response& res,
+                              const httplib::ContentReader& reader) {
+    SubmitRequest sr;
+    sr.idempotency_key = req.get_header_value("Idempotency-Key");
+    if (sr.idempotency_key.size() > 255)
+        throw ServiceError(ServiceErrorKind::BadRequest, "bad_request",
+                           "Idempotency-Key is longer than 255 characters");
+    const std::uint64_t max_upload = service.options().max_upload;
+    std::string failure;  // why reading the body stopped, if it did
+    int failure_status = 400;
+    bool ok = true;
+    if (req.is_multipart_form_data()) {
+        std::string part, upload;
+        bool have_spec = false;
+        std::ofstream out;
+        ok = reader(
+            [&](const httplib::MultipartFormData& file) {
+                part = file.name;
+                if (part == "spec" && !have_spec) {
+                    have_spec = true;
+                    return true;
+                }
+                if (part == "field" && upload.empty()) {
+                    upload = service.new_upload_path();
+                    sr.field_filename = file.filename;
+                    out.open(upload, std::ios::binary);
+                    if (!out) failure_status = 500, failure = "cannot store the upload";
+                    return bool(out);
+                }
+                failure = part == "spec" || part == "field"
+                              ? "the '" + part + "' part appears twice"
+                              : "unknown part '" + part + "' (expected 'spec' and 'field')";
+                return false;
+            },
+            [&](const char* data, std::size_t n) {
+                if (part == "spec") {
+                    sr.spec_text.append(data, n);
+                    if (sr.spec_text.size() <= kMaxSpecBytes) return true;
+                    failure_status = 413, failure = "the spec is larger than 16 MiB";
+                    return false;
+                }
+                sr.upload_bytes += n;
+                if (sr.upload_bytes > max_upload) {
+                    failure_status = 413;
+                    failure = "the field upload is larger than the server's limit of " +
+                              std::to_string(max_upload) + " bytes";
+                    return false;
+                }
+                out.write(data, std::streamsize(n));
+                return bool(out);
+            });
+        out.close();
+        sr.field_path = upload;
+        if (ok && !have_spec) ok = false, failure = "no 'spec' part";
+    } else if (req.get_header_value("Content-Type").rfind(kJson, 0) == 0) {
+        ok = reader([&](const char* data, std::size_t n) {
+            sr.spec_text.append(data, n);
+            if (sr.spec_text.size() <= kMaxSpecBytes) return true;
+            failure_status = 413, failure = "the spec is larger than 16 MiB";
+            return false;
+        });
+    } else {
+        reader([](const char*, std::size_t) { return true; });
+        send_error(res, 415, "unsupported_media_type",
+                   "send multipart/form-data (parts 'spec' and 'field') or application/json");
+        return;
+    }
+    service.count_upload(sr.upload_bytes);
+    if (!ok) {
+        std::error_code ec;
+        if (!sr.field_path.empty()) std::filesystem::remove(sr.field_path, ec);
+        if (failure.empty() && res.status == 413) {
+            failure_status = 413;
+            failure = "the request is larger than the server's upload limit of " +
+                      std::to_string(max_upload) + " bytes";
+        }
+        if (failure.empty()) failure = "the request body could not be read";
+        send_error(res, failure_status, failure_status == 413 ? "upload_too_large" : "bad_request",
+                   failure);
+        return;
+    }
+    const SubmitResult r = service.submit(sr);
+    res.status = r.created ? 202 : 200;
+    res.set_header("Location", "/v1/jobs/" + r.id);
+    res.set_content(r.job_json, kJson);
+}
+
+HttpServer::HttpServer(JobService& service, const HttpServerOptions& options)
+    : impl_(std::make_unique<Impl>(service, options)) {}
+HttpServer::~HttpServer() { stop(); }
+
+int HttpServer::bind() {
+    Impl& s = *impl_;
+    if (s.options.port == 0) {
+        s.port = s.http.bind_to_any_port(s.options.host);
+    } else {
+        s.port = s.http.bind_to_port(s.options.host, s.options.port) ? s.options.port : -1;
+    }
+    if (s.port <= 0)
+        throw Error(ErrorKind::Io, s.options.host + ":" + std::to_string(s.options.port),
+                    "cannot listen there (in use, or not an address of this host)");
+    raise_listen_backlog(s.port);
+    return s.port;
+}
+
+int HttpServer::port() const { return impl_->port; }
+void HttpServer::run() { impl_->http.listen_after_bind(); }
+void HttpServer::stop() { impl_->http.stop(); }
+
+}  // namespace tracevol

@@ -1,0 +1,503 @@
+// Server tests: the real `tracevol serve` binary on loopback (port 0), driven over HTTP with
+// cpp-httplib's client — submissions (JSON and multipart uploads), errors with their statuses,
+// limits, cancellation, concurrency and a SIGKILL in the middle of a job.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <httplib.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+#include <thread>
+
+extern char** environ;
+
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+std::string slurp(const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    std::ostringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
+
+// A small job: 32^3 tornado, two seed lines, `frames` frames of 64 x 48.
+std::string spec(int frames, int width = 64) {
+    return R"({"version": 1, "field": "builtin:tornado:32",
+      "lines": {"source": "seeds", "seeds": [[0.3, 0.5, 0.3], [0.7, 0.5, 0.6]]},
+      "volumes": {"trace": 32},
+      "views": [{"mode": "trace", "appearance": "strips", "thickness": 0.04}],
+      "animation": {"frames": )" +
+           std::to_string(frames) + R"(, "orbit_deg_per_frame": 1},
+      "output": {"width": )" +
+           std::to_string(width) + R"(, "height": 48}})";
+}
+
+// No frames, no GL: the lines alone.
+const std::string kLinesOnly = R"({"version": 1, "field": "builtin:tornado:32",
+  "lines": {"source": "seeds", "seeds": [[0.3, 0.5, 0.3]]},
+  "output": {"png": false, "lines_vtk": true}})";
+
+class Server {
+public:
+    Server(fs::path data, std::vector<std::string> extra = {})
+        : data_(std::move(data)), extra_(std::move(extra)) {
+        start();
+    }
+    ~Server() {
+        if (pid_ > 0) stop(SIGTERM);
+    }
+
+    void start() {
+        const fs::path port_file = data_.string() + ".port";
+        fs::remove(port_file);
+        std::vector<std::string> args = {
+            TRACEVOL_BINARY,    "serve",      "--port",       "0",         "--port-file",
+            port_file.string(), "--data-dir", data_.string(), "--workers", "1"};
+        args.insert(args.end(), extra_.begin(), extra_.end());
+        std::vector<char*> argv;
+        for (auto& a : args) argv.push_back(a.data());
+        argv.push_back(nullptr);
+        posix_spawn_file_actions_t fa;
+        posix_spawn_file_actions_init(&fa);
+        const std::string log = data_.string() + ".log";
+        posix_spawn_file_actions_addopen(&fa, 2, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+        ASSERT_EQ(posix_spawn(&pid_, argv[0], &fa, nullptr, argv.data(), environ), 0);
+        posix_spawn_file_actions_destroy(&fa);
+        const auto t0 = Clock::now();
+        while (!fs::exists(port_file)) {
+            ASSERT_LT(Clock::now() - t0, std::chrono::seconds(30)) << slurp(log);
+            std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        }
+        port_ = std::stoi(slurp(port_file));
+    }
+    // Stops the process with `sig` and waits for it; returns its exit status.
+    int stop(int sig) {
+        ::kill(pid_, sig);
+        int st = 0;
+        ::waitpid(pid_, &st, 0);
+        pid_ = -1;
+        return st;
+    }
+
+    httplib::Client client(const std::string& token = "") const {
+        httplib::Client c("127.0.0.1", port_);
+        c.set_read_timeout(60);
+        if (!token.empty()) c.set_bearer_token_auth(token);
+        return c;
+    }
+    const fs::path& data() const { return data_; }
+    std::string log() const { return slurp(data_.string() + ".log"); }
+
+private:
+    fs::path data_;
+    std::vector<std::string> extra_;
+    pid_t pid_ = -1;
+    int port_ = 0;
+};
+
+class ServerTest : public ::testing::Test {
+protected:
+    void SetUp() override {
+        const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+        dir_ = fs::temp_directory_path() /
+               (std::string("tracevol_server_") + info->name() + "_" + std::to_string(::getpid()));
+        fs::remove_all(dir_);
+        fs::create_directories(dir_);
+    }
+    void TearDown() override {
+        if (!HasFailure()) fs::remove_all(dir_);
+    }
+    fs::path dir_;
+};
+
+json body(const httplib::Result& r) {
+    EXPECT_TRUE(r) << "no response";
+    if (!r) return json();
+    EXPECT_EQ(r->get_header_value("Content-Type").rfind("application/json", 0), 0u) << r->body;
+    return json::parse(r->body, nullptr, false);
+}
+
+std::string submit(httplib::Client& c, const std::string& s, int expect = 202) {
+    auto r = c.Post("/v1/jobs", s, "application/json");
+    EXPECT_TRUE(r);
+    if (!r) return "";
+    EXPECT_EQ(r->status, expect) << r->body;
+    return json::parse(r->body)["id"].get<std::string>();
+}
+
+json get_job(httplib::Client& c, const std::string& id) { return body(c.Get("/v1/jobs/" + id)); }
+
+// Polls until the job's state is one of `states`.
+json wait_state(httplib::Client& c, const std::string& id, std::set<std::string> states,
+                double timeout_s = 120) {
+    const auto t0 = Clock::now();
+    for (;;) {
+        json j = get_job(c, id);
+        if (j.is_object() && states.count(j["state"].get<std::string>())) return j;
+        if (Clock::now() - t0 > std::chrono::duration<double>(timeout_s)) {
+            ADD_FAILURE() << "job " << id << " still " << j.dump();
+            return j;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+}
+
+TEST_F(ServerTest, BuiltinJobRunsAndItsFramesDownload) {
+    Server s(dir_ / "data");
+    auto c = s.client();
+    auto r = c.Post("/v1/jobs", spec(2), "application/json");
+    ASSERT_TRUE(r);
+    ASSERT_EQ(r->status, 202) << r->body;
+    const json submitted = json::parse(r->body);
+    const std::string id = submitted["id"];
+    EXPECT_EQ(r->get_header_value("Location"), "/v1/jobs/" + id);
+    EXPECT_EQ(submitted["url"], "/v1/jobs/" + id);
+
+    const json done = wait_state(c, id, {"succeeded", "failed"});
+    ASSERT_EQ(done["state"], "succeeded") << done.dump();
+    EXPECT_EQ(done["attempts"], 1);
+    EXPECT_FALSE(done["report"]["gl"]["backend"].get<std::string>().empty());
+
+    const json frames = body(c.Get("/v1/jobs/" + id + "/frames"));
+    ASSERT_EQ(frames["frames"].size(), 2u) << frames.dump();
+    auto f0 = c.Get(frames["frames"][0]["url"].get<std::string>());
+    ASSERT_TRUE(f0);
+    EXPECT_EQ(f0->status, 200);
+    EXPECT_EQ(f0->get_header_value("Content-Type"), "image/png");
+    EXPECT_EQ(f0->body.substr(1, 3), "PNG");
+    EXPECT_EQ(f0->body, slurp(s.data() / "jobs" / id / "out" / "frames" / "frame_0000.png"));
+    const std::string etag = f0->get_header_value("ETag");
+    ASSERT_FALSE(etag.empty());
+    auto again = c.Get("/v1/jobs/" + id + "/frames/0", {{"If-None-Match", etag}});
+    ASSERT_TRUE(again);
+    EXPECT_EQ(again->status, 304);
+    EXPECT_TRUE(again->body.empty());
+    EXPECT_EQ(c.Get("/v1/jobs/" + id + "/frames/2")->status, 404);
+
+    auto report = c.Get("/v1/jobs/" + id + "/artifacts/report.json");
+    ASSERT_TRUE(report);
+    EXPECT_EQ(report->status, 200);
+    EXPECT_EQ(json::parse(report->body)["files"].size(), 2u);
+    for (const char* bad : {"/artifacts/..%2Fspec.json", "/artifacts/../../jobs.sqlite",
+                            "/artifacts/%2Fetc%2Fpasswd", "/artifacts/spec.json"}) {
+        auto e = c.Get("/v1/jobs/" + id + bad);
+        ASSERT_TRUE(e);
+        EXPECT_EQ(e->status, 404) << bad;
+    }
+
+    // The archive: a ustar with the frames and report.json under the job id.
+    auto tar = c.Get("/v1/jobs/" + id + "/archive");
+    ASSERT_TRUE(tar);
+    ASSERT_EQ(tar->status, 200);
+    EXPECT_EQ(tar->get_header_value("Content-Type"), "application/x-tar");
+    ASSERT_EQ(tar->body.size() % 512, 0u);
+    EXPECT_EQ(tar->body.substr(257, 5), "ustar");
+    EXPECT_STREQ(tar->body.c_str(), (id + "/frames/frame_0000.png").c_str());
+    EXPECT_NE(tar->body.find(f0->body), std::string::npos);
+    EXPECT_NE(tar->body.find(id + "/report.json"), std::string::npos);
+
+    const json list = body(c.Get("/v1/jobs?state=succeeded"));
+    ASSERT_EQ(list["jobs"].size(), 1u);
+    EXPECT_EQ(list["jobs"][0]["id"], id);
+    EXPECT_FALSE(list["jobs"][0].contains("report"));  // listings stay small
+    EXPECT_TRUE(body(c.Get("/v1/jobs?state=queued"))["jobs"].empty());
+    EXPECT_EQ(c.Get("/v1/jobs?state=bogus")->status, 400);
+
+    auto metrics = c.Get("/metrics");
+    ASSERT_TRUE(metrics);
+    EXPECT_NE(metrics->body.find("tracevol_jobs{state=\"succeeded\"} 1\n"), std::string::npos)
+        << metrics->body;
+    EXPECT_NE(metrics->body.find("tracevol_stage_seconds_count{stage=\"frames\"} 1\n"),
+              std::string::npos);
+    EXPECT_NE(metrics->body.find("tracevol_queue_depth 0\n"), std::string::npos);
+
+    const json ready = body(c.Get("/readyz"));
+    EXPECT_EQ(ready["ready"], true) << ready.dump();
+    EXPECT_EQ(c.Get("/healthz")->status, 200);
+}
+
+TEST_F(ServerTest, UnknownJobsAndRoutesAreJsonErrors) {
+    Server s(dir_ / "data");
+    auto c = s.client();
+    auto r = c.Get("/v1/jobs/00000000-0000-4000-8000-000000000000");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 404);
+    EXPECT_EQ(body(r)["error"], "not_found");
+    r = c.Get("/v2/whatever");
+    EXPECT_EQ(r->status, 404);
+    EXPECT_EQ(body(r)["error"], "not_found");
+    r = c.Post("/v1/jobs", "spec", "text/plain");
+    EXPECT_EQ(r->status, 415);
+    EXPECT_EQ(body(r)["error"], "unsupported_media_type");
+}
+
+TEST_F(ServerTest, FieldUploadRunsAndBadUploadsAre400) {
+    Server s(dir_ / "data");
+    auto c = s.client();
+    const std::string vtk =
+        slurp(fs::path(TRACEVOL_TEST_DATA_DIR) / "vtk" / "legacy_binary_v42.vtk");
+    const std::string upload_spec = R"({"version": 1, "field": "uploaded.vtk",
+      "lines": {"source": "automatic", "max_lines": 3},
+      "output": {"png": false, "lines_vtk": true}})";
+    httplib::MultipartFormDataItems items = {
+        {"spec", upload_spec, "", "application/json"},
+        {"field", vtk, "wind.vtk", "application/octet-stream"}};
+    auto r = c.Post("/v1/jobs", items);
+    ASSERT_TRUE(r);
+    ASSERT_EQ(r->status, 202) << r->body;
+    const std::string id = json::parse(r->body)["id"];
+    EXPECT_EQ(json::parse(r->body)["upload_bytes"], vtk.size());
+    const json done = wait_state(c, id, {"succeeded", "failed"});
+    ASSERT_EQ(done["state"], "succeeded") << done.dump();
+    EXPECT_TRUE(fs::exists(s.data() / "jobs" / id / "field.vtk"));
+    EXPECT_EQ(c.Get("/v1/jobs/" + id + "/artifacts/lines.vtk")->status, 200);
+
+    // A damaged field is refused at submission, naming the client's file.
+    items[1].content = vtk.substr(0, vtk.size() / 2);
+    r = c.Post("/v1/jobs", items);
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 400) << r->body;
+    json e = body(r);
+    EXPECT_EQ(e["error"], "bad_field");
+    EXPECT_NE(e["detail"].get<std::string>().find("wind.vtk"), std::string::npos) << e.dump();
+    // A format that needs more than one file.
+    items[1].filename = "wind.nhdr";
+    EXPECT_EQ(c.Post("/v1/jobs", items)->status, 400);
+    // A spec naming a server file without an upload.
+    r = c.Post("/v1/jobs", upload_spec, "application/json");
+    EXPECT_EQ(r->status, 400);
+    EXPECT_EQ(body(r)["pointer"], "/field/source");
+    // Nothing of the refused uploads is left behind.
+    EXPECT_TRUE(fs::is_empty(s.data() / "uploads"));
+    EXPECT_EQ(std::distance(fs::directory_iterator(s.data() / "jobs"), fs::directory_iterator()),
+              1);
+}
+
+TEST_F(ServerTest, BadSpecIs400WithPointers) {
+    Server s(dir_ / "data");
+    auto c = s.client();
+    auto r = c.Post("/v1/jobs",
+                    R"({"version": 1, "views": [{"mode": "trace", "thickness": 0}], "bogus": 1})",
+                    "application/json");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 400);
+    const json e = body(r);
+    EXPECT_EQ(e["error"], "bad_spec");
+    std::set<std::string> pointers;
+    for (const json& x : e["errors"]) pointers.insert(x["pointer"]);
+    EXPECT_TRUE(pointers.count("/views/0/thickness")) << e.dump();
+    EXPECT_TRUE(pointers.count("/bogus")) << e.dump();
+    EXPECT_TRUE(pointers.count(e["pointer"].get<std::string>()));
+    r = c.Post("/v1/jobs", R"({"version": 1, )", "application/json");
+    EXPECT_EQ(r->status, 400);
+    EXPECT_NE(body(r)["detail"].get<std::string>().find("line"), std::string::npos);
+    EXPECT_TRUE(body(c.Get("/v1/jobs"))["jobs"].empty());
+}
+
+TEST_F(ServerTest, BearerTokenIsRequired) {
+    const fs::path token = dir_ / "token";
+    std::ofstream(token) << "0123456789abcdef0123456789abcdef\n";
+    fs::permissions(token, fs::perms::owner_read | fs::perms::owner_write);
+    Server s(dir_ / "data", {"--token-file", token.string()});
+    auto anon = s.client();
+    auto r = anon.Get("/v1/jobs");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 401);
+    EXPECT_EQ(body(r)["error"], "unauthorized");
+    EXPECT_EQ(r->get_header_value("WWW-Authenticate").rfind("Bearer", 0), 0u);
+    EXPECT_EQ(anon.Post("/v1/jobs", kLinesOnly, "application/json")->status, 401);
+    EXPECT_EQ(anon.Get("/metrics")->status, 401);
+    EXPECT_EQ(anon.Get("/healthz")->status, 200);  // probes need no token
+    auto wrong = s.client("0123456789abcdef0123456789abcdeX");
+    EXPECT_EQ(wrong.Get("/v1/jobs")->status, 401);
+    auto right = s.client("0123456789abcdef0123456789abcdef");
+    EXPECT_EQ(right.Get("/v1/jobs")->status, 200);
+    submit(right, kLinesOnly);
+}
+
+TEST_F(ServerTest, OversizedUploadIs413AndLeavesNothing) {
+    Server s(dir_ / "data", {"--max-upload", "4K"});
+    auto c = s.client();
+    const std::string big(64 * 1024, 'x');
+    httplib::MultipartFormDataItems items = {{"spec", kLinesOnly, "", "application/json"},
+                                             {"field", big, "big.vtk", "application/octet-stream"}};
+    auto r = c.Post("/v1/jobs", items);
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 413) << r->body;
+    EXPECT_EQ(body(r)["error"], "upload_too_large");
+    EXPECT_TRUE(fs::is_empty(s.data() / "uploads"));
+    EXPECT_TRUE(fs::is_empty(s.data() / "jobs"));
+    // The server is fine afterwards.
+    auto c2 = s.client();
+    EXPECT_EQ(c2.Get("/healthz")->status, 200);
+}
+
+TEST_F(ServerTest, FullQueueIs429WithRetryAfter) {
+    Server s(dir_ / "data", {"--max-queue", "2"});
+    auto c = s.client();
+    const std::string slow = submit(c, spec(2000));
+    wait_state(c, slow, {"running"});
+    submit(c, kLinesOnly);
+    submit(c, kLinesOnly);
+    auto r = c.Post("/v1/jobs", kLinesOnly, "application/json");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 429) << r->body;
+    EXPECT_EQ(body(r)["error"], "queue_full");
+    ASSERT_TRUE(r->has_header("Retry-After"));
+    EXPECT_GE(std::stoi(r->get_header_value("Retry-After")), 1);
+    EXPECT_EQ(c.Delete("/v1/jobs/" + slow)->status, 202);
+}
+
+TEST_F(ServerTest, CancelStopsARunningJobAndRemovesItsOutputs) {
+    Server s(dir_ / "data");
+    auto c = s.client();
+    const std::string id = submit(c, spec(2000));
+    const std::string queued = submit(c, kLinesOnly);
+    // Wait until it is drawing frames, so that some are on disk.
+    for (;;) {
+        const json j = wait_state(c, id, {"running"});
+        if (j["stage"] == "frames" && j["progress"].get<double>() > 0) break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    ASSERT_TRUE(fs::exists(s.data() / "jobs" / id / "out" / "frames"));
+    const auto t0 = Clock::now();
+    auto r = c.Delete("/v1/jobs/" + id);
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 202) << r->body;
+    const json j = wait_state(c, id, {"cancelled", "succeeded", "failed"}, 30);
+    const double latency = std::chrono::duration<double>(Clock::now() - t0).count();
+    EXPECT_EQ(j["state"], "cancelled") << j.dump();
+    EXPECT_EQ(j["error"]["error"], "cancelled");
+    RecordProperty("cancel_latency_ms", std::to_string(int(latency * 1000)));
+    EXPECT_LT(latency, 5.0);  // a generous bound for loaded CI machines; typically ~0.1 s
+    EXPECT_FALSE(fs::exists(s.data() / "jobs" / id / "out"));
+    EXPECT_EQ(c.Get("/v1/jobs/" + id + "/frames")->status, 409);
+    // The next job runs; cancelling a finished job is a conflict; an unknown one is 404.
+    EXPECT_EQ(wait_state(c, queued, {"succeeded", "failed"})["state"], "succeeded");
+    EXPECT_EQ(c.Delete("/v1/jobs/" + queued)->status, 409);
+    EXPECT_EQ(c.Delete("/v1/jobs/00000000-0000-4000-8000-000000000000")->status, 404);
+}
+
+TEST_F(ServerTest, CancelQueuedJobIsImmediate) {
+    Server s(dir_ / "data");
+    auto c = s.client();
+    const std::string slow = submit(c, spec(2000));
+    wait_state(c, slow, {"running"});
+    const std::string queued = submit(c, kLinesOnly);
+    auto r = c.Delete("/v1/jobs/" + queued);
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 200);
+    EXPECT_EQ(body(r)["state"], "cancelled");
+    c.Delete("/v1/jobs/" + slow);
+}
+
+TEST_F(ServerTest, IdempotencyKeyReturnsTheSameJob) {
+    Server s(dir_ / "data");
+    auto c = s.client();
+    auto a = c.Post("/v1/jobs", {{"Idempotency-Key", "k-1"}}, kLinesOnly, "application/json");
+    auto b = c.Post("/v1/jobs", {{"Idempotency-Key", "k-1"}}, kLinesOnly, "application/json");
+    ASSERT_TRUE(a && b);
+    EXPECT_EQ(a->status, 202);
+    EXPECT_EQ(b->status, 200);
+    EXPECT_EQ(json::parse(a->body)["id"], json::parse(b->body)["id"]);
+    auto other = c.Post("/v1/jobs", {{"Idempotency-Key", "k-1"}}, spec(1), "application/json");
+    EXPECT_EQ(other->status, 409);
+    EXPECT_EQ(body(other)["error"], "idempotency_key_reused");
+    EXPECT_EQ(body(c.Get("/v1/jobs"))["jobs"].size(), 1u);
+}
+
+// 50 clients at once against a queue of 20: each gets 202 or 429; every accepted job
+// finishes; none is lost or appears twice.
+TEST_F(ServerTest, FiftyConcurrentSubmissionsAreAllAccountedFor) {
+    Server s(dir_ / "data", {"--max-queue", "20"});
+    std::vector<int> status(50);
+    std::vector<std::string> ids(50);
+    std::vector<std::thread> threads;
+    for (int i = 0; i < 50; ++i)
+        threads.emplace_back([&, i] {
+            const auto t0 = Clock::now();
+            auto c = s.client();
+            auto r = c.Post("/v1/jobs", {{"Idempotency-Key", "client-" + std::to_string(i)}},
+                            kLinesOnly, "application/json");
+            status[std::size_t(i)] = r ? r->status : -1;
+            if (!r)
+                ADD_FAILURE() << httplib::to_string(r.error()) << " after "
+                              << std::chrono::duration<double>(Clock::now() - t0).count();
+            if (r && r->status != 202 && r->status != 429) ADD_FAILURE() << r->body;
+            if (r && r->status == 202) ids[std::size_t(i)] = json::parse(r->body)["id"];
+        });
+    for (auto& t : threads) t.join();
+    std::set<std::string> accepted;
+    int refused = 0;
+    for (int i = 0; i < 50; ++i) {
+        EXPECT_TRUE(status[std::size_t(i)] == 202 || status[std::size_t(i)] == 429)
+            << status[std::size_t(i)];
+        if (status[std::size_t(i)] == 202) accepted.insert(ids[std::size_t(i)]);
+        refused += status[std::size_t(i)] == 429;
+    }
+    EXPECT_EQ(int(accepted.size()) + refused, 50);
+    EXPECT_GE(accepted.size(), 20u);
+    auto c = s.client();
+    for (const std::string& id : accepted)
+        EXPECT_EQ(wait_state(c, id, {"succeeded", "failed", "cancelled"})["state"], "succeeded");
+    // Page through the listing: exactly the accepted jobs, each once.
+    std::multiset<std::string> listed;
+    std::string token;
+    do {
+        const json page =
+            body(c.Get("/v1/jobs?limit=7" + (token.empty() ? "" : "&page_token=" + token)));
+        for (const json& j : page["jobs"]) listed.insert(j["id"].get<std::string>());
+        token = page["next_page_token"].is_null() ? "" : page["next_page_token"].get<std::string>();
+    } while (!token.empty());
+    EXPECT_EQ(listed, std::multiset<std::string>(accepted.begin(), accepted.end()));
+}
+
+// kill -9 while a job renders; the restarted server runs it again to the end.
+TEST_F(ServerTest, KilledServerResumesItsJobsAfterRestart) {
+    Server s(dir_ / "data");
+    auto c = s.client();
+    const std::string id = submit(c, spec(60, 160));
+    const std::string queued = submit(c, kLinesOnly);
+    for (;;) {
+        const json j = wait_state(c, id, {"running"});
+        if (j["stage"] == "frames") break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    const int st = s.stop(SIGKILL);
+    ASSERT_TRUE(WIFSIGNALED(st));
+    s.start();
+    auto c2 = s.client();
+    const json j = wait_state(c2, id, {"succeeded", "failed"});
+    ASSERT_EQ(j["state"], "succeeded") << j.dump() << s.log();
+    EXPECT_EQ(j["attempts"], 2);
+    EXPECT_EQ(body(c2.Get("/v1/jobs/" + id + "/frames"))["frames"].size(), 60u);
+    EXPECT_EQ(wait_state(c2, queued, {"succeeded", "failed"})["state"], "succeeded");
+    EXPECT_EQ(body(c2.Get("/v1/jobs"))["jobs"].size(), 2u);
+    // A graceful stop (SIGTERM) exits 0.
+    const int term = s.stop(SIGTERM);
+    EXPECT_TRUE(WIFEXITED(term) && WEXITSTATUS(term) == 0) << s.log();
+}
+
+TEST_F(ServerTest, SecondServerOnTheSameDataDirIsRefused) {
+    Server s(dir_ / "data");
+    const std::string cmd = std::string(TRACEVOL_BINARY) + " serve --port 0 --data-dir " +
+                            (dir_ / "data").string() + " 2>" + (dir_ / "second.log").string();
+    EXPECT_NE(std::system(cmd.c_str()), 0);
+    EXPECT_NE(slurp(dir_ / "second.log").find("another tracevol serve"), std::string::npos);
+}
+
+}  // namespace
