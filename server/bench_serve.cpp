@@ -72,6 +72,7 @@ PollResult poll(int port, const std::string& id, int clients, double seconds) {
         threads.emplace_back([&, c] {
             httplib::Client cli("127.0.0.1", port);
             cli.set_keep_alive(true);
+            cli.set_tcp_nodelay(true);
             while (since(t0) < seconds) {
                 const auto t = Clock::now();
                 auto res = cli.Get("/v1/jobs/" + id);
@@ -174,8 +175,14 @@ int bench_serve(const std::vector<std::string>& argv) {
                service.job_json(load.front()).find("\"running\"") == std::string::npos)
             std::this_thread::sleep_for(std::chrono::milliseconds(20));
         row("workers rendering", poll(port, ids.front(), clients, seconds));
-        for (const std::string& id : load) cli.Delete("/v1/jobs/" + id);
-        for (const std::string& id : load) service.wait(id, 60);
+        // Cancellation latency: DELETE of a job that is drawing frames, until it is cancelled.
+        std::vector<double> cancel_ms;
+        for (const std::string& id : load) {
+            const auto tc = Clock::now();
+            cli.Delete("/v1/jobs/" + id);
+            service.wait(id, 60);
+            cancel_ms.push_back(since(tc) * 1e3);
+        }
 
         std::printf("\n%-44s %10s %10s %10s %8s\n", "jobs (submit .. frame downloaded)", "jobs/min",
                     "p50 s", "last s", "failed");
@@ -185,6 +192,10 @@ int bench_serve(const std::vector<std::string>& argv) {
                     percentile(turnaround, 0.5), total, failed);
         char b[128];
         std::snprintf(b, sizeof b, "jobs,%s,%.2f,jobs/min\n", name, 60.0 * jobs / total);
+        csv += b;
+        std::printf("\ncancel a running job (DELETE .. state cancelled): max %.0f ms over %zu\n",
+                    percentile(cancel_ms, 1.0), cancel_ms.size());
+        std::snprintf(b, sizeof b, "cancel,running job,%.1f,max ms\n", percentile(cancel_ms, 1.0));
         csv += b;
         http.stop();
         server.join();

@@ -222,6 +222,9 @@ struct HttpServer::Impl {
 void HttpServer::Impl::routes() {
     const int threads = std::max(2, options.threads);
     http.new_task_queue = [threads] { return new httplib::ThreadPool(std::size_t(threads)); };
+    // Headers and body go out in separate writes: without TCP_NODELAY, Nagle's algorithm and
+    // the client's delayed ACK add ~40 ms to every response (bench serve: 43 ms p50 -> below 1 ms).
+    http.set_tcp_nodelay(true);
     // Uploads beyond the limit are refused by the handler with 413; the slack covers the
     // spec part and the multipart framing.
     http.set_payload_max_length(std::size_t(service.options().max_upload) + kMaxSpecBytes +

@@ -9,6 +9,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <filesystem>
@@ -65,8 +66,10 @@ public:
         const fs::path port_file = data_.string() + ".port";
         fs::remove(port_file);
         std::vector<std::string> args = {
-            TRACEVOL_BINARY,    "serve",      "--port",       "0",         "--port-file",
-            port_file.string(), "--data-dir", data_.string(), "--workers", "1"};
+            TRACEVOL_BINARY,    "serve",      "--port",      "0", "--port-file",
+            port_file.string(), "--data-dir", data_.string()};
+        if (std::find(extra_.begin(), extra_.end(), "--workers") == extra_.end())
+            args.insert(args.end(), {"--workers", "1"});
         args.insert(args.end(), extra_.begin(), extra_.end());
         std::vector<char*> argv;
         for (auto& a : args) argv.push_back(a.data());
@@ -390,6 +393,50 @@ TEST_F(ServerTest, CancelStopsARunningJobAndRemovesItsOutputs) {
     EXPECT_EQ(wait_state(c, queued, {"succeeded", "failed"})["state"], "succeeded");
     EXPECT_EQ(c.Delete("/v1/jobs/" + queued)->status, 409);
     EXPECT_EQ(c.Delete("/v1/jobs/00000000-0000-4000-8000-000000000000")->status, 404);
+}
+
+TEST_F(ServerTest, WallTimeLimitFailsTheJobAndRemovesItsOutputs) {
+    Server s(dir_ / "data", {"--job-timeout", "0.5"});
+    auto c = s.client();
+    const std::string id = submit(c, spec(2000));
+    const json j = wait_state(c, id, {"failed", "succeeded", "cancelled"}, 30);
+    EXPECT_EQ(j["state"], "failed");
+    EXPECT_EQ(j["error"]["error"], "timeout") << j.dump();
+    EXPECT_FALSE(fs::exists(s.data() / "jobs" / id / "out"));
+}
+
+TEST_F(ServerTest, JobsAboveTheMemoryLimitAreRefusedAtSubmission) {
+    Server s(dir_ / "data", {"--job-memory", "1M"});
+    auto c = s.client();
+    auto r = c.Post("/v1/jobs", spec(1), "application/json");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 413) << r->body;
+    EXPECT_EQ(body(r)["error"], "job_too_large");
+    EXPECT_TRUE(body(c.Get("/v1/jobs"))["jobs"].empty());
+}
+
+// Two workers, two contexts: two jobs draw frames at the same time.
+TEST_F(ServerTest, TwoWorkersRunTwoJobsAtOnce) {
+    Server s(dir_ / "data", {"--workers", "2", "--threads", "1"});
+    auto c = s.client();
+    for (;;) {  // both contexts made
+        auto r = c.Get("/readyz");
+        if (r && r->status == 200) {
+            const json ready = json::parse(r->body);
+            ASSERT_EQ(ready["workers"].size(), 2u);
+            for (const json& w : ready["workers"]) EXPECT_TRUE(w.contains("gl")) << ready.dump();
+            break;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    const std::string a = submit(c, spec(2000)), b = submit(c, spec(2000));
+    wait_state(c, a, {"running"});
+    wait_state(c, b, {"running"});
+    EXPECT_NE(c.Get("/metrics")->body.find("tracevol_workers_busy 2\n"), std::string::npos);
+    EXPECT_EQ(c.Delete("/v1/jobs/" + a)->status, 202);
+    EXPECT_EQ(c.Delete("/v1/jobs/" + b)->status, 202);
+    EXPECT_EQ(wait_state(c, a, {"cancelled", "failed", "succeeded"})["state"], "cancelled");
+    EXPECT_EQ(wait_state(c, b, {"cancelled", "failed", "succeeded"})["state"], "cancelled");
 }
 
 TEST_F(ServerTest, CancelQueuedJobIsImmediate) {
