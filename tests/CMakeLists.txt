@@ -26,3 +26,10 @@ if(server_tests)
   add_dependencies(tracevol_server_tests tracevol)
   gtest_discover_tests(tracevol_server_tests PROPERTIES LABELS server DISCOVERY_TIMEOUT 60)
 endif()
+
+# The container image's packages (docker/Dockerfile, docker/deps.txt) against what the built
+# binary loads; a static check, so CI needs no Docker engine.
+add_test(NAME DockerImage.RuntimeRoleCoversTheBinary
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docker/check_image_deps.sh $<TARGET_FILE:tracevol>
+    ${TRACEVOL_ROOT})
+set_tests_properties(DockerImage.RuntimeRoleCoversTheBinary PROPERTIES LABELS unit)
