@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <array>
+#include <cctype>
 #include <cmath>
 
+#include "core/field/readers/nrrd_array.h"
 #include "core/io/file_bytes.h"
 #include "core/util/error.h"
 
@@ -105,6 +107,61 @@ Rgba pattern(Appearance a, double x, double y, double r) {
     return {1, 1, 1, 1};
 }
 
+// An NRRD texture's header, checked: how many channels, the texel grid and the sample layout.
+struct NrrdTexture {
+    NrrdHeader header;
+    int channels = 4;
+    Dims dims;
+    NrrdLayout layout;
+};
+
+NrrdTexture nrrd_texture(const std::string& path) {
+    NrrdTexture t{read_nrrd_header(path, kDefaultMemoryLimit), 4, {}, {}};
+    const NrrdHeader& h = t.header;
+    const int dimension = nrrd_dimension(h);
+    if (dimension != 3 && dimension != 4) {
+        throw Error(ErrorKind::Unsupported, h.where(h.require("dimension")),
+                    "dimension " + std::to_string(dimension) +
+                        ": an appearance texture is 4-D with the channels first (sizes: 4 X Y Z "
+                        "for RGBA, 3 X Y Z for RGB, 1 X Y Z for gray) or 3-D gray (sizes: X Y Z)");
+    }
+    const std::vector<std::int64_t> sizes = nrrd_sizes(h, dimension);
+    const std::string sizes_at = h.where(h.require("sizes"));
+    t.channels = dimension == 4 ? int(std::min<std::int64_t>(sizes[0], 1 << 20)) : 1;
+    if (t.channels != 1 && t.channels != 3 && t.channels != 4) {
+        throw Error(ErrorKind::Unsupported, sizes_at,
+                    "the first axis holds the channels and must have 4 (RGBA), 3 (RGB) or 1 "
+                    "(gray) samples, found " +
+                        std::to_string(sizes[0]));
+    }
+    const int first = dimension - 3;
+    for (int a = 0; a < 3; ++a) {
+        if (sizes[first + a] > kMaxNrrdAppearanceAxis) {
+            throw Error(ErrorKind::LimitExceeded, sizes_at,
+                        "axis " + std::to_string(first + a) + " has " +
+                            std::to_string(sizes[first + a]) +
+                            " texels; an appearance texture has at most " +
+                            std::to_string(kMaxNrrdAppearanceAxis) + " per axis");
+        }
+    }
+    t.dims = {int(sizes[first]), int(sizes[first + 1]), int(sizes[first + 2])};
+    if (t.dims.count() > kMaxNrrdAppearanceTexels) {
+        throw Error(ErrorKind::LimitExceeded, sizes_at,
+                    std::to_string(t.dims.x) + " x " + std::to_string(t.dims.y) + " x " +
+                        std::to_string(t.dims.z) + " texels are more than the " +
+                        std::to_string(kMaxNrrdAppearanceTexels) +
+                        " (512^3) an appearance texture may have");
+    }
+    t.layout = nrrd_layout(h);
+    if (t.layout.type != SampleType::UInt8 && t.layout.type != SampleType::Float32 &&
+        t.layout.type != SampleType::Float64) {
+        throw Error(ErrorKind::Unsupported, h.where(h.require("type")),
+                    "type " + std::string(to_string(t.layout.type)) +
+                        ": an appearance texture is uchar (0..255) or float or double (0..1)");
+    }
+    return t;
+}
+
 }  // namespace
 
 std::string_view to_string(Appearance a) {
@@ -184,6 +241,48 @@ AppearanceTexture read_appearance_raw(const std::string& path, Dims dims,
     AppearanceTexture t;
     t.dims = dims;
     t.rgba = read_file_range(path, header_bytes, bytes, kDefaultMemoryLimit);
+    return t;
+}
+
+bool is_nrrd_appearance(const std::string& path) {
+    std::string ext = path.size() >= 5 ? path.substr(path.size() - 5) : "";
+    for (char& ch : ext) ch = char(std::tolower(static_cast<unsigned char>(ch)));
+    return ext == ".nrrd" || ext == ".nhdr";
+}
+
+Dims read_appearance_nrrd_dims(const std::string& path) { return nrrd_texture(path).dims; }
+
+AppearanceTexture read_appearance_nrrd(const std::string& path) {
+    const NrrdTexture n = nrrd_texture(path);
+    const std::uint64_t texels = n.dims.count();
+    // Under the limits above: at most 2 GiB of float samples and 512 MiB of texels, inside the
+    // default limit that read_nrrd_samples checks (with its decoding buffers) before allocating.
+    const std::vector<float> samples =
+        read_nrrd_samples(n.header, n.layout, texels * n.channels, kDefaultMemoryLimit);
+    const bool bytes = n.layout.type == SampleType::UInt8;
+    AppearanceTexture t;
+    t.dims = n.dims;
+    t.rgba.resize(texels * 4);
+    for (std::uint64_t i = 0; i < texels; ++i) {
+        std::uint8_t c[4] = {0, 0, 0, 255};
+        for (int ch = 0; ch < n.channels; ++ch) {
+            const float v = samples[i * n.channels + ch];
+            // uchar samples are exact in float; ascii data can still hold anything.
+            const bool ok = bytes ? (v >= 0 && v <= 255 && v == std::floor(v)) : (v >= 0 && v <= 1);
+            if (!ok) {
+                const std::uint64_t x = i % n.dims.x, y = i / n.dims.x % n.dims.y,
+                                    z = i / n.dims.x / n.dims.y;
+                throw Error(ErrorKind::Format, path,
+                            "texel (" + std::to_string(x) + ", " + std::to_string(y) + ", " +
+                                std::to_string(z) + ") channel " + std::to_string(ch) + " is " +
+                                std::to_string(v) + ", not in " +
+                                (bytes ? "0..255 (uchar)" : "[0, 1] (float data)"));
+            }
+            c[ch] = bytes ? std::uint8_t(v) : std::uint8_t(std::lround(double(v) * 255));
+        }
+        if (n.channels == 1) c[1] = c[2] = c[0];
+        std::copy(c, c + 4, t.rgba.begin() + 4 * i);
+    }
     return t;
 }
 

@@ -1,7 +1,7 @@
 // Appearance textures (paper §4): RGBA8 3D textures the raycaster looks up at
 // (U/(2T) + 0.5, V/(2T) + 0.5, l), i.e. across the tube's cross-section in its local frame and
-// along the line. Built-in procedural ones and a user texture from a raw RGBA8 file.
-// Depends on core/util/error.h and core/io/file_bytes.h.
+// along the line. Built-in procedural ones and user textures from a raw RGBA8 file or from
+// NRRD (read through core/field/readers/nrrd_array.h). Depends on core/util and core/io.
 #pragma once
 
 #include <cstdint>
@@ -39,5 +39,23 @@ AppearanceTexture make_appearance(Appearance a, int along = 256);
 // Errors name the file and the size expected.
 AppearanceTexture read_appearance_raw(const std::string& path, Dims dims,
                                       std::uint64_t header_bytes = 0);
+
+// NRRD appearance textures: at most 2048 texels per axis (what GL 4.5 guarantees for 3D
+// textures) and 512^3 texels in all (512 MiB of RGBA8, decoded through 2 GiB of floats).
+inline constexpr int kMaxNrrdAppearanceAxis = 2048;
+inline constexpr std::uint64_t kMaxNrrdAppearanceTexels = std::uint64_t(1) << 27;
+
+// Whether `path` ends in .nrrd or .nhdr (any case), the files read as NRRD.
+bool is_nrrd_appearance(const std::string& path);
+
+// A user texture from NRRD (attached or detached; raw, gzip or ascii). Either 4-D with the
+// channels on the first axis, sizes C X Y Z, C = 4 (RGBA), 3 (RGB, alpha 255) or 1 (gray: RGB
+// = gray, alpha 255), or 3-D gray, sizes X Y Z. Type uchar (0..255) or float/double in [0, 1]
+// (times 255, rounded). The sizes are checked against the limits above before anything is
+// allocated; errors name the file and its line, byte or texel.
+AppearanceTexture read_appearance_nrrd(const std::string& path);
+// The texture size an NRRD file declares, checked as read_appearance_nrrd checks the header;
+// reads no data.
+Dims read_appearance_nrrd_dims(const std::string& path);
 
 }  // namespace tracevol

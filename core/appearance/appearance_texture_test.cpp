@@ -1,9 +1,17 @@
 #include "core/appearance/appearance_texture.h"
 
 #include <gtest/gtest.h>
+#include <zlib.h>
 
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
 #include <fstream>
+#include <string>
+#include <vector>
 
+#include "core/io/file_bytes.h"
 #include "core/testing/scratch_dir.h"
 #include "core/util/error.h"
 
@@ -83,6 +91,206 @@ TEST_F(AppearanceFile, RawRgba8RoundTripsAndSizesAreChecked) {
     }
     EXPECT_THROW(read_appearance_raw(path, {0, 3, 4}), Error);
     EXPECT_THROW(read_appearance_raw(path, {100000, 3, 4}), Error);
+}
+
+// ---- NRRD textures -------------------------------------------------------------------------
+
+// A 3 x 2 x 2 RGBA8 texture whose every byte differs: texel t channel c holds 4t + c + 7.
+constexpr Dims kSmall{3, 2, 2};
+std::string small_rgba() {
+    std::string out;
+    for (int i = 0; i < 3 * 2 * 2 * 4; ++i) out.push_back(char(i + 7));
+    return out;
+}
+
+std::string nrrd_header(const std::string& type, const std::string& sizes, int dimension = 4,
+                        const std::string& extra = "endian: little\nencoding: raw\n") {
+    return "NRRD0004\n# written by appearance_texture_test\ntype: " + type +
+           "\ndimension: " + std::to_string(dimension) + "\nsizes: " + sizes + "\n" + extra;
+}
+
+template <typename T>
+std::string little_endian(const std::vector<T>& values) {
+    std::string out(values.size() * sizeof(T), '\0');
+    std::memcpy(out.data(), values.data(), out.size());  // the test host is little-endian
+    return out;
+}
+
+template <typename T>
+std::string big_endian(const std::vector<T>& values) {
+    std::string out = little_endian(values);
+    for (std::size_t i = 0; i < out.size(); i += sizeof(T))
+        std::reverse(out.begin() + i, out.begin() + i + sizeof(T));
+    return out;
+}
+
+std::string gzip(const std::string& bytes) {
+    z_stream z{};
+    EXPECT_EQ(deflateInit2(&z, 9, Z_DEFLATED, 15 + 16, 8, Z_DEFAULT_STRATEGY), Z_OK);  // gzip
+    std::string out(bytes.size() + 1024, '\0');
+    z.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(bytes.data()));
+    z.avail_in = uInt(bytes.size());
+    z.next_out = reinterpret_cast<Bytef*>(out.data());
+    z.avail_out = uInt(out.size());
+    EXPECT_EQ(deflate(&z, Z_FINISH), Z_STREAM_END);
+    out.resize(z.total_out);
+    deflateEnd(&z);
+    return out;
+}
+
+class AppearanceNrrd : public test_support::ScratchDirTest {
+protected:
+    void SetUp() override {
+        ScratchDirTest::SetUp();
+        ASSERT_TRUE(host_is_little_endian());
+    }
+    // Reads `path` expecting an Error of `kind` whose text names the file and holds `needle`.
+    Error expect_error(const std::string& path, ErrorKind kind, const std::string& needle) {
+        try {
+            read_appearance_nrrd(path);
+        } catch (const Error& e) {
+            EXPECT_EQ(e.kind(), kind) << e.what();
+            EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+            EXPECT_NE(std::string(e.what()).find(needle), std::string::npos)
+                << "expected '" << needle << "' in: " << e.what();
+            return e;
+        }
+        ADD_FAILURE() << "no error reading " << path;
+        return Error(ErrorKind::Internal, "", "");
+    }
+};
+
+TEST_F(AppearanceNrrd, RgbaUcharEqualsTheSameBytesAsRaw) {
+    const std::string raw = write("t.raw", small_rgba());
+    const AppearanceTexture expected = read_appearance_raw(raw, kSmall);
+    const std::string header = nrrd_header("uchar", "4 3 2 2", 4, "encoding: raw\n");
+    for (const std::string& path :
+         {write("attached.nrrd", header + "\n" + small_rgba()),
+          write("detached.nhdr", header + "data file: t.raw\n"),
+          write("gzip.NRRD",
+                nrrd_header("uchar", "4 3 2 2", 4, "encoding: gzip\n") + "\n" + gzip(small_rgba())),
+          write("skip.nrrd",
+                nrrd_header("unsigned char", "4 3 2 2", 4, "encoding: raw\nbyte skip: 5\n") +
+                    "\nHELLO" + small_rgba())}) {
+        SCOPED_TRACE(path);
+        EXPECT_EQ(read_appearance_nrrd_dims(path), kSmall);
+        const AppearanceTexture t = read_appearance_nrrd(path);
+        EXPECT_EQ(t.dims, kSmall);
+        EXPECT_EQ(t.rgba, expected.rgba);
+    }
+}
+
+TEST_F(AppearanceNrrd, RgbAndGrayGetOpaqueAlpha) {
+    std::string rgb;
+    for (int i = 0; i < 12 * 3; ++i) rgb.push_back(char(3 * i));
+    const AppearanceTexture c =
+        read_appearance_nrrd(write("rgb.nrrd", nrrd_header("uchar", "3 3 2 2") + "\n" + rgb));
+    ASSERT_EQ(c.dims, kSmall);
+    EXPECT_EQ(texel(c, 0, 0, 0), (std::array<int, 4>{0, 3, 6, 255}));
+    EXPECT_EQ(texel(c, 2, 1, 1), (std::array<int, 4>{99, 102, 105, 255}));  // texel 11
+
+    std::string gray;
+    for (int i = 0; i < 12; ++i) gray.push_back(char(20 * i));
+    for (const std::string& path :
+         {write("gray4.nrrd", nrrd_header("uchar", "1 3 2 2") + "\n" + gray),
+          write("gray3.nrrd", nrrd_header("uchar", "3 2 2", 3) + "\n" + gray)}) {
+        SCOPED_TRACE(path);
+        const AppearanceTexture g = read_appearance_nrrd(path);
+        ASSERT_EQ(g.dims, kSmall);
+        EXPECT_EQ(texel(g, 1, 0, 0), (std::array<int, 4>{20, 20, 20, 255}));
+        EXPECT_EQ(texel(g, 2, 1, 1), (std::array<int, 4>{220, 220, 220, 255}));
+    }
+}
+
+TEST_F(AppearanceNrrd, FloatAndDoubleInUnitRangeAreScaledAndRounded) {
+    // v * 255 rounded to the nearest byte: 0.5 -> 127.5 -> 128, 0.2 -> 51, 0.001 -> 0.255 -> 0.
+    const std::vector<double> v = {0, 1, 0.5, 0.2, 0.001, 0.999, 1.0 / 255, 0.998};
+    const std::array<int, 8> expected = {0, 255, 128, 51, 0, 255, 1, 254};
+    const std::vector<float> f(v.begin(), v.end());
+    const std::string sizes = "4 2 1 1";
+    for (const std::string& path :
+         {write("f.nrrd", nrrd_header("float", sizes) + "\n" + little_endian(f)),
+          write("d.nrrd", nrrd_header("double", sizes) + "\n" + little_endian(v)),
+          write("dbe.nrrd", nrrd_header("double", sizes, 4, "endian: big\nencoding: raw\n") + "\n" +
+                                big_endian(v)),
+          write("a.nrrd", nrrd_header("float", sizes, 4, "encoding: ascii\n") +
+                              "\n0 1 0.5 0.2\n0.001 0.999 0.00392156862745098 0.998\n")}) {
+        SCOPED_TRACE(path);
+        const AppearanceTexture t = read_appearance_nrrd(path);
+        ASSERT_EQ(t.dims, (Dims{2, 1, 1}));
+        for (int i = 0; i < 8; ++i) EXPECT_EQ(t.rgba[i], expected[i]) << "byte " << i;
+    }
+}
+
+TEST_F(AppearanceNrrd, BadSamplesNameTheTexel) {
+    const std::vector<float> f = {0, 0, 0, 1, 0.5f, 1.5f, 0, 1};
+    expect_error(write("over.nrrd", nrrd_header("float", "4 2 1 1") + "\n" + little_endian(f)),
+                 ErrorKind::Format, "texel (1, 0, 0) channel 1 is 1.5");
+    const std::vector<float> nan = {0, 0, std::nanf(""), 1};
+    expect_error(write("nan.nrrd", nrrd_header("float", "4 1 1 1") + "\n" + little_endian(nan)),
+                 ErrorKind::Format, "texel (0, 0, 0) channel 2");
+    expect_error(
+        write("big.nrrd", nrrd_header("uchar", "1 2 1 1", 4, "encoding: ascii\n") + "\n12 300\n"),
+        ErrorKind::Format, "texel (1, 0, 0) channel 0 is 300");
+    // Short data names the byte where it ends.
+    const std::string header = nrrd_header("uchar", "4 3 2 2") + "\n";
+    const Error e = expect_error(write("short.nrrd", header + small_rgba().substr(0, 40)),
+                                 ErrorKind::Format, "");
+    EXPECT_NE(e.context().find(":byte"), std::string::npos) << e.what();
+}
+
+TEST_F(AppearanceNrrd, BadHeadersNameTheLine) {
+    struct Case {
+        std::string header, needle;
+        ErrorKind kind;
+        int line;
+    };
+    // The header's lines: 1 magic, 2 comment, 3 type, 4 dimension, 5 sizes.
+    const Case cases[] = {
+        {nrrd_header("uchar", "2 3 2 2"), "4 (RGBA), 3 (RGB) or 1 (gray)", ErrorKind::Unsupported,
+         5},
+        {nrrd_header("uchar", "3 2", 2), "dimension 2", ErrorKind::Unsupported, 4},
+        {nrrd_header("uchar", "4 3 2 2 1", 5), "dimension 5", ErrorKind::Unsupported, 4},
+        {nrrd_header("short", "4 3 2 2"), "type int16", ErrorKind::Unsupported, 3},
+        {nrrd_header("uchar", "4 3 2"), "4 values", ErrorKind::Format, 5},
+        {nrrd_header("uchar", "4 3 2 2", 4, "encoding: bzip2\n"), "bzip2", ErrorKind::Unsupported,
+         6},
+        {"NRRD0004\ntype: uchar\nsizes: 4 3 2 2\n", "'dimension'", ErrorKind::Format, 0},
+    };
+    for (const Case& c : cases) {
+        SCOPED_TRACE(c.header);
+        const Error e =
+            expect_error(write("bad.nrrd", c.header + "\n" + small_rgba()), c.kind, c.needle);
+        if (c.line > 0) {
+            EXPECT_NE(e.context().find(":line " + std::to_string(c.line)), std::string::npos)
+                << e.context();
+        }
+    }
+    expect_error(write("vtk.nrrd", "# vtk DataFile Version 3.0\n"), ErrorKind::Format, "magic");
+}
+
+TEST_F(AppearanceNrrd, SizesAreRefusedBeforeAnythingIsRead) {
+    // No data follows these headers: a reader that tried to allocate or read would fail
+    // differently (or run out of memory) instead of naming the limit.
+    for (const char* sizes : {"4 4096 4 4", "4 1024 1024 1024", "4 99999999999 2 2"}) {
+        SCOPED_TRACE(sizes);
+        const std::string path = write("huge.nrrd", nrrd_header("uchar", sizes) + "\n");
+        expect_error(path, ErrorKind::LimitExceeded, ":line 5");
+        EXPECT_THROW(read_appearance_nrrd_dims(path), Error);
+    }
+    // 2048 per axis is allowed (the header alone is checked here), 2049 is not.
+    EXPECT_EQ(read_appearance_nrrd_dims(write("ok.nrrd", nrrd_header("uchar", "4 2048 2 2"))),
+              (Dims{2048, 2, 2}));
+    expect_error(write("wide.nrrd", nrrd_header("uchar", "4 2049 2 2") + "\n"),
+                 ErrorKind::LimitExceeded, "at most 2048 per axis");
+}
+
+TEST(Appearance, NrrdIsChosenByExtension) {
+    EXPECT_TRUE(is_nrrd_appearance("a/b.nrrd"));
+    EXPECT_TRUE(is_nrrd_appearance("B.NHDR"));
+    EXPECT_FALSE(is_nrrd_appearance("t.raw"));
+    EXPECT_FALSE(is_nrrd_appearance("nrrd"));
+    EXPECT_FALSE(is_nrrd_appearance("t.nrrd.raw"));
 }
 
 }  // namespace

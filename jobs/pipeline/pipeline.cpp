@@ -514,11 +514,21 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
             // Each view's appearance texture is made (or read) once; it is uploaded again only
             // when the view changes.
             std::vector<AppearanceTexture> textures;
-            for (const ViewSpec& vs : spec.views) {
-                textures.push_back(
-                    vs.appearance.file.empty()
-                        ? make_appearance(vs.appearance.builtin)
-                        : read_appearance_raw(vs.appearance.file, vs.appearance.file_dims));
+            for (std::size_t vi = 0; vi < spec.views.size(); ++vi) {
+                const AppearanceSpec& a = spec.views[vi].appearance;
+                if (a.file.empty()) {
+                    textures.push_back(make_appearance(a.builtin));
+                } else if (!is_nrrd_appearance(a.file)) {
+                    textures.push_back(read_appearance_raw(a.file, a.file_dims));
+                } else {
+                    textures.push_back(read_appearance_nrrd(a.file));
+                    const Dims d = textures.back().dims;
+                    if (a.file_dims != Dims{0, 0, 0} && a.file_dims != d) {
+                        throw Error(ErrorKind::InvalidArgument,
+                                    "/views/" + std::to_string(vi) + "/appearance/dims",
+                                    appearance_dims_disagree(a.file_dims, a.file, d));
+                    }
+                }
             }
             std::size_t bound = textures.size();
             for (int f = first; f <= last; ++f) {

@@ -46,8 +46,8 @@ struct VolumesSpec {
 
 struct AppearanceSpec {
     Appearance builtin = Appearance::Strips;
-    std::string file;  // a raw RGBA8 texture instead of the builtin, with its dims
-    Dims file_dims{0, 0, 0};
+    std::string file;         // a raw RGBA8 or NRRD texture instead of the builtin
+    Dims file_dims{0, 0, 0};  // raw: required; NRRD: from the header, 0 unless the spec gives it
 };
 
 struct ViewSpec {

@@ -784,12 +784,16 @@ void check_appearance(Checker& c, const Json& v, const std::string& ptr, Appeara
         return;
     }
     Obj o(c, v, ptr);
-    if (!o.has("file")) c.error(o.at("file"), "missing: the path of a raw RGBA8 texture");
+    if (!o.has("file"))
+        c.error(o.at("file"), "missing: the path of a raw RGBA8 or an NRRD texture");
     o.string("file", true, &a->file);
+    // An NRRD header gives the sizes; dims, when given anyway, must agree (check_spec_files).
     if (const Json* d = o.get("dims"))
         read_dims(c, *d, o.at("dims"), 1, kMaxTexture, false, &a->file_dims);
-    else
-        c.error(o.at("dims"), "missing: the texture's [NX, NY, NZ] (NZ runs along the line)");
+    else if (!is_nrrd_appearance(a->file))
+        c.error(o.at("dims"),
+                "missing: the texture's [NX, NY, NZ] (NZ runs along the line); only NRRD files "
+                "(.nrrd, .nhdr) give them in their header");
     o.finish();
 }
 
@@ -1132,8 +1136,10 @@ Json view_json(const ViewSpec& vs) {
         if (vs.appearance.file.empty()) {
             j["appearance"] = std::string(to_string(vs.appearance.builtin));
         } else {
-            j["appearance"] = {{"file", vs.appearance.file},
-                               {"dims", dims_json(vs.appearance.file_dims)}};
+            Json a = {{"file", vs.appearance.file}};
+            if (vs.appearance.file_dims != Dims{0, 0, 0})  // NRRD: the header's, unless given
+                a["dims"] = dims_json(vs.appearance.file_dims);
+            j["appearance"] = a;
         }
         j["thickness"] = v.thickness;
         j["fade"] = v.fade;
@@ -1231,6 +1237,21 @@ private:
 }  // namespace
 
 // ---- Public API ----------------------------------------------------------------------------
+
+std::string appearance_dims_disagree(Dims given, const std::string& file, Dims header) {
+    auto text = [](Dims d) {
+        std::string out = "[";  // appended: see in_quotes
+        out += std::to_string(d.x);
+        out += ", ";
+        out += std::to_string(d.y);
+        out += ", ";
+        out += std::to_string(d.z);
+        out += ']';
+        return out;
+    };
+    return text(given) + " disagrees with " + in_quotes(file) + ", whose header says " +
+           text(header) + " (an NRRD texture needs no dims)";
+}
 
 std::string SpecError::to_string() const {
     return pointer.empty() ? message : pointer + ": " + message;
@@ -1454,6 +1475,18 @@ std::vector<SpecError> check_spec_files(const RenderSpec& spec) {
         if (a.file.empty() || !mode_draws_trace(spec.views[i].view.mode)) continue;
         const std::string ptr = "/views/" + std::to_string(i) + "/appearance/file";
         if (!exists(ptr, a.file)) continue;
+        if (is_nrrd_appearance(a.file)) {
+            try {
+                const Dims d = read_appearance_nrrd_dims(a.file);
+                if (a.file_dims != Dims{0, 0, 0} && a.file_dims != d) {
+                    c.error("/views/" + std::to_string(i) + "/appearance/dims",
+                            appearance_dims_disagree(a.file_dims, a.file, d));
+                }
+            } catch (const Error& e) {
+                c.error(ptr, e.what());
+            }
+            continue;
+        }
         std::error_code ec;
         const std::uint64_t size = fs::file_size(a.file, ec);
         const std::uint64_t need = std::uint64_t(a.file_dims.count()) * 4;

@@ -57,9 +57,14 @@ std::string format_spec_json(const nlohmann::ordered_json& j);
 // (inside the box), thickness (at most half the box's diagonal) and slice positions (inside).
 std::vector<SpecError> resolve_field_box(RenderSpec* spec, const Box& box);
 
-// Files the spec names: the field file (if not builtin) and the lines file exist, an appearance
-// texture exists and holds dims.x * dims.y * dims.z RGBA8 texels. Reads no data.
+// Files the spec names: the field file (if not builtin) and the lines file exist; an appearance
+// texture exists and, raw, holds dims.x * dims.y * dims.z RGBA8 texels, or, NRRD (.nrrd,
+// .nhdr), has a header read_appearance_nrrd accepts whose sizes equal dims when dims are given
+// (the error is then at /views/I/appearance/dims). Reads no texel data.
 std::vector<SpecError> check_spec_files(const RenderSpec& spec);
+
+// The message for appearance dims that disagree with the NRRD header's sizes.
+std::string appearance_dims_disagree(Dims given, const std::string& file, Dims header);
 
 // Whether a stage runs: the coherence volume for automatic seeding, coherence views or
 // coherence.vti; the trace volume for trace and blend views or trace.vti.

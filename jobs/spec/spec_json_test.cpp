@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "core/field/load_field.h"
+#include "core/testing/scratch_dir.h"
 #include "core/util/error.h"
 
 namespace tracevol {
@@ -338,9 +339,75 @@ std::vector<std::string> variant_specs() {
         R"({"version": 1, "views": [{"camera": {"eye": [0, -2, 1], "target": [0.5, 0.5, 0.5]},
             "clip_planes": [{"normal": [1, 0, 0], "offset": -0.5}],
             "appearance": {"file": "t.raw", "dims": [32, 32, 64]}}]})",
+        R"({"version": 1, "views": [{"appearance": {"file": "t.nrrd"}}]})",
         R"({"version": 1, "field": "data/flow.vti", "output": {"coherence_vti": true,
             "trace_vti": true, "exr": true}})",
     };
+}
+
+TEST(SpecJson, NrrdAppearanceTakesItsDimsFromTheHeader) {
+    RenderSpec spec;
+    ASSERT_TRUE(
+        check(R"({"version": 1, "views": [{"appearance": {"file": "t.nrrd"}}]})", &spec).empty());
+    EXPECT_EQ(spec.views[0].appearance.file, "t.nrrd");
+    EXPECT_EQ(spec.views[0].appearance.file_dims, (Dims{0, 0, 0}));
+    EXPECT_EQ(resolved_spec_json(spec)["views"][0]["appearance"], Json({{"file", "t.nrrd"}}));
+    // dims may still be given (check_spec_files compares them with the header).
+    ASSERT_TRUE(check(R"({"version": 1, "views": [{"appearance": {"file": "a/T.NHDR",
+        "dims": [4, 4, 8]}}]})",
+                      &spec)
+                    .empty());
+    EXPECT_EQ(spec.views[0].appearance.file_dims, (Dims{4, 4, 8}));
+    EXPECT_EQ(resolved_spec_json(spec)["views"][0]["appearance"]["dims"], Json({4, 4, 8}));
+    // Given dims are range-checked as for raw files; raw files still need them.
+    const std::string e = only_error(
+        R"({"version": 1, "views": [{"appearance": {"file": "t.nrrd", "dims": [0, 4, 8]}}]})");
+    EXPECT_EQ(e.rfind("/views/0/appearance/dims", 0), 0u) << e;
+    const std::string raw =
+        only_error(R"({"version": 1, "views": [{"appearance": {"file": "t.raw"}}]})");
+    EXPECT_EQ(raw.rfind("/views/0/appearance/dims: missing", 0), 0u) << raw;
+    EXPECT_NE(raw.find(".nrrd"), std::string::npos) << raw;
+}
+
+class SpecFiles : public test_support::ScratchDirTest {
+protected:
+    // A spec whose one view uses `appearance` (a JSON object), with paths in the scratch folder.
+    RenderSpec spec_with(const std::string& appearance) {
+        RenderSpec spec;
+        const auto errors =
+            check(R"({"version": 1, "views": [{"appearance": )" + appearance + "}]}", &spec);
+        EXPECT_TRUE(errors.empty()) << joined(errors);
+        resolve_spec_paths(&spec, dir_.string());
+        return spec;
+    }
+};
+
+TEST_F(SpecFiles, NrrdAppearanceHeadersAreCheckedAgainstDims) {
+    std::string texels(4 * 4 * 4 * 8, '\x80');
+    write("t.nrrd",
+          "NRRD0004\ntype: uchar\ndimension: 4\nsizes: 4 4 4 8\nencoding: raw\n\n" + texels);
+    EXPECT_TRUE(check_spec_files(spec_with(R"({"file": "t.nrrd"})")).empty());
+    EXPECT_TRUE(check_spec_files(spec_with(R"({"file": "t.nrrd", "dims": [4, 4, 8]})")).empty());
+
+    auto errors = check_spec_files(spec_with(R"({"file": "t.nrrd", "dims": [4, 8, 4]})"));
+    ASSERT_EQ(errors.size(), 1u) << joined(errors);
+    EXPECT_EQ(errors[0].pointer, "/views/0/appearance/dims");
+    EXPECT_NE(errors[0].message.find("[4, 8, 4] disagrees"), std::string::npos)
+        << errors[0].message;
+    EXPECT_NE(errors[0].message.find("says [4, 4, 8]"), std::string::npos) << errors[0].message;
+
+    // A header the texture reader refuses: the error is at the file, naming its line.
+    write("two.nhdr", "NRRD0004\ntype: uchar\ndimension: 4\nsizes: 2 4 4 8\nencoding: raw\n");
+    errors = check_spec_files(spec_with(R"({"file": "two.nhdr"})"));
+    ASSERT_EQ(errors.size(), 1u) << joined(errors);
+    EXPECT_EQ(errors[0].pointer, "/views/0/appearance/file");
+    EXPECT_NE(errors[0].message.find("two.nhdr:line 4"), std::string::npos) << errors[0].message;
+
+    // Raw textures are still checked by size.
+    write("t.raw", texels);
+    EXPECT_TRUE(check_spec_files(spec_with(R"({"file": "t.raw", "dims": [4, 4, 8]})")).empty());
+    EXPECT_EQ(pointers(check_spec_files(spec_with(R"({"file": "t.raw", "dims": [4, 4, 4]})"))),
+              std::set<std::string>{"/views/0/appearance/file"});
 }
 
 TEST(SpecJson, RoundTrip) {

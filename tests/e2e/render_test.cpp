@@ -112,6 +112,65 @@ TEST(RenderCli, ChangingOnlyTheCameraReusesLinesAndTraceVolume) {
     EXPECT_TRUE(cached["trace_volume"]);
 }
 
+TEST(RenderCli, AnNrrdAppearanceRendersAsTheSameTexelsInRaw) {
+    const fs::path dir = work_dir();
+    // 8 x 8 x 16 opaque texels: red across U, green along l, blue across V.
+    std::string rgba, rgb_float;
+    for (int k = 0; k < 16; ++k)
+        for (int j = 0; j < 8; ++j)
+            for (int i = 0; i < 8; ++i) {
+                const unsigned char c[4] = {static_cast<unsigned char>(36 * i),
+                                            static_cast<unsigned char>(k % 2 ? 230 : 20),
+                                            static_cast<unsigned char>(255 - 30 * j), 255};
+                rgba.append(reinterpret_cast<const char*>(c), 4);
+                for (int ch = 0; ch < 3; ++ch) {
+                    const float v = c[ch] / 255.0f;  // v * 255 rounds back to c[ch]
+                    rgb_float.append(reinterpret_cast<const char*>(&v), sizeof v);
+                }
+            }
+    std::ofstream(dir / "t.raw", std::ios::binary) << rgba;
+    // The same file through a detached header, and RGB floats (alpha 255) attached.
+    std::ofstream(dir / "t.nhdr") << "NRRD0004\ntype: uchar\ndimension: 4\nsizes: 4 8 8 16\n"
+                                     "encoding: raw\ndata file: t.raw\n";
+    std::ofstream(dir / "t.nrrd", std::ios::binary)
+        << "NRRD0005\ntype: float\ndimension: 4\nsizes: 3 8 8 16\nendian: little\n"
+           "encoding: raw\n\n"
+        << rgb_float;
+
+    const fs::path spec = small_copy(kExamples + "/tornado_lit_orbit.json", dir, 1);
+    const nlohmann::json base = nlohmann::json::parse(slurp(spec));
+    auto render = [&](const std::string& name, const nlohmann::json& appearance) {
+        nlohmann::json j = base;
+        j["views"][0]["appearance"] = appearance;
+        std::ofstream(spec) << j.dump(2);
+        const std::string args =
+            " --quiet --cache-dir " + (dir / "cache").string() + " --out " + (dir / name).string();
+        return tracevol("render " + spec.string() + args);
+    };
+    auto frame = [&](const std::string& name) {
+        return slurp(dir / name / "frames/frame_0000.png");
+    };
+    ASSERT_EQ(render("raw", {{"file", "t.raw"}, {"dims", {8, 8, 16}}}).status, 0);
+    Result r = render("nhdr", {{"file", "t.nhdr"}});
+    ASSERT_EQ(r.status, 0) << r.err;
+    r = render("nrrd", {{"file", "t.nrrd"}, {"dims", {8, 8, 16}}});
+    ASSERT_EQ(r.status, 0) << r.err;
+    ASSERT_FALSE(frame("raw").empty());
+    EXPECT_EQ(frame("nhdr"), frame("raw"));
+    EXPECT_EQ(frame("nrrd"), frame("raw"));
+    ASSERT_EQ(render("strips", "strips").status, 0);
+    EXPECT_NE(frame("strips"), frame("raw"));  // the texture is what the frame shows
+
+    // dims that disagree with the header are bad input, named by their JSON pointer.
+    r = render("wrong", {{"file", "t.nrrd"}, {"dims", {8, 8, 8}}});
+    EXPECT_EQ(r.status, 2);
+    EXPECT_NE(r.err.find("/views/0/appearance/dims"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("[8, 8, 16]"), std::string::npos) << r.err;
+    const Result v = tracevol("validate " + spec.string());
+    EXPECT_NE(v.status, 0);
+    EXPECT_NE(v.err.find("/views/0/appearance/dims"), std::string::npos) << v.err;
+}
+
 TEST(RenderCli, BadSpecsAndFieldsAreBadInput) {
     const fs::path dir = work_dir();
     std::ofstream(dir / "broken.json")
