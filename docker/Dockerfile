@@ -29,7 +29,6 @@ RUN groupadd --gid 10001 tracevol \
         --shell /usr/sbin/nologin tracevol \
  && install -d -o tracevol -g tracevol -m 0750 /var/lib/tracevol
 VOLUME /var/lib/tracevol
-ENV TRACEVOL_CACHE_DIR=/var/lib/tracevol/cache
 
 # With `--gpus all` the NVIDIA container toolkit mounts the driver's user-space libraries for
 # these capabilities: `graphics` brings libEGL_nvidia and its glvnd vendor file

@@ -32,16 +32,8 @@ mkdir -p "$root/src"
 git -C "$repo" archive HEAD | tar -x -C "$root/src"
 
 in_root() { chroot "$root" /usr/bin/env -i PATH=/usr/sbin:/usr/bin:/sbin:/bin HOME=/root "$@"; }
-# A fresh Debian 12 has no make (not even priority standard): MAKE_FIRST=1 installs it before
-# running the README's command, to check the rest of the set-up.
-if [[ ${MAKE_FIRST:-0} == 1 ]]; then
-    in_root bash -c 'apt-get update -qq && apt-get install -y --no-install-recommends make'
-fi
-echo "check-fresh-debian: make test in the fresh root"
-if ! in_root bash -c 'command -v make' >/dev/null; then
-    echo "check-fresh-debian: FAILED: no make on a fresh Debian 12, so 'make test' cannot run" \
-        "(MAKE_FIRST=1 installs it first to check the rest)" >&2
-    exit 1
-fi
-in_root bash -c 'cd /src && make test'
+# The README's test command, as it stands there (a fresh Debian 12 has no make: the script
+# installs it with the rest).
+echo "check-fresh-debian: the README's test command in the fresh root"
+in_root bash -c 'cd /src && bash docker/install-deps.sh && make test'
 echo "check-fresh-debian: ok"
