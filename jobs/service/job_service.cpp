@@ -124,6 +124,9 @@ bool safe_relative_name(const std::string& name) {
 
 enum class StopReason { None, User, Timeout, Shutdown };
 
+// Runs of one job that may be cut short by a crash or a stop before it is given up.
+constexpr int kMaxAttempts = 5;
+
 struct RunningJob {
     std::atomic<bool> cancel{false};
     std::atomic<StopReason> reason{StopReason::None};
@@ -329,6 +332,18 @@ void JobService::Impl::run_job(const JobRecord& job, GlContext* gl) {
     const fs::path folder = jobs_dir / job.id, out = folder / "out";
     std::error_code ec;
     fs::remove_all(out, ec);  // a re-run after a crash starts clean
+    if (job.attempts > kMaxAttempts) {
+        // A job that took the server down each time would otherwise do so forever.
+        store->finish(job.id, JobState::Failed, now_ms(),
+                      error_body("internal", "the server stopped during each of the last " +
+                                                 std::to_string(kMaxAttempts) +
+                                                 " runs of this job; not trying again"),
+                      "");
+        metrics.count_finished(JobState::Failed);
+        std::lock_guard lk(m);
+        running.erase(job.id);
+        return;
+    }
     std::string stage;
     auto finish = [&](JobState state, const std::string& error, const std::string& report) {
         store->finish(job.id, state, now_ms(), error, report);
