@@ -282,7 +282,15 @@ void JobService::Impl::worker_main(int index) {
             if (stopping) break;
             seen = generation;
         }
-        std::optional<JobRecord> job = store->claim_next(now_ms());
+        std::optional<JobRecord> job;
+        try {
+            job = store->claim_next(now_ms());
+        } catch (const std::exception& e) {
+            // The store is unusable for now (disk full, locked): say so, wait, try again.
+            std::fprintf(stderr, "tracevol serve: worker %d: %s\n", index, e.what());
+            std::this_thread::sleep_for(std::chrono::seconds(1));
+            continue;
+        }
         if (!job) {
             std::unique_lock lk(m);
             work_cv.wait_for(lk, std::chrono::milliseconds(500),
@@ -293,7 +301,13 @@ void JobService::Impl::worker_main(int index) {
             std::lock_guard lk(m);
             workers[std::size_t(index)].busy = true;
         }
-        run_job(*job, gl.get());
+        try {
+            run_job(*job, gl.get());
+        } catch (const std::exception& e) {  // the store failed while finishing the job
+            std::fprintf(stderr, "tracevol serve: job %s: %s\n", job->id.c_str(), e.what());
+            std::lock_guard lk(m);
+            running.erase(job->id);
+        }
         std::lock_guard lk(m);
         workers[std::size_t(index)].busy = false;
     }
@@ -370,7 +384,11 @@ void JobService::Impl::run_job(const JobRecord& job, GlContext* gl) {
                 return;
             stage = p.stage;
             last_write = now;
-            store->set_progress(job.id, p.stage, p.fraction);
+            try {
+                store->set_progress(job.id, p.stage, p.fraction);
+            } catch (const std::exception&) {
+                // Progress is advisory: a busy or full disk must not fail the job.
+            }
         };
         const PipelineResult r = run_pipeline(spec, po);
         for (const StageReport& s : r.stages)
