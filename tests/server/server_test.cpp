@@ -233,6 +233,27 @@ TEST_F(ServerTest, BuiltinJobRunsAndItsFramesDownload) {
     EXPECT_EQ(c.Get("/healthz")->status, 200);
 }
 
+TEST_F(ServerTest, ExrFramesAndRangeRequests) {
+    Server s(dir_ / "data");
+    auto c = s.client();
+    std::string both = spec(1);
+    both.replace(both.find("\"output\": {"), 11, "\"output\": {\"exr\": true, ");
+    const std::string id = submit(c, both);
+    ASSERT_EQ(wait_state(c, id, {"succeeded", "failed"})["state"], "succeeded");
+    const json frames = body(c.Get("/v1/jobs/" + id + "/frames"));
+    ASSERT_EQ(frames["frames"].size(), 2u) << frames.dump();
+    auto exr = c.Get("/v1/jobs/" + id + "/frames/0?format=exr");
+    ASSERT_TRUE(exr);
+    EXPECT_EQ(exr->status, 200);
+    EXPECT_EQ(exr->get_header_value("Content-Type"), "image/x-exr");
+    EXPECT_EQ(exr->body.substr(0, 4), std::string("\x76\x2f\x31\x01", 4));  // EXR magic
+    auto part = c.Get("/v1/jobs/" + id + "/frames/0?format=exr", {{"Range", "bytes=0-3"}});
+    ASSERT_TRUE(part);
+    EXPECT_EQ(part->status, 206);
+    EXPECT_EQ(part->body, exr->body.substr(0, 4));
+    EXPECT_EQ(c.Get("/v1/jobs/" + id + "/frames/0?format=tiff")->status, 400);
+}
+
 TEST_F(ServerTest, UnknownJobsAndRoutesAreJsonErrors) {
     Server s(dir_ / "data");
     auto c = s.client();
