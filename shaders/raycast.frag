@@ -3,6 +3,16 @@
 // early termination; every lookup is textureLod at level 0, so results do not depend on
 // derivative estimates. Outputs premultiplied colour and the depth of the first sample that
 // contributed (distance along the ray in world units; 3e38 where nothing was hit).
+//
+// The raycaster compiles one variant per mode and lighting (TRACEVOL_MODE, TRACEVOL_LIGHTING,
+// inserted after the #version line): CPU drivers such as llvmpipe run both sides of every
+// branch, uniform or not, so code for another mode would cost on every sample.
+#ifndef TRACEVOL_MODE
+#define TRACEVOL_MODE 0  // 0 trace, 1 coherence slice, 2 coherence volume, 3 blend
+#endif
+#ifndef TRACEVOL_LIGHTING
+#define TRACEVOL_LIGHTING 0
+#endif
 in vec2 v_ndc;
 layout(location = 0) out vec4 o_color;
 layout(location = 1) out float o_depth;
@@ -10,6 +20,7 @@ layout(location = 1) out float o_depth;
 // Volumes: the trace volume (d, l, U, V), the distance gradient for lighting (eq. 6), the
 // appearance texture, and coherence (c, d-scale) for the coherence views.
 uniform sampler3D u_trace;
+uniform sampler3D u_distance;  // u_trace's d alone, the same binary16 values
 uniform sampler3D u_normals;
 uniform sampler3D u_appearance;
 uniform sampler3D u_coherence;
@@ -28,15 +39,12 @@ uniform vec3 u_box_hi;
 uniform vec3 u_dims;    // voxels per axis
 uniform float u_step;   // world units per ray step
 
-// 0 trace, 1 coherence slice, 2 coherence volume, 3 blend of coherence and trace
-uniform int u_mode;
 uniform float u_thickness;  // T
 uniform float u_fade;       // t, eq. (5)
 uniform bool u_halo;
 uniform float u_l_offset;   // animation: l + offset, the texture repeats in l
 uniform float u_l_scale;    // repeats of the appearance texture along a line
 
-uniform bool u_lighting;
 uniform vec3 u_light_dir;  // towards the light, unit
 uniform vec4 u_phong;      // ka, kd, ks, shininess
 
@@ -71,9 +79,9 @@ vec4 coherence_color(vec3 tc) {
     return vec4(rgb, clamp(u_coherence_k * 0.5 * (1.0 - c), 0.0, 1.0));
 }
 
-// The trace volume sample at p: appearance colour with alpha from eq. (5), lit by eq. (7).
-vec4 trace_color(vec3 tc, vec3 ray_dir) {
-    vec4 t = textureLod(u_trace, tc, 0.0);  // d, l, U, V
+// The trace volume sample t = (d, l, U, V) at texture coordinate tc: appearance colour with
+// alpha from eq. (5), lit by eq. (7).
+vec4 trace_color(vec4 t, vec3 tc, vec3 ray_dir) {
     float d = t.r;
     if (d >= u_thickness) return vec4(0.0);
     float alpha = clamp((u_thickness - d) / max(u_fade, 1e-6), 0.0, 1.0);
@@ -83,7 +91,8 @@ vec4 trace_color(vec3 tc, vec3 ray_dir) {
     vec3 rgb = a.rgb;
     alpha *= a.a;
     if (u_halo) rgb *= alpha;  // halo: the colour darkens with alpha towards the edge
-    if (u_lighting) {
+#if TRACEVOL_LIGHTING
+    {
         vec3 g = textureLod(u_normals, tc, 0.0).rgb;
         float len = length(g);
         if (len > 1e-12) {
@@ -97,7 +106,25 @@ vec4 trace_color(vec3 tc, vec3 ray_dir) {
             rgb = rgb * (u_phong.x + u_phong.y * diffuse) + vec3(u_phong.z * specular);
         }
     }
+#endif
     return vec4(rgb, alpha);
+}
+
+// Skipping (trace views only): the lattice index of the last sample within r of t; the caller
+// sets i to it and the loop's ++i takes the first sample past it. Samples are never moved, only
+// left out. Float rounding here is far inside the margins of the bounds that give r.
+int last_within(float t, float r, float enter) {
+    return int(min(floor((t + r - enter) / u_step - 0.5), 1.0e6));
+}
+
+// Front-to-back "over" of sample s at ray distance t, with the opacity correction `exponent`.
+void composite(vec4 s, float t, float enter, float box_depth, float exponent, inout vec4 acc,
+               inout float first_hit) {
+    if (u_depth_cue > 0.0) s.rgb *= 1.0 - u_depth_cue * clamp((t - enter) / box_depth, 0.0, 1.0);
+    float a = 1.0 - pow(1.0 - clamp(s.a, 0.0, 1.0), exponent);
+    if (first_hit == 3.0e38) first_hit = t;
+    acc.rgb += (1.0 - acc.a) * a * s.rgb;
+    acc.a += (1.0 - acc.a) * a;
 }
 
 void main() {
@@ -117,74 +144,104 @@ void main() {
     const float kNoHit = 3.0e38;  // read back as +inf
     float first_hit = kNoHit;
     float box_depth = length(u_box_hi - u_box_lo);
+    // Opacity correction: alpha is defined per voxel, the step may be finer or coarser.
+    float voxel = length((u_box_hi - u_box_lo) / max(u_dims - 1.0, vec3(1.0))) / sqrt(3.0);
+    float exponent = u_step / voxel;
 
-    if (u_mode == 1) {
-        // An opaque axis slice through the coherence volume.
-        float denom = dir[u_slice_axis];
-        if (abs(denom) > 1e-12) {
-            float t = (u_slice_position - origin[u_slice_axis]) / denom;
-            vec3 p = origin + t * dir;
-            if (t > 0.0 && t >= enter - 1e-6 && t <= leave + 1e-6 && !clipped(p)) {
-                acc = vec4(coherence_color(to_texture(p)).rgb, 1.0);
-                first_hit = t;
-            }
+#if TRACEVOL_MODE == 1
+    // An opaque axis slice through the coherence volume.
+    float denom = dir[u_slice_axis];
+    if (abs(denom) > 1e-12) {
+        float t = (u_slice_position - origin[u_slice_axis]) / denom;
+        vec3 p = origin + t * dir;
+        if (t > 0.0 && t >= enter - 1e-6 && t <= leave + 1e-6 && !clipped(p)) {
+            acc = vec4(coherence_color(to_texture(p)).rgb, 1.0);
+            first_hit = t;
         }
-    } else if (enter < leave) {
-        // Samples sit on a fixed lattice along the ray, t_i = enter + (i + 1/2) step, computed
-        // from i (not accumulated), so skipping samples cannot move the others.
+    }
+#elif TRACEVOL_MODE == 0
+    // Samples sit on a fixed lattice along the ray, t_i = enter + (i + 1/2) step, computed from
+    // i (not accumulated), so skipping samples cannot move the others. The inner loop walks the
+    // lattice past every sample that provably draws nothing, fetching only the trace volume;
+    // the appearance (and normals) are fetched once every lane of a SIMD group has found a
+    // sample to draw or left the box, so the expensive part runs at full width.
+    // Skip-grid coordinates along the ray, c(t) = c0 + t cd; a rounding-level difference from
+    // (p - lo) / spacing can only pick a neighbour at a tie, which the margins cover.
+    vec3 c0 = (origin - u_box_lo) / u_skip_spacing, cd = dir / u_skip_spacing;
+    int i = 0;
+    for (;;) {
+        bool found = false;
+        float t = 0.0;
+        vec3 tc = vec3(0.0);
+        vec4 tv = vec4(0.0);
+        for (; i < 1000000; ++i) {
+            t = enter + (float(i) + 0.5) * u_step;
+            if (t >= leave) break;
+            vec3 p = origin + t * dir;
+            if (u_skip_empty && u_skip_dims.x > 0) {
+                // The coarse node nearest to p: nothing within R - T of p is drawn.
+                ivec3 c = clamp(ivec3(c0 + t * cd + 0.5), ivec3(0), u_skip_dims - 1);
+                float r = texelFetch(u_skip, c, 0).r - u_thickness;
+                if (r > u_step) {
+                    i = max(i, last_within(t, r, enter));
+                    continue;
+                }
+            }
+            tc = to_texture(p);
+            float d = textureLod(u_distance, tc, 0.0).r;
+            // Nothing within r of here is drawn (filtered d stays >= T there), by either of two
+            // bounds. Inside the band d is the exact distance to the nearest line, trilinear
+            // filtering of a 1-Lipschitz distance is off by at most half a voxel diagonal:
+            // r = d - T - one diagonal. And the filtered d itself changes by at most sqrt(3)
+            // per unit length (each partial derivative of a trilinear cell is a mean of edge
+            // slopes, at most 1): r = (d - T) / 1.75, which allows for binary16 rounding and
+            // is the larger one within four voxels of T, where rays spend their samples.
+            float r = max(d - u_thickness - u_voxel_diagonal, (d - u_thickness) / 1.75);
+            if (u_skip_empty && r > u_step) {
+                i = max(i, last_within(t, r, enter));
+                continue;
+            }
+            if (d >= u_thickness) continue;  // alpha 0 by eq. (5)
+            found = true;
+            break;
+        }
+        if (!found) break;
+        // Clipping here, not in the search: even with no planes the test costs a loop per sample.
+        if (clipped(origin + t * dir)) {
+            ++i;
+            continue;
+        }
+        ++i;
+        vec4 s = trace_color(textureLod(u_trace, tc, 0.0), tc, dir);
+        if (s.a <= 0.0) continue;
+        composite(s, t, enter, box_depth, exponent, acc, first_hit);
+        if (acc.a >= 0.995) break;  // early termination
+    }
+#else
+    if (enter < leave) {
         for (int i = 0; i < 1000000; ++i) {
             float t = enter + (float(i) + 0.5) * u_step;
             if (t >= leave) break;
             vec3 p = origin + t * dir;
-            if (u_skip_empty && u_skip_dims.x > 0) {
-                ivec3 c = clamp(ivec3(round((p - u_box_lo) / u_skip_spacing)), ivec3(0), u_skip_dims - 1);
-                float r = texelFetch(u_skip, c, 0).r - u_thickness;
-                if (r > u_step) {
-                    // Go on from the last lattice point within r (the loop's ++i takes the
-                    // next), so the samples that are taken are the unskipped ones.
-                    int last = int(min(floor((t + r - enter) / u_step - 0.5), 1.0e6));
-                    i = max(i, last - 1);
-                    continue;
-                }
-            }
             if (clipped(p)) continue;
             vec3 tc = to_texture(p);
-            vec4 s = vec4(0.0);
-            if (u_mode == 0) {
-                // Inside the band d is the exact distance to the nearest line, and trilinear
-                // filtering of a 1-Lipschitz distance is off by at most half a voxel diagonal,
-                // so nothing within d - T - one diagonal of here is drawn: skip those samples
-                // (the image does not change).
-                float d = textureLod(u_trace, tc, 0.0).r;
-                float r = d - u_thickness - u_voxel_diagonal;
-                if (u_skip_empty && r > u_step) {
-                    int last = int(min(floor((t + r - enter) / u_step - 0.5), 1.0e6));
-                    i = max(i, last - 1);
-                    continue;
-                }
-                s = trace_color(tc, dir);
-            } else if (u_mode == 2) {
-                s = coherence_color(tc);
-            } else {
-                // §4.2's blend, C over T: rgb = C.a C.rgb + (1 - C.a) T.rgb where the tube is
-                // opaque, weighted by T's alpha elsewhere so empty space keeps C's colour.
-                vec4 c = coherence_color(tc);
-                vec4 tr = trace_color(tc, dir);
-                float a = c.a + (1.0 - c.a) * tr.a;
-                vec3 rgb = c.a * c.rgb + (1.0 - c.a) * tr.a * tr.rgb;
-                s = vec4(a > 0.0 ? rgb / a : vec3(0.0), a);
-            }
+#if TRACEVOL_MODE == 2
+            vec4 s = coherence_color(tc);
+#else
+            // §4.2's blend, C over T: rgb = C.a C.rgb + (1 - C.a) T.rgb where the tube is
+            // opaque, weighted by T's alpha elsewhere so empty space keeps C's colour.
+            vec4 c = coherence_color(tc);
+            vec4 tr = trace_color(textureLod(u_trace, tc, 0.0), tc, dir);
+            float a = c.a + (1.0 - c.a) * tr.a;
+            vec3 rgb = c.a * c.rgb + (1.0 - c.a) * tr.a * tr.rgb;
+            vec4 s = vec4(a > 0.0 ? rgb / a : vec3(0.0), a);
+#endif
             if (s.a <= 0.0) continue;
-            if (u_depth_cue > 0.0) s.rgb *= 1.0 - u_depth_cue * clamp((t - enter) / box_depth, 0.0, 1.0);
-            // Opacity correction: alpha is defined per voxel, the step may be finer or coarser.
-            float voxel = length((u_box_hi - u_box_lo) / max(u_dims - 1.0, vec3(1.0))) / sqrt(3.0);
-            float a = 1.0 - pow(1.0 - clamp(s.a, 0.0, 1.0), u_step / voxel);
-            if (first_hit == kNoHit) first_hit = t;
-            acc.rgb += (1.0 - acc.a) * a * s.rgb;
-            acc.a += (1.0 - acc.a) * a;
+            composite(s, t, enter, box_depth, exponent, acc, first_hit);
             if (acc.a >= 0.995) break;  // early termination
         }
     }
+#endif
     // Composite over the background (straight alpha in, premultiplied out).
     vec3 bg = u_background.rgb * u_background.a;
     o_color = vec4(acc.rgb + (1.0 - acc.a) * bg, acc.a + (1.0 - acc.a) * u_background.a);

@@ -5,6 +5,7 @@
 #include <limits>
 #include <string>
 
+#include "core/trace/half_float.h"
 #include "core/util/error.h"
 #include "shaders/embedded_shaders.h"
 
@@ -22,19 +23,36 @@ std::string_view embedded(const char* name) {
 }  // namespace
 
 Raycaster::Raycaster(GlContext& context)
-    : context_((context.make_current(), context)),
-      gl_(context.gl()),
-      program_(gl_, "raycast", embedded("fullscreen.vert"), embedded("raycast.frag")) {
+    : context_((context.make_current(), context)), gl_(context.gl()) {
+    program(RenderMode::Trace, false);  // compile errors surface here, not at the first frame
     gl_.glGenVertexArrays(1, &vao_);
     check_gl_error(gl_, "raycaster set-up");
 }
 
 Raycaster::~Raycaster() {
     context_.make_current();
-    for (GLuint* t : {&trace_tex_, &normals_tex_, &coherence_tex_, &appearance_tex_, &skip_tex_})
+    for (GLuint* t : {&trace_tex_, &distance_tex_, &normals_tex_, &coherence_tex_, &appearance_tex_,
+                      &skip_tex_})
         if (*t) gl_.glDeleteTextures(1, t);
     target_.reset();
     if (vao_) gl_.glDeleteVertexArrays(1, &vao_);
+}
+
+ShaderProgram& Raycaster::program(RenderMode mode, bool lighting) {
+    // Lighting only changes the views that draw the trace volume.
+    lighting = lighting && (mode == RenderMode::Trace || mode == RenderMode::Blend);
+    std::optional<ShaderProgram>& p = programs_[std::size_t(mode) * 2 + (lighting ? 1 : 0)];
+    if (!p) {
+        // The variant's defines go right after the #version line, which must come first.
+        const std::string_view source = embedded("raycast.frag");
+        const std::size_t eol = source.find('\n') + 1;
+        std::string text(source.substr(0, eol));
+        text += "#define TRACEVOL_MODE " + std::to_string(int(mode)) + "\n";
+        text += "#define TRACEVOL_LIGHTING " + std::string(lighting ? "1" : "0") + "\n";
+        text += source.substr(eol);
+        p.emplace(gl_, "raycast", embedded("fullscreen.vert"), text);
+    }
+    return *p;
 }
 
 void Raycaster::upload(unsigned& texture, int components, const void* data, bool half, bool wrap_r,
@@ -68,7 +86,15 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
     has_trace_ = v.trace != nullptr;
     has_normals_ = v.normals != nullptr;
     has_coherence_ = v.coherence != nullptr;
-    if (has_trace_) upload(trace_tex_, 4, v.trace, true, false, grid_.dims);
+    if (has_trace_) {
+        upload(trace_tex_, 4, v.trace, true, false, grid_.dims);
+        // d alone, the same binary16 values widened to float (exactly): what the ray's search
+        // for the next sample that may draw fetches. One float channel filters about a third
+        // faster than four binary16 ones on llvmpipe, and than one binary16 channel.
+        std::vector<float> d(grid_.count());
+        for (std::size_t i = 0; i < d.size(); ++i) d[i] = half_to_float(v.trace[4 * i]);
+        upload(distance_tex_, 1, d.data(), false, false, grid_.dims);
+    }
     skip_grid_ = {};
     if (has_trace_ && v.empty_space) {
         const EmptySpaceVolume& e = *v.empty_space;
@@ -141,13 +167,14 @@ Image Raycaster::render(const RaycastView& v) {
     target_->bind();
     gl_.glDisable(GL_BLEND);
     gl_.glDisable(GL_DEPTH_TEST);
-    program_.use();
+    const ShaderProgram& program = this->program(v.mode, v.lighting);
+    program.use();
 
     const Box box = grid_.bounds();
     const Mat4 inv = inverse(view_projection(v.camera, double(v.width) / v.height, box));
     float m[16];
     for (int i = 0; i < 16; ++i) m[i] = float(inv[i]);
-    auto loc = [&](const char* name) { return program_.uniform_location(name); };
+    auto loc = [&](const char* name) { return program.uniform_location(name); };
     gl_.glUniformMatrix4fv(loc("u_inv_view_proj"), 1, GL_FALSE, m);
     gl_.glUniform3f(loc("u_eye"), float(v.camera.eye.x), float(v.camera.eye.y),
                     float(v.camera.eye.z));
@@ -155,13 +182,11 @@ Image Raycaster::render(const RaycastView& v) {
     gl_.glUniform3f(loc("u_box_hi"), float(box.hi.x), float(box.hi.y), float(box.hi.z));
     gl_.glUniform3f(loc("u_dims"), float(grid_.dims.x), float(grid_.dims.y), float(grid_.dims.z));
     gl_.glUniform1f(loc("u_step"), float(v.step_voxels * min_component(grid_.spacing)));
-    gl_.glUniform1i(loc("u_mode"), int(v.mode));
     gl_.glUniform1f(loc("u_thickness"), float(v.thickness));
     gl_.glUniform1f(loc("u_fade"), float(v.fade));
     gl_.glUniform1i(loc("u_halo"), v.halo ? 1 : 0);
     gl_.glUniform1f(loc("u_l_offset"), float(v.l_offset));
     gl_.glUniform1f(loc("u_l_scale"), float(v.l_repeat));
-    gl_.glUniform1i(loc("u_lighting"), v.lighting && needs_trace ? 1 : 0);
     const Vec3 light = normalize(v.light_dir);
     gl_.glUniform3f(loc("u_light_dir"), float(light.x), float(light.y), float(light.z));
     gl_.glUniform4f(loc("u_phong"), float(v.ambient), float(v.diffuse), float(v.specular),
@@ -192,6 +217,9 @@ Image Raycaster::render(const RaycastView& v) {
     gl_.glActiveTexture(GL_TEXTURE4);
     gl_.glBindTexture(GL_TEXTURE_3D, skip_tex_);
     gl_.glUniform1i(loc("u_skip"), 4);
+    gl_.glActiveTexture(GL_TEXTURE5);
+    gl_.glBindTexture(GL_TEXTURE_3D, distance_tex_);
+    gl_.glUniform1i(loc("u_distance"), 5);
     const std::pair<const char*, GLuint> units[] = {{"u_trace", trace_tex_},
                                                     {"u_normals", normals_tex_},
                                                     {"u_appearance", appearance_tex_},

@@ -4,6 +4,7 @@
 // Depends on gl_context.h, shaders/embedded_shaders.h, core/image and core/appearance.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <vector>
@@ -79,15 +80,18 @@ public:
     Image render(const RaycastView& view);
 
 private:
+    ShaderProgram& program(RenderMode mode, bool lighting);
     void upload(unsigned& texture, int components, const void* data, bool half, bool wrap_r,
                 const Dims& dims, bool rgba8 = false);
 
     GlContext& context_;
     const GlFunctions& gl_;
-    ShaderProgram program_;
+    // One program per mode and lighting, compiled on first use (shaders/raycast.frag).
+    std::array<std::optional<ShaderProgram>, 8> programs_;
     unsigned vao_ = 0;
     unsigned trace_tex_ = 0, normals_tex_ = 0, coherence_tex_ = 0, appearance_tex_ = 0;
-    unsigned skip_tex_ = 0;  // EmptySpaceVolume::radius (R32F)
+    unsigned distance_tex_ = 0;  // the trace volume's d alone (R16F)
+    unsigned skip_tex_ = 0;      // EmptySpaceVolume::radius (R32F)
     VoxelGrid skip_grid_;
     std::optional<Framebuffer> target_;  // float colour + first-hit depth, resized on demand
     VoxelGrid grid_;

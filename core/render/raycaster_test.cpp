@@ -168,6 +168,18 @@ TEST(Raycaster, EmptySpaceSkippingLeavesTheImageUnchanged) {
     EXPECT_EQ(fast.depth, slow.depth);
 }
 
+TEST(Raycaster, EmptySpaceSkippingLeavesClippedImagesUnchanged) {
+    // The search for the next sample skips clipping; it is tested on the samples found.
+    RaycastView v = base_view();
+    v.clip_planes = {{{0, -1, 0}, 0.5}, {{1, 0, 1}, -0.8}};
+    v.depth_cue = 0.5;
+    const Image fast = scene().raycaster->render(v);
+    v.skip_empty = false;
+    const Image slow = scene().raycaster->render(v);
+    EXPECT_EQ(fast.rgba, slow.rgba);
+    EXPECT_EQ(fast.depth, slow.depth);
+}
+
 TEST(Raycaster, SameBytesEveryTime) {
     const Image a = scene().raycaster->render(base_view());
     const Image b = scene().raycaster->render(base_view());
