@@ -30,6 +30,7 @@ uniform sampler3D u_skip;
 uniform bool u_skip_empty;
 uniform ivec3 u_skip_dims;
 uniform vec3 u_skip_spacing;
+uniform float u_skip_half_diagonal;  // h_coarse of core/trace/empty_space.h
 uniform float u_voxel_diagonal;  // of the trace volume's voxels: the reach of trilinear filtering
 
 uniform mat4 u_inv_view_proj;  // clip space to world
@@ -162,9 +163,10 @@ void main() {
 #elif TRACEVOL_MODE == 0
     // Samples sit on a fixed lattice along the ray, t_i = enter + (i + 1/2) step, computed from
     // i (not accumulated), so skipping samples cannot move the others. The inner loop walks the
-    // lattice past every sample that provably draws nothing, fetching only the trace volume;
-    // the appearance (and normals) are fetched once every lane of a SIMD group has found a
-    // sample to draw or left the box, so the expensive part runs at full width.
+    // lattice past every sample that provably draws nothing, fetching only the coarse skip grid
+    // and d; the trace sample, appearance (and normals) are fetched once every lane of a SIMD
+    // group has found a sample to draw or left the box, so the expensive part runs at full
+    // width. Every skip keeps the picture bit for bit.
     // Skip-grid coordinates along the ray, c(t) = c0 + t cd; a rounding-level difference from
     // (p - lo) / spacing can only pick a neighbour at a tie, which the margins cover.
     vec3 c0 = (origin - u_box_lo) / u_skip_spacing, cd = dir / u_skip_spacing;
@@ -173,15 +175,18 @@ void main() {
         bool found = false;
         float t = 0.0;
         vec3 tc = vec3(0.0);
-        vec4 tv = vec4(0.0);
         for (; i < 1000000; ++i) {
             t = enter + (float(i) + 0.5) * u_step;
             if (t >= leave) break;
             vec3 p = origin + t * dir;
             if (u_skip_empty && u_skip_dims.x > 0) {
-                // The coarse node nearest to p: nothing within R - T of p is drawn.
-                ivec3 c = clamp(ivec3(c0 + t * cd + 0.5), ivec3(0), u_skip_dims - 1);
-                float r = texelFetch(u_skip, c, 0).r - u_thickness;
+                // The coarse node c nearest to p holds R = D - h_coarse - h_fine: nothing within
+                // R - T of c's farthest point is drawn, and p is |p - c| <= h_coarse from c.
+                // (h_fine is a whole diagonal, twice what filtering needs: rounding is covered.)
+                vec3 f = c0 + t * cd;
+                ivec3 c = clamp(ivec3(f + 0.5), ivec3(0), u_skip_dims - 1);
+                float r = texelFetch(u_skip, c, 0).r - u_thickness +
+                          (u_skip_half_diagonal - length((f - vec3(c)) * u_skip_spacing));
                 if (r > u_step) {
                     i = max(i, last_within(t, r, enter));
                     continue;

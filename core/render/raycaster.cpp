@@ -214,6 +214,7 @@ Image Raycaster::render(const RaycastView& v) {
     gl_.glUniform3i(loc("u_skip_dims"), skip_grid_.dims.x, skip_grid_.dims.y, skip_grid_.dims.z);
     gl_.glUniform3f(loc("u_skip_spacing"), float(skip_grid_.spacing.x), float(skip_grid_.spacing.y),
                     float(skip_grid_.spacing.z));
+    gl_.glUniform1f(loc("u_skip_half_diagonal"), float(0.5 * length(skip_grid_.spacing)));
     gl_.glActiveTexture(GL_TEXTURE4);
     gl_.glBindTexture(GL_TEXTURE_3D, skip_tex_);
     gl_.glUniform1i(loc("u_skip"), 4);
