@@ -90,7 +90,7 @@ private:
     std::array<std::optional<ShaderProgram>, 8> programs_;
     unsigned vao_ = 0;
     unsigned trace_tex_ = 0, normals_tex_ = 0, coherence_tex_ = 0, appearance_tex_ = 0;
-    unsigned distance_tex_ = 0;  // the trace volume's d alone (R16F)
+    unsigned distance_tex_ = 0;  // the trace volume's d alone, widened to R32F: +4 bytes/voxel
     unsigned skip_tex_ = 0;      // EmptySpaceVolume::radius (R32F)
     VoxelGrid skip_grid_;
     std::optional<Framebuffer> target_;  // float colour + first-hit depth, resized on demand

@@ -1,8 +1,11 @@
 // tracevol bench render: trace-volume build times for 20/40/60 tornado lines at 128^3 and
 // 256^3 (the paper's Table 2), and ms per 640 x 480 frame of the raycaster, unlit and lit, for
 // each GL backend that works here. Prints tables and writes CSV.
+#include <time.h>
+
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 
 #include "core/field/builtin/analytic_field.h"
@@ -24,6 +27,14 @@ namespace {
 
 double since(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// CPU seconds of the whole process, llvmpipe's threads included: on a shared machine the wall
+// time of a frame grows with the others' load, its CPU time much less.
+double process_cpu_seconds() {
+    timespec t{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
 }
 
 }  // namespace
@@ -66,10 +77,11 @@ int bench_render(const std::vector<std::string>& argv) {
         "tracevol bench render\nmachine: %s\nthreads: %d (volume builds); lines: tornado, "
         "random seeds, traced on 64^3; thickness %.4f, fade %.4f\n\n",
         machine_description().c_str(), resolve_threads(threads), thickness, fade);
-    std::string out = "table,backend,renderer,grid,lines,lighting,ms\n";
+    std::string out = "table,backend,renderer,grid,lines,lighting,ms,cpu_ms\n";
 
     std::printf(
-        "trace-volume build (band = 3 voxels of 128^3, as in the paper's Table 2):\n%-8s %6s %10s %10s %12s\n",
+        "trace-volume build (band = 3 voxels of 128^3, as in the paper's Table 2):\n%-8s %6s %10s "
+        "%10s %12s\n",
         "grid", "lines", "seconds", "inside", "MB (half)");
     std::vector<TraceVolume> volumes;
     for (int n : sizes) {
@@ -89,7 +101,7 @@ int bench_render(const std::vector<std::string>& argv) {
             std::printf("%5d^3 %6d %10.3f %10zu %12.1f\n", n, count, best, v.inside,
                         grid.count() * TraceVolume::kHalfBytesPerVoxel / 1048576.0);
             char row[160];
-            std::snprintf(row, sizeof row, "build,,,%d,%d,,%.3f\n", n, count, 1e3 * best);
+            std::snprintf(row, sizeof row, "build,,,%d,%d,,%.3f,\n", n, count, 1e3 * best);
             out += row;
             if (count == 60) volumes.push_back(std::move(v));
         }
@@ -103,6 +115,12 @@ int bench_render(const std::vector<std::string>& argv) {
         }
     }
 
+    // llvmpipe renders on LP_NUM_THREADS threads, by default one per core.
+    const char* lp_threads = std::getenv("LP_NUM_THREADS");
+    std::printf("\nllvmpipe threads: %s\n", lp_threads ? lp_threads
+                                                       : ("LP_NUM_THREADS unset (one per core: " +
+                                                          std::to_string(resolve_threads(0)) + ")")
+                                                             .c_str());
     std::vector<std::string> backends;
     if (backend_arg == "all") {
         backends = gl_backend_names();
@@ -111,9 +129,10 @@ int bench_render(const std::vector<std::string>& argv) {
     }
     std::printf(
         "\nraycasting %d x %d, %d lines, strips texture, step 0.5 voxel (mean of %d frames "
-        "after one warm-up):\n%-8s %-36s %8s %10s %10s %8s\n",
+        "after one warm-up; cpu: process CPU ms per frame, all threads):\n%-8s %-36s %8s %10s "
+        "%10s %8s %10s %10s\n",
         width, height, frame_lines, frames, "backend", "renderer", "grid", "unlit ms", "lit ms",
-        "lit/unlit");
+        "lit/unlit", "unlit cpu", "lit cpu");
     for (const std::string& b : backends) {
         std::unique_ptr<GlContext> context;
         try {
@@ -145,22 +164,24 @@ int bench_render(const std::vector<std::string>& argv) {
             view.thickness = thickness;
             view.fade = fade;
             view.skip_empty = !args.flag("no-skip");
-            double ms[2];
+            double ms[2], cpu_ms[2];
             for (int lit = 0; lit < 2; ++lit) {
                 view.lighting = lit == 1;
                 raycaster.render(view);  // warm-up: shader variants, texture residency
                 const auto t0 = std::chrono::steady_clock::now();
+                const double c0 = process_cpu_seconds();
                 for (int f = 0; f < frames; ++f) raycaster.render(view);
                 ms[lit] = 1e3 * since(t0) / frames;
+                cpu_ms[lit] = 1e3 * (process_cpu_seconds() - c0) / frames;
                 char row[256];
-                std::snprintf(row, sizeof row, "frame,%s,\"%s\",%d,%d,%d,%.2f\n", b.c_str(),
+                std::snprintf(row, sizeof row, "frame,%s,\"%s\",%d,%d,%d,%.2f,%.2f\n", b.c_str(),
                               context->info().renderer.c_str(), tv.grid.dims.x, frame_lines, lit,
-                              ms[lit]);
+                              ms[lit], cpu_ms[lit]);
                 out += row;
             }
-            std::printf("%-8s %-36s %5d^3 %10.1f %10.1f %8.2f\n", b.c_str(),
+            std::printf("%-8s %-36s %5d^3 %10.1f %10.1f %8.2f %10.1f %10.1f\n", b.c_str(),
                         context->info().renderer.substr(0, 36).c_str(), tv.grid.dims.x, ms[0],
-                        ms[1], ms[1] / ms[0]);
+                        ms[1], ms[1] / ms[0], cpu_ms[0], cpu_ms[1]);
         }
     }
     write_file_atomically(csv, [&](std::ostream& o) { o << out; });
