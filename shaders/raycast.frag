@@ -31,6 +31,7 @@ uniform bool u_skip_empty;
 uniform ivec3 u_skip_dims;
 uniform vec3 u_skip_spacing;
 uniform float u_skip_half_diagonal;  // h_coarse of core/trace/empty_space.h
+uniform float u_skip_margin_back;    // what R's h_fine holds back beyond need (raycaster.cpp)
 uniform float u_voxel_diagonal;  // of the trace volume's voxels: the reach of trilinear filtering
 
 uniform mat4 u_inv_view_proj;  // clip space to world
@@ -182,10 +183,10 @@ void main() {
             if (u_skip_empty && u_skip_dims.x > 0) {
                 // The coarse node c nearest to p holds R = D - h_coarse - h_fine: nothing within
                 // R - T of c's farthest point is drawn, and p is |p - c| <= h_coarse from c.
-                // (h_fine is a whole diagonal, twice what filtering needs: rounding is covered.)
+                // (Even given back, h_fine keeps 0.05 of a diagonal for rounding.)
                 vec3 f = c0 + t * cd;
                 ivec3 c = clamp(ivec3(f + 0.5), ivec3(0), u_skip_dims - 1);
-                float r = texelFetch(u_skip, c, 0).r - u_thickness +
+                float r = texelFetch(u_skip, c, 0).r - u_thickness + u_skip_margin_back +
                           (u_skip_half_diagonal - length((f - vec3(c)) * u_skip_spacing));
                 if (r > u_step) {
                     i = max(i, last_within(t, r, enter));

@@ -96,6 +96,7 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
         upload(distance_tex_, 1, d.data(), false, false, grid_.dims);
     }
     skip_grid_ = {};
+    band_ = v.band;
     if (has_trace_ && v.empty_space) {
         const EmptySpaceVolume& e = *v.empty_space;
         if (e.radius.size() != e.grid.count() || !(e.grid.bounds().lo == grid_.bounds().lo)) {
@@ -215,6 +216,12 @@ Image Raycaster::render(const RaycastView& v) {
     gl_.glUniform3f(loc("u_skip_spacing"), float(skip_grid_.spacing.x), float(skip_grid_.spacing.y),
                     float(skip_grid_.spacing.z));
     gl_.glUniform1f(loc("u_skip_half_diagonal"), float(0.5 * length(skip_grid_.spacing)));
+    // EmptySpaceVolume::radius holds back a whole fine diagonal for trilinear filtering, which
+    // errs by at most half of it; with the band at least T + 0.55 diagonal, a point whose true
+    // distance is T + 0.55 diagonal has filtered d >= T, so 0.45 of it can be given back.
+    const double diagonal = length(grid_.spacing);
+    gl_.glUniform1f(loc("u_skip_margin_back"),
+                    band_ >= v.thickness + 0.55 * diagonal ? float(0.45 * diagonal) : 0.0f);
     gl_.glActiveTexture(GL_TEXTURE4);
     gl_.glBindTexture(GL_TEXTURE_3D, skip_tex_);
     gl_.glUniform1i(loc("u_skip"), 4);

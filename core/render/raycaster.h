@@ -30,6 +30,10 @@ struct RaycastVolumes {
     // Optional: where trace views may jump over empty space (the image stays the same bit
     // for bit, only faster).
     const EmptySpaceVolume* empty_space = nullptr;
+    // The trace volume's band (TraceVolume::band), 0 if unknown. When it reaches T + 0.55 of a
+    // voxel diagonal, the empty-space grid's margin for filtering is cut to that 0.55
+    // (EmptySpaceVolume::radius assumes any band >= T and keeps a whole diagonal).
+    float band = 0;
     const float* normals = nullptr;             // 3 floats, the gradient of d (eq. 6): lighting
     const float* coherence = nullptr;           // c in [-1, 1]: the coherence modes
     const float* coherence_distance = nullptr;  // d of the nearest line, for B = Scale(d)
@@ -93,6 +97,7 @@ private:
     unsigned distance_tex_ = 0;  // the trace volume's d alone, widened to R32F: +4 bytes/voxel
     unsigned skip_tex_ = 0;      // EmptySpaceVolume::radius (R32F)
     VoxelGrid skip_grid_;
+    float band_ = 0;
     std::optional<Framebuffer> target_;  // float colour + first-hit depth, resized on demand
     VoxelGrid grid_;
     bool has_trace_ = false, has_normals_ = false, has_coherence_ = false, has_appearance_ = false;

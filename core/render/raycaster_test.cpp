@@ -180,6 +180,32 @@ TEST(Raycaster, EmptySpaceSkippingLeavesClippedImagesUnchanged) {
     EXPECT_EQ(fast.depth, slow.depth);
 }
 
+TEST(Raycaster, EmptySpaceSkippingWithAWideBandLeavesTheImageUnchanged) {
+    // A band of 2T lets the raycaster use the tighter filtering margin (RaycastVolumes::band).
+    Scene& s = scene();
+    TraceVolumeOptions to;
+    to.band = 2 * kThickness;
+    const TraceVolume wide = build_trace_volume(s.lines, s.grid, to);
+    const std::vector<std::uint16_t> wide16 = wide.rgba16f();
+    const std::vector<float> gradient = distance_gradient(wide);
+    Raycaster raycaster(*s.context);
+    RaycastVolumes v;
+    v.grid = s.grid;
+    v.trace = wide16.data();
+    v.empty_space = &s.empty;
+    v.band = wide.band;
+    v.normals = gradient.data();
+    raycaster.set_volumes(v);
+    raycaster.set_appearance(make_appearance(Appearance::Strips));
+    RaycastView view = base_view();
+    view.lighting = true;
+    const Image fast = raycaster.render(view);
+    view.skip_empty = false;
+    const Image slow = raycaster.render(view);
+    EXPECT_EQ(fast.rgba, slow.rgba);
+    EXPECT_EQ(fast.depth, slow.depth);
+}
+
 TEST(Raycaster, SameBytesEveryTime) {
     const Image a = scene().raycaster->render(base_view());
     const Image b = scene().raycaster->render(base_view());

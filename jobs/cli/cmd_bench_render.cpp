@@ -155,6 +155,7 @@ int bench_render(const std::vector<std::string>& argv) {
             rv.grid = tv.grid;
             rv.trace = half.data();
             rv.empty_space = &empty;
+            rv.band = tv.band;
             rv.normals = gradient.data();
             raycaster.set_volumes(rv);
             RaycastView view;

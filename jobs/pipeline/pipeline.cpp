@@ -478,6 +478,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                 rv.trace = half.data();
                 rv.normals = need_normals ? normals.data() : nullptr;
                 rv.empty_space = &empty;
+                rv.band = trace.band;
             }
             std::vector<float> coherence_on_grid, distance_on_grid;
             if (need_coherence) {
