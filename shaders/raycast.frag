@@ -20,7 +20,7 @@ layout(location = 1) out float o_depth;
 // Volumes: the trace volume (d, l, U, V), the distance gradient for lighting (eq. 6), the
 // appearance texture, and coherence (c, d-scale) for the coherence views.
 uniform sampler3D u_trace;
-uniform sampler3D u_distance;  // u_trace's d alone, the same binary16 values
+uniform sampler3D u_distance;  // u_trace's d alone: the same binary16 values, as floats
 uniform sampler3D u_normals;
 uniform sampler3D u_appearance;
 uniform sampler3D u_coherence;
