@@ -482,11 +482,18 @@ OutputFile JobService::Impl::output(const JobRecord& r, const std::string& name)
     f.size = fs::file_size(f.path, ec);
     if (ec)
         throw ServiceError(ServiceErrorKind::NotFound, "not_found", "output " + name + " is gone");
+    {
+        std::lock_guard lk(m);
+        if (auto it = etags.find(f.path); it != etags.end()) {
+            f.etag = it->second;
+            return f;
+        }
+    }
+    // Hashed outside the lock (an EXR can be large); outputs of a finished job never change.
+    f.etag = "\"" + ContentHash().add_file(f.path).hex() + "\"";
     std::lock_guard lk(m);
-    auto it = etags.find(f.path);
-    if (it == etags.end())
-        it = etags.emplace(f.path, "\"" + ContentHash().add_file(f.path).hex() + "\"").first;
-    f.etag = it->second;
+    if (etags.size() >= 100000) etags.clear();  // a bound, not a policy: they are cheap to redo
+    etags.emplace(f.path, f.etag);
     return f;
 }
 
