@@ -24,6 +24,8 @@ test: build
 bench: build
 	$(BUILD_DIR)/tracevol bench trace --csv out/bench/trace.csv
 	$(BUILD_DIR)/tracevol bench seeding --csv out/bench/seeding.csv
+	$(BUILD_DIR)/tracevol bench render --csv out/bench/render.csv
+	$(BUILD_DIR)/tracevol bench serve --csv out/bench/serve.csv
 
 format:
 	clang-format -i $$(git ls-files '*.cpp' '*.h')

@@ -274,14 +274,14 @@ int bench_trace(const std::vector<std::string>& argv) {
 
 int cmd_bench(const std::vector<std::string>& argv) {
     if (argv.empty() || argv[0] == "--help") {
-        std::cout << "usage: tracevol bench trace|seeding|render [options]\n";
+        std::cout << "usage: tracevol bench trace|seeding|render|serve [options]\n";
         return argv.empty() ? 2 : 0;
     }
     if (argv[0] == "trace") return bench_trace({argv.begin() + 1, argv.end()});
     if (argv[0] == "seeding") return bench_seeding({argv.begin() + 1, argv.end()});
     if (argv[0] == "render") return bench_render({argv.begin() + 1, argv.end()});
     throw Error(ErrorKind::InvalidArgument, argv[0],
-                "unknown benchmark (known: trace, seeding, render)");
+                "unknown benchmark (known: trace, seeding, render, serve)");
 }
 
 }  // namespace tracevol::cli
