@@ -453,7 +453,13 @@ TEST_F(ServerTest, TwoWorkersRunTwoJobsAtOnce) {
     const std::string a = submit(c, spec(2000)), b = submit(c, spec(2000));
     wait_state(c, a, {"running"});
     wait_state(c, b, {"running"});
-    EXPECT_NE(c.Get("/metrics")->body.find("tracevol_workers_busy 2\n"), std::string::npos);
+    // A worker marks itself busy just after it claims its job: poll, briefly.
+    bool both_busy = false;
+    for (int i = 0; i < 200 && !both_busy; ++i) {
+        both_busy = c.Get("/metrics")->body.find("tracevol_workers_busy 2\n") != std::string::npos;
+        if (!both_busy) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    EXPECT_TRUE(both_busy);
     EXPECT_EQ(c.Delete("/v1/jobs/" + a)->status, 202);
     EXPECT_EQ(c.Delete("/v1/jobs/" + b)->status, 202);
     EXPECT_EQ(wait_state(c, a, {"cancelled", "failed", "succeeded"})["state"], "cancelled");
@@ -538,7 +544,7 @@ TEST_F(ServerTest, FiftyConcurrentSubmissionsAreAllAccountedFor) {
 TEST_F(ServerTest, KilledServerResumesItsJobsAfterRestart) {
     Server s(dir_ / "data");
     auto c = s.client();
-    const std::string id = submit(c, spec(60, 160));
+    const std::string id = submit(c, spec(150, 160));
     const std::string queued = submit(c, kLinesOnly);
     for (;;) {
         const json j = wait_state(c, id, {"running"});
@@ -552,7 +558,7 @@ TEST_F(ServerTest, KilledServerResumesItsJobsAfterRestart) {
     const json j = wait_state(c2, id, {"succeeded", "failed"});
     ASSERT_EQ(j["state"], "succeeded") << j.dump() << s.log();
     EXPECT_EQ(j["attempts"], 2);
-    EXPECT_EQ(body(c2.Get("/v1/jobs/" + id + "/frames"))["frames"].size(), 60u);
+    EXPECT_EQ(body(c2.Get("/v1/jobs/" + id + "/frames"))["frames"].size(), 150u);
     EXPECT_EQ(wait_state(c2, queued, {"succeeded", "failed"})["state"], "succeeded");
     EXPECT_EQ(body(c2.Get("/v1/jobs"))["jobs"].size(), 2u);
     // A graceful stop (SIGTERM) exits 0.
