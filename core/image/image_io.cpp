@@ -1,10 +1,8 @@
 #include "core/image/image_io.h"
 
 #include <OpenImageIO/imageio.h>
-#include <unistd.h>
 
 #include <algorithm>
-#include <atomic>
 #include <cctype>
 #include <cmath>
 #include <cstdint>
@@ -14,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "core/io/atomic_file.h"
 #include "core/util/error.h"
 
 namespace tracevol {
@@ -64,38 +63,6 @@ void write_with_oiio(const std::string& path, const std::string& tmp_path, const
 }
 
 }  // namespace
-
-void write_named_file_atomically(const std::string& path,
-                                 const std::function<void(const std::string& tmp_path)>& write) {
-    static std::atomic<unsigned> counter{0};
-    const fs::path target(path);
-    std::error_code ec;
-    if (target.has_parent_path()) {
-        fs::create_directories(target.parent_path(), ec);
-        if (ec)
-            throw Error(
-                ErrorKind::Io, path,
-                "cannot create folder " + target.parent_path().string() + ": " + ec.message());
-    }
-    // Hidden, unique per process and call, and ending in the target's extension so that OIIO
-    // chooses the format from it.
-    std::string tmp_name = ".";
-    tmp_name += target.stem().string();
-    tmp_name += ".tmp";
-    tmp_name += std::to_string(::getpid());
-    tmp_name += '-';
-    tmp_name += std::to_string(counter.fetch_add(1));
-    tmp_name += target.extension().string();
-    const fs::path tmp = target.parent_path() / tmp_name;
-    try {
-        write(tmp.string());
-        fs::rename(tmp, target, ec);
-        if (ec) throw Error(ErrorKind::Io, path, "cannot rename into place: " + ec.message());
-    } catch (...) {
-        fs::remove(tmp, ec);
-        throw;
-    }
-}
 
 void write_png(const std::string& path, const Image& image) {
     check_image(image, path);

@@ -4,7 +4,6 @@
 // Depends on core/image/image.h and core/util/error.h.
 #pragma once
 
-#include <functional>
 #include <string>
 #include <vector>
 
@@ -45,13 +44,5 @@ struct ImageFileInfo {
     std::vector<std::string> channel_types;
 };
 ImageFileInfo read_image_info(const std::string& path);
-
-// For writers that need a file name rather than a stream (OIIO picks the format by extension):
-// calls write(tmp_path) with a hidden temporary beside `path` that keeps its extension
-// (".frame.tmp<pid>-<n>.png"), then renames it over `path`. Creates missing parent folders. On
-// any failure (an exception from `write`, a failed rename) the temporary is removed, an
-// existing `path` is left as it was, and the exception propagates.
-void write_named_file_atomically(const std::string& path,
-                                 const std::function<void(const std::string& tmp_path)>& write);
 
 }  // namespace tracevol

@@ -14,6 +14,7 @@
 #include <stdexcept>
 
 #include "core/image/image.h"
+#include "core/io/atomic_file.h"
 #include "core/testing/scratch_dir.h"
 #include "core/util/error.h"
 

@@ -15,4 +15,10 @@ namespace tracevol {
 void write_file_atomically(const std::string& path,
                            const std::function<void(std::ostream&)>& write);
 
+// The same for writers that need a file name rather than a stream (OpenImageIO picks the
+// format by extension): calls write(tmp_path) with a hidden temporary beside `path` that keeps
+// its extension (".frame.tmp-<pid>-<n>.png"), then renames it over `path`.
+void write_named_file_atomically(const std::string& path,
+                                 const std::function<void(const std::string& tmp_path)>& write);
+
 }  // namespace tracevol
