@@ -35,9 +35,10 @@ using vtk_legacy::decode_name;
 using vtk_legacy::is_space;
 using vtk_legacy::kMaxLineBytes;
 using vtk_legacy::lower;
+using vtk_legacy::parse_real;
 using vtk_legacy::Scanner;
 
-enum class ValueKind { Number, Bit, String };
+using vtk_legacy::ValueKind;
 enum class NumType { Int8, UInt8, Int16, UInt16, Int32, UInt32, Int64, UInt64, Float32, Float64 };
 
 struct TypeInfo {
@@ -116,22 +117,6 @@ Number decode(const std::uint8_t* p, NumType t) {
             return from_real(load_scalar<double>(p, true));
     }
     return {};
-}
-
-bool parse_real(const std::string& t, double* v) {
-    const char* b = t.data();
-    const char* e = t.data() + t.size();
-    if (b != e && *b == '+') {
-        ++b;
-        if (b != e && *b == '-') return false;
-    }
-    const auto [p, ec] = std::from_chars(b, e, *v);
-    // Out of range means a finite but huge or tiny literal; from_chars leaves *v alone.
-    if (ec == std::errc::result_out_of_range) {
-        *v = std::strtod(t.c_str(), nullptr);
-        return p == e;
-    }
-    return ec == std::errc() && p == e;
 }
 
 bool parse_number(const std::string& t, Number* n) {
@@ -827,13 +812,8 @@ private:
         }
     }
 
-    void require_bytes(const ArrayInfo& a, std::uint64_t n) {
-        if (n > s_.remaining()) {
-            throw Error(ErrorKind::Format, at_byte(path_, s_.size()),
-                        "file ends early: '" + a.name + "' needs " + std::to_string(n) +
-                            " bytes from byte " + std::to_string(s_.offset()) + ", the file has " +
-                            std::to_string(s_.remaining()) + " left");
-        }
+    void require_bytes(const ArrayInfo& a, std::uint64_t n) const {
+        vtk_legacy::require_bytes(s_, path_, "'" + a.name + "'", n);
     }
 
     // Calls sink(i, value) for each of `count` numbers; the caller checked require_values.
@@ -868,63 +848,18 @@ private:
     void skip_array(const ArrayInfo& a, const TypeInfo& type) {
         const std::uint64_t values = checked_product(
             a.where, std::numeric_limits<std::uint64_t>::max(), {a.tuples, a.components});
-        if (type.kind == ValueKind::String) {
-            skip_strings(a, values);
-        } else if (binary_) {
-            const std::uint64_t n = type.kind == ValueKind::Bit ? values / 8 + (values % 8 != 0)
-                                                                : bytes(a.where, values, type.size);
-            require_bytes(a, n);
-            s_.skip_bytes(n);
-            lines_valid_ = false;
-        } else {
-            // Check that skipped values are numbers, so that a short array is reported there
-            // rather than as a confusing error at whatever keyword was taken for its data.
-            std::string t;
-            Number v;
-            for (std::uint64_t i = 0; i < values; ++i) {
-                if (!s_.next_token(&t)) ascii_ends(a, i, values);
-                if (!parse_number(t, &v)) not_a_number(a, t);
-            }
-        }
-    }
-
-    void skip_strings(const ArrayInfo& a, std::uint64_t values) {
-        if (!binary_) {
-            // One string per line (VTK escapes spaces), so empty strings are empty lines.
-            std::string rest, line;
-            s_.read_line(&rest);
-            for (std::uint64_t i = 0; i < values; ++i) {
-                if (!s_.read_line(&line)) ascii_ends(a, i, values);
-            }
-            return;
-        }
-        lines_valid_ = false;
-        // Each string is its length (big-endian, the top two bits of the first byte saying
-        // whether it takes 1, 2, 4 or 8 bytes) followed by its bytes.
-        for (std::uint64_t i = 0; i < values; ++i) {
-            std::uint8_t b[8];
-            require_bytes(a, 1);
-            s_.read_bytes(b, 1);
-            const int tag = b[0] >> 6;
-            const std::size_t extra = tag == 3 ? 0 : tag == 2 ? 1 : tag == 1 ? 3 : 7;
-            require_bytes(a, extra);
-            s_.read_bytes(b + 1, extra);
-            std::uint64_t len = b[0] & 0x3f;  // the tag bits are zero for 8-byte lengths
-            for (std::size_t k = 1; k <= extra; ++k) len = (len << 8) | b[k];
-            require_bytes(a, len);
-            s_.skip_bytes(len);
-        }
+        const std::uint64_t n = type.kind == ValueKind::Bit ? values / 8 + (values % 8 != 0)
+                                                            : bytes(a.where, values, type.size);
+        vtk_legacy::skip_array_values(s_, path_, "'" + a.name + "'", values, type.kind, n, binary_,
+                                      &lines_valid_);
     }
 
     [[noreturn]] void not_a_number(const ArrayInfo& a, const std::string& t) const {
-        throw Error(ErrorKind::Format, at_line(path_, s_.token_line()),
-                    "expected a number in '" + a.name + "', got '" + t + "'");
+        vtk_legacy::not_a_number(s_, path_, "'" + a.name + "'", t);
     }
 
-    [[noreturn]] void ascii_ends(const ArrayInfo& a, std::uint64_t got, std::uint64_t want) {
-        throw Error(ErrorKind::Format, at_line(path_, s_.line()),
-                    "file ends early: '" + a.name + "' has " + std::to_string(got) + " of its " +
-                        std::to_string(want) + " values");
+    [[noreturn]] void ascii_ends(const ArrayInfo& a, std::uint64_t got, std::uint64_t want) const {
+        vtk_legacy::ascii_ends(s_, path_, "'" + a.name + "'", got, want);
     }
 
     // --- Assembly ---

@@ -1,7 +1,8 @@
 // The text and byte scanner shared by the VTK legacy readers (STRUCTURED_POINTS fields and
 // POLYDATA lines): buffered reading with line counting, byte offsets for errors, tokens, and
-// cheap seeks; plus the small text helpers both use. Internal to those readers. Depends on
-// core/io/file_bytes.h and core/util/error.h.
+// cheap seeks; plus what both do the same: number tokens, the header preamble, skipping an
+// array they do not load, and the errors about an array's data. Internal to those readers. Depends
+// on core/io/file_bytes.h and core/util/error.h.
 #pragma once
 
 #include <algorithm>
@@ -183,6 +184,101 @@ private:
     std::uint64_t line_ = 1;
     std::uint64_t tok_line_ = 1, tok_offset_ = 0;
 };
+
+// A real number token: from_chars, with a leading '+' allowed (but not "+-"); a finite literal
+// too large or small for from_chars is read with strtod.
+inline bool parse_real(const std::string& t, double* v) {
+    const char* b = t.data();
+    const char* e = t.data() + t.size();
+    if (b != e && *b == '+') {
+        ++b;
+        if (b != e && *b == '-') return false;
+    }
+    const auto [p, ec] = std::from_chars(b, e, *v);
+    // Out of range means a finite but huge or tiny literal; from_chars leaves *v alone.
+    if (ec == std::errc::result_out_of_range) {
+        *v = std::strtod(t.c_str(), nullptr);
+        return p == e;
+    }
+    return ec == std::errc() && p == e;
+}
+
+// How a legacy array's values are stored: numbers, bits (packed in BINARY files) or strings.
+enum class ValueKind { Number, Bit, String };
+
+// The errors about one array's data, `what` naming it ("array 'velocity'", "'LINES'").
+[[noreturn]] inline void not_a_number(const Scanner& s, const std::string& path,
+                                      const std::string& what, const std::string& token) {
+    throw Error(ErrorKind::Format, at_line(path, s.token_line()),
+                "expected a number in " + what + ", got '" + token + "'");
+}
+
+[[noreturn]] inline void ascii_ends(const Scanner& s, const std::string& path,
+                                    const std::string& what, std::uint64_t got,
+                                    std::uint64_t want) {
+    throw Error(ErrorKind::Format, at_line(path, s.line()),
+                "file ends early: " + what + " has " + std::to_string(got) + " of its " +
+                    std::to_string(want) + " values");
+}
+
+inline void require_bytes(const Scanner& s, const std::string& path, const std::string& what,
+                          std::uint64_t bytes) {
+    if (bytes > s.remaining()) {
+        throw Error(ErrorKind::Format, at_byte(path, s.size()),
+                    "file ends early: " + what + " needs " + std::to_string(bytes) +
+                        " bytes from byte " + std::to_string(s.offset()) + ", the file has " +
+                        std::to_string(s.remaining()) + " left");
+    }
+}
+
+// Reads past `values` values of an array whose header was just read: `binary_bytes` bytes of
+// numbers or bits in a BINARY file; in an ASCII file numbers, each checked, so that a short
+// array is reported where it ends rather than at whatever keyword is then taken for its data;
+// strings in either. Clears *lines_valid once binary data has been passed (line numbers mean
+// nothing after it).
+inline void skip_array_values(Scanner& s, const std::string& path, const std::string& what,
+                              std::uint64_t values, ValueKind kind, std::uint64_t binary_bytes,
+                              bool binary, bool* lines_valid) {
+    if (kind == ValueKind::String && !binary) {
+        // One string per line (VTK escapes spaces), so empty strings are empty lines.
+        std::string rest, line;
+        s.read_line(&rest);
+        for (std::uint64_t i = 0; i < values; ++i)
+            if (!s.read_line(&line)) ascii_ends(s, path, what, i, values);
+        return;
+    }
+    if (kind == ValueKind::String) {
+        *lines_valid = false;
+        // Each string is its length (big-endian, the top two bits of the first byte saying
+        // whether it takes 1, 2, 4 or 8 bytes) followed by its bytes.
+        for (std::uint64_t i = 0; i < values; ++i) {
+            std::uint8_t b[8];
+            require_bytes(s, path, what, 1);
+            s.read_bytes(b, 1);
+            const int tag = b[0] >> 6;
+            const std::size_t extra = tag == 3 ? 0 : tag == 2 ? 1 : tag == 1 ? 3 : 7;
+            require_bytes(s, path, what, extra);
+            s.read_bytes(b + 1, extra);
+            std::uint64_t len = b[0] & 0x3f;  // the tag bits are zero for 8-byte lengths
+            for (std::size_t k = 1; k <= extra; ++k) len = (len << 8) | b[k];
+            require_bytes(s, path, what, len);
+            s.skip_bytes(len);
+        }
+        return;
+    }
+    if (binary) {
+        require_bytes(s, path, what, binary_bytes);
+        s.skip_bytes(binary_bytes);
+        *lines_valid = false;
+        return;
+    }
+    std::string t;
+    double v;
+    for (std::uint64_t i = 0; i < values; ++i) {
+        if (!s.next_token(&t)) ascii_ends(s, path, what, i, values);
+        if (!parse_real(t, &v)) not_a_number(s, path, what, t);
+    }
+}
 
 // " x.y " with from_chars (sscanf's %d is undefined on overflow). A part too large for an int
 // reads as INT_MAX, which read_preamble reports as an unsupported version.

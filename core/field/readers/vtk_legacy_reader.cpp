@@ -30,9 +30,10 @@ using vtk_legacy::decode_name;
 using vtk_legacy::is_space;
 using vtk_legacy::kMaxLineBytes;
 using vtk_legacy::lower;
+using vtk_legacy::parse_real;
 using vtk_legacy::Scanner;
 
-enum class ValueKind { Number, Bit, String };
+using vtk_legacy::ValueKind;
 
 struct TypeInfo {
     ValueKind kind = ValueKind::Number;
@@ -141,19 +142,6 @@ private:
                  std::string("expected ") + what + " (a number), got '" + t + "'");
         }
         return v;
-    }
-
-    static bool parse_real(const std::string& t, double* v) {
-        const char* b = t.data();
-        const char* e = t.data() + t.size();
-        if (b != e && *b == '+') ++b;
-        const auto [p, ec] = std::from_chars(b, e, *v);
-        // Out of range means a finite but huge or tiny literal; from_chars leaves *v alone.
-        if (ec == std::errc::result_out_of_range) {
-            *v = std::strtod(t.c_str(), nullptr);
-            return p == e;
-        }
-        return ec == std::errc() && p == e;
     }
 
     // Binary data starts after the newline that ends its header line.
@@ -405,75 +393,25 @@ private:
         }
         const std::uint64_t values = checked_product(
             a.where, std::numeric_limits<std::uint64_t>::max(), {a.tuples, a.components});
-        if (type->kind == ValueKind::String) {
-            skip_strings(a, values);
-        } else if (binary_) {
-            const std::uint64_t bytes =
-                type->kind == ValueKind::Bit
-                    ? values / 8 + (values % 8 != 0)
-                    : checked_product(a.where, std::numeric_limits<std::uint64_t>::max(),
-                                      {values, type->size});
-            require_bytes(a, bytes);
-            s_.skip_bytes(bytes);
-            lines_valid_ = false;
-        } else {
-            // Check that skipped values are numbers, so that a short array is reported there
-            // rather than as a confusing error at whatever keyword was taken for its data.
-            std::string t;
-            double v;
-            for (std::uint64_t i = 0; i < values; ++i) {
-                if (!s_.next_token(&t)) ascii_ends(a, i, values);
-                if (!parse_real(t, &v)) not_a_number(a, t);
-            }
-        }
+        const std::uint64_t bytes =
+            type->kind == ValueKind::Bit
+                ? values / 8 + (values % 8 != 0)
+                : checked_product(a.where, std::numeric_limits<std::uint64_t>::max(),
+                                  {values, type->size});
+        vtk_legacy::skip_array_values(s_, path_, "array '" + a.name + "'", values, type->kind,
+                                      bytes, binary_, &lines_valid_);
     }
 
-    void skip_strings(const ArrayInfo& a, std::uint64_t values) {
-        if (!binary_) {
-            // One string per line (VTK escapes spaces), so empty strings are empty lines.
-            std::string rest, line;
-            s_.read_line(&rest);
-            for (std::uint64_t i = 0; i < values; ++i) {
-                if (!s_.read_line(&line)) ascii_ends(a, i, values);
-            }
-            return;
-        }
-        lines_valid_ = false;
-        // Each string is its length (big-endian, the top two bits of the first byte saying
-        // whether it takes 1, 2, 4 or 8 bytes) followed by its bytes.
-        for (std::uint64_t i = 0; i < values; ++i) {
-            std::uint8_t b[8];
-            require_bytes(a, 1);
-            s_.read_bytes(b, 1);
-            const int tag = b[0] >> 6;
-            const std::size_t extra = tag == 3 ? 0 : tag == 2 ? 1 : tag == 1 ? 3 : 7;
-            require_bytes(a, extra);
-            s_.read_bytes(b + 1, extra);
-            std::uint64_t len = b[0] & 0x3f;  // the tag bits are zero for 8-byte lengths
-            for (std::size_t k = 1; k <= extra; ++k) len = (len << 8) | b[k];
-            require_bytes(a, len);
-            s_.skip_bytes(len);
-        }
-    }
-
-    void require_bytes(const ArrayInfo& a, std::uint64_t bytes) {
-        if (bytes > s_.remaining()) {
-            throw Error(ErrorKind::Format, at_byte(path_, s_.size()),
-                        "file ends early: array '" + a.name + "' needs " + std::to_string(bytes) +
-                            " bytes from byte " + std::to_string(s_.offset()) + ", the file has " +
-                            std::to_string(s_.remaining()) + " left");
-        }
+    void require_bytes(const ArrayInfo& a, std::uint64_t bytes) const {
+        vtk_legacy::require_bytes(s_, path_, "array '" + a.name + "'", bytes);
     }
 
     [[noreturn]] void not_a_number(const ArrayInfo& a, const std::string& t) const {
-        throw Error(ErrorKind::Format, at_line(path_, s_.token_line()),
-                    "expected a number in array '" + a.name + "', got '" + t + "'");
+        vtk_legacy::not_a_number(s_, path_, "array '" + a.name + "'", t);
     }
 
-    [[noreturn]] void ascii_ends(const ArrayInfo& a, std::uint64_t got, std::uint64_t want) {
-        throw Error(ErrorKind::Format, at_line(path_, s_.line()),
-                    "file ends early: array '" + a.name + "' has " + std::to_string(got) +
-                        " of its " + std::to_string(want) + " values");
+    [[noreturn]] void ascii_ends(const ArrayInfo& a, std::uint64_t got, std::uint64_t want) const {
+        vtk_legacy::ascii_ends(s_, path_, "array '" + a.name + "'", got, want);
     }
 
     std::string arrays_seen() const {
