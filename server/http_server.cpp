@@ -2,17 +2,23 @@
 
 #include <arpa/inet.h>
 #include <httplib.h>
+#include <netdb.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <semaphore>
 
+#include "core/util/content_hash.h"
 #include "core/util/error.h"
 #include "jobs/service/job_service.h"
+#include "server/connection_gate.h"
+#include "server/http_head.h"
 
 namespace tracevol {
 
@@ -75,27 +81,62 @@ bool same_secret(const std::string& a, const std::string& b) {
     return diff == 0;
 }
 
-// A finished output, with ETag / If-None-Match and Range (httplib applies ranges to a
-// provider of known length).
-void send_file(const httplib::Request& req, httplib::Response& res, const OutputFile& f) {
-    res.set_header("ETag", f.etag);
-    res.set_header("Cache-Control", "private, max-age=31536000, immutable");
-    if (req.get_header_value("If-None-Match") == f.etag) {
+using WriteRange =
+    std::function<bool(std::uint64_t offset, std::uint64_t length, httplib::DataSink& sink)>;
+
+// A body of known size and ETag, with If-None-Match, If-Range and Range (RFC 9110) answered
+// here: the client's Range reaches us renamed (kRangeHeader), so cpp-httplib applies none.
+void send_body(const httplib::Request& req, httplib::Response& res, std::uint64_t size,
+               const std::string& etag, const std::string& content_type, WriteRange write) {
+    res.set_header("ETag", etag);
+    res.set_header("Accept-Ranges", "bytes");
+    if (req.has_header("If-None-Match") &&
+        etag_matches_any(req.get_header_value("If-None-Match"), etag)) {
         res.status = 304;
         return;
     }
+    RangeDecision range;
+    if (req.has_header(kRangeHeader) &&
+        (!req.has_header("If-Range") || if_range_allows(req.get_header_value("If-Range"), etag)))
+        range = decide_range(req.get_header_value(kRangeHeader), size);
+    if (range.kind == RangeDecision::Unsatisfiable) {
+        res.set_header("Content-Range", "bytes */" + std::to_string(size));
+        send_error(res, 416, "range_not_satisfiable",
+                   "no range of the request lies within the " + std::to_string(size) +
+                       " bytes of this output");
+        return;
+    }
+    std::uint64_t first = 0, length = size;
+    if (range.kind == RangeDecision::Partial) {
+        first = range.first;
+        length = range.length;
+        res.status = 206;
+        res.set_header("Content-Range", "bytes " + std::to_string(first) + "-" +
+                                            std::to_string(first + length - 1) + "/" +
+                                            std::to_string(size));
+    }
+    res.set_content_provider(std::size_t(length), content_type,
+                             [first, write = std::move(write)](std::size_t offset, std::size_t n,
+                                                               httplib::DataSink& sink) {
+                                 return write(first + offset, n, sink);
+                             });
+}
+
+// A finished output file.
+void send_file(const httplib::Request& req, httplib::Response& res, const OutputFile& f) {
+    res.set_header("Cache-Control", "private, max-age=31536000, immutable");
     const std::string base = std::filesystem::path(f.name).filename().string();
     res.set_header("Content-Disposition", "inline; filename=\"" + base + "\"");
     auto in = std::make_shared<std::ifstream>(f.path, std::ios::binary);
-    res.set_content_provider(f.size, f.content_type,
-                             [in](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
-                                 std::vector<char> buf(std::min<std::size_t>(length, 1 << 16));
-                                 in->clear();
-                                 in->seekg(std::streamoff(offset));
-                                 in->read(buf.data(), std::streamsize(buf.size()));
-                                 const auto n = std::size_t(in->gcount());
-                                 return n > 0 && sink.write(buf.data(), n);
-                             });
+    send_body(req, res, f.size, f.etag, f.content_type,
+              [in](std::uint64_t offset, std::uint64_t length, httplib::DataSink& sink) {
+                  std::vector<char> buf(std::size_t(std::min<std::uint64_t>(length, 1 << 16)));
+                  in->clear();
+                  in->seekg(std::streamoff(offset));
+                  in->read(buf.data(), std::streamsize(buf.size()));
+                  const auto n = std::size_t(in->gcount());
+                  return n > 0 && sink.write(buf.data(), n);
+              });
 }
 
 // A ustar archive of files, streamed: header, data padded to 512 bytes, per file; two zero
@@ -108,6 +149,7 @@ struct TarArchive {
     };
     std::vector<Entry> entries;
     std::uint64_t size = 0;
+    std::string etag;  // from the files' ETags and names: a new output is a new archive
 
     static std::string header(const std::string& name, std::uint64_t size, std::int64_t mtime) {
         char h[512] = {};
@@ -140,13 +182,16 @@ struct TarArchive {
     }
 
     TarArchive(const std::string& folder, const std::vector<OutputFile>& files) {
+        ContentHash h;
         for (const OutputFile& f : files) {
             struct stat st {};
             const std::int64_t mtime = ::stat(f.path.c_str(), &st) == 0 ? st.st_mtime : 0;
             entries.push_back({f, header(folder + "/" + f.name, f.size, mtime), size});
             size += 512 + (f.size + 511) / 512 * 512;
+            h.add(f.name).add(f.etag).add(mtime);
         }
         size += 1024;
+        etag = "\"" + h.hex() + "\"";
     }
 
     // Writes up to `length` bytes from `offset`.
@@ -154,7 +199,11 @@ struct TarArchive {
         auto it = std::upper_bound(entries.begin(), entries.end(), offset,
                                    [](std::uint64_t o, const Entry& e) { return o < e.start; });
         std::string chunk;
-        if (it == entries.begin()) return false;
+        if (offset >= size) return false;
+        if (it == entries.begin()) {  // no files: only the end blocks
+            chunk.assign(std::size_t(std::min<std::uint64_t>(size - offset, length)), '\0');
+            return sink.write(chunk.data(), chunk.size());
+        }
         const Entry& e = *(it - 1);
         const std::uint64_t in_entry = offset - e.start;
         const std::uint64_t data_end = 512 + e.file.size;
@@ -198,6 +247,32 @@ void raise_listen_backlog(int port) {
     }
 }
 
+// Why binding failed, asked again of the kernel: the library reports only that it did.
+std::string why_not_bindable(const std::string& host, int port) {
+    addrinfo hints{}, *found = nullptr;
+    hints.ai_socktype = SOCK_STREAM;
+    hints.ai_flags = AI_PASSIVE;
+    const std::string service = std::to_string(port);
+    if (::getaddrinfo(host.empty() ? nullptr : host.c_str(), service.c_str(), &hints, &found) !=
+            0 ||
+        !found)
+        return "not an address of this host";
+    std::string why = "unknown reason";
+    const int fd = ::socket(found->ai_family, found->ai_socktype, found->ai_protocol);
+    if (fd >= 0) {
+        int yes = 1;
+        ::setsockopt(fd, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+        if (::bind(fd, found->ai_addr, found->ai_addrlen) != 0)
+            why = errno == EADDRINUSE      ? "the port is in use by another process"
+                  : errno == EACCES        ? "permission denied (ports below 1024 need privileges)"
+                  : errno == EADDRNOTAVAIL ? "not an address of this host"
+                                           : std::strerror(errno);
+        ::close(fd);
+    }
+    ::freeaddrinfo(found);
+    return why;
+}
+
 bool parse_int(const std::string& text, int lo, int hi, int* out) {
     if (text.empty() || text.size() > 9 || !std::all_of(text.begin(), text.end(), ::isdigit))
         return false;
@@ -205,23 +280,81 @@ bool parse_int(const std::string& text, int lo, int hi, int* out) {
     return *out >= lo && *out <= hi;
 }
 
+// cpp-httplib's accept loop hands each connection to the gate instead of a thread of its own
+// (process_and_close_socket is the library's hook for that; SSLServer overrides it too), and
+// the gate's workers serve requests through the library's request processing.
+class GatedServer : public httplib::Server {
+public:
+    ConnectionGate* gate = nullptr;
+    bool serve(httplib::Stream& stream, bool close) {
+        bool closed = false;
+        const bool ok = process_request(stream, close, closed, nullptr);
+        return ok && !closed;
+    }
+
+private:
+    bool process_and_close_socket(socket_t sock) override {
+        gate->add(sock);
+        return true;
+    }
+};
+
+// The accept loop's "task queue": handing a socket to the gate never blocks, so it runs inline.
+struct InlineQueue : httplib::TaskQueue {
+    void enqueue(std::function<void()> fn) override { fn(); }
+    void shutdown() override {}
+};
+
 }  // namespace
 
 struct HttpServer::Impl {
     JobService& service;
     HttpServerOptions options;
-    httplib::Server http;
+    GatedServer http;
+    ConnectionGate gate;
+    // Request bodies being read at once: the rest of the workers stay free for everyone else
+    // however slowly uploads arrive.
+    std::counting_semaphore<1024> body_slots;
     int port = -1;
 
-    Impl(JobService& s, const HttpServerOptions& o) : service(s), options(o) { routes(); }
+    Impl(JobService& s, const HttpServerOptions& o)
+        : service(s),
+          options(o),
+          gate(
+              gate_options(o),
+              [this](httplib::Stream& stream, bool close) { return http.serve(stream, close); },
+              [](int, const std::string& code, const std::string& detail) {
+                  return ServiceError(ServiceErrorKind::Internal, code, detail).body_json();
+              },
+              [this](int status) { service.count_request(status); }),
+          body_slots(std::clamp(o.threads / 2, 1, 1024)) {
+        http.gate = &gate;
+        routes();
+    }
+    static GateOptions gate_options(const HttpServerOptions& o) {
+        GateOptions g;
+        g.workers = std::max(2, o.threads);
+        g.header_timeout_s = o.header_timeout_s;
+        g.grace_s = o.io_grace_s;
+        g.min_rate = o.min_rate;
+        return g;
+    }
     void routes();
     void submit(const httplib::Request& req, httplib::Response& res,
                 const httplib::ContentReader& reader);
 };
 
 void HttpServer::Impl::routes() {
-    const int threads = std::max(2, options.threads);
-    http.new_task_queue = [threads] { return new httplib::ThreadPool(std::size_t(threads)); };
+    http.new_task_queue = [] { return new InlineQueue; };
+    // Only for the Keep-Alive header the library writes: the gate enforces both.
+    http.set_keep_alive_max_count(std::size_t(GateOptions().max_requests_per_connection));
+    http.set_keep_alive_timeout(std::time_t(options.header_timeout_s));
+    // SO_REUSEADDR alone (a restart may bind while old connections linger in TIME_WAIT); the
+    // library's default adds SO_REUSEPORT, with which a second server shares a busy port.
+    http.set_socket_options([](socket_t sock) {
+        int yes = 1;
+        ::setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+    });
     // Headers and body go out in separate writes: without TCP_NODELAY, Nagle's algorithm and
     // the client's delayed ACK add ~40 ms to every response (bench serve: 43 ms p50 -> below 1 ms).
     http.set_tcp_nodelay(true);
@@ -233,7 +366,8 @@ void HttpServer::Impl::routes() {
         if (options.token.empty() || req.path == "/healthz" || req.path == "/readyz")
             return httplib::Server::HandlerResponse::Unhandled;
         const std::string auth = req.get_header_value("Authorization");
-        if (auth.rfind("Bearer ", 0) == 0 && same_secret(auth.substr(7), options.token))
+        const std::string token = bearer_token(auth);
+        if (!token.empty() && same_secret(token, options.token))
             return httplib::Server::HandlerResponse::Unhandled;
         res.set_header("WWW-Authenticate", "Bearer realm=\"tracevol\"");
         send_error(res, 401, "unauthorized",
@@ -303,10 +437,10 @@ void HttpServer::Impl::routes() {
     });
     http.Delete("/v1/jobs/" + kId, [this](const httplib::Request& req, httplib::Response& res) {
         guarded(res, [&] {
-            const std::string body = service.cancel(req.matches[1]);
-            // 200: cancelled; 202: a running job was asked to stop.
-            res.status = body.find("\"state\":\"cancelled\"") != std::string::npos ? 200 : 202;
-            res.set_content(body, kJson);
+            const CancelOutcome c = service.cancel(req.matches[1]);
+            // 200: this request cancelled it; 202: a running job was asked to stop.
+            res.status = c.cancelled_now ? 200 : 202;
+            res.set_content(c.job_json, kJson);
         });
     });
     http.Get("/v1/jobs/" + kId + "/frames",
@@ -333,11 +467,10 @@ void HttpServer::Impl::routes() {
             const std::string id = req.matches[1];
             auto tar = std::make_shared<TarArchive>(id, service.outputs(id));
             res.set_header("Content-Disposition", "attachment; filename=\"" + id + ".tar\"");
-            res.set_content_provider(
-                std::size_t(tar->size), "application/x-tar",
-                [tar](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
-                    return tar->write(offset, length, sink);
-                });
+            send_body(req, res, tar->size, tar->etag, "application/x-tar",
+                      [tar](std::uint64_t offset, std::uint64_t length, httplib::DataSink& sink) {
+                          return tar->write(offset, length, sink);
+                      });
         });
     });
 }
@@ -352,6 +485,21 @@ void HttpServer::Impl::submit(const httplib::Request& req, httplib::Response& re
         throw ServiceError(ServiceErrorKind::BadRequest, "bad_request",
                            "Idempotency-Key is longer than 255 characters");
     const std::uint64_t max_upload = service.options().max_upload;
+    if (!body_slots.try_acquire_for(std::chrono::seconds(1))) {
+        res.set_header("Retry-After", "2");
+        send_error(res, 503, "busy",
+                   "the server is reading as many request bodies as it takes at once; try "
+                   "again shortly");
+        return;
+    }
+    struct Slot {  // held while the body is read, not while the job is checked and stored
+        std::counting_semaphore<1024>* s;
+        void release() {
+            if (s) s->release();
+            s = nullptr;
+        }
+        ~Slot() { release(); }
+    } slot{&body_slots};
     std::string failure;  // why reading the body stopped, if it did
     int failure_status = 400;
     bool ok = true;
@@ -398,7 +546,7 @@ void HttpServer::Impl::submit(const httplib::Request& req, httplib::Response& re
         out.close();
         sr.field_path = upload;
         if (ok && !have_spec) ok = false, failure = "no 'spec' part";
-    } else if (req.get_header_value("Content-Type").rfind(kJson, 0) == 0) {
+    } else if (media_type(req.get_header_value("Content-Type")) == kJson) {
         ok = reader([&](const char* data, std::size_t n) {
             sr.spec_text.append(data, n);
             if (sr.spec_text.size() <= kMaxSpecBytes) return true;
@@ -411,6 +559,7 @@ void HttpServer::Impl::submit(const httplib::Request& req, httplib::Response& re
                    "send multipart/form-data (parts 'spec' and 'field') or application/json");
         return;
     }
+    slot.release();
     service.count_upload(sr.upload_bytes);
     if (!ok) {
         std::error_code ec;
@@ -420,8 +569,15 @@ void HttpServer::Impl::submit(const httplib::Request& req, httplib::Response& re
             failure = "the request is larger than the server's upload limit of " +
                       std::to_string(max_upload) + " bytes";
         }
+        if (failure.empty() && current_request_too_slow()) {
+            failure_status = 408;
+            failure = "the request body arrived too slowly";
+        }
         if (failure.empty()) failure = "the request body could not be read";
-        send_error(res, failure_status, failure_status == 413 ? "upload_too_large" : "bad_request",
+        send_error(res, failure_status,
+                   failure_status == 413   ? "upload_too_large"
+                   : failure_status == 408 ? "request_timeout"
+                                           : "bad_request",
                    failure);
         return;
     }
@@ -444,13 +600,16 @@ int HttpServer::bind() {
     }
     if (s.port <= 0)
         throw Error(ErrorKind::Io, s.options.host + ":" + std::to_string(s.options.port),
-                    "cannot listen there (in use, or not an address of this host)");
+                    "cannot listen there: " + why_not_bindable(s.options.host, s.options.port));
     raise_listen_backlog(s.port);
     return s.port;
 }
 
 int HttpServer::port() const { return impl_->port; }
 void HttpServer::run() { impl_->http.listen_after_bind(); }
-void HttpServer::stop() { impl_->http.stop(); }
+void HttpServer::stop() {
+    impl_->http.stop();
+    impl_->gate.stop();
+}
 
 }  // namespace tracevol

@@ -13,9 +13,12 @@ class JobService;
 
 struct HttpServerOptions {
     std::string host = "127.0.0.1";
-    int port = 8080;    // 0: any free port (see HttpServer::port())
-    std::string token;  // "": no authentication
-    int threads = 16;   // connections served at once
+    int port = 8080;               // 0: any free port (see HttpServer::port())
+    std::string token;             // "": no authentication
+    int threads = 16;              // requests served at once (idle and slow connections hold none)
+    double header_timeout_s = 10;  // a request head must arrive whole within this
+    double io_grace_s = 10;        // a body or response may take this long, plus ...
+    double min_rate = 16 * 1024;   // ... a second per this many bytes moved
 };
 
 class HttpServer {

@@ -5,8 +5,10 @@
 
 #include <pthread.h>
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -14,6 +16,7 @@
 #include <thread>
 
 #include "core/io/atomic_file.h"
+#include "core/render/gl_context.h"
 #include "core/util/error.h"
 #include "jobs/cli/args.h"
 #include "jobs/cli/field_options.h"
@@ -47,6 +50,26 @@ bool is_loopback(const std::string& host) {
            host.rfind("127.", 0) == 0;
 }
 
+// Each waiting connection holds a descriptor: take the hard limit, not the usual soft 1024.
+void raise_descriptor_limit() {
+    rlimit r{};
+    if (::getrlimit(RLIMIT_NOFILE, &r) == 0 && r.rlim_cur < r.rlim_max) {
+        r.rlim_cur = r.rlim_max;
+        ::setrlimit(RLIMIT_NOFILE, &r);
+    }
+}
+
+// Refuses an unknown --backend now, not at the first job or only in /readyz.
+void check_backend_name(const std::string& name) {
+    if (name.empty() || name == "auto") return;
+    const std::vector<std::string> known = gl_backend_names();
+    if (std::find(known.begin(), known.end(), name) != known.end()) return;
+    std::string list = "auto";
+    for (const auto& k : known) list += ", " + k;
+    throw Error(ErrorKind::InvalidArgument, "--backend",
+                "'" + name + "' is not a GL backend (" + list + ")");
+}
+
 }  // namespace
 
 int cmd_serve(const std::vector<std::string>& argv) {
@@ -68,7 +91,12 @@ int cmd_serve(const std::vector<std::string>& argv) {
          "DIR  artifact cache shared by the workers (default DATA/cache)"},
         {"cache-limit", true, false, "BYTES  size kept in the cache (default 2G)"},
         {"backend", true, false, "NAME  GL backend: egl, osmesa or auto"},
-        {"http-threads", true, false, "N  connections served at once (default 16)"},
+        {"http-threads", true, false,
+         "N  requests served at once (default 16; waiting connections hold none)"},
+        {"header-timeout", true, false,
+         "SECONDS  a request's headers must arrive within this (default 10)"},
+        {"io-timeout", true, false,
+         "SECONDS  a body or response may take this long plus 1 s per 16 KiB (default 10)"},
         {"help", false, false, "show this help"},
     };
     const Args args(argv, specs);
@@ -88,10 +116,13 @@ int cmd_serve(const std::vector<std::string>& argv) {
     so.cache_dir = args.str_or("cache-dir", "");
     if (auto v = args.str("cache-limit")) so.cache_limit = parse_bytes(*v, "--cache-limit");
     so.backend = args.str_or("backend", "");
+    check_backend_name(so.backend);
     HttpServerOptions ho;
     ho.host = args.str_or("host", "127.0.0.1");
     ho.port = args.int_or("port", 8080, 0, 65535);
     ho.threads = args.int_or("http-threads", 16, 2, 1024);
+    ho.header_timeout_s = args.positive_or("header-timeout", 10);
+    ho.io_grace_s = args.positive_or("io-timeout", 10);
     if (auto f = args.str("token-file")) ho.token = read_token(*f);
     if (!is_loopback(ho.host) && ho.token.empty())
         std::fprintf(stderr,
@@ -107,6 +138,7 @@ int cmd_serve(const std::vector<std::string>& argv) {
     sigaddset(&stop_signals, SIGUSR1);  // our own wake-up when the server stops otherwise
     pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
 
+    raise_descriptor_limit();
     JobService service(so);
     HttpServer http(service, ho);
     const int port = http.bind();

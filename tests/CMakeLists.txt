@@ -18,6 +18,7 @@ endif()
 file(GLOB server_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/server/*_test.cpp)
 if(server_tests)
   add_executable(tracevol_server_tests ${server_tests})
+  target_include_directories(tracevol_server_tests PRIVATE ${TRACEVOL_ROOT})
   target_link_libraries(tracevol_server_tests PRIVATE GTest::gtest_main PkgConfig::HTTPLIB
     nlohmann_json::nlohmann_json Threads::Threads)
   target_compile_definitions(tracevol_server_tests PRIVATE

@@ -677,9 +677,10 @@ std::string JobService::list_json(const std::string& state, const std::string& p
     return j.dump();
 }
 
-std::string JobService::cancel(const std::string& id) {
+CancelOutcome JobService::cancel(const std::string& id) {
     Impl& s = *impl_;
     const JobRecord before = s.require(id);
+    CancelOutcome out;
     switch (s.store->cancel(before.id, now_ms())) {
         case JobStore::CancelResult::NotFound:
             throw ServiceError(ServiceErrorKind::NotFound, "not_found", "no job " + id);
@@ -703,10 +704,12 @@ std::string JobService::cancel(const std::string& id) {
             std::error_code ec;  // it never ran: its upload is not needed any more
             for (const auto& e : fs::directory_iterator(s.jobs_dir / id, ec))
                 if (e.path().filename() != "spec.json") fs::remove_all(e.path(), ec);
+            out.cancelled_now = true;
             break;
         }
     }
-    return job_json(id);
+    out.job_json = job_json(id);
+    return out;
 }
 
 std::string JobService::frames_json(const std::string& id) {

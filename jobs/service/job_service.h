@@ -72,6 +72,11 @@ struct OutputFile {
     std::uint64_t size = 0;
 };
 
+struct CancelOutcome {
+    bool cancelled_now = false;  // this call cancelled a queued job; false: a running one was asked
+    std::string job_json;
+};
+
 struct Readiness {
     bool ready = false;
     std::string json;  // {"ready":..., "workers":[{"gl": backend, "renderer": ...} | {"error"}]}
@@ -104,7 +109,7 @@ public:
     std::string list_json(const std::string& state, const std::string& page_token, int limit);
     // Cancels a queued job at once, or asks a running one to stop (it stops within about a
     // second and its partial outputs are removed). Conflict if it had already finished.
-    std::string cancel(const std::string& id);
+    CancelOutcome cancel(const std::string& id);
 
     std::string frames_json(const std::string& id);
     // The n-th frame (in report order) of format "png" or "exr" ("" = PNG if any, else EXR).
