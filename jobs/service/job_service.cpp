@@ -497,11 +497,19 @@ OutputFile JobService::Impl::output(const JobRecord& r, const std::string& name)
     return f;
 }
 
-// When a refused client should try again: the queue's expected drain time.
+// When a refused client should try again: when the first running job is expected to end
+// (the mean run time so far, less how long it has run), which frees a place in the queue.
 double JobService::Impl::retry_after_s() {
     const double mean = metrics.mean_job_seconds(5.0);
-    const double queued = double(store->count_by_state()[JobState::Queued]);
-    return std::clamp(std::ceil(mean * std::max(1.0, queued) / options.workers / 4), 1.0, 3600.0);
+    double soonest = mean;
+    {
+        std::lock_guard lk(m);
+        const auto now = std::chrono::steady_clock::now();
+        for (const auto& [id, rj] : running)
+            soonest = std::min(
+                soonest, mean - std::chrono::duration<double>(now - rj->start).count());
+    }
+    return std::clamp(std::ceil(soonest), 1.0, 3600.0);
 }
 
 JobService::JobService(const ServiceOptions& options) : impl_(std::make_unique<Impl>(options)) {}

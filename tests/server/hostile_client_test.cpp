@@ -306,4 +306,24 @@ TEST_F(ServerTest, ConcurrentDeletesOfAQueuedJobCancelItOnce) {
     EXPECT_EQ(statuses[202] + statuses[409], 300);
 }
 
+TEST_F(ServerTest, RetryAfterCountsDownWithTheRunningJob) {
+    Server s(dir_ / "data", {"--max-queue", "1"});
+    auto c = s.client();
+    const std::string running = submit(c, spec(2000));
+    wait_state(c, running, {"running"});
+    submit(c, spec(1));  // fills the queue
+    const auto retry_after = [&] {
+        auto r = c.Post("/v1/jobs", spec(1), "application/json");
+        EXPECT_TRUE(r && r->status == 429);
+        return r ? std::atoi(r->get_header_value("Retry-After").c_str()) : -1;
+    };
+    // No job has finished yet, so the running one is expected to take the default 5 s.
+    const int first = retry_after();
+    std::this_thread::sleep_for(std::chrono::milliseconds(2200));
+    const int later = retry_after();
+    EXPECT_GE(first, 1);
+    EXPECT_LT(later, first);
+    EXPECT_GE(later, 1);
+}
+
 }  // namespace
