@@ -115,8 +115,8 @@ struct NrrdTexture {
     NrrdLayout layout;
 };
 
-NrrdTexture nrrd_texture(const std::string& path) {
-    NrrdTexture t{read_nrrd_header(path, kDefaultMemoryLimit), 4, {}, {}};
+NrrdTexture nrrd_texture(const std::string& path, bool allow_external_files) {
+    NrrdTexture t{read_nrrd_header(path, kDefaultMemoryLimit, allow_external_files), 4, {}, {}};
     const NrrdHeader& h = t.header;
     const int dimension = nrrd_dimension(h);
     if (dimension != 3 && dimension != 4) {
@@ -250,10 +250,12 @@ bool is_nrrd_appearance(const std::string& path) {
     return ext == ".nrrd" || ext == ".nhdr";
 }
 
-Dims read_appearance_nrrd_dims(const std::string& path) { return nrrd_texture(path).dims; }
+Dims read_appearance_nrrd_dims(const std::string& path, bool allow_external_files) {
+    return nrrd_texture(path, allow_external_files).dims;
+}
 
-AppearanceTexture read_appearance_nrrd(const std::string& path) {
-    const NrrdTexture n = nrrd_texture(path);
+AppearanceTexture read_appearance_nrrd(const std::string& path, bool allow_external_files) {
+    const NrrdTexture n = nrrd_texture(path, allow_external_files);
     const std::uint64_t texels = n.dims.count();
     // Under the limits above: at most 2 GiB of float samples and 512 MiB of texels, inside the
     // default limit that read_nrrd_samples checks (with its decoding buffers) before allocating.

@@ -52,10 +52,12 @@ bool is_nrrd_appearance(const std::string& path);
 // channels on the first axis, sizes C X Y Z, C = 4 (RGBA), 3 (RGB, alpha 255) or 1 (gray: RGB
 // = gray, alpha 255), or 3-D gray, sizes X Y Z. Type uchar (0..255) or float/double in [0, 1]
 // (times 255, rounded). The sizes are checked against the limits above before anything is
-// allocated; errors name the file and its line, byte or texel.
-AppearanceTexture read_appearance_nrrd(const std::string& path);
+// allocated; errors name the file and its line, byte or texel. With allow_external_files
+// false a detached header ("data file:") is refused at that line and no other file is opened
+// (ReadOptions::allow_external_files says why).
+AppearanceTexture read_appearance_nrrd(const std::string& path, bool allow_external_files = true);
 // The texture size an NRRD file declares, checked as read_appearance_nrrd checks the header;
 // reads no data.
-Dims read_appearance_nrrd_dims(const std::string& path);
+Dims read_appearance_nrrd_dims(const std::string& path, bool allow_external_files = true);
 
 }  // namespace tracevol

@@ -180,6 +180,37 @@ TEST_F(AppearanceNrrd, RgbaUcharEqualsTheSameBytesAsRaw) {
     }
 }
 
+TEST_F(AppearanceNrrd, WithoutExternalFilesADetachedHeaderIsRefusedAtItsLine) {
+    write("t.raw", small_rgba());
+    const std::string header = nrrd_header("uchar", "4 3 2 2", 4, "encoding: raw\n");
+    // Lines 1-6 are the header above; line 7 names the data.
+    for (const std::string& line :
+         {std::string("data file: t.raw"), std::string("data file: /etc/passwd"),
+          std::string("data file: LIST\nt.raw")}) {
+        SCOPED_TRACE(line);
+        const std::string path = write("detached.nhdr", header + line + "\n");
+        EXPECT_NO_THROW(read_appearance_nrrd_dims(path));  // allowed by default (the CLI)
+        for (int dims_only = 0; dims_only < 2; ++dims_only) {
+            try {
+                if (dims_only) {
+                    read_appearance_nrrd_dims(path, false);
+                } else {
+                    read_appearance_nrrd(path, false);
+                }
+                ADD_FAILURE() << "read " << path;
+            } catch (const Error& e) {
+                EXPECT_EQ(e.kind(), ErrorKind::Unsupported) << e.what();
+                EXPECT_EQ(e.context(), path + ":line 7");
+                EXPECT_NE(std::string(e.what()).find("names another file"), std::string::npos)
+                    << e.what();
+            }
+        }
+    }
+    // Attached data is not affected.
+    const std::string attached = write("attached.nrrd", header + "\n" + small_rgba());
+    EXPECT_EQ(read_appearance_nrrd(attached, false).dims, kSmall);
+}
+
 TEST_F(AppearanceNrrd, RgbAndGrayGetOpaqueAlpha) {
     std::string rgb;
     for (int i = 0; i < 12 * 3; ++i) rgb.push_back(char(3 * i));

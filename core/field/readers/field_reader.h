@@ -34,6 +34,11 @@ struct ReadOptions {
     // Name of the array to load when a file holds several vector arrays; empty = the first
     // 3-component array (VTK: the active VECTORS, then any 3-component array).
     std::string array_name;
+    // Whether a file may name another file for the reader to open. Of the formats here only
+    // NRRD can (detached data, "data file:"); with this off such a header is refused at that
+    // line before anything but `path` is opened. The CLI reads the user's own files with it on;
+    // the server reads uploads with it off (docs/security.md).
+    bool allow_external_files = true;
 };
 
 // Chooses the reader by extension (.vtk, .vti, .nrrd, .nhdr, .vec, .raw); an unknown

@@ -192,7 +192,17 @@ std::vector<std::uint8_t> read_header_bytes(const std::string& path, std::uint64
     }
 }
 
-Header parse_header(const std::string& path, std::uint64_t memory_limit) {
+// Header text shown in a message: printable, and short.
+std::string shown(std::string_view text, std::size_t max = 64) {
+    std::string out(text.substr(0, max));
+    for (char& c : out) {
+        if (!std::isprint(static_cast<unsigned char>(c))) c = '?';
+    }
+    return text.size() > max ? out + "..." : out;
+}
+
+Header parse_header(const std::string& path, std::uint64_t memory_limit,
+                    bool allow_external_files) {
     Header h;
     h.path = path;
     const std::uint64_t size = file_size(path);
@@ -214,13 +224,9 @@ Header parse_header(const std::string& path, std::uint64_t memory_limit) {
         if (line_no == 1) {
             if (line.size() != 8 || line.substr(0, 7) != "NRRD000" || line[7] < '1' ||
                 line[7] > '9') {
-                std::string shown(line.substr(0, 16));
-                for (char& c : shown) {
-                    if (!std::isprint(static_cast<unsigned char>(c))) c = '?';
-                }
                 throw Error(ErrorKind::Format, at_line(path, 1),
                             "not an NRRD file: expected the magic NRRD0001..NRRD0005, found '" +
-                                shown + "'");
+                                shown(line, 16) + "'");
             }
             if (line[7] > '5') {
                 throw Error(ErrorKind::Unsupported, at_line(path, 1),
@@ -256,6 +262,15 @@ Header parse_header(const std::string& path, std::uint64_t memory_limit) {
             throw Error(ErrorKind::Format, at_line(path, line_no),
                         "field '" + known->second + "' given twice (first on line " +
                             std::to_string(it->second.line) + ")");
+        }
+        // Detached data names another file: refused here, before any file but this one is
+        // opened, when the caller reads only what it was given (a server reading an upload).
+        if (known->second == "data file" && !allow_external_files) {
+            throw Error(ErrorKind::Unsupported, at_line(path, line_no),
+                        "'data file: " + shown(it->second.value) +
+                            "' names another file; only this file may be read here, so its data "
+                            "must follow the header's blank line (attached data, e.g. unu save "
+                            "-f nrrd -e gzip)");
         }
         // "data file: LIST": the rest of the header is file names, refused later.
         if (known->second == "data file" && split_words(it->second.value).size() >= 1 &&
@@ -492,8 +507,9 @@ const NrrdField& NrrdHeader::require(const std::string& name) const {
 
 std::string NrrdHeader::where(const NrrdField& f) const { return at_line(path, f.line); }
 
-NrrdHeader read_nrrd_header(const std::string& path, std::uint64_t memory_limit) {
-    return parse_header(path, memory_limit);
+NrrdHeader read_nrrd_header(const std::string& path, std::uint64_t memory_limit,
+                            bool allow_external_files) {
+    return parse_header(path, memory_limit, allow_external_files);
 }
 
 int nrrd_dimension(const NrrdHeader& h) {
@@ -696,8 +712,11 @@ std::vector<float> read_nrrd_samples(const NrrdHeader& h, const NrrdLayout& layo
         data_path = data_file_path(h, *f);
         std::error_code ec;
         if (!std::filesystem::is_regular_file(data_path, ec)) {
+            // As written, and where a relative name was looked for (beside the header).
             throw Error(ErrorKind::Io, h.where(*f),
-                        "data file '" + data_path + "' does not exist or is not a file");
+                        "data file '" + shown(f->value) + "'" +
+                            (data_path != f->value ? " (" + data_path + ")" : "") +
+                            " does not exist or is not a file");
         }
     } else if (h.data_offset) {
         data_start = *h.data_offset;

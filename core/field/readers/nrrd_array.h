@@ -37,8 +37,11 @@ struct NrrdHeader {
 
 // Reads and parses the header: the magic (NRRD0001..5), then "field: value" lines up to the
 // blank line (attached data) or the end of the file (detached). Checks names, not values.
-// Errors name the file and line.
-NrrdHeader read_nrrd_header(const std::string& path, std::uint64_t memory_limit);
+// Errors name the file and line. With allow_external_files false, a "data file" field in any
+// form (one name, LIST, a numbered pattern; absolute or relative) is Error(Unsupported) at its
+// line, raised while parsing, so that no file but `path` is ever opened.
+NrrdHeader read_nrrd_header(const std::string& path, std::uint64_t memory_limit,
+                            bool allow_external_files);
 
 // "dimension": a positive integer.
 int nrrd_dimension(const NrrdHeader& h);
@@ -66,7 +69,8 @@ struct NrrdGeometry {
 NrrdGeometry nrrd_geometry(const NrrdHeader& h, int dimension);
 
 // The `count` samples (the product of the sizes) as floats, the first axis fastest, from the
-// attached data or the "data file", after "line skip" and "byte skip". The result and the
+// attached data or the "data file" (resolved beside the header when relative; only present
+// when read_nrrd_header allowed it), after "line skip" and "byte skip". The result and the
 // decoding buffers are checked against `limit` before they are allocated; short or malformed
 // data is Error(Format) naming the file and byte.
 std::vector<float> read_nrrd_samples(const NrrdHeader& h, const NrrdLayout& layout,

@@ -22,7 +22,7 @@ constexpr int kDimension = 4;  // vector components + 3 spatial axes
 }  // namespace
 
 VectorField read_nrrd(const std::string& path, const ReadOptions& options) {
-    const NrrdHeader h = read_nrrd_header(path, options.memory_limit);
+    const NrrdHeader h = read_nrrd_header(path, options.memory_limit, options.allow_external_files);
     const std::uint64_t limit = options.memory_limit;
 
     // dimension and sizes: the vector axis first, then x, y, z.

@@ -255,6 +255,11 @@ TEST_F(NrrdReader, MissingDetachedDataFile) {
     std::string header = slurp(kDataDir + "detached.nhdr");
     const Error e = expect_error(write("lonely.nhdr", header), ErrorKind::Io, "detached.raw");
     EXPECT_NE(e.context().find("lonely.nhdr:line"), std::string::npos) << e.context();
+    // The name as written and where it was looked for: beside the header.
+    EXPECT_NE(
+        std::string(e.what()).find("'detached.raw' (" + (dir_ / "detached.raw").string() + ")"),
+        std::string::npos)
+        << e.what();
 }
 
 TEST_F(NrrdReader, DetachedDataFileIsFoundBesideTheHeader) {
@@ -271,6 +276,76 @@ TEST_F(NrrdReader, MultiFileDataFormsAreRefused) {
                  ErrorKind::Unsupported, "LIST");
     expect_error(write("numbered.nhdr", kHeader + "data file: slice%d.raw 1 3 1 3\n"),
                  ErrorKind::Unsupported, "numbered");
+}
+
+// --- allow_external_files = false (how the server reads uploads) ---
+
+// With external files off, a header naming any other file is refused at its 'data file' line,
+// whatever the form and whether or not the file exists; with them on, the same detached
+// header reads (so each case really names a readable file).
+TEST_F(NrrdReader, WithoutExternalFilesNoDataFileIsFollowed) {
+    fs::create_directories(dir_ / "outside");
+    fs::create_directories(dir_ / "uploads");
+    const std::string outside = write("outside/secret.raw", field_f32());
+    write("uploads/beside.raw", field_f32());
+    write("uploads/slice1.raw", field_f32());
+    ReadOptions closed;
+    closed.allow_external_files = false;
+    struct Case {
+        std::string data_file_line;
+        bool readable_when_open;  // a single existing file: reads with external files on
+    };
+    const Case cases[] = {
+        {"data file: " + outside, true},  // absolute
+        {"data file: ../outside/secret.raw", true},
+        {"data file: beside.raw", true},  // even beside the header
+        {"datafile: beside.raw", true},   // teem's other spelling
+        {"DATA FILE: /etc/passwd", false},
+        {"data file: /etc/passwd", false},
+        {"data file: ../../../../../../../../etc/passwd", false},
+        {"data file: LIST\nslice1.raw\nslice2.raw", false},
+        {"data file: slice%d.raw 1 3 1 3", false},
+        {"data file: ", false},
+    };
+    for (const Case& c : cases) {
+        SCOPED_TRACE(c.data_file_line);
+        const std::string header = kHeader + c.data_file_line + "\n";
+        const std::string path = write("uploads/up.nhdr", header);
+        if (c.readable_when_open) expect_fixture_field(read_nrrd(path), kOrigin, kSpacing);
+        const Error e = expect_error(path, ErrorKind::Unsupported, "names another file", closed);
+        EXPECT_EQ(e.context(), path + ":line 10");  // kHeader has nine lines
+        // Read through the dispatcher too, and as an attached .nrrd (what the server accepts).
+        const std::string attached = write("uploads/up.nrrd", header + "\n" + field_f32());
+        try {
+            read_field_file(attached, closed);
+            ADD_FAILURE() << "read " << attached;
+        } catch (const Error& e2) {
+            EXPECT_EQ(e2.kind(), ErrorKind::Unsupported) << e2.what();
+            EXPECT_EQ(e2.context(), attached + ":line 10");
+        }
+    }
+}
+
+// The refusal says nothing about the file named: the same message for one that exists and one
+// that does not, so an upload cannot probe the server's files.
+TEST_F(NrrdReader, WithoutExternalFilesTheErrorDoesNotDependOnTheNamedFile) {
+    ReadOptions closed;
+    closed.allow_external_files = false;
+    const std::string exists = write("aaaaaaaa.raw", field_f32());
+    const auto message = [&](const std::string& target) {
+        const std::string path = write("probe.nhdr", kHeader + "data file: " + target + "\n");
+        try {
+            read_nrrd(path, closed);
+        } catch (const Error& e) {
+            std::string m = e.what();
+            return replaced(m, target, "TARGET");
+        }
+        ADD_FAILURE() << "read " << target;
+        return std::string();
+    };
+    const std::string missing = (dir_ / "bbbbbbbb.raw").string();
+    EXPECT_EQ(message(exists), message(missing));
+    EXPECT_EQ(message(exists), message("/etc/passwd"));
 }
 
 TEST_F(NrrdReader, Encodings) {
