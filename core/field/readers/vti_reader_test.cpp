@@ -226,6 +226,37 @@ TEST_F(VtiReader, EntitiesInNamesAreDecoded) {
     expect_fixture_field(read_vti(write("entity.vti", s), options), swirl);
 }
 
+// --- No file names another (docs/security.md, "Files a job may read") ---
+
+TEST_F(VtiReader, ExternalEntitiesAreNotExpanded) {
+    // An entity declared in the DOCTYPE and used in a name stays as written: the reader neither
+    // opens what a SYSTEM entity names nor substitutes internal ones.
+    const std::string secret = write("secret.txt", "swirl");
+    std::string s = replaced(fixture("vti_ascii.vti"), "<?xml version=\"1.0\"?>\n",
+                             "<?xml version=\"1.0\"?>\n<!DOCTYPE VTKFile [\n"
+                             "  <!ENTITY secret SYSTEM \"file://" +
+                                 secret + "\">\n  <!ENTITY inner \"swirl\">\n]>\n");
+    s = replaced(s, "Name=\"swirl\"", "Name=\"&secret;&inner;\"");
+    const std::string path = write("entities.vti", s);
+    ReadOptions options;
+    options.allow_external_files = false;
+    options.array_name = "&secret;&inner;";
+    expect_fixture_field(read_vti(path, options), swirl);
+    options.array_name = "swirlswirl";
+    expect_error(path, ErrorKind::InvalidArgument, {"no point array named 'swirlswirl'"}, options);
+}
+
+TEST_F(VtiReader, PieceSourceIsIgnoredAndParallelFilesAreRefused) {
+    // Source= belongs to .pvti pieces; in a .vti it is ignored and the inline data is read.
+    write("other.vti", replaced(fixture("vti_ascii.vti"), "Name=\"velocity\"", "Name=\"x\""));
+    const std::string s =
+        replaced(fixture("vti_ascii.vti"), "<Piece Extent", "<Piece Source=\"other.vti\" Extent");
+    expect_fixture_field(read_vti(write("source.vti", s)));
+    const std::string pvti = replaced(s, "type=\"ImageData\"", "type=\"PImageData\"");
+    expect_error(write("parallel.vti", pvti), ErrorKind::Unsupported,
+                 {"VTKFile type is 'PImageData'", ".pvti"});
+}
+
 // --- Pieces ---
 
 TEST_F(VtiReader, PiecesThatLeaveAGapAreRefused) {
