@@ -317,6 +317,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         ReadOptions ro;
         ro.memory_limit = spec.field.max_memory;
         ro.array_name = spec.field.array;
+        ro.allow_external_files = options.allow_external_files;
         field = load_field(spec.field.source, ro, options.threads);
         field_id = field_key(spec.field);
         throw_spec_errors(resolve_field_box(&spec, field.bounds()), spec.field.source);
@@ -522,7 +523,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                 } else if (!is_nrrd_appearance(a.file)) {
                     textures.push_back(read_appearance_raw(a.file, a.file_dims));
                 } else {
-                    textures.push_back(read_appearance_nrrd(a.file));
+                    textures.push_back(read_appearance_nrrd(a.file, options.allow_external_files));
                     const Dims d = textures.back().dims;
                     if (a.file_dims != Dims{0, 0, 0} && a.file_dims != d) {
                         throw Error(ErrorKind::InvalidArgument,

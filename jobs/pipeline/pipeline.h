@@ -35,6 +35,9 @@ struct PipelineOptions {
     std::string cache_dir;                               // empty = no cache
     std::uint64_t cache_limit = std::uint64_t(2) << 30;  // bytes kept in cache_dir
     std::uint64_t memory_limit = kDefaultMemoryLimit;    // refuse specs estimated above it
+    // Whether the field and texture files may name other files to read (NRRD detached data);
+    // off for the server's jobs (ReadOptions::allow_external_files).
+    bool allow_external_files = true;
     std::function<void(const PipelineProgress&)> progress;
     // Set to stop at the next check: between stages, at every seeding iteration and before
     // every frame (a trace-volume build or one batch of candidates runs to its end).
