@@ -367,6 +367,7 @@ void JobService::Impl::run_job(const JobRecord& job, GlContext* gl) {
         RenderSpec spec = parse_render_spec(job.spec_json, "spec");
         if (!job.field_file.empty()) spec.field.source = (folder / job.field_file).string();
         PipelineOptions po;
+        po.allow_external_files = false;  // an upload must not make the server open a file
         po.out_dir = out.string();
         po.backend = options.backend;
         po.gl_context = gl;
@@ -568,6 +569,7 @@ SubmitResult JobService::submit(const SubmitRequest& req) {
             ReadOptions ro;
             ro.memory_limit = std::min(spec.field.max_memory, s.options.job_memory);
             ro.array_name = spec.field.array;
+            ro.allow_external_files = false;  // an upload must not make the server open a file
             const VectorField f = read_field_file(field_path, ro);
             box = f.bounds();
             dims = f.dims();

@@ -1,11 +1,14 @@
-// The job service in-process, without HTTP: what submit() refuses before a job exists, and a
-// job that took the server down on every run is given up. tests/server/ covers the rest
-// through the real binary.
+// The job service in-process, without HTTP: what submit() refuses before a job exists, a job
+// that took the server down on every run is given up, and no upload makes the server read
+// another file. tests/server/ covers the rest through the
+// real binary.
 #include "jobs/service/job_service.h"
 
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "core/testing/scratch_dir.h"
@@ -25,19 +28,62 @@ protected:
         o.backend = "osmesa";
         return o;
     }
-    // The error submit() throws for `spec`.
-    static ServiceError refusal(JobService& s, const std::string& spec) {
+    // The error submit() throws for `spec` (with `field_bytes` uploaded as `field_name`, when
+    // given, the way the HTTP layer stores an upload).
+    static ServiceError refusal(JobService& s, const std::string& spec,
+                                const std::string& field_name = "",
+                                const std::string& field_bytes = "") {
         SubmitRequest r;
         r.spec_text = spec;
+        if (!field_name.empty()) {
+            r.field_path = s.new_upload_path();
+            r.field_filename = field_name;
+            std::ofstream(r.field_path, std::ios::binary) << field_bytes;
+            r.upload_bytes = field_bytes.size();
+        }
         try {
             s.submit(r);
         } catch (const ServiceError& e) {
             return e;
         }
-        ADD_FAILURE() << "accepted: " << spec;
+        ADD_FAILURE() << "accepted: " << spec << " with " << field_name;
         return ServiceError(ServiceErrorKind::Internal, "", "");
     }
+    // Fails the test if `text` (a message or document a client reads) names the data dir, a
+    // file in it, or the cache a test gives ("cache_is_a_file").
+    void expect_no_server_path(const std::string& text) const {
+        EXPECT_EQ(text.find((dir_ / "data").string()), std::string::npos) << text;
+        EXPECT_EQ(text.find("cache_is_a_file"), std::string::npos) << text;
+        EXPECT_EQ(text.find("uploads/"), std::string::npos) << text;
+        EXPECT_EQ(text.find("field.nrrd"), std::string::npos) << text;  // the job folder's name
+    }
 };
+
+// A 2 x 2 x 2 field of (1, 0, 0) vectors: the NRRD header's lines, without the blank line.
+const std::string kNrrdHeader =
+    "NRRD0004\n"
+    "type: float\n"
+    "dimension: 4\n"
+    "sizes: 3 2 2 2\n"
+    "endian: little\n"
+    "encoding: raw\n";
+
+std::string uniform_samples() {
+    std::string out;
+    for (int i = 0; i < 8; ++i) {
+        for (const float v : {1.0f, 0.0f, 0.0f}) {
+            char b[4];
+            std::memcpy(b, &v, 4);  // the test hosts are little-endian
+            out.append(b, 4);
+        }
+    }
+    return out;
+}
+
+// A spec whose job is short: one seed, lines.vtk only, no frames.
+const std::string kUploadSpec = R"({"version": 1, "field": "flow.nrrd",
+    "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5]]},
+    "output": {"png": false, "lines_vtk": true}})";
 
 TEST_F(JobServiceTest, TheServerReadsNoFileASpecNames) {
     JobService s(options());
@@ -82,6 +128,40 @@ TEST_F(JobServiceTest, AJobThatKeepsCrashingTheServerIsGivenUp) {
     const json j = json::parse(s.job_json(job.id));
     EXPECT_EQ(j["attempts"], 6);
     EXPECT_NE(j["error"]["detail"].get<std::string>().find("not trying again"), std::string::npos);
+}
+
+// An uploaded .nrrd whose header names another file (the data dir's neighbour, /etc/passwd,
+// by absolute or relative path, singly, as a list or a pattern) is refused as a bad field,
+// naming the client's file and line, not the file named nor any server path; no job is made.
+TEST_F(JobServiceTest, AnUploadThatNamesAnotherFileIsRefused) {
+    JobService s(options());
+    std::filesystem::create_directories(dir_ / "outside");
+    const std::string secret = (dir_ / "outside" / "secret.raw").string();
+    std::ofstream(secret, std::ios::binary) << uniform_samples();
+    for (const std::string& target :
+         {secret, std::string("../../outside/secret.raw"), std::string("/etc/passwd"),
+          std::string("../../../../../../../../../etc/passwd"), std::string("LIST\nsecret.raw"),
+          std::string("secret%d.raw 1 3 1")}) {
+        SCOPED_TRACE(target);
+        const ServiceError e =
+            refusal(s, kUploadSpec, "flow.nrrd",
+                    kNrrdHeader + "data file: " + target + "\n\n" + uniform_samples());
+        EXPECT_EQ(e.kind(), ServiceErrorKind::BadRequest);
+        EXPECT_EQ(e.code(), "bad_field");
+        const std::string detail = e.what();
+        EXPECT_EQ(detail.rfind("flow.nrrd:line 7: ", 0), 0u) << detail;
+        EXPECT_NE(detail.find("names another file"), std::string::npos) << detail;
+        expect_no_server_path(detail);
+        expect_no_server_path(e.body_json());
+    }
+    EXPECT_TRUE(json::parse(s.list_json("", "", 10))["jobs"].empty());
+    // The same field with its data attached is accepted.
+    SubmitRequest ok;
+    ok.spec_text = kUploadSpec;
+    ok.field_path = s.new_upload_path();
+    ok.field_filename = "flow.nrrd";
+    std::ofstream(ok.field_path, std::ios::binary) << kNrrdHeader + "\n" + uniform_samples();
+    EXPECT_TRUE(s.submit(ok).created);
 }
 
 }  // namespace
