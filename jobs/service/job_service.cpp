@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -122,6 +123,87 @@ bool safe_relative_name(const std::string& name) {
     return true;
 }
 
+// What a client reads instead of a path inside the server's folders.
+constexpr std::string_view kServerPath = "<server path>";
+
+// Ends a path inside a message: the paths the server makes (UUIDs, fixed names, hex hashes,
+// hidden temporaries) hold none of these, while messages put them around paths
+// ("PATH:line 3", "'PATH'", "[PATH]" from std::filesystem).
+bool ends_path(char c) {
+    return std::isspace(static_cast<unsigned char>(c)) || c == '\'' || c == '"' || c == ':' ||
+           c == ',' || c == ';' || c == '(' || c == ')' || c == '[' || c == ']' || c == '<' ||
+           c == '>';
+}
+
+// A message a client may read: each of `field_paths` (where the upload lies on the server)
+// becomes `field_name` (the client's name for it), then any path that starts at one of
+// `roots` (the server's folders) becomes kServerPath, up to where the path ends. Replacing
+// too much (a sibling "/srv/data2") only hides more, so roots need no boundary check.
+std::string redact_server_paths(std::string message, const std::vector<std::string>& roots,
+                                const std::vector<std::string>& field_paths,
+                                const std::string& field_name) {
+    for (const std::string& p : field_paths) {
+        if (p.empty()) continue;
+        for (std::size_t at = 0; (at = message.find(p, at)) != std::string::npos;) {
+            message.replace(at, p.size(), field_name);
+            at += field_name.size();
+        }
+    }
+    for (const std::string& root : roots) {
+        for (std::size_t at = 0; (at = message.find(root, at)) != std::string::npos;) {
+            std::size_t end = at + root.size();
+            while (end < message.size() && !ends_path(message[end])) ++end;
+            message.replace(at, end - at, kServerPath);
+            at += kServerPath.size();
+        }
+    }
+    return message;
+}
+
+// The same for every string in a JSON document (a stored error, a report).
+void redact_json_strings(json* j, const std::vector<std::string>& roots,
+                         const std::vector<std::string>& field_paths,
+                         const std::string& field_name) {
+    if (j->is_string()) {
+        *j = redact_server_paths(j->get<std::string>(), roots, field_paths, field_name);
+    } else if (j->is_structured()) {
+        for (json& v : *j) redact_json_strings(&v, roots, field_paths, field_name);
+    }
+}
+
+// The client's name for its upload, fit for messages: the last component of the name it sent
+// (a browser may send a whole path), printable, at most 100 characters.
+std::string upload_display_name(const std::string& filename) {
+    std::string name = filename.substr(filename.find_last_of("/\\") + 1);
+    if (name.size() > 100) name = name.substr(0, 100) + "...";
+    for (char& c : name)
+        if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
+    return name.empty() ? "the uploaded field" : name;
+}
+
+// An absolute, normalised folder without a trailing separator, so that every path the server
+// builds from it starts with the same text (what redact_server_paths looks for).
+fs::path absolute_folder(const std::string& folder) {
+    std::error_code ec;
+    fs::path p = fs::absolute(folder, ec);
+    if (ec) p = folder;
+    p = p.lexically_normal();
+    if (!p.has_filename() && p.has_parent_path() && p != p.root_path()) p = p.parent_path();
+    return p;
+}
+
+// The job folder's file holding the client's name for the upload (for run-time messages).
+constexpr const char* kUploadNameFile = "upload_name";
+
+// That name, or a neutral one for a job submitted before it was kept.
+std::string read_upload_name(const fs::path& folder) {
+    std::ifstream in(folder / kUploadNameFile, std::ios::binary);
+    std::string name(256, '\0');
+    in.read(name.data(), std::streamsize(name.size()));
+    name.resize(std::size_t(in.gcount()));
+    return upload_display_name(name);
+}
+
 enum class StopReason { None, User, Timeout, Shutdown };
 
 // Runs of one job that may be cut short by a crash or a stop before it is given up.
@@ -159,6 +241,9 @@ std::string ServiceError::body_json() const {
 struct JobService::Impl {
     ServiceOptions options;
     fs::path data, jobs_dir, uploads_dir;
+    // The data and cache folders, absolute and with symlinks resolved, longest first: no
+    // message a client reads contains them (client_message).
+    std::vector<std::string> server_roots;
     int lock_fd = -1;
     std::unique_ptr<JobStore> store;
     ServiceMetrics metrics;
@@ -187,6 +272,15 @@ struct JobService::Impl {
     std::vector<std::string> output_names(const JobRecord& r);
     OutputFile output(const JobRecord& r, const std::string& name);
     double retry_after_s();
+    // `message` with the upload's server paths replaced by the client's name for it and any
+    // other server path by kServerPath; everything a client reads goes through it.
+    std::string client_message(const std::string& message,
+                               const std::vector<std::string>& field_paths = {},
+                               const std::string& field_name = "") const;
+    // In a public method's catch-all: rethrows the exception being handled for a client. A
+    // ServiceError goes on with its detail passed through client_message; anything else (a
+    // store or disk failure) becomes Internal, likewise.
+    [[noreturn]] void rethrow_for_client() const;
 };
 
 JobService::Impl::Impl(const ServiceOptions& o) : options(o) {
@@ -194,10 +288,19 @@ JobService::Impl::Impl(const ServiceOptions& o) : options(o) {
     if (options.threads_per_job <= 0)
         options.threads_per_job =
             std::max(1, int(std::thread::hardware_concurrency()) / options.workers);
-    data = options.data_dir;
+    data = absolute_folder(options.data_dir);
     jobs_dir = data / "jobs";
     uploads_dir = data / "uploads";
-    if (options.cache_dir.empty()) options.cache_dir = (data / "cache").string();
+    options.cache_dir = options.cache_dir.empty() ? (data / "cache").string()
+                                                  : absolute_folder(options.cache_dir).string();
+    for (const fs::path& root : {data, fs::path(options.cache_dir)}) {
+        server_roots.push_back(root.string());
+        std::error_code ec;
+        const fs::path resolved = fs::weakly_canonical(root, ec);
+        if (!ec && resolved != root) server_roots.push_back(absolute_folder(resolved).string());
+    }
+    std::sort(server_roots.begin(), server_roots.end(),
+              [](const std::string& a, const std::string& b) { return a.size() > b.size(); });
     std::error_code ec;
     fs::create_directories(jobs_dir, ec);
     fs::create_directories(uploads_dir, ec);
@@ -359,13 +462,16 @@ void JobService::Impl::run_job(const JobRecord& job, GlContext* gl) {
         return;
     }
     std::string stage;
+    // The upload as the pipeline reads it, and the client's name for it in messages.
+    const std::string field_path = job.field_file.empty() ? "" : (folder / job.field_file).string();
+    const std::string field_name = read_upload_name(folder);
     auto finish = [&](JobState state, const std::string& error, const std::string& report) {
         store->finish(job.id, state, now_ms(), error, report);
         metrics.count_finished(state);
     };
     try {
         RenderSpec spec = parse_render_spec(job.spec_json, "spec");
-        if (!job.field_file.empty()) spec.field.source = (folder / job.field_file).string();
+        if (!job.field_file.empty()) spec.field.source = field_path;
         PipelineOptions po;
         po.allow_external_files = false;  // an upload must not make the server open a file
         po.out_dir = out.string();
@@ -396,7 +502,20 @@ void JobService::Impl::run_job(const JobRecord& job, GlContext* gl) {
             if (s.run) metrics.add_stage(s.name, s.seconds);
         metrics.add_job_seconds(
             std::chrono::duration<double>(std::chrono::steady_clock::now() - rj->start).count());
-        finish(JobState::Succeeded, "", r.report_json);
+        // The report's resolved spec names the field where the server keeps it: the client
+        // reads its own file name instead, in the stored report and in report.json.
+        std::string report = r.report_json;
+        json doc = json::parse(report, nullptr, false);
+        if (!doc.is_discarded()) {
+            const json before = doc;
+            redact_json_strings(&doc, server_roots, {field_path}, field_name);
+            if (doc != before) {
+                report = doc.dump(2) + "\n";
+                write_file_atomically((out / "report.json").string(),
+                                      [&](std::ostream& o) { o << report; });
+            }
+        }
+        finish(JobState::Succeeded, "", report);
     } catch (const Error& e) {
         fs::remove_all(out, ec);  // no partial outputs
         if (e.kind() == ErrorKind::Cancelled) {
@@ -416,12 +535,20 @@ void JobService::Impl::run_job(const JobRecord& job, GlContext* gl) {
                            "");
             }
         } else {
-            const std::string pointer = e.context().rfind('/', 0) == 0 ? e.context() : "";
-            finish(JobState::Failed, error_body(error_code(e.kind()), e.what(), pointer), "");
+            // A context that starts with '/' is a JSON pointer unless it is a server path.
+            const bool pointer =
+                e.context().rfind('/', 0) == 0 &&
+                client_message(e.context(), {field_path}, field_name) == e.context();
+            finish(
+                JobState::Failed,
+                error_body(error_code(e.kind()), client_message(e.what(), {field_path}, field_name),
+                           pointer ? e.context() : ""),
+                "");
         }
     } catch (const std::exception& e) {
         fs::remove_all(out, ec);
-        finish(JobState::Failed, error_body("internal", e.what()), "");
+        finish(JobState::Failed,
+               error_body("internal", client_message(e.what(), {field_path}, field_name)), "");
     }
     std::lock_guard lk(m);
     running.erase(job.id);
@@ -505,6 +632,27 @@ double JobService::Impl::retry_after_s() {
     return std::clamp(std::ceil(mean * std::max(1.0, queued) / options.workers / 4), 1.0, 3600.0);
 }
 
+std::string JobService::Impl::client_message(const std::string& message,
+                                             const std::vector<std::string>& field_paths,
+                                             const std::string& field_name) const {
+    return redact_server_paths(message, server_roots, field_paths, field_name);
+}
+
+void JobService::Impl::rethrow_for_client() const {
+    try {
+        throw;
+    } catch (const ServiceError& e) {
+        const std::string detail = client_message(e.what());
+        if (detail == e.what()) throw;
+        ServiceError redacted(e.kind(), e.code(), detail, e.pointer());
+        redacted.retry_after_s = e.retry_after_s;
+        redacted.errors_json = e.errors_json;
+        throw redacted;
+    } catch (const std::exception& e) {
+        throw ServiceError(ServiceErrorKind::Internal, "internal", client_message(e.what()));
+    }
+}
+
 JobService::JobService(const ServiceOptions& options) : impl_(std::make_unique<Impl>(options)) {}
 JobService::~JobService() = default;
 
@@ -514,7 +662,7 @@ std::string JobService::new_upload_path() {
     return (impl_->uploads_dir / (random_uuid() + ".part")).string();
 }
 
-SubmitResult JobService::submit(const SubmitRequest& req) {
+SubmitResult JobService::submit(const SubmitRequest& req) try {
     Impl& s = *impl_;
     std::string field_path = req.field_path;
     struct RemoveOnExit {
@@ -556,11 +704,12 @@ SubmitResult JobService::submit(const SubmitRequest& req) {
     Box box;
     Dims dims{0, 0, 0};
     std::string ext;
+    const std::string field_name = upload_display_name(req.field_filename);
     if (uploaded) {
         ext = lower(fs::path(req.field_filename).extension().string());
         if (!kUploadExtensions.count(ext))
             throw ServiceError(ServiceErrorKind::BadRequest, "bad_field",
-                               "field file '" + req.field_filename +
+                               "field file '" + field_name +
                                    "': upload a .vtk, .vti, .nrrd (data attached) or .vec file");
         const std::string named = field_path.substr(0, field_path.size() - 5) + ext;  // .part
         fs::rename(field_path, named);
@@ -575,12 +724,10 @@ SubmitResult JobService::submit(const SubmitRequest& req) {
             dims = f.dims();
         } catch (const Error& e) {
             // Name the client's file, not the server's upload path.
-            std::string detail = e.what();
-            for (std::size_t at; (at = detail.find(field_path)) != std::string::npos;)
-                detail.replace(at, field_path.size(), req.field_filename);
             const bool big = e.kind() == ErrorKind::LimitExceeded;
             throw ServiceError(big ? ServiceErrorKind::TooLarge : ServiceErrorKind::BadRequest,
-                               big ? "field_too_large" : "bad_field", detail);
+                               big ? "field_too_large" : "bad_field",
+                               s.client_message(e.what(), {field_path}, field_name));
         }
     } else {
         try {
@@ -620,6 +767,8 @@ SubmitResult JobService::submit(const SubmitRequest& req) {
                           [&](std::ostream& o) { o << req.spec_text; });
     if (uploaded) {
         rec.field_file = "field" + ext;
+        write_file_atomically((folder / kUploadNameFile).string(),
+                              [&](std::ostream& o) { o << field_name; });
         fs::rename(field_path, folder / rec.field_file);
         field_path.clear();
     }
@@ -643,14 +792,18 @@ SubmitResult JobService::submit(const SubmitRequest& req) {
     }
     s.work_cv.notify_one();
     return {r->job.id, r->inserted, s.job_view(r->job, false).dump()};
+} catch (...) {
+    impl_->rethrow_for_client();
 }
 
-std::string JobService::job_json(const std::string& id) {
+std::string JobService::job_json(const std::string& id) try {
     return impl_->job_view(impl_->require(id), true).dump();
+} catch (...) {
+    impl_->rethrow_for_client();
 }
 
 std::string JobService::list_json(const std::string& state, const std::string& page_token,
-                                  int limit) {
+                                  int limit) try {
     std::optional<JobState> filter;
     if (!state.empty()) {
         filter = job_state_from_string(state);
@@ -677,9 +830,11 @@ std::string JobService::list_json(const std::string& state, const std::string& p
     for (const JobRecord& r : rows) j["jobs"].push_back(impl_->job_view(r, false));
     if (more) j["next_page_token"] = std::to_string(rows.back().seq);
     return j.dump();
+} catch (...) {
+    impl_->rethrow_for_client();
 }
 
-std::string JobService::cancel(const std::string& id) {
+std::string JobService::cancel(const std::string& id) try {
     Impl& s = *impl_;
     const JobRecord before = s.require(id);
     switch (s.store->cancel(before.id, now_ms())) {
@@ -709,9 +864,11 @@ std::string JobService::cancel(const std::string& id) {
         }
     }
     return job_json(id);
+} catch (...) {
+    impl_->rethrow_for_client();
 }
 
-std::string JobService::frames_json(const std::string& id) {
+std::string JobService::frames_json(const std::string& id) try {
     const JobRecord r = impl_->require(id);
     json frames = json::array();
     std::map<std::string, int> index;  // per format
@@ -730,9 +887,11 @@ std::string JobService::frames_json(const std::string& id) {
                           {"etag", f.etag}});
     }
     return json({{"id", id}, {"frames", frames}}).dump();
+} catch (...) {
+    impl_->rethrow_for_client();
 }
 
-OutputFile JobService::frame(const std::string& id, int n, const std::string& format) {
+OutputFile JobService::frame(const std::string& id, int n, const std::string& format) try {
     const JobRecord r = impl_->require(id);
     if (!format.empty() && format != "png" && format != "exr")
         throw ServiceError(ServiceErrorKind::BadRequest, "bad_query", "format must be png or exr");
@@ -747,28 +906,34 @@ OutputFile JobService::frame(const std::string& id, int n, const std::string& fo
                            "job " + id + " has " + std::to_string(list.size()) + " " + f +
                                " frames; there is no frame " + std::to_string(n));
     return impl_->output(r, list[std::size_t(n)]);
+} catch (...) {
+    impl_->rethrow_for_client();
 }
 
-OutputFile JobService::artifact(const std::string& id, const std::string& name) {
+OutputFile JobService::artifact(const std::string& id, const std::string& name) try {
     const JobRecord r = impl_->require(id);
     const std::vector<std::string> names = impl_->output_names(r);
     if (!safe_relative_name(name) || std::find(names.begin(), names.end(), name) == names.end())
         throw ServiceError(ServiceErrorKind::NotFound, "not_found",
                            "job " + id + " wrote no file named '" + name + "'");
     return impl_->output(r, name);
+} catch (...) {
+    impl_->rethrow_for_client();
 }
 
-std::vector<OutputFile> JobService::outputs(const std::string& id) {
+std::vector<OutputFile> JobService::outputs(const std::string& id) try {
     const JobRecord r = impl_->require(id);
     std::vector<OutputFile> files;
     for (const std::string& name : impl_->output_names(r)) files.push_back(impl_->output(r, name));
     return files;
+} catch (...) {
+    impl_->rethrow_for_client();
 }
 
 void JobService::count_upload(std::uint64_t bytes) { impl_->metrics.add_upload(bytes); }
 void JobService::count_request(int status) { impl_->metrics.count_request(status); }
 
-std::string JobService::metrics_text() {
+std::string JobService::metrics_text() try {
     Impl& s = *impl_;
     int busy = 0;
     {
@@ -776,6 +941,8 @@ std::string JobService::metrics_text() {
         for (const WorkerStatus& w : s.workers) busy += w.busy;
     }
     return s.metrics.text(s.store->count_by_state(), int(s.workers.size()), busy);
+} catch (...) {
+    impl_->rethrow_for_client();
 }
 
 Readiness JobService::readiness() {
@@ -789,7 +956,7 @@ Readiness JobService::readiness() {
         if (!w.started)
             workers.push_back({{"state", "starting"}});
         else if (!w.gl_error.empty())
-            workers.push_back({{"state", "no_gl"}, {"error", w.gl_error}});
+            workers.push_back({{"state", "no_gl"}, {"error", s.client_message(w.gl_error)}});
         else
             workers.push_back({{"state", w.busy ? "busy" : "idle"},
                                {"gl",

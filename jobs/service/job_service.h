@@ -2,7 +2,9 @@
 // client uploaded), keeps them in the SQLite job store (jobs/store), runs them on a fixed pool
 // of workers, each with its own GL context, through run_pipeline(), and answers status,
 // listings, cancellation, outputs and metrics as JSON or Prometheus text. It knows no HTTP:
-// failures are ServiceErrors with a kind that the server maps to a status code.
+// failures are ServiceErrors with a kind that the server maps to a status code. An upload never
+// makes it open another file, and no message or report a client reads names a server path
+// (docs/security.md).
 #pragma once
 
 #include <cstdint>

@@ -1,6 +1,6 @@
 // The job service in-process, without HTTP: what submit() refuses before a job exists, a job
 // that took the server down on every run is given up, and no upload makes the server read
-// another file. tests/server/ covers the rest through the
+// another file nor any message show a server path. tests/server/ covers the rest through the
 // real binary.
 #include "jobs/service/job_service.h"
 
@@ -162,6 +162,90 @@ TEST_F(JobServiceTest, AnUploadThatNamesAnotherFileIsRefused) {
     ok.field_filename = "flow.nrrd";
     std::ofstream(ok.field_path, std::ios::binary) << kNrrdHeader + "\n" + uniform_samples();
     EXPECT_TRUE(s.submit(ok).created);
+}
+
+// A client that names its upload with a path reads only the last part of it back.
+TEST_F(JobServiceTest, ABadUploadIsNamedByTheClientsFileName) {
+    JobService s(options());
+    const ServiceError e =
+        refusal(s, kUploadSpec, "C:\\Users\\me\\flow.nrrd", kNrrdHeader + "sizes: 3\n\n");
+    EXPECT_EQ(e.code(), "bad_field");
+    EXPECT_EQ(std::string(e.what()).rfind("flow.nrrd:line 7: ", 0), 0u) << e.what();
+    expect_no_server_path(e.what());
+}
+
+// A job that reaches the worker with a field naming another file (submitted before uploads
+// were checked, say) fails there too, and its stored error names the client's file.
+TEST_F(JobServiceTest, AQueuedUploadThatNamesAnotherFileFailsWithoutReadingIt) {
+    const ServiceOptions o = options();
+    std::filesystem::create_directories(o.data_dir);
+    JobRecord job;
+    job.id = random_uuid();
+    job.created_ms = 1;
+    job.spec_json = kUploadSpec;
+    job.field_file = "field.nrrd";
+    const std::filesystem::path folder = std::filesystem::path(o.data_dir) / "jobs" / job.id;
+    std::filesystem::create_directories(folder);
+    std::ofstream(folder / "spec.json") << kUploadSpec;
+    std::ofstream(folder / "upload_name") << "flow.nrrd";
+    std::ofstream(folder / "field.nrrd", std::ios::binary)
+        << kNrrdHeader + "data file: /etc/passwd\n\n" + uniform_samples();
+    JobStore(o.data_dir + "/jobs.sqlite").insert(job);
+    JobService s(o);
+    EXPECT_EQ(s.wait(job.id, 30), "failed");
+    const json j = json::parse(s.job_json(job.id));
+    EXPECT_EQ(j["error"]["error"], "unsupported") << j.dump();
+    EXPECT_FALSE(j["error"].contains("pointer")) << j.dump();
+    const std::string detail = j["error"]["detail"];
+    EXPECT_EQ(detail.rfind("flow.nrrd:line 7: ", 0), 0u) << detail;
+    expect_no_server_path(j.dump());
+    expect_no_server_path(s.list_json("", "", 10));
+}
+
+// A job that fails on a server folder (here the cache, which is a file) says so without its
+// path, in the job's error as the store keeps it and as clients read it.
+TEST_F(JobServiceTest, AFailedJobsErrorNamesNoServerPath) {
+    ServiceOptions o = options();
+    o.cache_dir = (dir_ / "cache_is_a_file").string();
+    std::ofstream(o.cache_dir) << "not a folder";
+    std::string id;
+    {
+        JobService s(o);
+        SubmitRequest r;
+        r.spec_text = R"({"version": 1, "field": "builtin:uniform:8",
+            "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5]]},
+            "output": {"png": false, "lines_vtk": true}})";
+        id = s.submit(r).id;
+        EXPECT_EQ(s.wait(id, 30), "failed");
+        const json j = json::parse(s.job_json(id));
+        EXPECT_EQ(j["error"]["error"], "internal") << j.dump();
+        EXPECT_NE(j["error"]["detail"].get<std::string>().find("<server path>"), std::string::npos)
+            << j.dump();
+        expect_no_server_path(j.dump());
+    }
+    const std::optional<JobRecord> stored = JobStore(o.data_dir + "/jobs.sqlite").get(id);
+    ASSERT_TRUE(stored);
+    expect_no_server_path(stored->error_json);
+}
+
+// A finished upload job's report (its resolved spec names the field) shows the client's file
+// name, in the job's status and in report.json.
+TEST_F(JobServiceTest, AReportNamesTheUploadByTheClientsName) {
+    JobService s(options());
+    SubmitRequest r;
+    r.spec_text = kUploadSpec;
+    r.field_path = s.new_upload_path();
+    r.field_filename = "flow.nrrd";
+    std::ofstream(r.field_path, std::ios::binary) << kNrrdHeader + "\n" + uniform_samples();
+    const std::string id = s.submit(r).id;
+    ASSERT_EQ(s.wait(id, 60), "succeeded") << s.job_json(id);
+    const json j = json::parse(s.job_json(id));
+    EXPECT_EQ(j["report"]["spec"]["field"]["source"], "flow.nrrd") << j["report"]["spec"].dump();
+    expect_no_server_path(j.dump());
+    const OutputFile report = s.artifact(id, "report.json");
+    std::ifstream in(report.path);
+    const std::string text{std::istreambuf_iterator<char>(in), {}};
+    EXPECT_EQ(json::parse(text), j["report"]);
 }
 
 }  // namespace
