@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -59,17 +60,24 @@ void send_error(httplib::Response& res, const ServiceError& e) {
     res.set_content(e.body_json(), kJson);
 }
 
+// A failure that is not the client's: what it was goes to the server's log, which may name
+// server paths; the client hears only that it happened.
+void send_internal_error(const httplib::Request& req, httplib::Response& res,
+                         const std::string& what) {
+    std::fprintf(stderr, "tracevol serve: internal error on %s %s: %s\n", req.method.c_str(),
+                 req.path.c_str(), what.c_str());
+    send_error(res, 500, "internal", "an internal error; the server's log has the details");
+}
+
 // Runs a handler; whatever it throws becomes a JSON error with its status.
 template <class F>
-void guarded(httplib::Response& res, F&& f) {
+void guarded(const httplib::Request& req, httplib::Response& res, F&& f) {
     try {
         f();
     } catch (const ServiceError& e) {
         send_error(res, e);
-    } catch (const Error& e) {
-        send_error(res, 500, "internal", e.what());
     } catch (const std::exception& e) {
-        send_error(res, 500, "internal", e.what());
+        send_internal_error(req, res, e.what());
     }
 }
 
@@ -391,13 +399,13 @@ void HttpServer::Impl::routes() {
             return httplib::Server::HandlerResponse::Handled;
         }));
     http.set_exception_handler(
-        [](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
+        [](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
             try {
                 std::rethrow_exception(ep);
             } catch (const std::exception& e) {
-                send_error(res, 500, "internal", e.what());
+                send_internal_error(req, res, e.what());
             } catch (...) {
-                send_error(res, 500, "internal", "unknown exception");
+                send_internal_error(req, res, "unknown exception");
             }
         });
     http.set_logger([this](const httplib::Request&, const httplib::Response& res) {
@@ -412,17 +420,17 @@ void HttpServer::Impl::routes() {
         res.status = r.ready ? 200 : 503;
         res.set_content(r.json, kJson);
     });
-    http.Get("/metrics", [this](const httplib::Request&, httplib::Response& res) {
-        guarded(res, [&] {
+    http.Get("/metrics", [this](const httplib::Request& req, httplib::Response& res) {
+        guarded(req, res, [&] {
             res.set_content(service.metrics_text(), "text/plain; version=0.0.4; charset=utf-8");
         });
     });
     http.Post("/v1/jobs", [this](const httplib::Request& req, httplib::Response& res,
                                  const httplib::ContentReader& reader) {
-        guarded(res, [&] { submit(req, res, reader); });
+        guarded(req, res, [&] { submit(req, res, reader); });
     });
     http.Get("/v1/jobs", [this](const httplib::Request& req, httplib::Response& res) {
-        guarded(res, [&] {
+        guarded(req, res, [&] {
             int limit = 50;
             if (req.has_param("limit") && !parse_int(req.get_param_value("limit"), 1, 1000, &limit))
                 throw ServiceError(ServiceErrorKind::BadRequest, "bad_query",
@@ -433,10 +441,10 @@ void HttpServer::Impl::routes() {
         });
     });
     http.Get("/v1/jobs/" + kId, [this](const httplib::Request& req, httplib::Response& res) {
-        guarded(res, [&] { res.set_content(service.job_json(req.matches[1]), kJson); });
+        guarded(req, res, [&] { res.set_content(service.job_json(req.matches[1]), kJson); });
     });
     http.Delete("/v1/jobs/" + kId, [this](const httplib::Request& req, httplib::Response& res) {
-        guarded(res, [&] {
+        guarded(req, res, [&] {
             const CancelOutcome c = service.cancel(req.matches[1]);
             // 200: this request cancelled it; 202: a running job was asked to stop.
             res.status = c.cancelled_now ? 200 : 202;
@@ -445,11 +453,11 @@ void HttpServer::Impl::routes() {
     });
     http.Get("/v1/jobs/" + kId + "/frames",
              [this](const httplib::Request& req, httplib::Response& res) {
-                 guarded(res, [&] { res.set_content(service.frames_json(req.matches[1]), kJson); });
+                 guarded(req, res, [&] { res.set_content(service.frames_json(req.matches[1]), kJson); });
              });
     http.Get("/v1/jobs/" + kId + "/frames/([0-9]{1,9})",
              [this](const httplib::Request& req, httplib::Response& res) {
-                 guarded(res, [&] {
+                 guarded(req, res, [&] {
                      send_file(req, res,
                                service.frame(req.matches[1], std::stoi(req.matches[2]),
                                              req.get_param_value("format")));
@@ -457,13 +465,13 @@ void HttpServer::Impl::routes() {
              });
     http.Get("/v1/jobs/" + kId + "/artifacts/(.+)",
              [this](const httplib::Request& req, httplib::Response& res) {
-                 guarded(res, [&] {
+                 guarded(req, res, [&] {
                      send_file(req, res, service.artifact(req.matches[1], req.matches[2]));
                  });
              });
     http.Get("/v1/jobs/" + kId + "/archive", [this](const httplib::Request& req,
                                                     httplib::Response& res) {
-        guarded(res, [&] {
+        guarded(req, res, [&] {
             const std::string id = req.matches[1];
             auto tar = std::make_shared<TarArchive>(id, service.outputs(id));
             res.set_header("Content-Disposition", "attachment; filename=\"" + id + ".tar\"");
