@@ -34,3 +34,25 @@ add_test(NAME DockerImage.RuntimeRoleCoversTheBinary
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docker/check_image_deps.sh $<TARGET_FILE:tracevol>
     ${TRACEVOL_ROOT})
 set_tests_properties(DockerImage.RuntimeRoleCoversTheBinary PROPERTIES LABELS unit)
+
+# docs/openapi.yaml: valid OpenAPI 3.0 by the official schema, and what the real server answers,
+# route by route and status by status (tests/server/openapi_check.py). Debian's interpreter, for
+# its python3-yaml, python3-jsonschema and openapi-specification (docker/deps.txt, role test):
+# a pyenv or venv python3 earlier on PATH has none of them.
+find_program(TRACEVOL_SYSTEM_PYTHON python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(TRACEVOL_SYSTEM_PYTHON)
+  set(openapi_check ${TRACEVOL_SYSTEM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/server/openapi_check.py)
+else()
+  message(WARNING "no /usr/bin/python3: the OpenApi tests fail until docker/install-deps.sh "
+    "installs the test role of docker/deps.txt")
+  set(openapi_check sh -c "echo 'no /usr/bin/python3: run docker/install-deps.sh test' >&2; exit 1"
+    openapi_check)
+endif()
+add_test(NAME OpenApi.DocumentIsValid
+  COMMAND ${openapi_check} static ${TRACEVOL_ROOT}/docs/openapi.yaml)
+set_tests_properties(OpenApi.DocumentIsValid PROPERTIES LABELS unit TIMEOUT 60)
+add_test(NAME OpenApi.ServerAnswersAsDocumented
+  COMMAND ${openapi_check} live ${TRACEVOL_ROOT}/docs/openapi.yaml
+    --binary $<TARGET_FILE:tracevol>
+    --vtk ${CMAKE_CURRENT_SOURCE_DIR}/data/vtk/legacy_binary_v42.vtk)
+set_tests_properties(OpenApi.ServerAnswersAsDocumented PROPERTIES LABELS server TIMEOUT 180)
