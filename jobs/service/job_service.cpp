@@ -149,11 +149,16 @@ ServiceError::ServiceError(ServiceErrorKind kind, std::string code, std::string 
       pointer_(std::move(pointer)) {}
 
 std::string ServiceError::body_json() const {
+    // The error body must never fail to be written: a detail that quotes bytes that are not
+    // UTF-8 has them replaced (U+FFFD), and unparsable errors_json is left out.
     json j = {{"error", code_}, {"detail", what()}};
     if (!pointer_.empty()) j["pointer"] = pointer_;
-    if (!errors_json.empty()) j["errors"] = json::parse(errors_json);
+    if (!errors_json.empty()) {
+        json errors = json::parse(errors_json, nullptr, false);
+        if (!errors.is_discarded()) j["errors"] = std::move(errors);
+    }
     if (retry_after_s > 0) j["retry_after_s"] = retry_after_s;
-    return j.dump();
+    return j.dump(-1, ' ', false, json::error_handler_t::replace);
 }
 
 struct JobService::Impl {

@@ -34,22 +34,112 @@ std::string num(double v) {
     return std::string(buf, r.ptr);
 }
 
-// A value as an error message shows it: scalars as JSON, containers by kind.
-std::string describe(const Json& v) {
-    if (v.is_object()) return "an object";
-    if (v.is_array()) return "an array";
-    std::string s = v.dump();
-    if (s.size() > 60) s = s.substr(0, 57) + "...";
-    return s;
+// The length of the well-formed UTF-8 sequence that starts at s[i] (RFC 3629: no overlong
+// forms, no surrogates, nothing above U+10FFFF; the rules nlohmann's lexer applies), or 0.
+std::size_t utf8_sequence(std::string_view s, std::size_t i) {
+    const auto byte = [&](std::size_t k) { return static_cast<unsigned char>(s[k]); };
+    const unsigned char c = byte(i);
+    if (c < 0x80) return 1;
+    std::size_t n = 0;
+    unsigned char lo = 0x80, hi = 0xBF;  // the second byte's range
+    if (c >= 0xC2 && c <= 0xDF) {
+        n = 2;
+    } else if (c >= 0xE0 && c <= 0xEF) {
+        n = 3;
+        if (c == 0xE0) lo = 0xA0;  // overlong below U+0800
+        if (c == 0xED) hi = 0x9F;  // surrogates
+    } else if (c >= 0xF0 && c <= 0xF4) {
+        n = 4;
+        if (c == 0xF0) lo = 0x90;  // overlong below U+10000
+        if (c == 0xF4) hi = 0x8F;  // above U+10FFFF
+    } else {
+        return 0;
+    }
+    if (s.size() - i < n || byte(i + 1) < lo || byte(i + 1) > hi) return 0;
+    for (std::size_t k = 2; k < n; ++k)
+        if (byte(i + k) < 0x80 || byte(i + k) > 0xBF) return 0;
+    return n;
+}
+
+// Where the first byte that is not part of well-formed UTF-8 is, or npos.
+std::size_t first_invalid_utf8(std::string_view s) {
+    for (std::size_t i = 0; i < s.size();) {
+        const std::size_t n = utf8_sequence(s, i);
+        if (n == 0) return i;
+        i += n;
+    }
+    return std::string_view::npos;
+}
+
+std::string hex_byte(unsigned char c) {
+    constexpr char kHex[] = "0123456789abcdef";
+    return {'\\', 'x', kHex[c >> 4], kHex[c & 15]};
+}
+
+// Text as a message may show it on a terminal or in a JSON body: well-formed UTF-8 as it is,
+// control characters and bytes that are not UTF-8 as \xNN (\n, \t, \r for those), never raw.
+// With `quoted`, '"' and '\\' are escaped too, so the text reads back unambiguously.
+std::string printable(std::string_view s, bool quoted = false) {
+    std::string out;
+    out.reserve(s.size());
+    for (std::size_t i = 0; i < s.size();) {
+        const auto c = static_cast<unsigned char>(s[i]);
+        const std::size_t n = utf8_sequence(s, i);
+        if (n > 1) {
+            out.append(s, i, n);
+            i += n;
+            continue;
+        }
+        ++i;
+        if (c == '\n') {
+            out += "\\n";
+        } else if (c == '\t') {
+            out += "\\t";
+        } else if (c == '\r') {
+            out += "\\r";
+        } else if (c < 0x20 || c >= 0x7f) {
+            out += hex_byte(c);
+        } else {
+            if (quoted && (c == '"' || c == '\\')) out += '\\';
+            out += static_cast<char>(c);
+        }
+    }
+    return out;
 }
 
 std::string in_quotes(std::string_view s) {
     std::string out;  // appended, not "\"" + s: GCC 12 warns falsely (-Wrestrict) on that
     out.reserve(s.size() + 2);
     out += '"';
-    out += s;
+    out += printable(s, true);
     out += '"';
     return out;
+}
+
+// At most `max` bytes of s, cut at a character boundary.
+std::string_view prefix_of(std::string_view s, std::size_t max) {
+    std::size_t end = 0;
+    while (end < s.size()) {
+        const std::size_t n = std::max<std::size_t>(1, utf8_sequence(s, end));
+        if (end + n > max) break;
+        end += n;
+    }
+    return s.substr(0, end);
+}
+
+// A value as an error message shows it: scalars as JSON (strings through in_quotes, so even a
+// document built in code with bytes that are not UTF-8 prints), containers by kind.
+std::string describe(const Json& v) {
+    if (v.is_object()) return "an object";
+    if (v.is_array()) return "an array";
+    if (v.is_string()) {
+        const std::string& s = v.get_ref<const std::string&>();
+        if (s.size() <= 60) return in_quotes(s);
+        std::string out = in_quotes(prefix_of(s, 50));
+        out.insert(out.size() - 1, "...");
+        return out;
+    }
+    return v.dump();  // a number, true, false or null
 }
 
 std::string vec_text(const Vec3& v) {
@@ -185,7 +275,7 @@ bool read_integer(Checker& c, const Json& v, const std::string& ptr, std::int64_
         return false;
     }
     const double d = v.get<double>();
-    if (d < double(lo) || d > double(hi)) {
+    if (!(d >= double(lo) && d <= double(hi))) {
         c.error(ptr, describe(v) + " is not in " + range);
         return false;
     }
@@ -262,10 +352,12 @@ bool read_choice(Checker& c, const Json& v, const std::string& ptr, const Names<
     return false;
 }
 
-// Bytes: an integer, or a string with a K/M/G/T suffix (binary units).
+// Bytes: an integer (10 or 10.0), or a string with a K/M/G/T suffix (binary units). NaN and
+// infinities ("nan", "inf") are not byte counts; the range check is written so that NaN fails.
 bool read_bytes(Checker& c, const Json& v, const std::string& ptr, std::uint64_t* out) {
     double bytes = -1;
-    if (v.is_number_integer()) {
+    if (v.is_number_integer() ||
+        (v.is_number_float() && v.get<double>() == std::floor(v.get<double>()))) {
         bytes = v.get<double>();
     } else if (v.is_string()) {
         std::string s = v.get<std::string>();
@@ -280,15 +372,16 @@ bool read_bytes(Checker& c, const Json& v, const std::string& ptr, std::uint64_t
         }
         double x = 0;
         const auto r = std::from_chars(s.data(), s.data() + s.size(), x);
-        if (!s.empty() && r.ec == std::errc() && r.ptr == s.data() + s.size()) bytes = x * scale;
+        if (!s.empty() && r.ec == std::errc() && r.ptr == s.data() + s.size() && std::isfinite(x))
+            bytes = x * scale;
     }
-    if (bytes < 0) {
+    if (!(bytes >= 0)) {
         c.error(ptr,
                 "expected a byte count (an integer, or a string like \"512M\" or \"8G\"), got " +
                     describe(v));
         return false;
     }
-    if (bytes < double(kMinMemory) || bytes > double(kMaxMemory)) {
+    if (!(bytes >= double(kMinMemory) && bytes <= double(kMaxMemory))) {
         c.error(ptr, describe(v) + " is not in [1M, 1T] (" + std::to_string(kMinMemory) + " to " +
                          std::to_string(kMaxMemory) + " bytes)");
         return false;
@@ -604,7 +697,7 @@ void check_integration(Checker& c, const Json* v, const std::string& ptr, Integr
         if (o->min_step > o->max_step) {
             c.error(ob.at("min_step"),
                     num(o->min_step) + " exceeds max_step (" + num(o->max_step) + ")");
-        } else if (step_given && (step < o->min_step || step > o->max_step)) {
+        } else if (step_given && !(step >= o->min_step && step <= o->max_step)) {
             c.error(ob.at("step"), num(step) + " is not in [min_step, max_step] = [" +
                                        num(o->min_step) + ", " + num(o->max_step) + "]");
         } else if (!step_given) {
@@ -672,7 +765,7 @@ void check_lines(Checker& c, const Json* v, LinesSpec* l) {
         if (s.k_min > s.k_max) {
             c.error(o.at("k_min"),
                     std::to_string(s.k_min) + " exceeds k_max (" + std::to_string(s.k_max) + ")");
-        } else if (s.k_initial < s.k_min || s.k_initial > s.k_max) {
+        } else if (!(s.k_initial >= s.k_min && s.k_initial <= s.k_max)) {
             c.error(o.at("k_initial"),
                     std::to_string(s.k_initial) + " is not in [k_min, k_max] = [" +
                         std::to_string(s.k_min) + ", " + std::to_string(s.k_max) + "]");
@@ -1234,6 +1327,101 @@ private:
     std::vector<Frame> stack_;
 };
 
+// "NAME:line L, column C, byte B" of text[i] (line and column from 1, counting bytes as
+// nlohmann does; the byte offset from 0, as at_byte() gives it).
+std::string place_in_text(const std::string& name, std::string_view text, std::size_t i) {
+    i = std::min(i, text.size());
+    const std::size_t line = 1 + std::count(text.begin(), text.begin() + i, '\n');
+    const std::size_t nl = i == 0 ? std::string_view::npos : text.rfind('\n', i - 1);
+    const std::size_t column = i - (nl == std::string_view::npos ? 0 : nl + 1) + 1;
+    return name + ":line " + std::to_string(line) + ", column " + std::to_string(column) +
+           ", byte " + std::to_string(i);
+}
+
+// The bytes of the ill-formed sequence at text[i]: its first byte and the continuation bytes
+// (0x80-0xbf) after it, at most four.
+std::string_view bad_sequence(std::string_view text, std::size_t i) {
+    std::size_t n = 1;
+    while (n < 4 && i + n < text.size() && (static_cast<unsigned char>(text[i + n]) & 0xc0) == 0x80)
+        ++n;
+    return text.substr(i, n);
+}
+
+// nlohmann's message without "[json.exception.parse_error.101] parse error at line 1, column 2: "
+// (we name the place ourselves).
+std::string without_prefix(std::string what) {
+    if (what.rfind("[json.exception.", 0) == 0) {
+        if (const auto close = what.find("] "); close != std::string::npos)
+            what = what.substr(close + 2);
+    }
+    if (what.rfind("parse error", 0) == 0) {
+        if (const auto colon = what.find(": "); colon != std::string::npos)
+            what = what.substr(colon + 2);
+    }
+    return what;
+}
+
+bool number_char(char ch) {
+    return (ch >= '0' && ch <= '9') || ch == '-' || ch == '+' || ch == '.' || ch == 'e' ||
+           ch == 'E';
+}
+
+std::string_view number_token(std::string_view text, std::size_t i) {
+    std::size_t j = i;
+    while (j < text.size() && number_char(text[j])) ++j;
+    return text.substr(i, j - i);
+}
+
+// Whether a JSON number that from_chars finds out of range is too large (rather than too
+// small, which nlohmann reads as 0): the sign of the decimal exponent of its first non-zero
+// digit.
+bool overflows(std::string_view number) {
+    if (!number.empty() && number[0] == '-') number.remove_prefix(1);
+    const std::size_t e = number.find_first_of("eE");
+    const std::string_view mantissa = number.substr(0, e);
+    long long exponent = 0;
+    if (e != std::string_view::npos) {
+        std::string_view x = number.substr(e + 1);
+        const bool negative = !x.empty() && x[0] == '-';
+        if (!x.empty() && (x[0] == '-' || x[0] == '+')) x.remove_prefix(1);
+        for (char ch : x) exponent = std::min<long long>(exponent * 10 + (ch - '0'), 1LL << 40);
+        if (negative) exponent = -exponent;
+    }
+    const std::size_t dot = mantissa.find('.');
+    const std::string_view whole = mantissa.substr(0, dot);
+    const std::size_t first = whole.find_first_not_of('0');
+    if (first != std::string_view::npos)
+        return exponent + static_cast<long long>(whole.size() - first) - 1 > 0;
+    if (dot == std::string_view::npos) return false;  // zero
+    const std::string_view fraction = mantissa.substr(dot + 1);
+    const std::size_t nz = fraction.find_first_not_of('0');
+    if (nz == std::string_view::npos) return false;  // zero
+    return exponent - static_cast<long long>(nz) - 1 > 0;
+}
+
+// The offset of the first number in the text that is too large for a double, or npos. Called
+// only after nlohmann refused one, so the text before it is valid JSON: strings are skipped
+// by their quotes.
+std::size_t first_overflowing_number(std::string_view text) {
+    for (std::size_t i = 0; i < text.size();) {
+        const char ch = text[i];
+        if (ch == '"') {
+            for (++i; i < text.size() && text[i] != '"'; ++i)
+                if (text[i] == '\\') ++i;
+            ++i;
+        } else if (ch == '-' || (ch >= '0' && ch <= '9')) {
+            const std::string_view token = number_token(text, i);
+            double value = 0;
+            const auto r = std::from_chars(token.data(), token.data() + token.size(), value);
+            if (r.ec == std::errc::result_out_of_range && overflows(token)) return i;
+            i += token.size();
+        } else {
+            ++i;
+        }
+    }
+    return std::string_view::npos;
+}
+
 }  // namespace
 
 // ---- Public API ----------------------------------------------------------------------------
@@ -1254,7 +1442,9 @@ std::string appearance_dims_disagree(Dims given, const std::string& file, Dims h
 }
 
 std::string SpecError::to_string() const {
-    return pointer.empty() ? message : pointer + ": " + message;
+    // One line, whatever a key or a message from elsewhere holds (the pointer itself keeps
+    // RFC 6901's escapes only, so that it finds the key).
+    return pointer.empty() ? printable(message) : printable(pointer) + ": " + printable(message);
 }
 
 void throw_spec_errors(const std::vector<SpecError>& errors, const std::string& context) {
@@ -1270,25 +1460,39 @@ void throw_spec_errors(const std::vector<SpecError>& errors, const std::string& 
 
 nlohmann::ordered_json parse_spec_text(const std::string& text, const std::string& source_name,
                                        std::vector<SpecError>* errors) {
+    // Every failure is the client's (InvalidArgument), at a place in the text; nothing that
+    // nlohmann throws gets past here, and no message holds a byte that is not UTF-8.
+    const std::size_t bad_utf8 = first_invalid_utf8(text);
+    auto not_utf8 = [&] {
+        return Error(ErrorKind::InvalidArgument, place_in_text(source_name, text, bad_utf8),
+                     "not UTF-8: " + printable(bad_sequence(text, bad_utf8)) +
+                         " (a spec is JSON text, which must be UTF-8)");
+    };
     try {
-        return Json::parse(text, DuplicateKeys(errors));
+        Json j = Json::parse(text, DuplicateKeys(errors));
+        if (bad_utf8 != std::string::npos) throw not_utf8();  // nlohmann accepts none; be sure
+        return j;
     } catch (const Json::parse_error& e) {
         // e.byte counts from 1 and points at the character that failed (one past the end at
         // the end of input).
         const std::size_t i = e.byte == 0 ? 0 : std::min<std::size_t>(e.byte - 1, text.size());
-        const std::size_t line = 1 + std::count(text.begin(), text.begin() + i, '\n');
-        const std::size_t nl = i == 0 ? std::string::npos : text.rfind('\n', i - 1);
-        const std::size_t column = i - (nl == std::string::npos ? 0 : nl + 1) + 1;
-        std::string what = e.what();
-        // Drop nlohmann's "[json.exception.parse_error.101] parse error at line 1, column 2: ".
-        if (const auto p = what.find("parse error"); p != std::string::npos) {
-            if (const auto colon = what.find(": ", p); colon != std::string::npos)
-                what = what.substr(colon + 2);
+        if (bad_utf8 <= i) throw not_utf8();
+        throw Error(ErrorKind::InvalidArgument, place_in_text(source_name, text, i),
+                    "JSON syntax error: " + printable(without_prefix(e.what())));
+    } catch (const Json::out_of_range& e) {
+        // 406: a number beyond a double (1e400). nlohmann gives no place; it is the first such
+        // number, since everything before it parsed.
+        const std::size_t at = first_overflowing_number(text);
+        if (at != std::string::npos) {
+            throw Error(ErrorKind::InvalidArgument, place_in_text(source_name, text, at),
+                        "the number " + printable(prefix_of(number_token(text, at), 40)) +
+                            " is too large (numbers must be finite: at most about 1.8e308)");
         }
-        throw Error(
-            ErrorKind::InvalidArgument,
-            source_name + ":line " + std::to_string(line) + ", column " + std::to_string(column),
-            "JSON syntax error: " + what);
+        throw Error(ErrorKind::InvalidArgument, source_name,
+                    "JSON error: " + printable(without_prefix(e.what())));
+    } catch (const Json::exception& e) {
+        throw Error(ErrorKind::InvalidArgument, source_name,
+                    "JSON error: " + printable(without_prefix(e.what())));
     }
 }
 
@@ -1301,7 +1505,7 @@ std::vector<SpecError> check_render_spec(const nlohmann::ordered_json& j, Render
 }
 
 std::vector<SpecError> check_render_spec(const nlohmann::json& j, RenderSpec* out) {
-    return check_render_spec(Json::parse(j.dump()), out);
+    return check_render_spec(Json(j), out);  // converted as it is: no dump, no re-parse
 }
 
 RenderSpec parse_render_spec(const std::string& json_text, const std::string& source_name) {
@@ -1450,7 +1654,7 @@ std::vector<SpecError> resolve_field_box(RenderSpec* spec, const Box& box) {
             if (!vs.slice_position_given) {
                 v.slice_position = box.center()[a];
                 vs.slice_position_given = true;
-            } else if (v.slice_position < box.lo[a] || v.slice_position > box.hi[a]) {
+            } else if (!(v.slice_position >= box.lo[a] && v.slice_position <= box.hi[a])) {
                 c.error(ptr + "/slice/position",
                         num(v.slice_position) + " is not in [" + num(box.lo[a]) + ", " +
                             num(box.hi[a]) + "] (the field's box along " + kAxisNames[a] + ")");

@@ -24,8 +24,10 @@ struct SpecError {
 // Throws Error(InvalidArgument, context) listing every error on its own line; no-op if empty.
 void throw_spec_errors(const std::vector<SpecError>& errors, const std::string& context);
 
-// JSON text to a document. A syntax error throws Error(InvalidArgument, "NAME:line L, column
-// C"); duplicate keys (where JSON would silently keep the last) are appended to *errors.
+// JSON text to a document. Text that is not JSON throws Error(InvalidArgument, "NAME:line L,
+// column C, byte B"): a syntax error, a byte that is not UTF-8 (shown as \xNN, never raw) or
+// a number beyond a double (1e400); no other exception escapes. Duplicate keys (where JSON
+// would silently keep the last) are appended to *errors.
 nlohmann::ordered_json parse_spec_text(const std::string& text, const std::string& source_name,
                                        std::vector<SpecError>* errors);
 

@@ -303,7 +303,7 @@ TEST(SpecJson, SyntaxErrorNamesLineAndColumn) {
     } catch (const Error& e) {
         EXPECT_EQ(e.kind(), ErrorKind::InvalidArgument);
         // nlohmann reads "tru}" before it fails: the '}' in column 25.
-        EXPECT_EQ(e.context(), "bad.json:line 3, column 25");
+        EXPECT_EQ(e.context(), "bad.json:line 3, column 25, byte 42");
         EXPECT_NE(e.message().find("JSON syntax error"), std::string::npos) << e.message();
         EXPECT_EQ(e.message().find("json.exception"), std::string::npos) << e.message();
     }
@@ -311,7 +311,7 @@ TEST(SpecJson, SyntaxErrorNamesLineAndColumn) {
         parse_render_spec("{\"version\": 1,\n", "cut.json");
         FAIL() << "no error";
     } catch (const Error& e) {
-        EXPECT_EQ(e.context(), "cut.json:line 2, column 1");  // end of input
+        EXPECT_EQ(e.context(), "cut.json:line 2, column 1, byte 15");  // end of input
     }
     // The same place nlohmann's own message gives.
     try {
@@ -319,6 +319,118 @@ TEST(SpecJson, SyntaxErrorNamesLineAndColumn) {
     } catch (const Json::parse_error& e) {
         EXPECT_NE(std::string(e.what()).find("line 3, column 25"), std::string::npos) << e.what();
     }
+}
+
+// The Error that parsing `text` throws ("context | message"), or "" when it parses.
+std::string parse_failure(const std::string& text) {
+    try {
+        std::vector<SpecError> errors;
+        parse_spec_text(text, "t.json", &errors);
+    } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::InvalidArgument) << e.what();
+        return e.context() + " | " + e.message();
+    } catch (const std::exception& e) {
+        ADD_FAILURE() << "not a tracevol::Error: " << e.what();
+        return "?";
+    }
+    return "";
+}
+
+bool all_utf8_printable(const std::string& s) {
+    return std::none_of(s.begin(), s.end(), [](char ch) {
+        const auto c = static_cast<unsigned char>(ch);
+        return c >= 0x80 || (c < 0x20 && c != '\n');
+    });
+}
+
+TEST(SpecJson, TextThatIsNotUtf8NamesTheByteAndShowsItEscaped) {
+    // A byte that is not UTF-8 inside a string: nlohmann's message quotes it raw, which no
+    // JSON body can carry; ours names line, column and byte offset and shows it as \xNN.
+    const std::string bad =
+        "{\"version\": 1, \"views\": [{\"name\": \"a\xff"
+        "b\"}]}";
+    const std::string f = parse_failure(bad);
+    EXPECT_EQ(f,
+              "t.json:line 1, column 37, byte 36 | not UTF-8: \\xff (a spec is JSON text, "
+              "which must be UTF-8)");
+    EXPECT_TRUE(all_utf8_printable(f)) << f;
+    // A cut sequence shows its bytes; a key is text too; overlong forms and surrogates are
+    // not UTF-8 either.
+    EXPECT_NE(parse_failure("{\"version\": 1, \"$schema\": \"\xe2\x82\"}")
+                  .find("byte 27 | not UTF-8: \\xe2\\x82 "),
+              std::string::npos);
+    EXPECT_NE(parse_failure("{\"\xfe\": 1}").find("byte 2 | not UTF-8: \\xfe "), std::string::npos);
+    EXPECT_NE(parse_failure("{\"version\": 1, \"$schema\": \"\xc0\xaf\"}").find("\\xc0\\xaf"),
+              std::string::npos);
+    EXPECT_NE(
+        parse_failure("{\"version\": 1, \"$schema\": \"\xed\xa0\x80\"}").find("\\xed\\xa0\\x80"),
+        std::string::npos);
+    // Outside strings too, and on a later line.
+    EXPECT_NE(parse_failure("{\"version\": 1,\n \xff}").find("line 2, column 2, byte 16"),
+              std::string::npos);
+    // A syntax error before the bad byte is the one reported.
+    const std::string first = parse_failure("{\"version\": tru, \"$schema\": \"\xff\"}");
+    EXPECT_NE(first.find("JSON syntax error"), std::string::npos) << first;
+    EXPECT_TRUE(all_utf8_printable(first)) << first;
+    // Well-formed UTF-8 (two, three and four bytes) is fine.
+    EXPECT_EQ(
+        parse_failure("{\"version\": 1, \"$schema\": \"\xc3\xa9 \xe2\x82\xac \xf0\x9f\x98\x80\"}"),
+        "");
+    // An unknown key with control characters is reported on one line; the pointer keeps
+    // RFC 6901's escapes (~0 for '~', ~1 for '/').
+    const auto errors = check("{\"version\": 1, \"a/b~c\": 1, \"x\\ny\": 2}");
+    ASSERT_EQ(errors.size(), 2u) << joined(errors);
+    EXPECT_EQ(errors[0].pointer, "/a~1b~0c");
+    EXPECT_EQ(errors[1].pointer, "/x\ny");
+    EXPECT_EQ(errors[1].to_string().find('\n'), std::string::npos) << errors[1].to_string();
+    EXPECT_EQ(errors[1].to_string().rfind("/x\\ny: unknown key", 0), 0u) << errors[1].to_string();
+}
+
+TEST(SpecJson, NumbersBeyondADoubleAreParseErrorsWithAPlace) {
+    // nlohmann throws out_of_range (406) without a place: that was a 500 and "internal error".
+    EXPECT_EQ(parse_failure("{\"version\": 1,\n \"animation\": {\"l_offset_per_frame\": 1e400}}"),
+              "t.json:line 2, column 38, byte 52 | the number 1e400 is too large (numbers must "
+              "be finite: at most about 1.8e308)");
+    // The first such number, not a tiny one (read as 0) nor one inside a string.
+    EXPECT_NE(parse_failure(R"({"version": 1, "a": 1e-400, "b": "1e400", "c": -1e400})")
+                  .find("line 1, column 48, byte 47 | the number -1e400 is too large"),
+              std::string::npos);
+    EXPECT_NE(parse_failure("{\"version\": 1, \"a\": 1" + std::string(400, '0') + "}")
+                  .find("byte 20 | the number 1000"),
+              std::string::npos);
+    EXPECT_NE(parse_failure(R"({"version": 1, "a": 0.000001e+315})").find("byte 20"),
+              std::string::npos);
+    // 1e-400 is 0, as JSON readers take it; it is then an ordinary value.
+    EXPECT_EQ(parse_failure(R"({"version": 1, "a": 1e-400})"), "");
+    try {
+        parse_render_spec("{\"version\": 1, \"views\": [{\"thickness\": 1e999}]}", "big.json");
+        FAIL() << "no error";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::InvalidArgument);
+        EXPECT_EQ(e.context(), "big.json:line 1, column 40, byte 39");
+    }
+}
+
+TEST(SpecJson, ByteCountsRefuseNanInfinityAndOverflow) {
+    // "nan" passed a range check written as two comparisons and was cast to uint64.
+    for (const char* text : {"nan", "-nan", "NaN", "inf", "-inf", "infinity", "1e400", "nanM",
+                             "-5M", "", "M", "12Q", "0x10"}) {
+        const std::string spec =
+            std::string(R"({"version": 1, "field": {"max_memory": ")") + text + "\"}}";
+        const std::string e = only_error(spec);
+        EXPECT_EQ(e.rfind("/field/max_memory: expected a byte count", 0), 0u) << text << ": " << e;
+    }
+    EXPECT_EQ(only_error(R"({"version": 1, "field": {"max_memory": "2T"}})"),
+              "/field/max_memory: \"2T\" is not in [1M, 1T] (1048576 to 1099511627776 bytes)");
+    EXPECT_EQ(only_error(R"({"version": 1, "field": {"max_memory": 1e300}})"),
+              "/field/max_memory: 1e+300 is not in [1M, 1T] (1048576 to 1099511627776 bytes)");
+    RenderSpec spec;
+    ASSERT_TRUE(check(R"({"version": 1, "field": {"max_memory": 8388608.0}})", &spec).empty());
+    EXPECT_EQ(spec.field.max_memory, 8388608u);
+    ASSERT_TRUE(check(R"({"version": 1, "field": {"max_memory": "1T"}})", &spec).empty());
+    EXPECT_EQ(spec.field.max_memory, std::uint64_t(1) << 40);
+    ASSERT_TRUE(check(R"({"version": 1, "field": {"max_memory": "1.5g"}})", &spec).empty());
+    EXPECT_EQ(spec.field.max_memory, std::uint64_t(3) << 29);
 }
 
 // Specs that between them select every variant (lines source, initial set, integrator, view
