@@ -1,9 +1,8 @@
 #include "jobs/cli/args.h"
 
-#include <cerrno>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <sstream>
 
 #include "core/util/error.h"
@@ -66,12 +65,23 @@ std::string Args::str_or(const std::string& name, const std::string& fallback) c
 }
 
 double parse_number(const std::string& text, const std::string& context) {
-    errno = 0;
-    char* end = nullptr;
-    const double v = std::strtod(text.c_str(), &end);
-    if (text.empty() || end != text.c_str() + text.size() || errno == ERANGE || !std::isfinite(v)) {
+    // from_chars, not strtod: no locale, no leading blanks, no hex; "nan", "inf" and numbers
+    // beyond a double (1e400) are refused here, so no caller's range check ever sees them.
+    std::string_view t = text;
+    if (t.size() > 1 && t[0] == '+' && t[1] != '-') t.remove_prefix(1);
+    double v = 0;
+    const auto [end, ec] = std::from_chars(t.data(), t.data() + t.size(), v);
+    if (t.empty() || ec != std::errc() || end != t.data() + t.size() || !std::isfinite(v)) {
         throw Error(ErrorKind::InvalidArgument, context, "'" + text + "' is not a finite number");
     }
+    return v;
+}
+
+std::optional<long long> parse_integer(std::string_view text) {
+    if (text.size() > 1 && text[0] == '+' && text[1] != '-') text.remove_prefix(1);
+    long long v = 0;
+    const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+    if (text.empty() || ec != std::errc() || end != text.data() + text.size()) return std::nullopt;
     return v;
 }
 
@@ -86,11 +96,21 @@ double Args::positive_or(const std::string& name, double fallback) const {
     return v;
 }
 
+double Args::number_in(const std::string& name, double fallback, double lo, double hi) const {
+    const double v = number_or(name, fallback);
+    if (!(v >= lo && v <= hi)) {
+        throw Error(
+            ErrorKind::InvalidArgument, "--" + name,
+            format_number(v) + " is not in [" + format_number(lo) + ", " + format_number(hi) + "]");
+    }
+    return v;
+}
+
 int Args::int_or(const std::string& name, int fallback, int lo, int hi) const {
     const auto s = str(name);
     if (!s) return fallback;
     const double v = parse_number(*s, "--" + name);
-    if (v != std::floor(v) || v < lo || v > hi) {
+    if (!(v >= lo && v <= hi) || v != std::floor(v)) {
         throw Error(ErrorKind::InvalidArgument, "--" + name,
                     "'" + *s + "' is not an integer in [" + std::to_string(lo) + ", " +
                         std::to_string(hi) + "]");

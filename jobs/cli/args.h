@@ -6,6 +6,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/math/vec3.h"
@@ -31,7 +32,9 @@ public:
 
     std::optional<std::string> str(const std::string& name) const;
     std::string str_or(const std::string& name, const std::string& fallback) const;
+    // Numbers are finite (parse_number); ranges are checked so that nothing slips through.
     double number_or(const std::string& name, double fallback) const;
+    double number_in(const std::string& name, double fallback, double lo, double hi) const;
     int int_or(const std::string& name, int fallback, int lo, int hi) const;
     double positive_or(const std::string& name, double fallback) const;
     // The value of a required option; throws Error(InvalidArgument, "--name", "is required").
@@ -46,7 +49,11 @@ private:
 
 // "x,y,z" (or "x y z") to a Vec3; throws Error(InvalidArgument, context).
 Vec3 parse_vec3(const std::string& text, const std::string& context);
+// A finite number ("0.5", "+2", "1e-3"; not "nan", "inf", "1e400", " 5" or "0x10"); throws
+// Error(InvalidArgument, context) naming the text.
 double parse_number(const std::string& text, const std::string& context);
+// A whole decimal integer that fits a long long, the whole text; nullopt otherwise.
+std::optional<long long> parse_integer(std::string_view text);
 
 // "%g" of a default value, for help texts.
 std::string format_number(double value);

@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 
 #include "core/field/builtin/analytic_field.h"
 #include "core/util/error.h"
@@ -20,11 +21,14 @@ namespace tracevol::cli {
 
 namespace {
 
+// Whole numbers that fit an int (not sscanf's %d, which overflows silently).
 std::pair<int, int> parse_frames(const std::string& text) {
-    int a = 0, b = 0;
-    char tail = 0;
-    if (std::sscanf(text.c_str(), "%d:%d%c", &a, &b, &tail) == 2 && a >= 0 && b >= a) return {a, b};
-    if (std::sscanf(text.c_str(), "%d%c", &a, &tail) == 1 && a >= 0) return {a, a};
+    const std::size_t colon = text.find(':');
+    const auto a = parse_integer(std::string_view(text).substr(0, colon));
+    const auto b =
+        colon == std::string::npos ? a : parse_integer(std::string_view(text).substr(colon + 1));
+    constexpr long long kMax = std::numeric_limits<int>::max();
+    if (a && b && *a >= 0 && *a <= *b && *b <= kMax) return {int(*a), int(*b)};
     throw Error(ErrorKind::InvalidArgument, "--frames",
                 "'" + text + "' is not A:B (0 <= A <= B) or A");
 }

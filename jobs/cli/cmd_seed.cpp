@@ -63,24 +63,33 @@ std::vector<OptionSpec> seed_specs() {
     return s;
 }
 
+// N or NXxNYxNZ, each in [2, 4096] (whole numbers; not sscanf's %d, which overflows silently).
 Dims parse_resolution(const std::string& text) {
-    Dims d;
-    int n = 0;
-    char tail = 0;
-    if (std::sscanf(text.c_str(), "%dx%dx%d%c", &d.x, &d.y, &d.z, &tail) == 3) {
-    } else if (std::sscanf(text.c_str(), "%d%c", &n, &tail) == 1) {
-        d = {n, n, n};
-    } else {
+    std::vector<std::string_view> parts;
+    for (std::size_t start = 0;;) {
+        const std::size_t x = text.find('x', start);
+        parts.push_back(std::string_view(text).substr(start, x - start));
+        if (x == std::string::npos) break;
+        start = x + 1;
+    }
+    if (parts.size() != 1 && parts.size() != 3) {
         throw Error(ErrorKind::InvalidArgument, "--resolution",
                     "'" + text + "' is not N or NXxNYxNZ");
     }
-    for (int a = 0; a < 3; ++a) {
-        if (d[a] < 2 || d[a] > 4096) {
+    int d[3];
+    for (std::size_t a = 0; a < parts.size(); ++a) {
+        const auto n = parse_integer(parts[a]);
+        if (!n) {
             throw Error(ErrorKind::InvalidArgument, "--resolution",
-                        "each size must be in [2, 4096]");
+                        "'" + text + "' is not N or NXxNYxNZ");
         }
+        if (!(*n >= 2 && *n <= 4096)) {
+            throw Error(ErrorKind::InvalidArgument, "--resolution",
+                        "'" + text + "': each size must be in [2, 4096]");
+        }
+        d[a] = static_cast<int>(*n);
     }
-    return d;
+    return parts.size() == 1 ? Dims{d[0], d[0], d[0]} : Dims{d[0], d[1], d[2]};
 }
 
 nlohmann::ordered_json iteration_json(const SeedingIteration& it) {
@@ -136,8 +145,9 @@ int cmd_seed(const std::vector<std::string>& argv) {
         throw Error(ErrorKind::InvalidArgument, "--score",
                     "'" + score + "' is not accumulated or mean");
     }
-    o.min_length_voxels = args.number_or("min-length", o.min_length_voxels);
-    o.min_spacing_voxels = args.number_or("min-spacing", o.min_spacing_voxels);
+    // The spec's ranges (docs/spec.md, /lines/min_length_voxels and min_spacing_voxels).
+    o.min_length_voxels = args.number_in("min-length", o.min_length_voxels, 0, 1e6);
+    o.min_spacing_voxels = args.number_in("min-spacing", o.min_spacing_voxels, 0, 1e6);
     for (const auto& s : args.all("seed")) o.seeds.push_back(parse_vec3(s, "--seed"));
     const std::string initial = args.str_or("initial", o.seeds.empty() ? "centre" : "seeds");
     if (initial == "centre" || initial == "center") {

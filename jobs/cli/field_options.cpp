@@ -34,18 +34,37 @@ std::uint64_t parse_bytes(const std::string& text, const std::string& context) {
             digits.pop_back();
         }
     }
-    const double v = parse_number(digits, context) * scale;
-    if (!(v >= 0) || v > 1.8e19) throw Error(ErrorKind::InvalidArgument, context, "bad byte count");
+    const auto bad = [&] {
+        return Error(ErrorKind::InvalidArgument, context,
+                     "'" + text + "' is not a byte count (an integer, or with K, M, G or T: 512M)");
+    };
+    if (digits.empty()) throw bad();
+    double v = 0;
+    try {
+        v = parse_number(digits, context) * scale;
+    } catch (const Error&) {
+        throw bad();  // "nan", "inf", "1e400": the message says what a byte count is
+    }
+    if (!(v >= 0 && v <= 1.8e19)) throw bad();  // written so that NaN fails too
     return static_cast<std::uint64_t>(v);
 }
 
+// "NXxNYxNZ" (or "X"), each a whole number in [1, 1 << 30]. Not sscanf's %d, which overflows
+// silently on "99999999999".
 static Dims parse_dims(const std::string& text, const std::string& context) {
     int d[3] = {0, 0, 0};
-    char x1 = 0, x2 = 0, extra = 0;
-    if (std::sscanf(text.c_str(), "%d%c%d%c%d%c", &d[0], &x1, &d[1], &x2, &d[2], &extra) != 5 ||
-        (x1 != 'x' && x1 != 'X') || (x2 != 'x' && x2 != 'X') || d[0] < 1 || d[1] < 1 || d[2] < 1) {
-        throw Error(ErrorKind::InvalidArgument, context,
-                    "'" + text + "' is not NXxNYxNZ with positive sizes");
+    std::size_t start = 0;
+    for (int a = 0; a < 3; ++a) {
+        const std::size_t x = a < 2 ? text.find_first_of("xX", start) : text.size();
+        const auto n = x == std::string::npos
+                           ? std::nullopt
+                           : parse_integer(std::string_view(text).substr(start, x - start));
+        if (!n || !(*n >= 1 && *n <= (1 << 30))) {
+            throw Error(ErrorKind::InvalidArgument, context,
+                        "'" + text + "' is not NXxNYxNZ with sizes in [1, 1073741824]");
+        }
+        d[a] = static_cast<int>(*n);
+        start = x + 1;
     }
     return {d[0], d[1], d[2]};
 }

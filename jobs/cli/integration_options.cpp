@@ -53,9 +53,7 @@ IntegrationOptions integration_options_from(const Args& args) {
     IntegrationOptions o;
     if (auto i = args.str("integrator")) o.integrator = parse_integrator(*i, "--integrator");
     o.abs_tolerance = args.positive_or("tolerance", o.abs_tolerance);
-    o.rel_tolerance = args.number_or("rel-tolerance", o.rel_tolerance);
-    if (o.rel_tolerance < 0)
-        throw Error(ErrorKind::InvalidArgument, "--rel-tolerance", "must be >= 0");
+    o.rel_tolerance = args.number_in("rel-tolerance", o.rel_tolerance, 0, 1);
     if (args.has("step")) o.fixed_step = o.initial_step = args.positive_or("step", o.fixed_step);
     o.min_step = args.positive_or("min-step", o.min_step);
     o.max_step = args.positive_or("max-step", o.max_step);
@@ -65,7 +63,7 @@ IntegrationOptions integration_options_from(const Args& args) {
     o.cell_steps = args.flag("cell-steps");
     o.max_angle_deg = args.positive_or("max-angle", o.max_angle_deg);
     o.min_angle_deg = args.positive_or("min-angle", o.min_angle_deg);
-    if (o.min_angle_deg >= o.max_angle_deg || o.max_angle_deg >= 90) {
+    if (!(o.min_angle_deg < o.max_angle_deg && o.max_angle_deg < 90)) {
         throw Error(ErrorKind::InvalidArgument, "--max-angle",
                     "need 0 < --min-angle < --max-angle < 90");
     }
@@ -83,7 +81,7 @@ IntegrationOptions integration_options_from(const Args& args) {
     o.max_steps = args.int_or("max-steps", o.max_steps, 1, 100000000);
     o.max_length = args.has("max-length") ? args.positive_or("max-length", 1) : 0;
     o.critical_speed = args.number_or("critical-speed", o.critical_speed);
-    if (o.critical_speed < 0 || o.critical_speed >= 1) {
+    if (!(o.critical_speed >= 0 && o.critical_speed < 1)) {
         throw Error(ErrorKind::InvalidArgument, "--critical-speed", "must be in [0, 1)");
     }
     o.loop_visits = args.int_or("loop-visits", o.loop_visits, 1, 1000000);

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -209,6 +210,90 @@ TEST(Cli, SeedBaselinesNeedALineCount) {
     r = tracevol("seed --field builtin:tornado:16 --theta-deg 95 --out " + dir.string());
     EXPECT_EQ(r.status, 2);
     EXPECT_NE(r.err.find("--theta-deg"), std::string::npos);
+}
+
+// Writes `text` to dir/name and returns the path.
+std::string write_file(const fs::path& dir, const std::string& name, const std::string& text) {
+    const fs::path p = dir / name;
+    std::ofstream(p, std::ios::binary) << text;
+    return p.string();
+}
+
+bool has_raw_byte_above_ascii(const std::string& s) {
+    return std::any_of(s.begin(), s.end(), [](char c) { return (unsigned char)c >= 0x80; });
+}
+
+TEST(Cli, SpecsThatAreNotJsonExitTwoNamingThePlace) {
+    const fs::path dir = work_dir();
+    struct Case {
+        std::string name, text, expect;
+    };
+    const std::vector<Case> cases = {
+        {"utf8.json", "{\"version\": 1, \"views\": [{\"name\": \"a\xff\"}]}",
+         "utf8.json:line 1, column 37, byte 36: not UTF-8: \\xff"},
+        {"big.json", "{\"version\": 1,\n \"animation\": {\"l_offset_per_frame\": 1e400}}",
+         "big.json:line 2, column 38, byte 52: the number 1e400 is too large"},
+        {"nan.json", R"({"version": 1, "field": {"max_memory": "nan"}})",
+         "/field/max_memory: expected a byte count"},
+        {"minus_nan.json", R"({"version": 1, "field": {"max_memory": "-nan"}})",
+         "/field/max_memory: expected a byte count"},
+    };
+    for (const Case& c : cases) {
+        const std::string spec = write_file(dir, c.name, c.text);
+        for (const std::string& command :
+             {"validate " + spec,
+              "render " + spec + " --quiet --no-cache --out " + (dir / "out").string()}) {
+            const Result r = tracevol(command);
+            EXPECT_EQ(r.status, 2) << command << c.name << "\n" << r.err;
+            EXPECT_NE(r.err.find(c.expect), std::string::npos) << command << c.name << "\n"
+                                                               << r.err;
+            EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
+            EXPECT_FALSE(has_raw_byte_above_ascii(r.err)) << r.err;
+        }
+    }
+    EXPECT_FALSE(fs::exists(dir / "out"));
+}
+
+TEST(Cli, NumbersThatAreNotFiniteOrDoNotFitAreRefusedNamingTheOption) {
+    const fs::path dir = work_dir();
+    const std::string trace = "trace --field builtin:tornado:16 --json --seed 0.5,0.5,0.5 ";
+    const std::string seed = "seed --field builtin:tornado:16 --out " + (dir / "s").string() + " ";
+    const std::string spec = write_file(dir, "ok.json", R"({"version": 1, "output": {"png": false,
+        "lines_vtk": true}, "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5]]}})");
+    const std::string render = "render " + spec + " --quiet --out " + (dir / "r").string() + " ";
+    struct Case {
+        std::string args, option;
+    };
+    const std::vector<Case> cases = {
+        {"trace --field builtin:tornado:16 --json --seed 0.5,nan,1", "--seed"},
+        {trace + "--threads nan", "--threads"},
+        {trace + "--threads 0.5", "--threads"},
+        {trace + "--max-memory nan", "--max-memory"},
+        {trace + "--max-memory 1e400", "--max-memory"},
+        {trace + "--max-memory infG", "--max-memory"},
+        {trace + "--tolerance nan", "--tolerance"},
+        {trace + "--critical-speed nan", "--critical-speed"},
+        {trace + "--rel-tolerance nan", "--rel-tolerance"},
+        {trace + "--rel-tolerance 2", "--rel-tolerance"},
+        {trace + "--max-angle nan --integrator rk4-angle", "--max-angle"},
+        {trace + "--raw-dims 99999999999x1x1", "--raw-dims"},
+        {trace + "--raw-dims 4x4x4 --raw-spacing nan,1,1", "--raw-spacing"},
+        {trace + "--raw-dims 4x4x4 --raw-header nan", "--raw-header"},
+        {seed + "--min-length nan", "--min-length"},
+        {seed + "--min-spacing -1", "--min-spacing"},
+        {seed + "--theta-deg nan", "--theta-deg"},
+        {seed + "--resolution 99999999999", "--resolution"},
+        {render + "--frames 99999999999", "--frames"},
+        {render + "--max-memory nan", "--max-memory"},
+        {render + "--cache-limit -nan", "--cache-limit"},
+        {"info builtin:tornado:16 --max-memory nan", "--max-memory"},
+    };
+    for (const Case& c : cases) {
+        const Result r = tracevol(c.args);
+        EXPECT_EQ(r.status, 2) << c.args << "\n" << r.err;
+        EXPECT_NE(r.err.find("error: " + c.option + ":"), std::string::npos) << c.args << "\n"
+                                                                             << r.err;
+    }
 }
 
 }  // namespace
