@@ -1,16 +1,20 @@
 // tracevol validate: check a render spec (docs/spec.md) without running it and print the
-// resolved spec, every default filled, on stdout. All errors go to stderr at once (exit 2).
+// resolved spec, every default filled, on stdout. All errors go to stderr at once (exit 2):
+// those of the document, of the files it names and of the field's box and the memory
+// estimate, each later check run on whatever the earlier ones found well-formed.
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <optional>
 
+#include "core/field/builtin/analytic_field.h"
 #include "core/field/load_field.h"
-#include "core/io/file_bytes.h"
 #include "core/util/error.h"
 #include "jobs/cli/args.h"
 #include "jobs/cli/commands.h"
+#include "jobs/cli/field_options.h"
+#include "jobs/pipeline/pipeline.h"
 #include "jobs/spec/spec_json.h"
 
 namespace tracevol::cli {
@@ -23,9 +27,58 @@ std::vector<OptionSpec> validate_specs() {
          "FIELD  check with this field instead of the spec's (relative to the working folder)"},
         {"load-field", false, false,
          "read a field file (under /field/max_memory) to check what needs its box"},
+        {"threads", true, false, "N  threads for --load-field (default: all cores)"},
+        {"max-memory", true, false,
+         "BYTES  refuse specs estimated above this, as render does (default 8G; K/M/G/T)"},
         {"help", false, false, "show this help"},
     };
 }
+
+// Whether one pointer is the other or lies under it ("" is above every pointer).
+bool related(const std::string& a, const std::string& b) {
+    const std::string& shorter = a.size() <= b.size() ? a : b;
+    const std::string& longer = a.size() <= b.size() ? b : a;
+    return longer.compare(0, shorter.size(), shorter) == 0 &&
+           (longer.size() == shorter.size() || longer[shorter.size()] == '/');
+}
+
+// What a later check's error at `ptr` was computed from: an earlier error there makes it
+// noise. Seeds are checked by index, and a bad seed is left out of the list, so any seed
+// error voids them all; an appearance file is checked against its dims.
+std::string depends_on(const std::string& ptr) {
+    if (related(ptr, "/lines/seeds")) return "/lines/seeds";
+    if (ptr.rfind("/views/", 0) == 0) {
+        if (const auto a = ptr.find("/appearance"); a != std::string::npos)
+            return ptr.substr(0, a + std::string("/appearance").size());
+    }
+    return ptr;
+}
+
+class Rounds {
+public:
+    const std::vector<SpecError>& errors() const { return errors_; }
+    bool clean_under(const std::string& ptr) const {
+        for (const SpecError& e : errors_)
+            if (related(e.pointer, ptr)) return false;
+        return true;
+    }
+    void add(const std::vector<SpecError>& found) {
+        errors_.insert(errors_.end(), found.begin(), found.end());
+    }
+    // A later round's errors, less those that follow from an earlier round's.
+    void add_later(const std::vector<SpecError>& found) {
+        const std::size_t earlier = errors_.size();
+        for (const SpecError& e : found) {
+            bool noise = false;
+            for (std::size_t i = 0; i < earlier && !noise; ++i)
+                noise = related(errors_[i].pointer, depends_on(e.pointer));
+            if (!noise) errors_.push_back(e);
+        }
+    }
+
+private:
+    std::vector<SpecError> errors_;
+};
 
 }  // namespace
 
@@ -34,11 +87,14 @@ int cmd_validate(const std::vector<std::string>& argv) {
     const Args args(argv, specs);
     if (args.flag("help")) {
         std::cout
-            << "usage: tracevol validate SPEC.json [--field FIELD] [--load-field]\n\n"
+            << "usage: tracevol validate SPEC.json [--field FIELD] [--load-field] [options]\n\n"
                "Checks a render spec without running it and prints the resolved spec (every\n"
-               "default filled) on stdout. Files the spec names must exist; a builtin field\n"
-               "also gives its box, so default cameras, slice positions, seeds and thickness\n"
-               "are checked against it. Field files are not read unless --load-field.\n\n"
+               "default filled) on stdout. Every error is reported at once: the document's,\n"
+               "then the files it names (they must exist), then what needs the field's box\n"
+               "(default cameras, slice positions, seeds, thickness) and the memory estimate\n"
+               "render refuses above --max-memory. A builtin field gives its box; a field\n"
+               "file is read only with --load-field. A check that cannot run because of an\n"
+               "earlier error says so.\n\n"
             << format_options(specs);
         return 0;
     }
@@ -47,11 +103,16 @@ int cmd_validate(const std::vector<std::string>& argv) {
                     "expects one spec file (got " + std::to_string(args.positional().size()) + ")");
     }
     const std::string path = args.positional()[0];
-    const auto bytes = read_file_bytes(path, std::uint64_t(16) << 20);
+    const int threads = threads_from(args);
+    const std::uint64_t memory_limit = args.has("max-memory")
+                                           ? parse_bytes(*args.str("max-memory"), "--max-memory")
+                                           : PipelineOptions{}.memory_limit;
 
-    std::vector<SpecError> errors;
-    nlohmann::ordered_json j =
-        parse_spec_text(std::string(bytes.begin(), bytes.end()), path, &errors);
+    // 1. The document (a syntax error ends it here: nothing else can be read).
+    Rounds rounds;
+    std::vector<SpecError> duplicates;
+    nlohmann::ordered_json j = parse_spec_text(read_spec_file(path), path, &duplicates);
+    rounds.add(duplicates);
     const std::optional<std::string> field = args.str("field");
     if (field && j.is_object()) {
         // Checked like the spec's own field; errors name /field/source.
@@ -61,38 +122,54 @@ int cmd_validate(const std::vector<std::string>& argv) {
             j["field"] = *field;
     }
     RenderSpec spec;
-    const auto found = check_render_spec(j, &spec);
-    errors.insert(errors.end(), found.begin(), found.end());
+    rounds.add(check_render_spec(j, &spec));
 
-    std::string field_note;
-    if (errors.empty()) {
-        resolve_spec_paths(&spec, std::filesystem::path(path).parent_path().string());
-        if (field) spec.field.source = *field;  // relative to the working folder, as typed
-        const auto missing = check_spec_files(spec);
-        errors.insert(errors.end(), missing.begin(), missing.end());
-        std::optional<Box> box;
-        if (is_builtin_name(spec.field.source)) {
-            box = load_analytic_field(spec.field.source)->bounds();
-            field_note = "builtin field: checked against its box";
-        } else if (args.flag("load-field") && missing.empty()) {
-            try {
-                ReadOptions read;
-                read.memory_limit = spec.field.max_memory;
-                read.array_name = spec.field.array;
-                box = load_field(spec.field.source, read).bounds();
-                field_note = "field file read: checked against its box";
-            } catch (const Error& e) {
-                errors.push_back({"/field/source", e.what()});
-            }
-        } else {
-            field_note = "field file found, not read; --load-field reads it and checks its box";
+    // 2. Files, for the paths that parsed.
+    resolve_spec_paths(&spec, std::filesystem::path(path).parent_path().string());
+    if (field) spec.field.source = *field;  // relative to the working folder, as typed
+    rounds.add_later(check_spec_files(spec));
+
+    // 3. The field's box and size, once the field is known.
+    std::optional<Box> box;
+    std::optional<Dims> dims;
+    std::string field_note, skipped;
+    if (!rounds.clean_under("/field")) {
+        skipped = "the field's box and the memory estimate (the field has errors)";
+    } else if (is_builtin_name(spec.field.source)) {
+        const auto analytic = load_analytic_field(spec.field.source);
+        box = analytic->bounds();
+        const BuiltinSpec b = parse_builtin_spec(spec.field.source);
+        const int n = analytic->default_resolution();
+        dims = b.dims.x > 0 ? b.dims : Dims{n, n, n};
+        field_note = "builtin field: checked against its box";
+    } else if (args.flag("load-field")) {
+        try {
+            ReadOptions read;
+            read.memory_limit = spec.field.max_memory;
+            read.array_name = spec.field.array;
+            const VectorField f = load_field(spec.field.source, read, threads);
+            box = f.bounds();
+            dims = f.dims();
+            field_note = "field file read: checked against its box";
+        } catch (const Error& e) {
+            rounds.add({{"/field/source", e.what()}});
+            skipped = "the field's box and the memory estimate (the field could not be read)";
         }
-        if (box) {
-            const auto outside = resolve_field_box(&spec, *box);
-            errors.insert(errors.end(), outside.begin(), outside.end());
-        }
+    } else {
+        field_note = "field file found, not read; --load-field reads it and checks its box";
     }
-    throw_spec_errors(errors, path);
+    if (box) rounds.add_later(resolve_field_box(&spec, *box));
+    if (dims && rounds.errors().empty()) {
+        const std::uint64_t need = estimate_memory(spec, *dims);
+        if (need > memory_limit) {
+            rounds.add({{"", "the spec's volumes and frames need about " +
+                                 std::to_string(need >> 20) + " MiB, more than --max-memory (" +
+                                 std::to_string(memory_limit >> 20) + " MiB)"}});
+        }
+    } else if (dims && skipped.empty()) {
+        skipped = "the memory estimate (it needs the errors above fixed)";
+    }
+    throw_spec_errors(rounds.errors(), path, skipped.empty() ? "" : "not checked: " + skipped);
     std::cout << format_spec_json(resolved_spec_json(spec)) << "\n";
     std::fprintf(stderr, "tracevol validate: %s is valid (%s)\n", path.c_str(), field_note.c_str());
     return 0;

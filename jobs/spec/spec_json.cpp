@@ -128,10 +128,17 @@ std::string_view prefix_of(std::string_view s, std::size_t max) {
 }
 
 // A value as an error message shows it: scalars as JSON (strings through in_quotes, so even a
-// document built in code with bytes that are not UTF-8 prints), containers by kind.
+// document built in code with bytes that are not UTF-8 prints), containers by kind and size.
 std::string describe(const Json& v) {
     if (v.is_object()) return "an object";
-    if (v.is_array()) return "an array";
+    if (v.is_array()) {
+        if (v.empty()) return "an empty array";
+        const std::size_t n = v.size();
+        const std::string count = std::to_string(n);
+        if (std::all_of(v.begin(), v.end(), [](const Json& e) { return e.is_number(); }))
+            return "an array of " + count + (n == 1 ? " number" : " numbers");
+        return "an array of " + count + (n == 1 ? " element" : " elements");
+    }
     if (v.is_string()) {
         const std::string& s = v.get_ref<const std::string&>();
         if (s.size() <= 60) return in_quotes(s);
@@ -1447,7 +1454,8 @@ std::string SpecError::to_string() const {
     return pointer.empty() ? printable(message) : printable(pointer) + ": " + printable(message);
 }
 
-void throw_spec_errors(const std::vector<SpecError>& errors, const std::string& context) {
+void throw_spec_errors(const std::vector<SpecError>& errors, const std::string& context,
+                       const std::string& note) {
     if (errors.empty()) return;
     std::string message;
     if (errors.size() > 1) message = std::to_string(errors.size()) + " errors:";
@@ -1455,6 +1463,7 @@ void throw_spec_errors(const std::vector<SpecError>& errors, const std::string& 
         if (!message.empty()) message += '\n';
         message += e.to_string();
     }
+    if (!note.empty()) message += "\n" + note;
     throw Error(ErrorKind::InvalidArgument, context, message);
 }
 
@@ -1518,9 +1527,26 @@ RenderSpec parse_render_spec(const std::string& json_text, const std::string& so
     return spec;
 }
 
-RenderSpec read_render_spec(const std::string& path) {
+std::string read_spec_file(const std::string& path) {
+    // A spec that is not there, a folder or an oversized file is a bad argument (exit 2, 400);
+    // one that exists but cannot be read stays an Io error.
+    std::error_code ec;
+    const fs::file_status status = fs::status(path, ec);
+    if (status.type() == fs::file_type::not_found)
+        throw Error(ErrorKind::InvalidArgument, path, "no such spec file");
+    if (fs::is_directory(status))
+        throw Error(ErrorKind::InvalidArgument, path, "is a folder, not a spec file");
+    if (const std::uint64_t size = fs::file_size(path, ec); !ec && size > kMaxSpecBytes) {
+        throw Error(ErrorKind::InvalidArgument, path,
+                    "holds " + std::to_string(size) + " bytes; a spec is at most " +
+                        std::to_string(kMaxSpecBytes) + " (16 MiB)");
+    }
     const auto bytes = read_file_bytes(path, kMaxSpecBytes);
-    RenderSpec spec = parse_render_spec(std::string(bytes.begin(), bytes.end()), path);
+    return std::string(bytes.begin(), bytes.end());
+}
+
+RenderSpec read_render_spec(const std::string& path) {
+    RenderSpec spec = parse_render_spec(read_spec_file(path), path);
     resolve_spec_paths(&spec, fs::path(path).parent_path().string());
     return spec;
 }

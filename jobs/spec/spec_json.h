@@ -21,8 +21,10 @@ struct SpecError {
     std::string to_string() const;  // "/views/0/thickness: 0 is not in (0, 0.5]"
 };
 
-// Throws Error(InvalidArgument, context) listing every error on its own line; no-op if empty.
-void throw_spec_errors(const std::vector<SpecError>& errors, const std::string& context);
+// Throws Error(InvalidArgument, context) listing every error on its own line, then `note` (if
+// any) on the last; no-op if there are no errors.
+void throw_spec_errors(const std::vector<SpecError>& errors, const std::string& context,
+                       const std::string& note = "");
 
 // JSON text to a document. Text that is not JSON throws Error(InvalidArgument, "NAME:line L,
 // column C, byte B"): a syntax error, a byte that is not UTF-8 (shown as \xNN, never raw) or
@@ -39,7 +41,11 @@ std::vector<SpecError> check_render_spec(const nlohmann::json& j, RenderSpec* ou
 // parse_spec_text + check_render_spec; throws Error(InvalidArgument, source_name) with all errors.
 RenderSpec parse_render_spec(const std::string& json_text, const std::string& source_name = "spec");
 
-// Reads a spec file (at most 16 MiB) and makes its relative file paths (field, lines file,
+// A spec file's text (at most 16 MiB). A missing file, a folder or a larger file throws
+// Error(InvalidArgument, path): naming one is a bad argument; an unreadable one throws Io.
+std::string read_spec_file(const std::string& path);
+
+// Reads a spec file (read_spec_file) and makes its relative file paths (field, lines file,
 // appearance textures) relative to the spec's folder, as resolve_spec_paths() does.
 RenderSpec read_render_spec(const std::string& path);
 

@@ -146,7 +146,15 @@ TEST(SpecJson, WrongType) {
     EXPECT_EQ(only_error(R"({"version": 1, "lines": {"integration": {"direction": "up"}}})"),
               "/lines/integration/direction: expected one of \"both\", \"forward\", "
               "\"backward\", got \"up\"");
-    EXPECT_EQ(only_error(R"([1, 2])"), "expected an object (a render spec), got an array");
+    EXPECT_EQ(only_error(R"([1, 2])"),
+              "expected an object (a render spec), got an array of 2 numbers");
+    // Arrays of the wrong size say what they hold.
+    EXPECT_EQ(only_error(R"({"version": 1, "animation": {"orbit_axis": [0, 1]}})"),
+              "/animation/orbit_axis: expected [x, y, z], got an array of 2 numbers");
+    EXPECT_EQ(only_error(R"({"version": 1, "animation": {"orbit_axis": []}})"),
+              "/animation/orbit_axis: expected [x, y, z], got an empty array");
+    EXPECT_EQ(only_error(R"({"version": 1, "animation": {"orbit_axis": [[0], 1]}})"),
+              "/animation/orbit_axis: expected [x, y, z], got an array of 2 elements");
 }
 
 TEST(SpecJson, OutOfRange) {
@@ -431,6 +439,20 @@ TEST(SpecJson, ByteCountsRefuseNanInfinityAndOverflow) {
     EXPECT_EQ(spec.field.max_memory, std::uint64_t(1) << 40);
     ASSERT_TRUE(check(R"({"version": 1, "field": {"max_memory": "1.5g"}})", &spec).empty());
     EXPECT_EQ(spec.field.max_memory, std::uint64_t(3) << 29);
+}
+
+using SpecFile = test_support::ScratchDirTest;
+
+TEST_F(SpecFile, AMissingSpecFileOrAFolderIsABadArgument) {
+    for (const std::string& path : {(dir_ / "nope.json").string(), dir_.string()}) {
+        try {
+            read_render_spec(path);
+            FAIL() << path;
+        } catch (const Error& e) {
+            EXPECT_EQ(e.kind(), ErrorKind::InvalidArgument) << e.what();
+            EXPECT_EQ(e.context(), path);
+        }
+    }
 }
 
 // Specs that between them select every variant (lines source, initial set, integrator, view

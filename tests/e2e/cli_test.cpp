@@ -254,6 +254,18 @@ TEST(Cli, SpecsThatAreNotJsonExitTwoNamingThePlace) {
     EXPECT_FALSE(fs::exists(dir / "out"));
 }
 
+TEST(Cli, AMissingSpecIsABadArgument) {
+    const fs::path dir = work_dir();
+    for (const char* command : {"validate ", "render --quiet "}) {
+        const Result r = tracevol(command + (dir / "nope.json").string());
+        EXPECT_EQ(r.status, 2) << command << r.err;
+        EXPECT_NE(r.err.find("nope.json: no such spec file"), std::string::npos) << r.err;
+        const Result d = tracevol(command + dir.string());
+        EXPECT_EQ(d.status, 2) << command << d.err;
+        EXPECT_NE(d.err.find("is a folder"), std::string::npos) << d.err;
+    }
+}
+
 TEST(Cli, NumbersThatAreNotFiniteOrDoNotFitAreRefusedNamingTheOption) {
     const fs::path dir = work_dir();
     const std::string trace = "trace --field builtin:tornado:16 --json --seed 0.5,0.5,0.5 ";
@@ -294,6 +306,84 @@ TEST(Cli, NumbersThatAreNotFiniteOrDoNotFitAreRefusedNamingTheOption) {
         EXPECT_NE(r.err.find("error: " + c.option + ":"), std::string::npos) << c.args << "\n"
                                                                              << r.err;
     }
+}
+
+TEST(Cli, ValidateReportsTheDocumentTheFilesAndTheBoxAtOnce) {
+    const fs::path dir = work_dir();
+    // One error of each round: an unknown key (the document), a missing texture (files), a
+    // seed and a slice outside the builtin box (the box).
+    const std::string spec = write_file(dir, "rounds.json", R"({"version": 1,
+        "field": "builtin:tornado:32",
+        "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5], [5, 5, 5]]},
+        "views": [{"appearance": {"file": "missing.raw", "dims": 8}},
+                  {"mode": "coherence_slice", "slice": {"position": 7}}],
+        "colour": 3})");
+    Result r = tracevol("validate " + spec);
+    EXPECT_EQ(r.status, 2);
+    EXPECT_NE(r.err.find("4 errors:"), std::string::npos) << r.err;
+    for (const char* p : {"/colour: unknown key", "/views/0/appearance/file: no such file",
+                          "/lines/seeds/1: [5, 5, 5] is outside the field's box",
+                          "/views/1/slice/position: 7 is not in [0, 1]"})
+        EXPECT_NE(r.err.find(p), std::string::npos) << p << "\n" << r.err;
+    // When the box cannot be known, the output says so rather than staying silent.
+    r = tracevol("validate " + spec + " --field " + (dir / "nothere.vti").string());
+    EXPECT_EQ(r.status, 2);
+    EXPECT_NE(r.err.find("/field/source: no such file"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("/views/0/appearance/file"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("not checked: the field's box"), std::string::npos) << r.err;
+    // A bad seed voids the box check of the seeds (their indices), not of the slice.
+    r = tracevol("validate " + write_file(dir, "seeds.json", R"({"version": 1,
+        "lines": {"source": "seeds", "seeds": [[1, 2], [5, 5, 5]]},
+        "views": [{"mode": "coherence_slice", "slice": {"position": 7}}]})"));
+    EXPECT_EQ(r.status, 2);
+    EXPECT_NE(r.err.find("/lines/seeds/0: expected [x, y, z], got an array of 2 numbers"),
+              std::string::npos)
+        << r.err;
+    EXPECT_EQ(r.err.find("/lines/seeds/1"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("/views/0/slice/position"), std::string::npos) << r.err;
+}
+
+TEST(Cli, ValidateTakesThreadsAndMaxMemoryAsRenderDoes) {
+    const fs::path dir = work_dir();
+    const std::string spec = write_file(
+        dir, "big.json",
+        R"({"version": 1, "volumes": {"trace": 1024}, "output": {"width": 4096, "height": 4096}})");
+    Result r = tracevol("validate " + spec + " --max-memory 1G");
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find("more than --max-memory (1024 MiB)"), std::string::npos) << r.err;
+    // render refuses the same spec with the same limit, before any work.
+    r = tracevol("render " + spec + " --quiet --no-cache --max-memory 1G --out " +
+                 (dir / "out").string());
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find("more than the limit of 1024 MiB"), std::string::npos) << r.err;
+    EXPECT_EQ(tracevol("validate " + spec + " --max-memory 64G").status, 0);
+    // --threads reads the field with --load-field.
+    const std::string file =
+        write_file(dir, "file.json",
+                   R"({"version": 1, "field": ")" + kData + R"(/vtk/legacy_binary_v42.vtk"})");
+    r = tracevol("validate " + file + " --load-field --threads 2");
+    EXPECT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.err.find("field file read"), std::string::npos) << r.err;
+    EXPECT_EQ(tracevol("validate " + file + " --threads 0.5").status, 2);
+}
+
+TEST(Cli, HelpSaysWhichCommandsTakeThreadsAndMaxMemory) {
+    // What the README's "Using it" says, command by command.
+    for (const char* c : {"info", "trace", "seed", "render", "validate"}) {
+        const Result r = tracevol(std::string(c) + " --help");
+        ASSERT_EQ(r.status, 0) << c;
+        EXPECT_NE(r.out.find("--threads N"), std::string::npos) << c;
+        EXPECT_NE(r.out.find("--max-memory BYTES"), std::string::npos) << c;
+    }
+    const Result compare = tracevol("compare --help");
+    EXPECT_EQ(compare.out.find("--threads"), std::string::npos);
+    EXPECT_EQ(compare.out.find("--max-memory"), std::string::npos);
+    // bench trace times one core by default; the others use them all.
+    EXPECT_NE(tracevol("bench trace --help").out.find("threads (default 1"), std::string::npos);
+    for (const char* b : {"seeding", "render"})
+        EXPECT_NE(tracevol(std::string("bench ") + b + " --help").out.find("(default: all cores)"),
+                  std::string::npos)
+            << b;
 }
 
 }  // namespace
