@@ -19,6 +19,12 @@ namespace tracevol::cli {
 
 namespace {
 
+std::string vec_text(const Vec3& v) {
+    char b[96];
+    std::snprintf(b, sizeof b, "[%g, %g, %g]", v.x, v.y, v.z);
+    return b;
+}
+
 std::vector<OptionSpec> trace_specs() {
     std::vector<OptionSpec> s = {
         {"field", true, false, "FIELD  file or builtin:NAME[:N] (required)"},
@@ -53,10 +59,16 @@ int cmd_trace(const std::vector<std::string>& argv) {
                     "is required (or --json for a summary only)");
     }
     std::vector<Vec3> seeds;
-    for (const auto& s : args.all("seed")) seeds.push_back(parse_vec3(s, "--seed"));
+    std::vector<std::string> seed_names;  // where each seed came from, for messages
+    for (const auto& s : args.all("seed")) {
+        seeds.push_back(parse_vec3(s, "--seed"));
+        seed_names.push_back("--seed " + s);
+    }
     if (auto file = args.str("seeds")) {
         const auto more = read_seed_file(*file);
         seeds.insert(seeds.end(), more.begin(), more.end());
+        for (std::size_t i = 0; i < more.size(); ++i)
+            seed_names.push_back(*file + ": seed " + std::to_string(i + 1));
     }
     if (seeds.empty()) throw Error(ErrorKind::InvalidArgument, "--seed", "give --seed or --seeds");
     const IntegrationOptions options = integration_options_from(args);
@@ -77,6 +89,35 @@ int cmd_trace(const std::vector<std::string>& argv) {
     const auto t1 = std::chrono::steady_clock::now();
     const auto lines = trace_streamlines(*field, seeds, options, threads);
     const auto t2 = std::chrono::steady_clock::now();
+
+    // A seed outside the box gives a line of no points: say so, per seed, as render does for
+    // /lines/seeds (there an error; here the other seeds' lines are still worth writing).
+    const Box box = field->bounds();
+    std::size_t outside = 0, with_points = 0;
+    for (std::size_t i = 0; i < seeds.size(); ++i) {
+        with_points += !lines[i].points.empty();
+        if (box.contains(seeds[i])) continue;
+        ++outside;
+        std::fprintf(stderr,
+                     "tracevol trace: %s: %s is outside the field's box %s to %s: no line\n",
+                     seed_names[i].c_str(), vec_text(seeds[i]).c_str(), vec_text(box.lo).c_str(),
+                     vec_text(box.hi).c_str());
+    }
+    if (with_points == 0) {
+        // Nothing to write; a previous output stays. Every seed outside the box is a bad
+        // argument (exit 2), as in render; no points from seeds inside the box (on masked
+        // samples, say) is a failed run (1).
+        if (outside == seeds.size()) {
+            throw Error(ErrorKind::InvalidArgument,
+                        args.all("seed").empty() ? *args.str("seeds") : "--seed",
+                        "every seed is outside the field's box: no line, nothing written");
+        }
+        std::fprintf(stderr,
+                     "tracevol trace: error: no line has points (%zu of %zu seeds outside the "
+                     "field's box); nothing written\n",
+                     outside, seeds.size());
+        return 1;
+    }
     if (auto out = args.str("out")) {
         PolydataWriteOptions w;
         w.binary = !args.flag("ascii");

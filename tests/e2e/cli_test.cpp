@@ -386,4 +386,33 @@ TEST(Cli, HelpSaysWhichCommandsTakeThreadsAndMaxMemory) {
             << b;
 }
 
+TEST(Cli, TraceSaysWhichSeedsAreOutsideTheBox) {
+    const fs::path dir = work_dir();
+    const fs::path out = dir / "lines.vtk";
+    Result r = tracevol("trace --field builtin:tornado:16 --seed 0.5,0.5,0.5 --seed 5,5,5 --out " +
+                        out.string());
+    EXPECT_EQ(r.status, 0) << r.err;  // one line has points: it is written
+    EXPECT_NE(r.err.find("--seed 5,5,5: [5, 5, 5] is outside the field's box [0, 0, 0] to "
+                         "[1, 1, 1]: no line"),
+              std::string::npos)
+        << r.err;
+    EXPECT_EQ(r.err.find("--seed 0.5,0.5,0.5:"), std::string::npos) << r.err;
+    ASSERT_TRUE(fs::exists(out));
+    // No line with points: nothing written, the old output kept; every seed outside the box
+    // is a bad argument (exit 2), as in render.
+    std::ofstream(out) << "previous result";
+    r = tracevol("trace --field builtin:tornado:16 --seed 5,5,5 --seed -1,0,0 --out " +
+                 out.string());
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find("--seed -1,0,0: [-1, 0, 0] is outside"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("error: --seed: every seed is outside the field's box"), std::string::npos)
+        << r.err;
+    EXPECT_EQ(slurp(out), "previous result");
+    const std::string seeds = write_file(dir, "seeds.txt", "2 2 2\n-3 0 0\n");
+    r = tracevol("trace --field builtin:tornado:16 --json --seeds " + seeds);
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find(seeds + ": seed 2: [-3, 0, 0] is outside"), std::string::npos) << r.err;
+    EXPECT_TRUE(r.out.empty()) << r.out;
+}
+
 }  // namespace
