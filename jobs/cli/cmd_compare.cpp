@@ -80,7 +80,8 @@ std::vector<OptionSpec> compare_specs() {
          "X  pass limit (defaults: ssim 0.99, psnr 40, rmse 0.01, bad-fraction 0.001)"},
         {"pixel-threshold", true, false,
          "X  a pixel is bad when a channel differs by more than X (default 2/255)"},
-        {"diff", true, false, "OUT.png  write a picture of the differences"},
+        {"diff", true, false,
+         "OUT.png  write a picture of the differences (missing folders are made)"},
         {"diff-gain", true, false, "G  amplification of the differences in --diff (default 10)"},
         {"json", false, false, "print a JSON object instead of the one-line summary"},
         {"help", false, false, "show this help"},
@@ -105,8 +106,9 @@ constexpr const char* kHelp =
     "changes spread thin (another GPU) but also small features gone missing.\n"
     "\n"
     "exit status: 0 pass; 1 fail, or the sizes differ; 2 bad arguments, an unreadable image or\n"
-    "a --diff that cannot be written. With --json, values that are not finite (psnr of\n"
-    "identical images; every metric when the sizes differ) are null.\n"
+    "a --diff that cannot be written (its missing folders are made, as render's --out; a path\n"
+    "through a file cannot be). With --json, values that are not finite (psnr of identical\n"
+    "images; every metric when the sizes differ) are null.\n"
     "\n"
     "options:\n";
 
@@ -139,13 +141,13 @@ int run_compare(const std::vector<std::string>& argv) {
     const std::string path_a = args.positional()[0], path_b = args.positional()[1];
     const MetricInfo& metric = metric_named(args.str_or("metric", kDefaultMetric));
     const double threshold = args.number_or("threshold", metric.default_threshold);
-    if (threshold < metric.lo || threshold > metric.hi)
+    if (!(threshold >= metric.lo && threshold <= metric.hi))
         throw Error(ErrorKind::InvalidArgument, "--threshold",
                     format_number(threshold) + " is outside [" + format_number(metric.lo) + ", " +
                         format_number(metric.hi) + "] for " + metric.name);
     CompareOptions options;
     options.pixel_threshold = args.number_or("pixel-threshold", options.pixel_threshold);
-    if (options.pixel_threshold < 0)
+    if (!(options.pixel_threshold >= 0))
         throw Error(ErrorKind::InvalidArgument, "--pixel-threshold", "must be >= 0");
     options.diff_gain = args.positive_or("diff-gain", options.diff_gain);
     const std::optional<std::string> diff_path = args.str("diff");

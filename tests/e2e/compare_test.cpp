@@ -127,6 +127,29 @@ TEST_F(CompareCli, BadArgumentsExitTwo) {
     EXPECT_EQ(compare("--help").status, 0);
 }
 
+TEST_F(CompareCli, DiffMakesItsMissingFoldersAndAPathThroughAFileExitsTwo) {
+    // The help says so: --diff makes missing folders, as render's --out and bench's --csv do.
+    const fs::path diff = dir_ / "new" / "deeper" / "diff.png";
+    Result r = compare(changed_ + " " + golden_ + " --diff " + diff.string());
+    EXPECT_EQ(r.status, 1) << r.err;  // the images differ; the diff is still written
+    EXPECT_TRUE(fs::is_regular_file(diff));
+    EXPECT_NE(compare("--help").out.find("missing folders are made"), std::string::npos);
+    // A folder that cannot be made (a file is in the way) is "cannot be written": exit 2.
+    std::ofstream(dir_ / "plain") << "a file";
+    r = compare(changed_ + " " + golden_ + " --diff " + (dir_ / "plain" / "diff.png").string());
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find("plain"), std::string::npos) << r.err;
+    // NaN and infinite thresholds are refused, naming the option.
+    for (const char* bad : {"nan", "-nan", "inf", "1e400"}) {
+        r = compare(golden_ + " " + golden_ + " --metric psnr --threshold " + bad);
+        EXPECT_EQ(r.status, 2) << bad;
+        EXPECT_NE(r.err.find("--threshold"), std::string::npos) << r.err;
+        r = compare(golden_ + " " + golden_ + " --pixel-threshold " + bad);
+        EXPECT_EQ(r.status, 2) << bad;
+        EXPECT_NE(r.err.find("--pixel-threshold"), std::string::npos) << r.err;
+    }
+}
+
 TEST_F(CompareCli, SizeMismatchFails) {
     const std::string small = (dir_ / "small.png").string();
     tracevol::write_png(small, tracevol::make_image(16, 16));
