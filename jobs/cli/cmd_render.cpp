@@ -8,12 +8,14 @@
 #include <filesystem>
 #include <iostream>
 #include <limits>
+#include <memory>
 
 #include "core/field/builtin/analytic_field.h"
 #include "core/util/error.h"
 #include "jobs/cli/args.h"
 #include "jobs/cli/commands.h"
 #include "jobs/cli/field_options.h"
+#include "jobs/cli/progress_log.h"
 #include "jobs/pipeline/pipeline.h"
 #include "jobs/spec/spec_json.h"
 
@@ -81,8 +83,11 @@ int cmd_render(const std::vector<std::string>& argv) {
     if (auto l = args.str("cache-limit")) o.cache_limit = parse_bytes(*l, "--cache-limit");
     if (auto m = args.str("max-memory")) o.memory_limit = parse_bytes(*m, "--max-memory");
     const bool tty = !args.flag("quiet") && ::isatty(2);
-    const bool log = !args.flag("quiet") && !tty;
-    std::string last_stage;
+    // In a log (a pipe, a file), a line per stage start and end and one every 5 s inside.
+    std::unique_ptr<ProgressLog> log;
+    if (!args.flag("quiet") && !tty)
+        log = std::make_unique<ProgressLog>(
+            [](const std::string& line) { std::fprintf(stderr, "%s\n", line.c_str()); }, 5.0);
     o.progress = [&](const PipelineProgress& p) {
         if (tty) {
             const int width = 30, filled = int(p.fraction * width + 0.5);
@@ -92,16 +97,14 @@ int cmd_render(const std::vector<std::string>& argv) {
             if (p.eta_seconds > 0) std::fprintf(stderr, "  %.0f s left ", p.eta_seconds);
             if (p.fraction >= 1) std::fputc('\n', stderr);
         } else if (log) {
-            const std::string state = p.stage + (p.fraction >= 1 ? " done" : " started");
-            if (state != last_stage && (p.fraction == 0 || p.fraction >= 1))
-                std::fprintf(stderr, "render: %s\n", state.c_str());
-            last_stage = state;
+            log->update(p);
         }
     };
     PipelineResult r;
     try {
         r = run_pipeline(spec, o);
     } catch (const Error& e) {
+        log.reset();  // no progress line after the error
         // Bad data is bad input (2); everything else is a failed job (1).
         const bool input = e.kind() == ErrorKind::InvalidArgument ||
                            e.kind() == ErrorKind::Format || e.kind() == ErrorKind::LimitExceeded ||

@@ -415,4 +415,18 @@ TEST(Cli, TraceSaysWhichSeedsAreOutsideTheBox) {
     EXPECT_TRUE(r.out.empty()) << r.out;
 }
 
+TEST(Cli, RenderInAPipeLogsEveryStage) {
+    const fs::path dir = work_dir();
+    const std::string spec = write_file(dir, "lines.json", R"({"version": 1,
+        "output": {"png": false, "lines_vtk": true},
+        "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5]]}})");
+    // stderr goes to a file here, not a terminal: the log form, not the progress bar.
+    const Result r = tracevol("render " + spec + " --no-cache --out " + (dir / "out").string());
+    ASSERT_EQ(r.status, 0) << r.err;
+    for (const char* line : {"render: field started\n", "render: field done (",
+                             "render: lines started\n", "render: lines done ("})
+        EXPECT_NE(r.err.find(line), std::string::npos) << line << "\n" << r.err;
+    EXPECT_EQ(r.err.find('\r'), std::string::npos) << r.err;
+}
+
 }  // namespace
