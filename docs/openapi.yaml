@@ -335,13 +335,13 @@ components:
               - $ref: '#/components/schemas/Error'
               - properties: {error: {enum: [length_required]}}
     TooLarge:
-      description: "The upload is above --max-upload, the spec above 16 MiB, or another request body above the two together; the field's declared size, or the spec's memory estimate, is above --job-memory"
+      description: "The upload is above --max-upload, the spec above 16 MiB, a submission's body above the two together, or the body of another request above 64 KiB; the field's declared size, or the spec's memory estimate, is above --job-memory"
       content:
         application/json:
           schema:
             allOf:
               - $ref: '#/components/schemas/Error'
-              - properties: {error: {enum: [upload_too_large, field_too_large, job_too_large]}}
+              - properties: {error: {enum: [upload_too_large, body_too_large, field_too_large, job_too_large]}}
     UriTooLong:
       description: A request target over 8 KiB
       content:
@@ -473,6 +473,7 @@ paths:
         "401": {$ref: '#/components/responses/Unauthorized'}
         "408": {$ref: '#/components/responses/RequestTimeout'}
         "411": {$ref: '#/components/responses/LengthRequired'}
+        "413": {$ref: '#/components/responses/TooLarge'}
         "414": {$ref: '#/components/responses/UriTooLong'}
         "431": {$ref: '#/components/responses/HeadersTooLarge'}
         "500": {$ref: '#/components/responses/Internal'}
@@ -490,6 +491,7 @@ paths:
         "404": {$ref: '#/components/responses/NotFound'}
         "408": {$ref: '#/components/responses/RequestTimeout'}
         "411": {$ref: '#/components/responses/LengthRequired'}
+        "413": {$ref: '#/components/responses/TooLarge'}
         "414": {$ref: '#/components/responses/UriTooLong'}
         "431": {$ref: '#/components/responses/HeadersTooLarge'}
         "500": {$ref: '#/components/responses/Internal'}
@@ -526,6 +528,7 @@ paths:
         "408": {$ref: '#/components/responses/RequestTimeout'}
         "409": {$ref: '#/components/responses/Conflict'}
         "411": {$ref: '#/components/responses/LengthRequired'}
+        "413": {$ref: '#/components/responses/TooLarge'}
         "414": {$ref: '#/components/responses/UriTooLong'}
         "431": {$ref: '#/components/responses/HeadersTooLarge'}
         "500": {$ref: '#/components/responses/Internal'}
@@ -552,6 +555,7 @@ paths:
         "408": {$ref: '#/components/responses/RequestTimeout'}
         "409": {$ref: '#/components/responses/Conflict'}
         "411": {$ref: '#/components/responses/LengthRequired'}
+        "413": {$ref: '#/components/responses/TooLarge'}
         "414": {$ref: '#/components/responses/UriTooLong'}
         "416": {$ref: '#/components/responses/RangeNotSatisfiable'}
         "431": {$ref: '#/components/responses/HeadersTooLarge'}
@@ -578,6 +582,7 @@ paths:
         "408": {$ref: '#/components/responses/RequestTimeout'}
         "409": {$ref: '#/components/responses/Conflict'}
         "411": {$ref: '#/components/responses/LengthRequired'}
+        "413": {$ref: '#/components/responses/TooLarge'}
         "414": {$ref: '#/components/responses/UriTooLong'}
         "416": {$ref: '#/components/responses/RangeNotSatisfiable'}
         "431": {$ref: '#/components/responses/HeadersTooLarge'}
@@ -603,6 +608,7 @@ paths:
         "408": {$ref: '#/components/responses/RequestTimeout'}
         "409": {$ref: '#/components/responses/Conflict'}
         "411": {$ref: '#/components/responses/LengthRequired'}
+        "413": {$ref: '#/components/responses/TooLarge'}
         "414": {$ref: '#/components/responses/UriTooLong'}
         "416": {$ref: '#/components/responses/RangeNotSatisfiable'}
         "431": {$ref: '#/components/responses/HeadersTooLarge'}
@@ -619,6 +625,7 @@ paths:
         "400": {$ref: '#/components/responses/BadRequest'}
         "408": {$ref: '#/components/responses/RequestTimeout'}
         "411": {$ref: '#/components/responses/LengthRequired'}
+        "413": {$ref: '#/components/responses/TooLarge'}
         "414": {$ref: '#/components/responses/UriTooLong'}
         "431": {$ref: '#/components/responses/HeadersTooLarge'}
         "500": {$ref: '#/components/responses/Internal'}
@@ -634,6 +641,7 @@ paths:
         "400": {$ref: '#/components/responses/BadRequest'}
         "408": {$ref: '#/components/responses/RequestTimeout'}
         "411": {$ref: '#/components/responses/LengthRequired'}
+        "413": {$ref: '#/components/responses/TooLarge'}
         "414": {$ref: '#/components/responses/UriTooLong'}
         "431": {$ref: '#/components/responses/HeadersTooLarge'}
         "500": {$ref: '#/components/responses/Internal'}
@@ -661,6 +669,7 @@ paths:
         "401": {$ref: '#/components/responses/Unauthorized'}
         "408": {$ref: '#/components/responses/RequestTimeout'}
         "411": {$ref: '#/components/responses/LengthRequired'}
+        "413": {$ref: '#/components/responses/TooLarge'}
         "414": {$ref: '#/components/responses/UriTooLong'}
         "431": {$ref: '#/components/responses/HeadersTooLarge'}
         "500": {$ref: '#/components/responses/Internal'}

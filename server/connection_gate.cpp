@@ -112,6 +112,19 @@ public:
     }
     ssize_t write(const char* ptr, size_t size) override {
         if (!write_started_) write_start_ = Clock::now(), write_started_ = true;
+        // cpp-httplib writes a response's head in one call; a 304's loses the length it adds.
+        if (sent_ == 0 && size > 13 && std::string_view(ptr + 9, 4) == "304 ") {
+            const std::string head = strip_not_modified_length({ptr, size});
+            for (std::size_t done = 0; done < head.size();) {
+                const ssize_t n = send_some(head.data() + done, head.size() - done);
+                if (n <= 0) return n;
+                done += std::size_t(n);
+            }
+            return ssize_t(size);
+        }
+        return send_some(ptr, size);
+    }
+    ssize_t send_some(const char* ptr, size_t size) {
         for (;;) {
             if (!wait(POLLOUT, sent_, write_start_)) return -1;
             const ssize_t n = ::send(fd_, ptr, size, MSG_DONTWAIT | MSG_NOSIGNAL);
@@ -358,7 +371,7 @@ struct ConnectionGate::Impl {
             } else {
                 GateStream stream(fd, std::move(check.head), check.content_length, options,
                                   stopping);
-                const bool last = served + 1 >= options.max_requests_per_connection;
+                const bool last = check.close || served + 1 >= options.max_requests_per_connection;
                 keep = serve(stream, last) && !last && !stream.too_slow() && stream.body_read();
             }
         }

@@ -145,6 +145,7 @@ HeadCheck check_request_head(std::string_view head) {
     ok.head.append(request_line).append("\r\n");
     std::string content_length;  // the one value, once seen
     int hosts = 0;
+    bool close_asked = false, keep_alive_asked = false;
     for (; i < lines.size(); ++i) {
         const std::string_view line = lines[i];
         if (line.empty()) break;  // the blank line that ends the head
@@ -184,6 +185,11 @@ HeadCheck check_request_head(std::string_view head) {
             continue;
         }
         if (iequals(name, "Host")) ++hosts;
+        if (iequals(name, "Connection"))
+            for (std::string_view option : split_list(value)) {
+                if (iequals(option, "close")) close_asked = true;
+                if (iequals(option, "keep-alive")) keep_alive_asked = true;
+            }
         if (iequals(name, kRangeHeader)) continue;  // only the server sets it
         if (iequals(name, "Range")) {
             ok.head.append(kRangeHeader).append(": ").append(value).append("\r\n");
@@ -204,6 +210,7 @@ HeadCheck check_request_head(std::string_view head) {
         return refuse(
             400, "bad_request",
             hosts == 0 ? "an HTTP/1.1 request needs a Host header" : "more than one Host header");
+    ok.close = close_asked || (version == "HTTP/1.0" && !keep_alive_asked);
     ok.head.append("\r\n");
     return ok;
 }
@@ -277,6 +284,20 @@ std::string bearer_token(std::string_view authorization) {
     const auto sp = authorization.find(' ');
     if (sp == std::string_view::npos || !iequals(authorization.substr(0, sp), "Bearer")) return "";
     return std::string(trim(authorization.substr(sp + 1)));
+}
+
+std::string strip_not_modified_length(std::string_view response) {
+    if (!response.starts_with("HTTP/1.1 304 ") && !response.starts_with("HTTP/1.0 304 "))
+        return std::string(response);
+    const std::size_t end = response.find("\r\n\r\n");
+    const std::string_view line = "\r\nContent-Length: 0\r\n";
+    const std::size_t at = response.substr(0, end == std::string_view::npos ? response.size()
+                                                                            : end + 2)
+                               .find(line);
+    if (at == std::string_view::npos) return std::string(response);
+    std::string out(response.substr(0, at + 2));
+    out.append(response.substr(at + line.size()));
+    return out;
 }
 
 }  // namespace tracevol

@@ -26,6 +26,9 @@ struct HeadCheck {
     std::string detail;
     std::string head;  // when acceptable: the head to hand on (Range renamed, media type lowered)
     std::uint64_t content_length = 0;
+    // The client wants the connection closed after this request: "Connection: close", or
+    // HTTP/1.0 without "Connection: keep-alive".
+    bool close = false;
 };
 
 // Checks a complete head (ending with its blank line): the request line; header syntax (no
@@ -59,5 +62,10 @@ std::string media_type(std::string_view content_type);
 // "Bearer TOKEN" with the scheme in any case (RFC 9110 §11.1); "" when it is not a bearer
 // credential.
 std::string bearer_token(std::string_view authorization);
+
+// A response head as cpp-httplib writes it, with the "Content-Length: 0" it adds to a bodiless
+// 304 taken out: RFC 9110 §8.6 allows only the length a 200 would have had. Any other
+// response is returned unchanged; so is a 304 without that line.
+std::string strip_not_modified_length(std::string_view response);
 
 }  // namespace tracevol

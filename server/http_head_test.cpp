@@ -22,6 +22,13 @@ TEST(RequestHead, AcceptableHeadsAreRewrittenForTheLibrary) {
               "Content-Type: multipart/form-data; boundary=AbC\r\nContent-Length: 7\r\n\r\n");
 }
 
+TEST(RequestHead, WhetherTheClientWantsTheConnectionClosed) {
+    EXPECT_FALSE(check_request_head("GET / HTTP/1.1\r\nHost: x\r\n\r\n").close);
+    EXPECT_TRUE(check_request_head("GET / HTTP/1.1\r\nHost: x\r\nConnection: Close\r\n\r\n").close);
+    EXPECT_TRUE(check_request_head("GET / HTTP/1.0\r\n\r\n").close);
+    EXPECT_FALSE(check_request_head("GET / HTTP/1.0\r\nConnection: keep-alive\r\n\r\n").close);
+}
+
 TEST(RequestHead, MalformedHeadsAreRefusedWithTheirStatus) {
     const auto status = [](const std::string& head) { return check_request_head(head).status; };
     EXPECT_EQ(status("GET / HTTP/1.1\r\nHost: x\r\nContent-Length: 1\r\nContent-Length: 2\r\n\r\n"),
@@ -40,8 +47,7 @@ TEST(RequestHead, MalformedHeadsAreRefusedWithTheirStatus) {
     EXPECT_EQ(status("GET /" + std::string(9000, 'a') + " HTTP/1.1\r\nHost: x\r\n\r\n"), 414);
     EXPECT_EQ(status("GET / HTTP/1.1\r\nHost: x\r\nA: " + std::string(9000, 'a') + "\r\n\r\n"),
               431);
-    EXPECT_EQ(status("GET / HTTP/1.1\r\nHost: x\r\nA" + std::string(1, '\0') + ": 1\r\n\r\n"),
-              400);
+    EXPECT_EQ(status("GET / HTTP/1.1\r\nHost: x\r\nA" + std::string(1, '\0') + ": 1\r\n\r\n"), 400);
     EXPECT_EQ(status("GET / HTTP/1.1\r\nHost: x\r\nNoColon\r\n\r\n"), 400);
     EXPECT_EQ(status(""), 400);
 }
@@ -92,6 +98,20 @@ TEST(Headers, MediaTypeAndBearer) {
     EXPECT_EQ(bearer_token("bEaReR   abc "), "abc");
     EXPECT_EQ(bearer_token("Basic abc"), "");
     EXPECT_EQ(bearer_token("Bearer"), "");
+}
+
+TEST(Responses, NotModifiedLosesTheZeroLength) {
+    EXPECT_EQ(strip_not_modified_length(
+                  "HTTP/1.1 304 Not Modified\r\nContent-Length: 0\r\nETag: \"a\"\r\n\r\n"),
+              "HTTP/1.1 304 Not Modified\r\nETag: \"a\"\r\n\r\n");
+    EXPECT_EQ(strip_not_modified_length("HTTP/1.1 304 Not Modified\r\nETag: \"a\"\r\n"
+                                        "Content-Length: 0\r\n\r\n"),
+              "HTTP/1.1 304 Not Modified\r\nETag: \"a\"\r\n\r\n");
+    // Only a 304's, and only in the head.
+    const std::string ok = "HTTP/1.1 200 OK\r\nContent-Length: 0\r\n\r\n";
+    EXPECT_EQ(strip_not_modified_length(ok), ok);
+    const std::string later = "HTTP/1.1 304 Not Modified\r\nETag: \"a\"\r\n\r\nContent-Length: 0\r\n";
+    EXPECT_EQ(strip_not_modified_length(later), later);
 }
 
 }  // namespace

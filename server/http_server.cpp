@@ -13,6 +13,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <semaphore>
 
 #include "core/util/content_hash.h"
@@ -26,6 +27,7 @@ namespace tracevol {
 namespace {
 
 constexpr std::size_t kMaxSpecBytes = std::size_t(16) << 20;
+constexpr std::uint64_t kMaxOtherBody = 64 << 10;  // of a request other than POST
 constexpr const char* kJson = "application/json";
 const std::string kId = "([0-9a-f]{8}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{4}-[0-9a-f]{12})";
 
@@ -94,12 +96,18 @@ using WriteRange =
 
 // A body of known size and ETag, with If-None-Match, If-Range and Range (RFC 9110) answered
 // here: the client's Range reaches us renamed (kRangeHeader), so cpp-httplib applies none.
+// `content_headers` are those of the content itself (Content-Disposition), sent with 200 and
+// 206 only; a 304 repeats the validators and caching headers a 200 would have carried.
 void send_body(const httplib::Request& req, httplib::Response& res, std::uint64_t size,
-               const std::string& etag, const std::string& content_type, WriteRange write) {
-    res.set_header("ETag", etag);
-    res.set_header("Accept-Ranges", "bytes");
+               const std::string& etag, const std::string& content_type,
+               const httplib::Headers& content_headers, bool immutable, WriteRange write) {
+    const auto validators = [&] {
+        res.set_header("ETag", etag);
+        if (immutable) res.set_header("Cache-Control", "private, max-age=31536000, immutable");
+    };
     if (req.has_header("If-None-Match") &&
         etag_matches_any(req.get_header_value("If-None-Match"), etag)) {
+        validators();
         res.status = 304;
         return;
     }
@@ -114,6 +122,9 @@ void send_body(const httplib::Request& req, httplib::Response& res, std::uint64_
                        " bytes of this output");
         return;
     }
+    validators();
+    res.set_header("Accept-Ranges", "bytes");
+    for (const auto& [name, value] : content_headers) res.set_header(name, value);
     std::uint64_t first = 0, length = size;
     if (range.kind == RangeDecision::Partial) {
         first = range.first;
@@ -132,11 +143,10 @@ void send_body(const httplib::Request& req, httplib::Response& res, std::uint64_
 
 // A finished output file.
 void send_file(const httplib::Request& req, httplib::Response& res, const OutputFile& f) {
-    res.set_header("Cache-Control", "private, max-age=31536000, immutable");
     const std::string base = std::filesystem::path(f.name).filename().string();
-    res.set_header("Content-Disposition", "inline; filename=\"" + base + "\"");
     auto in = std::make_shared<std::ifstream>(f.path, std::ios::binary);
     send_body(req, res, f.size, f.etag, f.content_type,
+              {{"Content-Disposition", "inline; filename=\"" + base + "\""}}, true,
               [in](std::uint64_t offset, std::uint64_t length, httplib::DataSink& sink) {
                   std::vector<char> buf(std::size_t(std::min<std::uint64_t>(length, 1 << 16)));
                   in->clear();
@@ -281,6 +291,25 @@ std::string why_not_bindable(const std::string& host, int port) {
     return why;
 }
 
+// The gate has checked that a Content-Length is at most 19 digits.
+std::uint64_t content_length(const httplib::Request& req) {
+    const std::string v = req.get_header_value("Content-Length");
+    return v.empty() ? 0 : std::stoull(v);
+}
+
+// The methods a path takes, for a 405's Allow; "" when no route has the path.
+std::string allowed_methods(const std::string& path) {
+    static const std::regex job("/v1/jobs/" + kId);
+    static const std::regex outputs("/v1/jobs/" + kId +
+                                    "/(frames|frames/[0-9]{1,9}|artifacts/.+|archive)");
+    if (path == "/v1/jobs") return "GET, POST";
+    if (std::regex_match(path, job)) return "GET, DELETE";
+    if (path == "/healthz" || path == "/readyz" || path == "/metrics" ||
+        std::regex_match(path, outputs))
+        return "GET";
+    return "";
+}
+
 bool parse_int(const std::string& text, int lo, int hi, int* out) {
     if (text.empty() || text.size() > 9 || !std::all_of(text.begin(), text.end(), ::isdigit))
         return false;
@@ -348,6 +377,9 @@ struct HttpServer::Impl {
         return g;
     }
     void routes();
+    std::uint64_t max_body() const {
+        return service.options().max_upload + kMaxSpecBytes + (1 << 20);
+    }
     void submit(const httplib::Request& req, httplib::Response& res,
                 const httplib::ContentReader& reader);
 };
@@ -368,9 +400,16 @@ void HttpServer::Impl::routes() {
     http.set_tcp_nodelay(true);
     // Uploads beyond the limit are refused by the handler with 413; the slack covers the
     // spec part and the multipart framing.
-    http.set_payload_max_length(std::size_t(service.options().max_upload) + kMaxSpecBytes +
-                                (1 << 20));
+    http.set_payload_max_length(std::size_t(max_body()));
     http.set_pre_routing_handler([this](const httplib::Request& req, httplib::Response& res) {
+        // Only a submission has a body worth reading; any other that declares one is refused
+        // before a byte of it is read.
+        if (req.method != "POST" && content_length(req) > kMaxOtherBody) {
+            send_error(res, 413, "body_too_large",
+                       "a " + req.method + " request takes no body (at most " +
+                           std::to_string(kMaxOtherBody >> 10) + " KiB)");
+            return httplib::Server::HandlerResponse::Handled;
+        }
         if (options.token.empty() || req.path == "/healthz" || req.path == "/readyz")
             return httplib::Server::HandlerResponse::Unhandled;
         const std::string auth = req.get_header_value("Authorization");
@@ -385,17 +424,29 @@ void HttpServer::Impl::routes() {
     });
     // Statuses httplib sets itself (no route, body too large, bad request) get a JSON body too.
     http.set_error_handler(httplib::Server::HandlerWithResponse(
-        [](const httplib::Request& req, httplib::Response& res) {
+        [this](const httplib::Request& req, httplib::Response& res) {
             if (!res.body.empty() || res.status == 304)
                 return httplib::Server::HandlerResponse::Unhandled;
-            const std::string code = res.status == 404   ? "not_found"
-                                     : res.status == 413 ? "upload_too_large"
-                                     : res.status == 405 ? "method_not_allowed"
-                                                         : "bad_request";
-            send_error(res, res.status, code,
-                       res.status == 404 ? "no route " + req.method + " " + req.path
-                                         : "the request could not be handled (HTTP " +
-                                               std::to_string(res.status) + ")");
+            if (res.status == 404) {
+                const std::string allow = allowed_methods(req.path);
+                if (!allow.empty()) {
+                    res.set_header("Allow", allow);
+                    send_error(res, 405, "method_not_allowed",
+                               req.method + " " + req.path + ": this route takes " + allow);
+                } else {
+                    send_error(res, 404, "not_found", "no route " + req.method + " " + req.path);
+                }
+            } else if (res.status == 413) {
+                send_error(res, 413, "upload_too_large",
+                           "the request body (" + req.get_header_value("Content-Length") +
+                               " bytes) is larger than the " + std::to_string(max_body()) +
+                               " bytes this server reads (--max-upload plus 17 MiB for the "
+                               "spec and the multipart framing)");
+            } else {
+                send_error(
+                    res, res.status, "bad_request",
+                    "the request could not be handled (HTTP " + std::to_string(res.status) + ")");
+            }
             return httplib::Server::HandlerResponse::Handled;
         }));
     http.set_exception_handler(
@@ -451,10 +502,10 @@ void HttpServer::Impl::routes() {
             res.set_content(c.job_json, kJson);
         });
     });
-    http.Get("/v1/jobs/" + kId + "/frames",
-             [this](const httplib::Request& req, httplib::Response& res) {
-                 guarded(req, res, [&] { res.set_content(service.frames_json(req.matches[1]), kJson); });
-             });
+    http.Get(
+        "/v1/jobs/" + kId + "/frames", [this](const httplib::Request& req, httplib::Response& res) {
+            guarded(req, res, [&] { res.set_content(service.frames_json(req.matches[1]), kJson); });
+        });
     http.Get("/v1/jobs/" + kId + "/frames/([0-9]{1,9})",
              [this](const httplib::Request& req, httplib::Response& res) {
                  guarded(req, res, [&] {
@@ -474,8 +525,8 @@ void HttpServer::Impl::routes() {
         guarded(req, res, [&] {
             const std::string id = req.matches[1];
             auto tar = std::make_shared<TarArchive>(id, service.outputs(id));
-            res.set_header("Content-Disposition", "attachment; filename=\"" + id + ".tar\"");
             send_body(req, res, tar->size, tar->etag, "application/x-tar",
+                      {{"Content-Disposition", "attachment; filename=\"" + id + ".tar\""}}, false,
                       [tar](std::uint64_t offset, std::uint64_t length, httplib::DataSink& sink) {
                           return tar->write(offset, length, sink);
                       });

@@ -112,7 +112,8 @@ int cmd_serve(const std::vector<std::string>& argv) {
     if (auto v = args.str("max-upload")) so.max_upload = parse_bytes(*v, "--max-upload");
     so.max_queue = args.int_or("max-queue", 100, 1, 1000000);
     if (auto v = args.str("job-memory")) so.job_memory = parse_bytes(*v, "--job-memory");
-    so.job_timeout_s = args.positive_or("job-timeout", 3600);
+    // Upper bounds keep every deadline a finite clock value: a year, an hour.
+    so.job_timeout_s = args.number_in("job-timeout", 3600, 0.001, 365 * 86400);
     so.cache_dir = args.str_or("cache-dir", "");
     if (auto v = args.str("cache-limit")) so.cache_limit = parse_bytes(*v, "--cache-limit");
     so.backend = args.str_or("backend", "");
@@ -121,8 +122,8 @@ int cmd_serve(const std::vector<std::string>& argv) {
     ho.host = args.str_or("host", "127.0.0.1");
     ho.port = args.int_or("port", 8080, 0, 65535);
     ho.threads = args.int_or("http-threads", 16, 2, 1024);
-    ho.header_timeout_s = args.positive_or("header-timeout", 10);
-    ho.io_grace_s = args.positive_or("io-timeout", 10);
+    ho.header_timeout_s = args.number_in("header-timeout", 10, 0.001, 3600);
+    ho.io_grace_s = args.number_in("io-timeout", 10, 0.001, 3600);
     if (auto f = args.str("token-file")) ho.token = read_token(*f);
     if (!is_loopback(ho.host) && ho.token.empty())
         std::fprintf(stderr,

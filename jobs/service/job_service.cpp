@@ -54,6 +54,13 @@ json iso_time(std::int64_t ms) {
     return b;
 }
 
+// "20", "0.5": a limit as the operator gave it.
+std::string seconds_text(double s) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%g", s);
+    return b;
+}
+
 std::string error_body(const std::string& code, const std::string& detail,
                        const std::string& pointer = "") {
     json j = {{"error", code}, {"detail", detail}};
@@ -90,7 +97,7 @@ ServiceError spec_errors(const std::vector<SpecError>& errors) {
         all.push_back({{"pointer", e.pointer}, {"message", e.message}});
     }
     ServiceError err(ServiceErrorKind::BadRequest, "bad_spec", detail, errors.front().pointer);
-    err.errors_json = all.dump();
+    err.errors_json = all.dump(-1, ' ', false, json::error_handler_t::replace);
     return err;
 }
 
@@ -530,7 +537,7 @@ void JobService::Impl::run_job(const JobRecord& job, GlContext* gl) {
                 case StopReason::Timeout:
                     finish(JobState::Failed,
                            error_body("timeout", "stopped after the wall-time limit of " +
-                                                     std::to_string(int(options.job_timeout_s)) +
+                                                     seconds_text(options.job_timeout_s) +
                                                      " s (in stage " + stage + ")"),
                            "");
                     break;

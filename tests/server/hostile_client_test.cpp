@@ -148,6 +148,24 @@ TEST_F(ServerTest, MalformedFramingIsRefusedBeforeAnyHandler) {
     EXPECT_EQ(status_of(chunked), 411) << chunked;
     EXPECT_LT(Clock::now() - t0, std::chrono::seconds(3));
 
+    // A route with another method is 405 with Allow; a body where none belongs is refused unread.
+    const std::string put = exchange(s.port(),
+                                     "PUT /v1/jobs HTTP/1.1\r\nHost: x\r\nContent-Length: 0\r\n"
+                                     "Connection: close\r\n\r\n");
+    EXPECT_EQ(status_of(put), 405) << put;
+    EXPECT_NE(put.find("Allow: GET, POST\r\n"), std::string::npos) << put;
+    const std::string del =
+        exchange(s.port(),
+                 "DELETE /v1/jobs/00000000-0000-4000-8000-000000000000 HTTP/1.1\r\nHost: x\r\n"
+                 "Content-Length: 100000000\r\n\r\n");
+    EXPECT_EQ(status_of(del), 413) << del;
+    // HTTP/1.0 without keep-alive: told, and closed (exchange returns at the close).
+    const auto t1 = Clock::now();
+    const std::string old = exchange(s.port(), "GET /healthz HTTP/1.0\r\n\r\n");
+    EXPECT_EQ(status_of(old), 200);
+    EXPECT_NE(old.find("Connection: close\r\n"), std::string::npos) << old;
+    EXPECT_LT(Clock::now() - t1, std::chrono::seconds(3));
+
     // Media types compare case-insensitively and exactly.
     auto c = s.client();
     EXPECT_EQ(c.Post("/v1/jobs", kLinesOnly, "application/jsonp")->status, 415);
@@ -236,6 +254,19 @@ TEST_F(ServerTest, ConditionalRequestsAcceptListsWeakTagsAndStar) {
          std::vector<std::string>{etag, "*", "W/" + etag, "\"x\", " + etag})
         EXPECT_EQ(c.Get(f.artifact, {{"If-None-Match", inm}})->status, 304) << inm;
     EXPECT_EQ(c.Get(f.artifact, {{"If-None-Match", "\"x\""}})->status, 200);
+    // A 304 carries the 200's validators, not the content's own headers.
+    const std::string head = "GET " + f.artifact + " HTTP/1.1\r\nHost: x\r\nConnection: close\r\n";
+    const std::string not_modified =
+        exchange(s.port(), head + "If-None-Match: " + etag + "\r\n\r\n");
+    EXPECT_EQ(status_of(not_modified), 304);
+    // RFC 9110 §8.6: no Content-Length but the 200's (we send none; httplib would add 0).
+    EXPECT_EQ(not_modified.find("Content-Length"), std::string::npos) << not_modified;
+    EXPECT_NE(not_modified.find("Cache-Control: "), std::string::npos) << not_modified;
+    EXPECT_EQ(not_modified.find("Content-Disposition"), std::string::npos) << not_modified;
+    const std::string unsatisfiable = exchange(s.port(), head + "Range: bytes=99999999-\r\n\r\n");
+    EXPECT_EQ(status_of(unsatisfiable), 416);
+    EXPECT_EQ(unsatisfiable.find("Content-Disposition"), std::string::npos) << unsatisfiable;
+    EXPECT_EQ(unsatisfiable.find("Cache-Control"), std::string::npos) << unsatisfiable;
 
     const std::string archive = "/v1/jobs/" + f.id + "/archive";
     const std::string tag = c.Get(archive)->get_header_value("ETag");
@@ -266,6 +297,20 @@ TEST_F(ServerTest, UnknownBackendIsRefusedAtStart) {
     EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 2) << st;
     EXPECT_NE(slurp(dir_ / "log").find("'bogus' is not a GL backend"), std::string::npos)
         << slurp(dir_ / "log");
+}
+
+// A limit past what a clock can hold (1e300 s) or NaN would overflow a deadline: refused.
+TEST_F(ServerTest, TimeoutsOutOfRangeAreRefusedAtStart) {
+    for (const std::string opt : {"--job-timeout 1e300", "--job-timeout nan",
+                                  "--header-timeout 1e9", "--io-timeout -1", "--job-timeout 0"}) {
+        const std::string cmd = std::string(TRACEVOL_BINARY) + " serve --port 0 " + opt +
+                                " --data-dir " + (dir_ / "data").string() + " 2>" +
+                                (dir_ / "log").string();
+        const int st = std::system(cmd.c_str());
+        EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 2) << opt << ": " << st;
+        EXPECT_NE(slurp(dir_ / "log").find(opt.substr(0, opt.find(' '))), std::string::npos)
+            << opt << ": " << slurp(dir_ / "log");
+    }
 }
 
 TEST_F(ServerTest, ConcurrentDeletesOfAQueuedJobCancelItOnce) {
