@@ -14,10 +14,11 @@ namespace tracevol {
 
 CoherenceVolume::CoherenceVolume(const FieldSampler& field, const VoxelGrid& grid,
                                  const CoherenceOptions& options)
-    : grid_(grid), options_(options) {
+    : grid_(grid), options_(options), charged_(options.control) {
     validate_voxel_grid(grid, "coherence grid");
     const std::uint64_t n = grid.count();
     checked_product("coherence grid", options.memory_limit, {n, kBytesPerVoxel});
+    charged_.charge("coherence volume", n * kBytesPerVoxel);
     direction_.assign(3 * n, 0.0f);
     coherence_.assign(n, 1.0f);
     state_.assign(n, VoxelState::NoLine);
@@ -28,6 +29,7 @@ CoherenceVolume::CoherenceVolume(const FieldSampler& field, const VoxelGrid& gri
     parallel_for(static_cast<std::size_t>(grid.dims.z), options.threads,
                  [&](std::size_t k0, std::size_t k1) {
                      for (int k = int(k0); k < int(k1); ++k) {
+                         if (options.control.cancelled()) return;
                          for (int j = 0; j < grid.dims.y; ++j) {
                              for (int i = 0; i < grid.dims.x; ++i) {
                                  const std::size_t v = grid.index(i, j, k);
@@ -63,6 +65,7 @@ CoherenceVolume::CoherenceVolume(const FieldSampler& field, const VoxelGrid& gri
                          }
                      }
                  });
+    options.control.throw_if_cancelled("coherence volume");
 }
 
 void CoherenceVolume::compute(const NearestLineField& nearest, std::size_t v) {
@@ -88,9 +91,11 @@ void CoherenceVolume::update(const NearestLineField& nearest,
     parallel_for(
         changed.size(), options_.threads,
         [&](std::size_t b, std::size_t e) {
+            if (options_.control.cancelled()) return;
             for (std::size_t i = b; i < e; ++i) compute(nearest, changed[i]);
         },
         1 << 14);
+    options_.control.throw_if_cancelled("coherence volume");
 }
 
 void CoherenceVolume::update(const NearestLineField& nearest, const NearestLineUpdate& update) {
@@ -109,9 +114,11 @@ void CoherenceVolume::update_all(const NearestLineField& nearest) {
     parallel_for(
         coherence_.size(), options_.threads,
         [&](std::size_t b, std::size_t e) {
+            if (options_.control.cancelled()) return;
             for (std::size_t v = b; v < e; ++v) compute(nearest, v);
         },
         1 << 14);
+    options_.control.throw_if_cancelled("coherence volume");
 }
 
 CoherenceStats CoherenceVolume::stats(double threshold) const {

@@ -14,6 +14,7 @@
 #include "core/coherence/nearest_line_field.h"
 #include "core/coherence/voxel_grid.h"
 #include "core/field/field_sampler.h"
+#include "core/util/stage_control.h"
 
 namespace tracevol {
 
@@ -30,6 +31,10 @@ struct CoherenceOptions {
     double zero_speed = 1e-6;
     int threads = 0;  // 0 = all hardware threads; the result does not depend on it
     std::uint64_t memory_limit = kDefaultMemoryLimit;
+    // The volume is charged to the budget (released when it goes); the build and the updates
+    // look at the flag every slice or chunk of voxels and then throw Error(Cancelled) (the
+    // volume is then unusable).
+    StageControl control;
 };
 
 struct CoherenceStats {
@@ -46,6 +51,7 @@ public:
     // interpolation. Throws Error(LimitExceeded) past options.memory_limit.
     CoherenceVolume(const FieldSampler& field, const VoxelGrid& grid,
                     const CoherenceOptions& options = {});
+    // Move-only: it holds a charge on the budget.
 
     // After nearest.add_lines(): recomputes the voxels that update says changed.
     void update(const NearestLineField& nearest, const NearestLineUpdate& update);
@@ -78,6 +84,7 @@ private:
 
     VoxelGrid grid_;
     CoherenceOptions options_;
+    HeldCharge charged_;
     std::vector<float> direction_;  // unit field vector, 3 per voxel (zero where masked)
     std::vector<float> coherence_;
     std::vector<VoxelState> state_;

@@ -297,6 +297,8 @@ NearestLineField::NearestLineField(const VoxelGrid& grid, const NearestLineOptio
     if (n > std::numeric_limits<std::uint32_t>::max()) {
         throw Error(ErrorKind::LimitExceeded, "nearest-line grid", "more than 2^32 - 1 voxels");
     }
+    charged_ = HeldCharge(options.control);
+    charged_.charge("nearest-line field", n * kBytesPerVoxel);
     segment_id_.assign(n, -1);
     t_.assign(n, 0.0f);
     distance_.assign(n, kNoDistance);
@@ -305,10 +307,15 @@ NearestLineField::NearestLineField(const VoxelGrid& grid, const NearestLineOptio
 NearestLineUpdate NearestLineField::add_lines(std::span<const Streamline> lines) {
     const std::size_t first = table_.size();
     const int lines_before = table_.line_count();
+    std::uint64_t new_segments = 0;
+    for (const Streamline& line : lines) new_segments += SegmentTable::segments_of(line);
+    const StageControl& control = options_.control;
+    charged_.charge("nearest-line field", new_segments * SegmentTable::kBytesPerSegment);
     try {
         for (const Streamline& line : lines) table_.append(line);
     } catch (...) {
         table_.truncate(lines_before);  // a bad line leaves the set as it was
+        charged_.release(new_segments * SegmentTable::kBytesPerSegment);
         throw;
     }
     NearestLineUpdate update;
@@ -346,10 +353,12 @@ NearestLineUpdate NearestLineField::add_lines(std::span<const Streamline> lines)
         [&](std::size_t begin, std::size_t end) {
             BlockWorker worker(ctx);
             for (std::size_t b = begin; b < end; ++b) {
+                if (control.cancelled()) return;  // a block takes microseconds to milliseconds
                 worker.run(b, update.all_changed ? nullptr : &changed[b]);
             }
         },
         grain);
+    control.throw_if_cancelled("nearest-line field");
 
     std::size_t total = 0;
     for (const auto& c : changed) total += c.size();

@@ -15,6 +15,7 @@
 #include "core/coherence/voxel_grid.h"
 #include "core/io/file_bytes.h"
 #include "core/streamline/streamline.h"
+#include "core/util/stage_control.h"
 
 namespace tracevol {
 
@@ -22,6 +23,9 @@ struct NearestLineOptions {
     int threads = 0;  // 0 = all hardware threads; the result does not depend on it
     // Refuse grids whose volumes (and update buffers) would need more than this.
     std::uint64_t memory_limit = kDefaultMemoryLimit;
+    // The volumes and every added segment are charged to the budget (and released when the
+    // field goes); add_lines looks at the flag between blocks of voxels.
+    StageControl control;
 };
 
 struct NearestLineUpdate {
@@ -49,10 +53,13 @@ public:
 
     // An empty set on `grid`. Throws Error(InvalidArgument) for a bad grid and
     // Error(LimitExceeded) when the volumes would exceed options.memory_limit.
+    // Move-only: it holds a charge on the budget.
     explicit NearestLineField(const VoxelGrid& grid, const NearestLineOptions& options = {});
 
     // Appends lines (their indices continue from line_count()) and updates the voxels they are
-    // now nearest to. Any split of a set into add_lines calls gives the same bytes.
+    // now nearest to. Any split of a set into add_lines calls gives the same bytes. Throws
+    // Error(LimitExceeded) when the budget refuses the new segments (the set is then as it
+    // was) and Error(Cancelled) when the flag was set (the field is then unusable).
     NearestLineUpdate add_lines(std::span<const Streamline> lines);
     NearestLineUpdate add_line(const Streamline& line) { return add_lines({&line, 1}); }
 
@@ -88,6 +95,7 @@ public:
 private:
     VoxelGrid grid_;
     NearestLineOptions options_;
+    HeldCharge charged_;  // on options_.control's budget
     SegmentTable table_;
     std::vector<std::int32_t> segment_id_;
     std::vector<float> t_, distance_;

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <limits>
@@ -293,6 +294,31 @@ TEST(NearestLine, EmptySetAndEmptyLines) {
     EXPECT_TRUE(w.all_changed);
     EXPECT_EQ(f.line_of(0), 1);  // line indices count the empty line
     EXPECT_NEAR(f.distance()[0], std::sqrt(0.75), 1e-6);
+}
+
+TEST(NearestLine, ChargesItsVolumesAndSegmentsAndStopsWhenCancelled) {
+    std::vector<Vec3> pts;
+    for (int i = 0; i <= 10; ++i) pts.push_back(Vec3{1, 1, 1} * (i / 10.0));
+    const std::vector<Streamline> lines = {polyline(pts)};  // 10 segments
+    const VoxelGrid g = VoxelGrid::spanning({{0, 0, 0}, {1, 1, 1}}, {16, 16, 16});
+    MemoryBudget budget(std::uint64_t(1) << 30);
+    std::atomic<bool> cancel{false};
+    NearestLineOptions o;
+    o.control = {&cancel, &budget};
+    {
+        NearestLineField field(g, o);
+        field.add_lines(lines);
+        EXPECT_EQ(budget.used(), g.count() * NearestLineField::kBytesPerVoxel +
+                                     10 * SegmentTable::kBytesPerSegment);
+        cancel = true;
+        try {
+            field.add_lines(lines);
+            FAIL() << "not cancelled";
+        } catch (const Error& e) {
+            EXPECT_EQ(e.kind(), ErrorKind::Cancelled);
+        }
+    }
+    EXPECT_EQ(budget.used(), 0u);  // released with the field
 }
 
 TEST(NearestLine, RefusesAbsurdGridsAndBadInput) {

@@ -52,6 +52,15 @@ struct SegmentTable {
     int line_count() const { return static_cast<int>(line_begin.size()) - 1; }
     std::size_t size() const { return segments.size(); }
 
+    // What one segment holds here (segment, line, index, two tangents), and how many a line
+    // of n points gives.
+    static constexpr std::size_t kBytesPerSegment =
+        sizeof(Segment) + 2 * sizeof(std::int32_t) + 2 * sizeof(Vec3);
+    static std::size_t segments_of(const Streamline& line) {
+        const std::size_t n = line.points.size();
+        return n == 0 ? 0 : (n == 1 ? 1 : n - 1);
+    }
+
     // Appends a line's segments: n points give n - 1 segments, one point a zero-length one, none
     // no segment (the line still takes its index).
     void append(const Streamline& line);

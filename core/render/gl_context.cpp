@@ -60,8 +60,8 @@ std::vector<std::string> gl_backend_names() {
     return names;
 }
 
-std::unique_ptr<GlContext> create_gl_context(const GlContextOptions& options) {
-    std::string name = options.backend;
+std::string resolve_gl_backend(const std::string& backend) {
+    std::string name = backend;
     std::string context = "backend";
     if (name.empty()) {
         const char* env = std::getenv("TRACEVOL_GL_BACKEND");
@@ -72,6 +72,17 @@ std::unique_ptr<GlContext> create_gl_context(const GlContextOptions& options) {
             name = "auto";
         }
     }
+    if (name == "auto") return name;
+    for (const BackendEntry& b : kBackends) {
+        if (name == b.name) return name;
+    }
+    throw Error(ErrorKind::InvalidArgument, context,
+                "unknown GL backend '" + name + "'; expected auto, " +
+                    render_detail::join(gl_backend_names()));
+}
+
+std::unique_ptr<GlContext> create_gl_context(const GlContextOptions& options) {
+    const std::string name = resolve_gl_backend(options.backend);
     if (name == "auto") {
         std::vector<std::string> attempts;
         for (const BackendEntry& b : kBackends) {
@@ -89,9 +100,7 @@ std::unique_ptr<GlContext> create_gl_context(const GlContextOptions& options) {
     for (const BackendEntry& b : kBackends) {
         if (name == b.name) return b.create(options);
     }
-    throw Error(ErrorKind::InvalidArgument, context,
-                "unknown GL backend '" + name + "'; expected auto, " +
-                    render_detail::join(gl_backend_names()));
+    throw Error(ErrorKind::Internal, "backend", "resolve_gl_backend let '" + name + "' through");
 }
 
 }  // namespace tracevol

@@ -82,6 +82,11 @@ std::unique_ptr<GlContext> create_gl_context(const GlContextOptions& options = {
 // The backend names create_gl_context knows, in the order "auto" tries them.
 std::vector<std::string> gl_backend_names();
 
+// The name create_gl_context would use for `backend` ("" = $TRACEVOL_GL_BACKEND, else "auto"):
+// a known name or "auto". Throws the factory's Error(InvalidArgument) for an unknown one, so a
+// job can refuse it before doing any work; it opens no library.
+std::string resolve_gl_backend(const std::string& backend);
+
 // The backends themselves; create_gl_context is the usual entry.
 std::unique_ptr<GlContext> create_egl_context(const GlContextOptions& options);
 std::unique_ptr<GlContext> create_osmesa_context(const GlContextOptions& options);

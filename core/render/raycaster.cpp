@@ -1,6 +1,7 @@
 #include "core/render/raycaster.h"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -130,7 +131,7 @@ void Raycaster::set_appearance(const AppearanceTexture& t) {
     has_appearance_ = true;
 }
 
-Image Raycaster::render(const RaycastView& v) {
+Image Raycaster::render(const RaycastView& v, const StageControl& control) {
     context_.make_current();
     if (v.width < 1 || v.height < 1 || v.width > 16384 || v.height > 16384) {
         throw Error(ErrorKind::InvalidArgument, "size", "width and height must be in [1, 16384]");
@@ -238,7 +239,32 @@ Image Raycaster::render(const RaycastView& v) {
         gl_.glUniform1i(loc(units[u].first), u);
     }
     gl_.glBindVertexArray(vao_);
-    gl_.glDrawArrays(GL_TRIANGLES, 0, 3);
+    // One 1920x1080 frame can take tens of seconds on llvmpipe: drawn in bands of rows, each
+    // finished before the next, a cancel waits one band. Adaptive bands start at 8 rows and
+    // then aim at kBandSeconds from the last band's time (growing at most 4x a band). The
+    // scissor leaves the viewport, and so every fragment's inputs, as they were: the bands give
+    // the bytes of one full draw.
+    gl_.glEnable(GL_SCISSOR_TEST);
+    int rows = band_rows_ > 0 ? band_rows_ : band_rows_ < 0 ? v.height : 8;
+    for (int y = 0; y < v.height;) {
+        if (control.cancelled()) {
+            gl_.glDisable(GL_SCISSOR_TEST);
+            throw Error(ErrorKind::Cancelled, "frame", "cancelled");
+        }
+        const int h = std::min(rows, v.height - y);
+        const auto t0 = std::chrono::steady_clock::now();
+        gl_.glScissor(0, y, v.width, h);
+        gl_.glDrawArrays(GL_TRIANGLES, 0, 3);
+        gl_.glFinish();
+        y += h;
+        if (band_rows_ == 0) {
+            const double s =
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            const double fit = s > 0 ? h * kBandSeconds / s : 4.0 * h;
+            rows = int(std::clamp(fit, 1.0, 4.0 * h));
+        }
+    }
+    gl_.glDisable(GL_SCISSOR_TEST);
     check_gl_error(gl_, "raycast draw");
 
     std::vector<float> depth = target_->read_first_hit();  // both top row first

@@ -1,7 +1,9 @@
 // Raycaster: renders trace and coherence volumes (paper §4) with shaders/raycast.frag into an
 // offscreen float framebuffer and reads the frame back as a tracevol::Image (straight alpha,
-// first-hit depth). Volumes are uploaded once and rendered from any number of views.
-// Depends on gl_context.h, shaders/embedded_shaders.h, core/image and core/appearance.
+// first-hit depth). Volumes are uploaded once and rendered from any number of views; a frame
+// is drawn in bands of rows, so that a cancel is seen within one band's time. Depends on
+// gl_context.h, shaders/embedded_shaders.h, core/image, core/appearance and
+// core/util/stage_control.h.
 #pragma once
 
 #include <array>
@@ -17,6 +19,7 @@
 #include "core/render/gl_context.h"
 #include "core/render/shader_program.h"
 #include "core/trace/empty_space.h"
+#include "core/util/stage_control.h"
 
 namespace tracevol {
 
@@ -80,8 +83,15 @@ public:
 
     void set_volumes(const RaycastVolumes& volumes);
     void set_appearance(const AppearanceTexture& texture);
-    // Throws Error(InvalidArgument) when the view needs a volume that was not given.
-    Image render(const RaycastView& view);
+    // Throws Error(InvalidArgument) when the view needs a volume that was not given, and
+    // Error(Cancelled, "frame") when control's flag is set between two bands. The bands, each
+    // drawn and finished on its own, give the bytes of one draw.
+    Image render(const RaycastView& view, const StageControl& control = {});
+    // Rows per band: 0 (the default) sizes each band from the last one's time to take about
+    // kBandSeconds, so that a cancel waits about that long however costly a pixel is; n > 0
+    // fixes n rows; -1 draws the frame at once. For the test that bands change nothing.
+    void set_band_rows(int rows) { band_rows_ = rows; }
+    static constexpr double kBandSeconds = 0.1;
 
 private:
     ShaderProgram& program(RenderMode mode, bool lighting);
@@ -98,6 +108,7 @@ private:
     unsigned skip_tex_ = 0;      // EmptySpaceVolume::radius (R32F)
     VoxelGrid skip_grid_;
     float band_ = 0;
+    int band_rows_ = 0;
     std::optional<Framebuffer> target_;  // float colour + first-hit depth, resized on demand
     VoxelGrid grid_;
     bool has_trace_ = false, has_normals_ = false, has_coherence_ = false, has_appearance_ = false;

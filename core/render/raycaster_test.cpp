@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <memory>
 
@@ -211,6 +212,42 @@ TEST(Raycaster, SameBytesEveryTime) {
     const Image b = scene().raycaster->render(base_view());
     EXPECT_EQ(a.rgba, b.rgba);
     EXPECT_EQ(a.depth, b.depth);
+}
+
+TEST(Raycaster, BandsGiveTheBytesOfOneDraw) {
+    // Fixed bands of 7 and 50 rows (a partial one at the top) and adaptive ones against one
+    // draw, in every kind of mode: the scissor changes no fragment's inputs.
+    Raycaster& r = *scene().raycaster;
+    for (RenderMode mode : {RenderMode::Trace, RenderMode::CoherenceVolume, RenderMode::Blend}) {
+        RaycastView v = base_view();
+        v.mode = mode;
+        v.lighting = mode != RenderMode::CoherenceVolume;
+        r.set_band_rows(-1);
+        const Image whole = r.render(v);
+        for (int rows : {7, 50, 0}) {
+            r.set_band_rows(rows);
+            const Image banded = r.render(v);
+            EXPECT_EQ(banded.rgba, whole.rgba) << rows << " rows, mode " << int(mode);
+            EXPECT_EQ(banded.depth, whole.depth) << rows << " rows, mode " << int(mode);
+        }
+    }
+    r.set_band_rows(0);
+}
+
+TEST(Raycaster, AFrameStopsBetweenBandsWhenCancelled) {
+    std::atomic<bool> cancel{true};
+    StageControl control;
+    control.cancel = &cancel;
+    try {
+        scene().raycaster->render(base_view(), control);
+        FAIL() << "not cancelled";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::Cancelled);
+    }
+    // The raycaster is fine afterwards (no scissor left on).
+    cancel = false;
+    EXPECT_EQ(scene().raycaster->render(base_view(), control).rgba,
+              scene().raycaster->render(base_view()).rgba);
 }
 
 TEST(Raycaster, RefusesViewsItCannotDraw) {

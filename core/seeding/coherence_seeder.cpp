@@ -123,22 +123,37 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
     SeedingResult res;
     res.target = std::cos(o.theta_deg * M_PI / 180);
 
+    const StageControl& control = o.control;
     NearestLineOptions nearest_options;
     nearest_options.threads = o.threads;
     nearest_options.memory_limit = o.memory_limit;
+    nearest_options.control = control;
     res.nearest = std::make_unique<NearestLineField>(grid, nearest_options);
     NearestLineField& nearest = *res.nearest;
     CoherenceOptions coherence_options;
     coherence_options.threads = o.threads;
     coherence_options.memory_limit = o.memory_limit;
+    coherence_options.control = control;
     res.coherence = std::make_unique<CoherenceVolume>(field, grid, coherence_options);
     CoherenceVolume& coh = *res.coherence;
 
     const double voxel = min_component(grid.spacing);
     IntegrationOptions trace_options = o.integration;
     trace_options.compute_up = false;  // only the inserted lines need it
+    control.charge("seeding", grid.count());  // taken
     std::vector<std::uint8_t> taken(grid.count(), 0);
     CandidateCache cache(0.5 * voxel);
+    // A candidate's points are released when the cache drops them.
+    auto drop = [&](long id) {
+        control.release(line_bytes(cache.line(id)));
+        cache.remove(id);
+    };
+    auto trace = [&](const std::vector<Vec3>& seeds, const IntegrationOptions& io) {
+        std::vector<Streamline> lines;
+        throw_if_stopped(trace_streamlines(field, seeds, io, o.threads, control, &lines), "seeding",
+                         control);
+        return lines;
+    };
     double update_seconds = 0;  // of the last insertion
 
     auto insert = [&](std::vector<Streamline> lines) {
@@ -180,10 +195,14 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
     }
     std::size_t changed = 0;
     if (!initial.empty()) {
-        std::vector<Streamline> lines = trace_streamlines(field, initial, o.integration, o.threads);
+        std::vector<Streamline> lines = trace(initial, o.integration);
         std::vector<Streamline> kept;
-        for (auto& l : lines)
-            if (l.points.size() >= 2) kept.push_back(std::move(l));
+        for (auto& l : lines) {
+            if (l.points.size() >= 2)
+                kept.push_back(std::move(l));
+            else
+                control.release(line_bytes(l));
+        }
         // compute_up was already honoured by the trace.
         const auto u0 = std::chrono::steady_clock::now();
         const NearestLineUpdate update = nearest.add_lines(kept);
@@ -198,7 +217,7 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
     int k = std::clamp(o.k_initial, o.k_min, o.k_max);
     std::vector<long> live;  // cache ids kept from the previous iteration
     for (int iteration = 1;; ++iteration) {
-        if (o.cancel && o.cancel->load()) throw Error(ErrorKind::Cancelled, "seeding", "cancelled");
+        control.throw_if_cancelled("seeding");
         const SeedingIteration& last = res.iterations.back();
         if (!res.lines.empty() && last.mean_coherence >= res.target) {
             res.stop = SeedingStop::Target;
@@ -256,8 +275,18 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
                 to_trace.push_back(p);
             }
         }
-        std::vector<Streamline> traced =
-            trace_streamlines(field, to_trace, trace_options, o.threads);
+        // Cached candidates no voxel asked for again go before the new ones are traced, so that
+        // the cache holds at most k lines (the ones the next K worst voxels mostly ask for
+        // again are kept).
+        {
+            std::vector<long> asked;
+            for (long id : ids)
+                if (id >= 0) asked.push_back(id);
+            std::sort(asked.begin(), asked.end());
+            for (long id : live)
+                if (!std::binary_search(asked.begin(), asked.end(), id)) drop(id);
+        }
+        std::vector<Streamline> traced = trace(to_trace, trace_options);
         for (std::size_t j = 0; j < traced.size(); ++j)
             ids[slot_of[j]] = cache.add(std::move(traced[j]));
 
@@ -267,19 +296,17 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
             if (ids[i] < 0) continue;
             if (cache.line(ids[i]).length() < o.min_length_voxels * voxel) {
                 taken[voxels[i]] = 1;
-                cache.remove(ids[i]);
+                drop(ids[i]);
                 ids[i] = -1;
                 continue;
             }
             usable.push_back(i);
         }
-        // Keep only this iteration's candidates cached: the next K worst voxels are mostly
-        // the same ones, and the cache stays at most K_max lines.
+        // Only this iteration's candidates stay cached: the next K worst voxels are mostly the
+        // same ones.
         std::vector<long> now;
         for (std::size_t i : usable) now.push_back(ids[i]);
         std::sort(now.begin(), now.end());
-        for (long id : live)
-            if (!std::binary_search(now.begin(), now.end(), id)) cache.remove(id);
         live = now;
         if (usable.empty()) {
             update_seconds = 0;
@@ -305,7 +332,7 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
         std::vector<Streamline> chosen;
         for (std::size_t r = 0; r < m; ++r) {
             const long id = ids[usable[order[r]]];
-            chosen.push_back(cache.line(id));
+            chosen.push_back(cache.line(id));  // its charge goes with it
             cache.remove(id);
         }
         const double before = last.mean_coherence;
@@ -315,6 +342,8 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
         k = gain < o.k_improvement ? std::min(o.k_max, int(std::ceil(k * o.k_factor)))
                                    : std::max(o.k_min, int(std::floor(k / o.k_factor)));
     }
+    for (long id : live) drop(id);  // the cache and `taken` go with this frame
+    control.release(grid.count());
     return res;
 }
 

@@ -1,7 +1,7 @@
 // Automatic streamline seeding by vector coherence (paper §3.2): lines are inserted where the
 // coherence volume is worst until its mean reaches cos(theta) or a budget runs out, and two
 // baselines (uniform random, regular grid) that place the same number of lines. Depends on
-// core/coherence, core/streamline and candidate_cache.h.
+// core/coherence, core/streamline, core/util/stage_control.h and candidate_cache.h.
 #pragma once
 
 #include <atomic>
@@ -15,6 +15,7 @@
 #include "core/coherence/voxel_grid.h"
 #include "core/field/field_sampler.h"
 #include "core/streamline/streamline.h"
+#include "core/util/stage_control.h"
 
 namespace tracevol {
 
@@ -73,8 +74,11 @@ struct SeedingOptions {
     int threads = 0;
     std::uint64_t memory_limit = kDefaultMemoryLimit;
     std::uint64_t rng_seed = 1;  // for the random baseline
-    // Checked at every iteration: when set, the loop throws Error(Cancelled).
-    const std::atomic<bool>* cancel = nullptr;
+    // Looked at every iteration, every candidate line and within the volume updates: a set
+    // flag throws Error(Cancelled, "seeding"), a refused charge Error(LimitExceeded,
+    // "seeding"). The budget is charged for the volumes, the inserted lines and the candidates
+    // while they are cached (at most k_max of them at once).
+    StageControl control;
 };
 
 struct SeedingIteration {

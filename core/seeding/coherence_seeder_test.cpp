@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 
 #include "core/field/builtin/analytic_field.h"
@@ -97,6 +98,58 @@ TEST(CoherenceSeeder, BudgetsStopTheLoopAndSaySo) {
     r = seed_by_coherence(f, VoxelGrid::of(f), o);
     EXPECT_EQ(r.stop, SeedingStop::WallTime);
     EXPECT_EQ(r.lines.size(), 1u);
+}
+
+TEST(CoherenceSeeder, ChargesItsVolumesAndLinesAndReleasesItsCandidates) {
+    const VectorField f = tornado(24);
+    const VoxelGrid grid = VoxelGrid::of(f);
+    MemoryBudget budget(std::uint64_t(1) << 30);
+    SeedingOptions o = fast_options();
+    o.max_lines = 4;
+    o.control.budget = &budget;
+    SeedingResult r = seed_by_coherence(f, grid, o);
+    ASSERT_EQ(r.lines.size(), 4u);
+    // What the result holds, no more: the candidates, their cache and scratch are released.
+    std::uint64_t points = 0, segments = 0;
+    for (const Streamline& l : r.lines) {
+        points += line_bytes(l);
+        segments += SegmentTable::segments_of(l);
+    }
+    const std::uint64_t volumes =
+        grid.count() * (NearestLineField::kBytesPerVoxel + CoherenceVolume::kBytesPerVoxel);
+    EXPECT_EQ(budget.used(), volumes + segments * SegmentTable::kBytesPerSegment + points);
+    EXPECT_GT(budget.peak(), budget.used());  // the candidates, while they were cached
+    // The volumes give their charge back when they go.
+    r.nearest.reset();
+    r.coherence.reset();
+    EXPECT_EQ(budget.used(), points);
+}
+
+TEST(CoherenceSeeder, StopsWithLimitExceededAtItsBudgetAndCancelledAtTheFlag) {
+    const VectorField f = tornado(24);
+    const VoxelGrid grid = VoxelGrid::of(f);
+    SeedingOptions o = fast_options();
+    // Room for the volumes and a few lines, not for a batch of 200 candidates.
+    MemoryBudget budget(grid.count() * 40 + (std::uint64_t(256) << 10));
+    o.control.budget = &budget;
+    try {
+        seed_by_coherence(f, grid, o);
+        FAIL() << "not stopped";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::LimitExceeded);
+        EXPECT_EQ(e.context(), "seeding");
+        EXPECT_NE(e.message().find("over the job's memory limit of 0.78 MiB"), std::string::npos)
+            << e.what();
+    }
+    std::atomic<bool> cancel{true};
+    o.control = {};
+    o.control.cancel = &cancel;
+    try {
+        seed_by_coherence(f, grid, o);
+        FAIL() << "not cancelled";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::Cancelled);
+    }
 }
 
 TEST(CoherenceSeeder, UniformFieldNeedsOneLineAndZeroFieldNone) {

@@ -200,7 +200,7 @@ double face_ahead(const FieldSampler& field, const Vec3& p, const Vec3& d, doubl
 }  // namespace
 
 HalfLine integrate_half_line(const FieldSampler& field, const Vec3& seed, double sign,
-                             const IntegrationOptions& o) {
+                             const IntegrationOptions& o, const StageControl* control) {
     HalfLine out;
     const Box box = field.bounds();
     const Vec3 cell = field.cell_size();
@@ -241,8 +241,19 @@ HalfLine integrate_half_line(const FieldSampler& field, const Vec3& seed, double
     int face_retries = 0;
     visits.start(p);
     double len = 0;
+    int next_check = 0;  // steps at the next look at `control`
     for (;;) {
         if (out.steps >= o.max_steps) return finish(Termination::MaxSteps);
+        if (control && out.steps >= next_check) {
+            next_check = out.steps + kControlSteps;
+            const std::uint64_t chunk = std::uint64_t(kControlSteps) * kHalfLineBytesPerPoint;
+            if (control->cancelled())
+                out.status = StageStatus::Cancelled;
+            else if (!control->try_charge(chunk))
+                out.status = StageStatus::OverBudget;
+            if (out.status != StageStatus::Done) return finish(Termination::Seed);
+            out.charged += chunk;
+        }
         const double remaining = max_len - len;
         if (remaining <= 0.5 * o.min_step * unit) return finish(Termination::MaxLength);
         const double speed_scale = o.normalize ? 1.0 : length(k1);

@@ -1,18 +1,39 @@
 #include "core/streamline/tracer.h"
 
+#include <atomic>
+
 #include "core/streamline/integrator.h"
 #include "core/streamline/up_vector.h"
 #include "core/util/parallel.h"
 
 namespace tracevol {
 
-Streamline trace_streamline(const FieldSampler& field, const Vec3& seed,
-                            const IntegrationOptions& o) {
+namespace {
+
+// trace_streamline under an optional control; *status says whether it was stopped (the line is
+// then empty, and nothing stays charged for it).
+Streamline trace_controlled(const FieldSampler& field, const Vec3& seed,
+                            const IntegrationOptions& o, const StageControl* control,
+                            StageStatus* status) {
     Streamline line;
     line.seed = seed;
     HalfLine back, fwd;
-    if (o.direction != Direction::Forward) back = integrate_half_line(field, seed, -1.0, o);
-    if (o.direction != Direction::Backward) fwd = integrate_half_line(field, seed, +1.0, o);
+    struct Release {  // the half-lines' scratch, once they are gone
+        const StageControl* control;
+        const HalfLine &back, &fwd;
+        ~Release() {
+            if (control) control->release(back.charged + fwd.charged);
+        }
+    } release{control, back, fwd};
+    *status = StageStatus::Done;
+    if (o.direction != Direction::Forward)
+        back = integrate_half_line(field, seed, -1.0, o, control);
+    if (back.status == StageStatus::Done && o.direction != Direction::Backward)
+        fwd = integrate_half_line(field, seed, +1.0, o, control);
+    if (back.status != StageStatus::Done || fwd.status != StageStatus::Done) {
+        *status = back.status != StageStatus::Done ? back.status : fwd.status;
+        return {};
+    }
     // The seed's own status (outside, invalid) is the same for both halves.
     const HalfLine& any = o.direction == Direction::Backward ? back : fwd;
     if (any.positions.empty()) {
@@ -22,6 +43,10 @@ Streamline trace_streamline(const FieldSampler& field, const Vec3& seed,
     }
     const std::size_t nb = o.direction == Direction::Forward ? 0 : back.positions.size() - 1;
     const std::size_t nf = o.direction == Direction::Backward ? 0 : fwd.positions.size() - 1;
+    if (control && !control->try_charge((nb + 1 + nf) * sizeof(StreamlinePoint))) {
+        *status = StageStatus::OverBudget;
+        return {};
+    }
     line.points.resize(nb + 1 + nf);
     // Arc length runs from the backward end: the seed sits at the backward half's length.
     const double seed_arc = nb > 0 ? back.arc_lengths[nb] : 0.0;
@@ -53,6 +78,14 @@ Streamline trace_streamline(const FieldSampler& field, const Vec3& seed,
     return line;
 }
 
+}  // namespace
+
+Streamline trace_streamline(const FieldSampler& field, const Vec3& seed,
+                            const IntegrationOptions& o) {
+    StageStatus status;
+    return trace_controlled(field, seed, o, nullptr, &status);
+}
+
 std::vector<Streamline> trace_streamlines(const FieldSampler& field, const std::vector<Vec3>& seeds,
                                           const IntegrationOptions& options, int threads) {
     std::vector<Streamline> lines(seeds.size());
@@ -61,6 +94,31 @@ std::vector<Streamline> trace_streamlines(const FieldSampler& field, const std::
             lines[i] = trace_streamline(field, seeds[i], options);
     });
     return lines;
+}
+
+StageStatus trace_streamlines(const FieldSampler& field, const std::vector<Vec3>& seeds,
+                              const IntegrationOptions& options, int threads,
+                              const StageControl& control, std::vector<Streamline>* lines) {
+    lines->assign(seeds.size(), Streamline{});
+    // The first stop wins; the other threads see it before their next line.
+    std::atomic<int> stop{int(StageStatus::Done)};
+    parallel_for(seeds.size(), threads, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t i = begin; i < end; ++i) {
+            if (stop.load(std::memory_order_relaxed) != int(StageStatus::Done)) return;
+            if (control.cancelled()) {
+                stop = int(StageStatus::Cancelled);
+                return;
+            }
+            StageStatus s;
+            (*lines)[i] = trace_controlled(field, seeds[i], options, &control, &s);
+            if (s != StageStatus::Done) {
+                int done = int(StageStatus::Done);
+                stop.compare_exchange_strong(done, int(s));
+                return;
+            }
+        }
+    });
+    return StageStatus(stop.load());
 }
 
 }  // namespace tracevol

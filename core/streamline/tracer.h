@@ -1,13 +1,15 @@
 // Tracing whole streamlines: backward and forward half-lines stitched at the seed, with arc
 // length, the normalised parameter l and the up vector per point. trace_streamlines() runs
-// seeds in parallel and returns the same lines for any thread count. Depends on integrator.h
-// and up_vector.h.
+// seeds in parallel and returns the same lines for any thread count; with a StageControl a
+// batch stops soon after a cancel and before its points pass the memory budget. Depends on
+// integrator.h, up_vector.h and core/util/stage_control.h.
 #pragma once
 
 #include <vector>
 
 #include "core/field/field_sampler.h"
 #include "core/streamline/streamline.h"
+#include "core/util/stage_control.h"
 
 namespace tracevol {
 
@@ -17,5 +19,19 @@ Streamline trace_streamline(const FieldSampler& field, const Vec3& seed,
 // One line per seed, in seed order (threads = 0: all hardware threads).
 std::vector<Streamline> trace_streamlines(const FieldSampler& field, const std::vector<Vec3>& seeds,
                                           const IntegrationOptions& options, int threads = 0);
+
+// Bytes a line's points hold: what a controlled trace charges to the budget for it (and what
+// whoever frees the line releases).
+inline std::uint64_t line_bytes(const Streamline& line) {
+    return std::uint64_t(line.points.size()) * sizeof(StreamlinePoint);
+}
+
+// The same into *lines, under `control`: every line looks at the flag before it starts and
+// every kControlSteps steps, and charges the budget for its points (line_bytes each; the
+// half-lines' scratch while it is traced). On Cancelled or OverBudget the batch stops within a
+// few lines per thread and *lines is incomplete; what it holds stays charged.
+StageStatus trace_streamlines(const FieldSampler& field, const std::vector<Vec3>& seeds,
+                              const IntegrationOptions& options, int threads,
+                              const StageControl& control, std::vector<Streamline>* lines);
 
 }  // namespace tracevol

@@ -4,9 +4,12 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <functional>
+#include <thread>
 
 #include "core/field/vector_field.h"
 #include "core/streamline/integrator.h"
@@ -214,6 +217,94 @@ TEST(Tracer, SameLinesForAnyThreadCount) {
             EXPECT_EQ(a[i].end_reason, other->end_reason);
         }
     }
+}
+
+std::vector<Vec3> swirl_seeds(int n) {
+    std::vector<Vec3> seeds;
+    for (int i = 0; i < n; ++i)
+        seeds.push_back({-0.9 + 1.8 * i / n, 0.3 * std::cos(i), 0.5 * std::sin(i)});
+    return seeds;
+}
+
+VectorField swirl_field() {
+    return grid_of(
+        [](const Vec3& p) {
+            return Vec3{-p.y + 0.1 * p.z, p.x, 0.3 * std::sin(3 * p.x)};
+        },
+        17, kCube);
+}
+
+TEST(Tracer, AControlledBatchGivesTheSameLinesAndChargesExactlyTheirPoints) {
+    const VectorField f = swirl_field();
+    const std::vector<Vec3> seeds = swirl_seeds(40);
+    const auto plain = trace_streamlines(f, seeds, {}, 2);
+    MemoryBudget budget(std::uint64_t(1) << 30);
+    StageControl control;
+    control.budget = &budget;
+    std::vector<Streamline> lines;
+    ASSERT_EQ(trace_streamlines(f, seeds, {}, 2, control, &lines), StageStatus::Done);
+    ASSERT_EQ(lines.size(), plain.size());
+    std::uint64_t bytes = 0;
+    for (std::size_t i = 0; i < lines.size(); ++i) {
+        ASSERT_EQ(lines[i].points.size(), plain[i].points.size());
+        EXPECT_EQ(0, std::memcmp(lines[i].points.data(), plain[i].points.data(),
+                                 lines[i].points.size() * sizeof(StreamlinePoint)));
+        bytes += line_bytes(lines[i]);
+    }
+    // The half-lines' scratch is released; the lines' points stay charged.
+    EXPECT_EQ(budget.used(), bytes);
+    EXPECT_GT(budget.peak(), bytes);
+}
+
+TEST(Tracer, ABatchStopsAtItsMemoryBudget) {
+    // Circles that never end before max_steps: 10^6 steps a direction would be 176 MB a line.
+    const FunctionField f([](const Vec3& p) { return Vec3{-p.y, p.x, 0}; }, kCube, 0.05, 1.5);
+    IntegrationOptions o;
+    o.max_steps = 1000000;
+    o.max_length = 1e9;
+    o.loop_visits = 1000000;
+    MemoryBudget budget(std::uint64_t(8) << 20);
+    StageControl control;
+    control.budget = &budget;
+    std::vector<Streamline> lines;
+    EXPECT_EQ(trace_streamlines(f, {{0.5, 0, 0}, {0.3, 0, 0.1}}, o, 2, control, &lines),
+              StageStatus::OverBudget);
+    // It stopped at the limit, within one chunk of scratch per thread, and released the
+    // scratch of the lines it gave up.
+    EXPECT_LE(budget.peak(), budget.limit());
+    EXPECT_EQ(budget.used(), 0u);
+    for (const Streamline& l : lines) EXPECT_TRUE(l.points.empty());
+}
+
+TEST(Tracer, ABatchStopsSoonAfterACancel) {
+    // The same endless circles, cancelled from another thread: each line looks at the flag
+    // every kControlSteps steps, so the batch ends within milliseconds of it.
+    const FunctionField f([](const Vec3& p) { return Vec3{-p.y, p.x, 0}; }, kCube, 0.05, 1.5);
+    IntegrationOptions o;
+    o.max_steps = 100000000;
+    o.max_length = 1e12;
+    o.loop_visits = 1000000;
+    o.compute_up = false;
+    std::atomic<bool> cancel{false};
+    MemoryBudget budget(std::uint64_t(512) << 20);  // were the flag not seen: OverBudget
+    StageControl control;
+    control.cancel = &cancel;
+    control.budget = &budget;
+    std::vector<Streamline> lines;
+    std::thread stopper([&] {
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        cancel = true;
+    });
+    const auto t0 = std::chrono::steady_clock::now();
+    const StageStatus s =
+        trace_streamlines(f, std::vector<Vec3>(8, Vec3{0.5, 0, 0}), o, 2, control, &lines);
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    stopper.join();
+    EXPECT_EQ(s, StageStatus::Cancelled);
+    // Uncancelled, one line of 2 x 10^8 steps takes minutes (and 28 GB); the bound is
+    // generous for a loaded machine (it takes about a millisecond).
+    EXPECT_LT(seconds, 2.0);
 }
 
 TEST(Tracer, GeometryIsUnchangedWhenTheFieldIsScaled) {

@@ -9,7 +9,7 @@
 namespace tracevol {
 
 EmptySpaceVolume build_empty_space(const std::vector<Streamline>& lines, const VoxelGrid& fine,
-                                   int factor, int threads) {
+                                   int factor, int threads, const StageControl& control) {
     if (factor < 1) throw Error(ErrorKind::InvalidArgument, "empty space", "factor must be >= 1");
     auto nodes = [&](int n) { return std::max(2, (n - 2) / factor + 2); };
     const Dims coarse{nodes(fine.dims.x), nodes(fine.dims.y), nodes(fine.dims.z)};
@@ -17,6 +17,7 @@ EmptySpaceVolume build_empty_space(const std::vector<Streamline>& lines, const V
     e.grid = VoxelGrid::spanning(fine.bounds(), coarse);
     NearestLineOptions o;
     o.threads = threads;
+    o.control = control;
     NearestLineField nearest(e.grid, o);
     nearest.add_lines(lines);
     const double h_coarse = 0.5 * length(e.grid.spacing);

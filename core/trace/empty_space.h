@@ -8,6 +8,7 @@
 
 #include "core/coherence/voxel_grid.h"
 #include "core/streamline/streamline.h"
+#include "core/util/stage_control.h"
 
 namespace tracevol {
 
@@ -21,8 +22,10 @@ struct EmptySpaceVolume {
     std::vector<float> radius;
 };
 
-// `factor` fine voxels per coarse cell along each axis.
+// `factor` fine voxels per coarse cell along each axis. `control` as in NearestLineOptions: the
+// build's nearest-line field is charged while it lives (not the result, which the caller owns).
 EmptySpaceVolume build_empty_space(const std::vector<Streamline>& lines, const VoxelGrid& fine,
-                                   int factor = 4, int threads = 0);
+                                   int factor = 4, int threads = 0,
+                                   const StageControl& control = {});
 
 }  // namespace tracevol

@@ -105,6 +105,9 @@ public:
     TraceBuilder(const std::vector<Streamline>& lines, const VoxelGrid& grid,
                  const TraceVolumeOptions& options)
         : grid_(grid), options_(options) {
+        std::uint64_t segments = 0;
+        for (const Streamline& l : lines) segments += SegmentTable::segments_of(l);
+        charge(segments * (SegmentTable::kBytesPerSegment + sizeof(SegmentEnds)));
         for (const Streamline& l : lines) table_.append(l);  // throws on a non-finite position
         ends_.resize(table_.size());
         for (std::size_t id = 0; id < table_.size(); ++id) {
@@ -142,6 +145,7 @@ public:
         parallel_for(
             n, options_.threads,
             [&](std::size_t b, std::size_t e) {
+                if (options_.control.cancelled()) return;
                 for (std::size_t id = b; id < e; ++id) {
                     std::uint64_t count = 0;
                     for_each_block(static_cast<std::int32_t>(id), [&](std::uint32_t) { ++count; });
@@ -149,12 +153,14 @@ public:
                 }
             },
             grain);
+        options_.control.throw_if_cancelled("trace volume");
         for (std::size_t id = 0; id < n; ++id) offset[id + 1] += offset[id];
         const std::uint64_t pairs = offset[n];
         // The volume plus this binning's tables: 8 bytes per (segment, block) pair, 8 per
         // segment, 16 per block.
         check_memory_limit("trace volume", volume_bytes + pairs * 8 + n * 8 + block_count_ * 16,
                            options_.memory_limit);
+        charge(pairs * 8 + n * 8 + block_count_ * 16);
         std::vector<std::uint32_t> pair_block(pairs);
         parallel_for(
             n, options_.threads,
@@ -191,10 +197,13 @@ public:
             [&](std::size_t b, std::size_t e) {
                 Scratch scratch;
                 for (std::size_t block = b; block < e; ++block) {
+                    // A block (16^3 voxels) takes at most milliseconds unless the band is huge.
+                    if (options_.control.cancelled()) return;
                     inside[block] = run_block(block, scratch, out);
                 }
             },
             grain);
+        options_.control.throw_if_cancelled("trace volume");
         out.inside = 0;
         for (std::size_t c : inside) out.inside += c;
     }
@@ -355,8 +364,12 @@ private:
         out.line[v] = table_.line[id];
     }
 
+    // The scratch above, released when the builder goes.
+    void charge(std::uint64_t bytes) { charged_.charge("trace volume", bytes); }
+
     const VoxelGrid& grid_;
     const TraceVolumeOptions& options_;
+    HeldCharge charged_{options_.control};
     SegmentTable table_;
     std::vector<SegmentEnds> ends_;
     double band_ = 0, band2_ = 0, coordinate_scale_ = 0;
@@ -386,6 +399,7 @@ void build_trace_volume(const std::vector<Streamline>& lines, const VoxelGrid& g
     out.band = static_cast<float>(options.band);
     out.segments = builder.segments();
     const std::size_t n = grid.count();
+    options.control.charge("trace volume", volume_bytes);
     assign_large(out.d, n, out.band);
     assign_large(out.l, n, 0.0f);
     assign_large(out.u, n, 0.0f);
@@ -425,9 +439,11 @@ std::size_t TraceVolume::memory_bytes() const {
            line.capacity() * sizeof(std::int32_t);
 }
 
-std::vector<float> distance_gradient(const TraceVolume& volume, int threads) {
+std::vector<float> distance_gradient(const TraceVolume& volume, int threads,
+                                     const StageControl& control) {
     const VoxelGrid& g = volume.grid;
     const std::vector<float>& d = volume.d;
+    control.charge("normals", std::uint64_t(3) * g.count() * sizeof(float));
     std::vector<float> out;
     assign_large(out, 3 * g.count(), 0.0f);
     const std::size_t stride[3] = {1, static_cast<std::size_t>(g.dims.x),
@@ -436,6 +452,7 @@ std::vector<float> distance_gradient(const TraceVolume& volume, int threads) {
         static_cast<std::size_t>(g.dims.z), threads,
         [&](std::size_t k0, std::size_t k1) {
             for (int k = static_cast<int>(k0); k < static_cast<int>(k1); ++k) {
+                if (control.cancelled()) return;
                 for (int j = 0; j < g.dims.y; ++j) {
                     for (int i = 0; i < g.dims.x; ++i) {
                         const int at[3] = {i, j, k};
@@ -456,6 +473,7 @@ std::vector<float> distance_gradient(const TraceVolume& volume, int threads) {
             }
         },
         1);
+    control.throw_if_cancelled("normals");
     return out;
 }
 

@@ -3,7 +3,7 @@
 // the voxel's coordinates in the local frame there (eq. 3-4). It is a band-limited field: exact
 // wherever the nearest segment is closer than `band`, empty beyond. Normals (eq. 6) are a
 // separate volume built only on request. Depends on core/coherence (SegmentTable, VoxelGrid),
-// core/streamline and core/util.
+// core/streamline and core/util (stage_control.h: cancelling a build, its memory budget).
 #pragma once
 
 #include <cstddef>
@@ -14,6 +14,7 @@
 #include "core/coherence/voxel_grid.h"
 #include "core/io/file_bytes.h"
 #include "core/streamline/streamline.h"
+#include "core/util/stage_control.h"
 
 namespace tracevol {
 
@@ -26,6 +27,9 @@ struct TraceVolumeOptions {
     int threads = 0;  // 0 = all hardware threads; the result does not depend on it
     // Refuse grids whose volume (and build scratch) would need more than this.
     std::uint64_t memory_limit = kDefaultMemoryLimit;
+    // The build charges its scratch (released at its end) and the volume's arrays (kept: the
+    // caller owns them) to the budget, and looks at the flag between blocks of voxels.
+    StageControl control;
 };
 
 // Voxels are those of `grid` (x fastest). A voxel is inside when its nearest segment is closer
@@ -63,8 +67,9 @@ struct TraceVolume {
 };
 
 // Builds the trace volume of `lines` on `grid`. Throws Error(InvalidArgument) for a bad grid, a
-// band that is not positive and finite, or a line with a non-finite position or l, and
-// Error(LimitExceeded) before allocating when the volume would exceed options.memory_limit.
+// band that is not positive and finite, or a line with a non-finite position or l,
+// Error(LimitExceeded) before allocating when the volume would exceed options.memory_limit or
+// the budget, and Error(Cancelled) soon after options.control's flag is set.
 TraceVolume build_trace_volume(const std::vector<Streamline>& lines, const VoxelGrid& grid,
                                const TraceVolumeOptions& options);
 // The same into `out`, reusing its arrays' storage where it is large enough (a loop that
@@ -77,7 +82,10 @@ void build_trace_volume(const std::vector<Streamline>& lines, const VoxelGrid& g
 // x fastest, unnormalised (normalise after filtering). About unit length inside the band away
 // from the lines; zero where the band's clamp makes d flat. 12 bytes per voxel; convert with
 // floats_to_half() for an RGB16F texture (6 bytes per voxel).
-std::vector<float> distance_gradient(const TraceVolume& volume, int threads = 0);
+// With a control: charges the gradient's bytes (kept by the caller), looks at the flag every
+// slice and throws Error(Cancelled) then.
+std::vector<float> distance_gradient(const TraceVolume& volume, int threads = 0,
+                                     const StageControl& control = {});
 
 // A .vti with point arrays d, l, U, V and line (and the gradient as "gradient" when given), for
 // ParaView. Throws Error(Io) when the file cannot be written.

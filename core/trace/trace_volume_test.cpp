@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -434,6 +435,49 @@ TEST(TraceVolume, RejectsBadInput) {
     bad[1].points[1].l = 1;
     bad[1].points[1].up = {NAN, 0, 0};
     EXPECT_EQ(kind_of([&] { build(bad, unit_grid(4), 0.1); }), ErrorKind::Internal);
+}
+
+TEST(TraceVolume, ChargesTheVolumeAndReleasesItsScratch) {
+    const std::vector<Streamline> lines = tornado_lines(24, 6, 150);
+    const VoxelGrid g = unit_grid(32);
+    MemoryBudget budget(std::uint64_t(1) << 30);
+    TraceVolumeOptions o;
+    o.band = 0.1;
+    o.control.budget = &budget;
+    const TraceVolume tv = build_trace_volume(lines, g, o);
+    EXPECT_EQ(budget.used(), g.count() * TraceVolume::kBytesPerVoxel);
+    EXPECT_GT(budget.peak(), budget.used());  // the segment table and the binning
+    // The same volume as without a control.
+    EXPECT_EQ(tv.d, build(lines, g, 0.1).d);
+    // A budget without room for the volume stops the build before it is allocated.
+    MemoryBudget small(g.count() * TraceVolume::kBytesPerVoxel / 2);
+    o.control.budget = &small;
+    try {
+        build_trace_volume(lines, g, o);
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::LimitExceeded);
+        EXPECT_EQ(e.context(), "trace volume");
+    }
+}
+
+TEST(TraceVolume, ABuildAndTheGradientStopWhenCancelled) {
+    const std::vector<Streamline> lines = tornado_lines(24, 6, 150);
+    std::atomic<bool> cancel{true};
+    TraceVolumeOptions o;
+    o.band = 0.1;
+    o.control.cancel = &cancel;
+    auto kind_of = [](auto&& f) {
+        try {
+            f();
+        } catch (const Error& e) {
+            return e.kind();
+        }
+        return ErrorKind::Internal;  // no error
+    };
+    EXPECT_EQ(kind_of([&] { build_trace_volume(lines, unit_grid(32), o); }), ErrorKind::Cancelled);
+    const TraceVolume tv = build(lines, unit_grid(32), 0.1);
+    EXPECT_EQ(kind_of([&] { distance_gradient(tv, 2, o.control); }), ErrorKind::Cancelled);
 }
 
 using TraceVolumeVti = test_support::ScratchDirTest;

@@ -1,13 +1,14 @@
 #include "jobs/pipeline/pipeline.h"
 
-#include <sys/resource.h>
-
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -21,6 +22,7 @@
 #include "core/io/atomic_file.h"
 #include "core/io/vtk_polydata_reader.h"
 #include "core/io/vtk_polydata_writer.h"
+#include "core/render/gl_context.h"
 #include "core/render/raycaster.h"
 #include "core/streamline/tracer.h"
 #include "core/streamline/up_vector.h"
@@ -29,6 +31,7 @@
 #include "core/util/content_hash.h"
 #include "core/util/error.h"
 #include "core/util/parallel.h"
+#include "core/util/stage_control.h"
 #include "jobs/spec/spec_json.h"
 
 namespace tracevol {
@@ -201,44 +204,158 @@ void trim_cache(const std::string& dir, std::uint64_t limit) {
     }
 }
 
+// The kernel's high-water mark of this process's resident memory goes back to the current
+// RSS (Linux >= 4.0); false where that is not allowed.
+bool reset_peak_rss() {
+    std::ofstream f("/proc/self/clear_refs");
+    return bool(f << "5") && bool(f.flush());
+}
+
+// VmHWM of /proc/self/status, in bytes; 0 if unreadable.
 std::uint64_t peak_rss() {
-    rusage u{};
-    getrusage(RUSAGE_SELF, &u);
-    return std::uint64_t(u.ru_maxrss) * 1024;
+    std::ifstream f("/proc/self/status");
+    std::string line;
+    while (std::getline(f, line))
+        if (line.rfind("VmHWM:", 0) == 0) return std::uint64_t(std::atoll(line.c_str() + 6)) * 1024;
+    return 0;
+}
+
+std::uint64_t lines_bytes(const std::vector<Streamline>& lines) {
+    std::uint64_t b = 0;
+    for (const Streamline& l : lines) b += line_bytes(l);
+    return b;
+}
+
+// --- the memory estimate ----------------------------------------------------------------------
+
+// One frame in flight, per pixel: the float framebuffer and first-hit plane (20), the read-back
+// kept in the Image (20) and the rows flipped on the way (16), the encoder's copy (EXR: half
+// RGBA and a float Z, 12).
+constexpr std::uint64_t kFrameBytesPerPixel = 20 + 20 + 16 + 12;
+// Per voxel uploaded for the raycaster: trace RGBA16F and its d widened to R32F, each staged in
+// memory and held by the driver (llvmpipe keeps textures in memory): 2 x (8 + 4).
+constexpr std::uint64_t kTraceRenderBytesPerVoxel = 24;
+// Coherence and distance as one RG32F texture: staged, held, and resampled onto the trace
+// grid when the grids differ: 3 x 8.
+constexpr std::uint64_t kCoherenceRenderBytesPerVoxel = 24;
+// The trace-volume build's scratch per segment: its segment table, the ends' up vectors and l,
+// the per-segment offset, and (segment, block) pairs, about 8 of them, 8 bytes each.
+constexpr std::uint64_t kTraceBuildBytesPerSegment =
+    SegmentTable::kBytesPerSegment + 64 + 8 + 8 * 8;
+
+std::uint64_t voxels(Dims d) { return std::uint64_t(d.x) * d.y * d.z; }
+
+// Points of one line at its longest: per direction max_steps, or max_length walked at the
+// largest step (max_step, or the fixed RK4 step), whichever is fewer, plus the clipped last
+// point; and the seed. Steps smaller than that make more points, which the budget catches.
+std::uint64_t points_per_line(const IntegrationOptions& o, Dims dims, const Box& box) {
+    const Vec3 size = box.hi - box.lo;
+    double unit = std::numeric_limits<double>::infinity();  // the smallest cell edge
+    for (int a = 0; a < 3; ++a)
+        if (dims[a] > 1 && size[a] > 0) unit = std::min(unit, size[a] / (dims[a] - 1));
+    const double max_len = o.max_length > 0 ? o.max_length : 10 * length(size);
+    const double step = (o.integrator == Integrator::Rk4 ? o.fixed_step : o.max_step) * unit;
+    double per_direction = o.max_steps;
+    if (std::isfinite(step) && step > 0)
+        per_direction = std::min(per_direction, std::ceil(max_len / step));
+    const std::uint64_t directions = o.direction == Direction::Both ? 2 : 1;
+    return 1 + directions * (std::uint64_t(per_direction) + 1);
 }
 
 }  // namespace
 
-std::uint64_t estimate_memory(const RenderSpec& spec, Dims field_dims) {
-    auto count = [](Dims d) { return std::uint64_t(d.x) * d.y * d.z; };
-    std::uint64_t bytes = count(field_dims) * (12 + 1);  // samples and validity
-    bool coherence = spec.lines.source == LinesSource::Automatic || spec.output.coherence_vti;
-    bool trace = spec.output.trace_vti, lit = false;
+std::uint64_t MemoryEstimate::total() const {
+    return field + lines + coherence + trace_volume + normals + frames;
+}
+
+std::string MemoryEstimate::describe() const {
+    auto mib = [](std::uint64_t b) { return std::to_string((b + (1 << 19)) >> 20); };
+    return mib(total()) + " MiB (field " + mib(field) + ", lines " + mib(lines) + ", coherence " +
+           mib(coherence) + ", trace volume " + mib(trace_volume) + ", normals " + mib(normals) +
+           ", frames " + mib(frames) + ")";
+}
+
+MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Box& box) {
+    MemoryEstimate e;
+    e.field = voxels(field_dims) * (12 + 1);  // samples and validity
+    // What runs: the same rules as run_pipeline's.
+    const bool frames = !spec.views.empty() && (spec.output.png || spec.output.exr);
+    bool coherence = spec_uses_coherence_volume(spec) || spec.output.coherence_vti;
+    bool trace = spec_uses_trace_volume(spec) || spec.output.trace_vti, lit = false;
     for (const ViewSpec& v : spec.views) {
+        if (!frames) break;
         coherence |= v.view.mode != RenderMode::Trace;
-        trace |= v.view.mode == RenderMode::Trace || v.view.mode == RenderMode::Blend;
-        lit |= v.view.lighting;
+        const bool draws_lines =
+            v.view.mode == RenderMode::Trace || v.view.mode == RenderMode::Blend;
+        trace |= draws_lines;
+        lit |= draws_lines && v.view.lighting;
     }
-    const Dims cd = spec.volumes.coherence.x > 0 ? spec.volumes.coherence : field_dims;
+    const std::uint64_t vc =
+        voxels(spec.volumes.coherence.x > 0 ? spec.volumes.coherence : field_dims);
+    const std::uint64_t vt = trace ? voxels(spec.volumes.trace) : 0;
+
+    // Lines: those kept, and for automatic seeding the cached candidates (at most k_max).
+    const LinesSpec& ls = spec.lines;
+    const bool automatic = ls.source == LinesSource::Automatic;
+    const IntegrationOptions& io = automatic ? ls.seeding.integration : ls.integration;
+    const std::uint64_t per_line = points_per_line(io, field_dims, box);
+    std::uint64_t kept_points = 0, candidate_points = 0;
+    if (automatic) {
+        const SeedingOptions& so = ls.seeding;
+        const std::uint64_t initial = so.initial == InitialLines::Centre  ? 1
+                                      : so.initial == InitialLines::Seeds ? so.seeds.size()
+                                                                          : 0;
+        const std::uint64_t kept = so.max_lines > 0 ? std::uint64_t(so.max_lines)
+                                   : so.max_iterations > 0
+                                       ? initial + std::uint64_t(so.max_iterations) *
+                                                       std::uint64_t(so.insert_per_iteration)
+                                       : vc;  // each voxel seeds at most one line
+        kept_points = kept * per_line;
+        candidate_points = std::uint64_t(so.k_max) * per_line;
+        e.lines += vc;  // the seeder's taken mask
+    } else if (ls.source == LinesSource::Seeds) {
+        kept_points = std::uint64_t(ls.seeds.size()) * per_line;
+    } else {
+        // A file: at most one point per 12 bytes (three binary floats), the densest VTK form.
+        std::error_code ec;
+        const auto size = fs::file_size(ls.file, ec);
+        kept_points = ec ? 0 : std::uint64_t(size) / 12;
+    }
+    e.lines += (kept_points + candidate_points) * sizeof(StreamlinePoint);
+    // Segments are about points: a nearest-line field holds a table of them.
+    const std::uint64_t segment_table = kept_points * SegmentTable::kBytesPerSegment;
     if (coherence)
-        bytes +=
-            count(cd) * (NearestLineField::kBytesPerVoxel + CoherenceVolume::kBytesPerVoxel + 4);
+        e.coherence =
+            vc * (NearestLineField::kBytesPerVoxel + NearestLineField::kUpdateBytesPerVoxel +
+                  CoherenceVolume::kBytesPerVoxel) +
+            segment_table;
     if (trace)
-        bytes += count(spec.volumes.trace) *
-                 (TraceVolume::kBytesPerVoxel + TraceVolume::kHalfBytesPerVoxel + (lit ? 12 : 0));
-    bytes += std::uint64_t(spec.output.width) * spec.output.height * 4 * 4 *
-             3;  // frame, readback, image
-    return bytes;
+        e.trace_volume =
+            vt * TraceVolume::kBytesPerVoxel + kept_points * kTraceBuildBytesPerSegment;
+    if (trace && lit) e.normals = vt * 12;
+    if (frames) {
+        const std::uint64_t vr = trace ? vt : vc;
+        e.frames = std::uint64_t(spec.output.width) * spec.output.height * kFrameBytesPerPixel;
+        // The uploaded trace volume, and the empty-space grid (every second voxel: a nearest-line
+        // field and the radius) with its segment table.
+        if (trace)
+            e.frames += vt * kTraceRenderBytesPerVoxel +
+                        vt / 8 * (NearestLineField::kBytesPerVoxel + 4 + 4) + segment_table;
+        if (lit) e.frames += vt * 12;  // the normals' texture
+        if (coherence) e.frames += vr * kCoherenceRenderBytesPerVoxel;
+    }
+    return e;
 }
 
 PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& options) {
     RenderSpec spec = input;  // the box-dependent defaults are filled once the field is loaded
     PipelineResult result;
     const auto t_start = std::chrono::steady_clock::now();
-    auto cancelled = [&] {
-        if (options.cancel && options.cancel->load())
-            throw Error(ErrorKind::Cancelled, "render", "cancelled");
-    };
+    // A bad backend name fails the job now, not after the stages before the frames.
+    if (!options.gl_context) resolve_gl_backend(options.backend);
+    MemoryBudget budget(options.memory_limit);
+    const StageControl control{options.cancel, &budget};
+    auto cancelled = [&] { control.throw_if_cancelled("render"); };
     auto stage_start = std::chrono::steady_clock::now();
     auto report = [&](const std::string& stage, double fraction) {
         if (!options.progress) return;
@@ -288,13 +405,17 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         cancelled();
         const auto t0 = std::chrono::steady_clock::now();
         stage_start = t0;
+        budget.reset_peak();
+        const bool rss = options.process_rss && reset_peak_rss();
         if (run) {
             report(name, 0);
             r.cached = body();
             report(name, 1);
         }
         r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        r.peak_rss_bytes = peak_rss();
+        r.memory_bytes = budget.used();
+        r.peak_memory_bytes = budget.peak();
+        r.process_peak_rss_bytes = rss ? peak_rss() : 0;
         result.stages.push_back(r);
     };
     const fs::path out(options.out_dir);
@@ -315,18 +436,18 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     std::string field_id;
     stage("field", true, "every stage needs the domain", [&] {
         ReadOptions ro;
-        ro.memory_limit = spec.field.max_memory;
+        ro.memory_limit = std::min(spec.field.max_memory, options.memory_limit);
         ro.array_name = spec.field.array;
         field = load_field(spec.field.source, ro, options.threads);
+        control.charge("field", field.memory_bytes());
         field_id = field_key(spec.field);
         throw_spec_errors(resolve_field_box(&spec, field.bounds()), spec.field.source);
         return false;
     });
-    const std::uint64_t estimate = estimate_memory(spec, field.dims());
-    if (estimate > options.memory_limit) {
+    const MemoryEstimate estimate = estimate_memory(spec, field.dims(), field.bounds());
+    if (estimate.total() > options.memory_limit) {
         throw Error(ErrorKind::LimitExceeded, "render",
-                    "the spec's volumes and frames need about " + std::to_string(estimate >> 20) +
-                        " MiB, more than the limit of " +
+                    "the spec needs about " + estimate.describe() + ", more than the limit of " +
                         std::to_string(options.memory_limit >> 20) + " MiB");
     }
 
@@ -344,6 +465,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         if (use_cache) {
             if (auto cached = load_lines(lines_cache)) {
                 lines = std::move(*cached);
+                control.charge("lines", lines_bytes(lines));
                 lines_cached = true;
                 return true;
             }
@@ -354,14 +476,17 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                                        : VoxelGrid::of(field);
             SeedingOptions so = spec.lines.seeding;
             so.threads = options.threads;
-            so.cancel = options.cancel;
+            so.control = control;
             seeding = seed_by_coherence(field, grid, so);
-            lines = seeding.lines;
+            lines = std::move(seeding.lines);
         } else if (spec.lines.source == LinesSource::Seeds) {
-            lines =
-                trace_streamlines(field, spec.lines.seeds, spec.lines.integration, options.threads);
+            throw_if_stopped(trace_streamlines(field, spec.lines.seeds, spec.lines.integration,
+                                               options.threads, control, &lines),
+                             "lines", control);
         } else {
-            lines = read_streamlines_vtk(spec.lines.file, spec.field.max_memory);
+            lines = read_streamlines_vtk(spec.lines.file,
+                                         std::min(spec.field.max_memory, options.memory_limit));
+            control.charge("lines", lines_bytes(lines));
             // Files without an up array get the flow-following frame from this field.
             for (Streamline& l : lines) {
                 const bool has_up =
@@ -391,9 +516,11 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                       : VoxelGrid::of(field);
               NearestLineOptions no;
               no.threads = options.threads;
+              no.control = control;
               nearest = std::make_unique<NearestLineField>(grid, no);
               CoherenceOptions co;
               co.threads = options.threads;
+              co.control = control;
               coherence = std::make_unique<CoherenceVolume>(field, grid, co);
               coherence->update(*nearest, nearest->add_lines(lines));
               return false;
@@ -415,15 +542,19 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     stage("trace_volume", need_trace,
           need_trace ? trace_why : "no view draws lines and trace.vti is not asked for", [&] {
               if (use_cache) {
+                  control.charge("trace volume", trace_grid.count() * TraceVolume::kBytesPerVoxel);
                   if (auto cached = load_trace(trace_cache, trace_grid)) {
                       trace = std::move(*cached);
                       trace_cached = true;
                       return true;
                   }
               }
+              // The cached volume's charge, if it was not there: the build charges its own.
+              if (use_cache) control.release(trace_grid.count() * TraceVolume::kBytesPerVoxel);
               TraceVolumeOptions to;
               to.band = band;
               to.threads = options.threads;
+              to.control = control;
               trace = build_trace_volume(lines, trace_grid, to);
               if (use_cache) save_trace(trace_cache, trace);
               return false;
@@ -431,7 +562,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     if (trace_cached) result.stages.back().why += " (cached: " + tk.hex() + ")";
     stage("normals", need_trace && need_normals,
           need_normals ? "a view is lit (eq. 6)" : "no view is lit", [&] {
-              normals = distance_gradient(trace, options.threads);
+              normals = distance_gradient(trace, options.threads, control);
               return false;
           });
     if (use_cache) trim_cache(options.cache_dir, options.cache_limit);
@@ -465,11 +596,21 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
             gl_backend = context->info().backend;
             gl_renderer = context->info().renderer;
             gl_version = context->info().version;
+            // What this stage holds until its end (frame buffers, staged and uploaded volumes),
+            // charged up front as the estimate counts it.
+            HeldCharge held(control);
+            held.charge("frames", std::uint64_t(spec.output.width) * spec.output.height *
+                                      kFrameBytesPerPixel);
+            if (need_trace)  // + the empty-space radius, on a grid of every second voxel
+                held.charge("frames", trace_grid.count() * kTraceRenderBytesPerVoxel +
+                                          trace_grid.count() / 8 * sizeof(float));
+            if (need_normals) held.charge("frames", normals.size() * sizeof(float));
             Raycaster raycaster(*context);
             const std::vector<std::uint16_t> half =
                 need_trace ? trace.rgba16f(options.threads) : std::vector<std::uint16_t>{};
             EmptySpaceVolume empty;
-            if (need_trace) empty = build_empty_space(lines, trace_grid, 2, options.threads);
+            if (need_trace)
+                empty = build_empty_space(lines, trace_grid, 2, options.threads, control);
             // The trace volume's grid is the render grid; coherence is drawn from its own grid,
             // so a coherence-only scene uses the coherence grid.
             RaycastVolumes rv;
@@ -482,6 +623,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
             }
             std::vector<float> coherence_on_grid, distance_on_grid;
             if (need_coherence) {
+                held.charge("frames", rv.grid.count() * kCoherenceRenderBytesPerVoxel);
                 if (coherence->grid() == rv.grid) {
                     rv.coherence = coherence->coherence().data();
                     rv.coherence_distance = nearest->distance().data();
@@ -490,7 +632,8 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                     const VoxelGrid& cg = coherence->grid();
                     coherence_on_grid.resize(rv.grid.count());
                     distance_on_grid.resize(rv.grid.count());
-                    for (int k = 0; k < rv.grid.dims.z; ++k)
+                    for (int k = 0; k < rv.grid.dims.z; ++k) {
+                        cancelled();
                         for (int j = 0; j < rv.grid.dims.y; ++j)
                             for (int i = 0; i < rv.grid.dims.x; ++i) {
                                 const Vec3 p = rv.grid.position(i, j, k);
@@ -504,6 +647,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                                 coherence_on_grid[dst] = coherence->coherence()[src];
                                 distance_on_grid[dst] = nearest->distance()[src];
                             }
+                    }
                     rv.coherence = coherence_on_grid.data();
                     rv.coherence_distance = distance_on_grid.data();
                 }
@@ -547,7 +691,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                     if (spec.animation.orbit_deg_per_frame != 0)
                         v.camera = orbit(v.camera, f * spec.animation.orbit_deg_per_frame,
                                          spec.animation.orbit_axis);
-                    const Image image = raycaster.render(v);
+                    const Image image = raycaster.render(v, control);
                     char name[64];
                     if (spec.views.size() == 1) {
                         std::snprintf(name, sizeof name, "frame_%04d", f);
@@ -593,14 +737,27 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     j["spec"] = resolved_spec_json(spec);  // with every default and the box-dependent ones
     j["gl"] = {{"backend", gl_backend}, {"renderer", gl_renderer}, {"version", gl_version}};
     auto& st = j["stages"] = nlohmann::ordered_json::array();
-    for (const StageReport& s : result.stages)
-        st.push_back({{"name", s.name},
-                      {"run", s.run},
-                      {"cached", s.cached},
-                      {"why", s.why},
-                      {"seconds", s.seconds},
-                      {"peak_rss_bytes", s.peak_rss_bytes}});
-    j["memory_estimate_bytes"] = estimate;
+    for (const StageReport& s : result.stages) {
+        auto& o =
+            st.emplace_back(nlohmann::ordered_json{{"name", s.name},
+                                                   {"run", s.run},
+                                                   {"cached", s.cached},
+                                                   {"why", s.why},
+                                                   {"seconds", s.seconds},
+                                                   {"memory_bytes", s.memory_bytes},
+                                                   {"peak_memory_bytes", s.peak_memory_bytes}});
+        if (options.process_rss) o["process_peak_rss_bytes"] = s.process_peak_rss_bytes;
+    }
+    j["memory_estimate_bytes"] = estimate.total();
+    j["memory"] = {{"limit_bytes", options.memory_limit},
+                   {"peak_bytes", budget.peak_since_start()},
+                   {"estimate",
+                    {{"field", estimate.field},
+                     {"lines", estimate.lines},
+                     {"coherence", estimate.coherence},
+                     {"trace_volume", estimate.trace_volume},
+                     {"normals", estimate.normals},
+                     {"frames", estimate.frames}}}};
     std::map<std::string, int> reasons;
     std::int64_t steps = 0, rejected = 0, evals = 0;
     std::size_t points = 0;

@@ -1,7 +1,9 @@
 // The render pipeline: field -> lines -> coherence volume -> trace volume -> frames -> outputs,
 // running only the stages a spec needs, reusing cached lines and trace volumes (keyed by a
-// content hash of their inputs), reporting progress and honouring cancellation. Every output
-// is written to a temporary name and renamed. Depends on jobs/spec and the core stages.
+// content hash of their inputs), reporting progress, honouring cancellation within every long
+// stage and holding the job to its memory limit (an estimate before it starts, a budget its
+// stages charge as they grow). Every output is written to a temporary name and renamed.
+// Depends on jobs/spec and the core stages.
 #pragma once
 
 #include <atomic>
@@ -34,11 +36,19 @@ struct PipelineOptions {
     int threads = 0;
     std::string cache_dir;                               // empty = no cache
     std::uint64_t cache_limit = std::uint64_t(2) << 30;  // bytes kept in cache_dir
-    std::uint64_t memory_limit = kDefaultMemoryLimit;    // refuse specs estimated above it
+    // Specs estimated above it are refused before any line is traced; the stages charge what
+    // they hold to a budget of this size and stop with LimitExceeded when it would pass it.
+    std::uint64_t memory_limit = kDefaultMemoryLimit;
     std::function<void(const PipelineProgress&)> progress;
-    // Set to stop at the next check: between stages, at every seeding iteration and before
-    // every frame (a trace-volume build or one batch of candidates runs to its end).
+    // Set (from any thread) to stop with Cancelled at the next check: between stages, every
+    // traced line (and every 1024 steps of one), every block of a volume build, every seeding
+    // iteration and every band of rows of a frame (about 0.1 s each), so within a fraction of
+    // a second (docs/api.md gives measured latencies).
     const std::atomic<bool>* cancel = nullptr;
+    // Report the process's peak resident memory per stage (resetting the kernel's high-water
+    // mark through /proc/self/clear_refs before each): right for a process that runs one job,
+    // as `tracevol render` does; a server running several jobs at once turns it off.
+    bool process_rss = true;
 };
 
 struct StageReport {
@@ -47,7 +57,12 @@ struct StageReport {
     bool cached = false;
     std::string why;  // why it ran, was cached or was skipped
     double seconds = 0;
-    std::uint64_t peak_rss_bytes = 0;  // of the process after the stage
+    // What the job's own accounting (the memory budget) held after the stage, and the most
+    // it held during it: the stages' volumes, lines and scratch, not the process's.
+    std::uint64_t memory_bytes = 0, peak_memory_bytes = 0;
+    // With PipelineOptions::process_rss: the process's peak resident memory during the stage
+    // (VmHWM after a reset at its start); 0 when off or when the kernel does not allow it.
+    std::uint64_t process_peak_rss_bytes = 0;
 };
 
 struct PipelineResult {
@@ -56,11 +71,21 @@ struct PipelineResult {
     std::string report_json;         // as written to report.json
 };
 
-// What the spec's volumes and frames need, in bytes (refused above options.memory_limit).
-std::uint64_t estimate_memory(const RenderSpec& spec, Dims field_dims);
+// What each stage of a spec would hold at most, in bytes, as if all were held at once (the
+// formula is in docs/spec.md, "Memory"). Lines are counted at their longest; a job is refused
+// when total() passes its memory limit.
+struct MemoryEstimate {
+    std::uint64_t field = 0, lines = 0, coherence = 0, trace_volume = 0, normals = 0, frames = 0;
+    std::uint64_t total() const;
+    // "1234 MiB (field 3, lines 1100, coherence 20, trace volume 90, normals 0, frames 21)"
+    std::string describe() const;
+};
+MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Box& field_box);
 
-// Runs the spec. Throws Error: InvalidArgument for a spec the data cannot satisfy,
-// LimitExceeded for the memory estimate, Cancelled when options.cancel was set.
+// Runs the spec. Throws Error: InvalidArgument for a spec the data cannot satisfy or an
+// unknown GL backend (before any stage runs), LimitExceeded for the memory estimate or when a
+// stage's budget runs out (naming the stage and the amounts), Cancelled when options.cancel
+// was set.
 PipelineResult run_pipeline(const RenderSpec& spec, const PipelineOptions& options);
 
 }  // namespace tracevol

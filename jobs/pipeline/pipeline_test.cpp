@@ -2,9 +2,15 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
+#include <thread>
 
 #include "core/util/error.h"
 #include "jobs/spec/spec_json.h"
@@ -91,6 +97,184 @@ TEST(Pipeline, RefusesSpecsAboveTheMemoryLimit) {
         EXPECT_EQ(e.kind(), ErrorKind::LimitExceeded);
         EXPECT_NE(std::string(e.what()).find("MiB"), std::string::npos);
     }
+}
+
+// n seeds spread through the unit box, as JSON.
+std::string seeds_json(int n, double lo = 0.05, double hi = 0.95) {
+    std::string j = "[";
+    for (int i = 0; i < n; ++i) {
+        // A low-discrepancy sequence: every seed differs, none on the box's faces.
+        const double u[3] = {std::fmod(0.5 + i * 0.7548776662, 1.0),
+                             std::fmod(0.5 + i * 0.5698402910, 1.0), (i + 0.5) / n};
+        char b[96];
+        std::snprintf(b, sizeof b, "%s[%.6f, %.6f, %.6f]", i ? ", " : "", lo + (hi - lo) * u[0],
+                      lo + (hi - lo) * u[1], lo + (hi - lo) * u[2]);
+        j += b;
+    }
+    return j + "]";
+}
+
+Error run_expecting_error(const RenderSpec& spec, const PipelineOptions& o) {
+    try {
+        run_pipeline(spec, o);
+    } catch (const Error& e) {
+        return e;
+    }
+    ADD_FAILURE() << "no error";
+    return Error(ErrorKind::Internal, "", "");
+}
+
+TEST(Pipeline, TheEstimateCountsTheLines) {
+    // The issue's case: 100 000 seeds were accepted under --job-memory 1G and took 5.7 GB.
+    const RenderSpec spec = parse_render_spec(R"({"version": 1, "field": "builtin:tornado:64",
+        "lines": {"source": "seeds", "seeds": )" + seeds_json(100000) +
+                                                  R"(}})",
+                                              "100k seeds");
+    const Box box{{0, 0, 0}, {1, 1, 1}};
+    const MemoryEstimate e = estimate_memory(spec, {64, 64, 64}, box);
+    // Per line at most 2 x (10 diagonals / 2 cells + 1) + 1 points of 88 bytes: about 96 kB.
+    EXPECT_GT(e.lines, std::uint64_t(100000) * 90000);
+    EXPECT_GT(e.total(), std::uint64_t(1) << 30);
+    PipelineOptions o;
+    o.out_dir = out_dir("estimate").string();
+    o.memory_limit = std::uint64_t(1) << 30;
+    const Error err = run_expecting_error(spec, o);
+    EXPECT_EQ(err.kind(), ErrorKind::LimitExceeded);
+    EXPECT_NE(std::string(err.what()).find("lines 9"), std::string::npos) << err.what();
+    // Fewer, shorter lines fit: 100 000 seeds of at most 2 x 5 steps.
+    const RenderSpec short_lines =
+        parse_render_spec(R"({"version": 1,
+        "field": "builtin:tornado:64", "lines": {"source": "seeds", "seeds": )" +
+                              seeds_json(100000) + R"(, "integration": {"max_steps": 5}}})",
+                          "short lines");
+    EXPECT_LT(estimate_memory(short_lines, {64, 64, 64}, box).total(), std::uint64_t(1) << 30);
+}
+
+TEST(Pipeline, AStageStopsAtTheBudgetWhenTheEstimateWasTooLow) {
+    // Hill's vortex has closed streamlines: with the loop test off these run to max_length,
+    // and at a tolerance of 1e-6 in steps of about half a cell, four times the points the
+    // estimate counts (max_length at max_step, 2 cells).
+    const RenderSpec spec = parse_render_spec(R"({"version": 1, "field": "builtin:hill:32",
+        "lines": {"source": "seeds", "seeds": )" + seeds_json(200, -0.5, 0.5) +
+                                                  R"(,
+            "integration": {"tolerance": 1e-6, "max_length": 20, "loop_visits": 1000000}},
+        "output": {"png": false, "lines_vtk": true}})",
+                                              "hill");
+    const std::uint64_t limit = std::uint64_t(6) << 20;
+    const MemoryEstimate e = estimate_memory(spec, {32, 32, 32}, {{-2, -2, -2}, {2, 2, 2}});
+    ASSERT_LT(e.total(), limit) << e.describe();  // the estimate lets it start
+    PipelineOptions o;
+    o.out_dir = out_dir("budget").string();
+    o.memory_limit = limit;
+    const Error err = run_expecting_error(spec, o);
+    EXPECT_EQ(err.kind(), ErrorKind::LimitExceeded);
+    EXPECT_EQ(err.context(), "lines");
+    EXPECT_NE(err.message().find("over the job's memory limit of 6.00 MiB"), std::string::npos)
+        << err.what();
+    // With room enough it runs, and the report says what the job held.
+    o.memory_limit = std::uint64_t(64) << 20;
+    const PipelineResult r = run_pipeline(spec, o);
+    const auto report = nlohmann::json::parse(r.report_json);
+    EXPECT_GT(report["memory"]["peak_bytes"].get<std::uint64_t>(), limit);
+    EXPECT_EQ(report["memory"]["limit_bytes"], o.memory_limit);
+    EXPECT_GT(report["stages"][1]["memory_bytes"].get<std::uint64_t>(), limit);  // lines
+    EXPECT_GT(report["stages"][1]["process_peak_rss_bytes"].get<std::uint64_t>(), 0u);
+}
+
+TEST(Pipeline, AnUnknownBackendFailsBeforeAnyStage) {
+    PipelineOptions o;
+    o.out_dir = out_dir("backend").string();
+    o.backend = "bogus";
+    bool any_stage = false;
+    o.progress = [&](const PipelineProgress&) { any_stage = true; };
+    const Error e = run_expecting_error(small_spec(), o);
+    EXPECT_EQ(e.kind(), ErrorKind::InvalidArgument);
+    EXPECT_NE(std::string(e.what()).find("unknown GL backend 'bogus'"), std::string::npos);
+    EXPECT_FALSE(any_stage);
+}
+
+// How long run_pipeline takes to throw Cancelled once the flag is set `delay_s` into `stage`
+// (from another thread, as the server's DELETE, timeout and SIGTERM do); -1 if it did not.
+double seconds_to_cancel(const RenderSpec& spec, const std::string& stage, double delay_s) {
+    std::atomic<bool> cancel{false};
+    std::atomic<bool> in_stage{false};
+    PipelineOptions o;
+    o.out_dir = out_dir(("latency_" + stage).c_str()).string();
+    o.backend = "osmesa";
+    o.threads = 2;
+    o.cancel = &cancel;
+    std::string last_stage;
+    o.progress = [&](const PipelineProgress& p) {
+        last_stage = p.stage;
+        if (p.stage == stage) in_stage = true;
+    };
+    std::chrono::steady_clock::time_point set;
+    std::thread canceller([&] {
+        while (!in_stage) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        std::this_thread::sleep_for(std::chrono::duration<double>(delay_s));
+        set = std::chrono::steady_clock::now();
+        cancel = true;
+    });
+    double seconds = -1;
+    try {
+        run_pipeline(spec, o);
+        ADD_FAILURE() << "the job finished before it was cancelled";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::Cancelled) << e.what();
+        seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - set).count();
+    }
+    canceller.join();
+    EXPECT_EQ(last_stage, stage);  // stopped inside it, not at the next stage
+    EXPECT_FALSE(fs::exists(fs::path(o.out_dir) / "report.json"));
+    std::printf("[ latency  ] cancelled %.3f s after the flag, in stage %s\n", seconds,
+                stage.c_str());
+    return seconds;
+}
+
+// Each job below takes 10 to 30 s uncancelled on a 2-core VM (llvmpipe); cancelled half a
+// second in, it must stop well within the 1 s docs/api.md promises. The bound is twice that:
+// these are functional checks on a shared machine, not speed targets.
+constexpr double kCancelBound = 2.0;
+
+TEST(PipelineCancel, WithinABigSeedBatch) {
+    // 40 000 lines of the tornado in one batch: about 7 s on two threads.
+    const RenderSpec spec = parse_render_spec(R"({"version": 1, "field": "builtin:tornado:64",
+        "lines": {"source": "seeds", "seeds": )" + seeds_json(40000) +
+                                                  R"(},
+        "output": {"png": false, "lines_vtk": true}})",
+                                              "big batch");
+    const double s = seconds_to_cancel(spec, "lines", 0.5);
+    EXPECT_GE(s, 0);
+    EXPECT_LT(s, kCancelBound);
+}
+
+TEST(PipelineCancel, WithinABigTraceVolume) {
+    // A band of 0.3 box widths on a 128^3 grid: every segment touches a tenth of the voxels,
+    // about 14 s.
+    const RenderSpec spec = parse_render_spec(R"({"version": 1, "field": "builtin:tornado:32",
+        "lines": {"source": "seeds", "seeds": )" + seeds_json(40) +
+                                                  R"(},
+        "volumes": {"trace": 128}, "views": [{"mode": "trace", "thickness": 0.3}],
+        "output": {"width": 32, "height": 24}})",
+                                              "big trace volume");
+    const double s = seconds_to_cancel(spec, "trace_volume", 0.5);
+    EXPECT_GE(s, 0);
+    EXPECT_LT(s, kCancelBound);
+}
+
+TEST(PipelineCancel, WithinABigFrame) {
+    // One 1920 x 1080 frame of the coherence volume at a twentieth of a voxel per step: about
+    // 24 s on llvmpipe, drawn in bands of rows of about 0.1 s each.
+    const RenderSpec spec = parse_render_spec(R"({"version": 1, "field": "builtin:tornado:32",
+        "lines": {"source": "seeds", "seeds": )" + seeds_json(6) +
+                                                  R"(},
+        "volumes": {"coherence": 128},
+        "views": [{"mode": "coherence_volume", "step_voxels": 0.05}],
+        "output": {"width": 1920, "height": 1080}})",
+                                              "big frame");
+    const double s = seconds_to_cancel(spec, "frames", 0.5);
+    EXPECT_GE(s, 0);
+    EXPECT_LT(s, kCancelBound);
 }
 
 }  // namespace

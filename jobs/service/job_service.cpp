@@ -9,6 +9,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
 #include <filesystem>
 #include <map>
@@ -122,6 +123,19 @@ bool safe_relative_name(const std::string& name) {
     return true;
 }
 
+// Mesa's on-disk shader cache goes under the data folder rather than $HOME/.cache, so that
+// what jobs write stays in the folder the operator gave. Mesa reads the variables when the
+// first GL context is made, so this runs before the workers start; an operator's own setting
+// (in the environment when the first service started) is kept.
+void put_shader_cache_under(const fs::path& data) {
+    static const bool operator_set = std::getenv("MESA_SHADER_CACHE_DIR") != nullptr ||
+                                     std::getenv("MESA_GLSL_CACHE_DIR") != nullptr;
+    if (operator_set) return;
+    const std::string dir = (data / "mesa-shader-cache").string();
+    ::setenv("MESA_SHADER_CACHE_DIR", dir.c_str(), 1);
+    ::setenv("MESA_GLSL_CACHE_DIR", dir.c_str(), 1);  // its name before Mesa 21.3
+}
+
 enum class StopReason { None, User, Timeout, Shutdown };
 
 // Runs of one job that may be cut short by a crash or a stop before it is given up.
@@ -206,6 +220,7 @@ JobService::Impl::Impl(const ServiceOptions& o) : options(o) {
     lock_data_dir();
     store = std::make_unique<JobStore>((data / "jobs.sqlite").string());
     clean_after_restart();
+    put_shader_cache_under(fs::absolute(data));
     workers.resize(std::size_t(options.workers));
     for (int i = 0; i < options.workers; ++i) threads.emplace_back([this, i] { worker_main(i); });
     monitor = std::thread([this] { monitor_main(); });
@@ -375,6 +390,7 @@ void JobService::Impl::run_job(const JobRecord& job, GlContext* gl) {
         po.cache_limit = options.cache_limit;
         po.memory_limit = options.job_memory;
         po.cancel = &rj->cancel;
+        po.process_rss = false;  // the process's peak is every worker's, not this job's
         auto last_write = std::chrono::steady_clock::now();
         po.progress = [&](const PipelineProgress& p) {
             // At most a few writes a second, but every stage change.
@@ -593,11 +609,10 @@ SubmitResult JobService::submit(const SubmitRequest& req) {
     }
     errors = resolve_field_box(&spec, box);
     if (!errors.empty()) throw spec_errors(errors);
-    const std::uint64_t need = estimate_memory(spec, dims);
-    if (need > s.options.job_memory)
+    const MemoryEstimate need = estimate_memory(spec, dims, box);
+    if (need.total() > s.options.job_memory)
         throw ServiceError(ServiceErrorKind::TooLarge, "job_too_large",
-                           "the spec's volumes and frames need about " +
-                               std::to_string(need >> 20) + " MiB, more than the server's " +
+                           "the spec needs about " + need.describe() + ", more than the server's " +
                                std::to_string(s.options.job_memory >> 20) + " MiB per job");
 
     // 4. Into the job's folder, then into the store: a crash between the two leaves a folder

@@ -1,12 +1,17 @@
-// The job service in-process, without HTTP: what submit() refuses before a job exists, and a
-// job that took the server down on every run is given up. tests/server/ covers the rest
-// through the real binary.
+// The job service in-process, without HTTP: what submit() refuses before a job exists, a job
+// that took the server down on every run is given up, how soon a running job stops when it is
+// cancelled, runs out of time or the service goes, and where Mesa's shader cache goes.
+// tests/server/ covers the rest through the real binary.
 #include "jobs/service/job_service.h"
 
 #include <gtest/gtest.h>
 
+#include <chrono>
+#include <cstdlib>
 #include <filesystem>
+#include <memory>
 #include <nlohmann/json.hpp>
+#include <thread>
 
 #include "core/testing/scratch_dir.h"
 #include "jobs/store/job_store.h"
@@ -82,6 +87,122 @@ TEST_F(JobServiceTest, AJobThatKeepsCrashingTheServerIsGivenUp) {
     const json j = json::parse(s.job_json(job.id));
     EXPECT_EQ(j["attempts"], 6);
     EXPECT_NE(j["error"]["detail"].get<std::string>().find("not trying again"), std::string::npos);
+}
+
+TEST_F(JobServiceTest, AJobEstimatedAboveTheMemoryLimitIsRefusedCountingItsLines) {
+    ServiceOptions o = options();
+    o.job_memory = std::uint64_t(1) << 30;
+    JobService s(o);
+    // 100 000 seeds: the lines alone are estimated at about 9 GiB.
+    std::string seeds = "[";
+    for (int i = 0; i < 100000; ++i)
+        seeds += (i ? ", [0.5, 0.5, " : "[0.5, 0.5, ") + std::to_string(0.01 + i * 9e-6) + "]";
+    const ServiceError e = refusal(s, R"({"version": 1, "field": "builtin:tornado:64",
+        "lines": {"source": "seeds", "seeds": )" +
+                                          seeds + "]}}");
+    EXPECT_EQ(e.kind(), ServiceErrorKind::TooLarge);
+    EXPECT_EQ(e.code(), "job_too_large");
+    EXPECT_NE(std::string(e.what()).find("lines 9"), std::string::npos) << e.what();
+}
+
+// A job that takes about 25 s uncancelled (one 1920 x 1080 frame of the coherence volume on
+// llvmpipe, after a second of set-up).
+constexpr const char* kLongJob = R"({"version": 1, "field": "builtin:tornado:32",
+    "lines": {"source": "seeds", "seeds": [[0.3, 0.4, 0.5], [0.6, 0.5, 0.4], [0.5, 0.7, 0.2]]},
+    "volumes": {"coherence": 128},
+    "views": [{"mode": "coherence_volume", "step_voxels": 0.05}],
+    "output": {"width": 1920, "height": 1080}})";
+
+// Cancellation, the wall-time limit and shutdown promise "well within a second"
+// (docs/api.md); the tests allow twice that on a loaded machine. Functional bounds, not speed
+// targets.
+constexpr double kStopBound = 2.0;
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t) {
+    return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+// Submits the spec and waits (up to a minute) until it runs in `stage`.
+std::string start_in_stage(JobService& s, const std::string& spec, const std::string& stage) {
+    SubmitRequest r;
+    r.spec_text = spec;
+    const std::string id = s.submit(r).id;
+    const auto t0 = Clock::now();
+    for (;;) {
+        const json j = json::parse(s.job_json(id));
+        if (j["state"] == "running" && j["stage"] == stage) return id;
+        if (since(t0) > 60 || (j["state"] != "running" && j["state"] != "queued")) {
+            ADD_FAILURE() << "never ran in stage " << stage << ": " << j.dump();
+            return id;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+}
+
+TEST_F(JobServiceTest, ACancelledRunningJobStopsWithinTheBound) {
+    JobService s(options());
+    const std::string id = start_in_stage(s, kLongJob, "frames");
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));  // well inside the frame
+    const auto t0 = Clock::now();
+    s.cancel(id);
+    EXPECT_EQ(s.wait(id, 60), "cancelled");
+    const double seconds = since(t0);
+    std::printf("[ latency  ] DELETE of a running job: cancelled after %.3f s\n", seconds);
+    EXPECT_LT(seconds, kStopBound);
+}
+
+TEST_F(JobServiceTest, TheWallTimeLimitStopsAJobWithinTheBound) {
+    ServiceOptions o = options();
+    o.job_timeout_s = 2;  // the job needs the set-up and about 24 s in the frames stage
+    JobService s(o);
+    const std::string id = start_in_stage(s, kLongJob, "frames");
+    EXPECT_EQ(s.wait(id, 60), "failed");
+    const json j = json::parse(s.job_json(id));
+    EXPECT_EQ(j["error"]["error"], "timeout") << j.dump();
+    // From the start of the run (the store's "started", in ms) to its end ("finished").
+    auto ms = [](const std::string& iso) {
+        std::tm tm{};
+        int millis = 0;
+        std::sscanf(iso.c_str(), "%d-%d-%dT%d:%d:%d.%dZ", &tm.tm_year, &tm.tm_mon, &tm.tm_mday,
+                    &tm.tm_hour, &tm.tm_min, &tm.tm_sec, &millis);
+        tm.tm_year -= 1900;
+        tm.tm_mon -= 1;
+        return double(timegm(&tm)) * 1000 + millis;
+    };
+    const double ran = (ms(j["finished"]) - ms(j["started"])) / 1000;
+    std::printf("[ latency  ] wall-time limit of %.0f s: the job ended after %.3f s\n",
+                o.job_timeout_s, ran);
+    EXPECT_GE(ran, o.job_timeout_s - 0.01);
+    EXPECT_LT(ran, o.job_timeout_s + kStopBound);
+}
+
+TEST_F(JobServiceTest, TheServiceGoesQuicklyWithARunningJobAndQueuesItAgain) {
+    auto s = std::make_unique<JobService>(options());
+    const std::string id = start_in_stage(*s, kLongJob, "frames");
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    const auto t0 = Clock::now();
+    s.reset();  // what SIGTERM does to the server
+    const double seconds = since(t0);
+    std::printf("[ latency  ] ~JobService with a running job: %.3f s\n", seconds);
+    EXPECT_LT(seconds, kStopBound);
+    // The interrupted run stays "running" in the store: the next start queues it again.
+    JobStore store(options().data_dir + "/jobs.sqlite");
+    EXPECT_EQ(store.get(id)->state, JobState::Running);
+}
+
+// Read when the test binary starts, before any service has set it.
+const bool kShaderCacheEnvGiven = std::getenv("MESA_SHADER_CACHE_DIR") != nullptr ||
+                                  std::getenv("MESA_GLSL_CACHE_DIR") != nullptr;
+
+TEST_F(JobServiceTest, MesasShaderCacheGoesUnderTheDataFolder) {
+    if (kShaderCacheEnvGiven)
+        GTEST_SKIP() << "the environment sets Mesa's shader cache folder; the service keeps it";
+    JobService s(options());
+    const char* dir = std::getenv("MESA_SHADER_CACHE_DIR");
+    ASSERT_NE(dir, nullptr);
+    EXPECT_EQ(std::filesystem::path(dir),
+              std::filesystem::absolute(options().data_dir) / "mesa-shader-cache");
 }
 
 }  // namespace

@@ -188,6 +188,21 @@ TEST(RenderCli, BadSpecsAndFieldsAreBadInput) {
     EXPECT_FALSE(fs::exists(dir / "out" / "report.json"));
 }
 
+TEST(RenderCli, AnUnknownBackendIsBadInputBeforeAnyStageRuns) {
+    const fs::path dir = work_dir();
+    const fs::path spec = small_copy(kExamples + "/tornado_lit_orbit.json", dir, 1);
+    // Not --quiet: stderr would log "render: field started" had any stage begun.
+    const Result r = tracevol("render " + spec.string() + " --backend bogus --out " +
+                              (dir / "out").string() + " --cache-dir " + (dir / "cache").string());
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find("unknown GL backend 'bogus'; expected auto, egl, osmesa"),
+              std::string::npos)
+        << r.err;
+    EXPECT_EQ(r.err.find("started"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir / "out"));
+    EXPECT_FALSE(fs::exists(dir / "cache"));
+}
+
 TEST(RenderCli, AKilledRunLeavesNoPartialFileAndARerunCompletes) {
     const fs::path dir = work_dir();
     const fs::path spec = small_copy(kExamples + "/tornado_lit_orbit.json", dir, 40);
