@@ -39,6 +39,9 @@ struct PipelineOptions {
     // Specs estimated above it are refused before any line is traced; the stages charge what
     // they hold to a budget of this size and stop with LimitExceeded when it would pass it.
     std::uint64_t memory_limit = kDefaultMemoryLimit;
+    // Whether the field and texture files may name other files to read (NRRD detached data);
+    // off for the server's jobs (ReadOptions::allow_external_files).
+    bool allow_external_files = true;
     std::function<void(const PipelineProgress&)> progress;
     // Set (from any thread) to stop with Cancelled at the next check: between stages, every
     // traced line (and every 1024 steps of one), every block of a volume build, every seeding
