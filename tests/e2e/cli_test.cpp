@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -209,6 +210,223 @@ TEST(Cli, SeedBaselinesNeedALineCount) {
     r = tracevol("seed --field builtin:tornado:16 --theta-deg 95 --out " + dir.string());
     EXPECT_EQ(r.status, 2);
     EXPECT_NE(r.err.find("--theta-deg"), std::string::npos);
+}
+
+// Writes `text` to dir/name and returns the path.
+std::string write_file(const fs::path& dir, const std::string& name, const std::string& text) {
+    const fs::path p = dir / name;
+    std::ofstream(p, std::ios::binary) << text;
+    return p.string();
+}
+
+bool has_raw_byte_above_ascii(const std::string& s) {
+    return std::any_of(s.begin(), s.end(), [](char c) { return (unsigned char)c >= 0x80; });
+}
+
+TEST(Cli, SpecsThatAreNotJsonExitTwoNamingThePlace) {
+    const fs::path dir = work_dir();
+    struct Case {
+        std::string name, text, expect;
+    };
+    const std::vector<Case> cases = {
+        {"utf8.json", "{\"version\": 1, \"views\": [{\"name\": \"a\xff\"}]}",
+         "utf8.json:line 1, column 37, byte 36: not UTF-8: \\xff"},
+        {"big.json", "{\"version\": 1,\n \"animation\": {\"l_offset_per_frame\": 1e400}}",
+         "big.json:line 2, column 38, byte 52: the number 1e400 is too large"},
+        {"nan.json", R"({"version": 1, "field": {"max_memory": "nan"}})",
+         "/field/max_memory: expected a byte count"},
+        {"minus_nan.json", R"({"version": 1, "field": {"max_memory": "-nan"}})",
+         "/field/max_memory: expected a byte count"},
+    };
+    for (const Case& c : cases) {
+        const std::string spec = write_file(dir, c.name, c.text);
+        for (const std::string& command :
+             {"validate " + spec,
+              "render " + spec + " --quiet --no-cache --out " + (dir / "out").string()}) {
+            const Result r = tracevol(command);
+            EXPECT_EQ(r.status, 2) << command << c.name << "\n" << r.err;
+            EXPECT_NE(r.err.find(c.expect), std::string::npos) << command << c.name << "\n"
+                                                               << r.err;
+            EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
+            EXPECT_FALSE(has_raw_byte_above_ascii(r.err)) << r.err;
+        }
+    }
+    EXPECT_FALSE(fs::exists(dir / "out"));
+}
+
+TEST(Cli, AMissingSpecIsABadArgument) {
+    const fs::path dir = work_dir();
+    for (const char* command : {"validate ", "render --quiet "}) {
+        const Result r = tracevol(command + (dir / "nope.json").string());
+        EXPECT_EQ(r.status, 2) << command << r.err;
+        EXPECT_NE(r.err.find("nope.json: no such spec file"), std::string::npos) << r.err;
+        const Result d = tracevol(command + dir.string());
+        EXPECT_EQ(d.status, 2) << command << d.err;
+        EXPECT_NE(d.err.find("is a folder"), std::string::npos) << d.err;
+    }
+}
+
+TEST(Cli, NumbersThatAreNotFiniteOrDoNotFitAreRefusedNamingTheOption) {
+    const fs::path dir = work_dir();
+    const std::string trace = "trace --field builtin:tornado:16 --json --seed 0.5,0.5,0.5 ";
+    const std::string seed = "seed --field builtin:tornado:16 --out " + (dir / "s").string() + " ";
+    const std::string spec = write_file(dir, "ok.json", R"({"version": 1, "output": {"png": false,
+        "lines_vtk": true}, "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5]]}})");
+    const std::string render = "render " + spec + " --quiet --out " + (dir / "r").string() + " ";
+    struct Case {
+        std::string args, option;
+    };
+    const std::vector<Case> cases = {
+        {"trace --field builtin:tornado:16 --json --seed 0.5,nan,1", "--seed"},
+        {trace + "--threads nan", "--threads"},
+        {trace + "--threads 0.5", "--threads"},
+        {trace + "--max-memory nan", "--max-memory"},
+        {trace + "--max-memory 1e400", "--max-memory"},
+        {trace + "--max-memory infG", "--max-memory"},
+        {trace + "--tolerance nan", "--tolerance"},
+        {trace + "--critical-speed nan", "--critical-speed"},
+        {trace + "--rel-tolerance nan", "--rel-tolerance"},
+        {trace + "--rel-tolerance 2", "--rel-tolerance"},
+        {trace + "--max-angle nan --integrator rk4-angle", "--max-angle"},
+        {trace + "--raw-dims 99999999999x1x1", "--raw-dims"},
+        {trace + "--raw-dims 4x4x4 --raw-spacing nan,1,1", "--raw-spacing"},
+        {trace + "--raw-dims 4x4x4 --raw-header nan", "--raw-header"},
+        {seed + "--min-length nan", "--min-length"},
+        {seed + "--min-spacing -1", "--min-spacing"},
+        {seed + "--theta-deg nan", "--theta-deg"},
+        {seed + "--resolution 99999999999", "--resolution"},
+        {render + "--frames 99999999999", "--frames"},
+        {render + "--max-memory nan", "--max-memory"},
+        {render + "--cache-limit -nan", "--cache-limit"},
+        {"info builtin:tornado:16 --max-memory nan", "--max-memory"},
+    };
+    for (const Case& c : cases) {
+        const Result r = tracevol(c.args);
+        EXPECT_EQ(r.status, 2) << c.args << "\n" << r.err;
+        EXPECT_NE(r.err.find("error: " + c.option + ":"), std::string::npos) << c.args << "\n"
+                                                                             << r.err;
+    }
+}
+
+TEST(Cli, ValidateReportsTheDocumentTheFilesAndTheBoxAtOnce) {
+    const fs::path dir = work_dir();
+    // One error of each round: an unknown key (the document), a missing texture (files), a
+    // seed and a slice outside the builtin box (the box).
+    const std::string spec = write_file(dir, "rounds.json", R"({"version": 1,
+        "field": "builtin:tornado:32",
+        "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5], [5, 5, 5]]},
+        "views": [{"appearance": {"file": "missing.raw", "dims": 8}},
+                  {"mode": "coherence_slice", "slice": {"position": 7}}],
+        "colour": 3})");
+    Result r = tracevol("validate " + spec);
+    EXPECT_EQ(r.status, 2);
+    EXPECT_NE(r.err.find("4 errors:"), std::string::npos) << r.err;
+    for (const char* p : {"/colour: unknown key", "/views/0/appearance/file: no such file",
+                          "/lines/seeds/1: [5, 5, 5] is outside the field's box",
+                          "/views/1/slice/position: 7 is not in [0, 1]"})
+        EXPECT_NE(r.err.find(p), std::string::npos) << p << "\n" << r.err;
+    // When the box cannot be known, the output says so rather than staying silent.
+    r = tracevol("validate " + spec + " --field " + (dir / "nothere.vti").string());
+    EXPECT_EQ(r.status, 2);
+    EXPECT_NE(r.err.find("/field/source: no such file"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("/views/0/appearance/file"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("not checked: the field's box"), std::string::npos) << r.err;
+    // A bad seed voids the box check of the seeds (their indices), not of the slice.
+    r = tracevol("validate " + write_file(dir, "seeds.json", R"({"version": 1,
+        "lines": {"source": "seeds", "seeds": [[1, 2], [5, 5, 5]]},
+        "views": [{"mode": "coherence_slice", "slice": {"position": 7}}]})"));
+    EXPECT_EQ(r.status, 2);
+    EXPECT_NE(r.err.find("/lines/seeds/0: expected [x, y, z], got an array of 2 numbers"),
+              std::string::npos)
+        << r.err;
+    EXPECT_EQ(r.err.find("/lines/seeds/1"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("/views/0/slice/position"), std::string::npos) << r.err;
+}
+
+TEST(Cli, ValidateTakesThreadsAndMaxMemoryAsRenderDoes) {
+    const fs::path dir = work_dir();
+    const std::string spec = write_file(
+        dir, "big.json",
+        R"({"version": 1, "volumes": {"trace": 1024}, "output": {"width": 4096, "height": 4096}})");
+    Result r = tracevol("validate " + spec + " --max-memory 1G");
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find("more than --max-memory (1024 MiB)"), std::string::npos) << r.err;
+    // render refuses the same spec with the same limit, before any work.
+    r = tracevol("render " + spec + " --quiet --no-cache --max-memory 1G --out " +
+                 (dir / "out").string());
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find("more than the limit of 1024 MiB"), std::string::npos) << r.err;
+    EXPECT_EQ(tracevol("validate " + spec + " --max-memory 64G").status, 0);
+    // --threads reads the field with --load-field.
+    const std::string file =
+        write_file(dir, "file.json",
+                   R"({"version": 1, "field": ")" + kData + R"(/vtk/legacy_binary_v42.vtk"})");
+    r = tracevol("validate " + file + " --load-field --threads 2");
+    EXPECT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.err.find("field file read"), std::string::npos) << r.err;
+    EXPECT_EQ(tracevol("validate " + file + " --threads 0.5").status, 2);
+}
+
+TEST(Cli, HelpSaysWhichCommandsTakeThreadsAndMaxMemory) {
+    // What the README's "Using it" says, command by command.
+    for (const char* c : {"info", "trace", "seed", "render", "validate"}) {
+        const Result r = tracevol(std::string(c) + " --help");
+        ASSERT_EQ(r.status, 0) << c;
+        EXPECT_NE(r.out.find("--threads N"), std::string::npos) << c;
+        EXPECT_NE(r.out.find("--max-memory BYTES"), std::string::npos) << c;
+    }
+    const Result compare = tracevol("compare --help");
+    EXPECT_EQ(compare.out.find("--threads"), std::string::npos);
+    EXPECT_EQ(compare.out.find("--max-memory"), std::string::npos);
+    // bench trace times one core by default; the others use them all.
+    EXPECT_NE(tracevol("bench trace --help").out.find("threads (default 1"), std::string::npos);
+    for (const char* b : {"seeding", "render"})
+        EXPECT_NE(tracevol(std::string("bench ") + b + " --help").out.find("(default: all cores)"),
+                  std::string::npos)
+            << b;
+}
+
+TEST(Cli, TraceSaysWhichSeedsAreOutsideTheBox) {
+    const fs::path dir = work_dir();
+    const fs::path out = dir / "lines.vtk";
+    Result r = tracevol("trace --field builtin:tornado:16 --seed 0.5,0.5,0.5 --seed 5,5,5 --out " +
+                        out.string());
+    EXPECT_EQ(r.status, 0) << r.err;  // one line has points: it is written
+    EXPECT_NE(r.err.find("--seed 5,5,5: [5, 5, 5] is outside the field's box [0, 0, 0] to "
+                         "[1, 1, 1]: no line"),
+              std::string::npos)
+        << r.err;
+    EXPECT_EQ(r.err.find("--seed 0.5,0.5,0.5:"), std::string::npos) << r.err;
+    ASSERT_TRUE(fs::exists(out));
+    // No line with points: nothing written, the old output kept; every seed outside the box
+    // is a bad argument (exit 2), as in render.
+    std::ofstream(out) << "previous result";
+    r = tracevol("trace --field builtin:tornado:16 --seed 5,5,5 --seed -1,0,0 --out " +
+                 out.string());
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find("--seed -1,0,0: [-1, 0, 0] is outside"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("error: --seed: every seed is outside the field's box"), std::string::npos)
+        << r.err;
+    EXPECT_EQ(slurp(out), "previous result");
+    const std::string seeds = write_file(dir, "seeds.txt", "2 2 2\n-3 0 0\n");
+    r = tracevol("trace --field builtin:tornado:16 --json --seeds " + seeds);
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find(seeds + ": seed 2: [-3, 0, 0] is outside"), std::string::npos) << r.err;
+    EXPECT_TRUE(r.out.empty()) << r.out;
+}
+
+TEST(Cli, RenderInAPipeLogsEveryStage) {
+    const fs::path dir = work_dir();
+    const std::string spec = write_file(dir, "lines.json", R"({"version": 1,
+        "output": {"png": false, "lines_vtk": true},
+        "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5]]}})");
+    // stderr goes to a file here, not a terminal: the log form, not the progress bar.
+    const Result r = tracevol("render " + spec + " --no-cache --out " + (dir / "out").string());
+    ASSERT_EQ(r.status, 0) << r.err;
+    for (const char* line : {"render: field started\n", "render: field done (",
+                             "render: lines started\n", "render: lines done ("})
+        EXPECT_NE(r.err.find(line), std::string::npos) << line << "\n" << r.err;
+    EXPECT_EQ(r.err.find('\r'), std::string::npos) << r.err;
 }
 
 }  // namespace
