@@ -282,9 +282,11 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
     const bool frames = !spec.views.empty() && (spec.output.png || spec.output.exr);
     bool coherence = spec_uses_coherence_volume(spec) || spec.output.coherence_vti;
     bool trace = spec_uses_trace_volume(spec) || spec.output.trace_vti, lit = false;
+    bool draws_coherence = false;  // uploaded for the frames
     for (const ViewSpec& v : spec.views) {
         if (!frames) break;
-        coherence |= v.view.mode != RenderMode::Trace;
+        draws_coherence |= v.view.mode != RenderMode::Trace;
+        coherence |= draws_coherence;
         const bool draws_lines =
             v.view.mode == RenderMode::Trace || v.view.mode == RenderMode::Blend;
         trace |= draws_lines;
@@ -342,7 +344,7 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
             e.frames += vt * kTraceRenderBytesPerVoxel +
                         vt / 8 * (NearestLineField::kBytesPerVoxel + 4 + 4) + segment_table;
         if (lit) e.frames += vt * 12;  // the normals' texture
-        if (coherence) e.frames += vr * kCoherenceRenderBytesPerVoxel;
+        if (draws_coherence) e.frames += vr * kCoherenceRenderBytesPerVoxel;
     }
     return e;
 }
@@ -370,6 +372,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     // What the views and outputs need.
     bool need_coherence = spec.output.coherence_vti, need_trace = spec.output.trace_vti,
          need_normals = false;
+    bool draws_coherence = false;  // a view shows it: the frames stage uploads it
     std::string coherence_why = spec.output.coherence_vti ? "output coherence.vti" : "";
     std::string trace_why = spec.output.trace_vti ? "output trace.vti" : "";
     double band = 0;
@@ -377,7 +380,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     for (std::size_t i = 0; need_frames && i < spec.views.size(); ++i) {
         const RaycastView& v = spec.views[i].view;
         if (v.mode != RenderMode::Trace) {
-            need_coherence = true;
+            need_coherence = draws_coherence = true;
             if (coherence_why.empty())
                 coherence_why = std::string("view ") + std::to_string(i) + " shows coherence";
         }
@@ -613,7 +616,9 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
             if (need_trace)
                 empty = build_empty_space(lines, trace_grid, 2, options.threads, control);
             // The trace volume's grid is the render grid; coherence is drawn from its own grid,
-            // so a coherence-only scene uses the coherence grid.
+            // so a coherence-only scene uses the coherence grid. The coherence volume is
+            // uploaded (and resampled) only for a view that shows it, not because automatic
+            // seeding built it.
             RaycastVolumes rv;
             rv.grid = need_trace ? trace_grid : coherence->grid();
             if (need_trace) {
@@ -623,7 +628,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                 rv.band = trace.band;
             }
             std::vector<float> coherence_on_grid, distance_on_grid;
-            if (need_coherence) {
+            if (draws_coherence) {
                 held.charge("frames", rv.grid.count() * kCoherenceRenderBytesPerVoxel);
                 if (coherence->grid() == rv.grid) {
                     rv.coherence = coherence->coherence().data();
