@@ -57,7 +57,8 @@ int cmd_render(const std::vector<std::string>& argv) {
          "DIR  artifact cache (default $TRACEVOL_CACHE_DIR or ~/.cache/tracevol)"},
         {"no-cache", false, false, "compute every stage, keep nothing"},
         {"cache-limit", true, false, "BYTES  size kept in the cache (default 2G; K/M/G)"},
-        {"max-memory", true, false, "BYTES  refuse specs estimated above this (default 8G)"},
+        {"max-memory", true, false,
+         "BYTES  refuse specs estimated above this, stop a stage that holds more (default 8G)"},
         {"quiet", false, false, "no progress output"},
         {"help", false, false, "show this help"},
     };

@@ -159,12 +159,12 @@ int cmd_validate(const std::vector<std::string>& argv) {
         field_note = "field file found, not read; --load-field reads it and checks its box";
     }
     if (box) rounds.add_later(resolve_field_box(&spec, *box));
-    if (dims && rounds.errors().empty()) {
-        const std::uint64_t need = estimate_memory(spec, *dims);
-        if (need > memory_limit) {
-            rounds.add({{"", "the spec's volumes and frames need about " +
-                                 std::to_string(need >> 20) + " MiB, more than --max-memory (" +
-                                 std::to_string(memory_limit >> 20) + " MiB)"}});
+    if (dims && box && rounds.errors().empty()) {
+        const MemoryEstimate need = estimate_memory(spec, *dims, *box);
+        if (need.total() > memory_limit) {
+            rounds.add(
+                {{"", "the spec needs about " + need.describe() + ", more than --max-memory (" +
+                          std::to_string(memory_limit >> 20) + " MiB)"}});
         }
     } else if (dims && skipped.empty()) {
         skipped = "the memory estimate (it needs the errors above fixed)";
