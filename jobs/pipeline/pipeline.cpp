@@ -357,7 +357,10 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     if (!options.gl_context) resolve_gl_backend(options.backend);
     MemoryBudget budget(options.memory_limit);
     const StageControl control{options.cancel, &budget};
-    auto cancelled = [&] { control.throw_if_cancelled("render"); };
+    // The stage running (or about to): a Cancelled error leaves run_pipeline with it as its
+    // context, so that whoever reports the stop can say where it was.
+    std::string current_stage = "field";
+    auto cancelled = [&] { control.throw_if_cancelled(current_stage); };
     auto stage_start = std::chrono::steady_clock::now();
     auto report = [&](const std::string& stage, double fraction) {
         if (!options.progress) return;
@@ -405,6 +408,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         r.name = name;
         r.run = run;
         r.why = why;
+        current_stage = name;
         cancelled();
         const auto t0 = std::chrono::steady_clock::now();
         stage_start = t0;
@@ -412,7 +416,13 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         const bool rss = options.process_rss && reset_peak_rss();
         if (run) {
             report(name, 0);
-            r.cached = body();
+            try {
+                r.cached = body();
+            } catch (const Error& e) {
+                // The core's checks name their loop ("seeding", "frame"); the job names the stage.
+                if (e.kind() != ErrorKind::Cancelled || e.context() == name) throw;
+                throw Error(ErrorKind::Cancelled, name, "cancelled (in " + e.context() + ")");
+            }
             report(name, 1);
         }
         r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

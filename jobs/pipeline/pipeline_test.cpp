@@ -82,8 +82,25 @@ TEST(Pipeline, CancellingStopsTheSeedingLoopAndWritesNoReport) {
         FAIL() << "not cancelled";
     } catch (const Error& e) {
         EXPECT_EQ(e.kind(), ErrorKind::Cancelled);
+        EXPECT_EQ(e.context(), "lines");  // the stage it stopped in
     }
     EXPECT_FALSE(fs::exists(fs::path(o.out_dir) / "report.json"));
+}
+
+TEST(Pipeline, ACancelBeforeTheFirstStageNamesIt) {
+    // A job cancelled before it reported any progress (a DELETE racing the job's start) still
+    // says where it stopped.
+    std::atomic<bool> cancel{true};
+    PipelineOptions o;
+    o.out_dir = out_dir("cancel_first").string();
+    o.cancel = &cancel;
+    try {
+        run_pipeline(small_spec(), o);
+        FAIL() << "not cancelled";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::Cancelled);
+        EXPECT_EQ(e.context(), "field");
+    }
 }
 
 TEST(Pipeline, RefusesSpecsAboveTheMemoryLimit) {
@@ -221,6 +238,7 @@ double seconds_to_cancel(const RenderSpec& spec, const std::string& stage, doubl
         ADD_FAILURE() << "the job finished before it was cancelled";
     } catch (const Error& e) {
         EXPECT_EQ(e.kind(), ErrorKind::Cancelled) << e.what();
+        EXPECT_EQ(e.context(), stage) << e.what();
         seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - set).count();
     }
     canceller.join();

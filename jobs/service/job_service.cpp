@@ -540,6 +540,9 @@ void JobService::Impl::run_job(const JobRecord& job, GlContext* gl) {
     } catch (const Error& e) {
         fs::remove_all(out, ec);  // no partial outputs
         if (e.kind() == ErrorKind::Cancelled) {
+            // run_pipeline's Cancelled names the stage it stopped in (or was about to start),
+            // also when no progress was reported yet.
+            if (!e.context().empty()) stage = e.context();
             switch (rj->reason.load()) {
                 case StopReason::Shutdown:
                     break;  // stays running: queued again at next start

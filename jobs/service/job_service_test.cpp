@@ -315,6 +315,8 @@ TEST_F(JobServiceTest, ACancelledRunningJobStopsWithinTheBound) {
     const double seconds = since(t0);
     std::printf("[ latency  ] DELETE of a running job: cancelled after %.3f s\n", seconds);
     EXPECT_LT(seconds, kStopBound);
+    const json j = json::parse(s.job_json(id));
+    EXPECT_EQ(j["error"]["detail"], "cancelled while running (stage frames)") << j.dump();
 }
 
 TEST_F(JobServiceTest, TheWallTimeLimitStopsAJobWithinTheBound) {
@@ -325,6 +327,8 @@ TEST_F(JobServiceTest, TheWallTimeLimitStopsAJobWithinTheBound) {
     EXPECT_EQ(s.wait(id, 60), "failed");
     const json j = json::parse(s.job_json(id));
     EXPECT_EQ(j["error"]["error"], "timeout") << j.dump();
+    EXPECT_NE(j["error"]["detail"].get<std::string>().find("(in stage frames)"), std::string::npos)
+        << j.dump();
     // From the start of the run (the store's "started", in ms) to its end ("finished").
     auto ms = [](const std::string& iso) {
         std::tm tm{};
