@@ -249,9 +249,11 @@ double seconds_to_cancel(const RenderSpec& spec, const std::string& stage, doubl
     return seconds;
 }
 
-// Each job below takes 10 to 30 s uncancelled on a 2-core VM (llvmpipe); cancelled half a
-// second in, it must stop well within the 1 s docs/api.md promises. The bound is twice that:
-// these are functional checks on a shared machine, not speed targets.
+// The stage each test below cancels takes 7 to 45 s uncancelled on a 2-core VM (llvmpipe);
+// cancelled inside it, the job must stop well within the 1 s docs/api.md promises. With the
+// checks only between stages, seeding iterations and frames (before issue 10) each of them
+// failed, the stop coming 6 to 45 s after the flag. The bound is twice the promise: these are
+// functional checks on a shared machine, not speed targets.
 constexpr double kCancelBound = 2.0;
 
 TEST(PipelineCancel, WithinABigSeedBatch) {
@@ -262,6 +264,34 @@ TEST(PipelineCancel, WithinABigSeedBatch) {
         "output": {"png": false, "lines_vtk": true}})",
                                               "big batch");
     const double s = seconds_to_cancel(spec, "lines", 0.5);
+    EXPECT_GE(s, 0);
+    EXPECT_LT(s, kCancelBound);
+}
+
+TEST(PipelineCancel, WithinASeedingIteration) {
+    // Automatic seeding with 40 000 candidates per iteration: one iteration traces them all,
+    // about 10 s; the loop itself only looks at the flag between iterations.
+    const RenderSpec spec = parse_render_spec(R"({"version": 1, "field": "builtin:tornado:64",
+        "lines": {"source": "automatic", "k_initial": 40000, "k_min": 40000, "k_max": 40000,
+                  "max_lines": 5},
+        "output": {"png": false, "lines_vtk": true}})",
+                                              "big seeding iteration");
+    const double s = seconds_to_cancel(spec, "lines", 0.5);
+    EXPECT_GE(s, 0);
+    EXPECT_LT(s, kCancelBound);
+}
+
+TEST(PipelineCancel, WithinTheCoherenceVolume) {
+    // 4000 lines into a 160^3 nearest-line field and coherence volume: about 13 s, nearly all
+    // of it in the nearest-line field's blocks. Cancelled 1.5 s in, after the coherence
+    // volume's own set-up (about half a second), so inside those blocks.
+    const RenderSpec spec = parse_render_spec(R"({"version": 1, "field": "builtin:tornado:32",
+        "lines": {"source": "seeds", "seeds": )" + seeds_json(4000) +
+                                                  R"(},
+        "volumes": {"coherence": 160},
+        "output": {"png": false, "coherence_vti": true}})",
+                                              "big coherence volume");
+    const double s = seconds_to_cancel(spec, "coherence", 1.5);
     EXPECT_GE(s, 0);
     EXPECT_LT(s, kCancelBound);
 }

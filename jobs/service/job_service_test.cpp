@@ -270,6 +270,33 @@ TEST_F(JobServiceTest, AJobEstimatedAboveTheMemoryLimitIsRefusedCountingItsLines
     EXPECT_NE(std::string(e.what()).find("lines 9"), std::string::npos) << e.what();
 }
 
+// A job whose estimate fits but whose lines come to hold more (closed streamlines at a tight
+// tolerance take smaller steps than the estimate assumes) fails as too_large at run time, the
+// detail naming the stage and the amounts.
+TEST_F(JobServiceTest, AStageThatPassesTheMemoryLimitFailsTheJob) {
+    ServiceOptions o = options();
+    o.job_memory = std::uint64_t(6) << 20;
+    JobService s(o);
+    std::string seeds = "[";
+    for (int i = 0; i < 200; ++i)
+        seeds += (i ? ", [" : "[") + std::to_string(-0.5 + i / 200.0) + ", 0.1, " +
+                 std::to_string(0.3 - i / 400.0) + "]";
+    const std::string integration =
+        R"("integration": {"tolerance": 1e-6, "max_length": 20, "loop_visits": 1000000})";
+    SubmitRequest r;
+    r.spec_text = R"({"version": 1, "field": "builtin:hill:32", "lines": {"source": "seeds",
+        "seeds": )" +
+                  seeds + "], " + integration +
+                  R"(}, "output": {"png": false, "lines_vtk": true}})";
+    const std::string id = s.submit(r).id;  // the estimate is below the limit
+    EXPECT_EQ(s.wait(id, 60), "failed");
+    const json j = json::parse(s.job_json(id));
+    EXPECT_EQ(j["error"]["error"], "too_large") << j.dump();
+    const std::string detail = j["error"]["detail"];
+    EXPECT_EQ(detail.rfind("lines: needs ", 0), 0u) << detail;
+    EXPECT_NE(detail.find("over the job's memory limit of 6.00 MiB"), std::string::npos) << detail;
+}
+
 // A job that takes about 25 s uncancelled (one 1920 x 1080 frame of the coherence volume on
 // llvmpipe, after a second of set-up).
 constexpr const char* kLongJob = R"({"version": 1, "field": "builtin:tornado:32",

@@ -284,6 +284,79 @@ TEST_F(ServerTest, JobsAboveTheMemoryLimitAreRefusedAtSubmission) {
     EXPECT_TRUE(body(c.Get("/v1/jobs"))["jobs"].empty());
 }
 
+// The case of issue 10: 100 000 seeds under --job-memory 1G were accepted and the server grew
+// to 5.7 GB. The estimate counts the lines (about 9 GiB here) and the job is refused.
+TEST_F(ServerTest, ManySeedsAreRefusedUnderASmallJobMemory) {
+    Server s(dir_ / "data", {"--job-memory", "1G"});
+    auto c = s.client();
+    std::string seeds;
+    for (int i = 0; i < 100000; ++i)
+        seeds += (i ? ", [0.5, 0.5, " : "[0.5, 0.5, ") + std::to_string(0.01 + i * 9e-6) + "]";
+    const std::string spec = R"({"version": 1, "field": "builtin:tornado:64",
+        "lines": {"source": "seeds", "seeds": [)" +
+                             seeds + "]}}";
+    auto r = c.Post("/v1/jobs", spec, "application/json");
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 413) << r->body.substr(0, 500);
+    const json b = body(r);
+    EXPECT_EQ(b["error"], "job_too_large");
+    EXPECT_NE(b["detail"].get<std::string>().find("lines 9"), std::string::npos) << b.dump();
+    EXPECT_TRUE(body(c.Get("/v1/jobs"))["jobs"].empty());
+}
+
+// One 1920 x 1080 frame of the coherence volume: about 25 s on llvmpipe, in one draw before
+// frames were drawn in bands.
+const std::string kBigFrame = R"({"version": 1, "field": "builtin:tornado:32",
+  "lines": {"source": "seeds", "seeds": [[0.3, 0.4, 0.5], [0.6, 0.5, 0.4]]},
+  "volumes": {"coherence": 128},
+  "views": [{"mode": "coherence_volume", "step_voxels": 0.05}],
+  "output": {"width": 1920, "height": 1080}})";
+
+// Submits kBigFrame and returns once it has drawn for half a second.
+std::string start_big_frame(httplib::Client& c) {
+    const std::string id = submit(c, kBigFrame);
+    for (;;) {
+        const json j = wait_state(c, id, {"running"});
+        if (j["stage"] == "frames") break;
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    return id;
+}
+
+// docs/api.md promises that a DELETE and SIGTERM stop a running job well within a second,
+// also inside one long frame. The bound is twice that, for a loaded machine; the test checks
+// that the stop comes, not how fast the machine is.
+TEST_F(ServerTest, DeleteAndSigtermStopAJobInsideALongFrame) {
+    constexpr double kBound = 2.0;
+    Server s(dir_ / "data");
+    auto c = s.client();
+    const std::string id = start_big_frame(c);
+    auto t0 = Clock::now();
+    auto r = c.Delete("/v1/jobs/" + id);
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 202) << r->body;
+    const json j = wait_state(c, id, {"cancelled", "succeeded", "failed"}, 60);
+    const double cancel_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    EXPECT_EQ(j["state"], "cancelled") << j.dump();
+    EXPECT_EQ(j["error"]["detail"], "cancelled while running (stage frames)") << j.dump();
+    RecordProperty("cancel_latency_ms", std::to_string(int(cancel_s * 1000)));
+    EXPECT_LT(cancel_s, kBound);
+
+    const std::string again = start_big_frame(c);
+    t0 = Clock::now();
+    const int st = s.stop(SIGTERM);
+    const double term_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0) << s.log();
+    RecordProperty("sigterm_latency_ms", std::to_string(int(term_s * 1000)));
+    EXPECT_LT(term_s, kBound) << s.log();
+    // The interrupted job runs again at the next start.
+    s.start();
+    auto c2 = s.client();
+    const json k = wait_state(c2, again, {"running"}, 30);
+    EXPECT_EQ(k["attempts"], 2) << k.dump();
+}
+
 // Two workers, two contexts: two jobs draw frames at the same time.
 TEST_F(ServerTest, TwoWorkersRunTwoJobsAtOnce) {
     Server s(dir_ / "data", {"--workers", "2", "--threads", "1"});
