@@ -59,17 +59,6 @@ void raise_descriptor_limit() {
     }
 }
 
-// Refuses an unknown --backend now, not at the first job or only in /readyz.
-void check_backend_name(const std::string& name) {
-    if (name.empty() || name == "auto") return;
-    const std::vector<std::string> known = gl_backend_names();
-    if (std::find(known.begin(), known.end(), name) != known.end()) return;
-    std::string list = "auto";
-    for (const auto& k : known) list += ", " + k;
-    throw Error(ErrorKind::InvalidArgument, "--backend",
-                "'" + name + "' is not a GL backend (" + list + ")");
-}
-
 }  // namespace
 
 int cmd_serve(const std::vector<std::string>& argv) {
@@ -118,7 +107,8 @@ int cmd_serve(const std::vector<std::string>& argv) {
     so.cache_dir = args.str_or("cache-dir", "");
     if (auto v = args.str("cache-limit")) so.cache_limit = parse_bytes(*v, "--cache-limit");
     so.backend = args.str_or("backend", "");
-    check_backend_name(so.backend);
+    // An unknown --backend (or TRACEVOL_GL_BACKEND) is refused now, not at the first job.
+    resolve_gl_backend(so.backend);
     HttpServerOptions ho;
     ho.host = args.str_or("host", "127.0.0.1");
     ho.port = args.int_or("port", 8080, 0, 65535);

@@ -295,7 +295,7 @@ TEST_F(ServerTest, UnknownBackendIsRefusedAtStart) {
                             (dir_ / "log").string();
     const int st = std::system(cmd.c_str());
     EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 2) << st;
-    EXPECT_NE(slurp(dir_ / "log").find("'bogus' is not a GL backend"), std::string::npos)
+    EXPECT_NE(slurp(dir_ / "log").find("unknown GL backend 'bogus'"), std::string::npos)
         << slurp(dir_ / "log");
 }
 
