@@ -20,6 +20,7 @@
 #include "core/testing/scratch_dir.h"
 #include "jobs/store/job_store.h"
 #include "jobs/store/uuid.h"
+#include "tests/data/upload_fixture.h"
 
 namespace tracevol {
 namespace {
@@ -65,31 +66,9 @@ protected:
     }
 };
 
-// A 2 x 2 x 2 field of (1, 0, 0) vectors: the NRRD header's lines, without the blank line.
-const std::string kNrrdHeader =
-    "NRRD0004\n"
-    "type: float\n"
-    "dimension: 4\n"
-    "sizes: 3 2 2 2\n"
-    "endian: little\n"
-    "encoding: raw\n";
-
-std::string uniform_samples() {
-    std::string out;
-    for (int i = 0; i < 8; ++i) {
-        for (const float v : {1.0f, 0.0f, 0.0f}) {
-            char b[4];
-            std::memcpy(b, &v, 4);  // the test hosts are little-endian
-            out.append(b, 4);
-        }
-    }
-    return out;
-}
-
-// A spec whose job is short: one seed, lines.vtk only, no frames.
-const std::string kUploadSpec = R"({"version": 1, "field": "flow.nrrd",
-    "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5]]},
-    "output": {"png": false, "lines_vtk": true}})";
+using tracevol_test::kNrrdHeader;
+using tracevol_test::kUploadSpec;
+using tracevol_test::uniform_samples;
 
 TEST_F(JobServiceTest, TheServerReadsNoFileASpecNames) {
     JobService s(options());

@@ -4,6 +4,7 @@
 // path inside the server's data dir. docs/security.md says what a job may read.
 #include <cstring>
 
+#include "tests/data/upload_fixture.h"
 #include "tests/server/server_support.h"
 
 namespace {
@@ -19,25 +20,9 @@ protected:
     }
 };
 
-// A 2 x 2 x 2 field of (1, 0, 0): the NRRD header's six lines, and its samples.
-const std::string kNrrdHeader =
-    "NRRD0004\ntype: float\ndimension: 4\nsizes: 3 2 2 2\nendian: little\nencoding: raw\n";
-
-std::string uniform_samples() {
-    std::string out;
-    for (int i = 0; i < 8; ++i) {
-        for (const float v : {1.0f, 0.0f, 0.0f}) {
-            char b[4];
-            std::memcpy(b, &v, 4);  // the test hosts are little-endian
-            out.append(b, 4);
-        }
-    }
-    return out;
-}
-
-const std::string kSpec = R"({"version": 1, "field": "flow.nrrd",
-  "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5]]},
-  "output": {"png": false, "lines_vtk": true}})";
+using tracevol_test::kNrrdHeader;
+using tracevol_test::uniform_samples;
+const std::string& kSpec = tracevol_test::kUploadSpec;
 
 httplib::Result upload(httplib::Client& c, const std::string& name, const std::string& bytes) {
     const httplib::MultipartFormDataItems items = {
