@@ -10,8 +10,25 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 option(TRACEVOL_BUILD_TESTS "Build the GoogleTest suites" ON)
+# AddressSanitizer + UndefinedBehaviorSanitizer on every target (docs/testing.md); any UB aborts,
+# so it fails the test it happens in. Tests then run with tests/sanitize/'s options.
+option(TRACEVOL_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+# The libFuzzer targets of tests/fuzz (clang only); implies the sanitizers, and every library
+# gets libFuzzer's coverage instrumentation.
+option(TRACEVOL_FUZZ "Build the libFuzzer targets in tests/fuzz" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+if(TRACEVOL_SANITIZE OR TRACEVOL_FUZZ)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=undefined
+    -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(TRACEVOL_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "TRACEVOL_FUZZ needs clang (libFuzzer): -DCMAKE_CXX_COMPILER=clang++-14")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
@@ -45,4 +62,7 @@ target_link_libraries(tracevol PRIVATE tracevol_server tracevol_jobs)
 set_target_properties(tracevol PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 if(TRACEVOL_BUILD_TESTS)
   add_subdirectory(tests)
+endif()
+if(TRACEVOL_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -33,3 +33,8 @@ add_test(NAME DockerImage.RuntimeRoleCoversTheBinary
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/docker/check_image_deps.sh $<TARGET_FILE:tracevol>
     ${TRACEVOL_ROOT})
 set_tests_properties(DockerImage.RuntimeRoleCoversTheBinary PROPERTIES LABELS unit)
+
+# Under TRACEVOL_SANITIZE: the sanitizer options every test runs with (tests/sanitize/).
+if(TRACEVOL_SANITIZE OR TRACEVOL_FUZZ)
+  add_subdirectory(sanitize)
+endif()
