@@ -1,7 +1,10 @@
 #include "core/render/dynamic_library.h"
 
 #include <dlfcn.h>
+#include <link.h>
 
+#include <algorithm>
+#include <iterator>
 #include <mutex>
 
 #include "core/util/error.h"
@@ -40,6 +43,34 @@ DynamicLibrary DynamicLibrary::open(const std::vector<std::string>& names,
 }
 
 void* DynamicLibrary::symbol(const char* name) const { return dlsym(handle_, name); }
+
+std::vector<std::string> loaded_objects() {
+    std::vector<std::string> out;
+    dl_iterate_phdr(
+        [](dl_phdr_info* info, std::size_t, void* data) {
+            // The executable and the vDSO have no path.
+            if (info->dlpi_name != nullptr && info->dlpi_name[0] == '/') {
+                static_cast<std::vector<std::string>*>(data)->push_back(info->dlpi_name);
+            }
+            return 0;
+        },
+        &out);
+    std::sort(out.begin(), out.end());
+    out.erase(std::unique(out.begin(), out.end()), out.end());
+    return out;
+}
+
+void keep_loaded_since(const std::vector<std::string>& before) {
+    const std::vector<std::string> now = loaded_objects();
+    std::vector<std::string> added;
+    std::set_difference(now.begin(), now.end(), before.begin(), before.end(),
+                        std::back_inserter(added));
+    for (const std::string& path : added) {
+        // RTLD_NOLOAD: only a reference to what is already there, now never unloaded. The
+        // handle is dropped on purpose; a failure leaves the object as it was.
+        (void)dlopen(path.c_str(), RTLD_LAZY | RTLD_NOLOAD | RTLD_NODELETE);
+    }
+}
 
 std::string join(const std::vector<std::string>& parts, const char* separator) {
     std::string out;

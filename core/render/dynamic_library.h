@@ -29,6 +29,16 @@ private:
     std::string name_;
 };
 
+// The shared objects loaded in this process now, by path (dl_iterate_phdr), sorted.
+std::vector<std::string> loaded_objects();
+
+// Keeps every shared object loaded since `before` (an earlier loaded_objects()) in memory for
+// the rest of the process (RTLD_NODELETE), as DynamicLibrary keeps its own: Mesa's EGL dlopens
+// its driver (dri/swrast_dri.so, with LLVM) in eglInitialize and dlcloses it again in the
+// eglTerminate of the last context, and what the driver never freed then belongs to no module,
+// where LeakSanitizer can neither name nor suppress it (docs/testing.md).
+void keep_loaded_since(const std::vector<std::string>& before);
+
 // "a, b, c"
 std::string join(const std::vector<std::string>& parts, const char* separator = ", ");
 

@@ -201,9 +201,10 @@ private:
         {
             std::lock_guard<std::mutex> lock(display_mutex());
             EGLint major = 0, minor = 0;
-            if (!egl_->Initialize(candidate.display, &major, &minor)) {
-                fail(*egl_, where, "eglInitialize");
-            }
+            const std::vector<std::string> before = render_detail::loaded_objects();
+            const bool initialized = egl_->Initialize(candidate.display, &major, &minor);
+            render_detail::keep_loaded_since(before);  // the driver it loaded stays
+            if (!initialized) fail(*egl_, where, "eglInitialize");
             ++display_refs()[candidate.display];
             display_ = candidate.display;
             version_ = major * 10 + minor;

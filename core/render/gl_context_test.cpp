@@ -6,10 +6,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <iostream>
 #include <thread>
 
+#include "core/render/dynamic_library.h"
 #include "core/render/render_test_support.h"
 #include "core/util/error.h"
 
@@ -186,6 +188,25 @@ TEST_F(GlTest, EglDevicePlatformAndSurfacelessPlatformBothRender) {
         std::cout << "[ info     ] egl via " << used << "\n";
         expect_uv_image(render_uv_rgba8(*context, kWidth, kHeight));
     }
+}
+
+// Mesa's EGL unloads its driver when the last context's display is terminated, and the
+// driver's leftovers then belong to no module (dynamic_library.h); everything the context
+// loaded must still be there after it is gone, and a second context must work as the first.
+TEST_F(GlTest, EglDriverStaysLoadedAfterTheLastContext) {
+    GlContextOptions options;
+    options.backend = "egl";
+    std::vector<std::string> with_context;
+    {
+        auto context = create_gl_context(options);
+        with_context = render_detail::loaded_objects();
+    }
+    const std::vector<std::string> after = render_detail::loaded_objects();
+    for (const std::string& path : with_context) {
+        EXPECT_TRUE(std::binary_search(after.begin(), after.end(), path)) << path << " unloaded";
+    }
+    auto again = create_gl_context(options);
+    expect_uv_image(render_uv_rgba8(*again, kWidth, kHeight));
 }
 
 TEST_F(GlTest, EglDebugContextDeliversDebugMessages) {
