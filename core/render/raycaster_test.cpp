@@ -37,44 +37,61 @@ struct Scene {
     std::unique_ptr<CoherenceVolume> coherence;
 };
 
+// Built by the first test that needs it and destroyed after the last (SceneEnvironment), so
+// that the context and the raycaster's GL objects go through their destructors in every run,
+// the sanitizer build's included.
+Scene* built_scene = nullptr;
+
+class SceneEnvironment : public ::testing::Environment {
+public:
+    void TearDown() override {
+        delete built_scene;
+        built_scene = nullptr;
+    }
+};
+const ::testing::Environment* const scene_environment =
+    ::testing::AddGlobalTestEnvironment(new SceneEnvironment);
+
+Scene* make_scene() {
+    auto* s = new Scene;
+    const auto analytic = make_analytic_field("tornado", {});
+    const VectorField field = analytic->sample_grid({32, 32, 32});
+    s->lines = trace_streamlines(field,
+                                 {{0.5, 0.5, 0.1},
+                                  {0.3, 0.5, 0.5},
+                                  {0.7, 0.5, 0.5},
+                                  {0.5, 0.3, 0.8},
+                                  {0.2, 0.2, 0.2},
+                                  {0.8, 0.8, 0.6}},
+                                 {}, 0);
+    s->grid = VoxelGrid::spanning(field.bounds(), {48, 48, 48});
+    TraceVolumeOptions to;
+    to.band = kThickness;
+    s->trace = build_trace_volume(s->lines, s->grid, to);
+    s->trace16 = s->trace.rgba16f();
+    s->gradient = distance_gradient(s->trace);
+    s->empty = build_empty_space(s->lines, s->grid);
+    s->nearest = std::make_unique<NearestLineField>(s->grid);
+    s->coherence = std::make_unique<CoherenceVolume>(field, s->grid);
+    s->coherence->update(*s->nearest, s->nearest->add_lines(s->lines));
+    GlContextOptions go;
+    s->context = create_gl_context(go);
+    s->raycaster = std::make_unique<Raycaster>(*s->context);
+    RaycastVolumes v;
+    v.grid = s->grid;
+    v.trace = s->trace16.data();
+    v.empty_space = &s->empty;
+    v.normals = s->gradient.data();
+    v.coherence = s->coherence->coherence().data();
+    v.coherence_distance = s->nearest->distance().data();
+    s->raycaster->set_volumes(v);
+    s->raycaster->set_appearance(make_appearance(Appearance::Strips));
+    return s;
+}
+
 Scene& scene() {
-    static Scene* s = [] {
-        auto* s = new Scene;
-        const auto analytic = make_analytic_field("tornado", {});
-        const VectorField field = analytic->sample_grid({32, 32, 32});
-        s->lines = trace_streamlines(field,
-                                     {{0.5, 0.5, 0.1},
-                                      {0.3, 0.5, 0.5},
-                                      {0.7, 0.5, 0.5},
-                                      {0.5, 0.3, 0.8},
-                                      {0.2, 0.2, 0.2},
-                                      {0.8, 0.8, 0.6}},
-                                     {}, 0);
-        s->grid = VoxelGrid::spanning(field.bounds(), {48, 48, 48});
-        TraceVolumeOptions to;
-        to.band = kThickness;
-        s->trace = build_trace_volume(s->lines, s->grid, to);
-        s->trace16 = s->trace.rgba16f();
-        s->gradient = distance_gradient(s->trace);
-        s->empty = build_empty_space(s->lines, s->grid);
-        s->nearest = std::make_unique<NearestLineField>(s->grid);
-        s->coherence = std::make_unique<CoherenceVolume>(field, s->grid);
-        s->coherence->update(*s->nearest, s->nearest->add_lines(s->lines));
-        GlContextOptions go;
-        s->context = create_gl_context(go);
-        s->raycaster = std::make_unique<Raycaster>(*s->context);
-        RaycastVolumes v;
-        v.grid = s->grid;
-        v.trace = s->trace16.data();
-        v.empty_space = &s->empty;
-        v.normals = s->gradient.data();
-        v.coherence = s->coherence->coherence().data();
-        v.coherence_distance = s->nearest->distance().data();
-        s->raycaster->set_volumes(v);
-        s->raycaster->set_appearance(make_appearance(Appearance::Strips));
-        return s;
-    }();
-    return *s;
+    if (built_scene == nullptr) built_scene = make_scene();
+    return *built_scene;
 }
 
 RaycastView base_view() {
