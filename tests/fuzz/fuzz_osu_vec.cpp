@@ -1,4 +1,5 @@
-// libFuzzer target: the OSU .vec reader (read_osu_vec) on arbitrary bytes, under a 64 MiB memory limit.
+// libFuzzer target: the OSU .vec reader (read_osu_vec) on arbitrary bytes, under a 64 MiB memory
+// limit.
 #include <cstddef>
 #include <cstdint>
 

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <string>
 
@@ -36,7 +37,13 @@ inline ReadOptions read_options() {
 class ScratchFolder {
 public:
     ScratchFolder() {
-        std::string tmpl = (std::filesystem::temp_directory_path() / "tracevol-fuzz-XXXXXX");
+        // Memory (/dev/shm) where there is one: every input is a file written and read once.
+        std::string tmpl = "/dev/shm/tracevol-fuzz-XXXXXX";
+        if (::mkdtemp(tmpl.data()) != nullptr) {
+            path_ = tmpl;
+            return;
+        }
+        tmpl = (std::filesystem::temp_directory_path() / "tracevol-fuzz-XXXXXX");
         if (::mkdtemp(tmpl.data()) == nullptr) {
             std::perror("tracevol fuzz: mkdtemp");
             std::abort();
@@ -53,11 +60,15 @@ private:
     std::filesystem::path path_;
 };
 
-// Writes the input to <scratch>/<name>, replacing the last one, and returns the path.
+// Writes the input to <scratch>/<name>, in place of the last one, and returns the path.
 inline std::string write_input(const std::uint8_t* data, std::size_t size,
                                const std::string& name) {
     static ScratchFolder folder;
     const std::string path = (folder.path() / name).string();
+    // A new file each time, not the old one truncated: ext4 writes a file truncated to zero
+    // back to disk when it is closed (auto_da_alloc), which made the readers' targets wait on
+    // the disk for most of each run.
+    std::remove(path.c_str());
     std::FILE* f = std::fopen(path.c_str(), "wb");
     if (f == nullptr || (size > 0 && std::fwrite(data, 1, size, f) != size) ||
         std::fclose(f) != 0) {
@@ -65,6 +76,14 @@ inline std::string write_input(const std::uint8_t* data, std::size_t size,
         std::abort();
     }
     return path;
+}
+
+// Whether an NRRD input may use detached data (ReadOptions::allow_external_files): only when it
+// holds no '/', so that every name it gives resolves inside the scratch folder, where the only
+// file is the input itself; otherwise the fuzzer could read /dev/zero or wait on a FIFO. Inputs
+// with a '/' run with external files off, as the server reads uploads.
+inline bool external_files_stay_inside(const std::uint8_t* data, std::size_t size) {
+    return size == 0 || std::memchr(data, '/', size) == nullptr;
 }
 
 // An error the input deserved: silent, unless TRACEVOL_FUZZ_VERBOSE is set (to see which seeds a

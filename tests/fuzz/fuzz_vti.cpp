@@ -1,4 +1,5 @@
-// libFuzzer target: the VTK XML ImageData reader (read_vti) on arbitrary bytes, under a 64 MiB memory limit.
+// libFuzzer target: the VTK XML ImageData reader (read_vti) on arbitrary bytes, under a 64 MiB
+// memory limit.
 #include <cstddef>
 #include <cstdint>
 

@@ -1,4 +1,5 @@
-// libFuzzer target: the VTK legacy STRUCTURED_POINTS reader (read_vtk_legacy) on arbitrary bytes, under a 64 MiB memory limit.
+// libFuzzer target: the VTK legacy STRUCTURED_POINTS reader (read_vtk_legacy) on arbitrary bytes,
+// under a 64 MiB memory limit.
 #include <cstddef>
 #include <cstdint>
 
@@ -8,7 +9,8 @@
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     const std::string path = tracevol::fuzz::write_input(data, size, "input.vtk");
     try {
-        tracevol::fuzz::check_field(tracevol::read_vtk_legacy(path, tracevol::fuzz::read_options()));
+        tracevol::fuzz::check_field(
+            tracevol::read_vtk_legacy(path, tracevol::fuzz::read_options()));
     } catch (const tracevol::Error& e) {
         tracevol::fuzz::note(e);
     }
