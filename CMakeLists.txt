@@ -14,7 +14,8 @@ option(TRACEVOL_BUILD_TESTS "Build the GoogleTest suites" ON)
 # so it fails the test it happens in. Tests then run with tests/sanitize/'s options.
 option(TRACEVOL_SANITIZE "Build with -fsanitize=address,undefined" OFF)
 # The libFuzzer targets of tests/fuzz (clang only); implies the sanitizers, and every library
-# gets libFuzzer's coverage instrumentation.
+# gets libFuzzer's coverage instrumentation. With the tests on too, one build serves both
+# (make test-sanitize, make fuzz-smoke).
 option(TRACEVOL_FUZZ "Build the libFuzzer targets in tests/fuzz" OFF)
 
 add_compile_options(-Wall -Wextra -Wpedantic)

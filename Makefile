@@ -2,15 +2,16 @@
 BUILD_DIR ?= build
 JOBS ?= $(shell nproc)
 CTEST_ARGS ?=
-# The sanitizer and fuzzer builds (docs/testing.md): clang 14, its own build folder each.
+# The sanitizer build (docs/testing.md): clang 14, its own folder, holding both the test suites
+# and the fuzz targets. FUZZ_JOBS fuzzers run at a time, one core each.
 CLANG_CXX ?= clang++-14
 SANITIZE_DIR ?= build-asan
-FUZZ_DIR ?= build-fuzz
 FUZZ_SECONDS ?= 30
 FUZZ_LONG_SECONDS ?= 600
+FUZZ_JOBS ?= $(JOBS)
 FUZZ_ONLY ?=
 
-.PHONY: deps build demo test test-sanitize fuzz-build fuzz-smoke fuzz bench clean format
+.PHONY: deps build demo test sanitize-build test-sanitize fuzz-smoke fuzz bench clean format
 
 deps:
 	bash docker/install-deps.sh
@@ -28,28 +29,28 @@ demo: build
 test: build
 	cd $(BUILD_DIR) && ctest --output-on-failure -j $(JOBS) $(CTEST_ARGS)
 
-# Every CTest label under AddressSanitizer + UndefinedBehaviorSanitizer (and LeakSanitizer, with
-# tests/sanitize/lsan.supp), built with clang; then no process may have left a report.
-test-sanitize: deps
+# Every library under AddressSanitizer + UndefinedBehaviorSanitizer with libFuzzer's coverage
+# hooks, then the test suites and the fuzz targets on top: one build serves both.
+sanitize-build: deps
 	cmake -S . -B $(SANITIZE_DIR) -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-		-DCMAKE_CXX_COMPILER=$(CLANG_CXX) -DTRACEVOL_SANITIZE=ON
+		-DCMAKE_CXX_COMPILER=$(CLANG_CXX) -DTRACEVOL_SANITIZE=ON -DTRACEVOL_FUZZ=ON
 	cmake --build $(SANITIZE_DIR) -j $(JOBS)
+
+# The labels unit, e2e, render and server under the sanitizers (LeakSanitizer too, with
+# tests/sanitize/lsan.supp); then no process, spawned ones included, may have left a report.
+test-sanitize: sanitize-build
 	cd $(SANITIZE_DIR) && ctest --output-on-failure -j $(JOBS) -L 'unit|e2e|render|server' \
 		$(CTEST_ARGS); rc=$$?; bash $(CURDIR)/tests/sanitize/check_reports.sh . || rc=1; exit $$rc
 
-# The libFuzzer targets of tests/fuzz (and only the libraries they need).
-fuzz-build: deps
-	cmake -S . -B $(FUZZ_DIR) -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-		-DCMAKE_CXX_COMPILER=$(CLANG_CXX) -DTRACEVOL_FUZZ=ON -DTRACEVOL_BUILD_TESTS=OFF
-	cmake --build $(FUZZ_DIR) -j $(JOBS) --target fuzzers
+# Each fuzz target on its corpus, then FUZZ_SECONDS (30) of mutations, as CI runs them; `make
+# fuzz` gives each FUZZ_LONG_SECONDS (10 min), building on what earlier runs found.
+# FUZZ_ONLY=vti,nrrd picks some.
+FUZZ_ARGS = --jobs $(FUZZ_JOBS) $(if $(FUZZ_ONLY),--only $(FUZZ_ONLY))
+fuzz-smoke: sanitize-build
+	bash tests/fuzz/run_fuzzers.sh --seconds $(FUZZ_SECONDS) $(FUZZ_ARGS) $(SANITIZE_DIR)
 
-# Each fuzzer FUZZ_SECONDS (30) on its corpus, as CI runs them; `make fuzz` runs each
-# FUZZ_LONG_SECONDS (10 min), building on what earlier runs found. FUZZ_ONLY=vti,nrrd picks some.
-fuzz-smoke: fuzz-build
-	bash tests/fuzz/run_fuzzers.sh --seconds $(FUZZ_SECONDS) $(if $(FUZZ_ONLY),--only $(FUZZ_ONLY)) $(FUZZ_DIR)
-
-fuzz: fuzz-build
-	bash tests/fuzz/run_fuzzers.sh --seconds $(FUZZ_LONG_SECONDS) $(if $(FUZZ_ONLY),--only $(FUZZ_ONLY)) $(FUZZ_DIR)
+fuzz: sanitize-build
+	bash tests/fuzz/run_fuzzers.sh --seconds $(FUZZ_LONG_SECONDS) $(FUZZ_ARGS) $(SANITIZE_DIR)
 
 bench: build
 	$(BUILD_DIR)/tracevol bench trace --csv out/bench/trace.csv
@@ -61,4 +62,4 @@ format:
 	clang-format -i $$(git ls-files '*.cpp' '*.h')
 
 clean:
-	rm -rf $(BUILD_DIR) $(SANITIZE_DIR) $(FUZZ_DIR) out
+	rm -rf $(BUILD_DIR) $(SANITIZE_DIR) out
