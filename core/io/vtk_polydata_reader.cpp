@@ -886,6 +886,7 @@ private:
                 if (have_arc_) p.arc_length = arc_[id];
             }
             fill_derived(s.points);
+            check_derived(s.points, c);
             if (have_begin_) s.begin_reason = static_cast<Termination>(begin_[first_cell + c]);
             if (have_end_) s.end_reason = static_cast<Termination>(end_[first_cell + c]);
             s.seed = s.points.front().position;
@@ -913,6 +914,24 @@ private:
         }
         const double total = pts.back().arc_length;
         for (StreamlinePoint& p : pts) p.l = n > 1 && total > 0 ? p.arc_length / total : 0.0;
+    }
+
+    // Finite inputs can still give a non-finite arc length or l: the chord between points
+    // 1e160 apart squares past the largest double, and a finite arc_length divided by a tiny
+    // last one overflows.
+    void check_derived(const std::vector<StreamlinePoint>& pts, std::size_t cell) const {
+        for (std::size_t k = 0; k < pts.size(); ++k) {
+            if (std::isfinite(pts[k].arc_length) && std::isfinite(pts[k].l)) continue;
+            const std::string what =
+                have_arc_ ? "l = arc_length / the cell's last arc_length (" +
+                                show(from_real(pts[k].arc_length)) + " / " +
+                                show(from_real(pts.back().arc_length)) + ") is not finite"
+                          : "the chord length from its first point is not finite (the points "
+                            "are too far apart)";
+            throw Error(ErrorKind::Format, lines_where_,
+                        "cell " + std::to_string(cell) + " of LINES, point " + std::to_string(k) +
+                            ": " + what);
+        }
     }
 
     std::string path_;

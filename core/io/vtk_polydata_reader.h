@@ -34,8 +34,9 @@ namespace tracevol {
 // Arrays may be SCALARS, VECTORS, NORMALS or FIELD arrays of any number type; all others, other
 // cells (VERTICES, POLYGONS, TRIANGLE_STRIPS), dataset FIELD data and METADATA are skipped.
 // Throws Error: Io; Format naming file:line (file:byte once binary data has been passed) for
-// truncated data, non-numbers, non-finite values, counts that do not match, point indices out
-// of range and termination codes out of range; Unsupported for other dataset types;
+// truncated data, non-numbers, non-finite values (and an arc length or l that overflows from
+// finite ones), counts that do not match, point indices out of range and termination codes out
+// of range; Unsupported for other dataset types;
 // LimitExceeded when the declared counts need more than memory_limit bytes, before allocating.
 std::vector<Streamline> read_streamlines_vtk(const std::string& path,
                                              std::uint64_t memory_limit = kDefaultMemoryLimit);

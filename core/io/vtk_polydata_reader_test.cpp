@@ -476,6 +476,27 @@ TEST_F(VtkPolydataReader, BadValues) {
                  ErrorKind::Unsupported, "array 'up' has type string", ":line 11");
 }
 
+// Finite values whose arc length or l is not: points 1e160 apart (the chord squares past the
+// largest double; found by tests/fuzz/fuzz_vtk_polydata, corpus/vtk_polydata/regress_*), and
+// an arc_length array whose last value is tiny. A line of finite, in-range points passes.
+TEST_F(VtkPolydataReader, ArcLengthsAndLThatOverflowAreErrors) {
+    const std::string far =
+        header("ASCII") + "POINTS 3 double\n0 0 0 0 1 0 0 1e160 0\nLINES 1 4\n3 0 1 2\n";
+    expect_error(write("far.vtk", far), ErrorKind::Format,
+                 "cell 0 of LINES, point 2: the chord length from its first point is not finite",
+                 ":line 7");
+    const std::string arc = header("ASCII") + "POINTS 2 double\n0 0 0 1 0 0\nLINES 1 3\n2 0 1\n" +
+                            "POINT_DATA 2\nFIELD f 1\narc_length 1 2 double\n1e300 1e-300\n";
+    expect_error(write("arc.vtk", arc), ErrorKind::Format,
+                 "cell 0 of LINES, point 0: l = arc_length / the cell's last arc_length (1e+300 / "
+                 "1e-300) is not finite",
+                 ":line 7");
+    const auto lines = read_streamlines_vtk(write("near.vtk", replaced(far, "1e160", "1e150")));
+    ASSERT_EQ(lines.size(), 1u);
+    EXPECT_DOUBLE_EQ(lines[0].points[2].arc_length, 1e150);
+    EXPECT_EQ(lines[0].points[2].l, 1);
+}
+
 // --- Truncated and corrupted files: lines or a tracevol::Error, nothing else ---
 
 TEST_F(VtkPolydataReader, TruncatedAndFlippedFilesNeverEscapeAsOtherErrors) {
