@@ -56,3 +56,8 @@ add_test(NAME OpenApi.ServerAnswersAsDocumented
     --binary $<TARGET_FILE:tracevol>
     --vtk ${CMAKE_CURRENT_SOURCE_DIR}/data/vtk/legacy_binary_v42.vtk)
 set_tests_properties(OpenApi.ServerAnswersAsDocumented PROPERTIES LABELS server TIMEOUT 180)
+
+# Under TRACEVOL_SANITIZE: the sanitizer options every test runs with (tests/sanitize/).
+if(TRACEVOL_SANITIZE OR TRACEVOL_FUZZ)
+  add_subdirectory(sanitize)
+endif()
