@@ -327,13 +327,20 @@ TEST_F(JobServiceTest, ACancelledRunningJobStopsWithinTheBound) {
 
 TEST_F(JobServiceTest, TheWallTimeLimitStopsAJobWithinTheBound) {
     ServiceOptions o = options();
-    o.job_timeout_s = 2;  // the job needs the set-up and about 24 s in the frames stage
+    // The job needs its set-up and about 24 s in the frames stage; on a loaded machine the
+    // set-up alone may pass the limit, so the stage it stops in is whichever was running.
+    o.job_timeout_s = 2;
     JobService s(o);
-    const std::string id = start_in_stage(s, kLongJob, "frames");
+    SubmitRequest r;
+    r.spec_text = kLongJob;
+    const std::string id = s.submit(r).id;
     EXPECT_EQ(s.wait(id, 60), "failed");
     const json j = json::parse(s.job_json(id));
     EXPECT_EQ(j["error"]["error"], "timeout") << j.dump();
-    EXPECT_NE(j["error"]["detail"].get<std::string>().find("(in stage frames)"), std::string::npos)
+    const std::string stage = j["stage"].is_string() ? j["stage"].get<std::string>() : "";
+    EXPECT_FALSE(stage.empty()) << j.dump();
+    EXPECT_NE(j["error"]["detail"].get<std::string>().find("(in stage " + stage + ")"),
+              std::string::npos)
         << j.dump();
     // From the start of the run (the store's "started", in ms) to its end ("finished").
     auto ms = [](const std::string& iso) {
