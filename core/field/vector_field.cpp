@@ -57,6 +57,13 @@ std::size_t VectorField::memory_bytes() const {
     return data_.size() * sizeof(float) + mask_.size();
 }
 
+int VectorField::flat_axis() const {
+    for (int a = 0; a < 3; ++a) {
+        if (dims_[a] == 1 && dims_[(a + 1) % 3] > 1 && dims_[(a + 2) % 3] > 1) return a;
+    }
+    return -1;
+}
+
 Box VectorField::bounds() const {
     return {origin_, position(dims_.x - 1, dims_.y - 1, dims_.z - 1)};
 }

@@ -5,6 +5,8 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "core/field/field_sampler.h"
@@ -42,6 +44,12 @@ public:
     const FieldStats& stats() const { return stats_; }
     // Bytes held by the samples and the validity mask.
     std::size_t memory_bytes() const;
+    // What the reader did beyond copying point vectors (cell data averaged onto points, points
+    // masked, a grid resampled), a sentence each, for `info` and the render report.
+    const std::vector<std::string>& notes() const { return notes_; }
+    void add_note(std::string note) { notes_.push_back(std::move(note)); }
+    // The axis (0, 1, 2) along which the grid has a single sample, or -1: a 2-D field.
+    int flat_axis() const;
 
     std::size_t index(int i, int j, int k) const {
         return (static_cast<std::size_t>(k) * dims_.y + j) * dims_.x + i;
@@ -68,6 +76,7 @@ private:
     std::vector<float> data_;
     std::vector<std::uint8_t> mask_;  // empty when every sample is valid
     FieldStats stats_;
+    std::vector<std::string> notes_;
 };
 
 }  // namespace tracevol

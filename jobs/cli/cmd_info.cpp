@@ -38,12 +38,23 @@ int cmd_info(const std::vector<std::string>& argv) {
         j["speed"] = {{"min", s.min_speed}, {"max", s.max_speed}, {"mean", s.mean_speed}};
         j["invalid_samples"] = s.invalid_count;
         j["memory_bytes"] = f.memory_bytes();
+        // A 2-D field (one sample along an axis): the plane's normal axis, else null.
+        if (f.flat_axis() >= 0) {
+            j["flat_axis"] = std::string(1, "xyz"[f.flat_axis()]);
+        } else {
+            j["flat_axis"] = nullptr;
+        }
+        j["notes"] = f.notes();
         std::cout << j.dump(2) << "\n";
         return 0;
     }
     std::printf("field     %s\n", name.c_str());
-    std::printf("dims      %d x %d x %d (%zu samples)\n", f.dims().x, f.dims().y, f.dims().z,
-                f.num_samples());
+    std::printf("dims      %d x %d x %d (%zu samples)%s\n", f.dims().x, f.dims().y, f.dims().z,
+                f.num_samples(),
+                f.flat_axis() == 0   ? ", 2-D: a y-z plane"
+                : f.flat_axis() == 1 ? ", 2-D: an x-z plane"
+                : f.flat_axis() == 2 ? ", 2-D: an x-y plane"
+                                     : "");
     std::printf("origin    %g %g %g\n", f.origin().x, f.origin().y, f.origin().z);
     std::printf("spacing   %g %g %g\n", f.spacing().x, f.spacing().y, f.spacing().z);
     std::printf("bounds    [%g, %g] x [%g, %g] x [%g, %g]\n", b.lo.x, b.hi.x, b.lo.y, b.hi.y,
@@ -52,6 +63,7 @@ int cmd_info(const std::vector<std::string>& argv) {
                 s.mean_speed);
     std::printf("invalid   %zu samples (%.2f%%)\n", s.invalid_count, invalid_pct);
     std::printf("memory    %.2f MiB\n", double(f.memory_bytes()) / (1 << 20));
+    for (const std::string& n : f.notes()) std::printf("read      %s\n", n.c_str());
     return 0;
 }
 

@@ -752,6 +752,13 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     j["tracevol"] = {{"version", "0.1.0"}, {"report", 1}};
     j["spec"] = resolved_spec_json(spec);  // with every default and the box-dependent ones
     j["gl"] = {{"backend", gl_backend}, {"renderer", gl_renderer}, {"version", gl_version}};
+    // What the reader made of the file: cell data averaged, points masked, a 2-D plane.
+    j["field"] = {{"dims", {field.dims().x, field.dims().y, field.dims().z}},
+                  {"flat_axis", field.flat_axis() >= 0 ? nlohmann::ordered_json(std::string(
+                                                             1, "xyz"[field.flat_axis()]))
+                                                       : nlohmann::ordered_json(nullptr)},
+                  {"invalid_samples", field.stats().invalid_count},
+                  {"notes", field.notes()}};
     auto& st = j["stages"] = nlohmann::ordered_json::array();
     for (const StageReport& s : result.stages) {
         auto& o =

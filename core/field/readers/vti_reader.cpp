@@ -18,6 +18,7 @@
 
 #include "core/field/readers/field_reader.h"
 #include "core/field/readers/sample_decode.h"
+#include "core/field/readers/solver_arrays.h"
 #include "core/io/file_bytes.h"
 #include "core/io/zlib_inflate.h"
 #include "core/util/base64.h"
@@ -403,9 +404,12 @@ struct ArrayInfo {
 
 struct Piece {
     Extent extent{};
-    std::uint64_t offset = 0;               // of the <Piece> tag
-    std::optional<XmlAttr> active_vectors;  // PointData's Vectors="name"
-    std::vector<ArrayInfo> arrays;          // point arrays, in file order
+    std::uint64_t offset = 0;                    // of the <Piece> tag
+    std::optional<XmlAttr> active_vectors;       // PointData's Vectors="name"
+    std::optional<XmlAttr> active_cell_vectors;  // CellData's Vectors="name"
+    std::vector<ArrayInfo> arrays;               // point arrays, in file order
+    std::vector<ArrayInfo> cell_arrays;          // cell arrays, in file order
+    std::vector<ArrayInfo> coords;               // RectilinearGrid: x, y, z coordinates
 };
 
 enum class Compressor { None, Zlib, Other };
@@ -417,6 +421,8 @@ struct Layout {
     Compressor compressor = Compressor::None;
     std::optional<XmlAttr> compressor_attr;
     bool image_seen = false;
+    bool rectilinear = false;           // a RectilinearGrid: coordinates per axis
+    std::string dataset = "ImageData";  // the element below <VTKFile>
     std::uint64_t image_offset = 0;
     Extent whole{};
     Dims dims;
@@ -557,31 +563,43 @@ private:
                     return true;
                 };
                 if (t.name == "DataArray") note_appended_offset(t);
-                if (under({}) && t.name == "ImageData") {
+                const char* ds = layout_.dataset.c_str();
+                if (under({}) && t.name == layout_.dataset) {
                     on_image(t);
                 } else if (under({}) && t.name == "AppendedData") {
                     if (on_appended(t, &xs, complete)) break;
-                } else if (under({"ImageData"}) && t.name == "Piece") {
+                } else if (under({ds}) && t.name == "Piece") {
                     on_piece(t);
-                } else if (under({"ImageData", "Piece"}) && t.name == "PointData") {
+                } else if (under({ds, "Piece"}) && t.name == "PointData") {
                     if (const XmlAttr* v = t.find("Vectors")) {
                         layout_.pieces.back().active_vectors = *v;
                     }
-                } else if (under({"ImageData", "Piece", "PointData"}) && t.name == "DataArray") {
-                    std::vector<ArrayInfo>& arrays = layout_.pieces.back().arrays;
+                } else if (under({ds, "Piece"}) && t.name == "CellData") {
+                    if (const XmlAttr* v = t.find("Vectors")) {
+                        layout_.pieces.back().active_cell_vectors = *v;
+                    }
+                } else if ((under({ds, "Piece", "PointData"}) || under({ds, "Piece", "CellData"}) ||
+                            (layout_.rectilinear && under({ds, "Piece", "Coordinates"}))) &&
+                           t.name == "DataArray") {
+                    Piece& piece = layout_.pieces.back();
+                    const std::string& section = stack.back().name;
+                    std::vector<ArrayInfo>& arrays = section == "CellData"      ? piece.cell_arrays
+                                                     : section == "Coordinates" ? piece.coords
+                                                                                : piece.arrays;
                     arrays.push_back(on_array(t));
                     if (t.kind == XmlTag::Kind::Start) pending_content = &arrays.back();
                 }
-                // Anything else (FieldData, CellData, InformationKey, ...) is not needed.
+                // Anything else (FieldData, InformationKey, ...) is not needed.
             }
             if (t.kind == XmlTag::Kind::Start) stack.push_back({t.name, t.offset});
             if (stack.empty()) break;  // <VTKFile/>
         }
         if (!layout_.image_seen) {
-            fail(ErrorKind::Format, 0, "no <ImageData> element inside <VTKFile>");
+            fail(ErrorKind::Format, 0, "no <" + layout_.dataset + "> element inside <VTKFile>");
         }
         if (layout_.pieces.empty()) {
-            fail(ErrorKind::Format, layout_.image_offset, "<ImageData> holds no <Piece>");
+            fail(ErrorKind::Format, layout_.image_offset,
+                 "<" + layout_.dataset + "> holds no <Piece>");
         }
         std::sort(layout_.appended_offsets.begin(), layout_.appended_offsets.end());
     }
@@ -668,7 +686,9 @@ private:
     }
 
     void on_image(const XmlTag& t) {
-        if (layout_.image_seen) fail(ErrorKind::Format, t.offset, "second <ImageData> element");
+        if (layout_.image_seen) {
+            fail(ErrorKind::Format, t.offset, "second <" + layout_.dataset + "> element");
+        }
         layout_.image_seen = true;
         layout_.image_offset = t.offset;
         layout_.whole = extent(t, "WholeExtent");
@@ -846,77 +866,109 @@ private:
                (a.type.empty() ? std::string("no type") : a.type) + ")";
     }
 
-    std::string list_arrays(const Piece& p) const {
+    static std::string list_of(const std::vector<ArrayInfo>& arrays, const char* where) {
         std::string vectors, others;
-        for (const ArrayInfo& a : p.arrays) {
+        for (const ArrayInfo& a : arrays) {
             std::string& list = a.components == 3 ? vectors : others;
             if (!list.empty()) list += ", ";
             list += describe(a);
         }
-        return "3-component point arrays: " + (vectors.empty() ? "none" : vectors) +
-               (others.empty() ? "" : "; other point arrays: " + others);
+        return std::string("3-component ") + where +
+               " arrays: " + (vectors.empty() ? "none" : vectors) +
+               (others.empty() ? "" : std::string("; other ") + where + " arrays: " + others);
     }
 
-    static const ArrayInfo* find_array(const Piece& p, const std::string& name) {
-        for (const ArrayInfo& a : p.arrays) {
+    std::string list_arrays(const Piece& p) const {
+        return list_of(p.arrays, "point") +
+               (p.cell_arrays.empty() ? "" : "; " + list_of(p.cell_arrays, "cell"));
+    }
+
+    static const ArrayInfo* find_array(const Piece& p, const std::string& name, bool cell) {
+        for (const ArrayInfo& a : cell ? p.cell_arrays : p.arrays) {
             if (a.name == name) return &a;
         }
         return nullptr;
     }
 
-    // The array name to load, from the first piece with points (VTK writes the same arrays in
-    // every piece).
-    void choose_array() {
+    static bool is_marker(const ArrayInfo& a) {
+        return a.name == kValidPointMaskName || a.name == kGhostArrayName;
+    }
+
+    const Piece& first_piece_with_points() const {
         const auto with_points =
             std::find_if(layout_.pieces.begin(), layout_.pieces.end(),
                          [](const Piece& p) { return !extent_empty(p.extent); });
-        const Piece& p =
-            with_points != layout_.pieces.end() ? *with_points : layout_.pieces.front();
-        if (!options_.array_name.empty()) {
-            if (!find_array(p, options_.array_name)) {
-                throw Error(
-                    ErrorKind::InvalidArgument, path_,
-                    "no point array named '" + options_.array_name + "'; " + list_arrays(p));
-            }
-            chosen_ = options_.array_name;
-        } else if (p.active_vectors) {
-            if (!find_array(p, p.active_vectors->value)) {
-                fail(ErrorKind::Format, p.active_vectors->offset,
-                     "PointData Vectors=\"" + p.active_vectors->value +
-                         "\" names no array of the piece; " + list_arrays(p));
-            }
-            chosen_ = p.active_vectors->value;
-        } else {
-            const auto it = std::find_if(p.arrays.begin(), p.arrays.end(),
-                                         [](const ArrayInfo& a) { return a.components == 3; });
-            if (it == p.arrays.end()) {
-                fail(ErrorKind::Format, p.offset,
-                     "no 3-component point array to load as vectors; " + list_arrays(p));
-            }
-            chosen_ = it->name;
-        }
+        return with_points != layout_.pieces.end() ? *with_points : layout_.pieces.front();
     }
 
-    VectorField load() {
-        const std::uint64_t points = layout_.dims.count();
+    // The array to load, from the first piece with points (VTK writes the same arrays in every
+    // piece): the one named, else the active point vectors, the active cell vectors, the first
+    // 3-component point array, cell array, then the first 2-component point or cell array.
+    // Point data wins over cell data of the same name.
+    void choose_array() {
+        const Piece& p = first_piece_with_points();
+        if (!options_.array_name.empty()) {
+            chosen_ = options_.array_name;
+            if (find_array(p, chosen_, false)) return;
+            if (find_array(p, chosen_, true)) {
+                chosen_cell_ = true;
+                return;
+            }
+            throw Error(
+                ErrorKind::InvalidArgument, path_,
+                "no point or cell array named '" + options_.array_name + "'; " + list_arrays(p));
+        }
+        for (bool cell : {false, true}) {
+            const std::optional<XmlAttr>& active = cell ? p.active_cell_vectors : p.active_vectors;
+            if (!active) continue;
+            if (!find_array(p, active->value, cell)) {
+                fail(ErrorKind::Format, active->offset,
+                     std::string(cell ? "CellData" : "PointData") + " Vectors=\"" + active->value +
+                         "\" names no array of the piece; " + list_arrays(p));
+            }
+            chosen_ = active->value;
+            chosen_cell_ = cell;
+            return;
+        }
+        for (std::uint64_t components : {3, 2}) {
+            for (bool cell : {false, true}) {
+                for (const ArrayInfo& a : cell ? p.cell_arrays : p.arrays) {
+                    if (a.components != components || is_marker(a)) continue;
+                    chosen_ = a.name;
+                    chosen_cell_ = cell;
+                    return;
+                }
+            }
+        }
+        fail(ErrorKind::Format, p.offset,
+             "no 3- or 2-component point or cell array to load as vectors; " + list_arrays(p) +
+                 " (a vector field needs one; --array NAME picks one by name)");
+    }
+
+    // Whole-grid values of one array (points, or cells with `cell`), `components` per tuple,
+    // assembled from the pieces.
+    std::vector<float> load_array(const std::string& name, bool cell, std::uint64_t components) {
+        const Dims grid = cell ? cell_dims(layout_.dims) : layout_.dims;
+        const std::uint64_t tuples = grid.count();
         std::vector<const Piece*> pieces;
         for (const Piece& p : layout_.pieces) {
             if (!extent_empty(p.extent)) pieces.push_back(&p);
         }
         const std::string image = at_byte(path_, layout_.image_offset);
         if (pieces.size() == 1 && pieces[0]->extent == layout_.whole) {
-            std::vector<float> data = read_piece(*pieces[0]);
-            return VectorField(layout_.dims, layout_.origin, layout_.spacing, std::move(data));
+            return read_piece(*pieces[0], name, cell, components);
         }
-        // Pieces share their boundary points, so coverage is tracked per point.
-        assembly_bytes_ = limited(image, "assembling the pieces", {points, 3 * sizeof(float) + 1});
-        budget(image, "assembling the pieces", 0);
-        std::vector<float> data(3 * points);
-        std::vector<std::uint8_t> covered(points);
-        const std::int64_t nx = layout_.dims.x, ny = layout_.dims.y;
+        // Pieces share their boundary points, so coverage is tracked per tuple.
+        const std::uint64_t bytes =
+            limited(image, "assembling the pieces", {tuples, components * sizeof(float) + 1});
+        budget(image, "assembling the pieces", bytes);
+        assembly_bytes_ += bytes;
+        std::vector<float> data(components * tuples);
+        std::vector<std::uint8_t> covered(tuples);
+        const std::int64_t nx = grid.x, ny = grid.y;
         for (const Piece* p : pieces) {
-            const std::vector<float> values = read_piece(*p);
-            const Extent& e = p->extent;
+            const std::vector<float> values = read_piece(*p, name, cell, components);
+            const Extent e = cell ? cells_of(p->extent) : p->extent;
             const std::size_t row = static_cast<std::size_t>(e[1] - e[0] + 1);
             std::size_t src = 0;
             for (std::int64_t k = e[4]; k <= e[5]; ++k) {
@@ -924,7 +976,8 @@ private:
                     const std::size_t dst = static_cast<std::size_t>(
                         ((k - layout_.whole[4]) * ny + (j - layout_.whole[2])) * nx +
                         (e[0] - layout_.whole[0]));
-                    std::memcpy(&data[3 * dst], &values[3 * src], 3 * row * sizeof(float));
+                    std::memcpy(&data[components * dst], &values[components * src],
+                                components * row * sizeof(float));
                     std::memset(&covered[dst], 1, row);
                     src += row;
                 }
@@ -936,48 +989,142 @@ private:
             const std::uint64_t i = n % nx, j = n / nx % ny, k = n / nx / ny;
             fail(ErrorKind::Format, layout_.image_offset,
                  "the pieces do not cover the WholeExtent \"" + extent_text(layout_.whole) +
-                     "\": point (" + std::to_string(layout_.whole[0] + std::int64_t(i)) + ", " +
+                     "\": " + (cell ? "cell (" : "point (") +
+                     std::to_string(layout_.whole[0] + std::int64_t(i)) + ", " +
                      std::to_string(layout_.whole[2] + std::int64_t(j)) + ", " +
                      std::to_string(layout_.whole[4] + std::int64_t(k)) + ") lies in no piece");
         }
-        return VectorField(layout_.dims, layout_.origin, layout_.spacing, std::move(data));
+        assembly_bytes_ -= bytes;
+        return data;
     }
 
-    std::vector<float> read_piece(const Piece& p) {
-        const ArrayInfo* found = find_array(p, chosen_);
+    // The cells of a piece's point extent, in the whole extent's cell numbering: one fewer per
+    // axis, one layer along an axis that is flat in the whole image.
+    Extent cells_of(const Extent& e) const {
+        Extent c = e;
+        for (int a = 0; a < 3; ++a) {
+            if (layout_.whole[2 * a + 1] > layout_.whole[2 * a]) c[2 * a + 1] = e[2 * a + 1] - 1;
+        }
+        return c;
+    }
+
+    // A 1-component marker array (mask or ghosts) of the points or cells, if the file has it.
+    std::optional<std::vector<float>> load_marker(const char* name, bool cell) {
+        const ArrayInfo* a = find_array(first_piece_with_points(), name, cell);
+        if (!a) return std::nullopt;
+        if (a->components != 1) {
+            fail(ErrorKind::Format, a->tag_offset,
+                 std::string(cell ? "cell" : "point") + " array '" + name + "' has " +
+                     std::to_string(a->components) + " components; VTK writes it with 1");
+        }
+        return load_array(name, cell, 1);
+    }
+
+    VectorField load() {
+        const Piece& first = first_piece_with_points();
+        const ArrayInfo& info = *find_array(first, chosen_, chosen_cell_);
+        const std::uint64_t components = info.components;
+        check_components(info, chosen_cell_);
+        const std::uint64_t points = layout_.dims.count();
+        std::vector<std::string> notes;
+        std::vector<float> values = load_array(chosen_, chosen_cell_, components);
+        if (components != 3) {
+            budget(at_byte(path_, info.tag_offset), "array '" + chosen_ + "'",
+                   3 * values.size() / components * sizeof(float));
+            values = to_three_components(std::move(values), components);
+            notes.push_back("array '" + chosen_ + "' has 2 components, read as (u, v, 0)");
+        }
+        // What is held from here on counts against the limit as the markers are read.
+        assembly_bytes_ = values.size() * sizeof(float);
+        std::vector<std::uint8_t> cell_valid;
+        if (auto ghosts = load_marker(kGhostArrayName, true)) {
+            cell_valid = valid_from_ghosts(*ghosts, kHiddenCell);
+            assembly_bytes_ += cell_valid.size();
+        }
+        if (chosen_cell_) {
+            const std::string here = at_byte(path_, info.tag_offset);
+            limited(here, "cell data onto points", {points, 3, sizeof(float)});
+            budget(here, "cell data onto points", points * 3 * sizeof(float));
+            values = cell_to_point(values, layout_.dims, cell_valid);
+            assembly_bytes_ = values.size() * sizeof(float);
+            notes.push_back("cell array '" + chosen_ +
+                            "' averaged onto the points (as ParaView's CellDatatoPointData)" +
+                            (cell_valid.empty() ? "" : ", leaving out hidden cells"));
+        } else if (!cell_valid.empty()) {
+            const std::uint64_t n =
+                mask_points(&values, points_of_valid_cells(cell_valid, layout_.dims));
+            notes.push_back(masked_note("cell array vtkGhostType (hidden cells)", n, points));
+        }
+        if (auto mask = load_marker(kValidPointMaskName, false)) {
+            const std::uint64_t n = mask_points(&values, valid_from_mask(*mask));
+            notes.push_back(masked_note(kValidPointMaskName, n, points));
+        }
+        if (auto ghosts = load_marker(kGhostArrayName, false)) {
+            const std::uint64_t n = mask_points(&values, valid_from_ghosts(*ghosts, kHiddenPoint));
+            notes.push_back(masked_note("point array vtkGhostType (hidden points)", n, points));
+        }
+        VectorField field(layout_.dims, layout_.origin, layout_.spacing, std::move(values));
+        for (std::string& n : notes) field.add_note(std::move(n));
+        return field;
+    }
+
+    // Vectors have 3 components, or 2 read as (u, v, 0).
+    void check_components(const ArrayInfo& a, bool cell) const {
+        if (a.components == 3 || a.components == 2) return;
+        const std::string label = std::string(cell ? "cell" : "point") + " array '" + a.name + "'";
+        std::string hint = "; a vector field needs 3 components (or 2, read as (u, v, 0))";
+        if (a.components == 1) hint += ": this is a scalar array";
+        if (a.components == 4) {
+            hint +=
+                ": 4 components may be a colour or a vector with a magnitude; make a "
+                "3-component array (ParaView: Calculator, or Extract Component) and save it";
+        }
+        fail(ErrorKind::Format, a.tag_offset,
+             "array '" + a.name + "' has " + std::to_string(a.components) +
+                 (a.components == 1 ? " component" : " components") + hint + " (" + label +
+                 "; --array NAME picks another)");
+    }
+
+    std::vector<float> read_piece(const Piece& p, const std::string& name, bool cell,
+                                  std::uint64_t components) {
+        const ArrayInfo* found = find_array(p, name, cell);
+        const char* kind = cell ? "cell" : "point";
         if (!found) {
             fail(ErrorKind::Format, p.offset,
-                 "the piece with Extent \"" + extent_text(p.extent) + "\" has no point array '" +
-                     chosen_ + "'; " + list_arrays(p));
+                 "the piece with Extent \"" + extent_text(p.extent) + "\" has no " + kind +
+                     " array '" + name + "'; " + list_arrays(p));
         }
         const ArrayInfo& a = *found;
+        if (a.components != components) {
+            fail(ErrorKind::Format, a.tag_offset,
+                 "array '" + a.name + "' has " + std::to_string(a.components) +
+                     " components in this piece, " + std::to_string(components) + " in the first");
+        }
+        return read_tuples(a, extent_points(cell ? cells_of(p.extent) : p.extent), components,
+                           kind);
+    }
+
+    // The values of `a`: `tuples` tuples of `components` (checked against the tags).
+    std::vector<float> read_tuples(const ArrayInfo& a, std::uint64_t tuples,
+                                   std::uint64_t components, const char* kind) {
         const std::string here = at_byte(path_, a.tag_offset);
         const std::string label = "array '" + a.name + "'";
-        if (a.components != 3) {
-            fail(ErrorKind::Format, a.tag_offset,
-                 label + " has " + std::to_string(a.components) +
-                     (a.components == 1 ? " component" : " components") +
-                     "; a vector field needs 3 (NumberOfComponents=\"3\")");
-        }
         const std::optional<SampleType> type = sample_type(a.type);
         if (!type) {
             fail(ErrorKind::Unsupported, a.tag_offset,
                  label + " has type '" + a.type +
                      "'; expected Float32, Float64 or an integer type (Int8 ... UInt64)");
         }
-        const std::uint64_t tuples = extent_points(p.extent);
         if (a.tuples && *a.tuples != tuples) {
             fail(ErrorKind::Format, a.tag_offset,
                  label + " has NumberOfTuples=\"" + std::to_string(*a.tuples) +
-                     "\", its piece has " + std::to_string(tuples) + " points");
+                     "\", its piece has " + std::to_string(tuples) + " " + kind + "s");
         }
         // tuples <= the whole grid, already checked against the memory limit.
-        const std::uint64_t values = 3 * tuples;
-        Array arr{a,
-                  *type,
-                  tuples,
-                  values,
-                  checked_product(here, UINT64_MAX, {values, sample_size(*type)}),
+        const std::uint64_t values = components * tuples;
+        Array arr{a,      *type,
+                  tuples, components,
+                  values, checked_product(here, UINT64_MAX, {values, sample_size(*type)}),
                   label};
         if (a.format == "ascii") return read_ascii(arr);
         if (a.format != "binary" && a.format != "appended") {
@@ -1007,7 +1154,7 @@ private:
     struct Array {
         const ArrayInfo& info;
         SampleType type;
-        std::uint64_t tuples, values, raw_bytes;
+        std::uint64_t tuples, components, values, raw_bytes;
         std::string label;
     };
 
@@ -1035,7 +1182,8 @@ private:
             if (n == arr.values) {
                 fail(ErrorKind::Format, a.content_begin + i,
                      arr.label + " holds more than its " + std::to_string(arr.values) +
-                         " values (" + std::to_string(arr.tuples) + " tuples x 3)");
+                         " values (" + std::to_string(arr.tuples) + " tuples x " +
+                         std::to_string(arr.components) + ")");
             }
             double v;
             if (!parse_double(word, &v)) {
@@ -1049,7 +1197,7 @@ private:
             fail(ErrorKind::Format, a.content_end,
                  arr.label + " holds " + std::to_string(n) + " of its " +
                      std::to_string(arr.values) + " values (" + std::to_string(arr.tuples) +
-                     " tuples x 3)");
+                     " tuples x " + std::to_string(arr.components) + ")");
         }
         return out;
     }
@@ -1138,9 +1286,9 @@ private:
             return w == 4 ? load_scalar<std::uint32_t>(p, layout_.big_endian)
                           : load_scalar<std::uint64_t>(p, layout_.big_endian);
         };
-        const std::string need = std::to_string(arr.tuples) + " tuples x 3 components of " +
-                                 arr.info.type + " need " + std::to_string(arr.raw_bytes) +
-                                 " bytes";
+        const std::string need =
+            std::to_string(arr.tuples) + " tuples x " + std::to_string(arr.components) +
+            " components of " + arr.info.type + " need " + std::to_string(arr.raw_bytes) + " bytes";
         const std::uint64_t out_bytes = arr.values * sizeof(float);
         std::vector<std::uint8_t> scratch, header_scratch;
 
@@ -1235,6 +1383,7 @@ private:
     std::string_view text_;           // head_ as text
     Layout layout_;
     std::string chosen_;                // name of the array to load
+    bool chosen_cell_ = false;          // it is a cell array
     std::uint64_t assembly_bytes_ = 0;  // held while pieces are assembled
 };
 

@@ -158,7 +158,7 @@ TEST_F(VtiReader, UnknownArrayNameListsTheArrays) {
     ReadOptions options;
     options.array_name = "nope";
     expect_error(kDataDir + "vti_ascii.vti", ErrorKind::InvalidArgument,
-                 {"no point array named 'nope'",
+                 {"no point or cell array named 'nope'",
                   "3-component point arrays: 'swirl' (3 components, Float32), 'velocity' (3 "
                   "components, Float32)",
                   "'pressure' (1 component, Float32)"},
@@ -243,7 +243,8 @@ TEST_F(VtiReader, ExternalEntitiesAreNotExpanded) {
     options.array_name = "&secret;&inner;";
     expect_fixture_field(read_vti(path, options), swirl);
     options.array_name = "swirlswirl";
-    expect_error(path, ErrorKind::InvalidArgument, {"no point array named 'swirlswirl'"}, options);
+    expect_error(path, ErrorKind::InvalidArgument, {"no point or cell array named 'swirlswirl'"},
+                 options);
 }
 
 TEST_F(VtiReader, PieceSourceIsIgnoredAndParallelFilesAreRefused) {
@@ -421,8 +422,11 @@ TEST_F(VtiReader, InvertedOrMalformedExtent) {
 TEST_F(VtiReader, WrongNumberOfComponents) {
     const std::string s = fixture("vti_ascii.vti");
     const std::string from = "Name=\"velocity\" NumberOfComponents=\"3\"";
-    expect_error(write("two.vti", replaced(s, from, "Name=\"velocity\" NumberOfComponents=\"2\"")),
-                 ErrorKind::Format, {"array 'velocity' has 2 components; a vector field needs 3"});
+    // 2 components are (u, v, 0) (tests/field/solver_fixtures_test.cpp); 4 are refused with a
+    // hint, before the data is read.
+    expect_error(write("four.vti", replaced(s, from, "Name=\"velocity\" NumberOfComponents=\"4\"")),
+                 ErrorKind::Format,
+                 {"array 'velocity' has 4 components; a vector field needs 3", "Calculator"});
     expect_error(write("abc.vti", replaced(s, from, "Name=\"velocity\" NumberOfComponents=\"x\"")),
                  ErrorKind::Format, {"NumberOfComponents \"x\"", "is not a positive integer"});
 }

@@ -1,8 +1,10 @@
 // VTK legacy (.vtk) STRUCTURED_POINTS reader, file versions 2.0 to 5.1, ASCII and BINARY
-// (big-endian). The file is scanned once for array headers (skipping every array we do not
-// want, and VTK 9 METADATA blocks); the chosen array is then read from its recorded position.
-// The vectors are the point array named by ReadOptions::array_name, else the first point
-// VECTORS, else the first 3-component point array of floats, then of integers (by value).
+// (big-endian). The file is scanned once for array headers (skipping their data and VTK 9
+// METADATA blocks); the chosen array, and the vtkValidPointMask / vtkGhostType markers, are
+// then read from their recorded positions. The vectors are the point (then cell) array named
+// by ReadOptions::array_name, else the first point VECTORS, then cell VECTORS, else the first
+// 3-component (then 2-component) array of floats, then of integers (by value), points before
+// cells. Cell data is averaged onto the points (solver_arrays.h).
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
@@ -18,6 +20,7 @@
 
 #include "core/field/readers/field_reader.h"
 #include "core/field/readers/sample_decode.h"
+#include "core/field/readers/solver_arrays.h"
 #include "core/io/file_bytes.h"
 #include "core/io/vtk_scanner.h"
 #include "core/util/error.h"
@@ -73,6 +76,7 @@ struct ArrayInfo {
     std::uint64_t data_offset = 0, data_line = 0;
     std::string where;  // the header's line (or byte offset), for errors about the declaration
     bool in_point_data = false;
+    bool in_cell_data = false;
 };
 
 class LegacyReader {
@@ -226,7 +230,16 @@ private:
         const auto count =
             integer<std::uint64_t>("count", 0, std::numeric_limits<std::int64_t>::max());
         in_point_data_ = key == "point_data";
+        seen_section_ = true;
         section_count_ = count;
+        const std::uint64_t cells = cell_dims(dims_).count();
+        if (!in_point_data_ && count != cells) {
+            throw Error(ErrorKind::Format, here,
+                        "CELL_DATA " + std::to_string(count) + " does not match DIMENSIONS " +
+                            std::to_string(dims_.x) + " x " + std::to_string(dims_.y) + " x " +
+                            std::to_string(dims_.z) + ", which have " + std::to_string(cells) +
+                            " cells");
+        }
         if (in_point_data_ && count != dims_.count()) {
             throw Error(ErrorKind::Format, here,
                         "POINT_DATA " + std::to_string(count) + " does not match DIMENSIONS " +
@@ -238,7 +251,7 @@ private:
 
     void scan_attributes() {
         std::string t;
-        while (!done_ && s_.next_token(&t)) {
+        while (s_.next_token(&t)) {
             const std::string key = lower(t);
             if (key == "point_data" || key == "cell_data") {
                 begin_section(key);
@@ -339,7 +352,6 @@ private:
                 integer<std::uint64_t>("tuple count", 0, std::numeric_limits<std::int64_t>::max());
             a.type = token("data type");
             array_data(a, in_section);
-            if (done_) return;
             // VTK 9 may follow each field array with its METADATA block.
             const std::uint64_t at = s_.offset(), line = s_.line();
             std::string t;
@@ -381,16 +393,11 @@ private:
         a.data_offset = s_.offset();
         a.data_line = s_.line();
         a.in_point_data = in_point_data_ && candidate;
+        // Dataset FIELD data (TIME, ...) before the sections is neither.
+        a.in_cell_data =
+            !in_point_data_ && candidate && section_count_ == a.tuples && seen_section_;
         last_components_ = a.components;
-        if (a.in_point_data) {
-            seen_.push_back(a);
-            if (!options_.array_name.empty() ? a.name == options_.array_name
-                                             : lower(a.keyword) == "vectors") {
-                chosen_ = seen_.size() - 1;
-                done_ = true;
-                return;
-            }
-        }
+        if (a.in_point_data || a.in_cell_data) seen_.push_back(a);
         const std::uint64_t values = checked_product(
             a.where, std::numeric_limits<std::uint64_t>::max(), {a.tuples, a.components});
         const std::uint64_t bytes =
@@ -414,80 +421,120 @@ private:
         vtk_legacy::ascii_ends(s_, path_, "array '" + a.name + "'", got, want);
     }
 
-    std::string arrays_seen() const {
-        if (seen_.empty()) return "none";
+    std::string arrays_seen(bool cell) const {
         std::string out;
         for (const ArrayInfo& a : seen_) {
+            if (a.in_cell_data != cell) continue;
             if (!out.empty()) out += ", ";
             out += "'" + a.name + "' (" + a.keyword + ", " + std::to_string(a.components) +
                    (a.components == 1 ? " component, " : " components, ") + a.type + ")";
         }
-        return out;
+        return out.empty() ? "none" : out;
     }
 
-    // Where the scan stopped: the end of the file unless an array was chosen on the way.
+    // "point arrays: ...", and the cell arrays when there are any.
+    std::string arrays_seen() const {
+        const bool cells = std::any_of(seen_.begin(), seen_.end(),
+                                       [](const ArrayInfo& a) { return a.in_cell_data; });
+        return "point arrays: " + arrays_seen(false) +
+               (cells ? "; cell arrays: " + arrays_seen(true) : "");
+    }
+
+    // Where the scan stopped: the end of the file.
     std::string scan_end() const {
         return lines_valid_ ? at_line(path_, s_.line()) : at_byte(path_, s_.offset());
     }
 
-    // Without a name or a VECTORS array: the first 3-component point array that can be a
-    // vector field (one value per point, numbers), float or double before integers.
-    std::optional<std::size_t> fallback_array() const {
-        std::optional<std::size_t> integer;
-        for (std::size_t i = 0; i < seen_.size(); ++i) {
-            const ArrayInfo& a = seen_[i];
-            const auto type = type_info(a.type);
-            if (a.components != 3 || a.tuples != dims_.count() || !type || !type->sample) continue;
-            if (*type->sample == SampleType::Float32 || *type->sample == SampleType::Float64) {
-                return i;
-            }
-            if (!integer) integer = i;
-        }
-        return integer;
+    std::uint64_t tuples_of(bool cell) const {
+        return cell ? cell_dims(dims_).count() : dims_.count();
     }
 
-    VectorField load_chosen() {
-        if (!chosen_) {
-            if (!options_.array_name.empty()) {
-                throw Error(ErrorKind::InvalidArgument, scan_end(),
-                            "no point array named '" + options_.array_name +
-                                "'; point arrays: " + arrays_seen());
-            }
-            chosen_ = fallback_array();
-            if (!chosen_) {
-                throw Error(ErrorKind::Format, scan_end(),
-                            "no VECTORS and no other 3-component number array in POINT_DATA; "
-                            "point arrays: " +
-                                arrays_seen());
+    std::optional<std::size_t> find(const std::string& name, bool cell) const {
+        for (std::size_t i = 0; i < seen_.size(); ++i) {
+            if (seen_[i].in_cell_data == cell && seen_[i].name == name) return i;
+        }
+        return std::nullopt;
+    }
+
+    static bool is_marker(const ArrayInfo& a) {
+        return a.name == kValidPointMaskName || a.name == kGhostArrayName;
+    }
+
+    // The array named; else the first point VECTORS, the first cell VECTORS; else the first
+    // 3-component number array of the points, then of the cells (float or double before
+    // integers), then the same for 2 components.
+    std::optional<std::size_t> choose() const {
+        if (!options_.array_name.empty()) {
+            if (auto i = find(options_.array_name, false)) return i;
+            if (auto i = find(options_.array_name, true)) return i;
+            throw Error(
+                ErrorKind::InvalidArgument, scan_end(),
+                "no point or cell array named '" + options_.array_name + "'; " + arrays_seen());
+        }
+        for (bool cell : {false, true}) {
+            for (std::size_t i = 0; i < seen_.size(); ++i) {
+                const ArrayInfo& a = seen_[i];
+                if (a.in_cell_data == cell && lower(a.keyword) == "vectors" && !is_marker(a)) {
+                    return i;
+                }
             }
         }
-        const ArrayInfo& a = seen_[*chosen_];
+        for (std::uint64_t components : {3, 2}) {
+            for (bool cell : {false, true}) {
+                std::optional<std::size_t> integer;
+                for (std::size_t i = 0; i < seen_.size(); ++i) {
+                    const ArrayInfo& a = seen_[i];
+                    const auto type = type_info(a.type);
+                    if (a.in_cell_data != cell || a.components != components ||
+                        a.tuples != tuples_of(cell) || !type || !type->sample || is_marker(a) ||
+                        (components == 2 && lower(a.keyword) == "texture_coordinates")) {
+                        continue;
+                    }
+                    if (*type->sample == SampleType::Float32 ||
+                        *type->sample == SampleType::Float64) {
+                        return i;
+                    }
+                    if (!integer) integer = i;
+                }
+                if (integer) return integer;
+            }
+        }
+        return std::nullopt;
+    }
+
+    // The values of a number array with the tuple count of its section.
+    std::vector<float> read_values(const ArrayInfo& a) {
         const auto type = type_info(a.type);
-        if (a.components != 3) {
-            throw Error(ErrorKind::Format, a.where,
-                        "array '" + a.name + "' has " + std::to_string(a.components) +
-                            (a.components == 1 ? " component" : " components") +
-                            "; a vector field needs 3");
-        }
+        const char* what = a.in_cell_data ? " cells" : " points";
         if (!type || !type->sample) {
             throw Error(ErrorKind::Unsupported, a.where,
                         "array '" + a.name + "' has type " + a.type +
-                            "; vectors must be numbers (float, double or an integer type)");
+                            "; it must hold numbers (float, double or an integer type)");
         }
-        if (a.tuples != dims_.count()) {
+        if (a.tuples != tuples_of(a.in_cell_data)) {
             throw Error(ErrorKind::Format, a.where,
                         "array '" + a.name + "' has " + std::to_string(a.tuples) +
-                            " tuples, the grid has " + std::to_string(dims_.count()) + " points");
+                            " tuples, the grid has " + std::to_string(tuples_of(a.in_cell_data)) +
+                            what);
         }
-        const std::uint64_t values = 3 * std::uint64_t(dims_.count());
-        checked_product(a.where, options_.memory_limit, {values, sizeof(float)});
+        const std::uint64_t values = checked_product(a.where, UINT64_MAX, {a.tuples, a.components});
+        check_memory_limit(
+            a.where,
+            held_ + checked_product(a.where, options_.memory_limit, {values, sizeof(float)}),
+            options_.memory_limit);
         s_.seek(a.data_offset, a.data_line);
+        return read_raw_values(a, values);
+    }
+
+    // `values` numbers of `a` from the scanner's position (its data offset).
+    std::vector<float> read_raw_values(const ArrayInfo& a, std::uint64_t values) {
+        const auto type = type_info(a.type);
         std::vector<float> data;
         if (binary_) {
             require_bytes(a, values * type->size);
             try {
                 data = read_samples(path_, a.data_offset, values, *type->sample,
-                                    /*big_endian=*/true, options_.memory_limit);
+                                    /*big_endian=*/true, options_.memory_limit - held_);
             } catch (const Error& e) {
                 // read_samples names only the file; say which array asked for the memory.
                 if (e.kind() != ErrorKind::LimitExceeded) throw;
@@ -510,7 +557,90 @@ private:
                 data[i] = to_float(v);
             }
         }
-        return VectorField(dims_, origin_, spacing_, std::move(data));
+        return data;
+    }
+
+    // A 1-component marker array (mask, ghosts) of the points or cells, if the file has one.
+    std::optional<std::vector<float>> read_marker(const char* name, bool cell) {
+        const auto i = find(name, cell);
+        if (!i) return std::nullopt;
+        const ArrayInfo a = seen_[*i];
+        if (a.components != 1) {
+            throw Error(ErrorKind::Format, a.where,
+                        std::string(cell ? "cell" : "point") + " array '" + name + "' has " +
+                            std::to_string(a.components) + " components; VTK writes it with 1");
+        }
+        return read_values(a);
+    }
+
+    VectorField load_chosen() {
+        const std::optional<std::size_t> chosen = choose();
+        if (!chosen) {
+            throw Error(ErrorKind::Format, scan_end(),
+                        "no VECTORS and no other 3- or 2-component number array in POINT_DATA "
+                        "or CELL_DATA; " +
+                            arrays_seen() + " (--array NAME picks one by name)");
+        }
+        const ArrayInfo a = seen_[*chosen];
+        const char* section = a.in_cell_data ? "cell" : "point";
+        if (a.components != 3 && a.components != 2) {
+            std::string hint = "; a vector field needs 3 components (or 2, read as (u, v, 0))";
+            if (a.components == 1) hint += ": this is a scalar array";
+            if (a.components == 4) {
+                hint +=
+                    ": 4 components may be a colour or a vector with a magnitude; make a "
+                    "3-component array (ParaView: Calculator, or Extract Component) and "
+                    "save it";
+            }
+            throw Error(ErrorKind::Format, a.where,
+                        "array '" + a.name + "' has " + std::to_string(a.components) +
+                            (a.components == 1 ? " component" : " components") + hint + " (" +
+                            section + " data; --array NAME picks another)");
+        }
+        const auto type = type_info(a.type);
+        if (!type || !type->sample) {
+            throw Error(ErrorKind::Unsupported, a.where,
+                        "array '" + a.name + "' has type " + a.type +
+                            "; vectors must be numbers (float, double or an integer type)");
+        }
+        const std::uint64_t points = dims_.count();
+        // The result is 3 floats per point, whatever the array holds.
+        checked_product(a.where, options_.memory_limit, {points, 3, sizeof(float)});
+        std::vector<std::string> notes;
+        std::vector<float> data = read_values(a);
+        if (a.components == 2) {
+            check_memory_limit(a.where, data.size() * sizeof(float) * 5 / 2, options_.memory_limit);
+            data = to_three_components(std::move(data), 2);
+            notes.push_back("array '" + a.name + "' has 2 components, read as (u, v, 0)");
+        }
+        held_ = data.size() * sizeof(float);
+        std::vector<std::uint8_t> cell_valid;
+        if (auto ghosts = read_marker(kGhostArrayName, true)) {
+            cell_valid = valid_from_ghosts(*ghosts, kHiddenCell);
+            held_ += cell_valid.size();
+        }
+        if (a.in_cell_data) {
+            check_memory_limit(a.where, held_ + points * 3 * sizeof(float), options_.memory_limit);
+            data = cell_to_point(data, dims_, cell_valid);
+            held_ = data.size() * sizeof(float);
+            notes.push_back("cell array '" + a.name +
+                            "' averaged onto the points (as ParaView's CellDatatoPointData)" +
+                            (cell_valid.empty() ? "" : ", leaving out hidden cells"));
+        } else if (!cell_valid.empty()) {
+            const std::uint64_t n = mask_points(&data, points_of_valid_cells(cell_valid, dims_));
+            notes.push_back(masked_note("cell array vtkGhostType (hidden cells)", n, points));
+        }
+        if (auto mask = read_marker(kValidPointMaskName, false)) {
+            const std::uint64_t n = mask_points(&data, valid_from_mask(*mask));
+            notes.push_back(masked_note(kValidPointMaskName, n, points));
+        }
+        if (auto ghosts = read_marker(kGhostArrayName, false)) {
+            const std::uint64_t n = mask_points(&data, valid_from_ghosts(*ghosts, kHiddenPoint));
+            notes.push_back(masked_note("point array vtkGhostType (hidden points)", n, points));
+        }
+        VectorField field(dims_, origin_, spacing_, std::move(data));
+        for (std::string& n : notes) field.add_note(std::move(n));
+        return field;
     }
 
     // A double beyond the float range becomes +-inf (a plain cast would be undefined); the
@@ -530,11 +660,11 @@ private:
     Dims dims_;
     Vec3 origin_{0, 0, 0}, spacing_{1, 1, 1};
     bool in_point_data_ = false;
+    bool seen_section_ = false;  // a POINT_DATA or CELL_DATA line was read
     std::uint64_t section_count_ = 0;
     std::uint64_t last_components_ = 0;  // of the last array, for a METADATA block after it
     std::vector<ArrayInfo> seen_;        // point arrays, in file order
-    std::optional<std::size_t> chosen_;
-    bool done_ = false;
+    std::uint64_t held_ = 0;             // bytes of arrays already read, while markers are read
 };
 
 }  // namespace

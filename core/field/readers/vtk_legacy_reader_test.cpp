@@ -173,17 +173,17 @@ TEST_F(VtkLegacy, ArrayNameOfAScalarArrayIsRefused) {
                  ":byte ", options);
 }
 
-TEST_F(VtkLegacy, UnknownArrayNameListsThePointArrays) {
+TEST_F(VtkLegacy, UnknownArrayNameListsThePointAndCellArrays) {
     ReadOptions options;
     options.array_name = "nope";
     const Error e =
         expect_error(kDataDir + "legacy_v30_handwritten.vtk", ErrorKind::InvalidArgument,
-                     "no point array named 'nope'", ":byte ", options);
+                     "no point or cell array named 'nope'", ":byte ", options);
     const std::string what = e.what();
     EXPECT_NE(what.find("'swirl' (SCALARS, 3 components, float)"), std::string::npos) << what;
     EXPECT_NE(what.find("'velocity' (VECTORS"), std::string::npos) << what;
-    // Cell arrays are not candidates.
-    EXPECT_EQ(what.find("cell_normals"), std::string::npos) << what;
+    // Cell arrays are candidates too (averaged onto the points), so they are listed apart.
+    EXPECT_NE(what.find("cell arrays: 'cell_normals' (NORMALS"), std::string::npos) << what;
 }
 
 // --- Layouts the fixtures do not cover ---
@@ -460,8 +460,8 @@ TEST_F(VtkLegacy, NoThreeComponentArray) {
         write("scalars_only.vtk", header("ASCII") +
                                       "SCALARS pressure float\nLOOKUP_TABLE default\n" + pressure +
                                       "FIELD f 1\nlabels 3 60 string\n" + std::string(180, '\n'));
-    const Error e =
-        expect_error(path, ErrorKind::Format, "no VECTORS and no other 3-component", ":line ");
+    const Error e = expect_error(path, ErrorKind::Format,
+                                 "no VECTORS and no other 3- or 2-component", ":line ");
     EXPECT_NE(std::string(e.what()).find("'pressure' (SCALARS, 1 component, float)"),
               std::string::npos)
         << e.what();

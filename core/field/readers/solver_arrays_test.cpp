@@ -1,0 +1,175 @@
+// Solver output: cell data, masks and ghosts, 2-component arrays, the NRRD vector axis, against
+// the same Burgers vortex written as plain point ImageData (tests/data/make_solver_fixtures.py).
+#include "core/field/readers/solver_arrays.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+#include "core/field/readers/field_reader.h"
+#include "core/streamline/tracer.h"
+#include "core/util/error.h"
+
+namespace tracevol {
+namespace {
+
+const std::string kDir = std::string(TRACEVOL_TEST_DATA_DIR) + "/solver/";
+
+VectorField reference() { return read_field_file(kDir + "burgers_points.vti"); }
+
+bool has_note(const VectorField& f, const std::string& needle) {
+    for (const std::string& n : f.notes()) {
+        if (n.find(needle) != std::string::npos) return true;
+    }
+    return false;
+}
+
+double gap(Vec3 a, Vec3 b) {
+    const Vec3 d{a.x - b.x, a.y - b.y, a.z - b.z};
+    return std::sqrt(d.x * d.x + d.y * d.y + d.z * d.z);
+}
+
+TEST(CellToPoint, ALinearFieldIsExactAtInteriorPointsAndEveryPointIsAMean) {
+    // v = (x, 2y, 3z) at the cell centres of a 4 x 3 x 2 point grid (unit spacing): the mean of
+    // the 8 cells around an interior point is exact for a linear field.
+    const Dims points{4, 3, 3};
+    const Dims cells = cell_dims(points);
+    ASSERT_EQ(cells, (Dims{3, 2, 2}));
+    std::vector<float> c;
+    for (int k = 0; k < cells.z; ++k)
+        for (int j = 0; j < cells.y; ++j)
+            for (int i = 0; i < cells.x; ++i) {
+                c.insert(c.end(), {i + 0.5f, 2 * (j + 0.5f), 3 * (k + 0.5f)});
+            }
+    const std::vector<float> p = cell_to_point(c, points, {});
+    ASSERT_EQ(p.size(), 3 * points.count());
+    const std::size_t mid = (1 * 3 + 1) * 4 + 1;  // (1, 1, 1)
+    EXPECT_FLOAT_EQ(p[3 * mid], 1);
+    EXPECT_FLOAT_EQ(p[3 * mid + 1], 2);
+    EXPECT_FLOAT_EQ(p[3 * mid + 2], 3);
+    // A corner has one cell: its value.
+    EXPECT_FLOAT_EQ(p[0], 0.5f);
+    EXPECT_FLOAT_EQ(p[1], 1);
+    EXPECT_FLOAT_EQ(p[2], 1.5f);
+    // Hidden cells are left out; a point with only hidden cells is NaN.
+    std::vector<std::uint8_t> valid(cells.count(), 1);
+    valid[0] = 0;
+    const std::vector<float> q = cell_to_point(c, points, valid);
+    EXPECT_TRUE(std::isnan(q[0]));
+    EXPECT_FLOAT_EQ(q[3 * 1], 1.5f);  // point (1, 0, 0): only cell (1, 0, 0) is left
+}
+
+TEST(CellToPoint, AFlatAxisHasOneLayerOfCells) {
+    const Dims points{3, 2, 1};
+    ASSERT_EQ(cell_dims(points), (Dims{2, 1, 1}));
+    const std::vector<float> p = cell_to_point({1, 0, 0, 3, 0, 0}, points, {});
+    EXPECT_FLOAT_EQ(p[0], 1);
+    EXPECT_FLOAT_EQ(p[3], 2);
+    EXPECT_FLOAT_EQ(p[6], 3);
+    EXPECT_FLOAT_EQ(p[9], 1);  // (0, 1, 0)
+}
+
+TEST(SolverFixtures, CellDataIsAveragedOntoThePointsInVtiAndLegacy) {
+    const VectorField ref = reference();
+    for (const char* name : {"burgers_cells.vti", "burgers_cells.vtk"}) {
+        SCOPED_TRACE(name);
+        const VectorField f = read_field_file(kDir + name);
+        ASSERT_EQ(f.dims(), ref.dims());
+        EXPECT_EQ(f.origin(), ref.origin());
+        EXPECT_TRUE(has_note(f, "cell array 'velocity' averaged onto the points")) << name;
+        EXPECT_EQ(f.stats().invalid_count, 0u);
+        // The mean of the cell centres around a point is the point's value up to the second
+        // derivatives: (h^2 / 8) |d2v/dx2| per axis in the interior, about 2e-3 of the vortex's
+        // ~0.5 peak speed here (h = 1/6). Boundary points average one-sided cells: first order,
+        // h / 4 |dv/dx|, up to about 0.06.
+        double interior = 0, boundary = 0;
+        for (int k = 0; k < ref.dims().z; ++k)
+            for (int j = 0; j < ref.dims().y; ++j)
+                for (int i = 0; i < ref.dims().x; ++i) {
+                    const double d = gap(f.at(i, j, k), ref.at(i, j, k));
+                    const bool edge = i == 0 || j == 0 || k == 0 || i == ref.dims().x - 1 ||
+                                      j == ref.dims().y - 1 || k == ref.dims().z - 1;
+                    (edge ? boundary : interior) = std::max(edge ? boundary : interior, d);
+                }
+        EXPECT_LT(interior, 0.01) << name;
+        EXPECT_LT(boundary, 0.08) << name;
+    }
+    // The two files hold the same cells (ascii with 9 digits, binary float32: within an ulp).
+    const VectorField a = read_field_file(kDir + "burgers_cells.vti");
+    const VectorField b = read_field_file(kDir + "burgers_cells.vtk");
+    ASSERT_EQ(a.data().size(), b.data().size());
+    for (std::size_t i = 0; i < a.data().size(); ++i) {
+        ASSERT_NEAR(a.data()[i], b.data()[i], 1e-6) << i;
+    }
+}
+
+TEST(SolverFixtures, ArrayNameFindsACellArray) {
+    ReadOptions options;
+    options.array_name = "velocity";
+    EXPECT_TRUE(has_note(read_field_file(kDir + "burgers_cells.vti", options), "averaged"));
+    EXPECT_TRUE(has_note(read_field_file(kDir + "burgers_cells.vtk", options), "averaged"));
+    options.array_name = "p";
+    try {
+        read_field_file(kDir + "burgers_cells.vti", options);
+        FAIL() << "a scalar was read as vectors";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("has 1 component; a vector field needs 3"),
+                  std::string::npos)
+            << e.what();
+        EXPECT_NE(std::string(e.what()).find("scalar"), std::string::npos) << e.what();
+    }
+}
+
+TEST(SolverFixtures, ValidPointMaskMakesPointsInvalidAndLinesEndThereAsInvalidValue) {
+    const VectorField f = read_field_file(kDir + "resampled_mask.vti");
+    // make_solver_fixtures.py: 360 of the 845 points lie outside r = 0.9.
+    EXPECT_EQ(f.stats().invalid_count, 360u);
+    EXPECT_TRUE(has_note(f, "vtkValidPointMask marks 360 of 845 points invalid"));
+    Vec3 v;
+    EXPECT_EQ(f.sample({0.95, 0.95, 0.5}, &v), SampleStatus::Invalid);
+    EXPECT_EQ(f.sample({0, 0, 0.5}, &v), SampleStatus::Ok);
+    // Backwards the vortex spirals outwards into the masked ring: invalid_value, not the
+    // critical_point the zeros there would give.
+    IntegrationOptions options;
+    const Streamline line = trace_streamline(f, {0.3, 0, 0.5}, options);
+    EXPECT_EQ(line.begin_reason, Termination::InvalidValue);
+}
+
+TEST(SolverFixtures, HiddenGhostPointsAndCellsAreInvalid) {
+    const VectorField ref = reference();
+    const VectorField points = read_field_file(kDir + "ghost_points.vtk");
+    // i == 0 hidden (13 x 5 points); i == 12 only duplicated, which is valid data.
+    EXPECT_EQ(points.stats().invalid_count, 65u);
+    EXPECT_FALSE(points.valid(0, 3, 2));
+    EXPECT_TRUE(points.valid(12, 3, 2));
+    EXPECT_EQ(points.at(12, 3, 2), ref.at(12, 3, 2));
+    EXPECT_TRUE(has_note(points, "hidden points"));
+
+    // Cells with ci == 0 hidden: the points of i == 0 have no other cell.
+    const VectorField cells = read_field_file(kDir + "ghost_cells.vti");
+    EXPECT_EQ(cells.stats().invalid_count, 65u);
+    EXPECT_FALSE(cells.valid(0, 6, 1));
+    EXPECT_TRUE(cells.valid(1, 6, 1));
+    EXPECT_TRUE(has_note(cells, "hidden cells"));
+}
+
+TEST(SolverFixtures, TwoComponentsAreUV0OnAFlatSlice) {
+    const VectorField ref = reference();
+    const VectorField f = read_field_file(kDir + "slice_2d.vti");
+    ASSERT_EQ(f.dims(), (Dims{13, 13, 1}));
+    EXPECT_EQ(f.flat_axis(), 2);
+    EXPECT_TRUE(has_note(f, "2 components, read as (u, v, 0)"));
+    for (int j = 0; j < 13; ++j)
+        for (int i = 0; i < 13; ++i) {
+            const Vec3 a = f.at(i, j, 0), b = ref.at(i, j, 2);
+            ASSERT_EQ(a.x, b.x);
+            ASSERT_EQ(a.y, b.y);
+            ASSERT_EQ(a.z, 0);
+        }
+}
+
+}  // namespace
+}  // namespace tracevol
