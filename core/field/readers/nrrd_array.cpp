@@ -592,12 +592,58 @@ NrrdLayout nrrd_layout(const NrrdHeader& h) {
     return {*type, encoding, big_endian};
 }
 
+std::optional<int> nrrd_component_axis(const NrrdHeader& h, int dimension) {
+    if (const Field* kinds = h.find("kinds")) {
+        // Teem's spatial kinds; any other (vector, 3-vector, covariant-vector, normal, list,
+        // 2-vector, ...) holds components.
+        const std::vector<std::string_view> words = axis_words(h, *kinds, "kinds", dimension);
+        std::optional<int> found;
+        for (int a = 0; a < dimension; ++a) {
+            const std::string k = lower(words[a]);
+            if (k == "space" || k == "domain" || k == "???" || k == "none") continue;
+            if (found) {
+                throw Error(ErrorKind::Unsupported, h.where(*kinds),
+                            "kinds '" + kinds->value + "': axes " + std::to_string(*found) +
+                                " and " + std::to_string(a) +
+                                " both hold components; a vector field has one such axis "
+                                "(kinds: vector space space space, or space space space "
+                                "vector)");
+            }
+            found = a;
+        }
+        if (found) return found;
+    }
+    if (const Field* dirs_field = h.find("space directions")) {
+        const auto dirs = parse_directions(h, *dirs_field, dimension);
+        std::optional<int> found;
+        for (int a = 0; a < dimension; ++a) {
+            if (!dirs[a].empty()) continue;
+            if (found) return std::nullopt;  // nrrd_geometry says what is wrong
+            found = a;
+        }
+        return found;
+    }
+    return std::nullopt;
+}
+
 NrrdGeometry nrrd_geometry(const NrrdHeader& h, int dimension) {
+    return nrrd_geometry(h, dimension, -1);
+}
+
+NrrdGeometry nrrd_geometry(const NrrdHeader& h, int dimension, int component_axis) {
     if (dimension < 3) {
         throw Error(ErrorKind::Unsupported, h.where(h.require("dimension")),
                     "dimension " + std::to_string(dimension) + ": a grid needs 3 spatial axes");
     }
-    const int first = dimension - 3;  // the first spatial axis
+    // The spatial axes in order: the last three, or all but the component axis.
+    int spatial[3];
+    for (int a = 0, n = 0, first = dimension - 3; a < dimension; ++a) {
+        const bool space = component_axis < 0 ? a >= first : a != component_axis;
+        if (space && n < 3) spatial[n++] = a;
+    }
+    const auto is_spatial = [&](int a) {
+        return a == spatial[0] || a == spatial[1] || a == spatial[2];
+    };
     NrrdGeometry g;
     const Field* dirs_field = h.find("space directions");
     const Field* origin_field = h.find("space origin");
@@ -619,8 +665,8 @@ NrrdGeometry nrrd_geometry(const NrrdHeader& h, int dimension) {
     }
     if (dirs_field) {
         const auto dirs = parse_directions(h, *dirs_field, dimension);
-        for (int a = 0; a < first; ++a) {
-            if (!dirs[a].empty()) {
+        for (int a = 0; a < dimension; ++a) {
+            if (!is_spatial(a) && !dirs[a].empty()) {
                 throw Error(ErrorKind::Unsupported, h.where(*dirs_field),
                             "axis " + std::to_string(a) +
                                 " holds components, not space: its space direction must be "
@@ -628,8 +674,8 @@ NrrdGeometry nrrd_geometry(const NrrdHeader& h, int dimension) {
             }
         }
         for (int a = 0; a < 3; ++a) {
-            const std::vector<double>& d = dirs[a + first];
-            const std::string axis = "axis " + std::to_string(a + first);
+            const std::vector<double>& d = dirs[spatial[a]];
+            const std::string axis = "axis " + std::to_string(spatial[a]);
             if (d.size() != 3) {
                 throw Error(ErrorKind::Format, h.where(*dirs_field),
                             axis + ": a spatial axis needs a 3-vector direction, found " +
@@ -645,7 +691,11 @@ NrrdGeometry nrrd_geometry(const NrrdHeader& h, int dimension) {
                             axis + " direction (" + std::to_string(d[0]) + "," +
                                 std::to_string(d[1]) + "," + std::to_string(d[2]) +
                                 ") is not along world axis " + std::to_string(a) +
-                                ": only axis-aligned grids are supported");
+                                ": this is a rotated (or sheared) grid, and only axis-aligned "
+                                "grids are read; resample it onto axis-aligned points (ParaView: "
+                                "Filters > Resample To Image, then save as .vti), or, to keep "
+                                "its samples, write diagonal space directions and give seeds "
+                                "and camera in the grid's own frame");
             }
             if (!(diag > 0)) {
                 throw Error(ErrorKind::Unsupported, h.where(*dirs_field),
@@ -657,17 +707,17 @@ NrrdGeometry nrrd_geometry(const NrrdHeader& h, int dimension) {
     } else if (spacings) {
         const std::vector<double> sp = axis_numbers(h, *spacings, "spacings", dimension);
         for (int a = 0; a < 3; ++a) {
-            const double s = sp[a + first];
+            const double s = sp[spatial[a]];
             if (std::isnan(s)) continue;  // unknown: keep 1
             if (!std::isfinite(s) || s == 0) {
                 throw Error(ErrorKind::Format, h.where(*spacings),
-                            "spacing of axis " + std::to_string(a + first) +
+                            "spacing of axis " + std::to_string(spatial[a]) +
                                 " must be finite and "
                                 "non-zero");
             }
             if (s < 0) {
                 throw Error(ErrorKind::Unsupported, h.where(*spacings),
-                            "axis " + std::to_string(a + first) + " has negative spacing " +
+                            "axis " + std::to_string(spatial[a]) + " has negative spacing " +
                                 std::to_string(s) + ": flipped axes are not supported");
             }
             g.spacing[a] = s;
@@ -686,13 +736,13 @@ NrrdGeometry nrrd_geometry(const NrrdHeader& h, int dimension) {
         std::vector<std::string_view> centers;
         if (const Field* c = h.find("centers")) centers = axis_words(h, *c, "centers", dimension);
         for (int a = 0; a < 3; ++a) {
-            if (std::isnan(m[a + first])) continue;
-            if (!std::isfinite(m[a + first])) {
+            if (std::isnan(m[spatial[a]])) continue;
+            if (!std::isfinite(m[spatial[a]])) {
                 throw Error(ErrorKind::Format, h.where(*mins), "axis mins must be finite");
             }
             // A cell-centred axis's min is the cell's edge; its first sample is half a cell in.
-            const bool cell = !centers.empty() && lower(centers[a + first]) == "cell";
-            g.origin[a] = m[a + first] + (cell ? 0.5 * g.spacing[a] : 0.0);
+            const bool cell = !centers.empty() && lower(centers[spatial[a]]) == "cell";
+            g.origin[a] = m[spatial[a]] + (cell ? 0.5 * g.spacing[a] : 0.0);
         }
     }
     return g;

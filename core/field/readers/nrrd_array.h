@@ -67,6 +67,13 @@ struct NrrdGeometry {
     Vec3 spacing{1, 1, 1};
 };
 NrrdGeometry nrrd_geometry(const NrrdHeader& h, int dimension);
+// The same with the components on `component_axis` (any axis) and the other three spatial.
+NrrdGeometry nrrd_geometry(const NrrdHeader& h, int dimension, int component_axis);
+
+// The axis that holds the vector components: the one axis whose "kinds" entry is not a
+// spatial kind (space, domain), else the one axis whose "space directions" entry is "none";
+// nullopt when the header says neither.
+std::optional<int> nrrd_component_axis(const NrrdHeader& h, int dimension);
 
 // The `count` samples (the product of the sizes) as floats, the first axis fastest, from the
 // attached data or the "data file" (resolved beside the header when relative; only present

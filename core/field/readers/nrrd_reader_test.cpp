@@ -246,9 +246,71 @@ TEST_F(NrrdReader, DimensionThreeHasNoVectorAxis) {
     expect_error(write("scalar.nrrd", header + "\n"), ErrorKind::Unsupported, "dimension 3");
 }
 
-TEST_F(NrrdReader, VectorAxisOfSizeTwo) {
-    expect_error(write("vec2.nrrd", replaced(kHeader, "sizes: 3 5 4 3", "sizes: 2 5 4 3") + "\n"),
-                 ErrorKind::Unsupported, "size 3");
+TEST_F(NrrdReader, VectorAxisOfSizeFourIsRefusedWithAHint) {
+    const Error e = expect_error(
+        write("vec4.nrrd", replaced(kHeader, "sizes: 3 5 4 3", "sizes: 4 5 4 3") + "\n"),
+        ErrorKind::Unsupported, "size 3 (or 2, read as (u, v, 0)), found 4");
+    EXPECT_NE(std::string(e.what()).find("keep the first three"), std::string::npos) << e.what();
+}
+
+// The fixture's samples with the components on the last axis: every x-component, then y, z.
+std::string component_major(int components) {
+    const std::string f = field_f32();
+    std::string out;
+    for (int c = 0; c < components; ++c)
+        for (std::size_t p = 0; p < 60; ++p) out.append(f, 12 * p + 4 * c, 4);
+    return out;
+}
+
+TEST_F(NrrdReader, VectorAxisLastFromKindsOrSpaceDirections) {
+    std::string header = replaced(kHeader, "sizes: 3 5 4 3", "sizes: 5 4 3 3");
+    header = replaced(header, "space directions: none (0.5,0,0) (0,0.25,0) (0,0,2)",
+                      "space directions: (0.5,0,0) (0,0.25,0) (0,0,2) none");
+    // "none" in space directions alone says which axis holds the components...
+    const VectorField a = read_nrrd(write("last.nrrd", header + "\n" + component_major(3)));
+    expect_fixture_field(a, kOrigin, kSpacing);
+    ASSERT_EQ(a.notes().size(), 1u);
+    EXPECT_NE(a.notes()[0].find("axis 3"), std::string::npos) << a.notes()[0];
+    // ...and so does "kinds" (with the older spacings, which have no "none").
+    std::string kinds = replaced(header, "space directions: (0.5,0,0) (0,0.25,0) (0,0,2) none\n",
+                                 "kinds: domain domain domain 3-vector\n");
+    kinds = replaced(kinds, "space: RAS\n", "spacings: 0.5 0.25 2 nan\n");
+    kinds = replaced(kinds, "space origin: (-1,2,0.5)\n", "axis mins: -1 2 0.5 nan\n");
+    expect_fixture_field(read_nrrd(write("kinds.nrrd", kinds + "\n" + component_major(3))), kOrigin,
+                         kSpacing);
+    // The vector axis in the middle, with kinds.
+    std::string mid = replaced(kHeader, "sizes: 3 5 4 3", "sizes: 5 3 4 3");
+    mid = replaced(mid, "space directions: none (0.5,0,0) (0,0.25,0) (0,0,2)",
+                   "space directions: (0.5,0,0) none (0,0.25,0) (0,0,2)\nkinds: space vector "
+                   "space space");
+    std::string data;
+    const std::string f = field_f32();
+    for (std::size_t row = 0; row < 12; ++row)  // (j, k) rows of 5 x-samples
+        for (int c = 0; c < 3; ++c)
+            for (std::size_t i = 0; i < 5; ++i) data.append(f, 12 * (row * 5 + i) + 4 * c, 4);
+    expect_fixture_field(read_nrrd(write("mid.nrrd", mid + "\n" + data)), kOrigin, kSpacing);
+}
+
+TEST_F(NrrdReader, TwoComponentsAreUV0) {
+    std::string header = replaced(kHeader, "sizes: 3 5 4 3", "sizes: 5 4 3 2");
+    header = replaced(header, "space directions: none (0.5,0,0) (0,0.25,0) (0,0,2)",
+                      "space directions: (0.5,0,0) (0,0.25,0) (0,0,2) none\nkinds: space space "
+                      "space 2-vector");
+    const VectorField f = read_nrrd(write("uv.nrrd", header + "\n" + component_major(2)));
+    ASSERT_EQ(f.dims(), (Dims{5, 4, 3}));
+    for (int k = 0; k < 3; ++k)
+        for (int j = 0; j < 4; ++j)
+            for (int i = 0; i < 5; ++i) {
+                const Vec3 e = expected_value(i, j, k);
+                ASSERT_EQ(f.at(i, j, k), (Vec3{e.x, e.y, 0}));
+            }
+}
+
+TEST_F(NrrdReader, TwoAxesOfComponentsAreRefused) {
+    const std::string header =
+        replaced(kHeader, "endian: little", "kinds: vector vector space space\nendian: little");
+    expect_error(write("twokinds.nrrd", header + "\n"), ErrorKind::Unsupported,
+                 "both hold components");
 }
 
 TEST_F(NrrdReader, MissingDetachedDataFile) {

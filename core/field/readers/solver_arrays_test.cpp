@@ -171,5 +171,15 @@ TEST(SolverFixtures, TwoComponentsAreUV0OnAFlatSlice) {
         }
 }
 
+TEST(SolverFixtures, NrrdWithTheVectorAxisLastEqualsTheReference) {
+    const VectorField ref = reference();
+    const VectorField f = read_field_file(kDir + "vector_last.nrrd");
+    ASSERT_EQ(f.dims(), ref.dims());
+    EXPECT_TRUE(has_note(f, "axis 3 (from 'kinds')"));
+    for (std::size_t i = 0; i < f.data().size(); ++i) {
+        ASSERT_NEAR(f.data()[i], ref.data()[i], 1e-6) << i;  // binary vs 9-digit ascii
+    }
+}
+
 }  // namespace
 }  // namespace tracevol
