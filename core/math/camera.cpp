@@ -1,5 +1,6 @@
 #include "core/math/camera.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "core/util/error.h"
@@ -120,6 +121,18 @@ Camera default_camera(const Box& box) {
     const double r = length(size);
     c.eye = centre + Vec3{0, -1.6, 0.7} * (r / std::sqrt(3.0) * 1.15);
     c.up = {0, 0, 1};
+    // A sheet (a 2-D field's slab) is seen from straight above its plane, as ParaView shows a
+    // 2-D dataset, rather than at a grazing angle.
+    const double largest = std::max({size.x, size.y, size.z});
+    for (int a = 0; a < 3; ++a) {
+        if (!(size[a] * 16 <= largest)) continue;
+        Vec3 normal{0, 0, 0}, up{0, 0, 0};
+        normal[a] = a == 1 ? -1 : 1;
+        up[a == 2 ? 1 : 2] = 1;
+        c.eye = centre + normal * (r * 1.5);  // the sheet fits a 40 degree field of view
+        c.up = up;
+        break;
+    }
     return c;
 }
 

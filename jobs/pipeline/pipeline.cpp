@@ -18,6 +18,7 @@
 #include "core/coherence/nearest_line_field.h"
 #include "core/field/builtin/analytic_field.h"
 #include "core/field/load_field.h"
+#include "core/field/slab_field.h"
 #include "core/image/image_io.h"
 #include "core/io/atomic_file.h"
 #include "core/io/vtk_polydata_reader.h"
@@ -446,6 +447,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
 
     // 1. Field.
     VectorField field;
+    int flat_axis = -1;  // of the field as read: a 2-D field is drawn as a slab
     std::string field_id;
     stage("field", true, "every stage needs the domain", [&] {
         ReadOptions ro;
@@ -453,6 +455,16 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         ro.array_name = spec.field.array;
         ro.allow_external_files = options.allow_external_files;
         field = load_field(spec.field.source, ro, options.threads);
+        flat_axis = field.flat_axis();
+        if (flat_axis >= 0) {
+            // A plane has no depth for the volumes: a slab one cell thick, with the trace
+            // volume's layers on its faces and on the plane itself.
+            field = slab_of_flat_field(field);
+            for (Dims* d : {&spec.volumes.trace, &spec.volumes.coherence}) {
+                if (d->count() == 0) continue;  // the field's own grid
+                (flat_axis == 0 ? d->x : flat_axis == 1 ? d->y : d->z) = 3;
+            }
+        }
         control.charge("field", field.memory_bytes());
         field_id = field_key(spec.field);
         throw_spec_errors(resolve_field_box(&spec, field.bounds()), spec.field.source);
@@ -753,12 +765,12 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     j["spec"] = resolved_spec_json(spec);  // with every default and the box-dependent ones
     j["gl"] = {{"backend", gl_backend}, {"renderer", gl_renderer}, {"version", gl_version}};
     // What the reader made of the file: cell data averaged, points masked, a 2-D plane.
-    j["field"] = {{"dims", {field.dims().x, field.dims().y, field.dims().z}},
-                  {"flat_axis", field.flat_axis() >= 0 ? nlohmann::ordered_json(std::string(
-                                                             1, "xyz"[field.flat_axis()]))
-                                                       : nlohmann::ordered_json(nullptr)},
-                  {"invalid_samples", field.stats().invalid_count},
-                  {"notes", field.notes()}};
+    j["field"] = {
+        {"dims", {field.dims().x, field.dims().y, field.dims().z}},
+        {"flat_axis", flat_axis >= 0 ? nlohmann::ordered_json(std::string(1, "xyz"[flat_axis]))
+                                     : nlohmann::ordered_json(nullptr)},
+        {"invalid_samples", field.stats().invalid_count},
+        {"notes", field.notes()}};
     auto& st = j["stages"] = nlohmann::ordered_json::array();
     for (const StageReport& s : result.stages) {
         auto& o =

@@ -188,6 +188,32 @@ TEST(RenderCli, BadSpecsAndFieldsAreBadInput) {
     EXPECT_FALSE(fs::exists(dir / "out" / "report.json"));
 }
 
+TEST(RenderCli, ATwoDimensionalFieldRendersAsASlab) {
+    // A 13 x 13 x 1 slice with 2-component vectors (tests/data/make_solver_fixtures.py): the
+    // trace volume grid needs depth, so the plane is drawn as a slab one cell thick, seen from
+    // above.
+    const fs::path dir = work_dir();
+    const std::string field = std::string(TRACEVOL_TEST_DATA_DIR) + "/solver/slice_2d.vti";
+    std::ofstream(dir / "slice.json") << R"({"version": 1, "field": ")" << field << R"(",
+              "lines": {"source": "automatic", "max_lines": 8, "max_seconds": 20},
+              "volumes": {"coherence": 24, "trace": 48},
+              "views": [{"mode": "trace", "appearance": "lines", "thickness": 0.05}],
+              "output": {"width": 64, "height": 64}})";
+    const Result r = tracevol("render " + (dir / "slice.json").string() + common(dir));
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto report = nlohmann::json::parse(slurp(dir / "out" / "report.json"));
+    EXPECT_EQ(report["field"]["flat_axis"], "z");
+    EXPECT_NE(report["field"]["notes"].dump().find("drawn as a slab"), std::string::npos)
+        << report["field"].dump();
+    EXPECT_EQ(report["spec"]["volumes"]["trace"][2], 3) << report["spec"]["volumes"].dump();
+    EXPECT_GT(report["integration"]["lines"].get<int>(), 0);
+    const tracevol::Image frame =
+        tracevol::read_image((dir / "out" / "frames" / "frame_0000.png").string());
+    std::size_t drawn = 0;
+    for (std::size_t i = 3; i < frame.rgba.size(); i += 4) drawn += frame.rgba[i] > 0.1f;
+    EXPECT_GT(drawn, 50u) << "the slab drew almost nothing";
+}
+
 TEST(RenderCli, AnUnknownBackendIsBadInputBeforeAnyStageRuns) {
     const fs::path dir = work_dir();
     const fs::path spec = small_copy(kExamples + "/tornado_lit_orbit.json", dir, 1);
