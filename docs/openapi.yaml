@@ -433,7 +433,7 @@ paths:
               required: [spec]
               properties:
                 spec: {type: string, description: the render spec (JSON)}
-                field: {type: string, format: binary, description: "the field file, read by its extension: .vtk, .vti, .nrrd (attached data) or .vec"}
+                field: {type: string, format: binary, description: "the field file, read by its extension: .vtk, .vti, .vtr, .nrrd (attached data) or .vec"}
             encoding:
               spec: {contentType: application/json}
       responses:

@@ -303,9 +303,11 @@ inline bool parse_version(const std::string& v, int* major, int* minor) {
 
 // The four header lines of a legacy file: magic and version (2.0 to 5.1), title, ASCII or
 // BINARY, and DATASET `dataset` (lower case, e.g. "polydata"). Returns true for BINARY.
-// `needs` ends the message for another dataset type ("only STRUCTURED_POINTS is supported").
+// `needs` ends the message for another dataset type ("only STRUCTURED_POINTS is supported");
+// `also` is a second accepted type, and `found` receives the type read (lower case).
 inline bool read_preamble(Scanner& s, const std::string& path, const std::string& dataset,
-                          const std::string& needs) {
+                          const std::string& needs, const std::string& also = "",
+                          std::string* found = nullptr) {
     auto fail = [&](ErrorKind kind, const std::string& message) {
         throw Error(kind, at_line(path, s.token_line()), message);
     };
@@ -353,8 +355,9 @@ inline bool read_preamble(Scanner& s, const std::string& path, const std::string
     }
     if (keyword != "dataset") fail(ErrorKind::Format, "expected DATASET, got '" + keyword + "'");
     const std::string type = token("dataset type");
-    if (lower(type) != dataset)
+    if (lower(type) != dataset && (also.empty() || lower(type) != also))
         fail(ErrorKind::Unsupported, "dataset type is " + type + "; " + needs);
+    if (found) *found = lower(type);
     return binary;
 }
 

@@ -104,7 +104,7 @@ ServiceError spec_errors(const std::vector<SpecError>& errors) {
 
 // Field files a client may upload: the formats whose one file holds the data (a detached
 // .nhdr needs a second file; .raw needs a layout the spec cannot give).
-const std::set<std::string> kUploadExtensions = {".vtk", ".vti", ".nrrd", ".vec"};
+const std::set<std::string> kUploadExtensions = {".vtk", ".vti", ".vtr", ".nrrd", ".vec"};
 
 std::string lower(std::string s) {
     for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
@@ -116,7 +116,7 @@ std::string content_type_of(const std::string& name) {
     if (ext == ".png") return "image/png";
     if (ext == ".exr") return "image/x-exr";
     if (ext == ".json") return "application/json";
-    if (ext == ".vti") return "application/xml";
+    if (ext == ".vti" || ext == ".vtr") return "application/xml";
     return "application/octet-stream";
 }
 
@@ -747,9 +747,10 @@ SubmitResult JobService::submit(const SubmitRequest& req) try {
     if (uploaded) {
         ext = lower(fs::path(req.field_filename).extension().string());
         if (!kUploadExtensions.count(ext))
-            throw ServiceError(ServiceErrorKind::BadRequest, "bad_field",
-                               "field file '" + field_name +
-                                   "': upload a .vtk, .vti, .nrrd (data attached) or .vec file");
+            throw ServiceError(
+                ServiceErrorKind::BadRequest, "bad_field",
+                "field file '" + field_name +
+                    "': upload a .vtk, .vti, .vtr, .nrrd (data attached) or .vec file");
         const std::string named = field_path.substr(0, field_path.size() - 5) + ext;  // .part
         fs::rename(field_path, named);
         field_path = named;

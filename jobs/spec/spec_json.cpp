@@ -616,10 +616,10 @@ void check_field_source(Checker& c, const std::string& ptr, const FieldSpec& f) 
         c.error(ptr,
                 "headerless .raw files need a layout that spec version 1 cannot give; convert "
                 "to .vti or .nrrd (or describe it with a .nhdr header)");
-    } else if (ext != ".vtk" && ext != ".vti" && ext != ".nrrd" && ext != ".nhdr" &&
-               ext != ".vec") {
+    } else if (ext != ".vtk" && ext != ".vti" && ext != ".vtr" && ext != ".nrrd" &&
+               ext != ".nhdr" && ext != ".vec") {
         c.error(ptr, in_quotes(f.source) +
-                         " is neither builtin:NAME nor a file ending in .vtk, .vti, .nrrd, "
+                         " is neither builtin:NAME nor a file ending in .vtk, .vti, .vtr, .nrrd, "
                          ".nhdr or .vec");
     }
 }

@@ -61,6 +61,31 @@ TEST(Cli, InfoOnFilesOfEachFormat) {
         EXPECT_NE(t.out.find(key), std::string::npos) << key;
 }
 
+TEST(Cli, InfoSaysWhatTheReaderMadeOfSolverOutput) {
+    // tests/data/make_solver_fixtures.py: one Burgers vortex in the forms solvers write.
+    const std::pair<const char*, const char*> cases[] = {
+        {"/solver/burgers_cells.vti", "cell array 'velocity' averaged onto the points"},
+        {"/solver/resampled_mask.vti", "vtkValidPointMask marks 360 of 845 points invalid"},
+        {"/solver/vector_last.nrrd", "the vector components are on axis 3"},
+        {"/solver/burgers_rect.vtr", "rectilinear grid of 17 x 15 x 5 points"},
+        {"/solver/burgers_rect.vtk", "resampled onto a uniform"},
+        {"/solver/slice_2d.vti", "2 components, read as (u, v, 0)"},
+    };
+    for (const auto& [f, note] : cases) {
+        const Result r = tracevol("info " + kData + f + " --json");
+        ASSERT_EQ(r.status, 0) << f << ": " << r.err;
+        const auto j = nlohmann::json::parse(r.out);
+        EXPECT_NE(j["notes"].dump().find(note), std::string::npos) << f << ": " << j["notes"];
+    }
+    const Result flat = tracevol("info " + kData + "/solver/slice_2d.vti");
+    EXPECT_NE(flat.out.find("2-D: an x-y plane"), std::string::npos) << flat.out;
+    // --array finds a cell array; a curvilinear file is refused with what to do.
+    EXPECT_EQ(tracevol("info " + kData + "/solver/burgers_cells.vtk --array velocity").status, 0);
+    const Result vts = tracevol("info " + (work_dir() / "grid.vts").string());
+    EXPECT_NE(vts.status, 0);
+    EXPECT_NE(vts.err.find("Resample To Image"), std::string::npos) << vts.err;
+}
+
 TEST(Cli, TraceWritesPolydataAndAJsonSummary) {
     const fs::path dir = work_dir();
     const fs::path out = dir / "lines.vtk";

@@ -10,6 +10,7 @@
 #include <string>
 
 #include "core/field/readers/field_reader.h"
+#include "core/field/readers/rectilinear_resample.h"
 #include "core/streamline/tracer.h"
 #include "core/util/error.h"
 
@@ -179,6 +180,87 @@ TEST(SolverFixtures, NrrdWithTheVectorAxisLastEqualsTheReference) {
     for (std::size_t i = 0; i < f.data().size(); ++i) {
         ASSERT_NEAR(f.data()[i], ref.data()[i], 1e-6) << i;  // binary vs 9-digit ascii
     }
+}
+
+TEST(RectilinearResample, ALinearFieldIsExactAndEvenCoordinatesAreKept) {
+    // v = (x + 2y, 3z, -x) on stretched coordinates: trilinear interpolation reproduces it.
+    const AxisCoordinates c{std::vector<double>{0, 0.1, 0.3, 1.0}, {0, 0.5, 2.0}, {-1, 1}};
+    std::vector<float> v;
+    for (double z : c[2])
+        for (double y : c[1])
+            for (double x : c[0]) v.insert(v.end(), {float(x + 2 * y), float(3 * z), float(-x)});
+    const VectorField f = resample_rectilinear(c, v, 1 << 20, "test");
+    // The finest spacing, 0.1, on every axis: 11 x 21 x 21 points over the same box.
+    ASSERT_EQ(f.dims(), (Dims{11, 21, 21}));
+    EXPECT_EQ(f.bounds().lo, (Vec3{0, 0, -1}));
+    EXPECT_NEAR(f.bounds().hi.x, 1.0, 1e-12);
+    for (int k = 0; k < 21; ++k)
+        for (int j = 0; j < 21; ++j)
+            for (int i = 0; i < 11; ++i) {
+                const Vec3 p = f.position(i, j, k), got = f.at(i, j, k);
+                ASSERT_NEAR(got.x, p.x + 2 * p.y, 1e-5);
+                ASSERT_NEAR(got.y, 3 * p.z, 1e-5);
+                ASSERT_NEAR(got.z, -p.x, 1e-5);
+            }
+    ASSERT_EQ(f.notes().size(), 1u);
+    EXPECT_NE(f.notes()[0].find("resampled onto a uniform 11 x 21 x 21 grid"), std::string::npos)
+        << f.notes()[0];
+
+    // A tight memory limit gives a coarser grid, and says so; one too small for anything fails.
+    const VectorField coarse = resample_rectilinear(c, v, 4000, "test");
+    EXPECT_LT(coarse.dims().count(), f.dims().count());
+    EXPECT_NE(coarse.notes()[0].find("to fit --max-memory"), std::string::npos);
+    EXPECT_THROW(resample_rectilinear(c, v, 100, "test"), Error);
+
+    // Evenly spaced coordinates are image data already.
+    const AxisCoordinates even{std::vector<double>{0, 1, 2, 3}, {0, 0.5, 1.0}, {-1, 1}};
+    const VectorField same = resample_rectilinear(even, v, 1 << 20, "test");
+    EXPECT_EQ(same.dims(), (Dims{4, 3, 2}));
+    EXPECT_EQ(same.spacing(), (Vec3{1, 0.5, 2}));
+    EXPECT_EQ(same.data(), v);
+}
+
+TEST(RectilinearResample, CoordinatesMustIncrease) {
+    const AxisCoordinates c{std::vector<double>{0, 1, 1}, {0, 1}, {0, 1}};
+    try {
+        resample_rectilinear(c, std::vector<float>(3 * 12), 1 << 20, "f.vtr");
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::Unsupported);
+        EXPECT_NE(std::string(e.what()).find("x coordinates must increase: value 2"),
+                  std::string::npos)
+            << e.what();
+    }
+}
+
+TEST(SolverFixtures, RectilinearGridsMatchTheReferenceWithinTheirInterpolationError) {
+    const VectorField ref = reference();
+    const VectorField vtr = read_field_file(kDir + "burgers_rect.vtr");
+    const VectorField vtk = read_field_file(kDir + "burgers_rect.vtk");
+    ASSERT_EQ(vtr.dims(), vtk.dims());
+    for (std::size_t i = 0; i < vtr.data().size(); ++i) {
+        ASSERT_NEAR(vtr.data()[i], vtk.data()[i], 1e-6) << i;  // ascii vs binary
+    }
+    EXPECT_TRUE(has_note(vtr, "rectilinear grid of 17 x 15 x 5 points"));
+    EXPECT_EQ(vtr.bounds().lo, ref.bounds().lo);
+    EXPECT_NEAR(vtr.bounds().hi.x, ref.bounds().hi.x, 1e-6);
+    // At the reference's points, both are the vortex up to trilinear interpolation error:
+    // (h^2 / 8) |d2v/dx2| with the rectilinear cells' h up to 0.25 at the edges (0.076 in the
+    // core, where the curvature is) gives a few 1e-3 of the ~0.6 peak speed. The flow is
+    // linear in z, so the 0.25 z-cells add nothing.
+    double worst = 0;
+    for (int k = 0; k < ref.dims().z; ++k)
+        for (int j = 0; j < ref.dims().y; ++j)
+            for (int i = 0; i < ref.dims().x; ++i) {
+                // The two files' float32 bounds differ in the last bit: clamp onto the grid.
+                Vec3 p = ref.position(i, j, k), v;
+                for (int a = 0; a < 3; ++a) {
+                    p[a] = std::clamp(p[a], vtr.bounds().lo[a], vtr.bounds().hi[a]);
+                }
+                ASSERT_EQ(vtr.sample(p, &v), SampleStatus::Ok);
+                worst = std::max(worst, gap(v, ref.at(i, j, k)));
+            }
+    EXPECT_LT(worst, 0.01);
 }
 
 }  // namespace

@@ -1,4 +1,5 @@
-// VTK XML ImageData (.vti) reader for the files vtkXMLImageDataWriter and ParaView write:
+// VTK XML ImageData (.vti) and RectilinearGrid (.vtr, resampled onto a uniform grid by
+// rectilinear_resample.h) reader for the files vtkXMLImageDataWriter and ParaView write:
 // ascii, inline base64 ("binary") and appended (raw or base64) arrays, uncompressed or zlib
 // compressed, UInt32 or UInt64 block headers, either byte order. Several <Piece>s are assembled
 // by their Extent into the WholeExtent. A small XML tokenizer reads the markup up to
@@ -17,6 +18,7 @@
 #include <vector>
 
 #include "core/field/readers/field_reader.h"
+#include "core/field/readers/rectilinear_resample.h"
 #include "core/field/readers/sample_decode.h"
 #include "core/field/readers/solver_arrays.h"
 #include "core/io/file_bytes.h"
@@ -610,13 +612,20 @@ private:
             fail(ErrorKind::Format, t.offset,
                  "<VTKFile> has no type attribute; expected type=\"ImageData\"");
         }
-        if (type->value != "ImageData") {
+        if (type->value == "RectilinearGrid") {
+            layout_.rectilinear = true;
+            layout_.dataset = "RectilinearGrid";
+        } else if (type->value != "ImageData") {
+            const std::string& v = type->value;
+            // PImageData, PRectilinearGrid, PUnstructuredGrid, ... (not PolyData).
+            const bool parallel = v.size() > 1 && v[0] == 'P' && v[1] >= 'A' && v[1] <= 'Z';
             fail(ErrorKind::Unsupported, type->offset,
-                 "VTKFile type is '" + type->value +
-                     "'; only ImageData (.vti) files are supported" +
-                     (type->value == "PImageData"
-                          ? " (this is a parallel .pvti summary: load one of its piece files)"
-                          : ""));
+                 "VTKFile type is '" + v +
+                     "'; only ImageData (.vti) and RectilinearGrid (.vtr) files are supported" +
+                     (parallel ? " (this is a parallel summary such as a .pvti: load one of its "
+                                 "piece files, or merge the pieces in ParaView and save as .vti)"
+                               : "; resample it onto an image in ParaView (Filters > Resample To "
+                                 "Image) and save that as .vti"));
         }
         if (const XmlAttr* order = t.find("byte_order")) {
             if (order->value == "BigEndian") {
@@ -745,7 +754,12 @@ private:
                 if (std::abs(m[i] - (i % 4 == 0 ? 1.0 : 0.0)) > 1e-6) {
                     fail(ErrorKind::Unsupported, dir->offset,
                          "Direction \"" + dir->value +
-                             "\" is not the identity; only axis-aligned images are supported");
+                             "\" is not the identity: this is a rotated image, and only "
+                             "axis-aligned "
+                             "images are read; resample it onto axis-aligned points (ParaView: "
+                             "Filters > Resample To Image, then save as .vti), or, to keep its "
+                             "samples, set Direction to the identity and give seeds and camera in "
+                             "the image's own frame");
                 }
             }
         }
@@ -1063,9 +1077,62 @@ private:
             const std::uint64_t n = mask_points(&values, valid_from_ghosts(*ghosts, kHiddenPoint));
             notes.push_back(masked_note("point array vtkGhostType (hidden points)", n, points));
         }
+        if (layout_.rectilinear) {
+            const AxisCoordinates coords = read_coordinates();
+            assembly_bytes_ = 0;
+            VectorField field =
+                resample_rectilinear(coords, std::move(values), options_.memory_limit,
+                                     at_byte(path_, layout_.image_offset));
+            for (std::string& n : notes) field.add_note(std::move(n));
+            return field;
+        }
         VectorField field(layout_.dims, layout_.origin, layout_.spacing, std::move(values));
         for (std::string& n : notes) field.add_note(std::move(n));
         return field;
+    }
+
+    // A RectilinearGrid's coordinates, from every piece's <Coordinates> (x, y, z arrays in
+    // that order, one value per point along the axis). Read as float, as the samples are.
+    AxisCoordinates read_coordinates() {
+        AxisCoordinates coords;
+        std::vector<std::uint8_t> seen[3];
+        for (int a = 0; a < 3; ++a) {
+            coords[a].assign(layout_.dims[a], 0.0);
+            seen[a].assign(layout_.dims[a], 0);
+        }
+        for (const Piece& p : layout_.pieces) {
+            if (extent_empty(p.extent)) continue;
+            if (p.coords.size() != 3) {
+                fail(ErrorKind::Format, p.offset,
+                     "the piece with Extent \"" + extent_text(p.extent) + "\" has " +
+                         std::to_string(p.coords.size()) +
+                         " arrays in <Coordinates>; a RectilinearGrid needs 3 (x, y, z)");
+            }
+            for (int a = 0; a < 3; ++a) {
+                const ArrayInfo& info = p.coords[a];
+                if (info.components != 1) {
+                    fail(ErrorKind::Format, info.tag_offset,
+                         "coordinate array '" + info.name + "' has " +
+                             std::to_string(info.components) + " components; expected 1");
+                }
+                const std::int64_t lo = p.extent[2 * a], hi = p.extent[2 * a + 1];
+                const std::vector<float> v =
+                    read_tuples(info, std::uint64_t(hi - lo + 1), 1, "coordinate");
+                for (std::int64_t i = lo; i <= hi; ++i) {
+                    const std::size_t at = static_cast<std::size_t>(i - layout_.whole[2 * a]);
+                    coords[a][at] = v[static_cast<std::size_t>(i - lo)];
+                    seen[a][at] = 1;
+                }
+            }
+        }
+        for (int a = 0; a < 3; ++a) {
+            if (std::find(seen[a].begin(), seen[a].end(), 0) != seen[a].end()) {
+                fail(ErrorKind::Format, layout_.image_offset,
+                     std::string("the pieces' coordinates do not cover every point along ") +
+                         "xyz"[a]);
+            }
+        }
+        return coords;
     }
 
     // Vectors have 3 components, or 2 read as (u, v, 0).

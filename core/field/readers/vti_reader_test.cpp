@@ -300,7 +300,9 @@ TEST_F(VtiReader, WrongVtkFileType) {
     const std::string path = write(
         "poly.vti", replaced(fixture("vti_ascii.vti"), "type=\"ImageData\"", "type=\"PolyData\""));
     expect_error(path, ErrorKind::Unsupported,
-                 {"VTKFile type is 'PolyData'", "only ImageData (.vti) files are supported"});
+                 {"VTKFile type is 'PolyData'",
+                  "only ImageData (.vti) and RectilinearGrid (.vtr) files are supported",
+                  "Resample To Image"});
 }
 
 TEST_F(VtiReader, MismatchedClosingTag) {
@@ -477,7 +479,8 @@ TEST_F(VtiReader, UnsupportedVariantsAreNamed) {
     expect_error(
         write("rotated.vti", replaced(fixture("vti_ascii.vti"), "Direction=\"1 0 0 0 1 0 0 0 1\"",
                                       "Direction=\"0 1 0 -1 0 0 0 0 1\"")),
-        ErrorKind::Unsupported, {"is not the identity; only axis-aligned images"});
+        ErrorKind::Unsupported,
+        {"is not the identity: this is a rotated image", "Resample To Image"});
     expect_error(write("lz4.vti", replaced(fixture("vti_binary_zlib_u32.vti"),
                                            "vtkZLibDataCompressor", "vtkLZ4DataCompressor")),
                  ErrorKind::Unsupported, {"compressor 'vtkLZ4DataCompressor' is not supported"});

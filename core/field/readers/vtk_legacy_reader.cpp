@@ -1,4 +1,5 @@
-// VTK legacy (.vtk) STRUCTURED_POINTS reader, file versions 2.0 to 5.1, ASCII and BINARY
+// VTK legacy (.vtk) STRUCTURED_POINTS and RECTILINEAR_GRID (resampled onto a uniform grid by
+// rectilinear_resample.h) reader, file versions 2.0 to 5.1, ASCII and BINARY
 // (big-endian). The file is scanned once for array headers (skipping their data and VTK 9
 // METADATA blocks); the chosen array, and the vtkValidPointMask / vtkGhostType markers, are
 // then read from their recorded positions. The vectors are the point (then cell) array named
@@ -19,6 +20,7 @@
 #include <vector>
 
 #include "core/field/readers/field_reader.h"
+#include "core/field/readers/rectilinear_resample.h"
 #include "core/field/readers/sample_decode.h"
 #include "core/field/readers/solver_arrays.h"
 #include "core/io/file_bytes.h"
@@ -159,8 +161,13 @@ private:
     }
 
     void read_preamble() {
-        binary_ = vtk_legacy::read_preamble(s_, path_, "structured_points",
-                                            "only STRUCTURED_POINTS is supported");
+        std::string type;
+        binary_ = vtk_legacy::read_preamble(
+            s_, path_, "structured_points",
+            "only STRUCTURED_POINTS and RECTILINEAR_GRID are read; resample other grids onto an "
+            "image in ParaView (Filters > Resample To Image) and save that as .vti",
+            "rectilinear_grid", &type);
+        rectilinear_ = type == "rectilinear_grid";
     }
 
     void read_geometry() {
@@ -212,6 +219,10 @@ private:
                         throw Error(ErrorKind::Format, here, "ORIGIN must be finite");
                     }
                 }
+            } else if (rectilinear_ && (key == "x_coordinates" || key == "y_coordinates" ||
+                                        key == "z_coordinates")) {
+                if (!have_dims) fail(ErrorKind::Format, t + " before DIMENSIONS");
+                read_coordinates(key[0] - 'x');
             } else if (key == "field") {
                 read_field(false);  // dataset field data (TIME, ...): not per point
             } else if (key == "point_data" || key == "cell_data") {
@@ -220,9 +231,44 @@ private:
                 return;
             } else {
                 fail(ErrorKind::Format,
-                     "unexpected keyword '" + t + "' in the STRUCTURED_POINTS header");
+                     "unexpected keyword '" + t + "' in the " +
+                         (rectilinear_ ? "RECTILINEAR_GRID" : "STRUCTURED_POINTS") + " header");
             }
         }
+    }
+
+    // "X_COORDINATES n type" and its n values: the grid's points along one axis.
+    void read_coordinates(int axis) {
+        const std::string here = where();
+        const auto n =
+            integer<std::uint64_t>("coordinate count", 0, std::numeric_limits<std::int64_t>::max());
+        if (n != std::uint64_t(dims_[axis])) {
+            throw Error(ErrorKind::Format, here,
+                        std::string(1, "XYZ"[axis]) + "_COORDINATES has " + std::to_string(n) +
+                            " values, DIMENSIONS has " + std::to_string(dims_[axis]) +
+                            " points along " + "xyz"[axis]);
+        }
+        ArrayInfo a;
+        a.where = here;
+        a.name = std::string(1, "xyz"[axis]) + " coordinates";
+        a.keyword = "COORDINATES";
+        a.type = token("data type");
+        a.components = 1;
+        a.tuples = n;
+        const auto type = type_info(a.type);
+        if (!type || !type->sample) {
+            throw Error(ErrorKind::Unsupported, here,
+                        "coordinates of type " + a.type + "; expected float or double");
+        }
+        end_header_line();
+        a.data_offset = s_.offset();
+        a.data_line = s_.line();
+        const std::vector<float> v = read_raw_values(a, n);
+        if (binary_) {
+            s_.seek(a.data_offset + n * type->size, s_.line());
+            lines_valid_ = false;
+        }
+        coords_[axis].assign(v.begin(), v.end());
     }
 
     void begin_section(const std::string& key) {
@@ -638,6 +684,19 @@ private:
             const std::uint64_t n = mask_points(&data, valid_from_ghosts(*ghosts, kHiddenPoint));
             notes.push_back(masked_note("point array vtkGhostType (hidden points)", n, points));
         }
+        if (rectilinear_) {
+            for (int a = 0; a < 3; ++a) {
+                if (coords_[a].empty()) {
+                    throw Error(
+                        ErrorKind::Format, scan_end(),
+                        std::string("RECTILINEAR_GRID without ") + "XYZ"[a] + "_COORDINATES");
+                }
+            }
+            VectorField field = resample_rectilinear(coords_, std::move(data),
+                                                     options_.memory_limit, at_line(path_, 4));
+            for (std::string& n : notes) field.add_note(std::move(n));
+            return field;
+        }
         VectorField field(dims_, origin_, spacing_, std::move(data));
         for (std::string& n : notes) field.add_note(std::move(n));
         return field;
@@ -661,6 +720,8 @@ private:
     Vec3 origin_{0, 0, 0}, spacing_{1, 1, 1};
     bool in_point_data_ = false;
     bool seen_section_ = false;  // a POINT_DATA or CELL_DATA line was read
+    bool rectilinear_ = false;   // DATASET RECTILINEAR_GRID
+    AxisCoordinates coords_;     // its X_, Y_, Z_COORDINATES
     std::uint64_t section_count_ = 0;
     std::uint64_t last_components_ = 0;  // of the last array, for a METADATA block after it
     std::vector<ArrayInfo> seen_;        // point arrays, in file order

@@ -363,13 +363,15 @@ TEST_F(VtkLegacy, VersionsOutsideTwoToFiveOneAreRefused) {
 }
 
 TEST_F(VtkLegacy, OtherDatasetTypesAreRefusedByName) {
-    for (const char* type : {"POLYDATA", "UNSTRUCTURED_GRID", "RECTILINEAR_GRID"}) {
+    // RECTILINEAR_GRID is read (solver_arrays_test.cpp); the rest say what to do instead.
+    for (const char* type : {"POLYDATA", "UNSTRUCTURED_GRID", "STRUCTURED_GRID"}) {
         SCOPED_TRACE(type);
         const std::string path =
             write("dataset.vtk",
                   replaced(header("ASCII"), "STRUCTURED_POINTS", type) + "POINTS 0 float\n");
         expect_error(path, ErrorKind::Unsupported,
-                     std::string("dataset type is ") + type + "; only STRUCTURED_POINTS",
+                     std::string("dataset type is ") + type +
+                         "; only STRUCTURED_POINTS and RECTILINEAR_GRID are read; resample",
                      ":line 4");
     }
     expect_error(write("mode.vtk", replaced(header("ASCII"), "ASCII", "TEXT")), ErrorKind::Format,

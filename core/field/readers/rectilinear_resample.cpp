@@ -1,0 +1,178 @@
+#include "core/field/readers/rectilinear_resample.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+#include "core/io/file_bytes.h"
+#include "core/util/error.h"
+
+namespace tracevol {
+
+namespace {
+
+bool evenly_spaced(const std::vector<double>& c) {
+    if (c.size() < 3) return true;
+    const double h = (c.back() - c.front()) / double(c.size() - 1);
+    for (std::size_t i = 1; i + 1 < c.size(); ++i) {
+        if (std::abs(c[i] - (c.front() + double(i) * h)) > 1e-6 * h) return false;
+    }
+    return true;
+}
+
+double finest(const std::vector<double>& c) {
+    double h = std::numeric_limits<double>::infinity();
+    for (std::size_t i = 1; i < c.size(); ++i) h = std::min(h, c[i] - c[i - 1]);
+    return h;
+}
+
+// For each uniform sample along an axis: the source cell and the fraction within it.
+struct AxisMap {
+    std::vector<int> cell;
+    std::vector<double> f;
+};
+
+AxisMap map_axis(const std::vector<double>& c, int n, double spacing) {
+    AxisMap m;
+    m.cell.resize(n);
+    m.f.resize(n);
+    if (c.size() == 1) return m;  // zeros
+    for (int i = 0; i < n; ++i) {
+        const double x = i + 1 == n ? c.back() : c.front() + i * spacing;
+        const auto it = std::upper_bound(c.begin(), c.end(), x);
+        int cell = static_cast<int>(it - c.begin()) - 1;
+        cell = std::clamp(cell, 0, static_cast<int>(c.size()) - 2);
+        m.cell[i] = cell;
+        m.f[i] = std::clamp((x - c[cell]) / (c[cell + 1] - c[cell]), 0.0, 1.0);
+    }
+    return m;
+}
+
+}  // namespace
+
+void check_coordinates(const AxisCoordinates& coords, const std::string& context) {
+    for (int a = 0; a < 3; ++a) {
+        const std::vector<double>& c = coords[a];
+        const std::string axis = std::string(1, "xyz"[a]) + " coordinates";
+        if (c.empty()) throw Error(ErrorKind::Format, context, axis + ": none given");
+        for (std::size_t i = 0; i < c.size(); ++i) {
+            if (!std::isfinite(c[i])) {
+                throw Error(ErrorKind::Format, context,
+                            axis + ": value " + std::to_string(i) + " is not finite");
+            }
+            if (i > 0 && !(c[i] > c[i - 1])) {
+                throw Error(ErrorKind::Unsupported, context,
+                            axis + " must increase: value " + std::to_string(i) + " (" +
+                                std::to_string(c[i]) + ") is not above the one before (" +
+                                std::to_string(c[i - 1]) +
+                                "); a mirrored or degenerate axis is not supported (ParaView: "
+                                "Resample To Image, then save as .vti)");
+            }
+        }
+    }
+}
+
+VectorField resample_rectilinear(const AxisCoordinates& coords, std::vector<float> values,
+                                 std::uint64_t memory_limit, const std::string& context) {
+    check_coordinates(coords, context);
+    const Dims src{int(coords[0].size()), int(coords[1].size()), int(coords[2].size())};
+    Vec3 origin{coords[0].front(), coords[1].front(), coords[2].front()};
+    if (evenly_spaced(coords[0]) && evenly_spaced(coords[1]) && evenly_spaced(coords[2])) {
+        Vec3 spacing{1, 1, 1};
+        for (int a = 0; a < 3; ++a) {
+            if (coords[a].size() > 1) {
+                spacing[a] = (coords[a].back() - coords[a].front()) / double(coords[a].size() - 1);
+            }
+        }
+        VectorField f(src, origin, spacing, std::move(values));
+        f.add_note("rectilinear coordinates are evenly spaced: read as image data");
+        return f;
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    double h = std::numeric_limits<double>::infinity();
+    for (int a = 0; a < 3; ++a) {
+        if (coords[a].size() > 1) h = std::min(h, finest(coords[a]));
+    }
+    const double finest_source = h;
+    // Points per axis at spacing h (the finest), grown until the grid and the source fit.
+    const double source_bytes = double(values.size()) * sizeof(float);
+    const double limit = double(memory_limit);
+    int n[3];
+    bool capped = false;
+    for (;;) {
+        double count = 1;
+        for (int a = 0; a < 3; ++a) {
+            const double extent = coords[a].back() - coords[a].front();
+            const double k =
+                coords[a].size() > 1 ? std::max(2.0, std::floor(extent / h + 0.5) + 1) : 1.0;
+            n[a] = k < 2e9 ? static_cast<int>(k) : 0;
+            count *= k;
+        }
+        // The samples, their validity mask, and the source still held.
+        if (n[0] > 0 && n[1] > 0 && n[2] > 0 && count * 13 + source_bytes <= limit) break;
+        if (count <= double(src.count())) {
+            // Not even a grid as fine as the source's point count fits.
+            check_memory_limit(context, std::uint64_t(std::min(count * 13 + source_bytes, 1e19)),
+                               memory_limit);
+        }
+        h *= 1.25;
+        capped = true;
+    }
+    const Dims dims{n[0], n[1], n[2]};
+    Vec3 spacing{1, 1, 1};
+    for (int a = 0; a < 3; ++a) {
+        if (n[a] > 1) spacing[a] = (coords[a].back() - coords[a].front()) / double(n[a] - 1);
+    }
+    const AxisMap mx = map_axis(coords[0], n[0], spacing.x);
+    const AxisMap my = map_axis(coords[1], n[1], spacing.y);
+    const AxisMap mz = map_axis(coords[2], n[2], spacing.z);
+    std::vector<float> out(3 * dims.count());
+    const int di = src.x > 1, dj = src.y > 1, dk = src.z > 1;
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    std::size_t p = 0;
+    for (int k = 0; k < n[2]; ++k)
+        for (int j = 0; j < n[1]; ++j)
+            for (int i = 0; i < n[0]; ++i, ++p) {
+                const double f[3] = {mx.f[i], my.f[j], mz.f[k]};
+                double acc[3] = {0, 0, 0};
+                bool ok = true;
+                for (int c = 0; c < 8 && ok; ++c) {
+                    const int ci = mx.cell[i] + ((c & 1) ? di : 0);
+                    const int cj = my.cell[j] + ((c & 2) ? dj : 0);
+                    const int ck = mz.cell[k] + ((c & 4) ? dk : 0);
+                    const double w = ((c & 1) ? f[0] : 1 - f[0]) * ((c & 2) ? f[1] : 1 - f[1]) *
+                                     ((c & 4) ? f[2] : 1 - f[2]);
+                    const float* s =
+                        &values[3 * ((static_cast<std::size_t>(ck) * src.y + cj) * src.x + ci)];
+                    if (!(std::isfinite(s[0]) && std::isfinite(s[1]) && std::isfinite(s[2]))) {
+                        ok = false;
+                        break;
+                    }
+                    for (int a = 0; a < 3; ++a) acc[a] += w * s[a];
+                }
+                for (int a = 0; a < 3; ++a) out[3 * p + a] = ok ? float(acc[a]) : nan;
+            }
+    values = {};
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    double coarsest = 0;
+    for (int a = 0; a < 3; ++a) {
+        for (std::size_t i = 1; i < coords[a].size(); ++i) {
+            coarsest = std::max(coarsest, coords[a][i] - coords[a][i - 1]);
+        }
+    }
+    char note[400];
+    std::snprintf(note, sizeof note,
+                  "rectilinear grid of %d x %d x %d points (spacing %g to %g) resampled onto a "
+                  "uniform %d x %d x %d grid (spacing %g x %g x %g%s), trilinear, in %.0f ms",
+                  src.x, src.y, src.z, finest_source, coarsest, n[0], n[1], n[2], spacing.x,
+                  spacing.y, spacing.z,
+                  capped ? ", coarser than the finest source cell to fit --max-memory" : "", ms);
+    VectorField field(dims, origin, spacing, std::move(out));
+    field.add_note(note);
+    return field;
+}
+
+}  // namespace tracevol

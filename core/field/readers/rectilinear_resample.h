@@ -1,0 +1,30 @@
+// Rectilinear grids (VTK RectilinearGrid, legacy RECTILINEAR_GRID: one coordinate array per
+// axis, stretched spacing) onto the uniform grid a VectorField holds, as ParaView's Resample To
+// Image would: the same box, the finest spacing of the source on every axis unless the memory
+// limit asks for coarser, trilinear within the source's cells. Depends on vector_field.h.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/field/vector_field.h"
+
+namespace tracevol {
+
+using AxisCoordinates = std::array<std::vector<double>, 3>;
+
+// Throws Error(Format, context) unless each axis holds finite, strictly increasing
+// coordinates (one for a flat axis).
+void check_coordinates(const AxisCoordinates& coords, const std::string& context);
+
+// The field of `values` (3 floats per point of the coordinates' grid, x fastest). Evenly
+// spaced coordinates (within 1e-6 of a cell) are taken as they are; otherwise the samples are
+// resampled, and a note on the field says from what to what. A NaN corner makes the samples of
+// its cells NaN, as VectorField::sample does. The uniform grid and the source are checked
+// against `memory_limit` before the grid is allocated.
+VectorField resample_rectilinear(const AxisCoordinates& coords, std::vector<float> values,
+                                 std::uint64_t memory_limit, const std::string& context);
+
+}  // namespace tracevol
