@@ -18,6 +18,8 @@ plain point ImageData (burgers_points.vti), the reference the readers' tests com
   vector_last.nrrd         the reference as NRRD with the vector axis last (kinds ... vector)
   burgers_rect.vtr         RectilinearGrid (stretched x and y, clustered at the core), point data
   burgers_rect.vtk         the same as legacy BINARY RECTILINEAR_GRID
+  burgers_rotated.vti      ImageData turned 30 degrees about z (Direction), the flow sampled at
+                           its rotated points (vectors in the world frame)
 
 Run from anywhere: python3 tests/data/make_solver_fixtures.py
 """
@@ -78,19 +80,20 @@ def data_array(name, type_, comps, values):
             '          %s\n        </DataArray>\n' % (type_, name, comps, fmt(values)))
 
 
-def image(dims, origin, spacing, point_data="", cell_data="", point_attrs="", cell_attrs=""):
+def image(dims, origin, spacing, point_data="", cell_data="", point_attrs="", cell_attrs="",
+          direction="1 0 0 0 1 0 0 0 1"):
     ext = "0 %d 0 %d 0 %d" % (dims[0] - 1, dims[1] - 1, dims[2] - 1)
     return ('<?xml version="1.0"?>\n'
             '<VTKFile type="ImageData" version="1.0" byte_order="LittleEndian" '
             'header_type="UInt64">\n'
             '  <ImageData WholeExtent="%s" Origin="%s" Spacing="%s" '
-            'Direction="1 0 0 0 1 0 0 0 1">\n'
+            'Direction="%s">\n'
             '    <Piece Extent="%s">\n'
             '      <PointData%s>\n%s      </PointData>\n'
             '      <CellData%s>\n%s      </CellData>\n'
             '    </Piece>\n  </ImageData>\n</VTKFile>\n'
-            % (ext, fmt(origin), fmt(spacing), ext, point_attrs, point_data, cell_attrs,
-               cell_data))
+            % (ext, fmt(origin), fmt(spacing), direction, ext, point_attrs, point_data,
+               cell_attrs, cell_data))
 
 
 def legacy_header(title, binary, dims):
@@ -116,6 +119,7 @@ def stretched(n, lo, hi):
 
 def main():
     os.makedirs(OUT, exist_ok=True)
+    rotated()
     dims = (NX, NY, NZ)
     pts = points_grid()
     cells = cells_grid()
@@ -211,6 +215,25 @@ def main():
                    for n, c in (("X", xs), ("Y", ys), ("Z", zs))) +
           ("POINT_DATA %d\nVECTORS velocity float\n" % len(rect)).encode() +
           be_floats(flat(rect)) + b"\n")
+
+
+def rotated():
+    """The reference's grid turned 30 degrees about z around the box's centre."""
+    c, s = math.cos(math.radians(30)), math.sin(math.radians(30))
+    rot = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
+    half = [SPACING[a] * ((NX, NY, NZ)[a] - 1) / 2 for a in range(3)]
+    centre = (0.0, 0.0, 0.5)
+    origin = [centre[a] - sum(rot[a][b] * half[b] for b in range(3)) for a in range(3)]
+    vel = []
+    for k in range(NZ):
+        for j in range(NY):
+            for i in range(NX):
+                local = (i * SPACING[0], j * SPACING[1], k * SPACING[2])
+                w = [origin[a] + sum(rot[a][b] * local[b] for b in range(3)) for a in range(3)]
+                vel.append(flow(*w))
+    write("burgers_rotated.vti",
+          image((NX, NY, NZ), origin, SPACING, data_array("velocity", "Float32", 3, flat(vel)),
+                direction=fmt([rot[a][b] for a in range(3) for b in range(3)])))
 
 
 if __name__ == "__main__":

@@ -70,6 +70,7 @@ TEST(Cli, InfoSaysWhatTheReaderMadeOfSolverOutput) {
         {"/solver/burgers_rect.vtr", "rectilinear grid of 17 x 15 x 5 points"},
         {"/solver/burgers_rect.vtk", "resampled onto a uniform"},
         {"/solver/slice_2d.vti", "2 components, read as (u, v, 0)"},
+        {"/solver/burgers_rotated.vti", "rotated image of 13 x 13 x 5 points"},
     };
     for (const auto& [f, note] : cases) {
         const Result r = tracevol("info " + kData + f + " --json");

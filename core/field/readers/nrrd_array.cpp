@@ -630,7 +630,8 @@ NrrdGeometry nrrd_geometry(const NrrdHeader& h, int dimension) {
     return nrrd_geometry(h, dimension, -1);
 }
 
-NrrdGeometry nrrd_geometry(const NrrdHeader& h, int dimension, int component_axis) {
+NrrdGeometry nrrd_geometry(const NrrdHeader& h, int dimension, int component_axis,
+                           bool allow_oriented) {
     if (dimension < 3) {
         throw Error(ErrorKind::Unsupported, h.where(h.require("dimension")),
                     "dimension " + std::to_string(dimension) + ": a grid needs 3 spatial axes");
@@ -686,6 +687,23 @@ NrrdGeometry nrrd_geometry(const NrrdHeader& h, int dimension, int component_axi
             // round-trip through float leave ~1e-8 noise).
             const double diag = d[a];
             const double off = std::abs(d[(a + 1) % 3]) + std::abs(d[(a + 2) % 3]);
+            if (allow_oriented && std::isfinite(diag) && std::isfinite(off) &&
+                !(off <= 1e-6 * std::abs(diag))) {
+                // A rotated grid: the caller resamples it; every axis must be a finite vector.
+                std::array<Vec3, 3> axes;
+                for (int b = 0; b < 3; ++b) {
+                    const std::vector<double>& e = dirs[spatial[b]];
+                    if (e.size() != 3 || !std::isfinite(e[0]) || !std::isfinite(e[1]) ||
+                        !std::isfinite(e[2])) {
+                        throw Error(ErrorKind::Format, h.where(*dirs_field),
+                                    "axis " + std::to_string(spatial[b]) +
+                                        ": a spatial axis needs a finite 3-vector direction");
+                    }
+                    axes[b] = {e[0], e[1], e[2]};
+                }
+                g.axes = axes;
+                break;
+            }
             if (!std::isfinite(diag) || !std::isfinite(off) || !(off <= 1e-6 * std::abs(diag))) {
                 throw Error(ErrorKind::Unsupported, h.where(*dirs_field),
                             axis + " direction (" + std::to_string(d[0]) + "," +

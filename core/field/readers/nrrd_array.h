@@ -6,6 +6,7 @@
 // Depends on core/io (file bytes, zlib) and sample_decode.h.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <map>
 #include <optional>
@@ -65,10 +66,16 @@ NrrdLayout nrrd_layout(const NrrdHeader& h);
 struct NrrdGeometry {
     Vec3 origin{0, 0, 0};
     Vec3 spacing{1, 1, 1};
+    // With allow_oriented: the space directions of a rotated (or sheared) grid, one per
+    // spatial axis in order; spacing is then unused.
+    std::optional<std::array<Vec3, 3>> axes;
 };
 NrrdGeometry nrrd_geometry(const NrrdHeader& h, int dimension);
 // The same with the components on `component_axis` (any axis) and the other three spatial.
-NrrdGeometry nrrd_geometry(const NrrdHeader& h, int dimension, int component_axis);
+// With allow_oriented, space directions that are not diagonal fill `axes` instead of being
+// refused.
+NrrdGeometry nrrd_geometry(const NrrdHeader& h, int dimension, int component_axis,
+                           bool allow_oriented = false);
 
 // The axis that holds the vector components: the one axis whose "kinds" entry is not a
 // spatial kind (space, domain), else the one axis whose "space directions" entry is "none";

@@ -12,6 +12,7 @@
 
 #include "core/field/readers/field_reader.h"
 #include "core/field/readers/nrrd_array.h"
+#include "core/field/readers/rectilinear_resample.h"
 #include "core/io/file_bytes.h"
 #include "core/util/error.h"
 
@@ -80,7 +81,7 @@ VectorField read_nrrd(const std::string& path, const ReadOptions& options) {
     }
 
     const NrrdLayout layout = nrrd_layout(h);
-    const NrrdGeometry geometry = nrrd_geometry(h, kDimension, vaxis);
+    const NrrdGeometry geometry = nrrd_geometry(h, kDimension, vaxis, /*allow_oriented=*/true);
     std::vector<float> data = read_nrrd_samples(h, layout, values, limit);
     std::vector<std::string> notes;
     if (reorder) {
@@ -105,6 +106,13 @@ VectorField read_nrrd(const std::string& path, const ReadOptions& options) {
                             " (from " + (h.find("kinds") ? "'kinds'" : "'space directions'") + ")");
         }
         if (components == 2) notes.push_back("2 components, read as (u, v, 0)");
+    }
+    if (geometry.axes) {
+        VectorField field =
+            resample_oriented(dims, geometry.origin, *geometry.axes, std::move(data), limit,
+                              h.where(h.require("space directions")));
+        for (std::string& n : notes) field.add_note(std::move(n));
+        return field;
     }
     VectorField field(dims, geometry.origin, geometry.spacing, std::move(data));
     for (std::string& n : notes) field.add_note(std::move(n));

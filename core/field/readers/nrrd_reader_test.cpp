@@ -431,6 +431,25 @@ TEST_F(NrrdReader, EmptyFileAndWrongMagic) {
                  ErrorKind::Unsupported, "version 9");
 }
 
+TEST_F(NrrdReader, RotatedSpaceDirectionsAreResampledOntoAnAxisAlignedGrid) {
+    // x and y turned 90 degrees: (0.5,0,0) becomes (0,0.5,0) and (0,0.25,0) becomes
+    // (-0.25,0,0); the grid is then axis-aligned in world space but not in its own order.
+    const std::string header = replaced(kHeader, "none (0.5,0,0) (0,0.25,0) (0,0,2)",
+                                        "none (0,0.5,0) (-0.25,0,0) (0,0,2)");
+    const VectorField f = read_nrrd(write("turned.nrrd", header + "\n" + field_f32()));
+    ASSERT_FALSE(f.notes().empty());
+    EXPECT_NE(f.notes().back().find("rotated image of 5 x 4 x 3 points"), std::string::npos)
+        << f.notes().back();
+    // World x runs along the file's j (3 steps of 0.25 back from the origin), y along its i.
+    EXPECT_NEAR(f.bounds().lo.x, -1 - 0.75, 1e-9);
+    EXPECT_NEAR(f.bounds().hi.y, 2 + 2.0, 1e-9);
+    Vec3 v;
+    ASSERT_EQ(f.sample({-1, 2, 0.5}, &v), SampleStatus::Ok);  // the file's (0, 0, 0)
+    EXPECT_NEAR(v.x, expected_value(0, 0, 0).x, 1e-4);
+    ASSERT_EQ(f.sample({-1 - 0.75, 2 + 2.0, 0.5 + 4}, &v), SampleStatus::Ok);  // its (4, 3, 2)
+    EXPECT_NEAR(v.x, expected_value(4, 3, 2).x, 1e-3);
+}
+
 TEST_F(NrrdReader, HeaderProblemsNameTheLine) {
     struct Case {
         std::string from, to, needle;
@@ -444,7 +463,6 @@ TEST_F(NrrdReader, HeaderProblemsNameTheLine) {
         {"space: RAS", "space: RAS\nvoxel size: 1", "unknown field", ErrorKind::Format, 6},
         {"space: RAS", "space: RAS\njust words", "field: value", ErrorKind::Format, 6},
         {"space: RAS", "space: RAS\ntype: double", "given twice", ErrorKind::Format, 6},
-        {"(0,0.25,0)", "(0.1,0.25,0)", "axis-aligned", ErrorKind::Unsupported, 6},
         {"(0,0,2)", "(0,0,-2)", "flipped", ErrorKind::Unsupported, 6},
         {"none (0.5", "(1,0,0) (0.5", "'none'", ErrorKind::Unsupported, 6},
         {"(0,0,2)", "(0,0,2) (1,1,1)", "4 entries", ErrorKind::Format, 6},

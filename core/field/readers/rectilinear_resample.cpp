@@ -175,4 +175,111 @@ VectorField resample_rectilinear(const AxisCoordinates& coords, std::vector<floa
     return field;
 }
 
+VectorField resample_oriented(Dims dims, Vec3 origin, const std::array<Vec3, 3>& axes,
+                              std::vector<float> values, std::uint64_t memory_limit,
+                              const std::string& context) {
+    const auto t0 = std::chrono::steady_clock::now();
+    if (dims.x < 2 || dims.y < 2 || dims.z < 2) {
+        throw Error(ErrorKind::Unsupported, context,
+                    "a rotated image with a single point along an axis (a tilted plane) is not "
+                    "supported; resample it in ParaView (Filters > Resample To Image) and save "
+                    "as .vti");
+    }
+    // Inverse of the 3 x 3 matrix whose columns are the axes.
+    const Vec3 c0 = cross(axes[1], axes[2]), c1 = cross(axes[2], axes[0]),
+               c2 = cross(axes[0], axes[1]);
+    const double det = dot(axes[0], c0);
+    if (!(std::abs(det) > 0) || !std::isfinite(det)) {
+        throw Error(ErrorKind::Format, context, "the Direction matrix is singular");
+    }
+    Vec3 lo = origin, hi = origin;
+    for (int c = 1; c < 8; ++c) {
+        const Vec3 p = origin + axes[0] * double((c & 1) ? dims.x - 1 : 0) +
+                       axes[1] * double((c & 2) ? dims.y - 1 : 0) +
+                       axes[2] * double((c & 4) ? dims.z - 1 : 0);
+        for (int a = 0; a < 3; ++a) {
+            lo[a] = std::min(lo[a], p[a]);
+            hi[a] = std::max(hi[a], p[a]);
+        }
+    }
+    double h = std::min({length(axes[0]), length(axes[1]), length(axes[2])});
+    const double finest_source = h;
+    const double source_bytes = double(values.size()) * sizeof(float);
+    int n[3];
+    bool capped = false;
+    for (;;) {
+        double count = 1;
+        for (int a = 0; a < 3; ++a) {
+            const double k = std::max(2.0, std::floor((hi[a] - lo[a]) / h + 0.5) + 1);
+            n[a] = k < 2e9 ? static_cast<int>(k) : 0;
+            count *= k;
+        }
+        if (n[0] > 0 && n[1] > 0 && n[2] > 0 && count * 13 + source_bytes <= double(memory_limit))
+            break;
+        if (count <= double(dims.count())) {
+            check_memory_limit(context, std::uint64_t(std::min(count * 13 + source_bytes, 1e19)),
+                               memory_limit);
+        }
+        h *= 1.25;
+        capped = true;
+    }
+    Vec3 spacing;
+    for (int a = 0; a < 3; ++a) spacing[a] = (hi[a] - lo[a]) / double(n[a] - 1);
+    const float nan = std::numeric_limits<float>::quiet_NaN();
+    std::vector<float> out(3 * std::size_t(n[0]) * n[1] * n[2]);
+    std::size_t p = 0, outside = 0;
+    const double slack = 1e-9;
+    for (int k = 0; k < n[2]; ++k)
+        for (int j = 0; j < n[1]; ++j)
+            for (int i = 0; i < n[0]; ++i, ++p) {
+                const Vec3 w{lo.x + i * spacing.x, lo.y + j * spacing.y, lo.z + k * spacing.z};
+                const Vec3 d = w - origin;
+                // Grid coordinates: the inverse through the cofactors.
+                const double u[3] = {dot(d, c0) / det, dot(d, c1) / det, dot(d, c2) / det};
+                int i0[3];
+                double f[3];
+                bool inside = true;
+                for (int a = 0; a < 3; ++a) {
+                    const int na = dims[a];
+                    if (!(u[a] >= -slack) || !(u[a] <= na - 1 + slack)) {
+                        inside = false;
+                        break;
+                    }
+                    i0[a] = std::clamp(static_cast<int>(std::floor(u[a])), 0, na - 2);
+                    f[a] = std::clamp(u[a] - i0[a], 0.0, 1.0);
+                }
+                bool ok = inside;
+                double acc[3] = {0, 0, 0};
+                for (int c = 0; c < 8 && ok; ++c) {
+                    const int ci = i0[0] + (c & 1), cj = i0[1] + ((c >> 1) & 1),
+                              ck = i0[2] + ((c >> 2) & 1);
+                    const double wgt = ((c & 1) ? f[0] : 1 - f[0]) * ((c & 2) ? f[1] : 1 - f[1]) *
+                                       ((c & 4) ? f[2] : 1 - f[2]);
+                    const float* s =
+                        &values[3 * ((static_cast<std::size_t>(ck) * dims.y + cj) * dims.x + ci)];
+                    if (!(std::isfinite(s[0]) && std::isfinite(s[1]) && std::isfinite(s[2]))) {
+                        ok = false;
+                        break;
+                    }
+                    for (int a = 0; a < 3; ++a) acc[a] += wgt * s[a];
+                }
+                if (!inside) ++outside;
+                for (int a = 0; a < 3; ++a) out[3 * p + a] = ok ? float(acc[a]) : nan;
+            }
+    values = {};
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    char note[400];
+    std::snprintf(note, sizeof note,
+                  "rotated image of %d x %d x %d points (step %g) resampled onto an axis-aligned "
+                  "%d x %d x %d grid over its bounding box (spacing %g x %g x %g%s), trilinear, "
+                  "in %.0f ms; %zu points outside the rotated grid are invalid; the vectors are "
+                  "taken to be in the world frame",
+                  dims.x, dims.y, dims.z, finest_source, n[0], n[1], n[2], spacing.x, spacing.y,
+                  spacing.z, capped ? ", coarser to fit --max-memory" : "", ms, outside);
+    VectorField field({n[0], n[1], n[2]}, lo, spacing, std::move(out));
+    field.add_note(note);
+    return field;
+}
+
 }  // namespace tracevol

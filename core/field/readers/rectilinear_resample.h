@@ -1,7 +1,8 @@
 // Rectilinear grids (VTK RectilinearGrid, legacy RECTILINEAR_GRID: one coordinate array per
 // axis, stretched spacing) onto the uniform grid a VectorField holds, as ParaView's Resample To
 // Image would: the same box, the finest spacing of the source on every axis unless the memory
-// limit asks for coarser, trilinear within the source's cells. Depends on vector_field.h.
+// limit asks for coarser, trilinear within the source's cells. Rotated (oriented) images the
+// same way, onto their bounding box. Depends on vector_field.h.
 #pragma once
 
 #include <array>
@@ -26,5 +27,15 @@ void check_coordinates(const AxisCoordinates& coords, const std::string& context
 // against `memory_limit` before the grid is allocated.
 VectorField resample_rectilinear(const AxisCoordinates& coords, std::vector<float> values,
                                  std::uint64_t memory_limit, const std::string& context);
+
+// An oriented grid (a VTK ImageData with a non-identity Direction): point (i, j, k) at
+// origin + i axes[0] + j axes[1] + k axes[2], `values` 3 floats per point, x fastest, in world
+// coordinates. Resampled trilinearly onto an axis-aligned grid over its bounding box, at the
+// shortest of the axes' steps (coarser when needed to fit `memory_limit`); points of the box
+// outside the oriented grid are NaN (invalid), as Resample To Image masks them. Throws
+// Error(Unsupported, context) for a grid with a single point along an axis.
+VectorField resample_oriented(Dims dims, Vec3 origin, const std::array<Vec3, 3>& axes,
+                              std::vector<float> values, std::uint64_t memory_limit,
+                              const std::string& context);
 
 }  // namespace tracevol

@@ -263,5 +263,57 @@ TEST(SolverFixtures, RectilinearGridsMatchTheReferenceWithinTheirInterpolationEr
     EXPECT_LT(worst, 0.01);
 }
 
+TEST(SolverFixtures, ARotatedImageIsResampledOntoItsBoundingBox) {
+    const VectorField ref = reference();
+    const VectorField f = read_field_file(kDir + "burgers_rotated.vti");
+    EXPECT_TRUE(has_note(f, "rotated image of 13 x 13 x 5 points"));
+    // Turned 30 degrees about z: the box grows to (cos 30 + sin 30) = 1.366 of the square; the
+    // corners of the box outside the turned square are invalid.
+    EXPECT_NEAR(f.bounds().hi.x, 1.3660254, 1e-5);
+    EXPECT_NEAR(f.bounds().lo.y, -1.3660254, 1e-5);
+    EXPECT_GT(f.stats().invalid_count, 0u);
+    Vec3 v;
+    EXPECT_EQ(f.sample({1.3, 1.3, 0.5}, &v), SampleStatus::Invalid);
+    // Inside, the flow up to two trilinear interpolations (the rotated cells, then the
+    // resampled ones), both with h = 1/6: a few 1e-3 of the ~0.6 peak speed, as for the
+    // rectilinear grid.
+    double worst = 0;
+    int compared = 0;
+    for (int k = 0; k < ref.dims().z; ++k)
+        for (int j = 0; j < ref.dims().y; ++j)
+            for (int i = 0; i < ref.dims().x; ++i) {
+                if (f.sample(ref.position(i, j, k), &v) != SampleStatus::Ok) continue;
+                worst = std::max(worst, gap(v, ref.at(i, j, k)));
+                ++compared;
+            }
+    EXPECT_GT(compared, 400);
+    EXPECT_LT(worst, 0.02);
+}
+
+TEST(RectilinearResample, AnOrientedGridOfALinearFieldIsExactInside) {
+    // Axes (1, 1, 0), (-1, 1, 0), (0, 0, 2) from (0, 0, 0), v = (x, y, z) at its points.
+    const std::array<Vec3, 3> axes{Vec3{1, 1, 0}, Vec3{-1, 1, 0}, Vec3{0, 0, 2}};
+    const Dims d{3, 3, 2};
+    std::vector<float> v;
+    for (int k = 0; k < d.z; ++k)
+        for (int j = 0; j < d.y; ++j)
+            for (int i = 0; i < d.x; ++i) {
+                const Vec3 p = axes[0] * i + axes[1] * j + axes[2] * k;
+                v.insert(v.end(), {float(p.x), float(p.y), float(p.z)});
+            }
+    const VectorField f = resample_oriented(d, {0, 0, 0}, axes, v, 1 << 20, "test");
+    EXPECT_EQ(f.bounds().lo, (Vec3{-2, 0, 0}));
+    EXPECT_EQ(f.bounds().hi, (Vec3{2, 4, 2}));
+    Vec3 s;
+    ASSERT_EQ(f.sample({0, 2, 1}, &s), SampleStatus::Ok);
+    EXPECT_NEAR(s.x, 0, 1e-5);
+    EXPECT_NEAR(s.y, 2, 1e-5);
+    EXPECT_NEAR(s.z, 1, 1e-5);
+    EXPECT_EQ(f.sample({-1.9, 0.1, 1}, &s), SampleStatus::Invalid);  // outside the diamond
+    EXPECT_THROW(
+        resample_oriented({3, 3, 1}, {0, 0, 0}, axes, std::vector<float>(27), 1 << 20, "test"),
+        Error);
+}
+
 }  // namespace
 }  // namespace tracevol

@@ -423,7 +423,9 @@ struct Layout {
     Compressor compressor = Compressor::None;
     std::optional<XmlAttr> compressor_attr;
     bool image_seen = false;
-    bool rectilinear = false;           // a RectilinearGrid: coordinates per axis
+    bool rectilinear = false;                        // a RectilinearGrid: coordinates per axis
+    std::optional<std::array<double, 9>> direction;  // a rotated image's Direction, row-major
+    std::optional<XmlAttr> direction_attr;
     std::string dataset = "ImageData";  // the element below <VTKFile>
     std::uint64_t image_offset = 0;
     Extent whole{};
@@ -747,26 +749,29 @@ private:
             }
         }
         if (const XmlAttr* dir = t.find("Direction")) {
-            // VTK 9 writes the identity even for plain images. A rotated grid would need the
-            // vectors and seeds rotated too, so it is refused rather than silently misplaced.
+            // VTK 9 writes the identity even for plain images; another (row-major) matrix
+            // rotates the grid, which load() resamples onto an axis-aligned one.
             const std::vector<double> m = numbers(*dir, 9);
             for (int i = 0; i < 9; ++i) {
                 if (std::abs(m[i] - (i % 4 == 0 ? 1.0 : 0.0)) > 1e-6) {
-                    fail(ErrorKind::Unsupported, dir->offset,
-                         "Direction \"" + dir->value +
-                             "\" is not the identity: this is a rotated image, and only "
-                             "axis-aligned "
-                             "images are read; resample it onto axis-aligned points (ParaView: "
-                             "Filters > Resample To Image, then save as .vti), or, to keep its "
-                             "samples, set Direction to the identity and give seeds and camera in "
-                             "the image's own frame");
+                    layout_.direction.emplace();
+                    std::copy(m.begin(), m.end(), layout_.direction->begin());
+                    layout_.direction_attr = *dir;
+                    break;
                 }
             }
         }
-        // VTK places point (i, j, k) of the extent at origin + (i, j, k) * spacing.
+        // VTK places point (i, j, k) of the extent at origin + Direction (i, j, k) * spacing.
+        Vec3 start;
         for (int a = 0; a < 3; ++a) {
-            layout_.origin[a] =
-                origin[a] + static_cast<double>(layout_.whole[2 * a]) * layout_.spacing[a];
+            start[a] = static_cast<double>(layout_.whole[2 * a]) * layout_.spacing[a];
+        }
+        for (int a = 0; a < 3; ++a) {
+            layout_.origin[a] = origin[a];
+            for (int b = 0; b < 3; ++b) {
+                const double d = layout_.direction ? (*layout_.direction)[3 * a + b] : a == b;
+                layout_.origin[a] += d * start[b];
+            }
         }
     }
 
@@ -1083,6 +1088,21 @@ private:
             VectorField field =
                 resample_rectilinear(coords, std::move(values), options_.memory_limit,
                                      at_byte(path_, layout_.image_offset));
+            for (std::string& n : notes) field.add_note(std::move(n));
+            return field;
+        }
+        if (layout_.direction) {
+            // Axis b of the grid is column b of the Direction, times its spacing.
+            std::array<Vec3, 3> axes;
+            for (int b = 0; b < 3; ++b) {
+                for (int a = 0; a < 3; ++a) {
+                    axes[b][a] = (*layout_.direction)[3 * a + b] * layout_.spacing[b];
+                }
+            }
+            assembly_bytes_ = 0;
+            VectorField field = resample_oriented(layout_.dims, layout_.origin, axes,
+                                                  std::move(values), options_.memory_limit,
+                                                  at_byte(path_, layout_.direction_attr->offset));
             for (std::string& n : notes) field.add_note(std::move(n));
             return field;
         }

@@ -476,11 +476,12 @@ TEST_F(VtiReader, AsciiDataWithTooFewOrBadValues) {
 }
 
 TEST_F(VtiReader, UnsupportedVariantsAreNamed) {
-    expect_error(
+    // A rotated image is read, resampled (solver_arrays_test.cpp); a tilted plane is not.
+    const VectorField turned = read_vti(
         write("rotated.vti", replaced(fixture("vti_ascii.vti"), "Direction=\"1 0 0 0 1 0 0 0 1\"",
-                                      "Direction=\"0 1 0 -1 0 0 0 0 1\"")),
-        ErrorKind::Unsupported,
-        {"is not the identity: this is a rotated image", "Resample To Image"});
+                                      "Direction=\"0 1 0 -1 0 0 0 0 1\"")));
+    ASSERT_FALSE(turned.notes().empty());
+    EXPECT_NE(turned.notes()[0].find("rotated image"), std::string::npos);
     expect_error(write("lz4.vti", replaced(fixture("vti_binary_zlib_u32.vti"),
                                            "vtkZLibDataCompressor", "vtkLZ4DataCompressor")),
                  ErrorKind::Unsupported, {"compressor 'vtkLZ4DataCompressor' is not supported"});
