@@ -1471,7 +1471,7 @@ private:
     Layout layout_;
     std::string chosen_;                // name of the array to load
     bool chosen_cell_ = false;          // it is a cell array
-    std::uint64_t assembly_bytes_ = 0;  // held while pieces are assembled
+    std::uint64_t assembly_bytes_ = 0;  // held while pieces are assembled and markers read
 };
 
 }  // namespace
