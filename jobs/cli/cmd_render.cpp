@@ -120,6 +120,7 @@ int cmd_render(const std::vector<std::string>& argv) {
                          : s.cached ? "cached"
                                     : "ran",
                          s.seconds, s.why.c_str());
+        for (const std::string& n : r.field_notes) std::fprintf(stderr, "  field: %s\n", n.c_str());
         std::fprintf(stderr, "render: wrote %zu files to %s (report.json lists them)\n",
                      r.files.size(), o.out_dir.c_str());
     }

@@ -470,6 +470,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         throw_spec_errors(resolve_field_box(&spec, field.bounds()), spec.field.source);
         return false;
     });
+    result.field_notes = field.notes();
     const MemoryEstimate estimate = estimate_memory(spec, field.dims(), field.bounds());
     if (estimate.total() > options.memory_limit) {
         throw Error(ErrorKind::LimitExceeded, "render",

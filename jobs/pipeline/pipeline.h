@@ -71,7 +71,9 @@ struct StageReport {
 struct PipelineResult {
     std::vector<StageReport> stages;
     std::vector<std::string> files;  // written, relative to out_dir
-    std::string report_json;         // as written to report.json
+    // What the field's reader did (VectorField::notes), also in the report's field.notes.
+    std::vector<std::string> field_notes;
+    std::string report_json;  // as written to report.json
 };
 
 // What each stage of a spec would hold at most, in bytes, as if all were held at once (the
