@@ -246,9 +246,71 @@ TEST_F(NrrdReader, DimensionThreeHasNoVectorAxis) {
     expect_error(write("scalar.nrrd", header + "\n"), ErrorKind::Unsupported, "dimension 3");
 }
 
-TEST_F(NrrdReader, VectorAxisOfSizeTwo) {
-    expect_error(write("vec2.nrrd", replaced(kHeader, "sizes: 3 5 4 3", "sizes: 2 5 4 3") + "\n"),
-                 ErrorKind::Unsupported, "size 3");
+TEST_F(NrrdReader, VectorAxisOfSizeFourIsRefusedWithAHint) {
+    const Error e = expect_error(
+        write("vec4.nrrd", replaced(kHeader, "sizes: 3 5 4 3", "sizes: 4 5 4 3") + "\n"),
+        ErrorKind::Unsupported, "size 3 (or 2, read as (u, v, 0)), found 4");
+    EXPECT_NE(std::string(e.what()).find("keep the first three"), std::string::npos) << e.what();
+}
+
+// The fixture's samples with the components on the last axis: every x-component, then y, z.
+std::string component_major(int components) {
+    const std::string f = field_f32();
+    std::string out;
+    for (int c = 0; c < components; ++c)
+        for (std::size_t p = 0; p < 60; ++p) out.append(f, 12 * p + 4 * c, 4);
+    return out;
+}
+
+TEST_F(NrrdReader, VectorAxisLastFromKindsOrSpaceDirections) {
+    std::string header = replaced(kHeader, "sizes: 3 5 4 3", "sizes: 5 4 3 3");
+    header = replaced(header, "space directions: none (0.5,0,0) (0,0.25,0) (0,0,2)",
+                      "space directions: (0.5,0,0) (0,0.25,0) (0,0,2) none");
+    // "none" in space directions alone says which axis holds the components...
+    const VectorField a = read_nrrd(write("last.nrrd", header + "\n" + component_major(3)));
+    expect_fixture_field(a, kOrigin, kSpacing);
+    ASSERT_EQ(a.notes().size(), 1u);
+    EXPECT_NE(a.notes()[0].find("axis 3"), std::string::npos) << a.notes()[0];
+    // ...and so does "kinds" (with the older spacings, which have no "none").
+    std::string kinds = replaced(header, "space directions: (0.5,0,0) (0,0.25,0) (0,0,2) none\n",
+                                 "kinds: domain domain domain 3-vector\n");
+    kinds = replaced(kinds, "space: RAS\n", "spacings: 0.5 0.25 2 nan\n");
+    kinds = replaced(kinds, "space origin: (-1,2,0.5)\n", "axis mins: -1 2 0.5 nan\n");
+    expect_fixture_field(read_nrrd(write("kinds.nrrd", kinds + "\n" + component_major(3))), kOrigin,
+                         kSpacing);
+    // The vector axis in the middle, with kinds.
+    std::string mid = replaced(kHeader, "sizes: 3 5 4 3", "sizes: 5 3 4 3");
+    mid = replaced(mid, "space directions: none (0.5,0,0) (0,0.25,0) (0,0,2)",
+                   "space directions: (0.5,0,0) none (0,0.25,0) (0,0,2)\nkinds: space vector "
+                   "space space");
+    std::string data;
+    const std::string f = field_f32();
+    for (std::size_t row = 0; row < 12; ++row)  // (j, k) rows of 5 x-samples
+        for (int c = 0; c < 3; ++c)
+            for (std::size_t i = 0; i < 5; ++i) data.append(f, 12 * (row * 5 + i) + 4 * c, 4);
+    expect_fixture_field(read_nrrd(write("mid.nrrd", mid + "\n" + data)), kOrigin, kSpacing);
+}
+
+TEST_F(NrrdReader, TwoComponentsAreUV0) {
+    std::string header = replaced(kHeader, "sizes: 3 5 4 3", "sizes: 5 4 3 2");
+    header = replaced(header, "space directions: none (0.5,0,0) (0,0.25,0) (0,0,2)",
+                      "space directions: (0.5,0,0) (0,0.25,0) (0,0,2) none\nkinds: space space "
+                      "space 2-vector");
+    const VectorField f = read_nrrd(write("uv.nrrd", header + "\n" + component_major(2)));
+    ASSERT_EQ(f.dims(), (Dims{5, 4, 3}));
+    for (int k = 0; k < 3; ++k)
+        for (int j = 0; j < 4; ++j)
+            for (int i = 0; i < 5; ++i) {
+                const Vec3 e = expected_value(i, j, k);
+                ASSERT_EQ(f.at(i, j, k), (Vec3{e.x, e.y, 0}));
+            }
+}
+
+TEST_F(NrrdReader, TwoAxesOfComponentsAreRefused) {
+    const std::string header =
+        replaced(kHeader, "endian: little", "kinds: vector vector space space\nendian: little");
+    expect_error(write("twokinds.nrrd", header + "\n"), ErrorKind::Unsupported,
+                 "both hold components");
 }
 
 TEST_F(NrrdReader, MissingDetachedDataFile) {
@@ -369,6 +431,25 @@ TEST_F(NrrdReader, EmptyFileAndWrongMagic) {
                  ErrorKind::Unsupported, "version 9");
 }
 
+TEST_F(NrrdReader, RotatedSpaceDirectionsAreResampledOntoAnAxisAlignedGrid) {
+    // x and y turned 90 degrees: (0.5,0,0) becomes (0,0.5,0) and (0,0.25,0) becomes
+    // (-0.25,0,0); the grid is then axis-aligned in world space but not in its own order.
+    const std::string header = replaced(kHeader, "none (0.5,0,0) (0,0.25,0) (0,0,2)",
+                                        "none (0,0.5,0) (-0.25,0,0) (0,0,2)");
+    const VectorField f = read_nrrd(write("turned.nrrd", header + "\n" + field_f32()));
+    ASSERT_FALSE(f.notes().empty());
+    EXPECT_NE(f.notes().back().find("rotated image of 5 x 4 x 3 points"), std::string::npos)
+        << f.notes().back();
+    // World x runs along the file's j (3 steps of 0.25 back from the origin), y along its i.
+    EXPECT_NEAR(f.bounds().lo.x, -1 - 0.75, 1e-9);
+    EXPECT_NEAR(f.bounds().hi.y, 2 + 2.0, 1e-9);
+    Vec3 v;
+    ASSERT_EQ(f.sample({-1, 2, 0.5}, &v), SampleStatus::Ok);  // the file's (0, 0, 0)
+    EXPECT_NEAR(v.x, expected_value(0, 0, 0).x, 1e-4);
+    ASSERT_EQ(f.sample({-1 - 0.75, 2 + 2.0, 0.5 + 4}, &v), SampleStatus::Ok);  // its (4, 3, 2)
+    EXPECT_NEAR(v.x, expected_value(4, 3, 2).x, 1e-3);
+}
+
 TEST_F(NrrdReader, HeaderProblemsNameTheLine) {
     struct Case {
         std::string from, to, needle;
@@ -382,7 +463,6 @@ TEST_F(NrrdReader, HeaderProblemsNameTheLine) {
         {"space: RAS", "space: RAS\nvoxel size: 1", "unknown field", ErrorKind::Format, 6},
         {"space: RAS", "space: RAS\njust words", "field: value", ErrorKind::Format, 6},
         {"space: RAS", "space: RAS\ntype: double", "given twice", ErrorKind::Format, 6},
-        {"(0,0.25,0)", "(0.1,0.25,0)", "axis-aligned", ErrorKind::Unsupported, 6},
         {"(0,0,2)", "(0,0,-2)", "flipped", ErrorKind::Unsupported, 6},
         {"none (0.5", "(1,0,0) (0.5", "'none'", ErrorKind::Unsupported, 6},
         {"(0,0,2)", "(0,0,2) (1,1,1)", "4 entries", ErrorKind::Format, 6},

@@ -158,7 +158,7 @@ TEST_F(VtiReader, UnknownArrayNameListsTheArrays) {
     ReadOptions options;
     options.array_name = "nope";
     expect_error(kDataDir + "vti_ascii.vti", ErrorKind::InvalidArgument,
-                 {"no point array named 'nope'",
+                 {"no point or cell array named 'nope'",
                   "3-component point arrays: 'swirl' (3 components, Float32), 'velocity' (3 "
                   "components, Float32)",
                   "'pressure' (1 component, Float32)"},
@@ -243,7 +243,8 @@ TEST_F(VtiReader, ExternalEntitiesAreNotExpanded) {
     options.array_name = "&secret;&inner;";
     expect_fixture_field(read_vti(path, options), swirl);
     options.array_name = "swirlswirl";
-    expect_error(path, ErrorKind::InvalidArgument, {"no point array named 'swirlswirl'"}, options);
+    expect_error(path, ErrorKind::InvalidArgument, {"no point or cell array named 'swirlswirl'"},
+                 options);
 }
 
 TEST_F(VtiReader, PieceSourceIsIgnoredAndParallelFilesAreRefused) {
@@ -299,7 +300,9 @@ TEST_F(VtiReader, WrongVtkFileType) {
     const std::string path = write(
         "poly.vti", replaced(fixture("vti_ascii.vti"), "type=\"ImageData\"", "type=\"PolyData\""));
     expect_error(path, ErrorKind::Unsupported,
-                 {"VTKFile type is 'PolyData'", "only ImageData (.vti) files are supported"});
+                 {"VTKFile type is 'PolyData'",
+                  "only ImageData (.vti) and RectilinearGrid (.vtr) files are supported",
+                  "Resample To Image"});
 }
 
 TEST_F(VtiReader, MismatchedClosingTag) {
@@ -421,8 +424,11 @@ TEST_F(VtiReader, InvertedOrMalformedExtent) {
 TEST_F(VtiReader, WrongNumberOfComponents) {
     const std::string s = fixture("vti_ascii.vti");
     const std::string from = "Name=\"velocity\" NumberOfComponents=\"3\"";
-    expect_error(write("two.vti", replaced(s, from, "Name=\"velocity\" NumberOfComponents=\"2\"")),
-                 ErrorKind::Format, {"array 'velocity' has 2 components; a vector field needs 3"});
+    // 2 components are (u, v, 0) (tests/field/solver_fixtures_test.cpp); 4 are refused with a
+    // hint, before the data is read.
+    expect_error(write("four.vti", replaced(s, from, "Name=\"velocity\" NumberOfComponents=\"4\"")),
+                 ErrorKind::Format,
+                 {"array 'velocity' has 4 components; a vector field needs 3", "Calculator"});
     expect_error(write("abc.vti", replaced(s, from, "Name=\"velocity\" NumberOfComponents=\"x\"")),
                  ErrorKind::Format, {"NumberOfComponents \"x\"", "is not a positive integer"});
 }
@@ -470,10 +476,12 @@ TEST_F(VtiReader, AsciiDataWithTooFewOrBadValues) {
 }
 
 TEST_F(VtiReader, UnsupportedVariantsAreNamed) {
-    expect_error(
+    // A rotated image is read, resampled (solver_arrays_test.cpp); a tilted plane is not.
+    const VectorField turned = read_vti(
         write("rotated.vti", replaced(fixture("vti_ascii.vti"), "Direction=\"1 0 0 0 1 0 0 0 1\"",
-                                      "Direction=\"0 1 0 -1 0 0 0 0 1\"")),
-        ErrorKind::Unsupported, {"is not the identity; only axis-aligned images"});
+                                      "Direction=\"0 1 0 -1 0 0 0 0 1\"")));
+    ASSERT_FALSE(turned.notes().empty());
+    EXPECT_NE(turned.notes()[0].find("rotated image"), std::string::npos);
     expect_error(write("lz4.vti", replaced(fixture("vti_binary_zlib_u32.vti"),
                                            "vtkZLibDataCompressor", "vtkLZ4DataCompressor")),
                  ErrorKind::Unsupported, {"compressor 'vtkLZ4DataCompressor' is not supported"});
