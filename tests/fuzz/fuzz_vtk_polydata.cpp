@@ -7,6 +7,7 @@
 #include <cstdlib>
 
 #include "core/io/vtk_polydata_reader.h"
+#include "core/math/vec3.h"
 #include "core/util/error.h"
 #include "tests/fuzz/fuzz_support.h"
 
@@ -17,8 +18,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
              tracevol::read_streamlines_vtk(path, tracevol::fuzz::kMemoryLimit)) {
             if (s.points.empty() || s.seed_index >= s.points.size()) std::abort();
             for (const tracevol::StreamlinePoint& p : s.points) {
-                const tracevol::Vec3& x = p.position;
-                if (!std::isfinite(x.x + x.y + x.z + p.arc_length + p.l)) std::abort();
+                // One by one: a sum of finite values may overflow.
+                if (!tracevol::is_finite(p.position) || !std::isfinite(p.arc_length) ||
+                    !std::isfinite(p.l)) {
+                    std::abort();
+                }
             }
         }
     } catch (const tracevol::Error& e) {
