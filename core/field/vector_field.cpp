@@ -2,12 +2,47 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <string>
 
 #include "core/util/error.h"
 
 namespace tracevol {
+
+namespace {
+
+std::string shown(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.9g", v);
+    return buf;
+}
+
+}  // namespace
+
+std::string grid_geometry_problem(Dims dims, Vec3 origin, Vec3 spacing) {
+    for (int a = 0; a < 3; ++a) {
+        const std::string axis = std::string("axis ") + "xyz"[a] + ": ";
+        const double o = origin[a], s = spacing[a];
+        if (!(s > 0) || !std::isfinite(s)) {
+            return axis + "spacing " + shown(s) + " is not positive and finite";
+        }
+        if (!std::isfinite(o)) return axis + "origin " + shown(o) + " is not finite";
+        if (dims[a] < 2) continue;
+        const double last = o + double(dims[a] - 1) * s;
+        if (!std::isfinite(last) || !std::isfinite(last - o)) {
+            return axis + "the last of " + std::to_string(dims[a]) + " samples from origin " +
+                   shown(o) + " at spacing " + shown(s) + " lies beyond the range of double";
+        }
+        // Where coordinates are largest, their precision is coarsest.
+        if (!(o + s > o) || !(last - s < last)) {
+            return axis + "spacing " + shown(s) + " is below the precision of coordinates near " +
+                   shown(std::abs(o) > std::abs(last) ? o : last) +
+                   ": neighbouring samples would share a coordinate";
+        }
+    }
+    return "";
+}
 
 VectorField::VectorField(Dims dims, Vec3 origin, Vec3 spacing, std::vector<float> data)
     : dims_(dims), origin_(origin), spacing_(spacing), data_(std::move(data)) {
@@ -16,11 +51,9 @@ VectorField::VectorField(Dims dims, Vec3 origin, Vec3 spacing, std::vector<float
                     "dimensions must be positive, got " + std::to_string(dims.x) + " x " +
                         std::to_string(dims.y) + " x " + std::to_string(dims.z));
     }
-    for (int a = 0; a < 3; ++a) {
-        if (!(spacing[a] > 0) || !std::isfinite(spacing[a]) || !std::isfinite(origin[a])) {
-            throw Error(ErrorKind::InvalidArgument, "field",
-                        "spacing must be positive and finite and origin finite");
-        }
+    if (const std::string problem = grid_geometry_problem(dims, origin, spacing);
+        !problem.empty()) {
+        throw Error(ErrorKind::InvalidArgument, "field", problem);
     }
     if (data_.size() != 3 * dims.count()) {
         throw Error(ErrorKind::InvalidArgument, "field",

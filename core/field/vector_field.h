@@ -5,6 +5,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "core/field/field_sampler.h"
@@ -27,11 +28,18 @@ struct FieldStats {
     std::size_t invalid_count = 0;                        // samples holding NaN or Inf
 };
 
+// What is wrong with a grid of `dims` samples from `origin` at `spacing`, or "" if nothing is:
+// the spacing must be positive and finite, the origin finite, the last sample's coordinate and
+// the extent finite too, and neighbouring samples must have distinct coordinates (a spacing
+// below the precision of the coordinates gives an empty box). Readers check their headers with
+// it and report a Format error naming the file; the VectorField constructor enforces it.
+std::string grid_geometry_problem(Dims dims, Vec3 origin, Vec3 spacing);
+
 class VectorField final : public FieldSampler {
 public:
     VectorField() = default;
-    // `data` holds 3 * dims.count() floats (vx, vy, vz per sample, x fastest). Spacing must be
-    // positive and finite; throws Error(InvalidArgument) otherwise.
+    // `data` holds 3 * dims.count() floats (vx, vy, vz per sample, x fastest). Throws
+    // Error(InvalidArgument) for a geometry grid_geometry_problem() finds wrong.
     VectorField(Dims dims, Vec3 origin, Vec3 spacing, std::vector<float> data);
 
     const Dims& dims() const { return dims_; }

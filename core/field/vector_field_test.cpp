@@ -68,6 +68,28 @@ TEST(VectorField, RejectsBadGeometry) {
     EXPECT_THROW(VectorField({2, 2, 2}, {}, {1, 1, 1}, std::vector<float>(23)), Error);
 }
 
+// Finite origin and spacing can still make a grid no double can hold: the last sample or the
+// extent overflowing, or neighbouring samples rounding to one coordinate. One-sample axes have
+// no extent to check.
+TEST(VectorField, GridGeometryMustBeRepresentable) {
+    EXPECT_EQ(grid_geometry_problem({3, 2, 2}, {-1, 0, 1e300}, {0.5, 1, 1e290}), "");
+    EXPECT_EQ(grid_geometry_problem({1, 1, 1}, {1e300, 0, 0}, {1e308, 1e-320, 1}), "");
+    EXPECT_EQ(grid_geometry_problem({3, 1, 1}, {0, 0, 0}, {1e308, 1, 1}),
+              "axis x: the last of 3 samples from origin 0 at spacing 1e+308 lies beyond the range "
+              "of double");
+    // The last sample is finite, the extent from the first is not.
+    EXPECT_NE(grid_geometry_problem({1, 3, 1}, {0, -1e308, 0}, {1, 1e308, 1}).find("axis y: "),
+              std::string::npos);
+    EXPECT_EQ(grid_geometry_problem({1, 1, 3}, {0, 0, 1}, {1, 1, 1e-17}),
+              "axis z: spacing 1e-17 is below the precision of coordinates near 1: neighbouring "
+              "samples would share a coordinate");
+    EXPECT_EQ(grid_geometry_problem({2, 1, 1}, {0, 0, 0}, {0, 1, 1}),
+              "axis x: spacing 0 is not positive and finite");
+    EXPECT_EQ(grid_geometry_problem({2, 1, 1}, {NAN, 0, 0}, {1, 1, 1}),
+              "axis x: origin nan is not finite");
+    EXPECT_THROW(VectorField({3, 1, 1}, {}, {1e308, 1, 1}, std::vector<float>(9)), Error);
+}
+
 TEST(VectorField, StatsAndMemory) {
     const VectorField f = linear_field({4, 4, 4}, {0, 0, 0}, {1, 1, 1});
     EXPECT_EQ(f.memory_bytes(), 4u * 4 * 4 * 3 * sizeof(float));

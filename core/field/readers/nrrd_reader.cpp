@@ -57,6 +57,10 @@ VectorField read_nrrd(const std::string& path, const ReadOptions& options) {
 
     const NrrdLayout layout = nrrd_layout(h);
     const NrrdGeometry geometry = nrrd_geometry(h, kDimension);
+    if (const std::string problem = grid_geometry_problem(dims, geometry.origin, geometry.spacing);
+        !problem.empty()) {
+        throw Error(ErrorKind::Format, h.path, problem);
+    }
     std::vector<float> data = read_nrrd_samples(h, layout, values, limit);
     return VectorField(dims, geometry.origin, geometry.spacing, std::move(data));
 }

@@ -16,12 +16,9 @@ VectorField read_raw(const std::string& path, const RawLayout& layout, const Rea
                     "raw layout dims must be positive, got " + std::to_string(d.x) + " x " +
                         std::to_string(d.y) + " x " + std::to_string(d.z));
     }
-    for (int a = 0; a < 3; ++a) {
-        if (!(layout.spacing[a] > 0) || !std::isfinite(layout.spacing[a]) ||
-            !std::isfinite(layout.origin[a])) {
-            throw Error(ErrorKind::InvalidArgument, path,
-                        "raw layout spacing must be positive and finite and origin finite");
-        }
+    if (const std::string problem = grid_geometry_problem(d, layout.origin, layout.spacing);
+        !problem.empty()) {
+        throw Error(ErrorKind::InvalidArgument, path, "raw layout, " + problem);
     }
     const SampleType type = to_sample_type(layout.type);
     const std::uint64_t values = checked_product(

@@ -904,6 +904,11 @@ private:
             if (!extent_empty(p.extent)) pieces.push_back(&p);
         }
         const std::string image = at_byte(path_, layout_.image_offset);
+        if (const std::string problem =
+                grid_geometry_problem(layout_.dims, layout_.origin, layout_.spacing);
+            !problem.empty()) {
+            throw Error(ErrorKind::Format, image, "Origin and Spacing: " + problem);
+        }
         if (pieces.size() == 1 && pieces[0]->extent == layout_.whole) {
             std::vector<float> data = read_piece(*pieces[0]);
             return VectorField(layout_.dims, layout_.origin, layout_.spacing, std::move(data));

@@ -212,6 +212,10 @@ private:
                 read_field(false);  // dataset field data (TIME, ...): not per point
             } else if (key == "point_data" || key == "cell_data") {
                 if (!have_dims) fail(ErrorKind::Format, t + " before DIMENSIONS");
+                if (const std::string problem = grid_geometry_problem(dims_, origin_, spacing_);
+                    !problem.empty()) {
+                    fail(ErrorKind::Format, "DIMENSIONS, SPACING and ORIGIN: " + problem);
+                }
                 begin_section(key);
                 return;
             } else {

@@ -488,6 +488,15 @@ TEST_F(VtkLegacy, HeaderProblemsNameTheLine) {
         {"ORIGIN 0.5 -1 2", "EXTENT 0 4 0 3 0 2", "unexpected keyword 'EXTENT'", ErrorKind::Format,
          7},
         {"DIMENSIONS 5 4 3\n", "", "POINT_DATA before DIMENSIONS", ErrorKind::Format, 7},
+        // Finite numbers whose grid is not: the last sample beyond the range of double, and a
+        // spacing below the precision of the origin (an empty box). Named at POINT_DATA.
+        {"SPACING 0.25 0.5 1.5", "SPACING 0.25 1e308 1.5",
+         "axis y: the last of 4 samples from origin -1 at spacing 1e+308 lies beyond the range "
+         "of double",
+         ErrorKind::Format, 8},
+        {"ORIGIN 0.5 -1 2", "ORIGIN 1e17 -1 2",
+         "axis x: spacing 0.25 is below the precision of coordinates near 1e+17", ErrorKind::Format,
+         8},
     };
     for (const Case& c : cases) {
         SCOPED_TRACE(c.to);
