@@ -100,7 +100,12 @@ inline void check_field(const VectorField& field) {
     if (d.x < 1 || d.y < 1 || d.z < 1) std::abort();
     if (field.data().size() != 3 * field.num_samples()) std::abort();
     if (field.data().size() * sizeof(float) > kMemoryLimit) std::abort();
+    // A box a double can hold, with room between neighbouring samples (grid_geometry_problem).
     const Box box = field.bounds();
+    if (!is_finite(box.lo) || !is_finite(box.hi) || !is_finite(box.hi - box.lo)) std::abort();
+    for (int a = 0; a < 3; ++a) {
+        if (d[a] > 1 && !(box.hi[a] > box.lo[a])) std::abort();
+    }
     for (double t : {0.0, 0.37, 0.5, 1.0}) {
         Vec3 v;
         (void)field.sample(box.lo + (box.hi - box.lo) * t, &v);
