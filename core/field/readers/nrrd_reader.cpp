@@ -82,6 +82,13 @@ VectorField read_nrrd(const std::string& path, const ReadOptions& options) {
 
     const NrrdLayout layout = nrrd_layout(h);
     const NrrdGeometry geometry = nrrd_geometry(h, kDimension, vaxis, /*allow_oriented=*/true);
+    if (!geometry.axes) {
+        if (const std::string problem =
+                grid_geometry_problem(dims, geometry.origin, geometry.spacing);
+            !problem.empty()) {
+            throw Error(ErrorKind::Format, h.path, problem);
+        }
+    }
     std::vector<float> data = read_nrrd_samples(h, layout, values, limit);
     std::vector<std::string> notes;
     if (reorder) {
