@@ -4,6 +4,7 @@
 #include "core/coherence/coherence_volume.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstring>
@@ -172,8 +173,7 @@ TEST(Coherence, WritesVtiThatReadsBack) {
     CoherenceVolume coherence(field, grid);
     coherence.update(nearest, nearest.add_line(straight({-1, 1, 1}, {6, 1, 1})));
     const fs::path dir =
-        fs::temp_directory_path() /
-        ("tracevol_coherence_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()));
+        fs::temp_directory_path() / ("tracevol_coherence_" + std::to_string(::getpid()));
     const std::string path = (dir / "coherence.vti").string();
     write_coherence_vti(path, nearest, coherence);
     ReadOptions ro;

@@ -4,6 +4,7 @@
 #include "core/io/vti_writer.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstring>
 #include <filesystem>
@@ -22,8 +23,7 @@ namespace fs = std::filesystem;
 
 fs::path temp_dir() {
     const fs::path d = fs::temp_directory_path() /
-                       ("tracevol_vti_writer_" +
-                        std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "_" +
+                       ("tracevol_vti_writer_" + std::to_string(::getpid()) + "_" +
                         ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::create_directories(d);
     return d;

@@ -1,6 +1,7 @@
 #include "core/io/vtk_polydata_writer.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -16,8 +17,7 @@ namespace fs = std::filesystem;
 
 fs::path temp_dir() {
     const fs::path d = fs::temp_directory_path() /
-                       ("tracevol_vtk_writer_" +
-                        std::to_string(::testing::UnitTest::GetInstance()->random_seed()) + "_" +
+                       ("tracevol_vtk_writer_" + std::to_string(::getpid()) + "_" +
                         ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::create_directories(d);
     return d;

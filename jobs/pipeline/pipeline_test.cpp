@@ -1,6 +1,7 @@
 #include "jobs/pipeline/pipeline.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <filesystem>
 #include <fstream>
@@ -24,7 +25,8 @@ RenderSpec small_spec() {
 }
 
 fs::path out_dir(const char* name) {
-    const fs::path d = fs::temp_directory_path() / (std::string("tracevol_pipeline_") + name);
+    const fs::path d = fs::temp_directory_path() / (std::string("tracevol_pipeline_") + name + "_" +
+                                                    std::to_string(::getpid()));
     fs::remove_all(d);
     return d;
 }

@@ -27,12 +27,14 @@ inline std::string slurp(const std::filesystem::path& p) {
     return s.str();
 }
 
-// An empty folder named after the running test, under the system temp directory.
+// An empty folder named after the running test and this process, under the system temp
+// directory (two checkouts may run the suite on one machine at once).
 inline std::filesystem::path work_dir() {
     namespace fs = std::filesystem;
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    const fs::path d = fs::temp_directory_path() / (std::string("tracevol_e2e_") +
-                                                    info->test_suite_name() + "_" + info->name());
+    const fs::path d =
+        fs::temp_directory_path() / (std::string("tracevol_e2e_") + info->test_suite_name() + "_" +
+                                     info->name() + "_" + std::to_string(::getpid()));
     fs::remove_all(d);
     fs::create_directories(d);
     return d;
