@@ -4,12 +4,56 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <string>
 
 #include "core/util/error.h"
 
 namespace tracevol {
+
+void check_field_grid(const std::string& path, Dims dims, Vec3 origin, Vec3 spacing) {
+    static const char* const kAxis[3] = {"x", "y", "z"};
+    auto num = [](double v) {
+        char buf[32];
+        std::snprintf(buf, sizeof buf, "%.9g", v);
+        return std::string(buf);
+    };
+    for (int a = 0; a < 3; ++a) {
+        if (dims[a] < 2) {
+            throw Error(ErrorKind::Format, path,
+                        "the field has " + std::to_string(dims[a]) + " sample" +
+                            (dims[a] == 1 ? "" : "s") + " along " + kAxis[a] + " (grid " +
+                            std::to_string(dims.x) + " x " + std::to_string(dims.y) + " x " +
+                            std::to_string(dims.z) +
+                            "): a field needs at least 2 along every axis to have a box to "
+                            "trace in");
+        }
+    }
+    for (int a = 0; a < 3; ++a) {
+        if (!std::isfinite(spacing[a]) || !(spacing[a] > 0)) {
+            throw Error(ErrorKind::Format, path,
+                        std::string("the spacing along ") + kAxis[a] + " is " + num(spacing[a]) +
+                            ": it must be positive and finite");
+        }
+        if (!std::isfinite(origin[a])) {
+            throw Error(ErrorKind::Format, path,
+                        std::string("the origin along ") + kAxis[a] + " is " + num(origin[a]) +
+                            ": it must be finite");
+        }
+        // The box's far corner, as VectorField::bounds computes it, must be finite and beyond
+        // the origin (a spacing below the origin's precision gives a box of zero size).
+        const double hi = origin[a] + (dims[a] - 1) * spacing[a];
+        if (!std::isfinite(hi) || !(hi > origin[a])) {
+            throw Error(ErrorKind::Format, path,
+                        std::string("the box along ") + kAxis[a] + " runs from " +
+                            num(origin[a]) + " to " + num(hi) + " (" + std::to_string(dims[a]) +
+                            " samples, spacing " + num(spacing[a]) +
+                            "): the field's box has no volume");
+        }
+    }
+}
 
 VectorField read_field_file(const std::string& path, const ReadOptions& options) {
     if (options.raw) return read_raw(path, *options.raw, options);

@@ -45,6 +45,11 @@ struct ReadOptions {
 // extension is an error listing the known ones.
 VectorField read_field_file(const std::string& path, const ReadOptions& options = {});
 
+// Refuses a grid that has no extent, naming `path` and what is wrong: fewer than 2 samples
+// along an axis, a spacing that is zero, negative or not finite, an origin that is not finite,
+// or a box whose size overflows or is zero. Every reader calls it before reading samples.
+void check_field_grid(const std::string& path, Dims dims, Vec3 origin, Vec3 spacing);
+
 VectorField read_vtk_legacy(const std::string& path, const ReadOptions& options = {});
 VectorField read_vti(const std::string& path, const ReadOptions& options = {});
 VectorField read_nrrd(const std::string& path, const ReadOptions& options = {});

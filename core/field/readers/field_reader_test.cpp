@@ -143,5 +143,61 @@ TEST_F(FieldReader, VtkExtensionsReachTheVtkReaders) {
     }
 }
 
+// A VTK legacy ASCII file of nx x ny x nz samples of (1, 0, 0).
+std::string vtk_text(Dims d, const std::string& origin, const std::string& spacing) {
+    std::string t = "# vtk DataFile Version 3.0\nt\nASCII\nDATASET STRUCTURED_POINTS\nDIMENSIONS " +
+                    std::to_string(d.x) + " " + std::to_string(d.y) + " " + std::to_string(d.z) +
+                    "\nORIGIN " + origin + "\nSPACING " + spacing + "\nPOINT_DATA " +
+                    std::to_string(d.count()) + "\nVECTORS v float\n";
+    for (std::size_t i = 0; i < d.count(); ++i) t += "1 0 0\n";
+    return t;
+}
+
+TEST_F(FieldReader, AFieldWithoutExtentIsRefusedNamingTheFileAndWhy) {
+    struct Case {
+        const char* name;
+        std::string text;
+        const char* why;
+    };
+    const Case cases[] = {
+        {"one.vtk", vtk_text({1, 1, 1}, "0 0 0", "1 1 1"), "1 sample along x"},
+        {"flat.vtk", vtk_text({4, 4, 1}, "0 0 0", "1 1 1"), "1 sample along z"},
+        {"zero.vtk", vtk_text({2, 3, 4}, "0 0 0", "1 0 1"), "SPACING must be finite and non-zero"},
+        {"negative.vtk", vtk_text({2, 3, 4}, "0 0 0", "-1 1 1"), "negative SPACING"},
+        // 1e-12 is below the precision of 4.5e6: the box along x has no size.
+        {"tiny.vtk", vtk_text({2, 2, 2}, "4.5e6 0 0", "1e-12 1 1"), "no volume"},
+        {"zero.nrrd",
+         "NRRD0004\ntype: float\ndimension: 4\nsizes: 3 2 2 2\nspacings: nan 1 -0.5 1\n"
+         "encoding: raw\nendian: little\n\n" + std::string(8 * 12, '\0'),
+         "negative spacing"},
+        {"thin.vec", le_int32(5) + le_int32(1) + le_int32(3) + std::string(15 * 12, '\0'),
+         "1 sample along y"},
+    };
+    for (const Case& c : cases) {
+        SCOPED_TRACE(c.name);
+        const std::string path = write(c.name, c.text);
+        try {
+            read_field_file(path);
+            ADD_FAILURE() << "no error";
+        } catch (const Error& e) {
+            const std::string what = e.what();
+            EXPECT_NE(what.find(c.name), std::string::npos) << what;
+            EXPECT_NE(what.find(c.why), std::string::npos) << what;
+        }
+    }
+    ReadOptions options;
+    options.raw = RawLayout{};
+    options.raw->dims = {60, 1, 1};
+    const std::string raw = write("line.raw", samples());
+    try {
+        read_field_file(raw, options);
+        ADD_FAILURE() << "no error";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("line.raw"), std::string::npos) << e.what();
+        EXPECT_NE(std::string(e.what()).find("1 sample along y"), std::string::npos) << e.what();
+    }
+    EXPECT_NO_THROW(read_field_file(write("ok.vtk", vtk_text({2, 2, 2}, "4.5e6 0 0", "1e-5 1 1"))));
+}
+
 }  // namespace
 }  // namespace tracevol

@@ -57,6 +57,7 @@ VectorField read_nrrd(const std::string& path, const ReadOptions& options) {
 
     const NrrdLayout layout = nrrd_layout(h);
     const NrrdGeometry geometry = nrrd_geometry(h, kDimension);
+    check_field_grid(path, dims, geometry.origin, geometry.spacing);
     std::vector<float> data = read_nrrd_samples(h, layout, values, limit);
     return VectorField(dims, geometry.origin, geometry.spacing, std::move(data));
 }

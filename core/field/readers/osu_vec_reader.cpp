@@ -64,6 +64,7 @@ VectorField read_osu_vec(const std::string& path, const ReadOptions& options) {
     }
     const std::int32_t* d = big_endian ? be : le;
     const Dims dims{d[0], d[1], d[2]};
+    check_field_grid(path, dims, {0, 0, 0}, {1, 1, 1});
     std::vector<float> data = read_samples(path, kHeaderBytes, 3 * dims.count(),
                                            SampleType::Float32, big_endian, options.memory_limit);
     return VectorField(dims, {0, 0, 0}, {1, 1, 1}, std::move(data));

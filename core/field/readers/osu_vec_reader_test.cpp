@@ -59,9 +59,9 @@ TEST_F(OsuVecReader, LittleEndian) {
 
 TEST_F(OsuVecReader, ByteSwappedFileIsDetected) {
     expect_field(read_osu_vec(write("swapped.vec", vec_file({5, 4, 3}, true))), {5, 4, 3});
-    // Dims sane both ways round would be ambiguous; 256 x 1 x 1 swapped reads as 65536 x
-    // 16777216 x 16777216, which the size rules out.
-    expect_field(read_osu_vec(write("swapped256.vec", vec_file({256, 1, 1}, true))), {256, 1, 1});
+    // Dims sane both ways round would be ambiguous; 256 x 2 x 2 swapped reads as 65536 x
+    // 33554432 x 33554432, which the size rules out.
+    expect_field(read_osu_vec(write("swapped256.vec", vec_file({256, 2, 2}, true))), {256, 2, 2});
 }
 
 TEST_F(OsuVecReader, WrongFileSizeSaysExpectedAndActual) {

@@ -898,6 +898,7 @@ private:
     }
 
     VectorField load() {
+        check_field_grid(path_, layout_.dims, layout_.origin, layout_.spacing);
         const std::uint64_t points = layout_.dims.count();
         std::vector<const Piece*> pieces;
         for (const Piece& p : layout_.pieces) {

@@ -510,6 +510,7 @@ private:
                 data[i] = to_float(v);
             }
         }
+        check_field_grid(path_, dims_, origin_, spacing_);
         return VectorField(dims_, origin_, spacing_, std::move(data));
     }
 
