@@ -104,6 +104,25 @@ void mark_line(const Streamline& line, const VoxelGrid& g, double voxel,
     });
 }
 
+// The k valid, unmarked voxels farthest from every line, farthest first (ties by index, so the
+// same for any thread count).
+std::vector<std::uint32_t> farthest_voxels(const NearestLineField& nearest,
+                                           const CoherenceVolume& coh, std::size_t k,
+                                           const std::vector<std::uint8_t>& taken) {
+    using Entry = std::pair<float, std::uint32_t>;
+    std::vector<Entry> all;
+    const auto& d = nearest.distance();
+    for (std::size_t v = 0; v < d.size(); ++v) {
+        if (coh.state()[v] != VoxelState::Valid || taken[v]) continue;
+        all.push_back({-d[v], std::uint32_t(v)});
+    }
+    const std::size_t n = std::min(k, all.size());
+    std::partial_sort(all.begin(), all.begin() + n, all.end());
+    std::vector<std::uint32_t> out(n);
+    for (std::size_t i = 0; i < n; ++i) out[i] = all[i].second;
+    return out;
+}
+
 double seconds_since(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -219,10 +238,12 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
     for (int iteration = 1;; ++iteration) {
         control.throw_if_cancelled("seeding");
         const SeedingIteration& last = res.iterations.back();
-        if (!res.lines.empty() && last.mean_coherence >= res.target) {
+        const bool met = !res.lines.empty() && last.mean_coherence >= res.target;
+        if (met && int(res.lines.size()) >= o.min_lines) {
             res.stop = SeedingStop::Target;
             break;
         }
+        const bool coverage = met;  // below min_lines: seed where the lines are farthest
         if (o.max_lines > 0 && int(res.lines.size()) >= o.max_lines) {
             res.stop = SeedingStop::LineBudget;
             break;
@@ -239,7 +260,9 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
         // Candidate voxels: the K worst below the target; with no line yet, K valid voxels
         // spread evenly over the grid.
         std::vector<std::uint32_t> voxels;
-        if (!res.lines.empty()) {
+        if (coverage) {
+            voxels = farthest_voxels(nearest, coh, std::size_t(k), taken);
+        } else if (!res.lines.empty()) {
             voxels = coh.lowest(std::size_t(k), res.target, taken);
         } else {
             std::vector<std::uint32_t> open;
@@ -320,7 +343,9 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
         parallel_for(usable.size(), o.threads, [&](std::size_t begin, std::size_t end) {
             for (std::size_t u = begin; u < end; ++u) {
                 const Streamline& l = cache.line(ids[usable[u]]);
-                score[u] = empty ? -l.length() : line_score(l, coh, voxel, o.score);
+                score[u] = empty      ? -l.length()
+                           : coverage ? -double(nearest.distance()[voxels[usable[u]]])
+                                      : line_score(l, coh, voxel, o.score);
             }
         });
         std::vector<std::size_t> order(usable.size());
@@ -338,6 +363,7 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
         const double before = last.mean_coherence;
         changed = insert(std::move(chosen));
         record(k, to_trace.size(), reused, changed);
+        res.iterations.back().coverage = coverage;
         const double gain = res.iterations.back().mean_coherence - before;
         k = gain < o.k_improvement ? std::min(o.k_max, int(std::ceil(k * o.k_factor)))
                                    : std::max(o.k_min, int(std::floor(k / o.k_factor)));

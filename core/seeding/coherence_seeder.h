@@ -62,6 +62,11 @@ struct SeedingOptions {
 
     // Budgets; 0 means none (max_lines 0 still stops at the target).
     int max_lines = 0;
+    // Coverage: the target does not stop the loop before this many lines. Once it is met,
+    // each further line is seeded at the unmarked voxel farthest from every line (the K
+    // farthest are traced, the farthest long enough is inserted), so that a simple flow one
+    // line already represents still shows its extent. 0 turns it off (the paper's loop).
+    int min_lines = 0;
     int max_iterations = 1000;
     double max_seconds = 0;
 
@@ -92,6 +97,7 @@ struct SeedingIteration {
     std::size_t changed_voxels = 0;
     double update_seconds =
         0;  // adding the inserted lines to the nearest-line and coherence volumes
+    bool coverage = false;  // seeded for coverage (min_lines), the target being met
 };
 
 struct SeedingResult {

@@ -34,6 +34,35 @@ double distance_to_line(const Vec3& p, const Streamline& l) {
     return best;
 }
 
+TEST(CoherenceSeeder, MinLinesSpreadsLinesWhereOneAlreadyMeetsTheTarget) {
+    // A uniform stream: the centre line alone makes every voxel coherent (c = 1).
+    const VectorField f = make_analytic_field("uniform", {})->sample_grid({16, 16, 16});
+    const VoxelGrid grid = VoxelGrid::of(f);
+    SeedingOptions o = fast_options();
+    const SeedingResult one = seed_by_coherence(f, grid, o);
+    EXPECT_EQ(one.stop, SeedingStop::Target);
+    EXPECT_EQ(one.lines.size(), 1u);
+    o.min_lines = 6;
+    const SeedingResult r = seed_by_coherence(f, grid, o);
+    EXPECT_EQ(r.stop, SeedingStop::Target);
+    ASSERT_EQ(r.lines.size(), 6u);
+    ASSERT_EQ(r.iterations.size(), 6u);
+    EXPECT_FALSE(r.iterations[0].coverage);
+    for (std::size_t i = 1; i < r.iterations.size(); ++i) EXPECT_TRUE(r.iterations[i].coverage);
+    // Each coverage line goes through the voxel farthest from the lines before it: no two
+    // seeds closer than a quarter of the box (16 voxels across; the farthest-point spacing of
+    // 6 lines in a square of side 1 is about 0.4).
+    const double side = f.bounds().size().x;
+    for (std::size_t i = 0; i < r.lines.size(); ++i)
+        for (std::size_t j = 0; j < i; ++j)
+            EXPECT_GT(distance_to_line(r.lines[i].seed, r.lines[j]), 0.25 * side) << i << " " << j;
+    // The same lines whatever the thread count.
+    o.threads = 1;
+    const SeedingResult r1 = seed_by_coherence(f, grid, o);
+    ASSERT_EQ(r1.lines.size(), r.lines.size());
+    for (std::size_t i = 0; i < r.lines.size(); ++i) EXPECT_EQ(r1.lines[i].seed, r.lines[i].seed);
+}
+
 TEST(CoherenceSeeder, TornadoReachesTheTargetAndRecordsEveryIteration) {
     const VectorField f = tornado(40);
     const VoxelGrid grid = VoxelGrid::of(f);

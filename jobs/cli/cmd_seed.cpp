@@ -31,6 +31,9 @@ std::vector<OptionSpec> seed_specs() {
         {"theta-deg", true, false,
          "DEG  target mean coherence cos(theta) (default " + format_number(d.theta_deg) + ")"},
         {"max-lines", true, false, "N  line budget (random and grid: the line count; required)"},
+        {"min-lines", true, false,
+         "N  coherence: keep seeding, where the lines are farthest, until N lines even once the "
+         "target is met (default 0)"},
         {"max-iterations", true, false,
          "N  iteration budget (default " + std::to_string(d.max_iterations) + ")"},
         {"max-seconds", true, false, "S  wall-time budget (default none)"},
@@ -101,7 +104,8 @@ nlohmann::ordered_json iteration_json(const SeedingIteration& it) {
             {"traced", it.traced},
             {"reused", it.reused},
             {"changed_voxels", it.changed_voxels},
-            {"update_seconds", it.update_seconds}};
+            {"update_seconds", it.update_seconds},
+            {"coverage", it.coverage}};
 }
 
 }  // namespace
@@ -130,6 +134,7 @@ int cmd_seed(const std::vector<std::string>& argv) {
         throw Error(ErrorKind::InvalidArgument, "--theta-deg", "must be in (0, 90)");
     }
     o.max_lines = args.int_or("max-lines", 0, 1, 1000000);
+    o.min_lines = args.int_or("min-lines", 0, 0, 1000000);
     o.max_iterations = args.int_or("max-iterations", o.max_iterations, 1, 100000000);
     o.max_seconds = args.has("max-seconds") ? args.positive_or("max-seconds", 1) : 0;
     o.k_initial = args.int_or("k-initial", o.k_initial, 1, 10000000);

@@ -158,7 +158,7 @@ int cmd_validate(const std::vector<std::string>& argv) {
     } else {
         field_note = "field file found, not read; --load-field reads it and checks its box";
     }
-    if (box) rounds.add_later(resolve_field_box(&spec, *box));
+    if (box) rounds.add_later(resolve_field_box(&spec, *box, *dims));
     if (dims && box && rounds.errors().empty()) {
         const MemoryEstimate need = estimate_memory(spec, *dims, *box);
         if (need.total() > memory_limit) {

@@ -455,7 +455,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         field = load_field(spec.field.source, ro, options.threads);
         control.charge("field", field.memory_bytes());
         field_id = field_key(spec.field);
-        throw_spec_errors(resolve_field_box(&spec, field.bounds()), spec.field.source);
+        throw_spec_errors(resolve_field_box(&spec, field.bounds(), field.dims()), spec.field.source);
         return false;
     });
     const MemoryEstimate estimate = estimate_memory(spec, field.dims(), field.bounds());
@@ -802,6 +802,9 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         it["stop"] = std::string(to_string(seeding.stop));
         it["target"] = seeding.target;
         it["reached"] = seeding.iterations.back().mean_coherence;
+        it["min_lines"] = spec.lines.seeding.min_lines;
+        it["coverage_lines"] = std::count_if(seeding.iterations.begin(), seeding.iterations.end(),
+                                             [](const SeedingIteration& s) { return s.coverage; });
         it["traced"] = seeding.traced;
         it["reused"] = seeding.reused;
         auto& h = it["history"] = nlohmann::ordered_json::array();
@@ -810,6 +813,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                          {"k", s.k},
                          {"mean_coherence", s.mean_coherence},
                          {"fraction_below", s.fraction_below},
+                         {"coverage", s.coverage},
                          {"seconds", s.seconds}});
     }
     if (coherence) {

@@ -779,7 +779,7 @@ SubmitResult JobService::submit(const SubmitRequest& req) try {
             throw ServiceError(ServiceErrorKind::BadRequest, "bad_spec", e.what(), "/field/source");
         }
     }
-    errors = resolve_field_box(&spec, box);
+    errors = resolve_field_box(&spec, box, dims);
     if (!errors.empty()) throw spec_errors(errors);
     const MemoryEstimate need = estimate_memory(spec, dims, box);
     if (need.total() > s.options.job_memory)

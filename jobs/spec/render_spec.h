@@ -17,6 +17,18 @@
 
 namespace tracevol {
 
+// A length as a spec gives it (docs/spec.md, "Lengths"): world units, a percentage of the
+// diagonal of the field's box, voxels of the volume the key is about (the smallest spacing of
+// the trace or coherence volume), or cells of the field's grid (its smallest spacing).
+// resolve_field_box() turns each into world units once the box is known.
+enum class LengthUnit { World, Percent, Voxels, Cells };
+
+struct Length {
+    double value = 0;
+    LengthUnit unit = LengthUnit::World;
+    bool operator==(const Length&) const = default;
+};
+
 struct FieldSpec {
     std::string source = "builtin:tornado:64";  // a file path or builtin:NAME[:N]
     std::string array;                          // for files with several vector arrays
@@ -29,19 +41,34 @@ enum class LinesSource {
     File,       // read a VTK POLYDATA file of lines (as `tracevol trace` writes)
 };
 
+// The spec's seeding defaults: the core's, with coverage up to 8 lines (docs/spec.md), so
+// that the minimal spec shows a flow that one line already represents.
+inline SeedingOptions spec_seeding_defaults() {
+    SeedingOptions s;
+    s.min_lines = 8;
+    return s;
+}
+
 struct LinesSpec {
     LinesSource source = LinesSource::Automatic;
-    SeedingOptions seeding;     // Automatic: theta, K, budgets...; seeding.integration is used
+    // Automatic: theta, K, budgets...; seeding.integration is used.
+    SeedingOptions seeding = spec_seeding_defaults();
     std::vector<Vec3> seeds;    // Seeds
     std::string file;           // File
     IntegrationOptions integration;  // Seeds (and Automatic, copied into seeding.integration)
+    // integration.max_length as given; 0 world units means ten times the box diagonal.
+    Length max_length{0, LengthUnit::World};
 };
 
 struct VolumesSpec {
     // Voxels per axis of the coherence and trace volumes over the field's box; 0 = the field's
-    // own grid for coherence, 128 for the trace volume.
+    // own grid for coherence, 128 along the longest axis for the trace volume. A single number
+    // N (the *_longest flag) is the longest axis: resolve_field_box() gives the others from the
+    // box so that voxels stay (nearly) cubic.
     Dims coherence{0, 0, 0};
     Dims trace{128, 128, 128};
+    bool coherence_longest = false;
+    bool trace_longest = true;
 };
 
 struct AppearanceSpec {
@@ -59,6 +86,15 @@ struct ViewSpec {
     // field's box along view.slice_axis (resolve_field_box() in spec_json.h fills both).
     bool slice_position_given = false;
     AppearanceSpec appearance;
+    // The lengths as given (view holds their world values once resolve_field_box() ran):
+    // thickness and fade in trace voxels by default, distance_scale a share of the diagonal.
+    Length thickness{1.25, LengthUnit::Voxels};
+    Length fade{0.625, LengthUnit::Voxels};
+    Length distance_scale{5, LengthUnit::Percent};
+    // One per clip plane: a world offset keeps n.p + offset >= 0; a relative one is measured
+    // from the box's centre, n.(p - centre) + offset >= 0.
+    std::vector<Length> clip_offsets;
+    bool lengths_resolved = false;
 };
 
 struct AnimationSpec {

@@ -438,6 +438,75 @@ bool read_dims(Checker& c, const Json& v, const std::string& ptr, int lo, int hi
     return false;
 }
 
+// Which relative units a length key takes besides world units and "N%": "voxels" for keys
+// about a volume (trace or coherence), "cells" for keys about the field's grid.
+enum class RelativeTo { Volume, Grid };
+
+const char* unit_name(LengthUnit u) {
+    switch (u) {
+        case LengthUnit::Percent:
+            return "%";
+        case LengthUnit::Voxels:
+            return " voxels";
+        case LengthUnit::Cells:
+            return " cells";
+        case LengthUnit::World:
+            break;
+    }
+    return "";
+}
+
+// A length: a number (world units), or a string "N%" (of the box diagonal), "N voxels" (for
+// keys about a volume) or "N cells" (of the field's grid); N in `r` either way.
+bool read_length(Checker& c, const Json& v, const std::string& ptr, const Range& r,
+                 RelativeTo rel, Length* out) {
+    const std::string units = rel == RelativeTo::Volume ? "\"N%\" or \"N voxels\""
+                                                        : "\"N%\" or \"N cells\"";
+    if (v.is_number()) {
+        double x = 0;
+        if (!read_number(c, v, ptr, r, &x)) return false;
+        *out = {x, LengthUnit::World};
+        return true;
+    }
+    if (!v.is_string()) {
+        c.error(ptr, "expected a length: a number (world units) or a string " + units + ", got " +
+                         describe(v));
+        return false;
+    }
+    const std::string& text = v.get_ref<const std::string&>();
+    double x = 0;
+    const char* begin = text.data();
+    const char* end = text.data() + text.size();
+    const auto parsed = std::from_chars(begin, end, x, std::chars_format::general);
+    std::string unit(parsed.ptr, end);
+    while (!unit.empty() && unit.front() == ' ') unit.erase(0, 1);
+    LengthUnit u = LengthUnit::World;
+    if (unit == "%")
+        u = LengthUnit::Percent;
+    else if (rel == RelativeTo::Volume && (unit == "voxels" || unit == "voxel"))
+        u = LengthUnit::Voxels;
+    else if (rel == RelativeTo::Grid && (unit == "cells" || unit == "cell"))
+        u = LengthUnit::Cells;
+    if (parsed.ec != std::errc() || parsed.ptr == begin || u == LengthUnit::World ||
+        !std::isfinite(x)) {
+        c.error(ptr, "expected a length: a number (world units) or a string " + units + ", got " +
+                         describe(v));
+        return false;
+    }
+    if (!r.contains(x)) {
+        c.error(ptr, num(x) + " is not in " + r.text() + " (" + in_quotes(text) + ")");
+        return false;
+    }
+    *out = {x, u};
+    return true;
+}
+
+// The JSON of a length: a number in world units, else its string.
+Json length_json(const Length& l) {
+    if (l.unit == LengthUnit::World) return l.value;
+    return num(l.value) + unit_name(l.unit);
+}
+
 // One JSON object being read: remembers which keys were read (or deliberately refused), so
 // that finish() can report the rest as unknown, with a suggestion.
 class Obj {
@@ -667,7 +736,8 @@ bool read_points(Checker& c, const Json& v, const std::string& ptr, std::vector<
     return ok;
 }
 
-void check_integration(Checker& c, const Json* v, const std::string& ptr, IntegrationOptions* o) {
+void check_integration(Checker& c, const Json* v, const std::string& ptr, IntegrationOptions* o,
+                       Length* max_length) {
     const Json* j = object_or_null(c, v, ptr);
     if (!j) return;
     Obj ob(c, *j, ptr);
@@ -695,7 +765,11 @@ void check_integration(Checker& c, const Json* v, const std::string& ptr, Integr
     bool time = !o->normalize;
     if (ob.boolean("time", &time)) o->normalize = !time;
     ob.integer("max_steps", 1, 100000000, &o->max_steps);
-    ob.number("max_length", kNonNegative, &o->max_length);
+    if (const Json* m = ob.get("max_length")) {
+        if (read_length(c, *m, ob.at("max_length"), kNonNegative, RelativeTo::Grid, max_length) &&
+            max_length->unit == LengthUnit::World)
+            o->max_length = max_length->value;
+    }
     ob.number("critical_speed", Range{0, 1, false, true}, &o->critical_speed);
     ob.integer("loop_visits", 1, 1000000, &o->loop_visits);
     ob.finish();
@@ -760,6 +834,7 @@ void check_lines(Checker& c, const Json* v, LinesSpec* l) {
         o.integer("insert_per_iteration", 1, 1000, &s.insert_per_iteration);
     if (var.use("score", {"automatic"})) o.choice("score", kScores, &s.score);
     if (var.use("max_lines", {"automatic"})) o.integer("max_lines", 0, 1000000, &s.max_lines);
+    if (var.use("min_lines", {"automatic"})) o.integer("min_lines", 0, 1000000, &s.min_lines);
     if (var.use("max_iterations", {"automatic"}))
         o.integer("max_iterations", 1, 100000000, &s.max_iterations);
     if (var.use("max_seconds", {"automatic"}))
@@ -810,7 +885,8 @@ void check_lines(Checker& c, const Json* v, LinesSpec* l) {
         }
     }
     if (var.use("integration", {"automatic", "seeds"}))
-        check_integration(c, o.get("integration"), o.at("integration"), &l->integration);
+        check_integration(c, o.get("integration"), o.at("integration"), &l->integration,
+                          &l->max_length);
     s.integration = l->integration;
     o.finish();
 }
@@ -828,10 +904,12 @@ VolumesGiven check_volumes(Checker& c, const Json* v, VolumesSpec* vol) {
     if (const Json* x = o.get("coherence")) {
         given.coherence = true;
         read_dims(c, *x, o.at("coherence"), 2, kMaxVolume, true, &vol->coherence);
+        vol->coherence_longest = x->is_number() && vol->coherence.x > 0;
     }
     if (const Json* x = o.get("trace")) {
         given.trace = true;
         read_dims(c, *x, o.at("trace"), 2, kMaxVolume, false, &vol->trace);
+        vol->trace_longest = x->is_number();
     }
     o.finish();
     return given;
@@ -919,7 +997,7 @@ void check_lighting(Checker& c, const Json& v, const std::string& ptr, RaycastVi
 }
 
 void check_clip_planes(Checker& c, const Json& v, const std::string& ptr,
-                       std::vector<ClipPlane>* planes) {
+                       std::vector<ClipPlane>* planes, std::vector<Length>* offsets) {
     if (!v.is_array()) {
         c.error(ptr, "expected a list of {\"normal\", \"offset\"}, got " + describe(v));
         return;
@@ -930,16 +1008,23 @@ void check_clip_planes(Checker& c, const Json& v, const std::string& ptr,
         return;
     }
     planes->clear();
+    offsets->clear();
     for (std::size_t i = 0; i < v.size(); ++i) {
         const std::string p = child(ptr, i);
         const Json* j = object_or_null(c, &v[i], p);
         if (!j) continue;
         Obj o(c, *j, p);
         ClipPlane plane;
+        Length offset;
         o.vec3("normal", true, &plane.normal);
-        o.number("offset", kAnyFinite, &plane.offset);
+        if (const Json* f = o.get("offset")) {
+            if (read_length(c, *f, o.at("offset"), kAnyFinite, RelativeTo::Volume, &offset) &&
+                offset.unit == LengthUnit::World)
+                plane.offset = offset.value;
+        }
         o.finish();
         planes->push_back(plane);
+        offsets->push_back(offset);
     }
 }
 
@@ -1007,18 +1092,27 @@ void check_view(Checker& c, const Json& v, const std::string& ptr, ViewSpec* vs)
             check_appearance(c, *a, o.at("appearance"), &vs->appearance);
     }
     bool thickness_ok = true;
-    const bool thickness_given = o.has("thickness");
-    if (var.use("thickness", {"trace", "blend"}))
-        thickness_ok = !thickness_given || o.number("thickness", kPositive, &view.thickness);
+    if (var.use("thickness", {"trace", "blend"})) {
+        if (const Json* t = o.get("thickness"))
+            thickness_ok = read_length(c, *t, o.at("thickness"), kPositive, RelativeTo::Volume,
+                                       &vs->thickness);
+    }
     if (var.use("fade", {"trace", "blend"})) {
-        if (!o.has("fade")) {
-            if (thickness_given) view.fade = view.thickness / 2;
-        } else if (o.number("fade", kNonNegative, &view.fade) && thickness_ok &&
-                   view.fade > view.thickness) {
-            c.error(o.at("fade"), num(view.fade) + " is not in [0, " + num(view.thickness) +
-                                      "] (at most thickness)");
+        if (const Json* f = o.get("fade")) {
+            // Checked against thickness here when both are in one unit, else once resolved.
+            if (read_length(c, *f, o.at("fade"), kNonNegative, RelativeTo::Volume, &vs->fade) &&
+                thickness_ok && vs->fade.unit == vs->thickness.unit &&
+                vs->fade.value > vs->thickness.value) {
+                c.error(o.at("fade"), length_json(vs->fade).dump() + " is not in [0, " +
+                                          length_json(vs->thickness).dump() +
+                                          "] (at most thickness)");
+            }
+        } else {
+            vs->fade = {vs->thickness.value / 2, vs->thickness.unit};
         }
     }
+    if (vs->thickness.unit == LengthUnit::World) view.thickness = vs->thickness.value;
+    if (vs->fade.unit == LengthUnit::World) view.fade = vs->fade.value;
     if (var.use("halo", {"trace", "blend"})) o.boolean("halo", &view.halo);
     if (var.use("l_offset", {"trace", "blend"})) o.number("l_offset", kLOffset, &view.l_offset);
     if (var.use("l_repeat", {"trace", "blend"})) o.number("l_repeat", kLRepeat, &view.l_repeat);
@@ -1026,7 +1120,7 @@ void check_view(Checker& c, const Json& v, const std::string& ptr, ViewSpec* vs)
         if (const Json* l = o.get("lighting")) check_lighting(c, *l, o.at("lighting"), &view);
     }
     if (const Json* p = o.get("clip_planes"))
-        check_clip_planes(c, *p, o.at("clip_planes"), &view.clip_planes);
+        check_clip_planes(c, *p, o.at("clip_planes"), &view.clip_planes, &vs->clip_offsets);
     if (var.use("depth_cue", {"trace", "coherence_volume", "blend"}))
         o.number("depth_cue", kUnit, &view.depth_cue);
     if (const Json* b = o.get("background"))
@@ -1039,7 +1133,12 @@ void check_view(Checker& c, const Json& v, const std::string& ptr, ViewSpec* vs)
     if (var.use("coherence_k", {"coherence_volume", "blend"}))
         o.number("coherence_k", kCoherenceK, &view.coherence_k);
     if (var.use("distance_scale", {"coherence_slice", "coherence_volume", "blend"}))
-        o.number("distance_scale", kPositive, &view.distance_scale);
+        if (const Json* d = o.get("distance_scale")) {
+            if (read_length(c, *d, o.at("distance_scale"), kPositive, RelativeTo::Volume,
+                            &vs->distance_scale) &&
+                vs->distance_scale.unit == LengthUnit::World)
+                view.distance_scale = vs->distance_scale.value;
+        }
     o.finish();
 }
 
@@ -1176,7 +1275,7 @@ Json integration_json(const IntegrationOptions& o) {
     j["direction"] = std::string(to_string(o.direction));
     j["time"] = !o.normalize;
     j["max_steps"] = o.max_steps;
-    j["max_length"] = o.max_length;
+    j["max_length"] = o.max_length;  // lines_json writes the length as given over it
     j["critical_speed"] = o.critical_speed;
     j["loop_visits"] = o.loop_visits;
     return j;
@@ -1204,14 +1303,17 @@ Json lines_json(const LinesSpec& l) {
         j["insert_per_iteration"] = s.insert_per_iteration;
         j["score"] = std::string(to_string(s.score));
         j["max_lines"] = s.max_lines;
+        j["min_lines"] = s.min_lines;
         j["max_iterations"] = s.max_iterations;
         j["max_seconds"] = s.max_seconds;
         j["min_length_voxels"] = s.min_length_voxels;
         j["min_spacing_voxels"] = s.min_spacing_voxels;
         j["integration"] = integration_json(s.integration);
+        j["integration"]["max_length"] = length_json(l.max_length);
     } else if (l.source == LinesSource::Seeds) {
         j["seeds"] = points_json(l.seeds);
         j["integration"] = integration_json(l.integration);
+        j["integration"]["max_length"] = length_json(l.max_length);
     } else {
         j["file"] = l.file;
     }
@@ -1241,8 +1343,8 @@ Json view_json(const ViewSpec& vs) {
                 a["dims"] = dims_json(vs.appearance.file_dims);
             j["appearance"] = a;
         }
-        j["thickness"] = v.thickness;
-        j["fade"] = v.fade;
+        j["thickness"] = length_json(vs.thickness);
+        j["fade"] = length_json(vs.fade);
         j["halo"] = v.halo;
         j["l_offset"] = v.l_offset;
         j["l_repeat"] = v.l_repeat;
@@ -1258,8 +1360,12 @@ Json view_json(const ViewSpec& vs) {
         j["lighting"] = light;
     }
     Json planes = Json::array();
-    for (const ClipPlane& p : v.clip_planes)
-        planes.push_back({{"normal", vec_json(p.normal)}, {"offset", p.offset}});
+    for (std::size_t i = 0; i < v.clip_planes.size(); ++i) {
+        const Length offset = i < vs.clip_offsets.size() ? vs.clip_offsets[i]
+                                                          : Length{v.clip_planes[i].offset};
+        planes.push_back({{"normal", vec_json(v.clip_planes[i].normal)},
+                          {"offset", length_json(offset)}});
+    }
     j["clip_planes"] = planes;
     if (v.mode != RenderMode::CoherenceSlice) j["depth_cue"] = v.depth_cue;
     j["background"] =
@@ -1273,7 +1379,7 @@ Json view_json(const ViewSpec& vs) {
     }
     if (v.mode == RenderMode::CoherenceVolume || v.mode == RenderMode::Blend)
         j["coherence_k"] = v.coherence_k;
-    if (mode_needs_coherence(v.mode)) j["distance_scale"] = v.distance_scale;
+    if (mode_needs_coherence(v.mode)) j["distance_scale"] = length_json(vs.distance_scale);
     return j;
 }
 
@@ -1573,10 +1679,15 @@ nlohmann::ordered_json resolved_spec_json(const RenderSpec& spec) {
     j["lines"] = lines_json(spec.lines);
     Json volumes = Json::object();
     if (spec_uses_coherence_volume(spec)) {
-        volumes["coherence"] =
-            spec.volumes.coherence == Dims{0, 0, 0} ? Json(0) : dims_json(spec.volumes.coherence);
+        volumes["coherence"] = spec.volumes.coherence == Dims{0, 0, 0} ? Json(0)
+                               : spec.volumes.coherence_longest
+                                   ? Json(spec.volumes.coherence.x)
+                                   : dims_json(spec.volumes.coherence);
     }
-    if (spec_uses_trace_volume(spec)) volumes["trace"] = dims_json(spec.volumes.trace);
+    if (spec_uses_trace_volume(spec)) {
+        volumes["trace"] = spec.volumes.trace_longest ? Json(spec.volumes.trace.x)
+                                                      : dims_json(spec.volumes.trace);
+    }
     j["volumes"] = volumes;
     Json views = Json::array();
     for (const ViewSpec& v : spec.views) views.push_back(view_json(v));
@@ -1644,8 +1755,73 @@ std::string format_spec_json(const nlohmann::ordered_json& j) {
     return out;
 }
 
-std::vector<SpecError> resolve_field_box(RenderSpec* spec, const Box& box) {
+Dims aspect_dims(const Box& box, int longest) {
+    const Vec3 size = box.size();
+    const double most = std::max({size.x, size.y, size.z});
+    Dims d{longest, longest, longest};
+    if (!(most > 0)) return d;
+    for (int a = 0; a < 3; ++a) {
+        const long n = std::lround((longest - 1) * (size[a] / most)) + 1;
+        (a == 0 ? d.x : a == 1 ? d.y : d.z) = int(std::clamp<long>(n, 2, longest));
+    }
+    return d;
+}
+
+namespace {
+
+// The smallest spacing of `dims` points spanning the box corner to corner.
+double smallest_spacing(const Box& box, Dims dims) {
+    const Vec3 size = box.size();
+    double h = kInf;
+    for (int a = 0; a < 3; ++a)
+        if (dims[a] > 1) h = std::min(h, size[a] / (dims[a] - 1));
+    return std::isfinite(h) ? h : length(size);
+}
+
+}  // namespace
+
+std::vector<SpecError> resolve_field_box(RenderSpec* spec, const Box& box, Dims field_dims) {
     Checker c;
+    // Volumes given as one number: that is the longest axis, the others follow the box.
+    VolumesSpec& vol = spec->volumes;
+    if (vol.trace_longest) {
+        vol.trace = aspect_dims(box, vol.trace.x);
+        vol.trace_longest = false;
+    }
+    if (vol.coherence_longest) {
+        vol.coherence = aspect_dims(box, vol.coherence.x);
+        vol.coherence_longest = false;
+    }
+    const double diagonal = length(box.size());
+    const double cell = smallest_spacing(box, field_dims);
+    const double trace_voxel = smallest_spacing(box, vol.trace);
+    const double coherence_voxel =
+        vol.coherence.x > 0 ? smallest_spacing(box, vol.coherence) : cell;
+    auto world = [&](Length* l, double voxel) {
+        switch (l->unit) {
+            case LengthUnit::Percent:
+                l->value *= diagonal / 100;
+                break;
+            case LengthUnit::Voxels:
+                l->value *= voxel;
+                break;
+            case LengthUnit::Cells:
+                l->value *= cell;
+                break;
+            case LengthUnit::World:
+                break;
+        }
+        l->unit = LengthUnit::World;
+        return l->value;
+    };
+    // Lines: max_length 0 is ten box diagonals (as the tracer takes it), echoed as that.
+    if (spec->lines.source != LinesSource::File) {
+        Length& ml = spec->lines.max_length;
+        double m = world(&ml, cell);
+        if (m == 0) ml.value = m = 10 * diagonal;
+        spec->lines.integration.max_length = m;
+        spec->lines.seeding.integration.max_length = m;
+    }
     const std::string box_text = vec_text(box.lo) + " to " + vec_text(box.hi);
     auto check_points = [&](const std::vector<Vec3>& points) {
         for (std::size_t i = 0; i < points.size(); ++i) {
@@ -1670,6 +1846,25 @@ std::vector<SpecError> resolve_field_box(RenderSpec* spec, const Box& box) {
             v.camera = default_camera(box);
             v.camera.fov_deg = fov;
             vs.camera_given = true;
+        }
+        if (!vs.lengths_resolved) {
+            v.thickness = world(&vs.thickness, trace_voxel);
+            v.fade = world(&vs.fade, trace_voxel);
+            v.distance_scale = world(&vs.distance_scale, coherence_voxel);
+            for (std::size_t p = 0; p < vs.clip_offsets.size() && p < v.clip_planes.size(); ++p) {
+                ClipPlane& plane = v.clip_planes[p];
+                if (vs.clip_offsets[p].unit != LengthUnit::World) {
+                    // Measured from the box's centre: n.(p - centre) + offset >= 0.
+                    const double rel = world(&vs.clip_offsets[p], trace_voxel);
+                    vs.clip_offsets[p].value = rel - dot(normalize(plane.normal), box.center());
+                }
+                plane.offset = vs.clip_offsets[p].value;
+            }
+            vs.lengths_resolved = true;
+            if (mode_draws_trace(v.mode) && v.fade > v.thickness) {
+                c.error(ptr + "/fade", num(v.fade) + " is not in [0, " + num(v.thickness) +
+                                           "] (at most thickness, in world units)");
+            }
         }
         if (mode_draws_trace(v.mode) && v.thickness > half_diagonal) {
             c.error(ptr + "/thickness", num(v.thickness) + " is not in (0, " + num(half_diagonal) +

@@ -60,10 +60,17 @@ nlohmann::ordered_json resolved_spec_json(const RenderSpec& spec);
 // A spec as text for people: two-space indents, arrays of numbers ([x, y, z]) on one line.
 std::string format_spec_json(const nlohmann::ordered_json& j);
 
-// What needs the field's box, once it is known: fills the default cameras (default_camera(box)
-// with the view's fov_deg) and coherence-slice positions (the box's centre), and checks seeds
-// (inside the box), thickness (at most half the box's diagonal) and slice positions (inside).
-std::vector<SpecError> resolve_field_box(RenderSpec* spec, const Box& box);
+// What needs the field's box and grid, once they are known: gives volumes set by one number
+// (the longest axis) the box's aspect ratio, turns every length into world units (echoed so
+// in the resolved spec; field_dims gives the cells), fills the default cameras
+// (default_camera(box) with the view's fov_deg) and coherence-slice positions (the box's
+// centre), and checks seeds (inside the box), thickness (at most half the box's diagonal),
+// fade (at most thickness) and slice positions (inside). Running it twice changes nothing.
+std::vector<SpecError> resolve_field_box(RenderSpec* spec, const Box& box, Dims field_dims);
+
+// Voxels per axis for `longest` along the box's longest axis, the others in proportion
+// (rounded, at least 2), so that voxels are as near cubic as whole numbers allow.
+Dims aspect_dims(const Box& box, int longest);
 
 // Files the spec names: the field file (if not builtin) and the lines file exist; an appearance
 // texture exists and, raw, holds dims.x * dims.y * dims.z RGBA8 texels, or, NRRD (.nrrd,

@@ -572,7 +572,7 @@ TEST(SpecJson, EveryExampleParses) {
         // Every example uses a builtin field, so its box is known here.
         ASSERT_TRUE(is_builtin_name(spec.field.source));
         const auto errors =
-            resolve_field_box(&spec, load_analytic_field(spec.field.source)->bounds());
+            resolve_field_box(&spec, load_analytic_field(spec.field.source)->bounds(), {48, 48, 48});
         EXPECT_TRUE(errors.empty()) << joined(errors);
         for (const ViewSpec& v : spec.views) EXPECT_TRUE(v.camera_given);
     }
@@ -599,7 +599,7 @@ TEST(SpecJson, FieldBoxFillsDefaultsAndChecks) {
                       &spec)
                     .empty());
     const Box box{{0, 0, 0}, {1, 2, 3}};
-    const auto errors = resolve_field_box(&spec, box);
+    const auto errors = resolve_field_box(&spec, box, {2, 3, 4});
     EXPECT_EQ(pointers(errors), (std::set<std::string>{"/lines/seeds/1", "/views/0/thickness"}))
         << joined(errors);
     const Camera expected = default_camera(box);
@@ -608,6 +608,64 @@ TEST(SpecJson, FieldBoxFillsDefaultsAndChecks) {
     EXPECT_EQ(spec.views[0].view.camera.fov_deg, 30);  // the spec's fov kept
     EXPECT_TRUE(spec.views[1].slice_position_given);
     EXPECT_EQ(spec.views[1].view.slice_position, 0.5);  // the box's centre along x
+}
+
+TEST(SpecJson, LengthsRelativeToTheBoxResolveToWorldUnits) {
+    // A box of 7 x 7 x 255 (8 x 8 x 256 samples, spacing 1): the trace volume's 128 is its z.
+    RenderSpec spec;
+    ASSERT_TRUE(check(R"({"version": 1, "lines": {"source": "seeds", "seeds": [[4500001, 5200001, 1]],
+        "integration": {"max_length": "40 cells"}},
+        "views": [{"thickness": "1%", "clip_planes": [{"normal": [0, 0, 2], "offset": "10 voxels"}]},
+                  {"mode": "coherence_slice", "distance_scale": "2 voxels"}]})",
+                      &spec)
+                    .empty());
+    // Before the box is known the resolved spec says what was given.
+    const auto before = resolved_spec_json(spec);
+    EXPECT_EQ(before["views"][0]["thickness"], "1%");
+    EXPECT_EQ(before["views"][0]["fade"], "0.5%");
+    EXPECT_EQ(before["views"][0]["clip_planes"][0]["offset"], "10 voxels");
+    EXPECT_EQ(before["volumes"]["trace"], 128);
+    RenderSpec again;
+    ASSERT_TRUE(check(before.dump(), &again).empty());
+    EXPECT_EQ(resolved_spec_json(again), before);
+
+    const Box box{{4.5e6, 5.2e6, 0}, {4.5e6 + 7, 5.2e6 + 7, 255}};
+    ASSERT_TRUE(resolve_field_box(&spec, box, {8, 8, 256}).empty());
+    EXPECT_EQ(spec.volumes.trace, (Dims{4, 4, 128}));  // round(127 * 7 / 255) + 1
+    const double diagonal = length(box.size());
+    EXPECT_DOUBLE_EQ(spec.views[0].view.thickness, diagonal / 100);
+    EXPECT_DOUBLE_EQ(spec.views[0].view.fade, diagonal / 200);
+    // 10 voxels of 255 / 127 above the centre (z = 127.5): keeps z >= 127.5 - 20.08.
+    const ClipPlane& plane = spec.views[0].view.clip_planes[0];
+    EXPECT_NEAR(plane.offset, 10 * 255.0 / 127 - 127.5, 1e-9);
+    EXPECT_DOUBLE_EQ(spec.views[1].view.distance_scale, 2.0);  // the field's grid: cells of 1
+    EXPECT_DOUBLE_EQ(spec.lines.integration.max_length, 40.0);
+    // Echoed in world units, and resolving again changes nothing.
+    const auto after = resolved_spec_json(spec);
+    EXPECT_DOUBLE_EQ(after["views"][0]["thickness"].get<double>(), diagonal / 100);
+    EXPECT_EQ(after["volumes"]["trace"], nlohmann::ordered_json::array({4, 4, 128}));
+    ASSERT_TRUE(resolve_field_box(&spec, box, {8, 8, 256}).empty());
+    EXPECT_EQ(resolved_spec_json(spec), after);
+
+    // The defaults: 1.25 trace voxels, fade half of it, distance scale 5% of the diagonal.
+    RenderSpec d;
+    ASSERT_TRUE(check(R"({"version": 1, "views": [{}, {"mode": "blend"}]})", &d).empty());
+    const Box unit{{0, 0, 0}, {1e-5, 1e-5, 1e-5}};
+    ASSERT_TRUE(resolve_field_box(&d, unit, {32, 32, 32}).empty());
+    EXPECT_EQ(d.volumes.trace, (Dims{128, 128, 128}));
+    EXPECT_DOUBLE_EQ(d.views[0].view.thickness, 1.25e-5 / 127);
+    EXPECT_DOUBLE_EQ(d.views[0].view.fade, 0.625e-5 / 127);
+    EXPECT_DOUBLE_EQ(d.views[1].view.distance_scale, 0.05 * length(unit.size()));
+
+    // Bad lengths name their pointer and the units the key takes.
+    const auto errors = check(R"({"version": 1, "views": [{"thickness": "2 cells",
+        "fade": "3 voxels"}, {"thickness": "-1%"}, {"thickness": "1.5voxels", "fade": "2 voxels"}],
+        "lines": {"integration": {"max_length": "3 voxels"}}})");
+    EXPECT_EQ(pointers(errors),
+              (std::set<std::string>{"/views/0/thickness", "/views/1/thickness",
+                                     "/views/2/fade", "/lines/integration/max_length"}))
+        << joined(errors);
+    EXPECT_NE(joined(errors).find("\"N%\" or \"N voxels\""), std::string::npos) << joined(errors);
 }
 
 TEST(SpecJson, JsonOverloadAndNull) {
