@@ -1,6 +1,8 @@
 #include "core/io/vtk_polydata_writer.h"
 
+#include <algorithm>
 #include <climits>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -31,7 +33,7 @@ public:
         if (count_ > 0) out_ << ((count_ % 9) == 0 ? '\n' : ' ');
         if constexpr (std::is_floating_point_v<T>) {
             char buf[32];
-            std::snprintf(buf, sizeof buf, "%.9g", double(value));
+            std::snprintf(buf, sizeof buf, sizeof(T) == 8 ? "%.17g" : "%.9g", double(value));
             out_ << buf;
         } else {
             out_ << static_cast<long long>(value);
@@ -42,6 +44,11 @@ public:
         put(float(v.x));
         put(float(v.y));
         put(float(v.z));
+    }
+    void put3_double(const Vec3& v) {
+        put(v.x);
+        put(v.y);
+        put(v.z);
     }
     void end() {
         out_ << '\n';
@@ -78,9 +85,29 @@ void write_streamlines_vtk(const std::string& path, const std::vector<Streamline
                "3 loop 4 max_steps 5 max_length 6 invalid_value 7 step_underflow\n";
         out << (options.binary ? "BINARY\n" : "ASCII\n");
         out << "DATASET POLYDATA\n";
-        out << "POINTS " << npoints << " float\n";
+        // float32 keeps 7 digits of a coordinate: positions far from the origin compared with
+        // the lines' extent (a field at 4.5e6 m with a spacing of 1 m) would lose their shape,
+        // so they are written as double (ASCII with 17 digits) when float would err by more than
+        // 1e-6 of that extent.
+        Vec3 lo{1e300, 1e300, 1e300}, hi{-1e300, -1e300, -1e300};
+        double largest = 0;
         for (const auto& l : lines)
-            for (const auto& p : l.points) w.put3(p.position);
+            for (const auto& p : l.points)
+                for (int a = 0; a < 3; ++a) {
+                    lo[a] = std::min(lo[a], p.position[a]);
+                    hi[a] = std::max(hi[a], p.position[a]);
+                    largest = std::max(largest, std::fabs(p.position[a]));
+                }
+        const double extent = npoints > 0 ? length(hi - lo) : 0;
+        const bool wide = extent > 0 && largest * 6e-8 > 1e-6 * extent;
+        out << "POINTS " << npoints << (wide ? " double\n" : " float\n");
+        for (const auto& l : lines)
+            for (const auto& p : l.points) {
+                if (wide)
+                    w.put3_double(p.position);
+                else
+                    w.put3(p.position);
+            }
         w.end();
         out << "LINES " << ncells << ' ' << (ncells + npoints) << '\n';
         std::int32_t next = 0;

@@ -97,7 +97,10 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
         upload(distance_tex_, 1, d.data(), false, false, grid_.dims);
     }
     skip_grid_ = {};
-    band_ = v.band;
+    band_ = v.band;  // in the frame's units already
+    unit_ = v.unit > 0 ? v.unit : 1;
+    origin_ = v.unit > 0 ? v.grid.origin : Vec3{0, 0, 0};
+    const float to_frame = float(1 / unit_);
     if (has_trace_ && v.empty_space) {
         const EmptySpaceVolume& e = *v.empty_space;
         if (e.radius.size() != e.grid.count() || !(e.grid.bounds().lo == grid_.bounds().lo)) {
@@ -105,7 +108,13 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
                         "the empty-space volume does not match the grid");
         }
         skip_grid_ = e.grid;
-        upload(skip_tex_, 1, e.radius.data(), false, false, e.grid.dims);
+        if (v.unit > 0) {
+            std::vector<float> r(e.radius);
+            for (float& x : r) x *= to_frame;
+            upload(skip_tex_, 1, r.data(), false, false, e.grid.dims);
+        } else {
+            upload(skip_tex_, 1, e.radius.data(), false, false, e.grid.dims);
+        }
         gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
         gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
     }
@@ -115,7 +124,10 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
         std::vector<float> cd(2 * grid_.count());
         for (std::size_t i = 0; i < grid_.count(); ++i) {
             cd[2 * i] = v.coherence[i];
-            cd[2 * i + 1] = v.coherence_distance ? v.coherence_distance[i] : 0.0f;
+            cd[2 * i + 1] = v.coherence_distance
+                                ? (v.unit > 0 ? v.coherence_distance[i] * to_frame
+                                              : v.coherence_distance[i])
+                                : 0.0f;
         }
         upload(coherence_tex_, 2, cd.data(), false, false, grid_.dims);
     }
@@ -172,20 +184,29 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
     const ShaderProgram& program = this->program(v.mode, v.lighting);
     program.use();
 
-    const Box box = grid_.bounds();
-    const Mat4 inv = inverse(view_projection(v.camera, double(v.width) / v.height, box));
+    // Everything GL sees is in the frame q = (p - origin_) / unit_ (the identity unless
+    // set_volumes was given a unit): positions P, lengths L.
+    const double s = unit_;
+    auto P = [&](const Vec3& p) { return (p - origin_) / s; };
+    auto L = [&](double x) { return x / s; };
+    const Box world_box = grid_.bounds();
+    const Box box{P(world_box.lo), P(world_box.hi)};
+    Camera camera = v.camera;
+    camera.eye = P(v.camera.eye);
+    camera.target = P(v.camera.target);
+    const Mat4 inv = inverse(view_projection(camera, double(v.width) / v.height, box));
     float m[16];
     for (int i = 0; i < 16; ++i) m[i] = float(inv[i]);
     auto loc = [&](const char* name) { return program.uniform_location(name); };
     gl_.glUniformMatrix4fv(loc("u_inv_view_proj"), 1, GL_FALSE, m);
-    gl_.glUniform3f(loc("u_eye"), float(v.camera.eye.x), float(v.camera.eye.y),
-                    float(v.camera.eye.z));
+    gl_.glUniform3f(loc("u_eye"), float(camera.eye.x), float(camera.eye.y),
+                    float(camera.eye.z));
     gl_.glUniform3f(loc("u_box_lo"), float(box.lo.x), float(box.lo.y), float(box.lo.z));
     gl_.glUniform3f(loc("u_box_hi"), float(box.hi.x), float(box.hi.y), float(box.hi.z));
     gl_.glUniform3f(loc("u_dims"), float(grid_.dims.x), float(grid_.dims.y), float(grid_.dims.z));
-    gl_.glUniform1f(loc("u_step"), float(v.step_voxels * min_component(grid_.spacing)));
-    gl_.glUniform1f(loc("u_thickness"), float(v.thickness));
-    gl_.glUniform1f(loc("u_fade"), float(v.fade));
+    gl_.glUniform1f(loc("u_step"), float(L(v.step_voxels * min_component(grid_.spacing))));
+    gl_.glUniform1f(loc("u_thickness"), float(L(v.thickness)));
+    gl_.glUniform1f(loc("u_fade"), float(L(v.fade)));
     gl_.glUniform1i(loc("u_halo"), v.halo ? 1 : 0);
     gl_.glUniform1f(loc("u_l_offset"), float(v.l_offset));
     gl_.glUniform1f(loc("u_l_scale"), float(v.l_repeat));
@@ -197,7 +218,8 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
     for (std::size_t i = 0; i < v.clip_planes.size(); ++i) {
         const Vec3 n = normalize(v.clip_planes[i].normal);
         planes[4 * i] = float(n.x), planes[4 * i + 1] = float(n.y), planes[4 * i + 2] = float(n.z);
-        planes[4 * i + 3] = float(v.clip_planes[i].offset);
+        // n.p + w >= 0 with p = origin + s q: n.q + (w + n.origin) / s >= 0.
+        planes[4 * i + 3] = float(L(v.clip_planes[i].offset + dot(n, origin_)));
     }
     gl_.glUniform1i(loc("u_clip_count"), int(v.clip_planes.size()));
     gl_.glUniform4fv(loc("u_clip"), 8, planes);
@@ -205,24 +227,26 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
     gl_.glUniform4f(loc("u_background"), float(v.background[0]), float(v.background[1]),
                     float(v.background[2]), float(v.background[3]));
     gl_.glUniform1i(loc("u_slice_axis"), std::clamp(v.slice_axis, 0, 2));
-    gl_.glUniform1f(loc("u_slice_position"), float(v.slice_position));
+    const int slice_axis = std::clamp(v.slice_axis, 0, 2);
+    gl_.glUniform1f(loc("u_slice_position"),
+                    float(L(v.slice_position - origin_[slice_axis])));
     gl_.glUniform1f(loc("u_coherence_k"), float(v.coherence_k));
-    gl_.glUniform1f(loc("u_distance_scale"), float(v.distance_scale));
+    gl_.glUniform1f(loc("u_distance_scale"), float(L(v.distance_scale)));
     // Skipping by the trace volume's own d needs no extra volume; the coarse empty-space
     // volume, when given, adds long jumps far from every line.
     const bool skip = v.skip_empty && v.mode == RenderMode::Trace;
     gl_.glUniform1i(loc("u_skip_empty"), skip ? 1 : 0);
-    gl_.glUniform1f(loc("u_voxel_diagonal"), float(length(grid_.spacing)));
+    gl_.glUniform1f(loc("u_voxel_diagonal"), float(L(length(grid_.spacing))));
     gl_.glUniform3i(loc("u_skip_dims"), skip_grid_.dims.x, skip_grid_.dims.y, skip_grid_.dims.z);
-    gl_.glUniform3f(loc("u_skip_spacing"), float(skip_grid_.spacing.x), float(skip_grid_.spacing.y),
-                    float(skip_grid_.spacing.z));
-    gl_.glUniform1f(loc("u_skip_half_diagonal"), float(0.5 * length(skip_grid_.spacing)));
+    gl_.glUniform3f(loc("u_skip_spacing"), float(L(skip_grid_.spacing.x)),
+                    float(L(skip_grid_.spacing.y)), float(L(skip_grid_.spacing.z)));
+    gl_.glUniform1f(loc("u_skip_half_diagonal"), float(L(0.5 * length(skip_grid_.spacing))));
     // EmptySpaceVolume::radius holds back a whole fine diagonal for trilinear filtering, which
     // errs by at most half of it; with the band at least T + 0.55 diagonal, a point whose true
     // distance is T + 0.55 diagonal has filtered d >= T, so 0.45 of it can be given back.
-    const double diagonal = length(grid_.spacing);
+    const double diagonal = L(length(grid_.spacing));
     gl_.glUniform1f(loc("u_skip_margin_back"),
-                    band_ >= v.thickness + 0.55 * diagonal ? float(0.45 * diagonal) : 0.0f);
+                    band_ >= L(v.thickness) + 0.55 * diagonal ? float(0.45 * diagonal) : 0.0f);
     gl_.glActiveTexture(GL_TEXTURE4);
     gl_.glBindTexture(GL_TEXTURE_3D, skip_tex_);
     gl_.glUniform1i(loc("u_skip"), 4);
@@ -269,7 +293,7 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
 
     std::vector<float> depth = target_->read_first_hit();  // both top row first
     for (float& d : depth)
-        if (d >= 1e38f) d = std::numeric_limits<float>::infinity();
+        d = d >= 1e38f ? std::numeric_limits<float>::infinity() : float(d * s);  // world again
     return from_premultiplied(v.width, v.height, target_->read_rgba_f32(), std::move(depth));
 }
 

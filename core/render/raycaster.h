@@ -40,6 +40,12 @@ struct RaycastVolumes {
     const float* normals = nullptr;             // 3 floats, the gradient of d (eq. 6): lighting
     const float* coherence = nullptr;           // c in [-1, 1]: the coherence modes
     const float* coherence_distance = nullptr;  // d of the nearest line, for B = Scale(d)
+    // 0: trace's d, U, V, `band`, the empty-space radius and coherence_distance are in world
+    // units and GL works in world coordinates. > 0: trace's d, U, V and `band` are in units
+    // of `unit` (the others are still world and are scaled on upload), and every position,
+    // length and the camera go to GL in the frame q = (p - grid.origin) / unit, so that
+    // float32 and binary16 lose nothing to the field's origin or scale (docs/accuracy.md).
+    double unit = 0;
 };
 
 struct ClipPlane {
@@ -111,6 +117,8 @@ private:
     int band_rows_ = 0;
     std::optional<Framebuffer> target_;  // float colour + first-hit depth, resized on demand
     VoxelGrid grid_;
+    double unit_ = 1;  // the frame GL works in: q = (p - origin_) / unit_
+    Vec3 origin_{0, 0, 0};
     bool has_trace_ = false, has_normals_ = false, has_coherence_ = false, has_appearance_ = false;
 };
 

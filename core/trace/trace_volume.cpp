@@ -415,19 +415,28 @@ TraceVolume build_trace_volume(const std::vector<Streamline>& lines, const Voxel
     return out;
 }
 
-std::vector<std::uint16_t> TraceVolume::rgba16f(int threads) const {
+std::vector<std::uint16_t> TraceVolume::rgba16f(int threads, double unit) const {
     const std::size_t n = d.size();
     std::vector<std::uint16_t> out;
     assign_large(out, 4 * n, std::uint16_t(0));
-    const std::uint16_t empty_d = float_to_half_up(band);
+    // unit 1 divides nothing, so the world-unit texture stays the same bits.
+    const bool scaled = unit != 1;
+    const float inv = float(1 / unit);
+    const std::uint16_t empty_d = float_to_half_up(scaled ? float(band / unit) : band);
     parallel_for(
         n, threads,
         [&](std::size_t b, std::size_t e) {
             for (std::size_t i = b; i < e; ++i) {
-                out[4 * i + 0] = line[i] < 0 ? empty_d : float_to_half(d[i]);
+                if (scaled) {
+                    out[4 * i + 0] = line[i] < 0 ? empty_d : float_to_half(d[i] * inv);
+                    out[4 * i + 2] = float_to_half(u[i] * inv);
+                    out[4 * i + 3] = float_to_half(v[i] * inv);
+                } else {
+                    out[4 * i + 0] = line[i] < 0 ? empty_d : float_to_half(d[i]);
+                    out[4 * i + 2] = float_to_half(u[i]);
+                    out[4 * i + 3] = float_to_half(v[i]);
+                }
                 out[4 * i + 1] = float_to_half(l[i]);
-                out[4 * i + 2] = float_to_half(u[i]);
-                out[4 * i + 3] = float_to_half(v[i]);
             }
         },
         1 << 15);

@@ -61,7 +61,10 @@ struct TraceVolume {
     // Interleaved (d, l, U, V) as IEEE binary16 (round to nearest even), for a GL RGBA16F 3D
     // texture: kHalfBytesPerVoxel bytes per voxel, x fastest. Empty voxels hold d =
     // float_to_half_up(band), so that `d >= band` still holds for them against the float band.
-    std::vector<std::uint16_t> rgba16f(int threads = 0) const;
+    // d, U and V are divided by `unit` first (the raycaster's frame, RaycastVolumes::unit), so
+    // that binary16 keeps its 11 bits whatever the field's scale: in world units a box of
+    // 1e-4 would leave d subnormal, one of 1e5 beyond 65504.
+    std::vector<std::uint16_t> rgba16f(int threads = 0, double unit = 1) const;
     // Bytes held by the arrays.
     std::size_t memory_bytes() const;
 };

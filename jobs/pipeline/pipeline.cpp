@@ -378,7 +378,6 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     bool draws_coherence = false;  // a view shows it: the frames stage uploads it
     std::string coherence_why = spec.output.coherence_vti ? "output coherence.vti" : "";
     std::string trace_why = spec.output.trace_vti ? "output trace.vti" : "";
-    double band = 0;
     const bool need_frames = !spec.views.empty() && (spec.output.png || spec.output.exr);
     for (std::size_t i = 0; need_frames && i < spec.views.size(); ++i) {
         const RaycastView& v = spec.views[i].view;
@@ -389,7 +388,6 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         }
         if (v.mode == RenderMode::Trace || v.mode == RenderMode::Blend) {
             need_trace = true;
-            band = std::max(band, v.thickness);
             if (trace_why.empty())
                 trace_why = std::string("view ") + std::to_string(i) + " draws lines";
             need_normals |= v.lighting;
@@ -401,7 +399,6 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         coherence_why = "automatic seeding builds it";
     }
     need_trace = need_trace || spec_uses_trace_volume(spec);
-    if (band == 0) band = 0.01;
 
     auto stage = [&](const std::string& name, bool run, const std::string& why, auto&& body) {
         StageReport r;
@@ -542,6 +539,14 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
 
     // 4. Trace volume, 5. normals. Both on the trace grid over the field's box.
     const VoxelGrid trace_grid = VoxelGrid::spanning(field.bounds(), spec.volumes.trace);
+    // The band the trace volume is exact in: the thickest tube, in world units, which the
+    // views have only once resolve_field_box ran (the field stage); without a trace view (a
+    // trace.vti alone), the default thickness of 1.25 voxels.
+    double band = 0;
+    for (const ViewSpec& vs : spec.views)
+        if (vs.view.mode == RenderMode::Trace || vs.view.mode == RenderMode::Blend)
+            band = std::max(band, vs.view.thickness);
+    if (band == 0) band = 1.25 * min_component(trace_grid.spacing);
     TraceVolume trace;
     std::vector<float> normals;
     Hasher tk;
@@ -620,8 +625,13 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                                           trace_grid.count() / 8 * sizeof(float));
             if (need_normals) held.charge("frames", normals.size() * sizeof(float));
             Raycaster raycaster(*context);
+            // GL works in trace voxels from the box's corner (RaycastVolumes::unit), so that
+            // float32 and binary16 keep their precision at any origin and scale.
+            const double frame_unit = min_component(
+                need_trace ? trace_grid.spacing : coherence->grid().spacing);
             const std::vector<std::uint16_t> half =
-                need_trace ? trace.rgba16f(options.threads) : std::vector<std::uint16_t>{};
+                need_trace ? trace.rgba16f(options.threads, frame_unit)
+                           : std::vector<std::uint16_t>{};
             EmptySpaceVolume empty;
             if (need_trace)
                 empty = build_empty_space(lines, trace_grid, 2, options.threads, control);
@@ -631,11 +641,12 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
             // seeding built it.
             RaycastVolumes rv;
             rv.grid = need_trace ? trace_grid : coherence->grid();
+            rv.unit = frame_unit;
             if (need_trace) {
                 rv.trace = half.data();
                 rv.normals = need_normals ? normals.data() : nullptr;
                 rv.empty_space = &empty;
-                rv.band = trace.band;
+                rv.band = float(trace.band / frame_unit);
             }
             std::vector<float> coherence_on_grid, distance_on_grid;
             if (draws_coherence) {
