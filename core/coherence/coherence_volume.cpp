@@ -195,7 +195,7 @@ std::size_t CoherenceVolume::memory_bytes() const {
 }
 
 void write_coherence_vti(const std::string& path, const NearestLineField& nearest,
-                         const CoherenceVolume& coherence) {
+                         const CoherenceVolume& coherence, Vec3 shift) {
     if (!(nearest.grid() == coherence.grid())) {
         throw Error(ErrorKind::InvalidArgument, path,
                     "the nearest-line field and the coherence volume are on different grids");
@@ -205,7 +205,7 @@ void write_coherence_vti(const std::string& path, const NearestLineField& neares
     const std::vector<float> tangent = nearest.tangent_volume();
     const auto* state = reinterpret_cast<const std::uint8_t*>(coherence.state().data());
     const VoxelGrid& g = nearest.grid();
-    VtiImage image{g.dims, g.origin, g.spacing, {}, "coherence", "tangent"};
+    VtiImage image{g.dims, g.origin + shift, g.spacing, {}, "coherence", "tangent"};
     image.arrays.push_back(VtiArray::of("coherence", coherence.coherence()));
     image.arrays.push_back(VtiArray::of("distance", nearest.distance()));
     image.arrays.push_back(VtiArray::of("t", nearest.t()));

@@ -92,7 +92,8 @@ private:
 
 // The nearest-line and coherence volumes as one VTK image (.vti) for ParaView: point arrays
 // coherence, distance, t, line, segment, state and tangent.
+// `shift` is added to the grid's origin in the file (volumes built relative to the box corner).
 void write_coherence_vti(const std::string& path, const NearestLineField& nearest,
-                         const CoherenceVolume& coherence);
+                         const CoherenceVolume& coherence, Vec3 shift = {});
 
 }  // namespace tracevol

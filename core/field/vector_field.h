@@ -36,6 +36,8 @@ public:
 
     const Dims& dims() const { return dims_; }
     const Vec3& origin() const { return origin_; }
+    // Moves the grid (the samples stay): the pipeline computes relative to the box's corner.
+    void set_origin(const Vec3& origin) { origin_ = origin; }
     const Vec3& spacing() const { return spacing_; }
     std::size_t num_samples() const { return dims_.count(); }
     const std::vector<float>& data() const { return data_; }

@@ -487,10 +487,10 @@ std::vector<float> distance_gradient(const TraceVolume& volume, int threads,
 }
 
 void write_trace_volume_vti(const std::string& path, const TraceVolume& volume,
-                            const std::vector<float>* gradient) {
+                            const std::vector<float>* gradient, Vec3 shift) {
     VtiImage image;
     image.dims = volume.grid.dims;
-    image.origin = volume.grid.origin;
+    image.origin = volume.grid.origin + shift;
     image.spacing = volume.grid.spacing;
     image.arrays = {VtiArray::of("d", volume.d), VtiArray::of("l", volume.l),
                     VtiArray::of("U", volume.u), VtiArray::of("V", volume.v),

@@ -92,7 +92,9 @@ std::vector<float> distance_gradient(const TraceVolume& volume, int threads = 0,
 
 // A .vti with point arrays d, l, U, V and line (and the gradient as "gradient" when given), for
 // ParaView. Throws Error(Io) when the file cannot be written.
+// `shift` is added to the grid's origin in the file (the pipeline builds volumes relative to
+// the field's box corner and writes them in world coordinates).
 void write_trace_volume_vti(const std::string& path, const TraceVolume& volume,
-                            const std::vector<float>* gradient = nullptr);
+                            const std::vector<float>* gradient = nullptr, Vec3 shift = {});
 
 }  // namespace tracevol

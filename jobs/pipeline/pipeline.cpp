@@ -64,7 +64,8 @@ std::string field_key(const FieldSpec& f) {
 
 std::string lines_key(const std::string& field, const LinesSpec& l) {
     Hasher h;
-    h.add(std::string("lines/1")).add(field).add(std::int64_t(l.source));
+    // 2: lines relative to the field's box corner.
+    h.add(std::string("lines/2")).add(field).add(std::int64_t(l.source));
     const SeedingOptions& s = l.seeding;
     if (l.source == LinesSource::Automatic) {
         h.add(s.theta_deg).add(std::int64_t(s.initial)).add(std::int64_t(s.k_initial));
@@ -443,6 +444,11 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
 
     // 1. Field.
     VectorField field;
+    Vec3 shift{0, 0, 0};  // the field's origin: world = computed + shift
+    auto shifted = [&](std::vector<Vec3> points) {
+        for (Vec3& p : points) p = p - shift;
+        return points;
+    };
     std::string field_id;
     stage("field", true, "every stage needs the domain", [&] {
         ReadOptions ro;
@@ -453,6 +459,12 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         control.charge("field", field.memory_bytes());
         field_id = field_key(spec.field);
         throw_spec_errors(resolve_field_box(&spec, field.bounds(), field.dims()), spec.field.source);
+        // Every later stage works relative to the box's corner: the integrator's steps and the
+        // volumes keep double's 16 digits for the box, not for its distance from the world's
+        // origin (docs/accuracy.md). Seeds, cameras and clip planes are shifted on the way in,
+        // lines and volumes back on the way out; the spec and the report stay in world units.
+        shift = field.origin();
+        field.set_origin({0, 0, 0});
         return false;
     });
     const MemoryEstimate estimate = estimate_memory(spec, field.dims(), field.bounds());
@@ -486,18 +498,23 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                                        ? VoxelGrid::spanning(field.bounds(), spec.volumes.coherence)
                                        : VoxelGrid::of(field);
             SeedingOptions so = spec.lines.seeding;
+            so.seeds = shifted(so.seeds);
             so.threads = options.threads;
             so.control = control;
             seeding = seed_by_coherence(field, grid, so);
             lines = std::move(seeding.lines);
         } else if (spec.lines.source == LinesSource::Seeds) {
-            throw_if_stopped(trace_streamlines(field, spec.lines.seeds, spec.lines.integration,
+            throw_if_stopped(trace_streamlines(field, shifted(spec.lines.seeds), spec.lines.integration,
                                                options.threads, control, &lines),
                              "lines", control);
         } else {
             lines = read_streamlines_vtk(spec.lines.file,
                                          std::min(spec.field.max_memory, options.memory_limit));
             control.charge("lines", lines_bytes(lines));
+            for (Streamline& l : lines) {
+                l.seed = l.seed - shift;
+                for (StreamlinePoint& p : l.points) p.position = p.position - shift;
+            }
             // Files without an up array get the flow-following frame from this field.
             for (Streamline& l : lines) {
                 const bool has_up =
@@ -712,6 +729,13 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                         bound = vi;
                     }
                     RaycastView v = vs.view;
+                    v.camera.eye = v.camera.eye - shift;
+                    v.camera.target = v.camera.target - shift;
+                    // n.(q + shift) + w >= 0 for the unit normal n.
+                    for (ClipPlane& c : v.clip_planes)
+                        c.offset += dot(normalize(c.normal), shift);
+                    const int axis = std::clamp(v.slice_axis, 0, 2);
+                    v.slice_position -= shift[axis];
                     v.width = spec.output.width;
                     v.height = spec.output.height;
                     v.l_offset += f * spec.animation.l_offset_per_frame;
@@ -744,16 +768,21 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     // 7. Artifacts and the report.
     stage("outputs", true, "lines, volumes and report.json", [&] {
         if (spec.output.lines_vtk) {
-            write_streamlines_vtk((out / "lines.vtk").string(), lines);
+            std::vector<Streamline> world = lines;  // back to world coordinates
+            for (Streamline& l : world) {
+                l.seed = l.seed + shift;
+                for (StreamlinePoint& p : l.points) p.position = p.position + shift;
+            }
+            write_streamlines_vtk((out / "lines.vtk").string(), world);
             result.files.push_back("lines.vtk");
         }
         if (spec.output.coherence_vti && coherence) {
-            write_coherence_vti((out / "coherence.vti").string(), *nearest, *coherence);
+            write_coherence_vti((out / "coherence.vti").string(), *nearest, *coherence, shift);
             result.files.push_back("coherence.vti");
         }
         if (spec.output.trace_vti && need_trace) {
             write_trace_volume_vti((out / "trace.vti").string(), trace,
-                                   normals.empty() ? nullptr : &normals);
+                                   normals.empty() ? nullptr : &normals, shift);
             result.files.push_back("trace.vti");
         }
         return false;

@@ -123,14 +123,12 @@ double farthest(const std::vector<tracevol::Vec3>& a, const std::vector<tracevol
 }
 
 constexpr double kUnitSpacing = 1.0 / 31;
-// Not yet here: a spacing of 1e-5 at an origin of 4.5e6, where double resolves 1e-4 of a cell
-// and the integrator, working in world coordinates, loses its smallest steps (lines run to
-// max_steps, a minute of seeding, other lines; docs/accuracy.md).
 const Grid kGrids[] = {
     {32, 32, 32, {0, 0, 0}, kUnitSpacing},
     {32, 32, 32, {0, 0, 0}, 1e-5},
     {32, 32, 32, {0, 0, 0}, 1000},
     {32, 32, 32, {4.5e6, 5.2e6, 0}, kUnitSpacing},
+    {32, 32, 32, {4.5e6, 5.2e6, 0}, 1e-5},
     {32, 32, 32, {4.5e6, 5.2e6, 0}, 1000},
 };
 
