@@ -61,7 +61,10 @@ struct TraceVolume {
     // Interleaved (d, l, U, V) as IEEE binary16 (round to nearest even), for a GL RGBA16F 3D
     // texture: kHalfBytesPerVoxel bytes per voxel, x fastest. Empty voxels hold d =
     // float_to_half_up(band), so that `d >= band` still holds for them against the float band.
-    std::vector<std::uint16_t> rgba16f(int threads = 0) const;
+    // d, U and V are divided by `unit` first (the raycaster's frame, RaycastVolumes::unit), so
+    // that binary16 keeps its 11 bits whatever the field's scale: in world units a box of
+    // 1e-4 would leave d subnormal, one of 1e5 beyond 65504.
+    std::vector<std::uint16_t> rgba16f(int threads = 0, double unit = 1) const;
     // Bytes held by the arrays.
     std::size_t memory_bytes() const;
 };
@@ -89,7 +92,9 @@ std::vector<float> distance_gradient(const TraceVolume& volume, int threads = 0,
 
 // A .vti with point arrays d, l, U, V and line (and the gradient as "gradient" when given), for
 // ParaView. Throws Error(Io) when the file cannot be written.
+// `shift` is added to the grid's origin in the file (the pipeline builds volumes relative to
+// the field's box corner and writes them in world coordinates).
 void write_trace_volume_vti(const std::string& path, const TraceVolume& volume,
-                            const std::vector<float>* gradient = nullptr);
+                            const std::vector<float>* gradient = nullptr, Vec3 shift = {});
 
 }  // namespace tracevol

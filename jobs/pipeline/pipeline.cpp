@@ -65,7 +65,8 @@ std::string field_key(const FieldSpec& f) {
 
 std::string lines_key(const std::string& field, const LinesSpec& l) {
     Hasher h;
-    h.add(std::string("lines/1")).add(field).add(std::int64_t(l.source));
+    // 2: lines relative to the field's box corner.
+    h.add(std::string("lines/2")).add(field).add(std::int64_t(l.source));
     const SeedingOptions& s = l.seeding;
     if (l.source == LinesSource::Automatic) {
         h.add(s.theta_deg).add(std::int64_t(s.initial)).add(std::int64_t(s.k_initial));
@@ -379,7 +380,6 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     bool draws_coherence = false;  // a view shows it: the frames stage uploads it
     std::string coherence_why = spec.output.coherence_vti ? "output coherence.vti" : "";
     std::string trace_why = spec.output.trace_vti ? "output trace.vti" : "";
-    double band = 0;
     const bool need_frames = !spec.views.empty() && (spec.output.png || spec.output.exr);
     for (std::size_t i = 0; need_frames && i < spec.views.size(); ++i) {
         const RaycastView& v = spec.views[i].view;
@@ -390,7 +390,6 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         }
         if (v.mode == RenderMode::Trace || v.mode == RenderMode::Blend) {
             need_trace = true;
-            band = std::max(band, v.thickness);
             if (trace_why.empty())
                 trace_why = std::string("view ") + std::to_string(i) + " draws lines";
             need_normals |= v.lighting;
@@ -402,7 +401,6 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         coherence_why = "automatic seeding builds it";
     }
     need_trace = need_trace || spec_uses_trace_volume(spec);
-    if (band == 0) band = 0.01;
 
     auto stage = [&](const std::string& name, bool run, const std::string& why, auto&& body) {
         StageReport r;
@@ -448,6 +446,11 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     // 1. Field.
     VectorField field;
     int flat_axis = -1;  // of the field as read: a 2-D field is drawn as a slab
+    Vec3 shift{0, 0, 0};  // the field's origin: world = computed + shift
+    auto shifted = [&](std::vector<Vec3> points) {
+        for (Vec3& p : points) p = p - shift;
+        return points;
+    };
     std::string field_id;
     stage("field", true, "every stage needs the domain", [&] {
         ReadOptions ro;
@@ -456,18 +459,33 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         ro.allow_external_files = options.allow_external_files;
         field = load_field(spec.field.source, ro, options.threads);
         flat_axis = field.flat_axis();
-        if (flat_axis >= 0) {
-            // A plane has no depth for the volumes: a slab one cell thick, with the trace
-            // volume's layers on its faces and on the plane itself.
-            field = slab_of_flat_field(field);
-            for (Dims* d : {&spec.volumes.trace, &spec.volumes.coherence}) {
-                if (d->count() == 0) continue;  // the field's own grid
-                (flat_axis == 0 ? d->x : flat_axis == 1 ? d->y : d->z) = 3;
+        // A plane has no depth for the volumes: a slab one cell thick, with the trace volume's
+        // layers on its faces and on the plane itself. Its volumes get 3 voxels across the
+        // slab once the lengths are resolved; until then 2 (one slab apart), so that a length
+        // in voxels is one of the plane's voxels, not a third of the slab.
+        auto set_flat = [&](int n) {
+            VolumesSpec& v = spec.volumes;
+            for (auto [d, longest] : {std::pair{&v.trace, v.trace_longest},
+                                      std::pair{&v.coherence, v.coherence_longest}}) {
+                // The field's own grid, or one number that resolve_field_box spreads.
+                if (d->count() == 0 || longest) continue;
+                (flat_axis == 0 ? d->x : flat_axis == 1 ? d->y : d->z) = n;
             }
+        };
+        if (flat_axis >= 0) {
+            field = slab_of_flat_field(field);
+            set_flat(2);
         }
         control.charge("field", field.memory_bytes());
         field_id = field_key(spec.field);
-        throw_spec_errors(resolve_field_box(&spec, field.bounds()), spec.field.source);
+        throw_spec_errors(resolve_field_box(&spec, field.bounds(), field.dims()), spec.field.source);
+        if (flat_axis >= 0) set_flat(3);
+        // Every later stage works relative to the box's corner: the integrator's steps and the
+        // volumes keep double's 16 digits for the box, not for its distance from the world's
+        // origin (docs/accuracy.md). Seeds, cameras and clip planes are shifted on the way in,
+        // lines and volumes back on the way out; the spec and the report stay in world units.
+        shift = field.origin();
+        field.set_origin({0, 0, 0});
         return false;
     });
     result.field_notes = field.notes();
@@ -502,18 +520,23 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                                        ? VoxelGrid::spanning(field.bounds(), spec.volumes.coherence)
                                        : VoxelGrid::of(field);
             SeedingOptions so = spec.lines.seeding;
+            so.seeds = shifted(so.seeds);
             so.threads = options.threads;
             so.control = control;
             seeding = seed_by_coherence(field, grid, so);
             lines = std::move(seeding.lines);
         } else if (spec.lines.source == LinesSource::Seeds) {
-            throw_if_stopped(trace_streamlines(field, spec.lines.seeds, spec.lines.integration,
+            throw_if_stopped(trace_streamlines(field, shifted(spec.lines.seeds), spec.lines.integration,
                                                options.threads, control, &lines),
                              "lines", control);
         } else {
             lines = read_streamlines_vtk(spec.lines.file,
                                          std::min(spec.field.max_memory, options.memory_limit));
             control.charge("lines", lines_bytes(lines));
+            for (Streamline& l : lines) {
+                l.seed = l.seed - shift;
+                for (StreamlinePoint& p : l.points) p.position = p.position - shift;
+            }
             // Files without an up array get the flow-following frame from this field.
             for (Streamline& l : lines) {
                 const bool has_up =
@@ -555,6 +578,14 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
 
     // 4. Trace volume, 5. normals. Both on the trace grid over the field's box.
     const VoxelGrid trace_grid = VoxelGrid::spanning(field.bounds(), spec.volumes.trace);
+    // The band the trace volume is exact in: the thickest tube, in world units, which the
+    // views have only once resolve_field_box ran (the field stage); without a trace view (a
+    // trace.vti alone), the default thickness of 1.25 voxels.
+    double band = 0;
+    for (const ViewSpec& vs : spec.views)
+        if (vs.view.mode == RenderMode::Trace || vs.view.mode == RenderMode::Blend)
+            band = std::max(band, vs.view.thickness);
+    if (band == 0) band = 1.25 * min_component(trace_grid.spacing);
     TraceVolume trace;
     std::vector<float> normals;
     Hasher tk;
@@ -633,8 +664,13 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                                           trace_grid.count() / 8 * sizeof(float));
             if (need_normals) held.charge("frames", normals.size() * sizeof(float));
             Raycaster raycaster(*context);
+            // GL works in trace voxels from the box's corner (RaycastVolumes::unit), so that
+            // float32 and binary16 keep their precision at any origin and scale.
+            const double frame_unit = min_component(
+                need_trace ? trace_grid.spacing : coherence->grid().spacing);
             const std::vector<std::uint16_t> half =
-                need_trace ? trace.rgba16f(options.threads) : std::vector<std::uint16_t>{};
+                need_trace ? trace.rgba16f(options.threads, frame_unit)
+                           : std::vector<std::uint16_t>{};
             EmptySpaceVolume empty;
             if (need_trace)
                 empty = build_empty_space(lines, trace_grid, 2, options.threads, control);
@@ -644,11 +680,12 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
             // seeding built it.
             RaycastVolumes rv;
             rv.grid = need_trace ? trace_grid : coherence->grid();
+            rv.unit = frame_unit;
             if (need_trace) {
                 rv.trace = half.data();
                 rv.normals = need_normals ? normals.data() : nullptr;
                 rv.empty_space = &empty;
-                rv.band = trace.band;
+                rv.band = float(trace.band / frame_unit);
             }
             std::vector<float> coherence_on_grid, distance_on_grid;
             if (draws_coherence) {
@@ -714,6 +751,13 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                         bound = vi;
                     }
                     RaycastView v = vs.view;
+                    v.camera.eye = v.camera.eye - shift;
+                    v.camera.target = v.camera.target - shift;
+                    // n.(q + shift) + w >= 0 for the unit normal n.
+                    for (ClipPlane& c : v.clip_planes)
+                        c.offset += dot(normalize(c.normal), shift);
+                    const int axis = std::clamp(v.slice_axis, 0, 2);
+                    v.slice_position -= shift[axis];
                     v.width = spec.output.width;
                     v.height = spec.output.height;
                     v.l_offset += f * spec.animation.l_offset_per_frame;
@@ -746,16 +790,21 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     // 7. Artifacts and the report.
     stage("outputs", true, "lines, volumes and report.json", [&] {
         if (spec.output.lines_vtk) {
-            write_streamlines_vtk((out / "lines.vtk").string(), lines);
+            std::vector<Streamline> world = lines;  // back to world coordinates
+            for (Streamline& l : world) {
+                l.seed = l.seed + shift;
+                for (StreamlinePoint& p : l.points) p.position = p.position + shift;
+            }
+            write_streamlines_vtk((out / "lines.vtk").string(), world);
             result.files.push_back("lines.vtk");
         }
         if (spec.output.coherence_vti && coherence) {
-            write_coherence_vti((out / "coherence.vti").string(), *nearest, *coherence);
+            write_coherence_vti((out / "coherence.vti").string(), *nearest, *coherence, shift);
             result.files.push_back("coherence.vti");
         }
         if (spec.output.trace_vti && need_trace) {
             write_trace_volume_vti((out / "trace.vti").string(), trace,
-                                   normals.empty() ? nullptr : &normals);
+                                   normals.empty() ? nullptr : &normals, shift);
             result.files.push_back("trace.vti");
         }
         return false;
@@ -822,6 +871,9 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         it["stop"] = std::string(to_string(seeding.stop));
         it["target"] = seeding.target;
         it["reached"] = seeding.iterations.back().mean_coherence;
+        it["min_lines"] = spec.lines.seeding.min_lines;
+        it["coverage_lines"] = std::count_if(seeding.iterations.begin(), seeding.iterations.end(),
+                                             [](const SeedingIteration& s) { return s.coverage; });
         it["traced"] = seeding.traced;
         it["reused"] = seeding.reused;
         auto& h = it["history"] = nlohmann::ordered_json::array();
@@ -830,6 +882,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                          {"k", s.k},
                          {"mean_coherence", s.mean_coherence},
                          {"fraction_below", s.fraction_below},
+                         {"coverage", s.coverage},
                          {"seconds", s.seconds}});
     }
     if (coherence) {

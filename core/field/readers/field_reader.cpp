@@ -5,12 +5,69 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <string>
 
 #include "core/util/error.h"
 
 namespace tracevol {
+
+namespace {
+
+const char* const kAxis[3] = {"x", "y", "z"};
+
+std::string num(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.9g", v);
+    return buf;
+}
+
+}  // namespace
+
+void check_field_dims(const std::string& path, Dims dims) {
+    int flat = 0;
+    for (int a = 0; a < 3; ++a) flat += dims[a] < 2;
+    if (flat < 2) return;
+    const int a = dims.x < 2 ? 0 : 1;  // the first flat axis
+    throw Error(ErrorKind::Format, path,
+                "the field has " + std::to_string(dims[a]) + " sample" + (dims[a] == 1 ? "" : "s") +
+                    " along " + kAxis[a] + " (grid " + std::to_string(dims.x) + " x " +
+                    std::to_string(dims.y) + " x " + std::to_string(dims.z) +
+                    "): a field needs at least 2 samples along two axes to have an area to "
+                    "trace in (a single slice, one axis of 1 sample, is drawn as a thin slab)");
+}
+
+void check_field_grid(const std::string& path, Dims dims, Vec3 origin, Vec3 spacing) {
+    check_field_dims(path, dims);
+    for (int a = 0; a < 3; ++a) {
+        if (!std::isfinite(spacing[a]) || !(spacing[a] > 0)) {
+            throw Error(ErrorKind::Format, path,
+                        std::string("the spacing along ") + kAxis[a] + " is " + num(spacing[a]) +
+                            ": it must be positive and finite");
+        }
+        if (!std::isfinite(origin[a])) {
+            throw Error(ErrorKind::Format, path,
+                        std::string("the origin along ") + kAxis[a] + " is " + num(origin[a]) +
+                            ": it must be finite");
+        }
+        // The box's far corner, as VectorField::bounds computes it, must be finite and beyond
+        // the origin (a spacing below the origin's precision gives a box of zero size).
+        if (dims[a] < 2) continue;  // a slice: no extent along this axis
+        const double hi = origin[a] + (dims[a] - 1) * spacing[a];
+        if (!std::isfinite(hi) || !(hi > origin[a])) {
+            throw Error(ErrorKind::Format, path,
+                        std::string("the box along ") + kAxis[a] + " runs from " +
+                            num(origin[a]) + " to " + num(hi) + " (" + std::to_string(dims[a]) +
+                            " samples, spacing " + num(spacing[a]) +
+                            "): the field's box has no volume");
+        }
+    }
+    if (const std::string problem = grid_geometry_problem(dims, origin, spacing); !problem.empty()) {
+        throw Error(ErrorKind::Format, path, problem);
+    }
+}
 
 VectorField read_field_file(const std::string& path, const ReadOptions& options) {
     if (options.raw) return read_raw(path, *options.raw, options);

@@ -45,6 +45,17 @@ struct ReadOptions {
 // extension is an error listing the known ones.
 VectorField read_field_file(const std::string& path, const ReadOptions& options = {});
 
+// Refuses a grid without area, naming `path`: fewer than 2 samples along two or more axes. One
+// axis of 1 sample is a 2-D slice, which the pipeline draws as a thin slab (docs/spec.md).
+// Readers whose grid is not uniform (rectilinear, oriented) call this before reading samples.
+void check_field_dims(const std::string& path, Dims dims);
+
+// check_field_dims, and a uniform grid's geometry: a spacing that is zero, negative or not
+// finite, an origin that is not finite, a box whose size overflows or is zero, or neighbouring
+// samples that share a coordinate (grid_geometry_problem). Every reader of a uniform grid calls
+// it before reading samples.
+void check_field_grid(const std::string& path, Dims dims, Vec3 origin, Vec3 spacing);
+
 VectorField read_vtk_legacy(const std::string& path, const ReadOptions& options = {});
 VectorField read_vti(const std::string& path, const ReadOptions& options = {});
 VectorField read_nrrd(const std::string& path, const ReadOptions& options = {});

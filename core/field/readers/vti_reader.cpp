@@ -1045,6 +1045,11 @@ private:
     }
 
     VectorField load() {
+        if (layout_.rectilinear) {
+            check_field_dims(path_, layout_.dims);  // resample_rectilinear checks its box
+        } else {
+            check_field_grid(path_, layout_.dims, layout_.origin, layout_.spacing);
+        }
         const Piece& first = first_piece_with_points();
         const ArrayInfo& info = *find_array(first, chosen_, chosen_cell_);
         const std::uint64_t components = info.components;

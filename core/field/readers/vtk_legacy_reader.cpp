@@ -624,6 +624,11 @@ private:
     }
 
     VectorField load_chosen() {
+        if (rectilinear_) {
+            check_field_dims(path_, dims_);  // resample_rectilinear checks its box
+        } else {
+            check_field_grid(path_, dims_, origin_, spacing_);
+        }
         const std::optional<std::size_t> chosen = choose();
         if (!chosen) {
             throw Error(ErrorKind::Format, scan_end(),
