@@ -47,6 +47,13 @@ public:
     const Vec3& origin() const { return origin_; }
     // Moves the grid (the samples stay): the pipeline computes relative to the box's corner.
     void set_origin(const Vec3& origin) { origin_ = origin; }
+    // Moves the box's corner to (0, 0, 0) and returns where it was: world = local + the result.
+    // An origin of 4.5e6 with a spacing of 1e-5 keeps double's digits for the box itself.
+    Vec3 move_to_local_frame() {
+        const Vec3 corner = origin_;
+        origin_ = {0, 0, 0};
+        return corner;
+    }
     const Vec3& spacing() const { return spacing_; }
     std::size_t num_samples() const { return dims_.count(); }
     const std::vector<float>& data() const { return data_; }

@@ -48,4 +48,15 @@ std::string_view to_string(Termination t) {
     return "?";
 }
 
+void translate(std::vector<Streamline>* lines, Vec3 by) {
+    for (Streamline& l : *lines) {
+        l.seed = l.seed + by;
+        for (StreamlinePoint& p : l.points) p.position = p.position + by;
+    }
+}
+
+void translate(std::vector<Vec3>* points, Vec3 by) {
+    for (Vec3& p : *points) p = p + by;
+}
+
 }  // namespace tracevol

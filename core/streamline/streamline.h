@@ -101,4 +101,10 @@ struct Streamline {
     double length() const { return points.empty() ? 0.0 : points.back().arc_length; }
 };
 
+// Adds `by` to every seed and point position: the pipeline and the `trace` and `seed` commands
+// integrate relative to the field's box corner and move the lines back to world coordinates
+// (and lines read from a file into the box's frame) with it (docs/accuracy.md).
+void translate(std::vector<Streamline>* lines, Vec3 by);
+void translate(std::vector<Vec3>* points, Vec3 by);
+
 }  // namespace tracevol

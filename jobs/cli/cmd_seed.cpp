@@ -177,7 +177,11 @@ int cmd_seed(const std::vector<std::string>& argv) {
     }
 
     const auto t0 = std::chrono::steady_clock::now();
-    const VectorField field = load_field(field_name, read, o.threads);
+    VectorField field = load_field(field_name, read, o.threads);
+    // Seeding works relative to the box's corner, as render does (docs/accuracy.md); what is
+    // written and printed is in world coordinates.
+    const Vec3 shift = field.move_to_local_frame();
+    translate(&o.seeds, -shift);
     const VoxelGrid grid =
         args.has("resolution")
             ? VoxelGrid::spanning(field.bounds(), parse_resolution(*args.str("resolution")))
@@ -198,8 +202,10 @@ int cmd_seed(const std::vector<std::string>& argv) {
     const std::filesystem::path dir(out_dir);
     PolydataWriteOptions w;
     w.up = o.integration.compute_up;
+    translate(&result.lines, shift);
     write_streamlines_vtk((dir / "lines.vtk").string(), result.lines, w);
-    write_coherence_vti((dir / "coherence.vti").string(), *result.nearest, *result.coherence);
+    write_coherence_vti((dir / "coherence.vti").string(), *result.nearest, *result.coherence,
+                        shift);
     const auto t3 = std::chrono::steady_clock::now();
     auto secs = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
 
@@ -212,9 +218,10 @@ int cmd_seed(const std::vector<std::string>& argv) {
     j["stop"] = std::string(to_string(result.stop));
     j["lines"] = result.lines.size();
     j["mean_coherence"] = result.iterations.empty() ? 0.0 : result.iterations.back().mean_coherence;
-    j["grid"] = {{"dims", {grid.dims.x, grid.dims.y, grid.dims.z}},
-                 {"origin", {grid.origin.x, grid.origin.y, grid.origin.z}},
-                 {"spacing", {grid.spacing.x, grid.spacing.y, grid.spacing.z}}};
+    j["grid"] = {
+        {"dims", {grid.dims.x, grid.dims.y, grid.dims.z}},
+        {"origin", {grid.origin.x + shift.x, grid.origin.y + shift.y, grid.origin.z + shift.z}},
+        {"spacing", {grid.spacing.x, grid.spacing.y, grid.spacing.z}}};
     j["threads"] = resolve_threads(o.threads);
     j["traced"] = result.traced;
     j["reused"] = result.reused;

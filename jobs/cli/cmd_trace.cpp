@@ -86,13 +86,22 @@ int cmd_trace(const std::vector<std::string>& argv) {
         grid = load_field(field_name, read_options_from(args), threads);
         field = &grid;
     }
+    // Seeds and the box's corner in world coordinates; lines are integrated relative to the
+    // corner (as render does, docs/accuracy.md) and moved back before they are written.
+    const Box box = field->bounds();
+    Vec3 shift{0, 0, 0};
+    std::vector<Vec3> local = seeds;
+    if (!exact) {
+        shift = grid.move_to_local_frame();
+        translate(&local, -shift);
+    }
     const auto t1 = std::chrono::steady_clock::now();
-    const auto lines = trace_streamlines(*field, seeds, options, threads);
+    auto lines = trace_streamlines(*field, local, options, threads);
+    translate(&lines, shift);
     const auto t2 = std::chrono::steady_clock::now();
 
     // A seed outside the box gives a line of no points: say so, per seed, as render does for
     // /lines/seeds (there an error; here the other seeds' lines are still worth writing).
-    const Box box = field->bounds();
     std::size_t outside = 0, with_points = 0;
     for (std::size_t i = 0; i < seeds.size(); ++i) {
         with_points += !lines[i].points.empty();

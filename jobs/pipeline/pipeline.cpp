@@ -445,10 +445,10 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
 
     // 1. Field.
     VectorField field;
-    int flat_axis = -1;  // of the field as read: a 2-D field is drawn as a slab
+    int flat_axis = -1;   // of the field as read: a 2-D field is drawn as a slab
     Vec3 shift{0, 0, 0};  // the field's origin: world = computed + shift
     auto shifted = [&](std::vector<Vec3> points) {
-        for (Vec3& p : points) p = p - shift;
+        translate(&points, -shift);
         return points;
     };
     std::string field_id;
@@ -478,14 +478,14 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         }
         control.charge("field", field.memory_bytes());
         field_id = field_key(spec.field);
-        throw_spec_errors(resolve_field_box(&spec, field.bounds(), field.dims()), spec.field.source);
+        throw_spec_errors(resolve_field_box(&spec, field.bounds(), field.dims()),
+                          spec.field.source);
         if (flat_axis >= 0) set_flat(3);
         // Every later stage works relative to the box's corner: the integrator's steps and the
         // volumes keep double's 16 digits for the box, not for its distance from the world's
         // origin (docs/accuracy.md). Seeds, cameras and clip planes are shifted on the way in,
         // lines and volumes back on the way out; the spec and the report stay in world units.
-        shift = field.origin();
-        field.set_origin({0, 0, 0});
+        shift = field.move_to_local_frame();
         return false;
     });
     result.field_notes = field.notes();
@@ -526,17 +526,15 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
             seeding = seed_by_coherence(field, grid, so);
             lines = std::move(seeding.lines);
         } else if (spec.lines.source == LinesSource::Seeds) {
-            throw_if_stopped(trace_streamlines(field, shifted(spec.lines.seeds), spec.lines.integration,
-                                               options.threads, control, &lines),
-                             "lines", control);
+            throw_if_stopped(
+                trace_streamlines(field, shifted(spec.lines.seeds), spec.lines.integration,
+                                  options.threads, control, &lines),
+                "lines", control);
         } else {
             lines = read_streamlines_vtk(spec.lines.file,
                                          std::min(spec.field.max_memory, options.memory_limit));
             control.charge("lines", lines_bytes(lines));
-            for (Streamline& l : lines) {
-                l.seed = l.seed - shift;
-                for (StreamlinePoint& p : l.points) p.position = p.position - shift;
-            }
+            translate(&lines, -shift);
             // Files without an up array get the flow-following frame from this field.
             for (Streamline& l : lines) {
                 const bool has_up =
@@ -666,11 +664,11 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
             Raycaster raycaster(*context);
             // GL works in trace voxels from the box's corner (RaycastVolumes::unit), so that
             // float32 and binary16 keep their precision at any origin and scale.
-            const double frame_unit = min_component(
-                need_trace ? trace_grid.spacing : coherence->grid().spacing);
-            const std::vector<std::uint16_t> half =
-                need_trace ? trace.rgba16f(options.threads, frame_unit)
-                           : std::vector<std::uint16_t>{};
+            const double frame_unit =
+                min_component(need_trace ? trace_grid.spacing : coherence->grid().spacing);
+            const std::vector<std::uint16_t> half = need_trace
+                                                        ? trace.rgba16f(options.threads, frame_unit)
+                                                        : std::vector<std::uint16_t>{};
             EmptySpaceVolume empty;
             if (need_trace)
                 empty = build_empty_space(lines, trace_grid, 2, options.threads, control);
@@ -754,8 +752,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                     v.camera.eye = v.camera.eye - shift;
                     v.camera.target = v.camera.target - shift;
                     // n.(q + shift) + w >= 0 for the unit normal n.
-                    for (ClipPlane& c : v.clip_planes)
-                        c.offset += dot(normalize(c.normal), shift);
+                    for (ClipPlane& c : v.clip_planes) c.offset += dot(normalize(c.normal), shift);
                     const int axis = std::clamp(v.slice_axis, 0, 2);
                     v.slice_position -= shift[axis];
                     v.width = spec.output.width;
@@ -791,10 +788,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     stage("outputs", true, "lines, volumes and report.json", [&] {
         if (spec.output.lines_vtk) {
             std::vector<Streamline> world = lines;  // back to world coordinates
-            for (Streamline& l : world) {
-                l.seed = l.seed + shift;
-                for (StreamlinePoint& p : l.points) p.position = p.position + shift;
-            }
+            translate(&world, shift);
             write_streamlines_vtk((out / "lines.vtk").string(), world);
             result.files.push_back("lines.vtk");
         }

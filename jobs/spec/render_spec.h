@@ -53,8 +53,8 @@ struct LinesSpec {
     LinesSource source = LinesSource::Automatic;
     // Automatic: theta, K, budgets...; seeding.integration is used.
     SeedingOptions seeding = spec_seeding_defaults();
-    std::vector<Vec3> seeds;    // Seeds
-    std::string file;           // File
+    std::vector<Vec3> seeds;         // Seeds
+    std::string file;                // File
     IntegrationOptions integration;  // Seeds (and Automatic, copied into seeding.integration)
     // integration.max_length as given; 0 world units means ten times the box diagonal.
     Length max_length{0, LengthUnit::World};
@@ -85,6 +85,9 @@ struct ViewSpec {
     // False when a coherence slice left its position out: the pipeline uses the centre of the
     // field's box along view.slice_axis (resolve_field_box() in spec_json.h fills both).
     bool slice_position_given = false;
+    // A position given as "N%" of the box along the axis (0 its low face, 100 its high one),
+    // until resolve_field_box() turns it into slice_position; negative when not given so.
+    double slice_position_percent = -1;
     AppearanceSpec appearance;
     // The lengths as given (view holds their world values once resolve_field_box() ran):
     // thickness and fade in trace voxels by default, distance_scale a share of the diagonal.
@@ -99,8 +102,8 @@ struct ViewSpec {
 
 struct AnimationSpec {
     int frames = 1;
-    double l_offset_per_frame = 0;  // added to the views' l_offset at each frame
-    double orbit_deg_per_frame = 0; // the camera turns about orbit_axis through its target
+    double l_offset_per_frame = 0;   // added to the views' l_offset at each frame
+    double orbit_deg_per_frame = 0;  // the camera turns about orbit_axis through its target
     Vec3 orbit_axis{0, 0, 1};
 };
 

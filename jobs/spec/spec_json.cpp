@@ -458,10 +458,10 @@ const char* unit_name(LengthUnit u) {
 
 // A length: a number (world units), or a string "N%" (of the box diagonal), "N voxels" (for
 // keys about a volume) or "N cells" (of the field's grid); N in `r` either way.
-bool read_length(Checker& c, const Json& v, const std::string& ptr, const Range& r,
-                 RelativeTo rel, Length* out) {
-    const std::string units = rel == RelativeTo::Volume ? "\"N%\" or \"N voxels\""
-                                                        : "\"N%\" or \"N cells\"";
+bool read_length(Checker& c, const Json& v, const std::string& ptr, const Range& r, RelativeTo rel,
+                 Length* out) {
+    const std::string units =
+        rel == RelativeTo::Volume ? "\"N%\" or \"N voxels\"" : "\"N%\" or \"N cells\"";
     if (v.is_number()) {
         double x = 0;
         if (!read_number(c, v, ptr, r, &x)) return false;
@@ -1063,7 +1063,32 @@ void check_slice(Checker& c, const Json& v, const std::string& ptr, ViewSpec* vs
         }
         if (!ok) c.error(p, "expected \"x\", \"y\", \"z\" or 0, 1, 2, got " + describe(*a));
     }
-    if (o.number("position", kAnyFinite, &vs->view.slice_position)) vs->slice_position_given = true;
+    // A world coordinate, or "N%" of the box along the axis (VisIt's slice "Percent").
+    if (const Json* pos = o.get("position")) {
+        const std::string ptr = o.at("position");
+        if (pos->is_string()) {
+            const std::string& text = pos->get_ref<const std::string&>();
+            double x = 0;
+            const auto parsed = std::from_chars(text.data(), text.data() + text.size(), x,
+                                                std::chars_format::general);
+            std::string rest(parsed.ptr, text.data() + text.size());
+            while (!rest.empty() && rest.front() == ' ') rest.erase(0, 1);
+            if (parsed.ec != std::errc() || parsed.ptr == text.data() || rest != "%" ||
+                !std::isfinite(x)) {
+                c.error(ptr,
+                        "expected a world coordinate or \"N%\" of the box along the axis, "
+                        "got " +
+                            describe(*pos));
+            } else if (!closed(0, 100).contains(x)) {
+                c.error(ptr, num(x) + " is not in [0, 100] (" + in_quotes(text) + ")");
+            } else {
+                vs->slice_position_percent = x;
+                vs->slice_position_given = true;
+            }
+        } else if (read_number(c, *pos, ptr, kAnyFinite, &vs->view.slice_position)) {
+            vs->slice_position_given = true;
+        }
+    }
     o.finish();
 }
 
@@ -1361,10 +1386,10 @@ Json view_json(const ViewSpec& vs) {
     }
     Json planes = Json::array();
     for (std::size_t i = 0; i < v.clip_planes.size(); ++i) {
-        const Length offset = i < vs.clip_offsets.size() ? vs.clip_offsets[i]
-                                                          : Length{v.clip_planes[i].offset};
-        planes.push_back({{"normal", vec_json(v.clip_planes[i].normal)},
-                          {"offset", length_json(offset)}});
+        const Length offset =
+            i < vs.clip_offsets.size() ? vs.clip_offsets[i] : Length{v.clip_planes[i].offset};
+        planes.push_back(
+            {{"normal", vec_json(v.clip_planes[i].normal)}, {"offset", length_json(offset)}});
     }
     j["clip_planes"] = planes;
     if (v.mode != RenderMode::CoherenceSlice) j["depth_cue"] = v.depth_cue;
@@ -1374,7 +1399,11 @@ Json view_json(const ViewSpec& vs) {
     if (v.mode == RenderMode::CoherenceSlice) {
         Json s;
         s["axis"] = kAxisNames[std::clamp(v.slice_axis, 0, 2)];
-        if (vs.slice_position_given) s["position"] = v.slice_position;
+        if (vs.slice_position_percent >= 0) {
+            s["position"] = num(vs.slice_position_percent) + "%";
+        } else if (vs.slice_position_given) {
+            s["position"] = v.slice_position;
+        }
         j["slice"] = s;
     }
     if (v.mode == RenderMode::CoherenceVolume || v.mode == RenderMode::Blend)
@@ -1680,13 +1709,12 @@ nlohmann::ordered_json resolved_spec_json(const RenderSpec& spec) {
     Json volumes = Json::object();
     if (spec_uses_coherence_volume(spec)) {
         volumes["coherence"] = spec.volumes.coherence == Dims{0, 0, 0} ? Json(0)
-                               : spec.volumes.coherence_longest
-                                   ? Json(spec.volumes.coherence.x)
-                                   : dims_json(spec.volumes.coherence);
+                               : spec.volumes.coherence_longest ? Json(spec.volumes.coherence.x)
+                                                                : dims_json(spec.volumes.coherence);
     }
     if (spec_uses_trace_volume(spec)) {
-        volumes["trace"] = spec.volumes.trace_longest ? Json(spec.volumes.trace.x)
-                                                      : dims_json(spec.volumes.trace);
+        volumes["trace"] =
+            spec.volumes.trace_longest ? Json(spec.volumes.trace.x) : dims_json(spec.volumes.trace);
     }
     j["volumes"] = volumes;
     Json views = Json::array();
@@ -1875,6 +1903,10 @@ std::vector<SpecError> resolve_field_box(RenderSpec* spec, const Box& box, Dims 
             if (!vs.slice_position_given) {
                 v.slice_position = box.center()[a];
                 vs.slice_position_given = true;
+            } else if (vs.slice_position_percent >= 0) {
+                const double t = vs.slice_position_percent / 100;
+                v.slice_position = t == 1 ? box.hi[a] : box.lo[a] + t * (box.hi[a] - box.lo[a]);
+                vs.slice_position_percent = -1;
             } else if (!(v.slice_position >= box.lo[a] && v.slice_position <= box.hi[a])) {
                 c.error(ptr + "/slice/position",
                         num(v.slice_position) + " is not in [" + num(box.lo[a]) + ", " +

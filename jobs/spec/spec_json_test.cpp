@@ -571,8 +571,8 @@ TEST(SpecJson, EveryExampleParses) {
         EXPECT_TRUE(check_spec_files(spec).empty()) << joined(check_spec_files(spec));
         // Every example uses a builtin field, so its box is known here.
         ASSERT_TRUE(is_builtin_name(spec.field.source));
-        const auto errors =
-            resolve_field_box(&spec, load_analytic_field(spec.field.source)->bounds(), {48, 48, 48});
+        const auto errors = resolve_field_box(
+            &spec, load_analytic_field(spec.field.source)->bounds(), {48, 48, 48});
         EXPECT_TRUE(errors.empty()) << joined(errors);
         for (const ViewSpec& v : spec.views) EXPECT_TRUE(v.camera_given);
     }
@@ -610,15 +610,58 @@ TEST(SpecJson, FieldBoxFillsDefaultsAndChecks) {
     EXPECT_EQ(spec.views[1].view.slice_position, 0.5);  // the box's centre along x
 }
 
+TEST(SpecJson, SlicePositionsInPercentOfTheBoxResolveToWorldCoordinates) {
+    RenderSpec spec;
+    ASSERT_TRUE(check(R"({"version": 1, "views": [
+        {"mode": "coherence_slice", "slice": {"axis": "y", "position": "25%"}},
+        {"mode": "coherence_slice", "slice": {"axis": "x", "position": "100 %"}},
+        {"mode": "coherence_slice", "slice": {"axis": "y", "position": 5200003.5}}]})",
+                      &spec)
+                    .empty());
+    const auto before = resolved_spec_json(spec);
+    EXPECT_EQ(before["views"][0]["slice"]["position"], "25%");
+    RenderSpec again;
+    ASSERT_TRUE(check(before.dump(), &again).empty());
+    EXPECT_EQ(resolved_spec_json(again), before);
+
+    const Box box{{4.5e6, 5.2e6, 0}, {4.5e6 + 7, 5.2e6 + 8, 255}};
+    ASSERT_TRUE(resolve_field_box(&spec, box, {8, 9, 256}).empty());
+    EXPECT_EQ(spec.views[0].view.slice_position, 5.2e6 + 2);
+    EXPECT_EQ(spec.views[1].view.slice_position, 4.5e6 + 7);  // exactly the high face
+    const auto after = resolved_spec_json(spec);
+    EXPECT_EQ(after["views"][0]["slice"]["position"], 5.2e6 + 2);  // the world value used
+    EXPECT_EQ(spec.views[2].view.slice_position, 5200003.5);
+    // A world z of 300 is outside [0, 255].
+    RenderSpec outside;
+    ASSERT_TRUE(check(R"({"version": 1, "views": [
+        {"mode": "coherence_slice", "slice": {"position": 300}}]})",
+                      &outside)
+                    .empty());
+    EXPECT_EQ(pointers(resolve_field_box(&outside, box, {8, 9, 256})),
+              (std::set<std::string>{"/views/0/slice/position"}));
+
+    for (const char* bad : {R"("120%")", R"("-1%")", R"("5 cells")", R"("half")", R"("nan%")"}) {
+        SCOPED_TRACE(bad);
+        RenderSpec s;
+        const auto errors = check(std::string(R"({"version": 1, "views": [{"mode":
+            "coherence_slice", "slice": {"position": )") +
+                                      bad + "}}]}",
+                                  &s);
+        EXPECT_EQ(pointers(errors), (std::set<std::string>{"/views/0/slice/position"}))
+            << joined(errors);
+    }
+}
+
 TEST(SpecJson, LengthsRelativeToTheBoxResolveToWorldUnits) {
     // A box of 7 x 7 x 255 (8 x 8 x 256 samples, spacing 1): the trace volume's 128 is its z.
     RenderSpec spec;
-    ASSERT_TRUE(check(R"({"version": 1, "lines": {"source": "seeds", "seeds": [[4500001, 5200001, 1]],
+    ASSERT_TRUE(
+        check(R"({"version": 1, "lines": {"source": "seeds", "seeds": [[4500001, 5200001, 1]],
         "integration": {"max_length": "40 cells"}},
         "views": [{"thickness": "1%", "clip_planes": [{"normal": [0, 0, 2], "offset": "10 voxels"}]},
                   {"mode": "coherence_slice", "distance_scale": "2 voxels"}]})",
-                      &spec)
-                    .empty());
+              &spec)
+            .empty());
     // Before the box is known the resolved spec says what was given.
     const auto before = resolved_spec_json(spec);
     EXPECT_EQ(before["views"][0]["thickness"], "1%");
@@ -662,8 +705,8 @@ TEST(SpecJson, LengthsRelativeToTheBoxResolveToWorldUnits) {
         "fade": "3 voxels"}, {"thickness": "-1%"}, {"thickness": "1.5voxels", "fade": "2 voxels"}],
         "lines": {"integration": {"max_length": "3 voxels"}}})");
     EXPECT_EQ(pointers(errors),
-              (std::set<std::string>{"/views/0/thickness", "/views/1/thickness",
-                                     "/views/2/fade", "/lines/integration/max_length"}))
+              (std::set<std::string>{"/views/0/thickness", "/views/1/thickness", "/views/2/fade",
+                                     "/lines/integration/max_length"}))
         << joined(errors);
     EXPECT_NE(joined(errors).find("\"N%\" or \"N voxels\""), std::string::npos) << joined(errors);
 }

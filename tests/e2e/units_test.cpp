@@ -56,10 +56,9 @@ void write_swirl(const fs::path& path, const Grid& g) {
                 for (float c : v) {  // big-endian, as VTK legacy binary is
                     std::uint32_t u;
                     std::memcpy(&u, &c, 4);
-                    const unsigned char b[4] = {static_cast<unsigned char>(u >> 24),
-                                                static_cast<unsigned char>(u >> 16),
-                                                static_cast<unsigned char>(u >> 8),
-                                                static_cast<unsigned char>(u)};
+                    const unsigned char b[4] = {
+                        static_cast<unsigned char>(u >> 24), static_cast<unsigned char>(u >> 16),
+                        static_cast<unsigned char>(u >> 8), static_cast<unsigned char>(u)};
                     f.write(reinterpret_cast<const char*>(b), 4);
                 }
             }
@@ -124,23 +123,19 @@ double farthest(const std::vector<tracevol::Vec3>& a, const std::vector<tracevol
 
 constexpr double kUnitSpacing = 1.0 / 31;
 const Grid kGrids[] = {
-    {32, 32, 32, {0, 0, 0}, kUnitSpacing},
-    {32, 32, 32, {0, 0, 0}, 1e-5},
-    {32, 32, 32, {0, 0, 0}, 1000},
-    {32, 32, 32, {4.5e6, 5.2e6, 0}, kUnitSpacing},
-    {32, 32, 32, {4.5e6, 5.2e6, 0}, 1e-5},
-    {32, 32, 32, {4.5e6, 5.2e6, 0}, 1000},
+    {32, 32, 32, {0, 0, 0}, kUnitSpacing}, {32, 32, 32, {0, 0, 0}, 1e-5},
+    {32, 32, 32, {0, 0, 0}, 1000},         {32, 32, 32, {4.5e6, 5.2e6, 0}, kUnitSpacing},
+    {32, 32, 32, {4.5e6, 5.2e6, 0}, 1e-5}, {32, 32, 32, {4.5e6, 5.2e6, 0}, 1000},
 };
 
 TEST(Units, TheSameFlowInAnyUnitsAndAtAnyOriginGivesTheSameFramesAndLines) {
     const fs::path dir = work_dir();
-    const nlohmann::json lit_view = {
-        {"name", "lit"},
-        {"thickness", "0.8%"},
-        {"fade", "0.4%"},
-        {"lighting", true},
-        {"clip_planes", {{{"normal", {0, 1, 0}}, {"offset", "5%"}}}},
-        {"background", {0.1, 0.1, 0.12, 1}}};
+    const nlohmann::json lit_view = {{"name", "lit"},
+                                     {"thickness", "0.8%"},
+                                     {"fade", "0.4%"},
+                                     {"lighting", true},
+                                     {"clip_planes", {{{"normal", {0, 1, 0}}, {"offset", "5%"}}}},
+                                     {"background", {0.1, 0.1, 0.12, 1}}};
     std::vector<fs::path> minimal, lit;
     std::vector<std::vector<tracevol::Streamline>> lines;
     for (std::size_t g = 0; g < std::size(kGrids); ++g) {
@@ -181,6 +176,70 @@ TEST(Units, TheSameFlowInAnyUnitsAndAtAnyOriginGivesTheSameFramesAndLines) {
         for (std::size_t i = 0; i < lines[0].size(); ++i) {
             const auto a = in_cells(lines[0][i], kGrids[0]), b = in_cells(lines[g][i], kGrids[g]);
             EXPECT_LT(std::max(farthest(a, b), farthest(b, a)), 1e-3) << "line " << i;
+        }
+    }
+}
+
+// `trace` and `seed` integrate relative to the box corner as render does: the same seeds, given
+// in world coordinates of each grid, give the same lines in cell units, and `seed` the same
+// seeds. Within 1e-3 cells plus what the world coordinates in the files can hold: a double near
+// 4.5e7 steps by 7.5e-9, 7.5e-3 cells of 1e-6. Integrated in world coordinates instead, lines
+// were 0.035 to 0.066 cells off there and seeding's lines up to 15 cells (1.9 at 4.5e6).
+TEST(Units, TraceAndSeedGiveTheSameLinesInCellsAtAnyOrigin) {
+    const fs::path dir = work_dir();
+    const Grid grids[] = {{32, 32, 32, {0, 0, 0}, kUnitSpacing},
+                          {32, 32, 32, {4.5e6, 5.2e6, 0}, 1e-5},
+                          {32, 32, 32, {4.5e7, -4.5e7, 3e6}, 1e-6}};
+    const tracevol::Vec3 seed_cells[] = {{10.3, 12.7, 5.1}, {20.5, 8.25, 17}, {15, 15, 28.75}};
+    std::vector<std::vector<tracevol::Streamline>> traced, seeded;
+    for (std::size_t g = 0; g < std::size(grids); ++g) {
+        const Grid& grid = grids[g];
+        const std::string name = "t" + std::to_string(g);
+        const fs::path field = dir / (name + ".vtk");
+        write_swirl(field, grid);
+        std::string seeds;
+        for (const tracevol::Vec3& c : seed_cells) {
+            char b[128];
+            std::snprintf(b, sizeof b, " --seed %.17g,%.17g,%.17g",
+                          grid.origin[0] + c.x * grid.spacing, grid.origin[1] + c.y * grid.spacing,
+                          grid.origin[2] + c.z * grid.spacing);
+            seeds += b;
+        }
+        const fs::path lines = dir / (name + "_lines.vtk");
+        const Result t = tracevol("trace --field " + field.string() + seeds + " --out " +
+                                  lines.string() + " --threads 2");
+        ASSERT_EQ(t.status, 0) << t.err;
+        traced.push_back(tracevol::read_streamlines_vtk(lines.string(), 1 << 30));
+        const fs::path out = dir / (name + "_seed");
+        const Result s = tracevol("seed --field " + field.string() +
+                                  " --max-lines 6 --threads 2 --out " + out.string());
+        ASSERT_EQ(s.status, 0) << s.err;
+        seeded.push_back(tracevol::read_streamlines_vtk((out / "lines.vtk").string(), 1 << 30));
+        const auto report = nlohmann::json::parse(slurp(out / "seeding.json"));
+        // The coherence grid is reported where it lies, in world coordinates.
+        for (int a = 0; a < 3; ++a) {
+            EXPECT_EQ(report["grid"]["origin"][a].get<double>(), grid.origin[a]) << name;
+        }
+    }
+    for (std::size_t g = 1; g < std::size(grids); ++g) {
+        SCOPED_TRACE("grid " + std::to_string(g));
+        const Grid& grid = grids[g];
+        double far = 0;
+        for (int a = 0; a < 3; ++a) {
+            far = std::max({far, std::fabs(grid.origin[a]),
+                            std::fabs(grid.origin[a] + (grid.nx - 1) * grid.spacing)});
+        }
+        const double ulp_cells = (std::nextafter(far, INFINITY) - far) / grid.spacing;
+        const double tolerance = 1e-3 + 1.5 * ulp_cells;
+        for (const auto* set : {&traced, &seeded}) {
+            const auto& ref = (*set)[0];
+            const auto& got = (*set)[g];
+            ASSERT_EQ(got.size(), ref.size());
+            for (std::size_t i = 0; i < ref.size(); ++i) {
+                const auto a = in_cells(ref[i], grids[0]), b = in_cells(got[i], grids[g]);
+                EXPECT_LT(std::max(farthest(a, b), farthest(b, a)), tolerance)
+                    << (set == &traced ? "trace" : "seed") << " line " << i;
+            }
         }
     }
 }
