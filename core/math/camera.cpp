@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "core/util/error.h"
 
@@ -113,27 +114,137 @@ Camera orbit(const Camera& c, double angle_deg, const Vec3& axis) {
     return out;
 }
 
-Camera default_camera(const Box& box) {
-    const Vec3 size = box.hi - box.lo;
-    const Vec3 centre = (box.lo + box.hi) * 0.5;
-    Camera c;
-    c.target = centre;
-    const double r = length(size);
-    c.eye = centre + Vec3{0, -1.6, 0.7} * (r / std::sqrt(3.0) * 1.15);
-    c.up = {0, 0, 1};
+namespace {
+
+constexpr double kHuge = 1e300;
+
+// The eye distance and the target's offset (along right, true up) that fit `points`, each
+// grown to a sphere of `radius`, seen along `forward` with `up`, into half-angles whose tangents
+// are tan_h, tan_v. A point at (x, y) across the view and z along it, from `centre`, lies inside
+// the right side when (x - sx) cos θ - (z + D) sin θ <= -radius (tan θ = tan_h): each side gives
+// D >= a - sx / tan_h for the largest a of that side, and the smallest D takes both sides'
+// bounds equal: D = (A + B) / 2, sx = tan_h (A - B) / 2.
+struct Fit {
+    double distance;
+    double shift_right, shift_up;
+    double unshifted;  // the distance that fits with the target at `centre`
+};
+
+struct ViewCoordinates {
+    std::vector<double> x, y, z;
+};
+
+// The shift s that centres coordinates x (across the view) at depths z + distance between the
+// frame's sides: max (x - s) / (z + D) = -min (x - s) / (z + D) (the spheres' radius left
+// out: it only widens both sides alike). Their sum falls as s grows, so bisection finds it.
+double centring_shift(const std::vector<double>& x, const std::vector<double>& z, double distance) {
+    auto unevenness = [&](double s) {
+        double lo = kHuge, hi = -kHuge;
+        for (std::size_t i = 0; i < x.size(); ++i) {
+            const double q = (x[i] - s) / (z[i] + distance);
+            lo = std::min(lo, q);
+            hi = std::max(hi, q);
+        }
+        return lo + hi;
+    };
+    double a = *std::min_element(x.begin(), x.end()), b = *std::max_element(x.begin(), x.end());
+    for (int k = 0; k < 100 && a < b; ++k) {
+        const double m = 0.5 * (a + b);
+        (unevenness(m) > 0 ? a : b) = m;
+    }
+    return 0.5 * (a + b);
+}
+
+Fit fit_points(const std::vector<Vec3>& points, double radius, const Vec3& centre,
+               const Vec3& forward, const Vec3& up, double tan_h, double tan_v) {
+    const Vec3 right = normalize(cross(forward, up));
+    const Vec3 true_up = cross(right, forward);
+    const double grow_h = radius * std::sqrt(1 + 1 / (tan_h * tan_h));  // radius / sin θ
+    const double grow_v = radius * std::sqrt(1 + 1 / (tan_v * tan_v));
+    ViewCoordinates c;
+    double a_r = -kHuge, a_l = -kHuge, a_u = -kHuge, a_d = -kHuge;
+    for (const Vec3& p : points) {
+        const Vec3 q = p - centre;
+        const double x = dot(q, right), y = dot(q, true_up), z = dot(q, forward);
+        c.x.push_back(x);
+        c.y.push_back(y);
+        c.z.push_back(z);
+        a_r = std::max(a_r, x / tan_h - z + grow_h);
+        a_l = std::max(a_l, -x / tan_h - z + grow_h);
+        a_u = std::max(a_u, y / tan_v - z + grow_v);
+        a_d = std::max(a_d, -y / tan_v - z + grow_v);
+    }
+    const double d_h = 0.5 * (a_r + a_l), d_v = 0.5 * (a_u + a_d);
+    Fit f{std::max(d_h, d_v), 0.5 * tan_h * (a_r - a_l), 0.5 * tan_v * (a_u - a_d),
+          std::max({a_r, a_l, a_u, a_d})};
+    // The axis with room to spare is centred again at the distance the other one needs (its
+    // own shift centres it only at its own, smaller distance); it stays inside, as centring
+    // makes the larger of its two extents as small as it can be.
+    if (d_h < d_v) f.shift_right = centring_shift(c.x, c.z, f.distance);
+    if (d_v < d_h) f.shift_up = centring_shift(c.y, c.z, f.distance);
+    return f;
+}
+
+}  // namespace
+
+Camera frame_points(const std::vector<Vec3>& points, double radius, const Framing& framing) {
+    if (points.empty()) return Camera{};
+    Box bounds{points[0], points[0]};
+    for (const Vec3& p : points) {
+        bounds.lo = min(bounds.lo, p);
+        bounds.hi = max(bounds.hi, p);
+    }
+    const Vec3 size = bounds.size() + Vec3{2 * radius, 2 * radius, 2 * radius};
+    const Vec3 centre = bounds.center();
+    Vec3 back = normalize(Vec3{0, -1.6, 0.7});  // from the target towards the eye
+    Vec3 up{0, 0, 1};
     // A sheet (a 2-D field's slab) is seen from straight above its plane, as ParaView shows a
     // 2-D dataset, rather than at a grazing angle.
     const double largest = std::max({size.x, size.y, size.z});
     for (int a = 0; a < 3; ++a) {
         if (!(size[a] * 16 <= largest)) continue;
-        Vec3 normal{0, 0, 0}, up{0, 0, 0};
-        normal[a] = a == 1 ? -1 : 1;
+        back = up = Vec3{0, 0, 0};
+        back[a] = a == 1 ? -1 : 1;
         up[a == 2 ? 1 : 2] = 1;
-        c.eye = centre + normal * (r * 1.5);  // the sheet fits a 40 degree field of view
-        c.up = up;
         break;
     }
+    const double tan_v = std::tan(framing.fov_deg * M_PI / 360) * (1 - framing.margin);
+    const double tan_h = tan_v * framing.aspect;
+    Camera c;
+    c.fov_deg = framing.fov_deg;
+    c.up = up;
+    const bool orbits = framing.orbit_frames > 1 && framing.orbit_step_deg != 0;
+    if (!orbits) {
+        const Fit f = fit_points(points, radius, centre, -back, up, tan_h, tan_v);
+        const Vec3 right = normalize(cross(-back, up));
+        const Vec3 true_up = cross(right, -back);
+        c.target = centre + right * f.shift_right + true_up * f.shift_up;
+        c.eye = c.target + back * f.distance;
+        return c;
+    }
+    // Every frame of the orbit, about the centre of the points' bounds: the farthest any of
+    // them needs.
+    c.target = centre;
+    double distance = 0;
+    for (int f = 0; f < framing.orbit_frames; ++f) {
+        const Camera turned = orbit(Camera{centre + back, centre, up, framing.fov_deg},
+                                    f * framing.orbit_step_deg, framing.orbit_axis);
+        const Vec3 forward = normalize(turned.target - turned.eye);
+        distance = std::max(
+            distance,
+            fit_points(points, radius, centre, forward, turned.up, tan_h, tan_v).unshifted);
+    }
+    c.eye = centre + back * distance;
     return c;
+}
+
+Camera default_camera(const Box& box, const Framing& framing) {
+    std::vector<Vec3> corners;
+    for (int i = 0; i < 8; ++i) {
+        corners.push_back({i & 1 ? box.hi.x : box.lo.x, i & 2 ? box.hi.y : box.lo.y,
+                           i & 4 ? box.hi.z : box.lo.z});
+    }
+    return frame_points(corners, 0, framing);
 }
 
 }  // namespace tracevol

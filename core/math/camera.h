@@ -3,6 +3,7 @@
 #pragma once
 
 #include <array>
+#include <vector>
 
 #include "core/math/vec3.h"
 
@@ -33,7 +34,30 @@ Mat4 view_projection(const Camera& camera, double aspect, const Box& box);
 // The camera moved by `angle_deg` about the axis through its target along `axis` (right-handed).
 Camera orbit(const Camera& camera, double angle_deg, const Vec3& axis);
 
-// A default view of `box`: from the front-low side, looking at its centre, +z up.
-Camera default_camera(const Box& box);
+// How default_camera frames a box.
+struct Framing {
+    double aspect = 4.0 / 3;  // of the image, width / height
+    double fov_deg = 40;      // vertical
+    // Of the half-frame left free on the tighter axis: 0.08 leaves 4% of the frame's width (or
+    // height) on either side.
+    double margin = 0.08;
+    // Turns of the camera about `orbit_axis` through its target that must frame the box too
+    // (an orbit animation: its frame f turns by f x orbit_step_deg); the target then stays at
+    // the box's centre, so that the orbit turns about it.
+    int orbit_frames = 1;
+    double orbit_step_deg = 0;
+    Vec3 orbit_axis{0, 0, 1};
+};
+
+// A default view of `box`, like ParaView's Reset Camera but fitted to the box's corners rather
+// than its bounding sphere: from the front-low side (a sheet, one axis under 1/16 of the
+// largest, from straight above its plane), +z up, at the distance where every corner lies inside
+// the frame with `framing.margin` to spare, and the target moved across the view so that the
+// margins on opposite sides are equal (without an orbit).
+Camera default_camera(const Box& box, const Framing& framing = {});
+
+// The same framing for `points`, each grown to a sphere of `radius` (a tube's half thickness):
+// a trace view's default camera frames its lines' points. The default Camera for no points.
+Camera frame_points(const std::vector<Vec3>& points, double radius, const Framing& framing = {});
 
 }  // namespace tracevol

@@ -74,7 +74,7 @@ struct RaycastView {
     // Coherence views.
     int slice_axis = 2;
     double slice_position = 0.5;  // world coordinate along slice_axis
-    double coherence_k = 0.8;     // alpha = k (1 - c) / 2
+    double coherence_k = 0.2;     // alpha = k (1 - c) / 2; 0.8 made well-represented regions a fog
     double distance_scale = 0.1;  // B = clamp(d / scale, 0, 1)
 };
 

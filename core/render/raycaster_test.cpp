@@ -99,7 +99,12 @@ RaycastView base_view() {
     RaycastView v;
     v.width = 160;
     v.height = 120;
-    v.camera = default_camera({{0, 0, 0}, {1, 1, 1}});
+    // The unit box from the front-low side (what default_camera gave before it framed the
+    // box's corners): the goldens of these tests are about the raycaster, not the framing.
+    const double back = 1.15;  // times the diagonal / sqrt(3)
+    v.camera.target = {0.5, 0.5, 0.5};
+    v.camera.eye = v.camera.target + Vec3{0, -1.6, 0.7} * back;
+    v.camera.up = {0, 0, 1};
     v.thickness = kThickness;
     v.fade = kFade;
     return v;

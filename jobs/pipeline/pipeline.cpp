@@ -574,6 +574,26 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
               return false;
           });
 
+    // A trace view's default camera frames what it draws, the lines' points grown by the
+    // tube's thickness (as ParaView's Reset Camera frames the visible data, not the domain);
+    // resolve_field_box framed the whole box before the lines existed. The points that lie in
+    // the box, in world coordinates like the spec's camera.
+    if (std::any_of(spec.views.begin(), spec.views.end(), [](const ViewSpec& vs) {
+            return vs.camera_default && vs.view.mode == RenderMode::Trace;
+        })) {
+        const Box box = field.bounds();
+        std::vector<Vec3> points;
+        for (const Streamline& l : lines) {
+            for (const StreamlinePoint& p : l.points) {
+                if (box.contains(p.position)) points.push_back(p.position + shift);
+            }
+        }
+        for (ViewSpec& vs : spec.views) {
+            if (!vs.camera_default || vs.view.mode != RenderMode::Trace || points.empty()) continue;
+            vs.view.camera = frame_points(points, vs.view.thickness, view_framing(spec, vs));
+        }
+    }
+
     // 4. Trace volume, 5. normals. Both on the trace grid over the field's box.
     const VoxelGrid trace_grid = VoxelGrid::spanning(field.bounds(), spec.volumes.trace);
     // The band the trace volume is exact in: the thickest tube, in world units, which the

@@ -82,6 +82,9 @@ struct ViewSpec {
     RaycastView view;  // camera, mode, thickness, fade, halo, lighting, clipping, background...
     // False: the pipeline uses default_camera(field box) instead of view.camera.
     bool camera_given = false;
+    // True once resolve_field_box() filled the camera (framing the box): a trace view's
+    // pipeline then frames the lines' bounds instead, once they exist.
+    bool camera_default = false;
     // False when a coherence slice left its position out: the pipeline uses the centre of the
     // field's box along view.slice_axis (resolve_field_box() in spec_json.h fills both).
     bool slice_position_given = false;

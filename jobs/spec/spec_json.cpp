@@ -1808,6 +1808,16 @@ double smallest_spacing(const Box& box, Dims dims) {
 
 }  // namespace
 
+Framing view_framing(const RenderSpec& spec, const ViewSpec& vs) {
+    Framing f;
+    f.aspect = double(spec.output.width) / spec.output.height;
+    f.fov_deg = vs.view.camera.fov_deg;
+    f.orbit_frames = spec.animation.frames;
+    f.orbit_step_deg = spec.animation.orbit_deg_per_frame;
+    f.orbit_axis = spec.animation.orbit_axis;
+    return f;
+}
+
 std::vector<SpecError> resolve_field_box(RenderSpec* spec, const Box& box, Dims field_dims) {
     Checker c;
     // Volumes given as one number: that is the longest axis, the others follow the box.
@@ -1870,10 +1880,8 @@ std::vector<SpecError> resolve_field_box(RenderSpec* spec, const Box& box, Dims 
         RaycastView& v = vs.view;
         const std::string ptr = "/views/" + std::to_string(i);
         if (!vs.camera_given) {
-            const double fov = v.camera.fov_deg;
-            v.camera = default_camera(box);
-            v.camera.fov_deg = fov;
-            vs.camera_given = true;
+            v.camera = default_camera(box, view_framing(*spec, vs));
+            vs.camera_given = vs.camera_default = true;
         }
         if (!vs.lengths_resolved) {
             v.thickness = world(&vs.thickness, trace_voxel);

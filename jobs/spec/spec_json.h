@@ -63,10 +63,15 @@ std::string format_spec_json(const nlohmann::ordered_json& j);
 // What needs the field's box and grid, once they are known: gives volumes set by one number
 // (the longest axis) the box's aspect ratio, turns every length into world units (echoed so
 // in the resolved spec; field_dims gives the cells), fills the default cameras
-// (default_camera(box) with the view's fov_deg) and coherence-slice positions (the box's
-// centre), and checks seeds (inside the box), thickness (at most half the box's diagonal),
-// fade (at most thickness) and slice positions (inside). Running it twice changes nothing.
+// (default_camera(box), framed for the output's aspect, the view's fov_deg and the animation's
+// orbit) and coherence-slice positions (the box's centre), and checks seeds (inside the box),
+// thickness (at most half the box's diagonal), fade (at most thickness) and slice positions
+// (inside). Running it twice changes nothing.
 std::vector<SpecError> resolve_field_box(RenderSpec* spec, const Box& box, Dims field_dims);
+
+// How a view's default camera is framed: the output's aspect, the view's fov_deg, the
+// animation's orbit.
+Framing view_framing(const RenderSpec& spec, const ViewSpec& vs);
 
 // Voxels per axis for `longest` along the box's longest axis, the others in proportion
 // (rounded, at least 2), so that voxels are as near cubic as whole numbers allow.

@@ -602,7 +602,7 @@ TEST(SpecJson, FieldBoxFillsDefaultsAndChecks) {
     const auto errors = resolve_field_box(&spec, box, {2, 3, 4});
     EXPECT_EQ(pointers(errors), (std::set<std::string>{"/lines/seeds/1", "/views/0/thickness"}))
         << joined(errors);
-    const Camera expected = default_camera(box);
+    const Camera expected = default_camera(box, view_framing(spec, spec.views[0]));
     EXPECT_TRUE(spec.views[0].camera_given);
     EXPECT_EQ(spec.views[0].view.camera.eye, expected.eye);
     EXPECT_EQ(spec.views[0].view.camera.fov_deg, 30);  // the spec's fov kept

@@ -5,7 +5,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -15,6 +17,7 @@
 #include <string>
 #include <thread>
 
+#include "core/image/image.h"
 #include "core/image/image_compare.h"
 #include "core/image/image_io.h"
 #include "tests/e2e/e2e_support.h"
@@ -212,6 +215,55 @@ TEST(RenderCli, ATwoDimensionalFieldRendersAsASlab) {
     std::size_t drawn = 0;
     for (std::size_t i = 3; i < frame.rgba.size(); i += 4) drawn += frame.rgba[i] > 0.1f;
     EXPECT_GT(drawn, 50u) << "the slab drew almost nothing";
+}
+
+// Default cameras frame what the view draws: no drawn pixel on the frame's border, and margins
+// on opposite sides within 10% of the frame's size of each other (trace views frame their
+// lines; a coherence volume, its box). Before, the minimal spec and coherence_volume cut the
+// box's bottom off, and manual_seeds left the top 40% of the frame empty.
+TEST(RenderCli, DefaultCamerasFrameWhatTheyDraw) {
+    const fs::path dir = work_dir();
+    const std::pair<std::string, nlohmann::json> cases[] = {
+        {"minimal", {{"version", 1}}},
+        {"manual_seeds", nlohmann::json::parse(slurp(kExamples + "/manual_seeds.json"))},
+        {"coherence_volume", nlohmann::json::parse(slurp(kExamples + "/coherence_volume.json"))}};
+    for (auto [name, j] : cases) {
+        SCOPED_TRACE(name);
+        if (j.contains("views"))
+            for (auto& v : j["views"]) v.erase("camera");
+        j["output"] = {{"width", 200}, {"height", 150}};
+        if (name != "coherence_volume") j["volumes"]["trace"] = 64;
+        const fs::path spec = dir / (name + ".json");
+        std::ofstream(spec) << j.dump(2);
+        const fs::path out = dir / ("out_" + name);
+        const Result r =
+            tracevol("render " + spec.string() + " --quiet --threads 2 --out " + out.string());
+        ASSERT_EQ(r.status, 0) << r.err;
+        const tracevol::Image im =
+            tracevol::read_image((out / "frames" / "frame_0000.png").string());
+        // Drawn: a channel off the background (the corner pixel) by more than 8/255.
+        int lo[2] = {im.width, im.height}, hi[2] = {-1, -1};
+        for (int y = 0; y < im.height; ++y) {
+            for (int x = 0; x < im.width; ++x) {
+                const float* p = &im.rgba[4 * (std::size_t(y) * im.width + x)];
+                bool drawn = false;
+                for (int c = 0; c < 3; ++c) drawn |= std::abs(p[c] - im.rgba[c]) > 8.0f / 255;
+                if (!drawn) continue;
+                lo[0] = std::min(lo[0], x), hi[0] = std::max(hi[0], x);
+                lo[1] = std::min(lo[1], y), hi[1] = std::max(hi[1], y);
+            }
+        }
+        const int size[2] = {im.width, im.height};
+        for (int a = 0; a < 2; ++a) {
+            const int before = lo[a], after = size[a] - 1 - hi[a];
+            EXPECT_GT(before, 0) << "axis " << a;
+            EXPECT_GT(after, 0) << "axis " << a;
+            EXPECT_LE(std::abs(before - after), 0.1 * size[a])
+                << "axis " << a << ": margins " << before << " and " << after;
+        }
+        // The tighter axis is filled up to its margin (4% a side), not drawn from far away.
+        EXPECT_GT(std::max(double(hi[0] - lo[0]) / size[0], double(hi[1] - lo[1]) / size[1]), 0.85);
+    }
 }
 
 TEST(RenderCli, AnUnknownBackendIsBadInputBeforeAnyStageRuns) {
