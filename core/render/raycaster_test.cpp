@@ -8,6 +8,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <map>
 #include <memory>
 
 #include "core/coherence/coherence_volume.h"
@@ -67,7 +68,7 @@ Scene* make_scene() {
                                  {}, 0);
     s->grid = VoxelGrid::spanning(field.bounds(), {48, 48, 48});
     TraceVolumeOptions to;
-    to.band = kThickness;
+    to.band = render_band(kThickness, s->grid);  // as the pipeline builds it
     s->trace = build_trace_volume(s->lines, s->grid, to);
     s->trace16 = s->trace.rgba16f();
     s->gradient = distance_gradient(s->trace);
@@ -82,6 +83,7 @@ Scene* make_scene() {
     v.grid = s->grid;
     v.trace = s->trace16.data();
     v.empty_space = &s->empty;
+    v.band = float(s->trace.band);
     v.normals = s->gradient.data();
     v.coherence = s->coherence->coherence().data();
     v.coherence_distance = s->nearest->distance().data();
@@ -198,20 +200,21 @@ TEST(Raycaster, EmptySpaceSkippingLeavesClippedImagesUnchanged) {
     EXPECT_EQ(fast.depth, slow.depth);
 }
 
-TEST(Raycaster, EmptySpaceSkippingWithAWideBandLeavesTheImageUnchanged) {
-    // A band of 2T lets the raycaster use the tighter filtering margin (RaycastVolumes::band).
+TEST(Raycaster, EmptySpaceSkippingWithABandOfTLeavesTheImageUnchanged) {
+    // A band of only T (less than render_band() gives, as a caller may build it): the
+    // raycaster keeps the empty-space grid's whole filtering margin (RaycastVolumes::band).
     Scene& s = scene();
     TraceVolumeOptions to;
-    to.band = 2 * kThickness;
-    const TraceVolume wide = build_trace_volume(s.lines, s.grid, to);
-    const std::vector<std::uint16_t> wide16 = wide.rgba16f();
-    const std::vector<float> gradient = distance_gradient(wide);
+    to.band = kThickness;
+    const TraceVolume narrow = build_trace_volume(s.lines, s.grid, to);
+    const std::vector<std::uint16_t> narrow16 = narrow.rgba16f();
+    const std::vector<float> gradient = distance_gradient(narrow);
     Raycaster raycaster(*s.context);
     RaycastVolumes v;
     v.grid = s.grid;
-    v.trace = wide16.data();
+    v.trace = narrow16.data();
     v.empty_space = &s.empty;
-    v.band = wide.band;
+    v.band = narrow.band;
     v.normals = gradient.data();
     raycaster.set_volumes(v);
     raycaster.set_appearance(make_appearance(Appearance::Strips));
@@ -222,6 +225,160 @@ TEST(Raycaster, EmptySpaceSkippingWithAWideBandLeavesTheImageUnchanged) {
     const Image slow = raycaster.render(view);
     EXPECT_EQ(fast.rgba, slow.rgba);
     EXPECT_EQ(fast.depth, slow.depth);
+}
+
+// One straight line from a to b (l from 0 to 1) with a constant up vector, as the tracer gives
+// for a uniform flow, in a unit box on an n^3 trace grid with the band render_band() gives.
+struct LineScene {
+    VoxelGrid grid;
+    TraceVolume trace;
+    std::vector<std::uint16_t> trace16;
+    std::vector<float> gradient;
+    EmptySpaceVolume empty;
+    std::unique_ptr<Raycaster> raycaster;
+};
+
+std::unique_ptr<LineScene> line_scene(Vec3 a, Vec3 b, Vec3 up, double thickness, int n) {
+    Streamline line;
+    const int points = 65;
+    for (int i = 0; i < points; ++i) {
+        const double f = double(i) / (points - 1);
+        StreamlinePoint p;
+        p.position = a + (b - a) * f;
+        p.velocity = b - a;
+        p.up = normalize(up);
+        p.arc_length = f * length(b - a);
+        p.l = f;
+        line.points.push_back(p);
+    }
+    line.seed = a;
+    auto s = std::make_unique<LineScene>();
+    s->grid = VoxelGrid::spanning({{0, 0, 0}, {1, 1, 1}}, {n, n, n});
+    TraceVolumeOptions to;
+    to.band = render_band(thickness, s->grid);
+    s->trace = build_trace_volume({line}, s->grid, to);
+    s->trace16 = s->trace.rgba16f();
+    s->gradient = distance_gradient(s->trace);
+    s->empty = build_empty_space({line}, s->grid);
+    s->raycaster = std::make_unique<Raycaster>(*scene().context);
+    RaycastVolumes v;
+    v.grid = s->grid;
+    v.trace = s->trace16.data();
+    v.empty_space = &s->empty;
+    v.band = s->trace.band;
+    v.normals = s->gradient.data();
+    s->raycaster->set_volumes(v);
+    return s;
+}
+
+// Rows where column x of `img` crosses gray level `level` between two opaque pixels (alpha
+// >= 0.99), to a fraction of a pixel by linear interpolation, top first.
+std::vector<double> crossings(const Image& img, int x, float level) {
+    std::vector<double> out;
+    auto at = [&](int y, int c) { return img.rgba[4 * (std::size_t(y) * img.width + x) + c]; };
+    for (int y = 0; y + 1 < img.height; ++y) {
+        if (at(y, 3) < 0.99f || at(y + 1, 3) < 0.99f) continue;
+        const float g0 = at(y, 0) - level, g1 = at(y + 1, 0) - level;
+        if ((g0 < 0) != (g1 < 0)) out.push_back(y + g0 / (g0 - g1));
+    }
+    return out;
+}
+
+TEST(Raycaster, StripEdgesAreStraightOnATiltedLine) {
+    // A straight line tilted 0.15 against x, U along the view: the strips' edges are the
+    // images of straight generators of the cylinder, so straight lines in the frame. Where
+    // the trilinear cells under the surface mixed in empty voxels (band = T), U was pulled
+    // towards 0 in a pattern that steps at every voxel layer the line crosses.
+    const double t = 0.05;
+    const Vec3 a{0, 0.5, 0.425}, b{1, 0.5, 0.575};
+    auto s = line_scene(a, b, cross(b - a, {0, 1, 0}), t, 128);
+    s->raycaster->set_appearance(make_appearance(Appearance::Strips));
+    RaycastView v = base_view();
+    v.camera = {{0.5, -1.2, 0.5}, {0.5, 0.5, 0.5}, {0, 0, 1}, 8};
+    v.step_voxels = 0.1;  // far below the voxel: what is measured is the volume's values
+    v.thickness = t;
+    v.fade = t / 2;
+    v.background[3] = 0;
+    const Image img = s->raycaster->render(v);
+    // The edges between the strips' light (0.87) and dark (0.42) gray, per column; the
+    // columns that see the same number of them, matched in order, each fitted by a line.
+    std::vector<std::vector<double>> edges(img.width);
+    std::map<std::size_t, int> counts;
+    float lo = 1, hi = 0;
+    for (std::size_t i = 0; i < pixel_count(img); ++i) {
+        if (img.rgba[4 * i + 3] < 0.99f) continue;
+        lo = std::min(lo, img.rgba[4 * i]);
+        hi = std::max(hi, img.rgba[4 * i]);
+    }
+    for (int x = 0; x < img.width; ++x)
+        ++counts[(edges[x] = crossings(img, x, 0.5f * (lo + hi))).size()];
+    const std::size_t k = std::max_element(counts.begin(), counts.end(), [](auto& p, auto& q) {
+                              return p.second < q.second;
+                          })->first;
+    ASSERT_GE(k, 2u);
+    ASSERT_GE(counts[k], img.width * 3 / 4);
+    double worst = 0;
+    for (std::size_t e = 0; e < k; ++e) {
+        double sx = 0, sy = 0, sxx = 0, sxy = 0, m = 0;
+        for (int x = 0; x < img.width; ++x) {
+            if (edges[x].size() != k) continue;
+            sx += x, sy += edges[x][e], sxx += double(x) * x, sxy += x * edges[x][e], ++m;
+        }
+        const double slope = (m * sxy - sx * sy) / (m * sxx - sx * sx);
+        const double offset = (sy - slope * sx) / m;
+        for (int x = 0; x < img.width; ++x)
+            if (edges[x].size() == k)
+                worst = std::max(worst, std::abs(edges[x][e] - (offset + slope * x)));
+    }
+    // Measured: 0.12 px with the band of render_band(), 0.63 px with band = T.
+    EXPECT_LT(worst, 0.25) << "an edge leaves its straight line by " << worst << " px";
+}
+
+TEST(Raycaster, NothingOnTheSurfaceStaysFixedWhenTheTextureMoves) {
+    // A texture that is a pure cosine along l on a straight tube, seen from afar (the eye's
+    // perspective moves l across a column by at most 0.3 degree of phase): frames a quarter
+    // period apart give the texture's phase at every pixel, which must be the same down each
+    // column. A fixed pattern on the surface (the "wood-grain" of band = T, where l mixed with
+    // the empty voxels' 0) shows as phase errors that follow the voxels.
+    const double t = 0.05;
+    auto s = line_scene({0, 0.5, 0.5}, {1, 0.5, 0.5}, {0, 0, 1}, t, 64);
+    AppearanceTexture cosine{{2, 2, 64}, {}};
+    for (int k = 0; k < 64; ++k) {
+        const double g = 0.5 + 0.4 * std::cos(2 * M_PI * (k + 0.5) / 64);
+        for (int i = 0; i < 4; ++i) {
+            const auto q = std::uint8_t(std::lround(255 * g));
+            cosine.rgba.insert(cosine.rgba.end(), {q, q, q, 255});
+        }
+    }
+    s->raycaster->set_appearance(cosine);
+    RaycastView v = base_view();
+    v.camera = {{0.5, -3.5, 1.1}, {0.5, 0.5, 0.5}, {0, 0, 1}, 3.5};
+    v.thickness = t;
+    v.fade = t / 2;
+    v.l_repeat = 4;
+    v.background[3] = 0;
+    const Image a = s->raycaster->render(v);
+    v.l_offset = 0.25;
+    const Image b = s->raycaster->render(v);
+    double worst = 0;  // degrees
+    int columns = 0;
+    for (int x = 0; x < a.width; ++x) {
+        std::vector<double> phase;
+        for (int y = 0; y < a.height; ++y) {
+            const std::size_t i = 4 * (std::size_t(y) * a.width + x);
+            if (a.rgba[i + 3] < 0.99f) continue;
+            phase.push_back(std::atan2(a.rgba[i] - 0.5, b.rgba[i] - 0.5) * 180 / M_PI);
+        }
+        if (phase.size() < 20) continue;
+        ++columns;
+        const double middle = phase[phase.size() / 2];
+        for (double& p : phase) p = std::remainder(p - middle, 360.0);
+        const auto [lo, hi] = std::minmax_element(phase.begin(), phase.end());
+        worst = std::max(worst, *hi - *lo);
+    }
+    EXPECT_GE(columns, a.width * 3 / 4);
+    // Measured: 0.9 degrees with render_band(), 20 with band = T.
+    EXPECT_LT(worst, 3.0) << "the texture's phase varies by " << worst << " degrees in a column";
 }
 
 TEST(Raycaster, SameBytesEveryTime) {

@@ -408,6 +408,12 @@ void build_trace_volume(const std::vector<Streamline>& lines, const VoxelGrid& g
     builder.run(out);
 }
 
+double render_band(double thickness, const VoxelGrid& grid) {
+    // binary16 rounds d by at most 2^-11 of it, so a corner just beyond T may read as inside.
+    return thickness * (1 + 0x1p-10) + length(grid.spacing) +
+           std::max({grid.spacing.x, grid.spacing.y, grid.spacing.z});
+}
+
 TraceVolume build_trace_volume(const std::vector<Streamline>& lines, const VoxelGrid& grid,
                                const TraceVolumeOptions& options) {
     TraceVolume out;

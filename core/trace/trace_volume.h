@@ -19,10 +19,9 @@
 namespace tracevol {
 
 struct TraceVolumeOptions {
-    // World units: voxels at least this far from every segment are empty. Use the largest
-    // thickness plus fade (eq. 5) the scene renders with, never less than the thickness T:
-    // empty voxels hold d = band, which a raycaster testing d < T would draw. The cost grows
-    // with band^2.
+    // World units: voxels at least this far from every segment are empty. For rendering use
+    // render_band() of the largest thickness, never less than the thickness T: empty voxels
+    // hold d = band, which a raycaster testing d < T would draw. The cost grows with band^2.
     double band = 0;
     int threads = 0;  // 0 = all hardware threads; the result does not depend on it
     // Refuse grids whose volume (and build scratch) would need more than this.
@@ -68,6 +67,16 @@ struct TraceVolume {
     // Bytes held by the arrays.
     std::size_t memory_bytes() const;
 };
+
+// The band a raycaster needs to draw tubes of thickness T (world units) from a volume on
+// `grid`: T plus one voxel diagonal plus the largest spacing (and binary16's rounding of T).
+// A sample is drawn where the filtered d is below T, so one corner of its trilinear cell has
+// d < T and every other corner d < T + one diagonal; eq. (6)'s differences at those corners
+// reach one spacing further. With this band all of them hold exact values. With a band of T
+// the outer corners would hold the empty voxel's (T, 0, 0, 0): l, U and V pulled towards 0
+// and the normals bent in a shell about a voxel deep under the surface, in a pattern that
+// follows the voxels (stepped strips, a fixed wood-grain of arcs; docs/accuracy.md).
+double render_band(double thickness, const VoxelGrid& grid);
 
 // Builds the trace volume of `lines` on `grid`. Throws Error(InvalidArgument) for a bad grid, a
 // band that is not positive and finite, or a line with a non-finite position or l,

@@ -197,6 +197,56 @@ TEST(TraceVolume, MatchesBruteForceOnTornadoLines) {
     EXPECT_GT(tv.segments, 200u);
 }
 
+TEST(TraceVolume, RenderBandHoldsEveryCellARaycasterDrawsFromExactly) {
+    // Wherever a trilinear cell has a corner whose binary16 d is below T (the only cells that
+    // can draw), all eight corners and the neighbours eq. (6) differences them with are inside
+    // the band: no empty voxel's (T, 0, 0, 0) enters a drawn sample, its normal or its l, U, V.
+    const std::vector<Streamline> lines = tornado_lines(24, 6, 150);
+    const VoxelGrid g = unit_grid(40);
+    const double t = 1.5 / 39;  // a thin tube: the margin is most of the band
+    const TraceVolume tv = build(lines, g, render_band(t, g));
+    const std::vector<std::uint16_t> half = tv.rgba16f();
+    const Dims n = g.dims;
+    std::size_t cells = 0;
+    for (int k = 0; k + 1 < n.z; ++k) {
+        for (int j = 0; j + 1 < n.y; ++j) {
+            for (int i = 0; i + 1 < n.x; ++i) {
+                bool draws = false;
+                for (int c = 0; c < 8; ++c) {
+                    const std::size_t v = g.index(i + (c & 1), j + (c >> 1 & 1), k + (c >> 2));
+                    draws = draws || half_to_float(half[4 * v]) < float(t);
+                }
+                if (!draws) continue;
+                ++cells;
+                for (int c = 0; c < 8; ++c) {
+                    for (int a = -1; a <= 1; ++a) {
+                        for (int axis = 0; axis < 3; ++axis) {
+                            int at[3] = {i + (c & 1), j + (c >> 1 & 1), k + (c >> 2)};
+                            at[axis] = std::clamp(at[axis] + a, 0, n[axis] - 1);
+                            ASSERT_GE(tv.line[g.index(at[0], at[1], at[2])], 0)
+                                << "cell " << i << " " << j << " " << k;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    EXPECT_GT(cells, 1000u);
+    // With a band of T the outer corners are empty (what made the strips step, issue 16).
+    const TraceVolume narrow = build(lines, g, t);
+    std::size_t empty_corners = 0;
+    for (int k = 0; k + 1 < n.z; ++k)
+        for (int j = 0; j + 1 < n.y; ++j)
+            for (int i = 0; i + 1 < n.x; ++i) {
+                int inside = 0;
+                for (int c = 0; c < 8; ++c)
+                    inside +=
+                        narrow.line[g.index(i + (c & 1), j + (c >> 1 & 1), k + (c >> 2))] >= 0;
+                if (inside > 0 && inside < 8) ++empty_corners;
+            }
+    EXPECT_GT(empty_corners, cells / 4);
+}
+
 // Crossing lines, lines on and beyond the grid's faces, zero-length segments, a single-point
 // line, an empty line, one long diagonal and an exact duplicate, on an anisotropic grid that is
 // not at the origin; the lines carry no up vector (the fallback frame) except line 1.

@@ -576,14 +576,15 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
 
     // 4. Trace volume, 5. normals. Both on the trace grid over the field's box.
     const VoxelGrid trace_grid = VoxelGrid::spanning(field.bounds(), spec.volumes.trace);
-    // The band the trace volume is exact in: the thickest tube, in world units, which the
-    // views have only once resolve_field_box ran (the field stage); without a trace view (a
-    // trace.vti alone), the default thickness of 1.25 voxels.
-    double band = 0;
+    // The band the trace volume is exact in: render_band of the thickest tube, in world
+    // units, which the views have only once resolve_field_box ran (the field stage); without
+    // a trace view (a trace.vti alone), of the default thickness of 1.25 voxels.
+    double thickest = 0;
     for (const ViewSpec& vs : spec.views)
         if (vs.view.mode == RenderMode::Trace || vs.view.mode == RenderMode::Blend)
-            band = std::max(band, vs.view.thickness);
-    if (band == 0) band = 1.25 * min_component(trace_grid.spacing);
+            thickest = std::max(thickest, vs.view.thickness);
+    if (thickest == 0) thickest = 1.25 * min_component(trace_grid.spacing);
+    const double band = render_band(thickest, trace_grid);
     TraceVolume trace;
     std::vector<float> normals;
     Hasher tk;
