@@ -1,7 +1,7 @@
 #version 450 core
 // Volume raycaster for trace and coherence volumes (paper §4). Front-to-back compositing with
-// early termination; every lookup is textureLod at level 0, so results do not depend on
-// derivative estimates. Outputs premultiplied colour and the depth of the first sample that
+// early termination; every lookup is textureLod, at level 0 or (the appearance) at a level
+// computed from the pixel's footprint, so results do not depend on derivative estimates. Outputs premultiplied colour and the depth of the first sample that
 // contributed (distance along the ray in world units; 3e38 where nothing was hit).
 //
 // The raycaster compiles one variant per mode and lighting (TRACEVOL_MODE, TRACEVOL_LIGHTING,
@@ -22,7 +22,10 @@ layout(location = 1) out float o_depth;
 uniform sampler3D u_trace;
 uniform sampler3D u_distance;  // u_trace's d alone: the same binary16 values, as floats
 uniform sampler3D u_normals;
-uniform sampler3D u_appearance;
+uniform sampler3D u_appearance;  // mipmapped: the level follows the pixel's footprint
+uniform vec3 u_appearance_size;    // texels per axis at level 0
+uniform float u_appearance_max_lod;
+uniform sampler3D u_l_rate;  // |grad l| per unit length (raycaster.cpp), for the footprint in l
 uniform sampler3D u_coherence;
 // Empty-space skipping for trace views (core/trace/empty_space.h): at the coarse node nearest
 // to a sample, R such that nothing within R - T of the sample can be drawn.
@@ -40,6 +43,7 @@ uniform vec3 u_box_lo;  // world box of the volumes (voxel centres at the corner
 uniform vec3 u_box_hi;
 uniform vec3 u_dims;    // voxels per axis
 uniform float u_step;   // world units per ray step
+uniform float u_pixel_angle;  // a pixel's width per unit of distance from the eye
 
 uniform float u_thickness;  // T
 uniform float u_fade;       // t, eq. (5)
@@ -81,15 +85,23 @@ vec4 coherence_color(vec3 tc) {
     return vec4(rgb, clamp(u_coherence_k * 0.5 * (1.0 - c), 0.0, 1.0));
 }
 
-// The trace volume sample t = (d, l, U, V) at texture coordinate tc: appearance colour with
-// alpha from eq. (5), lit by eq. (7).
-vec4 trace_color(vec4 t, vec3 tc, vec3 ray_dir) {
+// The trace volume sample t = (d, l, U, V) at texture coordinate tc, where a pixel is
+// `footprint` wide: appearance colour with alpha from eq. (5), lit by eq. (7).
+vec4 trace_color(vec4 t, vec3 tc, vec3 ray_dir, float footprint) {
     float d = t.r;
     if (d >= u_thickness) return vec4(0.0);
-    float alpha = clamp((u_thickness - d) / max(u_fade, 1e-6), 0.0, 1.0);
+    // Anti-aliasing at the pixel scale: alpha falls to 0 over at least a pixel's footprint, so
+    // a fade of 0 (or one thinner than a pixel) gives a sharp edge that is not jagged.
+    float alpha = clamp((u_thickness - d) / max(max(u_fade, footprint), 1e-6), 0.0, 1.0);
     vec3 lookup = vec3(t.b / (2.0 * u_thickness) + 0.5, t.a / (2.0 * u_thickness) + 0.5,
                        t.g * u_l_scale + u_l_offset);
-    vec4 a = textureLod(u_appearance, lookup, 0.0);
+    // The mip level from the texels the footprint covers: across, 2T spans the texture's x
+    // and y; along, l changes by |grad l| per unit length. Isotropic: the larger one wins.
+    // Computed, not taken from derivatives (textureLod everywhere, see the top).
+    float across = max(u_appearance_size.x, u_appearance_size.y) / (2.0 * u_thickness);
+    float along = textureLod(u_l_rate, tc, 0.0).r * u_l_scale * u_appearance_size.z;
+    float lod = clamp(log2(max(footprint * max(across, along), 1e-30)), 0.0, u_appearance_max_lod);
+    vec4 a = textureLod(u_appearance, lookup, lod);
     vec3 rgb = a.rgb;
     alpha *= a.a;
     if (u_halo) rgb *= alpha;  // halo: the colour darkens with alpha towards the edge
@@ -218,7 +230,7 @@ void main() {
             continue;
         }
         ++i;
-        vec4 s = trace_color(textureLod(u_trace, tc, 0.0), tc, dir);
+        vec4 s = trace_color(textureLod(u_trace, tc, 0.0), tc, dir, t * u_pixel_angle);
         if (s.a <= 0.0) continue;
         composite(s, t, enter, box_depth, exponent, acc, first_hit);
         if (acc.a >= 0.995) break;  // early termination
@@ -237,7 +249,7 @@ void main() {
             // §4.2's blend, C over T: rgb = C.a C.rgb + (1 - C.a) T.rgb where the tube is
             // opaque, weighted by T's alpha elsewhere so empty space keeps C's colour.
             vec4 c = coherence_color(tc);
-            vec4 tr = trace_color(textureLod(u_trace, tc, 0.0), tc, dir);
+            vec4 tr = trace_color(textureLod(u_trace, tc, 0.0), tc, dir, t * u_pixel_angle);
             float a = c.a + (1.0 - c.a) * tr.a;
             vec3 rgb = c.a * c.rgb + (1.0 - c.a) * tr.a * tr.rgb;
             vec4 s = vec4(a > 0.0 ? rgb / a : vec3(0.0), a);

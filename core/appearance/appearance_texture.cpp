@@ -79,12 +79,15 @@ Rgba pattern(Appearance a, double x, double y, double r) {
             return {g, g, g, 1};
         }
         case Appearance::Arrows: {
-            // Eight chevrons per texture length, their tips pointing to increasing l.
-            const double u = r * 8 + 0.35 * std::abs(x);
-            const double f = u - std::floor(u);
-            const double dark = smooth(0.0, 0.06, f) * (1 - smooth(0.3, 0.36, f));
-            const double g = 0.9 - 0.7 * dark;
-            return {g, g * 0.95, g * 0.85, 1};
+            // Eight solid arrows per texture length along the tube's axis, pointing to increasing
+            // l: a shaft of radius 0.3 T, then a cone from 0.95 T down to its tip. Round in (U,
+            // V), so they read as arrows from every side (paper Fig. 4a); clear around them.
+            const double f = r * 8 - std::floor(r * 8);
+            const double radius = f < 0.45 ? 0.3 : 0.95 * (1 - f) / 0.55;
+            const double rho = std::sqrt(x * x + y * y);
+            // Soft by about one texel (1/16 of T) across the arrow's surface.
+            const double inside = 1 - smooth(radius - 0.04, radius + 0.04, rho);
+            return {0.15, 0.3, 0.7, inside};
         }
         case Appearance::Bands: {
             const double f = r * 8 - std::floor(r * 8);
@@ -219,6 +222,75 @@ AppearanceTexture make_appearance(Appearance a, int along) {
         }
     }
     return t;
+}
+
+namespace {
+
+// Box filtering of a run of `n` values (stride `stride`) onto m = max(1, n / 2): target i
+// averages source [i n / m, (i + 1) n / m), weighting the source texels it covers in part.
+void downsample_axis(const std::vector<double>& src, Dims sd, int axis, int channels,
+                     std::vector<double>* dst, Dims* dd) {
+    const int n = axis == 0 ? sd.x : axis == 1 ? sd.y : sd.z;
+    const int m = std::max(1, n / 2);
+    Dims out = sd;
+    (axis == 0 ? out.x : axis == 1 ? out.y : out.z) = m;
+    dst->assign(out.count() * channels, 0.0);
+    const double ratio = double(n) / m;
+    for (int k = 0; k < out.z; ++k)
+        for (int j = 0; j < out.y; ++j)
+            for (int i = 0; i < out.x; ++i) {
+                const int target = axis == 0 ? i : axis == 1 ? j : k;
+                const double lo = target * ratio, hi = (target + 1) * ratio;
+                double* o = dst->data() + ((std::size_t(k) * out.y + j) * out.x + i) * channels;
+                for (int s = int(std::floor(lo)); s < n && s < hi; ++s) {
+                    const double w = (std::min(hi, s + 1.0) - std::max(lo, double(s))) / ratio;
+                    const int si = axis == 0 ? s : i, sj = axis == 1 ? s : j,
+                              sk = axis == 2 ? s : k;
+                    const double* v =
+                        src.data() + ((std::size_t(sk) * sd.y + sj) * sd.x + si) * channels;
+                    for (int c = 0; c < channels; ++c) o[c] += w * v[c];
+                }
+            }
+    *dd = out;
+}
+
+}  // namespace
+
+std::vector<AppearanceTexture> appearance_mip_levels(const AppearanceTexture& t) {
+    // Per texel: alpha-weighted r, g, b, alpha, then plain r, g, b (for where alpha is 0).
+    constexpr int kChannels = 7;
+    Dims dims = t.dims;
+    std::vector<double> cur(dims.count() * kChannels);
+    for (std::size_t i = 0; i < dims.count(); ++i) {
+        const double a = t.rgba[4 * i + 3] / 255.0;
+        for (int c = 0; c < 3; ++c) {
+            const double v = t.rgba[4 * i + c] / 255.0;
+            cur[kChannels * i + c] = a * v;
+            cur[kChannels * i + 4 + c] = v;
+        }
+        cur[kChannels * i + 3] = a;
+    }
+    std::vector<AppearanceTexture> levels;
+    std::vector<double> next;
+    while (dims.x > 1 || dims.y > 1 || dims.z > 1) {
+        for (int axis = 0; axis < 3; ++axis) {
+            downsample_axis(cur, dims, axis, kChannels, &next, &dims);
+            cur.swap(next);
+        }
+        AppearanceTexture level;
+        level.dims = dims;
+        level.rgba.resize(dims.count() * 4);
+        for (std::size_t i = 0; i < dims.count(); ++i) {
+            const double* v = cur.data() + kChannels * i;
+            const double a = v[3];
+            // Below a 255th of alpha the weighted colour is mostly rounding: take the plain one.
+            for (int c = 0; c < 3; ++c)
+                level.rgba[4 * i + c] = to_byte(a > 0.5 / 255 ? v[c] / a : v[4 + c]);
+            level.rgba[4 * i + 3] = to_byte(a);
+        }
+        levels.push_back(std::move(level));
+    }
+    return levels;
 }
 
 AppearanceTexture read_appearance_raw(const std::string& path, Dims dims,

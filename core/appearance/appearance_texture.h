@@ -17,7 +17,7 @@ enum class Appearance {
     Strips,     // gray strips across the cross-section (the paper's Fig. 2): shows the twist
     Lines,      // four coloured lines around the tube: twist and the up vector at a glance
     Noise,      // smooth gray value noise, stretched along the line
-    Arrows,     // chevrons pointing downstream (increasing l)
+    Arrows,     // solid arrows along the axis, pointing downstream (increasing l)
     Bands,      // black and white bands across the line: direction and animation
     Particles,  // bright blobs riding along the line: animation
     Solid,      // plain white, so lighting and halos show alone
@@ -34,6 +34,12 @@ struct AppearanceTexture {
 
 // A procedural texture; `along` is its resolution along l (the others are 32). Deterministic.
 AppearanceTexture make_appearance(Appearance a, int along = 256);
+
+// The mipmap levels below `t`, each half the one above per axis (rounded down, at least 1),
+// down to 1 x 1 x 1: what the raycaster samples where a pixel covers many texels. Each texel is
+// the box average of the texels it covers, colour weighted by alpha (straight alpha stays
+// right where alpha varies) and the plain average where alpha is 0. Deterministic.
+std::vector<AppearanceTexture> appearance_mip_levels(const AppearanceTexture& t);
 
 // A user texture: `dims.count()` RGBA8 texels, x fastest, after `header_bytes` bytes.
 // Errors name the file and the size expected.

@@ -8,6 +8,7 @@
 
 #include "core/trace/half_float.h"
 #include "core/util/error.h"
+#include "core/util/parallel.h"
 #include "shaders/embedded_shaders.h"
 
 namespace tracevol {
@@ -23,6 +24,41 @@ std::string_view embedded(const char* name) {
 
 }  // namespace
 
+std::vector<std::uint16_t> l_rate(const std::uint16_t* trace, const Dims& dims, const Vec3& spacing,
+                                  int threads) {
+    std::vector<std::uint16_t> rate(dims.count(), 0);
+    const std::size_t stride[3] = {1, std::size_t(dims.x), std::size_t(dims.x) * dims.y};
+    const int n[3] = {dims.x, dims.y, dims.z};
+    const double h[3] = {spacing.x, spacing.y, spacing.z};
+    auto holds_line = [&](std::size_t i) {
+        return trace[4 * i + 1] != 0 || trace[4 * i + 2] != 0 || trace[4 * i + 3] != 0;
+    };
+    parallel_for(std::size_t(dims.z), threads, [&](std::size_t z0, std::size_t z1) {
+        for (std::size_t k = z0; k < z1; ++k)
+            for (int j = 0; j < dims.y; ++j)
+                for (int i = 0; i < dims.x; ++i) {
+                    const std::size_t v = (k * dims.y + j) * dims.x + i;
+                    if (!holds_line(v)) continue;
+                    const int at[3] = {i, j, int(k)};
+                    const double l = half_to_float(trace[4 * v + 1]);
+                    double sum = 0;
+                    for (int a = 0; a < 3; ++a) {
+                        double best = -1;
+                        for (int side : {-1, 1}) {
+                            if (at[a] + side < 0 || at[a] + side >= n[a]) continue;
+                            const std::size_t w = side < 0 ? v - stride[a] : v + stride[a];
+                            if (!holds_line(w)) continue;
+                            const double g = std::abs(half_to_float(trace[4 * w + 1]) - l) / h[a];
+                            if (best < 0 || g < best) best = g;
+                        }
+                        if (best > 0) sum += best * best;
+                    }
+                    rate[v] = float_to_half(float(std::sqrt(sum)));
+                }
+    });
+    return rate;
+}
+
 Raycaster::Raycaster(GlContext& context)
     : context_((context.make_current(), context)), gl_(context.gl()) {
     program(RenderMode::Trace, false);  // compile errors surface here, not at the first frame
@@ -32,8 +68,8 @@ Raycaster::Raycaster(GlContext& context)
 
 Raycaster::~Raycaster() {
     context_.make_current();
-    for (GLuint* t : {&trace_tex_, &distance_tex_, &normals_tex_, &coherence_tex_, &appearance_tex_,
-                      &skip_tex_})
+    for (GLuint* t : {&trace_tex_, &distance_tex_, &l_rate_tex_, &normals_tex_, &coherence_tex_,
+                      &appearance_tex_, &skip_tex_})
         if (*t) gl_.glDeleteTextures(1, t);
     target_.reset();
     if (vao_) gl_.glDeleteVertexArrays(1, &vao_);
@@ -95,6 +131,10 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
         std::vector<float> d(grid_.count());
         for (std::size_t i = 0; i < d.size(); ++i) d[i] = half_to_float(v.trace[4 * i]);
         upload(distance_tex_, 1, d.data(), false, false, grid_.dims);
+        // In the frame GL works in (below), as binary16: the rate only chooses a mip level.
+        const Vec3 spacing = v.unit > 0 ? v.grid.spacing / v.unit : v.grid.spacing;
+        const std::vector<std::uint16_t> rate = l_rate(v.trace, grid_.dims, spacing, v.threads);
+        upload(l_rate_tex_, 1, rate.data(), true, false, grid_.dims);
     }
     skip_grid_ = {};
     band_ = v.band;  // in the frame's units already
@@ -124,10 +164,9 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
         std::vector<float> cd(2 * grid_.count());
         for (std::size_t i = 0; i < grid_.count(); ++i) {
             cd[2 * i] = v.coherence[i];
-            cd[2 * i + 1] = v.coherence_distance
-                                ? (v.unit > 0 ? v.coherence_distance[i] * to_frame
-                                              : v.coherence_distance[i])
-                                : 0.0f;
+            cd[2 * i + 1] = v.coherence_distance ? (v.unit > 0 ? v.coherence_distance[i] * to_frame
+                                                               : v.coherence_distance[i])
+                                                 : 0.0f;
         }
         upload(coherence_tex_, 2, cd.data(), false, false, grid_.dims);
     }
@@ -140,6 +179,18 @@ void Raycaster::set_appearance(const AppearanceTexture& t) {
                     "texture size does not match its dims");
     }
     upload(appearance_tex_, 4, t.rgba.data(), false, true, t.dims, /*rgba8=*/true);
+    // The mip levels, made here (not by glGenerateMipmap) so that every driver samples the same
+    // texels; trilinear between them.
+    const std::vector<AppearanceTexture> levels = appearance_mip_levels(t);
+    for (std::size_t i = 0; i < levels.size(); ++i) {
+        gl_.glTexImage3D(GL_TEXTURE_3D, GLint(i + 1), GL_RGBA8, levels[i].dims.x, levels[i].dims.y,
+                         levels[i].dims.z, 0, GL_RGBA, GL_UNSIGNED_BYTE, levels[i].rgba.data());
+    }
+    gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+    gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, GLint(levels.size()));
+    check_gl_error(gl_, "appearance mip levels");
+    appearance_dims_ = t.dims;
+    appearance_levels_ = int(levels.size()) + 1;
     has_appearance_ = true;
 }
 
@@ -164,9 +215,10 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
     }
     if (v.clip_planes.size() > 8)
         throw Error(ErrorKind::InvalidArgument, "clip_planes", "at most 8");
-    if (!(v.thickness > 0) || !(v.fade > 0) || !(v.step_voxels > 0)) {
+    // Fade 0 is a hard edge, anti-aliased at the pixel scale like every edge (raycast.frag).
+    if (!(v.thickness > 0) || !(v.fade >= 0) || !(v.step_voxels > 0)) {
         throw Error(ErrorKind::InvalidArgument, "raycaster",
-                    "thickness, fade and step must be positive");
+                    "thickness and step must be positive, fade at least 0");
     }
 
     if (!target_ || target_->width() != v.width || target_->height() != v.height) {
@@ -199,14 +251,19 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
     for (int i = 0; i < 16; ++i) m[i] = float(inv[i]);
     auto loc = [&](const char* name) { return program.uniform_location(name); };
     gl_.glUniformMatrix4fv(loc("u_inv_view_proj"), 1, GL_FALSE, m);
-    gl_.glUniform3f(loc("u_eye"), float(camera.eye.x), float(camera.eye.y),
-                    float(camera.eye.z));
+    gl_.glUniform3f(loc("u_eye"), float(camera.eye.x), float(camera.eye.y), float(camera.eye.z));
     gl_.glUniform3f(loc("u_box_lo"), float(box.lo.x), float(box.lo.y), float(box.lo.z));
     gl_.glUniform3f(loc("u_box_hi"), float(box.hi.x), float(box.hi.y), float(box.hi.z));
     gl_.glUniform3f(loc("u_dims"), float(grid_.dims.x), float(grid_.dims.y), float(grid_.dims.z));
     gl_.glUniform1f(loc("u_step"), float(L(v.step_voxels * min_component(grid_.spacing))));
     gl_.glUniform1f(loc("u_thickness"), float(L(v.thickness)));
     gl_.glUniform1f(loc("u_fade"), float(L(v.fade)));
+    // A pixel's width at unit distance, on the image's vertical (pinhole: the same across).
+    gl_.glUniform1f(loc("u_pixel_angle"),
+                    float(2 * std::tan(v.camera.fov_deg * M_PI / 360) / v.height));
+    gl_.glUniform3f(loc("u_appearance_size"), float(appearance_dims_.x), float(appearance_dims_.y),
+                    float(appearance_dims_.z));
+    gl_.glUniform1f(loc("u_appearance_max_lod"), float(appearance_levels_ - 1));
     gl_.glUniform1i(loc("u_halo"), v.halo ? 1 : 0);
     gl_.glUniform1f(loc("u_l_offset"), float(v.l_offset));
     gl_.glUniform1f(loc("u_l_scale"), float(v.l_repeat));
@@ -228,8 +285,7 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
                     float(v.background[2]), float(v.background[3]));
     gl_.glUniform1i(loc("u_slice_axis"), std::clamp(v.slice_axis, 0, 2));
     const int slice_axis = std::clamp(v.slice_axis, 0, 2);
-    gl_.glUniform1f(loc("u_slice_position"),
-                    float(L(v.slice_position - origin_[slice_axis])));
+    gl_.glUniform1f(loc("u_slice_position"), float(L(v.slice_position - origin_[slice_axis])));
     gl_.glUniform1f(loc("u_coherence_k"), float(v.coherence_k));
     gl_.glUniform1f(loc("u_distance_scale"), float(L(v.distance_scale)));
     // Skipping by the trace volume's own d needs no extra volume; the coarse empty-space
@@ -253,6 +309,9 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
     gl_.glActiveTexture(GL_TEXTURE5);
     gl_.glBindTexture(GL_TEXTURE_3D, distance_tex_);
     gl_.glUniform1i(loc("u_distance"), 5);
+    gl_.glActiveTexture(GL_TEXTURE6);
+    gl_.glBindTexture(GL_TEXTURE_3D, l_rate_tex_);
+    gl_.glUniform1i(loc("u_l_rate"), 6);
     const std::pair<const char*, GLuint> units[] = {{"u_trace", trace_tex_},
                                                     {"u_normals", normals_tex_},
                                                     {"u_appearance", appearance_tex_},

@@ -46,7 +46,17 @@ struct RaycastVolumes {
     // length and the camera go to GL in the frame q = (p - grid.origin) / unit, so that
     // float32 and binary16 lose nothing to the field's origin or scale (docs/accuracy.md).
     double unit = 0;
+    // For the rate at which l changes per voxel (the appearance's footprint along the line),
+    // estimated from `trace` on upload; 0 = all hardware threads. The bytes do not depend on it.
+    int threads = 0;
 };
+
+// |grad l| per unit length of `spacing` (the voxel spacing) at every voxel of a binary16
+// (d, l, U, V) volume, as binary16: per axis the smaller one-sided difference to a neighbour
+// that holds a line (not the empty (l, U, V) = 0), so that a voxel beside another line's
+// voxels keeps its own line's rate; 0 along an axis with no such neighbour.
+std::vector<std::uint16_t> l_rate(const std::uint16_t* trace, const Dims& dims, const Vec3& spacing,
+                                  int threads = 0);
 
 struct ClipPlane {
     Vec3 normal{0, 0, 1};
@@ -111,7 +121,10 @@ private:
     unsigned vao_ = 0;
     unsigned trace_tex_ = 0, normals_tex_ = 0, coherence_tex_ = 0, appearance_tex_ = 0;
     unsigned distance_tex_ = 0;  // the trace volume's d alone, widened to R32F: +4 bytes/voxel
-    unsigned skip_tex_ = 0;      // EmptySpaceVolume::radius (R32F)
+    unsigned l_rate_tex_ = 0;    // l_rate() as R16F: +2 bytes/voxel
+    Dims appearance_dims_;
+    int appearance_levels_ = 1;
+    unsigned skip_tex_ = 0;  // EmptySpaceVolume::radius (R32F)
     VoxelGrid skip_grid_;
     float band_ = 0;
     int band_rows_ = 0;

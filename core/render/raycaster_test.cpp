@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <memory>
@@ -15,6 +16,7 @@
 #include "core/field/builtin/analytic_field.h"
 #include "core/image/image_compare.h"
 #include "core/streamline/tracer.h"
+#include "core/trace/half_float.h"
 #include "core/trace/trace_volume.h"
 #include "core/util/error.h"
 
@@ -265,6 +267,164 @@ TEST(Raycaster, AFrameStopsBetweenBandsWhenCancelled) {
     cancel = false;
     EXPECT_EQ(scene().raycaster->render(base_view(), control).rgba,
               scene().raycaster->render(base_view()).rgba);
+}
+
+TEST(Raycaster, LRateIsOneOverTheLineLength) {
+    // A straight line along x across a unit box: l = x, so |grad l| = 1 per unit length,
+    // whatever the distance from the line, to binary16's rounding of l (2^-11 over a voxel of
+    // 1/47: under 3%). Voxels of another line beside it keep their own rate.
+    const auto analytic = make_analytic_field("uniform", {{"vx", 1}, {"vy", 0}, {"vz", 0}});
+    const VectorField field = analytic->sample_grid({16, 16, 16});
+    const std::vector<Streamline> lines = trace_streamlines(field, {{0.5, 0.5, 0.5}}, {}, 0);
+    const VoxelGrid grid = VoxelGrid::spanning(field.bounds(), {48, 48, 48});
+    TraceVolumeOptions to;
+    to.band = 0.06;
+    const TraceVolume trace = build_trace_volume(lines, grid, to);
+    const std::vector<std::uint16_t> rate = l_rate(trace.rgba16f().data(), grid.dims, grid.spacing);
+    int inside = 0;
+    for (std::size_t i = 0; i < rate.size(); ++i) {
+        if (trace.line[i] < 0) {
+            EXPECT_EQ(rate[i], 0);
+            continue;
+        }
+        ++inside;
+        EXPECT_NEAR(half_to_float(rate[i]), 1.0 / lines[0].length(), 0.03) << i;
+    }
+    EXPECT_GT(inside, 1000);
+}
+
+// One straight line along x through the middle of the unit box in a 48^3 trace volume, tube
+// radius 0.05, seen from -y (x to the right), on a transparent background so that alpha is the
+// coverage.
+struct StraightTube {
+    std::vector<Streamline> lines;
+    VoxelGrid grid;
+    TraceVolume trace;
+    std::vector<std::uint16_t> trace16;
+    Raycaster raycaster{*scene().context};
+    static constexpr double kRadius = 0.05;
+    StraightTube() {
+        const auto analytic = make_analytic_field("uniform", {{"vx", 1}, {"vy", 0}, {"vz", 0}});
+        const VectorField field = analytic->sample_grid({16, 16, 16});
+        lines = trace_streamlines(field, {{0.5, 0.5, 0.5}}, {}, 0);
+        grid = VoxelGrid::spanning(field.bounds(), {48, 48, 48});
+        // A band past T by two voxel diagonals: samples inside the tube then filter (U, V) from
+        // voxels that hold the line only, not from empty ones' (0, 0).
+        TraceVolumeOptions to;
+        to.band = kRadius + 2 * length(grid.spacing);
+        trace = build_trace_volume(lines, grid, to);
+        trace16 = trace.rgba16f();
+        RaycastVolumes v;
+        v.grid = grid;
+        v.trace = trace16.data();
+        raycaster.set_volumes(v);
+    }
+    RaycastView view(double distance, double fov_deg) const {
+        RaycastView v;
+        v.width = 160;
+        v.height = 120;
+        v.camera.eye = {0.5, 0.5 - distance, 0.5};
+        v.camera.target = {0.5, 0.5, 0.5};
+        v.camera.fov_deg = fov_deg;
+        v.thickness = kRadius;
+        v.fade = 0;
+        v.l_repeat = 1;
+        v.background[3] = 0;
+        return v;
+    }
+};
+
+double alpha_at(const Image& img, int x, int y) {
+    return img.rgba[4 * (std::size_t(y) * img.width + x) + 3];
+}
+
+TEST(Raycaster, ArrowsPointDownstream) {
+    // Paper Fig. 4a: seen from the side, each arrow's width shrinks downstream (+x, to the
+    // right) over its head, then jumps back up at the next one's base. Per column, the width is
+    // the drawn (alpha > 0.5) height; along the tube the columns where it shrinks must far
+    // outnumber those where it grows, and the heads must be much wider than the shafts.
+    StraightTube tube;
+    tube.raycaster.set_appearance(make_appearance(Appearance::Arrows));
+    const Image img = tube.raycaster.render(tube.view(1.2, 40));
+    std::vector<int> width;
+    for (int x = 0; x < img.width; ++x) {
+        int w = 0;
+        for (int y = 0; y < img.height; ++y) w += alpha_at(img, x, y) > 0.5;
+        width.push_back(w);
+    }
+    // The columns of the middle four arrows (the tube spans about 0.86 of the frame, eight
+    // arrows of about 17 columns): a head narrows over about 9 columns, the width grows twice
+    // per arrow (tip to shaft, shaft to the next head).
+    const int lo = img.width / 4, hi = 3 * img.width / 4;
+    int shrinks = 0, grows = 0, widest = 0;
+    std::string profile;
+    for (int x = lo; x < hi; ++x) {
+        shrinks += width[x + 1] < width[x];
+        grows += width[x + 1] > width[x];
+        widest = std::max(widest, width[x]);
+        profile += std::to_string(width[x]) + " ";
+    }
+    std::vector<int> sorted(width.begin() + lo, width.begin() + hi);
+    std::sort(sorted.begin(), sorted.end());
+    const int shaft = sorted[sorted.size() / 2];
+    EXPECT_GE(shrinks, 16) << profile;
+    EXPECT_GE(shrinks, 2 * grows) << "shrinks " << shrinks << ", grows " << grows << ": "
+                                  << profile;
+    EXPECT_GE(widest, 2.5 * shaft) << profile;
+    EXPECT_GT(shaft, 0) << profile;  // the shafts join the arrows into a line
+}
+
+// The spread (standard deviation) of luminance over the pixels the tube covers fully.
+double coverage_spread(const Image& img) {
+    double sum = 0, sum2 = 0;
+    int n = 0;
+    for (std::size_t i = 0; i < std::size_t(img.width) * img.height; ++i) {
+        if (img.rgba[4 * i + 3] < 0.99) continue;
+        const double y = (img.rgba[4 * i] + img.rgba[4 * i + 1] + img.rgba[4 * i + 2]) / 3;
+        sum += y, sum2 += y * y, ++n;
+    }
+    EXPECT_GT(n, 200);
+    return n ? std::sqrt(std::max(0.0, sum2 / n - (sum / n) * (sum / n))) : 0;
+}
+
+TEST(Raycaster, BandsFinerThanAPixelFilterToGray) {
+    // 8 x 60 black and white bands along a tube of length 1, seen from 1.2 away at 120 rows of
+    // 40 degrees: about 3.5 bands a pixel. Sampled at level 0 they alias into salt-and-pepper
+    // noise (a spread near 0.4, as good as random black and white); the footprint's mip level
+    // averages them to the mean gray. Bands a pixel wide stay: the same tube with 8 bands.
+    StraightTube tube;
+    tube.raycaster.set_appearance(make_appearance(Appearance::Bands));
+    RaycastView v = tube.view(1.2, 40);
+    v.l_repeat = 60;
+    EXPECT_LT(coverage_spread(tube.raycaster.render(v)), 0.08);
+    v.l_repeat = 1;
+    EXPECT_GT(coverage_spread(tube.raycaster.render(v)), 0.3);
+}
+
+TEST(Raycaster, FadeZeroIsASharpEdgeAntiAliasedAtThePixelScale) {
+    // Fade 0 renders (it is a valid spec) and its edge is anti-aliased: the rows between the
+    // tube's inside (alpha 1) and the background (0) take values in between, about one row per
+    // column on each side, whatever the distance (a fade in world units would be 20 rows wide
+    // close up and nothing far away).
+    StraightTube tube;
+    tube.raycaster.set_appearance(make_appearance(Appearance::Solid));
+    for (double fov : {40.0, 8.0}) {
+        const Image img = tube.raycaster.render(tube.view(1.2, fov));
+        int partial = 0, edge_columns = 0;
+        for (int x = 0; x < img.width; ++x) {
+            int full = 0, part = 0;
+            for (int y = 0; y < img.height; ++y) {
+                const double a = alpha_at(img, x, y);
+                full += a > 0.98;
+                part += a > 0.02 && a <= 0.98;
+            }
+            if (full > 0) ++edge_columns, partial += part;
+        }
+        ASSERT_GT(edge_columns, 100) << fov;
+        // Jagged: ~0 in-between rows per column; a soft world-scale fade: many.
+        EXPECT_GE(partial, 1.5 * edge_columns) << fov;
+        EXPECT_LE(partial, 6.0 * edge_columns) << fov;
+    }
 }
 
 TEST(Raycaster, RefusesViewsItCannotDraw) {

@@ -113,6 +113,9 @@ int cmd_render(const std::vector<std::string>& argv) {
         std::fprintf(stderr, "tracevol render: error: %s\n", e.what());
         return input ? 2 : 1;
     }
+    // Even with --quiet: a warning is about the picture, not progress.
+    for (const std::string& w : r.warnings)
+        std::fprintf(stderr, "tracevol render: warning: %s\n", w.c_str());
     if (!args.flag("quiet")) {
         for (const StageReport& s : r.stages)
             std::fprintf(stderr, "  %-13s %-8s %7.2f s  %s\n", s.name.c_str(),

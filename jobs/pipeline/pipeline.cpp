@@ -234,9 +234,10 @@ std::uint64_t lines_bytes(const std::vector<Streamline>& lines) {
 // kept in the Image (20) and the rows flipped on the way (16), the encoder's copy (EXR: half
 // RGBA and a float Z, 12).
 constexpr std::uint64_t kFrameBytesPerPixel = 20 + 20 + 16 + 12;
-// Per voxel uploaded for the raycaster: trace RGBA16F and its d widened to R32F, each staged in
-// memory and held by the driver (llvmpipe keeps textures in memory): 2 x (8 + 4).
-constexpr std::uint64_t kTraceRenderBytesPerVoxel = 24;
+// Per voxel uploaded for the raycaster: trace RGBA16F, its d widened to R32F and the rate of l
+// as R16F, each staged in memory and held by the driver (llvmpipe keeps textures in memory):
+// 2 x (8 + 4 + 2).
+constexpr std::uint64_t kTraceRenderBytesPerVoxel = 28;
 // Coherence and distance as one RG32F texture: staged, held, and resampled onto the trace
 // grid when the grids differ: 3 x 8.
 constexpr std::uint64_t kCoherenceRenderBytesPerVoxel = 24;
@@ -679,6 +680,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
             RaycastVolumes rv;
             rv.grid = need_trace ? trace_grid : coherence->grid();
             rv.unit = frame_unit;
+            rv.threads = options.threads;
             if (need_trace) {
                 rv.trace = half.data();
                 rv.normals = need_normals ? normals.data() : nullptr;
@@ -886,6 +888,8 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                           {"fraction_below_target", s.fraction_below},
                           {"target", std::cos(spec.lines.seeding.theta_deg * M_PI / 180)}};
     }
+    for (const SpecError& w : spec_warnings(spec)) result.warnings.push_back(w.to_string());
+    j["warnings"] = result.warnings;
     auto& views = j["views"] = nlohmann::ordered_json::array();
     for (const ViewSpec& v : spec.views)
         views.push_back({{"name", v.name}, {"mode", std::string(to_string(v.view.mode))}});

@@ -73,6 +73,8 @@ struct PipelineResult {
     std::vector<std::string> files;  // written, relative to out_dir
     // What the field's reader did (VectorField::notes), also in the report's field.notes.
     std::vector<std::string> field_notes;
+    // What the spec allows but draws badly (spec_warnings), also in the report's warnings.
+    std::vector<std::string> warnings;
     std::string report_json;  // as written to report.json
 };
 

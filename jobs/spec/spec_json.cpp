@@ -1808,6 +1808,23 @@ double smallest_spacing(const Box& box, Dims dims) {
 
 }  // namespace
 
+std::vector<SpecError> spec_warnings(const RenderSpec& spec) {
+    std::vector<SpecError> warnings;
+    for (std::size_t i = 0; i < spec.views.size(); ++i) {
+        const RaycastView& v = spec.views[i].view;
+        // Beyond a voxel the lattice of samples along neighbouring rays beats against the
+        // tubes' edges (and the coherence volume's voxels): rope-like bands.
+        if (v.mode != RenderMode::CoherenceSlice && v.step_voxels > 1) {
+            warnings.push_back({"/views/" + std::to_string(i) + "/step_voxels",
+                                num(v.step_voxels) +
+                                    " voxels per ray step skips parts of each voxel: expect "
+                                    "rope-like bands across the tubes; at most 1 (default "
+                                    "0.5) samples every voxel"});
+        }
+    }
+    return warnings;
+}
+
 std::vector<SpecError> resolve_field_box(RenderSpec* spec, const Box& box, Dims field_dims) {
     Checker c;
     // Volumes given as one number: that is the longest axis, the others follow the box.

@@ -68,6 +68,11 @@ std::string format_spec_json(const nlohmann::ordered_json& j);
 // fade (at most thickness) and slice positions (inside). Running it twice changes nothing.
 std::vector<SpecError> resolve_field_box(RenderSpec* spec, const Box& box, Dims field_dims);
 
+// What a valid spec allows but draws badly, each at its JSON pointer, for validate to print,
+// render to log and report.json to list: today a ray step above one voxel (rope-like bands
+// across the tubes, where samples step over parts of them).
+std::vector<SpecError> spec_warnings(const RenderSpec& spec);
+
 // Voxels per axis for `longest` along the box's longest axis, the others in proportion
 // (rounded, at least 2), so that voxels are as near cubic as whole numbers allow.
 Dims aspect_dims(const Box& box, int longest);

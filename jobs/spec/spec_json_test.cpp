@@ -126,6 +126,19 @@ TEST(SpecJson, FadeDefaultsToHalfTheThickness) {
               "/views/0/fade: 0.02 is not in [0, 0.01] (at most thickness)");
 }
 
+TEST(SpecJson, FadeZeroIsValidAndASteppedRayIsWarnedAbout) {
+    // Fade 0 (a hard edge, anti-aliased by the renderer) is valid; so is a step of 2 voxels,
+    // which draws rope-like bands: a warning at its pointer, none at 1 or for a slice.
+    const RenderSpec a = parse_render_spec(
+        R"({"version": 1, "views": [{"thickness": 0.01, "fade": 0, "step_voxels": 1},
+            {"step_voxels": 2}, {"mode": "coherence_slice"}]})");
+    EXPECT_EQ(a.views[0].view.fade, 0);
+    const std::vector<SpecError> w = spec_warnings(a);
+    ASSERT_EQ(w.size(), 1u);
+    EXPECT_EQ(w[0].pointer, "/views/1/step_voxels");
+    EXPECT_NE(w[0].message.find("rope-like"), std::string::npos) << w[0].message;
+}
+
 TEST(SpecJson, UnknownKey) {
     EXPECT_EQ(only_error(R"({"version": 1, "views": [{"thicknes": 0.02}]})"),
               "/views/0/thicknes: unknown key; did you mean \"thickness\"?");

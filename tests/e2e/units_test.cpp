@@ -153,14 +153,16 @@ TEST(Units, TheSameFlowInAnyUnitsAndAtAnyOriginGivesTheSameFramesAndLines) {
         lit.push_back(render(dir, name + "_lit", write_spec(dir, name + "_lit", l)) / "frames" /
                       "frame_0000.png");
     }
-    // The unit box shows the flow at all: several lines, a good share of the pixels.
+    // The unit box shows the flow at all: several lines, a good share of the pixels. (The lit
+    // view's tubes are about 2 pixels wide: its edges, anti-aliased over a pixel inside T,
+    // leave 2.8% of the pixels off the background, where a 0.4% fade alone left over 3%.)
     EXPECT_GE(lines[0].size(), 8u);
     EXPECT_GT(drawn_fraction(minimal[0]), 0.03) << minimal[0];
-    EXPECT_GT(drawn_fraction(lit[0]), 0.03) << lit[0];
+    EXPECT_GT(drawn_fraction(lit[0]), 0.025) << lit[0];
     for (std::size_t g = 1; g < std::size(kGrids); ++g) {
         SCOPED_TRACE("grid " + std::to_string(g));
         EXPECT_GT(drawn_fraction(minimal[g]), 0.03) << minimal[g];
-        EXPECT_GT(drawn_fraction(lit[g]), 0.03) << lit[g];
+        EXPECT_GT(drawn_fraction(lit[g]), 0.025) << lit[g];
         // The golden tests' verdict: at most 0.1% of the pixels off by more than 2/255.
         for (const auto* frames : {&minimal, &lit}) {
             const Result c = tracevol("compare " + (*frames)[g].string() + " " +
