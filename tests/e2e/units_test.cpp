@@ -154,8 +154,9 @@ TEST(Units, TheSameFlowInAnyUnitsAndAtAnyOriginGivesTheSameFramesAndLines) {
                       "frame_0000.png");
     }
     // The unit box shows the flow at all: several lines, a good share of the pixels (the lit
-    // view's thin tubes cover 2.5% at their true thickness; a trace band of T had fattened
-    // them by up to a voxel, past 3%).
+    // view's thin tubes, about 2 pixels wide, cover 2.5% at their true thickness and with
+    // their edges anti-aliased over a pixel inside T; a trace band of T had fattened them by up
+    // to a voxel, past 3%).
     EXPECT_GE(lines[0].size(), 8u);
     EXPECT_GT(drawn_fraction(minimal[0]), 0.03) << minimal[0];
     EXPECT_GT(drawn_fraction(lit[0]), 0.02) << lit[0];
