@@ -171,7 +171,7 @@ int cmd_validate(const std::vector<std::string>& argv) {
     }
     throw_spec_errors(rounds.errors(), path, skipped.empty() ? "" : "not checked: " + skipped);
     std::cout << format_spec_json(resolved_spec_json(spec)) << "\n";
-    for (const SpecError& w : spec_warnings(spec))
+    for (const SpecError& w : spec_warnings(spec, box ? &*box : nullptr))
         std::fprintf(stderr, "tracevol validate: warning: %s\n", w.to_string().c_str());
     std::fprintf(stderr, "tracevol validate: %s is valid (%s)\n", path.c_str(), field_note.c_str());
     return 0;

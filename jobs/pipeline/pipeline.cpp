@@ -909,7 +909,9 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                           {"fraction_below_target", s.fraction_below},
                           {"target", std::cos(spec.lines.seeding.theta_deg * M_PI / 180)}};
     }
-    for (const SpecError& w : spec_warnings(spec)) result.warnings.push_back(w.to_string());
+    const Box field_box = field.bounds();
+    for (const SpecError& w : spec_warnings(spec, &field_box))
+        result.warnings.push_back(w.to_string());
     j["warnings"] = result.warnings;
     auto& views = j["views"] = nlohmann::ordered_json::array();
     for (const ViewSpec& v : spec.views)

@@ -1818,10 +1818,33 @@ Framing view_framing(const RenderSpec& spec, const ViewSpec& vs) {
     return f;
 }
 
-std::vector<SpecError> spec_warnings(const RenderSpec& spec) {
+std::vector<SpecError> spec_warnings(const RenderSpec& spec, const Box* box) {
     std::vector<SpecError> warnings;
     for (std::size_t i = 0; i < spec.views.size(); ++i) {
         const RaycastView& v = spec.views[i].view;
+        // A tube thinner than about a trace voxel has no voxel centre well inside it along much
+        // of its length: trilinear d rises above T between them and the tube breaks into dots
+        // and dashes (0.004 at 128^3 on the tornado; 0.012 at 64^3 a mottled fog).
+        const Dims& trace = spec.volumes.trace;
+        if (box && mode_draws_trace(v.mode) && spec.views[i].lengths_resolved &&
+            !spec.volumes.trace_longest && trace.x > 1 && trace.y > 1 && trace.z > 1) {
+            const double voxel = smallest_spacing(*box, trace);
+            const double ratio = v.thickness / voxel;
+            if (ratio < 1) {
+                const int longest = std::max({trace.x, trace.y, trace.z});
+                // The resolution at which the thickness is 1.25 voxels (the default).
+                const double wanted = std::ceil((longest - 1) * 1.25 / ratio) + 1;
+                char text[400];
+                std::snprintf(text, sizeof text,
+                              "%.4g is %.2f trace voxels (trace volume %d x %d x %d, voxel "
+                              "%.4g): a tube thinner than about one voxel breaks up into dots "
+                              "and dashes; give at least \"1 voxels\" (%.4g), or "
+                              "\"volumes\": {\"trace\": %.0f} for this thickness at 1.25 voxels",
+                              v.thickness, ratio, trace.x, trace.y, trace.z, voxel, voxel,
+                              std::min(wanted, double(kMaxVolume)));
+                warnings.push_back({"/views/" + std::to_string(i) + "/thickness", text});
+            }
+        }
         // Beyond a voxel the lattice of samples along neighbouring rays beats against the
         // tubes' edges (and the coherence volume's voxels): rope-like bands.
         if (v.mode != RenderMode::CoherenceSlice && v.step_voxels > 1) {

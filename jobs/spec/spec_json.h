@@ -74,9 +74,11 @@ std::vector<SpecError> resolve_field_box(RenderSpec* spec, const Box& box, Dims 
 Framing view_framing(const RenderSpec& spec, const ViewSpec& vs);
 
 // What a valid spec allows but draws badly, each at its JSON pointer, for validate to print,
-// render to log and report.json to list: today a ray step above one voxel (rope-like bands
-// across the tubes, where samples step over parts of them).
-std::vector<SpecError> spec_warnings(const RenderSpec& spec);
+// render to log and report.json to list: a ray step above one voxel (rope-like bands across
+// the tubes, where samples step over parts of them) and, once resolve_field_box ran on `box`,
+// a tube thinner than one trace voxel (it breaks up into dots), with the resolution that would
+// draw it.
+std::vector<SpecError> spec_warnings(const RenderSpec& spec, const Box* box = nullptr);
 
 // Voxels per axis for `longest` along the box's longest axis, the others in proportion
 // (rounded, at least 2), so that voxels are as near cubic as whole numbers allow.

@@ -139,6 +139,36 @@ TEST(SpecJson, FadeZeroIsValidAndASteppedRayIsWarnedAbout) {
     EXPECT_NE(w[0].message.find("rope-like"), std::string::npos) << w[0].message;
 }
 
+TEST(SpecJson, TubesThinnerThanATraceVoxelAreWarnedAboutWithTheResolutionThatDrawsThem) {
+    // Issue 16's cases: 0.004 at 128^3 (dots and dashes) and 0.012 at 64^3 (a mottled fog) on
+    // the unit box; 0.01 at 128^3 is 1.27 voxels and draws.
+    const Box box{{0, 0, 0}, {1, 1, 1}};
+    struct Case {
+        const char* json;
+        std::size_t warnings;
+        const char* text;
+    };
+    const Case cases[] = {
+        {R"({"version": 1, "volumes": {"trace": 128}, "views": [{"thickness": 0.004}]})", 1,
+         "0.004 is 0.51 trace voxels (trace volume 128 x 128 x 128, voxel 0.007874)"},
+        {R"({"version": 1, "volumes": {"trace": 64}, "views": [{"thickness": 0.012}]})", 1,
+         "{\"trace\": 106}"},
+        {R"({"version": 1, "volumes": {"trace": 128}, "views": [{"thickness": 0.01}]})", 0, ""},
+        {R"({"version": 1, "views": [{"thickness": "0.5 voxels"}]})", 1, "0.50 trace voxels"},
+    };
+    for (const Case& c : cases) {
+        SCOPED_TRACE(c.json);
+        RenderSpec spec = parse_render_spec(c.json);
+        EXPECT_TRUE(spec_warnings(spec).empty());  // without the box nothing is known yet
+        ASSERT_TRUE(resolve_field_box(&spec, box, {32, 32, 32}).empty());
+        const std::vector<SpecError> w = spec_warnings(spec, &box);
+        ASSERT_EQ(w.size(), c.warnings);
+        if (c.warnings == 0) continue;
+        EXPECT_EQ(w[0].pointer, "/views/0/thickness");
+        EXPECT_NE(w[0].message.find(c.text), std::string::npos) << w[0].message;
+    }
+}
+
 TEST(SpecJson, UnknownKey) {
     EXPECT_EQ(only_error(R"({"version": 1, "views": [{"thicknes": 0.02}]})"),
               "/views/0/thicknes: unknown key; did you mean \"thickness\"?");
