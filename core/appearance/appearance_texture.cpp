@@ -102,10 +102,14 @@ Rgba pattern(Appearance a, double x, double y, double r) {
                 const double dz = std::remainder(r - (j + 0.5) / 8, 1.0) / 0.03;
                 best = std::max(best, std::exp(-(x * x + y * y) / 0.25 - dz * dz));
             }
-            return {1.0, 0.85 + 0.15 * best, 0.5 + 0.5 * best, 0.12 + 0.88 * best};
+            // Amber blobs that keep their contrast on the default white background (a pale
+            // cream, 1 / 0.85..1 / 0.5..1, vanished into it), a faint gray tube between.
+            return {0.35 + 0.55 * best, 0.35 + 0.2 * best, 0.35 - 0.25 * best, 0.12 + 0.88 * best};
         }
         case Appearance::Solid:
-            return {1, 1, 1, 1};
+            // A mid steel blue: readable on the default white background and on black, and
+            // light enough for lighting and halos to show (white was invisible on white).
+            return {0.45, 0.58, 0.78, 1};
     }
     return {1, 1, 1, 1};
 }

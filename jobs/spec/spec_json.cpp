@@ -1138,7 +1138,8 @@ void check_view(Checker& c, const Json& v, const std::string& ptr, ViewSpec* vs)
     }
     if (vs->thickness.unit == LengthUnit::World) view.thickness = vs->thickness.value;
     if (vs->fade.unit == LengthUnit::World) view.fade = vs->fade.value;
-    if (var.use("halo", {"trace", "blend"})) o.boolean("halo", &view.halo);
+    bool halo_given = false;
+    if (var.use("halo", {"trace", "blend"})) halo_given = o.boolean("halo", &view.halo);
     if (var.use("l_offset", {"trace", "blend"})) o.number("l_offset", kLOffset, &view.l_offset);
     if (var.use("l_repeat", {"trace", "blend"})) o.number("l_repeat", kLRepeat, &view.l_repeat);
     if (var.use("lighting", {"trace", "blend"})) {
@@ -1150,6 +1151,14 @@ void check_view(Checker& c, const Json& v, const std::string& ptr, ViewSpec* vs)
         o.number("depth_cue", kUnit, &view.depth_cue);
     if (const Json* b = o.get("background"))
         check_background(c, *b, o.at("background"), view.background);
+    // On a light background tubes default to halos, which darken them towards their edges, so
+    // that overlapping tubes stay apart and pale appearances keep an outline (unset, the
+    // tornado's strips were light gray on white, none darker than 96). On a dark one a halo
+    // would fade them into it.
+    if (!halo_given && mode_draws_trace(view.mode)) {
+        const double* bg = view.background;
+        view.halo = 0.2126 * bg[0] + 0.7152 * bg[1] + 0.0722 * bg[2] >= 0.5 || bg[3] < 0.5;
+    }
     if (var.use("step_voxels", {"trace", "coherence_volume", "blend"}))
         o.number("step_voxels", kStepVoxels, &view.step_voxels);
     if (var.use("slice", {"coherence_slice"})) {

@@ -266,6 +266,39 @@ TEST(RenderCli, DefaultCamerasFrameWhatTheyDraw) {
     }
 }
 
+// Every builtin appearance with nothing else set draws a readable picture on the default white
+// background: lines cover a share of the frame and reach a dark enough tone. Before, `solid`
+// drew white on white (no pixel off the background), `particles` a pale cream, and the default
+// strips nothing darker than 96/255.
+TEST(RenderCli, EveryAppearanceIsReadableWithTheDefaults) {
+    const fs::path dir = work_dir();
+    for (const char* a : {"strips", "lines", "noise", "arrows", "bands", "particles", "solid"}) {
+        SCOPED_TRACE(a);
+        const nlohmann::json j = {{"version", 1},
+                                  {"volumes", {{"trace", 64}}},
+                                  {"views", {{{"appearance", a}}}},
+                                  {"output", {{"width", 160}, {"height", 120}}}};
+        const fs::path spec = dir / (std::string(a) + ".json");
+        std::ofstream(spec) << j.dump(2);
+        const fs::path out = dir / (std::string("out_") + a);
+        const Result r =
+            tracevol("render " + spec.string() + " --quiet --threads 2 --out " + out.string());
+        ASSERT_EQ(r.status, 0) << r.err;
+        const tracevol::Image im =
+            tracevol::read_image((out / "frames" / "frame_0000.png").string());
+        std::size_t drawn = 0;
+        float darkest = 1;
+        for (std::size_t p = 0; p < std::size_t(im.width) * im.height; ++p) {
+            const float* c = &im.rgba[4 * p];
+            const float y = 0.2126f * c[0] + 0.7152f * c[1] + 0.0722f * c[2];
+            drawn += y < 1 - 24.0f / 255;
+            darkest = std::min(darkest, y);
+        }
+        EXPECT_GT(double(drawn) / (im.width * im.height), 0.03);
+        EXPECT_LT(darkest, 0.35f);
+    }
+}
+
 TEST(RenderCli, AnUnknownBackendIsBadInputBeforeAnyStageRuns) {
     const fs::path dir = work_dir();
     const fs::path spec = small_copy(kExamples + "/tornado_lit_orbit.json", dir, 1);
