@@ -276,7 +276,7 @@ TEST(RenderCli, EveryAppearanceIsReadableWithTheDefaults) {
         SCOPED_TRACE(a);
         const nlohmann::json j = {{"version", 1},
                                   {"volumes", {{"trace", 64}}},
-                                  {"views", {{{"appearance", a}}}},
+                                  {"views", nlohmann::json::array({{{"appearance", a}}})},
                                   {"output", {{"width", 160}, {"height", 120}}}};
         const fs::path spec = dir / (std::string(a) + ".json");
         std::ofstream(spec) << j.dump(2);

@@ -148,7 +148,8 @@ TEST(Units, TheSameFlowInAnyUnitsAndAtAnyOriginGivesTheSameFramesAndLines) {
         minimal.push_back(out / "frames" / "frame_0000.png");
         lines.push_back(tracevol::read_streamlines_vtk((out / "lines.vtk").string(), 1 << 30));
         nlohmann::json l = {{"version", 1}, {"field", field.string()}};
-        l["views"] = {lit_view};
+        l["views"] =
+            nlohmann::json::array({lit_view});  // {lit_view} is the object itself under clang
         l["output"] = {{"width", 160}, {"height", 120}};
         lit.push_back(render(dir, name + "_lit", write_spec(dir, name + "_lit", l)) / "frames" /
                       "frame_0000.png");
