@@ -37,9 +37,12 @@ sanitize-build: deps
 	cmake --build $(SANITIZE_DIR) -j $(JOBS)
 
 # The labels unit, e2e, render and server under the sanitizers (LeakSanitizer too, with
-# tests/sanitize/lsan.supp); then no process, spawned ones included, may have left a report.
+# tests/sanitize/lsan.supp); then no process, spawned ones included, may have left a report. A
+# failed test runs once more: LeakSanitizer itself crashes at exit now and then
+# (google/sanitizers#1353), which check_reports.sh tells apart from a report.
 test-sanitize: sanitize-build
 	cd $(SANITIZE_DIR) && ctest --output-on-failure -j $(JOBS) -L 'unit|e2e|render|server' \
+		--repeat until-pass:2 \
 		$(CTEST_ARGS); rc=$$?; bash $(CURDIR)/tests/sanitize/check_reports.sh . || rc=1; exit $$rc
 
 # Each fuzz target on its corpus, then FUZZ_SECONDS (30) of mutations, as CI runs them; `make
