@@ -103,16 +103,14 @@ int bench_render(const std::vector<std::string>& argv) {
             char row[160];
             std::snprintf(row, sizeof row, "build,,,%d,%d,,%.3f,\n", n, count, 1e3 * best);
             out += row;
-            if (count == 60) volumes.push_back(std::move(v));
         }
-        if (frame_lines != 60) {
-            TraceVolumeOptions o;
-            o.band = band;
-            o.threads = threads;
-            volumes.back() = build_trace_volume(
-                std::vector<Streamline>(all_lines.begin(), all_lines.begin() + frame_lines), grid,
-                o);
-        }
+        // The frames draw what render draws: a volume exact in render_band(), which covers
+        // every cell a sample filters from (the table's 3 voxels are the paper's, for Table 2).
+        TraceVolumeOptions o;
+        o.band = render_band(thickness, grid);
+        o.threads = threads;
+        volumes.push_back(build_trace_volume(
+            std::vector<Streamline>(all_lines.begin(), all_lines.begin() + frame_lines), grid, o));
     }
 
     // llvmpipe renders on LP_NUM_THREADS threads, by default one per core.
