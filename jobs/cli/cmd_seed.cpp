@@ -180,6 +180,8 @@ int cmd_seed(const std::vector<std::string>& argv) {
     VectorField field = load_field(field_name, read, o.threads);
     // Seeding works relative to the box's corner, as render does (docs/accuracy.md); what is
     // written and printed is in world coordinates.
+    o.integration.max_length =
+        resolve_max_length(args, field.bounds(), min_component(field.spacing()));
     const Vec3 shift = field.move_to_local_frame();
     translate(&o.seeds, -shift);
     const VoxelGrid grid =

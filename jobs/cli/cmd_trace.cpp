@@ -71,7 +71,7 @@ int cmd_trace(const std::vector<std::string>& argv) {
             seed_names.push_back(*file + ": seed " + std::to_string(i + 1));
     }
     if (seeds.empty()) throw Error(ErrorKind::InvalidArgument, "--seed", "give --seed or --seeds");
-    const IntegrationOptions options = integration_options_from(args);
+    IntegrationOptions options = integration_options_from(args);
     const int threads = threads_from(args);
 
     const auto t0 = std::chrono::steady_clock::now();
@@ -89,6 +89,7 @@ int cmd_trace(const std::vector<std::string>& argv) {
     // Seeds and the box's corner in world coordinates; lines are integrated relative to the
     // corner (as render does, docs/accuracy.md) and moved back before they are written.
     const Box box = field->bounds();
+    options.max_length = resolve_max_length(args, box, min_component(field->cell_size()));
     Vec3 shift{0, 0, 0};
     std::vector<Vec3> local = seeds;
     if (!exact) {

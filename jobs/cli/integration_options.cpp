@@ -1,5 +1,10 @@
 #include "jobs/cli/integration_options.h"
 
+#include <charconv>
+#include <cmath>
+#include <optional>
+#include <string>
+
 #include "core/util/error.h"
 
 namespace tracevol::cli {
@@ -30,7 +35,9 @@ std::vector<OptionSpec> integration_option_specs() {
         {"time", false, false, "integrate dx/dt = v instead of arc length"},
         {"max-steps", true, false,
          "N  per direction (default " + std::to_string(d.max_steps) + ")"},
-        {"max-length", true, false, "L  per direction, world units (default 10 x diagonal)"},
+        {"max-length", true, false,
+         "L  per direction: world units, \"N%\" of the box diagonal or \"N cells\" (default "
+         "10 x diagonal)"},
         {"critical-speed", true, false,
          "F  stop below this fraction of the max speed (default " +
              format_number(d.critical_speed) + ")"},
@@ -47,6 +54,38 @@ Integrator parse_integrator(const std::string& text, const std::string& context)
     if (text == "rk4-angle") return Integrator::Rk4AngleAdaptive;
     throw Error(ErrorKind::InvalidArgument, context,
                 "'" + text + "' is not one of dp54, rk4, rk4-angle");
+}
+
+namespace {
+
+struct RelativeLength {
+    double value;
+    bool percent;  // else cells
+};
+
+// "N%" or "N cells" (or "N cell"), N positive and finite; nullopt for anything else.
+std::optional<RelativeLength> relative_length(const std::string& text) {
+    double x = 0;
+    const char* end = text.data() + text.size();
+    const auto parsed = std::from_chars(text.data(), end, x, std::chars_format::general);
+    if (parsed.ec != std::errc() || parsed.ptr == text.data() || !std::isfinite(x) || !(x > 0))
+        return std::nullopt;
+    std::string unit(parsed.ptr, end);
+    while (!unit.empty() && unit.front() == ' ') unit.erase(0, 1);
+    if (unit == "%") return RelativeLength{x, true};
+    if (unit == "cells" || unit == "cell") return RelativeLength{x, false};
+    return std::nullopt;
+}
+
+}  // namespace
+
+double resolve_max_length(const Args& args, const Box& box, double cell) {
+    const std::optional<std::string> text = args.str("max-length");
+    if (!text) return 0;
+    if (const auto r = relative_length(*text)) {
+        return r->percent ? r->value / 100 * length(box.size()) : r->value * cell;
+    }
+    return args.positive_or("max-length", 1);
 }
 
 IntegrationOptions integration_options_from(const Args& args) {
@@ -79,7 +118,18 @@ IntegrationOptions integration_options_from(const Args& args) {
                     "'" + dir + "' is not forward, backward or both");
     o.normalize = !args.flag("time");
     o.max_steps = args.int_or("max-steps", o.max_steps, 1, 100000000);
-    o.max_length = args.has("max-length") ? args.positive_or("max-length", 1) : 0;
+    // World units now; a relative length once the field is known (resolve_max_length).
+    o.max_length = 0;
+    if (const auto text = args.str("max-length"); text && !relative_length(*text)) {
+        try {
+            o.max_length = args.positive_or("max-length", 1);
+        } catch (const Error&) {
+            throw Error(ErrorKind::InvalidArgument, "--max-length",
+                        "'" + *text +
+                            "' is not a length: a positive number (world units), \"N%\" of the "
+                            "box diagonal or \"N cells\"");
+        }
+    }
     o.critical_speed = args.number_or("critical-speed", o.critical_speed);
     if (!(o.critical_speed >= 0 && o.critical_speed < 1)) {
         throw Error(ErrorKind::InvalidArgument, "--critical-speed", "must be in [0, 1)");

@@ -3,6 +3,7 @@
 #include <sys/wait.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -111,6 +112,34 @@ TEST(Cli, TraceWritesPolydataAndAJsonSummary) {
          {"\ntermination_begin 1 2 int\n", "\ntermination_end 1 2 int\n",
           "VECTORS velocity float\n", "\ntangent 3 ", "\nup 3 ", "\narc_length 1 ", "\nl 1 "})
         EXPECT_NE(vtk.find(a), std::string::npos) << a;
+}
+
+// --max-length in the units a user thinks in, as the spec's lengths: "N%" of the box diagonal,
+// "N cells" of the grid's spacing, or world units; per direction, so a line through the seed
+// is at most twice it long.
+TEST(Cli, MaxLengthTakesWorldUnitsAShareOfTheDiagonalOrCells) {
+    // builtin:tornado:32 spans the unit box: diagonal sqrt(3), cell 1/31.
+    const std::pair<const char*, double> cases[] = {
+        {"25%", 0.25 * std::sqrt(3.0)}, {"10 cells", 10.0 / 31}, {"0.2", 0.2}};
+    for (const auto& [arg, per_direction] : cases) {
+        SCOPED_TRACE(arg);
+        const Result r = tracevol(std::string("trace --field builtin:tornado:32 --seed "
+                                              "0.5,0.5,0.5 --json --max-length '") +
+                                  arg + "'");
+        ASSERT_EQ(r.status, 0) << r.err;
+        const auto line = nlohmann::json::parse(r.out)["per_line"][0];
+        EXPECT_EQ(line["begin"], "max_length");
+        EXPECT_EQ(line["end"], "max_length");
+        EXPECT_NEAR(line["length"].get<double>(), 2 * per_direction, 1e-9);
+    }
+    for (const char* bad : {"abc", "-1%", "0 cells", "5 voxels"}) {
+        SCOPED_TRACE(bad);
+        const Result r = tracevol(std::string("trace --field builtin:tornado:32 --seed "
+                                              "0.5,0.5,0.5 --json --max-length '") +
+                                  bad + "'");
+        EXPECT_EQ(r.status, 2);
+        EXPECT_NE(r.err.find("--max-length"), std::string::npos) << r.err;
+    }
 }
 
 TEST(Cli, SameBytesForAnyThreadCount) {
