@@ -34,7 +34,7 @@ VectorField read_raw(const std::string& path, const RawLayout& layout, const Rea
                         std::to_string(layout.header_bytes) + " header bytes) needs " +
                         std::to_string(expected));
     }
-    check_field_grid(path, d, layout.origin, layout.spacing);
+    check_field_dims(path, d);  // the geometry was checked above, as the layout's
     std::vector<float> data = read_samples(path, layout.header_bytes, values, type,
                                            layout.big_endian, options.memory_limit);
     return VectorField(d, layout.origin, layout.spacing, std::move(data));
