@@ -230,7 +230,35 @@ void main() {
             continue;
         }
         ++i;
-        vec4 s = trace_color(textureLod(u_trace, tc, 0.0), tc, dir, t * u_pixel_angle);
+        float footprint = t * u_pixel_angle;
+        vec4 tv = textureLod(u_trace, tc, 0.0);
+        if (max(u_fade, footprint) < u_step) {
+            // The edge's alpha ramp is thinner than a step: this sample is nearly opaque, and
+            // where it lands between the surface d = T and one step inside it would show as
+            // the lattice (rings and saw-teeth in the texture and the lighting). Where the
+            // previous sample was outside, texture, normal and depth are taken at the surface
+            // crossing instead (two secant steps on the filtered d); alpha stays the sample's.
+            float ta = t - u_step, da = textureLod(u_distance, to_texture(origin + ta * dir), 0.0).r;
+            if (da >= u_thickness) {
+                float tb = t, db = tv.r;
+                for (int k = 0; k < 2; ++k) {
+                    float tm = mix(ta, tb, (da - u_thickness) / max(da - db, 1e-12));
+                    float dm = textureLod(u_distance, to_texture(origin + tm * dir), 0.0).r;
+                    if (dm >= u_thickness) { ta = tm; da = dm; } else { tb = tm; db = dm; }
+                }
+                float ts = mix(ta, tb, (da - u_thickness) / max(da - db, 1e-12));
+                vec3 tcs = to_texture(origin + ts * dir);
+                // Alpha from the lower d of this sample and the next: where the ray goes on
+                // into the tube the crossing covers the pixel (the next sample, one step
+                // deeper and not refined, would show through a sample that is barely inside);
+                // where it grazes the edge, alpha stays the footprint's ramp.
+                float dn = textureLod(u_distance, to_texture(origin + (t + u_step) * dir), 0.0).r;
+                tv = vec4(min(tv.r, dn), textureLod(u_trace, tcs, 0.0).gba);
+                tc = tcs;
+                t = ts;
+            }
+        }
+        vec4 s = trace_color(tv, tc, dir, footprint);
         if (s.a <= 0.0) continue;
         composite(s, t, enter, box_depth, exponent, acc, first_hit);
         if (acc.a >= 0.995) break;  // early termination

@@ -279,16 +279,53 @@ std::unique_ptr<LineScene> line_scene(Vec3 a, Vec3 b, Vec3 up, double thickness,
 }
 
 // Rows where column x of `img` crosses gray level `level` between two opaque pixels (alpha
-// >= 0.99), to a fraction of a pixel by linear interpolation, top first.
-std::vector<double> crossings(const Image& img, int x, float level) {
+// >= 0.99) that have `inset` more opaque pixels above and below them, to a fraction of a pixel
+// by linear interpolation, top first.
+std::vector<double> crossings(const Image& img, int x, float level, int inset = 0) {
     std::vector<double> out;
     auto at = [&](int y, int c) { return img.rgba[4 * (std::size_t(y) * img.width + x) + c]; };
-    for (int y = 0; y + 1 < img.height; ++y) {
-        if (at(y, 3) < 0.99f || at(y + 1, 3) < 0.99f) continue;
+    for (int y = inset; y + 1 + inset < img.height; ++y) {
+        if (at(y - inset, 3) < 0.99f || at(y + 1 + inset, 3) < 0.99f) continue;
         const float g0 = at(y, 0) - level, g1 = at(y + 1, 0) - level;
         if ((g0 < 0) != (g1 < 0)) out.push_back(y + g0 / (g0 - g1));
     }
     return out;
+}
+
+// How far, in pixels, the edges between the strips' light (0.87) and dark (0.42) gray leave
+// straight lines: per column the crossings of the mid level; the columns that see the same
+// number of them, matched in order, each fitted by a line. -1 when fewer than two edges cross
+// three quarters of the columns. Crossings within `inset` pixels of the silhouette are left out
+// (a hard edge leaves the outer strips' edges in its anti-aliased pixels in some columns).
+double strip_edge_wiggle(const Image& img, int inset = 0) {
+    std::vector<std::vector<double>> edges(img.width);
+    std::map<std::size_t, int> counts;
+    float lo = 1, hi = 0;
+    for (std::size_t i = 0; i < pixel_count(img); ++i) {
+        if (img.rgba[4 * i + 3] < 0.99f) continue;
+        lo = std::min(lo, img.rgba[4 * i]);
+        hi = std::max(hi, img.rgba[4 * i]);
+    }
+    for (int x = 0; x < img.width; ++x)
+        ++counts[(edges[x] = crossings(img, x, 0.5f * (lo + hi), inset)).size()];
+    const std::size_t k = std::max_element(counts.begin(), counts.end(), [](auto& p, auto& q) {
+                              return p.second < q.second;
+                          })->first;
+    if (k < 2 || counts[k] < img.width * 3 / 4) return -1;
+    double worst = 0;
+    for (std::size_t e = 0; e < k; ++e) {
+        double sx = 0, sy = 0, sxx = 0, sxy = 0, m = 0;
+        for (int x = 0; x < img.width; ++x) {
+            if (edges[x].size() != k) continue;
+            sx += x, sy += edges[x][e], sxx += double(x) * x, sxy += x * edges[x][e], ++m;
+        }
+        const double slope = (m * sxy - sx * sy) / (m * sxx - sx * sx);
+        const double offset = (sy - slope * sx) / m;
+        for (int x = 0; x < img.width; ++x)
+            if (edges[x].size() == k)
+                worst = std::max(worst, std::abs(edges[x][e] - (offset + slope * x)));
+    }
+    return worst;
 }
 
 TEST(Raycaster, StripEdgesAreStraightOnATiltedLine) {
@@ -307,37 +344,29 @@ TEST(Raycaster, StripEdgesAreStraightOnATiltedLine) {
     v.fade = t / 2;
     v.background[3] = 0;
     const Image img = s->raycaster->render(v);
-    // The edges between the strips' light (0.87) and dark (0.42) gray, per column; the
-    // columns that see the same number of them, matched in order, each fitted by a line.
-    std::vector<std::vector<double>> edges(img.width);
-    std::map<std::size_t, int> counts;
-    float lo = 1, hi = 0;
-    for (std::size_t i = 0; i < pixel_count(img); ++i) {
-        if (img.rgba[4 * i + 3] < 0.99f) continue;
-        lo = std::min(lo, img.rgba[4 * i]);
-        hi = std::max(hi, img.rgba[4 * i]);
-    }
-    for (int x = 0; x < img.width; ++x)
-        ++counts[(edges[x] = crossings(img, x, 0.5f * (lo + hi))).size()];
-    const std::size_t k = std::max_element(counts.begin(), counts.end(), [](auto& p, auto& q) {
-                              return p.second < q.second;
-                          })->first;
-    ASSERT_GE(k, 2u);
-    ASSERT_GE(counts[k], img.width * 3 / 4);
-    double worst = 0;
-    for (std::size_t e = 0; e < k; ++e) {
-        double sx = 0, sy = 0, sxx = 0, sxy = 0, m = 0;
-        for (int x = 0; x < img.width; ++x) {
-            if (edges[x].size() != k) continue;
-            sx += x, sy += edges[x][e], sxx += double(x) * x, sxy += x * edges[x][e], ++m;
-        }
-        const double slope = (m * sxy - sx * sy) / (m * sxx - sx * sx);
-        const double offset = (sy - slope * sx) / m;
-        for (int x = 0; x < img.width; ++x)
-            if (edges[x].size() == k)
-                worst = std::max(worst, std::abs(edges[x][e] - (offset + slope * x)));
-    }
+    const double worst = strip_edge_wiggle(img);
+    ASSERT_GE(worst, 0) << "fewer than two strip edges across most columns";
     // Measured: 0.12 px with the band of render_band(), 0.63 px with band = T.
+    EXPECT_LT(worst, 0.25) << "an edge leaves its straight line by " << worst << " px";
+}
+
+TEST(Raycaster, HardEdgedStripsAreStraightAtTheDefaultStep) {
+    // Fade 0 (the default): the first sample inside a tube is nearly opaque, and where it
+    // lands between the surface and a step inside it showed as the ray lattice: saw-teeth on
+    // the strips' edges. The surface crossing, found on the filtered d, removes them.
+    const double t = 0.05;
+    const Vec3 a{0, 0.5, 0.425}, b{1, 0.5, 0.575};
+    auto s = line_scene(a, b, cross(b - a, {0, 1, 0}), t, 128);
+    s->raycaster->set_appearance(make_appearance(Appearance::Strips));
+    RaycastView v = base_view();
+    v.camera = {{0.5, -1.2, 0.5}, {0.5, 0.5, 0.5}, {0, 0, 1}, 8};
+    v.thickness = t;
+    v.fade = 0;
+    v.background[3] = 0;
+    const Image img = s->raycaster->render(v);
+    const double worst = strip_edge_wiggle(img, 3);
+    ASSERT_GE(worst, 0) << "fewer than two strip edges across most columns";
+    // Measured: 0.06 px with the crossing, 0.59 px taking the sample where it lands.
     EXPECT_LT(worst, 0.25) << "an edge leaves its straight line by " << worst << " px";
 }
 

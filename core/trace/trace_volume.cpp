@@ -414,6 +414,20 @@ double render_band(double thickness, const VoxelGrid& grid) {
            std::max({grid.spacing.x, grid.spacing.y, grid.spacing.z});
 }
 
+VoxelGrid render_grid(const VoxelGrid& grid, double band) {
+    VoxelGrid out = grid;
+    for (int a = 0; a < 3; ++a) {
+        if (grid.dims[a] <= 1 || !(band > 0)) continue;
+        // ceil() of a finite ratio; validate_voxel_grid() later refuses what does not fit.
+        const double extra = std::ceil(band / grid.spacing[a]);
+        const int n = extra < 1e6 ? int(extra) : 1000000;
+        int& dims = a == 0 ? out.dims.x : (a == 1 ? out.dims.y : out.dims.z);
+        dims = grid.dims[a] + 2 * n;
+        out.origin[a] = grid.origin[a] - n * grid.spacing[a];
+    }
+    return out;
+}
+
 TraceVolume build_trace_volume(const std::vector<Streamline>& lines, const VoxelGrid& grid,
                                const TraceVolumeOptions& options) {
     TraceVolume out;

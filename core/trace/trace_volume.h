@@ -78,6 +78,13 @@ struct TraceVolume {
 // follows the voxels (stepped strips, a fixed wood-grain of arcs; docs/accuracy.md).
 double render_band(double thickness, const VoxelGrid& grid);
 
+// The grid a raycaster draws tubes from: `grid` (the field's box) with whole voxels added on
+// every side, as many as reach `band` past each face, along every axis with more than one
+// voxel; the spacing and the voxels of `grid` stay where they were. A line that leaves the box
+// ends at its face, and the volume then holds the round cap beyond it (lit, anti-aliased as
+// every other edge is) instead of a flat cut at the box face with eq. (6)'s radial normals on it.
+VoxelGrid render_grid(const VoxelGrid& grid, double band);
+
 // Builds the trace volume of `lines` on `grid`. Throws Error(InvalidArgument) for a bad grid, a
 // band that is not positive and finite, or a line with a non-finite position or l,
 // Error(LimitExceeded) before allocating when the volume would exceed options.memory_limit or

@@ -278,6 +278,24 @@ std::string MemoryEstimate::describe() const {
            ", frames " + mib(frames) + ")";
 }
 
+// The trace volume's grid and the band it is exact in. The band is render_band of the thickest
+// tube, in world units, which the views have only once resolve_field_box ran (the field stage);
+// without a trace view (a trace.vti alone), of the default thickness of 1.25 voxels. The grid is
+// the trace resolution over the field's box, grown by render_grid past its faces, so that lines
+// leaving the box end in round caps.
+namespace {
+std::pair<VoxelGrid, double> trace_grid_and_band(const RenderSpec& spec, const Box& box) {
+    const VoxelGrid over_box = VoxelGrid::spanning(box, spec.volumes.trace);
+    double thickest = 0;
+    for (const ViewSpec& vs : spec.views)
+        if (vs.view.mode == RenderMode::Trace || vs.view.mode == RenderMode::Blend)
+            thickest = std::max(thickest, vs.view.thickness);
+    if (thickest == 0) thickest = 1.25 * min_component(over_box.spacing);
+    const double band = render_band(thickest, over_box);
+    return {render_grid(over_box, band), band};
+}
+}  // namespace
+
 MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Box& box) {
     MemoryEstimate e;
     e.field = voxels(field_dims) * (12 + 1);  // samples and validity
@@ -297,7 +315,7 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
     }
     const std::uint64_t vc =
         voxels(spec.volumes.coherence.x > 0 ? spec.volumes.coherence : field_dims);
-    const std::uint64_t vt = trace ? voxels(spec.volumes.trace) : 0;
+    const std::uint64_t vt = trace ? voxels(trace_grid_and_band(spec, box).first.dims) : 0;
 
     // Lines: those kept, and for automatic seeding the cached candidates (at most k_max).
     const LinesSpec& ls = spec.lines;
@@ -596,16 +614,9 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     }
 
     // 4. Trace volume, 5. normals. Both on the trace grid over the field's box.
-    const VoxelGrid trace_grid = VoxelGrid::spanning(field.bounds(), spec.volumes.trace);
-    // The band the trace volume is exact in: render_band of the thickest tube, in world
-    // units, which the views have only once resolve_field_box ran (the field stage); without
-    // a trace view (a trace.vti alone), of the default thickness of 1.25 voxels.
-    double thickest = 0;
-    for (const ViewSpec& vs : spec.views)
-        if (vs.view.mode == RenderMode::Trace || vs.view.mode == RenderMode::Blend)
-            thickest = std::max(thickest, vs.view.thickness);
-    if (thickest == 0) thickest = 1.25 * min_component(trace_grid.spacing);
-    const double band = render_band(thickest, trace_grid);
+    const std::pair<VoxelGrid, double> trace_layout = trace_grid_and_band(spec, field.bounds());
+    const VoxelGrid& trace_grid = trace_layout.first;
+    const double band = trace_layout.second;
     TraceVolume trace;
     std::vector<float> normals;
     Hasher tk;

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "core/image/image_io.h"
 #include "core/util/error.h"
 #include "jobs/spec/spec_json.h"
 
@@ -51,6 +52,44 @@ TEST(Pipeline, RunsOnlyTheStagesTheSpecNeeds) {
     EXPECT_EQ(by_name["normals"].why, "no view is lit");
     EXPECT_TRUE(fs::exists(fs::path(o.out_dir) / "frames" / "frame_0000.png"));
     EXPECT_TRUE(fs::exists(fs::path(o.out_dir) / "report.json"));
+}
+
+TEST(Pipeline, ALineThatLeavesTheBoxEndsInARoundCapBeyondTheFace) {
+    // Issue 16 item 7: the trace volume spanned the field's box, so a tube that leaves it was
+    // cut flat at the face (a hard edge, lit by the radial normals of eq. 6: a seam and a
+    // bright point). The volume now reaches the band past every face: the cap is drawn there.
+    // A line along x through the centre, T = 0.1, seen from +z with the face x = 1 at the
+    // frame's centre column; 0.218 world units from the centre to the frame's side.
+    const RenderSpec spec = parse_render_spec(R"({"version": 1,
+        "field": "builtin:uniform:16:vx=1:vy=0:vz=0",
+        "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5]]},
+        "volumes": {"trace": 64},
+        "views": [{"mode": "trace", "appearance": "solid", "thickness": 0.1, "halo": false,
+                   "background": [1, 1, 1, 0],
+                   "camera": {"eye": [1, 0.5, 3], "target": [1, 0.5, 0.5], "up": [0, 1, 0],
+                              "fov_deg": 10}}],
+        "output": {"width": 64, "height": 64}})",
+                                              "test");
+    PipelineOptions o;
+    o.out_dir = out_dir("cap").string();
+    o.backend = "osmesa";
+    run_pipeline(spec, o);
+    const Image img = read_image((fs::path(o.out_dir) / "frames" / "frame_0000.png").string());
+    const double per_pixel = 2.5 * std::tan(5 * M_PI / 180) / 32;  // world units
+    // Drawn rows in the column at world x (alpha above one half).
+    auto half_height = [&](double x) {
+        const int col = int(std::lround(31.5 + (x - 1) / per_pixel));
+        int rows = 0;
+        for (int y = 0; y < img.height; ++y)
+            if (img.rgba[4 * (std::size_t(y) * img.width + col) + 3] > 0.5f) ++rows;
+        return rows * per_pixel / 2;
+    };
+    EXPECT_NEAR(half_height(0.9), 0.1, 2 * per_pixel);  // the tube, inside the box
+    // Beyond the face: a hemisphere, sqrt(T^2 - (x - 1)^2) high (a flat cut drew nothing).
+    for (double dx : {0.03, 0.06, 0.08})
+        EXPECT_NEAR(half_height(1 + dx), std::sqrt(0.01 - dx * dx), 2 * per_pixel) << dx;
+    EXPECT_EQ(half_height(1.13), 0);
+    fs::remove_all(o.out_dir);
 }
 
 TEST(Pipeline, ALinesOnlyJobMakesNoVolumesAndNoGlContext) {

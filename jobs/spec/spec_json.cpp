@@ -1133,7 +1133,9 @@ void check_view(Checker& c, const Json& v, const std::string& ptr, ViewSpec* vs)
                                           "] (at most thickness)");
             }
         } else {
-            vs->fade = {vs->thickness.value / 2, vs->thickness.unit};
+            // A hard edge, anti-aliased over each sample's pixel footprint: sharp at every
+            // zoom (a world-scale default such as T/2 looks out of focus in close-ups).
+            vs->fade = {0, vs->thickness.unit};
         }
     }
     if (vs->thickness.unit == LengthUnit::World) view.thickness = vs->thickness.value;

@@ -118,9 +118,13 @@ TEST(SpecJson, SeedsImplyInitialSeeds) {
     EXPECT_TRUE(spec.lines.seeds.empty());
 }
 
-TEST(SpecJson, FadeDefaultsToHalfTheThickness) {
+TEST(SpecJson, FadeDefaultsToAHardEdgeAntiAliasedAtThePixelScale) {
+    // Issue 16 item 10: T/2 looked out of focus in close-ups; 0 is sharp at every zoom.
     RenderSpec spec;
     ASSERT_TRUE(check(R"({"version": 1, "views": [{"thickness": 0.004}]})", &spec).empty());
+    EXPECT_EQ(spec.views[0].view.fade, 0);
+    ASSERT_TRUE(check(R"({"version": 1, "views": [{"thickness": 0.004, "fade": 0.002}]})", &spec)
+                    .empty());
     EXPECT_EQ(spec.views[0].view.fade, 0.002);
     EXPECT_EQ(only_error(R"({"version": 1, "views": [{"thickness": 0.01, "fade": 0.02}]})"),
               "/views/0/fade: 0.02 is not in [0, 0.01] (at most thickness)");
@@ -708,7 +712,7 @@ TEST(SpecJson, LengthsRelativeToTheBoxResolveToWorldUnits) {
     // Before the box is known the resolved spec says what was given.
     const auto before = resolved_spec_json(spec);
     EXPECT_EQ(before["views"][0]["thickness"], "1%");
-    EXPECT_EQ(before["views"][0]["fade"], "0.5%");
+    EXPECT_EQ(before["views"][0]["fade"], "0%");
     EXPECT_EQ(before["views"][0]["clip_planes"][0]["offset"], "10 voxels");
     EXPECT_EQ(before["volumes"]["trace"], 128);
     RenderSpec again;
@@ -720,7 +724,7 @@ TEST(SpecJson, LengthsRelativeToTheBoxResolveToWorldUnits) {
     EXPECT_EQ(spec.volumes.trace, (Dims{4, 4, 128}));  // round(127 * 7 / 255) + 1
     const double diagonal = length(box.size());
     EXPECT_DOUBLE_EQ(spec.views[0].view.thickness, diagonal / 100);
-    EXPECT_DOUBLE_EQ(spec.views[0].view.fade, diagonal / 200);
+    EXPECT_DOUBLE_EQ(spec.views[0].view.fade, 0);
     // 10 voxels of 255 / 127 above the centre (z = 127.5): keeps z >= 127.5 - 20.08.
     const ClipPlane& plane = spec.views[0].view.clip_planes[0];
     EXPECT_NEAR(plane.offset, 10 * 255.0 / 127 - 127.5, 1e-9);
@@ -733,14 +737,14 @@ TEST(SpecJson, LengthsRelativeToTheBoxResolveToWorldUnits) {
     ASSERT_TRUE(resolve_field_box(&spec, box, {8, 8, 256}).empty());
     EXPECT_EQ(resolved_spec_json(spec), after);
 
-    // The defaults: 1.25 trace voxels, fade half of it, distance scale 5% of the diagonal.
+    // The defaults: 1.25 trace voxels, fade 0 (a hard edge), distance scale 5% of the diagonal.
     RenderSpec d;
     ASSERT_TRUE(check(R"({"version": 1, "views": [{}, {"mode": "blend"}]})", &d).empty());
     const Box unit{{0, 0, 0}, {1e-5, 1e-5, 1e-5}};
     ASSERT_TRUE(resolve_field_box(&d, unit, {32, 32, 32}).empty());
     EXPECT_EQ(d.volumes.trace, (Dims{128, 128, 128}));
     EXPECT_DOUBLE_EQ(d.views[0].view.thickness, 1.25e-5 / 127);
-    EXPECT_DOUBLE_EQ(d.views[0].view.fade, 0.625e-5 / 127);
+    EXPECT_DOUBLE_EQ(d.views[0].view.fade, 0);
     EXPECT_DOUBLE_EQ(d.views[1].view.distance_scale, 0.05 * length(unit.size()));
 
     // Bad lengths name their pointer and the units the key takes.
