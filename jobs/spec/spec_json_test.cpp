@@ -618,9 +618,11 @@ TEST(SpecJson, EveryExampleParses) {
         EXPECT_TRUE(check_spec_files(spec).empty()) << joined(check_spec_files(spec));
         // Every example uses a builtin field, so its box is known here.
         ASSERT_TRUE(is_builtin_name(spec.field.source));
-        const auto errors = resolve_field_box(
-            &spec, load_analytic_field(spec.field.source)->bounds(), {48, 48, 48});
+        const Box box = load_analytic_field(spec.field.source)->bounds();
+        const auto errors = resolve_field_box(&spec, box, {48, 48, 48});
         EXPECT_TRUE(errors.empty()) << joined(errors);
+        // What the docs show draws without a warning (tubes thinner than a trace voxel...).
+        EXPECT_TRUE(spec_warnings(spec, &box).empty()) << joined(spec_warnings(spec, &box));
         for (const ViewSpec& v : spec.views) EXPECT_TRUE(v.camera_given);
     }
 }
