@@ -124,6 +124,38 @@ vec4 trace_color(vec4 t, vec3 tc, vec3 ray_dir, float footprint) {
     return vec4(rgb, alpha);
 }
 
+// Hard edges: where the edge's alpha ramp is thinner than a step, the first sample inside a
+// tube is nearly opaque, and where it lands between the surface d = T and one step inside it
+// would show as the ray lattice (rings and saw-teeth in the texture and the lighting). Where
+// the previous sample was outside, moves the sample's t, its texture coordinate tc and the
+// trace values l, U, V in tv to the surface crossing (two secant steps on the filtered d). Its
+// d becomes the lower one of this sample and the next: where the ray goes on into the tube the
+// crossing covers the pixel (the next sample, one step deeper and not moved, would show through
+// one barely inside); where the ray grazes the edge, alpha stays the footprint's ramp.
+void at_surface(vec3 origin, vec3 dir, float footprint, inout float t, inout vec4 tv,
+                inout vec3 tc) {
+    if (max(u_fade, footprint) >= u_step || tv.r >= u_thickness) return;
+    float ta = t - u_step, da = textureLod(u_distance, to_texture(origin + ta * dir), 0.0).r;
+    if (da < u_thickness) return;
+    float tb = t, db = tv.r;
+    for (int k = 0; k < 2; ++k) {
+        float tm = mix(ta, tb, (da - u_thickness) / max(da - db, 1e-12));
+        float dm = textureLod(u_distance, to_texture(origin + tm * dir), 0.0).r;
+        if (dm >= u_thickness) {
+            ta = tm;
+            da = dm;
+        } else {
+            tb = tm;
+            db = dm;
+        }
+    }
+    float ts = mix(ta, tb, (da - u_thickness) / max(da - db, 1e-12));
+    float dn = textureLod(u_distance, to_texture(origin + (t + u_step) * dir), 0.0).r;
+    tc = to_texture(origin + ts * dir);
+    tv = vec4(min(tv.r, dn), textureLod(u_trace, tc, 0.0).gba);
+    t = ts;
+}
+
 // Skipping (trace views only): the lattice index of the last sample within r of t; the caller
 // sets i to it and the loop's ++i takes the first sample past it. Samples are never moved, only
 // left out. Float rounding here is far inside the margins of the bounds that give r.
@@ -232,32 +264,7 @@ void main() {
         ++i;
         float footprint = t * u_pixel_angle;
         vec4 tv = textureLod(u_trace, tc, 0.0);
-        if (max(u_fade, footprint) < u_step) {
-            // The edge's alpha ramp is thinner than a step: this sample is nearly opaque, and
-            // where it lands between the surface d = T and one step inside it would show as
-            // the lattice (rings and saw-teeth in the texture and the lighting). Where the
-            // previous sample was outside, texture, normal and depth are taken at the surface
-            // crossing instead (two secant steps on the filtered d); alpha stays the sample's.
-            float ta = t - u_step, da = textureLod(u_distance, to_texture(origin + ta * dir), 0.0).r;
-            if (da >= u_thickness) {
-                float tb = t, db = tv.r;
-                for (int k = 0; k < 2; ++k) {
-                    float tm = mix(ta, tb, (da - u_thickness) / max(da - db, 1e-12));
-                    float dm = textureLod(u_distance, to_texture(origin + tm * dir), 0.0).r;
-                    if (dm >= u_thickness) { ta = tm; da = dm; } else { tb = tm; db = dm; }
-                }
-                float ts = mix(ta, tb, (da - u_thickness) / max(da - db, 1e-12));
-                vec3 tcs = to_texture(origin + ts * dir);
-                // Alpha from the lower d of this sample and the next: where the ray goes on
-                // into the tube the crossing covers the pixel (the next sample, one step
-                // deeper and not refined, would show through a sample that is barely inside);
-                // where it grazes the edge, alpha stays the footprint's ramp.
-                float dn = textureLod(u_distance, to_texture(origin + (t + u_step) * dir), 0.0).r;
-                tv = vec4(min(tv.r, dn), textureLod(u_trace, tcs, 0.0).gba);
-                tc = tcs;
-                t = ts;
-            }
-        }
+        at_surface(origin, dir, footprint, t, tv, tc);
         vec4 s = trace_color(tv, tc, dir, footprint);
         if (s.a <= 0.0) continue;
         composite(s, t, enter, box_depth, exponent, acc, first_hit);
@@ -277,7 +284,11 @@ void main() {
             // §4.2's blend, C over T: rgb = C.a C.rgb + (1 - C.a) T.rgb where the tube is
             // opaque, weighted by T's alpha elsewhere so empty space keeps C's colour.
             vec4 c = coherence_color(tc);
-            vec4 tr = trace_color(textureLod(u_trace, tc, 0.0), tc, dir, t * u_pixel_angle);
+            float footprint = t * u_pixel_angle, ts = t;
+            vec4 tv = textureLod(u_trace, tc, 0.0);
+            vec3 tcs = tc;
+            at_surface(origin, dir, footprint, ts, tv, tcs);
+            vec4 tr = trace_color(tv, tcs, dir, footprint);
             float a = c.a + (1.0 - c.a) * tr.a;
             vec3 rgb = c.a * c.rgb + (1.0 - c.a) * tr.a * tr.rgb;
             vec4 s = vec4(a > 0.0 ? rgb / a : vec3(0.0), a);

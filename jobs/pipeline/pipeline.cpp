@@ -15,6 +15,7 @@
 #include <sstream>
 
 #include "core/coherence/coherence_volume.h"
+#include "core/coherence/display_coherence.h"
 #include "core/coherence/nearest_line_field.h"
 #include "core/field/builtin/analytic_field.h"
 #include "core/field/load_field.h"
@@ -365,7 +366,8 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
             e.frames += vt * kTraceRenderBytesPerVoxel +
                         vt / 8 * (NearestLineField::kBytesPerVoxel + 4 + 4) + segment_table;
         if (lit) e.frames += vt * 12;  // the normals' texture
-        if (draws_coherence) e.frames += vr * kCoherenceRenderBytesPerVoxel;
+        if (draws_coherence)
+            e.frames += vr * kCoherenceRenderBytesPerVoxel + vc * 8;  // + the filtered copy
     }
     return e;
 }
@@ -719,36 +721,26 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                 rv.empty_space = &empty;
                 rv.band = float(trace.band / frame_unit);
             }
-            std::vector<float> coherence_on_grid, distance_on_grid;
+            // The views draw coherence box-filtered over 3 x 3 x 3 sub-points where the nearest
+            // line changes (core/coherence/display_coherence.h: no voxel stairs there), on the
+            // coherence grid; a blend view interpolates it onto the trace grid, clear (c = 1)
+            // outside the field's box.
+            std::vector<float> shown_coherence, shown_distance;
             if (draws_coherence) {
                 held.charge("frames", rv.grid.count() * kCoherenceRenderBytesPerVoxel);
-                if (coherence->grid() == rv.grid) {
-                    rv.coherence = coherence->coherence().data();
+                CoherenceOptions co;
+                co.threads = options.threads;
+                co.control = control;
+                const VoxelGrid& cg = coherence->grid();
+                shown_coherence = display_coherence(field, *nearest, *coherence, co);
+                if (cg == rv.grid) {
                     rv.coherence_distance = nearest->distance().data();
                 } else {
-                    // Resample coherence onto the trace grid (nearest voxel).
-                    const VoxelGrid& cg = coherence->grid();
-                    coherence_on_grid.resize(rv.grid.count());
-                    distance_on_grid.resize(rv.grid.count());
-                    for (int k = 0; k < rv.grid.dims.z; ++k) {
-                        cancelled();
-                        for (int j = 0; j < rv.grid.dims.y; ++j)
-                            for (int i = 0; i < rv.grid.dims.x; ++i) {
-                                const Vec3 p = rv.grid.position(i, j, k);
-                                int c[3];
-                                for (int a = 0; a < 3; ++a)
-                                    c[a] = std::clamp(
-                                        int(std::lround((p[a] - cg.origin[a]) / cg.spacing[a])), 0,
-                                        cg.dims[a] - 1);
-                                const std::size_t src = cg.index(c[0], c[1], c[2]),
-                                                  dst = rv.grid.index(i, j, k);
-                                coherence_on_grid[dst] = coherence->coherence()[src];
-                                distance_on_grid[dst] = nearest->distance()[src];
-                            }
-                    }
-                    rv.coherence = coherence_on_grid.data();
-                    rv.coherence_distance = distance_on_grid.data();
+                    shown_coherence = resample_trilinear(shown_coherence, cg, rv.grid, 1, control);
+                    shown_distance = resample_trilinear(nearest->distance(), cg, rv.grid, 0, control);
+                    rv.coherence_distance = shown_distance.data();
                 }
+                rv.coherence = shown_coherence.data();
             }
             raycaster.set_volumes(rv);
             fs::create_directories(out / "frames");
