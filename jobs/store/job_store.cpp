@@ -71,19 +71,37 @@ CREATE UNIQUE INDEX jobs_idempotency_key ON jobs (idempotency_key) WHERE idempot
 PRAGMA user_version = 1;
 )sql";
 
+// Version 2: each job belongs to the token name that submitted it ('' without named tokens),
+// and an idempotency key is one user's: another user's equal key makes another job, and the
+// first user's job is not revealed to them.
+constexpr const char* kUpgradeV1ToV2 = R"sql(
+ALTER TABLE jobs ADD COLUMN owner TEXT NOT NULL DEFAULT '';
+DROP INDEX jobs_idempotency_key;
+CREATE UNIQUE INDEX jobs_owner_idempotency_key ON jobs (owner, idempotency_key)
+    WHERE idempotency_key <> '';
+CREATE INDEX jobs_owner_seq ON jobs (owner, seq);
+PRAGMA user_version = 2;
+)sql";
+
 // The order read_job() expects.
 const std::string kColumns =
     "id, seq, state, stage, progress, created_ms, started_ms, finished_ms, attempts, spec_json, "
     "field_file, upload_bytes, idempotency_key, request_hash, cancel_requested, error_json, "
-    "report_json";
+    "report_json, owner";
 
 const std::string kSelectById = "SELECT " + kColumns + " FROM jobs WHERE id = ?1";
 const std::string kSelectBySeq = "SELECT " + kColumns + " FROM jobs WHERE seq = ?1";
-const std::string kSelectByKey = "SELECT " + kColumns + " FROM jobs WHERE idempotency_key = ?1";
+const std::string kSelectByKey =
+    "SELECT " + kColumns + " FROM jobs WHERE idempotency_key = ?1 AND owner = ?2";
 const std::string kListAll =
     "SELECT " + kColumns + " FROM jobs WHERE seq > ?1 ORDER BY seq LIMIT ?2";
 const std::string kListState =
     "SELECT " + kColumns + " FROM jobs WHERE state = ?1 AND seq > ?2 ORDER BY seq LIMIT ?3";
+const std::string kListOwner =
+    "SELECT " + kColumns + " FROM jobs WHERE owner = ?1 AND seq > ?2 ORDER BY seq LIMIT ?3";
+const std::string kListOwnerState = "SELECT " + kColumns +
+                                    " FROM jobs WHERE owner = ?1 AND state = ?2 AND seq > ?3 "
+                                    "ORDER BY seq LIMIT ?4";
 
 struct StatementFinalizer {
     void operator()(sqlite3_stmt* s) const { sqlite3_finalize(s); }
@@ -249,6 +267,7 @@ JobRecord JobStore::Impl::read_job(sqlite3_stmt* s) const {
     j.cancel_requested = sqlite3_column_int(s, 14) != 0;
     j.error_json = text(15);
     j.report_json = text(16);
+    j.owner = text(17);
     return j;
 }
 
@@ -268,9 +287,12 @@ std::optional<JobStore::InsertResult> JobStore::Impl::insert(const JobRecord& jo
     }
     Transaction tx(*this);
     if (!job.idempotency_key.empty()) {
-        if (auto existing = select_one(*this, kSelectByKey, job.idempotency_key)) {
+        Query q(*this, kSelectByKey);
+        q.bind_text(1, job.idempotency_key).bind_text(2, job.owner);
+        if (q.step()) {
+            JobRecord existing = read_job(q.get());
             tx.commit();
-            return InsertResult{std::move(*existing), false};
+            return InsertResult{std::move(existing), false};
         }
     }
     if (room) {
@@ -281,7 +303,8 @@ std::optional<JobStore::InsertResult> JobStore::Impl::insert(const JobRecord& jo
     {
         Query q(*this,
                 "INSERT INTO jobs (id, state, created_ms, spec_json, field_file, upload_bytes, "
-                "idempotency_key, request_hash) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)");
+                "idempotency_key, request_hash, owner) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, "
+                "?9)");
         q.bind_text(1, job.id)
             .bind_text(2, to_string(JobState::Queued))
             .bind_int(3, job.created_ms)
@@ -289,7 +312,8 @@ std::optional<JobStore::InsertResult> JobStore::Impl::insert(const JobRecord& jo
             .bind_text(5, job.field_file)
             .bind_int(6, static_cast<std::int64_t>(job.upload_bytes))
             .bind_text(7, job.idempotency_key)
-            .bind_text(8, job.request_hash);
+            .bind_text(8, job.request_hash)
+            .bind_text(9, job.owner);
         q.run();
     }
     std::optional<JobRecord> stored = select_by_seq(*this, sqlite3_last_insert_rowid(db.get()));
@@ -338,9 +362,8 @@ JobStore::JobStore(const std::string& path) : impl_(std::make_unique<Impl>()) {
     Transaction tx(m);
     const int version = m.user_version();
     refuse_newer(version);
-    if (version == 0) {
-        m.exec(kSchemaV1);
-    }
+    if (version == 0) m.exec(kSchemaV1);
+    if (version <= 1) m.exec(kUpgradeV1ToV2);  // in the same transaction: all or nothing
     tx.commit();
 }
 
@@ -365,18 +388,18 @@ std::optional<JobRecord> JobStore::get(const std::string& id) const {
 }
 
 std::vector<JobRecord> JobStore::list(std::optional<JobState> state, std::int64_t after_seq,
-                                      int limit) const {
+                                      int limit, const std::optional<std::string>& owner) const {
     std::vector<JobRecord> jobs;
     if (limit <= 0) return jobs;  // SQLite reads a negative LIMIT as "no limit"
     std::lock_guard lock(impl_->mutex);
     // Two statements rather than "state = ?1 OR ?1 IS NULL", so that the filtered one can walk
     // the (state, seq) index.
-    Query q(*impl_, state ? kListState : kListAll);
-    if (state) {
-        q.bind_text(1, to_string(*state)).bind_int(2, after_seq).bind_int(3, limit);
-    } else {
-        q.bind_int(1, after_seq).bind_int(2, limit);
-    }
+    Query q(*impl_, owner ? (state ? kListOwnerState : kListOwner) : state ? kListState : kListAll);
+    int i = 1;
+    if (owner) q.bind_text(i++, *owner);
+    if (state) q.bind_text(i++, to_string(*state));
+    q.bind_int(i, after_seq);
+    q.bind_int(i + 1, limit);
     while (q.step()) jobs.push_back(impl_->read_job(q.get()));
     return jobs;
 }

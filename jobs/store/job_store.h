@@ -35,6 +35,7 @@ struct JobRecord {
     bool cancel_requested = false;
     std::string error_json;   // {"error":..., "detail":..., "pointer":...} when failed/cancelled
     std::string report_json;  // report.json text when succeeded; "" otherwise
+    std::string owner;        // the token name that submitted it; "" = no named tokens
 
     bool operator==(const JobRecord&) const = default;
 };
@@ -50,12 +51,13 @@ inline constexpr std::string_view kCancelledByRestartJson =
 class JobStore {
 public:
     // The schema version this build writes and reads (PRAGMA user_version).
-    static constexpr int kSchemaVersion = 1;
+    static constexpr int kSchemaVersion = 2;
 
     // Opens or creates the database at path (journal_mode=WAL, synchronous=FULL, 5 s busy
-    // timeout). A database with a newer schema than this build knows is refused with
-    // Error(Unsupported, path, ...) before anything in it is changed. SQLite failures (also a
-    // file that is not a database) are Error(Io, path, sqlite message), here and in every method.
+    // timeout); a version-1 database gains the owner column (its jobs owned by ''). A database with
+    // a newer schema than this build knows is refused with Error(Unsupported, path, ...) before
+    // anything in it is changed. SQLite failures (also a file that is not a database) are Error(Io,
+    // path, sqlite message), here and in every method.
     explicit JobStore(const std::string& path);
     ~JobStore();
     JobStore(const JobStore&) = delete;
@@ -70,11 +72,11 @@ public:
         JobRecord job;
         bool inserted = false;
     };
-    // Inserts a queued job (id, created_ms, spec_json, field_file, upload_bytes, idempotency_key
-    // and request_hash come from the argument; the rest start fresh). If idempotency_key is not
-    // empty and a job with that key exists, nothing is inserted and that job is returned with
-    // inserted=false (the caller compares request_hash). Atomic: two threads or processes
-    // inserting the same key get one job. Returns once the insert is durable.
+    // Inserts a queued job (id, created_ms, spec_json, field_file, upload_bytes, idempotency_key,
+    // request_hash and owner come from the argument; the rest start fresh). If idempotency_key
+    // is not empty and a job of the same owner with that key exists, nothing is inserted and
+    // that job is returned with inserted=false (the caller compares request_hash). Atomic: two
+    // threads or processes inserting the same key get one job. Returns once the insert is durable.
     InsertResult insert(const JobRecord& job);
     // Inserts only if fewer than max_queued jobs are queued (checked in the same transaction);
     // nullopt when the queue is full. An existing idempotency key is returned even when full.
@@ -82,9 +84,9 @@ public:
 
     std::optional<JobRecord> get(const std::string& id) const;
     // Jobs in insertion order with seq > after_seq, at most limit (none if limit <= 0),
-    // optionally only those in one state.
-    std::vector<JobRecord> list(std::optional<JobState> state, std::int64_t after_seq,
-                                int limit) const;
+    // optionally only those in one state, and only those of one owner.
+    std::vector<JobRecord> list(std::optional<JobState> state, std::int64_t after_seq, int limit,
+                                const std::optional<std::string>& owner = std::nullopt) const;
 
     // Atomically takes the oldest queued job that is not cancel_requested: state running,
     // started_ms = now_ms, attempts + 1, stage "" and progress 0. nullopt when none is queued.

@@ -32,7 +32,7 @@ void PrintTo(const JobRecord& j, std::ostream* os) {
         << ", spec " << j.spec_json << ", field '" << j.field_file << "' " << j.upload_bytes
         << ", key '" << j.idempotency_key << "', hash '" << j.request_hash << "', cancel "
         << j.cancel_requested << ", error '" << j.error_json << "', report '" << j.report_json
-        << "'}";
+        << "', owner '" << j.owner << "'}";
 }
 
 namespace {
@@ -658,17 +658,79 @@ TEST_F(JobStoreTest, ANewerSchemaVersionIsRefusedUntouched) {
         JobStore store(db_path());
         store.insert(new_job(1));
     }
-    sqlite_query(db_path(), "PRAGMA user_version = 2");
+    sqlite_query(db_path(), "PRAGMA user_version = 3");
     const Error e = error_from([&] { JobStore store(db_path()); });
     EXPECT_EQ(e.kind(), ErrorKind::Unsupported);
     EXPECT_EQ(e.context(), db_path());
-    EXPECT_NE(e.message().find("schema version 2 is newer"), std::string::npos) << e.what();
+    EXPECT_NE(e.message().find("schema version 3 is newer"), std::string::npos) << e.what();
 
     // A newer database is not switched to WAL either: nothing in it is changed.
     const std::string other = (dir_ / "rollback.sqlite").string();
     sqlite_query(other, "CREATE TABLE t (x); PRAGMA user_version = 7");
     EXPECT_EQ(error_from([&] { JobStore store(other); }).kind(), ErrorKind::Unsupported);
     EXPECT_EQ(sqlite_query(other, "PRAGMA journal_mode"), "delete");
+}
+
+TEST_F(JobStoreTest, OwnersAreStoredListedAndKeepTheirOwnIdempotencyKeys) {
+    std::string a_id, b_id;
+    {
+        JobStore store(db_path());
+        JobRecord a = new_job(1, "same-key");
+        a.owner = "alice";
+        JobRecord b = new_job(2, "same-key");
+        b.owner = "bob";
+        a_id = a.id;
+        b_id = b.id;
+        ASSERT_TRUE(store.insert(a).inserted);
+        // Bob's equal key is his own: a second job, and Alice's is not handed to him.
+        const JobStore::InsertResult rb = store.insert(b);
+        ASSERT_TRUE(rb.inserted);
+        EXPECT_EQ(rb.job.owner, "bob");
+        JobRecord again = new_job(3, "same-key");
+        again.owner = "alice";
+        EXPECT_EQ(store.insert(again).job.id, a_id);
+        store.insert(new_job(4));  // owner ''
+    }
+    JobStore store(db_path());  // the owner survives a restart
+    EXPECT_EQ(store.get(a_id)->owner, "alice");
+    EXPECT_EQ(ids_of(store.list(std::nullopt, 0, 10, std::string("alice"))),
+              (std::vector<std::string>{a_id}));
+    EXPECT_EQ(ids_of(store.list(JobState::Queued, 0, 10, std::string("bob"))),
+              (std::vector<std::string>{b_id}));
+    EXPECT_TRUE(store.list(JobState::Running, 0, 10, std::string("bob")).empty());
+    EXPECT_TRUE(store.list(std::nullopt, 0, 10, std::string("carol")).empty());
+    EXPECT_EQ(store.list(std::nullopt, 0, 10, std::string("")).size(), 1u);
+    EXPECT_EQ(store.list(std::nullopt, 0, 10).size(), 3u);
+}
+
+// A data folder from before named tokens (schema 1) opens with its jobs, owned by ''.
+TEST_F(JobStoreTest, AVersionOneDatabaseIsUpgradedKeepingItsJobs) {
+    const std::string id = random_uuid();
+    sqlite_query(db_path(), R"sql(
+CREATE TABLE jobs (
+    seq INTEGER PRIMARY KEY AUTOINCREMENT, id TEXT NOT NULL UNIQUE, state TEXT NOT NULL,
+    stage TEXT NOT NULL DEFAULT '', progress REAL NOT NULL DEFAULT 0,
+    created_ms INTEGER NOT NULL DEFAULT 0, started_ms INTEGER NOT NULL DEFAULT 0,
+    finished_ms INTEGER NOT NULL DEFAULT 0, attempts INTEGER NOT NULL DEFAULT 0,
+    spec_json TEXT NOT NULL DEFAULT '', field_file TEXT NOT NULL DEFAULT '',
+    upload_bytes INTEGER NOT NULL DEFAULT 0, idempotency_key TEXT NOT NULL DEFAULT '',
+    request_hash TEXT NOT NULL DEFAULT '', cancel_requested INTEGER NOT NULL DEFAULT 0,
+    error_json TEXT NOT NULL DEFAULT '', report_json TEXT NOT NULL DEFAULT '');
+CREATE INDEX jobs_state_seq ON jobs (state, seq);
+CREATE UNIQUE INDEX jobs_idempotency_key ON jobs (idempotency_key) WHERE idempotency_key <> '';
+INSERT INTO jobs (id, state, spec_json, idempotency_key) VALUES (')sql" +
+                                id +
+                                R"sql(', 'queued', '{}', 'old-key');
+PRAGMA user_version = 1;)sql");
+    JobStore store(db_path());
+    EXPECT_EQ(sqlite_query(db_path(), "PRAGMA user_version"), "2");
+    ASSERT_TRUE(store.get(id));
+    EXPECT_EQ(store.get(id)->owner, "");
+    EXPECT_EQ(store.get(id)->spec_json, "{}");
+    EXPECT_FALSE(store.insert(new_job(1, "old-key")).inserted);  // its key is still known
+    JobRecord other = new_job(2, "old-key");
+    other.owner = "alice";
+    EXPECT_TRUE(store.insert(other).inserted);
 }
 
 TEST_F(JobStoreTest, AFileThatIsNotADatabaseIsAnIoErrorNamingIt) {
