@@ -148,6 +148,7 @@ components:
         finished: {type: string, format: date-time, nullable: true}
         attempts: {type: integer, minimum: 0, description: runs started (a restart after a crash counts)}
         upload_bytes: {type: integer, minimum: 0}
+        owner: {type: string, description: "the token name that submitted it (named tokens only)"}
         cancel_requested: {type: boolean, description: "only while a running job is asked to stop"}
         error: {$ref: '#/components/schemas/JobError'}
         links:

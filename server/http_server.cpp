@@ -13,6 +13,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <regex>
 #include <semaphore>
 
@@ -71,24 +72,30 @@ void send_internal_error(const httplib::Request& req, httplib::Response& res,
     send_error(res, 500, "internal", "an internal error; the server's log has the details");
 }
 
+// A request whose token stopped being valid between the pre-routing check and its handler
+// (a SIGHUP reload in between): answered as any other wrong token.
+struct Unauthorized : std::exception {};
+
+void send_unauthorized(const httplib::Request& req, httplib::Response& res) {
+    res.set_header("WWW-Authenticate", "Bearer realm=\"tracevol\"");
+    send_error(res, 401, "unauthorized",
+               req.get_header_value("Authorization").empty()
+                   ? "this server wants 'Authorization: Bearer TOKEN'"
+                   : "the bearer token is not this server's");
+}
+
 // Runs a handler; whatever it throws becomes a JSON error with its status.
 template <class F>
 void guarded(const httplib::Request& req, httplib::Response& res, F&& f) {
     try {
         f();
+    } catch (const Unauthorized&) {
+        send_unauthorized(req, res);
     } catch (const ServiceError& e) {
         send_error(res, e);
     } catch (const std::exception& e) {
         send_internal_error(req, res, e.what());
     }
-}
-
-// Constant-time comparison, so a token cannot be guessed byte by byte from timings.
-bool same_secret(const std::string& a, const std::string& b) {
-    unsigned char diff = a.size() == b.size() ? 0 : 1;
-    for (std::size_t i = 0; i < a.size(); ++i)
-        diff |= a[i] ^ b[i % std::max<std::size_t>(1, b.size())];
-    return diff == 0;
 }
 
 using WriteRange =
@@ -364,7 +371,8 @@ struct HttpServer::Impl {
                   return ServiceError(ServiceErrorKind::Internal, code, detail).body_json();
               },
               [this](int status) { service.count_request(status); }),
-          body_slots(std::clamp(o.threads / 2, 1, 1024)) {
+          body_slots(std::clamp(o.threads / 2, 1, 1024)),
+          tokens(std::make_shared<const TokenTable>(o.tokens)) {
         http.gate = &gate;
         routes();
     }
@@ -377,6 +385,22 @@ struct HttpServer::Impl {
         return g;
     }
     void routes();
+    std::mutex tokens_mutex;
+    std::shared_ptr<const TokenTable> tokens;  // swapped whole by set_tokens()
+    std::shared_ptr<const TokenTable> current_tokens() {
+        std::lock_guard lk(tokens_mutex);
+        return tokens;
+    }
+    // Who sent the request: no tokens, or the one-token format, is the server's own view (every
+    // job, owner ''); a named token is its name, admin or not. Throws Unauthorized.
+    Caller who(const httplib::Request& req) {
+        const auto t = current_tokens();
+        if (t->entries.empty()) return Caller{};
+        const std::optional<TokenEntry> e =
+            t->find(bearer_token(req.get_header_value("Authorization")));
+        if (!e) throw Unauthorized();
+        return Caller{e->name, e->admin || !t->named};
+    }
     std::uint64_t max_body() const {
         return service.options().max_upload + kMaxSpecBytes + (1 << 20);
     }
@@ -410,17 +434,15 @@ void HttpServer::Impl::routes() {
                            std::to_string(kMaxOtherBody >> 10) + " KiB)");
             return httplib::Server::HandlerResponse::Handled;
         }
-        if (options.token.empty() || req.path == "/healthz" || req.path == "/readyz")
+        if (req.path == "/healthz" || req.path == "/readyz")
             return httplib::Server::HandlerResponse::Unhandled;
-        const std::string auth = req.get_header_value("Authorization");
-        const std::string token = bearer_token(auth);
-        if (!token.empty() && same_secret(token, options.token))
+        try {
+            who(req);
             return httplib::Server::HandlerResponse::Unhandled;
-        res.set_header("WWW-Authenticate", "Bearer realm=\"tracevol\"");
-        send_error(res, 401, "unauthorized",
-                   auth.empty() ? "this server wants 'Authorization: Bearer TOKEN'"
-                                : "the bearer token is not this server's");
-        return httplib::Server::HandlerResponse::Handled;
+        } catch (const Unauthorized&) {
+            send_unauthorized(req, res);
+            return httplib::Server::HandlerResponse::Handled;
+        }
     });
     // Statuses httplib sets itself (no route, body too large, bad request) get a JSON body too.
     http.set_error_handler(httplib::Server::HandlerWithResponse(
@@ -487,16 +509,17 @@ void HttpServer::Impl::routes() {
                 throw ServiceError(ServiceErrorKind::BadRequest, "bad_query",
                                    "limit must be an integer in [1, 1000]");
             res.set_content(service.list_json(req.get_param_value("state"),
-                                              req.get_param_value("page_token"), limit),
+                                              req.get_param_value("page_token"), limit, who(req)),
                             kJson);
         });
     });
     http.Get("/v1/jobs/" + kId, [this](const httplib::Request& req, httplib::Response& res) {
-        guarded(req, res, [&] { res.set_content(service.job_json(req.matches[1]), kJson); });
+        guarded(req, res,
+                [&] { res.set_content(service.job_json(req.matches[1], who(req)), kJson); });
     });
     http.Delete("/v1/jobs/" + kId, [this](const httplib::Request& req, httplib::Response& res) {
         guarded(req, res, [&] {
-            const CancelOutcome c = service.cancel(req.matches[1]);
+            const CancelOutcome c = service.cancel(req.matches[1], who(req));
             // 200: this request cancelled it; 202: a running job was asked to stop.
             res.status = c.cancelled_now ? 200 : 202;
             res.set_content(c.job_json, kJson);
@@ -504,27 +527,28 @@ void HttpServer::Impl::routes() {
     });
     http.Get(
         "/v1/jobs/" + kId + "/frames", [this](const httplib::Request& req, httplib::Response& res) {
-            guarded(req, res, [&] { res.set_content(service.frames_json(req.matches[1]), kJson); });
+            guarded(req, res,
+                    [&] { res.set_content(service.frames_json(req.matches[1], who(req)), kJson); });
         });
     http.Get("/v1/jobs/" + kId + "/frames/([0-9]{1,9})",
              [this](const httplib::Request& req, httplib::Response& res) {
                  guarded(req, res, [&] {
                      send_file(req, res,
                                service.frame(req.matches[1], std::stoi(req.matches[2]),
-                                             req.get_param_value("format")));
+                                             req.get_param_value("format"), who(req)));
                  });
              });
-    http.Get("/v1/jobs/" + kId + "/artifacts/(.+)",
-             [this](const httplib::Request& req, httplib::Response& res) {
-                 guarded(req, res, [&] {
-                     send_file(req, res, service.artifact(req.matches[1], req.matches[2]));
-                 });
-             });
+    http.Get("/v1/jobs/" + kId + "/artifacts/(.+)", [this](const httplib::Request& req,
+                                                           httplib::Response& res) {
+        guarded(req, res, [&] {
+            send_file(req, res, service.artifact(req.matches[1], req.matches[2], who(req)));
+        });
+    });
     http.Get("/v1/jobs/" + kId + "/archive", [this](const httplib::Request& req,
                                                     httplib::Response& res) {
         guarded(req, res, [&] {
             const std::string id = req.matches[1];
-            auto tar = std::make_shared<TarArchive>(id, service.outputs(id));
+            auto tar = std::make_shared<TarArchive>(id, service.outputs(id, who(req)));
             send_body(req, res, tar->size, tar->etag, "application/x-tar",
                       {{"Content-Disposition", "attachment; filename=\"" + id + ".tar\""}}, false,
                       [tar](std::uint64_t offset, std::uint64_t length, httplib::DataSink& sink) {
@@ -539,6 +563,7 @@ void HttpServer::Impl::routes() {
 void HttpServer::Impl::submit(const httplib::Request& req, httplib::Response& res,
                               const httplib::ContentReader& reader) {
     SubmitRequest sr;
+    sr.owner = who(req).name;
     sr.idempotency_key = req.get_header_value("Idempotency-Key");
     if (sr.idempotency_key.size() > 255)
         throw ServiceError(ServiceErrorKind::BadRequest, "bad_request",
@@ -666,6 +691,11 @@ int HttpServer::bind() {
 
 int HttpServer::port() const { return impl_->port; }
 void HttpServer::run() { impl_->http.listen_after_bind(); }
+void HttpServer::set_tokens(const TokenTable& tokens) {
+    auto t = std::make_shared<const TokenTable>(tokens);
+    std::lock_guard lk(impl_->tokens_mutex);
+    impl_->tokens = std::move(t);
+}
 void HttpServer::stop() {
     impl_->http.stop();
     impl_->gate.stop();

@@ -7,6 +7,8 @@
 #include <memory>
 #include <string>
 
+#include "server/token_file.h"
+
 namespace tracevol {
 
 class JobService;
@@ -14,7 +16,7 @@ class JobService;
 struct HttpServerOptions {
     std::string host = "127.0.0.1";
     int port = 8080;               // 0: any free port (see HttpServer::port())
-    std::string token;             // "": no authentication
+    TokenTable tokens;             // no entries: no authentication
     int threads = 16;              // requests served at once (idle and slow connections hold none)
     double header_timeout_s = 10;  // a request head must arrive whole within this
     double io_grace_s = 10;        // a body or response may take this long, plus ...
@@ -34,6 +36,8 @@ public:
     // Serves until stop() (from any thread or a signal-handling thread).
     void run();
     void stop();
+    // Replaces the tokens for the requests that follow (SIGHUP); safe from any thread.
+    void set_tokens(const TokenTable& tokens);
 
     struct Impl;
 

@@ -1,6 +1,6 @@
 // tracevol serve: the HTTP job server (docs/api.md). Binds 127.0.0.1 unless told otherwise,
-// runs jobs on a fixed worker pool with state in --data-dir, and stops cleanly on SIGINT or
-// SIGTERM (running jobs are queued again for the next start).
+// runs jobs on a fixed worker pool with state in --data-dir, reloads --token-file on SIGHUP,
+// and stops cleanly on SIGINT or SIGTERM (running jobs are queued again for the next start).
 #include "server/serve_command.h"
 
 #include <pthread.h>
@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -22,27 +23,27 @@
 #include "jobs/cli/field_options.h"
 #include "jobs/service/job_service.h"
 #include "server/http_server.h"
+#include "server/token_file.h"
 
 namespace tracevol::cli {
 
 namespace {
 
-// The token file's first line, without surrounding white space.
-std::string read_token(const std::string& path) {
-    std::ifstream in(path);
-    if (!in) throw Error(ErrorKind::Io, path, "cannot read the token file");
-    std::string token;
-    std::getline(in, token);
-    const auto b = token.find_first_not_of(" \t\r");
-    const auto e = token.find_last_not_of(" \t\r");
-    token = b == std::string::npos ? "" : token.substr(b, e - b + 1);
-    if (token.size() < 16)
-        throw Error(ErrorKind::InvalidArgument, path,
-                    "the token must be at least 16 characters (e.g. openssl rand -hex 32)");
+// The token file, checked; a warning when anyone may read it.
+TokenTable load_tokens(const std::string& path) {
+    TokenTable t = read_token_file(path);
     struct stat st {};
     if (::stat(path.c_str(), &st) == 0 && (st.st_mode & S_IROTH))
         std::fprintf(stderr, "tracevol serve: warning: %s is readable by everyone\n", path.c_str());
-    return token;
+    return t;
+}
+
+std::string describe(const TokenTable& t) {
+    if (!t.named) return "one token";
+    int admins = 0;
+    for (const TokenEntry& e : t.entries) admins += e.admin;
+    return std::to_string(t.entries.size()) + " named tokens (" + std::to_string(admins) +
+           " admin)";
 }
 
 bool is_loopback(const std::string& host) {
@@ -71,7 +72,9 @@ int cmd_serve(const std::vector<std::string>& argv) {
         {"workers", true, false,
          "N  jobs run at once, each with its own GL context (default cores/2)"},
         {"threads", true, false, "N  threads per job (default cores/workers)"},
-        {"token-file", true, false, "FILE  require 'Authorization: Bearer <first line of FILE>'"},
+        {"token-file", true, false,
+         "FILE  require 'Authorization: Bearer TOKEN': one token, or 'name token [admin]' a "
+         "line (reloaded on SIGHUP)"},
         {"max-upload", true, false, "BYTES  largest field upload (default 1G; K/M/G)"},
         {"max-queue", true, false, "N  queued jobs before 429 (default 100)"},
         {"job-memory", true, false,
@@ -115,8 +118,9 @@ int cmd_serve(const std::vector<std::string>& argv) {
     ho.threads = args.int_or("http-threads", 16, 2, 1024);
     ho.header_timeout_s = args.number_in("header-timeout", 10, 0.001, 3600);
     ho.io_grace_s = args.number_in("io-timeout", 10, 0.001, 3600);
-    if (auto f = args.str("token-file")) ho.token = read_token(*f);
-    if (!is_loopback(ho.host) && ho.token.empty())
+    const std::optional<std::string> token_file = args.str("token-file");
+    if (token_file) ho.tokens = load_tokens(*token_file);
+    if (!is_loopback(ho.host) && ho.tokens.entries.empty())
         std::fprintf(stderr,
                      "tracevol serve: warning: listening on %s without --token-file: anyone who "
                      "reaches it can submit jobs\n",
@@ -128,6 +132,7 @@ int cmd_serve(const std::vector<std::string>& argv) {
     sigaddset(&stop_signals, SIGINT);
     sigaddset(&stop_signals, SIGTERM);
     sigaddset(&stop_signals, SIGUSR1);  // our own wake-up when the server stops otherwise
+    sigaddset(&stop_signals, SIGHUP);   // reload the token file
     pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
 
     raise_descriptor_limit();
@@ -136,11 +141,32 @@ int cmd_serve(const std::vector<std::string>& argv) {
     const int port = http.bind();
     if (auto f = args.str("port-file"))
         write_file_atomically(*f, [&](std::ostream& o) { o << port << "\n"; });
-    std::fprintf(stderr, "tracevol serve: listening on http://%s:%d (%d workers, data in %s)\n",
-                 ho.host.c_str(), port, so.workers, so.data_dir.c_str());
+    std::fprintf(stderr, "tracevol serve: listening on http://%s:%d (%d workers, data in %s%s%s)\n",
+                 ho.host.c_str(), port, so.workers, so.data_dir.c_str(), token_file ? ", " : "",
+                 token_file ? describe(ho.tokens).c_str() : "");
     std::thread signal_thread([&] {
         int sig = 0;
-        sigwait(&stop_signals, &sig);
+        for (;;) {
+            sigwait(&stop_signals, &sig);
+            if (sig != SIGHUP) break;
+            if (!token_file) {
+                std::fprintf(stderr, "tracevol serve: SIGHUP: no --token-file to reload\n");
+                continue;
+            }
+            // A file that does not check keeps the tokens in use: a typo must not lock
+            // everyone out, nor let anyone in.
+            try {
+                const TokenTable t = load_tokens(*token_file);
+                http.set_tokens(t);
+                std::fprintf(stderr, "tracevol serve: SIGHUP: reloaded %s from %s\n",
+                             describe(t).c_str(), token_file->c_str());
+            } catch (const std::exception& e) {
+                std::fprintf(stderr,
+                             "tracevol serve: SIGHUP: kept the previous tokens, the file is not "
+                             "valid: %s\n",
+                             e.what());
+            }
+        }
         if (sig != SIGUSR1)
             std::fprintf(stderr, "tracevol serve: %s: stopping\n",
                          sig == SIGINT ? "SIGINT" : "SIGTERM");

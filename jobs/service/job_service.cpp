@@ -293,7 +293,7 @@ struct JobService::Impl {
     void worker_main(int index);
     void monitor_main();
     void run_job(const JobRecord& job, GlContext* gl);
-    JobRecord require(const std::string& id);
+    JobRecord require(const std::string& id, const Caller& who = {});
     json job_view(const JobRecord& r, bool with_report) const;
     std::vector<std::string> output_names(const JobRecord& r);
     OutputFile output(const JobRecord& r, const std::string& name);
@@ -585,9 +585,11 @@ void JobService::Impl::run_job(const JobRecord& job, GlContext* gl) {
     running.erase(job.id);
 }
 
-JobRecord JobService::Impl::require(const std::string& id) {
+JobRecord JobService::Impl::require(const std::string& id, const Caller& who) {
     std::optional<JobRecord> r;
     if (is_uuid(id)) r = store->get(id);
+    // Another user's job is "no job", word for word: its id must not leak that it exists.
+    if (r && !who.admin && r->owner != who.name) r.reset();
     if (!r) throw ServiceError(ServiceErrorKind::NotFound, "not_found", "no job " + id);
     return *r;
 }
@@ -604,6 +606,7 @@ json JobService::Impl::job_view(const JobRecord& r, bool with_report) const {
               {"finished", iso_time(r.finished_ms)},
               {"attempts", r.attempts},
               {"upload_bytes", r.upload_bytes}};
+    if (!r.owner.empty()) j["owner"] = r.owner;  // with named tokens: who submitted it
     if (r.cancel_requested && !is_final(r.state)) j["cancel_requested"] = true;
     if (!r.error_json.empty()) j["error"] = json::parse(r.error_json);
     if (r.state == JobState::Succeeded) {
@@ -665,8 +668,8 @@ double JobService::Impl::retry_after_s() {
         std::lock_guard lk(m);
         const auto now = std::chrono::steady_clock::now();
         for (const auto& [id, rj] : running)
-            soonest = std::min(
-                soonest, mean - std::chrono::duration<double>(now - rj->start).count());
+            soonest =
+                std::min(soonest, mean - std::chrono::duration<double>(now - rj->start).count());
     }
     return std::clamp(std::ceil(soonest), 1.0, 3600.0);
 }
@@ -796,6 +799,7 @@ SubmitResult JobService::submit(const SubmitRequest& req) try {
     rec.spec_json = req.spec_text;
     rec.upload_bytes = req.upload_bytes;
     rec.idempotency_key = req.idempotency_key;
+    rec.owner = req.owner;
     ContentHash h;
     h.add(req.spec_text);
     if (uploaded) h.add_file(field_path);
@@ -835,14 +839,14 @@ SubmitResult JobService::submit(const SubmitRequest& req) try {
     impl_->rethrow_for_client();
 }
 
-std::string JobService::job_json(const std::string& id) try {
-    return impl_->job_view(impl_->require(id), true).dump();
+std::string JobService::job_json(const std::string& id, const Caller& who) try {
+    return impl_->job_view(impl_->require(id, who), true).dump();
 } catch (...) {
     impl_->rethrow_for_client();
 }
 
 std::string JobService::list_json(const std::string& state, const std::string& page_token,
-                                  int limit) try {
+                                  int limit, const Caller& who) try {
     std::optional<JobState> filter;
     if (!state.empty()) {
         filter = job_state_from_string(state);
@@ -862,7 +866,8 @@ std::string JobService::list_json(const std::string& state, const std::string& p
     }
     if (limit < 1 || limit > 1000)
         throw ServiceError(ServiceErrorKind::BadRequest, "bad_query", "limit must be in [1, 1000]");
-    std::vector<JobRecord> rows = impl_->store->list(filter, after, limit + 1);
+    std::vector<JobRecord> rows = impl_->store->list(
+        filter, after, limit + 1, who.admin ? std::nullopt : std::optional<std::string>(who.name));
     json j = {{"jobs", json::array()}, {"next_page_token", nullptr}};
     const bool more = int(rows.size()) > limit;
     if (more) rows.resize(std::size_t(limit));
@@ -873,9 +878,9 @@ std::string JobService::list_json(const std::string& state, const std::string& p
     impl_->rethrow_for_client();
 }
 
-CancelOutcome JobService::cancel(const std::string& id) try {
+CancelOutcome JobService::cancel(const std::string& id, const Caller& who) try {
     Impl& s = *impl_;
-    const JobRecord before = s.require(id);
+    const JobRecord before = s.require(id, who);
     CancelOutcome out;
     switch (s.store->cancel(before.id, now_ms())) {
         case JobStore::CancelResult::NotFound:
@@ -904,14 +909,14 @@ CancelOutcome JobService::cancel(const std::string& id) try {
             break;
         }
     }
-    out.job_json = job_json(id);
+    out.job_json = job_json(id, who);
     return out;
 } catch (...) {
     impl_->rethrow_for_client();
 }
 
-std::string JobService::frames_json(const std::string& id) try {
-    const JobRecord r = impl_->require(id);
+std::string JobService::frames_json(const std::string& id, const Caller& who) try {
+    const JobRecord r = impl_->require(id, who);
     json frames = json::array();
     std::map<std::string, int> index;  // per format
     for (const std::string& name : impl_->output_names(r)) {
@@ -933,8 +938,9 @@ std::string JobService::frames_json(const std::string& id) try {
     impl_->rethrow_for_client();
 }
 
-OutputFile JobService::frame(const std::string& id, int n, const std::string& format) try {
-    const JobRecord r = impl_->require(id);
+OutputFile JobService::frame(const std::string& id, int n, const std::string& format,
+                             const Caller& who) try {
+    const JobRecord r = impl_->require(id, who);
     if (!format.empty() && format != "png" && format != "exr")
         throw ServiceError(ServiceErrorKind::BadRequest, "bad_query", "format must be png or exr");
     std::map<std::string, std::vector<std::string>> by_format;
@@ -952,8 +958,9 @@ OutputFile JobService::frame(const std::string& id, int n, const std::string& fo
     impl_->rethrow_for_client();
 }
 
-OutputFile JobService::artifact(const std::string& id, const std::string& name) try {
-    const JobRecord r = impl_->require(id);
+OutputFile JobService::artifact(const std::string& id, const std::string& name,
+                                const Caller& who) try {
+    const JobRecord r = impl_->require(id, who);
     const std::vector<std::string> names = impl_->output_names(r);
     if (!safe_relative_name(name) || std::find(names.begin(), names.end(), name) == names.end())
         throw ServiceError(ServiceErrorKind::NotFound, "not_found",
@@ -963,8 +970,8 @@ OutputFile JobService::artifact(const std::string& id, const std::string& name) 
     impl_->rethrow_for_client();
 }
 
-std::vector<OutputFile> JobService::outputs(const std::string& id) try {
-    const JobRecord r = impl_->require(id);
+std::vector<OutputFile> JobService::outputs(const std::string& id, const Caller& who) try {
+    const JobRecord r = impl_->require(id, who);
     std::vector<OutputFile> files;
     for (const std::string& name : impl_->output_names(r)) files.push_back(impl_->output(r, name));
     return files;

@@ -51,12 +51,22 @@ private:
     std::string code_, pointer_;
 };
 
+// Who asks: the name of the token the request came with, and whether that token is an admin's.
+// A user sees, lists and cancels only the jobs they submitted (another's are not_found, as if
+// they did not exist); an admin sees all. The default is the server itself (tests, `wait`):
+// it sees every job, and what it submits belongs to '' (the owner without named tokens).
+struct Caller {
+    std::string name;
+    bool admin = true;
+};
+
 struct SubmitRequest {
     std::string spec_text;
     std::string field_path;      // an upload on disk (from new_upload_path()); "" = none
     std::string field_filename;  // the client's name for it: its extension picks the reader
     std::uint64_t upload_bytes = 0;
-    std::string idempotency_key;  // "" = none
+    std::string idempotency_key;  // "" = none; a key is the submitter's own
+    std::string owner;            // Caller::name of the submitter
 };
 
 struct SubmitResult {
@@ -105,21 +115,25 @@ public:
     // moved into the job's folder or removed. Throws ServiceError.
     SubmitResult submit(const SubmitRequest& req);
 
-    std::string job_json(const std::string& id);
-    // Jobs in submission order; state "" = all; page_token from the previous page's
-    // "next_page_token" ("" = first page); limit in [1, 1000].
-    std::string list_json(const std::string& state, const std::string& page_token, int limit);
+    // Every call about one job throws not_found, worded as for an unknown id, when `who` may
+    // not see it.
+    std::string job_json(const std::string& id, const Caller& who = {});
+    // Jobs in submission order (only `who`'s own unless an admin); state "" = all; page_token from
+    // the previous page's "next_page_token" ("" = first page); limit in [1, 1000].
+    std::string list_json(const std::string& state, const std::string& page_token, int limit,
+                          const Caller& who = {});
     // Cancels a queued job at once, or asks a running one to stop (it stops within about a
     // second and its partial outputs are removed). Conflict if it had already finished.
-    CancelOutcome cancel(const std::string& id);
+    CancelOutcome cancel(const std::string& id, const Caller& who = {});
 
-    std::string frames_json(const std::string& id);
+    std::string frames_json(const std::string& id, const Caller& who = {});
     // The n-th frame (in report order) of format "png" or "exr" ("" = PNG if any, else EXR).
-    OutputFile frame(const std::string& id, int n, const std::string& format);
+    OutputFile frame(const std::string& id, int n, const std::string& format,
+                     const Caller& who = {});
     // A file the job wrote, by its name in report.json (checked: no path leaves the folder).
-    OutputFile artifact(const std::string& id, const std::string& name);
+    OutputFile artifact(const std::string& id, const std::string& name, const Caller& who = {});
     // Every output of a finished job, report.json last.
-    std::vector<OutputFile> outputs(const std::string& id);
+    std::vector<OutputFile> outputs(const std::string& id, const Caller& who = {});
 
     void count_upload(std::uint64_t bytes);
     void count_request(int status);

@@ -13,6 +13,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <thread>
@@ -385,6 +386,65 @@ TEST_F(JobServiceTest, MesasShaderCacheGoesUnderTheDataFolder) {
     ASSERT_NE(dir, nullptr);
     EXPECT_EQ(std::filesystem::path(dir),
               std::filesystem::absolute(options().data_dir) / "mesa-shader-cache");
+}
+
+}  // namespace
+}  // namespace tracevol
+
+namespace tracevol {
+namespace {
+
+// Owners: a Caller sees its own jobs only, another's are not_found word for word as an unknown
+// id; an admin (and the default Caller, the server itself) sees all.
+TEST_F(JobServiceTest, ACallerSeesOnlyItsOwnJobsAndAnAdminSeesAll) {
+    ServiceOptions o = options();
+    o.max_queue = 10;
+    JobService s(o);
+    const std::string spec = R"({"version": 1, "field": "builtin:tornado:16",
+      "lines": {"source": "seeds", "seeds": [[0.3, 0.5, 0.3]]},
+      "output": {"png": false, "lines_vtk": true}})";
+    SubmitRequest ra;
+    ra.spec_text = spec;
+    ra.owner = "alice";
+    ra.idempotency_key = "k";
+    SubmitRequest rb = ra;
+    rb.owner = "bob";
+    const std::string a = s.submit(ra).id, b = s.submit(rb).id;
+    EXPECT_NE(a, b);  // a key is its owner's own
+    EXPECT_EQ(s.submit(ra).id, a);
+    const Caller alice{"alice", false}, bob{"bob", false}, admin{"root", true};
+    EXPECT_EQ(s.wait(a, 60), "succeeded");
+    EXPECT_EQ(s.wait(b, 60), "succeeded");
+    const auto ids = [&](const Caller& who) {
+        std::vector<std::string> v;
+        const json list = json::parse(s.list_json("", "", 50, who));
+        for (const json& j : list["jobs"]) v.push_back(j["id"]);
+        return v;
+    };
+    EXPECT_EQ(ids(alice), std::vector<std::string>{a});
+    EXPECT_EQ(ids(bob), std::vector<std::string>{b});
+    EXPECT_EQ(ids(admin), (std::vector<std::string>{a, b}));
+    EXPECT_EQ(json::parse(s.job_json(a, alice))["owner"], "alice");
+    const auto not_found = [&](const std::function<void()>& f) {
+        try {
+            f();
+        } catch (const ServiceError& e) {
+            EXPECT_EQ(e.kind(), ServiceErrorKind::NotFound);
+            return std::string(e.what());
+        }
+        ADD_FAILURE() << "no error";
+        return std::string();
+    };
+    const std::string unknown = random_uuid();
+    std::string expected = not_found([&] { s.job_json(unknown, bob); });
+    expected.replace(expected.find(unknown), unknown.size(), a);
+    EXPECT_EQ(not_found([&] { s.job_json(a, bob); }), expected);
+    EXPECT_EQ(not_found([&] { s.cancel(a, bob); }), expected);
+    not_found([&] { s.artifact(a, "report.json", bob); });
+    not_found([&] { s.outputs(a, bob); });
+    not_found([&] { s.frames_json(a, bob); });
+    EXPECT_NO_THROW(s.artifact(a, "report.json", admin));
+    EXPECT_NO_THROW(s.artifact(a, "report.json", alice));
 }
 
 }  // namespace
