@@ -59,7 +59,7 @@ add_subdirectory(server)
 
 # The one binary: every subcommand, the server's included (jobs/cli/main.cpp composes them).
 add_executable(tracevol jobs/cli/main.cpp)
-target_link_libraries(tracevol PRIVATE tracevol_server tracevol_jobs)
+target_link_libraries(tracevol PRIVATE tracevol_server tracevol_submit_http tracevol_jobs)
 set_target_properties(tracevol PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 if(TRACEVOL_BUILD_TESTS)
   add_subdirectory(tests)

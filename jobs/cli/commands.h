@@ -11,7 +11,7 @@ namespace tracevol::cli {
 // by main() so that jobs/ does not depend on server/. `name` may be "bench NAME".
 struct ExtraCommand {
     std::string name;
-    std::string usage;  // its line in the command list
+    std::string usage;  // its line in the command list; "" = hidden
     int (*run)(const std::vector<std::string>& args);
 };
 

@@ -1,6 +1,10 @@
 #include "jobs/cli/commands.h"
+#include "jobs/cli/submit_http.h"
 #include "server/serve_command.h"
 
 int main(int argc, char** argv) {
-    return tracevol::cli::run_cli(argc, argv, tracevol::cli::server_commands());
+    std::vector<tracevol::cli::ExtraCommand> extra = tracevol::cli::server_commands();
+    // Hidden (no usage line) until `tracevol submit --to http://...` calls it.
+    extra.push_back({"submit-http", "", tracevol::cli::run_submit_http});
+    return tracevol::cli::run_cli(argc, argv, extra);
 }

@@ -34,7 +34,8 @@ constexpr const char* kUsageTail =
 
 std::string usage(const std::vector<ExtraCommand>& extra) {
     std::string u = std::string(kUsageHead) + kCommands;
-    for (const ExtraCommand& c : extra) u += "  " + c.usage + "\n";
+    for (const ExtraCommand& c : extra)
+        if (!c.usage.empty()) u += "  " + c.usage + "\n";  // an empty usage: a hidden command
     return u + kUsageTail;
 }
 
