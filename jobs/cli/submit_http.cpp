@@ -330,7 +330,7 @@ public:
         const std::string state = job.value("state", std::string("?"));
         const std::string stage =
             job.value("stage", json()).is_string() ? job["stage"].get<std::string>() : "";
-        const double f = overall_progress(job);
+        const double f = state == "succeeded" ? 1.0 : overall_progress(job);
         const double elapsed = std::chrono::duration<double>(Clock::now() - start_).count();
         if (state == "running" && run_start_ < 0) run_start_ = elapsed;
         const double ran = run_start_ < 0 ? 0 : elapsed - run_start_;
@@ -468,6 +468,11 @@ int download_outputs(Session& session, const std::string& id, const fs::path& ou
     }
     budget -= rr.body.size();
     for (const auto& [name, path] : files) {
+        if (g_interrupts.load() > 0) {  // the job succeeded: nothing to cancel, stop here
+            std::fprintf(stderr, "%s: interrupted: the outputs in %s are incomplete\n", kWho,
+                         out_dir.string().c_str());
+            return kExitFailed;
+        }
         std::error_code ec;
         fs::create_directories(path.parent_path(), ec);
         // Created folders are checked again: a name cannot go out through a link made meanwhile.

@@ -1,6 +1,9 @@
 // `tracevol submit-http` (the --to http:// half of `tracevol submit`) against a real
 // `tracevol serve`, and against small fake servers in this process (cpp-httplib) that lose an
 // answer, or send hostile names and sizes.
+#include <poll.h>
+#include <pty.h>
+
 #include <random>
 #include <regex>
 
@@ -126,6 +129,51 @@ TEST_F(ServerTest, SubmitOfARefusedSpecExitsTwoWithThePointer) {
     EXPECT_NE(err.find("cannot reach"), std::string::npos) << err;
     EXPECT_NE(err.find("(3 of 3)"), std::string::npos) << err;  // 0.5 s, then 1 s
     EXPECT_LT(Clock::now() - t0, std::chrono::seconds(10));
+}
+
+// On a terminal the progress is one bar redrawn in place, with an ETA.
+TEST_F(ServerTest, SubmitWaitOnATerminalShowsABarWithAnEta) {
+    Server s(dir_ / "data");
+    const fs::path spec_file = write_spec(dir_ / "some.json", spec(60));
+    std::vector<std::string> args = {
+        TRACEVOL_BINARY,  "submit-http", spec_file.string(),      "--to",
+        url_of(s.port()), "--out",       (dir_ / "out").string(), "--wait"};
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    int master = -1;
+    const pid_t pid = forkpty(&master, nullptr, nullptr, nullptr);
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+        execv(argv[0], argv.data());
+        _exit(127);
+    }
+    std::string seen;
+    const auto t0 = Clock::now();
+    for (;;) {
+        pollfd p{master, POLLIN, 0};
+        if (::poll(&p, 1, 200) > 0) {
+            char buf[4096];
+            const ssize_t n = ::read(master, buf, sizeof buf);
+            if (n <= 0) break;  // the child closed the terminal
+            seen.append(buf, std::size_t(n));
+        }
+        if (Clock::now() - t0 > std::chrono::seconds(120)) {
+            ::kill(pid, SIGKILL);
+            ADD_FAILURE() << "still running: " << seen;
+            break;
+        }
+    }
+    ::close(master);
+    int st = 0;
+    ::waitpid(pid, &st, 0);
+    EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0) << seen;
+    EXPECT_NE(seen.find("\r["), std::string::npos) << seen;
+    EXPECT_NE(seen.find("% running   frames"), std::string::npos) << seen;
+    EXPECT_NE(seen.find("ETA "), std::string::npos) << seen;
+    EXPECT_NE(seen.find("100%"), std::string::npos) << seen;
+    EXPECT_EQ(seen.find("elapsed"), std::string::npos) << "the line form on a terminal";
+    EXPECT_TRUE(fs::exists(dir_ / "out" / "frames" / "frame_0059.png"));
 }
 
 // A proxy in front of the real server that forwards the first submission, then answers 503
