@@ -68,8 +68,8 @@ Target parse_target(const std::string& url) {
     if (url.rfind("https://", 0) == 0)
         throw Error(ErrorKind::InvalidArgument, "--to",
                     "'" + url +
-                        "': https is not supported; put the server behind a TLS proxy on "
-                        "the client's side too, or use http:// on a trusted network");
+                        "': https is not supported; use http:// on a trusted network or through a "
+                        "tunnel (ssh -L) to the server");
     if (url.rfind(scheme, 0) != 0)
         throw Error(ErrorKind::InvalidArgument, "--to", "'" + url + "' is not http://HOST:PORT");
     std::string rest = url.substr(scheme.size());
