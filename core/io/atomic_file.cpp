@@ -1,6 +1,9 @@
 #include "core/io/atomic_file.h"
 
+#include <signal.h>
 #include <unistd.h>
+
+#include <chrono>
 
 #include <atomic>
 #include <cerrno>
@@ -11,6 +14,22 @@
 #include "core/util/error.h"
 
 namespace tracevol {
+
+namespace {
+
+// The host name as one token of a temporary's name: no '.', '-' or '/'.
+const std::string& host_token() {
+    static const std::string token = [] {
+        char h[256] = {0};
+        std::string t = ::gethostname(h, sizeof h - 1) == 0 && h[0] ? h : "host";
+        for (char& c : t)
+            if (c == '.' || c == '-' || c == '/') c = '_';
+        return t;
+    }();
+    return token;
+}
+
+}  // namespace
 
 void write_named_file_atomically(const std::string& path,
                                  const std::function<void(const std::string& tmp_path)>& write) {
@@ -31,6 +50,8 @@ void write_named_file_atomically(const std::string& path,
     std::string name = ".";
     name += target.stem().string();
     name += ".tmp-";
+    name += host_token();
+    name += '-';
     name += std::to_string(::getpid());
     name += '-';
     name += std::to_string(counter.fetch_add(1));
@@ -44,6 +65,25 @@ void write_named_file_atomically(const std::string& path,
         fs::remove(tmp, ec);
         throw;
     }
+}
+
+bool is_abandoned_temporary(const std::string& path, int stale_minutes) {
+    namespace fs = std::filesystem;
+    const std::string n = fs::path(path).filename().string();
+    const std::size_t at = n.find(".tmp-");
+    if (n.size() < 2 || n[0] != '.' || at == std::string::npos) return false;
+    std::error_code ec;
+    const auto t = fs::last_write_time(path, ec);
+    if (ec) return false;
+    if (fs::file_time_type::clock::now() - t > std::chrono::minutes(stale_minutes)) return true;
+    // ".stem.tmp-HOST-PID-N.ext": ours, and its writer gone.
+    const std::string rest = n.substr(at + 5);
+    const std::size_t d1 = rest.find('-'), d2 = rest.find('-', d1 + 1);
+    if (d1 == std::string::npos || d2 == std::string::npos) return false;
+    if (rest.substr(0, d1) != host_token()) return false;
+    const std::string pid = rest.substr(d1 + 1, d2 - d1 - 1);
+    if (pid.empty() || pid.find_first_not_of("0123456789") != std::string::npos) return false;
+    return ::kill(pid_t(std::stol(pid)), 0) != 0 && errno == ESRCH;
 }
 
 void write_file_atomically(const std::string& path,

@@ -8,6 +8,8 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <initializer_list>
 #include <limits>
 #include <map>
 #include <memory>
@@ -33,6 +35,7 @@
 #include "core/util/error.h"
 #include "core/util/parallel.h"
 #include "core/util/stage_control.h"
+#include "jobs/pipeline/artifact_cache.h"
 #include "jobs/spec/spec_json.h"
 
 namespace tracevol {
@@ -63,12 +66,16 @@ std::string field_key(const FieldSpec& f) {
     return h.hex();
 }
 
-std::string lines_key(const std::string& field, const LinesSpec& l) {
+// `seeding_grid`: the coherence volume's resolution, the grid automatic seeding works on (0 x 0
+// x 0: the field's own grid, which the field's key already fixes).
+std::string lines_key(const std::string& field, const LinesSpec& l, Dims seeding_grid) {
     Hasher h;
     // 2: lines relative to the field's box corner.
     h.add(std::string("lines/2")).add(field).add(std::int64_t(l.source));
     const SeedingOptions& s = l.seeding;
     if (l.source == LinesSource::Automatic) {
+        h.add(std::int64_t(seeding_grid.x)).add(std::int64_t(seeding_grid.y));
+        h.add(std::int64_t(seeding_grid.z));
         h.add(s.theta_deg).add(std::int64_t(s.initial)).add(std::int64_t(s.k_initial));
         h.add(std::int64_t(s.k_min))
             .add(std::int64_t(s.k_max))
@@ -194,7 +201,8 @@ void trim_cache(const std::string& dir, std::uint64_t limit) {
     std::vector<std::pair<fs::file_time_type, fs::path>> files;
     std::uint64_t total = 0;
     for (const auto& e : fs::directory_iterator(dir, ec)) {
-        if (!e.is_regular_file(ec)) continue;
+        // Not another process's temporary or lock (hidden names, artifact_cache.h).
+        if (!e.is_regular_file(ec) || e.path().filename().string()[0] == '.') continue;
         files.push_back({e.last_write_time(ec), e.path()});
         total += e.file_size(ec);
     }
@@ -352,20 +360,100 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
     return e;
 }
 
-PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& options) {
-    RenderSpec spec = input;  // the box-dependent defaults are filled once the field is loaded
+namespace {
+
+constexpr char kNormalsMagic[8] = {'T', 'V', 'N', 'O', 'R', 'M', 'S', '1'};
+
+void save_normals(const std::string& path, const std::vector<float>& n) {
+    write_file_atomically(path, [&](std::ostream& o) {
+        o.write(kNormalsMagic, 8);
+        put(o, std::uint64_t(n.size()));
+        o.write(reinterpret_cast<const char*>(n.data()), std::streamsize(n.size() * sizeof(float)));
+    });
+}
+
+std::optional<std::vector<float>> load_normals(const std::string& path, std::size_t count) {
+    std::ifstream in(path, std::ios::binary);
+    char magic[8];
+    std::uint64_t n = 0;
+    if (!in.read(magic, 8) || std::memcmp(magic, kNormalsMagic, 8) != 0 || !get(in, n) ||
+        n != count)
+        return {};
+    std::vector<float> v(n);
+    if (!in.read(reinterpret_cast<char*>(v.data()), std::streamsize(n * sizeof(float)))) return {};
+    return v;
+}
+
+const char* part_name(PipelinePart p) {
+    switch (p) {
+        case PipelinePart::All: return "all";
+        case PipelinePart::Prepare: return "prepare";
+        case PipelinePart::Frames: return "frames";
+        case PipelinePart::Finalize: return "finalize";
+    }
+    return "?";
+}
+
+// What one run of the pipeline carries from stage to stage. The stages below are functions of
+// it, called in order by run_pipeline; a part (prepare, a frame range, finalize) calls the same
+// functions and skips, with a reason in the report, the stages another part does.
+struct PipelineRun {
+    PipelineRun(const RenderSpec& input, const PipelineOptions& o)
+        : spec(input), options(o), budget(o.memory_limit), control{o.cancel, &budget} {}
+
+    RenderSpec spec;  // the box-dependent defaults are filled once the field is loaded
+    const PipelineOptions& options;
     PipelineResult result;
-    const auto t_start = std::chrono::steady_clock::now();
-    // A bad backend name fails the job now, not after the stages before the frames.
-    if (!options.gl_context) resolve_gl_backend(options.backend);
-    MemoryBudget budget(options.memory_limit);
-    const StageControl control{options.cancel, &budget};
+    const std::chrono::steady_clock::time_point t_start = std::chrono::steady_clock::now();
+    std::chrono::steady_clock::time_point stage_start = t_start;
+    MemoryBudget budget;
+    const StageControl control;
     // The stage running (or about to): a Cancelled error leaves run_pipeline with it as its
     // context, so that whoever reports the stop can say where it was.
     std::string current_stage = "field";
-    auto cancelled = [&] { control.throw_if_cancelled(current_stage); };
-    auto stage_start = std::chrono::steady_clock::now();
-    auto report = [&](const std::string& stage, double fraction) {
+
+    // What the views and outputs need (plan_stages).
+    bool need_coherence = false, need_trace = false, need_normals = false, need_frames = false;
+    bool draws_coherence = false;  // a view shows it: the frames stage uploads it
+    std::string coherence_why, trace_why;
+    fs::path out;
+    bool use_cache = false;
+
+    // field
+    VectorField field;
+    int flat_axis = -1;   // of the field as read: a 2-D field is drawn as a slab
+    Vec3 shift{0, 0, 0};  // the field's origin: world = computed + shift
+    std::string field_id;
+    MemoryEstimate estimate;
+    // lines
+    std::vector<Streamline> lines;
+    SeedingResult seeding;
+    std::string lkey;
+    // coherence
+    std::unique_ptr<NearestLineField> nearest;
+    std::unique_ptr<CoherenceVolume> coherence;
+    // trace volume, normals
+    VoxelGrid trace_grid;
+    double band = 0;
+    std::string tkey;
+    TraceVolume trace;
+    std::vector<float> normals;
+    // frames
+    int total_frames = 0, first = 0, last = -1;
+    std::string gl_backend, gl_renderer, gl_version;
+
+    bool in(std::initializer_list<PipelinePart> parts) const {
+        return std::find(parts.begin(), parts.end(), options.part) != parts.end();
+    }
+    // Frames and finalize read what prepare left; they never build it again.
+    bool cache_only() const { return in({PipelinePart::Frames, PipelinePart::Finalize}); }
+
+    std::vector<Vec3> shifted(std::vector<Vec3> points) const {
+        translate(&points, -shift);
+        return points;
+    }
+    void cancelled() const { control.throw_if_cancelled(current_stage); }
+    void report(const std::string& stage, double fraction) const {
         if (!options.progress) return;
         // A linear estimate from the stage's progress so far; unknown until it has some.
         const double elapsed =
@@ -374,36 +462,15 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                            : fraction >= 1              ? 0.0
                                                         : -1.0;
         options.progress({stage, fraction, eta});
-    };
-    // What the views and outputs need.
-    bool need_coherence = spec.output.coherence_vti, need_trace = spec.output.trace_vti,
-         need_normals = false;
-    bool draws_coherence = false;  // a view shows it: the frames stage uploads it
-    std::string coherence_why = spec.output.coherence_vti ? "output coherence.vti" : "";
-    std::string trace_why = spec.output.trace_vti ? "output trace.vti" : "";
-    const bool need_frames = !spec.views.empty() && (spec.output.png || spec.output.exr);
-    for (std::size_t i = 0; need_frames && i < spec.views.size(); ++i) {
-        const RaycastView& v = spec.views[i].view;
-        if (v.mode != RenderMode::Trace) {
-            need_coherence = draws_coherence = true;
-            if (coherence_why.empty())
-                coherence_why = std::string("view ") + std::to_string(i) + " shows coherence";
-        }
-        if (v.mode == RenderMode::Trace || v.mode == RenderMode::Blend) {
-            need_trace = true;
-            if (trace_why.empty())
-                trace_why = std::string("view ") + std::to_string(i) + " draws lines";
-            need_normals |= v.lighting;
-        }
     }
-    // The same rule the spec parser applies to volume resolutions.
-    if (!need_coherence && spec_uses_coherence_volume(spec)) {
-        need_coherence = true;
-        coherence_why = "automatic seeding builds it";
+    std::string cache_path(const std::string& name) const {
+        return use_cache ? (fs::path(options.cache_dir) / name).string() : "";
     }
-    need_trace = need_trace || spec_uses_trace_volume(spec);
 
-    auto stage = [&](const std::string& name, bool run, const std::string& why, auto&& body) {
+    // Runs body() as the stage `name` (when `run`), timing it and charging it to the report;
+    // body returns whether it came from the cache.
+    template <typename Body>
+    void stage(const std::string& name, bool run, const std::string& why, Body&& body) {
         StageReport r;
         r.name = name;
         r.run = run;
@@ -430,36 +497,78 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         r.peak_memory_bytes = budget.peak();
         r.process_peak_rss_bytes = rss ? peak_rss() : 0;
         result.stages.push_back(r);
-    };
-    const fs::path out(options.out_dir);
-    // Temporaries a killed run left behind (hidden ".NAME.tmp..." files) go first.
-    for (const fs::path& d : {out, out / "frames"}) {
-        std::error_code ec;
-        for (const auto& e : fs::directory_iterator(d, ec)) {
-            const std::string n = e.path().filename().string();
-            if (n.size() > 1 && n[0] == '.' && n.find(".tmp") != std::string::npos)
-                fs::remove(e.path(), ec);
+    }
+
+    // An artifact of the cache: load() it, or build() and save it (one builder at a time
+    // across processes and hosts, artifact_cache.h). In a part that only reads (frames,
+    // finalize), a missing artifact is an error: prepare should have left it.
+    bool cached_or_build(const std::string& path, const std::function<bool()>& load,
+                         const std::function<void()>& build) {
+        if (!use_cache) {
+            build();
+            return false;
+        }
+        if (cache_only()) {
+            if (load()) return true;
+            throw Error(ErrorKind::Io, path,
+                        std::string("not in the cache: the ") + part_name(options.part) +
+                            " part reads what prepare built (run prepare first)");
+        }
+        return load_or_build(path, load, build, [&] { cancelled(); }) == ArtifactSource::Cache;
+    }
+};
+
+// What the views and outputs need, and why (the reasons go to the report).
+void plan_stages(PipelineRun& r) {
+    const RenderSpec& spec = r.spec;
+    r.need_coherence = spec.output.coherence_vti;
+    r.need_trace = spec.output.trace_vti;
+    r.coherence_why = spec.output.coherence_vti ? "output coherence.vti" : "";
+    r.trace_why = spec.output.trace_vti ? "output trace.vti" : "";
+    r.need_frames = !spec.views.empty() && (spec.output.png || spec.output.exr);
+    for (std::size_t i = 0; r.need_frames && i < spec.views.size(); ++i) {
+        const RaycastView& v = spec.views[i].view;
+        if (v.mode != RenderMode::Trace) {
+            r.need_coherence = r.draws_coherence = true;
+            if (r.coherence_why.empty())
+                r.coherence_why = std::string("view ") + std::to_string(i) + " shows coherence";
+        }
+        if (v.mode == RenderMode::Trace || v.mode == RenderMode::Blend) {
+            r.need_trace = true;
+            if (r.trace_why.empty())
+                r.trace_why = std::string("view ") + std::to_string(i) + " draws lines";
+            r.need_normals |= v.lighting;
         }
     }
-    const bool use_cache = !options.cache_dir.empty();
-    if (use_cache) fs::create_directories(options.cache_dir);
+    // The same rule the spec parser applies to volume resolutions.
+    if (!r.need_coherence && spec_uses_coherence_volume(spec)) {
+        r.need_coherence = true;
+        r.coherence_why = "automatic seeding builds it";
+    }
+    r.need_trace = r.need_trace || spec_uses_trace_volume(spec);
+}
 
-    // 1. Field.
-    VectorField field;
-    int flat_axis = -1;   // of the field as read: a 2-D field is drawn as a slab
-    Vec3 shift{0, 0, 0};  // the field's origin: world = computed + shift
-    auto shifted = [&](std::vector<Vec3> points) {
-        translate(&points, -shift);
-        return points;
-    };
-    std::string field_id;
-    stage("field", true, "every stage needs the domain", [&] {
+// Temporaries a killed run left behind (hidden ".NAME.tmp..." files) go first; not those of a
+// process still writing (another task of the same job, maybe on another host, writes into the
+// same folders): is_abandoned_temporary.
+void remove_stale_temporaries(const fs::path& out) {
+    for (const fs::path& d : {out, out / "frames"}) {
+        std::error_code ec;
+        for (const auto& e : fs::directory_iterator(d, ec))
+            if (is_abandoned_temporary(e.path().string())) fs::remove(e.path(), ec);
+    }
+}
+
+// 1. Field.
+void stage_field(PipelineRun& r) {
+    RenderSpec& spec = r.spec;
+    r.stage("field", true, "every stage needs the domain", [&] {
         ReadOptions ro;
-        ro.memory_limit = std::min(spec.field.max_memory, options.memory_limit);
+        ro.memory_limit = std::min(spec.field.max_memory, r.options.memory_limit);
         ro.array_name = spec.field.array;
-        ro.allow_external_files = options.allow_external_files;
-        field = load_field(spec.field.source, ro, options.threads);
-        flat_axis = field.flat_axis();
+        ro.allow_external_files = r.options.allow_external_files;
+        r.field = load_field(spec.field.source, ro, r.options.threads);
+        r.flat_axis = r.field.flat_axis();
         // A plane has no depth for the volumes: a slab one cell thick, with the trace volume's
         // layers on its faces and on the plane itself. Its volumes get 3 voxels across the
         // slab once the lengths are resolved; until then 2 (one slab apart), so that a length
@@ -470,133 +579,152 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                                       std::pair{&v.coherence, v.coherence_longest}}) {
                 // The field's own grid, or one number that resolve_field_box spreads.
                 if (d->count() == 0 || longest) continue;
-                (flat_axis == 0 ? d->x : flat_axis == 1 ? d->y : d->z) = n;
+                (r.flat_axis == 0 ? d->x : r.flat_axis == 1 ? d->y : d->z) = n;
             }
         };
-        if (flat_axis >= 0) {
-            field = slab_of_flat_field(field);
+        if (r.flat_axis >= 0) {
+            r.field = slab_of_flat_field(r.field);
             set_flat(2);
         }
-        control.charge("field", field.memory_bytes());
-        field_id = field_key(spec.field);
-        throw_spec_errors(resolve_field_box(&spec, field.bounds(), field.dims()),
+        r.control.charge("field", r.field.memory_bytes());
+        r.field_id = field_key(spec.field);
+        throw_spec_errors(resolve_field_box(&spec, r.field.bounds(), r.field.dims()),
                           spec.field.source);
-        if (flat_axis >= 0) set_flat(3);
+        if (r.flat_axis >= 0) set_flat(3);
         // Every later stage works relative to the box's corner: the integrator's steps and the
         // volumes keep double's 16 digits for the box, not for its distance from the world's
         // origin (docs/accuracy.md). Seeds, cameras and clip planes are shifted on the way in,
         // lines and volumes back on the way out; the spec and the report stay in world units.
-        shift = field.move_to_local_frame();
+        r.shift = r.field.move_to_local_frame();
         return false;
     });
-    result.field_notes = field.notes();
-    const MemoryEstimate estimate = estimate_memory(spec, field.dims(), field.bounds());
-    if (estimate.total() > options.memory_limit) {
+    r.result.field_notes = r.field.notes();
+    r.estimate = estimate_memory(spec, r.field.dims(), r.field.bounds());
+    if (r.estimate.total() > r.options.memory_limit) {
         throw Error(ErrorKind::LimitExceeded, "render",
-                    "the spec needs about " + estimate.describe() + ", more than the limit of " +
-                        std::to_string(options.memory_limit >> 20) + " MiB");
+                    "the spec needs about " + r.estimate.describe() + ", more than the limit of " +
+                        std::to_string(r.options.memory_limit >> 20) + " MiB");
     }
+}
 
-    // 2. Lines.
-    std::vector<Streamline> lines;
-    SeedingResult seeding;
-    const std::string lkey = lines_key(field_id, spec.lines);
-    const std::string lines_cache =
-        use_cache ? (fs::path(options.cache_dir) / ("lines-" + lkey + ".bin")).string() : "";
+// 2. Lines.
+void stage_lines(PipelineRun& r) {
+    const RenderSpec& spec = r.spec;
+    r.lkey = lines_key(r.field_id, spec.lines, spec.volumes.coherence);
+    const std::string lines_cache = r.cache_path("lines-" + r.lkey + ".bin");
     const char* lines_why = spec.lines.source == LinesSource::Automatic ? "automatic seeding"
                             : spec.lines.source == LinesSource::Seeds   ? "trace the given seeds"
                                                                         : "read the lines file";
     bool lines_cached = false;
-    stage("lines", true, lines_why, [&] {
-        if (use_cache) {
-            if (auto cached = load_lines(lines_cache)) {
-                lines = std::move(*cached);
-                control.charge("lines", lines_bytes(lines));
-                lines_cached = true;
-                return true;
+    r.stage("lines", true, lines_why, [&] {
+        auto load = [&] {
+            auto cached = load_lines(lines_cache);
+            if (!cached) return false;
+            r.lines = std::move(*cached);
+            r.control.charge("lines", lines_bytes(r.lines));
+            return true;
+        };
+        auto build = [&] {
+            if (spec.lines.source == LinesSource::Automatic) {
+                const VoxelGrid grid =
+                    spec.volumes.coherence.x > 0
+                        ? VoxelGrid::spanning(r.field.bounds(), spec.volumes.coherence)
+                        : VoxelGrid::of(r.field);
+                SeedingOptions so = spec.lines.seeding;
+                so.seeds = r.shifted(so.seeds);
+                so.threads = r.options.threads;
+                so.control = r.control;
+                r.seeding = seed_by_coherence(r.field, grid, so);
+                r.lines = std::move(r.seeding.lines);
+            } else if (spec.lines.source == LinesSource::Seeds) {
+                throw_if_stopped(trace_streamlines(r.field, r.shifted(spec.lines.seeds),
+                                                   spec.lines.integration, r.options.threads,
+                                                   r.control, &r.lines),
+                                 "lines", r.control);
+            } else {
+                r.lines = read_streamlines_vtk(
+                    spec.lines.file, std::min(spec.field.max_memory, r.options.memory_limit));
+                r.control.charge("lines", lines_bytes(r.lines));
+                translate(&r.lines, -r.shift);
+                // Files without an up array get the flow-following frame from this field.
+                for (Streamline& l : r.lines) {
+                    const bool has_up =
+                        std::any_of(l.points.begin(), l.points.end(),
+                                    [](const StreamlinePoint& p) { return length(p.up) > 0; });
+                    if (!has_up && !l.points.empty())
+                        compute_up_vectors(r.field, l.points, l.seed_index);
+                }
             }
+            if (r.use_cache) save_lines(lines_cache, r.lines);
+        };
+        lines_cached = r.cached_or_build(lines_cache, load, build);
+        return lines_cached;
+    });
+    if (lines_cached) r.result.stages.back().why += " (cached: " + r.lkey + ")";
+}
+
+// 3. Coherence volume (the seeding loop's own, when it ran; else from the lines). Not cached:
+// prepare keeps only the seeding's own, and a frames task builds it only to draw it.
+void stage_coherence(PipelineRun& r) {
+    bool run = r.need_coherence;
+    std::string why = r.need_coherence ? r.coherence_why : "no view or output shows coherence";
+    if (run && r.options.part == PipelinePart::Prepare && !r.seeding.coherence) {
+        run = false;
+        why = "prepare: not cached, built where it is drawn or written (" + r.coherence_why + ")";
+    } else if (run && r.options.part == PipelinePart::Frames && !r.draws_coherence) {
+        run = false;
+        why = "frames: no view draws it (" + r.coherence_why + ")";
+    }
+    r.stage("coherence", run, why, [&] {
+        if (r.seeding.coherence) {
+            r.nearest = std::move(r.seeding.nearest);
+            r.coherence = std::move(r.seeding.coherence);
+            return false;
         }
-        if (spec.lines.source == LinesSource::Automatic) {
-            const VoxelGrid grid = spec.volumes.coherence.x > 0
-                                       ? VoxelGrid::spanning(field.bounds(), spec.volumes.coherence)
-                                       : VoxelGrid::of(field);
-            SeedingOptions so = spec.lines.seeding;
-            so.seeds = shifted(so.seeds);
-            so.threads = options.threads;
-            so.control = control;
-            seeding = seed_by_coherence(field, grid, so);
-            lines = std::move(seeding.lines);
-        } else if (spec.lines.source == LinesSource::Seeds) {
-            throw_if_stopped(
-                trace_streamlines(field, shifted(spec.lines.seeds), spec.lines.integration,
-                                  options.threads, control, &lines),
-                "lines", control);
-        } else {
-            lines = read_streamlines_vtk(spec.lines.file,
-                                         std::min(spec.field.max_memory, options.memory_limit));
-            control.charge("lines", lines_bytes(lines));
-            translate(&lines, -shift);
-            // Files without an up array get the flow-following frame from this field.
-            for (Streamline& l : lines) {
-                const bool has_up =
-                    std::any_of(l.points.begin(), l.points.end(),
-                                [](const StreamlinePoint& p) { return length(p.up) > 0; });
-                if (!has_up && !l.points.empty()) compute_up_vectors(field, l.points, l.seed_index);
-            }
-        }
-        if (use_cache) save_lines(lines_cache, lines);
+        const VoxelGrid grid = r.spec.volumes.coherence.x > 0
+                                   ? VoxelGrid::spanning(r.field.bounds(), r.spec.volumes.coherence)
+                                   : VoxelGrid::of(r.field);
+        NearestLineOptions no;
+        no.threads = r.options.threads;
+        no.control = r.control;
+        r.nearest = std::make_unique<NearestLineField>(grid, no);
+        CoherenceOptions co;
+        co.threads = r.options.threads;
+        co.control = r.control;
+        r.coherence = std::make_unique<CoherenceVolume>(r.field, grid, co);
+        r.coherence->update(*r.nearest, r.nearest->add_lines(r.lines));
         return false;
     });
-    if (lines_cached) result.stages.back().why += " (cached: " + lkey + ")";
+}
 
-    // 3. Coherence volume (the seeding loop's own, when it ran; else from the lines).
-    std::unique_ptr<NearestLineField> nearest;
-    std::unique_ptr<CoherenceVolume> coherence;
-    stage("coherence", need_coherence,
-          need_coherence ? coherence_why : "no view or output shows coherence", [&] {
-              if (seeding.coherence) {
-                  nearest = std::move(seeding.nearest);
-                  coherence = std::move(seeding.coherence);
-                  return false;
-              }
-              const VoxelGrid grid =
-                  spec.volumes.coherence.x > 0
-                      ? VoxelGrid::spanning(field.bounds(), spec.volumes.coherence)
-                      : VoxelGrid::of(field);
-              NearestLineOptions no;
-              no.threads = options.threads;
-              no.control = control;
-              nearest = std::make_unique<NearestLineField>(grid, no);
-              CoherenceOptions co;
-              co.threads = options.threads;
-              co.control = control;
-              coherence = std::make_unique<CoherenceVolume>(field, grid, co);
-              coherence->update(*nearest, nearest->add_lines(lines));
-              return false;
-          });
-
-    // A trace view's default camera frames what it draws, the lines' points grown by the
-    // tube's thickness (as ParaView's Reset Camera frames the visible data, not the domain);
-    // resolve_field_box framed the whole box before the lines existed. The points that lie in
-    // the box, in world coordinates like the spec's camera.
-    if (std::any_of(spec.views.begin(), spec.views.end(), [](const ViewSpec& vs) {
+// A trace view's default camera frames what it draws, the lines' points grown by the tube's
+// thickness (as ParaView's Reset Camera frames the visible data, not the domain);
+// resolve_field_box framed the whole box before the lines existed. The points that lie in the
+// box, in world coordinates like the spec's camera.
+void frame_trace_cameras(PipelineRun& r) {
+    RenderSpec& spec = r.spec;
+    if (!std::any_of(spec.views.begin(), spec.views.end(), [](const ViewSpec& vs) {
             return vs.camera_default && vs.view.mode == RenderMode::Trace;
-        })) {
-        const Box box = field.bounds();
-        std::vector<Vec3> points;
-        for (const Streamline& l : lines) {
-            for (const StreamlinePoint& p : l.points) {
-                if (box.contains(p.position)) points.push_back(p.position + shift);
-            }
-        }
-        for (ViewSpec& vs : spec.views) {
-            if (!vs.camera_default || vs.view.mode != RenderMode::Trace || points.empty()) continue;
-            vs.view.camera = frame_points(points, vs.view.thickness, view_framing(spec, vs));
+        }))
+        return;
+    const Box box = r.field.bounds();
+    std::vector<Vec3> points;
+    for (const Streamline& l : r.lines) {
+        for (const StreamlinePoint& p : l.points) {
+            if (box.contains(p.position)) points.push_back(p.position + r.shift);
         }
     }
+    for (ViewSpec& vs : spec.views) {
+        if (!vs.camera_default || vs.view.mode != RenderMode::Trace || points.empty()) continue;
+        vs.view.camera = frame_points(points, vs.view.thickness, view_framing(spec, vs));
+    }
+}
 
-    // 4. Trace volume, 5. normals. Both on the trace grid over the field's box.
-    const VoxelGrid trace_grid = VoxelGrid::spanning(field.bounds(), spec.volumes.trace);
+// 4. Trace volume, on the trace grid over the field's box.
+void stage_trace_volume(PipelineRun& r) {
+    const RenderSpec& spec = r.spec;
+    r.trace_grid = VoxelGrid::spanning(r.field.bounds(), spec.volumes.trace);
+    const VoxelGrid& trace_grid = r.trace_grid;
     // The band the trace volume is exact in: render_band of the thickest tube, in world
     // units, which the views have only once resolve_field_box ran (the field stage); without
     // a trace view (a trace.vti alone), of the default thickness of 1.25 voxels.
@@ -605,237 +733,285 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         if (vs.view.mode == RenderMode::Trace || vs.view.mode == RenderMode::Blend)
             thickest = std::max(thickest, vs.view.thickness);
     if (thickest == 0) thickest = 1.25 * min_component(trace_grid.spacing);
-    const double band = render_band(thickest, trace_grid);
-    TraceVolume trace;
-    std::vector<float> normals;
+    r.band = render_band(thickest, trace_grid);
     Hasher tk;
     tk.add(std::string("trace/1"))
-        .add(lkey)
+        .add(r.lkey)
         .add(std::int64_t(trace_grid.dims.x))
         .add(std::int64_t(trace_grid.dims.y));
-    tk.add(std::int64_t(trace_grid.dims.z)).add(band);
-    const std::string trace_cache =
-        use_cache ? (fs::path(options.cache_dir) / ("trace-" + tk.hex() + ".bin")).string() : "";
+    tk.add(std::int64_t(trace_grid.dims.z)).add(r.band);
+    r.tkey = tk.hex();
+    const std::string trace_cache = r.cache_path("trace-" + r.tkey + ".bin");
     bool trace_cached = false;
-    stage("trace_volume", need_trace,
-          need_trace ? trace_why : "no view draws lines and trace.vti is not asked for", [&] {
-              if (use_cache) {
-                  control.charge("trace volume", trace_grid.count() * TraceVolume::kBytesPerVoxel);
-                  if (auto cached = load_trace(trace_cache, trace_grid)) {
-                      trace = std::move(*cached);
-                      trace_cached = true;
-                      return true;
-                  }
-              }
-              // The cached volume's charge, if it was not there: the build charges its own.
-              if (use_cache) control.release(trace_grid.count() * TraceVolume::kBytesPerVoxel);
-              TraceVolumeOptions to;
-              to.band = band;
-              to.threads = options.threads;
-              to.control = control;
-              trace = build_trace_volume(lines, trace_grid, to);
-              if (use_cache) save_trace(trace_cache, trace);
-              return false;
-          });
-    if (trace_cached) result.stages.back().why += " (cached: " + tk.hex() + ")";
-    stage("normals", need_trace && need_normals,
-          need_normals ? "a view is lit (eq. 6)" : "no view is lit", [&] {
-              normals = distance_gradient(trace, options.threads, control);
-              return false;
-          });
-    if (use_cache) trim_cache(options.cache_dir, options.cache_limit);
+    r.stage("trace_volume", r.need_trace,
+            r.need_trace ? r.trace_why : "no view draws lines and trace.vti is not asked for", [&] {
+                const std::uint64_t bytes = trace_grid.count() * TraceVolume::kBytesPerVoxel;
+                auto load = [&] {
+                    r.control.charge("trace volume", bytes);
+                    if (auto cached = load_trace(trace_cache, trace_grid)) {
+                        r.trace = std::move(*cached);
+                        return true;
+                    }
+                    // The cached volume's charge, if it was not there: the build charges its own.
+                    r.control.release(bytes);
+                    return false;
+                };
+                auto build = [&] {
+                    TraceVolumeOptions to;
+                    to.band = r.band;
+                    to.threads = r.options.threads;
+                    to.control = r.control;
+                    r.trace = build_trace_volume(r.lines, trace_grid, to);
+                    if (r.use_cache) save_trace(trace_cache, r.trace);
+                };
+                trace_cached = r.cached_or_build(trace_cache, load, build);
+                return trace_cached;
+            });
+    if (trace_cached) r.result.stages.back().why += " (cached: " + r.tkey + ")";
+}
 
-    // 6. Frames.
-    const int total_frames = spec.animation.frames;
-    int first = 0, last = total_frames - 1;
-    if (options.frames) {
-        first = options.frames->first;
-        last = options.frames->second;
-        if (first < 0 || last >= total_frames || first > last) {
+// 5. Normals: the trace volume's distance gradient (eq. 6), cached beside it.
+void stage_normals(PipelineRun& r) {
+    const std::string normals_cache = r.cache_path("normals-" + r.tkey + ".bin");
+    bool normals_cached = false;
+    r.stage("normals", r.need_trace && r.need_normals,
+            r.need_normals ? "a view is lit (eq. 6)" : "no view is lit", [&] {
+                auto load = [&] {
+                    auto cached = load_normals(normals_cache, 3 * r.trace_grid.count());
+                    if (!cached) return false;
+                    r.normals = std::move(*cached);
+                    return true;
+                };
+                auto build = [&] {
+                    r.normals = distance_gradient(r.trace, r.options.threads, r.control);
+                    if (r.use_cache) save_normals(normals_cache, r.normals);
+                };
+                normals_cached = r.cached_or_build(normals_cache, load, build);
+                return normals_cached;
+            });
+    if (normals_cached) r.result.stages.back().why += " (cached: " + r.tkey + ")";
+}
+
+void resolve_frame_range(PipelineRun& r) {
+    r.total_frames = r.spec.animation.frames;
+    r.first = 0;
+    r.last = r.total_frames - 1;
+    if (r.options.frames) {
+        r.first = r.options.frames->first;
+        r.last = r.options.frames->second;
+        if (r.first < 0 || r.last >= r.total_frames || r.first > r.last) {
             throw Error(ErrorKind::InvalidArgument, "--frames",
-                        std::to_string(first) + ":" + std::to_string(last) +
-                            " is not within 0:" + std::to_string(total_frames - 1));
+                        std::to_string(r.first) + ":" + std::to_string(r.last) +
+                            " is not within 0:" + std::to_string(r.total_frames - 1));
         }
     }
-    std::string gl_backend, gl_renderer, gl_version;
-    stage(
-        "frames", need_frames,
-        need_frames ? "the spec has views and asks for PNG or EXR" : "no frames asked for", [&] {
-            std::unique_ptr<GlContext> own_context;
-            GlContext* context = options.gl_context;
-            if (context) {
-                context->make_current();
-            } else {
-                GlContextOptions go;
-                go.backend = options.backend;
-                own_context = create_gl_context(go);
-                context = own_context.get();
-            }
-            gl_backend = context->info().backend;
-            gl_renderer = context->info().renderer;
-            gl_version = context->info().version;
-            // What this stage holds until its end (frame buffers, staged and uploaded volumes),
-            // charged up front as the estimate counts it.
-            HeldCharge held(control);
-            held.charge("frames", std::uint64_t(spec.output.width) * spec.output.height *
-                                      kFrameBytesPerPixel);
-            if (need_trace)  // + the empty-space radius, on a grid of every second voxel
-                held.charge("frames", trace_grid.count() * kTraceRenderBytesPerVoxel +
-                                          trace_grid.count() / 8 * sizeof(float));
-            if (need_normals) held.charge("frames", normals.size() * sizeof(float));
-            Raycaster raycaster(*context);
-            // GL works in trace voxels from the box's corner (RaycastVolumes::unit), so that
-            // float32 and binary16 keep their precision at any origin and scale.
-            const double frame_unit =
-                min_component(need_trace ? trace_grid.spacing : coherence->grid().spacing);
-            const std::vector<std::uint16_t> half = need_trace
-                                                        ? trace.rgba16f(options.threads, frame_unit)
-                                                        : std::vector<std::uint16_t>{};
-            EmptySpaceVolume empty;
-            if (need_trace)
-                empty = build_empty_space(lines, trace_grid, 2, options.threads, control);
-            // The trace volume's grid is the render grid; coherence is drawn from its own grid,
-            // so a coherence-only scene uses the coherence grid. The coherence volume is
-            // uploaded (and resampled) only for a view that shows it, not because automatic
-            // seeding built it.
-            RaycastVolumes rv;
-            rv.grid = need_trace ? trace_grid : coherence->grid();
-            rv.unit = frame_unit;
-            rv.threads = options.threads;
-            if (need_trace) {
-                rv.trace = half.data();
-                rv.normals = need_normals ? normals.data() : nullptr;
-                rv.empty_space = &empty;
-                rv.band = float(trace.band / frame_unit);
-            }
-            std::vector<float> coherence_on_grid, distance_on_grid;
-            if (draws_coherence) {
-                held.charge("frames", rv.grid.count() * kCoherenceRenderBytesPerVoxel);
-                if (coherence->grid() == rv.grid) {
-                    rv.coherence = coherence->coherence().data();
-                    rv.coherence_distance = nearest->distance().data();
-                } else {
-                    // Resample coherence onto the trace grid (nearest voxel).
-                    const VoxelGrid& cg = coherence->grid();
-                    coherence_on_grid.resize(rv.grid.count());
-                    distance_on_grid.resize(rv.grid.count());
-                    for (int k = 0; k < rv.grid.dims.z; ++k) {
-                        cancelled();
-                        for (int j = 0; j < rv.grid.dims.y; ++j)
-                            for (int i = 0; i < rv.grid.dims.x; ++i) {
-                                const Vec3 p = rv.grid.position(i, j, k);
-                                int c[3];
-                                for (int a = 0; a < 3; ++a)
-                                    c[a] = std::clamp(
-                                        int(std::lround((p[a] - cg.origin[a]) / cg.spacing[a])), 0,
-                                        cg.dims[a] - 1);
-                                const std::size_t src = cg.index(c[0], c[1], c[2]),
-                                                  dst = rv.grid.index(i, j, k);
-                                coherence_on_grid[dst] = coherence->coherence()[src];
-                                distance_on_grid[dst] = nearest->distance()[src];
-                            }
-                    }
-                    rv.coherence = coherence_on_grid.data();
-                    rv.coherence_distance = distance_on_grid.data();
-                }
-            }
-            raycaster.set_volumes(rv);
-            fs::create_directories(out / "frames");
-            const std::size_t work = std::size_t(last - first + 1) * spec.views.size();
-            std::size_t done = 0;
-            // Each view's appearance texture is made (or read) once; it is uploaded again only
-            // when the view changes.
-            std::vector<AppearanceTexture> textures;
-            for (std::size_t vi = 0; vi < spec.views.size(); ++vi) {
-                const AppearanceSpec& a = spec.views[vi].appearance;
-                if (a.file.empty()) {
-                    textures.push_back(make_appearance(a.builtin));
-                } else if (!is_nrrd_appearance(a.file)) {
-                    textures.push_back(read_appearance_raw(a.file, a.file_dims));
-                } else {
-                    textures.push_back(read_appearance_nrrd(a.file, options.allow_external_files));
-                    const Dims d = textures.back().dims;
-                    if (a.file_dims != Dims{0, 0, 0} && a.file_dims != d) {
-                        throw Error(ErrorKind::InvalidArgument,
-                                    "/views/" + std::to_string(vi) + "/appearance/dims",
-                                    appearance_dims_disagree(a.file_dims, a.file, d));
-                    }
-                }
-            }
-            std::size_t bound = textures.size();
-            for (int f = first; f <= last; ++f) {
-                for (std::size_t vi = 0; vi < spec.views.size(); ++vi) {
-                    cancelled();
-                    const ViewSpec& vs = spec.views[vi];
-                    if (bound != vi) {
-                        raycaster.set_appearance(textures[vi]);
-                        bound = vi;
-                    }
-                    RaycastView v = vs.view;
-                    v.camera.eye = v.camera.eye - shift;
-                    v.camera.target = v.camera.target - shift;
-                    // n.(q + shift) + w >= 0 for the unit normal n.
-                    for (ClipPlane& c : v.clip_planes) c.offset += dot(normalize(c.normal), shift);
-                    const int axis = std::clamp(v.slice_axis, 0, 2);
-                    v.slice_position -= shift[axis];
-                    v.width = spec.output.width;
-                    v.height = spec.output.height;
-                    v.l_offset += f * spec.animation.l_offset_per_frame;
-                    if (spec.animation.orbit_deg_per_frame != 0)
-                        v.camera = orbit(v.camera, f * spec.animation.orbit_deg_per_frame,
-                                         spec.animation.orbit_axis);
-                    const Image image = raycaster.render(v, control);
-                    char name[64];
-                    if (spec.views.size() == 1) {
-                        std::snprintf(name, sizeof name, "frame_%04d", f);
-                    } else {
-                        std::snprintf(
-                            name, sizeof name, "frame_%04d_%s", f,
-                            vs.name.empty() ? std::to_string(vi).c_str() : vs.name.c_str());
-                    }
-                    if (spec.output.png) {
-                        write_png((out / "frames" / (std::string(name) + ".png")).string(), image);
-                        result.files.push_back("frames/" + std::string(name) + ".png");
-                    }
-                    if (spec.output.exr) {
-                        write_exr((out / "frames" / (std::string(name) + ".exr")).string(), image);
-                        result.files.push_back("frames/" + std::string(name) + ".exr");
-                    }
-                    report("frames", double(++done) / double(work));
-                }
-            }
-            return false;
-        });
+}
 
-    // 7. Artifacts and the report.
-    stage("outputs", true, "lines, volumes and report.json", [&] {
-        if (spec.output.lines_vtk) {
-            std::vector<Streamline> world = lines;  // back to world coordinates
-            translate(&world, shift);
-            write_streamlines_vtk((out / "lines.vtk").string(), world);
-            result.files.push_back("lines.vtk");
+// 6. Frames.
+void stage_frames(PipelineRun& r) {
+    const RenderSpec& spec = r.spec;
+    const PipelineOptions& options = r.options;
+    bool run = r.need_frames;
+    std::string why =
+        r.need_frames ? "the spec has views and asks for PNG or EXR" : "no frames asked for";
+    if (run && !r.in({PipelinePart::All, PipelinePart::Frames})) {
+        run = false;
+        why = std::string(part_name(options.part)) + ": the frames tasks render them";
+    }
+    r.stage("frames", run, why, [&] {
+        const bool need_trace = r.need_trace, need_normals = r.need_normals;
+        const VoxelGrid& trace_grid = r.trace_grid;
+        const TraceVolume& trace = r.trace;
+        const Vec3 shift = r.shift;
+        std::unique_ptr<GlContext> own_context;
+        GlContext* context = options.gl_context;
+        if (context) {
+            context->make_current();
+        } else {
+            GlContextOptions go;
+            go.backend = options.backend;
+            own_context = create_gl_context(go);
+            context = own_context.get();
         }
-        if (spec.output.coherence_vti && coherence) {
-            write_coherence_vti((out / "coherence.vti").string(), *nearest, *coherence, shift);
-            result.files.push_back("coherence.vti");
+        r.gl_backend = context->info().backend;
+        r.gl_renderer = context->info().renderer;
+        r.gl_version = context->info().version;
+        // What this stage holds until its end (frame buffers, staged and uploaded volumes),
+        // charged up front as the estimate counts it.
+        HeldCharge held(r.control);
+        held.charge("frames",
+                    std::uint64_t(spec.output.width) * spec.output.height * kFrameBytesPerPixel);
+        if (need_trace)  // + the empty-space radius, on a grid of every second voxel
+            held.charge("frames", trace_grid.count() * kTraceRenderBytesPerVoxel +
+                                      trace_grid.count() / 8 * sizeof(float));
+        if (need_normals) held.charge("frames", r.normals.size() * sizeof(float));
+        Raycaster raycaster(*context);
+        // GL works in trace voxels from the box's corner (RaycastVolumes::unit), so that
+        // float32 and binary16 keep their precision at any origin and scale.
+        const double frame_unit =
+            min_component(need_trace ? trace_grid.spacing : r.coherence->grid().spacing);
+        const std::vector<std::uint16_t> half =
+            need_trace ? trace.rgba16f(options.threads, frame_unit) : std::vector<std::uint16_t>{};
+        EmptySpaceVolume empty;
+        if (need_trace)
+            empty = build_empty_space(r.lines, trace_grid, 2, options.threads, r.control);
+        // The trace volume's grid is the render grid; coherence is drawn from its own grid,
+        // so a coherence-only scene uses the coherence grid. The coherence volume is
+        // uploaded (and resampled) only for a view that shows it, not because automatic
+        // seeding built it.
+        RaycastVolumes rv;
+        rv.grid = need_trace ? trace_grid : r.coherence->grid();
+        rv.unit = frame_unit;
+        rv.threads = options.threads;
+        if (need_trace) {
+            rv.trace = half.data();
+            rv.normals = need_normals ? r.normals.data() : nullptr;
+            rv.empty_space = &empty;
+            rv.band = float(trace.band / frame_unit);
         }
-        if (spec.output.trace_vti && need_trace) {
-            write_trace_volume_vti((out / "trace.vti").string(), trace,
-                                   normals.empty() ? nullptr : &normals, shift);
-            result.files.push_back("trace.vti");
+        std::vector<float> coherence_on_grid, distance_on_grid;
+        if (r.draws_coherence) {
+            const CoherenceVolume& coherence = *r.coherence;
+            const NearestLineField& nearest = *r.nearest;
+            held.charge("frames", rv.grid.count() * kCoherenceRenderBytesPerVoxel);
+            if (coherence.grid() == rv.grid) {
+                rv.coherence = coherence.coherence().data();
+                rv.coherence_distance = nearest.distance().data();
+            } else {
+                // Resample coherence onto the trace grid (nearest voxel).
+                const VoxelGrid& cg = coherence.grid();
+                coherence_on_grid.resize(rv.grid.count());
+                distance_on_grid.resize(rv.grid.count());
+                for (int k = 0; k < rv.grid.dims.z; ++k) {
+                    r.cancelled();
+                    for (int j = 0; j < rv.grid.dims.y; ++j)
+                        for (int i = 0; i < rv.grid.dims.x; ++i) {
+                            const Vec3 p = rv.grid.position(i, j, k);
+                            int c[3];
+                            for (int a = 0; a < 3; ++a)
+                                c[a] = std::clamp(
+                                    int(std::lround((p[a] - cg.origin[a]) / cg.spacing[a])), 0,
+                                    cg.dims[a] - 1);
+                            const std::size_t src = cg.index(c[0], c[1], c[2]),
+                                              dst = rv.grid.index(i, j, k);
+                            coherence_on_grid[dst] = coherence.coherence()[src];
+                            distance_on_grid[dst] = nearest.distance()[src];
+                        }
+                }
+                rv.coherence = coherence_on_grid.data();
+                rv.coherence_distance = distance_on_grid.data();
+            }
+        }
+        raycaster.set_volumes(rv);
+        fs::create_directories(r.out / "frames");
+        const std::size_t work = std::size_t(r.last - r.first + 1) * spec.views.size();
+        std::size_t done = 0;
+        // Each view's appearance texture is made (or read) once; it is uploaded again only
+        // when the view changes.
+        std::vector<AppearanceTexture> textures;
+        for (std::size_t vi = 0; vi < spec.views.size(); ++vi) {
+            const AppearanceSpec& a = spec.views[vi].appearance;
+            if (a.file.empty()) {
+                textures.push_back(make_appearance(a.builtin));
+            } else if (!is_nrrd_appearance(a.file)) {
+                textures.push_back(read_appearance_raw(a.file, a.file_dims));
+            } else {
+                textures.push_back(read_appearance_nrrd(a.file, options.allow_external_files));
+                const Dims d = textures.back().dims;
+                if (a.file_dims != Dims{0, 0, 0} && a.file_dims != d) {
+                    throw Error(ErrorKind::InvalidArgument,
+                                "/views/" + std::to_string(vi) + "/appearance/dims",
+                                appearance_dims_disagree(a.file_dims, a.file, d));
+                }
+            }
+        }
+        std::size_t bound = textures.size();
+        for (int f = r.first; f <= r.last; ++f) {
+            const std::vector<std::string> names = frame_files(spec, f);
+            std::size_t next_name = 0;
+            for (std::size_t vi = 0; vi < spec.views.size(); ++vi) {
+                r.cancelled();
+                const ViewSpec& vs = spec.views[vi];
+                if (bound != vi) {
+                    raycaster.set_appearance(textures[vi]);
+                    bound = vi;
+                }
+                RaycastView v = vs.view;
+                v.camera.eye = v.camera.eye - shift;
+                v.camera.target = v.camera.target - shift;
+                // n.(q + shift) + w >= 0 for the unit normal n.
+                for (ClipPlane& c : v.clip_planes) c.offset += dot(normalize(c.normal), shift);
+                const int axis = std::clamp(v.slice_axis, 0, 2);
+                v.slice_position -= shift[axis];
+                v.width = spec.output.width;
+                v.height = spec.output.height;
+                v.l_offset += f * spec.animation.l_offset_per_frame;
+                if (spec.animation.orbit_deg_per_frame != 0)
+                    v.camera = orbit(v.camera, f * spec.animation.orbit_deg_per_frame,
+                                     spec.animation.orbit_axis);
+                const Image image = raycaster.render(v, r.control);
+                if (spec.output.png) {
+                    const std::string& name = names[next_name++];
+                    write_png((r.out / name).string(), image);
+                    r.result.files.push_back(name);
+                }
+                if (spec.output.exr) {
+                    const std::string& name = names[next_name++];
+                    write_exr((r.out / name).string(), image);
+                    r.result.files.push_back(name);
+                }
+                r.report("frames", double(++done) / double(work));
+            }
         }
         return false;
     });
+}
 
+// 7. Artifacts.
+void stage_outputs(PipelineRun& r) {
+    const RenderSpec& spec = r.spec;
+    const bool run = r.in({PipelinePart::All, PipelinePart::Finalize});
+    r.stage("outputs", run,
+            run ? "lines, volumes and report.json"
+                : std::string(part_name(r.options.part)) + ": the finalize job writes them",
+            [&] {
+                if (spec.output.lines_vtk) {
+                    std::vector<Streamline> world = r.lines;  // back to world coordinates
+                    translate(&world, r.shift);
+                    write_streamlines_vtk((r.out / "lines.vtk").string(), world);
+                    r.result.files.push_back("lines.vtk");
+                }
+                if (spec.output.coherence_vti && r.coherence) {
+                    write_coherence_vti((r.out / "coherence.vti").string(), *r.nearest,
+                                        *r.coherence, r.shift);
+                    r.result.files.push_back("coherence.vti");
+                }
+                if (spec.output.trace_vti && r.need_trace) {
+                    write_trace_volume_vti((r.out / "trace.vti").string(), r.trace,
+                                           r.normals.empty() ? nullptr : &r.normals, r.shift);
+                    r.result.files.push_back("trace.vti");
+                }
+                return false;
+            });
+}
+
+// The report: what ran and why, what it held, what the lines and volumes came to.
+void write_report(PipelineRun& r) {
+    const RenderSpec& spec = r.spec;
+    const PipelineOptions& options = r.options;
+    PipelineResult& result = r.result;
+    const VectorField& field = r.field;
     nlohmann::ordered_json j;
     j["tracevol"] = {{"version", "0.1.0"}, {"report", 1}};
+    if (options.part != PipelinePart::All) j["part"] = part_name(options.part);
     j["spec"] = resolved_spec_json(spec);  // with every default and the box-dependent ones
-    j["gl"] = {{"backend", gl_backend}, {"renderer", gl_renderer}, {"version", gl_version}};
+    j["gl"] = {{"backend", r.gl_backend}, {"renderer", r.gl_renderer}, {"version", r.gl_version}};
     // What the reader made of the file: cell data averaged, points masked, a 2-D plane.
     j["field"] = {
         {"dims", {field.dims().x, field.dims().y, field.dims().z}},
-        {"flat_axis", flat_axis >= 0 ? nlohmann::ordered_json(std::string(1, "xyz"[flat_axis]))
-                                     : nlohmann::ordered_json(nullptr)},
+        {"flat_axis", r.flat_axis >= 0
+                          ? nlohmann::ordered_json(std::string(1, "xyz"[r.flat_axis]))
+                          : nlohmann::ordered_json(nullptr)},
         {"invalid_samples", field.stats().invalid_count},
         {"notes", field.notes()}};
     auto& st = j["stages"] = nlohmann::ordered_json::array();
@@ -850,20 +1026,20 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                                                    {"peak_memory_bytes", s.peak_memory_bytes}});
         if (options.process_rss) o["process_peak_rss_bytes"] = s.process_peak_rss_bytes;
     }
-    j["memory_estimate_bytes"] = estimate.total();
+    j["memory_estimate_bytes"] = r.estimate.total();
     j["memory"] = {{"limit_bytes", options.memory_limit},
-                   {"peak_bytes", budget.peak_since_start()},
+                   {"peak_bytes", r.budget.peak_since_start()},
                    {"estimate",
-                    {{"field", estimate.field},
-                     {"lines", estimate.lines},
-                     {"coherence", estimate.coherence},
-                     {"trace_volume", estimate.trace_volume},
-                     {"normals", estimate.normals},
-                     {"frames", estimate.frames}}}};
+                    {{"field", r.estimate.field},
+                     {"lines", r.estimate.lines},
+                     {"coherence", r.estimate.coherence},
+                     {"trace_volume", r.estimate.trace_volume},
+                     {"normals", r.estimate.normals},
+                     {"frames", r.estimate.frames}}}};
     std::map<std::string, int> reasons;
     std::int64_t steps = 0, rejected = 0, evals = 0;
     std::size_t points = 0;
-    for (const Streamline& l : lines) {
+    for (const Streamline& l : r.lines) {
         ++reasons[std::string(to_string(l.begin_reason))];
         ++reasons[std::string(to_string(l.end_reason))];
         steps += l.steps_backward + l.steps_forward;
@@ -874,7 +1050,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     const IntegrationOptions& io = spec.lines.source == LinesSource::Automatic
                                        ? spec.lines.seeding.integration
                                        : spec.lines.integration;
-    j["integration"] = {{"lines", lines.size()},
+    j["integration"] = {{"lines", r.lines.size()},
                         {"points", points},
                         {"accepted_steps", steps},
                         {"rejected_steps", rejected},
@@ -883,6 +1059,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                         {"integrator", std::string(to_string(io.integrator))},
                         // Per-step error bound the controller held (DP5(4)), in world units.
                         {"local_error_bound", io.abs_tolerance * min_component(field.cell_size())}};
+    const SeedingResult& seeding = r.seeding;
     if (!seeding.iterations.empty()) {
         auto& it = j["seeding"] = nlohmann::ordered_json::object();
         it["stop"] = std::string(to_string(seeding.stop));
@@ -902,9 +1079,9 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                          {"coverage", s.coverage},
                          {"seconds", s.seconds}});
     }
-    if (coherence) {
+    if (r.coherence) {
         const CoherenceStats s =
-            coherence->stats(std::cos(spec.lines.seeding.theta_deg * M_PI / 180));
+            r.coherence->stats(std::cos(spec.lines.seeding.theta_deg * M_PI / 180));
         j["coherence"] = {{"mean", s.mean},
                           {"fraction_below_target", s.fraction_below},
                           {"target", std::cos(spec.lines.seeding.theta_deg * M_PI / 180)}};
@@ -916,15 +1093,66 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     auto& views = j["views"] = nlohmann::ordered_json::array();
     for (const ViewSpec& v : spec.views)
         views.push_back({{"name", v.name}, {"mode", std::string(to_string(v.view.mode))}});
-    j["frames"] = {{"first", first}, {"last", last}, {"of", total_frames}};
+    j["frames"] = {{"first", r.first}, {"last", r.last}, {"of", r.total_frames}};
     j["files"] = result.files;
     j["seconds"] =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - r.t_start).count();
     result.report_json = j.dump(2) + "\n";
-    write_file_atomically((out / "report.json").string(),
-                          [&](std::ostream& o) { o << result.report_json; });
-    result.files.push_back("report.json");
-    return result;
+    const std::string path = options.report_path.empty() ? (r.out / "report.json").string()
+                                                         : options.report_path;
+    write_file_atomically(path, [&](std::ostream& o) { o << result.report_json; });
+    if (options.report_path.empty()) result.files.push_back("report.json");
+}
+
+}  // namespace
+
+std::vector<std::string> frame_files(const RenderSpec& spec, int f) {
+    std::vector<std::string> files;
+    for (std::size_t vi = 0; vi < spec.views.size(); ++vi) {
+        const ViewSpec& vs = spec.views[vi];
+        char name[64];
+        if (spec.views.size() == 1) {
+            std::snprintf(name, sizeof name, "frame_%04d", f);
+        } else {
+            std::snprintf(name, sizeof name, "frame_%04d_%s", f,
+                          vs.name.empty() ? std::to_string(vi).c_str() : vs.name.c_str());
+        }
+        if (spec.output.png) files.push_back("frames/" + std::string(name) + ".png");
+        if (spec.output.exr) files.push_back("frames/" + std::string(name) + ".exr");
+    }
+    return files;
+}
+
+PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& options) {
+    // A bad backend name fails the job now, not after the stages before the frames.
+    const bool renders = options.part == PipelinePart::All || options.part == PipelinePart::Frames;
+    if (!options.gl_context && renders) resolve_gl_backend(options.backend);
+    if (options.part != PipelinePart::All && options.cache_dir.empty()) {
+        throw Error(ErrorKind::InvalidArgument, "--part",
+                    std::string(part_name(options.part)) +
+                        " needs a cache folder: the parts share their artifacts through it");
+    }
+    PipelineRun r(input, options);
+    plan_stages(r);
+    r.out = fs::path(options.out_dir);
+    remove_stale_temporaries(r.out);
+    r.use_cache = !options.cache_dir.empty();
+    if (r.use_cache) fs::create_directories(options.cache_dir);
+
+    stage_field(r);
+    stage_lines(r);
+    stage_coherence(r);
+    frame_trace_cameras(r);
+    stage_trace_volume(r);
+    stage_normals(r);
+    // Not while other parts of the same job read the cache: the parts' cache is the job's own.
+    if (r.use_cache && options.part == PipelinePart::All)
+        trim_cache(options.cache_dir, options.cache_limit);
+    resolve_frame_range(r);
+    stage_frames(r);
+    stage_outputs(r);
+    write_report(r);
+    return std::move(r.result);
 }
 
 }  // namespace tracevol

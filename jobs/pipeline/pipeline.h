@@ -25,8 +25,20 @@ struct PipelineProgress {
     double eta_seconds = -1;  // for that stage; -1 when unknown
 };
 
+// Which stages of a spec a run does. All stages run in every part, in the same order; a part
+// skips (with its reason in the report) what another part does, so the parts of a job on a
+// cluster are the stages of one render in another order (docs/cluster.md):
+//   Prepare   field, lines, trace volume and normals into the cache (no GL, no frames);
+//   Frames    the frames of PipelineOptions::frames, reading lines and volumes from the cache;
+//   Finalize  lines.vtk, coherence.vti and trace.vti, reading the cache.
+// Frames and Finalize never build a cached artifact: one missing from the cache is an error.
+enum class PipelinePart { All, Prepare, Frames, Finalize };
+
 struct PipelineOptions {
     std::string out_dir = "out/render";
+    PipelinePart part = PipelinePart::All;  // all but All need cache_dir
+    // Where report.json goes; empty = out_dir/report.json (listed in PipelineResult::files).
+    std::string report_path;
     // Frames [first, last] of the animation; empty = all. Frames equal those of a full run.
     std::optional<std::pair<int, int>> frames;
     std::string backend;  // GL backend; empty = $TRACEVOL_GL_BACKEND or auto
@@ -88,6 +100,10 @@ struct MemoryEstimate {
     std::string describe() const;
 };
 MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Box& field_box);
+
+// The files frame `frame` of the spec is written to, relative to out_dir
+// ("frames/frame_0007.png", or one per view: "frames/frame_0007_NAME.png"), PNG before EXR.
+std::vector<std::string> frame_files(const RenderSpec& spec, int frame);
 
 // Runs the spec. Throws Error: InvalidArgument for a spec the data cannot satisfy or an
 // unknown GL backend (before any stage runs), LimitExceeded for the memory estimate or when a

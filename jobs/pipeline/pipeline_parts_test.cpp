@@ -1,0 +1,140 @@
+// The parts of a job (prepare, frame ranges, finalize: PipelinePart) against one full run:
+// the same frame and artifact bytes, no cached stage computed again, and what each part skips.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "core/util/error.h"
+#include "jobs/pipeline/pipeline.h"
+#include "jobs/spec/spec_json.h"
+
+namespace tracevol {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Lit trace view (normals), automatic seeding, lines.vtk and trace.vti: every cached stage.
+RenderSpec parts_spec() {
+    return parse_render_spec(R"({"version": 1, "field": "builtin:tornado:20",
+        "lines": {"source": "automatic", "max_lines": 8},
+        "volumes": {"coherence": 16, "trace": 24},
+        "views": [{"mode": "trace", "thickness": 0.03, "lighting": true}],
+        "animation": {"frames": 5, "orbit_deg_per_frame": 7, "l_offset_per_frame": 0.1},
+        "output": {"width": 32, "height": 24, "lines_vtk": true, "trace_vti": true}})",
+                             "test");
+}
+
+fs::path dir_of(const char* name) {
+    const fs::path d = fs::temp_directory_path() /
+                       (std::string("tracevol_parts_") + name + "_" + std::to_string(::getpid()));
+    fs::remove_all(d);
+    return d;
+}
+
+std::string slurp(const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    std::ostringstream s;
+    s << in.rdbuf();
+    return s.str();
+}
+
+std::map<std::string, StageReport> by_name(const PipelineResult& r) {
+    std::map<std::string, StageReport> m;
+    for (const StageReport& s : r.stages) m[s.name] = s;
+    return m;
+}
+
+TEST(PipelineParts, PrepareFrameRangesAndFinalizeMakeTheBytesOfOneRun) {
+    const RenderSpec spec = parts_spec();
+    PipelineOptions whole;
+    whole.out_dir = dir_of("whole").string();
+    whole.backend = "osmesa";
+    run_pipeline(spec, whole);
+
+    const fs::path out = dir_of("parts");
+    PipelineOptions o;
+    o.out_dir = out.string();
+    o.backend = "osmesa";
+    o.cache_dir = (out / "cache").string();
+    o.report_path = (out / "prepare.json").string();
+    o.part = PipelinePart::Prepare;
+    const auto prepare = by_name(run_pipeline(spec, o));
+    EXPECT_TRUE(prepare.at("lines").run && !prepare.at("lines").cached);
+    EXPECT_TRUE(prepare.at("trace_volume").run && !prepare.at("trace_volume").cached);
+    EXPECT_TRUE(prepare.at("normals").run);
+    EXPECT_FALSE(prepare.at("frames").run);
+    EXPECT_EQ(prepare.at("frames").why, "prepare: the frames tasks render them");
+    EXPECT_FALSE(prepare.at("outputs").run);
+    EXPECT_FALSE(fs::exists(out / "frames"));
+
+    for (std::pair<int, int> range : {std::pair{0, 1}, std::pair{2, 4}}) {
+        o.part = PipelinePart::Frames;
+        o.frames = range;
+        o.report_path = (out / ("frames" + std::to_string(range.first) + ".json")).string();
+        const auto f = by_name(run_pipeline(spec, o));
+        // Nothing prepare cached is computed again; coherence is not drawn, so not built.
+        for (const char* s : {"lines", "trace_volume", "normals"})
+            EXPECT_TRUE(f.at(s).cached) << s;
+        EXPECT_FALSE(f.at("coherence").run);
+        EXPECT_TRUE(f.at("frames").run);
+        EXPECT_FALSE(f.at("outputs").run);
+    }
+    o.part = PipelinePart::Finalize;
+    o.frames.reset();
+    o.report_path = (out / "finalize.json").string();
+    const auto fin = by_name(run_pipeline(spec, o));
+    EXPECT_FALSE(fin.at("frames").run);
+    EXPECT_TRUE(fin.at("outputs").run);
+
+    for (int f = 0; f < 5; ++f)
+        for (const std::string& name : frame_files(spec, f))
+            EXPECT_EQ(slurp(out / name), slurp(fs::path(whole.out_dir) / name)) << name;
+    for (const char* a : {"lines.vtk", "trace.vti"})
+        EXPECT_EQ(slurp(out / a), slurp(fs::path(whole.out_dir) / a)) << a;
+    fs::remove_all(out);
+    fs::remove_all(whole.out_dir);
+}
+
+TEST(PipelineParts, AFramesPartWithoutPrepareIsAnErrorNotASecondBuild) {
+    const fs::path out = dir_of("no_prepare");
+    PipelineOptions o;
+    o.out_dir = out.string();
+    o.backend = "osmesa";
+    o.cache_dir = (out / "cache").string();
+    o.part = PipelinePart::Frames;
+    o.frames = std::pair{0, 0};
+    try {
+        run_pipeline(parts_spec(), o);
+        FAIL() << "ran without prepare's artifacts";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::Io);
+        EXPECT_NE(std::string(e.what()).find("not in the cache"), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(fs::exists(out / "frames"));
+    fs::remove_all(out);
+}
+
+TEST(PipelineParts, APartNeedsACacheFolder) {
+    PipelineOptions o;
+    o.out_dir = dir_of("no_cache").string();
+    o.part = PipelinePart::Prepare;
+    EXPECT_THROW(run_pipeline(parts_spec(), o), Error);
+}
+
+TEST(PipelineParts, FrameFilesNameOneFilePerViewAndFormat) {
+    RenderSpec spec = parts_spec();
+    EXPECT_EQ(frame_files(spec, 7), std::vector<std::string>{"frames/frame_0007.png"});
+    spec.output.exr = true;
+    spec.views.push_back(spec.views[0]);
+    spec.views[0].name = "a";
+    EXPECT_EQ(frame_files(spec, 7),
+              (std::vector<std::string>{"frames/frame_0007_a.png", "frames/frame_0007_a.exr",
+                                        "frames/frame_0007_view0.png", "frames/frame_0007_view0.exr"}));
+}
+
+}  // namespace
+}  // namespace tracevol
