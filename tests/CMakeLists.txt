@@ -61,3 +61,10 @@ set_tests_properties(OpenApi.ServerAnswersAsDocumented PROPERTIES LABELS server 
 if(TRACEVOL_SANITIZE OR TRACEVOL_FUZZ)
   add_subdirectory(sanitize)
 endif()
+
+# `tracevol submit --to slurm` on a one-node Slurm cluster that the script starts as root and
+# stops at exit (tests/slurm/); skipped (77) when not root or without slurm-wlm outside CI.
+add_test(NAME Slurm.SubmitChain
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/run_slurm_tests.sh $<TARGET_FILE:tracevol>
+    ${TRACEVOL_ROOT})
+set_tests_properties(Slurm.SubmitChain PROPERTIES LABELS slurm TIMEOUT 240 SKIP_RETURN_CODE 77)

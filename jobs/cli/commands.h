@@ -25,6 +25,12 @@ int cmd_bench(const std::vector<std::string>& args);
 int cmd_validate(const std::vector<std::string>& args);
 // Exits 0 pass, 1 fail, 2 error: its own rule, not run_cli's (cmd_compare.cpp).
 int cmd_compare(const std::vector<std::string>& args);
+// `tracevol submit`, `status DIR`, `cancel DIR` and the batch scripts' `slurm-task`
+// (cmd_submit.cpp).
+int cmd_submit(const std::vector<std::string>& args);
+int cmd_status(const std::vector<std::string>& args);
+int cmd_cancel(const std::vector<std::string>& args);
+int cmd_slurm_task(const std::vector<std::string>& args);
 // `tracevol bench seeding` (cmd_bench_seeding.cpp).
 int bench_seeding(const std::vector<std::string>& args);
 // `tracevol bench render` (cmd_bench_render.cpp).

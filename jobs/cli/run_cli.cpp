@@ -21,6 +21,9 @@ constexpr const char* kCommands =
     "  trace --field FIELD ...        integrate streamlines and write VTK POLYDATA\n"
     "  seed --field FIELD --out DIR   place streamlines by coherence (or random/grid baselines)\n"
     "  render SPEC.json [--out DIR]   run a render spec: lines, volumes, frames, report.json\n"
+    "  submit SPEC.json --to slurm --out DIR  prepare, frame-range array, finalize on Slurm\n"
+    "  status DIR                     the Slurm chain of `submit --out DIR`: jobs, frames\n"
+    "  cancel DIR                     scancel that chain's jobs\n"
     "  validate SPEC [--field FIELD]  check a render spec; print it with every default filled\n"
     "  bench trace                    work-precision table of the integrators\n"
     "  bench seeding                  seeding runs, coherence update times, baselines\n"
@@ -66,6 +69,10 @@ int run_cli(int argc, char** argv, const std::vector<ExtraCommand>& extra) {
         if (command == "bench") return cmd_bench(args);
         if (command == "validate") return cmd_validate(args);
         if (command == "compare") return cmd_compare(args);
+        if (command == "submit") return cmd_submit(args);
+        if (command == "status") return cmd_status(args);
+        if (command == "cancel") return cmd_cancel(args);
+        if (command == "slurm-task") return cmd_slurm_task(args);
         std::fprintf(stderr, "tracevol: unknown command '%s'\n\n%s", command.c_str(), help.c_str());
         return 2;
     } catch (const Error& e) {

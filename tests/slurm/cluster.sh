@@ -1,0 +1,86 @@
+#!/usr/bin/env bash
+# A one-node Slurm cluster for tests, as root: state, logs and pid files in one folder, ports
+# chosen per run (two runs cannot collide), auth/none (no munged), no accounting (a finished
+# job's state is in the jobcomp file). ../../../shared/notes/slurm.md has what was found to work.
+# Usage (sourced): start_cluster DIR; stop_cluster DIR. start_cluster exports SLURM_CONF.
+
+free_port() { /usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
+
+start_cluster() {
+    local d=$1
+    mkdir -p "$d/state" "$d/spool"
+    local ctld_port slurmd_port mem
+    ctld_port=$(free_port)
+    slurmd_port=$(free_port)
+    while [[ $slurmd_port == "$ctld_port" ]]; do slurmd_port=$(free_port); done
+    mem=$(( $(awk '/MemTotal/ {print int($2/1024)}' /proc/meminfo) * 3 / 4 ))
+    cat >"$d/slurm.conf" <<CONF
+ClusterName=tracevoltest
+SlurmctldHost=localhost(127.0.0.1)
+SlurmctldPort=$ctld_port
+SlurmdPort=$slurmd_port
+SlurmUser=root
+SlurmdUser=root
+AuthType=auth/none
+CredType=cred/none
+StateSaveLocation=$d/state
+SlurmdSpoolDir=$d/spool
+SlurmctldPidFile=$d/slurmctld.pid
+SlurmdPidFile=$d/slurmd.pid
+SlurmctldLogFile=$d/slurmctld.log
+SlurmdLogFile=$d/slurmd.log
+ProctrackType=proctrack/linuxproc
+TaskPlugin=task/none
+SelectType=select/cons_tres
+SelectTypeParameters=CR_Core
+JobAcctGatherType=jobacct_gather/none
+AccountingStorageType=accounting_storage/none
+JobCompType=jobcomp/filetxt
+JobCompLoc=$d/jobcomp.txt
+MailProg=/bin/true
+ReturnToService=2
+NodeName=localhost NodeAddr=127.0.0.1 CPUs=$(nproc) RealMemory=$mem State=UNKNOWN
+PartitionName=debug Nodes=localhost Default=YES MaxTime=INFINITE State=UP
+CONF
+    export SLURM_CONF=$d/slurm.conf
+    slurmctld -f "$SLURM_CONF" || return 1
+    slurmd -f "$SLURM_CONF" -N localhost || return 1
+    local i
+    for i in $(seq 100); do
+        sinfo -h -o '%T' 2>/dev/null | grep -qx idle && return 0
+        sleep 0.1
+    done
+    echo "cluster: the node did not come up idle; slurmctld.log:" >&2
+    tail -20 "$d/slurmctld.log" >&2
+    return 1
+}
+
+# By pid files, then the job steps they left (a killed slurmctld leaves slurmstepd running).
+stop_cluster() {
+    local d=$1 f pid
+    for f in slurmd slurmctld; do
+        [[ -f $d/$f.pid ]] || continue
+        pid=$(cat "$d/$f.pid")
+        [[ -n $pid ]] && kill "$pid" 2>/dev/null
+    done
+    for i in $(seq 50); do
+        local alive=0
+        for f in slurmd slurmctld; do
+            [[ -f $d/$f.pid ]] && kill -0 "$(cat "$d/$f.pid")" 2>/dev/null && alive=1
+        done
+        ((alive)) || break
+        sleep 0.1
+    done
+    for f in slurmd slurmctld; do
+        [[ -f $d/$f.pid ]] && kill -9 "$(cat "$d/$f.pid")" 2>/dev/null
+    done
+    # Steps of this cluster only (and the tasks they ran): their environment names its
+    # slurm.conf, which slurmd passed on.
+    for pid in $(pgrep slurmstepd 2>/dev/null) $(pgrep -f "slurm-task" 2>/dev/null); do
+        [[ $pid == "$$" ]] && continue
+        if tr '\0' ' ' <"/proc/$pid/environ" 2>/dev/null | grep -q "SLURM_CONF=$d/slurm.conf"; then
+            kill -9 "$pid" 2>/dev/null
+        fi
+    done
+    return 0
+}
