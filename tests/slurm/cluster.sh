@@ -78,7 +78,7 @@ stop_cluster() {
     # slurm.conf, which slurmd passed on.
     for pid in $(pgrep slurmstepd 2>/dev/null) $(pgrep -f "slurm-task" 2>/dev/null); do
         [[ $pid == "$$" ]] && continue
-        if tr '\0' ' ' <"/proc/$pid/environ" 2>/dev/null | grep -q "SLURM_CONF=$d/slurm.conf"; then
+        if tr '\0' ' ' 2>/dev/null <"/proc/$pid/environ" | grep -q "SLURM_CONF=$d/slurm.conf"; then
             kill -9 "$pid" 2>/dev/null
         fi
     done
