@@ -464,6 +464,35 @@ std::vector<QueueEntry> squeue(const std::vector<std::string>& ids) {
     return q;
 }
 
+// Without accounting, a finished job's state is in the jobcomp file where the site keeps one
+// (JobCompType=jobcomp/filetxt): "JobId=12 ... JobState=FAILED ..." a line. Empty when unknown.
+std::string jobcomp_state(const std::string& id) {
+    static const std::string file = [] {
+        const CommandResult c = run_command({"scontrol", "show", "config"});
+        std::istringstream in(c.out);
+        std::string type, loc;
+        for (std::string line; std::getline(in, line);) {
+            const std::size_t eq = line.find('=');
+            if (eq == std::string::npos) continue;
+            const std::string k = trim(line.substr(0, line.find_first_of(" =")));
+            std::string v = line.substr(eq + 1);
+            v.erase(0, v.find_first_not_of(' '));
+            if (k == "JobCompType") type = trim(v);
+            if (k == "JobCompLoc") loc = trim(v);
+        }
+        return type == "jobcomp/filetxt" ? loc : std::string();
+    }();
+    if (file.empty()) return "";
+    std::ifstream in(file);
+    std::string state;
+    for (std::string line; std::getline(in, line);) {
+        if (line.rfind("JobId=" + id + " ", 0) != 0) continue;
+        const std::size_t at = line.find(" JobState=");
+        if (at != std::string::npos) state = line.substr(at + 10, line.find(' ', at + 10) - at - 10);
+    }
+    return state;
+}
+
 bool active_state(const std::string& s) {
     return s == "PENDING" || s == "RUNNING" || s == "CONFIGURING" || s == "COMPLETING" ||
            s == "SUSPENDED" || s == "REQUEUED" || s == "RESIZING" || s == "SIGNALING" ||
@@ -525,7 +554,8 @@ ChainState chain_state(const Json& chain, const std::string& out) {
         if (!sub["jobs"].contains(k)) return "not submitted";
         if (auto t = read_json(tasks_dir(out) + "/" + task_name(number, job, 0) + ".json"))
             return t->value("status", "") == "ok" ? "done" : "failed";
-        const std::string q = job_state[k];
+        std::string q = job_state[k];
+        if (q.empty()) q = jobcomp_state(sub["jobs"][k]);
         return q.empty() ? "gone from the queue" : q == "COMPLETED" ? "done" : q;
     };
     std::string line = "prepare " + state_of("prepare", ChainJob::Prepare);
@@ -591,6 +621,9 @@ Json sbatch_chain(const ChainPlan& plan, const ChainSubmission& s, bool dry_run)
         std::vector<std::string> argv = sbatch_argv(plan, s, job, after);
         argv.insert(argv.begin(), "sbatch");
         const CommandResult r = run_command(argv);
+        if (r.status == 127)
+            throw Error(ErrorKind::InvalidArgument, "sbatch",
+                        "not found on PATH: submit from a Slurm login node (or --dry-run)");
         const std::string id = trim(r.out).substr(0, trim(r.out).find(';'));
         if (r.status != 0 || id.empty() || id.find_first_not_of("0123456789") != std::string::npos) {
             if (!submitted.empty()) {
@@ -735,7 +768,21 @@ int submit_resume(const Args& args) {
 
 }  // namespace
 
+// The --to of an argument list, before any parsing: an http target's options are
+// submit_http.cpp's own (--token-file, --detach), unknown to submit_options().
+std::string target_of(const std::vector<std::string>& argv) {
+    for (std::size_t i = 0; i < argv.size(); ++i) {
+        if (argv[i] == "--to" && i + 1 < argv.size()) return argv[i + 1];
+        if (argv[i].rfind("--to=", 0) == 0) return argv[i].substr(5);
+    }
+    return "";
+}
+
 int cmd_submit(const std::vector<std::string>& argv) {
+    if (is_http_target(target_of(argv))) {
+        std::fprintf(stderr, "tracevol submit: error: submit --to http: not in this build\n");
+        return 2;
+    }
     const Args args(argv, submit_options());
     if (args.flag("help")) {
         std::cout << "usage: tracevol submit SPEC.json --to slurm --out DIR [options]\n"
@@ -749,10 +796,6 @@ int cmd_submit(const std::vector<std::string>& argv) {
         return submit_resume(args);
     }
     const std::string to = args.required("to");
-    if (is_http_target(to)) {
-        std::fprintf(stderr, "tracevol submit: error: submit --to http: not in this build\n");
-        return 2;
-    }
     if (to != "slurm")
         throw Error(ErrorKind::InvalidArgument, "--to",
                     "'" + to + "': expected slurm or http://HOST:PORT");

@@ -384,6 +384,45 @@ std::optional<std::vector<float>> load_normals(const std::string& path, std::siz
     return v;
 }
 
+// What the frames draw of the coherence volume: its grid, coherence and distance to the
+// nearest line. Cached by prepare for the frames tasks (a run of all stages holds the volume
+// itself and caches none of it).
+struct CoherenceArrays {
+    VoxelGrid grid;
+    std::vector<float> coherence, distance;
+};
+
+constexpr char kCoherenceMagic[8] = {'T', 'V', 'C', 'O', 'H', 'E', 'R', '1'};
+
+void save_coherence(const std::string& path, const VoxelGrid& grid, const std::vector<float>& c,
+                    const std::vector<float>& d) {
+    write_file_atomically(path, [&](std::ostream& o) {
+        o.write(kCoherenceMagic, 8);
+        put(o, grid.dims);
+        put(o, grid.origin);
+        put(o, grid.spacing);
+        for (const auto* a : {&c, &d})
+            o.write(reinterpret_cast<const char*>(a->data()),
+                    std::streamsize(a->size() * sizeof(float)));
+    });
+}
+
+std::optional<CoherenceArrays> load_coherence(const std::string& path, const VoxelGrid& grid) {
+    std::ifstream in(path, std::ios::binary);
+    char magic[8];
+    CoherenceArrays a;
+    if (!in.read(magic, 8) || std::memcmp(magic, kCoherenceMagic, 8) != 0 ||
+        !get(in, a.grid.dims) || !get(in, a.grid.origin) || !get(in, a.grid.spacing) ||
+        !(a.grid == grid))
+        return {};
+    for (auto* v : {&a.coherence, &a.distance}) {
+        v->resize(grid.count());
+        if (!in.read(reinterpret_cast<char*>(v->data()), std::streamsize(v->size() * sizeof(float))))
+            return {};
+    }
+    return a;
+}
+
 const char* part_name(PipelinePart p) {
     switch (p) {
         case PipelinePart::All: return "all";
@@ -429,9 +468,10 @@ struct PipelineRun {
     std::vector<Streamline> lines;
     SeedingResult seeding;
     std::string lkey;
-    // coherence
+    // coherence: the volume itself, or (a frames part) what the frames draw of it
     std::unique_ptr<NearestLineField> nearest;
     std::unique_ptr<CoherenceVolume> coherence;
+    std::optional<CoherenceArrays> coherence_arrays;
     // trace volume, normals
     VoxelGrid trace_grid;
     double band = 0;
@@ -663,38 +703,60 @@ void stage_lines(PipelineRun& r) {
     if (lines_cached) r.result.stages.back().why += " (cached: " + r.lkey + ")";
 }
 
-// 3. Coherence volume (the seeding loop's own, when it ran; else from the lines). Not cached:
-// prepare keeps only the seeding's own, and a frames task builds it only to draw it.
+// 3. Coherence volume (the seeding loop's own, when it ran; else from the lines). Prepare
+// caches what the frames draw of it when a view draws it; a frames task reads that, and builds
+// nothing when no view draws it.
 void stage_coherence(PipelineRun& r) {
+    const VoxelGrid grid = r.spec.volumes.coherence.x > 0
+                               ? VoxelGrid::spanning(r.field.bounds(), r.spec.volumes.coherence)
+                               : VoxelGrid::of(r.field);
+    Hasher ck;
+    ck.add(std::string("coherence/1")).add(r.lkey).add(std::int64_t(grid.dims.x));
+    ck.add(std::int64_t(grid.dims.y)).add(std::int64_t(grid.dims.z));
+    const std::string coherence_cache = r.cache_path("coherence-" + ck.hex() + ".bin");
+    const PipelinePart part = r.options.part;
     bool run = r.need_coherence;
     std::string why = r.need_coherence ? r.coherence_why : "no view or output shows coherence";
-    if (run && r.options.part == PipelinePart::Prepare && !r.seeding.coherence) {
+    if (run && part == PipelinePart::Prepare && !r.seeding.coherence && !r.draws_coherence) {
         run = false;
-        why = "prepare: not cached, built where it is drawn or written (" + r.coherence_why + ")";
-    } else if (run && r.options.part == PipelinePart::Frames && !r.draws_coherence) {
+        why = "prepare: no view draws it; finalize builds it (" + r.coherence_why + ")";
+    } else if (run && part == PipelinePart::Frames && !r.draws_coherence) {
         run = false;
         why = "frames: no view draws it (" + r.coherence_why + ")";
     }
+    bool cached = false;
     r.stage("coherence", run, why, [&] {
+        if (part == PipelinePart::Frames) {
+            // What prepare left: the arrays the frames draw.
+            cached = r.cached_or_build(
+                coherence_cache,
+                [&] {
+                    r.coherence_arrays = load_coherence(coherence_cache, grid);
+                    return r.coherence_arrays.has_value();
+                },
+                [] {});
+            return cached;
+        }
         if (r.seeding.coherence) {
             r.nearest = std::move(r.seeding.nearest);
             r.coherence = std::move(r.seeding.coherence);
-            return false;
+        } else {
+            NearestLineOptions no;
+            no.threads = r.options.threads;
+            no.control = r.control;
+            r.nearest = std::make_unique<NearestLineField>(grid, no);
+            CoherenceOptions co;
+            co.threads = r.options.threads;
+            co.control = r.control;
+            r.coherence = std::make_unique<CoherenceVolume>(r.field, grid, co);
+            r.coherence->update(*r.nearest, r.nearest->add_lines(r.lines));
         }
-        const VoxelGrid grid = r.spec.volumes.coherence.x > 0
-                                   ? VoxelGrid::spanning(r.field.bounds(), r.spec.volumes.coherence)
-                                   : VoxelGrid::of(r.field);
-        NearestLineOptions no;
-        no.threads = r.options.threads;
-        no.control = r.control;
-        r.nearest = std::make_unique<NearestLineField>(grid, no);
-        CoherenceOptions co;
-        co.threads = r.options.threads;
-        co.control = r.control;
-        r.coherence = std::make_unique<CoherenceVolume>(r.field, grid, co);
-        r.coherence->update(*r.nearest, r.nearest->add_lines(r.lines));
+        if (part == PipelinePart::Prepare && r.draws_coherence)
+            save_coherence(coherence_cache, r.coherence->grid(), r.coherence->coherence(),
+                           r.nearest->distance());
         return false;
     });
+    if (cached) r.result.stages.back().why += " (cached: " + ck.hex() + ")";
 }
 
 // A trace view's default camera frames what it draws, the lines' points grown by the tube's
@@ -848,8 +910,20 @@ void stage_frames(PipelineRun& r) {
         Raycaster raycaster(*context);
         // GL works in trace voxels from the box's corner (RaycastVolumes::unit), so that
         // float32 and binary16 keep their precision at any origin and scale.
+        // The coherence volume as drawn: the volume, or (a frames part) prepare's arrays of it.
+        const VoxelGrid* coherence_grid = r.coherence_arrays ? &r.coherence_arrays->grid
+                                          : r.coherence      ? &r.coherence->grid()
+                                                             : nullptr;
+        const std::vector<float>* coherence_values = r.coherence_arrays
+                                                         ? &r.coherence_arrays->coherence
+                                                     : r.coherence ? &r.coherence->coherence()
+                                                                   : nullptr;
+        const std::vector<float>* coherence_distance = r.coherence_arrays
+                                                           ? &r.coherence_arrays->distance
+                                                       : r.nearest ? &r.nearest->distance()
+                                                                   : nullptr;
         const double frame_unit =
-            min_component(need_trace ? trace_grid.spacing : r.coherence->grid().spacing);
+            min_component(need_trace ? trace_grid.spacing : coherence_grid->spacing);
         const std::vector<std::uint16_t> half =
             need_trace ? trace.rgba16f(options.threads, frame_unit) : std::vector<std::uint16_t>{};
         EmptySpaceVolume empty;
@@ -860,7 +934,7 @@ void stage_frames(PipelineRun& r) {
         // uploaded (and resampled) only for a view that shows it, not because automatic
         // seeding built it.
         RaycastVolumes rv;
-        rv.grid = need_trace ? trace_grid : r.coherence->grid();
+        rv.grid = need_trace ? trace_grid : *coherence_grid;
         rv.unit = frame_unit;
         rv.threads = options.threads;
         if (need_trace) {
@@ -871,15 +945,13 @@ void stage_frames(PipelineRun& r) {
         }
         std::vector<float> coherence_on_grid, distance_on_grid;
         if (r.draws_coherence) {
-            const CoherenceVolume& coherence = *r.coherence;
-            const NearestLineField& nearest = *r.nearest;
             held.charge("frames", rv.grid.count() * kCoherenceRenderBytesPerVoxel);
-            if (coherence.grid() == rv.grid) {
-                rv.coherence = coherence.coherence().data();
-                rv.coherence_distance = nearest.distance().data();
+            if (*coherence_grid == rv.grid) {
+                rv.coherence = coherence_values->data();
+                rv.coherence_distance = coherence_distance->data();
             } else {
                 // Resample coherence onto the trace grid (nearest voxel).
-                const VoxelGrid& cg = coherence.grid();
+                const VoxelGrid& cg = *coherence_grid;
                 coherence_on_grid.resize(rv.grid.count());
                 distance_on_grid.resize(rv.grid.count());
                 for (int k = 0; k < rv.grid.dims.z; ++k) {
@@ -894,8 +966,8 @@ void stage_frames(PipelineRun& r) {
                                     cg.dims[a] - 1);
                             const std::size_t src = cg.index(c[0], c[1], c[2]),
                                               dst = rv.grid.index(i, j, k);
-                            coherence_on_grid[dst] = coherence.coherence()[src];
-                            distance_on_grid[dst] = nearest.distance()[src];
+                            coherence_on_grid[dst] = (*coherence_values)[src];
+                            distance_on_grid[dst] = (*coherence_distance)[src];
                         }
                 }
                 rv.coherence = coherence_on_grid.data();

@@ -99,6 +99,41 @@ TEST(PipelineParts, PrepareFrameRangesAndFinalizeMakeTheBytesOfOneRun) {
     fs::remove_all(whole.out_dir);
 }
 
+// A blend view draws coherence: prepare caches what the frames draw of it, the frames tasks
+// read it instead of building the volume.
+TEST(PipelineParts, CoherenceDrawnByTheFramesIsPreparedOnce) {
+    const RenderSpec spec = parse_render_spec(R"({"version": 1, "field": "builtin:tornado:20",
+        "lines": {"source": "automatic", "max_lines": 8},
+        "volumes": {"coherence": 16, "trace": 24},
+        "views": [{"mode": "blend", "thickness": 0.03},
+                  {"name": "slice", "mode": "coherence_slice", "slice": {"axis": "z", "position": 0.5}}],
+        "animation": {"frames": 3, "orbit_deg_per_frame": 10},
+        "output": {"width": 32, "height": 24}})",
+                                              "test");
+    PipelineOptions whole;
+    whole.out_dir = dir_of("coh_whole").string();
+    whole.backend = "osmesa";
+    run_pipeline(spec, whole);
+    const fs::path out = dir_of("coh_parts");
+    PipelineOptions o;
+    o.out_dir = out.string();
+    o.backend = "osmesa";
+    o.cache_dir = (out / "cache").string();
+    o.report_path = (out / "r.json").string();
+    o.part = PipelinePart::Prepare;
+    run_pipeline(spec, o);
+    o.part = PipelinePart::Frames;
+    o.frames = std::pair{0, 2};
+    const auto f = by_name(run_pipeline(spec, o));
+    EXPECT_TRUE(f.at("coherence").run);
+    EXPECT_TRUE(f.at("coherence").cached) << f.at("coherence").why;
+    for (int i = 0; i < 3; ++i)
+        for (const std::string& name : frame_files(spec, i))
+            EXPECT_EQ(slurp(out / name), slurp(fs::path(whole.out_dir) / name)) << name;
+    fs::remove_all(out);
+    fs::remove_all(whole.out_dir);
+}
+
 TEST(PipelineParts, AFramesPartWithoutPrepareIsAnErrorNotASecondBuild) {
     const fs::path out = dir_of("no_prepare");
     PipelineOptions o;

@@ -3,7 +3,8 @@
 #  1. an example spec with --tasks 4 renders frames byte-equal to a local `tracevol render`,
 #     and report.json merges the tasks (nodes, job ids, timings);
 #  2. a cancelled array task, then --resume: only its frames are rendered again;
-#  3. a prepare job that fails (a bad field) fails the chain, its error in report.json.
+#  3. a prepare job that fails (a bad field) fails the chain, its error in report.json;
+#  4. `tracevol cancel DIR` ends the chain, and `submit --wait` exits 1.
 # Usage: run_slurm_tests.sh TRACEVOL REPO_ROOT. Exit 77 (skipped) when not root or without
 # slurm-wlm outside CI. The cluster is stopped at exit, whatever failed.
 set -uo pipefail
@@ -138,6 +139,24 @@ assert "bad.vtk" in r["error"], r["error"]
 PY
 grep -q "failed" "$work/submit3.txt" && pass "submit --wait prints the failure" || fail "no failure line"
 [[ ! -d $out3/frames ]] && pass "no frames job ran" || fail "frames ran after a failed prepare"
+
+# ---- 4. cancel DIR ends the whole chain; --wait says so --------------------------------------
+out4="$work/out four"
+"$bin" submit "$data/spec.json" --to slurm --out "$out4" --tasks 2 --wait >"$work/submit4.txt" 2>&1 &
+waiter=$!
+for i in $(seq 100); do
+    grep -q '"finalize"' "$out4/.tracevol/chain.json" 2>/dev/null && break
+    sleep 0.1
+done
+"$bin" cancel "$out4" && pass "cancel DIR exits 0" || fail "cancel DIR"
+wait "$waiter"
+rc=$?
+[[ $rc -eq 1 ]] && pass "a cancelled chain: --wait exits 1" || { fail "cancelled chain: --wait exit $rc"; cat "$work/submit4.txt"; }
+ids=$(/usr/bin/python3 -c 'import json,sys; print(",".join(json.load(open(sys.argv[1]))["submissions"][0]["jobs"].values()))' "$out4/.tracevol/chain.json")
+[[ -z $(squeue -h -j "$ids" -t pending,running 2>/dev/null) ]] && pass "no job of the cancelled chain left" \
+    || fail "jobs left after cancel: $(squeue -h -j "$ids")"
+"$bin" status "$out4" | grep -q "state: failed" && pass "status of a cancelled chain: failed" \
+    || { fail "status after cancel"; "$bin" status "$out4"; }
 
 echo "slurm tests: $failures failure(s)"
 [[ $failures -eq 0 ]]
