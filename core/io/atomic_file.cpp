@@ -3,10 +3,9 @@
 #include <signal.h>
 #include <unistd.h>
 
-#include <chrono>
-
 #include <atomic>
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <filesystem>
 #include <fstream>

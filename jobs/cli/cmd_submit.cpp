@@ -302,7 +302,8 @@ Json merge_reports(const Json& chain, const RenderSpec& spec, const std::string&
         const bool run = !tasks.empty();
         st["run"] = run;
         st["why"] = run ? "the spec has views and asks for PNG or EXR (" +
-                              std::to_string(tasks.size()) + " Slurm array tasks, their seconds summed)"
+                              std::to_string(tasks.size()) +
+                              " Slurm array tasks, their seconds summed)"
                         : std::string(st["why"]);
         st["seconds"] = frames_seconds;
     }
@@ -311,7 +312,8 @@ Json merge_reports(const Json& chain, const RenderSpec& spec, const std::string&
         for (const std::string& file : frame_files(spec, f)) files.push_back(file);
     for (const auto& f : j["files"]) files.push_back(f);
     files.push_back("report.json");
-    j["frames"] = {{"first", 0}, {"last", spec.animation.frames - 1}, {"of", spec.animation.frames}};
+    j["frames"] = {
+        {"first", 0}, {"last", spec.animation.frames - 1}, {"of", spec.animation.frames}};
     j["files"] = files;
     double first_start = finalize_task.value("started", now_epoch());
     if (prepare.contains("started")) first_start = prepare["started"];
@@ -398,8 +400,7 @@ int slurm_task(const std::vector<std::string>& argv) {
             t["artifacts"] = a;
         }
         t["status"] = "ok";
-        t["seconds"] =
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        t["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         if (job == ChainJob::Finalize) {
             const std::vector<int> missing = missing_frames(spec, out);
             if (!missing.empty()) {
@@ -427,8 +428,7 @@ int slurm_task(const std::vector<std::string>& argv) {
     } catch (const Error& e) {
         t["status"] = "failed";
         t["error"] = e.what();
-        t["seconds"] =
-            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        t["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         write_json(record_path, t);
         write_failed_report(chain, t, out);
         std::fprintf(stderr, "tracevol %s: error: %s\n", name.c_str(), e.what());
@@ -488,7 +488,8 @@ std::string jobcomp_state(const std::string& id) {
     for (std::string line; std::getline(in, line);) {
         if (line.rfind("JobId=" + id + " ", 0) != 0) continue;
         const std::size_t at = line.find(" JobState=");
-        if (at != std::string::npos) state = line.substr(at + 10, line.find(' ', at + 10) - at - 10);
+        if (at != std::string::npos)
+            state = line.substr(at + 10, line.find(' ', at + 10) - at - 10);
     }
     return state;
 }
@@ -625,15 +626,16 @@ Json sbatch_chain(const ChainPlan& plan, const ChainSubmission& s, bool dry_run)
             throw Error(ErrorKind::InvalidArgument, "sbatch",
                         "not found on PATH: submit from a Slurm login node (or --dry-run)");
         const std::string id = trim(r.out).substr(0, trim(r.out).find(';'));
-        if (r.status != 0 || id.empty() || id.find_first_not_of("0123456789") != std::string::npos) {
+        if (r.status != 0 || id.empty() ||
+            id.find_first_not_of("0123456789") != std::string::npos) {
             if (!submitted.empty()) {
                 std::vector<std::string> c = {"scancel"};
                 c.insert(c.end(), submitted.begin(), submitted.end());
                 run_command(c);
             }
             throw Error(ErrorKind::InvalidArgument, "sbatch",
-                        std::string(to_string(job)) + " job refused: " +
-                            trim(r.err.empty() ? r.out : r.err));
+                        std::string(to_string(job)) +
+                            " job refused: " + trim(r.err.empty() ? r.out : r.err));
         }
         jobs[to_string(job)] = id;
         submitted.push_back(id);
@@ -656,8 +658,8 @@ int follow(const std::string& out) {
         }
         if (!st.active) {
             if (st.report && st.report->value("status", "") == "ok") {
-                std::fprintf(stderr, "%s: done: %s/report.json\n",
-                             std::string(chain["id"]).c_str(), out.c_str());
+                std::fprintf(stderr, "%s: done: %s/report.json\n", std::string(chain["id"]).c_str(),
+                             out.c_str());
                 return 0;
             }
             const std::string error = st.report ? st.report->value("error", std::string())
@@ -677,7 +679,8 @@ const std::vector<OptionSpec>& submit_options() {
         {"field", true, false, "FILE  use this field instead of the spec's"},
         {"out", true, false, "DIR  output folder (for slurm: on a filesystem every node sees)"},
         {"wait", false, false, "follow the job; exit 0 only when it succeeded"},
-        {"dry-run", false, false, "print what would be submitted (the batch scripts), submit nothing"},
+        {"dry-run", false, false,
+         "print what would be submitted (the batch scripts), submit nothing"},
         // Slurm.
         {"resume", true, false, "DIR  resubmit what an earlier chain left missing"},
         {"tasks", true, false, "N  frame ranges, one array task each (default 4)"},
@@ -760,8 +763,7 @@ int submit_resume(const Args& args) {
     write_json(chain_file(out), chain);
     std::printf("%s: resubmitted%s %zu task(s) for frames %s: jobs %s\n",
                 std::string(chain["id"]).c_str(), s.prepare ? " prepare and" : "", s.tasks.size(),
-                missing.empty() ? "(none)" : describe_frames(missing).c_str(),
-                jobs.dump().c_str());
+                missing.empty() ? "(none)" : describe_frames(missing).c_str(), jobs.dump().c_str());
     std::fflush(stdout);
     return args.flag("wait") ? follow(out) : 0;
 }
@@ -843,27 +845,28 @@ int cmd_submit(const std::vector<std::string>& argv) {
         return 0;
     }
 
-    Json chain = {{"tracevol_chain", 1},
-                  {"id", plan.id},
-                  {"out", out},
-                  {"spec", spec_path},
-                  {"spec_hash", spec_hash(spec_path)},
-                  {"field", field ? Json(*field) : Json(nullptr)},
-                  {"binary", plan.binary},
-                  {"workdir", plan.workdir},
-                  {"frames", frames},
-                  {"frames_per_task", s.tasks.empty() ? 1 : s.tasks[0].second - s.tasks[0].first + 1},
-                  {"slurm",
-                   {{"partition", so.partition},
-                    {"account", so.account},
-                    {"qos", so.qos},
-                    {"time", so.time},
-                    {"mem", so.mem},
-                    {"cpus_per_task", so.cpus_per_task},
-                    {"gpus_per_task", so.gpus_per_task},
-                    {"constraint", so.constraint},
-                    {"sbatch_args", so.sbatch_args}}},
-                  {"submissions", Json::array()}};
+    Json chain = {
+        {"tracevol_chain", 1},
+        {"id", plan.id},
+        {"out", out},
+        {"spec", spec_path},
+        {"spec_hash", spec_hash(spec_path)},
+        {"field", field ? Json(*field) : Json(nullptr)},
+        {"binary", plan.binary},
+        {"workdir", plan.workdir},
+        {"frames", frames},
+        {"frames_per_task", s.tasks.empty() ? 1 : s.tasks[0].second - s.tasks[0].first + 1},
+        {"slurm",
+         {{"partition", so.partition},
+          {"account", so.account},
+          {"qos", so.qos},
+          {"time", so.time},
+          {"mem", so.mem},
+          {"cpus_per_task", so.cpus_per_task},
+          {"gpus_per_task", so.gpus_per_task},
+          {"constraint", so.constraint},
+          {"sbatch_args", so.sbatch_args}}},
+        {"submissions", Json::array()}};
     Json entry = {{"number", 1},
                   {"prepare", true},
                   {"tasks", Json::array()},
@@ -883,11 +886,12 @@ int cmd_submit(const std::vector<std::string>& argv) {
     }
     chain["submissions"][0]["jobs"] = jobs;
     write_json(chain_file(out), chain);
-    std::printf("%s: prepare job %s, frames job %s (%zu tasks), finalize job %s; "
-                "tracevol status %s\n",
-                plan.id.c_str(), std::string(jobs.value("prepare", "")).c_str(),
-                std::string(jobs.value("frames", "")).c_str(), s.tasks.size(),
-                std::string(jobs.value("finalize", "")).c_str(), shell_quote(out).c_str());
+    std::printf(
+        "%s: prepare job %s, frames job %s (%zu tasks), finalize job %s; "
+        "tracevol status %s\n",
+        plan.id.c_str(), std::string(jobs.value("prepare", "")).c_str(),
+        std::string(jobs.value("frames", "")).c_str(), s.tasks.size(),
+        std::string(jobs.value("finalize", "")).c_str(), shell_quote(out).c_str());
     std::fflush(stdout);
     return args.flag("wait") ? follow(out) : 0;
 }
@@ -911,10 +915,9 @@ int cmd_status(const std::vector<std::string>& argv) {
     std::printf("  frames: %d of %d present%s%s\n", spec.animation.frames - int(missing.size()),
                 spec.animation.frames, missing.empty() ? "" : "; missing ",
                 describe_frames(missing).c_str());
-    const std::string state = st.active ? "running"
-                              : st.report && st.report->value("status", "") == "ok"
-                                  ? "done"
-                                  : "failed";
+    const std::string state = st.active                                             ? "running"
+                              : st.report && st.report->value("status", "") == "ok" ? "done"
+                                                                                    : "failed";
     std::printf("  state: %s", state.c_str());
     if (!st.active && st.report && st.report->contains("error"))
         std::printf(" (%s)", std::string((*st.report)["error"]).c_str());
@@ -935,9 +938,9 @@ int cmd_cancel(const std::vector<std::string>& argv) {
     std::vector<std::string> c = {"scancel"};
     c.insert(c.end(), ids.begin(), ids.end());
     const CommandResult r = run_command(c);
-    if (r.status != 0)
-        throw Error(ErrorKind::Io, "scancel", trim(r.err.empty() ? r.out : r.err));
-    std::printf("%s: cancelled jobs %s\n", std::string(chain["id"]).c_str(), join(ids, " ").c_str());
+    if (r.status != 0) throw Error(ErrorKind::Io, "scancel", trim(r.err.empty() ? r.out : r.err));
+    std::printf("%s: cancelled jobs %s\n", std::string(chain["id"]).c_str(),
+                join(ids, " ").c_str());
     return 0;
 }
 

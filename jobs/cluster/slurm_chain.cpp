@@ -64,16 +64,18 @@ std::string chain_dir(const std::string& out_dir) {
 
 const char* to_string(ChainJob job) {
     switch (job) {
-        case ChainJob::Prepare: return "prepare";
-        case ChainJob::Frames: return "frames";
-        case ChainJob::Finalize: return "finalize";
+        case ChainJob::Prepare:
+            return "prepare";
+        case ChainJob::Frames:
+            return "frames";
+        case ChainJob::Finalize:
+            return "finalize";
     }
     return "?";
 }
 
 std::string batch_script_path(const ChainPlan& plan, const ChainSubmission& s, ChainJob job) {
-    return chain_dir(plan.out_dir) + "/s" + std::to_string(s.number) + "-" + to_string(job) +
-           ".sh";
+    return chain_dir(plan.out_dir) + "/s" + std::to_string(s.number) + "-" + to_string(job) + ".sh";
 }
 
 std::string batch_script(const ChainPlan& plan, const ChainSubmission& s, ChainJob job) {

@@ -21,8 +21,8 @@ using FrameRange = std::pair<int, int>;  // [first, last]
 
 // One submission of a chain: the first, or a --resume of what was missing.
 struct ChainSubmission {
-    int number = 1;        // 1, 2, ...: names its scripts and task files
-    bool prepare = true;   // whether it runs prepare (its artifacts absent or failed)
+    int number = 1;                 // 1, 2, ...: names its scripts and task files
+    bool prepare = true;            // whether it runs prepare (its artifacts absent or failed)
     std::vector<FrameRange> tasks;  // array task i renders tasks[i]; empty: no frames job
 };
 

@@ -28,8 +28,8 @@ bool has(const std::vector<std::string>& v, const std::string& s) {
 }
 
 TEST(SlurmChain, ShellQuoteSurvivesBash) {
-    for (const std::string s : {"plain", "with space", "it's", "'", "$HOME `x` \"q\" \\ ;|&*?",
-                                "new\nline", ""}) {
+    for (const std::string s :
+         {"plain", "with space", "it's", "'", "$HOME `x` \"q\" \\ ;|&*?", "new\nline", ""}) {
         const std::string cmd = "bash -c 'printf %s \"$1\"' _ " + shell_quote(s);
         FILE* p = ::popen(cmd.c_str(), "r");
         ASSERT_TRUE(p);
@@ -43,8 +43,8 @@ TEST(SlurmChain, ShellQuoteSurvivesBash) {
 
 // The script run by bash with a fake tracevol that prints its argv, one per line.
 TEST(SlurmChain, ScriptsPassPathsWithSpacesAndQuotesIntact) {
-    const fs::path root = fs::temp_directory_path() / ("tracevol chain 'test' " +
-                                                       std::to_string(::getpid()));
+    const fs::path root =
+        fs::temp_directory_path() / ("tracevol chain 'test' " + std::to_string(::getpid()));
     fs::remove_all(root);
     fs::create_directories(root / "bin dir");
     const fs::path fake = root / "bin dir" / "trace'vol";
@@ -59,9 +59,10 @@ TEST(SlurmChain, ScriptsPassPathsWithSpacesAndQuotesIntact) {
         const std::string script = (root / "job.sh").string();
         std::ofstream(script) << batch_script(p, s, job);
         ASSERT_EQ(std::system(("SLURM_ARRAY_TASK_ID=1 bash " + shell_quote(script)).c_str()), 0);
-        const fs::path log = fs::path(chain_dir(p.out_dir)) / "logs" /
-                             (job == ChainJob::Frames ? "s2-frames-1.out"
-                                                      : "s2-" + std::string(to_string(job)) + ".out");
+        const fs::path log =
+            fs::path(chain_dir(p.out_dir)) / "logs" /
+            (job == ChainJob::Frames ? "s2-frames-1.out"
+                                     : "s2-" + std::string(to_string(job)) + ".out");
         std::ifstream in(log);
         ASSERT_TRUE(in) << log;
         std::vector<std::string> args;
@@ -122,8 +123,7 @@ TEST(SlurmChain, SbatchArgvCarriesTheIdDependencyAndPassThroughOptions) {
 }
 
 TEST(SlurmChain, FramesSplitEvenlyOrByFramesPerTask) {
-    EXPECT_EQ(split_frames(10, 4, 0),
-              (std::vector<FrameRange>{{0, 2}, {3, 5}, {6, 7}, {8, 9}}));
+    EXPECT_EQ(split_frames(10, 4, 0), (std::vector<FrameRange>{{0, 2}, {3, 5}, {6, 7}, {8, 9}}));
     EXPECT_EQ(split_frames(3, 8, 0), (std::vector<FrameRange>{{0, 0}, {1, 1}, {2, 2}}));
     EXPECT_EQ(split_frames(10, 0, 4), (std::vector<FrameRange>{{0, 3}, {4, 7}, {8, 9}}));
     EXPECT_EQ(split_frames(1, 4, 0), (std::vector<FrameRange>{{0, 0}}));

@@ -41,7 +41,8 @@ bool try_create_lock(const std::string& lock, const std::string& owner) {
     const int fd = ::open(lock.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0644);
     if (fd < 0) {
         if (errno == EEXIST) return false;
-        throw Error(ErrorKind::Io, lock, std::string("cannot create lock: ") + std::strerror(errno));
+        throw Error(ErrorKind::Io, lock,
+                    std::string("cannot create lock: ") + std::strerror(errno));
     }
     const ssize_t n = ::write(fd, owner.data(), owner.size());
     ::close(fd);
@@ -114,8 +115,7 @@ std::string artifact_lock_path(const std::string& path) {
 }
 
 ArtifactSource load_or_build(const std::string& path, const std::function<bool()>& load,
-                             const std::function<void()>& build,
-                             const std::function<void()>& check,
+                             const std::function<void()>& build, const std::function<void()>& check,
                              const ArtifactLockOptions& options) {
     if (load()) return ArtifactSource::Cache;
     const std::string lock = artifact_lock_path(path);

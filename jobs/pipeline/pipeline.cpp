@@ -417,7 +417,8 @@ std::optional<CoherenceArrays> load_coherence(const std::string& path, const Vox
         return {};
     for (auto* v : {&a.coherence, &a.distance}) {
         v->resize(grid.count());
-        if (!in.read(reinterpret_cast<char*>(v->data()), std::streamsize(v->size() * sizeof(float))))
+        if (!in.read(reinterpret_cast<char*>(v->data()),
+                     std::streamsize(v->size() * sizeof(float))))
             return {};
     }
     return a;
@@ -425,10 +426,14 @@ std::optional<CoherenceArrays> load_coherence(const std::string& path, const Vox
 
 const char* part_name(PipelinePart p) {
     switch (p) {
-        case PipelinePart::All: return "all";
-        case PipelinePart::Prepare: return "prepare";
-        case PipelinePart::Frames: return "frames";
-        case PipelinePart::Finalize: return "finalize";
+        case PipelinePart::All:
+            return "all";
+        case PipelinePart::Prepare:
+            return "prepare";
+        case PipelinePart::Frames:
+            return "frames";
+        case PipelinePart::Finalize:
+            return "finalize";
     }
     return "?";
 }
@@ -677,10 +682,10 @@ void stage_lines(PipelineRun& r) {
                 r.seeding = seed_by_coherence(r.field, grid, so);
                 r.lines = std::move(r.seeding.lines);
             } else if (spec.lines.source == LinesSource::Seeds) {
-                throw_if_stopped(trace_streamlines(r.field, r.shifted(spec.lines.seeds),
-                                                   spec.lines.integration, r.options.threads,
-                                                   r.control, &r.lines),
-                                 "lines", r.control);
+                throw_if_stopped(
+                    trace_streamlines(r.field, r.shifted(spec.lines.seeds), spec.lines.integration,
+                                      r.options.threads, r.control, &r.lines),
+                    "lines", r.control);
             } else {
                 r.lines = read_streamlines_vtk(
                     spec.lines.file, std::min(spec.field.max_memory, r.options.memory_limit));
@@ -1081,9 +1086,8 @@ void write_report(PipelineRun& r) {
     // What the reader made of the file: cell data averaged, points masked, a 2-D plane.
     j["field"] = {
         {"dims", {field.dims().x, field.dims().y, field.dims().z}},
-        {"flat_axis", r.flat_axis >= 0
-                          ? nlohmann::ordered_json(std::string(1, "xyz"[r.flat_axis]))
-                          : nlohmann::ordered_json(nullptr)},
+        {"flat_axis", r.flat_axis >= 0 ? nlohmann::ordered_json(std::string(1, "xyz"[r.flat_axis]))
+                                       : nlohmann::ordered_json(nullptr)},
         {"invalid_samples", field.stats().invalid_count},
         {"notes", field.notes()}};
     auto& st = j["stages"] = nlohmann::ordered_json::array();
@@ -1170,8 +1174,8 @@ void write_report(PipelineRun& r) {
     j["seconds"] =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - r.t_start).count();
     result.report_json = j.dump(2) + "\n";
-    const std::string path = options.report_path.empty() ? (r.out / "report.json").string()
-                                                         : options.report_path;
+    const std::string path =
+        options.report_path.empty() ? (r.out / "report.json").string() : options.report_path;
     write_file_atomically(path, [&](std::ostream& o) { o << result.report_json; });
     if (options.report_path.empty()) result.files.push_back("report.json");
 }

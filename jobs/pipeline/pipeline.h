@@ -28,7 +28,8 @@ struct PipelineProgress {
 // Which stages of a spec a run does. All stages run in every part, in the same order; a part
 // skips (with its reason in the report) what another part does, so the parts of a job on a
 // cluster are the stages of one render in another order (docs/cluster.md):
-//   Prepare   field, lines, trace volume and normals into the cache (no GL, no frames);
+//   Prepare   field, lines, trace volume, normals, and the coherence a view draws, into the
+//             cache (no GL, no frames);
 //   Frames    the frames of PipelineOptions::frames, reading lines and volumes from the cache;
 //   Finalize  lines.vtk, coherence.vti and trace.vti, reading the cache.
 // Frames and Finalize never build a cached artifact: one missing from the cache is an error.

@@ -77,8 +77,7 @@ TEST(PipelineParts, PrepareFrameRangesAndFinalizeMakeTheBytesOfOneRun) {
         o.report_path = (out / ("frames" + std::to_string(range.first) + ".json")).string();
         const auto f = by_name(run_pipeline(spec, o));
         // Nothing prepare cached is computed again; coherence is not drawn, so not built.
-        for (const char* s : {"lines", "trace_volume", "normals"})
-            EXPECT_TRUE(f.at(s).cached) << s;
+        for (const char* s : {"lines", "trace_volume", "normals"}) EXPECT_TRUE(f.at(s).cached) << s;
         EXPECT_FALSE(f.at("coherence").run);
         EXPECT_TRUE(f.at("frames").run);
         EXPECT_FALSE(f.at("outputs").run);
@@ -166,9 +165,10 @@ TEST(PipelineParts, FrameFilesNameOneFilePerViewAndFormat) {
     spec.output.exr = true;
     spec.views.push_back(spec.views[0]);
     spec.views[0].name = "a";
-    EXPECT_EQ(frame_files(spec, 7),
-              (std::vector<std::string>{"frames/frame_0007_a.png", "frames/frame_0007_a.exr",
-                                        "frames/frame_0007_view0.png", "frames/frame_0007_view0.exr"}));
+    EXPECT_EQ(
+        frame_files(spec, 7),
+        (std::vector<std::string>{"frames/frame_0007_a.png", "frames/frame_0007_a.exr",
+                                  "frames/frame_0007_view0.png", "frames/frame_0007_view0.exr"}));
 }
 
 }  // namespace

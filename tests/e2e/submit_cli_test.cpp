@@ -12,7 +12,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-const std::string kSpec = std::string(TRACEVOL_DOCS_DIR) + "/examples/animation_l_offset_orbit.json";
+const std::string kSpec =
+    std::string(TRACEVOL_DOCS_DIR) + "/examples/animation_l_offset_orbit.json";
 
 TEST(SubmitCli, DryRunPrintsTheThreeJobsWithQuotedPathsAndSubmitsNothing) {
     const fs::path dir = work_dir();
@@ -21,9 +22,10 @@ TEST(SubmitCli, DryRunPrintsTheThreeJobsWithQuotedPathsAndSubmitsNothing) {
                               "\" --tasks 3 --partition gpu --gpus-per-task 1 "
                               "--sbatch-arg=--exclusive --dry-run");
     ASSERT_EQ(r.status, 0) << r.err;
-    for (const char* s : {"# prepare", "# frames", "# finalize", "'--array=0-2'",
-                          "'--partition=gpu'", "'--exclusive'", "'--kill-on-invalid-dep=yes'",
-                          "slurm-task frames", "array task i renders frame range i of 3: 0:5 6:10 11:15"})
+    for (const char* s :
+         {"# prepare", "# frames", "# finalize", "'--array=0-2'", "'--partition=gpu'",
+          "'--exclusive'", "'--kill-on-invalid-dep=yes'", "slurm-task frames",
+          "array task i renders frame range i of 3: 0:5 6:10 11:15"})
         EXPECT_NE(r.out.find(s), std::string::npos) << s << "\n" << r.out;
     // The folder, shell-quoted: its ' written '\''.
     EXPECT_NE(r.out.find("out dir '\\''q'\\''"), std::string::npos) << r.out;
@@ -36,7 +38,8 @@ TEST(SubmitCli, BadInputIsRefusedBeforeAnySbatch) {
     struct Case {
         std::string args, message;
     } cases[] = {
-        {"submit " + kSpec + " --to http://127.0.0.1:1" + out, "submit --to http: not in this build"},
+        {"submit " + kSpec + " --to http://127.0.0.1:1" + out,
+         "submit --to http: not in this build"},
         {"submit " + kSpec + " --to pbs" + out, "expected slurm or http://HOST:PORT"},
         {"submit " + kSpec + " --to slurm", "--out"},
         {"submit " + kSpec + " --to slurm --tasks 2 --frames-per-task 3" + out, "--tasks"},
