@@ -448,8 +448,15 @@ struct QueueEntry {
 std::vector<QueueEntry> squeue(const std::vector<std::string>& ids) {
     std::vector<QueueEntry> q;
     if (ids.empty()) return q;
-    const CommandResult r =
-        run_command({"squeue", "-h", "-t", "all", "-j", join(ids, ","), "-o", "%i|%T|%N"});
+    CommandResult r;
+    // slurmctld busy (a burst of submissions, a failover): a few tries before giving up.
+    for (int attempt = 0; attempt < 5; ++attempt) {
+        r = run_command({"squeue", "-h", "-t", "all", "-j", join(ids, ","), "-o", "%i|%T|%N"});
+        if (r.status == 0 || r.status == 127 ||
+            r.err.find("Invalid job id") != std::string::npos)
+            break;
+        std::this_thread::sleep_for(std::chrono::seconds(1));
+    }
     if (r.status != 0) {
         // An id slurmctld has forgotten makes squeue fail: the job is long over.
         if (r.err.find("Invalid job id") != std::string::npos) return q;
