@@ -452,8 +452,7 @@ std::vector<QueueEntry> squeue(const std::vector<std::string>& ids) {
     // slurmctld busy (a burst of submissions, a failover): a few tries before giving up.
     for (int attempt = 0; attempt < 5; ++attempt) {
         r = run_command({"squeue", "-h", "-t", "all", "-j", join(ids, ","), "-o", "%i|%T|%N"});
-        if (r.status == 0 || r.status == 127 ||
-            r.err.find("Invalid job id") != std::string::npos)
+        if (r.status == 0 || r.status == 127 || r.err.find("Invalid job id") != std::string::npos)
             break;
         std::this_thread::sleep_for(std::chrono::seconds(1));
     }
@@ -764,7 +763,16 @@ int submit_resume(const Args& args) {
         std::error_code ec;
         fs::remove(fs::path(out) / "report.json", ec);
     }
-    const Json jobs = sbatch_chain(plan, s, args.flag("dry-run"));
+    Json jobs;
+    try {
+        jobs = sbatch_chain(plan, s, args.flag("dry-run"));
+    } catch (...) {
+        if (!args.flag("dry-run")) {  // nothing of it in the queue: the chain as it was
+            chain["submissions"].erase(chain["submissions"].size() - 1);
+            write_json(chain_file(out), chain);
+        }
+        throw;
+    }
     if (args.flag("dry-run")) return 0;
     chain["submissions"].back()["jobs"] = jobs;
     write_json(chain_file(out), chain);

@@ -2,12 +2,14 @@
 # A one-node Slurm cluster for tests, as root: state, logs and pid files in one folder, ports
 # chosen per run (two runs cannot collide), auth/none (no munged), no accounting (a finished
 # job's state is in the jobcomp file). ../../../shared/notes/slurm.md has what was found to work.
-# Usage (sourced): start_cluster DIR; stop_cluster DIR. start_cluster exports SLURM_CONF.
+# Usage (sourced): start_cluster DIR [CONF_LINE...]; stop_cluster DIR. start_cluster exports
+# SLURM_CONF; extra slurm.conf lines (SchedulerParameters=...) may follow DIR.
 
 free_port() { /usr/bin/python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1",0)); print(s.getsockname()[1])'; }
 
 start_cluster() {
     local d=$1
+    shift
     mkdir -p "$d/state" "$d/spool"
     local ctld_port slurmd_port mem
     ctld_port=$(free_port)
@@ -42,6 +44,8 @@ ReturnToService=2
 NodeName=localhost NodeAddr=127.0.0.1 CPUs=$(nproc) RealMemory=$mem State=UNKNOWN
 PartitionName=debug Nodes=localhost Default=YES MaxTime=INFINITE State=UP
 CONF
+    local line
+    for line in "$@"; do echo "$line" >>"$d/slurm.conf"; done
     export SLURM_CONF=$d/slurm.conf
     slurmctld -f "$SLURM_CONF" || return 1
     slurmd -f "$SLURM_CONF" -N localhost || return 1
