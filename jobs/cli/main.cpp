@@ -4,7 +4,6 @@
 
 int main(int argc, char** argv) {
     std::vector<tracevol::cli::ExtraCommand> extra = tracevol::cli::server_commands();
-    // Hidden (no usage line) until `tracevol submit --to http://...` calls it.
-    extra.push_back({"submit-http", "", tracevol::cli::run_submit_http});
+    tracevol::cli::set_submit_http(tracevol::cli::run_submit_http);
     return tracevol::cli::run_cli(argc, argv, extra);
 }

@@ -1,4 +1,4 @@
-// `tracevol submit-http` (the --to http:// half of `tracevol submit`) against a real
+// `tracevol submit --to http://...` against a real
 // `tracevol serve`, and against small fake servers in this process (cpp-httplib) that lose an
 // answer, or send hostile names and sizes.
 #include <poll.h>
@@ -58,7 +58,7 @@ TEST_F(ServerTest, SubmitWaitDownloadsTheFramesOfALocalRender) {
         << slurp(dir_ / "render.err");
     Server s(dir_ / "data");
     std::string out, err;
-    const int rc = run_tracevol({"submit-http", spec.string(), "--to", url_of(s.port()), "--out",
+    const int rc = run_tracevol({"submit", spec.string(), "--to", url_of(s.port()), "--out",
                                  (dir_ / "remote").string(), "--wait"},
                                 dir_ / "submit", &out, &err);
     ASSERT_EQ(rc, 0) << err;
@@ -84,7 +84,7 @@ TEST_F(ServerTest, SubmitWaitDownloadsTheFramesOfALocalRender) {
     const fs::path lines_spec = write_spec(dir_ / "lines.json", R"({"version": 1,
       "field": "uploaded.vtk", "lines": {"source": "seeds", "seeds": [[1.0, -0.25, 3.5]]},
       "output": {"png": false, "lines_vtk": true}})");
-    ASSERT_EQ(run_tracevol({"submit-http", lines_spec.string(), "--field", field.string(), "--to",
+    ASSERT_EQ(run_tracevol({"submit", lines_spec.string(), "--field", field.string(), "--to",
                             url_of(s.port()), "--out", (dir_ / "lines").string(), "--wait"},
                            dir_ / "upload", &out, &err),
               0)
@@ -98,7 +98,7 @@ TEST_F(ServerTest, SubmitOfARefusedSpecExitsTwoWithThePointer) {
           "views": [{"mode": "no-such-mode"}]})");
     Server s(dir_ / "data");
     std::string out, err;
-    EXPECT_EQ(run_tracevol({"submit-http", spec.string(), "--to", url_of(s.port()), "--wait"},
+    EXPECT_EQ(run_tracevol({"submit", spec.string(), "--to", url_of(s.port()), "--wait"},
                            dir_ / "submit", &out, &err),
               2);
     EXPECT_TRUE(out.empty()) << out;
@@ -111,11 +111,11 @@ TEST_F(ServerTest, SubmitOfARefusedSpecExitsTwoWithThePointer) {
     fs::permissions(tokens, fs::perms::owner_read | fs::perms::owner_write);
     Server t(dir_ / "data2", {"--token-file", tokens.string()});
     const fs::path good = write_spec(dir_ / "good.json", kTiny);
-    EXPECT_EQ(run_tracevol({"submit-http", good.string(), "--to", url_of(t.port())}, dir_ / "anon",
+    EXPECT_EQ(run_tracevol({"submit", good.string(), "--to", url_of(t.port())}, dir_ / "anon",
                            &out, &err, {"TRACEVOL_TOKEN=wrong-token-0123456789"}),
               2);
     EXPECT_NE(err.find("unauthorized"), std::string::npos) << err;
-    EXPECT_EQ(run_tracevol({"submit-http", good.string(), "--to", url_of(t.port())}, dir_ / "alice",
+    EXPECT_EQ(run_tracevol({"submit", good.string(), "--to", url_of(t.port())}, dir_ / "alice",
                            &out, &err, {"TRACEVOL_TOKEN=alice-token-0123456789"}),
               0)
         << err;
@@ -123,7 +123,7 @@ TEST_F(ServerTest, SubmitOfARefusedSpecExitsTwoWithThePointer) {
     const int port = t.port();
     t.stop(SIGTERM);
     const auto t0 = Clock::now();
-    EXPECT_EQ(run_tracevol({"submit-http", good.string(), "--to", url_of(port), "--retries", "2"},
+    EXPECT_EQ(run_tracevol({"submit", good.string(), "--to", url_of(port), "--retries", "2"},
                            dir_ / "gone", &out, &err),
               1);
     EXPECT_NE(err.find("cannot reach"), std::string::npos) << err;
@@ -136,7 +136,7 @@ TEST_F(ServerTest, SubmitWaitOnATerminalShowsABarWithAnEta) {
     Server s(dir_ / "data");
     const fs::path spec_file = write_spec(dir_ / "some.json", spec(60));
     std::vector<std::string> args = {
-        TRACEVOL_BINARY,  "submit-http", spec_file.string(),      "--to",
+        TRACEVOL_BINARY,  "submit", spec_file.string(),      "--to",
         url_of(s.port()), "--out",       (dir_ / "out").string(), "--wait"};
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());
@@ -214,7 +214,7 @@ TEST_F(ServerTest, ASubmissionRetriedAfterA503MakesOneJob) {
     const fs::path spec = write_spec(dir_ / "tiny.json", kTiny);
     std::string out, err;
     const auto t0 = Clock::now();
-    ASSERT_EQ(run_tracevol({"submit-http", spec.string(), "--to", url_of(port)}, dir_ / "submit",
+    ASSERT_EQ(run_tracevol({"submit", spec.string(), "--to", url_of(port)}, dir_ / "submit",
                            &out, &err),
               0)
         << err;
@@ -238,7 +238,7 @@ TEST_F(ServerTest, CtrlCWhileWaitingCancelsTheJobUnlessDetached) {
     const fs::path long_spec = write_spec(dir_ / "long.json", spec(3000));
     for (const bool detach : {false, true}) {
         std::vector<std::string> args = {
-            "submit-http", long_spec.string(),      "--to",  url_of(s.port()),
+            "submit", long_spec.string(),      "--to",  url_of(s.port()),
             "--out",       (dir_ / "out").string(), "--wait"};
         if (detach) args.push_back("--detach");
         Child child(args, dir_ / (detach ? "detached" : "attached"));
@@ -313,7 +313,7 @@ TEST_F(ServerTest, AHostileServerCannotWriteOutsideOut) {
     fs::create_directories(out);
     fs::create_directory_symlink(dir_, out / "link");  // a link already in --out
     const auto run = [&](const std::vector<std::string>& extra = {}) {
-        std::vector<std::string> args = {"submit-http", spec.string(), "--to",  url_of(h.port()),
+        std::vector<std::string> args = {"submit", spec.string(), "--to",  url_of(h.port()),
                                          "--out",       out.string(),  "--wait"};
         args.insert(args.end(), extra.begin(), extra.end());
         std::string o, err;
