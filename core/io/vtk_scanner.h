@@ -304,7 +304,8 @@ inline bool parse_version(const std::string& v, int* major, int* minor) {
 // The four header lines of a legacy file: magic and version (2.0 to 5.1), title, ASCII or
 // BINARY, and DATASET `dataset` (lower case, e.g. "polydata"). Returns true for BINARY.
 // `needs` ends the message for another dataset type ("only STRUCTURED_POINTS is supported");
-// `also` is a second accepted type, and `found` receives the type read (lower case).
+// `also` lists other accepted types (space-separated), and `found` receives the type read
+// (lower case).
 inline bool read_preamble(Scanner& s, const std::string& path, const std::string& dataset,
                           const std::string& needs, const std::string& also = "",
                           std::string* found = nullptr) {
@@ -355,7 +356,8 @@ inline bool read_preamble(Scanner& s, const std::string& path, const std::string
     }
     if (keyword != "dataset") fail(ErrorKind::Format, "expected DATASET, got '" + keyword + "'");
     const std::string type = token("dataset type");
-    if (lower(type) != dataset && (also.empty() || lower(type) != also))
+    if (lower(type) != dataset &&
+        (also.empty() || (" " + also + " ").find(" " + lower(type) + " ") == std::string::npos))
         fail(ErrorKind::Unsupported, "dataset type is " + type + "; " + needs);
     if (found) *found = lower(type);
     return binary;

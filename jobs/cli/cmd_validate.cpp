@@ -147,6 +147,7 @@ int cmd_validate(const std::vector<std::string>& argv) {
             ReadOptions read;
             read.memory_limit = spec.field.max_memory;
             read.array_name = spec.field.array;
+            read.resample = spec.field.resample;
             const VectorField f = load_field(spec.field.source, read, threads);
             box = f.bounds();
             dims = f.dims();

@@ -12,6 +12,10 @@ std::vector<OptionSpec> field_option_specs() {
         {"max-memory", true, false,
          "BYTES  refuse fields needing more (default 8G; K/M/G suffixes)"},
         {"array", true, false, "NAME  which vector array to load from a file with several"},
+        {"resample", true, false,
+         "NXxNYxNZ  grid a .vts/.vtu (curvilinear, unstructured) field is resampled onto"},
+        {"resample-max-points", true, false,
+         "N  most points of the automatic resample grid (default 16777216)"},
         {"raw-dims", true, false, "NXxNYxNZ  read the file as headerless raw with these dims"},
         {"raw-type", true, false, "TYPE  raw sample type: float32 (default) or float64"},
         {"raw-big-endian", false, false, "raw data is big-endian"},
@@ -73,6 +77,20 @@ ReadOptions read_options_from(const Args& args) {
     ReadOptions r;
     if (auto m = args.str("max-memory")) r.memory_limit = parse_bytes(*m, "--max-memory");
     r.array_name = args.str_or("array", "");
+    r.resample.threads = threads_from(args);
+    if (auto d = args.str("resample")) r.resample.dims = parse_dims(*d, "--resample");
+    if (auto n = args.str("resample-max-points")) {
+        const auto v = parse_integer(*n);
+        if (!v || *v < 8) {
+            throw Error(ErrorKind::InvalidArgument, "--resample-max-points",
+                        "'" + *n + "' is not a whole number of at least 8");
+        }
+        r.resample.max_points = std::uint64_t(*v);
+    }
+    if (args.has("resample") && args.has("resample-max-points")) {
+        throw Error(ErrorKind::InvalidArgument, "--resample-max-points",
+                    "give --resample (a fixed grid) or --resample-max-points, not both");
+    }
     const bool any_raw = args.has("raw-type") || args.has("raw-big-endian") ||
                          args.has("raw-header") || args.has("raw-origin") ||
                          args.has("raw-spacing");

@@ -457,6 +457,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         ReadOptions ro;
         ro.memory_limit = std::min(spec.field.max_memory, options.memory_limit);
         ro.array_name = spec.field.array;
+        ro.resample = spec.field.resample;
         ro.allow_external_files = options.allow_external_files;
         field = load_field(spec.field.source, ro, options.threads);
         flat_axis = field.flat_axis();

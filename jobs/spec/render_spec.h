@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/appearance/appearance_texture.h"
+#include "core/field/readers/field_reader.h"
 #include "core/math/camera.h"
 #include "core/render/raycaster.h"
 #include "core/seeding/coherence_seeder.h"
@@ -33,6 +34,8 @@ struct FieldSpec {
     std::string source = "builtin:tornado:64";  // a file path or builtin:NAME[:N]
     std::string array;                          // for files with several vector arrays
     std::uint64_t max_memory = kDefaultMemoryLimit;
+    // The uniform grid curvilinear and unstructured files are resampled onto.
+    ResampleOptions resample;
 };
 
 enum class LinesSource {

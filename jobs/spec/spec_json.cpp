@@ -685,12 +685,33 @@ void check_field_source(Checker& c, const std::string& ptr, const FieldSpec& f) 
         c.error(ptr,
                 "headerless .raw files need a layout that spec version 1 cannot give; convert "
                 "to .vti or .nrrd (or describe it with a .nhdr header)");
-    } else if (ext != ".vtk" && ext != ".vti" && ext != ".vtr" && ext != ".nrrd" &&
-               ext != ".nhdr" && ext != ".vec") {
+    } else if (ext != ".vtk" && ext != ".vti" && ext != ".vtr" && ext != ".vts" && ext != ".vtu" &&
+               ext != ".nrrd" && ext != ".nhdr" && ext != ".vec") {
         c.error(ptr, in_quotes(f.source) +
-                         " is neither builtin:NAME nor a file ending in .vtk, .vti, .vtr, .nrrd, "
-                         ".nhdr or .vec");
+                         " is neither builtin:NAME nor a file ending in .vtk, .vti, .vtr, .vts, "
+                         ".vtu, .nrrd, .nhdr or .vec");
     }
+}
+
+// field.resample: {"dims": [NX, NY, NZ]} (a fixed grid) or {"max_points": N} (a cap on the
+// automatic one), not both.
+void check_resample(Checker& c, const Json* v, const std::string& ptr, ResampleOptions* r) {
+    const Json* j = object_or_null(c, v, ptr);
+    if (!j) return;
+    Obj o(c, *j, ptr);
+    const Json* d = o.get("dims");
+    const Json* m = o.get("max_points");
+    if (d && m) {
+        c.error(o.at("max_points"), "give dims (a fixed grid) or max_points, not both");
+    } else if (d) {
+        read_dims(c, *d, o.at("dims"), 1, 4096, false, &r->dims);
+    } else if (m) {
+        std::int64_t n = 0;
+        if (read_integer(c, *m, o.at("max_points"), 8, std::int64_t(1) << 34, &n)) {
+            r->max_points = std::uint64_t(n);
+        }
+    }
+    o.finish();
 }
 
 void check_field(Checker& c, const Json* v, FieldSpec* f) {
@@ -711,6 +732,13 @@ void check_field(Checker& c, const Json* v, FieldSpec* f) {
         o.string("array", false, &f->array);
     }
     if (const Json* m = o.get("max_memory")) read_bytes(c, *m, o.at("max_memory"), &f->max_memory);
+    if (source_ok && is_builtin_name(f->source)) {
+        o.forbid("resample",
+                 "builtin fields are sampled on their own grid; resample is for "
+                 "curvilinear and unstructured files");
+    } else if (const Json* r = o.get("resample")) {
+        check_resample(c, r, o.at("resample"), &f->resample);
+    }
     o.finish();
     if (source_ok) check_field_source(c, o.at("source"), *f);
 }
@@ -1713,6 +1741,14 @@ nlohmann::ordered_json resolved_spec_json(const RenderSpec& spec) {
     field["source"] = spec.field.source;
     if (!is_builtin_name(spec.field.source)) field["array"] = spec.field.array;
     field["max_memory"] = spec.field.max_memory;
+    const ResampleOptions& rs = spec.field.resample;
+    if (is_builtin_name(spec.field.source)) {
+        // sampled on their own grid: no resampling
+    } else if (rs.dims.count() > 0) {
+        field["resample"] = {{"dims", Json::array({rs.dims.x, rs.dims.y, rs.dims.z})}};
+    } else {
+        field["resample"] = {{"max_points", rs.max_points}};
+    }
     j["field"] = field;
     j["lines"] = lines_json(spec.lines);
     Json volumes = Json::object();

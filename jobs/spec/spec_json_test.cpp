@@ -200,6 +200,36 @@ TEST(SpecJson, WrongType) {
               "/animation/orbit_axis: expected [x, y, z], got an array of 2 elements");
 }
 
+TEST(SpecJson, FieldResampleIsAFixedGridOrACapAndOnlyForFiles) {
+    RenderSpec spec;
+    ASSERT_TRUE(check(R"({"version": 1, "field": {"source": "flow.vtu",
+        "resample": {"dims": [64, 32, 1]}}})",
+                      &spec)
+                    .empty());
+    EXPECT_EQ(spec.field.resample.dims, (Dims{64, 32, 1}));
+    EXPECT_EQ(resolved_spec_json(spec)["field"]["resample"]["dims"][1], 32);
+    ASSERT_TRUE(check(R"({"version": 1, "field": {"source": "flow.vts",
+        "resample": {"max_points": 1000}}})",
+                      &spec)
+                    .empty());
+    EXPECT_EQ(spec.field.resample.max_points, 1000u);
+    EXPECT_EQ(only_error(R"({"version": 1, "field": {"source": "f.vtu",
+        "resample": {"dims": 64, "max_points": 1000}}})"),
+              "/field/resample/max_points: give dims (a fixed grid) or max_points, not both");
+    EXPECT_EQ(only_error(R"({"version": 1, "field": {"source": "f.vtu",
+        "resample": {"dims": [64, 0, 3]}}})")
+                  .rfind("/field/resample/dims/1: ", 0),
+              0u);
+    EXPECT_EQ(only_error(R"({"version": 1, "field": {"source": "f.vtu",
+        "resample": {"dim": 64}}})")
+                  .rfind("/field/resample/dim: unknown key", 0),
+              0u);
+    EXPECT_EQ(only_error(R"({"version": 1, "field": {"source": "builtin:abc:16",
+        "resample": {"dims": 8}}})")
+                  .rfind("/field/resample: builtin fields", 0),
+              0u);
+}
+
 TEST(SpecJson, OutOfRange) {
     EXPECT_EQ(only_error(R"({"version": 1, "views": [{"thickness": 0}]})"),
               "/views/0/thickness: 0 is not in (0, inf)");
@@ -519,6 +549,7 @@ std::vector<std::string> variant_specs() {
         R"({"version": 1, "views": [{"appearance": {"file": "t.nrrd"}}]})",
         R"({"version": 1, "field": "data/flow.vti", "output": {"coherence_vti": true,
             "trace_vti": true, "exr": true}})",
+        R"({"version": 1, "field": {"source": "data/flow.vtu", "resample": {"dims": [32, 32, 8]}}})",
     };
 }
 

@@ -72,6 +72,10 @@ TEST(Cli, InfoSaysWhatTheReaderMadeOfSolverOutput) {
         {"/solver/burgers_rect.vtk", "resampled onto a uniform"},
         {"/solver/slice_2d.vti", "2 components, read as (u, v, 0)"},
         {"/solver/burgers_rotated.vti", "rotated image of 13 x 13 x 5 points"},
+        {"/solver/burgers_ogrid.vts", "structured grid of 1125 points and 768 cells"},
+        {"/solver/burgers_tets.vtu", "unstructured grid of 845 points and 3456 cells"},
+        {"/solver/burgers_tets42.vtk", "unstructured grid of 845 points and 3456 cells"},
+        {"/solver/burgers_split.pvtu", "merged PUnstructuredGrid (2 pieces"},
     };
     for (const auto& [f, note] : cases) {
         const Result r = tracevol("info " + kData + f + " --json");
@@ -81,11 +85,16 @@ TEST(Cli, InfoSaysWhatTheReaderMadeOfSolverOutput) {
     }
     const Result flat = tracevol("info " + kData + "/solver/slice_2d.vti");
     EXPECT_NE(flat.out.find("2-D: an x-y plane"), std::string::npos) << flat.out;
-    // --array finds a cell array; a curvilinear file is refused with what to do.
+    // --array finds a cell array; --resample fixes the grid; polygonal data is refused with
+    // what to do.
     EXPECT_EQ(tracevol("info " + kData + "/solver/burgers_cells.vtk --array velocity").status, 0);
-    const Result vts = tracevol("info " + (work_dir() / "grid.vts").string());
-    EXPECT_NE(vts.status, 0);
-    EXPECT_NE(vts.err.find("Resample To Image"), std::string::npos) << vts.err;
+    const Result fixed =
+        tracevol("info " + kData + "/solver/burgers_tets.vtu --resample 21x21x6 --json");
+    ASSERT_EQ(fixed.status, 0) << fixed.err;
+    EXPECT_NE(fixed.out.find("21 x 21 x 6"), std::string::npos) << fixed.out;
+    const Result vtp = tracevol("info " + (work_dir() / "surface.vtp").string());
+    EXPECT_NE(vtp.status, 0);
+    EXPECT_NE(vtp.err.find("Resample To Image"), std::string::npos) << vtp.err;
 }
 
 TEST(Cli, TraceWritesPolydataAndAJsonSummary) {

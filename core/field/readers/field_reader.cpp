@@ -1,5 +1,5 @@
-// read_field_file: picks a reader by file extension (case-insensitive); .vtr goes to the .vti
-// reader, which reads RectilinearGrid too. An explicit raw layout
+// read_field_file: picks a reader by file extension (case-insensitive); .vtr, .vts and .vtu go
+// to the .vti reader, which reads every VTK XML dataset but PolyData. An explicit raw layout
 // overrides the extension, so any file can be read as headerless samples.
 #include "core/field/readers/field_reader.h"
 
@@ -17,6 +17,8 @@ namespace tracevol {
 namespace {
 
 const char* const kAxis[3] = {"x", "y", "z"};
+const std::string kKnown =
+    ".vtk, .vti, .vtr, .vts, .vtu, .vtm, .pvti, .pvtr, .pvts, .pvtu, .nrrd, .nhdr, .vec, .raw";
 
 std::string num(double v) {
     char buf[32];
@@ -58,13 +60,14 @@ void check_field_grid(const std::string& path, Dims dims, Vec3 origin, Vec3 spac
         const double hi = origin[a] + (dims[a] - 1) * spacing[a];
         if (!std::isfinite(hi) || !(hi > origin[a])) {
             throw Error(ErrorKind::Format, path,
-                        std::string("the box along ") + kAxis[a] + " runs from " +
-                            num(origin[a]) + " to " + num(hi) + " (" + std::to_string(dims[a]) +
+                        std::string("the box along ") + kAxis[a] + " runs from " + num(origin[a]) +
+                            " to " + num(hi) + " (" + std::to_string(dims[a]) +
                             " samples, spacing " + num(spacing[a]) +
                             "): the field's box has no volume");
         }
     }
-    if (const std::string problem = grid_geometry_problem(dims, origin, spacing); !problem.empty()) {
+    if (const std::string problem = grid_geometry_problem(dims, origin, spacing);
+        !problem.empty()) {
         throw Error(ErrorKind::Format, path, problem);
     }
 }
@@ -76,7 +79,9 @@ VectorField read_field_file(const std::string& path, const ReadOptions& options)
     std::transform(ext.begin(), ext.end(), ext.begin(),
                    [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
     if (ext == ".vtk") return read_vtk_legacy(path, options);
-    if (ext == ".vti" || ext == ".vtr") return read_vti(path, options);
+    if (ext == ".vti" || ext == ".vtr" || ext == ".vts" || ext == ".vtu") {
+        return read_vti(path, options);
+    }
     if (ext == ".nrrd" || ext == ".nhdr") return read_nrrd(path, options);
     if (ext == ".vec") return read_osu_vec(path, options);
     if (ext == ".raw") {
@@ -84,19 +89,21 @@ VectorField read_field_file(const std::string& path, const ReadOptions& options)
                     "a .raw file has no header: its layout (dims, and optionally origin, "
                     "spacing, type, endianness, header bytes) must be given");
     }
-    if (ext == ".vts" || ext == ".vtu" || ext == ".vtm" || ext == ".vtp" || ext == ".pvti" ||
-        ext == ".pvtr" || ext == ".pvts" || ext == ".pvtu" || ext == ".pvd") {
+    if (ext == ".vtm" || ext == ".pvti" || ext == ".pvtr" || ext == ".pvts" || ext == ".pvtu") {
+        return read_vtk_collection(path, options);
+    }
+    if (ext == ".vtp" || ext == ".pvd") {
         throw Error(ErrorKind::Unsupported, path,
                     "a VTK " + ext +
-                        " file (curvilinear, unstructured, multiblock or parallel data) is not "
-                        "read yet; in ParaView, apply Filters > Resample To Image (for parallel "
-                        "pieces: Merge Blocks first) and save the result as .vti; known: .vtk, "
-                        ".vti, .vtr, .nrrd, .nhdr, .vec, .raw");
+                        " file (polygonal data, or a time collection) is not read; load one of a "
+                        ".pvd's datasets, or in ParaView resample onto an image (Filters > "
+                        "Resample To Image) and save the result as .vti; known: " +
+                        kKnown);
     }
     throw Error(
         ErrorKind::Unsupported, path,
         (ext.empty() ? std::string("no file extension") : "unknown file extension '" + ext + "'") +
-            "; known: .vtk, .vti, .vtr, .nrrd, .nhdr, .vec, .raw");
+            "; known: " + kKnown);
 }
 
 }  // namespace tracevol

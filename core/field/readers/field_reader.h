@@ -16,6 +16,15 @@ namespace tracevol {
 
 enum class ScalarType { Float32, Float64 };
 
+// The uniform grid a non-uniform dataset (curvilinear, unstructured) is resampled onto.
+struct ResampleOptions {
+    // Points per axis; all zero = automatic: the data's bounds at the mesh's median cell size.
+    Dims dims;
+    // The most points an automatic grid may have (it is coarsened, keeping its aspect).
+    std::uint64_t max_points = std::uint64_t(1) << 24;
+    int threads = 0;  // for point location; the result does not depend on it
+};
+
 // Layout of a headerless raw file: vx vy vz per sample, x fastest.
 struct RawLayout {
     Dims dims;
@@ -34,15 +43,19 @@ struct ReadOptions {
     // Name of the array to load when a file holds several vector arrays; empty = the first
     // 3-component array (VTK: the active VECTORS, then any 3-component array).
     std::string array_name;
-    // Whether a file may name another file for the reader to open. Of the formats here only
-    // NRRD can (detached data, "data file:"); with this off such a header is refused at that
-    // line before anything but `path` is opened. The CLI reads the user's own files with it on;
-    // the server reads uploads with it off (docs/security.md).
+    // Whether a file may name another file for the reader to open. NRRD can (detached data,
+    // "data file:"; with this off such a header is refused at that line before anything but
+    // `path` is opened), and .vtm / .pvt* files name their pieces (refused outright with this
+    // off). The CLI reads the user's own files with it on; the server reads uploads with it off
+    // (docs/security.md).
     bool allow_external_files = true;
+    // Curvilinear and unstructured grids (.vts, .vtu, legacy STRUCTURED_GRID and
+    // UNSTRUCTURED_GRID) onto a uniform grid.
+    ResampleOptions resample;
 };
 
-// Chooses the reader by extension (.vtk, .vti, .nrrd, .nhdr, .vec, .raw); an unknown
-// extension is an error listing the known ones.
+// Chooses the reader by extension (.vtk, .vti, .vtr, .vts, .vtu, .vtm, .pvt*, .nrrd, .nhdr,
+// .vec, .raw); an unknown extension is an error listing the known ones.
 VectorField read_field_file(const std::string& path, const ReadOptions& options = {});
 
 // Refuses a grid without area, naming `path`: fewer than 2 samples along two or more axes. One
@@ -58,6 +71,10 @@ void check_field_grid(const std::string& path, Dims dims, Vec3 origin, Vec3 spac
 
 VectorField read_vtk_legacy(const std::string& path, const ReadOptions& options = {});
 VectorField read_vti(const std::string& path, const ReadOptions& options = {});
+// .vtm (multiblock) and .pvti, .pvtr, .pvts, .pvtu (parallel pieces): the pieces, each inside
+// the file's folder, merged and resampled onto a uniform grid; refused outright without
+// ReadOptions::allow_external_files.
+VectorField read_vtk_collection(const std::string& path, const ReadOptions& options = {});
 VectorField read_nrrd(const std::string& path, const ReadOptions& options = {});
 VectorField read_osu_vec(const std::string& path, const ReadOptions& options = {});
 VectorField read_raw(const std::string& path, const RawLayout& layout,

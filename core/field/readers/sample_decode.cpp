@@ -32,15 +32,42 @@ float to_float(double v) {
     return static_cast<float>(v);
 }
 
-template <typename T>
-void decode_as(const std::uint8_t* src, std::size_t count, bool big_endian, float* dst) {
+template <typename T, typename Out>
+void decode_as(const std::uint8_t* src, std::size_t count, bool big_endian, Out* dst) {
     for (std::size_t i = 0; i < count; ++i) {
         const T v = load_scalar<T>(src + i * sizeof(T), big_endian);
-        if constexpr (std::is_same_v<T, double>) {
+        if constexpr (std::is_same_v<T, double> && std::is_same_v<Out, float>) {
             dst[i] = to_float(v);
         } else {
-            dst[i] = static_cast<float>(v);
+            dst[i] = static_cast<Out>(v);
         }
+    }
+}
+
+template <typename Out>
+void decode_into(const std::uint8_t* src, std::size_t count, SampleType type, bool big_endian,
+                 Out* dst) {
+    switch (type) {
+        case SampleType::Int8:
+            return decode_as<std::int8_t>(src, count, big_endian, dst);
+        case SampleType::UInt8:
+            return decode_as<std::uint8_t>(src, count, big_endian, dst);
+        case SampleType::Int16:
+            return decode_as<std::int16_t>(src, count, big_endian, dst);
+        case SampleType::UInt16:
+            return decode_as<std::uint16_t>(src, count, big_endian, dst);
+        case SampleType::Int32:
+            return decode_as<std::int32_t>(src, count, big_endian, dst);
+        case SampleType::UInt32:
+            return decode_as<std::uint32_t>(src, count, big_endian, dst);
+        case SampleType::Int64:
+            return decode_as<std::int64_t>(src, count, big_endian, dst);
+        case SampleType::UInt64:
+            return decode_as<std::uint64_t>(src, count, big_endian, dst);
+        case SampleType::Float32:
+            return decode_as<float>(src, count, big_endian, dst);
+        case SampleType::Float64:
+            return decode_as<double>(src, count, big_endian, dst);
     }
 }
 
@@ -98,38 +125,26 @@ SampleType to_sample_type(ScalarType type) {
 
 void decode_samples(const std::uint8_t* src, std::size_t count, SampleType type, bool big_endian,
                     float* dst) {
-    switch (type) {
-        case SampleType::Int8:
-            return decode_as<std::int8_t>(src, count, big_endian, dst);
-        case SampleType::UInt8:
-            return decode_as<std::uint8_t>(src, count, big_endian, dst);
-        case SampleType::Int16:
-            return decode_as<std::int16_t>(src, count, big_endian, dst);
-        case SampleType::UInt16:
-            return decode_as<std::uint16_t>(src, count, big_endian, dst);
-        case SampleType::Int32:
-            return decode_as<std::int32_t>(src, count, big_endian, dst);
-        case SampleType::UInt32:
-            return decode_as<std::uint32_t>(src, count, big_endian, dst);
-        case SampleType::Int64:
-            return decode_as<std::int64_t>(src, count, big_endian, dst);
-        case SampleType::UInt64:
-            return decode_as<std::uint64_t>(src, count, big_endian, dst);
-        case SampleType::Float32:
-            return decode_as<float>(src, count, big_endian, dst);
-        case SampleType::Float64:
-            return decode_as<double>(src, count, big_endian, dst);
-    }
+    decode_into(src, count, type, big_endian, dst);
 }
 
-std::vector<float> read_samples(const std::string& path, std::uint64_t offset, std::uint64_t count,
-                                SampleType type, bool big_endian, std::uint64_t limit) {
+void decode_samples(const std::uint8_t* src, std::size_t count, SampleType type, bool big_endian,
+                    double* dst) {
+    decode_into(src, count, type, big_endian, dst);
+}
+
+namespace {
+
+template <typename Out>
+std::vector<Out> read_samples_as(const std::string& path, std::uint64_t offset, std::uint64_t count,
+                                 SampleType type, bool big_endian, std::uint64_t limit) {
     const std::size_t elem = sample_size(type);
-    const std::uint64_t out_bytes = checked_product(path, limit, {count, sizeof(float)});
+    const std::uint64_t out_bytes = checked_product(path, limit, {count, sizeof(Out)});
     const std::uint64_t data_bytes = checked_product(path, UINT64_MAX, {count, elem});
     // Float32 in host order is read straight into the result; anything else goes through a
     // staging buffer.
-    const bool direct = type == SampleType::Float32 && big_endian != host_is_little_endian();
+    const bool direct = std::is_same_v<Out, float> && type == SampleType::Float32 &&
+                        big_endian != host_is_little_endian();
     const std::uint64_t staging = direct ? 0 : std::min(data_bytes, kStagingBytes);
     check_memory_limit(path, out_bytes + staging, limit);
 
@@ -148,7 +163,7 @@ std::vector<float> read_samples(const std::string& path, std::uint64_t offset, s
         throw Error(ErrorKind::Io, at_byte(path, offset), "cannot seek");
     }
 
-    std::vector<float> out(count);
+    std::vector<Out> out(count);
     if (direct) {
         if (count > 0 && std::fread(out.data(), sizeof(float), count, f.get()) != count) {
             throw Error(ErrorKind::Io, at_byte(path, offset), "short read");
@@ -166,6 +181,19 @@ std::vector<float> read_samples(const std::string& path, std::uint64_t offset, s
         done += n;
     }
     return out;
+}
+
+}  // namespace
+
+std::vector<float> read_samples(const std::string& path, std::uint64_t offset, std::uint64_t count,
+                                SampleType type, bool big_endian, std::uint64_t limit) {
+    return read_samples_as<float>(path, offset, count, type, big_endian, limit);
+}
+
+std::vector<double> read_samples_double(const std::string& path, std::uint64_t offset,
+                                        std::uint64_t count, SampleType type, bool big_endian,
+                                        std::uint64_t limit) {
+    return read_samples_as<double>(path, offset, count, type, big_endian, limit);
 }
 
 }  // namespace tracevol

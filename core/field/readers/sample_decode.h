@@ -33,6 +33,9 @@ SampleType to_sample_type(ScalarType type);
 // converted by value (large 32/64-bit integers round to the nearest float).
 void decode_samples(const std::uint8_t* src, std::size_t count, SampleType type, bool big_endian,
                     float* dst);
+// The same into doubles: coordinates and point ids keep their digits (ids exact to 2^53).
+void decode_samples(const std::uint8_t* src, std::size_t count, SampleType type, bool big_endian,
+                    double* dst);
 
 // Reads `count` values of `type` from `path` starting at byte `offset` and returns them as
 // floats. The file must hold them all: a short file is Error(Format) naming where the data
@@ -40,5 +43,9 @@ void decode_samples(const std::uint8_t* src, std::size_t count, SampleType type,
 // buffer is checked against `limit` before anything is allocated.
 std::vector<float> read_samples(const std::string& path, std::uint64_t offset, std::uint64_t count,
                                 SampleType type, bool big_endian, std::uint64_t limit);
+// The same as doubles (8 * count bytes against `limit`).
+std::vector<double> read_samples_double(const std::string& path, std::uint64_t offset,
+                                        std::uint64_t count, SampleType type, bool big_endian,
+                                        std::uint64_t limit);
 
 }  // namespace tracevol

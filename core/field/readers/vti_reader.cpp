@@ -1,10 +1,12 @@
-// VTK XML ImageData (.vti) and RectilinearGrid (.vtr, resampled onto a uniform grid by
-// rectilinear_resample.h) reader for the files vtkXMLImageDataWriter and ParaView write:
+// VTK XML ImageData (.vti), RectilinearGrid (.vtr, resampled onto a uniform grid by
+// rectilinear_resample.h), StructuredGrid (.vts) and UnstructuredGrid (.vtu, both resampled by
+// mesh_resample.h) reader for the files vtkXMLImageDataWriter and ParaView write:
 // ascii, inline base64 ("binary") and appended (raw or base64) arrays, uncompressed or zlib
 // compressed, UInt32 or UInt64 block headers, either byte order. Several <Piece>s are assembled
-// by their Extent into the WholeExtent. A small XML tokenizer reads the markup up to
-// <AppendedData>; the appended blob is never parsed as XML, only read at the arrays' offsets.
-// Format: https://docs.vtk.org/en/latest/design_documents/VTKFileFormats.html
+// by their Extent into the WholeExtent (an UnstructuredGrid's pieces are concatenated). A small XML
+// tokenizer reads the markup up to <AppendedData>; the appended blob is never parsed as XML, only
+// read at the arrays' offsets. Format:
+// https://docs.vtk.org/en/latest/design_documents/VTKFileFormats.html
 #include <algorithm>
 #include <array>
 #include <charconv>
@@ -15,12 +17,15 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <vector>
 
 #include "core/field/readers/field_reader.h"
+#include "core/field/readers/mesh_resample.h"
 #include "core/field/readers/rectilinear_resample.h"
 #include "core/field/readers/sample_decode.h"
 #include "core/field/readers/solver_arrays.h"
+#include "core/field/readers/vtk_xml.h"
 #include "core/io/file_bytes.h"
 #include "core/io/zlib_inflate.h"
 #include "core/util/base64.h"
@@ -33,308 +38,7 @@ namespace {
 // The first read of the file; grown 4x until it holds all of the XML markup.
 constexpr std::uint64_t kFirstReadBytes = 256 << 10;
 
-bool is_space(char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r'; }
-
-bool is_name_char(char c) {
-    const auto u = static_cast<unsigned char>(c);
-    return (u >= 'a' && u <= 'z') || (u >= 'A' && u <= 'Z') || (u >= '0' && u <= '9') || c == '_' ||
-           c == ':' || c == '-' || c == '.' || u >= 0x80;
-}
-
-// A character or short excerpt as it may be shown in a message.
-std::string shown(std::string_view s, std::size_t max = 24) {
-    std::string out;
-    for (char c : s.substr(0, max)) {
-        const auto u = static_cast<unsigned char>(c);
-        if (u >= 0x20 && u < 0x7f) {
-            out += c;
-        } else {
-            static constexpr char kHex[] = "0123456789abcdef";
-            out += "\\x";
-            out += kHex[u >> 4];
-            out += kHex[u & 15];
-        }
-    }
-    return s.size() > max ? out + "..." : out;
-}
-
-std::vector<std::string_view> split_words(std::string_view s) {
-    std::vector<std::string_view> words;
-    std::size_t i = 0;
-    while (i < s.size()) {
-        while (i < s.size() && is_space(s[i])) ++i;
-        const std::size_t start = i;
-        while (i < s.size() && !is_space(s[i])) ++i;
-        if (i > start) words.push_back(s.substr(start, i - start));
-    }
-    return words;
-}
-
-std::string_view trim(std::string_view s) {
-    while (!s.empty() && is_space(s.front())) s.remove_prefix(1);
-    while (!s.empty() && is_space(s.back())) s.remove_suffix(1);
-    return s;
-}
-
-template <typename T>
-bool parse_integer(std::string_view s, T* out) {
-    s = trim(s);
-    if (!s.empty() && s.front() == '+') s.remove_prefix(1);
-    if (s.empty()) return false;
-    const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), *out);
-    return ec == std::errc() && end == s.data() + s.size();
-}
-
-// Locale-independent; accepts a leading '+', and nan/inf as iostreams write them.
-bool parse_double(std::string_view s, double* out) {
-    if (!s.empty() && s.front() == '+') s.remove_prefix(1);
-    if (s.empty()) return false;
-    const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), *out);
-    if (ec == std::errc::result_out_of_range && end == s.data() + s.size()) {
-        // A finite literal beyond double's range: VTK never writes one, treat it as infinite.
-        *out = s.front() == '-' ? -HUGE_VAL : HUGE_VAL;
-        return true;
-    }
-    return ec == std::errc() && end == s.data() + s.size();
-}
-
-void append_utf8(std::string* out, std::uint32_t cp) {
-    if (cp < 0x80) {
-        *out += static_cast<char>(cp);
-    } else if (cp < 0x800) {
-        *out += static_cast<char>(0xc0 | (cp >> 6));
-        *out += static_cast<char>(0x80 | (cp & 0x3f));
-    } else if (cp < 0x10000) {
-        *out += static_cast<char>(0xe0 | (cp >> 12));
-        *out += static_cast<char>(0x80 | ((cp >> 6) & 0x3f));
-        *out += static_cast<char>(0x80 | (cp & 0x3f));
-    } else {
-        *out += static_cast<char>(0xf0 | (cp >> 18));
-        *out += static_cast<char>(0x80 | ((cp >> 12) & 0x3f));
-        *out += static_cast<char>(0x80 | ((cp >> 6) & 0x3f));
-        *out += static_cast<char>(0x80 | (cp & 0x3f));
-    }
-}
-
-// "#38" or "#x26" (without the '#') as a code point.
-bool parse_char_ref(std::string_view s, std::uint32_t* cp) {
-    int base = 10;
-    if (!s.empty() && (s[0] == 'x' || s[0] == 'X')) {
-        base = 16;
-        s.remove_prefix(1);
-    }
-    if (s.empty()) return false;
-    const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), *cp, base);
-    return ec == std::errc() && end == s.data() + s.size() && *cp > 0 && *cp < 0x110000;
-}
-
-// Attribute values with the predefined and numeric entities replaced (VTK escapes '&', '<',
-// '>' and quotes in array names). An unknown entity is kept as written.
-std::string decode_entities(std::string_view v) {
-    std::string out;
-    out.reserve(v.size());
-    for (std::size_t i = 0; i < v.size(); ++i) {
-        const std::size_t semi = v[i] == '&' ? v.find(';', i) : std::string_view::npos;
-        if (semi == std::string_view::npos || semi - i > 12) {
-            out += v[i];
-            continue;
-        }
-        const std::string_view e = v.substr(i + 1, semi - i - 1);
-        std::uint32_t cp = 0;
-        if (e == "lt") {
-            out += '<';
-        } else if (e == "gt") {
-            out += '>';
-        } else if (e == "amp") {
-            out += '&';
-        } else if (e == "quot") {
-            out += '"';
-        } else if (e == "apos") {
-            out += '\'';
-        } else if (e.size() >= 2 && e[0] == '#' && parse_char_ref(e.substr(1), &cp)) {
-            append_utf8(&out, cp);
-        } else {
-            out += v[i];
-            continue;
-        }
-        i = semi;
-    }
-    return out;
-}
-
-struct XmlAttr {
-    std::string name;
-    std::string value;         // entities decoded
-    std::uint64_t offset = 0;  // of the attribute's name in the file
-};
-
-struct XmlTag {
-    enum class Kind { Start, End, Empty };  // <a ...>, </a>, <a .../>
-    Kind kind = Kind::Start;
-    std::string name;
-    std::vector<XmlAttr> attrs;
-    std::uint64_t offset = 0;      // of '<'
-    std::uint64_t end = 0;         // one past '>'
-    std::uint64_t text_begin = 0;  // where the character data before this tag begins
-
-    const XmlAttr* find(std::string_view n) const {
-        for (const XmlAttr& a : attrs) {
-            if (a.name == n) return &a;
-        }
-        return nullptr;
-    }
-};
-
-// Thrown by the tokenizer when the bytes read so far end inside the markup: the reader reads
-// more of the file and starts over.
-struct NeedMoreInput {};
-
-// Just enough XML for VTK's output: elements, quoted attributes, character data; skips the
-// declaration, processing instructions, comments and DOCTYPE. Offsets are file offsets.
-class XmlScanner {
-public:
-    XmlScanner(std::string_view text, bool complete, const std::string& path)
-        : text_(text), complete_(complete), path_(path) {}
-
-    std::uint64_t pos() const { return pos_; }
-
-    // The next tag; false at the end of the file.
-    bool next(XmlTag* t) {
-        for (;;) {
-            const std::size_t text_begin = pos_;
-            const std::size_t lt = text_.find('<', pos_);
-            if (lt == std::string_view::npos) {
-                if (!complete_) throw NeedMoreInput{};
-                pos_ = text_.size();
-                return false;
-            }
-            pos_ = lt;
-            const std::string_view rest = text_.substr(lt);
-            if (rest.size() < 9 && !complete_) throw NeedMoreInput{};  // "<![CDATA[" is 9
-            if (rest.substr(0, 2) == "<?") {
-                pos_ = find("?>", lt + 2, lt, "a processing instruction") + 2;
-                continue;
-            }
-            if (rest.substr(0, 4) == "<!--") {
-                pos_ = find("-->", lt + 4, lt, "a comment") + 3;
-                continue;
-            }
-            if (rest.substr(0, 9) == "<![CDATA[") {
-                throw Error(ErrorKind::Unsupported, at_byte(path_, lt),
-                            "CDATA sections are not supported (VTK does not write them)");
-            }
-            if (rest.substr(0, 2) == "<!") {
-                pos_ = find(">", lt + 2, lt, "a declaration") + 1;
-                continue;
-            }
-            t->attrs.clear();
-            t->offset = lt;
-            t->text_begin = text_begin;
-            ++pos_;
-            if (peek(lt) == '/') {
-                ++pos_;
-                t->kind = XmlTag::Kind::End;
-                t->name = name(lt, "an element name");
-                skip_space();
-                if (peek(lt) != '>') {
-                    fail(pos_, "expected '>' to close </" + t->name + ">, found '" +
-                                   shown(text_.substr(pos_, 1)) + "'");
-                }
-                t->end = ++pos_;
-                return true;
-            }
-            t->name = name(lt, "an element name");
-            for (;;) {
-                const bool spaced = pos_ < text_.size() && is_space(text_[pos_]);
-                skip_space();
-                const char c = peek(lt);
-                if (c == '>') {
-                    ++pos_;
-                    t->kind = XmlTag::Kind::Start;
-                    break;
-                }
-                if (c == '/') {
-                    ++pos_;
-                    if (peek(lt) != '>') fail(pos_, "expected '>' after '/' in <" + t->name + ">");
-                    ++pos_;
-                    t->kind = XmlTag::Kind::Empty;
-                    break;
-                }
-                if (!spaced) {
-                    fail(pos_, "expected whitespace, '>' or '/>' in <" + t->name + ">, found '" +
-                                   shown(text_.substr(pos_, 1)) + "'");
-                }
-                const std::uint64_t at = pos_;
-                std::string attr = name(lt, "an attribute name");
-                skip_space();
-                if (peek(lt) != '=') fail(pos_, "expected '=' after attribute '" + attr + "'");
-                ++pos_;
-                skip_space();
-                const char quote = peek(lt);
-                if (quote != '"' && quote != '\'') {
-                    fail(pos_, "expected a quoted value for attribute '" + attr + "'");
-                }
-                const std::size_t close = text_.find(quote, pos_ + 1);
-                if (close == std::string_view::npos) ends_inside(lt, "a tag");
-                const std::string_view raw = text_.substr(pos_ + 1, close - pos_ - 1);
-                if (const std::size_t bad = raw.find('<'); bad != std::string_view::npos) {
-                    fail(pos_ + 1 + bad,
-                         "'<' inside the value of attribute '" + attr + "' (unclosed quote?)");
-                }
-                if (t->find(attr)) fail(at, "attribute '" + attr + "' given twice");
-                t->attrs.push_back({std::move(attr), decode_entities(raw), at});
-                pos_ = close + 1;
-            }
-            t->end = pos_;
-            return true;
-        }
-    }
-
-    // Skips XML whitespace; false if the bytes read so far end first.
-    bool skip_space_to_end() {
-        skip_space();
-        return pos_ < text_.size();
-    }
-    void set_pos(std::uint64_t p) { pos_ = static_cast<std::size_t>(p); }
-
-private:
-    [[noreturn]] void fail(std::uint64_t at, const std::string& message) const {
-        throw Error(ErrorKind::Format, at_byte(path_, at), message);
-    }
-    [[noreturn]] void ends_inside(std::uint64_t start, const char* what) const {
-        if (!complete_) throw NeedMoreInput{};
-        throw Error(ErrorKind::Format, at_byte(path_, text_.size()),
-                    std::string("file ends inside ") + what + " that starts at byte " +
-                        std::to_string(start));
-    }
-    std::size_t find(std::string_view s, std::size_t from, std::uint64_t start, const char* what) {
-        const std::size_t p = text_.find(s, from);
-        if (p == std::string_view::npos) ends_inside(start, what);
-        return p;
-    }
-    void skip_space() {
-        while (pos_ < text_.size() && is_space(text_[pos_])) ++pos_;
-    }
-    char peek(std::uint64_t start) {
-        if (pos_ >= text_.size()) ends_inside(start, "a tag");
-        return text_[pos_];
-    }
-    std::string name(std::uint64_t start, const char* what) {
-        const std::size_t begin = pos_;
-        while (pos_ < text_.size() && is_name_char(text_[pos_])) ++pos_;
-        if (pos_ == text_.size()) ends_inside(start, "a tag");
-        if (pos_ == begin) {
-            fail(pos_, std::string("expected ") + what + ", found '" +
-                           shown(text_.substr(pos_, 1)) + "'");
-        }
-        return std::string(text_.substr(begin, pos_ - begin));
-    }
-
-    std::string_view text_;
-    bool complete_;
-    const std::string& path_;
-    std::size_t pos_ = 0;
-};
+using namespace vtk_xml;  // the tokenizer and its text helpers
 
 // Decodes base64 that may be several padded streams back to back, with whitespace between
 // 4-character groups: VTK encodes a compressed array's header and its blocks as separate
@@ -406,13 +110,21 @@ struct ArrayInfo {
 
 struct Piece {
     Extent extent{};
-    std::uint64_t offset = 0;                    // of the <Piece> tag
-    std::optional<XmlAttr> active_vectors;       // PointData's Vectors="name"
-    std::optional<XmlAttr> active_cell_vectors;  // CellData's Vectors="name"
-    std::vector<ArrayInfo> arrays;               // point arrays, in file order
-    std::vector<ArrayInfo> cell_arrays;          // cell arrays, in file order
-    std::vector<ArrayInfo> coords;               // RectilinearGrid: x, y, z coordinates
+    std::uint64_t offset = 0;                     // of the <Piece> tag
+    std::optional<XmlAttr> active_vectors;        // PointData's Vectors="name"
+    std::optional<XmlAttr> active_cell_vectors;   // CellData's Vectors="name"
+    std::vector<ArrayInfo> arrays;                // point arrays, in file order
+    std::vector<ArrayInfo> cell_arrays;           // cell arrays, in file order
+    std::vector<ArrayInfo> coords;                // RectilinearGrid: x, y, z coordinates
+    std::vector<ArrayInfo> points;                // StructuredGrid, UnstructuredGrid: <Points>
+    std::vector<ArrayInfo> cells;                 // UnstructuredGrid: <Cells>
+    std::uint64_t num_points = 0, num_cells = 0;  // UnstructuredGrid: NumberOfPoints, ...
 };
+
+enum class Grid { Image, Rectilinear, Structured, Unstructured };
+
+// Which arrays of a piece: its point data, its cell data, or its points' coordinates.
+enum class Attr { Point, Cell, Geometry };
 
 enum class Compressor { None, Zlib, Other };
 
@@ -423,7 +135,7 @@ struct Layout {
     Compressor compressor = Compressor::None;
     std::optional<XmlAttr> compressor_attr;
     bool image_seen = false;
-    bool rectilinear = false;                        // a RectilinearGrid: coordinates per axis
+    Grid grid = Grid::Image;
     std::optional<std::array<double, 9>> direction;  // a rotated image's Direction, row-major
     std::optional<XmlAttr> direction_attr;
     std::string dataset = "ImageData";  // the element below <VTKFile>
@@ -452,6 +164,14 @@ class VtiReader {
 public:
     VtiReader(const std::string& path, const ReadOptions& options)
         : path_(path), options_(options), size_(file_size(path)) {}
+
+    // The dataset as points and cells with the vectors on its points, not resampled.
+    MeshField read_mesh_field() {
+        MeshField out;
+        as_mesh_ = &out;
+        read();
+        return out;
+    }
 
     VectorField read() {
         if (size_ == 0) {
@@ -583,12 +303,18 @@ private:
                         layout_.pieces.back().active_cell_vectors = *v;
                     }
                 } else if ((under({ds, "Piece", "PointData"}) || under({ds, "Piece", "CellData"}) ||
-                            (layout_.rectilinear && under({ds, "Piece", "Coordinates"}))) &&
+                            (layout_.grid == Grid::Rectilinear &&
+                             under({ds, "Piece", "Coordinates"})) ||
+                            (mesh() && under({ds, "Piece", "Points"})) ||
+                            (layout_.grid == Grid::Unstructured &&
+                             under({ds, "Piece", "Cells"}))) &&
                            t.name == "DataArray") {
                     Piece& piece = layout_.pieces.back();
                     const std::string& section = stack.back().name;
                     std::vector<ArrayInfo>& arrays = section == "CellData"      ? piece.cell_arrays
                                                      : section == "Coordinates" ? piece.coords
+                                                     : section == "Points"      ? piece.points
+                                                     : section == "Cells"       ? piece.cells
                                                                                 : piece.arrays;
                     arrays.push_back(on_array(t));
                     if (t.kind == XmlTag::Kind::Start) pending_content = &arrays.back();
@@ -615,15 +341,22 @@ private:
                  "<VTKFile> has no type attribute; expected type=\"ImageData\"");
         }
         if (type->value == "RectilinearGrid") {
-            layout_.rectilinear = true;
+            layout_.grid = Grid::Rectilinear;
             layout_.dataset = "RectilinearGrid";
+        } else if (type->value == "StructuredGrid") {
+            layout_.grid = Grid::Structured;
+            layout_.dataset = "StructuredGrid";
+        } else if (type->value == "UnstructuredGrid") {
+            layout_.grid = Grid::Unstructured;
+            layout_.dataset = "UnstructuredGrid";
         } else if (type->value != "ImageData") {
             const std::string& v = type->value;
             // PImageData, PRectilinearGrid, PUnstructuredGrid, ... (not PolyData).
             const bool parallel = v.size() > 1 && v[0] == 'P' && v[1] >= 'A' && v[1] <= 'Z';
             fail(ErrorKind::Unsupported, type->offset,
                  "VTKFile type is '" + v +
-                     "'; only ImageData (.vti) and RectilinearGrid (.vtr) files are supported" +
+                     "'; only ImageData (.vti), RectilinearGrid (.vtr), StructuredGrid (.vts) "
+                     "and UnstructuredGrid (.vtu) files are supported" +
                      (parallel ? " (this is a parallel summary such as a .pvti: load one of its "
                                  "piece files, or merge the pieces in ParaView and save as .vti)"
                                : "; resample it onto an image in ParaView (Filters > Resample To "
@@ -702,6 +435,7 @@ private:
         }
         layout_.image_seen = true;
         layout_.image_offset = t.offset;
+        if (layout_.grid == Grid::Unstructured) return;  // its pieces count points and cells
         layout_.whole = extent(t, "WholeExtent");
         const XmlAttr& we = *t.find("WholeExtent");
         int d[3];
@@ -778,6 +512,22 @@ private:
     void on_piece(const XmlTag& t) {
         Piece p;
         p.offset = t.offset;
+        if (layout_.grid == Grid::Unstructured) {
+            p.num_points = count_attr(t, "NumberOfPoints");
+            p.num_cells = count_attr(t, "NumberOfCells");
+            total_points_ += p.num_points;
+            total_cells_ += p.num_cells;
+            // The mesh and its 3 floats per point, refused before anything is read: 3 doubles
+            // and 3 floats per point, at least 8 + 8 + 1 bytes per cell.
+            limited(at_byte(path_, t.offset),
+                    "NumberOfPoints " + std::to_string(total_points_) + " over the pieces",
+                    {total_points_, 36});
+            limited(at_byte(path_, t.offset),
+                    "NumberOfCells " + std::to_string(total_cells_) + " over the pieces",
+                    {total_cells_, 17});
+            layout_.pieces.push_back(std::move(p));
+            return;
+        }
         p.extent = extent(t, "Extent");
         // An empty extent is how VTK writes a piece with no points; it contributes nothing.
         if (!extent_empty(p.extent)) {
@@ -791,6 +541,36 @@ private:
             }
         }
         layout_.pieces.push_back(std::move(p));
+    }
+
+    std::uint64_t count_attr(const XmlTag& t, const char* name) const {
+        const XmlAttr* a = t.find(name);
+        if (!a) {
+            fail(ErrorKind::Format, t.offset,
+                 "<Piece> of an UnstructuredGrid has no " + std::string(name) + " attribute");
+        }
+        std::uint64_t n;
+        if (!parse_integer(a->value, &n)) {
+            fail(ErrorKind::Format, a->offset,
+                 std::string(name) + " \"" + shown(a->value) + "\" is not a non-negative integer");
+        }
+        return n;
+    }
+
+    bool mesh() const {
+        return layout_.grid == Grid::Structured || layout_.grid == Grid::Unstructured;
+    }
+
+    bool has_points(const Piece& p) const {
+        return layout_.grid == Grid::Unstructured ? p.num_points > 0 : !extent_empty(p.extent);
+    }
+
+    // The tuples of a piece's point, cell or coordinate arrays.
+    std::uint64_t tuples_of(const Piece& p, Attr attr) const {
+        if (layout_.grid == Grid::Unstructured) {
+            return attr == Attr::Cell ? p.num_cells : p.num_points;
+        }
+        return extent_points(attr == Attr::Cell ? cells_of(p.extent) : p.extent);
     }
 
     ArrayInfo on_array(const XmlTag& t) const {
@@ -914,9 +694,8 @@ private:
     }
 
     const Piece& first_piece_with_points() const {
-        const auto with_points =
-            std::find_if(layout_.pieces.begin(), layout_.pieces.end(),
-                         [](const Piece& p) { return !extent_empty(p.extent); });
+        const auto with_points = std::find_if(layout_.pieces.begin(), layout_.pieces.end(),
+                                              [this](const Piece& p) { return has_points(p); });
         return with_points != layout_.pieces.end() ? *with_points : layout_.pieces.front();
     }
 
@@ -964,34 +743,55 @@ private:
                  " (a vector field needs one; --array NAME picks one by name)");
     }
 
-    // Whole-grid values of one array (points, or cells with `cell`), `components` per tuple,
-    // assembled from the pieces.
-    std::vector<float> load_array(const std::string& name, bool cell, std::uint64_t components) {
-        const Dims grid = cell ? cell_dims(layout_.dims) : layout_.dims;
-        const std::uint64_t tuples = grid.count();
+    // Whole-grid values of one array (points, cells, or the points' coordinates), `components`
+    // per tuple, assembled from the pieces.
+    template <typename Out = float>
+    std::vector<Out> load_array(const std::string& name, Attr attr, std::uint64_t components) {
+        const bool cell = attr == Attr::Cell;
         std::vector<const Piece*> pieces;
         for (const Piece& p : layout_.pieces) {
-            if (!extent_empty(p.extent)) pieces.push_back(&p);
+            if (has_points(p)) pieces.push_back(&p);
         }
         const std::string image = at_byte(path_, layout_.image_offset);
-        if (const std::string problem =
-                grid_geometry_problem(layout_.dims, layout_.origin, layout_.spacing);
-            !problem.empty()) {
-            throw Error(ErrorKind::Format, image, "Origin and Spacing: " + problem);
+        if (layout_.grid == Grid::Unstructured) {
+            if (pieces.size() == 1) return read_piece<Out>(*pieces[0], name, attr, components);
+            // Pieces are concatenated: their points (and cells) are numbered one after another.
+            const std::uint64_t tuples = cell ? total_cells_ : total_points_;
+            const std::uint64_t bytes =
+                limited(image, "assembling the pieces", {tuples, components * sizeof(Out)});
+            budget(image, "assembling the pieces", bytes);
+            assembly_bytes_ += bytes;
+            std::vector<Out> data;
+            data.reserve(components * tuples);
+            for (const Piece* p : pieces) {
+                const std::vector<Out> v = read_piece<Out>(*p, name, attr, components);
+                data.insert(data.end(), v.begin(), v.end());
+            }
+            assembly_bytes_ -= bytes;
+            return data;
+        }
+        const Dims grid = cell ? cell_dims(layout_.dims) : layout_.dims;
+        const std::uint64_t tuples = grid.count();
+        if (!mesh()) {
+            if (const std::string problem =
+                    grid_geometry_problem(layout_.dims, layout_.origin, layout_.spacing);
+                !problem.empty()) {
+                throw Error(ErrorKind::Format, image, "Origin and Spacing: " + problem);
+            }
         }
         if (pieces.size() == 1 && pieces[0]->extent == layout_.whole) {
-            return read_piece(*pieces[0], name, cell, components);
+            return read_piece<Out>(*pieces[0], name, attr, components);
         }
         // Pieces share their boundary points, so coverage is tracked per tuple.
         const std::uint64_t bytes =
-            limited(image, "assembling the pieces", {tuples, components * sizeof(float) + 1});
+            limited(image, "assembling the pieces", {tuples, components * sizeof(Out) + 1});
         budget(image, "assembling the pieces", bytes);
         assembly_bytes_ += bytes;
-        std::vector<float> data(components * tuples);
+        std::vector<Out> data(components * tuples);
         std::vector<std::uint8_t> covered(tuples);
         const std::int64_t nx = grid.x, ny = grid.y;
         for (const Piece* p : pieces) {
-            const std::vector<float> values = read_piece(*p, name, cell, components);
+            const std::vector<Out> values = read_piece<Out>(*p, name, attr, components);
             const Extent e = cell ? cells_of(p->extent) : p->extent;
             const std::size_t row = static_cast<std::size_t>(e[1] - e[0] + 1);
             std::size_t src = 0;
@@ -1001,7 +801,7 @@ private:
                         ((k - layout_.whole[4]) * ny + (j - layout_.whole[2])) * nx +
                         (e[0] - layout_.whole[0]));
                     std::memcpy(&data[components * dst], &values[components * src],
-                                components * row * sizeof(float));
+                                components * row * sizeof(Out));
                     std::memset(&covered[dst], 1, row);
                     src += row;
                 }
@@ -1041,13 +841,13 @@ private:
                  std::string(cell ? "cell" : "point") + " array '" + name + "' has " +
                      std::to_string(a->components) + " components; VTK writes it with 1");
         }
-        return load_array(name, cell, 1);
+        return load_array(name, cell ? Attr::Cell : Attr::Point, 1);
     }
 
     VectorField load() {
-        if (layout_.rectilinear) {
-            check_field_dims(path_, layout_.dims);  // resample_rectilinear checks its box
-        } else {
+        if (layout_.grid == Grid::Rectilinear || layout_.grid == Grid::Structured) {
+            check_field_dims(path_, layout_.dims);  // the resampling checks the box
+        } else if (layout_.grid == Grid::Image) {
             check_field_grid(path_, layout_.dims, layout_.origin, layout_.spacing);
         }
         const Piece& first = first_piece_with_points();
@@ -1056,7 +856,8 @@ private:
         check_components(info, chosen_cell_);
         const std::uint64_t points = layout_.dims.count();
         std::vector<std::string> notes;
-        std::vector<float> values = load_array(chosen_, chosen_cell_, components);
+        std::vector<float> values =
+            load_array(chosen_, chosen_cell_ ? Attr::Cell : Attr::Point, components);
         if (components != 3) {
             budget(at_byte(path_, info.tag_offset), "array '" + chosen_ + "'",
                    3 * values.size() / components * sizeof(float));
@@ -1070,6 +871,7 @@ private:
             cell_valid = valid_from_ghosts(*ghosts, kHiddenCell);
             assembly_bytes_ += cell_valid.size();
         }
+        if (mesh()) return load_mesh(std::move(values), std::move(cell_valid), info, notes);
         if (chosen_cell_) {
             const std::string here = at_byte(path_, info.tag_offset);
             limited(here, "cell data onto points", {points, 3, sizeof(float)});
@@ -1092,7 +894,40 @@ private:
             const std::uint64_t n = mask_points(&values, valid_from_ghosts(*ghosts, kHiddenPoint));
             notes.push_back(masked_note("point array vtkGhostType (hidden points)", n, points));
         }
-        if (layout_.rectilinear) {
+        if (as_mesh_) {
+            // A piece of a parallel or multiblock file: its points and hexahedra (or quads).
+            std::vector<double> pts;
+            const Dims d = layout_.dims;
+            limited(at_byte(path_, layout_.image_offset), "the piece's points",
+                    {d.count(), 3 * sizeof(double) + 72});
+            pts.reserve(3 * d.count());
+            AxisCoordinates coords;
+            if (layout_.grid == Grid::Rectilinear) coords = read_coordinates();
+            for (int k = 0; k < d.z; ++k)
+                for (int j = 0; j < d.y; ++j)
+                    for (int i = 0; i < d.x; ++i) {
+                        if (layout_.grid == Grid::Rectilinear) {
+                            pts.insert(pts.end(), {coords[0][i], coords[1][j], coords[2][k]});
+                            continue;
+                        }
+                        const double step[3] = {i * layout_.spacing.x, j * layout_.spacing.y,
+                                                k * layout_.spacing.z};
+                        for (int a = 0; a < 3; ++a) {
+                            double p = layout_.origin[a];
+                            for (int b = 0; b < 3; ++b) {
+                                p += (layout_.direction ? (*layout_.direction)[3 * a + b]
+                                                        : double(a == b)) *
+                                     step[b];
+                            }
+                            pts.push_back(p);
+                        }
+                    }
+            as_mesh_->mesh = structured_mesh(d, std::move(pts));
+            as_mesh_->values = std::move(values);
+            as_mesh_->notes = std::move(notes);
+            return {};
+        }
+        if (layout_.grid == Grid::Rectilinear) {
             const AxisCoordinates coords = read_coordinates();
             assembly_bytes_ = 0;
             VectorField field =
@@ -1121,6 +956,134 @@ private:
         return field;
     }
 
+    // A StructuredGrid or UnstructuredGrid: its cells, the chosen vectors on its points (cell
+    // data averaged onto them), masked points NaN, then resampled onto a uniform grid.
+    VectorField load_mesh(std::vector<float> values, const std::vector<std::uint8_t>& cell_valid,
+                          const ArrayInfo& info, std::vector<std::string> notes) {
+        const std::string here = at_byte(path_, layout_.image_offset);
+        Mesh m = read_mesh();
+        check_mesh(m, here);
+        if (!cell_valid.empty()) {
+            // Hidden cells take no part, as if the file did not have them.
+            for (std::size_t c = 0; c < m.types.size() && c < cell_valid.size(); ++c) {
+                if (!cell_valid[c]) m.types[c] = kVtkEmptyCell;
+            }
+        }
+        assembly_bytes_ += m.bytes();
+        const std::uint64_t points = m.num_points();
+        if (chosen_cell_) {
+            const std::string at = at_byte(path_, info.tag_offset);
+            limited(at, "cell data onto points", {points, 3, sizeof(double) + sizeof(float)});
+            budget(at, "cell data onto points", points * 3 * (sizeof(double) + sizeof(float)));
+            values = mesh_cell_to_point(m, values, {});
+            notes.push_back("cell array '" + chosen_ +
+                            "' averaged onto the points (as ParaView's CellDatatoPointData)" +
+                            (cell_valid.empty() ? "" : ", leaving out hidden cells"));
+        }
+        if (auto mask = load_marker(kValidPointMaskName, false)) {
+            const std::uint64_t n = mask_points(&values, valid_from_mask(*mask));
+            notes.push_back(masked_note(kValidPointMaskName, n, points));
+        }
+        if (auto ghosts = load_marker(kGhostArrayName, false)) {
+            const std::uint64_t n = mask_points(&values, valid_from_ghosts(*ghosts, kHiddenPoint));
+            notes.push_back(masked_note("point array vtkGhostType (hidden points)", n, points));
+        }
+        assembly_bytes_ = 0;
+        if (as_mesh_) {
+            as_mesh_->mesh = std::move(m);
+            as_mesh_->values = std::move(values);
+            as_mesh_->notes = std::move(notes);
+            return {};
+        }
+        VectorField field = resample_mesh(
+            m, values, layout_.grid == Grid::Unstructured ? "unstructured grid" : "structured grid",
+            options_.resample, options_.memory_limit, here);
+        for (std::string& n : notes) field.add_note(std::move(n));
+        return field;
+    }
+
+    // Points of every piece, as doubles (3 per point).
+    std::vector<double> read_points() {
+        for (const Piece& p : layout_.pieces) {
+            if (!has_points(p) || p.points.empty()) continue;
+            if (p.points[0].components != 3) {
+                fail(ErrorKind::Format, p.points[0].tag_offset,
+                     "the <Points> array '" + p.points[0].name + "' has " +
+                         std::to_string(p.points[0].components) +
+                         " components; points have 3 (x, y, z)");
+            }
+        }
+        return load_array<double>("", Attr::Geometry, 3);
+    }
+
+    Mesh read_mesh() {
+        if (layout_.grid == Grid::Structured) {
+            return structured_mesh(layout_.dims, read_points());
+        }
+        Mesh m;
+        m.points = read_points();
+        std::uint64_t base = 0;
+        for (const Piece& p : layout_.pieces) {
+            if (!has_points(p)) continue;
+            const auto cell_array = [&](const char* name) -> const ArrayInfo& {
+                for (const ArrayInfo& a : p.cells) {
+                    if (a.name == name) return a;
+                }
+                fail(ErrorKind::Format, p.offset,
+                     piece_name(p) + " has no <Cells> array '" + name +
+                         "'; an UnstructuredGrid needs connectivity, offsets and types");
+            };
+            const ArrayInfo& offsets_info = cell_array("offsets");
+            const ArrayInfo& types_info = cell_array("types");
+            const ArrayInfo& conn_info = cell_array("connectivity");
+            const std::vector<double> offsets =
+                read_tuples<double>(offsets_info, p.num_cells, 1, "cell");
+            const std::vector<double> types =
+                read_tuples<double>(types_info, p.num_cells, 1, "cell");
+            // VTK's offsets are where each cell ends; the last is the connectivity's length.
+            double prev = 0;
+            for (std::size_t c = 0; c < offsets.size(); ++c) {
+                const double o = offsets[c];
+                if (!(o >= prev) || o != std::floor(o) || o > 9e15) {
+                    fail(ErrorKind::Format, offsets_info.tag_offset,
+                         "cell offsets must be integers that never decrease; entry " +
+                             std::to_string(c) + " is " + std::to_string(o) + " after " +
+                             std::to_string(prev));
+                }
+                prev = o;
+            }
+            const std::uint64_t n_conn = offsets.empty() ? 0 : std::uint64_t(offsets.back());
+            budget(at_byte(path_, conn_info.tag_offset), "cell connectivity",
+                   checked_product(at_byte(path_, conn_info.tag_offset), UINT64_MAX,
+                                   {n_conn, 2 * sizeof(double)}));
+            const std::vector<double> conn = read_tuples<double>(conn_info, n_conn, 1, "point id");
+            const std::int64_t start = m.offsets.back();
+            for (std::size_t c = 0; c < offsets.size(); ++c) {
+                m.offsets.push_back(start + std::int64_t(offsets[c]));
+                const double t = types[c];
+                if (!(t >= 0 && t <= 255) || t != std::floor(t)) {
+                    fail(ErrorKind::Format, types_info.tag_offset,
+                         "cell " + std::to_string(c) + " of " + piece_name(p) + " has type " +
+                             std::to_string(t) + "; VTK cell types are integers 0 to 255");
+                }
+                m.types.push_back(std::uint8_t(t));
+            }
+            m.connectivity.reserve(m.connectivity.size() + conn.size());
+            for (std::size_t i = 0; i < conn.size(); ++i) {
+                const double id = conn[i];
+                if (!(id >= 0 && id < double(p.num_points)) || id != std::floor(id)) {
+                    fail(ErrorKind::Format, conn_info.tag_offset,
+                         "connectivity entry " + std::to_string(i) + " of " + piece_name(p) +
+                             " is " + std::to_string(id) + "; the piece has " +
+                             std::to_string(p.num_points) + " points");
+                }
+                m.connectivity.push_back(std::int64_t(base) + std::int64_t(id));
+            }
+            base += p.num_points;
+        }
+        return m;
+    }
+
     // A RectilinearGrid's coordinates, from every piece's <Coordinates> (x, y, z arrays in
     // that order, one value per point along the axis). Read as float, as the samples are.
     AxisCoordinates read_coordinates() {
@@ -1147,7 +1110,7 @@ private:
                 }
                 const std::int64_t lo = p.extent[2 * a], hi = p.extent[2 * a + 1];
                 const std::vector<float> v =
-                    read_tuples(info, std::uint64_t(hi - lo + 1), 1, "coordinate");
+                    read_tuples<float>(info, std::uint64_t(hi - lo + 1), 1, "coordinate");
                 for (std::int64_t i = lo; i <= hi; ++i) {
                     const std::size_t at = static_cast<std::size_t>(i - layout_.whole[2 * a]);
                     coords[a][at] = v[static_cast<std::size_t>(i - lo)];
@@ -1182,14 +1145,28 @@ private:
                  "; --array NAME picks another)");
     }
 
-    std::vector<float> read_piece(const Piece& p, const std::string& name, bool cell,
-                                  std::uint64_t components) {
-        const ArrayInfo* found = find_array(p, name, cell);
+    std::string piece_name(const Piece& p) const {
+        return layout_.grid == Grid::Unstructured
+                   ? "the piece at byte " + std::to_string(p.offset)
+                   : "the piece with Extent \"" + extent_text(p.extent) + "\"";
+    }
+
+    template <typename Out>
+    std::vector<Out> read_piece(const Piece& p, const std::string& name, Attr attr,
+                                std::uint64_t components) {
+        const bool cell = attr == Attr::Cell;
+        const ArrayInfo* found = attr == Attr::Geometry
+                                     ? (p.points.empty() ? nullptr : &p.points[0])
+                                     : find_array(p, name, cell);
         const char* kind = cell ? "cell" : "point";
+        if (!found && attr == Attr::Geometry) {
+            fail(ErrorKind::Format, p.offset,
+                 piece_name(p) + " has no <Points> array; a " + layout_.dataset +
+                     " needs one (3 coordinates per point)");
+        }
         if (!found) {
             fail(ErrorKind::Format, p.offset,
-                 "the piece with Extent \"" + extent_text(p.extent) + "\" has no " + kind +
-                     " array '" + name + "'; " + list_arrays(p));
+                 piece_name(p) + " has no " + kind + " array '" + name + "'; " + list_arrays(p));
         }
         const ArrayInfo& a = *found;
         if (a.components != components) {
@@ -1197,13 +1174,14 @@ private:
                  "array '" + a.name + "' has " + std::to_string(a.components) +
                      " components in this piece, " + std::to_string(components) + " in the first");
         }
-        return read_tuples(a, extent_points(cell ? cells_of(p.extent) : p.extent), components,
-                           kind);
+        return read_tuples<Out>(a, tuples_of(p, attr), components,
+                                attr == Attr::Geometry ? "point coordinate" : kind);
     }
 
     // The values of `a`: `tuples` tuples of `components` (checked against the tags).
-    std::vector<float> read_tuples(const ArrayInfo& a, std::uint64_t tuples,
-                                   std::uint64_t components, const char* kind) {
+    template <typename Out>
+    std::vector<Out> read_tuples(const ArrayInfo& a, std::uint64_t tuples, std::uint64_t components,
+                                 const char* kind) {
         const std::string here = at_byte(path_, a.tag_offset);
         const std::string label = "array '" + a.name + "'";
         const std::optional<SampleType> type = sample_type(a.type);
@@ -1223,7 +1201,7 @@ private:
                   tuples, components,
                   values, checked_product(here, UINT64_MAX, {values, sample_size(*type)}),
                   label};
-        if (a.format == "ascii") return read_ascii(arr);
+        if (a.format == "ascii") return read_ascii<Out>(arr);
         if (a.format != "binary" && a.format != "appended") {
             fail(ErrorKind::Format, a.tag_offset,
                  label + " has format '" + a.format + "'; expected ascii, binary or appended");
@@ -1245,7 +1223,7 @@ private:
         } else {
             appended_payload(arr, &pl);
         }
-        return decode_binary(arr, pl);
+        return decode_binary<Out>(arr, pl);
     }
 
     struct Array {
@@ -1255,9 +1233,10 @@ private:
         std::string label;
     };
 
-    std::vector<float> read_ascii(const Array& arr) {
+    template <typename Out>
+    std::vector<Out> read_ascii(const Array& arr) {
         const ArrayInfo& a = arr.info;
-        budget(at_byte(path_, a.tag_offset), arr.label, arr.values * sizeof(float));
+        budget(at_byte(path_, a.tag_offset), arr.label, arr.values * sizeof(Out));
         const std::string_view text =
             text_.substr(a.content_begin, a.content_end - a.content_begin);
         // Every value takes at least a character and a separator: refuse a count the text
@@ -1267,7 +1246,7 @@ private:
                  arr.label + " needs " + std::to_string(arr.values) + " ascii values, its " +
                      std::to_string(text.size()) + " characters cannot hold that many");
         }
-        std::vector<float> out(arr.values);
+        std::vector<Out> out(arr.values);
         std::uint64_t n = 0;
         std::size_t i = 0;
         while (i < text.size()) {
@@ -1287,7 +1266,7 @@ private:
                 fail(ErrorKind::Format, a.content_begin + i,
                      "expected a number in " + arr.label + ", found '" + shown(word) + "'");
             }
-            out[n++] = static_cast<float>(v);
+            out[n++] = static_cast<Out>(v);
             i = end;
         }
         if (n < arr.values) {
@@ -1377,7 +1356,8 @@ private:
                         " bytes from decoded byte " + std::to_string(pos) + "); truncated?");
     }
 
-    std::vector<float> decode_binary(const Array& arr, const Payload& pl) {
+    template <typename Out>
+    std::vector<Out> decode_binary(const Array& arr, const Payload& pl) {
         const std::uint64_t w = layout_.header_bytes;
         const auto word = [&](const std::uint8_t* p) -> std::uint64_t {
             return w == 4 ? load_scalar<std::uint32_t>(p, layout_.big_endian)
@@ -1386,7 +1366,7 @@ private:
         const std::string need =
             std::to_string(arr.tuples) + " tuples x " + std::to_string(arr.components) +
             " components of " + arr.info.type + " need " + std::to_string(arr.raw_bytes) + " bytes";
-        const std::uint64_t out_bytes = arr.values * sizeof(float);
+        const std::uint64_t out_bytes = arr.values * sizeof(Out);
         std::vector<std::uint8_t> scratch, header_scratch;
 
         if (layout_.compressor == Compressor::None) {
@@ -1402,11 +1382,16 @@ private:
                 // Converted straight from the file in chunks, never held twice.
                 const std::uint64_t held = head_.size() + assembly_bytes_;
                 budget(where(pl, w), arr.label, out_bytes);
-                return read_samples(path_, pl.file_start + w, arr.values, arr.type,
-                                    layout_.big_endian, options_.memory_limit - held);
+                if constexpr (std::is_same_v<Out, double>) {
+                    return read_samples_double(path_, pl.file_start + w, arr.values, arr.type,
+                                               layout_.big_endian, options_.memory_limit - held);
+                } else {
+                    return read_samples(path_, pl.file_start + w, arr.values, arr.type,
+                                        layout_.big_endian, options_.memory_limit - held);
+                }
             }
             budget(where(pl, w), arr.label, out_bytes);
-            std::vector<float> out(arr.values);
+            std::vector<Out> out(arr.values);
             decode_samples(pl.decoded.data() + w, arr.values, arr.type, layout_.big_endian,
                            out.data());
             return out;
@@ -1468,7 +1453,7 @@ private:
             std::memcpy(raw.data() + b * block_size, block.data(), expect);
             pos += c;
         }
-        std::vector<float> out(arr.values);
+        std::vector<Out> out(arr.values);
         decode_samples(raw.data(), arr.values, arr.type, layout_.big_endian, out.data());
         return out;
     }
@@ -1482,12 +1467,18 @@ private:
     std::string chosen_;                // name of the array to load
     bool chosen_cell_ = false;          // it is a cell array
     std::uint64_t assembly_bytes_ = 0;  // held while pieces are assembled and markers read
+    std::uint64_t total_points_ = 0, total_cells_ = 0;  // UnstructuredGrid, over the pieces
+    MeshField* as_mesh_ = nullptr;  // read_mesh_field: fill this instead of resampling
 };
 
 }  // namespace
 
 VectorField read_vti(const std::string& path, const ReadOptions& options) {
     return VtiReader(path, options).read();
+}
+
+MeshField read_vtk_xml_mesh(const std::string& path, const ReadOptions& options) {
+    return VtiReader(path, options).read_mesh_field();
 }
 
 }  // namespace tracevol

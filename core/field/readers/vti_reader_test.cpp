@@ -301,7 +301,8 @@ TEST_F(VtiReader, WrongVtkFileType) {
         "poly.vti", replaced(fixture("vti_ascii.vti"), "type=\"ImageData\"", "type=\"PolyData\""));
     expect_error(path, ErrorKind::Unsupported,
                  {"VTKFile type is 'PolyData'",
-                  "only ImageData (.vti) and RectilinearGrid (.vtr) files are supported",
+                  "only ImageData (.vti), RectilinearGrid (.vtr), StructuredGrid (.vts) and "
+                  "UnstructuredGrid (.vtu) files are supported",
                   "Resample To Image"});
 }
 

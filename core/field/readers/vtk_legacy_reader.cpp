@@ -1,5 +1,7 @@
-// VTK legacy (.vtk) STRUCTURED_POINTS and RECTILINEAR_GRID (resampled onto a uniform grid by
-// rectilinear_resample.h) reader, file versions 2.0 to 5.1, ASCII and BINARY
+// VTK legacy (.vtk) STRUCTURED_POINTS, RECTILINEAR_GRID (resampled onto a uniform grid by
+// rectilinear_resample.h), STRUCTURED_GRID and UNSTRUCTURED_GRID (resampled by mesh_resample.h;
+// CELLS in both the 5.x OFFSETS/CONNECTIVITY and the older layout) reader, file versions 2.0 to
+// 5.1, ASCII and BINARY
 // (big-endian). The file is scanned once for array headers (skipping their data and VTK 9
 // METADATA blocks); the chosen array, and the vtkValidPointMask / vtkGhostType markers, are
 // then read from their recorded positions. The vectors are the point (then cell) array named
@@ -17,9 +19,11 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "core/field/readers/field_reader.h"
+#include "core/field/readers/mesh_resample.h"
 #include "core/field/readers/rectilinear_resample.h"
 #include "core/field/readers/sample_decode.h"
 #include "core/field/readers/solver_arrays.h"
@@ -164,10 +168,13 @@ private:
         std::string type;
         binary_ = vtk_legacy::read_preamble(
             s_, path_, "structured_points",
-            "only STRUCTURED_POINTS and RECTILINEAR_GRID are read; resample other grids onto an "
-            "image in ParaView (Filters > Resample To Image) and save that as .vti",
-            "rectilinear_grid", &type);
+            "only STRUCTURED_POINTS, RECTILINEAR_GRID, STRUCTURED_GRID and UNSTRUCTURED_GRID are "
+            "read; resample other data onto an image in ParaView (Filters > Resample To Image) "
+            "and save that as .vti",
+            "rectilinear_grid structured_grid unstructured_grid", &type);
         rectilinear_ = type == "rectilinear_grid";
+        structured_ = type == "structured_grid";
+        unstructured_ = type == "unstructured_grid";
     }
 
     void read_geometry() {
@@ -223,11 +230,27 @@ private:
                                         key == "z_coordinates")) {
                 if (!have_dims) fail(ErrorKind::Format, t + " before DIMENSIONS");
                 read_coordinates(key[0] - 'x');
+            } else if ((structured_ || unstructured_) && key == "points") {
+                if (structured_ && !have_dims) fail(ErrorKind::Format, t + " before DIMENSIONS");
+                read_points();
+                if (unstructured_) have_dims = true;
+            } else if (unstructured_ && key == "cells") {
+                if (!have_dims) fail(ErrorKind::Format, t + " before POINTS");
+                read_cells();
+            } else if (unstructured_ && key == "cell_types") {
+                read_cell_types();
             } else if (key == "field") {
                 read_field(false);  // dataset field data (TIME, ...): not per point
             } else if (key == "point_data" || key == "cell_data") {
-                if (!have_dims) fail(ErrorKind::Format, t + " before DIMENSIONS");
-                if (const std::string problem = grid_geometry_problem(dims_, origin_, spacing_);
+                if (!have_dims) {
+                    fail(ErrorKind::Format,
+                         t + (unstructured_ ? " before POINTS" : " before DIMENSIONS"));
+                }
+                if (unstructured_ && mesh_.types.size() + 1 != mesh_.offsets.size()) {
+                    fail(ErrorKind::Format, t + ": CELLS without CELL_TYPES (or the reverse)");
+                }
+                if (const std::string problem = grid_geometry_problem(
+                        unstructured_ ? Dims{1, 1, 1} : dims_, origin_, spacing_);
                     !problem.empty()) {
                     fail(ErrorKind::Format, "DIMENSIONS, SPACING and ORIGIN: " + problem);
                 }
@@ -235,8 +258,7 @@ private:
                 return;
             } else {
                 fail(ErrorKind::Format,
-                     "unexpected keyword '" + t + "' in the " +
-                         (rectilinear_ ? "RECTILINEAR_GRID" : "STRUCTURED_POINTS") + " header");
+                     "unexpected keyword '" + t + "' in the " + dataset_name() + " header");
             }
         }
     }
@@ -267,12 +289,172 @@ private:
         end_header_line();
         a.data_offset = s_.offset();
         a.data_line = s_.line();
-        const std::vector<float> v = read_raw_values(a, n);
+        const std::vector<float> v = read_raw_values<float>(a, n);
         if (binary_) {
             s_.seek(a.data_offset + n * type->size, s_.line());
             lines_valid_ = false;
         }
         coords_[axis].assign(v.begin(), v.end());
+    }
+
+    std::string dataset_name() const {
+        return rectilinear_    ? "RECTILINEAR_GRID"
+               : structured_   ? "STRUCTURED_GRID"
+               : unstructured_ ? "UNSTRUCTURED_GRID"
+                               : "STRUCTURED_POINTS";
+    }
+
+    // `n` numbers of `type` after the header line just read, as doubles; the scanner is left
+    // after them. `what` names them in errors.
+    std::vector<double> read_numbers(const std::string& here, const std::string& what,
+                                     const std::string& type_name, std::uint64_t n) {
+        ArrayInfo a;
+        a.where = here;
+        a.name = what;
+        a.type = type_name;
+        a.components = 1;
+        a.tuples = n;
+        const auto type = type_info(a.type);
+        if (!type || !type->sample) {
+            throw Error(ErrorKind::Unsupported, here,
+                        what + " of type " + a.type + "; expected a number type");
+        }
+        check_memory_limit(
+            here, held_ + checked_product(here, options_.memory_limit, {n, sizeof(double)}),
+            options_.memory_limit);
+        end_header_line();
+        a.data_offset = s_.offset();
+        a.data_line = s_.line();
+        std::vector<double> v = read_raw_values<double>(a, n);
+        if (binary_) {
+            s_.seek(a.data_offset + n * type->size, s_.line());
+            lines_valid_ = false;
+        }
+        held_ += v.size() * sizeof(double);
+        return v;
+    }
+
+    // Whole numbers in [0, hi) (or [0, hi] with `inclusive`), as read by read_numbers.
+    std::vector<std::int64_t> ids(const std::string& here, const std::string& what,
+                                  const std::vector<double>& v, double hi, bool inclusive) {
+        std::vector<std::int64_t> out(v.size());
+        for (std::size_t i = 0; i < v.size(); ++i) {
+            if (!(v[i] >= 0) || v[i] != std::floor(v[i]) || (inclusive ? v[i] > hi : v[i] >= hi)) {
+                throw Error(ErrorKind::Format, here,
+                            what + " entry " + std::to_string(i) + " is " + std::to_string(v[i]) +
+                                "; expected a whole number in [0, " + std::to_string(hi) +
+                                (inclusive ? "]" : ")"));
+            }
+            out[i] = std::int64_t(v[i]);
+        }
+        return out;
+    }
+
+    // "POINTS n type" and its 3n coordinates.
+    void read_points() {
+        const std::string here = where();
+        const auto n =
+            integer<std::uint64_t>("point count", 0, std::numeric_limits<std::int64_t>::max());
+        if (structured_ && n != dims_.count()) {
+            throw Error(ErrorKind::Format, here,
+                        "POINTS " + std::to_string(n) + " does not match DIMENSIONS " +
+                            std::to_string(dims_.x) + " x " + std::to_string(dims_.y) + " x " +
+                            std::to_string(dims_.z) + " = " + std::to_string(dims_.count()));
+        }
+        // The points as doubles, then 3 floats per point for the vectors.
+        checked_product(here, options_.memory_limit, {n, 36});
+        const std::string type = token("data type");
+        mesh_.points =
+            read_numbers(here, "POINTS", type, checked_product(here, UINT64_MAX, {n, 3}));
+        npoints_ = n;
+    }
+
+    // "CELLS n size": 5.x files follow with OFFSETS and CONNECTIVITY arrays (n offsets, size
+    // ids); older ones with n lines "count id id ...", size numbers in all.
+    void read_cells() {
+        const std::string here = where();
+        const auto n =
+            integer<std::uint64_t>("cell count", 0, std::numeric_limits<std::int64_t>::max());
+        const auto size =
+            integer<std::uint64_t>("cell list size", 0, std::numeric_limits<std::int64_t>::max());
+        checked_product(here, options_.memory_limit, {size, 16});
+        // The 5.x layout's next word is OFFSETS; peeked from the file, as in the older layout
+        // binary ids follow.
+        const std::uint64_t at = s_.offset();
+        const std::vector<std::uint8_t> peek =
+            read_file_range(path_, at, std::min<std::uint64_t>(64, s_.size() - at), 64);
+        std::string head(peek.begin(), peek.end());
+        head = lower(head.substr(std::min(head.find_first_not_of(" \t\r\n"), head.size())));
+        if (head.starts_with("offsets")) {
+            token("OFFSETS");
+            if (n < 1)
+                throw Error(ErrorKind::Format, here, "CELLS with OFFSETS needs at least 1 offset");
+            const std::string offsets_at = where();
+            const std::vector<double> off =
+                read_numbers(offsets_at, "OFFSETS", token("data type"), n);
+            const std::string conn_at = where();
+            if (lower(token("CONNECTIVITY")) != "connectivity") {
+                throw Error(ErrorKind::Format, where(), "expected CONNECTIVITY after the OFFSETS");
+            }
+            const std::vector<double> conn =
+                read_numbers(conn_at, "CONNECTIVITY", token("data type"), size);
+            mesh_.offsets = ids(offsets_at, "OFFSETS", off, double(size), true);
+            mesh_.connectivity = ids(conn_at, "CONNECTIVITY", conn, double(npoints_), false);
+            if (mesh_.offsets.front() != 0 || mesh_.offsets.back() != std::int64_t(size)) {
+                throw Error(
+                    ErrorKind::Format, offsets_at,
+                    "OFFSETS must run from 0 to the CONNECTIVITY's size " + std::to_string(size));
+            }
+            held_ -= (off.size() + conn.size()) * sizeof(double);
+            return;
+        }
+        const std::vector<double> list = read_numbers(here, "CELLS", "int", size);
+        held_ -= list.size() * sizeof(double);
+        mesh_.offsets.assign(1, 0);
+        mesh_.connectivity.clear();
+        std::uint64_t i = 0;
+        for (std::uint64_t c = 0; c < n; ++c) {
+            if (i >= list.size() || !(list[i] >= 0) || list[i] != std::floor(list[i]) ||
+                list[i] > double(list.size() - i - 1)) {
+                throw Error(ErrorKind::Format, here,
+                            "CELLS: cell " + std::to_string(c) + "'s point count at entry " +
+                                std::to_string(i) + " does not fit the list of " +
+                                std::to_string(size) + " numbers");
+            }
+            const std::uint64_t k = std::uint64_t(list[i++]);
+            for (std::uint64_t q = 0; q < k; ++q, ++i) {
+                const double id = list[i];
+                if (!(id >= 0 && id < double(npoints_)) || id != std::floor(id)) {
+                    throw Error(ErrorKind::Format, here,
+                                "CELLS: cell " + std::to_string(c) + " uses point " +
+                                    std::to_string(id) + "; there are " + std::to_string(npoints_) +
+                                    " points");
+                }
+                mesh_.connectivity.push_back(std::int64_t(id));
+            }
+            mesh_.offsets.push_back(std::int64_t(mesh_.connectivity.size()));
+        }
+        if (i != list.size()) {
+            throw Error(ErrorKind::Format, here,
+                        "CELLS: " + std::to_string(n) + " cells take " + std::to_string(i) +
+                            " of the " + std::to_string(size) + " numbers declared");
+        }
+    }
+
+    void read_cell_types() {
+        const std::string here = where();
+        const auto n =
+            integer<std::uint64_t>("cell count", 0, std::numeric_limits<std::int64_t>::max());
+        if (n + 1 != mesh_.offsets.size()) {
+            throw Error(ErrorKind::Format, here,
+                        "CELL_TYPES " + std::to_string(n) + " does not match the " +
+                            std::to_string(mesh_.offsets.size() - 1) + " CELLS");
+        }
+        const std::vector<double> t = read_numbers(here, "CELL_TYPES", "int", n);
+        held_ -= t.size() * sizeof(double);
+        const std::vector<std::int64_t> v = ids(here, "CELL_TYPES", t, 255, true);
+        mesh_.types.assign(v.begin(), v.end());
+        ncells_ = n;
     }
 
     void begin_section(const std::string& key) {
@@ -282,7 +464,15 @@ private:
         in_point_data_ = key == "point_data";
         seen_section_ = true;
         section_count_ = count;
-        const std::uint64_t cells = cell_dims(dims_).count();
+        const std::uint64_t cells = tuples_of(true);
+        if (unstructured_ && count != tuples_of(!in_point_data_)) {
+            throw Error(ErrorKind::Format, here,
+                        std::string(in_point_data_ ? "POINT_DATA " : "CELL_DATA ") +
+                            std::to_string(count) + " does not match the " +
+                            std::to_string(tuples_of(!in_point_data_)) +
+                            (in_point_data_ ? " POINTS" : " CELLS"));
+        }
+        if (unstructured_) return;
         if (!in_point_data_ && count != cells) {
             throw Error(ErrorKind::Format, here,
                         "CELL_DATA " + std::to_string(count) + " does not match DIMENSIONS " +
@@ -496,6 +686,7 @@ private:
     }
 
     std::uint64_t tuples_of(bool cell) const {
+        if (unstructured_) return cell ? ncells_ : npoints_;
         return cell ? cell_dims(dims_).count() : dims_.count();
     }
 
@@ -573,18 +764,24 @@ private:
             held_ + checked_product(a.where, options_.memory_limit, {values, sizeof(float)}),
             options_.memory_limit);
         s_.seek(a.data_offset, a.data_line);
-        return read_raw_values(a, values);
+        return read_raw_values<float>(a, values);
     }
 
     // `values` numbers of `a` from the scanner's position (its data offset).
-    std::vector<float> read_raw_values(const ArrayInfo& a, std::uint64_t values) {
+    template <typename Out>
+    std::vector<Out> read_raw_values(const ArrayInfo& a, std::uint64_t values) {
         const auto type = type_info(a.type);
-        std::vector<float> data;
+        std::vector<Out> data;
         if (binary_) {
             require_bytes(a, values * type->size);
             try {
-                data = read_samples(path_, a.data_offset, values, *type->sample,
-                                    /*big_endian=*/true, options_.memory_limit - held_);
+                if constexpr (std::is_same_v<Out, double>) {
+                    data = read_samples_double(path_, a.data_offset, values, *type->sample,
+                                               /*big_endian=*/true, options_.memory_limit - held_);
+                } else {
+                    data = read_samples(path_, a.data_offset, values, *type->sample,
+                                        /*big_endian=*/true, options_.memory_limit - held_);
+                }
             } catch (const Error& e) {
                 // read_samples names only the file; say which array asked for the memory.
                 if (e.kind() != ErrorKind::LimitExceeded) throw;
@@ -604,7 +801,11 @@ private:
                 if (!s_.next_token(&t)) ascii_ends(a, i, values);
                 double v = 0;
                 if (!parse_real(t, &v)) not_a_number(a, t);
-                data[i] = to_float(v);
+                if constexpr (std::is_same_v<Out, double>) {
+                    data[i] = v;
+                } else {
+                    data[i] = to_float(v);
+                }
             }
         }
         return data;
@@ -624,8 +825,10 @@ private:
     }
 
     VectorField load_chosen() {
-        if (rectilinear_) {
-            check_field_dims(path_, dims_);  // resample_rectilinear checks its box
+        if (rectilinear_ || structured_) {
+            check_field_dims(path_, dims_);  // the resampling checks the box
+        } else if (unstructured_) {
+            if (mesh_.points.empty()) throw Error(ErrorKind::Format, scan_end(), "no POINTS");
         } else {
             check_field_grid(path_, dims_, origin_, spacing_);
         }
@@ -658,7 +861,7 @@ private:
                         "array '" + a.name + "' has type " + a.type +
                             "; vectors must be numbers (float, double or an integer type)");
         }
-        const std::uint64_t points = dims_.count();
+        const std::uint64_t points = tuples_of(false);
         // The result is 3 floats per point, whatever the array holds.
         checked_product(a.where, options_.memory_limit, {points, 3, sizeof(float)});
         std::vector<std::string> notes;
@@ -668,11 +871,14 @@ private:
             data = to_three_components(std::move(data), 2);
             notes.push_back("array '" + a.name + "' has 2 components, read as (u, v, 0)");
         }
-        held_ = data.size() * sizeof(float);
+        held_ = data.size() * sizeof(float) + mesh_.bytes();
         std::vector<std::uint8_t> cell_valid;
         if (auto ghosts = read_marker(kGhostArrayName, true)) {
             cell_valid = valid_from_ghosts(*ghosts, kHiddenCell);
             held_ += cell_valid.size();
+        }
+        if (structured_ || unstructured_) {
+            return load_mesh(a, std::move(data), cell_valid, std::move(notes));
         }
         if (a.in_cell_data) {
             check_memory_limit(a.where, held_ + points * 3 * sizeof(float), options_.memory_limit);
@@ -711,6 +917,40 @@ private:
         return field;
     }
 
+    // STRUCTURED_GRID, UNSTRUCTURED_GRID: the vectors on the points (cell data averaged onto
+    // them, hidden cells left out), masked points NaN, resampled onto a uniform grid.
+    VectorField load_mesh(const ArrayInfo& a, std::vector<float> data,
+                          const std::vector<std::uint8_t>& cell_valid,
+                          std::vector<std::string> notes) {
+        const std::string here = at_line(path_, 4);
+        Mesh m = structured_ ? structured_mesh(dims_, std::move(mesh_.points)) : std::move(mesh_);
+        check_mesh(m, here);
+        for (std::size_t c = 0; c < cell_valid.size() && c < m.types.size(); ++c) {
+            if (!cell_valid[c]) m.types[c] = kVtkEmptyCell;
+        }
+        const std::uint64_t points = m.num_points();
+        if (a.in_cell_data) {
+            check_memory_limit(a.where, held_ + m.bytes() + points * 3 * 12, options_.memory_limit);
+            data = mesh_cell_to_point(m, data, {});
+            notes.push_back("cell array '" + a.name +
+                            "' averaged onto the points (as ParaView's CellDatatoPointData)" +
+                            (cell_valid.empty() ? "" : ", leaving out hidden cells"));
+        }
+        if (auto mask = read_marker(kValidPointMaskName, false)) {
+            const std::uint64_t n = mask_points(&data, valid_from_mask(*mask));
+            notes.push_back(masked_note(kValidPointMaskName, n, points));
+        }
+        if (auto ghosts = read_marker(kGhostArrayName, false)) {
+            const std::uint64_t n = mask_points(&data, valid_from_ghosts(*ghosts, kHiddenPoint));
+            notes.push_back(masked_note("point array vtkGhostType (hidden points)", n, points));
+        }
+        VectorField field =
+            resample_mesh(m, data, structured_ ? "structured grid" : "unstructured grid",
+                          options_.resample, options_.memory_limit, here);
+        for (std::string& n : notes) field.add_note(std::move(n));
+        return field;
+    }
+
     // A double beyond the float range becomes +-inf (a plain cast would be undefined); the
     // field then marks that sample invalid.
     static float to_float(double v) {
@@ -730,7 +970,11 @@ private:
     bool in_point_data_ = false;
     bool seen_section_ = false;  // a POINT_DATA or CELL_DATA line was read
     bool rectilinear_ = false;   // DATASET RECTILINEAR_GRID
-    AxisCoordinates coords_;     // its X_, Y_, Z_COORDINATES
+    bool structured_ = false;    // DATASET STRUCTURED_GRID
+    bool unstructured_ = false;  // DATASET UNSTRUCTURED_GRID
+    Mesh mesh_;                  // their POINTS (and CELLS, CELL_TYPES)
+    std::uint64_t npoints_ = 0, ncells_ = 0;
+    AxisCoordinates coords_;  // its X_, Y_, Z_COORDINATES
     std::uint64_t section_count_ = 0;
     std::uint64_t last_components_ = 0;  // of the last array, for a METADATA block after it
     std::vector<ArrayInfo> seen_;        // point arrays, in file order

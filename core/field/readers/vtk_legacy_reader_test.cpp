@@ -363,15 +363,17 @@ TEST_F(VtkLegacy, VersionsOutsideTwoToFiveOneAreRefused) {
 }
 
 TEST_F(VtkLegacy, OtherDatasetTypesAreRefusedByName) {
-    // RECTILINEAR_GRID is read (solver_arrays_test.cpp); the rest say what to do instead.
-    for (const char* type : {"POLYDATA", "UNSTRUCTURED_GRID", "STRUCTURED_GRID"}) {
+    // RECTILINEAR_GRID is read (solver_arrays_test.cpp), STRUCTURED_GRID and UNSTRUCTURED_GRID
+    // too (mesh_resample_test.cpp); the rest say what to do instead.
+    for (const char* type : {"POLYDATA", "FIELD_DATA_ONLY"}) {
         SCOPED_TRACE(type);
         const std::string path =
             write("dataset.vtk",
                   replaced(header("ASCII"), "STRUCTURED_POINTS", type) + "POINTS 0 float\n");
         expect_error(path, ErrorKind::Unsupported,
                      std::string("dataset type is ") + type +
-                         "; only STRUCTURED_POINTS and RECTILINEAR_GRID are read; resample",
+                         "; only STRUCTURED_POINTS, RECTILINEAR_GRID, STRUCTURED_GRID and "
+                         "UNSTRUCTURED_GRID are read; resample",
                      ":line 4");
     }
     expect_error(write("mode.vtk", replaced(header("ASCII"), "ASCII", "TEXT")), ErrorKind::Format,
