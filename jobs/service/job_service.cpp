@@ -104,7 +104,12 @@ ServiceError spec_errors(const std::vector<SpecError>& errors) {
 
 // Field files a client may upload: the formats whose one file holds the data (a detached
 // .nhdr needs a second file; .raw needs a layout the spec cannot give).
-const std::set<std::string> kUploadExtensions = {".vtk", ".vti", ".vtr", ".nrrd", ".vec"};
+const std::set<std::string> kUploadExtensions = {".vtk", ".vti",  ".vtr", ".vts",
+                                                 ".vtu", ".nrrd", ".vec"};
+// VTK files that name other files (multiblock, parallel pieces, collections): an upload is one
+// self-contained file (docs/security.md), and the server has no archive upload.
+const std::set<std::string> kReferencingExtensions = {".vtm",  ".pvti", ".pvtr",
+                                                      ".pvts", ".pvtu", ".pvd"};
 
 std::string lower(std::string s) {
     for (char& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
@@ -116,7 +121,7 @@ std::string content_type_of(const std::string& name) {
     if (ext == ".png") return "image/png";
     if (ext == ".exr") return "image/x-exr";
     if (ext == ".json") return "application/json";
-    if (ext == ".vti" || ext == ".vtr") return "application/xml";
+    if (ext == ".vti" || ext == ".vtr" || ext == ".vts" || ext == ".vtu") return "application/xml";
     return "application/octet-stream";
 }
 
@@ -665,8 +670,8 @@ double JobService::Impl::retry_after_s() {
         std::lock_guard lk(m);
         const auto now = std::chrono::steady_clock::now();
         for (const auto& [id, rj] : running)
-            soonest = std::min(
-                soonest, mean - std::chrono::duration<double>(now - rj->start).count());
+            soonest =
+                std::min(soonest, mean - std::chrono::duration<double>(now - rj->start).count());
     }
     return std::clamp(std::ceil(soonest), 1.0, 3600.0);
 }
@@ -746,11 +751,20 @@ SubmitResult JobService::submit(const SubmitRequest& req) try {
     const std::string field_name = upload_display_name(req.field_filename);
     if (uploaded) {
         ext = lower(fs::path(req.field_filename).extension().string());
+        if (kReferencingExtensions.count(ext))
+            throw ServiceError(
+                ServiceErrorKind::BadRequest, "bad_field",
+                "field file '" + field_name + "': a " + ext +
+                    " file names its pieces in other files, and an upload is one "
+                    "self-contained file; merge the pieces (ParaView: Filters > Merge Blocks) "
+                    "and upload the .vtu, or upload one piece (.vti, .vtr, .vts, .vtu), or "
+                    "resample onto an image (Resample To Image) and upload the .vti");
         if (!kUploadExtensions.count(ext))
             throw ServiceError(
                 ServiceErrorKind::BadRequest, "bad_field",
                 "field file '" + field_name +
-                    "': upload a .vtk, .vti, .vtr, .nrrd (data attached) or .vec file");
+                    "': upload a .vtk, .vti, .vtr, .vts, .vtu, .nrrd (data attached) or .vec "
+                    "file");
         const std::string named = field_path.substr(0, field_path.size() - 5) + ext;  // .part
         fs::rename(field_path, named);
         field_path = named;
@@ -758,6 +772,7 @@ SubmitResult JobService::submit(const SubmitRequest& req) try {
             ReadOptions ro;
             ro.memory_limit = std::min(spec.field.max_memory, s.options.job_memory);
             ro.array_name = spec.field.array;
+            ro.resample = spec.field.resample;
             ro.allow_external_files = false;  // an upload must not make the server open a file
             const VectorField f = read_field_file(field_path, ro);
             box = f.bounds();
