@@ -28,6 +28,9 @@ inline constexpr std::uint64_t kMemoryLimit = std::uint64_t(64) << 20;
 inline ReadOptions read_options() {
     ReadOptions o;
     o.memory_limit = kMemoryLimit;
+    // A mesh's automatic resample grid is capped well below what the limit allows, so that an
+    // input runs in milliseconds; the point location is exercised all the same.
+    o.resample.max_points = 1 << 15;
     return o;
 }
 

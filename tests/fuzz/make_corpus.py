@@ -32,6 +32,15 @@ copy("vtk_legacy", sorted(vtk.glob("legacy_*.vtk")))
 put("vtk_legacy", "tiny_ascii.vtk",
     "# vtk DataFile Version 3.0\nt\nASCII\nDATASET STRUCTURED_POINTS\nDIMENSIONS 1 1 1\n"
     "SPACING 1 1 1\nORIGIN 0 0 0\nPOINT_DATA 1\nVECTORS v float\n1 2 3\n")
+put("vtk_legacy", "tiny_unstructured.vtk",
+    "# vtk DataFile Version 5.1\nt\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 5 float\n"
+    "0 0 0 1 0 0 0 1 0 0 0 1 1 1 1\nCELLS 3 8\nOFFSETS vtktypeint64\n0 4 8\n"
+    "CONNECTIVITY vtktypeint64\n0 1 2 3 1 2 3 4\nCELL_TYPES 2\n10 10\n"
+    "CELL_DATA 2\nVECTORS v float\n1 0 0 0 1 0\n")
+put("vtk_legacy", "tiny_structured.vtk",
+    b"# vtk DataFile Version 4.2\nt\nBINARY\nDATASET STRUCTURED_GRID\nDIMENSIONS 2 2 1\n"
+    b"POINTS 4 float\n" + struct.pack(">12f", 0, 0, 0, 1, 0, 0, 0, 1, 0, 1.2, 1, 0) +
+    b"\nPOINT_DATA 4\nVECTORS v float\n" + struct.pack(">12f", *range(12)) + b"\n")
 put("vtk_legacy", "tiny_binary.vtk",
     b"# vtk DataFile Version 4.2\nt\nBINARY\nDATASET STRUCTURED_POINTS\nDIMENSIONS 2 1 1\n"
     b"SPACING 1 1 1\nORIGIN 0 0 0\nPOINT_DATA 2\nVECTORS v double\n" +
@@ -39,6 +48,32 @@ put("vtk_legacy", "tiny_binary.vtk",
 
 # VTK XML ImageData: the fixtures (every encoding, compression and header type).
 copy("vti", sorted(vtk.glob("vti_*.vti")))
+# StructuredGrid and UnstructuredGrid (read_vti reads them too): ascii, inline base64 and
+# zlib-compressed appended data, cell data and a mask, a flat slice of quads.
+solver = vtk.parent / "solver"
+copy("vti", [solver / n for n in ("slice_2d.vts", "burgers_ogrid.vts", "burgers_cells.vtu")])
+# Multiblock and parallel summaries: the fixtures (their pieces are absent beside the input, so
+# the reader stops at the first; the escapes are refused before), and one naming itself.
+copy("vtk_collection", [solver / n for n in ("burgers_split.pvtu", "burgers_blocks.vtm",
+                                             "burgers_split.pvti")])
+put("vtk_collection", "escape.vtm",
+    '<?xml version="1.0"?>\n<VTKFile type="vtkMultiBlockDataSet"><vtkMultiBlockDataSet>'
+    '<DataSet file="../x.vtu"/><Block><DataSet file="/etc/passwd"/></Block>'
+    '</vtkMultiBlockDataSet></VTKFile>\n')
+put("vtk_collection", "self.pvtu",
+    '<?xml version="1.0"?>\n<VTKFile type="PUnstructuredGrid"><PUnstructuredGrid>'
+    '<Piece Source="input.vtm"/></PUnstructuredGrid></VTKFile>\n')
+put("vti", "tiny_tet.vtu",
+    '<?xml version="1.0"?>\n<VTKFile type="UnstructuredGrid" version="1.0">\n'
+    '<UnstructuredGrid><Piece NumberOfPoints="4" NumberOfCells="1">\n'
+    '<PointData><DataArray type="Float32" Name="v" NumberOfComponents="3" format="ascii">'
+    '0 0 0 1 0 0 0 1 0 0 0 1</DataArray></PointData>\n'
+    '<Points><DataArray type="Float32" NumberOfComponents="3" format="ascii">'
+    '0 0 0 1 0 0 0 1 0 0 0 1</DataArray></Points>\n<Cells>'
+    '<DataArray type="Int32" Name="connectivity" format="ascii">0 1 2 3</DataArray>'
+    '<DataArray type="Int32" Name="offsets" format="ascii">4</DataArray>'
+    '<DataArray type="UInt8" Name="types" format="ascii">10</DataArray></Cells>\n'
+    '</Piece></UnstructuredGrid></VTKFile>\n')
 
 # NRRD fields: the attached fixtures; the detached ones rewritten to name themselves as their
 # data file (the fuzz target's input is always input.nrrd), with the data after the header.
