@@ -433,7 +433,7 @@ paths:
               required: [spec]
               properties:
                 spec: {type: string, description: the render spec (JSON)}
-                field: {type: string, format: binary, description: "the field file, read by its extension: .vtk, .vti, .vtr, .nrrd (attached data) or .vec"}
+                field: {type: string, format: binary, description: "the field file, read by its extension: .vtk, .vti, .vtr, .vts, .vtu, .nrrd (attached data) or .vec; .vtm and .pvt* (which name other files) are refused"}
             encoding:
               spec: {contentType: application/json}
       responses:
