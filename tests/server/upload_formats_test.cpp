@@ -11,8 +11,7 @@ using namespace tracevol_server_test;
 const std::string kSolver = std::string(TRACEVOL_TEST_DATA_DIR) + "/solver/";
 
 // One seed inside every fixture's box ([-1, 1] x [-1, 1] x [0, 1]) and inside the O-grid's
-// ring (r = 0.64); a fixed resample grid so that the report's dims are known. `resample` is
-// ignored for the rectilinear grid, which keeps its own rule.
+// ring (r = 0.64); a fixed resample grid so that the report's dims are known.
 const std::string kSpec = R"({"version": 1, "field": {"source": "flow.vtu",
     "resample": {"dims": [21, 21, 6]}},
     "lines": {"source": "seeds", "seeds": [[0.45, 0.45, 0.5]]},
@@ -66,9 +65,7 @@ TEST_F(UploadFormats, RectilinearCurvilinearAndUnstructuredUploadsRunAsJobs) {
             found |= n.get<std::string>().rfind(k.note, 0) == 0;
         }
         EXPECT_TRUE(found) << field.dump();
-        if (std::string(k.note).find("rectilinear") == std::string::npos) {
-            EXPECT_EQ(field["dims"], json::array({21, 21, 6})) << field.dump();
-        }
+        EXPECT_EQ(field["dims"], json::array({21, 21, 6})) << field.dump();
     }
 }
 

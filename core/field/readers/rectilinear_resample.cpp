@@ -75,11 +75,14 @@ void check_coordinates(const AxisCoordinates& coords, const std::string& context
 }
 
 VectorField resample_rectilinear(const AxisCoordinates& coords, std::vector<float> values,
-                                 std::uint64_t memory_limit, const std::string& context) {
+                                 std::uint64_t memory_limit, const std::string& context,
+                                 Dims target) {
     check_coordinates(coords, context);
     const Dims src{int(coords[0].size()), int(coords[1].size()), int(coords[2].size())};
     Vec3 origin{coords[0].front(), coords[1].front(), coords[2].front()};
-    if (evenly_spaced(coords[0]) && evenly_spaced(coords[1]) && evenly_spaced(coords[2])) {
+    const bool fixed = target.count() > 0;
+    if (!fixed && evenly_spaced(coords[0]) && evenly_spaced(coords[1]) &&
+        evenly_spaced(coords[2])) {
         Vec3 spacing{1, 1, 1};
         for (int a = 0; a < 3; ++a) {
             if (coords[a].size() > 1) {
@@ -101,7 +104,17 @@ VectorField resample_rectilinear(const AxisCoordinates& coords, std::vector<floa
     const double limit = double(memory_limit);
     int n[3];
     bool capped = false;
-    for (;;) {
+    for (; fixed;) {
+        double count = 1;
+        for (int a = 0; a < 3; ++a) {
+            n[a] = coords[a].size() > 1 ? std::max(2, target[a]) : 1;
+            count *= n[a];
+        }
+        check_memory_limit(context, std::uint64_t(std::min(count * 13 + source_bytes, 1e19)),
+                           memory_limit);
+        break;
+    }
+    for (; !fixed;) {
         double count = 1;
         for (int a = 0; a < 3; ++a) {
             const double extent = coords[a].back() - coords[a].front();
@@ -169,7 +182,10 @@ VectorField resample_rectilinear(const AxisCoordinates& coords, std::vector<floa
                   "uniform %d x %d x %d grid (spacing %g x %g x %g%s), trilinear, in %.0f ms",
                   src.x, src.y, src.z, finest_source, coarsest, n[0], n[1], n[2], spacing.x,
                   spacing.y, spacing.z,
-                  capped ? ", coarser than the finest source cell to fit --max-memory" : "", ms);
+                  fixed    ? ", as field.resample.dims asks"
+                  : capped ? ", coarser than the finest source cell to fit --max-memory"
+                           : "",
+                  ms);
     VectorField field(dims, origin, spacing, std::move(out));
     field.add_note(note);
     return field;
@@ -177,7 +193,8 @@ VectorField resample_rectilinear(const AxisCoordinates& coords, std::vector<floa
 
 VectorField resample_oriented(Dims dims, Vec3 origin, const std::array<Vec3, 3>& axes,
                               std::vector<float> values, std::uint64_t memory_limit,
-                              const std::string& context) {
+                              const std::string& context, Dims target) {
+    const bool fixed = target.count() > 0;
     const auto t0 = std::chrono::steady_clock::now();
     if (dims.x < 2 || dims.y < 2 || dims.z < 2) {
         throw Error(ErrorKind::Unsupported, context,
@@ -207,7 +224,17 @@ VectorField resample_oriented(Dims dims, Vec3 origin, const std::array<Vec3, 3>&
     const double source_bytes = double(values.size()) * sizeof(float);
     int n[3];
     bool capped = false;
-    for (;;) {
+    for (; fixed;) {
+        double count = 1;
+        for (int a = 0; a < 3; ++a) {
+            n[a] = std::max(2, target[a]);
+            count *= n[a];
+        }
+        check_memory_limit(context, std::uint64_t(std::min(count * 13 + source_bytes, 1e19)),
+                           memory_limit);
+        break;
+    }
+    for (; !fixed;) {
         double count = 1;
         for (int a = 0; a < 3; ++a) {
             const double k = std::max(2.0, std::floor((hi[a] - lo[a]) / h + 0.5) + 1);
@@ -276,7 +303,11 @@ VectorField resample_oriented(Dims dims, Vec3 origin, const std::array<Vec3, 3>&
                   "in %.0f ms; %zu points outside the rotated grid are invalid; the vectors are "
                   "taken to be in the world frame",
                   dims.x, dims.y, dims.z, finest_source, n[0], n[1], n[2], spacing.x, spacing.y,
-                  spacing.z, capped ? ", coarser to fit --max-memory" : "", ms, outside);
+                  spacing.z,
+                  fixed    ? ", as field.resample.dims asks"
+                  : capped ? ", coarser to fit --max-memory"
+                           : "",
+                  ms, outside);
     VectorField field({n[0], n[1], n[2]}, lo, spacing, std::move(out));
     field.add_note(note);
     return field;

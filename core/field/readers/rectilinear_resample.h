@@ -24,9 +24,11 @@ void check_coordinates(const AxisCoordinates& coords, const std::string& context
 // spaced coordinates (within 1e-6 of a cell) are taken as they are; otherwise the samples are
 // resampled, and a note on the field says from what to what. A NaN corner makes the samples of
 // its cells NaN, as VectorField::sample does. The uniform grid and the source are checked
-// against `memory_limit` before the grid is allocated.
+// against `memory_limit` before the grid is allocated. A non-zero `target` (field.resample.dims)
+// is the grid's points per axis instead (a flat axis stays 1), even for even coordinates.
 VectorField resample_rectilinear(const AxisCoordinates& coords, std::vector<float> values,
-                                 std::uint64_t memory_limit, const std::string& context);
+                                 std::uint64_t memory_limit, const std::string& context,
+                                 Dims target = {});
 
 // An oriented grid (a VTK ImageData with a non-identity Direction): point (i, j, k) at
 // origin + i axes[0] + j axes[1] + k axes[2], `values` 3 floats per point, x fastest, in world
@@ -36,6 +38,6 @@ VectorField resample_rectilinear(const AxisCoordinates& coords, std::vector<floa
 // Error(Unsupported, context) for a grid with a single point along an axis.
 VectorField resample_oriented(Dims dims, Vec3 origin, const std::array<Vec3, 3>& axes,
                               std::vector<float> values, std::uint64_t memory_limit,
-                              const std::string& context);
+                              const std::string& context, Dims target = {});
 
 }  // namespace tracevol

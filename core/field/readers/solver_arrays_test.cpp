@@ -263,6 +263,20 @@ TEST(SolverFixtures, RectilinearGridsMatchTheReferenceWithinTheirInterpolationEr
     EXPECT_LT(worst, 0.01);
 }
 
+TEST(SolverFixtures, FieldResampleDimsFixTheRectilinearAndRotatedGridsToo) {
+    ReadOptions o;
+    o.resample.dims = {9, 8, 3};
+    for (const char* name :
+         {"burgers_rect.vtr", "burgers_rect.vtk", "burgers_rotated.vti", "burgers_points.vti"}) {
+        SCOPED_TRACE(name);
+        const VectorField f = read_field_file(kDir + name, o);
+        // A uniform image is read as it is: there is nothing to resample.
+        const bool image = std::string(name) == "burgers_points.vti";
+        EXPECT_EQ(f.dims(), image ? (Dims{13, 13, 5}) : (Dims{9, 8, 3}));
+        EXPECT_EQ(has_note(f, "as field.resample.dims asks"), !image);
+    }
+}
+
 TEST(SolverFixtures, ARotatedImageIsResampledOntoItsBoundingBox) {
     const VectorField ref = reference();
     const VectorField f = read_field_file(kDir + "burgers_rotated.vti");

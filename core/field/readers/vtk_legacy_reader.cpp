@@ -907,8 +907,9 @@ private:
                         std::string("RECTILINEAR_GRID without ") + "XYZ"[a] + "_COORDINATES");
                 }
             }
-            VectorField field = resample_rectilinear(coords_, std::move(data),
-                                                     options_.memory_limit, at_line(path_, 4));
+            VectorField field =
+                resample_rectilinear(coords_, std::move(data), options_.memory_limit,
+                                     at_line(path_, 4), options_.resample.dims);
             for (std::string& n : notes) field.add_note(std::move(n));
             return field;
         }
