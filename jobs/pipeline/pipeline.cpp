@@ -60,11 +60,16 @@ void hash_integration(Hasher& h, const IntegrationOptions& o) {
 
 void hash_file(Hasher& h, const std::string& path) { h.add_file(path); }
 
-// The field's identity: a builtin's spec string, or a file's bytes.
+// The field's identity: a builtin's spec string, or a file's bytes and the grid a
+// non-uniform file is resampled onto.
 std::string field_key(const FieldSpec& f) {
     Hasher h;
     h.add(f.source).add(f.array);
-    if (!is_builtin_name(f.source)) hash_file(h, f.source);
+    if (!is_builtin_name(f.source)) {
+        hash_file(h, f.source);
+        h.add(std::int64_t(f.resample.dims.x)).add(std::int64_t(f.resample.dims.y));
+        h.add(std::int64_t(f.resample.dims.z)).add(std::int64_t(f.resample.max_points));
+    }
     return h.hex();
 }
 
@@ -632,6 +637,7 @@ void stage_field(PipelineRun& r) {
         ReadOptions ro;
         ro.memory_limit = std::min(spec.field.max_memory, r.options.memory_limit);
         ro.array_name = spec.field.array;
+        ro.resample = spec.field.resample;
         ro.allow_external_files = r.options.allow_external_files;
         r.field = load_field(spec.field.source, ro, r.options.threads);
         r.flat_axis = r.field.flat_axis();
