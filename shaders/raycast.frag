@@ -45,7 +45,9 @@ uniform vec3 u_dims;    // voxels per axis
 uniform float u_step;   // world units per ray step
 uniform float u_pixel_angle;  // a pixel's width per unit of distance from the eye
 
-uniform float u_thickness;  // T
+uniform float u_thickness;  // T: the appearance's scale across the tube
+uniform float u_edge;       // where filtered d draws: T + what the filter takes off (edge_bias)
+uniform float u_reach_max;  // the most d that may draw: the band (empty voxels hold d >= band)
 uniform float u_fade;       // t, eq. (5)
 uniform bool u_halo;
 uniform float u_l_offset;   // animation: l + offset, the texture repeats in l
@@ -85,14 +87,23 @@ vec4 coherence_color(vec3 tc) {
     return vec4(rgb, clamp(u_coherence_k * 0.5 * (1.0 - c), 0.0, 1.0));
 }
 
+// The largest d that draws where a pixel is `footprint` wide. Alpha falls from 1 to 0 over
+// w = max(fade, footprint): over [edge - fade, edge] for a fade wider than the footprint (eq. 5),
+// and centred on the edge for a hard one, [edge - w/2, edge + w/2] (coverage anti-aliasing: a
+// ramp wholly inside would take half a pixel off every silhouette); never past the band.
+float reach(float footprint) {
+    return min(u_edge + 0.5 * max(footprint - u_fade, 0.0), u_reach_max);
+}
+
 // The trace volume sample t = (d, l, U, V) at texture coordinate tc, where a pixel is
 // `footprint` wide: appearance colour with alpha from eq. (5), lit by eq. (7).
 vec4 trace_color(vec4 t, vec3 tc, vec3 ray_dir, float footprint) {
     float d = t.r;
-    if (d >= u_thickness) return vec4(0.0);
+    float r = reach(footprint);
+    if (d >= r) return vec4(0.0);
     // Anti-aliasing at the pixel scale: alpha falls to 0 over at least a pixel's footprint, so
     // a fade of 0 (or one thinner than a pixel) gives a sharp edge that is not jagged.
-    float alpha = clamp((u_thickness - d) / max(max(u_fade, footprint), 1e-6), 0.0, 1.0);
+    float alpha = clamp((r - d) / max(max(u_fade, footprint), 1e-6), 0.0, 1.0);
     vec3 lookup = vec3(t.b / (2.0 * u_thickness) + 0.5, t.a / (2.0 * u_thickness) + 0.5,
                        t.g * u_l_scale + u_l_offset);
     // The mip level from the texels the footprint covers: across, 2T spans the texture's x
@@ -134,14 +145,15 @@ vec4 trace_color(vec4 t, vec3 tc, vec3 ray_dir, float footprint) {
 // one barely inside); where the ray grazes the edge, alpha stays the footprint's ramp.
 void at_surface(vec3 origin, vec3 dir, float footprint, inout float t, inout vec4 tv,
                 inout vec3 tc) {
-    if (max(u_fade, footprint) >= u_step || tv.r >= u_thickness) return;
+    float level = reach(footprint);
+    if (max(u_fade, footprint) >= u_step || tv.r >= level) return;
     float ta = t - u_step, da = textureLod(u_distance, to_texture(origin + ta * dir), 0.0).r;
-    if (da < u_thickness) return;
+    if (da < level) return;
     float tb = t, db = tv.r;
     for (int k = 0; k < 2; ++k) {
-        float tm = mix(ta, tb, (da - u_thickness) / max(da - db, 1e-12));
+        float tm = mix(ta, tb, (da - level) / max(da - db, 1e-12));
         float dm = textureLod(u_distance, to_texture(origin + tm * dir), 0.0).r;
-        if (dm >= u_thickness) {
+        if (dm >= level) {
             ta = tm;
             da = dm;
         } else {
@@ -149,7 +161,7 @@ void at_surface(vec3 origin, vec3 dir, float footprint, inout float t, inout vec
             db = dm;
         }
     }
-    float ts = mix(ta, tb, (da - u_thickness) / max(da - db, 1e-12));
+    float ts = mix(ta, tb, (da - level) / max(da - db, 1e-12));
     float dn = textureLod(u_distance, to_texture(origin + (t + u_step) * dir), 0.0).r;
     tc = to_texture(origin + ts * dir);
     tv = vec4(min(tv.r, dn), textureLod(u_trace, tc, 0.0).gba);
@@ -230,7 +242,7 @@ void main() {
                 // (Even given back, h_fine keeps 0.05 of a diagonal for rounding.)
                 vec3 f = c0 + t * cd;
                 ivec3 c = clamp(ivec3(f + 0.5), ivec3(0), u_skip_dims - 1);
-                float r = texelFetch(u_skip, c, 0).r - u_thickness + u_skip_margin_back +
+                float r = texelFetch(u_skip, c, 0).r - reach(t * u_pixel_angle) + u_skip_margin_back +
                           (u_skip_half_diagonal - length((f - vec3(c)) * u_skip_spacing));
                 if (r > u_step) {
                     i = max(i, last_within(t, r, enter));
@@ -246,12 +258,13 @@ void main() {
             // per unit length (each partial derivative of a trilinear cell is a mean of edge
             // slopes, at most 1): r = (d - T) / 1.75, which allows for binary16 rounding and
             // is the larger one within four voxels of T, where rays spend their samples.
-            float r = max(d - u_thickness - u_voxel_diagonal, (d - u_thickness) / 1.75);
+            float reach_t = reach(t * u_pixel_angle);
+            float r = max(d - reach_t - u_voxel_diagonal, (d - reach_t) / 1.75);
             if (u_skip_empty && r > u_step) {
                 i = max(i, last_within(t, r, enter));
                 continue;
             }
-            if (d >= u_thickness) continue;  // alpha 0 by eq. (5)
+            if (d >= reach_t) continue;  // alpha 0 by eq. (5)
             found = true;
             break;
         }

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "core/trace/half_float.h"
+#include "core/trace/trace_volume.h"
 #include "core/util/error.h"
 #include "core/util/parallel.h"
 #include "shaders/embedded_shaders.h"
@@ -257,6 +258,17 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
     gl_.glUniform3f(loc("u_dims"), float(grid_.dims.x), float(grid_.dims.y), float(grid_.dims.z));
     gl_.glUniform1f(loc("u_step"), float(L(v.step_voxels * min_component(grid_.spacing))));
     gl_.glUniform1f(loc("u_thickness"), float(L(v.thickness)));
+    // The edge: T plus what trilinear filtering takes off it (edge_bias), within the band, so
+    // that an empty voxel (d = band) is never inside; T where the band is not known.
+    const double edge = band_ > 0 ? std::min(L(v.thickness + edge_bias(v.thickness, grid_)),
+                                             double(band_))
+                                  : L(v.thickness);
+    gl_.glUniform1f(loc("u_edge"), float(edge));
+    // A hard edge's ramp reaches half a footprint past it, within the band (an empty voxel
+    // holds d >= band); without a known band, not past the edge.
+    gl_.glUniform1f(loc("u_reach_max"),
+                    band_ > 0 ? float(std::min(double(band_), L(draw_reach(v.thickness, grid_))))
+                              : float(edge));
     gl_.glUniform1f(loc("u_fade"), float(L(v.fade)));
     // A pixel's width at unit distance, on the image's vertical (pinhole: the same across).
     gl_.glUniform1f(loc("u_pixel_angle"),
@@ -302,7 +314,9 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
     // distance is T + 0.55 diagonal has filtered d >= T, so 0.45 of it can be given back.
     const double diagonal = L(length(grid_.spacing));
     gl_.glUniform1f(loc("u_skip_margin_back"),
-                    band_ >= L(v.thickness) + 0.55 * diagonal ? float(0.45 * diagonal) : 0.0f);
+                    band_ >= L(draw_reach(v.thickness, grid_)) + 0.55 * diagonal
+                        ? float(0.45 * diagonal)
+                        : 0.0f);
     gl_.glActiveTexture(GL_TEXTURE4);
     gl_.glBindTexture(GL_TEXTURE_3D, skip_tex_);
     gl_.glUniform1i(loc("u_skip"), 4);

@@ -370,6 +370,48 @@ TEST(Raycaster, HardEdgedStripsAreStraightAtTheDefaultStep) {
     EXPECT_LT(worst, 0.25) << "an edge leaves its straight line by " << worst << " px";
 }
 
+TEST(Raycaster, ATubeIsAsWideAsItsThickness) {
+    // A straight line tilted 0.15 against x on a 128^3 trace volume, T = 1.25 voxels (the
+    // default), seen from -y: per column, the summed alpha (the pixels the tube covers) times
+    // the pixel's width is the tube's width 2T. Two biases made it narrower: trilinear filtering
+    // overestimates the distance to a line, by about h^2 / (12 r) on average over where the line
+    // lies in its cells (edge_bias; from 0 on a voxel plane to h^2 / (8 r) half-way between), and
+    // a hard edge's ramp lay wholly inside the edge, half a pixel off each side. The line at four
+    // depths a quarter voxel apart, widths averaged.
+    const int n = 128;
+    const double h = 1.0 / (n - 1), t = 1.25 * h;
+    const double distance = 1.2, fov = 2.4;
+    double sum = 0;
+    int columns = 0, height = 0;
+    for (double offset : {0.0, 0.25, 0.5, 0.75}) {
+        const double y = 63 * h + offset * h;
+        const Vec3 a{0, y, 0.425}, b{1, y, 0.575};
+        auto s = line_scene(a, b, cross(b - a, {0, 1, 0}), t, n);
+        s->raycaster->set_appearance(make_appearance(Appearance::Solid));
+        RaycastView v = base_view();
+        v.camera = {{0.5, y - distance, 0.5}, {0.5, y, 0.5}, {0, 0, 1}, fov};
+        v.thickness = t;
+        v.fade = 0;
+        v.halo = false;
+        v.background[3] = 0;
+        const Image img = s->raycaster->render(v);
+        height = img.height;
+        for (int x = img.width / 4; x < 3 * img.width / 4; ++x, ++columns)
+            for (int r = 0; r < img.height; ++r)
+                sum += img.rgba[4 * (std::size_t(r) * img.width + x) + 3];
+    }
+    // The frame's height in world units at the line, and the tube's width across it (a vertical
+    // cut through the tilted tube is sqrt(1 + 0.15^2) wider).
+    const double pixel = 2 * distance * std::tan(fov / 2 * 3.14159265358979 / 180) / height;
+    const double expected = 2 * t * std::sqrt(1 + 0.15 * 0.15) / pixel;
+    const double width = sum / columns;
+    // Measured: half-way between voxel planes (the worst place) 0.90 of the width before, 0.96
+    // after; over the four depths 0.976 after, 1.002 with steps of 0.1 voxel: what is left is
+    // the ray's lattice, whose samples step over the thin sliver a grazing ray crosses at the
+    // silhouette (the minimum of d along the ray lies between two samples).
+    EXPECT_NEAR(width / expected, 0.985, 0.02) << width << " px of " << expected;
+}
+
 TEST(Raycaster, NothingOnTheSurfaceStaysFixedWhenTheTextureMoves) {
     // A texture that is a pure cosine along l on a straight tube, seen from afar (the eye's
     // perspective moves l across a column by at most 0.3 degree of phase): frames a quarter

@@ -408,9 +408,21 @@ void build_trace_volume(const std::vector<Streamline>& lines, const VoxelGrid& g
     builder.run(out);
 }
 
+double edge_bias(double thickness, const VoxelGrid& grid) {
+    const Vec3 h = grid.spacing;
+    const double h2 = (h.x * h.x + h.y * h.y + h.z * h.z) / 3;
+    if (!(thickness > 0) || !(h2 > 0)) return 0;
+    return std::min(h2 / (12 * thickness), std::sqrt(h2) / 4);
+}
+
+double draw_reach(double thickness, const VoxelGrid& grid) {
+    return thickness + edge_bias(thickness, grid) + 0.5 * length(grid.spacing);
+}
+
 double render_band(double thickness, const VoxelGrid& grid) {
-    // binary16 rounds d by at most 2^-11 of it, so a corner just beyond T may read as inside.
-    return thickness * (1 + 0x1p-10) + length(grid.spacing) +
+    // binary16 rounds d by at most 2^-11 of it, so a corner just beyond the reach may read as
+    // inside.
+    return draw_reach(thickness, grid) * (1 + 0x1p-10) + length(grid.spacing) +
            std::max({grid.spacing.x, grid.spacing.y, grid.spacing.z});
 }
 

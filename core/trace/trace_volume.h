@@ -69,14 +69,28 @@ struct TraceVolume {
 };
 
 // The band a raycaster needs to draw tubes of thickness T (world units) from a volume on
-// `grid`: T plus one voxel diagonal plus the largest spacing (and binary16's rounding of T).
-// A sample is drawn where the filtered d is below T, so one corner of its trilinear cell has
-// d < T and every other corner d < T + one diagonal; eq. (6)'s differences at those corners
-// reach one spacing further. With this band all of them hold exact values. With a band of T
+// `grid`: draw_reach(T) plus one voxel diagonal plus the largest spacing (and binary16's
+// rounding). A sample is drawn where the filtered d is below draw_reach, so one corner of its
+// trilinear cell has d below it and every other corner below it + one diagonal; eq. (6)'s
+// differences at those corners reach one spacing further. With this band all of them hold exact values. With a band of T
 // the outer corners would hold the empty voxel's (T, 0, 0, 0): l, U and V pulled towards 0
 // and the normals bent in a shell about a voxel deep under the surface, in a pattern that
 // follows the voxels (stepped strips, a fixed wood-grain of arcs; docs/accuracy.md).
 double render_band(double thickness, const VoxelGrid& grid);
+
+// How far trilinear filtering moves a tube's edge inwards, in world units. The filtered distance
+// to a line exceeds the true one by about h^2 / (12 r) on average over a cell (the Laplacian of
+// the distance to a line is 1/r, and linear interpolation over a spacing h errs by h^2/12 of the
+// second derivative on average; h^2 the mean of the squared spacings), so the surface where the
+// filtered d is T lies inside the true tube: 0.07 voxels at the default 1.25 voxels, 8% fewer
+// pixels than ParaView's tubes of the same radius (docs/paraview). A raycaster draws to
+// filtered d < T + edge_bias(T, grid); at most a quarter voxel (thinner tubes are warned about).
+double edge_bias(double thickness, const VoxelGrid& grid);
+
+// The largest filtered d a raycaster draws at for tubes of thickness T: the edge (T plus its
+// edge_bias) and half a voxel diagonal, to which a hard edge's anti-aliasing ramp, centred on
+// the edge, may reach where a pixel is wider than a voxel.
+double draw_reach(double thickness, const VoxelGrid& grid);
 
 // The grid a raycaster draws tubes from: `grid` (the field's box) with whole voxels added on
 // every side, as many as reach `band` past each face, along every axis with more than one

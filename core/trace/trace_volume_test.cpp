@@ -198,8 +198,8 @@ TEST(TraceVolume, MatchesBruteForceOnTornadoLines) {
 }
 
 TEST(TraceVolume, RenderBandHoldsEveryCellARaycasterDrawsFromExactly) {
-    // Wherever a trilinear cell has a corner whose binary16 d is below T (the only cells that
-    // can draw), all eight corners and the neighbours eq. (6) differences them with are inside
+    // Wherever a trilinear cell has a corner whose binary16 d is below draw_reach(T) (the only
+    // cells that can draw), all eight corners and the neighbours eq. (6) differences them with are inside
     // the band: no empty voxel's (T, 0, 0, 0) enters a drawn sample, its normal or its l, U, V.
     const std::vector<Streamline> lines = tornado_lines(24, 6, 150);
     const VoxelGrid g = unit_grid(40);
@@ -214,7 +214,7 @@ TEST(TraceVolume, RenderBandHoldsEveryCellARaycasterDrawsFromExactly) {
                 bool draws = false;
                 for (int c = 0; c < 8; ++c) {
                     const std::size_t v = g.index(i + (c & 1), j + (c >> 1 & 1), k + (c >> 2));
-                    draws = draws || half_to_float(half[4 * v]) < float(t);
+                    draws = draws || half_to_float(half[4 * v]) < float(draw_reach(t, g));
                 }
                 if (!draws) continue;
                 ++cells;
