@@ -13,6 +13,7 @@
 #include "core/field/builtin/analytic_field.h"
 #include "core/field/readers/field_reader.h"
 #include "core/streamline/tracer.h"
+#include "core/testing/straight_line.h"
 #include "core/util/error.h"
 
 namespace tracevol {
@@ -22,16 +23,7 @@ namespace fs = std::filesystem;
 
 constexpr double kPi = 3.14159265358979323846;
 
-Streamline straight(const Vec3& a, const Vec3& b) {
-    Streamline s;
-    for (const Vec3& p : {a, b}) {
-        StreamlinePoint q;
-        q.position = p;
-        q.velocity = b - a;
-        s.points.push_back(q);
-    }
-    return s;
-}
+using test_support::straight;
 
 // v = (cos θ, sin θ, 0) with θ = angle_step * i on grid column i.
 VectorField turning_field(Dims dims, double angle_step) {

@@ -13,7 +13,7 @@ namespace tracevol {
 
 namespace {
 
-constexpr int kSub = 3;                 // sub-points per axis of a filtered voxel
+constexpr int kSub = 3;                // sub-points per axis of a filtered voxel
 constexpr float kVisibleJump = 0.02f;  // of c: 1% of the transfer function's red and green
 
 // Whether a voxel whose nearest segment is neither voxel (i, j, k)'s nor one next to it on its
@@ -156,12 +156,13 @@ std::vector<float> resample_trilinear(const std::vector<float>& values, const Vo
                 for (int dz = 0; dz < 2; ++dz)
                     for (int dy = 0; dy < 2; ++dy)
                         for (int dx = 0; dx < 2; ++dx) {
-                            const double weight = (dx ? w[0] : 1 - w[0]) *
-                                                  (dy ? w[1] : 1 - w[1]) * (dz ? w[2] : 1 - w[2]);
+                            const double weight = (dx ? w[0] : 1 - w[0]) * (dy ? w[1] : 1 - w[1]) *
+                                                  (dz ? w[2] : 1 - w[2]);
                             if (weight == 0) continue;
-                            sum += weight * values[from.index(std::min(c0[0] + dx, from.dims.x - 1),
-                                                              std::min(c0[1] + dy, from.dims.y - 1),
-                                                              std::min(c0[2] + dz, from.dims.z - 1))];
+                            sum +=
+                                weight * values[from.index(std::min(c0[0] + dx, from.dims.x - 1),
+                                                           std::min(c0[1] + dy, from.dims.y - 1),
+                                                           std::min(c0[2] + dz, from.dims.z - 1))];
                         }
                 out[to.index(i, j, k)] = float(sum);
             }

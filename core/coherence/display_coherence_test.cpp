@@ -8,19 +8,12 @@
 #include <algorithm>
 #include <cmath>
 
+#include "core/testing/straight_line.h"
+
 namespace tracevol {
 namespace {
 
-Streamline straight(const Vec3& a, const Vec3& b) {
-    Streamline s;
-    for (const Vec3& p : {a, b}) {
-        StreamlinePoint q;
-        q.position = p;
-        q.velocity = b - a;
-        s.points.push_back(q);
-    }
-    return s;
-}
+using test_support::straight;
 
 // v = (1, 0, 0) on the unit box, n^3 samples.
 VectorField uniform_x(int n) {

@@ -260,9 +260,9 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
     gl_.glUniform1f(loc("u_thickness"), float(L(v.thickness)));
     // The edge: T plus what trilinear filtering takes off it (edge_bias), within the band, so
     // that an empty voxel (d = band) is never inside; T where the band is not known.
-    const double edge = band_ > 0 ? std::min(L(v.thickness + edge_bias(v.thickness, grid_)),
-                                             double(band_))
-                                  : L(v.thickness);
+    const double edge =
+        band_ > 0 ? std::min(L(v.thickness + edge_bias(v.thickness, grid_)), double(band_))
+                  : L(v.thickness);
     gl_.glUniform1f(loc("u_edge"), float(edge));
     // A hard edge's ramp reaches half a footprint past it, within the band (an empty voxel
     // holds d >= band); without a known band, not past the edge.

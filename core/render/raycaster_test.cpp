@@ -328,23 +328,28 @@ double strip_edge_wiggle(const Image& img, int inset = 0) {
     return worst;
 }
 
-TEST(Raycaster, StripEdgesAreStraightOnATiltedLine) {
-    // A straight line tilted 0.15 against x, U along the view: the strips' edges are the
-    // images of straight generators of the cylinder, so straight lines in the frame. Where
-    // the trilinear cells under the surface mixed in empty voxels (band = T), U was pulled
-    // towards 0 in a pattern that steps at every voxel layer the line crosses.
+// The strips on a straight line of thickness 0.05 tilted 0.15 against x on 128^3, U along the
+// view, seen from -y with the given fade and ray step: how far their edges leave straight lines.
+double tilted_strip_wiggle(double fade, double step_voxels, int inset) {
     const double t = 0.05;
     const Vec3 a{0, 0.5, 0.425}, b{1, 0.5, 0.575};
     auto s = line_scene(a, b, cross(b - a, {0, 1, 0}), t, 128);
     s->raycaster->set_appearance(make_appearance(Appearance::Strips));
     RaycastView v = base_view();
     v.camera = {{0.5, -1.2, 0.5}, {0.5, 0.5, 0.5}, {0, 0, 1}, 8};
-    v.step_voxels = 0.1;  // far below the voxel: what is measured is the volume's values
+    v.step_voxels = step_voxels;
     v.thickness = t;
-    v.fade = t / 2;
+    v.fade = fade;
     v.background[3] = 0;
-    const Image img = s->raycaster->render(v);
-    const double worst = strip_edge_wiggle(img);
+    return strip_edge_wiggle(s->raycaster->render(v), inset);
+}
+
+TEST(Raycaster, StripEdgesAreStraightOnATiltedLine) {
+    // The strips' edges are the images of straight generators of the cylinder, so straight
+    // lines in the frame. Where the trilinear cells under the surface mixed in empty voxels
+    // (band = T), U was pulled towards 0 in a pattern that steps at every voxel layer the line
+    // crosses. A step far below the voxel: what is measured is the volume's values.
+    const double worst = tilted_strip_wiggle(0.025, 0.1, 0);
     ASSERT_GE(worst, 0) << "fewer than two strip edges across most columns";
     // Measured: 0.12 px with the band of render_band(), 0.63 px with band = T.
     EXPECT_LT(worst, 0.25) << "an edge leaves its straight line by " << worst << " px";
@@ -354,17 +359,7 @@ TEST(Raycaster, HardEdgedStripsAreStraightAtTheDefaultStep) {
     // Fade 0 (the default): the first sample inside a tube is nearly opaque, and where it
     // lands between the surface and a step inside it showed as the ray lattice: saw-teeth on
     // the strips' edges. The surface crossing, found on the filtered d, removes them.
-    const double t = 0.05;
-    const Vec3 a{0, 0.5, 0.425}, b{1, 0.5, 0.575};
-    auto s = line_scene(a, b, cross(b - a, {0, 1, 0}), t, 128);
-    s->raycaster->set_appearance(make_appearance(Appearance::Strips));
-    RaycastView v = base_view();
-    v.camera = {{0.5, -1.2, 0.5}, {0.5, 0.5, 0.5}, {0, 0, 1}, 8};
-    v.thickness = t;
-    v.fade = 0;
-    v.background[3] = 0;
-    const Image img = s->raycaster->render(v);
-    const double worst = strip_edge_wiggle(img, 3);
+    const double worst = tilted_strip_wiggle(0, 0.5, 3);
     ASSERT_GE(worst, 0) << "fewer than two strip edges across most columns";
     // Measured: 0.06 px with the crossing, 0.59 px taking the sample where it lands.
     EXPECT_LT(worst, 0.25) << "an edge leaves its straight line by " << worst << " px";

@@ -790,9 +790,9 @@ void stage_coherence(PipelineRun& r) {
             CoherenceOptions co;
             co.threads = r.options.threads;
             co.control = r.control;
-            r.coherence_arrays = CoherenceArrays{
-                grid, display_coherence(r.field, *r.nearest, *r.coherence, co),
-                r.nearest->distance()};
+            r.coherence_arrays =
+                CoherenceArrays{grid, display_coherence(r.field, *r.nearest, *r.coherence, co),
+                                r.nearest->distance()};
         }
         if (part == PipelinePart::Prepare && r.draws_coherence)
             save_coherence(coherence_cache, grid, r.coherence_arrays->coherence,
