@@ -22,6 +22,7 @@ plain point ImageData (burgers_points.vti), the reference the readers' tests com
                            its rotated points (vectors in the world frame)
   burgers_grid.vts         StructuredGrid on the reference's own points (appended raw, UInt64
                            headers): resampled onto 13 x 13 x 5 it must equal the reference
+  burgers_grid.vtk         the same as legacy BINARY STRUCTURED_GRID
   burgers_ogrid.vts        StructuredGrid O-grid around the core: r in [0.2, 1] (stretched),
                            24 angles and the seam point repeated, zlib compressed appended data;
                            the hole r < 0.2 and the box's corners r > 1 are outside the mesh
@@ -40,6 +41,7 @@ plain point ImageData (burgers_points.vti), the reference the readers' tests com
                            burgers_split_0.vtu and burgers_split_1.vtu, sharing the z = 0.5 points
   burgers_blocks.vtm       a multiblock of burgers_split_0.vtu and, in a nested block, the upper
                            half as a StructuredGrid (burgers_split_1.vts)
+  burgers_pieces.vtm       a multiblock of the two .vtu pieces of burgers_split.pvtu
   burgers_split.pvti       the reference as two ImageData pieces split at x = 0
                            (burgers_split_0.vti, burgers_split_1.vti)
 
@@ -322,6 +324,12 @@ def solver_meshes():
             % (app.add("velocity", "Float32", 3, flat(vel), "f"),
                app.add("Points", "Float64", 3, flat(pts), "d")))
     write("burgers_grid.vts", structured_file(dims, body, app))
+    write("burgers_grid.vtk",
+          ("# vtk DataFile Version 5.1\nburgers vortex, structured grid\nBINARY\n"
+           "DATASET STRUCTURED_GRID\nDIMENSIONS %d %d %d\nPOINTS %d float\n"
+           % (NX, NY, NZ, len(pts))).encode() +
+          be_floats(flat(pts)) + ("\nPOINT_DATA %d\nVECTORS velocity float\n" % len(pts)).encode() +
+          be_floats(flat(vel)) + b"\n")
 
     # O-grid: i around (24 cells, the seam point repeated), j outwards, k up.
     na, nr, nz = 25, 9, 5
@@ -518,6 +526,11 @@ def collections():
           'file="burgers_split_0.vtu"/>\n    <Block index="1" name="upper">\n'
           '      <DataSet index="0" file="burgers_split_1.vts"/>\n      <DataSet index="1" '
           'file=""/>\n    </Block>\n  </vtkMultiBlockDataSet>\n</VTKFile>\n')
+    write("burgers_pieces.vtm",
+          '<?xml version="1.0"?>\n<VTKFile type="vtkMultiBlockDataSet" version="1.0">\n'
+          '  <vtkMultiBlockDataSet>\n    <DataSet index="0" name="lower" '
+          'file="burgers_split_0.vtu"/>\n    <DataSet index="1" name="upper" '
+          'file="burgers_split_1.vtu"/>\n  </vtkMultiBlockDataSet>\n</VTKFile>\n')
     half = NX // 2  # points 0..6 and 6..12 along x
     for n, (i0, i1) in enumerate(((0, half), (half, NX - 1))):
         pd = [flow(*point(i, j, k)) for k in range(NZ) for j in range(NY) for i in range(i0, i1 + 1)]
