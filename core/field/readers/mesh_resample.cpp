@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <numbers>
 
 #include "core/io/file_bytes.h"
 #include "core/util/error.h"
@@ -303,6 +304,78 @@ std::string num(double v) {
     return buf;
 }
 
+// The polygons and triangle strips of a flat mesh as triangles: a strip's consecutive
+// triples, a convex polygon fanned from its first vertex (fan triangles cover a convex polygon
+// exactly; a non-convex one they would overfill, so it is refused). Coordinates along the
+// frame's two axes. Returns false (and leaves `out` empty) when there is nothing to split.
+bool split_flat_cells(const Mesh& mesh, const Frame& frame, const std::string& context, Mesh* out,
+                      std::uint64_t* polygons, std::uint64_t* strips) {
+    *polygons = *strips = 0;
+    for (std::uint8_t t : mesh.types) {
+        *polygons += t == kVtkPolygon;
+        *strips += t == kVtkTriangleStrip;
+    }
+    if (*polygons + *strips == 0) return false;
+    const int u = frame.axis[0], v = frame.axis[1];
+    out->points = mesh.points;
+    out->offsets.assign(1, 0);
+    out->connectivity.clear();
+    out->types.clear();
+    const auto add_triangle = [&](std::int64_t a, std::int64_t b, std::int64_t c) {
+        out->connectivity.insert(out->connectivity.end(), {a, b, c});
+        out->offsets.push_back(std::int64_t(out->connectivity.size()));
+        out->types.push_back(kVtkTriangle);
+    };
+    for (std::size_t c = 0; c < mesh.types.size(); ++c) {
+        const int type = mesh.types[c];
+        const std::int64_t* ids = &mesh.connectivity[mesh.offsets[c]];
+        const std::int64_t n = mesh.offsets[c + 1] - mesh.offsets[c];
+        if (type == kVtkTriangleStrip) {
+            for (std::int64_t i = 0; i + 2 < n; ++i) add_triangle(ids[i], ids[i + 1], ids[i + 2]);
+            continue;
+        }
+        if (type != kVtkPolygon) {
+            out->connectivity.insert(out->connectivity.end(), ids, ids + n);
+            out->offsets.push_back(std::int64_t(out->connectivity.size()));
+            out->types.push_back(std::uint8_t(type));
+            continue;
+        }
+        // Convex: every turn the same way, and the turns add up to one full turn (a star
+        // polygon turns the same way but twice or more).
+        const auto at = [&](std::int64_t i, int a) { return mesh.points[3 * ids[i % n] + a]; };
+        double extent = 0;
+        for (std::int64_t i = 0; i < n; ++i) {
+            extent = std::max({extent, std::abs(at(i, u) - at(0, u)), std::abs(at(i, v) - at(0, v))});
+        }
+        const double tol = 1e-12 * extent * extent;
+        double turning = 0;
+        int sign = 0, bad = -1;
+        for (std::int64_t i = 0; i < n && bad < 0; ++i) {
+            const double e1u = at(i + 1, u) - at(i, u), e1v = at(i + 1, v) - at(i, v);
+            const double e2u = at(i + 2, u) - at(i + 1, u), e2v = at(i + 2, v) - at(i + 1, v);
+            const double z = e1u * e2v - e1v * e2u;
+            if (z > tol || z < -tol) {
+                const int s = z > 0 ? 1 : -1;
+                if (sign != 0 && s != sign) bad = int((i + 1) % n);
+                sign = s;
+            }
+            turning += std::atan2(z, e1u * e2u + e1v * e2v);
+        }
+        if (bad < 0 && sign != 0 && std::abs(std::abs(turning) - 2 * std::numbers::pi) > 1e-6) bad = 0;
+        if (bad >= 0) {
+            throw Error(ErrorKind::Unsupported, context,
+                        "cell " + std::to_string(c) + " (" + vtk_cell_name(type) +
+                            ") of the flat mesh is not convex (at its vertex " +
+                            std::to_string(bad) +
+                            "); only convex polygons are split into triangles here: "
+                            "triangulate the mesh (ParaView: Filters > Triangulate) or resample "
+                            "it in ParaView (Filters > Resample To Image) and save as .vti");
+        }
+        for (std::int64_t i = 1; i + 1 < n; ++i) add_triangle(ids[0], ids[i], ids[i + 1]);
+    }
+    return true;
+}
+
 }  // namespace
 
 std::string vtk_cell_name(int type) {
@@ -483,19 +556,19 @@ std::vector<float> mesh_cell_to_point(const Mesh& mesh, const std::vector<float>
     return out;
 }
 
-VectorField resample_mesh(const Mesh& mesh, const std::vector<float>& values,
+VectorField resample_mesh(const Mesh& input, const std::vector<float>& values,
                           const std::string& what, const ResampleOptions& options,
                           std::uint64_t memory_limit, const std::string& context) {
     const auto t0 = std::chrono::steady_clock::now();
-    const std::size_t np = mesh.num_points(), nc = mesh.num_cells();
+    const std::size_t np = input.num_points();
     if (np == 0) throw Error(ErrorKind::Format, context, "the " + what + " has no points");
     // Bounds of the points, and the axes along which the mesh is flat.
     double lo[3], hi[3];
-    for (int a = 0; a < 3; ++a) lo[a] = hi[a] = mesh.points[a];
+    for (int a = 0; a < 3; ++a) lo[a] = hi[a] = input.points[a];
     for (std::size_t p = 1; p < np; ++p) {
         for (int a = 0; a < 3; ++a) {
-            lo[a] = std::min(lo[a], mesh.points[3 * p + a]);
-            hi[a] = std::max(hi[a], mesh.points[3 * p + a]);
+            lo[a] = std::min(lo[a], input.points[3 * p + a]);
+            hi[a] = std::max(hi[a], input.points[3 * p + a]);
         }
     }
     const double diag =
@@ -513,6 +586,16 @@ VectorField resample_mesh(const Mesh& mesh, const std::vector<float>& values,
                         num(lo[2]) + ".." + num(hi[2]) + "): a field needs an area to trace in");
     }
     const int dim = frame.dim;
+    // A flat mesh's polygons and strips as triangles (2-D solvers write them).
+    Mesh split;
+    std::uint64_t polygons = 0, strips = 0;
+    if (dim == 2) {
+        check_memory_limit(context, 2 * input.bytes() + values.size() * 4, memory_limit);
+    }
+    const bool was_split =
+        dim == 2 && split_flat_cells(input, frame, context, &split, &polygons, &strips);
+    const Mesh& mesh = was_split ? split : input;
+    const std::size_t nc = mesh.num_cells();
     // The cells that take part: those of the frame's dimension.
     std::vector<std::uint32_t> used;
     std::uint64_t skipped = 0;
@@ -529,20 +612,29 @@ VectorField resample_mesh(const Mesh& mesh, const std::vector<float>& values,
             ++skipped;
             continue;
         }
-        if (dim == 2 && (type == kVtkPolygon || type == kVtkTriangleStrip)) {
-            throw Error(ErrorKind::Unsupported, context,
-                        "cell " + std::to_string(c) + " (" + vtk_cell_name(type) +
-                            ") of a flat mesh is not supported; triangulate it (ParaView: "
-                            "Filters > Triangulate) or resample in ParaView (Resample To Image)");
-        }
         used.push_back(std::uint32_t(c));
         ++by_type[type];
+    }
+    if (used.empty() && dim == 3 && skipped > 0) {
+        // Only 2-D cells, in a plane through the box that is not perpendicular to an axis.
+        bool faces = false;
+        for (std::uint8_t t : mesh.types) faces = faces || cell_dimension(t) == 2;
+        if (faces) {
+            throw Error(ErrorKind::Unsupported, context,
+                        "the " + what + " is a 2-D slice in a tilted plane (its points span " +
+                            num(lo[0]) + ".." + num(hi[0]) + ", " + num(lo[1]) + ".." +
+                            num(hi[1]) + ", " + num(lo[2]) + ".." + num(hi[2]) +
+                            "): a 2-D field must lie in a plane of constant x, y or z; rotate "
+                            "it into one (ParaView: Filters > Transform, rotating the vectors "
+                            "too) and save the result");
+        }
     }
     if (used.empty()) {
         throw Error(ErrorKind::Format, context,
                     "the " + what + " has no " + std::to_string(dim) + "-D cells to sample " +
                         (dim == 3 ? "(tetrahedra, hexahedra, wedges, pyramids, voxels)"
-                                  : "(triangles, quads, pixels): its points lie in a plane"));
+                                  : "(triangles, quads, pixels, polygons, triangle strips): its "
+                                    "points lie in a plane"));
     }
     // Each used cell's bounding box, in frame coordinates.
     Locator loc(mesh, frame);
@@ -762,6 +854,13 @@ VectorField resample_mesh(const Mesh& mesh, const std::vector<float>& values,
                   ms, outside, dims.count());
     VectorField field(dims, {lo[0], lo[1], lo[2]}, spacing, std::move(out));
     field.add_note(note);
+    if (was_split) {
+        field.add_note("the flat mesh's " + std::to_string(polygons) + " polygons and " +
+                       std::to_string(strips) + " triangle strips are sampled as " +
+                       std::to_string(by_type[kVtkTriangle]) +
+                       " triangles (with the mesh's own; convex polygons fanned from their "
+                       "first vertex)");
+    }
     if (skipped > 0) {
         field.add_note(std::to_string(skipped) + " cells of lower dimension than the " +
                        std::to_string(dim) + "-D mesh (vertices, lines" +

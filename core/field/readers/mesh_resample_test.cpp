@@ -258,6 +258,89 @@ TEST(MeshResample, AFlatStructuredGridIsA2DSlice) {
     EXPECT_EQ(read_field_file(kDir + "slice_2d.vts").dims().z, 1);
 }
 
+// A flat mesh in z = 0.25 (points as x y pairs), its cells, v = linear() at its points.
+struct FlatMesh {
+    Mesh mesh;
+    std::vector<float> values;
+};
+
+FlatMesh flat_mesh(const std::vector<double>& xy, const std::vector<std::vector<std::int64_t>>& cells,
+                   const std::vector<std::uint8_t>& types) {
+    FlatMesh f;
+    for (std::size_t i = 0; i < xy.size(); i += 2) {
+        f.mesh.points.insert(f.mesh.points.end(), {xy[i], xy[i + 1], 0.25});
+        const Vec3 v = linear({xy[i], xy[i + 1], 0.25});
+        f.values.insert(f.values.end(), {float(v.x), float(v.y), float(v.z)});
+    }
+    for (const auto& c : cells) {
+        f.mesh.connectivity.insert(f.mesh.connectivity.end(), c.begin(), c.end());
+        f.mesh.offsets.push_back(std::int64_t(f.mesh.connectivity.size()));
+    }
+    f.mesh.types = types;
+    return f;
+}
+
+TEST(MeshResample, AFlatMeshOfPolygonsAndStripsIsSampledAsTriangles) {
+    // A convex hexagon on [0, 2] x [0, 1] and a triangle strip on [2, 4] x [0, 1]; every point
+    // of the two cells reproduces the linear field exactly.
+    const FlatMesh f = flat_mesh(
+        {0, 0, 1, 0, 2, 0, 2, 1, 1, 1, 0, 1,        // hexagon, with collinear vertices
+         3, 0, 4, 0, 3, 1, 4, 1},                   // strip: (2,0) (3,0) ... alternating
+        {{0, 1, 2, 3, 4, 5}, {2, 3, 6, 8, 7, 9}},
+        {kVtkPolygon, kVtkTriangleStrip});
+    check_mesh(f.mesh, "flat.vtu");
+    ResampleOptions o;
+    o.dims = {9, 5, 1};
+    const VectorField field = resample_mesh(f.mesh, f.values, "unstructured grid", o, 1 << 24,
+                                            "flat.vtu");
+    ASSERT_EQ(field.dims(), (Dims{9, 5, 1}));
+    for (int j = 0; j < 5; ++j)
+        for (int i = 0; i < 9; ++i) {
+            const Vec3 p = field.position(i, j, 0);
+            ASSERT_TRUE(field.valid(i, j, 0)) << p.x << " " << p.y;
+            ASSERT_LT(gap(field.at(i, j, 0), linear(p)), 1e-5) << p.x << " " << p.y;
+        }
+    EXPECT_TRUE(has_note(field, "1 polygons and 1 triangle strips are sampled as 8 triangles"))
+        << all_notes(field);
+}
+
+TEST(MeshResample, ANonConvexPolygonAndATiltedSliceAreRefused) {
+    // An L-shaped hexagon: fanned from vertex 0 its triangles would cover the notch.
+    const FlatMesh l = flat_mesh({0, 0, 2, 0, 2, 1, 1, 1, 1, 2, 0, 2},
+                                 {{0, 1, 2, 3, 4, 5}}, {kVtkPolygon});
+    ResampleOptions o;
+    try {
+        resample_mesh(l.mesh, l.values, "unstructured grid", o, 1 << 24, "l.vtu:byte 120");
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::Unsupported);
+        const std::string m = e.what();
+        EXPECT_NE(m.find("l.vtu:byte 120"), std::string::npos) << m;
+        EXPECT_NE(m.find("cell 0 (VTK_POLYGON (7)) of the flat mesh is not convex"),
+                  std::string::npos) << m;
+        EXPECT_NE(m.find("Filters > Triangulate"), std::string::npos) << m;
+    }
+    // A star pentagon turns one way at every vertex but twice around.
+    std::vector<double> star;
+    for (int i = 0; i < 5; ++i) {
+        const double a = 2 * 3.14159265358979 * (2 * i) / 5;
+        star.insert(star.end(), {std::cos(a), std::sin(a)});
+    }
+    const FlatMesh s = flat_mesh(star, {{0, 1, 2, 3, 4}}, {kVtkPolygon});
+    EXPECT_THROW(resample_mesh(s.mesh, s.values, "unstructured grid", o, 1 << 24, "s.vtu"), Error);
+    // Quads in the plane z = x: a slice, but not in a plane of constant x, y or z.
+    FlatMesh t = flat_mesh({0, 0, 1, 0, 1, 1, 0, 1}, {{0, 1, 2, 3}}, {kVtkQuad});
+    for (std::size_t p = 0; p < 4; ++p) t.mesh.points[3 * p + 2] = t.mesh.points[3 * p];
+    try {
+        resample_mesh(t.mesh, t.values, "unstructured grid", o, 1 << 24, "t.vtu");
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::Unsupported);
+        EXPECT_NE(std::string(e.what()).find("2-D slice in a tilted plane"), std::string::npos)
+            << e.what();
+    }
+}
+
 std::string one_cell_vtu(int type, const std::string& ids, const std::string& offsets) {
     return "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\">\n"
            "<UnstructuredGrid><Piece NumberOfPoints=\"4\" NumberOfCells=\"1\">\n"

@@ -115,7 +115,7 @@ VectorField read_nrrd(const std::string& path, const ReadOptions& options) {
     if (geometry.axes) {
         VectorField field =
             resample_oriented(dims, geometry.origin, *geometry.axes, std::move(data), limit,
-                              h.where(h.require("space directions")), options.resample.dims);
+                              h.where(h.require("space directions")), options.resample);
         for (std::string& n : notes) field.add_note(std::move(n));
         return field;
     }

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <limits>
 
+#include "core/field/readers/mesh_resample.h"
 #include "core/io/file_bytes.h"
 #include "core/util/error.h"
 
@@ -76,7 +77,8 @@ void check_coordinates(const AxisCoordinates& coords, const std::string& context
 
 VectorField resample_rectilinear(const AxisCoordinates& coords, std::vector<float> values,
                                  std::uint64_t memory_limit, const std::string& context,
-                                 Dims target) {
+                                 const ResampleOptions& resample) {
+    const Dims target = resample.dims;
     check_coordinates(coords, context);
     const Dims src{int(coords[0].size()), int(coords[1].size()), int(coords[2].size())};
     Vec3 origin{coords[0].front(), coords[1].front(), coords[2].front()};
@@ -123,12 +125,18 @@ VectorField resample_rectilinear(const AxisCoordinates& coords, std::vector<floa
             n[a] = k < 2e9 ? static_cast<int>(k) : 0;
             count *= k;
         }
-        // The samples, their validity mask, and the source still held.
-        if (n[0] > 0 && n[1] > 0 && n[2] > 0 && count * 13 + source_bytes <= limit) break;
+        // The samples, their validity mask, and the source still held; the point cap.
+        if (n[0] > 0 && n[1] > 0 && n[2] > 0 && count * 13 + source_bytes <= limit &&
+            count <= double(resample.max_points))
+            break;
         if (count <= double(src.count())) {
             // Not even a grid as fine as the source's point count fits.
             check_memory_limit(context, std::uint64_t(std::min(count * 13 + source_bytes, 1e19)),
                                memory_limit);
+        }
+        if (count <= 8) {  // 2 points an axis: max_points is at least 8
+            check_memory_limit(context, std::uint64_t(count * 13 + source_bytes), memory_limit);
+            break;
         }
         h *= 1.25;
         capped = true;
@@ -183,7 +191,8 @@ VectorField resample_rectilinear(const AxisCoordinates& coords, std::vector<floa
                   src.x, src.y, src.z, finest_source, coarsest, n[0], n[1], n[2], spacing.x,
                   spacing.y, spacing.z,
                   fixed    ? ", as field.resample.dims asks"
-                  : capped ? ", coarser than the finest source cell to fit --max-memory"
+                  : capped ? ", coarser than the finest source cell to fit --max-memory "
+                             "and field.resample.max_points"
                            : "",
                   ms);
     VectorField field(dims, origin, spacing, std::move(out));
@@ -193,14 +202,26 @@ VectorField resample_rectilinear(const AxisCoordinates& coords, std::vector<floa
 
 VectorField resample_oriented(Dims dims, Vec3 origin, const std::array<Vec3, 3>& axes,
                               std::vector<float> values, std::uint64_t memory_limit,
-                              const std::string& context, Dims target) {
+                              const std::string& context, const ResampleOptions& resample) {
+    const Dims target = resample.dims;
     const bool fixed = target.count() > 0;
     const auto t0 = std::chrono::steady_clock::now();
     if (dims.x < 2 || dims.y < 2 || dims.z < 2) {
-        throw Error(ErrorKind::Unsupported, context,
-                    "a rotated image with a single point along an axis (a tilted plane) is not "
-                    "supported; resample it in ParaView (Filters > Resample To Image) and save "
-                    "as .vti");
+        // A rotated slice: its points as a structured mesh of quads, which resample_mesh takes
+        // as a 2-D field when the plane is perpendicular to an axis.
+        const std::uint64_t np = dims.count();
+        check_memory_limit(context, np * (24 + 12) + np * 8 * 5, memory_limit);
+        std::vector<double> pts(3 * np);
+        std::size_t p = 0;
+        for (int k = 0; k < dims.z; ++k)
+            for (int j = 0; j < dims.y; ++j)
+                for (int i = 0; i < dims.x; ++i, ++p) {
+                    const Vec3 w = origin + axes[0] * double(i) + axes[1] * double(j) +
+                                   axes[2] * double(k);
+                    for (int a = 0; a < 3; ++a) pts[3 * p + a] = w[a];
+                }
+        const Mesh mesh = structured_mesh(dims, std::move(pts));
+        return resample_mesh(mesh, values, "rotated slice", resample, memory_limit, context);
     }
     // Inverse of the 3 x 3 matrix whose columns are the axes.
     const Vec3 c0 = cross(axes[1], axes[2]), c1 = cross(axes[2], axes[0]),
@@ -241,11 +262,17 @@ VectorField resample_oriented(Dims dims, Vec3 origin, const std::array<Vec3, 3>&
             n[a] = k < 2e9 ? static_cast<int>(k) : 0;
             count *= k;
         }
-        if (n[0] > 0 && n[1] > 0 && n[2] > 0 && count * 13 + source_bytes <= double(memory_limit))
+        if (n[0] > 0 && n[1] > 0 && n[2] > 0 &&
+            count * 13 + source_bytes <= double(memory_limit) &&
+            count <= double(resample.max_points))
             break;
         if (count <= double(dims.count())) {
             check_memory_limit(context, std::uint64_t(std::min(count * 13 + source_bytes, 1e19)),
                                memory_limit);
+        }
+        if (count <= 8) {
+            check_memory_limit(context, std::uint64_t(count * 13 + source_bytes), memory_limit);
+            break;
         }
         h *= 1.25;
         capped = true;
@@ -305,7 +332,7 @@ VectorField resample_oriented(Dims dims, Vec3 origin, const std::array<Vec3, 3>&
                   dims.x, dims.y, dims.z, finest_source, n[0], n[1], n[2], spacing.x, spacing.y,
                   spacing.z,
                   fixed    ? ", as field.resample.dims asks"
-                  : capped ? ", coarser to fit --max-memory"
+                  : capped ? ", coarser to fit --max-memory and field.resample.max_points"
                            : "",
                   ms, outside);
     VectorField field({n[0], n[1], n[2]}, lo, spacing, std::move(out));

@@ -211,6 +211,13 @@ TEST(RectilinearResample, ALinearFieldIsExactAndEvenCoordinatesAreKept) {
     EXPECT_LT(coarse.dims().count(), f.dims().count());
     EXPECT_NE(coarse.notes()[0].find("to fit --max-memory"), std::string::npos);
     EXPECT_THROW(resample_rectilinear(c, v, 100, "test"), Error);
+    // field.resample.max_points caps the grid the same way.
+    ResampleOptions cap;
+    cap.max_points = 500;
+    const VectorField capped = resample_rectilinear(c, v, 1 << 20, "test", cap);
+    EXPECT_LE(capped.dims().count(), 500u);
+    EXPECT_GT(capped.dims().count(), 100u);
+    EXPECT_NE(capped.notes()[0].find("field.resample.max_points"), std::string::npos);
 
     // Evenly spaced coordinates are image data already.
     const AxisCoordinates even{std::vector<double>{0, 1, 2, 3}, {0, 0.5, 1.0}, {-1, 1}};
@@ -324,9 +331,52 @@ TEST(RectilinearResample, AnOrientedGridOfALinearFieldIsExactInside) {
     EXPECT_NEAR(s.y, 2, 1e-5);
     EXPECT_NEAR(s.z, 1, 1e-5);
     EXPECT_EQ(f.sample({-1.9, 0.1, 1}, &s), SampleStatus::Invalid);  // outside the diamond
-    EXPECT_THROW(
-        resample_oriented({3, 3, 1}, {0, 0, 0}, axes, std::vector<float>(27), 1 << 20, "test"),
-        Error);
+    // field.resample.max_points caps the axis-aligned grid (4 x 4 x 2 at the finest step).
+    EXPECT_EQ(f.dims(), (Dims{4, 4, 2}));
+    ResampleOptions cap;
+    cap.max_points = 16;
+    const VectorField capped = resample_oriented(d, {0, 0, 0}, axes, v, 1 << 20, "test", cap);
+    EXPECT_LE(capped.dims().count(), 16u);
+    EXPECT_GE(capped.dims().count(), 8u);
+    EXPECT_NE(capped.notes()[0].find("field.resample.max_points"), std::string::npos);
+}
+
+TEST(RectilinearResample, ARotatedSliceInAnAxisPlaneIsA2DFieldAndATiltedOneIsRefused) {
+    // The slice z = 0.5 turned 45 degrees about z: v = (x + 2y, -x, 0) at its points.
+    const std::array<Vec3, 3> turned{Vec3{0.5, 0.5, 0}, Vec3{-0.5, 0.5, 0}, Vec3{0, 0, 1}};
+    const Dims d{5, 5, 1};
+    const auto values = [&](const std::array<Vec3, 3>& axes, Vec3 origin) {
+        std::vector<float> v;
+        for (int j = 0; j < d.y; ++j)
+            for (int i = 0; i < d.x; ++i) {
+                const Vec3 p = origin + axes[0] * i + axes[1] * j;
+                v.insert(v.end(), {float(p.x + 2 * p.y), float(-p.x), 0.0f});
+            }
+        return v;
+    };
+    const Vec3 origin{0, 0, 0.5};
+    const VectorField f =
+        resample_oriented(d, origin, turned, values(turned, origin), 1 << 20, "turned.vti");
+    EXPECT_EQ(f.flat_axis(), 2);
+    EXPECT_NEAR(f.bounds().lo.z, 0.5, 1e-12);
+    Vec3 s;
+    ASSERT_EQ(f.sample({0, 1, 0.5}, &s), SampleStatus::Ok);  // the square's centre
+    EXPECT_NEAR(s.x, 2, 1e-5);
+    EXPECT_NEAR(s.y, 0, 1e-5);
+    EXPECT_EQ(f.sample({-0.9, 0.1, 0.5}, &s), SampleStatus::Invalid);  // outside the square
+
+    // Tilted about x: the slice's plane is not one of constant x, y or z.
+    const std::array<Vec3, 3> tilted{Vec3{0.5, 0, 0}, Vec3{0, 0.4, 0.3}, Vec3{0, -0.6, 0.8}};
+    try {
+        resample_oriented(d, origin, tilted, values(tilted, origin), 1 << 20, "tilted.vti:byte 9");
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::Unsupported);
+        const std::string m = e.what();
+        EXPECT_NE(m.find("tilted.vti:byte 9"), std::string::npos) << m;
+        EXPECT_NE(m.find("tilted plane"), std::string::npos) << m;
+        EXPECT_NE(m.find("Filters > Transform"), std::string::npos) << m;
+    }
 }
 
 }  // namespace

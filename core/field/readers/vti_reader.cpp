@@ -932,7 +932,7 @@ private:
             assembly_bytes_ = 0;
             VectorField field =
                 resample_rectilinear(coords, std::move(values), options_.memory_limit,
-                                     at_byte(path_, layout_.image_offset), options_.resample.dims);
+                                     at_byte(path_, layout_.image_offset), options_.resample);
             for (std::string& n : notes) field.add_note(std::move(n));
             return field;
         }
@@ -947,7 +947,7 @@ private:
             assembly_bytes_ = 0;
             VectorField field = resample_oriented(
                 layout_.dims, layout_.origin, axes, std::move(values), options_.memory_limit,
-                at_byte(path_, layout_.direction_attr->offset), options_.resample.dims);
+                at_byte(path_, layout_.direction_attr->offset), options_.resample);
             for (std::string& n : notes) field.add_note(std::move(n));
             return field;
         }

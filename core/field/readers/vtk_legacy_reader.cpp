@@ -909,7 +909,7 @@ private:
             }
             VectorField field =
                 resample_rectilinear(coords_, std::move(data), options_.memory_limit,
-                                     at_line(path_, 4), options_.resample.dims);
+                                     at_line(path_, 4), options_.resample);
             for (std::string& n : notes) field.add_note(std::move(n));
             return field;
         }
