@@ -60,6 +60,11 @@ struct MeshField {
     Mesh mesh;
     std::vector<float> values;  // 3 per point
     std::vector<std::string> notes;
+    // For merging pieces: the cell vectors before averaging (3 per cell) when the vectors are
+    // cell data, and which cells count (0: hidden or a duplicate of another piece's cell, from
+    // vtkGhostType; empty = all).
+    std::vector<float> cell_values;
+    std::vector<std::uint8_t> cell_valid;
 };
 
 // Any VTK XML dataset (.vti, .vtr, .vts, .vtu; images and rectilinear grids as hexahedra) as a

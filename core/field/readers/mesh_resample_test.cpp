@@ -430,6 +430,70 @@ TEST(VtkCollection, ParallelAndMultiblockPiecesAreMergedThenResampled) {
     }
 }
 
+// A .vtu of unit-square hexahedra stacked in z from z0, with cell vectors (vx[c], 0, 0) and,
+// when `ghosts` is given, a vtkGhostType cell array.
+std::string hex_column_vtu(int z0, const std::vector<float>& vx, const std::string& ghosts = "") {
+    const int cells = int(vx.size());
+    std::string pts, conn, offs, types, vel;
+    for (int k = 0; k <= cells; ++k) {
+        for (const char* xy : {"0 0 ", "1 0 ", "1 1 ", "0 1 "}) {
+            pts += xy + std::to_string(z0 + k) + " ";
+        }
+    }
+    for (int c = 0; c < cells; ++c) {
+        for (int v = 0; v < 8; ++v) conn += std::to_string(4 * c + v) + " ";
+        offs += std::to_string(8 * (c + 1)) + " ";
+        types += "12 ";
+        vel += std::to_string(vx[c]) + " 0 0 ";
+    }
+    const auto array = [](const std::string& type, const std::string& name, int comps,
+                          const std::string& text) {
+        return "<DataArray type=\"" + type + "\" Name=\"" + name + "\" NumberOfComponents=\"" +
+               std::to_string(comps) + "\" format=\"ascii\">" + text + "</DataArray>\n";
+    };
+    return "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\">\n"
+           "<UnstructuredGrid><Piece NumberOfPoints=\"" +
+           std::to_string(4 * (cells + 1)) + "\" NumberOfCells=\"" + std::to_string(cells) +
+           "\">\n<CellData>" + array("Float32", "velocity", 3, vel) +
+           (ghosts.empty() ? "" : array("UInt8", "vtkGhostType", 1, ghosts)) +
+           "</CellData>\n<Points>" + array("Float32", "Points", 3, pts) + "</Points>\n<Cells>" +
+           array("Int32", "connectivity", 1, conn) + array("Int32", "offsets", 1, offs) +
+           array("UInt8", "types", 1, types) + "</Cells>\n</Piece></UnstructuredGrid></VTKFile>\n";
+}
+
+TEST(VtkCollection, CellDataIsAveragedAcrossPiecesAndGhostCellsCountOnce) {
+    // Piece 0: the cell z in [0, 1] with vx = 1. Piece 1: its ghost copy of that cell
+    // (vtkGhostType 1, duplicate) and its own cell z in [1, 2] with vx = 3. Merged, the points
+    // at z = 1 are the mean of the two real cells, 2; per piece they would be 1 or 3, and with
+    // the ghost counted (1 + 1 + 3) / 3.
+    const std::string dir = ::testing::TempDir() + "/merge_" + std::to_string(::getpid());
+    std::filesystem::create_directories(dir);
+    std::ofstream(dir + "/p0.vtu") << hex_column_vtu(0, {1});
+    std::ofstream(dir + "/p1.vtu") << hex_column_vtu(0, {1, 3}, "1 0");
+    std::ofstream(dir + "/case.vtm")
+        << "<?xml version=\"1.0\"?>\n<VTKFile type=\"vtkMultiBlockDataSet\">"
+           "<vtkMultiBlockDataSet><DataSet index=\"0\" file=\"p0.vtu\"/>"
+           "<DataSet index=\"1\" file=\"p1.vtu\"/></vtkMultiBlockDataSet></VTKFile>\n";
+    const VectorField f = read_field_file(dir + "/case.vtm", dims(2, 2, 3));
+    ASSERT_EQ(f.dims(), (Dims{2, 2, 3}));
+    for (int j = 0; j < 2; ++j)
+        for (int i = 0; i < 2; ++i) {
+            EXPECT_NEAR(f.at(i, j, 0).x, 1, 1e-6);
+            EXPECT_NEAR(f.at(i, j, 1).x, 2, 1e-6) << all_notes(f);
+            EXPECT_NEAR(f.at(i, j, 2).x, 3, 1e-6);
+        }
+    EXPECT_TRUE(has_note(f, "points merged into 12 where they coincide")) << all_notes(f);
+    EXPECT_TRUE(has_note(f, "leaving out 1 ghost cells")) << all_notes(f);
+    // The order of the pieces does not change the values.
+    std::ofstream(dir + "/case.vtm")
+        << "<?xml version=\"1.0\"?>\n<VTKFile type=\"vtkMultiBlockDataSet\">"
+           "<vtkMultiBlockDataSet><DataSet index=\"0\" file=\"p1.vtu\"/>"
+           "<DataSet index=\"1\" file=\"p0.vtu\"/></vtkMultiBlockDataSet></VTKFile>\n";
+    const VectorField g = read_field_file(dir + "/case.vtm", dims(2, 2, 3));
+    ASSERT_EQ(g.data().size(), f.data().size());
+    for (std::size_t i = 0; i < f.data().size(); ++i) EXPECT_NEAR(g.data()[i], f.data()[i], 1e-6);
+}
+
 TEST(VtkCollection, PiecesOutsideTheFilesFolderAreRefusedBeforeAnyIsOpened) {
     const std::string dir = ::testing::TempDir() + "/coll_" + std::to_string(::getpid());
     std::filesystem::create_directories(dir + "/inner");

@@ -17,6 +17,8 @@ inline constexpr const char* kValidPointMaskName = "vtkValidPointMask";
 inline constexpr const char* kGhostArrayName = "vtkGhostType";
 // vtkDataSetAttributes ghost bits: a hidden point or cell holds no data.
 inline constexpr unsigned kHiddenPoint = 2, kHiddenCell = 32;
+// A duplicate cell is a copy of one another piece owns (a parallel file's ghost layer).
+inline constexpr unsigned kDuplicateCell = 1;
 
 // The cells of a grid of `points`: one fewer per axis, and one layer along a flat axis (VTK's
 // 2-D images have one layer of pixels).

@@ -870,6 +870,14 @@ private:
         if (auto ghosts = load_marker(kGhostArrayName, true)) {
             cell_valid = valid_from_ghosts(*ghosts, kHiddenCell);
             assembly_bytes_ += cell_valid.size();
+            // A piece's ghost layer is another piece's cells: merged, they count once.
+            if (as_mesh_) as_mesh_->cell_valid = valid_from_ghosts(*ghosts, kHiddenCell | kDuplicateCell);
+        }
+        if (as_mesh_ && chosen_cell_) {
+            budget(at_byte(path_, info.tag_offset), "cell data kept for merging",
+                   values.size() * sizeof(float));
+            as_mesh_->cell_values = values;
+            assembly_bytes_ += values.size() * sizeof(float);
         }
         if (mesh()) return load_mesh(std::move(values), std::move(cell_valid), info, notes);
         if (chosen_cell_) {
