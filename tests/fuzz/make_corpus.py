@@ -75,6 +75,27 @@ put("vti", "tiny_tet.vtu",
     '<DataArray type="UInt8" Name="types" format="ascii">10</DataArray></Cells>\n'
     '</Piece></UnstructuredGrid></VTKFile>\n')
 
+# A flat mesh of a convex polygon and a triangle strip (split into triangles), and a rotated
+# 2-D slice (read as a flat mesh of quads).
+put("vti", "flat_polygons.vtu",
+    '<?xml version="1.0"?>\n<VTKFile type="UnstructuredGrid" version="1.0">\n'
+    '<UnstructuredGrid><Piece NumberOfPoints="10" NumberOfCells="2">\n'
+    '<PointData><DataArray type="Float32" Name="v" NumberOfComponents="2" format="ascii">'
+    '0 0 1 0 2 0 2 1 1 1 0 1 3 0 4 0 3 1 4 1</DataArray></PointData>\n'
+    '<Points><DataArray type="Float32" NumberOfComponents="3" format="ascii">'
+    '0 0 0 1 0 0 2 0 0 2 1 0 1 1 0 0 1 0 3 0 0 4 0 0 3 1 0 4 1 0</DataArray></Points>\n<Cells>'
+    '<DataArray type="Int32" Name="connectivity" format="ascii">0 1 2 3 4 5 2 3 6 8 7 9'
+    '</DataArray><DataArray type="Int32" Name="offsets" format="ascii">6 12</DataArray>'
+    '<DataArray type="UInt8" Name="types" format="ascii">7 6</DataArray></Cells>\n'
+    '</Piece></UnstructuredGrid></VTKFile>\n')
+put("vti", "rotated_slice.vti",
+    '<?xml version="1.0"?>\n<VTKFile type="ImageData" version="1.0">\n'
+    '<ImageData WholeExtent="0 2 0 1 0 0" Origin="0 0 0.5" Spacing="1 1 1" '
+    'Direction="0.8 -0.6 0 0.6 0.8 0 0 0 1"><Piece Extent="0 2 0 1 0 0">\n'
+    '<PointData><DataArray type="Float32" Name="v" NumberOfComponents="3" format="ascii">'
+    '1 0 0 1 1 0 0 1 0 -1 0 0 0 -1 0 1 1 1</DataArray></PointData>\n'
+    '</Piece></ImageData></VTKFile>\n')
+
 # NRRD fields: the attached fixtures; the detached ones rewritten to name themselves as their
 # data file (the fuzz target's input is always input.nrrd), with the data after the header.
 copy("nrrd", [f for f in sorted(nrrd.glob("*.nrrd"))])
