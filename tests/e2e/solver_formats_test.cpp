@@ -31,7 +31,8 @@ const std::string kSolver = std::string(TRACEVOL_TEST_DATA_DIR) + "/solver/";
 // wide, and rounds to 24 or 25 voxels deep.
 void write_spec(const fs::path& spec) {
     std::ofstream(spec) << R"({"version": 1,
-      "field": {"source": ")" << kSolver << R"(burgers_points.vti",
+      "field": {"source": ")"
+                        << kSolver << R"(burgers_points.vti",
                 "resample": {"dims": [13, 13, 5]}},
       "lines": {"source": "seeds",
                 "seeds": [[0.5, 0, 0.1], [-0.5, 0, 0.1], [0, 0.5, 0.1], [0, -0.5, 0.1],
@@ -55,8 +56,8 @@ Render render(const fs::path& dir, const std::string& name, const std::string& f
     write_spec(d / "spec.json");
     Render r;
     r.result = tracevol("render " + (d / "spec.json").string() + " --field " + kSolver + file +
-                        " --quiet --cache-dir " +
-                        (d / "cache").string() + " --out " + (d / "out").string() + extra);
+                        " --quiet --cache-dir " + (d / "cache").string() + " --out " +
+                        (d / "out").string() + extra);
     r.frame = d / "out" / "frames" / "frame_0000.png";
     return r;
 }
@@ -116,15 +117,15 @@ TEST(SolverFormats, ATwoDimensionalMeshRendersAsASlab) {
     // slice_2d.vts: the 13 x 13 x 1 slice as a StructuredGrid of quads, flat in z.
     const fs::path dir = work_dir();
     fs::create_directories(dir / "slice");
-    std::ofstream(dir / "slice" / "spec.json") << R"({"version": 1, "field": ")" << kSolver
-                                               << R"(slice_2d.vts",
+    std::ofstream(dir / "slice" / "spec.json")
+        << R"({"version": 1, "field": ")" << kSolver << R"(slice_2d.vts",
       "lines": {"source": "seeds", "seeds": [[0.5, 0, 0.5], [-0.5, 0, 0.5], [0, 0.7, 0.5]]},
       "volumes": {"trace": 48},
       "views": [{"mode": "trace", "appearance": "lines", "thickness": 0.04}],
       "output": {"width": 96, "height": 72}})";
-    const Result r = tracevol("render " + (dir / "slice" / "spec.json").string() +
-                              " --quiet --cache-dir " + (dir / "cache").string() + " --out " +
-                              (dir / "out").string());
+    const Result r =
+        tracevol("render " + (dir / "slice" / "spec.json").string() + " --quiet --cache-dir " +
+                 (dir / "cache").string() + " --out " + (dir / "out").string());
     ASSERT_EQ(r.status, 0) << r.err;
     const auto report = nlohmann::json::parse(slurp(dir / "out" / "report.json"));
     EXPECT_EQ(report["field"]["flat_axis"], "z") << report["field"].dump();

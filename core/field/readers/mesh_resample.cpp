@@ -345,7 +345,8 @@ bool split_flat_cells(const Mesh& mesh, const Frame& frame, const std::string& c
         const auto at = [&](std::int64_t i, int a) { return mesh.points[3 * ids[i % n] + a]; };
         double extent = 0;
         for (std::int64_t i = 0; i < n; ++i) {
-            extent = std::max({extent, std::abs(at(i, u) - at(0, u)), std::abs(at(i, v) - at(0, v))});
+            extent =
+                std::max({extent, std::abs(at(i, u) - at(0, u)), std::abs(at(i, v) - at(0, v))});
         }
         const double tol = 1e-12 * extent * extent;
         double turning = 0;
@@ -361,7 +362,8 @@ bool split_flat_cells(const Mesh& mesh, const Frame& frame, const std::string& c
             }
             turning += std::atan2(z, e1u * e2u + e1v * e2v);
         }
-        if (bad < 0 && sign != 0 && std::abs(std::abs(turning) - 2 * std::numbers::pi) > 1e-6) bad = 0;
+        if (bad < 0 && sign != 0 && std::abs(std::abs(turning) - 2 * std::numbers::pi) > 1e-6)
+            bad = 0;
         if (bad >= 0) {
             throw Error(ErrorKind::Unsupported, context,
                         "cell " + std::to_string(c) + " (" + vtk_cell_name(type) +
@@ -622,8 +624,8 @@ VectorField resample_mesh(const Mesh& input, const std::vector<float>& values,
         if (faces) {
             throw Error(ErrorKind::Unsupported, context,
                         "the " + what + " is a 2-D slice in a tilted plane (its points span " +
-                            num(lo[0]) + ".." + num(hi[0]) + ", " + num(lo[1]) + ".." +
-                            num(hi[1]) + ", " + num(lo[2]) + ".." + num(hi[2]) +
+                            num(lo[0]) + ".." + num(hi[0]) + ", " + num(lo[1]) + ".." + num(hi[1]) +
+                            ", " + num(lo[2]) + ".." + num(hi[2]) +
                             "): a 2-D field must lie in a plane of constant x, y or z; rotate "
                             "it into one (ParaView: Filters > Transform, rotating the vectors "
                             "too) and save the result");

@@ -87,8 +87,9 @@ std::vector<float> mesh_cell_to_point(const Mesh& mesh, const std::vector<float>
 // by options.max_points and `memory_limit`, keeping the aspect). A flat axis (all points at one
 // coordinate) gives a 2-D field of the mesh's 2-D cells (triangle strips split, convex polygons
 // fanned into triangles; a non-convex polygon throws Unsupported, as do 2-D cells in a tilted
-// plane); otherwise the 3-D cells are used and lower-dimensional ones skipped. A note says what was resampled onto what, and in how long.
-// `what` names the source ("unstructured grid"); errors name `context`.
+// plane); otherwise the 3-D cells are used and lower-dimensional ones skipped. A note says what was
+// resampled onto what, and in how long. `what` names the source ("unstructured grid"); errors name
+// `context`.
 VectorField resample_mesh(const Mesh& mesh, const std::vector<float>& values,
                           const std::string& what, const ResampleOptions& options,
                           std::uint64_t memory_limit, const std::string& context);

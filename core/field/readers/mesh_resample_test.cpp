@@ -264,7 +264,8 @@ struct FlatMesh {
     std::vector<float> values;
 };
 
-FlatMesh flat_mesh(const std::vector<double>& xy, const std::vector<std::vector<std::int64_t>>& cells,
+FlatMesh flat_mesh(const std::vector<double>& xy,
+                   const std::vector<std::vector<std::int64_t>>& cells,
                    const std::vector<std::uint8_t>& types) {
     FlatMesh f;
     for (std::size_t i = 0; i < xy.size(); i += 2) {
@@ -283,16 +284,15 @@ FlatMesh flat_mesh(const std::vector<double>& xy, const std::vector<std::vector<
 TEST(MeshResample, AFlatMeshOfPolygonsAndStripsIsSampledAsTriangles) {
     // A convex hexagon on [0, 2] x [0, 1] and a triangle strip on [2, 4] x [0, 1]; every point
     // of the two cells reproduces the linear field exactly.
-    const FlatMesh f = flat_mesh(
-        {0, 0, 1, 0, 2, 0, 2, 1, 1, 1, 0, 1,        // hexagon, with collinear vertices
-         3, 0, 4, 0, 3, 1, 4, 1},                   // strip: (2,0) (3,0) ... alternating
-        {{0, 1, 2, 3, 4, 5}, {2, 3, 6, 8, 7, 9}},
-        {kVtkPolygon, kVtkTriangleStrip});
+    const FlatMesh f =
+        flat_mesh({0, 0, 1, 0, 2, 0, 2, 1, 1, 1, 0, 1,  // hexagon, with collinear vertices
+                   3, 0, 4, 0, 3, 1, 4, 1},             // strip: (2,0) (3,0) ... alternating
+                  {{0, 1, 2, 3, 4, 5}, {2, 3, 6, 8, 7, 9}}, {kVtkPolygon, kVtkTriangleStrip});
     check_mesh(f.mesh, "flat.vtu");
     ResampleOptions o;
     o.dims = {9, 5, 1};
-    const VectorField field = resample_mesh(f.mesh, f.values, "unstructured grid", o, 1 << 24,
-                                            "flat.vtu");
+    const VectorField field =
+        resample_mesh(f.mesh, f.values, "unstructured grid", o, 1 << 24, "flat.vtu");
     ASSERT_EQ(field.dims(), (Dims{9, 5, 1}));
     for (int j = 0; j < 5; ++j)
         for (int i = 0; i < 9; ++i) {
@@ -306,8 +306,8 @@ TEST(MeshResample, AFlatMeshOfPolygonsAndStripsIsSampledAsTriangles) {
 
 TEST(MeshResample, ANonConvexPolygonAndATiltedSliceAreRefused) {
     // An L-shaped hexagon: fanned from vertex 0 its triangles would cover the notch.
-    const FlatMesh l = flat_mesh({0, 0, 2, 0, 2, 1, 1, 1, 1, 2, 0, 2},
-                                 {{0, 1, 2, 3, 4, 5}}, {kVtkPolygon});
+    const FlatMesh l =
+        flat_mesh({0, 0, 2, 0, 2, 1, 1, 1, 1, 2, 0, 2}, {{0, 1, 2, 3, 4, 5}}, {kVtkPolygon});
     ResampleOptions o;
     try {
         resample_mesh(l.mesh, l.values, "unstructured grid", o, 1 << 24, "l.vtu:byte 120");
@@ -317,7 +317,8 @@ TEST(MeshResample, ANonConvexPolygonAndATiltedSliceAreRefused) {
         const std::string m = e.what();
         EXPECT_NE(m.find("l.vtu:byte 120"), std::string::npos) << m;
         EXPECT_NE(m.find("cell 0 (VTK_POLYGON (7)) of the flat mesh is not convex"),
-                  std::string::npos) << m;
+                  std::string::npos)
+            << m;
         EXPECT_NE(m.find("Filters > Triangulate"), std::string::npos) << m;
     }
     // A star pentagon turns one way at every vertex but twice around.

@@ -216,8 +216,8 @@ VectorField resample_oriented(Dims dims, Vec3 origin, const std::array<Vec3, 3>&
         for (int k = 0; k < dims.z; ++k)
             for (int j = 0; j < dims.y; ++j)
                 for (int i = 0; i < dims.x; ++i, ++p) {
-                    const Vec3 w = origin + axes[0] * double(i) + axes[1] * double(j) +
-                                   axes[2] * double(k);
+                    const Vec3 w =
+                        origin + axes[0] * double(i) + axes[1] * double(j) + axes[2] * double(k);
                     for (int a = 0; a < 3; ++a) pts[3 * p + a] = w[a];
                 }
         const Mesh mesh = structured_mesh(dims, std::move(pts));
@@ -262,8 +262,7 @@ VectorField resample_oriented(Dims dims, Vec3 origin, const std::array<Vec3, 3>&
             n[a] = k < 2e9 ? static_cast<int>(k) : 0;
             count *= k;
         }
-        if (n[0] > 0 && n[1] > 0 && n[2] > 0 &&
-            count * 13 + source_bytes <= double(memory_limit) &&
+        if (n[0] > 0 && n[1] > 0 && n[2] > 0 && count * 13 + source_bytes <= double(memory_limit) &&
             count <= double(resample.max_points))
             break;
         if (count <= double(dims.count())) {

@@ -871,7 +871,8 @@ private:
             cell_valid = valid_from_ghosts(*ghosts, kHiddenCell);
             assembly_bytes_ += cell_valid.size();
             // A piece's ghost layer is another piece's cells: merged, they count once.
-            if (as_mesh_) as_mesh_->cell_valid = valid_from_ghosts(*ghosts, kHiddenCell | kDuplicateCell);
+            if (as_mesh_)
+                as_mesh_->cell_valid = valid_from_ghosts(*ghosts, kHiddenCell | kDuplicateCell);
         }
         if (as_mesh_ && chosen_cell_) {
             budget(at_byte(path_, info.tag_offset), "cell data kept for merging",

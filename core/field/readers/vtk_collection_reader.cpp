@@ -129,7 +129,6 @@ std::string resolve_piece(const std::string& path, const PieceName& piece) {
     return full.string();
 }
 
-
 struct MergeResult {
     std::size_t points_before = 0, points_after = 0;
     std::uint64_t ghost_cells = 0;
@@ -217,8 +216,8 @@ MergeResult merge_pieces(MeshField* all, const std::vector<std::size_t>& piece_s
                                 const std::int64_t q = it->second;
                                 bool near = true;
                                 for (int a = 0; a < 3 && near; ++a) {
-                                    near = std::abs(m.points[3 * q + a] - m.points[3 * p + a]) <=
-                                           tol;
+                                    near =
+                                        std::abs(m.points[3 * q + a] - m.points[3 * p + a]) <= tol;
                                 }
                                 if (near && (best < 0 || q < best)) best = q;
                             }
