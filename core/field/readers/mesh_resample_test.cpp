@@ -258,6 +258,90 @@ TEST(MeshResample, AFlatStructuredGridIsA2DSlice) {
     EXPECT_EQ(read_field_file(kDir + "slice_2d.vts").dims().z, 1);
 }
 
+// A flat mesh in z = 0.25 (points as x y pairs), its cells, v = linear() at its points.
+struct FlatMesh {
+    Mesh mesh;
+    std::vector<float> values;
+};
+
+FlatMesh flat_mesh(const std::vector<double>& xy,
+                   const std::vector<std::vector<std::int64_t>>& cells,
+                   const std::vector<std::uint8_t>& types) {
+    FlatMesh f;
+    for (std::size_t i = 0; i < xy.size(); i += 2) {
+        f.mesh.points.insert(f.mesh.points.end(), {xy[i], xy[i + 1], 0.25});
+        const Vec3 v = linear({xy[i], xy[i + 1], 0.25});
+        f.values.insert(f.values.end(), {float(v.x), float(v.y), float(v.z)});
+    }
+    for (const auto& c : cells) {
+        f.mesh.connectivity.insert(f.mesh.connectivity.end(), c.begin(), c.end());
+        f.mesh.offsets.push_back(std::int64_t(f.mesh.connectivity.size()));
+    }
+    f.mesh.types = types;
+    return f;
+}
+
+TEST(MeshResample, AFlatMeshOfPolygonsAndStripsIsSampledAsTriangles) {
+    // A convex hexagon on [0, 2] x [0, 1] and a triangle strip on [2, 4] x [0, 1]; every point
+    // of the two cells reproduces the linear field exactly.
+    const FlatMesh f =
+        flat_mesh({0, 0, 1, 0, 2, 0, 2, 1, 1, 1, 0, 1,  // hexagon, with collinear vertices
+                   3, 0, 4, 0, 3, 1, 4, 1},             // strip: (2,0) (3,0) ... alternating
+                  {{0, 1, 2, 3, 4, 5}, {2, 3, 6, 8, 7, 9}}, {kVtkPolygon, kVtkTriangleStrip});
+    check_mesh(f.mesh, "flat.vtu");
+    ResampleOptions o;
+    o.dims = {9, 5, 1};
+    const VectorField field =
+        resample_mesh(f.mesh, f.values, "unstructured grid", o, 1 << 24, "flat.vtu");
+    ASSERT_EQ(field.dims(), (Dims{9, 5, 1}));
+    for (int j = 0; j < 5; ++j)
+        for (int i = 0; i < 9; ++i) {
+            const Vec3 p = field.position(i, j, 0);
+            ASSERT_TRUE(field.valid(i, j, 0)) << p.x << " " << p.y;
+            ASSERT_LT(gap(field.at(i, j, 0), linear(p)), 1e-5) << p.x << " " << p.y;
+        }
+    EXPECT_TRUE(has_note(field, "1 polygons and 1 triangle strips are sampled as 8 triangles"))
+        << all_notes(field);
+}
+
+TEST(MeshResample, ANonConvexPolygonAndATiltedSliceAreRefused) {
+    // An L-shaped hexagon: fanned from vertex 0 its triangles would cover the notch.
+    const FlatMesh l =
+        flat_mesh({0, 0, 2, 0, 2, 1, 1, 1, 1, 2, 0, 2}, {{0, 1, 2, 3, 4, 5}}, {kVtkPolygon});
+    ResampleOptions o;
+    try {
+        resample_mesh(l.mesh, l.values, "unstructured grid", o, 1 << 24, "l.vtu:byte 120");
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::Unsupported);
+        const std::string m = e.what();
+        EXPECT_NE(m.find("l.vtu:byte 120"), std::string::npos) << m;
+        EXPECT_NE(m.find("cell 0 (VTK_POLYGON (7)) of the flat mesh is not convex"),
+                  std::string::npos)
+            << m;
+        EXPECT_NE(m.find("Filters > Triangulate"), std::string::npos) << m;
+    }
+    // A star pentagon turns one way at every vertex but twice around.
+    std::vector<double> star;
+    for (int i = 0; i < 5; ++i) {
+        const double a = 2 * 3.14159265358979 * (2 * i) / 5;
+        star.insert(star.end(), {std::cos(a), std::sin(a)});
+    }
+    const FlatMesh s = flat_mesh(star, {{0, 1, 2, 3, 4}}, {kVtkPolygon});
+    EXPECT_THROW(resample_mesh(s.mesh, s.values, "unstructured grid", o, 1 << 24, "s.vtu"), Error);
+    // Quads in the plane z = x: a slice, but not in a plane of constant x, y or z.
+    FlatMesh t = flat_mesh({0, 0, 1, 0, 1, 1, 0, 1}, {{0, 1, 2, 3}}, {kVtkQuad});
+    for (std::size_t p = 0; p < 4; ++p) t.mesh.points[3 * p + 2] = t.mesh.points[3 * p];
+    try {
+        resample_mesh(t.mesh, t.values, "unstructured grid", o, 1 << 24, "t.vtu");
+        FAIL();
+    } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::Unsupported);
+        EXPECT_NE(std::string(e.what()).find("2-D slice in a tilted plane"), std::string::npos)
+            << e.what();
+    }
+}
+
 std::string one_cell_vtu(int type, const std::string& ids, const std::string& offsets) {
     return "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\">\n"
            "<UnstructuredGrid><Piece NumberOfPoints=\"4\" NumberOfCells=\"1\">\n"
@@ -345,6 +429,70 @@ TEST(VtkCollection, ParallelAndMultiblockPiecesAreMergedThenResampled) {
         }
         EXPECT_TRUE(has_note(f, "(2 pieces: burgers_split_0.")) << all_notes(f);
     }
+}
+
+// A .vtu of unit-square hexahedra stacked in z from z0, with cell vectors (vx[c], 0, 0) and,
+// when `ghosts` is given, a vtkGhostType cell array.
+std::string hex_column_vtu(int z0, const std::vector<float>& vx, const std::string& ghosts = "") {
+    const int cells = int(vx.size());
+    std::string pts, conn, offs, types, vel;
+    for (int k = 0; k <= cells; ++k) {
+        for (const char* xy : {"0 0 ", "1 0 ", "1 1 ", "0 1 "}) {
+            pts += xy + std::to_string(z0 + k) + " ";
+        }
+    }
+    for (int c = 0; c < cells; ++c) {
+        for (int v = 0; v < 8; ++v) conn += std::to_string(4 * c + v) + " ";
+        offs += std::to_string(8 * (c + 1)) + " ";
+        types += "12 ";
+        vel += std::to_string(vx[c]) + " 0 0 ";
+    }
+    const auto array = [](const std::string& type, const std::string& name, int comps,
+                          const std::string& text) {
+        return "<DataArray type=\"" + type + "\" Name=\"" + name + "\" NumberOfComponents=\"" +
+               std::to_string(comps) + "\" format=\"ascii\">" + text + "</DataArray>\n";
+    };
+    return "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\">\n"
+           "<UnstructuredGrid><Piece NumberOfPoints=\"" +
+           std::to_string(4 * (cells + 1)) + "\" NumberOfCells=\"" + std::to_string(cells) +
+           "\">\n<CellData>" + array("Float32", "velocity", 3, vel) +
+           (ghosts.empty() ? "" : array("UInt8", "vtkGhostType", 1, ghosts)) +
+           "</CellData>\n<Points>" + array("Float32", "Points", 3, pts) + "</Points>\n<Cells>" +
+           array("Int32", "connectivity", 1, conn) + array("Int32", "offsets", 1, offs) +
+           array("UInt8", "types", 1, types) + "</Cells>\n</Piece></UnstructuredGrid></VTKFile>\n";
+}
+
+TEST(VtkCollection, CellDataIsAveragedAcrossPiecesAndGhostCellsCountOnce) {
+    // Piece 0: the cell z in [0, 1] with vx = 1. Piece 1: its ghost copy of that cell
+    // (vtkGhostType 1, duplicate) and its own cell z in [1, 2] with vx = 3. Merged, the points
+    // at z = 1 are the mean of the two real cells, 2; per piece they would be 1 or 3, and with
+    // the ghost counted (1 + 1 + 3) / 3.
+    const std::string dir = ::testing::TempDir() + "/merge_" + std::to_string(::getpid());
+    std::filesystem::create_directories(dir);
+    std::ofstream(dir + "/p0.vtu") << hex_column_vtu(0, {1});
+    std::ofstream(dir + "/p1.vtu") << hex_column_vtu(0, {1, 3}, "1 0");
+    std::ofstream(dir + "/case.vtm")
+        << "<?xml version=\"1.0\"?>\n<VTKFile type=\"vtkMultiBlockDataSet\">"
+           "<vtkMultiBlockDataSet><DataSet index=\"0\" file=\"p0.vtu\"/>"
+           "<DataSet index=\"1\" file=\"p1.vtu\"/></vtkMultiBlockDataSet></VTKFile>\n";
+    const VectorField f = read_field_file(dir + "/case.vtm", dims(2, 2, 3));
+    ASSERT_EQ(f.dims(), (Dims{2, 2, 3}));
+    for (int j = 0; j < 2; ++j)
+        for (int i = 0; i < 2; ++i) {
+            EXPECT_NEAR(f.at(i, j, 0).x, 1, 1e-6);
+            EXPECT_NEAR(f.at(i, j, 1).x, 2, 1e-6) << all_notes(f);
+            EXPECT_NEAR(f.at(i, j, 2).x, 3, 1e-6);
+        }
+    EXPECT_TRUE(has_note(f, "points merged into 12 where they coincide")) << all_notes(f);
+    EXPECT_TRUE(has_note(f, "leaving out 1 ghost cells")) << all_notes(f);
+    // The order of the pieces does not change the values.
+    std::ofstream(dir + "/case.vtm")
+        << "<?xml version=\"1.0\"?>\n<VTKFile type=\"vtkMultiBlockDataSet\">"
+           "<vtkMultiBlockDataSet><DataSet index=\"0\" file=\"p1.vtu\"/>"
+           "<DataSet index=\"1\" file=\"p0.vtu\"/></vtkMultiBlockDataSet></VTKFile>\n";
+    const VectorField g = read_field_file(dir + "/case.vtm", dims(2, 2, 3));
+    ASSERT_EQ(g.data().size(), f.data().size());
+    for (std::size_t i = 0; i < f.data().size(); ++i) EXPECT_NEAR(g.data()[i], f.data()[i], 1e-6);
 }
 
 TEST(VtkCollection, PiecesOutsideTheFilesFolderAreRefusedBeforeAnyIsOpened) {

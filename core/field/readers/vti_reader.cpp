@@ -870,6 +870,15 @@ private:
         if (auto ghosts = load_marker(kGhostArrayName, true)) {
             cell_valid = valid_from_ghosts(*ghosts, kHiddenCell);
             assembly_bytes_ += cell_valid.size();
+            // A piece's ghost layer is another piece's cells: merged, they count once.
+            if (as_mesh_)
+                as_mesh_->cell_valid = valid_from_ghosts(*ghosts, kHiddenCell | kDuplicateCell);
+        }
+        if (as_mesh_ && chosen_cell_) {
+            budget(at_byte(path_, info.tag_offset), "cell data kept for merging",
+                   values.size() * sizeof(float));
+            as_mesh_->cell_values = values;
+            assembly_bytes_ += values.size() * sizeof(float);
         }
         if (mesh()) return load_mesh(std::move(values), std::move(cell_valid), info, notes);
         if (chosen_cell_) {
@@ -932,7 +941,7 @@ private:
             assembly_bytes_ = 0;
             VectorField field =
                 resample_rectilinear(coords, std::move(values), options_.memory_limit,
-                                     at_byte(path_, layout_.image_offset), options_.resample.dims);
+                                     at_byte(path_, layout_.image_offset), options_.resample);
             for (std::string& n : notes) field.add_note(std::move(n));
             return field;
         }
@@ -947,7 +956,7 @@ private:
             assembly_bytes_ = 0;
             VectorField field = resample_oriented(
                 layout_.dims, layout_.origin, axes, std::move(values), options_.memory_limit,
-                at_byte(path_, layout_.direction_attr->offset), options_.resample.dims);
+                at_byte(path_, layout_.direction_attr->offset), options_.resample);
             for (std::string& n : notes) field.add_note(std::move(n));
             return field;
         }
