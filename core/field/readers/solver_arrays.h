@@ -48,4 +48,21 @@ std::uint64_t mask_points(std::vector<float>* vectors, const std::vector<std::ui
 // "vtkValidPointMask marks 12 of 4096 points invalid" for the reader's notes.
 std::string masked_note(const std::string& array, std::uint64_t masked, std::uint64_t points);
 
+// The point markers every reader honours, each read by `read_point_array(name)` (an optional
+// vector of values, empty when the file has no such point array): vtkValidPointMask (0 is
+// invalid) and a point vtkGhostType's hidden points. Their points' vectors become NaN, and each
+// marker found adds its note.
+template <typename ReadPointArray>
+void mask_marked_points(std::vector<float>* vectors, std::uint64_t points,
+                        ReadPointArray&& read_point_array, std::vector<std::string>* notes) {
+    if (auto mask = read_point_array(kValidPointMaskName)) {
+        const std::uint64_t n = mask_points(vectors, valid_from_mask(*mask));
+        notes->push_back(masked_note(kValidPointMaskName, n, points));
+    }
+    if (auto ghosts = read_point_array(kGhostArrayName)) {
+        const std::uint64_t n = mask_points(vectors, valid_from_ghosts(*ghosts, kHiddenPoint));
+        notes->push_back(masked_note("point array vtkGhostType (hidden points)", n, points));
+    }
+}
+
 }  // namespace tracevol

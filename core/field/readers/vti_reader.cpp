@@ -895,14 +895,8 @@ private:
                 mask_points(&values, points_of_valid_cells(cell_valid, layout_.dims));
             notes.push_back(masked_note("cell array vtkGhostType (hidden cells)", n, points));
         }
-        if (auto mask = load_marker(kValidPointMaskName, false)) {
-            const std::uint64_t n = mask_points(&values, valid_from_mask(*mask));
-            notes.push_back(masked_note(kValidPointMaskName, n, points));
-        }
-        if (auto ghosts = load_marker(kGhostArrayName, false)) {
-            const std::uint64_t n = mask_points(&values, valid_from_ghosts(*ghosts, kHiddenPoint));
-            notes.push_back(masked_note("point array vtkGhostType (hidden points)", n, points));
-        }
+        mask_marked_points(
+            &values, points, [&](const char* name) { return load_marker(name, false); }, &notes);
         if (as_mesh_) {
             // A piece of a parallel or multiblock file: its points and hexahedra (or quads).
             std::vector<double> pts;
@@ -989,14 +983,8 @@ private:
                             "' averaged onto the points (as ParaView's CellDatatoPointData)" +
                             (cell_valid.empty() ? "" : ", leaving out hidden cells"));
         }
-        if (auto mask = load_marker(kValidPointMaskName, false)) {
-            const std::uint64_t n = mask_points(&values, valid_from_mask(*mask));
-            notes.push_back(masked_note(kValidPointMaskName, n, points));
-        }
-        if (auto ghosts = load_marker(kGhostArrayName, false)) {
-            const std::uint64_t n = mask_points(&values, valid_from_ghosts(*ghosts, kHiddenPoint));
-            notes.push_back(masked_note("point array vtkGhostType (hidden points)", n, points));
-        }
+        mask_marked_points(
+            &values, points, [&](const char* name) { return load_marker(name, false); }, &notes);
         assembly_bytes_ = 0;
         if (as_mesh_) {
             as_mesh_->mesh = std::move(m);

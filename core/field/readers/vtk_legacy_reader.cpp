@@ -891,14 +891,8 @@ private:
             const std::uint64_t n = mask_points(&data, points_of_valid_cells(cell_valid, dims_));
             notes.push_back(masked_note("cell array vtkGhostType (hidden cells)", n, points));
         }
-        if (auto mask = read_marker(kValidPointMaskName, false)) {
-            const std::uint64_t n = mask_points(&data, valid_from_mask(*mask));
-            notes.push_back(masked_note(kValidPointMaskName, n, points));
-        }
-        if (auto ghosts = read_marker(kGhostArrayName, false)) {
-            const std::uint64_t n = mask_points(&data, valid_from_ghosts(*ghosts, kHiddenPoint));
-            notes.push_back(masked_note("point array vtkGhostType (hidden points)", n, points));
-        }
+        mask_marked_points(
+            &data, points, [&](const char* name) { return read_marker(name, false); }, &notes);
         if (rectilinear_) {
             for (int a = 0; a < 3; ++a) {
                 if (coords_[a].empty()) {
@@ -937,14 +931,8 @@ private:
                             "' averaged onto the points (as ParaView's CellDatatoPointData)" +
                             (cell_valid.empty() ? "" : ", leaving out hidden cells"));
         }
-        if (auto mask = read_marker(kValidPointMaskName, false)) {
-            const std::uint64_t n = mask_points(&data, valid_from_mask(*mask));
-            notes.push_back(masked_note(kValidPointMaskName, n, points));
-        }
-        if (auto ghosts = read_marker(kGhostArrayName, false)) {
-            const std::uint64_t n = mask_points(&data, valid_from_ghosts(*ghosts, kHiddenPoint));
-            notes.push_back(masked_note("point array vtkGhostType (hidden points)", n, points));
-        }
+        mask_marked_points(
+            &data, points, [&](const char* name) { return read_marker(name, false); }, &notes);
         VectorField field =
             resample_mesh(m, data, structured_ ? "structured grid" : "unstructured grid",
                           options_.resample, options_.memory_limit, here);
