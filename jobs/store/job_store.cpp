@@ -83,11 +83,19 @@ CREATE INDEX jobs_owner_seq ON jobs (owner, seq);
 PRAGMA user_version = 2;
 )sql";
 
+// Version 3: a job run by `serve --executor slurm` keeps its Slurm chain here (chain id, then
+// the job ids of each submission), written before sbatch runs and again once it answered, so
+// that a restart follows the chain instead of submitting it again.
+constexpr const char* kUpgradeV2ToV3 = R"sql(
+ALTER TABLE jobs ADD COLUMN slurm_json TEXT NOT NULL DEFAULT '';
+PRAGMA user_version = 3;
+)sql";
+
 // The order read_job() expects.
 const std::string kColumns =
     "id, seq, state, stage, progress, created_ms, started_ms, finished_ms, attempts, spec_json, "
     "field_file, upload_bytes, idempotency_key, request_hash, cancel_requested, error_json, "
-    "report_json, owner";
+    "report_json, owner, slurm_json";
 
 const std::string kSelectById = "SELECT " + kColumns + " FROM jobs WHERE id = ?1";
 const std::string kSelectBySeq = "SELECT " + kColumns + " FROM jobs WHERE seq = ?1";
@@ -268,6 +276,7 @@ JobRecord JobStore::Impl::read_job(sqlite3_stmt* s) const {
     j.error_json = text(15);
     j.report_json = text(16);
     j.owner = text(17);
+    j.slurm_json = text(18);
     return j;
 }
 
@@ -364,6 +373,7 @@ JobStore::JobStore(const std::string& path) : impl_(std::make_unique<Impl>()) {
     refuse_newer(version);
     if (version == 0) m.exec(kSchemaV1);
     if (version <= 1) m.exec(kUpgradeV1ToV2);  // in the same transaction: all or nothing
+    if (version <= 2) m.exec(kUpgradeV2ToV3);
     tx.commit();
 }
 
@@ -430,6 +440,14 @@ std::optional<JobRecord> JobStore::claim_next(std::int64_t now_ms) {
     std::optional<JobRecord> job = select_by_seq(m, seq);
     tx.commit();
     return job;
+}
+
+void JobStore::set_slurm(const std::string& id, const std::string& slurm_json) {
+    std::lock_guard lock(impl_->mutex);
+    Query(*impl_, "UPDATE jobs SET slurm_json = ?1 WHERE id = ?2")
+        .bind_text(1, slurm_json)
+        .bind_text(2, id)
+        .run();
 }
 
 void JobStore::set_progress(const std::string& id, const std::string& stage, double progress) {

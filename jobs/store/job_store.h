@@ -36,6 +36,7 @@ struct JobRecord {
     std::string error_json;   // {"error":..., "detail":..., "pointer":...} when failed/cancelled
     std::string report_json;  // report.json text when succeeded; "" otherwise
     std::string owner;        // the token name that submitted it; "" = no named tokens
+    std::string slurm_json;   // serve --executor slurm: {"chain": id, "jobs": {...}}; "" = none
 
     bool operator==(const JobRecord&) const = default;
 };
@@ -51,10 +52,11 @@ inline constexpr std::string_view kCancelledByRestartJson =
 class JobStore {
 public:
     // The schema version this build writes and reads (PRAGMA user_version).
-    static constexpr int kSchemaVersion = 2;
+    static constexpr int kSchemaVersion = 3;
 
     // Opens or creates the database at path (journal_mode=WAL, synchronous=FULL, 5 s busy
-    // timeout); a version-1 database gains the owner column (its jobs owned by ''). A database with
+    // timeout); a version-1 database gains the owner column (its jobs owned by ''), a version-2
+    // one the slurm_json column (empty). A database with
     // a newer schema than this build knows is refused with Error(Unsupported, path, ...) before
     // anything in it is changed. SQLite failures (also a file that is not a database) are Error(Io,
     // path, sqlite message), here and in every method.
@@ -91,6 +93,8 @@ public:
     // Atomically takes the oldest queued job that is not cancel_requested: state running,
     // started_ms = now_ms, attempts + 1, stage "" and progress 0. nullopt when none is queued.
     std::optional<JobRecord> claim_next(std::int64_t now_ms);
+    // The Slurm chain of a job (any state), durable when it returns.
+    void set_slurm(const std::string& id, const std::string& slurm_json);
     // Progress of a running job, clamped to [0, 1] (no-op for a job that is not running).
     void set_progress(const std::string& id, const std::string& stage, double progress);
     // Running -> final state (succeeded, failed or cancelled; anything else is

@@ -658,11 +658,11 @@ TEST_F(JobStoreTest, ANewerSchemaVersionIsRefusedUntouched) {
         JobStore store(db_path());
         store.insert(new_job(1));
     }
-    sqlite_query(db_path(), "PRAGMA user_version = 3");
+    sqlite_query(db_path(), "PRAGMA user_version = 4");
     const Error e = error_from([&] { JobStore store(db_path()); });
     EXPECT_EQ(e.kind(), ErrorKind::Unsupported);
     EXPECT_EQ(e.context(), db_path());
-    EXPECT_NE(e.message().find("schema version 3 is newer"), std::string::npos) << e.what();
+    EXPECT_NE(e.message().find("schema version 4 is newer"), std::string::npos) << e.what();
 
     // A newer database is not switched to WAL either: nothing in it is changed.
     const std::string other = (dir_ / "rollback.sqlite").string();
@@ -723,14 +723,35 @@ INSERT INTO jobs (id, state, spec_json, idempotency_key) VALUES (')sql" +
                                 R"sql(', 'queued', '{}', 'old-key');
 PRAGMA user_version = 1;)sql");
     JobStore store(db_path());
-    EXPECT_EQ(sqlite_query(db_path(), "PRAGMA user_version"), "2");
+    EXPECT_EQ(sqlite_query(db_path(), "PRAGMA user_version"), "3");
     ASSERT_TRUE(store.get(id));
     EXPECT_EQ(store.get(id)->owner, "");
+    EXPECT_EQ(store.get(id)->slurm_json, "");
     EXPECT_EQ(store.get(id)->spec_json, "{}");
     EXPECT_FALSE(store.insert(new_job(1, "old-key")).inserted);  // its key is still known
     JobRecord other = new_job(2, "old-key");
     other.owner = "alice";
     EXPECT_TRUE(store.insert(other).inserted);
+}
+
+// serve --executor slurm: the chain is kept with the job, across a restart and in any state.
+TEST_F(JobStoreTest, TheSlurmChainIsStoredAndSurvivesARestart) {
+    std::string id;
+    {
+        JobStore store(db_path());
+        const JobRecord j = new_job(1);
+        id = j.id;
+        store.insert(j);
+        EXPECT_EQ(store.get(id)->slurm_json, "");
+        store.set_slurm(id, R"({"chain":"tv-1"})");
+        ASSERT_TRUE(store.claim_next(10));
+        store.set_slurm(id, R"({"chain":"tv-1","jobs":{"prepare":"7"}})");
+    }
+    JobStore store(db_path());
+    EXPECT_EQ(store.get(id)->slurm_json, R"({"chain":"tv-1","jobs":{"prepare":"7"}})");
+    store.recover_after_restart(20);  // requeued, the chain kept: the restart follows it
+    EXPECT_EQ(store.get(id)->state, JobState::Queued);
+    EXPECT_EQ(store.get(id)->slurm_json, R"({"chain":"tv-1","jobs":{"prepare":"7"}})");
 }
 
 TEST_F(JobStoreTest, AFileThatIsNotADatabaseIsAnIoErrorNamingIt) {
