@@ -107,12 +107,13 @@ std::string batch_script(const ChainPlan& plan, const ChainSubmission& s, ChainJ
 
 std::vector<std::string> sbatch_argv(const ChainPlan& plan, const ChainSubmission& s, ChainJob job,
                                      const std::string& after_job) {
-    std::vector<std::string> a = {"--parsable",
-                                  "--job-name=tracevol-" + plan.id + "-" + to_string(job),
-                                  "--comment=tracevol:" + plan.id,
-                                  "--chdir=" + plan.workdir,
-                                  "--output=/dev/null",  // the script logs into OUT/.tracevol/logs
-                                  "--ntasks=1"};
+    std::vector<std::string> a = {
+        "--parsable",
+        "--job-name=tracevol-" + plan.id + "-" + to_string(job),
+        "--comment=tracevol:" + plan.id + (plan.label.empty() ? "" : " " + plan.label),
+        "--chdir=" + plan.workdir,
+        "--output=/dev/null",  // the script logs into OUT/.tracevol/logs
+        "--ntasks=1"};
     if (job == ChainJob::Frames)
         a.push_back("--array=0-" + std::to_string(int(s.tasks.size()) - 1));
     if (!after_job.empty()) {

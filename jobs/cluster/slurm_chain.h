@@ -31,6 +31,7 @@ struct ChainPlan {
     std::string out_dir;  // absolute; on a filesystem every node sees
     std::string binary;   // the tracevol the jobs run, absolute
     std::string workdir;  // where the jobs start (the submitter's folder)
+    std::string label;    // more words for the comment ("job=UUID user=NAME"); "" = none
     SlurmOptions slurm;
 };
 
@@ -63,7 +64,8 @@ std::string batch_script(const ChainPlan& plan, const ChainSubmission& s, ChainJ
 std::string batch_script_path(const ChainPlan& plan, const ChainSubmission& s, ChainJob job);
 
 // The argv of sbatch for that job (without "sbatch"; the script path last): --parsable, the
-// job name "tracevol-<id>-<job>" and comment "tracevol:<id>", --chdir, the array and the
+// job name "tracevol-<id>-<job>" and comment "tracevol:<id>" (then " " and the plan's label),
+// --chdir, the array and the
 // dependency (on `after_job`, empty for none; --kill-on-invalid-dep so that a failed
 // predecessor ends the chain), the pass-through options, then --sbatch-arg's.
 std::vector<std::string> sbatch_argv(const ChainPlan& plan, const ChainSubmission& s, ChainJob job,

@@ -136,4 +136,22 @@ TEST(SlurmChain, MissingFramesBecomeRangesOfAtMostATasksLength) {
 }
 
 }  // namespace
+// serve --executor slurm: the comment names the server's job and its user after the chain id.
+TEST(SlurmChain, ThePlansLabelFollowsTheChainIdInTheComment) {
+    ChainPlan p;
+    p.id = "tv-5b0c1d2e";
+    p.out_dir = "/data/jobs/x/out";
+    p.binary = "/usr/bin/tracevol";
+    p.workdir = "/data/jobs/x";
+    p.label = "job=5b0c1d2e-0000-4000-8000-000000000000 user=alice";
+    ChainSubmission s;
+    s.tasks = split_frames(4, 2, 0);
+    const auto a = sbatch_argv(p, s, ChainJob::Frames, "7");
+    EXPECT_NE(std::find(a.begin(), a.end(),
+                        "--comment=tracevol:tv-5b0c1d2e job=5b0c1d2e-0000-4000-8000-000000000000 "
+                        "user=alice"),
+              a.end());
+    EXPECT_NE(std::find(a.begin(), a.end(), "--job-name=tracevol-tv-5b0c1d2e-frames"), a.end());
+}
+
 }  // namespace tracevol
