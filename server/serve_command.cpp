@@ -90,6 +90,22 @@ int cmd_serve(const std::vector<std::string>& argv) {
          "SECONDS  a request's headers must arrive within this (default 10)"},
         {"io-timeout", true, false,
          "SECONDS  a body or response may take this long plus 1 s per 16 KiB (default 10)"},
+        {"executor", true, false,
+         "NAME  where jobs run: local (the workers, default) or slurm (a chain of Slurm jobs "
+         "each, as `submit --to slurm`; the data dir must be on a filesystem every node sees)"},
+        {"slurm-tasks", true, false, "N  frames array tasks per job (default 4)"},
+        {"slurm-frames-per-task", true, false,
+         "N  frames per array task (instead of --slurm-tasks)"},
+        {"slurm-partition", true, false, "NAME  sbatch --partition"},
+        {"slurm-account", true, false, "NAME  sbatch --account"},
+        {"slurm-qos", true, false, "NAME  sbatch --qos"},
+        {"slurm-time", true, false, "LIMIT  sbatch --time, for each job of a chain"},
+        {"slurm-mem", true, false, "SIZE  sbatch --mem"},
+        {"slurm-cpus-per-task", true, false, "N  sbatch --cpus-per-task (the jobs' threads)"},
+        {"slurm-gpus-per-task", true, false, "N  sbatch --gpus-per-task, for the frames tasks"},
+        {"slurm-constraint", true, false, "LIST  sbatch --constraint"},
+        {"sbatch-arg", true, true, "ARG  one more sbatch argument (repeatable)"},
+        {"slurm-poll", true, false, "SECONDS  how often a chain is looked at (default 1)"},
         {"help", false, false, "show this help"},
     };
     const Args args(argv, specs);
@@ -99,8 +115,38 @@ int cmd_serve(const std::vector<std::string>& argv) {
     }
     args.expect_no_positional();
     ServiceOptions so;
+    const std::string executor = args.str_or("executor", "local");
+    if (executor != "local" && executor != "slurm")
+        throw Error(ErrorKind::InvalidArgument, "--executor",
+                    "'" + executor + "': expected local or slurm");
+    so.executor = executor == "slurm" ? Executor::Slurm : Executor::Local;
+    if (so.executor == Executor::Local) {
+        for (const OptionSpec& o : specs)
+            if ((o.name.rfind("slurm-", 0) == 0 || o.name == "sbatch-arg") && args.has(o.name))
+                throw Error(ErrorKind::InvalidArgument, "--" + o.name,
+                            "only with --executor slurm");
+    } else {
+        if (args.has("slurm-tasks") && args.has("slurm-frames-per-task"))
+            throw Error(ErrorKind::InvalidArgument, "--slurm-tasks",
+                        "give --slurm-tasks or --slurm-frames-per-task");
+        so.slurm.tasks = args.int_or("slurm-tasks", 4, 1, 100000);
+        so.slurm.frames_per_task = args.int_or("slurm-frames-per-task", 0, 0, 1 << 30);
+        so.slurm.poll_s = args.number_in("slurm-poll", 1, 0.05, 3600);
+        SlurmOptions& o = so.slurm.slurm;
+        o.partition = args.str_or("slurm-partition", "");
+        o.account = args.str_or("slurm-account", "");
+        o.qos = args.str_or("slurm-qos", "");
+        o.time = args.str_or("slurm-time", "");
+        o.mem = args.str_or("slurm-mem", "");
+        o.cpus_per_task = args.str_or("slurm-cpus-per-task", "");
+        o.gpus_per_task = args.str_or("slurm-gpus-per-task", "");
+        o.constraint = args.str_or("slurm-constraint", "");
+        o.sbatch_args = args.all("sbatch-arg");
+    }
     so.data_dir = args.str_or("data-dir", "tracevol-data");
-    so.workers = args.int_or("workers", std::max(1, cores / 2), 1, 256);
+    // On Slurm a worker only follows a chain: as many as jobs that may be in Slurm at once.
+    so.workers = args.int_or("workers",
+                             so.executor == Executor::Slurm ? 16 : std::max(1, cores / 2), 1, 256);
     so.threads_per_job = args.int_or("threads", 0, 0, 1024);
     if (auto v = args.str("max-upload")) so.max_upload = parse_bytes(*v, "--max-upload");
     so.max_queue = args.int_or("max-queue", 100, 1, 1000000);
@@ -141,9 +187,11 @@ int cmd_serve(const std::vector<std::string>& argv) {
     const int port = http.bind();
     if (auto f = args.str("port-file"))
         write_file_atomically(*f, [&](std::ostream& o) { o << port << "\n"; });
-    std::fprintf(stderr, "tracevol serve: listening on http://%s:%d (%d workers, data in %s%s%s)\n",
-                 ho.host.c_str(), port, so.workers, so.data_dir.c_str(), token_file ? ", " : "",
-                 token_file ? describe(ho.tokens).c_str() : "");
+    std::fprintf(
+        stderr, "tracevol serve: listening on http://%s:%d (%d workers%s, data in %s%s%s)\n",
+        ho.host.c_str(), port, so.workers,
+        so.executor == Executor::Slurm ? " following Slurm chains" : "", so.data_dir.c_str(),
+        token_file ? ", " : "", token_file ? describe(ho.tokens).c_str() : "");
     std::thread signal_thread([&] {
         int sig = 0;
         for (;;) {

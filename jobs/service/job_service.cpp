@@ -25,6 +25,8 @@
 #include "core/render/gl_context.h"
 #include "core/util/content_hash.h"
 #include "core/util/error.h"
+#include "jobs/cluster/slurm_chain.h"
+#include "jobs/cluster/slurm_runner.h"
 #include "jobs/pipeline/pipeline.h"
 #include "jobs/service/service_metrics.h"
 #include "jobs/spec/spec_json.h"
@@ -298,6 +300,10 @@ struct JobService::Impl {
     void worker_main(int index);
     void monitor_main();
     void run_job(const JobRecord& job, GlContext* gl);
+    void check_slurm_executor();
+    void run_slurm_job(const JobRecord& job, RunningJob& rj);
+    // scancel of a job's stored chain (its ids, else its jobs found by name); logged, not thrown.
+    void cancel_slurm_chain(const JobRecord& job);
     JobRecord require(const std::string& id, const Caller& who = {});
     json job_view(const JobRecord& r, bool with_report) const;
     std::vector<std::string> output_names(const JobRecord& r);
@@ -337,6 +343,7 @@ JobService::Impl::Impl(const ServiceOptions& o) : options(o) {
     fs::create_directories(uploads_dir, ec);
     if (ec)
         throw Error(ErrorKind::Io, data.string(), "cannot create the data folder: " + ec.message());
+    if (options.executor == Executor::Slurm) check_slurm_executor();
     lock_data_dir();
     store = std::make_unique<JobStore>((data / "jobs.sqlite").string());
     clean_after_restart();
@@ -395,15 +402,18 @@ void JobService::Impl::clean_after_restart() {
 void JobService::Impl::worker_main(int index) {
     std::unique_ptr<GlContext> gl;
     WorkerStatus status;
-    try {
-        GlContextOptions go;
-        go.backend = options.backend;
-        gl = create_gl_context(go);
-        status.gl_backend = gl->info().backend;
-        status.gl_renderer = gl->info().renderer;
-        status.gl_version = gl->info().version;
-    } catch (const std::exception& e) {
-        status.gl_error = e.what();  // jobs with frames will fail with the same error
+    // With Executor::Slurm the chain's tasks draw on the compute nodes; the workers only follow.
+    if (options.executor != Executor::Slurm) {
+        try {
+            GlContextOptions go;
+            go.backend = options.backend;
+            gl = create_gl_context(go);
+            status.gl_backend = gl->info().backend;
+            status.gl_renderer = gl->info().renderer;
+            status.gl_version = gl->info().version;
+        } catch (const std::exception& e) {
+            status.gl_error = e.what();  // jobs with frames will fail with the same error
+        }
     }
     status.started = true;
     {
@@ -477,6 +487,27 @@ void JobService::Impl::run_job(const JobRecord& job, GlContext* gl) {
             rj->reason = StopReason::Shutdown;
             rj->cancel = true;
         }
+    }
+    if (options.executor == Executor::Slurm) {
+        // slurmctld unreachable, the store busy: the job stays this worker's, tried again (from
+        // the store's latest word on its chain) until it is over or the server stops.
+        for (;;) {
+            try {
+                const std::optional<JobRecord> now = store->get(job.id);
+                if (now && is_final(now->state)) break;
+                run_slurm_job(now.value_or(job), *rj);
+                break;
+            } catch (const std::exception& e) {
+                std::fprintf(stderr, "tracevol serve: job %s: %s; trying again\n", job.id.c_str(),
+                             e.what());
+            }
+            for (int i = 0; i < 40 && !(rj->cancel && rj->reason == StopReason::Shutdown); ++i)
+                std::this_thread::sleep_for(std::chrono::milliseconds(50));
+            if (rj->cancel && rj->reason == StopReason::Shutdown) break;
+        }
+        std::lock_guard lk(m);
+        running.erase(job.id);
+        return;
     }
     const fs::path folder = jobs_dir / job.id, out = folder / "out";
     std::error_code ec;
@@ -588,6 +619,250 @@ void JobService::Impl::run_job(const JobRecord& job, GlContext* gl) {
     }
     std::lock_guard lk(m);
     running.erase(job.id);
+}
+
+// ---- Executor::Slurm: the job as the chain of `tracevol submit --to slurm` ----------------
+
+std::string slurm_chain_id(const std::string& job_id) { return "tv-" + job_id.substr(0, 8); }
+
+namespace {
+
+// The names sbatch_argv gives the chain's jobs.
+std::vector<std::string> chain_job_names(const std::string& chain) {
+    std::vector<std::string> names;
+    for (ChainJob j : {ChainJob::Prepare, ChainJob::Frames, ChainJob::Finalize})
+        names.push_back("tracevol-" + chain + "-" + to_string(j));
+    return names;
+}
+
+// "12", "12_3", "12_[0-3]": the job (or array job) id.
+std::string base_job_id(const std::string& queue_id) {
+    return queue_id.substr(0, queue_id.find('_'));
+}
+
+}  // namespace
+
+void JobService::Impl::check_slurm_executor() {
+    // The compute nodes write the outputs into the data folder: it must take files (that they
+    // see it too only a job on them can tell; docs/cluster.md).
+    std::error_code ec;
+    fs::create_directories(jobs_dir, ec);
+    const fs::path probe = jobs_dir / (".write-test-" + random_uuid());
+    {
+        std::ofstream o(probe);
+        o << "tracevol\n";
+        o.close();
+        if (!o)
+            throw Error(ErrorKind::InvalidArgument, data.string(),
+                        "--executor slurm: cannot write into the data folder; give a --data-dir "
+                        "that this server can write and every compute node sees (NFS, Lustre, "
+                        "GPFS, ...)");
+    }
+    fs::remove(probe, ec);
+    const slurm::CommandResult r = slurm::run_command({"sbatch", "--version"});
+    if (r.status != 0)
+        throw Error(ErrorKind::InvalidArgument, "sbatch",
+                    r.status == 127 ? "--executor slurm: sbatch is not on PATH: run the server on "
+                                      "a Slurm login or submit node"
+                                    : "--executor slurm: `sbatch --version` failed: " +
+                                          slurm::trim(r.err.empty() ? r.out : r.err));
+    if (options.slurm.binary.empty()) options.slurm.binary = slurm::self_binary();
+}
+
+void JobService::Impl::cancel_slurm_chain(const JobRecord& job) {
+    try {
+        std::vector<std::string> ids;
+        const json rec =
+            json::parse(job.slurm_json.empty() ? "{}" : job.slurm_json, nullptr, false);
+        if (rec.is_object() && rec.contains("jobs"))
+            for (const auto& [k, v] : rec["jobs"].items())
+                if (v.is_string()) ids.push_back(v);
+        if (ids.empty())  // submitted, its ids not stored yet: by the jobs' names
+            for (const slurm::QueueEntry& e :
+                 slurm::squeue_by_names(chain_job_names(slurm_chain_id(job.id))))
+                if (slurm::active_state(e.state)) ids.push_back(base_job_id(e.id));
+        slurm::scancel(ids);
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "tracevol serve: job %s: scancel: %s\n", job.id.c_str(), e.what());
+    }
+}
+
+void JobService::Impl::run_slurm_job(const JobRecord& job, RunningJob& rj) {
+    const fs::path folder = jobs_dir / job.id, out = folder / "out";
+    const std::string chain_id = slurm_chain_id(job.id);
+    const std::string field_path = job.field_file.empty() ? "" : (folder / job.field_file).string();
+    const std::string field_name = read_upload_name(folder);
+    auto finish = [&](JobState state, const std::string& error, const std::string& report) {
+        store->finish(job.id, state, now_ms(), error, report);
+        metrics.count_finished(state);
+    };
+    auto fail = [&](const std::string& code, const std::string& detail) {
+        finish(JobState::Failed, error_body(code, client_message(detail, {field_path}, field_name)),
+               "");
+    };
+    auto report_is_ours = [&] {
+        const auto r = slurm::read_json((out / "report.json").string());
+        return r && r->contains("cluster") && (*r)["cluster"].value("id", "") == chain_id;
+    };
+
+    // 1. The chain: the stored one (a restart follows it), else what Slurm has under its names
+    // (a crash between sbatch and the store's write), else a new one.
+    json rec = json::parse(job.slurm_json.empty() ? "null" : job.slurm_json, nullptr, false);
+    json jobs = rec.is_object() && rec.contains("jobs") ? rec["jobs"] : json();
+    if (jobs.is_null() && rec.is_object()) {
+        // chain.json has the ids once sbatch answered; the queue has them from the moment it did.
+        if (auto c = slurm::read_json(slurm::chain_file(out.string()));
+            c && c->value("id", "") == chain_id && !(*c)["submissions"].empty() &&
+            !(*c)["submissions"][0]["jobs"].empty())
+            jobs = (*c)["submissions"][0]["jobs"];
+        if (jobs.is_null()) {
+            std::map<std::string, std::string> found;  // part -> id
+            for (const slurm::QueueEntry& e : slurm::squeue_by_names(chain_job_names(chain_id)))
+                found[e.name.substr(e.name.rfind('-') + 1)] = base_job_id(e.id);
+            if (found.count("finalize")) {
+                jobs = json::object();
+                for (const auto& [k, v] : found) jobs[k] = v;
+            } else if (!found.empty()) {
+                // Part of a chain (the crash came between two sbatch calls): end it, start over.
+                std::vector<std::string> ids;
+                for (const auto& [k, v] : found) ids.push_back(v);
+                std::fprintf(stderr, "tracevol serve: job %s: ending a half-submitted chain (%s)\n",
+                             job.id.c_str(), slurm::join(ids, " ").c_str());
+                slurm::scancel(ids);
+                for (int i = 0; i < 100; ++i) {
+                    bool active = false;
+                    for (const slurm::QueueEntry& e : slurm::squeue(ids))
+                        active |= slurm::active_state(e.state);
+                    if (!active) break;
+                    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+                }
+            } else if (report_is_ours()) {
+                jobs = json::object();  // over long ago (gone from the queue): its report says how
+            }
+        }
+        if (!jobs.is_null()) {
+            rec["jobs"] = jobs;
+            store->set_slurm(job.id, rec.dump());
+        }
+    }
+    if (jobs.is_null() && rj.cancel) {  // cancelled before its chain was submitted
+        if (rj.reason.load() != StopReason::Shutdown)
+            finish(JobState::Cancelled, error_body("cancelled", "cancelled before it started"), "");
+        return;
+    }
+    if (jobs.is_null()) {
+        std::error_code ec;
+        fs::remove_all(out, ec);  // a fresh chain starts from an empty folder
+        RenderSpec spec;
+        try {
+            spec = parse_render_spec(job.spec_json, "spec");
+        } catch (const Error& e) {
+            fail("bad_spec", e.what());
+            return;
+        }
+        ChainPlan plan;
+        plan.id = chain_id;
+        plan.out_dir = out.string();
+        plan.binary = options.slurm.binary;
+        plan.workdir = folder.string();
+        plan.slurm = options.slurm.slurm;
+        plan.label = "job=" + job.id + " user=" + (job.owner.empty() ? "-" : job.owner);
+        const std::vector<FrameRange> tasks =
+            split_frames(spec.animation.frames, std::max(1, options.slurm.tasks),
+                         std::max(0, options.slurm.frames_per_task));
+        // Stored before sbatch runs: a crash from here on is found again by the jobs' names.
+        rec = {{"chain", chain_id}};
+        store->set_slurm(job.id, rec.dump());
+        try {
+            jobs = slurm::submit_new_chain(
+                plan, (folder / "spec.json").string(),
+                field_path.empty() ? std::nullopt : std::optional<std::string>(field_path), tasks,
+                {{"allow_external_files", false}, {"server_job", job.id}, {"owner", job.owner}});
+        } catch (const std::exception& e) {
+            // Nothing of it is in the queue (sbatch_chain cancelled what it had submitted).
+            store->set_slurm(job.id, "");
+            fail("slurm_refused", e.what());
+            return;
+        }
+        rec["jobs"] = jobs;
+        store->set_slurm(job.id, rec.dump());
+        std::fprintf(stderr, "tracevol serve: job %s: Slurm chain %s, jobs %s\n", job.id.c_str(),
+                     chain_id.c_str(), jobs.dump().c_str());
+    }
+
+    // 2. Follow it until no job of it is pending or running.
+    const std::string out_s = out.string();
+    std::string stage;
+    double fraction = -1;
+    for (;;) {
+        if (rj.cancel) {
+            const StopReason why = rj.reason.load();
+            if (why == StopReason::Shutdown) return;  // stays running: followed again at next start
+            cancel_slurm_chain(store->get(job.id).value_or(job));
+            if (why == StopReason::Timeout)
+                fail("timeout", "stopped after the wall-time limit of " +
+                                    seconds_text(options.job_timeout_s) +
+                                    " s (Slurm jobs cancelled)");
+            else
+                finish(JobState::Cancelled,
+                       error_body("cancelled",
+                                  "cancelled while running (stage " +
+                                      (stage.empty() ? std::string("queued in Slurm") : stage) +
+                                      "; Slurm jobs cancelled)"),
+                       "");
+            return;
+        }
+        bool over = false;
+        std::optional<json> report;
+        std::string line;
+        try {
+            const slurm::Json chain = slurm::load_chain(out_s);
+            const slurm::ChainState st = slurm::chain_state(chain, out_s);
+            if (!st.stage.empty() && (st.stage != stage || st.fraction != fraction)) {
+                stage = st.stage;
+                fraction = st.fraction;
+                store->set_progress(job.id, stage, fraction);
+            }
+            over = !st.active;
+            line = st.line;
+            if (st.report) report = json::parse(st.report->dump());
+        } catch (const std::exception& e) {
+            // squeue failing (slurmctld restarting) or a folder gone: say so, look again.
+            std::fprintf(stderr, "tracevol serve: job %s: %s\n", job.id.c_str(), e.what());
+        }
+        if (over && !(report && report->value("status", "") == "ok")) {
+            // DELETE scancels the chain before it flags this follower: its end is the cancel's.
+            const auto now = store->get(job.id);
+            if (rj.cancel || (now && now->cancel_requested)) {
+                if (!rj.cancel) rj.reason = StopReason::User;
+                rj.cancel = true;
+                continue;
+            }
+        }
+        if (over) {
+            if (report && report->value("status", "") == "ok") {
+                // The report names the field where the server keeps it: the client's name instead.
+                redact_json_strings(&*report, server_roots, {field_path}, field_name);
+                const std::string text = report->dump(2) + "\n";
+                write_file_atomically((out / "report.json").string(),
+                                      [&](std::ostream& o) { o << text; });
+                finish(JobState::Succeeded, "", text);
+            } else if (report) {
+                fail("chain_failed",
+                     "the Slurm chain failed: " + report->value("error", std::string()));
+            } else {
+                fail("chain_failed",
+                     "the Slurm jobs ended without a report (cancelled outside the server, or a "
+                     "node failed): " +
+                         line);
+            }
+            return;
+        }
+        const auto until = std::chrono::steady_clock::now() +
+                           std::chrono::duration<double>(std::max(0.05, options.slurm.poll_s));
+        while (!rj.cancel && std::chrono::steady_clock::now() < until)
+            std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
 }
 
 JobRecord JobService::Impl::require(const std::string& id, const Caller& who) {
@@ -906,6 +1181,9 @@ CancelOutcome JobService::cancel(const std::string& id, const Caller& who) try {
                                "job " + id + " already " + std::string(to_string(r.state)));
         }
         case JobStore::CancelResult::Requested: {
+            // At once, not only when the follower next looks: a server that dies now must not
+            // leave the chain running.
+            if (s.options.executor == Executor::Slurm) s.cancel_slurm_chain(s.require(id));
             std::lock_guard lk(s.m);
             auto it = s.running.find(id);
             if (it == s.running.end()) {
@@ -917,6 +1195,9 @@ CancelOutcome JobService::cancel(const std::string& id, const Caller& who) try {
             break;
         }
         case JobStore::CancelResult::Cancelled: {
+            // Queued again after a restart, its chain may be in Slurm: scancel it first.
+            if (s.options.executor == Executor::Slurm && !before.slurm_json.empty())
+                s.cancel_slurm_chain(before);
             std::error_code ec;  // it never ran: its upload is not needed any more
             for (const auto& e : fs::directory_iterator(s.jobs_dir / id, ec))
                 if (e.path().filename() != "spec.json") fs::remove_all(e.path(), ec);
@@ -1014,10 +1295,16 @@ Readiness JobService::readiness() {
     std::lock_guard lk(s.m);
     json workers = json::array();
     bool all_started = true, any_gl = false;
+    const bool slurm = s.options.executor == Executor::Slurm;
     for (const WorkerStatus& w : s.workers) {
         all_started &= w.started;
-        any_gl |= !w.gl_backend.empty();
-        if (!w.started)
+        any_gl |= !w.gl_backend.empty() || slurm;  // on Slurm the compute nodes draw
+        if (slurm)
+            workers.push_back({{"state", !w.started ? "starting"
+                                         : w.busy   ? "busy"
+                                                    : "idle"},
+                               {"executor", "slurm"}});
+        else if (!w.started)
             workers.push_back({{"state", "starting"}});
         else if (!w.gl_error.empty())
             workers.push_back({{"state", "no_gl"}, {"error", s.client_message(w.gl_error)}});

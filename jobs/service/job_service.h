@@ -14,9 +14,22 @@
 #include <string>
 #include <vector>
 
+#include "jobs/cluster/slurm_chain.h"
 #include "jobs/spec/render_spec.h"
 
 namespace tracevol {
+
+// Where accepted jobs run: on the server's own workers, or on Slurm as the chain of
+// `tracevol submit --to slurm` (jobs/cluster), its folder the job's out/ in the data dir.
+enum class Executor { Local, Slurm };
+
+struct SlurmExecutorOptions {
+    SlurmOptions slurm;       // pass-through sbatch options, for every chain
+    int tasks = 4;            // frame ranges per chain (array tasks) ...
+    int frames_per_task = 0;  // ... or frames per task, when > 0
+    std::string binary;       // the tracevol the jobs run; "" = this program
+    double poll_s = 1;        // how often a followed chain is looked at (squeue, progress files)
+};
 
 struct ServiceOptions {
     std::string data_dir = "tracevol-data";             // jobs.sqlite, jobs/<id>/, uploads/, cache/
@@ -29,7 +42,16 @@ struct ServiceOptions {
     std::string cache_dir;                              // empty: data_dir/cache
     std::uint64_t cache_limit = std::uint64_t(2) << 30;
     std::string backend;  // GL backend of the workers; empty: $TRACEVOL_GL_BACKEND or auto
+    Executor executor = Executor::Local;
+    // Executor::Slurm: each worker submits one job's chain and follows it (so `workers` is how
+    // many jobs are in Slurm at once); the workers make no GL context.
+    SlurmExecutorOptions slurm;
 };
+
+// The chain id of a server job: "tv-" and the first 8 hex digits of its UUID. The Slurm jobs'
+// names are "tracevol-<chain>-prepare" etc., their comment "tracevol:<chain> job=<UUID>
+// user=<owner or ->".
+std::string slurm_chain_id(const std::string& job_id);
 
 // What went wrong, for the edge to translate (HTTP: 400, 404, 409, 413, 429, 500).
 enum class ServiceErrorKind { BadRequest, NotFound, Conflict, TooLarge, QueueFull, Internal };
@@ -99,6 +121,9 @@ public:
     // Opens (or creates) the data folder and its job store, takes its lock (a second server
     // on the same folder is refused), recovers from a crash (running jobs go back to the
     // queue, stray uploads and half-made job folders are removed) and starts the workers.
+    // Executor::Slurm: first checks that the data folder takes a file and that sbatch runs
+    // (Error(InvalidArgument) saying which is not so); a job re-run after a restart follows its
+    // chain (stored in the job store) instead of submitting it again.
     explicit JobService(const ServiceOptions& options);
     // Stops the workers; running jobs stop at their next check and are queued again at the
     // next start.

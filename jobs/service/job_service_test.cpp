@@ -19,6 +19,7 @@
 #include <thread>
 
 #include "core/testing/scratch_dir.h"
+#include "core/util/error.h"
 #include "jobs/store/job_store.h"
 #include "jobs/store/uuid.h"
 #include "tests/data/upload_fixture.h"
@@ -445,6 +446,116 @@ TEST_F(JobServiceTest, ACallerSeesOnlyItsOwnJobsAndAnAdminSeesAll) {
     not_found([&] { s.frames_json(a, bob); });
     EXPECT_NO_THROW(s.artifact(a, "report.json", admin));
     EXPECT_NO_THROW(s.artifact(a, "report.json", alice));
+}
+
+// ---- serve --executor slurm without Slurm: sbatch and squeue faked by scripts on PATH -------
+
+class SlurmExecutorTest : public JobServiceTest {
+protected:
+    void SetUp() override {
+        JobServiceTest::SetUp();
+        bin_ = dir_ / "fake-slurm";
+        std::filesystem::create_directories(bin_);
+        old_path_ = std::getenv("PATH") ? std::getenv("PATH") : "";
+        // Only the fakes: a real sbatch in /usr/bin must not answer (the scripts name the
+        // commands they need by their full path).
+        ::setenv("PATH", bin_.string().c_str(), 1);
+    }
+    void TearDown() override {
+        ::setenv("PATH", old_path_.c_str(), 1);
+        JobServiceTest::TearDown();
+    }
+    // A command on the fake PATH: a bash script.
+    void fake(const std::string& name, const std::string& body) const {
+        const auto p = bin_ / name;
+        std::ofstream(p) << "#!/bin/bash\n" << body << "\n";
+        std::filesystem::permissions(p, std::filesystem::perms::owner_all);
+    }
+    ServiceOptions slurm_options() const {
+        ServiceOptions o = options();
+        o.executor = Executor::Slurm;
+        o.slurm.poll_s = 0.05;
+        o.slurm.tasks = 2;
+        o.slurm.binary = "/opt/tracevol/bin/tracevol";
+        return o;
+    }
+    static std::string submit_builtin(JobService& s, const std::string& owner = "alice") {
+        SubmitRequest r;
+        r.spec_text = R"({"version": 1, "field": "builtin:tornado:16",
+            "animation": {"frames": 4}, "output": {"width": 32, "height": 24}})";
+        r.owner = owner;
+        return s.submit(r).id;
+    }
+    std::filesystem::path bin_;
+    std::string old_path_;
+};
+
+TEST_F(SlurmExecutorTest, WithoutSbatchOnPathTheServiceRefusesToStartSayingSo) {
+    try {
+        JobService s(slurm_options());
+        ADD_FAILURE() << "started without sbatch";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("sbatch is not on PATH"), std::string::npos)
+            << e.what();
+    }
+}
+
+// The chain's ids are stored, every sbatch call carries the job's id and user, and a chain
+// that leaves the queue without a report fails the job, its detail naming no server path.
+TEST_F(SlurmExecutorTest, TheChainIsSubmittedOnceItsIdsStoredAndItsEndFollowed) {
+    const std::string log = (dir_ / "sbatch.log").string();
+    fake("sbatch",
+         "[[ $1 == --version ]] && { echo 'slurm 0'; exit 0; }\n"
+         "printf '%s\\n' \"$@\" >>'" +
+             log + "'; echo ---- >>'" + log +
+             "'\n"
+             "n=$(/usr/bin/grep -c -- ---- '" +
+             log + "'); echo $((100 + n))");
+    fake("squeue", "exit 0");  // every job has left the queue
+    fake("scontrol", "exit 0");
+    JobService s(slurm_options());
+    const std::string id = submit_builtin(s);
+    EXPECT_EQ(s.wait(id, 20), "failed");
+    const json j = json::parse(s.job_json(id));
+    EXPECT_EQ(j["error"]["error"], "chain_failed") << j.dump();
+    expect_no_server_path(j.dump());
+
+    JobStore store((dir_ / "data" / "jobs.sqlite").string());
+    const json rec = json::parse(store.get(id)->slurm_json);
+    EXPECT_EQ(rec["chain"], slurm_chain_id(id));
+    EXPECT_EQ(rec["jobs"], json({{"prepare", "101"}, {"frames", "102"}, {"finalize", "103"}}));
+    std::ifstream in(log);
+    const std::string calls((std::istreambuf_iterator<char>(in)), {});
+    const std::string comment =
+        "--comment=tracevol:" + slurm_chain_id(id) + " job=" + id + " user=alice";
+    int comments = 0;
+    for (std::size_t at = 0; (at = calls.find(comment, at)) != std::string::npos; ++at) ++comments;
+    EXPECT_EQ(comments, 3) << calls;
+    EXPECT_NE(calls.find("--array=0-1"), std::string::npos) << calls;  // 4 frames, 2 tasks
+    EXPECT_NE(calls.find("--dependency=afterok:101"), std::string::npos) << calls;
+    // The batch scripts run the configured binary on the job's folder in the data dir.
+    std::ifstream script(dir_ / "data" / "jobs" / id / "out" / ".tracevol" / "s1-frames.sh");
+    const std::string text((std::istreambuf_iterator<char>(script)), {});
+    EXPECT_NE(text.find("'/opt/tracevol/bin/tracevol' slurm-task frames"), std::string::npos)
+        << text;
+}
+
+// sbatch refusing (a bad partition): the job fails with sbatch's word, the server's paths
+// (sbatch names the script) hidden.
+TEST_F(SlurmExecutorTest, AnSbatchRefusalFailsTheJobWithoutServerPaths) {
+    fake("sbatch",
+         "[[ $1 == --version ]] && exit 0\n"
+         "echo \"sbatch: error: invalid partition for ${@: -1}\" >&2; exit 1");
+    fake("squeue", "exit 0");
+    JobService s(slurm_options());
+    const std::string id = submit_builtin(s);
+    EXPECT_EQ(s.wait(id, 20), "failed");
+    const json j = json::parse(s.job_json(id));
+    EXPECT_EQ(j["error"]["error"], "slurm_refused") << j.dump();
+    EXPECT_NE(j["error"]["detail"].get<std::string>().find("invalid partition"), std::string::npos);
+    expect_no_server_path(j.dump());
+    JobStore store((dir_ / "data" / "jobs.sqlite").string());
+    EXPECT_EQ(store.get(id)->slurm_json, "");  // nothing in Slurm: nothing to follow
 }
 
 }  // namespace
