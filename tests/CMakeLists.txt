@@ -67,4 +67,11 @@ endif()
 add_test(NAME Slurm.SubmitChain
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/run_slurm_tests.sh $<TARGET_FILE:tracevol>
     ${TRACEVOL_ROOT})
-set_tests_properties(Slurm.SubmitChain PROPERTIES LABELS slurm TIMEOUT 240 SKIP_RETURN_CODE 77)
+set_tests_properties(Slurm.SubmitChain PROPERTIES LABELS slurm TIMEOUT 240 SKIP_RETURN_CODE 77
+  RESOURCE_LOCK slurm_cluster)
+# `tracevol serve --executor slurm` on its own one-node cluster: round trip, cancel, restarts.
+add_test(NAME Slurm.ServeExecutor
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/run_serve_slurm_tests.sh $<TARGET_FILE:tracevol>
+    ${TRACEVOL_ROOT})
+set_tests_properties(Slurm.ServeExecutor PROPERTIES LABELS slurm TIMEOUT 300 SKIP_RETURN_CODE 77
+  RESOURCE_LOCK slurm_cluster)
