@@ -128,7 +128,7 @@ components:
       allOf:
         - $ref: '#/components/schemas/Error'
         - properties:
-            error: {enum: [bad_spec, bad_field, too_large, unsupported, timeout, io_error, cancelled, internal]}
+            error: {enum: [bad_spec, bad_field, too_large, unsupported, timeout, io_error, cancelled, internal, slurm_refused, chain_failed]}
     Job:
       type: object
       required: [id, url, state, stage, progress, created, started, finished, attempts, upload_bytes]
@@ -208,6 +208,7 @@ components:
             additionalProperties: false
             properties:
               state: {type: string, enum: [starting, no_gl, idle, busy]}
+              executor: {type: string, enum: [slurm], description: "--executor slurm: the worker follows Slurm chains and has no GL context"}
               error: {type: string, description: "no_gl: why the worker has no GL context"}
               gl:
                 type: object
