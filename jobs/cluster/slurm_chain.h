@@ -2,7 +2,7 @@
 // the output folder's artifact cache) -> frames (a job array, afterok on prepare, one frame
 // range per task) -> finalize (afterok on the array: every frame present, one report.json).
 // Pure functions: the plan, the batch scripts and the sbatch command lines; running sbatch is
-// jobs/cli/cmd_submit.cpp's. docs/cluster.md describes the chain. Depends on nothing but std.
+// jobs/cluster/slurm_runner.h's. docs/cluster.md describes the chain. Depends on nothing but std.
 #pragma once
 
 #include <string>
