@@ -37,7 +37,8 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(nanoflann 1.4 REQUIRED)
 # The job server's persistent job store (jobs/store); CMake's own FindSQLite3.
 find_package(SQLite3 REQUIRED)
-# OpenImageIO's CMake config on Debian 12 wants openimageio-tools; pkg-config does not.
+# OpenImageIO's CMake config on Debian 12 wants openimageio-tools; pkg-config does not. Only the
+# image module links it (core/image/CMakeLists.txt).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO>=2.2)
 # Debian 12's cpp-httplib is a compiled library (with OpenSSL, zlib, brotli) found by pkg-config.
@@ -61,6 +62,11 @@ add_subdirectory(server)
 add_executable(tracevol jobs/cli/main.cpp)
 target_link_libraries(tracevol PRIVATE tracevol_server tracevol_submit_http tracevol_jobs)
 set_target_properties(tracevol PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+# `cmake --install`: the binary in bin/, its image module (OpenImageIO, opened on first use) in
+# lib/tracevol/, the second place the binary looks for it (core/image/image_io_module.h).
+install(TARGETS tracevol RUNTIME DESTINATION bin)
+install(TARGETS tracevol_image_oiio LIBRARY DESTINATION lib/tracevol)
+install(FILES $<TARGET_FILE:tracevol_image_oiio>.libs DESTINATION lib/tracevol)
 if(TRACEVOL_BUILD_TESTS)
   add_subdirectory(tests)
 endif()

@@ -16,6 +16,7 @@
 #include <sstream>
 #include <thread>
 
+#include "core/image/image_io_module.h"
 #include "core/io/atomic_file.h"
 #include "core/render/gl_context.h"
 #include "core/util/error.h"
@@ -135,6 +136,10 @@ int cmd_serve(const std::vector<std::string>& argv) {
     sigaddset(&stop_signals, SIGHUP);   // reload the token file
     pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
 
+    // The image module (OpenImageIO) loads once per process, on its own thread (started after
+    // the signal mask, so it never sees them) while the server starts; a missing module is
+    // refused now, not at the first job.
+    start_image_io_load();
     raise_descriptor_limit();
     JobService service(so);
     HttpServer http(service, ho);

@@ -1,7 +1,5 @@
 #include "core/image/image_io.h"
 
-#include <OpenImageIO/imageio.h>
-
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -12,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "core/image/image_io_module.h"
 #include "core/io/atomic_file.h"
 #include "core/util/error.h"
 
@@ -23,7 +22,6 @@ namespace {
 
 // Beyond this many values a file is not a frame or a golden image of ours.
 constexpr std::uint64_t kMaxReadValues = std::uint64_t(1) << 28;
-constexpr const char* kFixedExrDateTime = "2000:01:01 00:00:00";
 
 std::string lower_extension(const std::string& path) {
     std::string ext = fs::path(path).extension().string();
@@ -38,28 +36,8 @@ void require_extension(const std::string& path, const char* ext, const char* for
                     std::string(format) + " output needs a " + ext + " file name");
 }
 
-// OIIO keeps errors per thread; every failure fetches (and so clears) them.
-std::string or_unknown(std::string oiio_text) {
-    return oiio_text.empty() ? "unknown OpenImageIO error" : oiio_text;
-}
-
-// Opens, writes and closes one image at `tmp_path`; errors name the final `path`.
-void write_with_oiio(const std::string& path, const std::string& tmp_path, const char* format,
-                     const OIIO::ImageSpec& spec, OIIO::TypeDesc data_type, const void* data) {
-    auto out = OIIO::ImageOutput::create(tmp_path);
-    if (!out)
-        throw Error(ErrorKind::Unsupported, path,
-                    std::string("OpenImageIO cannot write ") + format + ": " +
-                        or_unknown(OIIO::geterror()));
-    if (!out->open(tmp_path, spec))
-        throw Error(
-            ErrorKind::Io, path,
-            std::string("cannot open ") + format + " for writing: " + or_unknown(out->geterror()));
-    const bool wrote = out->write_image(data_type, data);
-    const bool closed = out->close();
-    if (!wrote || !closed)
-        throw Error(ErrorKind::Io, path,
-                    std::string("cannot write ") + format + ": " + or_unknown(out->geterror()));
+void check(const image_codec::CodecStatus& status, const std::string& path) {
+    if (!status.ok) throw Error(status.kind, path, status.message);
 }
 
 }  // namespace
@@ -70,13 +48,9 @@ void write_png(const std::string& path, const Image& image) {
     std::vector<std::uint8_t> pixels(image.rgba.size());
     std::transform(image.rgba.begin(), image.rgba.end(), pixels.begin(), quantize_unorm8);
 
-    OIIO::ImageSpec spec(image.width, image.height, 4, OIIO::TypeDesc::UINT8);
-    spec.attribute("oiio:UnassociatedAlpha", 1);  // our alpha is straight already: keep it
-    spec.attribute("oiio:dither", 0);
-    spec.attribute("png:compressionLevel", 6);
-    // No DateTime, no colour space: the file depends on the pixels only.
+    image_codec::Codec& codec = image_codec_module();
     write_named_file_atomically(path, [&](const std::string& tmp) {
-        write_with_oiio(path, tmp, "PNG", spec, OIIO::TypeDesc::UINT8, pixels.data());
+        check(codec.write_png_rgba8(tmp, image.width, image.height, pixels.data()), path);
     });
 }
 
@@ -92,21 +66,9 @@ void write_exr(const std::string& path, const Image& image) {
         if (with_depth) pixels[p * channels + 4] = image.depth[p];
     }
 
-    OIIO::ImageSpec spec(image.width, image.height, channels, OIIO::TypeDesc::HALF);
-    spec.channelnames = {"R", "G", "B", "A"};
-    spec.channelformats.assign(4, OIIO::TypeDesc::HALF);
-    spec.alpha_channel = 3;
-    if (with_depth) {
-        spec.channelnames.push_back("Z");
-        spec.channelformats.push_back(OIIO::TypeDesc::FLOAT);
-        spec.z_channel = 4;
-    }
-    spec.attribute("compression", "zip");
-    // OIIO stamps EXRs with the current time (capDate) unless told one: a fixed date keeps the
-    // bytes a function of the pixels.
-    spec.attribute("DateTime", kFixedExrDateTime);
+    image_codec::Codec& codec = image_codec_module();
     write_named_file_atomically(path, [&](const std::string& tmp) {
-        write_with_oiio(path, tmp, "EXR", spec, OIIO::TypeDesc::FLOAT, pixels.data());
+        check(codec.write_exr(tmp, image.width, image.height, with_depth, pixels.data()), path);
     });
 }
 
@@ -120,21 +82,17 @@ void write_image(const std::string& path, const Image& image) {
 
 namespace {
 
-std::unique_ptr<OIIO::ImageInput> open_input(const std::string& path) {
+std::unique_ptr<image_codec::InputFile> open_input(const std::string& path) {
     std::error_code ec;
     if (!fs::is_regular_file(path, ec)) throw Error(ErrorKind::Io, path, "no such image file");
-    OIIO::ImageSpec config;
-    // Ask for straight alpha where the format stores it (PNG); see read_image.
-    config.attribute("oiio:UnassociatedAlpha", 1);
-    auto in = OIIO::ImageInput::open(path, &config);
-    if (!in)
-        throw Error(ErrorKind::Format, path, "cannot read image: " + or_unknown(OIIO::geterror()));
+    std::unique_ptr<image_codec::InputFile> in;
+    check(image_codec_module().open(path, &in), path);
     return in;
 }
 
-int channel_index(const OIIO::ImageSpec& spec, const char* name) {
+int channel_index(const image_codec::FileSpec& spec, const char* name) {
     for (int c = 0; c < spec.nchannels; ++c)
-        if (spec.channelnames[std::size_t(c)] == name) return c;
+        if (spec.channel_names[std::size_t(c)] == name) return c;
     return -1;
 }
 
@@ -142,7 +100,7 @@ int channel_index(const OIIO::ImageSpec& spec, const char* name) {
 
 Image read_image(const std::string& path) {
     auto in = open_input(path);
-    const OIIO::ImageSpec spec = in->spec();
+    const image_codec::FileSpec spec = in->spec();
     if (spec.deep || spec.depth > 1)
         throw Error(ErrorKind::Unsupported, path, "deep and volume images are not supported");
     if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0)
@@ -159,16 +117,14 @@ Image read_image(const std::string& path) {
     std::vector<float> data(values);
     // 8-bit files are read as bytes and converted here, so a PNG reads back as exactly the
     // floats quantized_8bit() produces.
-    if (spec.format == OIIO::TypeDesc::UINT8 && spec.channelformats.empty()) {
+    if (spec.uint8) {
         std::vector<std::uint8_t> bytes(values);
-        if (!in->read_image(0, 0, 0, nch, OIIO::TypeDesc::UINT8, bytes.data()))
-            throw Error(ErrorKind::Format, path,
-                        "cannot decode pixels: " + or_unknown(in->geterror()));
+        check(in->read_pixels(true, bytes.data()), path);
         std::transform(bytes.begin(), bytes.end(), data.begin(), unorm8_to_float);
-    } else if (!in->read_image(0, 0, 0, nch, OIIO::TypeDesc::FLOAT, data.data())) {
-        throw Error(ErrorKind::Format, path, "cannot decode pixels: " + or_unknown(in->geterror()));
+    } else {
+        check(in->read_pixels(false, data.data()), path);
     }
-    in->close();
+    in.reset();  // closes the file
 
     int rgb[3] = {channel_index(spec, "R"), channel_index(spec, "G"), channel_index(spec, "B")};
     if (rgb[0] < 0 && rgb[1] < 0 && rgb[2] < 0) {
@@ -180,7 +136,7 @@ Image read_image(const std::string& path) {
     const int z = spec.z_channel >= 0 ? spec.z_channel : channel_index(spec, "Z");
     // OIIO hands PNG over unassociated because we asked (and then says so in the spec); every
     // other format with alpha (OpenEXR above all) stores colour premultiplied.
-    const bool associated = alpha >= 0 && spec.get_int_attribute("oiio:UnassociatedAlpha", 0) == 0;
+    const bool associated = alpha >= 0 && !spec.unassociated_alpha;
 
     Image image;
     image.width = spec.width;
@@ -204,16 +160,13 @@ Image read_image(const std::string& path) {
 
 ImageFileInfo read_image_info(const std::string& path) {
     auto in = open_input(path);
-    const OIIO::ImageSpec& spec = in->spec();
+    const image_codec::FileSpec& spec = in->spec();
     ImageFileInfo info;
-    info.format = in->format_name();
+    info.format = spec.format;
     info.width = spec.width;
     info.height = spec.height;
-    for (int c = 0; c < spec.nchannels; ++c) {
-        info.channel_names.push_back(spec.channelnames[std::size_t(c)]);
-        info.channel_types.push_back(spec.channelformat(c).c_str());
-    }
-    in->close();
+    info.channel_names = spec.channel_names;
+    info.channel_types = spec.channel_types;
     return info;
 }
 

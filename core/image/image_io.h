@@ -1,7 +1,9 @@
 // Writing and reading tracevol::Image files through OpenImageIO: 8-bit straight-alpha PNG for
 // frames and golden images, half-float EXR with a float depth channel. Writes are atomic and
-// repeatable (same image, same bytes). OIIO stays behind this header; callers never include it.
-// Depends on core/image/image.h and core/util/error.h.
+// repeatable (same image, same bytes). OIIO stays behind this header, in a module loaded on first
+// use (image_io_module.h): a process that calls none of these never maps OpenImageIO, and one
+// whose module is missing gets Error(Unsupported) naming it. Depends on core/image/image.h and
+// core/util/error.h.
 #pragma once
 
 #include <string>

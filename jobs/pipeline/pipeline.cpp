@@ -24,6 +24,7 @@
 #include "core/field/load_field.h"
 #include "core/field/slab_field.h"
 #include "core/image/image_io.h"
+#include "core/image/image_io_module.h"
 #include "core/io/atomic_file.h"
 #include "core/io/vtk_polydata_reader.h"
 #include "core/io/vtk_polydata_writer.h"
@@ -512,6 +513,8 @@ struct PipelineRun {
     // frames
     int total_frames = 0, first = 0, last = -1;
     std::string gl_backend, gl_renderer, gl_version;
+    // How long the frames waited for the image module (started in run_pipeline); -1: never.
+    double image_io_waited = -1;
 
     bool in(std::initializer_list<PipelinePart> parts) const {
         return std::find(parts.begin(), parts.end(), options.part) != parts.end();
@@ -1042,6 +1045,8 @@ void stage_frames(PipelineRun& r) {
                     v.camera = orbit(v.camera, f * spec.animation.orbit_deg_per_frame,
                                      spec.animation.orbit_axis);
                 const Image image = raycaster.render(v, r.control);
+                // The module has loaded on its own thread since run_pipeline began.
+                if (r.image_io_waited < 0) image_codec_module(&r.image_io_waited);
                 if (spec.output.png) {
                     const std::string& name = names[next_name++];
                     write_png((r.out / name).string(), image);
@@ -1098,6 +1103,17 @@ void write_report(PipelineRun& r) {
     if (options.part != PipelinePart::All) j["part"] = part_name(options.part);
     j["spec"] = resolved_spec_json(spec);  // with every default and the box-dependent ones
     j["gl"] = {{"backend", r.gl_backend}, {"renderer", r.gl_renderer}, {"version", r.gl_version}};
+    // The image module (OpenImageIO): what its load cost on its own thread, and how long the
+    // first frame's write waited for it; null when this run wrote no frame.
+    if (r.image_io_waited >= 0) {
+        const ImageModuleLoad m = image_module_load();
+        j["image_io"] = {{"module", m.path},
+                         {"library", m.library},
+                         {"load_seconds", m.load_seconds},
+                         {"frames_waited_seconds", r.image_io_waited}};
+    } else {
+        j["image_io"] = nullptr;
+    }
     // What the reader made of the file: cell data averaged, points masked, a 2-D plane.
     j["field"] = {
         {"dims", {field.dims().x, field.dims().y, field.dims().z}},
@@ -1225,6 +1241,9 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     }
     PipelineRun r(input, options);
     plan_stages(r);
+    // OpenImageIO's ~260 libraries load on their own thread while the CPU stages run (a
+    // missing module fails the job now); the server's later jobs find it loaded.
+    if (r.need_frames && renders) start_image_io_load();
     r.out = fs::path(options.out_dir);
     remove_stale_temporaries(r.out);
     r.use_cache = !options.cache_dir.empty();

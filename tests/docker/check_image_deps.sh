@@ -5,8 +5,9 @@
 #      in any other way (apt-get/dpkg/pip/curl/wget in a RUN, ADD of a URL, COPY --from an
 #      image, a base image other than debian:12);
 #  (b) the runtime role is complete: every library the built binary links (ldd), and the ones
-#      it opens at run time (the sonames core/render/*.cpp passes to dlopen, Mesa's EGL vendor
-#      and llvmpipe driver), comes from a runtime package or from a Depends of one;
+#      it opens at run time (its image module libtracevol_image_oiio.so beside it and what that
+#      links, the sonames core/render/*.cpp passes to dlopen, Mesa's EGL vendor and llvmpipe
+#      driver), comes from a runtime package or from a Depends of one;
 #  (c) no build-only package (-dev, or one also listed for build or test) is in the runtime role.
 # Usage: check_image_deps.sh TRACEVOL_BINARY [REPO_ROOT]. Needs bash, ldd, ldconfig and dpkg.
 set -uo pipefail
@@ -186,6 +187,13 @@ add_ldd() {  # FILE: every library ldd resolves for it
     done <<<"$out"
 }
 add_ldd "$binary"
+# The image module (OpenImageIO) that the binary opens on first use, built beside it.
+module=$(dirname "$binary")/libtracevol_image_oiio.so
+if [[ -f $module ]]; then
+    add_ldd "$module"
+else
+    fail "$module (the image module the binary opens with dlopen) is missing"
+fi
 
 # Sonames the render backends dlopen (core/render/*.cpp), so that a new one is checked too.
 mapfile -t opened < <(find "$root/core/render" -name '*.cpp' ! -name '*_test.cpp' -exec cat {} + |

@@ -1,0 +1,124 @@
+// End-to-end: which processes load OpenImageIO. `tracevol` opens its image module
+// (libtracevol_image_oiio.so, and through it OpenImageIO's ~260 libraries) only to read or
+// write an image, so every command that writes none starts without it; a render loads it on a
+// thread and says in report.json what that cost. The dynamic loader itself says what it
+// loaded (LD_DEBUG=files lists every object, those opened with dlopen included), so the
+// binary needs no test-only flag.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "tests/e2e/e2e_support.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using tracevol::e2e::Result;
+using tracevol::e2e::slurp;
+using tracevol::e2e::work_dir;
+
+// Runs `LD_DEBUG=files tracevol ARGS`, stdout to `dir`/out.txt; the loader's lines go to stderr.
+Result traced_run(const fs::path& dir, const std::string& args) {
+    const fs::path err = dir / "loader.txt", out = dir / "out.txt";
+    const std::string cmd = "LD_DEBUG=files " + std::string(TRACEVOL_BINARY) + " " + args + " >" +
+                            out.string() + " 2>" + err.string();
+    Result r;
+    const int st = std::system(cmd.c_str());
+    r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+    r.out = slurp(out);
+    r.err = slurp(err);
+    return r;
+}
+
+bool loaded(const Result& r, const std::string& name) {
+    return r.err.find("file=" + name) != std::string::npos ||
+           r.err.find("/" + name) != std::string::npos;
+}
+
+std::string one_line_spec(const fs::path& dir) {
+    const fs::path p = dir / "one_line.json";
+    std::ofstream(p) << R"({"version": 1, "field": "builtin:tornado:16",
+        "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5]]},
+        "views": [{"mode": "trace", "lighting": true}],
+        "output": {"width": 16, "height": 16, "png": true, "exr": true}})";
+    return p.string();
+}
+
+TEST(Startup, CommandsThatWriteNoImageNeverLoadOpenImageIo) {
+    const fs::path dir = work_dir();
+    const std::string spec = one_line_spec(dir);
+    for (const std::string& args :
+         {std::string("--help"), std::string("info builtin:tornado:16"), "validate " + spec,
+          "trace --field builtin:tornado:16 --seed 0.5,0.5,0.5 --out " + (dir / "l.vtk").string(),
+          "seed --field builtin:tornado:16 --max-lines 2 --out " + (dir / "seed").string()}) {
+        const Result r = traced_run(dir, args);
+        ASSERT_EQ(r.status, 0) << args << "\n" << r.out;
+        // The loader did report (so the absence below means something).
+        ASSERT_TRUE(loaded(r, "libstdc++.so.6")) << args << ": no LD_DEBUG output";
+        EXPECT_FALSE(loaded(r, "libtracevol_image_oiio.so")) << args;
+        EXPECT_FALSE(loaded(r, "libOpenImageIO")) << args;
+    }
+}
+
+TEST(Startup, ARenderLoadsTheModuleAndReportsWhatItCost) {
+    const fs::path dir = work_dir();
+    const Result r = traced_run(dir, "render " + one_line_spec(dir) + " --no-cache --quiet --out " +
+                                         (dir / "out").string());
+    ASSERT_EQ(r.status, 0) << r.out << r.err.substr(0, 2000);
+    EXPECT_TRUE(loaded(r, "libtracevol_image_oiio.so"));
+    EXPECT_TRUE(loaded(r, "libOpenImageIO"));
+    const auto j = nlohmann::json::parse(slurp(dir / "out" / "report.json"));
+    ASSERT_TRUE(j["image_io"].is_object()) << j.dump(2);
+    const auto& m = j["image_io"];
+    EXPECT_EQ(fs::path(m["module"].get<std::string>()).filename(), "libtracevol_image_oiio.so");
+    EXPECT_EQ(m["library"].get<std::string>().rfind("OpenImageIO ", 0), 0u) << m.dump();
+    EXPECT_GT(m["load_seconds"].get<double>(), 0.0);
+    EXPECT_GE(m["frames_waited_seconds"].get<double>(), 0.0);
+    EXPECT_TRUE(fs::is_regular_file(dir / "out" / "frames" / "frame_0000.png"));
+    EXPECT_TRUE(fs::is_regular_file(dir / "out" / "frames" / "frame_0000.exr"));
+}
+
+TEST(Startup, ARenderWithoutFramesReportsNoImageModule) {
+    const fs::path dir = work_dir();
+    const fs::path spec = dir / "lines_only.json";
+    std::ofstream(spec) << R"({"version": 1, "field": "builtin:tornado:16",
+        "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5]]},
+        "output": {"png": false, "lines_vtk": true}})";
+    const Result r = traced_run(
+        dir, "render " + spec.string() + " --no-cache --quiet --out " + (dir / "out").string());
+    ASSERT_EQ(r.status, 0) << r.out;
+    EXPECT_FALSE(loaded(r, "libOpenImageIO"));
+    const auto j = nlohmann::json::parse(slurp(dir / "out" / "report.json"));
+    EXPECT_TRUE(j["image_io"].is_null()) << j["image_io"].dump();
+}
+
+// A copy of the binary alone in a folder outside the build tree, where no module is: the
+// render fails before any stage, naming the module and where it was looked for; commands that
+// need no image still work.
+TEST(Startup, AMissingModuleIsAClearErrorOnlyWhereImagesAreNeeded) {
+    const fs::path dir = work_dir();
+    const fs::path alone = dir / "bin" / "tracevol";
+    fs::create_directories(alone.parent_path());
+    fs::copy_file(TRACEVOL_BINARY, alone);
+    fs::permissions(alone, fs::perms::owner_all);
+    const std::string spec = one_line_spec(dir);
+    const auto run = [&](const std::string& args) {
+        const std::string cmd = alone.string() + " " + args + " >" + (dir / "o.txt").string() +
+                                " 2>" + (dir / "e.txt").string();
+        const int st = std::system(cmd.c_str());
+        return std::make_pair(WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(dir / "e.txt"));
+    };
+    EXPECT_EQ(run("info builtin:tornado:16").first, 0);
+    const auto [status, err] =
+        run("render " + spec + " --no-cache --quiet --out " + (dir / "out").string());
+    EXPECT_EQ(status, 1) << err;
+    EXPECT_NE(err.find("libtracevol_image_oiio.so"), std::string::npos) << err;
+    EXPECT_NE(err.find("lib/tracevol"), std::string::npos) << err;
+    EXPECT_FALSE(fs::exists(dir / "out" / "report.json"));
+}
+
+}  // namespace
