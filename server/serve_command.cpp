@@ -138,7 +138,9 @@ int cmd_serve(const std::vector<std::string>& argv) {
 
     // The image module (OpenImageIO) loads once per process, on its own thread (started after
     // the signal mask, so it never sees them) while the server starts; a missing module is
-    // refused now, not at the first job.
+    // refused now, not at the first job. A server that stops before it has loaded (a port in
+    // use) waits for the load on its way out (image_io_module.h).
+    const ImageIoLoadWait wait_for_the_load;
     start_image_io_load();
     raise_descriptor_limit();
     JobService service(so);

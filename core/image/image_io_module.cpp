@@ -169,6 +169,12 @@ void start_image_io_load() {
     l.thread = std::thread([&l, path] { load_into(l, path); });
 }
 
+void wait_for_image_io_load() noexcept {
+    Loader& l = loader();
+    std::unique_lock<std::mutex> lock(l.m);
+    if (l.info.started) l.cv.wait(lock, [&] { return l.done; });
+}
+
 image_codec::Codec& image_codec_module(double* waited_seconds) {
     Loader& l = loader();
     const auto t0 = std::chrono::steady_clock::now();

@@ -36,6 +36,21 @@ struct ImageModuleLoad {
 // module that exists but does not load fails at first use (image_codec_module).
 void start_image_io_load();
 
+// Waits until a load that start_image_io_load began has ended (loaded or failed); returns at
+// once when none was started. Whoever starts a load calls it before the process may exit
+// (ImageIoLoadWait): exit() runs the destructors that the module's libraries registered while
+// the loader thread still initialises others (DCMTK asserts and aborts), so no process may
+// leave main with a load half done.
+void wait_for_image_io_load() noexcept;
+
+// Calls wait_for_image_io_load when it goes out of scope, however that scope is left.
+struct ImageIoLoadWait {
+    ImageIoLoadWait() = default;
+    ImageIoLoadWait(const ImageIoLoadWait&) = delete;
+    ImageIoLoadWait& operator=(const ImageIoLoadWait&) = delete;
+    ~ImageIoLoadWait() { wait_for_image_io_load(); }
+};
+
 // The codec, loaded by now: waits for a load start_image_io_load began, or loads it here.
 // `waited_seconds` (optional) gets how long this call waited. Throws Error(Io) naming
 // the module and what to do when it is missing, does not load, or is of another version: an

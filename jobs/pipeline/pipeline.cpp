@@ -1242,7 +1242,9 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     PipelineRun r(input, options);
     plan_stages(r);
     // OpenImageIO's ~260 libraries load on their own thread while the CPU stages run (a
-    // missing module fails the job now); the server's later jobs find it loaded.
+    // missing module fails the job now); the server's later jobs find it loaded. A job that
+    // fails before its frames still waits for the load on its way out (image_io_module.h).
+    const ImageIoLoadWait wait_for_the_load;
     if (r.need_frames && renders) start_image_io_load();
     r.out = fs::path(options.out_dir);
     remove_stale_temporaries(r.out);

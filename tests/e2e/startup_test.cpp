@@ -96,6 +96,24 @@ TEST(Startup, ARenderWithoutFramesReportsNoImageModule) {
     EXPECT_TRUE(j["image_io"].is_null()) << j["image_io"].dump();
 }
 
+// A job refused before its first stage leaves while the module still loads: the process must
+// wait for the load before exit() runs the destructors that the half-loaded libraries have
+// registered (DCMTK's logger asserted and aborted, exit 134, in 3 of 4 runs without the wait).
+TEST(Startup, AJobRefusedBeforeItsStagesExitsCleanlyWhileTheModuleLoads) {
+    const fs::path dir = work_dir();
+    const fs::path spec = dir / "big.json";
+    std::ofstream(spec)
+        << R"({"version": 1, "volumes": {"trace": 1024}, "output": {"width": 4096, "height": 4096}})";
+    for (int run = 0; run < 5; ++run) {
+        const Result r = traced_run(dir, "render " + spec.string() +
+                                             " --quiet --no-cache --max-memory 1G --out " +
+                                             (dir / "out").string());
+        ASSERT_EQ(r.status, 2) << "run " << run << ": "
+                               << r.err.substr(r.err.size() > 3000 ? r.err.size() - 3000 : 0);
+        EXPECT_TRUE(loaded(r, "libtracevol_image_oiio.so"));  // the load had begun
+    }
+}
+
 // A copy of the binary alone in a folder outside the build tree, where no module is: the
 // render fails before any stage, naming the module and where it was looked for; commands that
 // need no image still work.
