@@ -1107,7 +1107,12 @@ void write_report(PipelineRun& r) {
     // first frame's write waited for it; null when this run wrote no frame.
     if (r.image_io_waited >= 0) {
         const ImageModuleLoad m = image_module_load();
-        j["image_io"] = {{"module", m.path},
+        // Relative to the executable's folder ("libtracevol_image_oiio.so", or
+        // "../lib/tracevol/..."): which copy it was, and no server path in a client's report.
+        std::error_code ec;
+        const fs::path exe_dir = fs::read_symlink("/proc/self/exe", ec).parent_path();
+        j["image_io"] = {{"module", ec ? fs::path(m.path).filename().string()
+                                       : fs::path(m.path).lexically_relative(exe_dir).string()},
                          {"library", m.library},
                          {"load_seconds", m.load_seconds},
                          {"frames_waited_seconds", r.image_io_waited}};
