@@ -39,7 +39,7 @@ TEST(ImageIoModule, SearchesBesideTheExecutableThenLibTracevolThenThisBuild) {
     EXPECT_TRUE(fs::is_regular_file(c.back())) << c.back() << ": the build tree's module";
 }
 
-TEST(ImageIoModule, AMissingModuleIsAnErrorNamingItAndWhatToDo) {
+TEST(ImageIoModule, AMissingModuleIsAnErrorNamingItWhereItLookedAndTheFix) {
     const std::string path = "/nonexistent/" + std::string(kImageModuleName);
     const Error e = error_of([&] { load_image_module_at(path); });
     EXPECT_EQ(e.kind(), ErrorKind::Io);

@@ -59,6 +59,24 @@ CONF
     return 1
 }
 
+# Exits 77 (CTest's skip) unless this runs as root with slurmctld at hand; in CI (CI set) it
+# installs slurm-wlm from the dependency list instead of skipping. ROOT: the repository.
+require_cluster_tools() {
+    local root=$1
+    if [[ $(id -u) -ne 0 ]]; then
+        echo "SKIPPED: the slurm tests start slurmctld and slurmd, which needs root"
+        exit 77
+    fi
+    if ! command -v slurmctld >/dev/null; then
+        if [[ -n ${CI:-} ]]; then
+            bash "$root/docker/install-deps.sh" test || exit 1
+        else
+            echo "SKIPPED: no slurmctld; install slurm-wlm (bash docker/install-deps.sh test)"
+            exit 77
+        fi
+    fi
+}
+
 # By pid files, then the job steps they left (a killed slurmctld leaves slurmstepd running).
 stop_cluster() {
     local d=$1 f pid

@@ -12,21 +12,9 @@ bin=${1:?usage: run_slurm_tests.sh TRACEVOL REPO_ROOT}
 root=${2:?usage: run_slurm_tests.sh TRACEVOL REPO_ROOT}
 here=$(cd "$(dirname "$0")" && pwd)
 
-if [[ $(id -u) -ne 0 ]]; then
-    echo "SKIPPED: the slurm tests start slurmctld and slurmd, which needs root"
-    exit 77
-fi
-if ! command -v slurmctld >/dev/null; then
-    if [[ -n ${CI:-} ]]; then
-        bash "$root/docker/install-deps.sh" test || exit 1
-    else
-        echo "SKIPPED: no slurmctld; install slurm-wlm (bash docker/install-deps.sh test)"
-        exit 77
-    fi
-fi
-
 # shellcheck source=cluster.sh
 source "$here/cluster.sh"
+require_cluster_tools "$root"  # exits 77 (skipped) when not root or without Slurm outside CI
 work=$(mktemp -d /tmp/tracevol-slurm.XXXXXX)
 trap 'stop_cluster "$work/cluster"; rm -rf "$work"' EXIT
 start_cluster "$work/cluster" || { echo "FAIL: the cluster did not start"; exit 1; }

@@ -376,7 +376,7 @@ TEST(MeshResample, OneTetrahedronIsExactAndOutsideItIsInvalid) {
     EXPECT_TRUE(f.valid(0, 0, 0));
 }
 
-TEST(MeshResample, RefusalsNameTheCellAndWhatToDoInstead) {
+TEST(MeshResample, RefusalsNameTheCellAndTheFilterThatConvertsIt) {
     const std::string poly = write_temp("poly.vtu", one_cell_vtu(42, "0 1 2 3", "4"));
     const std::string m = message_of(poly);
     EXPECT_NE(m.find("VTK_POLYHEDRON (42)"), std::string::npos) << m;
