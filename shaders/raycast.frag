@@ -26,6 +26,7 @@ uniform sampler3D u_appearance;  // mipmapped: the level follows the pixel's foo
 uniform vec3 u_appearance_size;    // texels per axis at level 0
 uniform float u_appearance_max_lod;
 uniform sampler3D u_l_rate;  // |grad l| per unit length (raycaster.cpp), for the footprint in l
+uniform sampler3D u_seam;    // 1 beside a seam between lines (line_seams in raycaster.cpp)
 uniform sampler3D u_coherence;
 // Empty-space skipping for trace views (core/trace/empty_space.h): at the coarse node nearest
 // to a sample, R such that nothing within R - T of the sample can be drawn.
@@ -95,45 +96,189 @@ float reach(float footprint) {
     return min(u_edge + 0.5 * max(footprint - u_fade, 0.0), u_reach_max);
 }
 
-// The trace volume sample t = (d, l, U, V) at texture coordinate tc, where a pixel is
-// `footprint` wide: appearance colour with alpha from eq. (5), lit by eq. (7).
-vec4 trace_color(vec4 t, vec3 tc, vec3 ray_dir, float footprint) {
-    float d = t.r;
+// Alpha from eq. (5) at filtered distance d where a pixel is `footprint` wide. Anti-aliasing at
+// the pixel scale: alpha falls to 0 over at least a pixel's footprint, so a fade of 0 (or one
+// thinner than a pixel) gives a sharp edge that is not jagged.
+float edge_alpha(float d, float footprint) {
     float r = reach(footprint);
-    if (d >= r) return vec4(0.0);
-    // Anti-aliasing at the pixel scale: alpha falls to 0 over at least a pixel's footprint, so
-    // a fade of 0 (or one thinner than a pixel) gives a sharp edge that is not jagged.
-    float alpha = clamp((r - d) / max(max(u_fade, footprint), 1e-6), 0.0, 1.0);
-    vec3 lookup = vec3(t.b / (2.0 * u_thickness) + 0.5, t.a / (2.0 * u_thickness) + 0.5,
-                       t.g * u_l_scale + u_l_offset);
-    // The mip level from the texels the footprint covers: across, 2T spans the texture's x
-    // and y; along, l changes by |grad l| per unit length. Isotropic: the larger one wins.
-    // Computed, not taken from derivatives (textureLod everywhere, see the top).
+    if (d >= r) return 0.0;
+    return clamp((r - d) / max(max(u_fade, footprint), 1e-6), 0.0, 1.0);
+}
+
+// The appearance texture's coordinates for trace sample t = (d, l, U, V): U and V across the
+// tube scaled by 2T, l along it, repeating.
+vec3 appearance_coord(vec4 t) {
+    vec2 uv = t.ba;
+#if TRACEVOL_CARVED
+    // Where two lines' cross-sections meet (the nearest line changes between voxels), filtering
+    // blends their U, V into a vector shorter than the distance d to either (d itself is the
+    // minimum, continuous there): carved shapes would show as sheets along that boundary. Where
+    // |(U, V)| falls short of d by more than filtering can (half a voxel diagonal), it is given
+    // d's length; past a line's end, too, so a carved shape ends with its line.
+    float rho = length(uv);
+    if (rho > 1e-12 && rho < t.r - 0.5 * u_voxel_diagonal) uv *= t.r / rho;
+#endif
+    return vec3(uv / (2.0 * u_thickness) + 0.5, t.g * u_l_scale + u_l_offset);
+}
+
+// The appearance's mip level where a pixel is `footprint` wide, from the texels the footprint
+// covers: across, 2T spans the texture's x and y; along, l changes by |grad l| per unit length.
+// Isotropic: the larger one wins. Computed, not taken from derivatives (textureLod everywhere).
+float appearance_lod(vec3 tc, float footprint) {
     float across = max(u_appearance_size.x, u_appearance_size.y) / (2.0 * u_thickness);
     float along = textureLod(u_l_rate, tc, 0.0).r * u_l_scale * u_appearance_size.z;
-    float lod = clamp(log2(max(footprint * max(across, along), 1e-30)), 0.0, u_appearance_max_lod);
-    vec4 a = textureLod(u_appearance, lookup, lod);
+    return clamp(log2(max(footprint * max(across, along), 1e-30)), 0.0, u_appearance_max_lod);
+}
+
+// Eq. (7): Phong lighting of colour rgb with the unit normal n, two-sided.
+vec3 shade(vec3 rgb, vec3 n, vec3 ray_dir) {
+    vec3 l = u_light_dir;
+    vec3 v = -ray_dir;
+    if (dot(n, v) < 0.0) n = -n;  // the surface faces the viewer
+    vec3 r = -l - 2.0 * n * dot(-l, n);  // ref(i, n) = i - 2 n (i . n)
+    float diffuse = max(dot(n, l), 0.0);
+    float specular = pow(max(dot(r, v), 0.0), u_phong.w);
+    return rgb * (u_phong.x + u_phong.y * diffuse) + vec3(u_phong.z * specular);
+}
+
+// The tube's normal at tc: the distance gradient of eq. (6); zero where it vanishes.
+vec3 tube_normal(vec3 tc) {
+    vec3 g = textureLod(u_normals, tc, 0.0).rgb;
+    float len = length(g);
+    return len > 1e-12 ? g / len : vec3(0.0);
+}
+
+// Appearance texel a drawn with edge alpha `alpha` from eq. (5): alpha times a's (at least
+// alpha_floor), lit by eq. (7) with the unit normal n (none where n is zero).
+vec4 shade_texel(vec4 a, float alpha, vec3 ray_dir, vec3 n, float alpha_floor) {
     vec3 rgb = a.rgb;
-    alpha *= a.a;
+    alpha = max(alpha * a.a, alpha_floor);
     if (u_halo) rgb *= alpha;  // halo: the colour darkens with alpha towards the edge
 #if TRACEVOL_LIGHTING
-    {
-        vec3 g = textureLod(u_normals, tc, 0.0).rgb;
-        float len = length(g);
-        if (len > 1e-12) {
-            vec3 n = g / len;
-            vec3 l = u_light_dir;
-            vec3 v = -ray_dir;
-            if (dot(n, v) < 0.0) n = -n;  // two-sided: the tube's surface faces the viewer
-            vec3 r = -l - 2.0 * n * dot(-l, n);  // ref(i, n) = i - 2 n (i . n)
-            float diffuse = max(dot(n, l), 0.0);
-            float specular = pow(max(dot(r, v), 0.0), u_phong.w);
-            rgb = rgb * (u_phong.x + u_phong.y * diffuse) + vec3(u_phong.z * specular);
-        }
-    }
+    if (n != vec3(0.0)) rgb = shade(rgb, n, ray_dir);
 #endif
     return vec4(rgb, alpha);
 }
+
+// The trace volume sample t = (d, l, U, V) at texture coordinate tc, where a pixel is
+// `footprint` wide, drawn so.
+vec4 trace_color_lit(vec4 t, vec3 tc, vec3 ray_dir, float footprint, vec3 n, float alpha_floor) {
+    float alpha = edge_alpha(t.r, footprint);
+    if (alpha <= 0.0) return vec4(0.0);
+    vec4 a = textureLod(u_appearance, appearance_coord(t), appearance_lod(tc, footprint));
+    return shade_texel(a, alpha, ray_dir, n, alpha_floor);
+}
+
+vec4 trace_color(vec4 t, vec3 tc, vec3 ray_dir, float footprint) {
+#if TRACEVOL_LIGHTING
+    return trace_color_lit(t, tc, ray_dir, footprint, tube_normal(tc), 0.0);
+#else
+    return trace_color_lit(t, tc, ray_dir, footprint, vec3(0.0), 0.0);
+#endif
+}
+
+#if TRACEVOL_CARVED
+// Carved appearances (arrows) draw shapes inside the tube where the texture's alpha is high;
+// their surfaces lie where it crosses 1/2, not at the tube's d = T, and eq. (6)'s normal is
+// the tube's: deep inside, near the axis, the filtered distance is a blunt cone whose gradient
+// changes direction voxel by voxel (a checkerboard of light and dark on thin shafts).
+
+// The trace sample at tc, tv filtered there, without blending lines: beside a seam (another
+// line, or another pass of the same one, in the filter's cell) l, U and V are filtered over the
+// corners whose l is the nearest corner's line's (within three times its change across the cell),
+// weights renormalised; d, continuous across seams, stays.
+vec4 one_line(vec3 tc, vec4 tv) {
+    vec3 g = tc * u_dims - 0.5;  // voxel coordinates, corners at integers
+    ivec3 base = ivec3(floor(g));
+    vec3 f = g - vec3(base);
+    ivec3 top = ivec3(u_dims) - 1;
+    ivec3 nearest = clamp(base + ivec3(greaterThanEqual(f, vec3(0.5))), ivec3(0), top);
+    if (texelFetch(u_seam, nearest, 0).r < 0.5) return tv;
+    vec4 n = texelFetch(u_trace, nearest, 0);
+    float tol = 3.0 * textureLod(u_l_rate, tc, 0.0).r * u_voxel_diagonal + 1.0 / 1024.0;
+    vec3 sum = vec3(0.0);
+    float weight = 0.0;
+    for (int c = 0; c < 8; ++c) {
+        ivec3 o = ivec3(c & 1, (c >> 1) & 1, (c >> 2) & 1);
+        vec4 v = texelFetch(u_trace, clamp(base + o, ivec3(0), top), 0);
+        vec3 w3 = mix(1.0 - f, f, vec3(o));
+        float w = w3.x * w3.y * w3.z;
+        if (v.gba != vec3(0.0) && abs(v.g - n.g) <= tol) {
+            sum += w * v.gba;
+            weight += w;
+        }
+    }
+    return weight > 0.0 ? vec4(tv.r, sum / weight) : tv;
+}
+
+// Total alpha (edge times texture) of trace sample tv at mip level lod; the texel in a.
+float sample_alpha(vec4 tv, float lod, float footprint, out vec4 a) {
+    a = vec4(0.0);
+    float alpha = edge_alpha(tv.r, footprint);
+    if (alpha <= 0.0) return 0.0;
+    a = textureLod(u_appearance, appearance_coord(tv), lod);
+    return alpha * a.a;
+}
+
+// The same at ray distance t; its trace values and texture coordinate in tv, tc.
+float carved_alpha(vec3 origin, vec3 dir, float t, float footprint, float lod, out vec4 tv,
+                   out vec3 tc) {
+    tc = to_texture(origin + t * dir);
+    tv = one_line(tc, textureLod(u_trace, tc, 0.0));
+    vec4 a;
+    return sample_alpha(tv, lod, footprint, a);
+}
+
+// The gradient of the texture's alpha in world units at world point p, by the chain rule
+// through the texture coordinates (U, V and l are smooth, linear across a straight piece of line:
+// central differences over half a voxel are exact there) and central differences of the
+// texture one texel of its mip level apart. Minus it is the carved surface's outward normal.
+vec3 carved_gradient(vec3 p, vec4 tv, vec3 tc, float footprint) {
+    vec3 h = 0.5 * (u_box_hi - u_box_lo) / max(u_dims - 1.0, vec3(1.0));
+    float lod = appearance_lod(tc, footprint);
+    vec3 c = appearance_coord(tv);
+    vec3 texel = exp2(floor(lod + 0.5)) / u_appearance_size;
+    vec3 ga;  // d alpha / d texture coordinate
+    for (int k = 0; k < 3; ++k) {
+        vec3 e = vec3(0.0);
+        e[k] = texel[k];
+        ga[k] = (textureLod(u_appearance, c + e, lod).a - textureLod(u_appearance, c - e, lod).a) /
+                (2.0 * texel[k]);
+    }
+    vec3 g = vec3(0.0);  // d alpha / d world
+    for (int j = 0; j < 3; ++j) {
+        vec3 e = vec3(0.0);
+        e[j] = h[j];
+        vec3 cp = appearance_coord(textureLod(u_trace, to_texture(p + e), 0.0));
+        vec3 cm = appearance_coord(textureLod(u_trace, to_texture(p - e), 0.0));
+        g[j] = dot(ga, (cp - cm) / (2.0 * h[j]));
+    }
+    return g;
+}
+
+// The normal that lights a carved sample with alpha gradient g: the shape's; the tube's where
+// alpha is flat or so shallow (changing by less than 1/2 across T) that the shape's side is not
+// what is seen; none unlit.
+vec3 surface_normal(vec3 g, vec3 tc) {
+#if TRACEVOL_LIGHTING
+    float len = length(g);
+    return len * u_thickness > 0.5 ? -g / len : tube_normal(tc);
+#else
+    return vec3(0.0);
+#endif
+}
+
+// A sample on a carved shape's soft side at ray distance t: lit by the shape's normal.
+vec4 soft_side(vec3 origin, vec3 dir, float t, vec4 tv, vec3 tc) {
+    float footprint = t * u_pixel_angle;
+#if TRACEVOL_LIGHTING
+    vec3 n = surface_normal(carved_gradient(origin + t * dir, tv, tc, footprint), tc);
+#else
+    vec3 n = vec3(0.0);
+#endif
+    return trace_color_lit(tv, tc, dir, footprint, n, 0.0);
+}
+#endif
 
 // Hard edges: where the edge's alpha ramp is thinner than a step, the first sample inside a
 // tube is nearly opaque, and where it lands between the surface d = T and one step inside it
@@ -143,12 +288,12 @@ vec4 trace_color(vec4 t, vec3 tc, vec3 ray_dir, float footprint) {
 // d becomes the lower one of this sample and the next: where the ray goes on into the tube the
 // crossing covers the pixel (the next sample, one step deeper and not moved, would show through
 // one barely inside); where the ray grazes the edge, alpha stays the footprint's ramp.
-void at_surface(vec3 origin, vec3 dir, float footprint, inout float t, inout vec4 tv,
+bool at_surface(vec3 origin, vec3 dir, float footprint, inout float t, inout vec4 tv,
                 inout vec3 tc) {
     float level = reach(footprint);
-    if (max(u_fade, footprint) >= u_step || tv.r >= level) return;
+    if (max(u_fade, footprint) >= u_step || tv.r >= level) return false;
     float ta = t - u_step, da = textureLod(u_distance, to_texture(origin + ta * dir), 0.0).r;
-    if (da < level) return;
+    if (da < level) return false;
     float tb = t, db = tv.r;
     for (int k = 0; k < 2; ++k) {
         float tm = mix(ta, tb, (da - level) / max(da - db, 1e-12));
@@ -166,6 +311,7 @@ void at_surface(vec3 origin, vec3 dir, float footprint, inout float t, inout vec
     tc = to_texture(origin + ts * dir);
     tv = vec4(min(tv.r, dn), textureLod(u_trace, tc, 0.0).gba);
     t = ts;
+    return true;
 }
 
 // Skipping (trace views only): the lattice index of the last sample within r of t; the caller
@@ -228,6 +374,14 @@ void main() {
     // (p - lo) / spacing can only pick a neighbour at a tie, which the margins cover.
     vec3 c0 = (origin - u_box_lo) / u_skip_spacing, cd = dir / u_skip_spacing;
     int i = 0;
+#if TRACEVOL_CARVED
+    int prev_i = -2;  // the last sample drawn and its alpha: where a carved surface lies between
+    float prev_alpha = 0.0;
+    bool pending = false;  // a soft-side sample not yet composited (see below)
+    float pending_t = 0.0;
+    vec4 pending_tv = vec4(0.0);
+    vec3 pending_tc = vec3(0.0);
+#endif
     for (;;) {
         bool found = false;
         float t = 0.0;
@@ -274,15 +428,104 @@ void main() {
             ++i;
             continue;
         }
-        ++i;
+        int si = i++;
         float footprint = t * u_pixel_angle;
         vec4 tv = textureLod(u_trace, tc, 0.0);
-        at_surface(origin, dir, footprint, t, tv, tc);
+        bool moved = at_surface(origin, dir, footprint, t, tv, tc);
+#if TRACEVOL_CARVED
+        tv = one_line(tc, tv);
+        vec4 s;
+        float lod = appearance_lod(tc, footprint);
+        vec4 texel;
+        float here = sample_alpha(tv, lod, footprint, texel);
+        float tex_alpha = texel.a;
+        if (!moved && prev_i == si - 1 && prev_alpha < 0.5 && here >= 0.5) {
+            // The ray entered a carved shape since the previous sample: the sample moves to
+            // where alpha crosses 1/2, lit by the shape's normal, and takes the alpha 1/rise
+            // further in (rise: alpha's rate along the ray, from the gradient; a smooth step
+            // at its steepest would be at 1 there): a ray that goes in covers the pixel
+            // whatever the lattice's phase (else the next sample, lit by the tube's normal,
+            // showed through in rings), one that grazes the side keeps a part (the soft side
+            // anti-aliases). The soft-side sample before it, pending, is dropped: the surface
+            // stands for it. Two steps of false position (the Illinois rule halves the excess
+            // of the side that stays) put it within the soft side, whose gradient is the
+            // normal's direction throughout.
+            float ta = t - u_step, aa = prev_alpha - 0.5, tb = t, ab = here - 0.5;
+            vec4 tvm;
+            vec3 tcm;
+            int side = 0;
+            for (int k = 0; k < 2; ++k) {
+                float tm = mix(ta, tb, -aa / max(ab - aa, 1e-6));
+                float am = carved_alpha(origin, dir, tm, footprint, lod, tvm, tcm) - 0.5;
+                if (am < 0.0) {
+                    ta = tm;
+                    aa = am;
+                    if (side == -1) ab *= 0.5;
+                    side = -1;
+                } else {
+                    tb = tm;
+                    ab = am;
+                    if (side == 1) aa *= 0.5;
+                    side = 1;
+                }
+            }
+            float ts = mix(ta, tb, -aa / max(ab - aa, 1e-6));
+            vec4 texel_s;
+            tcm = to_texture(origin + ts * dir);
+            tvm = one_line(tcm, textureLod(u_trace, tcm, 0.0));
+            float edge = edge_alpha(tvm.r, footprint);
+            sample_alpha(tvm, lod, footprint, texel_s);
+            vec3 g = carved_gradient(origin + ts * dir, tvm, tcm, footprint);
+            float rise = length(g) * max(abs(dot(normalize(g + vec3(1e-30)), dir)), 0.05);
+            vec4 tvi;
+            vec3 tci;
+            float inner = carved_alpha(origin, dir, ts + min(1.0 / max(rise, 1e-30), 2.0 * u_step),
+                                       footprint, lod, tvi, tci);
+            s = shade_texel(texel_s, edge, dir, surface_normal(g, tcm), max(here, inner));
+            t = ts;
+            pending = false;
+        } else {
+            // A sample on a shape's soft side, outside its surface, waits one sample: if the
+            // next finds the surface it stands for this one (above); else the ray grazes the
+            // shape and this is what it gets.
+            if (pending) {
+                composite(soft_side(origin, dir, pending_t, pending_tv, pending_tc), pending_t,
+                          enter, box_depth, exponent, acc, first_hit);
+                pending = false;
+                if (acc.a >= 0.995) break;
+            }
+            if (tex_alpha > 0.0 && tex_alpha < 1.0 && here < 0.5) {
+                pending = true;
+                pending_t = t;
+                pending_tv = tv;
+                pending_tc = tc;
+                s = vec4(0.0);
+            } else if (tex_alpha > 0.0 && tex_alpha < 1.0) {
+                s = soft_side(origin, dir, t, tv, tc);
+            } else if (here > 0.0) {
+#if TRACEVOL_LIGHTING
+                s = shade_texel(texel, edge_alpha(tv.r, footprint), dir, tube_normal(tc), 0.0);
+#else
+                s = shade_texel(texel, edge_alpha(tv.r, footprint), dir, vec3(0.0), 0.0);
+#endif
+            } else {
+                s = vec4(0.0);
+            }
+        }
+        prev_i = si;
+        prev_alpha = here;
+#else
         vec4 s = trace_color(tv, tc, dir, footprint);
+#endif
         if (s.a <= 0.0) continue;
         composite(s, t, enter, box_depth, exponent, acc, first_hit);
         if (acc.a >= 0.995) break;  // early termination
     }
+#if TRACEVOL_CARVED
+    if (pending && acc.a < 0.995)
+        composite(soft_side(origin, dir, pending_t, pending_tv, pending_tc), pending_t, enter,
+                  box_depth, exponent, acc, first_hit);
+#endif
 #else
     if (enter < leave) {
         for (int i = 0; i < 1000000; ++i) {

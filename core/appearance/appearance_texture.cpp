@@ -13,7 +13,13 @@ namespace tracevol {
 
 namespace {
 
-constexpr int kAcross = 32;  // texels across the tube, per axis
+// Texels across the tube, per axis, and along l. Carved shapes (arrows) get twice the default:
+// the raycaster finds and lights their surface where the filtered alpha crosses 1/2 (raycast.frag),
+// and bilinear filtering rounds a circle only where its edge ramp spans a few texels; with 32
+// the shaft's circle lit as a polygon (helical streaks on twisting lines), with 256 along, the
+// cone as a stack of rings.
+int across_texels(Appearance a) { return a == Appearance::Arrows ? 64 : 32; }
+int along_texels(Appearance a) { return a == Appearance::Arrows ? 512 : 256; }
 
 struct Rgba {
     double r, g, b, a;
@@ -85,7 +91,7 @@ Rgba pattern(Appearance a, double x, double y, double r) {
             const double f = r * 8 - std::floor(r * 8);
             const double radius = f < 0.45 ? 0.3 : 0.95 * (1 - f) / 0.55;
             const double rho = std::sqrt(x * x + y * y);
-            // Soft by about one texel (1/16 of T) across the arrow's surface.
+            // Soft over 2.5 texels (0.08 T) across the arrow's surface.
             const double inside = 1 - smooth(radius - 0.04, radius + 0.04, rho);
             return {0.15, 0.3, 0.7, inside};
         }
@@ -203,20 +209,22 @@ Appearance parse_appearance(std::string_view name, const std::string& context) {
 }
 
 AppearanceTexture make_appearance(Appearance a, int along) {
+    if (along == 0) along = along_texels(a);
     if (along < 1 || along > 4096) {
         throw Error(ErrorKind::InvalidArgument, "appearance",
                     "resolution along l must be in [1, 4096]");
     }
     AppearanceTexture t;
-    t.dims = {kAcross, kAcross, along};
+    const int across = across_texels(a);
+    t.dims = {across, across, along};
     t.rgba.resize(t.dims.count() * 4);
     std::size_t o = 0;
     for (int k = 0; k < along; ++k) {
         const double r = (k + 0.5) / along;
-        for (int j = 0; j < kAcross; ++j) {
-            const double y = 2 * (j + 0.5) / kAcross - 1;
-            for (int i = 0; i < kAcross; ++i) {
-                const double x = 2 * (i + 0.5) / kAcross - 1;
+        for (int j = 0; j < across; ++j) {
+            const double y = 2 * (j + 0.5) / across - 1;
+            for (int i = 0; i < across; ++i) {
+                const double x = 2 * (i + 0.5) / across - 1;
                 const Rgba c = pattern(a, x, y, r);
                 t.rgba[o++] = to_byte(c.r);
                 t.rgba[o++] = to_byte(c.g);

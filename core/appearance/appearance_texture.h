@@ -32,8 +32,9 @@ struct AppearanceTexture {
     std::vector<std::uint8_t> rgba;
 };
 
-// A procedural texture; `along` is its resolution along l (the others are 32). Deterministic.
-AppearanceTexture make_appearance(Appearance a, int along = 256);
+// A procedural texture; `along` is its resolution along l, 0 for the appearance's own (256, 512
+// for arrows); across, 32 per axis (64 for arrows). Deterministic.
+AppearanceTexture make_appearance(Appearance a, int along = 0);
 
 // The mipmap levels below `t`, each half the one above per axis (rounded down, at least 1),
 // down to 1 x 1 x 1: what the raycaster samples where a pixel covers many texels. Each texel is

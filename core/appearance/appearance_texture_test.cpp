@@ -29,8 +29,10 @@ TEST(Appearance, EveryBuiltInIsDeterministicAndNamed) {
          {Appearance::Strips, Appearance::Lines, Appearance::Noise, Appearance::Arrows,
           Appearance::Bands, Appearance::Particles, Appearance::Solid}) {
         const AppearanceTexture t = make_appearance(a, 64);
-        EXPECT_EQ(t.dims, (Dims{32, 32, 64}));
-        EXPECT_EQ(t.rgba.size(), 32u * 32 * 64 * 4);
+        const int across = a == Appearance::Arrows ? 64 : 32;  // carved: finer across
+        EXPECT_EQ(t.dims, (Dims{across, across, 64}));
+        EXPECT_EQ(t.rgba.size(), std::size_t(across) * across * 64 * 4);
+        EXPECT_EQ(make_appearance(a).dims.z, a == Appearance::Arrows ? 512 : 256);
         EXPECT_EQ(t.rgba, make_appearance(a, 64).rgba);
         EXPECT_EQ(parse_appearance(to_string(a), "x"), a);
     }
@@ -59,10 +61,11 @@ TEST(Appearance, PatternsVaryAsDocumented) {
     EXPECT_LT(texel(p, 16, 16, 32)[3], 60);
     // Arrows are symmetric across U and point along l (not symmetric in l).
     const AppearanceTexture a = make_appearance(Appearance::Arrows, 128);
-    EXPECT_EQ(texel(a, 5, 9, 40), texel(a, 26, 9, 40));
+    ASSERT_EQ(a.dims.x, 64);  // carved: twice the resolution across
+    EXPECT_EQ(texel(a, 10, 18, 40), texel(a, 53, 18, 40));
     bool asymmetric = false;
     for (int k = 0; k < 16 && !asymmetric; ++k)
-        asymmetric = texel(a, 2, 16, k) != texel(a, 2, 16, 15 - k);
+        asymmetric = texel(a, 4, 32, k) != texel(a, 4, 32, 15 - k);
     EXPECT_TRUE(asymmetric);
     // Lines: four distinct colours around the tube.
     const AppearanceTexture l = make_appearance(Appearance::Lines, 8);

@@ -60,26 +60,66 @@ std::vector<std::uint16_t> l_rate(const std::uint16_t* trace, const Dims& dims, 
     return rate;
 }
 
+std::vector<std::uint8_t> line_seams(const std::uint16_t* trace, const std::uint16_t* rate,
+                                     const Dims& dims, const Vec3& spacing, int threads) {
+    std::vector<std::uint8_t> seam(dims.count(), 0);
+    const std::size_t sx = 1, sy = std::size_t(dims.x), sz = std::size_t(dims.x) * dims.y;
+    auto holds_line = [&](std::size_t i) {
+        return trace[4 * i + 1] != 0 || trace[4 * i + 2] != 0 || trace[4 * i + 3] != 0;
+    };
+    parallel_for(std::size_t(dims.z), threads, [&](std::size_t z0, std::size_t z1) {
+        for (std::size_t k = z0; k < z1; ++k)
+            for (int j = 0; j < dims.y; ++j)
+                for (int i = 0; i < dims.x; ++i) {
+                    const std::size_t v = k * sz + j * sy + i * sx;
+                    if (!holds_line(v)) continue;
+                    const double l = half_to_float(trace[4 * v + 1]);
+                    const double r = half_to_float(rate[v]);
+                    bool found = false;
+                    for (int c = 0; c < 27 && !found; ++c) {
+                        const int di = c % 3 - 1, dj = c / 3 % 3 - 1, dk = c / 9 - 1;
+                        if (c == 13 || i + di < 0 || i + di >= dims.x || j + dj < 0 ||
+                            j + dj >= dims.y || int(k) + dk < 0 || int(k) + dk >= dims.z)
+                            continue;
+                        const std::size_t w = v + di * std::ptrdiff_t(sx) +
+                                              dj * std::ptrdiff_t(sy) + dk * std::ptrdiff_t(sz);
+                        if (!holds_line(w)) continue;
+                        const double step = length(Vec3{di * spacing.x, dj * spacing.y,
+                                                        dk * spacing.z});
+                        // Three times the line's own change over the step, plus binary16's
+                        // rounding of l near 1 (2^-11) twice over.
+                        found = std::abs(half_to_float(trace[4 * w + 1]) - l) >
+                                3 * r * step + 1.0 / 1024;
+                    }
+                    seam[v] = found ? 255 : 0;
+                }
+    });
+    return seam;
+}
+
 Raycaster::Raycaster(GlContext& context)
     : context_((context.make_current(), context)), gl_(context.gl()) {
-    program(RenderMode::Trace, false);  // compile errors surface here, not at the first frame
+    program(RenderMode::Trace, false, false);  // compile errors surface here, not at the first frame
     gl_.glGenVertexArrays(1, &vao_);
     check_gl_error(gl_, "raycaster set-up");
 }
 
 Raycaster::~Raycaster() {
     context_.make_current();
-    for (GLuint* t : {&trace_tex_, &distance_tex_, &l_rate_tex_, &normals_tex_, &coherence_tex_,
-                      &appearance_tex_, &skip_tex_})
+    for (GLuint* t : {&trace_tex_, &distance_tex_, &l_rate_tex_, &seam_tex_, &normals_tex_,
+                      &coherence_tex_, &appearance_tex_, &skip_tex_})
         if (*t) gl_.glDeleteTextures(1, t);
     target_.reset();
     if (vao_) gl_.glDeleteVertexArrays(1, &vao_);
 }
 
-ShaderProgram& Raycaster::program(RenderMode mode, bool lighting) {
-    // Lighting only changes the views that draw the trace volume.
+ShaderProgram& Raycaster::program(RenderMode mode, bool lighting, bool carved) {
+    // Lighting only changes the views that draw the trace volume; carved surfaces are found
+    // in trace views.
     lighting = lighting && (mode == RenderMode::Trace || mode == RenderMode::Blend);
-    std::optional<ShaderProgram>& p = programs_[std::size_t(mode) * 2 + (lighting ? 1 : 0)];
+    carved = carved && mode == RenderMode::Trace;
+    std::optional<ShaderProgram>& p =
+        programs_[std::size_t(mode) * 4 + (lighting ? 2 : 0) + (carved ? 1 : 0)];
     if (!p) {
         // The variant's defines go right after the #version line, which must come first.
         const std::string_view source = embedded("raycast.frag");
@@ -87,6 +127,7 @@ ShaderProgram& Raycaster::program(RenderMode mode, bool lighting) {
         std::string text(source.substr(0, eol));
         text += "#define TRACEVOL_MODE " + std::to_string(int(mode)) + "\n";
         text += "#define TRACEVOL_LIGHTING " + std::string(lighting ? "1" : "0") + "\n";
+        text += "#define TRACEVOL_CARVED " + std::string(carved ? "1" : "0") + "\n";
         text += source.substr(eol);
         p.emplace(gl_, "raycast", embedded("fullscreen.vert"), text);
     }
@@ -136,6 +177,19 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
         const Vec3 spacing = v.unit > 0 ? v.grid.spacing / v.unit : v.grid.spacing;
         const std::vector<std::uint16_t> rate = l_rate(v.trace, grid_.dims, spacing, v.threads);
         upload(l_rate_tex_, 1, rate.data(), true, false, grid_.dims);
+        const std::vector<std::uint8_t> seam =
+            line_seams(v.trace, rate.data(), grid_.dims, spacing, v.threads);
+        if (!seam_tex_) gl_.glGenTextures(1, &seam_tex_);
+        gl_.glBindTexture(GL_TEXTURE_3D, seam_tex_);
+        gl_.glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+        gl_.glTexImage3D(GL_TEXTURE_3D, 0, GL_R8, grid_.dims.x, grid_.dims.y, grid_.dims.z, 0,
+                         GL_RED, GL_UNSIGNED_BYTE, seam.data());
+        for (GLenum f : {GL_TEXTURE_MIN_FILTER, GL_TEXTURE_MAG_FILTER})
+            gl_.glTexParameteri(GL_TEXTURE_3D, f, GL_NEAREST);
+        for (GLenum w : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R})
+            gl_.glTexParameteri(GL_TEXTURE_3D, w, GL_CLAMP_TO_EDGE);
+        gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
+        check_gl_error(gl_, "seam texture upload");
     }
     skip_grid_ = {};
     band_ = v.band;  // in the frame's units already
@@ -192,6 +246,9 @@ void Raycaster::set_appearance(const AppearanceTexture& t) {
     check_gl_error(gl_, "appearance mip levels");
     appearance_dims_ = t.dims;
     appearance_levels_ = int(levels.size()) + 1;
+    bool opaque = false, clear = false;
+    for (std::size_t i = 3; i < t.rgba.size(); i += 4) (t.rgba[i] >= 128 ? opaque : clear) = true;
+    appearance_carved_ = opaque && clear;
     has_appearance_ = true;
 }
 
@@ -234,7 +291,7 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
     target_->bind();
     gl_.glDisable(GL_BLEND);
     gl_.glDisable(GL_DEPTH_TEST);
-    const ShaderProgram& program = this->program(v.mode, v.lighting);
+    const ShaderProgram& program = this->program(v.mode, v.lighting, appearance_carved_);
     program.use();
 
     // Everything GL sees is in the frame q = (p - origin_) / unit_ (the identity unless
@@ -326,6 +383,9 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
     gl_.glActiveTexture(GL_TEXTURE6);
     gl_.glBindTexture(GL_TEXTURE_3D, l_rate_tex_);
     gl_.glUniform1i(loc("u_l_rate"), 6);
+    gl_.glActiveTexture(GL_TEXTURE7);
+    gl_.glBindTexture(GL_TEXTURE_3D, seam_tex_);
+    gl_.glUniform1i(loc("u_seam"), 7);
     const std::pair<const char*, GLuint> units[] = {{"u_trace", trace_tex_},
                                                     {"u_normals", normals_tex_},
                                                     {"u_appearance", appearance_tex_},

@@ -58,6 +58,15 @@ struct RaycastVolumes {
 std::vector<std::uint16_t> l_rate(const std::uint16_t* trace, const Dims& dims, const Vec3& spacing,
                                   int threads = 0);
 
+// 255 at every voxel of such a volume beside a seam, 0 elsewhere: a voxel whose l differs from a
+// neighbour's (of 26, holding a line) by more than three times its own line's change over the
+// step (l_rate `rate`): the neighbour carries another line, or another pass of the same one.
+// Filtering across a seam blends two lines' l (the carved raycaster variant then sweeps through
+// every phase of the appearance in a thin sheet): there it filters only the corners of the
+// nearest one's line.
+std::vector<std::uint8_t> line_seams(const std::uint16_t* trace, const std::uint16_t* rate,
+                                     const Dims& dims, const Vec3& spacing, int threads = 0);
+
 struct ClipPlane {
     Vec3 normal{0, 0, 1};
     double offset = 0;  // keeps points with dot(normal, p) + offset >= 0
@@ -110,20 +119,24 @@ public:
     static constexpr double kBandSeconds = 0.1;
 
 private:
-    ShaderProgram& program(RenderMode mode, bool lighting);
+    ShaderProgram& program(RenderMode mode, bool lighting, bool carved);
     void upload(unsigned& texture, int components, const void* data, bool half, bool wrap_r,
                 const Dims& dims, bool rgba8 = false);
 
     GlContext& context_;
     const GlFunctions& gl_;
-    // One program per mode and lighting, compiled on first use (shaders/raycast.frag).
-    std::array<std::optional<ShaderProgram>, 8> programs_;
+    // One program per mode, lighting and carving, compiled on first use (shaders/raycast.frag).
+    std::array<std::optional<ShaderProgram>, 16> programs_;
     unsigned vao_ = 0;
     unsigned trace_tex_ = 0, normals_tex_ = 0, coherence_tex_ = 0, appearance_tex_ = 0;
     unsigned distance_tex_ = 0;  // the trace volume's d alone, widened to R32F: +4 bytes/voxel
     unsigned l_rate_tex_ = 0;    // l_rate() as R16F: +2 bytes/voxel
+    unsigned seam_tex_ = 0;      // line_seams() as R8: +1 byte/voxel
     Dims appearance_dims_;
     int appearance_levels_ = 1;
+    // The appearance has alpha both above and below 1/2: shapes carved out of the tube (arrows),
+    // whose surfaces the carved shader variant finds and lights (raycast.frag).
+    bool appearance_carved_ = false;
     unsigned skip_tex_ = 0;  // EmptySpaceVolume::radius (R32F)
     VoxelGrid skip_grid_;
     float band_ = 0;

@@ -602,6 +602,52 @@ TEST(Raycaster, ArrowsPointDownstream) {
     EXPECT_GT(shaft, 0) << profile;  // the shafts join the arrows into a line
 }
 
+TEST(Raycaster, ArrowsOfOverlappingLinesLeaveNoSheetAtTheirSeam) {
+    // Two parallel lines 0.06 apart with tubes of radius 0.05: their tubes overlap and the plane
+    // between them is a seam where the nearest line changes, l from 0 to 1 on the one and from
+    // 0 on the other from x = 0.3 on. Filtering across the seam blended the two l (and U, V)
+    // into every phase of the arrows in a thin sheet along it: seen from the side, a band
+    // drawn along the seam where both lines' shafts leave it clear. Carved views filter only
+    // the nearest corner's line beside a seam.
+    const auto analytic = make_analytic_field("uniform", {{"vx", 1}, {"vy", 0}, {"vz", 0}});
+    const VectorField field = analytic->sample_grid({16, 16, 16});
+    IntegrationOptions both, forward;
+    forward.direction = Direction::Forward;
+    std::vector<Streamline> lines = trace_streamlines(field, {{0.5, 0.5, 0.47}}, both, 0);
+    lines.push_back(trace_streamlines(field, {{0.3, 0.5, 0.53}}, forward, 0)[0]);
+    const VoxelGrid grid = VoxelGrid::spanning(field.bounds(), {48, 48, 48});
+    TraceVolumeOptions to;
+    to.band = 0.05 + 2 * length(grid.spacing);
+    const TraceVolume trace = build_trace_volume(lines, grid, to);
+    const std::vector<std::uint16_t> trace16 = trace.rgba16f();
+    Raycaster raycaster(*scene().context);
+    RaycastVolumes volumes;
+    volumes.grid = grid;
+    volumes.trace = trace16.data();
+    volumes.band = trace.band;
+    raycaster.set_volumes(volumes);
+    raycaster.set_appearance(make_appearance(Appearance::Arrows));
+    RaycastView v;
+    v.width = 320;
+    v.height = 160;
+    v.camera.eye = {0.65, -0.3, 0.5};
+    v.camera.target = {0.65, 0.5, 0.5};
+    v.camera.fov_deg = 16;  // 0.22 of the box across 160 rows: 0.0014 a row
+    v.thickness = 0.05;
+    v.fade = 0;
+    v.l_repeat = 1;
+    v.background[3] = 0;
+    const Image img = raycaster.render(v);
+    // Rows within 0.004 of the seam (z = 0.5), the middle 80% of the columns: drawn there only
+    // by the cones wide enough to reach the seam (a fifth of each arrow, on each line, and their
+    // sides in projection: 55%); a sheet fills the shafts' stretches too (93%).
+    int drawn = 0, total = 0;
+    for (int y = img.height / 2 - 3; y < img.height / 2 + 3; ++y)
+        for (int x = img.width / 10; x < 9 * img.width / 10; ++x, ++total)
+            drawn += alpha_at(img, x, y) > 0.5;
+    EXPECT_LT(drawn, 0.7 * total) << drawn << " of " << total;
+}
+
 // The spread (standard deviation) of luminance over the pixels the tube covers fully.
 double coverage_spread(const Image& img) {
     double sum = 0, sum2 = 0;

@@ -357,10 +357,25 @@ private:
         }
         const Vec3 x = cross(up, tangent);  // (x, up, tangent) right-handed
         const std::size_t v = grid_.index(i, j, k);
-        out.d[v] = static_cast<float>(length(w));
+        const double d = length(w);
+        double u = dot(w, x), vv = dot(w, up);  // eq. (4)
+        // The frame's tangent is eq. (1)'s, not the segment's direction, and beside a joint the
+        // nearest point is the joint itself: there w leans along the line and |(U, V)| falls
+        // short of d, by more the more the line bends (a bulge on a carved shape at every joint
+        // on the outside of a bend). (U, V) keeps its direction and gets d's length; not past
+        // a line's ends, where the projection draws the appearance onto the round cap.
+        const bool line_end =
+            (t <= 0 && table_.index[id] == 0) ||
+            (t >= 1 && std::size_t(id) + 1 == table_.line_begin[std::size_t(table_.line[id]) + 1]);
+        const double rho = std::sqrt(u * u + vv * vv);
+        if (!line_end && rho > 1e-6 * d) {
+            u *= d / rho;
+            vv *= d / rho;
+        }
+        out.d[v] = static_cast<float>(d);
         out.l[v] = static_cast<float>(ends.l_a + t * (ends.l_b - ends.l_a));
-        out.u[v] = static_cast<float>(dot(w, x));  // eq. (4)
-        out.v[v] = static_cast<float>(dot(w, up));
+        out.u[v] = static_cast<float>(u);
+        out.v[v] = static_cast<float>(vv);
         out.line[v] = table_.line[id];
     }
 

@@ -107,6 +107,14 @@ Reference reference(const Streamline& line, std::size_t s, const Vec3& p) {
     const Vec3 x = cross(up, tangent);
     r.u = dot(p - q, x);
     r.v = dot(p - q, up);
+    // (U, V) has the length d, but past the line's two ends (the round caps).
+    const std::size_t last = pts.size() < 2 ? 0 : pts.size() - 2;
+    const bool end = (t <= 0 && s == 0) || (t >= 1 && s == last);
+    const double rho = std::hypot(r.u, r.v);
+    if (!end && rho > 1e-6 * r.d) {
+        r.u *= r.d / rho;
+        r.v *= r.d / rho;
+    }
     return r;
 }
 

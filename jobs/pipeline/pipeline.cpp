@@ -834,7 +834,7 @@ void stage_trace_volume(PipelineRun& r) {
     std::tie(r.trace_grid, r.band) = trace_grid_and_band(spec, r.field.bounds());
     const VoxelGrid& trace_grid = r.trace_grid;
     Hasher tk;
-    tk.add(std::string("trace/2"))  // 2: the grid reaches past the box (render_grid)
+    tk.add(std::string("trace/3"))  // 2: the grid reaches past the box (render_grid); 3: |(U, V)| = d
         .add(r.lkey)
         .add(std::int64_t(trace_grid.dims.x))
         .add(std::int64_t(trace_grid.dims.y));
