@@ -199,6 +199,8 @@ int slurm_task(const std::vector<std::string>& argv) {
         o.threads = std::atoi(env_or("SLURM_CPUS_PER_TASK", "0").c_str());
         // A chain of `serve --executor slurm` reads an upload: it must not open other files.
         o.allow_external_files = chain.value("allow_external_files", true);
+        // And it holds the server's --job-memory, as the server's own workers do.
+        o.memory_limit = chain.value("memory_limit", o.memory_limit);
         o.part = job == ChainJob::Prepare  ? PipelinePart::Prepare
                  : job == ChainJob::Frames ? PipelinePart::Frames
                                            : PipelinePart::Finalize;
@@ -258,6 +260,10 @@ int slurm_task(const std::vector<std::string>& argv) {
     } catch (const Error& e) {
         t["status"] = "failed";
         t["error"] = e.what();
+        // The kind and the place, so that `serve --executor slurm` gives its client the error a
+        // local run gives (bad_field with the byte, a spec key's pointer), not only the text.
+        t["error_kind"] = to_string(e.kind());
+        t["error_context"] = e.context();
         t["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         write_json(record_path, t);
         write_failed_report(chain, t, out);

@@ -297,10 +297,14 @@ std::vector<std::string> chain_job_ids(const Json& chain, bool latest_only) {
 
 // The chain's state from the queue, the task reports and progress files, and report.json.
 ChainState chain_state(const Json& chain, const std::string& out) {
+    return chain_state(chain, out, squeue(chain_job_ids(chain, true)));
+}
+
+ChainState chain_state(const Json& chain, const std::string& out,
+                       const std::vector<QueueEntry>& q) {
     ChainState st;
     const auto& sub = chain["submissions"].back();
     const int number = sub["number"];
-    const std::vector<QueueEntry> q = squeue(chain_job_ids(chain, true));
     std::map<std::string, std::string> job_state;  // "prepare" / "frames" / "finalize"
     int running_tasks = 0, pending_tasks = 0;
     for (const auto& [k, v] : sub["jobs"].items()) {

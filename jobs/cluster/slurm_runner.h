@@ -77,8 +77,13 @@ struct ChainState {
     std::string stage;
     double fraction = 0;
 };
-// The chain's state from the queue, the task reports and progress files, and report.json.
+// The chain's state from the queue (one squeue call), the task reports and progress files, and
+// report.json.
 ChainState chain_state(const Json& chain, const std::string& out);
+// The same from `queue`, what squeue said of the jobs of the chain's latest submission (a
+// QueuePoller's snapshot: one squeue for many chains).
+ChainState chain_state(const Json& chain, const std::string& out,
+                       const std::vector<QueueEntry>& queue);
 
 std::string random_id();  // "tv-1a2b3c4d"
 std::string absolute(const std::string& p);

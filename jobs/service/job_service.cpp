@@ -25,6 +25,7 @@
 #include "core/render/gl_context.h"
 #include "core/util/content_hash.h"
 #include "core/util/error.h"
+#include "jobs/cluster/queue_poller.h"
 #include "jobs/cluster/slurm_chain.h"
 #include "jobs/cluster/slurm_runner.h"
 #include "jobs/pipeline/pipeline.h"
@@ -90,6 +91,15 @@ std::string error_code(ErrorKind kind) {
             return "internal";
     }
     return "internal";
+}
+
+// The kind a Slurm task's report names (to_string(ErrorKind)); none for an unknown name.
+std::optional<ErrorKind> error_kind_named(const std::string& name) {
+    for (ErrorKind k :
+         {ErrorKind::InvalidArgument, ErrorKind::Io, ErrorKind::Format, ErrorKind::LimitExceeded,
+          ErrorKind::Unsupported, ErrorKind::Cancelled, ErrorKind::Internal})
+        if (name == to_string(k)) return k;
+    return std::nullopt;
 }
 
 ServiceError spec_errors(const std::vector<SpecError>& errors) {
@@ -292,6 +302,8 @@ struct JobService::Impl {
     std::vector<std::thread> threads;
     std::thread monitor;
     std::map<std::string, std::string> etags;  // path -> ETag of finished outputs
+    // Executor::Slurm: one squeue per --slurm-poll interval for every chain the workers follow.
+    std::unique_ptr<slurm::QueuePoller> poller;
 
     explicit Impl(const ServiceOptions& o);
     ~Impl();
@@ -304,6 +316,12 @@ struct JobService::Impl {
     void run_slurm_job(const JobRecord& job, RunningJob& rj);
     // scancel of a job's stored chain (its ids, else its jobs found by name); logged, not thrown.
     void cancel_slurm_chain(const JobRecord& job);
+    // The error body of a job that failed with a library Error: its code by kind, the message
+    // for a client, and the JSON pointer when the context is one. The same for a job that ran
+    // here and for a Slurm chain's task that failed (its report keeps kind and context).
+    std::string failed_job_error(ErrorKind kind, const std::string& what,
+                                 const std::string& context, const std::string& field_path,
+                                 const std::string& field_name) const;
     JobRecord require(const std::string& id, const Caller& who = {});
     json job_view(const JobRecord& r, bool with_report) const;
     std::vector<std::string> output_names(const JobRecord& r);
@@ -348,6 +366,10 @@ JobService::Impl::Impl(const ServiceOptions& o) : options(o) {
     store = std::make_unique<JobStore>((data / "jobs.sqlite").string());
     clean_after_restart();
     put_shader_cache_under(fs::absolute(data));
+    if (options.executor == Executor::Slurm) {
+        poller = std::make_unique<slurm::QueuePoller>();
+        poller->start(options.slurm.poll_s);
+    }
     workers.resize(std::size_t(options.workers));
     for (int i = 0; i < options.workers; ++i) threads.emplace_back([this, i] { worker_main(i); });
     monitor = std::thread([this] { monitor_main(); });
@@ -366,6 +388,7 @@ JobService::Impl::~Impl() {
     monitor_cv.notify_all();
     for (std::thread& t : threads) t.join();
     monitor.join();
+    if (poller) poller->stop();
     store.reset();
     if (lock_fd >= 0) ::close(lock_fd);
 }
@@ -602,15 +625,8 @@ void JobService::Impl::run_job(const JobRecord& job, GlContext* gl) {
                            "");
             }
         } else {
-            // A context that starts with '/' is a JSON pointer unless it is a server path.
-            const bool pointer =
-                e.context().rfind('/', 0) == 0 &&
-                client_message(e.context(), {field_path}, field_name) == e.context();
-            finish(
-                JobState::Failed,
-                error_body(error_code(e.kind()), client_message(e.what(), {field_path}, field_name),
-                           pointer ? e.context() : ""),
-                "");
+            finish(JobState::Failed,
+                   failed_job_error(e.kind(), e.what(), e.context(), field_path, field_name), "");
         }
     } catch (const std::exception& e) {
         fs::remove_all(out, ec);
@@ -633,11 +649,6 @@ std::vector<std::string> chain_job_names(const std::string& chain) {
     for (ChainJob j : {ChainJob::Prepare, ChainJob::Frames, ChainJob::Finalize})
         names.push_back("tracevol-" + chain + "-" + to_string(j));
     return names;
-}
-
-// "12", "12_3", "12_[0-3]": the job (or array job) id.
-std::string base_job_id(const std::string& queue_id) {
-    return queue_id.substr(0, queue_id.find('_'));
 }
 
 }  // namespace
@@ -680,7 +691,7 @@ void JobService::Impl::cancel_slurm_chain(const JobRecord& job) {
         if (ids.empty())  // submitted, its ids not stored yet: by the jobs' names
             for (const slurm::QueueEntry& e :
                  slurm::squeue_by_names(chain_job_names(slurm_chain_id(job.id))))
-                if (slurm::active_state(e.state)) ids.push_back(base_job_id(e.id));
+                if (slurm::active_state(e.state)) ids.push_back(slurm::base_job_id(e.id));
         slurm::scancel(ids);
     } catch (const std::exception& e) {
         std::fprintf(stderr, "tracevol serve: job %s: scancel: %s\n", job.id.c_str(), e.what());
@@ -718,7 +729,7 @@ void JobService::Impl::run_slurm_job(const JobRecord& job, RunningJob& rj) {
         if (jobs.is_null()) {
             std::map<std::string, std::string> found;  // part -> id
             for (const slurm::QueueEntry& e : slurm::squeue_by_names(chain_job_names(chain_id)))
-                found[e.name.substr(e.name.rfind('-') + 1)] = base_job_id(e.id);
+                found[e.name.substr(e.name.rfind('-') + 1)] = slurm::base_job_id(e.id);
             if (found.count("finalize")) {
                 jobs = json::object();
                 for (const auto& [k, v] : found) jobs[k] = v;
@@ -777,7 +788,10 @@ void JobService::Impl::run_slurm_job(const JobRecord& job, RunningJob& rj) {
             jobs = slurm::submit_new_chain(
                 plan, (folder / "spec.json").string(),
                 field_path.empty() ? std::nullopt : std::optional<std::string>(field_path), tasks,
-                {{"allow_external_files", false}, {"server_job", job.id}, {"owner", job.owner}});
+                {{"allow_external_files", false},
+                 {"server_job", job.id},
+                 {"owner", job.owner},
+                 {"memory_limit", options.job_memory}});  // --job-memory, as a local run
         } catch (const std::exception& e) {
             // Nothing of it is in the queue (sbatch_chain cancelled what it had submitted).
             store->set_slurm(job.id, "");
@@ -790,10 +804,17 @@ void JobService::Impl::run_slurm_job(const JobRecord& job, RunningJob& rj) {
                      chain_id.c_str(), jobs.dump().c_str());
     }
 
-    // 2. Follow it until no job of it is pending or running.
+    // 2. Follow it until no job of it is pending or running: the queue from the shared poller
+    // (one squeue for every chain the server follows), each of its polls once.
     const std::string out_s = out.string();
     std::string stage;
     double fraction = -1;
+    std::uint64_t seen_poll = 0;
+    struct Untrack {
+        slurm::QueuePoller& p;
+        const std::string& key;
+        ~Untrack() { p.untrack(key); }
+    } untrack{*poller, job.id};
     for (;;) {
         if (rj.cancel) {
             const StopReason why = rj.reason.load();
@@ -817,7 +838,16 @@ void JobService::Impl::run_slurm_job(const JobRecord& job, RunningJob& rj) {
         std::string line;
         try {
             const slurm::Json chain = slurm::load_chain(out_s);
-            const slurm::ChainState st = slurm::chain_state(chain, out_s);
+            poller->track(job.id, slurm::chain_job_ids(chain, true));
+            const auto polled = poller->next(job.id, seen_poll, [&] { return rj.cancel.load(); });
+            if (!polled) continue;  // cancelled: the top of the loop ends the chain
+            seen_poll = polled->generation;
+            if (polled->error) {  // slurmctld restarting: say so, look again at the next poll
+                std::fprintf(stderr, "tracevol serve: job %s: squeue: %s\n", job.id.c_str(),
+                             polled->error->c_str());
+                continue;
+            }
+            const slurm::ChainState st = slurm::chain_state(chain, out_s, polled->entries);
             if (!st.stage.empty() && (st.stage != stage || st.fraction != fraction)) {
                 stage = st.stage;
                 fraction = st.fraction;
@@ -827,8 +857,13 @@ void JobService::Impl::run_slurm_job(const JobRecord& job, RunningJob& rj) {
             line = st.line;
             if (st.report) report = json::parse(st.report->dump());
         } catch (const std::exception& e) {
-            // squeue failing (slurmctld restarting) or a folder gone: say so, look again.
+            // The chain's folder unreadable (a file server's hiccup): say so, look again.
             std::fprintf(stderr, "tracevol serve: job %s: %s\n", job.id.c_str(), e.what());
+            const auto until = std::chrono::steady_clock::now() +
+                               std::chrono::duration<double>(std::max(0.05, options.slurm.poll_s));
+            while (!rj.cancel && std::chrono::steady_clock::now() < until)
+                std::this_thread::sleep_for(std::chrono::milliseconds(50));
+            continue;
         }
         if (over && !(report && report->value("status", "") == "ok")) {
             // DELETE scancels the chain before it flags this follower: its end is the cancel's.
@@ -848,8 +883,21 @@ void JobService::Impl::run_slurm_job(const JobRecord& job, RunningJob& rj) {
                                       [&](std::ostream& o) { o << text; });
                 finish(JobState::Succeeded, "", text);
             } else if (report) {
-                fail("chain_failed",
-                     "the Slurm chain failed: " + report->value("error", std::string()));
+                // A task that failed with a library error: the error a local run gives (a bad
+                // field's byte, a limit), as the task's report kept it. Else (finalize found
+                // frames missing, a report without a kind) the chain's own failure.
+                const json failed = report->value("failed", json::object());
+                const std::optional<ErrorKind> kind =
+                    error_kind_named(failed.value("error_kind", std::string()));
+                if (kind)
+                    finish(JobState::Failed,
+                           failed_job_error(*kind, report->value("error", std::string()),
+                                            failed.value("error_context", std::string()),
+                                            field_path, field_name),
+                           "");
+                else
+                    fail("chain_failed",
+                         "the Slurm chain failed: " + report->value("error", std::string()));
             } else {
                 fail("chain_failed",
                      "the Slurm jobs ended without a report (cancelled outside the server, or a "
@@ -858,11 +906,18 @@ void JobService::Impl::run_slurm_job(const JobRecord& job, RunningJob& rj) {
             }
             return;
         }
-        const auto until = std::chrono::steady_clock::now() +
-                           std::chrono::duration<double>(std::max(0.05, options.slurm.poll_s));
-        while (!rj.cancel && std::chrono::steady_clock::now() < until)
-            std::this_thread::sleep_for(std::chrono::milliseconds(50));
     }
+}
+
+std::string JobService::Impl::failed_job_error(ErrorKind kind, const std::string& what,
+                                               const std::string& context,
+                                               const std::string& field_path,
+                                               const std::string& field_name) const {
+    // A context that starts with '/' is a JSON pointer unless it is a server path.
+    const bool pointer =
+        context.rfind('/', 0) == 0 && client_message(context, {field_path}, field_name) == context;
+    return error_body(error_code(kind), client_message(what, {field_path}, field_name),
+                      pointer ? context : "");
 }
 
 JobRecord JobService::Impl::require(const std::string& id, const Caller& who) {

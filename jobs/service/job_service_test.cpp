@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <cstring>
@@ -556,6 +557,92 @@ TEST_F(SlurmExecutorTest, AnSbatchRefusalFailsTheJobWithoutServerPaths) {
     expect_no_server_path(j.dump());
     JobStore store((dir_ / "data" / "jobs.sqlite").string());
     EXPECT_EQ(store.get(id)->slurm_json, "");  // nothing in Slurm: nothing to follow
+}
+
+// A big server follows many chains with one squeue per --slurm-poll interval, listing every
+// chain's jobs, never one squeue per chain (a fake squeue logs its calls).
+TEST_F(SlurmExecutorTest, EveryChainTheServerFollowsSharesOneSqueuePerPoll) {
+    const std::string log = (dir_ / "squeue.log").string();
+    // $$: the fake's own pid, a different number for each of the concurrent submissions.
+    fake("sbatch", "[[ $1 == --version ]] && exit 0\necho $$");
+    fake("squeue", "echo \"$*\" >>'" + log +
+                       "'\n"
+                       "while [[ $# -gt 0 ]]; do [[ $1 == -j ]] && ids=$2; shift; done\n"
+                       "IFS=, read -ra all <<<\"$ids\"\n"
+                       "for i in \"${all[@]}\"; do echo \"$i|RUNNING|n1|tracevol-x\"; done");
+    fake("scancel", "exit 0");
+    const int chains = 6;
+    ServiceOptions o = slurm_options();
+    o.workers = chains;
+    JobService s(o);
+    for (int i = 0; i < chains; ++i) submit_builtin(s);
+    auto read_calls = [&] {
+        std::ifstream in(log);
+        std::vector<std::string> v;
+        for (std::string line; std::getline(in, line);) v.push_back(line);
+        return v;
+    };
+    auto listed = [](const std::string& call) {  // the ids of its -j list
+        const std::size_t at = call.find(" -j ");
+        if (at == std::string::npos) return 0;
+        const std::string list = call.substr(at + 4, call.find(' ', at + 4) - at - 4);
+        return int(std::count(list.begin(), list.end(), ',')) + 1;
+    };
+    // Until one call lists all the chains' jobs (three each).
+    std::size_t from = 0;
+    for (int i = 0; i < 400 && from == 0; ++i) {
+        const auto calls = read_calls();
+        if (!calls.empty() && listed(calls.back()) == 3 * chains) from = calls.size();
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    ASSERT_GT(from, 0u) << "no squeue call listed every chain's jobs";
+    const auto t0 = std::chrono::steady_clock::now();
+    std::this_thread::sleep_for(std::chrono::milliseconds(600));
+    const auto calls = read_calls();
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const std::size_t made = calls.size() - from;
+    // One per 0.05 s poll at most (a few more for the read's own lag); one per chain per poll
+    // would be 6 times as many.
+    EXPECT_LE(double(made), seconds / 0.05 + 3) << made << " calls in " << seconds << " s";
+    EXPECT_GE(made, 1u);
+    for (std::size_t i = from; i < calls.size(); ++i)
+        EXPECT_EQ(listed(calls[i]), 3 * chains) << calls[i];
+}
+
+// A task that fails with a library error (here a bad field's byte, as the prepare task writes
+// it into the chain's report.json) gives the client the error a local run gives: its code by
+// kind, the message with the client's name for the upload, no server path.
+TEST_F(SlurmExecutorTest, AFailedTaskGivesTheClientTheLocalExecutorsError) {
+    // The fake sbatch plays the prepare task failing: the chain's report, as slurm-task writes
+    // it, with chain.json's id and field (the upload's path on the server).
+    fake("sbatch", R"([[ $1 == --version ]] && exit 0
+script=${@: -1}; meta=${script%/*}; out=${meta%/*}
+c=$(<"$meta/chain.json")
+[[ $c =~ \"id\":\ \"(tv-[0-9a-f]+)\" ]] && id=${BASH_REMATCH[1]}
+[[ $c =~ \"field\":\ \"([^\"]+)\" ]] && field=${BASH_REMATCH[1]}
+if [[ $script == *prepare.sh ]]; then
+  printf '{"status": "failed", "error": "%s:byte 40: 24 bytes of samples, expected 96",
+    "failed": {"part": "prepare", "error": "x", "error_kind": "format error",
+    "error_context": "%s:byte 40"}, "cluster": {"scheduler": "slurm", "id": "%s"}}\n' \
+    "$field" "$field" "$id" >"$out/report.json"
+fi
+echo $$)");
+    fake("squeue", "exit 0");  // the chain has left the queue
+    fake("scontrol", "exit 0");
+    JobService s(slurm_options());
+    SubmitRequest r;
+    r.spec_text = kUploadSpec;
+    r.field_path = s.new_upload_path();
+    r.field_filename = "flow.nrrd";
+    std::ofstream(r.field_path, std::ios::binary) << kNrrdHeader + "\n" + uniform_samples();
+    const std::string id = s.submit(r).id;
+    EXPECT_EQ(s.wait(id, 20), "failed");
+    const json j = json::parse(s.job_json(id));
+    EXPECT_EQ(j["error"], json({{"error", "bad_field"},
+                                {"detail", "flow.nrrd:byte 40: 24 bytes of samples, expected 96"}}))
+        << j.dump();
+    expect_no_server_path(j.dump());
 }
 
 }  // namespace

@@ -10,7 +10,9 @@
 #  4. kill -9 right after submission, the ids wiped from the store and chain.json (as a crash
 #     between sbatch and the store's write would leave them), Slurm finishes the chain while
 #     no server runs; the next start finds the chain by its jobs' names: succeeded, outputs
-#     served, and still one chain.
+#     served, and still one chain;
+#  5. an upload that fails to read in the chain's prepare task: the job's error is the one a
+#     local run gives (bad_field, the client's file name and byte, no server path).
 # Usage: run_serve_slurm_tests.sh TRACEVOL REPO_ROOT. Exit 77 (skipped) when not root or
 # without slurm-wlm outside CI. The cluster and the servers are stopped at exit, whatever failed.
 set -uo pipefail
@@ -224,6 +226,35 @@ wait_state "$id4" succeeded 30 && pass "finished while the server was down: succ
 n=$(squeue -h -t all -n "tracevol-$(chain_of "$id4")-prepare" | wc -l)
 [[ $n -eq 1 ]] && pass "found by the jobs' names: one chain, not submitted again" || fail "$n prepare jobs"
 same_frames "$id4" && pass "crash: outputs served, byte-equal" || fail "crash: frames differ"
+
+# ---- 5. a field that fails in the chain: the local executor's error ---------------------------
+# The upload reads at submission (as on any server), then is cut short in the job's folder
+# while the chain waits: prepare fails reading it on the compute node. The job's error must be
+# the one a server gives for those bytes (a local run gives it, and so does the submission
+# check, both through the same reader): bad_field, the client's file name and the byte, no path.
+vtk=$root/tests/data/vtk/legacy_binary_v42.vtk
+head -c 600 "$vtk" >"$work/cut.vtk"
+expected=$(api POST /v1/jobs -F "spec=@$work/spec.json;type=application/json" \
+    -F "field=@$work/cut.vtk;filename=flow.vtk")
+blocker=$(block_node)
+wait_running "$blocker" || fail "blocker 3 did not start"
+id5=$(api POST /v1/jobs -F "spec=@$work/spec.json;type=application/json" \
+    -F "field=@$vtk;filename=flow.vtk" | field_of id)
+wait_ids_stored "$id5" || fail "bad field: ids not stored"
+upload=$(ls "$data/jobs/$id5"/field.* 2>/dev/null | head -1)
+[[ -f $upload ]] && cp "$work/cut.vtk" "$upload" || fail "bad field: no upload in the job's folder"
+scancel "$blocker"
+wait_state "$id5" failed 60 || fail "bad field: the job did not fail"
+got=$(api GET "/v1/jobs/$id5")
+py - "$expected" "$got" <<'PY' && pass "a field failing in the chain: the error a local run gives" \
+    || fail "bad field in the chain: $got (expected the error of $expected)"
+import json, sys
+want, job = json.loads(sys.argv[1]), json.loads(sys.argv[2])
+assert want["error"] == "bad_field" and want["detail"].startswith("flow.vtk:byte 600: "), want
+assert job["state"] == "failed", job
+assert job["error"] == want, (job["error"], want)
+PY
+grep -q "$data" <<<"$got" && fail "bad field: the job shows a server path: $got"
 stop_server
 
 echo "serve --executor slurm tests: $failures failure(s)"
