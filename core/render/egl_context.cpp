@@ -1,7 +1,9 @@
-// The "egl" backend: libEGL opened with dlopen; a display from the EGL device platform
-// (a real GPU preferred, chosen by its extensions) or else Mesa's surfaceless platform; an
-// OpenGL 4.5 core context made current without a surface. Never eglGetDisplay(DEFAULT): that
-// guesses a window-system platform, and without an X server or Wayland compositor it fails.
+// The "egl" backend: libEGL opened with dlopen; a display from the EGL device platform (the
+// device the environment names, egl_device_choice.h: TRACEVOL_EGL_DEVICE or the GPU Slurm or
+// CUDA gave the task; else a real GPU preferred, chosen by its extensions) or else Mesa's
+// surfaceless platform; an OpenGL 4.5 core context made current without a surface. Never
+// eglGetDisplay(DEFAULT): that guesses a window-system platform, and without an X server or
+// Wayland compositor it fails.
 #define EGL_EGL_PROTOTYPES 0  // every EGL call goes through a pointer from dlsym
 #include <EGL/egl.h>
 #include <EGL/eglext.h>
@@ -17,6 +19,7 @@
 #include <vector>
 
 #include "core/render/dynamic_library.h"
+#include "core/render/egl_device_choice.h"
 #include "core/render/gl_context.h"
 #include "core/util/error.h"
 
@@ -108,6 +111,8 @@ struct EglApi {
             reinterpret_cast<PFNEGLQUERYDEVICESEXTPROC>(GetProcAddress("eglQueryDevicesEXT"));
         QueryDeviceStringEXT = reinterpret_cast<PFNEGLQUERYDEVICESTRINGEXTPROC>(
             GetProcAddress("eglQueryDeviceStringEXT"));
+        QueryDeviceAttribEXT = reinterpret_cast<PFNEGLQUERYDEVICEATTRIBEXTPROC>(
+            GetProcAddress("eglQueryDeviceAttribEXT"));
     }
 
     template <typename F>
@@ -140,6 +145,7 @@ struct EglApi {
     PFNEGLGETPLATFORMDISPLAYEXTPROC GetPlatformDisplayEXT = nullptr;
     PFNEGLQUERYDEVICESEXTPROC QueryDevicesEXT = nullptr;
     PFNEGLQUERYDEVICESTRINGEXTPROC QueryDeviceStringEXT = nullptr;
+    PFNEGLQUERYDEVICEATTRIBEXTPROC QueryDeviceAttribEXT = nullptr;
 };
 
 // eglGetPlatformDisplay gives every caller the same EGLDisplay for a device, and eglTerminate
@@ -159,10 +165,12 @@ std::map<EGLDisplay, int>& display_refs() {
     throw Error(ErrorKind::Unsupported, where, what + " failed: " + egl.error());
 }
 
-// A candidate display: how it was reached, for the report and for error messages.
+// A candidate display: how it was reached, for the report and for error messages, and which
+// device it is and what chose it (GlInfo::device).
 struct DisplayCandidate {
     EGLDisplay display = EGL_NO_DISPLAY;
     std::string description;
+    std::string device;
 };
 
 class EglContext final : public GlContext {
@@ -284,8 +292,9 @@ private:
             "EGL " + std::to_string(version_ / 10) + "." + std::to_string(version_ % 10) + " (" +
             (vendor != nullptr ? vendor : "unknown vendor") + "), " + candidate.description;
         const EglApi* egl = egl_.get();
-        load_gl("egl", platform,
-                [egl](const char* name) { return GlProc(egl->GetProcAddress(name)); });
+        load_gl(
+            "egl", platform, [egl](const char* name) { return GlProc(egl->GetProcAddress(name)); },
+            candidate.device);
     }
 
     void destroy() noexcept {
@@ -321,70 +330,104 @@ private:
     int version_ = 0;  // 10 * major + minor
 };
 
-// Devices of the EGL device platform, real GPUs first. The ranking is by extension, never by
-// index: with NVIDIA's and Mesa's EGL both installed, glvnd lists the devices of both vendors
-// (Mesa adds a software device, and a DRM device per render node, some of which its
-// eglInitialize then refuses), in an order that differs between hosts.
+// Devices of the EGL device platform: the one the environment names (egl_device_choice.h),
+// then the others, real GPUs first. The ranking is by extension, never by index: with NVIDIA's
+// and Mesa's EGL both installed, glvnd lists the devices of both vendors (Mesa adds a software
+// device, and a DRM device per render node, some of which its eglInitialize then refuses), in
+// an order that differs between hosts. A strict request (TRACEVOL_EGL_DEVICE) gives only its
+// device, and is an error where it names none. `reason` gets why the default order was used.
 std::vector<DisplayCandidate> device_candidates(const EglApi& egl, const char* client_extensions,
-                                                std::vector<std::string>& attempts) {
+                                                const EglDeviceRequest& request,
+                                                std::vector<std::string>& attempts,
+                                                std::string& reason) {
     std::vector<DisplayCandidate> out;
+    auto unavailable = [&](const std::string& why) {
+        if (request.strict)
+            throw Error(ErrorKind::InvalidArgument, "TRACEVOL_EGL_DEVICE",
+                        "'" + request.source.substr(request.source.find('=') + 1) +
+                            "' needs EGL's device platform, and " + why);
+        attempts.push_back("device platform: " + why);
+        if (!request.source.empty())
+            reason = request.source + ": the EGL device platform is not there (" + why + ")";
+    };
     if (!has_extension(client_extensions, "EGL_EXT_platform_device")) {
-        attempts.push_back("device platform: no EGL_EXT_platform_device");
+        unavailable("this EGL has no EGL_EXT_platform_device");
         return out;
     }
     // NVIDIA's driver has the entry points but reports only EGL_EXT_device_base.
     if (egl.QueryDevicesEXT == nullptr || egl.QueryDeviceStringEXT == nullptr ||
         egl.GetPlatformDisplayEXT == nullptr) {
-        attempts.push_back("device platform: no eglQueryDevicesEXT / eglGetPlatformDisplayEXT");
+        unavailable("this EGL has no eglQueryDevicesEXT / eglGetPlatformDisplayEXT");
         return out;
     }
     EGLint n = 0;
     EGLDeviceEXT devices[32];
     if (!egl.QueryDevicesEXT(32, devices, &n) || n <= 0) {
-        attempts.push_back("device platform: eglQueryDevicesEXT found no device (" + egl.error() +
-                           ")");
+        unavailable("eglQueryDevicesEXT found no device (" + egl.error() + ")");
         return out;
     }
-    struct Ranked {
-        bool software;
-        int index;
-        std::string description;
-    };
-    std::vector<Ranked> ranked;
+    std::vector<EglDeviceFacts> facts(static_cast<std::size_t>(n));
     for (EGLint i = 0; i < n; ++i) {
+        EglDeviceFacts& f = facts[std::size_t(i)];
         const char* ext = egl.QueryDeviceStringEXT(devices[i], EGL_EXTENSIONS);
-        const bool software = has_extension(ext, "EGL_MESA_device_software");
-        std::string d =
-            "EGL device platform, device " + std::to_string(i + 1) + " of " + std::to_string(n);
-        if (software) {
-            d += " (software, EGL_MESA_device_software)";
-        } else if (has_extension(ext, "EGL_EXT_device_drm")) {
-            const char* file = egl.QueryDeviceStringEXT(devices[i], EGL_DRM_DEVICE_FILE_EXT);
-            d += std::string(" (") + (file != nullptr ? file : "DRM device") + ")";
+        auto device_string = [&](const char* extension, EGLint name) {
+            const char* v = has_extension(ext, extension)
+                                ? egl.QueryDeviceStringEXT(devices[i], name)
+                                : nullptr;
+            return std::string(v != nullptr ? v : "");
+        };
+        f.software = has_extension(ext, "EGL_MESA_device_software");
+        f.drm_file = device_string("EGL_EXT_device_drm", EGL_DRM_DEVICE_FILE_EXT);
+        f.render_node =
+            device_string("EGL_EXT_device_drm_render_node", EGL_DRM_RENDER_NODE_FILE_EXT);
+        EGLAttrib cuda = -1;
+        if (has_extension(ext, "EGL_NV_device_cuda") && egl.QueryDeviceAttribEXT != nullptr &&
+            egl.QueryDeviceAttribEXT(devices[i], EGL_CUDA_DEVICE_NV, &cuda) && cuda >= 0)
+            f.cuda = int(cuda);
+        if (f.software) {
+            f.description = "software, EGL_MESA_device_software";
+        } else {
+            f.description = !f.drm_file.empty() ? f.drm_file : "GPU";
+            if (f.cuda) f.description += ", CUDA device " + std::to_string(*f.cuda);
         }
-        if (has_extension(ext, "EGL_EXT_device_query_name")) {
-            const char* renderer = egl.QueryDeviceStringEXT(devices[i], EGL_RENDERER_EXT);
-            if (renderer != nullptr) d += std::string(" ") + renderer;
-        }
-        ranked.push_back({software, int(i), d});
+        const std::string name = device_string("EGL_EXT_device_query_name", EGL_RENDERER_EXT);
+        if (!name.empty()) f.description += ", " + name;
     }
-    std::stable_sort(ranked.begin(), ranked.end(),
-                     [](const Ranked& a, const Ranked& b) { return !a.software && b.software; });
-    for (const Ranked& r : ranked) {
-        EGLDisplay d =
-            egl.GetPlatformDisplayEXT(EGL_PLATFORM_DEVICE_EXT, devices[r.index], nullptr);
-        if (d == EGL_NO_DISPLAY) {
-            attempts.push_back(r.description + ": eglGetPlatformDisplayEXT failed: " + egl.error());
+    const EglDeviceChoice choice = choose_egl_device(request, facts);  // throws if strict, unmet
+    reason = choice.reason;
+    std::vector<int> order;
+    if (choice.index >= 0) order.push_back(choice.index);
+    if (!request.strict) {
+        for (int pass = 0; pass < 2; ++pass)  // real GPUs, then the software device
+            for (int i = 0; i < n; ++i)
+                if (i != choice.index && facts[std::size_t(i)].software == (pass == 1))
+                    order.push_back(i);
+    }
+    for (const int i : order) {
+        const std::string d = "EGL device platform, device index " + std::to_string(i) + " of " +
+                              std::to_string(n) + " (" + facts[std::size_t(i)].description + ")";
+        const std::string how =
+            i == choice.index ? "chosen by " + choice.reason
+            : choice.index >= 0
+                ? "default order, after the device chosen by " + choice.reason + " failed"
+                : "default order" + (choice.reason.empty() ? "" : "; " + choice.reason);
+        EGLDisplay display =
+            egl.GetPlatformDisplayEXT(EGL_PLATFORM_DEVICE_EXT, devices[i], nullptr);
+        if (display == EGL_NO_DISPLAY) {
+            attempts.push_back(d + ": eglGetPlatformDisplayEXT failed: " + egl.error());
             continue;
         }
-        out.push_back({d, r.description});
+        out.push_back({display, d,
+                       "EGL device " + std::to_string(i) + " (" +
+                           facts[std::size_t(i)].description + "), " + how});
     }
     return out;
 }
 
 // Mesa's surfaceless platform: a render node if there is one, else llvmpipe.
 void surfaceless_candidate(const EglApi& egl, const char* client_extensions,
-                           std::vector<DisplayCandidate>& out, std::vector<std::string>& attempts) {
+                           const std::string& reason, std::vector<DisplayCandidate>& out,
+                           std::vector<std::string>& attempts) {
     if (!has_extension(client_extensions, "EGL_MESA_platform_surfaceless") ||
         egl.GetPlatformDisplayEXT == nullptr) {
         attempts.push_back("surfaceless platform: no EGL_MESA_platform_surfaceless");
@@ -396,7 +439,9 @@ void surfaceless_candidate(const EglApi& egl, const char* client_extensions,
         attempts.push_back("surfaceless platform: eglGetPlatformDisplayEXT failed: " + egl.error());
         return;
     }
-    out.push_back({d, "Mesa surfaceless platform"});
+    out.push_back({d, "Mesa surfaceless platform",
+                   "Mesa surfaceless platform (its render node, else llvmpipe), default order" +
+                       (reason.empty() ? std::string() : "; " + reason)});
 }
 
 std::string library_name(const GlContextOptions& options) {
@@ -408,6 +453,10 @@ std::string library_name(const GlContextOptions& options) {
 }  // namespace
 
 std::unique_ptr<GlContext> create_egl_context(const GlContextOptions& options) {
+    // The device the environment asks for, first: a malformed TRACEVOL_EGL_DEVICE is an error
+    // even where libEGL is missing (with "auto", OSMesa must not hide it).
+    const EglDeviceRequest request =
+        egl_device_request([](const char* n) { return std::getenv(n); });
     auto egl = std::make_shared<const EglApi>(library_name(options));
     // Client extensions (EGL_EXT_client_extensions): what can be asked without a display.
     const char* client = egl->QueryString(EGL_NO_DISPLAY, EGL_EXTENSIONS);
@@ -415,11 +464,13 @@ std::unique_ptr<GlContext> create_egl_context(const GlContextOptions& options) {
 
     std::vector<std::string> attempts;
     std::vector<DisplayCandidate> candidates;
+    std::string reason;
     if (options.egl_platform != EglPlatform::Surfaceless) {
-        candidates = device_candidates(*egl, client, attempts);
+        candidates = device_candidates(*egl, client, request, attempts, reason);
     }
-    if (options.egl_platform != EglPlatform::Device) {
-        surfaceless_candidate(*egl, client, candidates, attempts);
+    // TRACEVOL_EGL_DEVICE names a device: that one or an error, never a stand-in.
+    if (options.egl_platform != EglPlatform::Device && !request.strict) {
+        surfaceless_candidate(*egl, client, reason, candidates, attempts);
     }
 
     for (const DisplayCandidate& c : candidates) {

@@ -31,11 +31,12 @@ std::string gl_string(const GlFunctions& gl, GLenum name) {
 }  // namespace
 
 void GlContext::load_gl(const std::string& backend, const std::string& platform,
-                        const GlProcLoader& loader) {
+                        const GlProcLoader& loader, const std::string& device) {
     const std::string where = backend + " backend";
     gl_ = load_gl_functions(loader, where);
     info_.backend = backend;
     info_.platform = platform;
+    info_.device = device;
     info_.renderer = gl_string(gl_, GL_RENDERER);
     info_.vendor = gl_string(gl_, GL_VENDOR);
     info_.version = gl_string(gl_, GL_VERSION);
@@ -89,6 +90,9 @@ std::unique_ptr<GlContext> create_gl_context(const GlContextOptions& options) {
             try {
                 return b.create(options);
             } catch (const Error& e) {
+                // A bad request (TRACEVOL_EGL_DEVICE naming no device) is the user's to fix:
+                // another backend drawing on the CPU instead would hide it.
+                if (e.kind() == ErrorKind::InvalidArgument) throw;
                 attempts.push_back(std::string(b.name) + ": " + e.what());
             }
         }

@@ -33,6 +33,10 @@ struct GlInfo {
     // How it was reached, e.g. "EGL 1.5 (Mesa Project), EGL device platform, device 1 of 1
     // (software, EGL_MESA_device_software)" or "OSMesa (libOSMesa.so.8)".
     std::string platform;
+    // Which device draws and what chose it, for report.json: "EGL device 1 (/dev/dri/card1,
+    // CUDA device 0), chosen by CUDA device 0 (CUDA_VISIBLE_DEVICES=2)", "EGL device 0
+    // (software, EGL_MESA_device_software), default order", "OSMesa: Mesa's CPU rasteriser".
+    std::string device;
     std::string renderer;  // GL_RENDERER, e.g. "llvmpipe (LLVM 15.0.6, 256 bits)"
     std::string vendor;    // GL_VENDOR
     std::string version;   // GL_VERSION, e.g. "4.5 (Core Profile) Mesa 22.3.6"
@@ -65,18 +69,19 @@ public:
 protected:
     GlContext() = default;
     // Backends call this once the new context is current: loads gl() through `loader`, reads
-    // the GL strings and refuses a context older than 4.5 core.
+    // the GL strings and refuses a context older than 4.5 core. `device`: GlInfo::device.
     void load_gl(const std::string& backend, const std::string& platform,
-                 const GlProcLoader& loader);
+                 const GlProcLoader& loader, const std::string& device);
 
 private:
     GlFunctions gl_;
     GlInfo info_;
 };
 
-// The factory. Throws Error(InvalidArgument) for an unknown backend name, Error(Unsupported)
-// when the chosen backend (for "auto": every backend, each attempt listed) cannot give a
-// 4.5 core context here.
+// The factory. Throws Error(InvalidArgument) for an unknown backend name or a
+// TRACEVOL_EGL_DEVICE that names no EGL device (also with "auto": a device asked for is never
+// replaced by OSMesa), Error(Unsupported) when the chosen backend (for "auto": every backend,
+// each attempt listed) cannot give a 4.5 core context here.
 std::unique_ptr<GlContext> create_gl_context(const GlContextOptions& options = {});
 
 // The backend names create_gl_context knows, in the order "auto" tries them.

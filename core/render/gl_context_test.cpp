@@ -35,6 +35,11 @@ protected:
     ScopedEnv backend_{"TRACEVOL_GL_BACKEND", std::nullopt};
     ScopedEnv egl_{"TRACEVOL_EGL_LIBRARY", std::nullopt};
     ScopedEnv osmesa_{"TRACEVOL_OSMESA_LIBRARY", std::nullopt};
+    // And which EGL device (egl_device_choice.h): a test run inside a Slurm job has them.
+    ScopedEnv device_{"TRACEVOL_EGL_DEVICE", std::nullopt};
+    ScopedEnv cuda_{"CUDA_VISIBLE_DEVICES", std::nullopt};
+    ScopedEnv step_gpus_{"SLURM_STEP_GPUS", std::nullopt};
+    ScopedEnv job_gpus_{"SLURM_JOB_GPUS", std::nullopt};
 };
 
 class BackendTest : public GlTest, public ::testing::WithParamInterface<std::string> {
@@ -77,6 +82,7 @@ TEST_P(BackendTest, CreatesOpenGl45CoreContext) {
     EXPECT_FALSE(info.vendor.empty());
     EXPECT_FALSE(info.version.empty());
     EXPECT_FALSE(info.platform.empty());
+    EXPECT_FALSE(info.device.empty());
     EXPECT_GE(info.major * 10 + info.minor, 45) << info.version;
     std::cout << "[ info     ] " << info.backend << ": GL_RENDERER=\"" << info.renderer
               << "\" GL_VENDOR=\"" << info.vendor << "\" GL_VERSION=\"" << info.version
@@ -188,6 +194,63 @@ TEST_F(GlTest, EglDevicePlatformAndSurfacelessPlatformBothRender) {
         std::cout << "[ info     ] egl via " << used << "\n";
         expect_uv_image(render_uv_rgba8(*context, kWidth, kHeight));
     }
+}
+
+// TRACEVOL_EGL_DEVICE picks a device of EGL's list by index (here Mesa's software device, the
+// only one of a GPU-less host): a working context, and the report's device says so.
+TEST_F(GlTest, TracevolEglDeviceGivesAContextOnTheDeviceItNames) {
+    ScopedEnv device{"TRACEVOL_EGL_DEVICE", "0"};
+    GlContextOptions options;
+    options.backend = "egl";
+    auto context = create_gl_context(options);
+    const std::string& device_used = context->info().device;
+    EXPECT_EQ(device_used.rfind("EGL device 0 (", 0), 0u) << device_used;
+    EXPECT_NE(device_used.find("chosen by TRACEVOL_EGL_DEVICE=0"), std::string::npos)
+        << device_used;
+    EXPECT_NE(context->info().platform.find("device index 0 of "), std::string::npos)
+        << context->info().platform;
+    std::cout << "[ info     ] TRACEVOL_EGL_DEVICE=0: " << device_used << "\n";
+    expect_uv_image(render_uv_rgba8(*context, kWidth, kHeight));
+}
+
+// One it does not name is an error that lists the devices, with "auto" too: OSMesa drawing
+// instead would hide the mistake.
+TEST_F(GlTest, ATracevolEglDeviceThatNamesNoDeviceIsAClearError) {
+    ScopedEnv device{"TRACEVOL_EGL_DEVICE", "7"};
+    for (const std::string backend : {"egl", "auto"}) {
+        GlContextOptions options;
+        options.backend = backend;
+        const std::string what =
+            error_of([&] { create_gl_context(options); }, ErrorKind::InvalidArgument);
+        EXPECT_EQ(what.rfind("TRACEVOL_EGL_DEVICE: '7' is not an EGL device index; this host's "
+                             "EGL devices: 0: ",
+                             0),
+                  0u)
+            << what;
+    }
+    ScopedEnv malformed{"TRACEVOL_EGL_DEVICE", "gpu1"};
+    GlContextOptions options;
+    options.egl_library = kMissingEgl;  // said before libEGL is even looked for
+    const std::string what =
+        error_of([&] { create_gl_context(options); }, ErrorKind::InvalidArgument);
+    EXPECT_EQ(what.rfind("TRACEVOL_EGL_DEVICE: 'gpu1' names no EGL device", 0), 0u) << what;
+}
+
+// A GPU given by Slurm that EGL cannot map (Mesa has no EGL_NV_device_cuda): the default
+// device draws, and the report's device says why.
+TEST_F(GlTest, ACudaDeviceEglCannotMapFallsBackToTheDefaultSayingWhy) {
+    ScopedEnv cuda{"CUDA_VISIBLE_DEVICES", "0"};
+    GlContextOptions options;
+    options.backend = "egl";
+    auto context = create_gl_context(options);
+    const std::string& device_used = context->info().device;
+    if (device_used.find("chosen by") != std::string::npos)
+        GTEST_SKIP() << "this host's EGL maps CUDA devices: " << device_used;
+    EXPECT_NE(device_used.find("default order; CUDA_VISIBLE_DEVICES=0: no EGL device has a "
+                               "CUDA number"),
+              std::string::npos)
+        << device_used;
+    expect_uv_image(render_uv_rgba8(*context, kWidth, kHeight));
 }
 
 // Mesa's EGL unloads its driver when the last context's display is terminated, and the

@@ -93,8 +93,10 @@ public:
         }
         try {
             make_current();
-            load_gl("osmesa", "OSMesa (" + lib_.name() + ")",
-                    [get = get_proc_](const char* name) { return get(name); });
+            load_gl(
+                "osmesa", "OSMesa (" + lib_.name() + ")",
+                [get = get_proc_](const char* name) { return get(name); },
+                "OSMesa: Mesa's CPU rasteriser (no GPU)");
         } catch (...) {
             destroy();
             throw;

@@ -512,7 +512,7 @@ struct PipelineRun {
     std::vector<float> normals;
     // frames
     int total_frames = 0, first = 0, last = -1;
-    std::string gl_backend, gl_renderer, gl_version;
+    std::string gl_backend, gl_renderer, gl_version, gl_device;
     // How long the frames waited for the image module (started in run_pipeline); -1: never.
     double image_io_waited = -1;
 
@@ -935,6 +935,7 @@ void stage_frames(PipelineRun& r) {
         r.gl_backend = context->info().backend;
         r.gl_renderer = context->info().renderer;
         r.gl_version = context->info().version;
+        r.gl_device = context->info().device;
         // What this stage holds until its end (frame buffers, staged and uploaded volumes),
         // charged up front as the estimate counts it.
         HeldCharge held(r.control);
@@ -1102,7 +1103,10 @@ void write_report(PipelineRun& r) {
     j["tracevol"] = {{"version", "0.1.0"}, {"report", 1}};
     if (options.part != PipelinePart::All) j["part"] = part_name(options.part);
     j["spec"] = resolved_spec_json(spec);  // with every default and the box-dependent ones
-    j["gl"] = {{"backend", r.gl_backend}, {"renderer", r.gl_renderer}, {"version", r.gl_version}};
+    j["gl"] = {{"backend", r.gl_backend},
+               {"renderer", r.gl_renderer},
+               {"version", r.gl_version},
+               {"device", r.gl_device}};
     // The image module (OpenImageIO): what its load cost on its own thread, and how long the
     // first frame's write waited for it; null when this run wrote no frame.
     if (r.image_io_waited >= 0) {
