@@ -75,3 +75,15 @@ add_test(NAME Slurm.ServeExecutor
     ${TRACEVOL_ROOT})
 set_tests_properties(Slurm.ServeExecutor PROPERTIES LABELS slurm TIMEOUT 300 SKIP_RETURN_CODE 77
   RESOURCE_LOCK slurm_cluster)
+# The workflow examples of docs/cluster.md (docs/examples/workflows/) run on their own one-node
+# cluster: the sbatch script, the Snakefile with Snakemake, the Nextflow process's script.
+add_test(NAME Slurm.WorkflowExamples
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/run_workflow_tests.sh $<TARGET_FILE:tracevol>
+    ${TRACEVOL_ROOT})
+set_tests_properties(Slurm.WorkflowExamples PROPERTIES LABELS slurm TIMEOUT 300
+  SKIP_RETURN_CODE 77 RESOURCE_LOCK slurm_cluster)
+# docs/cluster.md shows those files word for word (no copy of them that drifts).
+add_test(NAME Docs.ClusterPageShowsTheWorkflowExamples
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/slurm/workflow_examples.py docs
+    ${TRACEVOL_ROOT}/docs/cluster.md ${TRACEVOL_ROOT}/docs/examples/workflows)
+set_tests_properties(Docs.ClusterPageShowsTheWorkflowExamples PROPERTIES LABELS unit TIMEOUT 30)
