@@ -40,6 +40,12 @@ protected:
     ScopedEnv cuda_{"CUDA_VISIBLE_DEVICES", std::nullopt};
     ScopedEnv step_gpus_{"SLURM_STEP_GPUS", std::nullopt};
     ScopedEnv job_gpus_{"SLURM_JOB_GPUS", std::nullopt};
+
+    static std::unique_ptr<GlContext> egl_context() {
+        GlContextOptions options;
+        options.backend = "egl";
+        return create_gl_context(options);
+    }
 };
 
 class BackendTest : public GlTest, public ::testing::WithParamInterface<std::string> {
@@ -200,9 +206,7 @@ TEST_F(GlTest, EglDevicePlatformAndSurfacelessPlatformBothRender) {
 // only one of a GPU-less host): a working context, and the report's device says so.
 TEST_F(GlTest, TracevolEglDeviceGivesAContextOnTheDeviceItNames) {
     ScopedEnv device{"TRACEVOL_EGL_DEVICE", "0"};
-    GlContextOptions options;
-    options.backend = "egl";
-    auto context = create_gl_context(options);
+    auto context = egl_context();
     const std::string& device_used = context->info().device;
     EXPECT_EQ(device_used.rfind("EGL device 0 (", 0), 0u) << device_used;
     EXPECT_NE(device_used.find("chosen by TRACEVOL_EGL_DEVICE=0"), std::string::npos)
@@ -240,9 +244,7 @@ TEST_F(GlTest, ATracevolEglDeviceThatNamesNoDeviceIsAClearError) {
 // device draws, and the report's device says why.
 TEST_F(GlTest, ACudaDeviceEglCannotMapFallsBackToTheDefaultSayingWhy) {
     ScopedEnv cuda{"CUDA_VISIBLE_DEVICES", "0"};
-    GlContextOptions options;
-    options.backend = "egl";
-    auto context = create_gl_context(options);
+    auto context = egl_context();
     const std::string& device_used = context->info().device;
     if (device_used.find("chosen by") != std::string::npos)
         GTEST_SKIP() << "this host's EGL maps CUDA devices: " << device_used;

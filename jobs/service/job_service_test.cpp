@@ -59,6 +59,16 @@ protected:
         ADD_FAILURE() << "accepted: " << spec << " with " << field_name;
         return ServiceError(ServiceErrorKind::Internal, "", "");
     }
+    // Submits kUploadSpec with the small NRRD field uploaded as flow.nrrd; returns the job id.
+    static std::string submit_upload(JobService& s) {
+        SubmitRequest r;
+        r.spec_text = tracevol_test::kUploadSpec;
+        r.field_path = s.new_upload_path();
+        r.field_filename = "flow.nrrd";
+        std::ofstream(r.field_path, std::ios::binary)
+            << tracevol_test::kNrrdHeader + "\n" + tracevol_test::uniform_samples();
+        return s.submit(r).id;
+    }
     // Fails the test if `text` (a message or document a client reads) names the data dir, a
     // file in it, or the cache a test gives ("cache_is_a_file").
     void expect_no_server_path(const std::string& text) const {
@@ -220,12 +230,7 @@ TEST_F(JobServiceTest, AFailedJobsErrorNamesNoServerPath) {
 // name, in the job's status and in report.json.
 TEST_F(JobServiceTest, AReportNamesTheUploadByTheClientsName) {
     JobService s(options());
-    SubmitRequest r;
-    r.spec_text = kUploadSpec;
-    r.field_path = s.new_upload_path();
-    r.field_filename = "flow.nrrd";
-    std::ofstream(r.field_path, std::ios::binary) << kNrrdHeader + "\n" + uniform_samples();
-    const std::string id = s.submit(r).id;
+    const std::string id = submit_upload(s);
     ASSERT_EQ(s.wait(id, 60), "succeeded") << s.job_json(id);
     const json j = json::parse(s.job_json(id));
     EXPECT_EQ(j["report"]["spec"]["field"]["source"], "flow.nrrd") << j["report"]["spec"].dump();
@@ -631,12 +636,7 @@ echo $$)");
     fake("squeue", "exit 0");  // the chain has left the queue
     fake("scontrol", "exit 0");
     JobService s(slurm_options());
-    SubmitRequest r;
-    r.spec_text = kUploadSpec;
-    r.field_path = s.new_upload_path();
-    r.field_filename = "flow.nrrd";
-    std::ofstream(r.field_path, std::ios::binary) << kNrrdHeader + "\n" + uniform_samples();
-    const std::string id = s.submit(r).id;
+    const std::string id = submit_upload(s);
     EXPECT_EQ(s.wait(id, 20), "failed");
     const json j = json::parse(s.job_json(id));
     EXPECT_EQ(j["error"], json({{"error", "bad_field"},

@@ -67,13 +67,18 @@ require_cluster_tools() {
         echo "SKIPPED: the slurm tests start slurmctld and slurmd, which needs root"
         exit 77
     fi
-    if ! command -v slurmctld >/dev/null; then
-        if [[ -n ${CI:-} ]]; then
-            bash "$root/docker/install-deps.sh" test || exit 1
-        else
-            echo "SKIPPED: no slurmctld; install slurm-wlm (bash docker/install-deps.sh test)"
-            exit 77
-        fi
+    require_test_tool "$root" slurmctld slurm-wlm
+}
+
+# Exits 77 unless COMMAND is on PATH; in CI it installs the test role of deps.txt (PACKAGE's).
+require_test_tool() {
+    local root=$1 command=$2 package=$3
+    command -v "$command" >/dev/null && return 0
+    if [[ -n ${CI:-} ]]; then
+        bash "$root/docker/install-deps.sh" test || exit 1
+    else
+        echo "SKIPPED: no $command; install $package (bash docker/install-deps.sh test)"
+        exit 77
     fi
 }
 

@@ -21,14 +21,7 @@ examples=$root/docs/examples/workflows
 # shellcheck source=cluster.sh
 source "$here/cluster.sh"
 require_cluster_tools "$root"  # exits 77 (skipped) when not root or without Slurm outside CI
-if ! command -v snakemake >/dev/null; then
-    if [[ -n ${CI:-} ]]; then
-        bash "$root/docker/install-deps.sh" test || exit 1
-    else
-        echo "SKIPPED: no snakemake; install it (bash docker/install-deps.sh test)"
-        exit 77
-    fi
-fi
+require_test_tool "$root" snakemake snakemake
 work=$(mktemp -d /tmp/tracevol-workflows.XXXXXX)
 trap 'stop_cluster "$work/cluster"; rm -rf "$work"' EXIT
 start_cluster "$work/cluster" || { echo "FAIL: the cluster did not start"; exit 1; }
