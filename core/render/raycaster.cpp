@@ -23,6 +23,24 @@ std::string_view embedded(const char* name) {
     return source;
 }
 
+// Whether voxel i of a binary16 (d, l, U, V) volume holds a line (empty ones hold l = U = V = 0).
+bool holds_line(const std::uint16_t* trace, std::size_t i) {
+    return trace[4 * i + 1] != 0 || trace[4 * i + 2] != 0 || trace[4 * i + 3] != 0;
+}
+
+// f(i, j, k, v) at every voxel that holds a line, z slabs in parallel; v the voxel's index.
+template <typename F>
+void for_each_line_voxel(const std::uint16_t* trace, const Dims& dims, int threads, F&& f) {
+    parallel_for(std::size_t(dims.z), threads, [&](std::size_t z0, std::size_t z1) {
+        for (std::size_t k = z0; k < z1; ++k)
+            for (int j = 0; j < dims.y; ++j)
+                for (int i = 0; i < dims.x; ++i) {
+                    const std::size_t v = (k * dims.y + j) * dims.x + i;
+                    if (holds_line(trace, v)) f(i, j, int(k), v);
+                }
+    });
+}
+
 }  // namespace
 
 std::vector<std::uint16_t> l_rate(const std::uint16_t* trace, const Dims& dims, const Vec3& spacing,
@@ -31,31 +49,22 @@ std::vector<std::uint16_t> l_rate(const std::uint16_t* trace, const Dims& dims, 
     const std::size_t stride[3] = {1, std::size_t(dims.x), std::size_t(dims.x) * dims.y};
     const int n[3] = {dims.x, dims.y, dims.z};
     const double h[3] = {spacing.x, spacing.y, spacing.z};
-    auto holds_line = [&](std::size_t i) {
-        return trace[4 * i + 1] != 0 || trace[4 * i + 2] != 0 || trace[4 * i + 3] != 0;
-    };
-    parallel_for(std::size_t(dims.z), threads, [&](std::size_t z0, std::size_t z1) {
-        for (std::size_t k = z0; k < z1; ++k)
-            for (int j = 0; j < dims.y; ++j)
-                for (int i = 0; i < dims.x; ++i) {
-                    const std::size_t v = (k * dims.y + j) * dims.x + i;
-                    if (!holds_line(v)) continue;
-                    const int at[3] = {i, j, int(k)};
-                    const double l = half_to_float(trace[4 * v + 1]);
-                    double sum = 0;
-                    for (int a = 0; a < 3; ++a) {
-                        double best = -1;
-                        for (int side : {-1, 1}) {
-                            if (at[a] + side < 0 || at[a] + side >= n[a]) continue;
-                            const std::size_t w = side < 0 ? v - stride[a] : v + stride[a];
-                            if (!holds_line(w)) continue;
-                            const double g = std::abs(half_to_float(trace[4 * w + 1]) - l) / h[a];
-                            if (best < 0 || g < best) best = g;
-                        }
-                        if (best > 0) sum += best * best;
-                    }
-                    rate[v] = float_to_half(float(std::sqrt(sum)));
-                }
+    for_each_line_voxel(trace, dims, threads, [&](int i, int j, int k, std::size_t v) {
+        const int at[3] = {i, j, k};
+        const double l = half_to_float(trace[4 * v + 1]);
+        double sum = 0;
+        for (int a = 0; a < 3; ++a) {
+            double best = -1;
+            for (int side : {-1, 1}) {
+                if (at[a] + side < 0 || at[a] + side >= n[a]) continue;
+                const std::size_t w = side < 0 ? v - stride[a] : v + stride[a];
+                if (!holds_line(trace, w)) continue;
+                const double g = std::abs(half_to_float(trace[4 * w + 1]) - l) / h[a];
+                if (best < 0 || g < best) best = g;
+            }
+            if (best > 0) sum += best * best;
+        }
+        rate[v] = float_to_half(float(std::sqrt(sum)));
     });
     return rate;
 }
@@ -63,36 +72,24 @@ std::vector<std::uint16_t> l_rate(const std::uint16_t* trace, const Dims& dims, 
 std::vector<std::uint8_t> line_seams(const std::uint16_t* trace, const std::uint16_t* rate,
                                      const Dims& dims, const Vec3& spacing, int threads) {
     std::vector<std::uint8_t> seam(dims.count(), 0);
-    const std::size_t sx = 1, sy = std::size_t(dims.x), sz = std::size_t(dims.x) * dims.y;
-    auto holds_line = [&](std::size_t i) {
-        return trace[4 * i + 1] != 0 || trace[4 * i + 2] != 0 || trace[4 * i + 3] != 0;
-    };
-    parallel_for(std::size_t(dims.z), threads, [&](std::size_t z0, std::size_t z1) {
-        for (std::size_t k = z0; k < z1; ++k)
-            for (int j = 0; j < dims.y; ++j)
-                for (int i = 0; i < dims.x; ++i) {
-                    const std::size_t v = k * sz + j * sy + i * sx;
-                    if (!holds_line(v)) continue;
-                    const double l = half_to_float(trace[4 * v + 1]);
-                    const double r = half_to_float(rate[v]);
-                    bool found = false;
-                    for (int c = 0; c < 27 && !found; ++c) {
-                        const int di = c % 3 - 1, dj = c / 3 % 3 - 1, dk = c / 9 - 1;
-                        if (c == 13 || i + di < 0 || i + di >= dims.x || j + dj < 0 ||
-                            j + dj >= dims.y || int(k) + dk < 0 || int(k) + dk >= dims.z)
-                            continue;
-                        const std::size_t w = v + di * std::ptrdiff_t(sx) +
-                                              dj * std::ptrdiff_t(sy) + dk * std::ptrdiff_t(sz);
-                        if (!holds_line(w)) continue;
-                        const double step = length(Vec3{di * spacing.x, dj * spacing.y,
-                                                        dk * spacing.z});
-                        // Three times the line's own change over the step, plus binary16's
-                        // rounding of l near 1 (2^-11) twice over.
-                        found = std::abs(half_to_float(trace[4 * w + 1]) - l) >
-                                3 * r * step + 1.0 / 1024;
-                    }
-                    seam[v] = found ? 255 : 0;
-                }
+    const std::ptrdiff_t sy = dims.x, sz = std::ptrdiff_t(dims.x) * dims.y;
+    for_each_line_voxel(trace, dims, threads, [&](int i, int j, int k, std::size_t v) {
+        const double l = half_to_float(trace[4 * v + 1]);
+        const double r = half_to_float(rate[v]);
+        bool found = false;
+        for (int c = 0; c < 27 && !found; ++c) {
+            const int di = c % 3 - 1, dj = c / 3 % 3 - 1, dk = c / 9 - 1;
+            if (c == 13 || i + di < 0 || i + di >= dims.x || j + dj < 0 || j + dj >= dims.y ||
+                k + dk < 0 || k + dk >= dims.z)
+                continue;
+            const std::size_t w = v + di + dj * sy + dk * sz;
+            if (!holds_line(trace, w)) continue;
+            const double step = length(Vec3{di * spacing.x, dj * spacing.y, dk * spacing.z});
+            // Three times the line's own change over the step, plus binary16's rounding of l
+            // near 1 (2^-11) twice over.
+            found = std::abs(half_to_float(trace[4 * w + 1]) - l) > 3 * r * step + 1.0 / 1024;
+        }
+        seam[v] = found ? 255 : 0;
     });
     return seam;
 }
