@@ -168,7 +168,12 @@ Vec3 AnalyticField::cell_size() const { return box_.size() / double(default_reso
 
 Vec3 AnalyticField::curl_step() const { return box_.size() * 1e-5; }
 
-void AnalyticField::init_max_speed() {
+double AnalyticField::max_speed() const {
+    if (speed_lattice_) std::call_once(speed_once_, [this] { max_speed_ = lattice_max_speed(); });
+    return max_speed_;
+}
+
+double AnalyticField::lattice_max_speed() const {
     const int n = kSpeedLattice;
     const Vec3 lo = box_.lo, size = box_.size();
     // One slot per z slice, so the result is the same for any thread count.
@@ -188,7 +193,7 @@ void AnalyticField::init_max_speed() {
             slice_max[k] = m;
         }
     });
-    max_speed_ = *std::max_element(slice_max.begin(), slice_max.end());
+    return *std::max_element(slice_max.begin(), slice_max.end());
 }
 
 VectorField AnalyticField::sample_grid(Dims dims, int threads) const {

@@ -6,6 +6,7 @@
 
 #include <map>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -33,7 +34,9 @@ public:
     Box bounds() const override { return box_; }
     // The cell of the default grid (default_resolution() points per axis).
     Vec3 cell_size() const override;
-    double max_speed() const override { return max_speed_; }
+    // Estimated on a dense lattice on the first call (a process that never asks, `tracevol
+    // info` among them, does not pay for it); thread-safe.
+    double max_speed() const override;
 
     int default_resolution() const { return default_resolution_; }
 
@@ -43,15 +46,20 @@ public:
 
 protected:
     AnalyticField(Box box, int default_resolution);
-    // Call at the end of a subclass constructor: estimates max_speed() on a dense lattice.
-    void init_max_speed();
+    // Call at the end of a subclass constructor: max_speed() is then estimated on a dense
+    // lattice when first asked for (0 without this call).
+    void init_max_speed() { speed_lattice_ = true; }
     // Fine finite-difference step for the exact field's curl: 1e-5 of the box.
     Vec3 curl_step() const override;
 
 private:
+    double lattice_max_speed() const;
+
     Box box_;
     int default_resolution_;
-    double max_speed_ = 0;
+    bool speed_lattice_ = false;
+    mutable std::once_flag speed_once_;
+    mutable double max_speed_ = 0;
 };
 
 // A parsed "builtin:NAME[:N | :NXxNYxNZ][:key=value...]" field name.
