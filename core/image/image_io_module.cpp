@@ -5,24 +5,16 @@
 #include <chrono>
 #include <condition_variable>
 #include <exception>
-#include <filesystem>
 #include <fstream>
 #include <mutex>
 #include <thread>
 
 #include "core/util/error.h"
+#include "core/util/loadable_module.h"
 
 namespace tracevol {
 
-namespace fs = std::filesystem;
-
 namespace {
-
-std::string join(const std::vector<std::string>& parts, const char* separator) {
-    std::string out;
-    for (const std::string& p : parts) out += (out.empty() ? "" : separator) + p;
-    return out;
-}
 
 std::string what_to_do() {
     return std::string("install ") + kImageModuleName +
@@ -52,16 +44,8 @@ Loader& loader() {
 }
 
 std::string first_existing_candidate() {
-    const std::vector<std::string> candidates = image_module_candidates();
-    for (const std::string& c : candidates) {
-        std::error_code ec;
-        if (fs::is_regular_file(c, ec)) return c;
-    }
-    throw Error(ErrorKind::Io, kImageModuleName,
-                "image I/O module not found (searched " +
-                    (candidates.empty() ? std::string("nothing: /proc/self/exe is unreadable")
-                                        : join(candidates, ", ")) +
-                    "); " + what_to_do());
+    return first_existing_module(kImageModuleName, image_module_candidates(), "image I/O module",
+                                 what_to_do());
 }
 
 // The module's libraries, one dlopen each, in the order of MODULE.libs (written at build time
@@ -113,42 +97,19 @@ void load_into(Loader& l, const std::string& path) {
 }  // namespace
 
 std::vector<std::string> image_module_candidates() {
-    std::vector<std::string> out;
-    std::error_code ec;
-    const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-    if (!ec && exe.is_absolute()) {
-        const fs::path dir = exe.parent_path();
-        out.push_back((dir / kImageModuleName).string());
-        out.push_back((dir.parent_path() / "lib" / "tracevol" / kImageModuleName).string());
-    }
 #ifdef TRACEVOL_IMAGE_MODULE_BUILD_PATH
-    // Only for executables of this build tree (the test binaries in its subfolders): a copy
-    // of the binary elsewhere never reaches back into it.
-    const std::string build_dir = TRACEVOL_BUILD_DIR "/";
-    if (!ec && exe.string().rfind(build_dir, 0) == 0)
-        out.push_back(TRACEVOL_IMAGE_MODULE_BUILD_PATH);
+    return module_candidates(kImageModuleName, TRACEVOL_IMAGE_MODULE_BUILD_PATH,
+                             TRACEVOL_BUILD_DIR);
+#else
+    return module_candidates(kImageModuleName);
 #endif
-    return out;
 }
 
 image_codec::Codec& load_image_module_at(const std::string& path) {
-    dlerror();
-    // RTLD_LOCAL: OpenImageIO's symbols (and its libraries', FFmpeg's and OpenCV's among them)
-    // stay out of the global namespace. RTLD_NODELETE: never unloaded, as DynamicLibrary keeps
-    // the GL stacks (core/render/dynamic_library.h), so LeakSanitizer can still name it.
-    void* handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL | RTLD_NODELETE);
-    if (handle == nullptr) {
-        const char* why = dlerror();
-        throw Error(ErrorKind::Io, path,
-                    std::string("cannot load the image I/O module (") +
-                        (why != nullptr ? why : "dlopen failed") + "); " + what_to_do());
-    }
-    auto entry =
-        reinterpret_cast<image_codec::EntryFunction>(dlsym(handle, image_codec::kEntrySymbol));
-    if (entry == nullptr)
-        throw Error(ErrorKind::Io, path,
-                    std::string("not an image I/O module of tracevol (no symbol ") +
-                        image_codec::kEntrySymbol + "); " + what_to_do());
+    // OpenImageIO's symbols (and its libraries', FFmpeg's and OpenCV's among them) stay out of
+    // the global namespace; the module is never unloaded (loadable_module.h).
+    auto entry = reinterpret_cast<image_codec::EntryFunction>(
+        open_module_entry(path, image_codec::kEntrySymbol, "image I/O module", what_to_do()));
     image_codec::Codec* codec = entry(image_codec::kAbiVersion);
     if (codec == nullptr)
         throw Error(ErrorKind::Io, path,
