@@ -41,6 +41,9 @@ find_package(SQLite3 REQUIRED)
 # image module links it (core/image/CMakeLists.txt).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO>=2.2)
+# FFmpeg 5.1 (Debian 12), for the video module only (core/video/CMakeLists.txt).
+pkg_check_modules(FFMPEG REQUIRED IMPORTED_TARGET libavformat>=59 libavcodec>=59 libswscale>=6
+  libavutil>=57)
 # Debian 12's cpp-httplib is a compiled library (with OpenSSL, zlib, brotli) found by pkg-config.
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib>=0.11)
 
@@ -67,6 +70,8 @@ set_target_properties(tracevol PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINAR
 install(TARGETS tracevol RUNTIME DESTINATION bin)
 install(TARGETS tracevol_image_oiio LIBRARY DESTINATION lib/tracevol)
 install(FILES $<TARGET_FILE:tracevol_image_oiio>.libs DESTINATION lib/tracevol)
+# The video module (FFmpeg), opened only to write a video (core/video/video_module.h).
+install(TARGETS tracevol_video_ffmpeg LIBRARY DESTINATION lib/tracevol)
 if(TRACEVOL_BUILD_TESTS)
   add_subdirectory(tests)
 endif()

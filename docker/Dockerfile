@@ -14,7 +14,8 @@ RUN cmake -S /src -B /build -DCMAKE_BUILD_TYPE=Release -DTRACEVOL_BUILD_TESTS=OF
  && cmake --build /build -j "$(nproc)" \
  && install -D -m 0755 /build/tracevol /out/usr/local/bin/tracevol \
  && install -D -m 0644 -t /out/usr/local/lib/tracevol \
-        /build/libtracevol_image_oiio.so /build/libtracevol_image_oiio.so.libs
+        /build/libtracevol_image_oiio.so /build/libtracevol_image_oiio.so.libs \
+        /build/libtracevol_video_ffmpeg.so
 
 # ---- runtime ----------------------------------------------------------------------------------
 FROM debian:12-slim
@@ -22,7 +23,8 @@ COPY docker/deps.txt docker/install-deps.sh /opt/tracevol/docker/
 RUN bash /opt/tracevol/docker/install-deps.sh runtime \
  && rm -rf /var/lib/apt/lists/*
 COPY --from=build /out/usr/local/bin/tracevol /usr/local/bin/tracevol
-# The image module (OpenImageIO), opened on first use from ../lib/tracevol beside the binary.
+# The image module (OpenImageIO), opened on first use, and the video module (FFmpeg), opened to
+# write a video: both from ../lib/tracevol beside the binary.
 COPY --from=build /out/usr/local/lib/tracevol/ /usr/local/lib/tracevol/
 
 # Job state (SQLite, job folders, the cache) lives on a volume owned by an unprivileged user;

@@ -5,8 +5,8 @@
 #      in any other way (apt-get/dpkg/pip/curl/wget in a RUN, ADD of a URL, COPY --from an
 #      image, a base image other than debian:12);
 #  (b) the runtime role is complete: every library the built binary links (ldd), and the ones
-#      it opens at run time (its image module libtracevol_image_oiio.so beside it and what that
-#      links, the sonames core/render/*.cpp passes to dlopen, Mesa's EGL vendor and llvmpipe
+#      it opens at run time (its modules libtracevol_image_oiio.so and libtracevol_video_ffmpeg.so
+#      beside it and what they link, the sonames core/render/*.cpp passes to dlopen, Mesa's EGL vendor and llvmpipe
 #      driver), comes from a runtime package or from a Depends of one;
 #  (c) no build-only package (-dev, or one also listed for build or test) is in the runtime role.
 # Usage: check_image_deps.sh TRACEVOL_BINARY [REPO_ROOT]. Needs bash, ldd, ldconfig and dpkg.
@@ -187,13 +187,16 @@ add_ldd() {  # FILE: every library ldd resolves for it
     done <<<"$out"
 }
 add_ldd "$binary"
-# The image module (OpenImageIO) that the binary opens on first use, built beside it.
-module=$(dirname "$binary")/libtracevol_image_oiio.so
-if [[ -f $module ]]; then
-    add_ldd "$module"
-else
-    fail "$module (the image module the binary opens with dlopen) is missing"
-fi
+# The modules the binary opens with dlopen, built beside it: images (OpenImageIO) on first use,
+# videos (FFmpeg) when one is written.
+for name in libtracevol_image_oiio.so libtracevol_video_ffmpeg.so; do
+    module=$(dirname "$binary")/$name
+    if [[ -f $module ]]; then
+        add_ldd "$module"
+    else
+        fail "$module (a module the binary opens with dlopen) is missing"
+    fi
+done
 
 # Sonames the render backends dlopen (core/render/*.cpp), so that a new one is checked too.
 mapfile -t opened < <(find "$root/core/render" -name '*.cpp' ! -name '*_test.cpp' -exec cat {} + |
