@@ -6,7 +6,7 @@ list(FILTER jobs_sources EXCLUDE REGEX "_test\\.cpp$|/cli/main\\.cpp$|/cli/submi
 
 add_library(tracevol_jobs STATIC ${jobs_sources})
 target_include_directories(tracevol_jobs PUBLIC ${TRACEVOL_ROOT})
-target_link_libraries(tracevol_jobs PUBLIC tracevol_core tracevol_render PRIVATE nlohmann_json::nlohmann_json
+target_link_libraries(tracevol_jobs PUBLIC tracevol_core tracevol_render tracevol_video PRIVATE nlohmann_json::nlohmann_json
   SQLite::SQLite3)
 
 # The HTTP client of `tracevol submit --to http://...`: its own target, so that tracevol_jobs

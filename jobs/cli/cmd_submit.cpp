@@ -129,15 +129,18 @@ Json merge_reports(const Json& chain, const RenderSpec& spec, const std::string&
         if (st["name"] != "frames") continue;
         const bool run = !tasks.empty();
         st["run"] = run;
-        st["why"] = run ? "the spec has views and asks for PNG or EXR (" +
+        st["why"] = run ? "the spec has views and asks for PNG, EXR or a video (" +
                               std::to_string(tasks.size()) +
                               " Slurm array tasks, their seconds summed)"
                         : std::string(st["why"]);
         st["seconds"] = frames_seconds;
     }
     Json files = Json::array();
+    // The frames the spec keeps (a video's source frames went once the videos were written),
+    // then what finalize wrote: the videos, lines and volumes.
     for (int f = 0; f < spec.animation.frames; ++f)
-        for (const std::string& file : frame_files(spec, f)) files.push_back(file);
+        for (const std::string& file : frame_files(spec, f, FrameFiles::Kept))
+            files.push_back(file);
     for (const auto& f : j["files"]) files.push_back(f);
     files.push_back("report.json");
     j["frames"] = {
@@ -218,6 +221,23 @@ int slurm_task(const std::vector<std::string>& argv) {
             write_json(progress_path,
                        {{"stage", p.stage}, {"fraction", p.fraction}, {"updated", now_epoch()}});
         };
+        // Finalize needs every frame (the videos are encoded from them): a missing one fails it
+        // before it writes anything.
+        if (job == ChainJob::Finalize) {
+            const std::vector<int> missing = missing_frames(spec, out);
+            if (!missing.empty()) {
+                t["status"] = "failed";
+                t["error"] = "frames missing: " + describe_frames(missing) +
+                             " (tracevol submit --resume renders them)";
+                t["seconds"] =
+                    std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+                write_json(record_path, t);
+                write_failed_report(chain, t, out);
+                std::fprintf(stderr, "tracevol finalize: error: %s\n",
+                             std::string(t["error"]).c_str());
+                return 1;
+            }
+        }
         const PipelineResult r = run_pipeline(spec, o);
         t["report"] = Json::parse(r.report_json);
         if (job == ChainJob::Prepare) {
@@ -232,17 +252,6 @@ int slurm_task(const std::vector<std::string>& argv) {
         t["status"] = "ok";
         t["seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         if (job == ChainJob::Finalize) {
-            const std::vector<int> missing = missing_frames(spec, out);
-            if (!missing.empty()) {
-                t["status"] = "failed";
-                t["error"] = "frames missing: " + describe_frames(missing) +
-                             " (tracevol submit --resume renders them)";
-                write_json(record_path, t);
-                write_failed_report(chain, t, out);
-                std::fprintf(stderr, "tracevol finalize: error: %s\n",
-                             std::string(t["error"]).c_str());
-                return 1;
-            }
             write_json(record_path, t);
             Json finalize = t;
             finalize.erase("report");

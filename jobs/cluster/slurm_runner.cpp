@@ -183,11 +183,20 @@ RenderSpec chain_spec(const Json& chain) {
     return spec;
 }
 
-// Frames whose files are not all there.
+// Frames whose files are not all there: those the frames tasks write, or, once every video is
+// written, those the spec keeps (a video is renamed into place only complete, after every frame
+// was drawn; the frames only it needed may be gone then).
 std::vector<int> missing_frames(const RenderSpec& spec, const std::string& out) {
+    const std::vector<std::string> videos = video_files(spec);
+    const bool encoded =
+        !videos.empty() && std::all_of(videos.begin(), videos.end(), [&](const std::string& v) {
+            std::error_code ec;
+            return fs::is_regular_file(fs::path(out) / v, ec);
+        });
     std::vector<int> missing;
     for (int f = 0; f < spec.animation.frames; ++f) {
-        for (const std::string& file : frame_files(spec, f)) {
+        for (const std::string& file :
+             frame_files(spec, f, encoded ? FrameFiles::Kept : FrameFiles::Written)) {
             std::error_code ec;
             if (!fs::is_regular_file(fs::path(out) / file, ec)) {
                 missing.push_back(f);

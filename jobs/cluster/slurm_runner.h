@@ -48,7 +48,7 @@ ChainPlan plan_of(const Json& chain);
 ChainSubmission submission_of(const Json& s);
 // The spec as the chain's jobs read it: the submitted file (its hash checked), with the field.
 RenderSpec chain_spec(const Json& chain);
-// Frames whose files are not all in OUT.
+// Frames whose files are not all in OUT (once the videos are written: the files the spec keeps).
 std::vector<int> missing_frames(const RenderSpec& spec, const std::string& out);
 
 struct QueueEntry {

@@ -38,6 +38,9 @@
 #include "core/util/error.h"
 #include "core/util/parallel.h"
 #include "core/util/stage_control.h"
+#include "core/video/video_module.h"
+#include "core/video/video_writer.h"
+#include "jobs/cluster/slurm_chain.h"
 #include "jobs/pipeline/artifact_cache.h"
 #include "jobs/spec/spec_json.h"
 
@@ -284,14 +287,14 @@ std::uint64_t points_per_line(const IntegrationOptions& o, Dims dims, const Box&
 }  // namespace
 
 std::uint64_t MemoryEstimate::total() const {
-    return field + lines + coherence + trace_volume + normals + frames;
+    return field + lines + coherence + trace_volume + normals + frames + video;
 }
 
 std::string MemoryEstimate::describe() const {
     auto mib = [](std::uint64_t b) { return std::to_string((b + (1 << 19)) >> 20); };
     return mib(total()) + " MiB (field " + mib(field) + ", lines " + mib(lines) + ", coherence " +
            mib(coherence) + ", trace volume " + mib(trace_volume) + ", normals " + mib(normals) +
-           ", frames " + mib(frames) + ")";
+           ", frames " + mib(frames) + ", video " + mib(video) + ")";
 }
 
 // The trace volume's grid and the band it is exact in. The band is render_band of the thickest
@@ -316,7 +319,8 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
     MemoryEstimate e;
     e.field = voxels(field_dims) * (12 + 1);  // samples and validity
     // What runs: the same rules as run_pipeline's.
-    const bool frames = !spec.views.empty() && (spec.output.png || spec.output.exr);
+    const bool frames =
+        !spec.views.empty() && (spec.output.png || spec.output.exr || spec.output.video);
     bool coherence = spec_uses_coherence_volume(spec) || spec.output.coherence_vti;
     bool trace = spec_uses_trace_volume(spec) || spec.output.trace_vti, lit = false;
     bool draws_coherence = false;  // uploaded for the frames
@@ -384,6 +388,8 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
         if (draws_coherence)
             e.frames += vr * kCoherenceRenderBytesPerVoxel + vc * 8;  // + the filtered copy
     }
+    if (frames && spec.output.video)
+        e.video = std::uint64_t(spec.output.width) * spec.output.height * kVideoBytesPerPixel;
     return e;
 }
 
@@ -515,6 +521,9 @@ struct PipelineRun {
     std::string gl_backend, gl_renderer, gl_version;
     // How long the frames waited for the image module (started in run_pipeline); -1: never.
     double image_io_waited = -1;
+    // outputs: the videos written, one per view, and why none was when the spec has one.
+    std::vector<std::pair<std::string, VideoInfo>> videos;
+    std::string videos_skipped;
 
     bool in(std::initializer_list<PipelinePart> parts) const {
         return std::find(parts.begin(), parts.end(), options.part) != parts.end();
@@ -599,7 +608,8 @@ void plan_stages(PipelineRun& r) {
     r.need_trace = spec.output.trace_vti;
     r.coherence_why = spec.output.coherence_vti ? "output coherence.vti" : "";
     r.trace_why = spec.output.trace_vti ? "output trace.vti" : "";
-    r.need_frames = !spec.views.empty() && (spec.output.png || spec.output.exr);
+    r.need_frames =
+        !spec.views.empty() && (spec.output.png || spec.output.exr || spec.output.video);
     for (std::size_t i = 0; r.need_frames && i < spec.views.size(); ++i) {
         const RaycastView& v = spec.views[i].view;
         if (v.mode != RenderMode::Trace) {
@@ -911,8 +921,8 @@ void stage_frames(PipelineRun& r) {
     const RenderSpec& spec = r.spec;
     const PipelineOptions& options = r.options;
     bool run = r.need_frames;
-    std::string why =
-        r.need_frames ? "the spec has views and asks for PNG or EXR" : "no frames asked for";
+    std::string why = r.need_frames ? "the spec has views and asks for PNG, EXR or a video"
+                                    : "no frames asked for";
     if (run && !r.in({PipelinePart::All, PipelinePart::Frames})) {
         run = false;
         why = std::string(part_name(options.part)) + ": the frames tasks render them";
@@ -1047,7 +1057,7 @@ void stage_frames(PipelineRun& r) {
                 const Image image = raycaster.render(v, r.control);
                 // The module has loaded on its own thread since run_pipeline began.
                 if (r.image_io_waited < 0) image_codec_module(&r.image_io_waited);
-                if (spec.output.png) {
+                if (spec.output.png || spec.output.video) {  // a video is encoded from them
                     const std::string& name = names[next_name++];
                     write_png((r.out / name).string(), image);
                     r.result.files.push_back(name);
@@ -1064,12 +1074,95 @@ void stage_frames(PipelineRun& r) {
     });
 }
 
+// The frames that no view's PNG is on disk for yet (a frame range's run, a finalize before
+// every frames task ended): the videos wait for them.
+std::vector<int> frames_missing_for_video(const PipelineRun& r) {
+    std::vector<int> missing;
+    for (int f = 0; f < r.total_frames; ++f) {
+        if (r.in({PipelinePart::All}) && f >= r.first && f <= r.last) continue;  // just drawn
+        for (const std::string& name : frame_files(r.spec, f)) {
+            std::error_code ec;
+            if (name.size() > 4 && name.compare(name.size() - 4, 4, ".png") == 0 &&
+                !fs::is_regular_file(r.out / name, ec)) {
+                missing.push_back(f);
+                break;
+            }
+        }
+    }
+    return missing;
+}
+
+// The videos, one per view, from the PNG frames in OUT/frames (this run's, or those a frame
+// range or the frames tasks left), each under a temporary name until complete; then the frame
+// files the spec does not keep go.
+void write_videos(PipelineRun& r) {
+    const RenderSpec& spec = r.spec;
+    const std::vector<int> missing = frames_missing_for_video(r);
+    if (!missing.empty()) {
+        const std::string which = "frames " + describe_frames(missing) + " of 0-" +
+                                  std::to_string(r.total_frames - 1) + " are not in frames/";
+        // Finalize is there to complete the job; a frame range may be one of several runs.
+        if (r.in({PipelinePart::Finalize}))
+            throw Error(ErrorKind::Io, "frames",
+                        which +
+                            ": the frames tasks did not all finish (the videos need every "
+                            "frame)");
+        r.videos_skipped = which + " yet: a run that draws them writes the videos";
+        return;
+    }
+    HeldCharge held(r.control);
+    held.charge("outputs",
+                std::uint64_t(spec.output.width) * spec.output.height * kVideoBytesPerPixel);
+    if (r.image_io_waited < 0) image_codec_module(&r.image_io_waited);  // to read the frames
+    const std::vector<std::string> names = video_files(spec);
+    const std::size_t work = names.size() * std::size_t(r.total_frames);
+    std::size_t done = 0;
+    for (std::size_t vi = 0; vi < names.size(); ++vi) {
+        const double* bg = spec.views[vi].view.background;
+        const VideoInfo info = write_video(
+            (r.out / names[vi]).string(), r.total_frames, spec.output.width, spec.output.height,
+            *spec.output.video, {bg[0], bg[1], bg[2]}, [&](int f) {
+                r.cancelled();  // every frame: a long encode stops within one
+                // This view's PNG: frame_files lists each view's PNG before its EXR.
+                const std::vector<std::string> files = frame_files(spec, f);
+                const std::string& name = files[vi * (files.size() / spec.views.size())];
+                const std::string path = (r.out / name).string();
+                Image image = read_image(path);
+                if (image.width != spec.output.width || image.height != spec.output.height)
+                    throw Error(ErrorKind::Format, path,
+                                "is " + std::to_string(image.width) + " x " +
+                                    std::to_string(image.height) + ", not the spec's " +
+                                    std::to_string(spec.output.width) + " x " +
+                                    std::to_string(spec.output.height) +
+                                    " (a frame of another render in this folder?)");
+                r.report("outputs", double(++done) / double(work));
+                return image;
+            });
+        r.videos.push_back({names[vi], info});
+        r.result.files.push_back(names[vi]);
+    }
+    // Every video is complete: the frames only they needed go.
+    for (int f = 0; f < r.total_frames; ++f) {
+        const std::vector<std::string> kept = frame_files(spec, f, FrameFiles::Kept);
+        for (const std::string& name : frame_files(spec, f)) {
+            if (std::find(kept.begin(), kept.end(), name) != kept.end()) continue;
+            std::error_code ec;
+            fs::remove(r.out / name, ec);
+            auto& files = r.result.files;
+            files.erase(std::remove(files.begin(), files.end(), name), files.end());
+        }
+    }
+    std::error_code ec;
+    if (fs::is_empty(r.out / "frames", ec)) fs::remove(r.out / "frames", ec);  // only videos
+}
+
 // 7. Artifacts.
 void stage_outputs(PipelineRun& r) {
     const RenderSpec& spec = r.spec;
     const bool run = r.in({PipelinePart::All, PipelinePart::Finalize});
     r.stage("outputs", run,
-            run ? "lines, volumes and report.json"
+            run ? std::string(spec.output.video ? "videos, " : "") +
+                      "lines, volumes and report.json"
                 : std::string(part_name(r.options.part)) + ": the finalize job writes them",
             [&] {
                 if (spec.output.lines_vtk) {
@@ -1088,8 +1181,10 @@ void stage_outputs(PipelineRun& r) {
                                            r.normals.empty() ? nullptr : &r.normals, r.shift);
                     r.result.files.push_back("trace.vti");
                 }
+                if (spec.output.video && r.need_frames) write_videos(r);
                 return false;
             });
+    if (!r.videos_skipped.empty()) r.result.stages.back().why += "; no videos: " + r.videos_skipped;
 }
 
 // The report: what ran and why, what it held, what the lines and volumes came to.
@@ -1103,16 +1198,20 @@ void write_report(PipelineRun& r) {
     if (options.part != PipelinePart::All) j["part"] = part_name(options.part);
     j["spec"] = resolved_spec_json(spec);  // with every default and the box-dependent ones
     j["gl"] = {{"backend", r.gl_backend}, {"renderer", r.gl_renderer}, {"version", r.gl_version}};
+    // Modules relative to the executable's folder ("libtracevol_image_oiio.so", or
+    // "../lib/tracevol/..."): which copy it was, and no server path in a client's report.
+    std::error_code ec;
+    const fs::path exe_dir = fs::read_symlink("/proc/self/exe", ec).parent_path();
+    auto module_name = [&](const std::string& path) {
+        return ec ? fs::path(path).filename().string()
+                  : fs::path(path).lexically_relative(exe_dir).string();
+    };
     // The image module (OpenImageIO): what its load cost on its own thread, and how long the
-    // first frame's write waited for it; null when this run wrote no frame.
+    // first frame's write (or a video's first read) waited for it; null when this run wrote
+    // and read no frame.
     if (r.image_io_waited >= 0) {
         const ImageModuleLoad m = image_module_load();
-        // Relative to the executable's folder ("libtracevol_image_oiio.so", or
-        // "../lib/tracevol/..."): which copy it was, and no server path in a client's report.
-        std::error_code ec;
-        const fs::path exe_dir = fs::read_symlink("/proc/self/exe", ec).parent_path();
-        j["image_io"] = {{"module", ec ? fs::path(m.path).filename().string()
-                                       : fs::path(m.path).lexically_relative(exe_dir).string()},
+        j["image_io"] = {{"module", module_name(m.path)},
                          {"library", m.library},
                          {"load_seconds", m.load_seconds},
                          {"frames_waited_seconds", r.image_io_waited}};
@@ -1147,7 +1246,8 @@ void write_report(PipelineRun& r) {
                      {"coherence", r.estimate.coherence},
                      {"trace_volume", r.estimate.trace_volume},
                      {"normals", r.estimate.normals},
-                     {"frames", r.estimate.frames}}}};
+                     {"frames", r.estimate.frames},
+                     {"video", r.estimate.video}}}};
     std::map<std::string, int> reasons;
     std::int64_t steps = 0, rejected = 0, evals = 0;
     std::size_t points = 0;
@@ -1206,6 +1306,36 @@ void write_report(PipelineRun& r) {
     for (const ViewSpec& v : spec.views)
         views.push_back({{"name", v.name}, {"mode", std::string(to_string(v.view.mode))}});
     j["frames"] = {{"first", r.first}, {"last", r.last}, {"of", r.total_frames}};
+    // The videos (docs/spec.md, "The report"), and the video module's load (null: none written).
+    auto& videos = j["videos"] = nlohmann::ordered_json::array();
+    for (std::size_t vi = 0; vi < r.videos.size(); ++vi) {
+        const auto& [path, v] = r.videos[vi];
+        auto& e = videos.emplace_back(nlohmann::ordered_json{
+            {"path", path},
+            {"view", spec.views[vi].name},
+            {"format", to_string(spec.output.video->format)},
+            {"codec", v.codec},
+            {"encoder", v.encoder},
+            {"frames", v.frames},
+            {"fps", v.rate.value()},
+            {"frame_rate", std::to_string(v.rate.num) + "/" + std::to_string(v.rate.den)},
+            {"width", v.width},
+            {"height", v.height},
+            {"padded", v.padded},
+            {"quality", spec.output.video->quality},
+            {"bytes", v.bytes}});
+        if (v.crf >= 0) e["crf"] = v.crf;
+        if (v.qscale >= 0) e["qscale"] = v.qscale;
+    }
+    if (!r.videos_skipped.empty()) j["videos_skipped"] = r.videos_skipped;
+    if (!r.videos.empty()) {
+        const VideoModuleLoad m = video_module_load();
+        j["video_io"] = {{"module", module_name(m.path)},
+                         {"library", m.library},
+                         {"load_seconds", m.load_seconds}};
+    } else {
+        j["video_io"] = nullptr;
+    }
     j["files"] = result.files;
     j["seconds"] =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - r.t_start).count();
@@ -1218,20 +1348,40 @@ void write_report(PipelineRun& r) {
 
 }  // namespace
 
-std::vector<std::string> frame_files(const RenderSpec& spec, int f) {
+namespace {
+// "frame_0007" with one view, else "frame_0007_NAME" (the view's index where it has no name);
+// f < 0 gives the view's suffix alone ("" or "_NAME").
+std::string frame_stem(const RenderSpec& spec, int f, std::size_t vi) {
+    const ViewSpec& vs = spec.views[vi];
+    const std::string suffix =
+        spec.views.size() == 1 ? "" : "_" + (vs.name.empty() ? std::to_string(vi) : vs.name);
+    if (f < 0) return suffix;
+    char name[32];
+    std::snprintf(name, sizeof name, "frame_%04d", f);
+    return name + suffix;
+}
+}  // namespace
+
+std::vector<std::string> frame_files(const RenderSpec& spec, int f, FrameFiles which) {
+    const OutputSpec& o = spec.output;
+    const bool kept = which == FrameFiles::Kept;
+    const bool png = kept ? o.png && o.frames : o.png || o.video.has_value();
+    const bool exr = kept ? o.exr && o.frames : o.exr;
     std::vector<std::string> files;
     for (std::size_t vi = 0; vi < spec.views.size(); ++vi) {
-        const ViewSpec& vs = spec.views[vi];
-        char name[64];
-        if (spec.views.size() == 1) {
-            std::snprintf(name, sizeof name, "frame_%04d", f);
-        } else {
-            std::snprintf(name, sizeof name, "frame_%04d_%s", f,
-                          vs.name.empty() ? std::to_string(vi).c_str() : vs.name.c_str());
-        }
-        if (spec.output.png) files.push_back("frames/" + std::string(name) + ".png");
-        if (spec.output.exr) files.push_back("frames/" + std::string(name) + ".exr");
+        const std::string name = "frames/" + frame_stem(spec, f, vi);
+        if (png) files.push_back(name + ".png");
+        if (exr) files.push_back(name + ".exr");
     }
+    return files;
+}
+
+std::vector<std::string> video_files(const RenderSpec& spec) {
+    std::vector<std::string> files;
+    if (!spec.output.video) return files;
+    for (std::size_t vi = 0; vi < spec.views.size(); ++vi)
+        files.push_back("video" + frame_stem(spec, -1, vi) +
+                        video_extension(spec.output.video->format));
     return files;
 }
 
@@ -1250,7 +1400,10 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     // missing module fails the job now); the server's later jobs find it loaded. A job that
     // fails before its frames still waits for the load on its way out (image_io_module.h).
     const ImageIoLoadWait wait_for_the_load;
-    if (r.need_frames && renders) start_image_io_load();
+    const bool encodes =
+        r.need_frames && r.spec.output.video &&
+        (options.part == PipelinePart::All || options.part == PipelinePart::Finalize);
+    if (r.need_frames && (renders || encodes)) start_image_io_load();
     r.out = fs::path(options.out_dir);
     remove_stale_temporaries(r.out);
     r.use_cache = !options.cache_dir.empty();

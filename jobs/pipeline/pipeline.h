@@ -31,7 +31,8 @@ struct PipelineProgress {
 //   Prepare   field, lines, trace volume, normals, and the coherence a view draws, into the
 //             cache (no GL, no frames);
 //   Frames    the frames of PipelineOptions::frames, reading lines and volumes from the cache;
-//   Finalize  lines.vtk, coherence.vti and trace.vti, reading the cache.
+//   Finalize  lines.vtk, coherence.vti and trace.vti, reading the cache, and the videos, from
+//             the frame files the frames tasks left.
 // Frames and Finalize never build a cached artifact: one missing from the cache is an error.
 enum class PipelinePart { All, Prepare, Frames, Finalize };
 
@@ -96,15 +97,26 @@ struct PipelineResult {
 // when total() passes its memory limit.
 struct MemoryEstimate {
     std::uint64_t field = 0, lines = 0, coherence = 0, trace_volume = 0, normals = 0, frames = 0;
+    std::uint64_t video = 0;  // the encoder's frames and lookahead (kVideoBytesPerPixel)
     std::uint64_t total() const;
-    // "1234 MiB (field 3, lines 1100, coherence 20, trace volume 90, normals 0, frames 21)"
+    // "1234 MiB (field 3, lines 1100, coherence 20, trace volume 90, normals 0, frames 21,
+    // video 0)"
     std::string describe() const;
 };
 MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Box& field_box);
 
-// The files frame `frame` of the spec is written to, relative to out_dir
-// ("frames/frame_0007.png", or one per view: "frames/frame_0007_NAME.png"), PNG before EXR.
-std::vector<std::string> frame_files(const RenderSpec& spec, int frame);
+// The files of frame `frame` of the spec, relative to out_dir ("frames/frame_0007.png", or one
+// per view: "frames/frame_0007_NAME.png"), PNG before EXR: those the frames stage writes
+// (Written: PNG for png or a video, whose source they are; EXR for exr), or those still there
+// once the outputs stage has written the videos (Kept: a video's PNG frames go unless the spec
+// keeps PNG frames, output.png with output.frames).
+enum class FrameFiles { Written, Kept };
+std::vector<std::string> frame_files(const RenderSpec& spec, int frame,
+                                     FrameFiles which = FrameFiles::Written);
+
+// The videos of the spec, one per view, relative to out_dir: "video.mp4", or with several views
+// "video_NAME.mp4" (NAME as in the frame files); none without output.video.
+std::vector<std::string> video_files(const RenderSpec& spec);
 
 // Runs the spec. Throws Error: InvalidArgument for a spec the data cannot satisfy or an
 // unknown GL backend (before any stage runs), LimitExceeded for the memory estimate or when a

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "core/util/error.h"
@@ -169,6 +170,86 @@ TEST(PipelineParts, FrameFilesNameOneFilePerViewAndFormat) {
         frame_files(spec, 7),
         (std::vector<std::string>{"frames/frame_0007_a.png", "frames/frame_0007_a.exr",
                                   "frames/frame_0007_view0.png", "frames/frame_0007_view0.exr"}));
+}
+
+TEST(PipelineParts, FinalizeEncodesTheVideoFromTheFramesTasksFiles) {
+    // The particles of docs/examples/video.json, small: 6 frames, only the video kept.
+    const RenderSpec spec = parse_render_spec(R"({"version": 1, "field": "builtin:tornado:20",
+        "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.2], [0.3, 0.6, 0.5]]},
+        "volumes": {"trace": 24},
+        "views": [{"mode": "trace", "appearance": "particles", "thickness": 0.04}],
+        "animation": {"frames": 6, "orbit_deg_per_frame": 10, "l_offset_per_frame": 0.1},
+        "output": {"width": 32, "height": 24, "video": {"format": "webm", "fps": 12},
+                   "frames": false}})",
+                                              "test");
+    PipelineOptions whole;
+    whole.out_dir = dir_of("video_whole").string();
+    whole.backend = "osmesa";
+    const PipelineResult w = run_pipeline(spec, whole);
+    EXPECT_EQ(w.files, (std::vector<std::string>{"video.webm", "report.json"}));
+
+    const fs::path out = dir_of("video_parts");
+    PipelineOptions o;
+    o.out_dir = out.string();
+    o.backend = "osmesa";
+    o.cache_dir = (out / "cache").string();
+    o.report_path = (out / "r.json").string();
+    o.part = PipelinePart::Prepare;
+    run_pipeline(spec, o);
+    o.part = PipelinePart::Frames;
+    o.frames = std::pair{0, 3};
+    run_pipeline(spec, o);
+    EXPECT_TRUE(fs::exists(out / "frames" / "frame_0003.png"));  // the video's source, for now
+    EXPECT_FALSE(fs::exists(out / "video.webm"));
+    // Finalize before every frame is there: an error that names them, and no video.
+    o.part = PipelinePart::Finalize;
+    o.frames.reset();
+    try {
+        run_pipeline(spec, o);
+        ADD_FAILURE() << "finalized without frames 4-5";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::Io);
+        EXPECT_NE(e.message().find("frames 4-5 of 0-5 are not in frames/"), std::string::npos)
+            << e.what();
+    }
+    EXPECT_FALSE(fs::exists(out / "video.webm"));
+    o.part = PipelinePart::Frames;
+    o.frames = std::pair{4, 5};
+    run_pipeline(spec, o);
+    o.part = PipelinePart::Finalize;
+    o.frames.reset();
+    const PipelineResult fin = run_pipeline(spec, o);
+    EXPECT_EQ(fin.files, std::vector<std::string>{"video.webm"});
+    EXPECT_EQ(slurp(out / "video.webm"), slurp(fs::path(whole.out_dir) / "video.webm"));
+    EXPECT_FALSE(fs::exists(out / "frames" / "frame_0000.png"));  // frames: false
+    const auto report = nlohmann::json::parse(fin.report_json);
+    ASSERT_EQ(report["videos"].size(), 1u) << report.dump(2);
+    EXPECT_EQ(report["videos"][0]["frames"], 6);
+    EXPECT_EQ(report["videos"][0]["frame_rate"], "12/1");
+    fs::remove_all(out);
+    fs::remove_all(whole.out_dir);
+}
+
+TEST(PipelineParts, VideoFilesAndTheFrameFilesTheyKeep) {
+    RenderSpec spec = parts_spec();
+    EXPECT_TRUE(video_files(spec).empty());
+    spec.output.png = false;
+    spec.output.video = VideoSettings{};
+    // The PNG frames are written as the video's source, and not kept.
+    EXPECT_EQ(frame_files(spec, 2), std::vector<std::string>{"frames/frame_0002.png"});
+    EXPECT_TRUE(frame_files(spec, 2, FrameFiles::Kept).empty());
+    EXPECT_EQ(video_files(spec), std::vector<std::string>{"video.mp4"});
+    spec.output.png = true;
+    EXPECT_EQ(frame_files(spec, 2, FrameFiles::Kept), frame_files(spec, 2));
+    spec.output.frames = false;
+    EXPECT_TRUE(frame_files(spec, 2, FrameFiles::Kept).empty());
+    spec.views.push_back(spec.views[0]);
+    spec.views[0].name = "a";
+    spec.views[1].name = std::string(64, 'b');  // the longest name, whole in every file name
+    spec.output.video->format = VideoFormat::Webm;
+    EXPECT_EQ(video_files(spec),
+              (std::vector<std::string>{"video_a.webm", "video_" + spec.views[1].name + ".webm"}));
+    EXPECT_EQ(frame_files(spec, 2)[1], "frames/frame_0002_" + spec.views[1].name + ".png");
 }
 
 }  // namespace

@@ -128,6 +128,50 @@ TEST(Pipeline, CancellingStopsTheSeedingLoopAndWritesNoReport) {
     EXPECT_FALSE(fs::exists(fs::path(o.out_dir) / "report.json"));
 }
 
+TEST(Pipeline, CancellingTheVideoEncodeLeavesNoVideoAndKeepsItsFrames) {
+    std::atomic<bool> cancel{false};
+    const RenderSpec spec = parse_render_spec(R"({"version": 1, "field": "builtin:tornado:16",
+        "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.2]]},
+        "volumes": {"trace": 24},
+        "views": [{"mode": "trace", "thickness": 0.05}],
+        "animation": {"frames": 8, "orbit_deg_per_frame": 5},
+        "output": {"width": 32, "height": 24, "video": {}, "frames": false}})",
+                                              "test");
+    PipelineOptions o;
+    o.out_dir = out_dir("cancel_video").string();
+    o.backend = "osmesa";
+    o.cancel = &cancel;
+    int encoded = 0;
+    o.progress = [&](const PipelineProgress& p) {
+        if (p.stage == "outputs" && p.fraction > 0 && ++encoded == 3) cancel = true;
+    };
+    try {
+        run_pipeline(spec, o);
+        FAIL() << "not cancelled";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::Cancelled);
+        EXPECT_EQ(e.context(), "outputs");
+    }
+    EXPECT_EQ(encoded, 3);  // stopped at the next frame
+    std::vector<std::string> left;
+    for (const auto& e : fs::directory_iterator(o.out_dir)) left.push_back(e.path().filename());
+    EXPECT_EQ(left, std::vector<std::string>{"frames"}) << "a video, a temporary or a report";
+    // The frames stay until a video is complete: a run that finishes can still encode them.
+    EXPECT_TRUE(fs::exists(fs::path(o.out_dir) / "frames" / "frame_0007.png"));
+    fs::remove_all(o.out_dir);
+}
+
+TEST(Pipeline, TheMemoryEstimateCountsTheVideoEncoder) {
+    RenderSpec spec = small_spec();
+    const MemoryEstimate without = estimate_memory(spec, {24, 24, 24}, Box{{0, 0, 0}, {1, 1, 1}});
+    EXPECT_EQ(without.video, 0u);
+    spec.output.video = VideoSettings{};
+    const MemoryEstimate with = estimate_memory(spec, {24, 24, 24}, Box{{0, 0, 0}, {1, 1, 1}});
+    EXPECT_EQ(with.video, 32u * 24 * kVideoBytesPerPixel);
+    EXPECT_EQ(with.total(), without.total() + with.video);
+    EXPECT_NE(with.describe().find(", video 0)"), std::string::npos) << with.describe();
+}
+
 TEST(Pipeline, ACancelBeforeTheFirstStageNamesIt) {
     // A job cancelled before it reported any progress (a DELETE racing the job's start) still
     // says where it stopped.

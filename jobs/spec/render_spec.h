@@ -15,6 +15,7 @@
 #include "core/render/raycaster.h"
 #include "core/seeding/coherence_seeder.h"
 #include "core/streamline/streamline.h"
+#include "core/video/video_writer.h"
 
 namespace tracevol {
 
@@ -117,6 +118,10 @@ struct OutputSpec {
     bool png = true;
     bool exr = false;
     int width = 640, height = 480;  // every view's frame size
+    // One video per view, encoded from the PNG frames in the outputs stage.
+    std::optional<VideoSettings> video;
+    // False (with a video): no frame file is kept, only the videos.
+    bool frames = true;
     bool lines_vtk = false;
     bool coherence_vti = false;
     bool trace_vti = false;

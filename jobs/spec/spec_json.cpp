@@ -5,8 +5,10 @@
 #include <cmath>
 #include <filesystem>
 #include <limits>
+#include <optional>
 #include <set>
 #include <string_view>
+#include <tuple>
 #include <utility>
 
 #include "core/field/builtin/analytic_field.h"
@@ -231,6 +233,7 @@ const Range kCoherenceK = left_open(0, 10);
 const Range kFovDeg = open(0, 180);
 const Range kLOffsetPerFrame = closed(-100, 100);
 const Range kOrbitDeg = closed(-360, 360);
+const Range kVideoFps = left_open(0, 240);
 constexpr int kMaxVolume = 2048;  // GL 4.5 guarantees 3D textures of 2048 per axis
 constexpr int kMaxTexture = 2048;
 constexpr int kMaxViews = 64;
@@ -644,6 +647,7 @@ const Names<Integrator> kIntegrators = {{"dp54", Integrator::DormandPrince54},
                                         {"rk4-angle", Integrator::Rk4AngleAdaptive}};
 const Names<Direction> kDirections = {
     {"both", Direction::Both}, {"forward", Direction::Forward}, {"backward", Direction::Backward}};
+const Names<VideoFormat> kVideoFormats = {{"mp4", VideoFormat::Mp4}, {"webm", VideoFormat::Webm}};
 const Names<RenderMode> kModes = {{"trace", RenderMode::Trace},
                                   {"coherence_slice", RenderMode::CoherenceSlice},
                                   {"coherence_volume", RenderMode::CoherenceVolume},
@@ -1249,25 +1253,55 @@ void check_animation(Checker& c, const Json* v, AnimationSpec* a) {
     o.finish();
 }
 
+void check_video(Checker& c, const Json& v, const std::string& ptr,
+                 std::optional<VideoSettings>* out) {
+    if (v.is_null()) return;  // no video, as when the key is left out
+    const Json* j = object_or_null(c, &v, ptr);
+    if (!j) return;
+    VideoSettings video;
+    Obj o(c, *j, ptr);
+    o.choice("format", kVideoFormats, &video.format);
+    o.number("fps", kVideoFps, &video.fps);
+    o.integer("quality", 0, 100, &video.quality);
+    o.finish();
+    *out = video;
+}
+
 void check_output(Checker& c, const Json* v, OutputSpec* out) {
     const std::string ptr = "/output";
     const Json* j = object_or_null(c, v, ptr);
     if (!j) return;
     Obj o(c, *j, ptr);
-    o.boolean("png", &out->png);
-    o.boolean("exr", &out->exr);
+    const bool png_given = o.boolean("png", &out->png);
+    const bool exr_given = o.boolean("exr", &out->exr);
     o.integer("width", 1, 8192, &out->width);
     o.integer("height", 1, 8192, &out->height);
     o.boolean("lines_vtk", &out->lines_vtk);
     o.boolean("coherence_vti", &out->coherence_vti);
     o.boolean("trace_vti", &out->trace_vti);
+    const Json* video = o.get("video");
+    const bool video_given = video && !video->is_null();  // even one with errors of its own
+    if (video) check_video(c, *video, o.at("video"), &out->video);
+    o.boolean("frames", &out->frames);
     o.finish();
+    if (!out->frames) {
+        // Only the videos keep the frames then: PNG and EXR frame files are not kept.
+        if (!video_given)
+            c.error(
+                o.at("frames"),
+                "false keeps no frame file, which only makes sense with a video (output.video)");
+        for (auto [key, given, value] :
+             {std::tuple{"png", png_given, out->png}, std::tuple{"exr", exr_given, out->exr}})
+            if (given && value)
+                c.error(o.at(key), "has no effect with frames false (only the videos are kept)");
+    }
     // No frames is fine for a job that only wants lines or volumes (no GL context is made);
     // a spec that writes nothing at all is a mistake.
-    if (!out->png && !out->exr && !out->lines_vtk && !out->coherence_vti && !out->trace_vti)
+    if (!out->png && !out->exr && !out->video && !out->lines_vtk && !out->coherence_vti &&
+        !out->trace_vti && !video_given)
         c.error(ptr,
-                "png, exr, lines_vtk, coherence_vti and trace_vti are all false: nothing would be "
-                "written");
+                "png, exr, video, lines_vtk, coherence_vti and trace_vti are all off: nothing "
+                "would be written");
 }
 
 void check_document(Checker& c, const Json& j, RenderSpec* spec) {
@@ -1773,13 +1807,22 @@ nlohmann::ordered_json resolved_spec_json(const RenderSpec& spec) {
                       {"orbit_deg_per_frame", a.orbit_deg_per_frame},
                       {"orbit_axis", vec_json(a.orbit_axis)}};
     const OutputSpec& o = spec.output;
-    j["output"] = {{"png", o.png},
-                   {"exr", o.exr},
-                   {"width", o.width},
-                   {"height", o.height},
-                   {"lines_vtk", o.lines_vtk},
-                   {"coherence_vti", o.coherence_vti},
-                   {"trace_vti", o.trace_vti}};
+    Json& out = j["output"] = Json::object();
+    if (o.frames) {  // with frames false they have no effect (only the videos are kept)
+        out["png"] = o.png;
+        out["exr"] = o.exr;
+    }
+    out["width"] = o.width;
+    out["height"] = o.height;
+    out["lines_vtk"] = o.lines_vtk;
+    out["coherence_vti"] = o.coherence_vti;
+    out["trace_vti"] = o.trace_vti;
+    if (o.video) {
+        out["video"] = {{"format", std::string(to_string(o.video->format))},
+                        {"fps", o.video->fps},
+                        {"quality", o.video->quality}};
+        out["frames"] = o.frames;
+    }
     return j;
 }
 
@@ -2053,7 +2096,9 @@ std::vector<SpecError> check_spec_files(const RenderSpec& spec) {
 }
 
 // Views draw only when frames are written.
-static bool spec_draws_frames(const RenderSpec& spec) { return spec.output.png || spec.output.exr; }
+static bool spec_draws_frames(const RenderSpec& spec) {
+    return spec.output.png || spec.output.exr || spec.output.video.has_value();
+}
 
 bool spec_uses_coherence_volume(const RenderSpec& spec) {
     if (spec.lines.source == LinesSource::Automatic || spec.output.coherence_vti) return true;

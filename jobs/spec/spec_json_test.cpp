@@ -317,14 +317,73 @@ TEST(SpecJson, MissingAndInconsistent) {
               "/views/0/name: \"a b\" is not 1 to 64 letters, digits, '_' or '-' (it names "
               "files)");
     EXPECT_EQ(only_error(R"({"version": 1, "output": {"png": false}})"),
-              "/output: png, exr, lines_vtk, coherence_vti and trace_vti are all false: nothing "
-              "would be written");
+              "/output: png, exr, video, lines_vtk, coherence_vti and trace_vti are all off: "
+              "nothing would be written");
     // Lines or volumes alone are a valid job (no GL context is made for it).
     EXPECT_TRUE(check(R"({"version": 1, "output": {"png": false, "lines_vtk": true}})").empty());
     EXPECT_EQ(only_error(R"({"version": 1, "field": "flow.raw"})").substr(0, 48),
               "/field: headerless .raw files need a layout that");
     EXPECT_EQ(only_error(R"({"version": 1, "field": "builtin:tornado:64:q=1"})").substr(0, 15),
               "/field: builtin");
+}
+
+TEST(SpecJson, VideoKeysDefaultsAndErrors) {
+    RenderSpec spec;
+    ASSERT_TRUE(check(R"({"version": 1, "output": {"video": {}}})", &spec).empty());
+    ASSERT_TRUE(spec.output.video.has_value());
+    EXPECT_EQ(spec.output.video->format, VideoFormat::Mp4);
+    EXPECT_EQ(spec.output.video->fps, 24);
+    EXPECT_EQ(spec.output.video->quality, 65);
+    EXPECT_TRUE(spec.output.frames);
+    EXPECT_EQ(resolved_spec_json(spec)["output"]["video"],
+              Json({{"format", "mp4"}, {"fps", 24}, {"quality", 65}}));
+    // null is no video; without one, frames and video are not echoed.
+    ASSERT_TRUE(check(R"({"version": 1, "output": {"video": null}})", &spec).empty());
+    EXPECT_FALSE(spec.output.video.has_value());
+    EXPECT_FALSE(resolved_spec_json(spec)["output"].contains("video"));
+    EXPECT_FALSE(resolved_spec_json(spec)["output"].contains("frames"));
+
+    // Only the video: png and exr are not echoed (they have no effect).
+    ASSERT_TRUE(check(R"({"version": 1, "output": {"video": {"format": "webm", "fps": 29.97,
+        "quality": 90}, "frames": false}})",
+                      &spec)
+                    .empty());
+    EXPECT_EQ(spec.output.video->format, VideoFormat::Webm);
+    EXPECT_EQ(spec.output.video->fps, 29.97);
+    EXPECT_FALSE(spec.output.frames);
+    const Json out = resolved_spec_json(spec)["output"];
+    EXPECT_FALSE(out.contains("png"));
+    EXPECT_EQ(out["frames"], false);
+    // A video is a frame output: the views draw, the volumes they need are built.
+    EXPECT_TRUE(spec_uses_trace_volume(spec));
+    ASSERT_TRUE(check(R"({"version": 1, "volumes": {"trace": 64},
+        "output": {"png": false, "video": {}}})")
+                    .empty());
+
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"video": {"format": "avi"}}})"),
+              "/output/video/format: expected one of \"mp4\", \"webm\", got \"avi\"");
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"video": {"fps": 0}}})"),
+              "/output/video/fps: 0 is not in (0, 240]");
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"video": {"fps": -24}}})"),
+              "/output/video/fps: -24 is not in (0, 240]");
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"video": {"quality": 101}}})"),
+              "/output/video/quality: 101 is not in [0, 100]");
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"video": {"codec": "h264"}}})").substr(0, 34),
+              "/output/video/codec: unknown key (");
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"video": "mp4"}})"),
+              "/output/video: expected an object, got \"mp4\"");
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"frames": false}})"),
+              "/output/frames: false keeps no frame file, which only makes sense with a video "
+              "(output.video)");
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"video": {}, "frames": false,
+        "exr": true}})"),
+              "/output/exr: has no effect with frames false (only the videos are kept)");
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"video": {}, "frames": false,
+        "png": true}})"),
+              "/output/png: has no effect with frames false (only the videos are kept)");
+    // A video with errors of its own is still a video: no "nothing would be written" on top.
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"png": false, "video": {"fps": 0}}})"),
+              "/output/video/fps: 0 is not in (0, 240]");
 }
 
 TEST(SpecJson, DuplicateKey) {
@@ -554,6 +613,8 @@ std::vector<std::string> variant_specs() {
         R"({"version": 1, "field": "data/flow.vti", "output": {"coherence_vti": true,
             "trace_vti": true, "exr": true}})",
         R"({"version": 1, "field": {"source": "data/flow.vtu", "resample": {"dims": [32, 32, 8]}}})",
+        R"({"version": 1, "output": {"video": {}}})",
+        R"({"version": 1, "output": {"video": {"format": "webm"}, "frames": false}})",
     };
 }
 
