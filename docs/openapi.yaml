@@ -258,6 +258,8 @@ components:
         application/octet-stream: {schema: {type: string, format: binary, description: lines.vtk (VTK legacy POLYDATA)}}
         image/png: {schema: {type: string, format: binary}}
         image/x-exr: {schema: {type: string, format: binary}}
+        video/mp4: {schema: {type: string, format: binary, description: "video.mp4 (H.264), output.video"}}
+        video/webm: {schema: {type: string, format: binary, description: "video.webm (VP9), output.video"}}
     ArtifactPart:
       description: Part of the file (Range)
       headers:
@@ -270,6 +272,8 @@ components:
         application/octet-stream: {schema: {type: string, format: binary}}
         image/png: {schema: {type: string, format: binary}}
         image/x-exr: {schema: {type: string, format: binary}}
+        video/mp4: {schema: {type: string, format: binary, description: a byte range of a video, for seeking}}
+        video/webm: {schema: {type: string, format: binary}}
     Archive:
       description: "Every output as one uncompressed ustar archive {id}.tar, entries under {id}/"
       headers:
@@ -573,7 +577,7 @@ paths:
       - {$ref: '#/components/parameters/IfRange'}
     get:
       operationId: getArtifact
-      summary: "A file the job wrote, by its name in the report's files (report.json, lines.vtk, coherence.vti, trace.vti, frames/...)"
+      summary: "A file the job wrote, by its name in the report's files (report.json, lines.vtk, coherence.vti, trace.vti, frames/..., video.mp4 or video.webm); Range requests let a browser seek in a video"
       responses:
         "200": {$ref: '#/components/responses/Artifact'}
         "206": {$ref: '#/components/responses/ArtifactPart'}

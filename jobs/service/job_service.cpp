@@ -123,6 +123,9 @@ std::string content_type_of(const std::string& name) {
     if (ext == ".png") return "image/png";
     if (ext == ".exr") return "image/x-exr";
     if (ext == ".json") return "application/json";
+    // Videos: a browser's <video> plays them and seeks with Range requests (docs/api.md).
+    if (ext == ".mp4") return "video/mp4";
+    if (ext == ".webm") return "video/webm";
     if (ext == ".vti" || ext == ".vtr" || ext == ".vts" || ext == ".vtu") return "application/xml";
     return "application/octet-stream";
 }

@@ -530,7 +530,8 @@ def spec(frames=2, **output):
         "output": out}).encode()
 
 
-FULL_SPEC = spec(2, exr=True, lines_vtk=True, trace_vti=True, coherence_vti=True)
+FULL_SPEC = spec(2, exr=True, lines_vtk=True, trace_vti=True, coherence_vti=True,
+                 video={"format": "mp4", "fps": 12})
 LONG_SPEC = spec(5000)  # runs for minutes unless cancelled
 QUEUED_SPEC = spec(1)
 UPLOAD_SPEC = json.dumps({"version": 1, "field": "uploaded.vtk",
@@ -746,7 +747,7 @@ def exercise(ck, c, args):
                         "application/octet-stream"), ("trace.vti", "application/xml"),
                         ("coherence.vti", "application/xml"),
                         ("frames/frame_0000.png", "image/png"),
-                        ("frames/frame_0000.exr", "image/x-exr")):
+                        ("frames/frame_0000.exr", "image/x-exr"), ("video.mp4", "video/mp4")):
         target = f"{base}/artifacts/{name}"
         r = check(name, "getArtifact", target, c.request("GET", target), 200)
         full[name] = r
@@ -764,6 +765,15 @@ def exercise(ck, c, args):
                                 or r.body != lines.body[first:last + 1]):
             ck.fail(f"Range {rng}", f"Content-Range {r.header('content-range')} (want {want}) "
                     "or a body that is not that slice")
+    # A video, as a browser seeks in it.
+    video = full["video.mp4"].body
+    r = check("video Range", "getArtifact", f"{base}/artifacts/video.mp4",
+              c.request("GET", f"{base}/artifacts/video.mp4", headers={"Range": "bytes=32-95"}),
+              206)
+    if r.status == 206 and (r.header("content-range") != f"bytes 32-95/{len(video)}"
+                            or r.body != video[32:96]):
+        ck.fail("video Range", f"Content-Range {r.header('content-range')} or a body that is not "
+                "bytes 32-95 of the video")
     r = check("Range past the end", "getArtifact", f"{base}/artifacts/trace.vti",
               c.request("GET", f"{base}/artifacts/trace.vti",
                         headers={"Range": "bytes=999999999-"}), 416)

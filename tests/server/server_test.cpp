@@ -1,6 +1,8 @@
 // Server tests: the real `tracevol serve` binary on loopback (port 0), driven over HTTP with
 // cpp-httplib's client — submissions (JSON and multipart uploads), errors with their statuses,
 // limits, cancellation, concurrency and a SIGKILL in the middle of a job.
+#include <tuple>
+
 #include "tests/server/server_support.h"
 
 namespace {
@@ -100,6 +102,51 @@ TEST_F(ServerTest, ExrFramesAndRangeRequests) {
     EXPECT_EQ(part->status, 206);
     EXPECT_EQ(part->body, exr->body.substr(0, 4));
     EXPECT_EQ(c.Get("/v1/jobs/" + id + "/frames/0?format=tiff")->status, 400);
+}
+
+// A browser's <video> seeks with Range requests: the video is an artifact with byte ranges.
+TEST_F(ServerTest, AVideoIsAnArtifactABrowserCanSeekIn) {
+    Server s(dir_ / "data");
+    auto c = s.client();
+    std::string video = spec(4);
+    video.replace(video.find("\"output\": {"), 11,
+                  "\"output\": {\"video\": {\"fps\": 8}, \"frames\": false, ");
+    const std::string id = submit(c, video);
+    const json done = wait_state(c, id, {"succeeded", "failed"});
+    ASSERT_EQ(done["state"], "succeeded") << done.dump();
+    ASSERT_EQ(done["report"]["videos"].size(), 1u) << done["report"].dump();
+    EXPECT_EQ(done["report"]["videos"][0]["path"], "video.mp4");
+    EXPECT_TRUE(body(c.Get("/v1/jobs/" + id + "/frames"))["frames"].empty());  // only the video
+    const std::string url = "/v1/jobs/" + id + "/artifacts/video.mp4";
+    auto whole = c.Get(url);
+    ASSERT_TRUE(whole);
+    EXPECT_EQ(whole->status, 200);
+    EXPECT_EQ(whole->get_header_value("Content-Type"), "video/mp4");
+    EXPECT_EQ(whole->get_header_value("Accept-Ranges"), "bytes");
+    const std::size_t size = whole->body.size();
+    EXPECT_EQ(size, done["report"]["videos"][0]["bytes"].get<std::size_t>());
+    EXPECT_EQ(whole->body.substr(4, 4), "ftyp");  // an MP4 box
+    // A range in the middle, an open end and a suffix: 206 with exactly those bytes.
+    for (const auto& [range, first, last] :
+         {std::tuple{std::string("bytes=100-199"), std::size_t(100), std::size_t(199)},
+          std::tuple{"bytes=" + std::to_string(size - 10) + "-", size - 10, size - 1},
+          std::tuple{std::string("bytes=-16"), size - 16, size - 1}}) {
+        auto part = c.Get(url, {{"Range", range}});
+        ASSERT_TRUE(part);
+        EXPECT_EQ(part->status, 206) << range;
+        EXPECT_EQ(part->get_header_value("Content-Range"), "bytes " + std::to_string(first) + "-" +
+                                                               std::to_string(last) + "/" +
+                                                               std::to_string(size))
+            << range;
+        EXPECT_EQ(part->get_header_value("Content-Type"), "video/mp4");
+        EXPECT_TRUE(part->body == whole->body.substr(first, last - first + 1)) << range;
+    }
+    // Past the end: 416 with the size.
+    auto beyond = c.Get(url, {{"Range", "bytes=" + std::to_string(size) + "-"}});
+    ASSERT_TRUE(beyond);
+    EXPECT_EQ(beyond->status, 416);
+    EXPECT_EQ(beyond->get_header_value("Content-Range"), "bytes */" + std::to_string(size));
+    EXPECT_EQ(body(beyond)["error"], "range_not_satisfiable");
 }
 
 TEST_F(ServerTest, UnknownJobsAndRoutesAreJsonErrors) {
