@@ -1,4 +1,6 @@
 # End-to-end tests: run the real `tracevol` binary on builtin fields and fixture files.
+find_program(TRACEVOL_FFPROBE ffprobe)
+find_program(TRACEVOL_FFMPEG ffmpeg)
 file(GLOB e2e_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/*_test.cpp)
 if(e2e_tests)
   add_executable(tracevol_e2e_tests ${e2e_tests})
@@ -9,7 +11,9 @@ if(e2e_tests)
     TRACEVOL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
     TRACEVOL_DOCS_DIR="${TRACEVOL_ROOT}/docs"
     TRACEVOL_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden"
-    TRACEVOL_GOLDEN_OUT="${CMAKE_BINARY_DIR}/golden_out")
+    TRACEVOL_GOLDEN_OUT="${CMAKE_BINARY_DIR}/golden_out"
+    # ffprobe and ffmpeg read the videos back (the ffmpeg package, docker/deps.txt's test role).
+    TRACEVOL_FFPROBE="${TRACEVOL_FFPROBE}" TRACEVOL_FFMPEG="${TRACEVOL_FFMPEG}")
   add_dependencies(tracevol_e2e_tests tracevol)
   gtest_discover_tests(tracevol_e2e_tests PROPERTIES LABELS e2e DISCOVERY_TIMEOUT 60)
 endif()

@@ -1,7 +1,8 @@
-// End-to-end: which processes load OpenImageIO. `tracevol` opens its image module
+// End-to-end: which processes load OpenImageIO and FFmpeg. `tracevol` opens its image module
 // (libtracevol_image_oiio.so, and through it OpenImageIO's ~260 libraries) only to read or
 // write an image, so every command that writes none starts without it; a render loads it on a
-// thread and says in report.json what that cost. The dynamic loader itself says what it
+// thread and says in report.json what that cost; the video module (FFmpeg) is opened only to
+// write a video. The dynamic loader itself says what it
 // loaded (LD_DEBUG=files lists every object, those opened with dlopen included), so the
 // binary needs no test-only flag.
 #include <gtest/gtest.h>
@@ -61,7 +62,45 @@ TEST(Startup, CommandsThatWriteNoImageNeverLoadOpenImageIo) {
         ASSERT_TRUE(loaded(r, "libstdc++.so.6")) << args << ": no LD_DEBUG output";
         EXPECT_FALSE(loaded(r, "libtracevol_image_oiio.so")) << args;
         EXPECT_FALSE(loaded(r, "libOpenImageIO")) << args;
+        EXPECT_FALSE(loaded(r, "libtracevol_video_ffmpeg.so")) << args;
+        EXPECT_FALSE(loaded(r, "libavcodec.so")) << args;
     }
+}
+
+// FFmpeg's libraries come with the video module, which only a render with a video opens. (A
+// render that writes PNG frames maps libavcodec all the same: OpenImageIO links it.)
+TEST(Startup, OnlyARenderWithAVideoLoadsTheVideoModule) {
+    const fs::path dir = work_dir();
+    Result r = traced_run(dir, "render " + one_line_spec(dir) + " --no-cache --quiet --out " +
+                                   (dir / "frames").string());
+    ASSERT_EQ(r.status, 0) << r.out;
+    ASSERT_TRUE(loaded(r, "libtracevol_image_oiio.so"));  // the loader did report
+    EXPECT_FALSE(loaded(r, "libtracevol_video_ffmpeg.so"));
+    EXPECT_TRUE(nlohmann::json::parse(slurp(dir / "frames" / "report.json"))["video_io"].is_null());
+
+    const fs::path lines = dir / "lines_only.json";
+    std::ofstream(lines) << R"({"version": 1, "field": "builtin:tornado:16",
+        "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5]]},
+        "output": {"png": false, "lines_vtk": true}})";
+    r = traced_run(
+        dir, "render " + lines.string() + " --no-cache --quiet --out " + (dir / "lines").string());
+    ASSERT_EQ(r.status, 0) << r.out;
+    ASSERT_TRUE(loaded(r, "libstdc++.so.6"));
+    EXPECT_FALSE(loaded(r, "libavcodec.so"));
+    EXPECT_FALSE(loaded(r, "libtracevol_video_ffmpeg.so"));
+
+    const fs::path video = dir / "video.json";
+    std::ofstream(video) << R"({"version": 1, "field": "builtin:tornado:16",
+        "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5]]},
+        "views": [{"mode": "trace"}],
+        "output": {"width": 16, "height": 16, "video": {}, "frames": false}})";
+    r = traced_run(
+        dir, "render " + video.string() + " --no-cache --quiet --out " + (dir / "video").string());
+    ASSERT_EQ(r.status, 0) << r.out;
+    EXPECT_TRUE(loaded(r, "libtracevol_video_ffmpeg.so"));
+    const auto j = nlohmann::json::parse(slurp(dir / "video" / "report.json"));
+    EXPECT_EQ(j["video_io"]["module"], "libtracevol_video_ffmpeg.so") << j["video_io"].dump();
+    EXPECT_EQ(j["video_io"]["library"].get<std::string>().rfind("libavformat ", 0), 0u);
 }
 
 TEST(Startup, ARenderLoadsTheModuleAndReportsWhatItCost) {
