@@ -4,7 +4,10 @@
 #     and report.json merges the tasks (nodes, job ids, timings);
 #  2. a cancelled array task, then --resume: only its frames are rendered again;
 #  3. a prepare job that fails (a bad field) fails the chain, its error in report.json;
-#  4. `tracevol cancel DIR` ends the chain, and `submit --wait` exits 1.
+#  4. `tracevol cancel DIR` ends the chain, and `submit --wait` exits 1;
+#  5. a spec with a video and "frames": false: finalize encodes the video from the tasks'
+#     frames, byte-equal to a local render's, and removes the frames; status and --resume
+#     count them as present.
 # Usage: run_slurm_tests.sh TRACEVOL REPO_ROOT. Exit 77 (skipped) when not root or without
 # slurm-wlm outside CI. The cluster is stopped at exit, whatever failed.
 set -uo pipefail
@@ -145,6 +148,37 @@ ids=$(/usr/bin/python3 -c 'import json,sys; print(",".join(json.load(open(sys.ar
     || fail "jobs left after cancel: $(squeue -h -j "$ids")"
 "$bin" status "$out4" | grep -q "state: failed" && pass "status of a cancelled chain: failed" \
     || { fail "status after cancel"; "$bin" status "$out4"; }
+
+# ---- 5. a video, encoded by finalize from the frames tasks' files ---------------------------
+/usr/bin/python3 - "$data/spec.json" "$data/video.json" <<'PY'
+import json, sys
+j = json.load(open(sys.argv[1]))
+j["output"]["video"] = {"format": "webm", "fps": 8}
+j["output"]["frames"] = False
+json.dump(j, open(sys.argv[2], "w"), indent=2)
+PY
+"$bin" render "$data/video.json" --quiet --no-cache --out "$work/local video" || fail "local video render"
+out5="$work/out five"
+if "$bin" submit "$data/video.json" --to slurm --out "$out5" --tasks 3 --wait >"$work/submit5.txt" 2>&1; then
+    pass "a video chain: --wait exits 0"
+else
+    fail "video chain"; cat "$work/submit5.txt"; tail -5 "$out5"/.tracevol/logs/* 2>/dev/null
+fi
+cmp -s "$out5/video.webm" "$work/local video/video.webm" \
+    && pass "finalize's video is byte-equal to a local render's" || fail "the chain's video differs"
+[[ ! -d $out5/frames ]] && pass "frames: false: no frame left" || fail "frames left: $(ls "$out5/frames" | head -3)"
+/usr/bin/python3 - "$out5/report.json" <<'PY' && pass "report.json lists the video" || fail "video report"
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert r["status"] == "ok", r
+assert r["files"] == ["video.webm", "report.json"], r["files"]
+v = r["videos"][0]
+assert v["codec"] == "vp9" and v["frames"] == 8 and v["frame_rate"] == "8/1", v
+PY
+"$bin" status "$out5" | grep -q "frames: 8 of 8 present" && pass "status: the video holds every frame" \
+    || { fail "status of the video chain"; "$bin" status "$out5"; }
+"$bin" submit --resume "$out5" | grep -q "nothing missing" && pass "resume: nothing missing" \
+    || fail "resume of a finished video chain"
 
 echo "slurm tests: $failures failure(s)"
 [[ $failures -eq 0 ]]
