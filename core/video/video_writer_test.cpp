@@ -5,18 +5,16 @@
 #include "core/video/video_writer.h"
 
 #include <gtest/gtest.h>
-#include <sys/wait.h>
 
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <map>
-#include <sstream>
 #include <string>
 
 #include "core/image/image_io.h"
 #include "core/testing/scratch_dir.h"
+#include "core/testing/video_probe.h"
 #include "core/util/error.h"
 #include "core/video/video_module.h"
 
@@ -25,6 +23,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using VideoWriterTest = test_support::ScratchDirTest;
+using test_support::probe_video;
 
 // A smooth, render-like frame: a gradient with a bright disc that moves with `index`.
 Image test_frame(int width, int height, int index) {
@@ -43,63 +42,24 @@ Image test_frame(int width, int height, int index) {
     return quantized_8bit(im);
 }
 
-// PSNR over the colour channels, in dB, of two images of one size (both opaque).
-double rgb_psnr(const Image& a, const Image& b) {
-    double sum = 0;
-    for (std::size_t p = 0; p < pixel_count(a); ++p)
-        for (int c = 0; c < 3; ++c) {
-            const double d = a.rgba[4 * p + c] - b.rgba[4 * p + c];
-            sum += d * d;
-        }
-    const double mse = sum / (3.0 * pixel_count(a));
-    return mse == 0 ? INFINITY : 10 * std::log10(1 / mse);
-}
-
-// The image's top-left width x height.
-Image cropped(const Image& im, int width, int height) {
-    Image out = make_image(width, height);
-    for (int y = 0; y < height; ++y)
-        for (int x = 0; x < width; ++x)
-            for (int c = 0; c < 4; ++c)
-                out.rgba[4 * (std::size_t(y) * width + x) + c] =
-                    im.rgba[4 * (std::size_t(y) * im.width + x) + c];
-    return out;
-}
-
-std::string run(const std::string& cmd) {
-    std::string out;
-    FILE* p = ::popen(cmd.c_str(), "r");
-    if (!p) return out;
-    char buf[4096];
-    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
-    ::pclose(p);
-    return out;
-}
-
-// ffprobe's view of the first video stream, the frames counted by decoding them.
-std::map<std::string, std::string> probe(const std::string& path) {
-    std::map<std::string, std::string> kv;
-    const std::string tool = TRACEVOL_FFPROBE;
-    EXPECT_FALSE(tool.empty() || tool.find("NOTFOUND") != std::string::npos)
-        << "no ffprobe: install the ffmpeg package (docker/deps.txt, role test)";
-    std::istringstream in(run(tool +
-                              " -v error -count_frames -select_streams v:0 -show_entries "
-                              "stream=codec_name,width,height,r_frame_rate,nb_read_frames,"
-                              "pix_fmt,color_space -of default=noprint_wrappers=1 '" +
-                              path + "'"));
-    for (std::string line; std::getline(in, line);)
-        if (const auto eq = line.find('='); eq != std::string::npos)
-            kv[line.substr(0, eq)] = line.substr(eq + 1);
-    return kv;
-}
-
-// The first frame as ffmpeg decodes it.
 Image first_frame(const std::string& video, const fs::path& dir) {
-    const std::string tool = TRACEVOL_FFMPEG;
-    const std::string png = (dir / "decoded.png").string();
-    const std::string cmd = tool + " -v error -y -i '" + video + "' -frames:v 1 '" + png + "'";
-    EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
-    return read_image(png);
+    return test_support::decode_first_frame(video, (dir / "decoded.png").string());
+}
+
+double rgb_psnr(const Image& a, const Image& b) {
+    return test_support::rgb_psnr(a, b, b.width, b.height);
+}
+
+// The Error that body() throws; fails the test when it throws none.
+template <typename Body>
+Error error_of(Body&& body) {
+    try {
+        body();
+    } catch (const Error& e) {
+        return e;
+    }
+    ADD_FAILURE() << "no Error thrown";
+    return Error(ErrorKind::Internal, "", "");
 }
 
 VideoInfo encode(const std::string& path, int frames, int w, int h, VideoSettings s) {
@@ -129,7 +89,7 @@ TEST_F(VideoWriterTest, Mp4IsH264WithTheFramesSizeAndRate) {
     EXPECT_EQ(info.frames, 12);
     EXPECT_FALSE(info.padded);
     EXPECT_EQ(info.bytes, fs::file_size(path));
-    auto p = probe(path);
+    auto p = probe_video(path);
     EXPECT_EQ(p["codec_name"], "h264");
     EXPECT_EQ(p["width"], "96");
     EXPECT_EQ(p["height"], "72");
@@ -148,7 +108,7 @@ TEST_F(VideoWriterTest, WebmIsVp9WithTheFramesSizeAndRate) {
     EXPECT_EQ(info.codec, "vp9");
     EXPECT_EQ(info.crf, 22);  // 63 * 35 / 100, rounded
     EXPECT_EQ(info.frames, 12);
-    auto p = probe(path);
+    auto p = probe_video(path);
     EXPECT_EQ(p["codec_name"], "vp9");
     EXPECT_EQ(p["width"], "96");
     EXPECT_EQ(p["height"], "72");
@@ -165,17 +125,17 @@ TEST_F(VideoWriterTest, OddSizesArePaddedForH264AndKeptForVp9) {
     EXPECT_TRUE(a.padded);
     EXPECT_EQ(a.width, 96);
     EXPECT_EQ(a.height, 72);
-    auto p = probe(mp4);
+    auto p = probe_video(mp4);
     EXPECT_EQ(p["width"], "96");
     EXPECT_EQ(p["height"], "72");
     EXPECT_EQ(p["nb_read_frames"], "3");
     // The frame itself is the top-left 95 x 71, the padding a copy of its edge.
     const Image decoded = first_frame(mp4, dir_);
-    EXPECT_GE(rgb_psnr(cropped(decoded, 95, 71), test_frame(95, 71, 0)), 35.0);
+    EXPECT_GE(test_support::rgb_psnr(decoded, test_frame(95, 71, 0), 95, 71), 35.0);
 
     const VideoInfo b = encode(webm, 3, 95, 71, {VideoFormat::Webm, 24, 65});
     EXPECT_FALSE(b.padded);
-    p = probe(webm);
+    p = probe_video(webm);
     EXPECT_EQ(p["width"], "95");
     EXPECT_EQ(p["height"], "71");
     EXPECT_GE(rgb_psnr(first_frame(webm, dir_), test_frame(95, 71, 0)), 35.0);
@@ -218,29 +178,25 @@ TEST_F(VideoWriterTest, TransparentPixelsShowTheBackground) {
 
 TEST_F(VideoWriterTest, ASourceThatFailsLeavesNoFile) {
     const std::string path = (dir_ / "stopped.mp4").string();
-    try {
+    const Error e = error_of([&] {
         write_video(path, 10, 64, 48, {}, {0, 0, 0}, [&](int i) {
             if (i == 4) throw Error(ErrorKind::Cancelled, "frames", "cancelled");
             return test_frame(64, 48, i);
         });
-        ADD_FAILURE() << "no error";
-    } catch (const Error& e) {
-        EXPECT_EQ(e.kind(), ErrorKind::Cancelled);
-    }
+    });
+    EXPECT_EQ(e.kind(), ErrorKind::Cancelled);
     EXPECT_TRUE(fs::is_empty(dir_)) << "a temporary or the video was left";
 }
 
 TEST_F(VideoWriterTest, AFrameOfAnotherSizeIsAnError) {
     const std::string path = (dir_ / "sizes.webm").string();
-    try {
+    const Error e = error_of([&] {
         write_video(path, 2, 64, 48, {VideoFormat::Webm, 24, 65}, {0, 0, 0},
                     [&](int i) { return test_frame(i == 0 ? 64 : 32, 48, i); });
-        ADD_FAILURE() << "no error";
-    } catch (const Error& e) {
-        EXPECT_EQ(e.kind(), ErrorKind::InvalidArgument);
-        EXPECT_NE(e.message().find("frame 1 is 32 x 48, not 64 x 48"), std::string::npos)
-            << e.message();
-    }
+    });
+    EXPECT_EQ(e.kind(), ErrorKind::InvalidArgument);
+    EXPECT_NE(e.message().find("frame 1 is 32 x 48, not 64 x 48"), std::string::npos)
+        << e.message();
     EXPECT_TRUE(fs::is_empty(dir_));
 }
 
@@ -258,21 +214,12 @@ TEST(VideoModule, LoadsFromThisBuildAndNamesItsLibraries) {
 }
 
 TEST(VideoModule, AMissingOrForeignModuleIsAnErrorNamingTheFix) {
-    try {
-        load_video_module_at("/nonexistent/libtracevol_video_ffmpeg.so");
-        ADD_FAILURE() << "no error";
-    } catch (const Error& e) {
-        EXPECT_EQ(e.kind(), ErrorKind::Io);
-        EXPECT_NE(e.message().find("cannot load the video module"), std::string::npos);
-        EXPECT_NE(e.message().find("--target tracevol_video_ffmpeg"), std::string::npos);
-    }
-    try {
-        load_video_module_at("libz.so.1");
-        ADD_FAILURE() << "no error";
-    } catch (const Error& e) {
-        EXPECT_NE(e.message().find("no symbol tracevol_video_codec"), std::string::npos)
-            << e.message();
-    }
+    Error e = error_of([] { load_video_module_at("/nonexistent/libtracevol_video_ffmpeg.so"); });
+    EXPECT_EQ(e.kind(), ErrorKind::Io);
+    EXPECT_NE(e.message().find("cannot load the video module"), std::string::npos);
+    EXPECT_NE(e.message().find("--target tracevol_video_ffmpeg"), std::string::npos);
+    e = error_of([] { load_video_module_at("libz.so.1"); });  // loads, but is no module of ours
+    EXPECT_NE(e.message().find("no symbol tracevol_video_codec"), std::string::npos) << e.message();
 }
 
 }  // namespace

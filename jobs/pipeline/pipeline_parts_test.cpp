@@ -43,6 +43,17 @@ std::string slurp(const fs::path& p) {
     return s.str();
 }
 
+// The options of a part of a job in `out`, its cache inside, its report at out/r.json.
+PipelineOptions part_options(const fs::path& out, PipelinePart part) {
+    PipelineOptions o;
+    o.out_dir = out.string();
+    o.backend = "osmesa";
+    o.cache_dir = (out / "cache").string();
+    o.report_path = (out / "r.json").string();
+    o.part = part;
+    return o;
+}
+
 std::map<std::string, StageReport> by_name(const PipelineResult& r) {
     std::map<std::string, StageReport> m;
     for (const StageReport& s : r.stages) m[s.name] = s;
@@ -115,12 +126,7 @@ TEST(PipelineParts, CoherenceDrawnByTheFramesIsPreparedOnce) {
     whole.backend = "osmesa";
     run_pipeline(spec, whole);
     const fs::path out = dir_of("coh_parts");
-    PipelineOptions o;
-    o.out_dir = out.string();
-    o.backend = "osmesa";
-    o.cache_dir = (out / "cache").string();
-    o.report_path = (out / "r.json").string();
-    o.part = PipelinePart::Prepare;
+    PipelineOptions o = part_options(out, PipelinePart::Prepare);
     run_pipeline(spec, o);
     o.part = PipelinePart::Frames;
     o.frames = std::pair{0, 2};
@@ -189,12 +195,7 @@ TEST(PipelineParts, FinalizeEncodesTheVideoFromTheFramesTasksFiles) {
     EXPECT_EQ(w.files, (std::vector<std::string>{"video.webm", "report.json"}));
 
     const fs::path out = dir_of("video_parts");
-    PipelineOptions o;
-    o.out_dir = out.string();
-    o.backend = "osmesa";
-    o.cache_dir = (out / "cache").string();
-    o.report_path = (out / "r.json").string();
-    o.part = PipelinePart::Prepare;
+    PipelineOptions o = part_options(out, PipelinePart::Prepare);
     run_pipeline(spec, o);
     o.part = PipelinePart::Frames;
     o.frames = std::pair{0, 3};

@@ -4,17 +4,15 @@
 // views, frame ranges into one folder, and the same bytes whatever --threads says.
 #include <gtest/gtest.h>
 
-#include <cmath>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <sstream>
 #include <string>
 
 #include "core/image/image.h"
 #include "core/image/image_io.h"
+#include "core/testing/video_probe.h"
 #include "tests/e2e/e2e_support.h"
 
 namespace {
@@ -25,6 +23,7 @@ using tracevol::e2e::Result;
 using tracevol::e2e::slurp;
 using tracevol::e2e::tracevol;
 using tracevol::e2e::work_dir;
+using tracevol::test_support::rgb_psnr;
 
 // A small lit trace animation of the tornado with a video; `output` is merged into "output".
 fs::path video_spec(const fs::path& dir, const json& output, int frames = 6,
@@ -51,52 +50,13 @@ std::string render(const fs::path& spec, const fs::path& out, const std::string&
     return r.err;
 }
 
-std::string capture(const std::string& cmd) {
-    std::string out;
-    FILE* p = ::popen(cmd.c_str(), "r");
-    if (!p) return out;
-    char buf[4096];
-    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
-    ::pclose(p);
-    return out;
+tracevol::Image first_frame(const fs::path& video, const fs::path& dir) {
+    const fs::path png = dir / ("decoded_" + video.stem().string() + ".png");
+    return tracevol::test_support::decode_first_frame(video.string(), png.string());
 }
 
 std::map<std::string, std::string> probe(const fs::path& video) {
-    std::map<std::string, std::string> kv;
-    const std::string tool = TRACEVOL_FFPROBE;
-    EXPECT_FALSE(tool.empty() || tool.find("NOTFOUND") != std::string::npos)
-        << "no ffprobe: install the ffmpeg package (docker/deps.txt, role test)";
-    std::istringstream in(capture(tool +
-                                  " -v error -count_frames -select_streams v:0 -show_entries "
-                                  "stream=codec_name,width,height,r_frame_rate,nb_read_frames "
-                                  "-of default=noprint_wrappers=1 '" +
-                                  video.string() + "'"));
-    for (std::string line; std::getline(in, line);)
-        if (const auto eq = line.find('='); eq != std::string::npos)
-            kv[line.substr(0, eq)] = line.substr(eq + 1);
-    return kv;
-}
-
-tracevol::Image first_frame(const fs::path& video, const fs::path& dir) {
-    const fs::path png = dir / ("decoded_" + video.stem().string() + ".png");
-    const std::string cmd = std::string(TRACEVOL_FFMPEG) + " -v error -y -i '" + video.string() +
-                            "' -frames:v 1 '" + png.string() + "'";
-    EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
-    return tracevol::read_image(png.string());
-}
-
-// PSNR of the colour channels over the top-left w x h of both images, in dB.
-double rgb_psnr(const tracevol::Image& a, const tracevol::Image& b, int w, int h) {
-    double sum = 0;
-    for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x)
-            for (int c = 0; c < 3; ++c) {
-                const double d = a.rgba[4 * (std::size_t(y) * a.width + x) + c] -
-                                 b.rgba[4 * (std::size_t(y) * b.width + x) + c];
-                sum += d * d;
-            }
-    const double mse = sum / (3.0 * w * h);
-    return mse == 0 ? INFINITY : 10 * std::log10(1 / mse);
+    return tracevol::test_support::probe_video(video.string());
 }
 
 json report_of(const fs::path& out) { return json::parse(slurp(out / "report.json")); }
