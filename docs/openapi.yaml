@@ -272,7 +272,7 @@ components:
         application/octet-stream: {schema: {type: string, format: binary}}
         image/png: {schema: {type: string, format: binary}}
         image/x-exr: {schema: {type: string, format: binary}}
-        video/mp4: {schema: {type: string, format: binary, description: a byte range of a video, for seeking}}
+        video/mp4: {schema: {type: string, format: binary, description: "a byte range of a video, for seeking"}}
         video/webm: {schema: {type: string, format: binary}}
     Archive:
       description: "Every output as one uncompressed ustar archive {id}.tar, entries under {id}/"
