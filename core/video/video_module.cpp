@@ -52,12 +52,16 @@ video_codec::Codec& load_video_module_at(const std::string& path) {
     return *codec;
 }
 
+std::string video_module_path() {
+    return first_existing_module(kVideoModuleName, video_module_candidates(), "video module",
+                                 what_to_do());
+}
+
 video_codec::Codec& video_codec_module() {
     Loader& l = loader();
     std::lock_guard<std::mutex> lock(l.m);
     if (l.codec) return *l.codec;
-    const std::string path = first_existing_module(kVideoModuleName, video_module_candidates(),
-                                                   "video module", what_to_do());
+    const std::string path = video_module_path();
     const auto t0 = std::chrono::steady_clock::now();
     video_codec::Codec& codec = load_video_module_at(path);
     l.info.library = codec.library_version();

@@ -24,6 +24,10 @@ struct VideoModuleLoad {
     double load_seconds = 0;  // dlopen and the entry call
 };
 
+// The file video_codec_module would load, without loading it: for a job to fail at its start,
+// not after its frames, when the module is missing. Throws as video_codec_module does.
+std::string video_module_path();
+
 // The codec, loading it on the first call (others wait for that one). Throws Error(Io) naming
 // the module and what to do when it is missing, does not load, or is of another version: an
 // installation problem, so the CLI exits 1 (a failed job), not 2 (bad input). A failed load is

@@ -1404,6 +1404,7 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
         r.need_frames && r.spec.output.video &&
         (options.part == PipelinePart::All || options.part == PipelinePart::Finalize);
     if (r.need_frames && (renders || encodes)) start_image_io_load();
+    if (encodes) video_module_path();  // a missing video module fails the job now, too
     r.out = fs::path(options.out_dir);
     remove_stale_temporaries(r.out);
     r.use_cache = !options.cache_dir.empty();

@@ -178,4 +178,38 @@ TEST(Startup, AMissingModuleIsAClearErrorOnlyWhereImagesAreNeeded) {
     EXPECT_FALSE(fs::exists(dir / "out" / "report.json"));
 }
 
+// The binary and its image module without the video module: a render with a video fails
+// before any stage, naming the module; one without a video does not need it.
+TEST(Startup, AMissingVideoModuleFailsAVideoRenderAtOnce) {
+    const fs::path dir = work_dir();
+    const fs::path bin = dir / "bin";
+    fs::create_directories(bin);
+    fs::copy_file(TRACEVOL_BINARY, bin / "tracevol");
+    fs::permissions(bin / "tracevol", fs::perms::owner_all);
+    const fs::path build = fs::path(TRACEVOL_BINARY).parent_path();
+    for (const char* f : {"libtracevol_image_oiio.so", "libtracevol_image_oiio.so.libs"})
+        fs::copy_file(build / f, bin / f);
+    const fs::path spec = dir / "video.json";
+    std::ofstream(spec) << R"({"version": 1, "field": "builtin:tornado:16",
+        "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5]]},
+        "views": [{"mode": "trace"}],
+        "output": {"width": 16, "height": 16, "video": {}}})";
+    const auto run = [&](const std::string& args) {
+        const std::string cmd = (bin / "tracevol").string() + " " + args + " >/dev/null 2>" +
+                                (dir / "e.txt").string();
+        const int st = std::system(cmd.c_str());
+        return std::make_pair(WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(dir / "e.txt"));
+    };
+    const auto [status, err] =
+        run("render " + spec.string() + " --no-cache --quiet --out " + (dir / "out").string());
+    EXPECT_EQ(status, 1) << err;
+    EXPECT_NE(err.find("libtracevol_video_ffmpeg.so"), std::string::npos) << err;
+    EXPECT_NE(err.find("lib/tracevol"), std::string::npos) << err;
+    EXPECT_FALSE(fs::exists(dir / "out" / "frames"));  // no stage ran
+    EXPECT_EQ(run("render " + one_line_spec(dir) + " --no-cache --quiet --out " +
+                  (dir / "png").string())
+                  .first,
+              0);
+}
+
 }  // namespace
