@@ -195,8 +195,8 @@ TEST(Startup, AMissingVideoModuleFailsAVideoRenderAtOnce) {
         "views": [{"mode": "trace"}],
         "output": {"width": 16, "height": 16, "video": {}}})";
     const auto run = [&](const std::string& args) {
-        const std::string cmd = (bin / "tracevol").string() + " " + args + " >/dev/null 2>" +
-                                (dir / "e.txt").string();
+        const std::string cmd =
+            (bin / "tracevol").string() + " " + args + " >/dev/null 2>" + (dir / "e.txt").string();
         const int st = std::system(cmd.c_str());
         return std::make_pair(WIFEXITED(st) ? WEXITSTATUS(st) : -1, slurp(dir / "e.txt"));
     };
@@ -206,10 +206,10 @@ TEST(Startup, AMissingVideoModuleFailsAVideoRenderAtOnce) {
     EXPECT_NE(err.find("libtracevol_video_ffmpeg.so"), std::string::npos) << err;
     EXPECT_NE(err.find("lib/tracevol"), std::string::npos) << err;
     EXPECT_FALSE(fs::exists(dir / "out" / "frames"));  // no stage ran
-    EXPECT_EQ(run("render " + one_line_spec(dir) + " --no-cache --quiet --out " +
-                  (dir / "png").string())
-                  .first,
-              0);
+    EXPECT_EQ(
+        run("render " + one_line_spec(dir) + " --no-cache --quiet --out " + (dir / "png").string())
+            .first,
+        0);
 }
 
 }  // namespace
