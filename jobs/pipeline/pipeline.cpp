@@ -518,7 +518,7 @@ struct PipelineRun {
     std::vector<float> normals;
     // frames
     int total_frames = 0, first = 0, last = -1;
-    std::string gl_backend, gl_renderer, gl_version;
+    std::string gl_backend, gl_renderer, gl_version, gl_device;
     // How long the frames waited for the image module (started in run_pipeline); -1: never.
     double image_io_waited = -1;
     // outputs: the videos written, one per view, and why none was when the spec has one.
@@ -844,7 +844,7 @@ void stage_trace_volume(PipelineRun& r) {
     std::tie(r.trace_grid, r.band) = trace_grid_and_band(spec, r.field.bounds());
     const VoxelGrid& trace_grid = r.trace_grid;
     Hasher tk;
-    tk.add(std::string("trace/2"))  // 2: the grid reaches past the box (render_grid)
+    tk.add(std::string("trace/3"))  // 2: the grid reaches past the box (render_grid); 3: |(U, V)| = d
         .add(r.lkey)
         .add(std::int64_t(trace_grid.dims.x))
         .add(std::int64_t(trace_grid.dims.y));
@@ -945,6 +945,7 @@ void stage_frames(PipelineRun& r) {
         r.gl_backend = context->info().backend;
         r.gl_renderer = context->info().renderer;
         r.gl_version = context->info().version;
+        r.gl_device = context->info().device;
         // What this stage holds until its end (frame buffers, staged and uploaded volumes),
         // charged up front as the estimate counts it.
         HeldCharge held(r.control);
@@ -1197,7 +1198,10 @@ void write_report(PipelineRun& r) {
     j["tracevol"] = {{"version", "0.1.0"}, {"report", 1}};
     if (options.part != PipelinePart::All) j["part"] = part_name(options.part);
     j["spec"] = resolved_spec_json(spec);  // with every default and the box-dependent ones
-    j["gl"] = {{"backend", r.gl_backend}, {"renderer", r.gl_renderer}, {"version", r.gl_version}};
+    j["gl"] = {{"backend", r.gl_backend},
+               {"renderer", r.gl_renderer},
+               {"version", r.gl_version},
+               {"device", r.gl_device}};
     // Modules relative to the executable's folder ("libtracevol_image_oiio.so", or
     // "../lib/tracevol/..."): which copy it was, and no server path in a client's report.
     std::error_code ec;
