@@ -10,6 +10,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <optional>
@@ -19,6 +20,7 @@
 #include "core/image/image_io_module.h"
 #include "core/io/atomic_file.h"
 #include "core/render/gl_context.h"
+#include "core/render/shader_cache.h"
 #include "core/util/error.h"
 #include "jobs/cli/args.h"
 #include "jobs/cli/field_options.h"
@@ -187,6 +189,9 @@ int cmd_serve(const std::vector<std::string>& argv) {
     // refused now, not at the first job. A server that stops before it has loaded (a port in
     // use) waits for the load on its way out (image_io_module.h).
     const ImageIoLoadWait wait_for_the_load;
+    // Mesa's compiled shaders in the data dir (unless the environment names a folder): set
+    // before the first thread starts and before any job opens GL.
+    use_shader_cache_dir((std::filesystem::path(so.data_dir) / "mesa-shaders").string());
     start_image_io_load();
     raise_descriptor_limit();
     JobService service(so);

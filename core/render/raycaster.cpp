@@ -99,7 +99,6 @@ std::vector<std::uint8_t> line_seams(const std::uint16_t* trace, const std::uint
 
 Raycaster::Raycaster(GlContext& context)
     : context_((context.make_current(), context)), gl_(context.gl()) {
-    program(RenderMode::Trace, false, false);  // compile errors surface here, not at the first frame
     gl_.glGenVertexArrays(1, &vao_);
     check_gl_error(gl_, "raycaster set-up");
 }
@@ -113,11 +112,35 @@ Raycaster::~Raycaster() {
     if (vao_) gl_.glDeleteVertexArrays(1, &vao_);
 }
 
+namespace {
+
+// Lighting only changes the views that draw the trace volume; carved surfaces are found in
+// trace views.
+bool variant_lit(RenderMode mode, bool lighting) {
+    return lighting && (mode == RenderMode::Trace || mode == RenderMode::Blend);
+}
+bool variant_carved(RenderMode mode, bool carved) { return carved && mode == RenderMode::Trace; }
+
+}  // namespace
+
+bool appearance_carved(const AppearanceTexture& t) {
+    bool opaque = false, clear = false;
+    for (std::size_t i = 3; i < t.rgba.size(); i += 4) (t.rgba[i] >= 128 ? opaque : clear) = true;
+    return opaque && clear;
+}
+
+std::string shader_variant_name(RenderMode mode, bool lighting, bool carved) {
+    static constexpr const char* kModes[] = {"trace", "coherence_slice", "coherence_volume",
+                                             "blend"};
+    std::string name = kModes[int(mode)];
+    if (variant_lit(mode, lighting)) name += " lit";
+    if (variant_carved(mode, carved)) name += " carved";
+    return name;
+}
+
 ShaderProgram& Raycaster::program(RenderMode mode, bool lighting, bool carved) {
-    // Lighting only changes the views that draw the trace volume; carved surfaces are found
-    // in trace views.
-    lighting = lighting && (mode == RenderMode::Trace || mode == RenderMode::Blend);
-    carved = carved && mode == RenderMode::Trace;
+    lighting = variant_lit(mode, lighting);
+    carved = variant_carved(mode, carved);
     std::optional<ShaderProgram>& p =
         programs_[std::size_t(mode) * 4 + (lighting ? 2 : 0) + (carved ? 1 : 0)];
     if (!p) {
@@ -246,9 +269,7 @@ void Raycaster::set_appearance(const AppearanceTexture& t) {
     check_gl_error(gl_, "appearance mip levels");
     appearance_dims_ = t.dims;
     appearance_levels_ = int(levels.size()) + 1;
-    bool opaque = false, clear = false;
-    for (std::size_t i = 3; i < t.rgba.size(); i += 4) (t.rgba[i] >= 128 ? opaque : clear) = true;
-    appearance_carved_ = opaque && clear;
+    appearance_carved_ = appearance_carved(t);
     has_appearance_ = true;
 }
 

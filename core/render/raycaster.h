@@ -9,6 +9,7 @@
 #include <array>
 #include <cstdint>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "core/appearance/appearance_texture.h"
@@ -67,6 +68,14 @@ std::vector<std::uint16_t> l_rate(const std::uint16_t* trace, const Dims& dims, 
 std::vector<std::uint8_t> line_seams(const std::uint16_t* trace, const std::uint16_t* rate,
                                      const Dims& dims, const Vec3& spacing, int threads = 0);
 
+// Whether the appearance has alpha both above and below 1/2: shapes carved out of the tube
+// (arrows), whose surfaces the carved shader variant finds and lights (raycast.frag).
+bool appearance_carved(const AppearanceTexture& texture);
+
+// The shader variant a view draws with, e.g. "trace lit carved", "coherence_slice": what a
+// report names each compile by.
+std::string shader_variant_name(RenderMode mode, bool lighting, bool carved);
+
 struct ClipPlane {
     Vec3 normal{0, 0, 1};
     double offset = 0;  // keeps points with dot(normal, p) + offset >= 0
@@ -99,12 +108,17 @@ struct RaycastView {
 
 class Raycaster {
 public:
-    // Compiles the shaders in `context` (current on this thread); throws Error with the
-    // compiler's log.
+    // Makes `context` current on this thread; compiles nothing: render() compiles the program
+    // a view needs on first use, or compile() ahead of it.
     explicit Raycaster(GlContext& context);
     ~Raycaster();
     Raycaster(const Raycaster&) = delete;
     Raycaster& operator=(const Raycaster&) = delete;
+
+    // Compiles (once) the program that views of this mode and lighting need, drawing an
+    // appearance that is carved (appearance_carved) or not; throws Error with the compiler's
+    // log. A job that knows its views compiles only their variants, and says how long each took.
+    void compile(RenderMode mode, bool lighting, bool carved) { program(mode, lighting, carved); }
 
     void set_volumes(const RaycastVolumes& volumes);
     void set_appearance(const AppearanceTexture& texture);

@@ -16,6 +16,7 @@
 #include "jobs/cli/commands.h"
 #include "jobs/cli/field_options.h"
 #include "jobs/cli/progress_log.h"
+#include "core/render/shader_cache.h"
 #include "jobs/pipeline/pipeline.h"
 #include "jobs/spec/spec_json.h"
 
@@ -54,7 +55,8 @@ int cmd_render(const std::vector<std::string>& argv) {
          "NAME  GL backend: egl, osmesa or auto (default $TRACEVOL_GL_BACKEND or auto)"},
         {"threads", true, false, "N  worker threads (default: all cores)"},
         {"cache-dir", true, false,
-         "DIR  artifact cache (default $TRACEVOL_CACHE_DIR or ~/.cache/tracevol)"},
+         "DIR  artifact cache (default $TRACEVOL_CACHE_DIR or ~/.cache/tracevol); Mesa's "
+         "shader cache goes in DIR/mesa-shaders unless $MESA_SHADER_CACHE_DIR is set"},
         {"no-cache", false, false, "compute every stage, keep nothing"},
         {"cache-limit", true, false, "BYTES  size kept in the cache (default 2G; K/M/G)"},
         {"max-memory", true, false,
@@ -83,6 +85,10 @@ int cmd_render(const std::vector<std::string>& argv) {
     o.cache_dir = args.flag("no-cache") ? "" : args.str_or("cache-dir", default_cache_dir());
     if (auto l = args.str("cache-limit")) o.cache_limit = parse_bytes(*l, "--cache-limit");
     if (auto m = args.str("max-memory")) o.memory_limit = parse_bytes(*m, "--max-memory");
+    // Mesa's compiled shaders go beside the artifacts (also with --no-cache, which concerns
+    // the stages: a shader cache never changes a byte), before any thread or GL library.
+    const std::string cache_home = o.cache_dir.empty() ? default_cache_dir() : o.cache_dir;
+    if (!cache_home.empty()) use_shader_cache_dir(cache_home + "/mesa-shaders");
     const bool tty = !args.flag("quiet") && ::isatty(2);
     // In a log (a pipe, a file), a line per stage start and end and one every 5 s inside.
     std::unique_ptr<ProgressLog> log;

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <future>
 #include <initializer_list>
 #include <limits>
 #include <map>
@@ -30,6 +31,7 @@
 #include "core/io/vtk_polydata_writer.h"
 #include "core/render/gl_context.h"
 #include "core/render/raycaster.h"
+#include "core/render/shader_cache.h"
 #include "core/streamline/tracer.h"
 #include "core/streamline/up_vector.h"
 #include "core/trace/empty_space.h"
@@ -465,6 +467,84 @@ const char* part_name(PipelinePart p) {
     return "?";
 }
 
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// What the frames draw with, made before any volume is there: the GL context, the raycaster
+// with the shader variants of the spec's views compiled, and each view's appearance texture.
+// run_pipeline makes it on a thread while the CPU stages run (set_up_frames_async); the
+// bytes of a frame do not depend on where it was made.
+struct FramesSetup {
+    std::unique_ptr<GlContext> own_context;  // before raycaster: destroyed after it
+    GlContext* context = nullptr;
+    std::unique_ptr<Raycaster> raycaster;
+    std::vector<AppearanceTexture> textures;
+    FramesSetupReport report;
+};
+
+FramesSetup set_up_frames(const std::vector<ViewSpec>& views, const PipelineOptions& options) {
+    FramesSetup s;
+    auto t0 = Clock::now();
+    s.context = options.gl_context;
+    if (s.context) {
+        s.context->make_current();
+    } else {
+        GlContextOptions go;
+        go.backend = options.backend;
+        s.own_context = create_gl_context(go);
+        s.context = s.own_context.get();
+    }
+    s.report.context_seconds = seconds_since(t0);
+    t0 = Clock::now();
+    for (std::size_t vi = 0; vi < views.size(); ++vi) {
+        const AppearanceSpec& a = views[vi].appearance;
+        if (a.file.empty()) {
+            s.textures.push_back(make_appearance(a.builtin));
+        } else if (!is_nrrd_appearance(a.file)) {
+            s.textures.push_back(read_appearance_raw(a.file, a.file_dims));
+        } else {
+            s.textures.push_back(read_appearance_nrrd(a.file, options.allow_external_files));
+            const Dims d = s.textures.back().dims;
+            if (a.file_dims != Dims{0, 0, 0} && a.file_dims != d) {
+                throw Error(ErrorKind::InvalidArgument,
+                            "/views/" + std::to_string(vi) + "/appearance/dims",
+                            appearance_dims_disagree(a.file_dims, a.file, d));
+            }
+        }
+    }
+    s.report.appearance_seconds = seconds_since(t0);
+    const ShaderCacheState cache = shader_cache_state();
+    s.report.shader_cache = cache.who;
+    s.report.shader_cache_files = cache.files;
+    s.raycaster = std::make_unique<Raycaster>(*s.context);
+    // Only the variants the views draw with, each once.
+    for (std::size_t vi = 0; vi < views.size(); ++vi) {
+        const RaycastView& v = views[vi].view;
+        const bool carved = appearance_carved(s.textures[vi]);
+        const std::string name = shader_variant_name(v.mode, v.lighting, carved);
+        if (std::any_of(s.report.compile_seconds.begin(), s.report.compile_seconds.end(),
+                        [&](const auto& c) { return c.first == name; }))
+            continue;
+        t0 = Clock::now();
+        s.raycaster->compile(v.mode, v.lighting, carved);
+        s.report.compile_seconds.emplace_back(name, seconds_since(t0));
+    }
+    return s;
+}
+
+// set_up_frames on its own thread, the context released there for the frames stage to take.
+std::future<FramesSetup> set_up_frames_async(std::vector<ViewSpec> views,
+                                             const PipelineOptions& options) {
+    return std::async(std::launch::async, [views = std::move(views), &options] {
+        FramesSetup s = set_up_frames(views, options);
+        s.context->release_current();
+        s.report.context_on_thread = true;
+        return s;
+    });
+}
+
 // What one run of the pipeline carries from stage to stage. The stages below are functions of
 // it, called in order by run_pipeline; a part (prepare, a frame range, finalize) calls the same
 // functions and skips, with a reason in the report, the stages another part does.
@@ -515,6 +595,9 @@ struct PipelineRun {
     std::string gl_backend, gl_renderer, gl_version, gl_device;
     // How long the frames waited for the image module (started in run_pipeline); -1: never.
     double image_io_waited = -1;
+    // The GL context and shaders, made on a thread during the CPU stages (run_pipeline);
+    // invalid when the frames stage makes them itself.
+    std::future<FramesSetup> frames_setup;
 
     bool in(std::initializer_list<PipelinePart> parts) const {
         return std::find(parts.begin(), parts.end(), options.part) != parts.end();
@@ -922,16 +1005,18 @@ void stage_frames(PipelineRun& r) {
         const VoxelGrid& trace_grid = r.trace_grid;
         const TraceVolume& trace = r.trace;
         const Vec3 shift = r.shift;
-        std::unique_ptr<GlContext> own_context;
-        GlContext* context = options.gl_context;
-        if (context) {
-            context->make_current();
+        FramesSetup setup;
+        if (r.frames_setup.valid()) {
+            const auto t0 = Clock::now();
+            setup = r.frames_setup.get();  // rethrows what failed there (an appearance file)
+            setup.report.waited_seconds = seconds_since(t0);
         } else {
-            GlContextOptions go;
-            go.backend = options.backend;
-            own_context = create_gl_context(go);
-            context = own_context.get();
+            setup = set_up_frames(spec.views, options);
         }
+        FramesSetupReport& parts = setup.report;
+        GlContext* context = setup.context;
+        Raycaster& raycaster = *setup.raycaster;
+        const std::vector<AppearanceTexture>& textures = setup.textures;
         r.gl_backend = context->info().backend;
         r.gl_renderer = context->info().renderer;
         r.gl_version = context->info().version;
@@ -945,7 +1030,7 @@ void stage_frames(PipelineRun& r) {
             held.charge("frames", trace_grid.count() * kTraceRenderBytesPerVoxel +
                                       trace_grid.count() / 8 * sizeof(float));
         if (need_normals) held.charge("frames", r.normals.size() * sizeof(float));
-        Raycaster raycaster(*context);
+        auto t0 = Clock::now();
         // GL works in trace voxels from the box's corner (RaycastVolumes::unit), so that
         // float32 and binary16 keep their precision at any origin and scale.
         // The coherence volume as drawn: the volume, or (a frames part) prepare's arrays of it.
@@ -998,29 +1083,15 @@ void stage_frames(PipelineRun& r) {
                 rv.coherence_distance = distance_on_grid.data();
             }
         }
+        parts.staging_seconds = seconds_since(t0);
+        t0 = Clock::now();
         raycaster.set_volumes(rv);
+        parts.upload_seconds = seconds_since(t0);
         fs::create_directories(r.out / "frames");
         const std::size_t work = std::size_t(r.last - r.first + 1) * spec.views.size();
         std::size_t done = 0;
-        // Each view's appearance texture is made (or read) once; it is uploaded again only
-        // when the view changes.
-        std::vector<AppearanceTexture> textures;
-        for (std::size_t vi = 0; vi < spec.views.size(); ++vi) {
-            const AppearanceSpec& a = spec.views[vi].appearance;
-            if (a.file.empty()) {
-                textures.push_back(make_appearance(a.builtin));
-            } else if (!is_nrrd_appearance(a.file)) {
-                textures.push_back(read_appearance_raw(a.file, a.file_dims));
-            } else {
-                textures.push_back(read_appearance_nrrd(a.file, options.allow_external_files));
-                const Dims d = textures.back().dims;
-                if (a.file_dims != Dims{0, 0, 0} && a.file_dims != d) {
-                    throw Error(ErrorKind::InvalidArgument,
-                                "/views/" + std::to_string(vi) + "/appearance/dims",
-                                appearance_dims_disagree(a.file_dims, a.file, d));
-                }
-            }
-        }
+        // Each view's appearance texture was made (or read) once, in set_up_frames; it is
+        // uploaded again only when the view changes.
         std::size_t bound = textures.size();
         for (int f = r.first; f <= r.last; ++f) {
             const std::vector<std::string> names = frame_files(spec, f);
@@ -1045,7 +1116,9 @@ void stage_frames(PipelineRun& r) {
                 if (spec.animation.orbit_deg_per_frame != 0)
                     v.camera = orbit(v.camera, f * spec.animation.orbit_deg_per_frame,
                                      spec.animation.orbit_axis);
+                t0 = Clock::now();
                 const Image image = raycaster.render(v, r.control);
+                if (parts.first_frame_seconds < 0) parts.first_frame_seconds = seconds_since(t0);
                 // The module has loaded on its own thread since run_pipeline began.
                 if (r.image_io_waited < 0) image_codec_module(&r.image_io_waited);
                 if (spec.output.png) {
@@ -1061,6 +1134,7 @@ void stage_frames(PipelineRun& r) {
                 r.report("frames", double(++done) / double(work));
             }
         }
+        r.result.frames_setup = parts;
         return false;
     });
 }
@@ -1141,6 +1215,23 @@ void write_report(PipelineRun& r) {
                                                    {"memory_bytes", s.memory_bytes},
                                                    {"peak_memory_bytes", s.peak_memory_bytes}});
         if (options.process_rss) o["process_peak_rss_bytes"] = s.process_peak_rss_bytes;
+        if (s.name == "frames" && s.run) {
+            const FramesSetupReport& f = result.frames_setup;
+            auto compile = nlohmann::ordered_json::array();
+            for (const auto& [variant, seconds] : f.compile_seconds)
+                compile.push_back({{"variant", variant}, {"seconds", seconds}});
+            o["parts"] = {{"context_seconds", f.context_seconds},
+                          {"context_on_thread", f.context_on_thread},
+                          {"waited_seconds", f.waited_seconds},
+                          {"shader_cache", {{"folder", f.shader_cache},
+                                            {"files_before", f.shader_cache_files},
+                                            {"warm", f.shader_cache_files > 0}}},
+                          {"compile", compile},
+                          {"appearance_seconds", f.appearance_seconds},
+                          {"staging_seconds", f.staging_seconds},
+                          {"upload_seconds", f.upload_seconds},
+                          {"first_frame_seconds", f.first_frame_seconds}};
+        }
     }
     j["memory_estimate_bytes"] = r.estimate.total();
     j["memory"] = {{"limit_bytes", options.memory_limit},
@@ -1255,6 +1346,10 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     // fails before its frames still waits for the load on its way out (image_io_module.h).
     const ImageIoLoadWait wait_for_the_load;
     if (r.need_frames && renders) start_image_io_load();
+    // The GL context and the views' shaders on a thread of their own while the CPU stages run.
+    // A caller's context is current on the caller's thread: made ready in the frames stage.
+    if (r.need_frames && renders && !options.gl_context)
+        r.frames_setup = set_up_frames_async(input.views, options);
     r.out = fs::path(options.out_dir);
     remove_stale_temporaries(r.out);
     r.use_cache = !options.cache_dir.empty();

@@ -81,8 +81,28 @@ struct StageReport {
     std::uint64_t process_peak_rss_bytes = 0;
 };
 
+// What the frames stage spent before its first pixel, part by part (report.json's frames stage,
+// "parts"): the GL context, each shader variant its views draw with, the volumes made ready
+// and uploaded, the appearances, and the first frame (draw and read-back).
+struct FramesSetupReport {
+    // The context was created on a thread while the CPU stages ran; `waited_seconds` is how
+    // long the frames stage then waited for it (and for the compiles done there).
+    bool context_on_thread = false;
+    double context_seconds = 0, waited_seconds = 0;
+    std::vector<std::pair<std::string, double>> compile_seconds;  // shader_variant_name, s
+    // Mesa's on-disk cache (core/render/shader_cache.h) before the compiles: who chose its
+    // folder and how many files it held (0: cold).
+    std::string shader_cache;
+    std::size_t shader_cache_files = 0;
+    double appearance_seconds = 0;  // making or reading each view's appearance texture
+    double staging_seconds = 0;     // binary16 trace volume, empty-space grid, resampling
+    double upload_seconds = 0;      // set_volumes: textures, l_rate and seams
+    double first_frame_seconds = -1;
+};
+
 struct PipelineResult {
     std::vector<StageReport> stages;
+    FramesSetupReport frames_setup;  // when the frames stage ran
     std::vector<std::string> files;  // written, relative to out_dir
     // What the field's reader did (VectorField::notes), also in the report's field.notes.
     std::vector<std::string> field_notes;
