@@ -1,11 +1,14 @@
 // tracevol bench render: trace-volume build times for 20/40/60 tornado lines at 128^3 and
 // 256^3 (the paper's Table 2), and ms per 640 x 480 frame of the raycaster, unlit and lit, for
-// each GL backend that works here. Prints tables and writes CSV.
+// each GL backend that works here; with --hd, ms per 1920 x 1080 and 3840 x 2160 frame of 256^3
+// and 512^3 volumes and what each volume holds on the CPU and in GL. Prints tables and writes CSV.
 #include <time.h>
 
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
+#include <sstream>
 #include <iostream>
 
 #include "core/field/builtin/analytic_field.h"
@@ -37,6 +40,126 @@ double process_cpu_seconds() {
     return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
 }
 
+// MemAvailable of /proc/meminfo in bytes; 0 if unknown.
+std::uint64_t available_memory() {
+    std::ifstream f("/proc/meminfo");
+    std::string key;
+    std::uint64_t kb = 0;
+    std::string unit;
+    while (f >> key >> kb >> unit)
+        if (key == "MemAvailable:") return kb * 1024;
+    return 0;
+}
+
+// Bytes per voxel of one trace volume as the frames stage holds it. CPU: TraceVolume's d, l,
+// U, V (float) and nearest line (int32), the binary16 (d, l, U, V) staged for upload, the
+// normals (3 floats) and, while set_volumes runs, d widened to float, l_rate and the seams.
+// GL (llvmpipe keeps textures in memory): trace RGBA16F 8, distance R32F 4, l_rate R16F 2,
+// seam R8 1, normals RGB32F 12; the empty-space grid (every second voxel, R32F) adds 0.5 to each.
+constexpr double kHdCpuBytesPerVoxel = 20 + 8 + 12 + 0.5, kHdStagingBytesPerVoxel = 4 + 2 + 1;
+constexpr double kHdGlBytesPerVoxel = 8 + 4 + 2 + 1 + 12 + 0.5;
+
+std::vector<int> parse_grids(const std::string& text) {
+    std::vector<int> grids;
+    std::stringstream in(text);
+    std::string item;
+    while (std::getline(in, item, ',')) {
+        char* end = nullptr;
+        const long n = std::strtol(item.c_str(), &end, 10);
+        if (item.empty() || *end != 0 || n < 16 || n > 1024)
+            throw Error(ErrorKind::InvalidArgument, "--hd-grids",
+                        "'" + text + "' is not a list of sizes in [16, 1024], e.g. 256,512");
+        grids.push_back(int(n));
+    }
+    return grids;
+}
+
+// The HD table: frames of 17 tornado lines (fixed seeds) at thickness 0.006, lit and unlit.
+void bench_hd(const std::vector<int>& grids, int frames, int threads, const std::string& backend,
+              std::string* csv) {
+    const auto analytic = make_analytic_field("tornado", {});
+    const VectorField field = analytic->sample_grid({64, 64, 64});
+    const int line_count = 17;
+    const auto lines = trace_streamlines(field, random_seeds(field.bounds(), line_count, 7), {},
+                                         threads);
+    const double thickness = 0.006, fade = 0.003;
+    const std::uint64_t available = available_memory();
+    std::printf(
+        "\nHD frames: tornado, %d lines from fixed seeds traced on 64^3, thickness %.3f, fade "
+        "%.3f, strips texture, step 0.5 voxel; mean of %d frame(s) after one warm-up. "
+        "Mpx*samples/s: pixels x (grid size / 0.5 voxel step, the samples of a ray through the "
+        "box's depth without skipping) per second.\nmemory per volume: CPU %.1f B/voxel held "
+        "(+%.0f staged during upload), GL %.1f B/voxel; MemAvailable %.1f GiB\n",
+        line_count, thickness, fade, frames, kHdCpuBytesPerVoxel, kHdStagingBytesPerVoxel,
+        kHdGlBytesPerVoxel, available / 1073741824.0);
+    std::printf("%-8s %7s %11s %9s %10s %10s %12s %10s %10s\n", "backend", "grid", "frame",
+                "lighting", "ms", "Mpx/s", "Mpx*smp/s", "CPU GiB", "GL GiB");
+    GlContextOptions go;
+    go.backend = backend == "all" ? "" : backend;
+    std::unique_ptr<GlContext> context = create_gl_context(go);
+    Raycaster raycaster(*context);
+    raycaster.set_appearance(make_appearance(Appearance::Strips));
+    for (int n : grids) {
+        const double voxels = double(n) * n * n;
+        const double cpu = voxels * (kHdCpuBytesPerVoxel + kHdStagingBytesPerVoxel);
+        const double gl = voxels * kHdGlBytesPerVoxel;
+        if (available > 0 && cpu + gl > 0.85 * double(available)) {
+            std::printf("%-8s %5d^3  skipped: needs %.1f GiB (CPU %.1f + GL %.1f), %.1f GiB "
+                        "available\n",
+                        context->backend().c_str(), n, (cpu + gl) / 1073741824.0,
+                        cpu / 1073741824.0, gl / 1073741824.0, available / 1073741824.0);
+            continue;
+        }
+        const VoxelGrid grid = VoxelGrid::spanning(field.bounds(), {n, n, n});
+        TraceVolumeOptions o;
+        o.band = render_band(thickness, grid);
+        o.threads = threads;
+        std::optional<TraceVolume> tv = build_trace_volume(lines, grid, o);
+        const std::vector<float> gradient = distance_gradient(*tv, threads);
+        const double unit = min_component(grid.spacing);
+        const EmptySpaceVolume empty = build_empty_space(lines, grid, 2, threads);
+        RaycastVolumes rv;
+        rv.grid = grid;
+        rv.unit = unit;
+        rv.band = float(tv->band / unit);
+        rv.threads = threads;
+        {
+            const std::vector<std::uint16_t> half = tv->rgba16f(threads, unit);
+            rv.trace = half.data();
+            rv.empty_space = &empty;
+            rv.normals = gradient.data();
+            raycaster.set_volumes(rv);
+        }
+        tv.reset();
+        for (const auto& [w, h] : {std::pair{1920, 1080}, std::pair{3840, 2160}}) {
+            RaycastView view;
+            view.width = w;
+            view.height = h;
+            view.camera = default_camera(grid.bounds());
+            view.thickness = thickness;
+            view.fade = fade;
+            for (int lit = 0; lit < 2; ++lit) {
+                view.lighting = lit == 1;
+                raycaster.render(view);  // warm-up: shader variant, texture residency
+                const auto t0 = std::chrono::steady_clock::now();
+                for (int f = 0; f < frames; ++f) raycaster.render(view);
+                const double s = since(t0) / frames;
+                const double mpx = double(w) * h / 1e6;
+                const double samples = n / view.step_voxels;
+                std::printf("%-8s %5d^3 %5dx%-5d %9s %10.0f %10.2f %12.0f %10.2f %10.2f\n",
+                            context->backend().c_str(), n, w, h, lit ? "lit" : "unlit", 1e3 * s,
+                            mpx / s, mpx * samples / s, cpu / 1073741824.0, gl / 1073741824.0);
+                std::fflush(stdout);
+                char row[256];
+                std::snprintf(row, sizeof row, "hd,%s,\"%s\",%d,%d,%d,%.2f,%dx%d\n",
+                              context->backend().c_str(), context->info().renderer.c_str(), n,
+                              line_count, lit, 1e3 * s, w, h);
+                *csv += row;
+            }
+        }
+    }
+}
+
 }  // namespace
 
 int bench_render(const std::vector<std::string>& argv) {
@@ -48,6 +171,10 @@ int bench_render(const std::vector<std::string>& argv) {
         {"no-skip", false, false, "turn empty-space skipping off (to measure what it saves)"},
         {"lines", true, false, "N  lines in the frames' volumes (default 60)"},
         {"quick", false, false, "64^3 and 96^3, 160 x 120 frames (for smoke tests)"},
+        {"hd", false, false,
+         "only the HD table: 1920 x 1080 and 3840 x 2160 frames, lit and unlit, and each "
+         "volume's memory"},
+        {"hd-grids", true, false, "N,N  the HD table's grids (default 256,512)"},
         {"help", false, false, "show this help"},
     };
     const Args args(argv, specs);
@@ -61,6 +188,18 @@ int bench_render(const std::vector<std::string>& argv) {
     const int frame_lines = args.int_or("lines", 60, 0, 60);
     const std::string csv = args.str_or("csv", "out/bench/render.csv");
     const std::string backend_arg = args.str_or("backend", "all");
+    if (args.flag("hd")) {
+        std::string out = "table,backend,renderer,grid,lines,lighting,ms,frame\n";
+        std::printf("tracevol bench render --hd\nmachine: %s\nthreads: %d (volume builds)\n",
+                    machine_description().c_str(), resolve_threads(threads));
+        const char* lp = std::getenv("LP_NUM_THREADS");
+        std::printf("llvmpipe threads: %s\n", lp ? lp : "LP_NUM_THREADS unset (one per core)");
+        bench_hd(parse_grids(args.str_or("hd-grids", "256,512")), frames, threads, backend_arg,
+                 &out);
+        write_file_atomically(csv, [&](std::ostream& o) { o << out; });
+        std::printf("\nCSV written to %s\n", csv.c_str());
+        return 0;
+    }
     const std::vector<int> sizes = quick ? std::vector<int>{64, 96} : std::vector<int>{128, 256};
     const int width = quick ? 160 : 640, height = quick ? 120 : 480;
 
