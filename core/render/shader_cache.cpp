@@ -27,9 +27,9 @@ std::string mesa_default_dir() {
 void use_shader_cache_dir(const std::string& dir) {
     if (dir.empty() || set_by_tracevol) return;
     if (env("MESA_SHADER_CACHE_DIR") || env("MESA_GLSL_CACHE_DIR")) return;
-    std::error_code ec;
-    std::filesystem::create_directories(dir, ec);
-    if (ec) return;  // Mesa then keeps its default; the render itself does not need the cache
+    // Not created here: Mesa makes it (with its parents) when it first writes, so a run that
+    // stops before loading GL (a bad option) leaves no folder behind; where it cannot, Mesa
+    // renders without a cache.
     ::setenv("MESA_SHADER_CACHE_DIR", dir.c_str(), 0);
     ::setenv("MESA_GLSL_CACHE_DIR", dir.c_str(), 0);
     set_by_tracevol = true;
