@@ -229,13 +229,13 @@ float carved_alpha(vec3 origin, vec3 dir, float t, float footprint, float lod, o
     return sample_alpha(tv, lod, footprint, a);
 }
 
-// The gradient of the texture's alpha in world units at world point p, by the chain rule
+// The gradient of the texture's alpha (at mip level lod) in world units at world point p, trace
+// sample tv there, by the chain rule
 // through the texture coordinates (U, V and l are smooth, linear across a straight piece of line:
 // central differences over half a voxel are exact there) and central differences of the
 // texture one texel of its mip level apart. Minus it is the carved surface's outward normal.
-vec3 carved_gradient(vec3 p, vec4 tv, vec3 tc, float footprint) {
+vec3 carved_gradient(vec3 p, vec4 tv, float lod) {
     vec3 h = 0.5 * (u_box_hi - u_box_lo) / max(u_dims - 1.0, vec3(1.0));
-    float lod = appearance_lod(tc, footprint);
     vec3 c = appearance_coord(tv);
     vec3 texel = exp2(floor(lod + 0.5)) / u_appearance_size;
     vec3 ga;  // d alpha / d texture coordinate
@@ -272,7 +272,8 @@ vec3 surface_normal(vec3 g, vec3 tc) {
 vec4 soft_side(vec3 origin, vec3 dir, float t, vec4 tv, vec3 tc) {
     float footprint = t * u_pixel_angle;
 #if TRACEVOL_LIGHTING
-    vec3 n = surface_normal(carved_gradient(origin + t * dir, tv, tc, footprint), tc);
+    vec3 n = surface_normal(carved_gradient(origin + t * dir, tv, appearance_lod(tc, footprint)),
+                            tc);
 #else
     vec3 n = vec3(0.0);
 #endif
@@ -470,18 +471,18 @@ void main() {
                 }
             }
             float ts = mix(ta, tb, -aa / max(ab - aa, 1e-6));
-            vec4 texel_s;
             tcm = to_texture(origin + ts * dir);
             tvm = one_line(tcm, textureLod(u_trace, tcm, 0.0));
-            float edge = edge_alpha(tvm.r, footprint);
-            sample_alpha(tvm, lod, footprint, texel_s);
-            vec3 g = carved_gradient(origin + ts * dir, tvm, tcm, footprint);
-            float rise = length(g) * max(abs(dot(normalize(g + vec3(1e-30)), dir)), 0.05);
+            vec4 texel_s = textureLod(u_appearance, appearance_coord(tvm), lod);
+            vec3 g = carved_gradient(origin + ts * dir, tvm, lod);
+            // alpha's rate along the ray, at least that of a ray at 1/20 of the normal's slope
+            float rise = max(abs(dot(g, dir)), 0.05 * length(g));
             vec4 tvi;
             vec3 tci;
             float inner = carved_alpha(origin, dir, ts + min(1.0 / max(rise, 1e-30), 2.0 * u_step),
                                        footprint, lod, tvi, tci);
-            s = shade_texel(texel_s, edge, dir, surface_normal(g, tcm), max(here, inner));
+            s = shade_texel(texel_s, edge_alpha(tvm.r, footprint), dir, surface_normal(g, tcm),
+                            max(here, inner));
             t = ts;
             pending = false;
         } else {

@@ -183,6 +183,7 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
     }
     grid_ = v.grid;
     has_trace_ = v.trace != nullptr;
+    has_seams_ = has_trace_ && v.seams;
     has_normals_ = v.normals != nullptr;
     has_coherence_ = v.coherence != nullptr;
     if (has_trace_) {
@@ -197,19 +198,21 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
         const Vec3 spacing = v.unit > 0 ? v.grid.spacing / v.unit : v.grid.spacing;
         const std::vector<std::uint16_t> rate = l_rate(v.trace, grid_.dims, spacing, v.threads);
         upload(l_rate_tex_, 1, rate.data(), true, false, grid_.dims);
-        const std::vector<std::uint8_t> seam =
-            line_seams(v.trace, rate.data(), grid_.dims, spacing, v.threads);
-        if (!seam_tex_) gl_.glGenTextures(1, &seam_tex_);
-        gl_.glBindTexture(GL_TEXTURE_3D, seam_tex_);
-        gl_.glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-        gl_.glTexImage3D(GL_TEXTURE_3D, 0, GL_R8, grid_.dims.x, grid_.dims.y, grid_.dims.z, 0,
-                         GL_RED, GL_UNSIGNED_BYTE, seam.data());
-        for (GLenum f : {GL_TEXTURE_MIN_FILTER, GL_TEXTURE_MAG_FILTER})
-            gl_.glTexParameteri(GL_TEXTURE_3D, f, GL_NEAREST);
-        for (GLenum w : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R})
-            gl_.glTexParameteri(GL_TEXTURE_3D, w, GL_CLAMP_TO_EDGE);
-        gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
-        check_gl_error(gl_, "seam texture upload");
+        if (has_seams_) {
+            const std::vector<std::uint8_t> seam =
+                line_seams(v.trace, rate.data(), grid_.dims, spacing, v.threads);
+            if (!seam_tex_) gl_.glGenTextures(1, &seam_tex_);
+            gl_.glBindTexture(GL_TEXTURE_3D, seam_tex_);
+            gl_.glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
+            gl_.glTexImage3D(GL_TEXTURE_3D, 0, GL_R8, grid_.dims.x, grid_.dims.y, grid_.dims.z, 0,
+                             GL_RED, GL_UNSIGNED_BYTE, seam.data());
+            for (GLenum f : {GL_TEXTURE_MIN_FILTER, GL_TEXTURE_MAG_FILTER})
+                gl_.glTexParameteri(GL_TEXTURE_3D, f, GL_NEAREST);
+            for (GLenum w : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R})
+                gl_.glTexParameteri(GL_TEXTURE_3D, w, GL_CLAMP_TO_EDGE);
+            gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
+            check_gl_error(gl_, "seam texture upload");
+        }
     }
     skip_grid_ = {};
     band_ = v.band;  // in the frame's units already
@@ -309,6 +312,10 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
     target_->bind();
     gl_.glDisable(GL_BLEND);
     gl_.glDisable(GL_DEPTH_TEST);
+    if (needs_trace && appearance_carved_ && !has_seams_) {
+        throw Error(ErrorKind::InvalidArgument, "raycaster",
+                    "a carved appearance needs the volumes' seam flags (RaycastVolumes::seams)");
+    }
     const ShaderProgram& program = this->program(v.mode, v.lighting, appearance_carved_);
     program.use();
 

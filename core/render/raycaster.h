@@ -47,6 +47,10 @@ struct RaycastVolumes {
     // length and the camera go to GL in the frame q = (p - grid.origin) / unit, so that
     // float32 and binary16 lose nothing to the field's origin or scale (docs/accuracy.md).
     double unit = 0;
+    // The seam flags (line_seams) that carved appearances (appearance_carved) draw with: a
+    // pass over the volume and 1 byte a voxel, left out where no view draws one. A carved
+    // appearance over volumes set without them is refused by render().
+    bool seams = true;
     // For the rate at which l changes per voxel (the appearance's footprint along the line),
     // estimated from `trace` on upload; 0 = all hardware threads. The bytes do not depend on it.
     int threads = 0;
@@ -151,6 +155,7 @@ private:
     // The appearance has alpha both above and below 1/2: shapes carved out of the tube (arrows),
     // whose surfaces the carved shader variant finds and lights (raycast.frag).
     bool appearance_carved_ = false;
+    bool has_seams_ = false;  // set_volumes uploaded line_seams
     unsigned skip_tex_ = 0;  // EmptySpaceVolume::radius (R32F)
     VoxelGrid skip_grid_;
     float band_ = 0;

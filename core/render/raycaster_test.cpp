@@ -701,6 +701,26 @@ TEST(Raycaster, FadeZeroIsASharpEdgeAntiAliasedAtThePixelScale) {
     }
 }
 
+TEST(Raycaster, SeamFlagsAreLeftOutUnlessACarvedAppearanceDrawsWithThem) {
+    // Volumes set without seam flags (no carved view: a pass over the volume saved) draw
+    // strips as before and refuse arrows, which would blend lines at seams without them.
+    StraightTube tube;
+    RaycastVolumes v;
+    v.grid = tube.grid;
+    v.trace = tube.trace16.data();
+    v.band = tube.trace.band;
+    v.seams = false;
+    tube.raycaster.set_volumes(v);
+    tube.raycaster.set_appearance(make_appearance(Appearance::Strips));
+    const Image strips = tube.raycaster.render(tube.view(1.2, 40));
+    tube.raycaster.set_appearance(make_appearance(Appearance::Arrows));
+    EXPECT_THROW(tube.raycaster.render(tube.view(1.2, 40)), Error);
+    v.seams = true;
+    tube.raycaster.set_volumes(v);
+    tube.raycaster.set_appearance(make_appearance(Appearance::Strips));
+    EXPECT_EQ(tube.raycaster.render(tube.view(1.2, 40)).rgba, strips.rgba);
+}
+
 TEST(Raycaster, RefusesViewsItCannotDraw) {
     Raycaster bare(*scene().context);
     EXPECT_THROW(bare.render(base_view()), Error);  // no trace volume

@@ -1070,6 +1070,9 @@ void stage_frames(PipelineRun& r) {
         rv.grid = need_trace ? trace_grid : *coherence_grid;
         rv.unit = frame_unit;
         rv.threads = options.threads;
+        // Seam flags only for a carved appearance (arrows, particles): a pass over the volume.
+        rv.seams = std::any_of(textures.begin(), textures.end(),
+                               [](const AppearanceTexture& t) { return appearance_carved(t); });
         if (need_trace) {
             rv.trace = half.data();
             rv.normals = need_normals ? r.normals.data() : nullptr;
