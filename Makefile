@@ -38,8 +38,8 @@ sanitize-build: deps
 
 # The labels unit, e2e, render and server under the sanitizers (LeakSanitizer too, with
 # tests/sanitize/lsan.supp); then no process, spawned ones included, may have left a report. A
-# failed test runs once more: LeakSanitizer itself crashes at exit now and then
-# (google/sanitizers#1353), which check_reports.sh tells apart from a report.
+# failed test runs once more (a timing-dependent test on a loaded machine); check_reports.sh
+# tells LeakSanitizer's own crash at exit apart from a report (docs/testing.md).
 test-sanitize: sanitize-build
 	cd $(SANITIZE_DIR) && ctest --output-on-failure -j $(JOBS) -L 'unit|e2e|render|server' \
 		--repeat until-pass:2 \

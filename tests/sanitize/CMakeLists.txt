@@ -12,7 +12,17 @@ set(TRACEVOL_SANITIZER_REPORTS ${CMAKE_BINARY_DIR}/sanitizer-reports)
 # exitcode=86: a sanitizer report must not look like tracevol's own exit codes (1 and 2), which
 # the e2e tests expect for bad inputs.
 set(common "exitcode=86:log_path=${TRACEVOL_SANITIZER_REPORTS}/report")
-set(TRACEVOL_ASAN_OPTIONS "${common}:detect_leaks=1:check_initialization_order=1:strict_init_order=1")
+# intercept_tls_get_addr=0: clang 14's __tls_get_addr interceptor takes a dynamic TLS block
+# (Mesa's, OpenImageIO's: libraries we dlopen) that malloc happened to place 16 bytes past a
+# page boundary for a glibc 2.19 block with a header, and records the two words before it as the
+# block's start and size; LeakSanitizer's stop-the-world thread then scans that range at exit
+# and dies of SIGSEGV ("Tracer caught signal 11"). It depends on where malloc puts the block, so
+# a run where it strikes strikes again on a rerun (CI, 2026-12-21: 6 crashes in 3 tests). glibc
+# 2.25 and later allocate those blocks with malloc, which LeakSanitizer sees anyway (reachable
+# from each thread's DTV), so nothing is lost without the interceptor. LLVM 17 no longer
+# guesses (the same crash and fix: Mudlet/Mudlet#9930).
+set(TRACEVOL_ASAN_OPTIONS
+  "${common}:detect_leaks=1:check_initialization_order=1:strict_init_order=1:intercept_tls_get_addr=0")
 set(TRACEVOL_UBSAN_OPTIONS "${common}:print_stacktrace=1")
 # Leaks Mesa keeps inside its own libraries after our contexts are destroyed (lsan.supp says which).
 set(TRACEVOL_LSAN_OPTIONS "suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp:print_suppressions=0")

@@ -7,11 +7,11 @@ dir=${1:?usage: check_reports.sh BUILD_DIR}/sanitizer-reports
 [[ -d $dir ]] || { echo "check_reports: no $dir (is this a TRACEVOL_SANITIZE build, run by ctest?)" >&2; exit 2; }
 mapfile -t found < <(find "$dir" -type f | sort)
 # LeakSanitizer's own crash at exit ("Tracer caught signal 11" in the thread that stops the
-# world, then "LeakSanitizer has encountered a fatal error") is a known intermittent failure of
-# the sanitizer itself, not a report about the program (google/sanitizers#1353; seen once here,
-# in Pipeline.RunsOnlyTheStagesTheSpecNeeds, which passed on every other run). A report that is
-# nothing else is listed and left out; `make test-sanitize` reruns a failed test once, so its
-# test still has to pass.
+# world, then "LeakSanitizer has encountered a fatal error") is a failure of the sanitizer, not a
+# report about the program: clang 14's __tls_get_addr interceptor misreads a dynamic TLS block
+# that malloc put 16 bytes past a page boundary (tests/sanitize/CMakeLists.txt, which turns the
+# interceptor off since 2026-12-21; google/sanitizers#1353). Such a file is listed and left out;
+# the test whose process crashed has failed on its exit status already, if it checks it.
 reports=()
 for r in "${found[@]}"; do
     if ! grep -qv -e '^Tracer caught signal 11:' -e 'LeakSanitizer has encountered a fatal error' \
