@@ -17,14 +17,15 @@ CoherenceVolume::CoherenceVolume(const FieldSampler& field, const VoxelGrid& gri
     : grid_(grid), options_(options), charged_(options.control) {
     validate_voxel_grid(grid, "coherence grid");
     const std::uint64_t n = grid.count();
-    checked_product("coherence grid", options.memory_limit, {n, kBytesPerVoxel});
-    charged_.charge("coherence volume", n * kBytesPerVoxel);
-    direction_.assign(3 * n, 0.0f);
+    const auto* own = dynamic_cast<const VectorField*>(&field);
+    if (own && VoxelGrid::of(*own) != grid) own = nullptr;
+    own_ = own;
+    checked_product("coherence grid", options.memory_limit, {n, bytes_per_voxel(own)});
+    charged_.charge("coherence volume", n * bytes_per_voxel(own));
+    if (!own) direction_.assign(3 * n, 0.0f);
     coherence_.assign(n, 1.0f);
     state_.assign(n, VoxelState::NoLine);
 
-    const auto* own = dynamic_cast<const VectorField*>(&field);
-    if (own && VoxelGrid::of(*own) != grid) own = nullptr;
     const double zero = options.zero_speed * field.max_speed();
     parallel_for(static_cast<std::size_t>(grid.dims.z), options.threads,
                  [&](std::size_t k0, std::size_t k1) {
@@ -59,6 +60,7 @@ CoherenceVolume::CoherenceVolume(const FieldSampler& field, const VoxelGrid& gri
                                      state_[v] = VoxelState::ZeroVector;
                                      continue;
                                  }
+                                 if (own) continue;  // direction() reads the field
                                  const Vec3 d = normalize(u);
                                  for (int a = 0; a < 3; ++a) direction_[3 * v + a] = float(d[a]);
                              }
@@ -66,6 +68,32 @@ CoherenceVolume::CoherenceVolume(const FieldSampler& field, const VoxelGrid& gri
                      }
                  });
     options.control.throw_if_cancelled("coherence volume");
+}
+
+namespace {
+
+// double(float(x)), kept from the optimiser: GCC 12.2's SLP vectorizer (-O2 and up) drops the
+// rounding from a vectorised double -> float -> double round trip in registers, which would
+// make the directions read from the field differ from the cached ones in the last bits.
+inline double rounded_to_float(double x) {
+    float f = static_cast<float>(x);
+#if defined(__GNUC__)
+    asm("" : "+m"(f));
+#endif
+    return f;
+}
+
+}  // namespace
+
+// The unit field vector at a voxel that is neither masked nor zero, rounded to float: the cached
+// value, or the same expression on the field's own sample.
+Vec3 CoherenceVolume::direction(std::size_t v) const {
+    if (own_) {
+        const float* u = &own_->data()[3 * v];
+        const Vec3 d = normalize(Vec3{u[0], u[1], u[2]});
+        return {rounded_to_float(d.x), rounded_to_float(d.y), rounded_to_float(d.z)};
+    }
+    return {direction_[3 * v], direction_[3 * v + 1], direction_[3 * v + 2]};
 }
 
 void CoherenceVolume::compute(const NearestLineField& nearest, std::size_t v) {
@@ -76,7 +104,7 @@ void CoherenceVolume::compute(const NearestLineField& nearest, std::size_t v) {
         coherence_[v] = 1.0f;
         return;
     }
-    const Vec3 vp{direction_[3 * v], direction_[3 * v + 1], direction_[3 * v + 2]};
+    const Vec3 vp = direction(v);
     const double c = dot(vp, nearest.tangent(v));  // eq. (1): both unit vectors
     coherence_[v] = static_cast<float>(std::clamp(c, -1.0, 1.0));
     state_[v] = VoxelState::Valid;
@@ -101,9 +129,24 @@ void CoherenceVolume::update(const NearestLineField& nearest,
 void CoherenceVolume::update(const NearestLineField& nearest, const NearestLineUpdate& update) {
     if (update.all_changed) {
         update_all(nearest);
-    } else {
-        this->update(nearest, std::span<const std::uint32_t>(update.changed));
+        return;
     }
+    if (!(nearest.grid() == grid_)) {
+        throw Error(ErrorKind::InvalidArgument, "coherence volume",
+                    "the nearest-line field is on a different grid");
+    }
+    // The blocks' lists as they are (of at most 512 voxels each), 64 blocks a chunk.
+    const auto& lists = update.changed;
+    parallel_for(
+        lists.size(), options_.threads,
+        [&](std::size_t b, std::size_t e) {
+            if (options_.control.cancelled()) return;
+            for (std::size_t i = b; i < e; ++i) {
+                for (std::uint32_t v : lists[i]) compute(nearest, v);
+            }
+        },
+        64);
+    options_.control.throw_if_cancelled("coherence volume");
 }
 
 void CoherenceVolume::update_all(const NearestLineField& nearest) {
@@ -194,26 +237,55 @@ std::size_t CoherenceVolume::memory_bytes() const {
     return direction_.size() * sizeof(float) + coherence_.size() * sizeof(float) + state_.size();
 }
 
+namespace {
+
+// A VtiArray::Generate for N values per voxel: value(v, out) writes voxel v's, in parallel.
+template <typename T, int N, typename Value>
+VtiArray::Generate voxel_values(int threads, Value value) {
+    return [threads, value](std::size_t begin, std::size_t end, std::byte* out) {
+        T* o = reinterpret_cast<T*>(out);
+        const std::size_t first = begin / N;
+        parallel_for((end - begin) / N, threads,
+                     [&](std::size_t b, std::size_t e) {
+                         for (std::size_t i = b; i < e; ++i) value(first + i, o + N * i);
+                     },
+                     1 << 14);
+    };
+}
+
+}  // namespace
+
 void write_coherence_vti(const std::string& path, const NearestLineField& nearest,
                          const CoherenceVolume& coherence, Vec3 shift) {
     if (!(nearest.grid() == coherence.grid())) {
         throw Error(ErrorKind::InvalidArgument, path,
                     "the nearest-line field and the coherence volume are on different grids");
     }
-    const std::vector<std::int32_t> line = nearest.line_volume();
-    const std::vector<std::int32_t> segment = nearest.segment_volume();
-    const std::vector<float> tangent = nearest.tangent_volume();
     const auto* state = reinterpret_cast<const std::uint8_t*>(coherence.state().data());
     const VoxelGrid& g = nearest.grid();
+    const int threads = coherence.threads();
+    // The derived arrays (line, segment, tangent: 20 bytes per voxel) are computed a chunk at a
+    // time while the file is written, not as whole volumes beside the others.
     VtiImage image{g.dims, g.origin + shift, g.spacing, {}, "coherence", "tangent"};
     image.arrays.push_back(VtiArray::of("coherence", coherence.coherence()));
     image.arrays.push_back(VtiArray::of("distance", nearest.distance()));
     image.arrays.push_back(VtiArray::of("t", nearest.t()));
-    image.arrays.push_back(VtiArray::of("line", line));
-    image.arrays.push_back(VtiArray::of("segment", segment));
+    image.arrays.push_back(VtiArray::generated(
+        "line", VtiType::Int32, 1, g.count(),
+        voxel_values<std::int32_t, 1>(
+            threads, [&](std::size_t v, std::int32_t* out) { out[0] = nearest.line_of(v); })));
+    image.arrays.push_back(VtiArray::generated(
+        "segment", VtiType::Int32, 1, g.count(),
+        voxel_values<std::int32_t, 1>(
+            threads, [&](std::size_t v, std::int32_t* out) { out[0] = nearest.segment_of(v); })));
     image.arrays.push_back(
         VtiArray::of("state", std::span<const std::uint8_t>(state, coherence.state().size())));
-    image.arrays.push_back(VtiArray::of("tangent", tangent, 3));
+    image.arrays.push_back(
+        VtiArray::generated("tangent", VtiType::Float32, 3, 3 * g.count(),
+                            voxel_values<float, 3>(threads, [&](std::size_t v, float* out) {
+                                const Vec3 t = nearest.tangent(v);
+                                for (int a = 0; a < 3; ++a) out[a] = static_cast<float>(t[a]);
+                            })));
     write_vti(path, image);
 }
 

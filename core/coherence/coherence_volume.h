@@ -14,6 +14,7 @@
 #include "core/coherence/nearest_line_field.h"
 #include "core/coherence/voxel_grid.h"
 #include "core/field/field_sampler.h"
+#include "core/field/vector_field.h"
 #include "core/util/stage_control.h"
 
 namespace tracevol {
@@ -46,9 +47,11 @@ struct CoherenceStats {
 
 class CoherenceVolume {
 public:
-    // Samples the field's direction at every voxel of `grid` once (the field is not kept). The
-    // field's own grid (a VectorField with the same VoxelGrid) is read without
-    // interpolation. Throws Error(LimitExceeded) past options.memory_limit.
+    // Samples the field's direction at every voxel of `grid` once and keeps it (12 bytes per
+    // voxel). On the field's own grid (a VectorField with the same VoxelGrid) the samples are
+    // the field's own vectors, so nothing is copied: the updates read the field, which must
+    // then outlive them (the statistics and the arrays never read it). Throws
+    // Error(LimitExceeded) past options.memory_limit.
     CoherenceVolume(const FieldSampler& field, const VoxelGrid& grid,
                     const CoherenceOptions& options = {});
     // Move-only: it holds a charge on the budget.
@@ -60,6 +63,7 @@ public:
     void update_all(const NearestLineField& nearest);
 
     const VoxelGrid& grid() const { return grid_; }
+    int threads() const { return options_.threads; }
     // In [-1, 1] on Valid voxels; 1 elsewhere, so a masked voxel never looks incoherent and a
     // renderer's alpha k (1 - c) / 2 leaves it clear.
     const std::vector<float>& coherence() const { return coherence_; }
@@ -75,17 +79,26 @@ public:
     std::vector<std::uint32_t> lowest(std::size_t k, double threshold,
                                       std::span<const std::uint8_t> taken = {}) const;
 
-    // Bytes per voxel held here: coherence, state and the cached unit field direction.
-    static constexpr std::size_t kBytesPerVoxel = 4 + 1 + 12;
+    // Bytes per voxel held here: coherence and state, and on a grid other than the field's
+    // own the cached unit field direction.
+    static constexpr std::size_t kBytesPerVoxel = 4 + 1;
+    static constexpr std::size_t kDirectionBytesPerVoxel = 12;
+    static std::size_t bytes_per_voxel(bool own_grid) {
+        return kBytesPerVoxel + (own_grid ? 0 : kDirectionBytesPerVoxel);
+    }
+    // Whether the field's own vectors serve as the directions (no cache).
+    bool reads_field() const { return own_ != nullptr; }
     std::size_t memory_bytes() const;
 
 private:
     void compute(const NearestLineField& nearest, std::size_t voxel);
+    Vec3 direction(std::size_t voxel) const;
 
     VoxelGrid grid_;
     CoherenceOptions options_;
     HeldCharge charged_;
-    std::vector<float> direction_;  // unit field vector, 3 per voxel (zero where masked)
+    const VectorField* own_ = nullptr;  // the field, on its own grid
+    std::vector<float> direction_;      // otherwise its unit vector, 3 per voxel (zero if masked)
     std::vector<float> coherence_;
     std::vector<VoxelState> state_;
 };

@@ -9,6 +9,8 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 
 #include "core/field/builtin/analytic_field.h"
 #include "core/field/readers/field_reader.h"
@@ -158,6 +160,64 @@ TEST(Coherence, IncrementalEqualsFullAndAnyThreadCount) {
     }
 }
 
+// The field's samples at its own grid points, as any sampler (not a VectorField) gives them.
+struct OwnSamples final : FieldSampler {
+    const VectorField& f;
+    explicit OwnSamples(const VectorField& field) : f(field) {}
+    SampleStatus sample(const Vec3& p, Vec3* v) const override {
+        int ijk[3];
+        for (int a = 0; a < 3; ++a) {
+            ijk[a] = int(std::lround((p[a] - f.origin()[a]) / f.spacing()[a]));
+            if (ijk[a] < 0 || ijk[a] >= f.dims()[a]) return SampleStatus::OutOfDomain;
+        }
+        *v = f.at(ijk[0], ijk[1], ijk[2]);
+        return f.valid(ijk[0], ijk[1], ijk[2]) ? SampleStatus::Ok : SampleStatus::Invalid;
+    }
+    Box bounds() const override { return f.bounds(); }
+    Vec3 cell_size() const override { return f.cell_size(); }
+    double distance_to_cell_face(const Vec3& p, const Vec3& d) const override {
+        return f.distance_to_cell_face(p, d);
+    }
+    double max_speed() const override { return f.max_speed(); }
+};
+
+TEST(Coherence, OnTheFieldsOwnGridItReadsTheFieldAndGivesTheCachedBytes) {
+    const auto tornado = make_analytic_field("tornado", {});
+    const VectorField field = tornado->sample_grid({20, 18, 16}, 2);
+    IntegrationOptions o;
+    o.max_steps = 200;
+    o.compute_up = false;
+    const std::vector<Streamline> lines =
+        trace_streamlines(field, {{0.3, 0.4, 0.2}, {0.6, 0.5, 0.5}}, o, 2);
+    const VoxelGrid grid = VoxelGrid::of(field);
+    NearestLineField nearest(grid);
+    const NearestLineUpdate first = nearest.add_line(lines[0]);
+    CoherenceVolume own(field, grid);
+    const OwnSamples samples(field);
+    CoherenceVolume cached(samples, grid);
+    EXPECT_TRUE(own.reads_field());
+    EXPECT_FALSE(cached.reads_field());
+    // 5 bytes a voxel against 17: the direction is not copied.
+    EXPECT_EQ(own.memory_bytes(), grid.count() * CoherenceVolume::bytes_per_voxel(true));
+    EXPECT_EQ(cached.memory_bytes(), grid.count() * CoherenceVolume::bytes_per_voxel(false));
+    own.update(nearest, first);
+    cached.update(nearest, first);
+    const NearestLineUpdate second = nearest.add_line(lines[1]);
+    own.update(nearest, second);
+    cached.update(nearest, second);
+    // Bit for bit (a compiler that dropped the float rounding of the direction would differ
+    // in the last bits of about a quarter of the voxels).
+    EXPECT_EQ(std::memcmp(own.coherence().data(), cached.coherence().data(),
+                          grid.count() * sizeof(float)),
+              0);
+    EXPECT_EQ(own.state(), cached.state());
+}
+
+std::string read_file(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
 TEST(Coherence, WritesVtiThatReadsBack) {
     const VectorField field = turning_field({5, 4, 3}, kPi / 6);
     const VoxelGrid grid = VoxelGrid::of(field);
@@ -174,6 +234,19 @@ TEST(Coherence, WritesVtiThatReadsBack) {
     EXPECT_EQ(back.dims(), grid.dims);
     const std::vector<float> tangent = nearest.tangent_volume();
     EXPECT_EQ(back.data(), tangent);
+    // The arrays computed while writing hold what the whole volumes do.
+    const std::string file = read_file(path);
+    for (const auto& [name, values] : {std::pair{"line", nearest.line_volume()},
+                                       std::pair{"segment", nearest.segment_volume()}}) {
+        const std::string key = std::string("Name=\"") + name + "\" format=\"appended\" offset=\"";
+        const std::size_t at = file.find(key);
+        ASSERT_NE(at, std::string::npos) << name;
+        const std::size_t offset = std::stoull(file.substr(at + key.size()));
+        const std::size_t data = file.find("<AppendedData encoding=\"raw\">\n   _") + 34;
+        std::vector<std::int32_t> back(values.size());
+        std::memcpy(back.data(), file.data() + data + offset + 8, back.size() * 4);
+        EXPECT_EQ(back, values) << name;
+    }
     fs::remove_all(dir);
 }
 

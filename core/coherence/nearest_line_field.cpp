@@ -23,18 +23,20 @@ namespace tracevol {
 // block (all from (*), the first with sqrt(a^2 + b) <= a + b / 2a). Where d_s is so small
 // that rounding leaves n_s untrustworthy, (*) falls back to d_s - |δ| <= D(p, s).
 // A ring search in a bucket grid of the new segments finds every segment within d* + 2h of
-// the block centre (no farther one can pass). The block is then halved down to kLeaf^3
-// voxels, each part keeping the candidates that pass the tests at its own centre, and the
-// voxels of the last level take the exact minimum over what is left, skipping a candidate
-// whose lower bound in (*) already exceeds the best distance found. Every test has eps of
-// slack, far above the rounding of any distance, so the minimum is the brute-force one.
+// the block centre (no farther one can pass), stepping over empty space a coarse cell of 4^3
+// buckets at a time (a block far from every line would otherwise look at thousands of empty
+// buckets). The block is then halved down to kLeaf^3 voxels, each part keeping
+// the candidates that pass the tests at its own centre, and the voxels of the last level take
+// the exact minimum over what is left, skipping a candidate whose lower bound in (*) already
+// exceeds the best distance found. Every test has eps of slack, far above the rounding of any
+// distance, so the minimum is the brute-force one.
 // Each voxel belongs to one block and is written by one worker: the bytes do not depend on the
 // thread count. An update sees only the new segments, whose ids exceed every old one, so a new
 // segment replaces the current one only if strictly nearer: exactly the full rebuild's choice.
 
 namespace {
 
-constexpr int kBlock = 8;   // voxels per block edge
+constexpr int kBlock = NearestLineField::kBlock;
 constexpr int kLeaf = 2;    // voxels per edge of the parts that evaluate voxels
 constexpr int kBucket = 8;  // voxels per bucket edge in the ring search's grid
 
@@ -92,8 +94,17 @@ public:
     explicit BlockWorker(const UpdateContext& ctx)
         : ctx_(ctx), stamp_(ctx.buckets.last() - ctx.buckets.first(), 0), levels_(8) {}
 
+    // Updates one block; with `changed`, sets it to the block's changed voxels (exactly sized:
+    // the lists of a large update add up to one entry per changed voxel, no slack).
     void run(std::size_t block, std::vector<std::uint32_t>* changed) {
-        changed_ = changed;
+        scratch_.clear();
+        changed_ = changed ? &scratch_ : nullptr;
+        update(block);
+        if (changed) changed->assign(scratch_.begin(), scratch_.end());
+    }
+
+private:
+    void update(std::size_t block) {
         const int b[3] = {static_cast<int>(block % ctx_.blocks[0]),
                           static_cast<int>(block / ctx_.blocks[0] % ctx_.blocks[1]),
                           static_cast<int>(block / ctx_.blocks[0] / ctx_.blocks[1])};
@@ -122,7 +133,6 @@ public:
         refine(node, c, e, current, 0);
     }
 
-private:
     Vec3 centre(const Node& n) const {
         const VoxelGrid& g = ctx_.grid;
         return {g.origin.x + 0.5 * (n.lo[0] + n.hi[0] - 1) * g.spacing.x,
@@ -231,12 +241,24 @@ private:
                     const std::int32_t current = ctx_.segment_id[v];
                     std::int32_t best = current;
                     double best_d2 = std::numeric_limits<double>::infinity(), best_t = 0;
-                    if (current >= 0)
-                        best_d2 = segment_distance2(ctx_.segments[current], p, &best_t);
+                    // Until a candidate passes the tests, the stored distance (rounded up past
+                    // its float rounding, so never below the exact one) stands in for the
+                    // current segment's: whatever it rules out the exact distance would too, and
+                    // most voxels of a leaf keep their segment without looking it up.
+                    bool exact = current < 0;
+                    if (!exact) {
+                        const double bound = double(ctx_.distance[v]) * (1 + 1e-6);
+                        best_d2 = bound * bound;
+                    }
                     for (const Candidate& cand : cands) {
                         if (beyond(cand.d - h - eps, best_d2)) break;
-                        if (beyond(cand.d + dot(delta, cand.n) - cand.iso * h - eps, best_d2)) {
-                            continue;
+                        const double lower = cand.d + dot(delta, cand.n) - cand.iso * h - eps;
+                        if (beyond(lower, best_d2)) continue;
+                        if (!exact) {
+                            exact = true;
+                            best_d2 = segment_distance2(ctx_.segments[current], p, &best_t);
+                            if (beyond(cand.d - h - eps, best_d2)) break;
+                            if (beyond(lower, best_d2)) continue;
                         }
                         double t;
                         const double d2 = segment_distance2(ctx_.segments[cand.id], p, &t);
@@ -260,6 +282,7 @@ private:
     std::vector<std::uint32_t> stamp_;
     std::uint32_t stamp_value_ = 0;
     std::vector<std::vector<Candidate>> levels_;  // one candidate list per refinement depth
+    std::vector<std::uint32_t> scratch_;          // the block's changed voxels
     std::vector<std::uint32_t>* changed_ = nullptr;
 };
 
@@ -343,7 +366,8 @@ NearestLineUpdate NearestLineField::add_lines(std::span<const Streamline> lines)
         static_cast<std::size_t>(ctx.blocks[0]) * ctx.blocks[1] * ctx.blocks[2];
     // The first build changes every voxel: no list to collect.
     update.all_changed = first == 0;
-    std::vector<std::vector<std::uint32_t>> changed(update.all_changed ? 0 : block_count);
+    std::vector<std::vector<std::uint32_t>>& changed = update.changed;
+    changed.resize(update.all_changed ? 0 : block_count);
     const int threads = resolve_threads(options_.threads);
     // Several chunks per thread balance blocks of very different cost; each chunk pays for one
     // worker's scratch.
@@ -359,12 +383,21 @@ NearestLineUpdate NearestLineField::add_lines(std::span<const Streamline> lines)
         },
         grain);
     control.throw_if_cancelled("nearest-line field");
-
-    std::size_t total = 0;
-    for (const auto& c : changed) total += c.size();
-    update.changed.reserve(total);
-    for (const auto& c : changed) update.changed.insert(update.changed.end(), c.begin(), c.end());
     return update;
+}
+
+std::size_t NearestLineUpdate::changed_count(std::size_t voxels) const {
+    if (all_changed) return voxels;
+    std::size_t n = 0;
+    for (const auto& c : changed) n += c.size();
+    return n;
+}
+
+std::vector<std::uint32_t> NearestLineUpdate::changed_voxels() const {
+    std::vector<std::uint32_t> out;
+    out.reserve(changed_count(0));
+    for (const auto& c : changed) out.insert(out.end(), c.begin(), c.end());
+    return out;
 }
 
 std::vector<std::int32_t> NearestLineField::line_volume() const {

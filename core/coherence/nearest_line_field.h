@@ -31,14 +31,15 @@ struct NearestLineOptions {
 struct NearestLineUpdate {
     // Every voxel changed (the first segments arrived); `changed` is then left empty.
     bool all_changed = false;
-    // Otherwise the voxels whose nearest segment changed, grouped by 8^3 block in block order
-    // (x fastest within blocks and across them); the same list for any thread count.
-    std::vector<std::uint32_t> changed;
+    // Otherwise the voxels whose nearest segment changed, one list per block of the update's
+    // traversal (blocks of 8^3 voxels, x fastest), in block order; the same lists for any
+    // thread count. Kept apart, not joined, so that the lists are never held twice.
+    std::vector<std::vector<std::uint32_t>> changed;
     std::size_t segments_added = 0;
 
-    std::size_t changed_count(std::size_t voxels) const {
-        return all_changed ? voxels : changed.size();
-    }
+    std::size_t changed_count(std::size_t voxels) const;
+    // The lists joined, in order.
+    std::vector<std::uint32_t> changed_voxels() const;
 };
 
 class NearestLineField {
@@ -50,6 +51,9 @@ public:
     static constexpr std::size_t kBytesPerVoxel = 12;
     // The most an update adds transiently: one changed-list entry per voxel.
     static constexpr std::size_t kUpdateBytesPerVoxel = 4;
+    // Voxels per edge of the blocks an update walks (each with one ring search and one
+    // changed list).
+    static constexpr int kBlock = 8;
 
     // An empty set on `grid`. Throws Error(InvalidArgument) for a bad grid and
     // Error(LimitExceeded) when the volumes would exceed options.memory_limit.

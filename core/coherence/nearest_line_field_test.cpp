@@ -222,8 +222,10 @@ TEST(NearestLine, IncrementalEqualsFullRebuild) {
         const NearestLineUpdate u = step.add_line(lines[l]);
         EXPECT_FALSE(u.all_changed);
         // The changed list is exactly the voxels whose nearest segment changed, each once.
-        std::set<std::uint32_t> listed(u.changed.begin(), u.changed.end());
-        EXPECT_EQ(listed.size(), u.changed.size());
+        const std::vector<std::uint32_t> changed = u.changed_voxels();
+        std::set<std::uint32_t> listed(changed.begin(), changed.end());
+        EXPECT_EQ(listed.size(), changed.size());
+        EXPECT_EQ(u.changed_count(before.size()), changed.size());
         std::size_t differ = 0;
         for (std::size_t v = 0; v < before.size(); ++v) {
             if (before[v] != step.segment_id()[v]) {
@@ -231,7 +233,7 @@ TEST(NearestLine, IncrementalEqualsFullRebuild) {
                 EXPECT_TRUE(listed.count(static_cast<std::uint32_t>(v)));
             }
         }
-        EXPECT_EQ(differ, u.changed.size());
+        EXPECT_EQ(differ, changed.size());
         EXPECT_GT(differ, 0u);
         EXPECT_LT(differ, before.size());
     }
@@ -253,7 +255,7 @@ TEST(NearestLine, SameBytesForAnyThreadCount) {
         o.threads = threads;
         fields.emplace_back(unit_grid(32), o);
         fields.back().add_lines(std::span(lines).first(4));
-        changed.push_back(fields.back().add_line(lines[4]).changed);
+        changed.push_back(fields.back().add_line(lines[4]).changed_voxels());
     }
     for (std::size_t i = 1; i < fields.size(); ++i) {
         expect_same_bytes(fields[0], fields[i]);
@@ -288,6 +290,7 @@ TEST(NearestLine, EmptySetAndEmptyLines) {
     const NearestLineUpdate u = f.add_line(none);
     EXPECT_FALSE(u.all_changed);
     EXPECT_TRUE(u.changed.empty());
+    EXPECT_EQ(u.changed_count(10), 0u);
     EXPECT_EQ(f.line_count(), 1);
     EXPECT_EQ(f.line_of(0), -1);
     const NearestLineUpdate w = f.add_line(polyline({{0.5, 0.5, 0.5}}));

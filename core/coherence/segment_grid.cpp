@@ -134,6 +134,25 @@ SegmentGrid::SegmentGrid(const std::vector<Segment>& segments, std::int32_t firs
     ids_.resize(entries.size());
     std::vector<std::uint32_t> fill(offsets_.begin(), offsets_.end() - 1);
     for (const auto& e : entries) ids_[fill[e.first]++] = e.second;  // ids ascending per bucket
+
+    for (int a = 0; a < 3; ++a) m_[a] = (n_[a] + kCoarse - 1) / kCoarse;
+    const std::size_t coarse_count = static_cast<std::size_t>(m_[0]) * m_[1] * m_[2];
+    auto coarse_of = [&](std::size_t b) {
+        const std::size_t x = b % n_[0], y = b / n_[0] % n_[1], z = b / n_[0] / n_[1];
+        return ((z / kCoarse) * m_[1] + y / kCoarse) * m_[0] + x / kCoarse;
+    };
+    coarse_offsets_.assign(coarse_count + 1, 0);
+    for (std::size_t b = 0; b < bucket_count; ++b) {
+        if (offsets_[b] != offsets_[b + 1]) ++coarse_offsets_[coarse_of(b) + 1];
+    }
+    for (std::size_t c = 0; c < coarse_count; ++c) coarse_offsets_[c + 1] += coarse_offsets_[c];
+    occupied_.resize(coarse_offsets_[coarse_count]);
+    std::vector<std::uint32_t> next(coarse_offsets_.begin(), coarse_offsets_.end() - 1);
+    for (std::size_t b = 0; b < bucket_count; ++b) {
+        if (offsets_[b] != offsets_[b + 1]) {
+            occupied_[next[coarse_of(b)]++] = static_cast<std::uint32_t>(b);
+        }
+    }
 }
 
 }  // namespace tracevol

@@ -73,7 +73,9 @@ struct SegmentTable {
 };
 
 // Uniform buckets over a box, each holding the ids (from one contiguous id range of a
-// SegmentTable) of the segments whose bounding box overlaps it.
+// SegmentTable) of the segments whose bounding box overlaps it, and over them coarse cells of
+// kCoarse^3 buckets listing their non-empty buckets, so that a search far from every segment
+// steps over empty space a coarse cell at a time.
 class SegmentGrid {
 public:
     SegmentGrid() = default;
@@ -82,15 +84,17 @@ public:
     SegmentGrid(const std::vector<Segment>& segments, std::int32_t first, std::int32_t last,
                 const Box& box, Vec3 cell);
 
+    static constexpr int kCoarse = 4;  // buckets per coarse cell edge
+
     std::int32_t first() const { return first_; }
     std::int32_t last() const { return last_; }
 
-    // Exact ring search around p: visits buckets in Chebyshev rings of growing radius and calls
-    // visit(id) once for every segment within reach() of p (and for some farther ones), where
-    // reach() may shrink as segments are found. Buckets wholly beyond reach() are skipped; the
-    // search stops when the next ring lies beyond it or the rings have covered the grid.
-    // `stamp` holds one slot per id of the range; `stamp_value` must differ from every earlier
-    // query's.
+    // Exact ring search around p: visits coarse cells in Chebyshev rings of growing radius, and
+    // in each the non-empty buckets, and calls visit(id) once for every segment within reach()
+    // of p (and for some farther ones), where reach() may shrink as segments are found. Cells
+    // and buckets wholly beyond reach() are skipped; the search stops when the next ring lies
+    // beyond it or the rings have covered the grid. `stamp` holds one slot per id of the
+    // range; `stamp_value` must differ from every earlier query's.
     template <typename Visit, typename Reach>
     void ring_search(const Vec3& p, std::vector<std::uint32_t>& stamp, std::uint32_t stamp_value,
                      Visit&& visit, Reach&& reach) const;
@@ -104,27 +108,34 @@ private:
     std::int32_t first_ = 0, last_ = 0;
     Vec3 lo_, cell_, inv_cell_;
     int n_[3] = {1, 1, 1};
+    int m_[3] = {1, 1, 1};  // coarse cells per axis
     double min_cell_ = 0;
     std::vector<std::uint32_t> offsets_;  // CSR: bucket b holds ids_[offsets_[b] .. offsets_[b+1])
     std::vector<std::int32_t> ids_;
+    // CSR: coarse cell c holds the non-empty buckets
+    // occupied_[coarse_offsets_[c] .. coarse_offsets_[c+1]), ascending.
+    std::vector<std::uint32_t> coarse_offsets_, occupied_;
 };
 
 template <typename Visit, typename Reach>
 void SegmentGrid::ring_search(const Vec3& p, std::vector<std::uint32_t>& stamp,
                               std::uint32_t stamp_value, Visit&& visit, Reach&& reach) const {
     const int b0[3] = {bucket_of(p.x, 0), bucket_of(p.y, 1), bucket_of(p.z, 2)};
+    const int c0[3] = {b0[0] / kCoarse, b0[1] / kCoarse, b0[2] / kCoarse};
     int r_max = 0;
-    for (int a = 0; a < 3; ++a) r_max = std::max({r_max, b0[a], n_[a] - 1 - b0[a]});
-    // Distance from p to bucket b's slab along one axis.
-    auto gap = [&](int b, int a) {
-        const double lo = lo_[a] + b * cell_[a];
-        return std::max({lo - p[a], 0.0, p[a] - (lo + cell_[a])});
+    for (int a = 0; a < 3; ++a) r_max = std::max({r_max, c0[a], m_[a] - 1 - c0[a]});
+    // Distance from p to the slab [lo, lo + width) along axis a.
+    auto gap = [&](double lo, double width, int a) {
+        return std::max({lo - p[a], 0.0, p[a] - (lo + width)});
     };
-    auto visit_bucket = [&](int x, int y, int z) {
-        const double gx = gap(x, 0), gy = gap(y, 1), gz = gap(z, 2);
+    auto visit_bucket = [&](std::uint32_t b) {
+        const int x = static_cast<int>(b % n_[0]), y = static_cast<int>(b / n_[0] % n_[1]),
+                  z = static_cast<int>(b / n_[0] / n_[1]);
+        const double gx = gap(lo_[0] + x * cell_[0], cell_[0], 0);
+        const double gy = gap(lo_[1] + y * cell_[1], cell_[1], 1);
+        const double gz = gap(lo_[2] + z * cell_[2], cell_[2], 2);
         const double r = reach();
         if (gx * gx + gy * gy + gz * gz > r * r) return;
-        const std::size_t b = (static_cast<std::size_t>(z) * n_[1] + y) * n_[0] + x;
         for (std::uint32_t e = offsets_[b]; e < offsets_[b + 1]; ++e) {
             const std::int32_t id = ids_[e];
             std::uint32_t& s = stamp[id - first_];
@@ -133,24 +144,40 @@ void SegmentGrid::ring_search(const Vec3& p, std::vector<std::uint32_t>& stamp,
             visit(id);
         }
     };
+    auto visit_coarse = [&](int x, int y, int z) {
+        const std::size_t c = (static_cast<std::size_t>(z) * m_[1] + y) * m_[0] + x;
+        const std::uint32_t begin = coarse_offsets_[c], end = coarse_offsets_[c + 1];
+        if (begin == end) return;
+        const double w[3] = {kCoarse * cell_[0], kCoarse * cell_[1], kCoarse * cell_[2]};
+        const double gx = gap(lo_[0] + x * w[0], w[0], 0);
+        const double gy = gap(lo_[1] + y * w[1], w[1], 1);
+        const double gz = gap(lo_[2] + z * w[2], w[2], 2);
+        const double r = reach();
+        if (gx * gx + gy * gy + gz * gz > r * r) return;
+        for (std::uint32_t e = begin; e < end; ++e) visit_bucket(occupied_[e]);
+    };
+    // p's own bucket first: where segments are dense it bounds reach() before the rest of its
+    // coarse cell is looked at.
+    visit_bucket(static_cast<std::uint32_t>(
+        (static_cast<std::size_t>(b0[2]) * n_[1] + b0[1]) * n_[0] + b0[0]));
     for (int r = 0; r <= r_max; ++r) {
-        const int x_lo = std::max(0, b0[0] - r), x_hi = std::min(n_[0] - 1, b0[0] + r);
-        const int y_lo = std::max(0, b0[1] - r), y_hi = std::min(n_[1] - 1, b0[1] + r);
-        const int z_lo = std::max(0, b0[2] - r), z_hi = std::min(n_[2] - 1, b0[2] + r);
+        const int x_lo = std::max(0, c0[0] - r), x_hi = std::min(m_[0] - 1, c0[0] + r);
+        const int y_lo = std::max(0, c0[1] - r), y_hi = std::min(m_[1] - 1, c0[1] + r);
+        const int z_lo = std::max(0, c0[2] - r), z_hi = std::min(m_[2] - 1, c0[2] + r);
         for (int z = z_lo; z <= z_hi; ++z) {
-            const bool z_face = std::abs(z - b0[2]) == r;
+            const bool z_face = std::abs(z - c0[2]) == r;
             for (int y = y_lo; y <= y_hi; ++y) {
-                if (z_face || std::abs(y - b0[1]) == r) {
-                    for (int x = x_lo; x <= x_hi; ++x) visit_bucket(x, y, z);
+                if (z_face || std::abs(y - c0[1]) == r) {
+                    for (int x = x_lo; x <= x_hi; ++x) visit_coarse(x, y, z);
                 } else {
-                    if (b0[0] - r >= 0) visit_bucket(b0[0] - r, y, z);
-                    if (r > 0 && b0[0] + r < n_[0]) visit_bucket(b0[0] + r, y, z);
+                    if (c0[0] - r >= 0) visit_coarse(c0[0] - r, y, z);
+                    if (r > 0 && c0[0] + r < m_[0]) visit_coarse(c0[0] + r, y, z);
                 }
             }
         }
-        // Every unvisited segment lies wholly in buckets at least r + 1 rings out, so at least
-        // r whole buckets away from p along some axis.
-        if (r * min_cell_ > reach()) return;
+        // Every unvisited segment lies wholly in coarse cells at least r + 1 rings out, so at
+        // least r whole cells away from p along some axis.
+        if (r * kCoarse * min_cell_ > reach()) return;
     }
 }
 

@@ -1,5 +1,6 @@
 #include "core/io/vti_writer.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <ostream>
 #include <utility>
@@ -61,31 +62,56 @@ void put_u64_le(std::ostream& out, std::uint64_t v) {
     out.write(b, 8);
 }
 
-// The array's bytes in little-endian order, whatever the host's.
-void put_array_le(std::ostream& out, const VtiArray& a) {
-    const std::size_t e = element_bytes(a.type);
-    const char* p = reinterpret_cast<const char*>(a.bytes.data());
+// `size` bytes of elements of `e` bytes in little-endian order, whatever the host's.
+void put_le(std::ostream& out, const char* p, std::size_t size, std::size_t e) {
     if (e == 1 || host_is_little_endian()) {
-        out.write(p, static_cast<std::streamsize>(a.bytes.size()));
+        out.write(p, static_cast<std::streamsize>(size));
         return;
     }
-    std::vector<char> swapped(a.bytes.size());
+    std::vector<char> swapped(size);
     for (std::size_t i = 0; i < swapped.size(); i += e) {
         for (std::size_t b = 0; b < e; ++b) swapped[i + b] = p[i + e - 1 - b];
     }
     out.write(swapped.data(), static_cast<std::streamsize>(swapped.size()));
 }
 
+void put_array_le(std::ostream& out, const VtiArray& a) {
+    const std::size_t e = element_bytes(a.type);
+    if (!a.generate) {
+        put_le(out, reinterpret_cast<const char*>(a.bytes.data()), a.bytes.size(), e);
+        return;
+    }
+    // A chunk of 4 MiB keeps the buffer small and each generate call worth parallelising.
+    constexpr std::size_t kChunkBytes = std::size_t(4) << 20;
+    const std::size_t chunk = kChunkBytes / e / std::size_t(a.components) * a.components;
+    std::vector<std::byte> buffer(std::min(chunk, a.generated_values) * e);
+    for (std::size_t begin = 0; begin < a.generated_values; begin += chunk) {
+        const std::size_t end = std::min(a.generated_values, begin + chunk);
+        a.generate(begin, end, buffer.data());
+        put_le(out, reinterpret_cast<const char*>(buffer.data()), (end - begin) * e, e);
+    }
+}
+
 }  // namespace
 
+std::size_t VtiArray::byte_size() const {
+    return generate ? generated_values * element_bytes(type) : bytes.size();
+}
+
+VtiArray VtiArray::generated(std::string name, VtiType type, int components, std::size_t values,
+                             Generate generate) {
+    VtiArray a{std::move(name), type, components, {}, values, std::move(generate)};
+    return a;
+}
+
 VtiArray VtiArray::of(std::string name, std::span<const float> values, int components) {
-    return {std::move(name), VtiType::Float32, components, std::as_bytes(values)};
+    return {std::move(name), VtiType::Float32, components, std::as_bytes(values), 0, {}};
 }
 VtiArray VtiArray::of(std::string name, std::span<const std::int32_t> values, int components) {
-    return {std::move(name), VtiType::Int32, components, std::as_bytes(values)};
+    return {std::move(name), VtiType::Int32, components, std::as_bytes(values), 0, {}};
 }
 VtiArray VtiArray::of(std::string name, std::span<const std::uint8_t> values, int components) {
-    return {std::move(name), VtiType::UInt8, components, std::as_bytes(values)};
+    return {std::move(name), VtiType::UInt8, components, std::as_bytes(values), 0, {}};
 }
 
 void write_vti(const std::string& path, const VtiImage& image) {
@@ -104,9 +130,9 @@ void write_vti(const std::string& path, const VtiImage& image) {
             throw Error(ErrorKind::InvalidArgument, a.name, "components must be at least 1");
         }
         const std::size_t want = d.count() * std::size_t(a.components) * element_bytes(a.type);
-        if (a.bytes.size() != want) {
+        if (a.byte_size() != want) {
             throw Error(ErrorKind::InvalidArgument, a.name,
-                        "holds " + std::to_string(a.bytes.size()) + " bytes, the image needs " +
+                        "holds " + std::to_string(a.byte_size()) + " bytes, the image needs " +
                             std::to_string(want));
         }
     }
@@ -139,7 +165,7 @@ void write_vti(const std::string& path, const VtiImage& image) {
             xml += " NumberOfComponents=\"" + std::to_string(a.components) + "\"";
         }
         xml += " format=\"appended\" offset=\"" + std::to_string(offset) + "\"/>\n";
-        offset += 8 + a.bytes.size();
+        offset += 8 + a.byte_size();
     }
     xml += "      </PointData>\n";
     xml += "      <CellData>\n      </CellData>\n";
@@ -150,7 +176,7 @@ void write_vti(const std::string& path, const VtiImage& image) {
     write_file_atomically(path, [&](std::ostream& out) {
         out.write(xml.data(), static_cast<std::streamsize>(xml.size()));
         for (const VtiArray& a : image.arrays) {
-            put_u64_le(out, a.bytes.size());
+            put_u64_le(out, a.byte_size());
             put_array_le(out, a);
         }
         out << "\n  </AppendedData>\n</VTKFile>\n";

@@ -6,6 +6,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <span>
 #include <string>
 #include <vector>
@@ -17,16 +18,27 @@ namespace tracevol {
 
 enum class VtiType : std::uint8_t { Float32, Int32, UInt8 };
 
-// One point array; the data is borrowed and must stay alive until write_vti returns.
+// One point array: borrowed data, which must stay alive until write_vti returns, or values
+// computed while the file is written, a chunk at a time, so that a derived volume never
+// exists whole.
 struct VtiArray {
+    // Writes values [begin, end) of the array (points x components, x fastest), in host byte
+    // order, to `out`; begin and end are multiples of components.
+    using Generate = std::function<void(std::size_t begin, std::size_t end, std::byte* out)>;
+
     std::string name;
     VtiType type = VtiType::Float32;
     int components = 1;
     std::span<const std::byte> bytes;  // points x components values, x fastest
+    std::size_t generated_values = 0;  // instead of bytes: this many values from generate
+    Generate generate;
 
     static VtiArray of(std::string name, std::span<const float> values, int components = 1);
     static VtiArray of(std::string name, std::span<const std::int32_t> values, int components = 1);
     static VtiArray of(std::string name, std::span<const std::uint8_t> values, int components = 1);
+    static VtiArray generated(std::string name, VtiType type, int components, std::size_t values,
+                              Generate generate);
+    std::size_t byte_size() const;
 };
 
 struct VtiImage {

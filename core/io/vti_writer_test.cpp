@@ -150,5 +150,46 @@ TEST(VtiWriter, RejectsBadArraysAndEscapesNames) {
     EXPECT_NE(file.find("Scalars=\"a&amp;b &quot;c&quot;\""), std::string::npos);
 }
 
+TEST(VtiWriter, AGeneratedArrayWritesTheSameBytesAsABorrowedOne) {
+    // 409600 points x 3 components: more values than one 4 MiB chunk holds, so generate is
+    // called for several ranges, each a whole number of points.
+    const Dims dims{128, 64, 50};
+    std::vector<float> values(3 * dims.count());
+    for (std::size_t i = 0; i < values.size(); ++i) values[i] = 0.001f * float(i % 7919) - 3;
+    std::vector<std::pair<std::size_t, std::size_t>> calls;
+    auto make = [&](bool generated) {
+        VtiImage image{dims, {0, 0, 0}, {1, 1, 1}, {}, "", ""};
+        if (!generated) {
+            image.arrays.push_back(VtiArray::of("v", values, 3));
+            return image;
+        }
+        image.arrays.push_back(VtiArray::generated(
+            "v", VtiType::Float32, 3, values.size(),
+            [&](std::size_t begin, std::size_t end, std::byte* out) {
+                calls.push_back({begin, end});
+                std::memcpy(out, values.data() + begin, (end - begin) * sizeof(float));
+            }));
+        return image;
+    };
+    const fs::path dir = temp_dir();
+    write_vti((dir / "borrowed.vti").string(), make(false));
+    write_vti((dir / "generated.vti").string(), make(true));
+    EXPECT_EQ(read_all(dir / "borrowed.vti"), read_all(dir / "generated.vti"));
+    ASSERT_GE(calls.size(), 2u);
+    std::size_t next = 0;
+    for (const auto& [begin, end] : calls) {
+        EXPECT_EQ(begin, next);
+        EXPECT_EQ(begin % 3, 0u);
+        next = end;
+    }
+    EXPECT_EQ(next, values.size());
+
+    // A generated array of the wrong size is refused before anything is written.
+    VtiImage bad = make(true);
+    bad.arrays[0].generated_values -= 3;
+    EXPECT_THROW(write_vti((dir / "bad.vti").string(), bad), Error);
+    EXPECT_FALSE(fs::exists(dir / "bad.vti"));
+}
+
 }  // namespace
 }  // namespace tracevol

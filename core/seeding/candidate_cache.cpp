@@ -10,7 +10,7 @@ namespace {
 
 // nanoflann's view of the seeds.
 struct SeedCloud {
-    const std::vector<Streamline>* lines = nullptr;
+    const std::vector<CandidatePath>* lines = nullptr;
     std::size_t kdtree_get_point_count() const { return lines->size(); }
     double kdtree_get_pt(std::size_t i, std::size_t dim) const {
         return (*lines)[i].seed[int(dim)];
@@ -30,7 +30,7 @@ using Tree =
 struct CandidateCache::Index {
     SeedCloud cloud;
     Tree tree;
-    explicit Index(const std::vector<Streamline>* lines)
+    explicit Index(const std::vector<CandidatePath>* lines)
         : cloud{lines}, tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(16)) {}
 };
 
@@ -57,7 +57,19 @@ long CandidateCache::find(const Vec3& p) const {
     return best;
 }
 
-long CandidateCache::add(Streamline line) {
+CandidatePath CandidatePath::of(const Streamline& line) {
+    CandidatePath c;
+    c.seed = line.seed;
+    c.positions.reserve(line.points.size());
+    c.arc_lengths.reserve(line.points.size());
+    for (const StreamlinePoint& p : line.points) {
+        c.positions.push_back(p.position);
+        c.arc_lengths.push_back(p.arc_length);
+    }
+    return c;
+}
+
+long CandidateCache::add(CandidatePath line) {
     lines_.push_back(std::move(line));
     removed_.push_back(false);
     ++live_;
@@ -72,8 +84,7 @@ void CandidateCache::remove(long id) {
     --live_;
     index_->tree.removePoint(std::size_t(id));
     // The points stay (ids are stable); the geometry is no longer needed.
-    lines_[id].points.clear();
-    lines_[id].points.shrink_to_fit();
+    lines_[id] = CandidatePath{lines_[id].seed, {}, {}};
 }
 
 }  // namespace tracevol

@@ -35,27 +35,42 @@ std::string_view to_string(SeedingStop stop) {
 
 namespace {
 
-// Calls visit(p) at points spaced `step` apart in arc length along the line (from its start,
-// and its end point), interpolating linearly between the line's points.
-template <typename Visit>
-void walk_line(const Streamline& line, double step, Visit&& visit) {
-    const auto& pts = line.points;
-    if (pts.empty()) return;
-    if (pts.size() == 1) {
-        visit(pts[0].position);
+// Calls visit(p) at points spaced `step` apart in arc length along a line of n points (from
+// its start, and its end point), interpolating linearly between the points, which
+// position(i) and arc(i) give.
+template <typename Position, typename Arc, typename Visit>
+void walk_points(std::size_t n, Position&& position, Arc&& arc, double step, Visit&& visit) {
+    if (n == 0) return;
+    if (n == 1) {
+        visit(position(0));
         return;
     }
-    const double start = pts.front().arc_length;
-    const double total = pts.back().arc_length - start;
+    const double start = arc(0);
+    const double total = arc(n - 1) - start;
     std::size_t i = 0;
     for (double s = 0; s < total; s += step) {
         const double at = start + s;
-        while (i + 2 < pts.size() && pts[i + 1].arc_length < at) ++i;
-        const double a = pts[i].arc_length, b = pts[i + 1].arc_length;
+        while (i + 2 < n && arc(i + 1) < at) ++i;
+        const double a = arc(i), b = arc(i + 1);
         const double t = b > a ? std::clamp((at - a) / (b - a), 0.0, 1.0) : 0.0;
-        visit(pts[i].position + (pts[i + 1].position - pts[i].position) * t);
+        visit(position(i) + (position(i + 1) - position(i)) * t);
     }
-    visit(pts.back().position);
+    visit(position(n - 1));
+}
+
+template <typename Visit>
+void walk_line(const Streamline& line, double step, Visit&& visit) {
+    const auto& pts = line.points;
+    walk_points(
+        pts.size(), [&](std::size_t i) { return pts[i].position; },
+        [&](std::size_t i) { return pts[i].arc_length; }, step, visit);
+}
+
+template <typename Visit>
+void walk_line(const CandidatePath& line, double step, Visit&& visit) {
+    walk_points(
+        line.size(), [&](std::size_t i) { return line.positions[i]; },
+        [&](std::size_t i) { return line.arc_lengths[i]; }, step, visit);
 }
 
 // Index of the voxel nearest to p, clamped into the grid.
@@ -75,7 +90,7 @@ Vec3 voxel_position(const VoxelGrid& g, std::size_t v) {
 
 // Lower is a better candidate. Mean: eq. (2), the mean of (c + 1) / 2 over points spaced one
 // voxel apart. Accumulated: minus the sum of the incoherence (1 - c) / 2 over the same points.
-double line_score(const Streamline& line, const CoherenceVolume& coh, double voxel,
+double line_score(const CandidatePath& line, const CoherenceVolume& coh, double voxel,
                   LineScore score) {
     double sum = 0;
     std::size_t n = 0;
@@ -158,13 +173,13 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
 
     const double voxel = min_component(grid.spacing);
     IntegrationOptions trace_options = o.integration;
-    trace_options.compute_up = false;  // only the inserted lines need it
+    trace_options.compute_up = false;         // only the inserted lines need it
     control.charge("seeding", grid.count());  // taken
     std::vector<std::uint8_t> taken(grid.count(), 0);
     CandidateCache cache(0.5 * voxel);
     // A candidate's points are released when the cache drops them.
     auto drop = [&](long id) {
-        control.release(line_bytes(cache.line(id)));
+        control.release(cache.line(id).bytes());
         cache.remove(id);
     };
     auto trace = [&](const std::vector<Vec3>& seeds, const IntegrationOptions& io) {
@@ -173,7 +188,23 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
                          control);
         return lines;
     };
+    // Candidates are kept as paths: each line gives back what it holds beyond its path as soon
+    // as it is traced, so that a batch of K never exists as whole Streamlines.
+    auto trace_paths = [&](const std::vector<Vec3>& seeds) {
+        std::vector<CandidatePath> paths(seeds.size());
+        const StageStatus s = trace_streamlines(
+            field, seeds, trace_options, o.threads, control, [&](std::size_t i, Streamline&& line) {
+                paths[i] = CandidatePath::of(line);
+                control.release(line_bytes(line) - paths[i].bytes());
+            });
+        if (s != StageStatus::Done) {
+            for (const CandidatePath& p : paths) control.release(p.bytes());
+        }
+        throw_if_stopped(s, "seeding", control);
+        return paths;
+    };
     double update_seconds = 0;  // of the last insertion
+    double trace_seconds = 0;   // of the last iteration's candidates
 
     auto insert = [&](std::vector<Streamline> lines) {
         if (o.integration.compute_up) {
@@ -199,6 +230,7 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
         it.reused = reused;
         it.changed_voxels = changed;
         it.update_seconds = update_seconds;
+        it.trace_seconds = trace_seconds;
         res.iterations.push_back(it);
         res.traced += traced;
         res.reused += reused;
@@ -214,7 +246,9 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
     }
     std::size_t changed = 0;
     if (!initial.empty()) {
+        const auto trace_start = std::chrono::steady_clock::now();
         std::vector<Streamline> lines = trace(initial, o.integration);
+        trace_seconds = seconds_since(trace_start);
         std::vector<Streamline> kept;
         for (auto& l : lines) {
             if (l.points.size() >= 2)
@@ -309,7 +343,9 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
             for (long id : live)
                 if (!std::binary_search(asked.begin(), asked.end(), id)) drop(id);
         }
-        std::vector<Streamline> traced = trace(to_trace, trace_options);
+        const auto trace_start = std::chrono::steady_clock::now();
+        std::vector<CandidatePath> traced = trace_paths(to_trace);
+        trace_seconds = seconds_since(trace_start);
         for (std::size_t j = 0; j < traced.size(); ++j)
             ids[slot_of[j]] = cache.add(std::move(traced[j]));
 
@@ -342,7 +378,7 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
         const bool empty = res.lines.empty();
         parallel_for(usable.size(), o.threads, [&](std::size_t begin, std::size_t end) {
             for (std::size_t u = begin; u < end; ++u) {
-                const Streamline& l = cache.line(ids[usable[u]]);
+                const CandidatePath& l = cache.line(ids[usable[u]]);
                 score[u] = empty      ? -l.length()
                            : coverage ? -double(nearest.distance()[voxels[usable[u]]])
                                       : line_score(l, coh, voxel, o.score);
@@ -354,12 +390,16 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
                          [&](std::size_t a, std::size_t b) { return score[a] < score[b]; });
         const std::size_t m =
             std::min<std::size_t>(std::size_t(o.insert_per_iteration), order.size());
-        std::vector<Streamline> chosen;
+        // The chosen are traced again, whole: the same seeds and options give the same points.
+        std::vector<Vec3> chosen_seeds;
         for (std::size_t r = 0; r < m; ++r) {
             const long id = ids[usable[order[r]]];
-            chosen.push_back(cache.line(id));  // its charge goes with it
-            cache.remove(id);
+            chosen_seeds.push_back(cache.line(id).seed);
+            drop(id);
         }
+        const auto retrace_start = std::chrono::steady_clock::now();
+        std::vector<Streamline> chosen = trace(chosen_seeds, trace_options);
+        trace_seconds += seconds_since(retrace_start);
         const double before = last.mean_coherence;
         changed = insert(std::move(chosen));
         record(k, to_trace.size(), reused, changed);

@@ -95,8 +95,10 @@ struct SeedingIteration {
     std::size_t traced = 0;     // candidate lines traced this iteration
     std::size_t reused = 0;     // candidates taken from the cache
     std::size_t changed_voxels = 0;
-    double update_seconds =
-        0;  // adding the inserted lines to the nearest-line and coherence volumes
+    // Adding the inserted lines to the nearest-line and coherence volumes.
+    double update_seconds = 0;
+    // Tracing this iteration's candidates (and the inserted lines again, whole).
+    double trace_seconds = 0;
     bool coverage = false;  // seeded for coverage (min_lines), the target being met
 };
 

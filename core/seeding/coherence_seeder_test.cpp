@@ -282,13 +282,23 @@ TEST(CandidateCache, FindsTheNearestWithinTheRadiusAndForgetsRemoved) {
     a.seed = {0, 0, 0};
     b.seed = {0.3, 0, 0};
     a.points.resize(3);
-    const long ia = cache.add(a), ib = cache.add(b);
+    for (int i = 0; i < 3; ++i) {
+        a.points[i].position = {0.1 * i, 0.2, 0.3};
+        a.points[i].arc_length = 0.1 * i;
+    }
+    const long ia = cache.add(CandidatePath::of(a)), ib = cache.add(CandidatePath::of(b));
     EXPECT_EQ(cache.size(), 2u);
     EXPECT_EQ(cache.find({0.1, 0, 0}), ia);
     EXPECT_EQ(cache.find({0.25, 0, 0}), ib);
     EXPECT_EQ(cache.find({0.15, 0, 0}), ia);  // equally near: the lower id
     EXPECT_EQ(cache.find({2, 0, 0}), -1);
-    EXPECT_EQ(cache.line(ia).points.size(), 3u);
+    // What scoring reads of a line, and no more: 32 bytes a point.
+    const CandidatePath& pa = cache.line(ia);
+    EXPECT_EQ(pa.seed, a.seed);
+    ASSERT_EQ(pa.size(), 3u);
+    EXPECT_EQ(pa.positions[2], a.points[2].position);
+    EXPECT_EQ(pa.length(), a.length());
+    EXPECT_EQ(pa.bytes(), 3u * 32);
     cache.remove(ia);
     EXPECT_EQ(cache.find({0.1, 0, 0}), ib);
     cache.remove(ib);

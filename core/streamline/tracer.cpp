@@ -100,6 +100,15 @@ StageStatus trace_streamlines(const FieldSampler& field, const std::vector<Vec3>
                               const IntegrationOptions& options, int threads,
                               const StageControl& control, std::vector<Streamline>* lines) {
     lines->assign(seeds.size(), Streamline{});
+    return trace_streamlines(
+        field, seeds, options, threads, control,
+        [lines](std::size_t i, Streamline&& line) { (*lines)[i] = std::move(line); });
+}
+
+StageStatus trace_streamlines(const FieldSampler& field, const std::vector<Vec3>& seeds,
+                              const IntegrationOptions& options, int threads,
+                              const StageControl& control,
+                              const std::function<void(std::size_t i, Streamline&& line)>& take) {
     // The first stop wins; the other threads see it before their next line.
     std::atomic<int> stop{int(StageStatus::Done)};
     parallel_for(seeds.size(), threads, [&](std::size_t begin, std::size_t end) {
@@ -110,7 +119,8 @@ StageStatus trace_streamlines(const FieldSampler& field, const std::vector<Vec3>
                 return;
             }
             StageStatus s;
-            (*lines)[i] = trace_controlled(field, seeds[i], options, &control, &s);
+            Streamline line = trace_controlled(field, seeds[i], options, &control, &s);
+            if (s == StageStatus::Done) take(i, std::move(line));
             if (s != StageStatus::Done) {
                 int done = int(StageStatus::Done);
                 stop.compare_exchange_strong(done, int(s));

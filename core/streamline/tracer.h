@@ -5,6 +5,8 @@
 // integrator.h, up_vector.h and core/util/stage_control.h.
 #pragma once
 
+#include <cstddef>
+#include <functional>
 #include <vector>
 
 #include "core/field/field_sampler.h"
@@ -33,5 +35,14 @@ inline std::uint64_t line_bytes(const Streamline& line) {
 StageStatus trace_streamlines(const FieldSampler& field, const std::vector<Vec3>& seeds,
                               const IntegrationOptions& options, int threads,
                               const StageControl& control, std::vector<Streamline>* lines);
+
+// The same, handing line i to take(i, line) on the thread that traced it as soon as it is done
+// (calls for different i may run at once, in any order), so that a caller who keeps less of
+// each line never holds the whole batch. Each line arrives charged; a stopped batch leaves
+// some i untaken.
+StageStatus trace_streamlines(const FieldSampler& field, const std::vector<Vec3>& seeds,
+                              const IntegrationOptions& options, int threads,
+                              const StageControl& control,
+                              const std::function<void(std::size_t i, Streamline&& line)>& take);
 
 }  // namespace tracevol

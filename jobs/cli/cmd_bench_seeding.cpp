@@ -1,16 +1,21 @@
-// tracevol bench seeding: the coherence seeding loop on the tornado (64^3, 128^3) and ABC
-// (64^3): lines, iterations, coherence reached, time, full and incremental coherence updates,
-// candidates traced and reused; the timing targets; and the coherence method against
-// the random and grid baselines at every line count. Prints tables and writes CSV.
+// tracevol bench seeding: the coherence seeding loop on the tornado at 64^3 to 256^3 and on ABC
+// (64^3): lines, iterations, coherence reached, wall and CPU time (and the parts of it that
+// trace candidates and update the volumes), peak resident memory per coherence voxel, full and
+// incremental coherence updates, candidates traced and reused; the timing targets; and
+// the coherence method against the random and grid baselines at every line count. Prints
+// tables and writes CSV.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <iostream>
+#include <optional>
 
 #include "core/coherence/coherence_volume.h"
 #include "core/field/load_field.h"
 #include "core/io/atomic_file.h"
 #include "core/seeding/coherence_seeder.h"
 #include "core/streamline/tracer.h"
+#include "core/util/error.h"
 #include "core/util/parallel.h"
 #include "jobs/cli/args.h"
 #include "jobs/cli/commands.h"
@@ -53,6 +58,8 @@ int bench_seeding(const std::vector<std::string>& argv) {
         {"csv", true, false,
          "FILE  runs table as CSV (default out/bench/seeding.csv; baselines beside it)"},
         {"threads", true, false, "N  threads (default: all cores)"},
+        {"size", true, true,
+         "N  tornado N^3 (repeatable; default 64, 128, 192 and 256, and ABC 64^3)"},
         {"quick", false, false, "small grids only (for smoke tests)"},
         {"help", false, false, "show this help"},
     };
@@ -61,6 +68,7 @@ int bench_seeding(const std::vector<std::string>& argv) {
         std::cout << "usage: tracevol bench seeding [options]\n\n" << format_options(specs);
         return 0;
     }
+    args.expect_no_positional();
     const int threads = args.int_or("threads", 0, 0, 1024);
     const bool quick = args.flag("quick");
     const std::string csv = args.str_or("csv", "out/bench/seeding.csv");
@@ -71,10 +79,25 @@ int bench_seeding(const std::vector<std::string>& argv) {
         std::string field;
         bool compare;  // also run the baselines at every line count
     };
-    const std::vector<Case> cases = quick ? std::vector<Case>{{"builtin:tornado:24", true}}
-                                          : std::vector<Case>{{"builtin:tornado:64", false},
-                                                              {"builtin:tornado:128", true},
-                                                              {"builtin:abc:64", false}};
+    std::vector<Case> cases;
+    if (args.has("size")) {
+        for (const std::string& text : args.all("size")) {
+            const std::optional<long long> n = parse_integer(text);
+            if (!n || *n < 2 || *n > 1024) {
+                throw Error(ErrorKind::InvalidArgument, "--size",
+                            "'" + text + "' is not a grid size in [2, 1024]");
+            }
+            cases.push_back({"builtin:tornado:" + std::to_string(*n), *n == 128});
+        }
+    } else if (quick) {
+        cases = {{"builtin:tornado:24", true}, {"builtin:tornado:32", false}};
+    } else {
+        cases = {{"builtin:tornado:64", false},
+                 {"builtin:tornado:128", true},
+                 {"builtin:tornado:192", false},
+                 {"builtin:tornado:256", false},
+                 {"builtin:abc:64", false}};
+    }
     SeedingOptions defaults;
     defaults.threads = threads;
     // Small grids need small batches; the paper's [1000, 3000] is for 128^3 and up.
@@ -85,42 +108,65 @@ int bench_seeding(const std::vector<std::string>& argv) {
         "score %s; coherence grid = the field's grid\n\n",
         machine_description().c_str(), resolve_threads(threads), defaults.theta_deg, defaults.k_min,
         defaults.k_max, std::string(to_string(defaults.score)).c_str());
-    std::printf("%-20s %5s %5s %9s %-11s %8s %9s %9s %8s %8s\n", "field", "lines", "iters",
-                "mean c", "stop", "total s", "full s", "incr ms", "traced", "reused");
+    const bool rss = reset_peak_rss();
+    std::printf(
+        "peak MB: the process's resident high-water mark from loading the field to the end of "
+        "seeding%s;\nB/voxel: that over the coherence voxels; cpu s: CPU time of all threads\n",
+        rss ? " (reset before each case)" : " (could not be reset: the process's so far)");
+    std::printf("%-20s %5s %5s %8s %-8s %7s %7s %7s %8s %8s %7s\n", "field", "lines", "iters",
+                "mean c", "stop", "total s", "cpu s", "trace s", "update s", "peak MB", "B/voxel");
 
     std::string runs_csv =
-        "field,threads,lines,iterations,mean_coherence,stop,total_seconds,full_update_seconds,"
+        "field,threads,lines,iterations,mean_coherence,stop,total_seconds,cpu_seconds,"
+        "trace_seconds,update_seconds,peak_rss_bytes,bytes_per_voxel,full_update_seconds,"
         "incremental_update_ms,traced,reused\n";
     std::string base_csv = "field,lines,coherence,random_mean5,grid,beats_both\n";
+    std::string updates_table;
     std::vector<std::string> comparisons;
     for (const Case& c : cases) {
+        if (rss) reset_peak_rss();
         const VectorField field = load_field(c.field, {}, threads);
         const VoxelGrid grid = VoxelGrid::of(field);
         const SeedingOptions& o = defaults;
+        const double cpu0 = cpu_seconds();
         const auto t0 = std::chrono::steady_clock::now();
-        const SeedingResult r = seed_by_coherence(field, grid, o);
+        SeedingResult r = seed_by_coherence(field, grid, o);
         const double total = since(t0);
-        double incremental = 0;
+        const double cpu = cpu_seconds() - cpu0;
+        const std::uint64_t peak = peak_rss_bytes();
+        const double per_voxel = double(peak) / double(grid.count());
+        double incremental = 0, trace = 0, update = 0;
         int increments = 0;
-        for (std::size_t i = 1; i < r.iterations.size(); ++i) {
-            if (r.iterations[i].update_seconds > 0) {
+        for (std::size_t i = 0; i < r.iterations.size(); ++i) {
+            trace += r.iterations[i].trace_seconds;
+            update += r.iterations[i].update_seconds;
+            if (i > 0 && r.iterations[i].update_seconds > 0) {
                 incremental += r.iterations[i].update_seconds;
                 ++increments;
             }
         }
         incremental = increments ? incremental / increments : 0;
+        const double mean = r.iterations.empty() ? 0 : r.iterations.back().mean_coherence;
+        std::printf("%-20s %5zu %5zu %8.4f %-8s %7.2f %7.2f %7.2f %8.2f %8.0f %7.1f\n",
+                    c.field.c_str(), r.lines.size(), r.iterations.size() - 1, mean,
+                    std::string(to_string(r.stop)).c_str(), total, cpu, trace, update,
+                    double(peak) / 1e6, per_voxel);
+        std::fflush(stdout);
+        // The run's volumes go before the rebuild's are made.
+        r.nearest.reset();
+        r.coherence.reset();
         Volumes v = make_volumes(field, grid, threads);
         const double full = timed_add(v, r.lines);
-        const double mean = r.iterations.empty() ? 0 : r.iterations.back().mean_coherence;
-        std::printf("%-20s %5zu %5zu %9.4f %-11s %8.2f %9.3f %9.1f %8zu %8zu\n", c.field.c_str(),
-                    r.lines.size(), r.iterations.size() - 1, mean,
-                    std::string(to_string(r.stop)).c_str(), total, full, 1e3 * incremental,
-                    r.traced, r.reused);
         char row[512];
-        std::snprintf(row, sizeof row, "%s,%d,%zu,%zu,%.6f,%s,%.4f,%.4f,%.3f,%zu,%zu\n",
+        std::snprintf(row, sizeof row, "%-20s %9.3f %9.1f %8zu %8zu\n", c.field.c_str(), full,
+                      1e3 * incremental, r.traced, r.reused);
+        updates_table += row;
+        std::snprintf(row, sizeof row,
+                      "%s,%d,%zu,%zu,%.6f,%s,%.4f,%.4f,%.4f,%.4f,%llu,%.2f,%.4f,%.3f,%zu,%zu\n",
                       c.field.c_str(), resolve_threads(threads), r.lines.size(),
                       r.iterations.size() - 1, mean, std::string(to_string(r.stop)).c_str(), total,
-                      full, 1e3 * incremental, r.traced, r.reused);
+                      cpu, trace, update, static_cast<unsigned long long>(peak), per_voxel, full,
+                      1e3 * incremental, r.traced, r.reused);
         runs_csv += row;
 
         if (!c.compare) continue;
@@ -151,6 +197,10 @@ int bench_seeding(const std::vector<std::string>& argv) {
         }
         comparisons.push_back(table);
     }
+    std::printf(
+        "\nfull s: adding the final lines to fresh volumes (allocated beforehand); incr ms: the "
+        "mean in-run update per inserted line\n%-20s %9s %9s %8s %8s\n%s",
+        "field", "full s", "incr ms", "traced", "reused", updates_table.c_str());
 
     // The timing targets: a full rebuild from 20 lines and one incremental line.
     const std::string target_field = quick ? "builtin:tornado:32" : "builtin:tornado:128";

@@ -105,6 +105,7 @@ nlohmann::ordered_json iteration_json(const SeedingIteration& it) {
             {"reused", it.reused},
             {"changed_voxels", it.changed_voxels},
             {"update_seconds", it.update_seconds},
+            {"trace_seconds", it.trace_seconds},
             {"coverage", it.coverage}};
 }
 

@@ -1,7 +1,9 @@
 #include "jobs/cli/machine_info.h"
 
+#include <time.h>
 #include <unistd.h>
 
+#include <cstdlib>
 #include <fstream>
 #include <thread>
 
@@ -21,6 +23,25 @@ std::string machine_description() {
     gethostname(host, sizeof host - 1);
     return model + ", " + std::to_string(std::thread::hardware_concurrency()) +
            " hardware threads, host " + host;
+}
+
+double cpu_seconds() {
+    timespec t{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
+}
+
+bool reset_peak_rss() {
+    std::ofstream f("/proc/self/clear_refs");
+    return bool(f << "5") && bool(f.flush());
+}
+
+std::uint64_t peak_rss_bytes() {
+    std::ifstream f("/proc/self/status");
+    for (std::string line; std::getline(f, line);) {
+        if (line.rfind("VmHWM:", 0) == 0) return std::uint64_t(std::atoll(line.c_str() + 6)) * 1024;
+    }
+    return 0;
 }
 
 }  // namespace tracevol::cli

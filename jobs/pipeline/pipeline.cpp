@@ -366,7 +366,7 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
     if (coherence)
         e.coherence =
             vc * (NearestLineField::kBytesPerVoxel + NearestLineField::kUpdateBytesPerVoxel +
-                  CoherenceVolume::kBytesPerVoxel) +
+                  CoherenceVolume::bytes_per_voxel(spec.volumes.coherence.x == 0)) +
             segment_table;
     if (trace)
         e.trace_volume =

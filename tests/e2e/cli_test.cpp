@@ -232,6 +232,38 @@ TEST(Cli, BenchTraceQuickPrintsATableAndWritesCsv) {
     EXPECT_NE(text.find("tornado 64^3 grid,rk4,"), std::string::npos);
 }
 
+TEST(Cli, BenchSeedingQuickReportsTimeAndMemoryPerVoxel) {
+    const fs::path dir = work_dir();
+    const fs::path csv = dir / "seeding.csv";
+    const Result r = tracevol("bench seeding --quick --threads 2 --csv " + csv.string());
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("machine:"), std::string::npos);
+    EXPECT_NE(r.out.find("threads: 2;"), std::string::npos);
+    EXPECT_NE(r.out.find("B/voxel"), std::string::npos);
+    const std::string text = slurp(csv);
+    ASSERT_EQ(text.rfind("field,threads,lines,iterations,mean_coherence,stop,total_seconds,"
+                         "cpu_seconds,trace_seconds,update_seconds,peak_rss_bytes,bytes_per_voxel,"
+                         "full_update_seconds,incremental_update_ms,traced,reused\n",
+                         0),
+              0u);
+    // One row per grid, each with a peak that at least holds the field (12 bytes a voxel).
+    for (const char* field : {"builtin:tornado:24,2,", "builtin:tornado:32,2,"}) {
+        const std::size_t at = text.find(field);
+        ASSERT_NE(at, std::string::npos) << field;
+        std::vector<std::string> cells;
+        std::stringstream row(text.substr(at, text.find('\n', at) - at));
+        for (std::string cell; std::getline(row, cell, ',');) cells.push_back(cell);
+        ASSERT_EQ(cells.size(), 16u);
+        EXPECT_EQ(cells[5], "target");
+        EXPECT_GT(std::stod(cells[11]), 12.0) << field;
+    }
+    EXPECT_NE(r.out.find("beats"), std::string::npos);
+    // A size that is no grid is refused, naming the option.
+    const Result bad = tracevol("bench seeding --size 1x");
+    EXPECT_EQ(bad.status, 2);  // a usage error
+    EXPECT_NE(bad.err.find("--size"), std::string::npos) << bad.err;
+}
+
 TEST(Cli, SeedWritesLinesCoherenceAndAReport) {
     const fs::path dir = work_dir();
     const std::string common =
