@@ -124,7 +124,10 @@ int bench_seeding(const std::vector<std::string>& argv) {
     std::string updates_table;
     std::vector<std::string> comparisons;
     for (const Case& c : cases) {
-        if (rss) reset_peak_rss();
+        if (rss) {
+            release_free_heap();  // what the last case freed, so that its peak is not counted
+            reset_peak_rss();
+        }
         const VectorField field = load_field(c.field, {}, threads);
         const VoxelGrid grid = VoxelGrid::of(field);
         const SeedingOptions& o = defaults;

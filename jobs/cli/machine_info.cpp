@@ -2,6 +2,9 @@
 
 #include <time.h>
 #include <unistd.h>
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include <cstdlib>
 #include <fstream>
@@ -42,6 +45,12 @@ std::uint64_t peak_rss_bytes() {
         if (line.rfind("VmHWM:", 0) == 0) return std::uint64_t(std::atoll(line.c_str() + 6)) * 1024;
     }
     return 0;
+}
+
+void release_free_heap() {
+#if defined(__GLIBC__)
+    malloc_trim(0);
+#endif
 }
 
 }  // namespace tracevol::cli

@@ -18,5 +18,8 @@ double cpu_seconds();
 bool reset_peak_rss();
 // VmHWM of /proc/self/status in bytes; 0 if unreadable.
 std::uint64_t peak_rss_bytes();
+// Gives the heap's free memory back to the system (glibc's malloc_trim; elsewhere nothing), so
+// that an RSS measured next does not count what earlier work freed.
+void release_free_heap();
 
 }  // namespace tracevol::cli
