@@ -1,4 +1,6 @@
 # End-to-end tests: run the real `tracevol` binary on builtin fields and fixture files.
+find_program(TRACEVOL_FFPROBE ffprobe)
+find_program(TRACEVOL_FFMPEG ffmpeg)
 file(GLOB e2e_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/e2e/*_test.cpp)
 if(e2e_tests)
   add_executable(tracevol_e2e_tests ${e2e_tests})
@@ -9,7 +11,9 @@ if(e2e_tests)
     TRACEVOL_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data"
     TRACEVOL_DOCS_DIR="${TRACEVOL_ROOT}/docs"
     TRACEVOL_GOLDEN_DIR="${CMAKE_CURRENT_SOURCE_DIR}/golden"
-    TRACEVOL_GOLDEN_OUT="${CMAKE_BINARY_DIR}/golden_out")
+    TRACEVOL_GOLDEN_OUT="${CMAKE_BINARY_DIR}/golden_out"
+    # ffprobe and ffmpeg read the videos back (the ffmpeg package, docker/deps.txt's test role).
+    TRACEVOL_FFPROBE="${TRACEVOL_FFPROBE}" TRACEVOL_FFMPEG="${TRACEVOL_FFMPEG}")
   add_dependencies(tracevol_e2e_tests tracevol)
   gtest_discover_tests(tracevol_e2e_tests PROPERTIES LABELS e2e DISCOVERY_TIMEOUT 60)
 endif()
@@ -75,3 +79,15 @@ add_test(NAME Slurm.ServeExecutor
     ${TRACEVOL_ROOT})
 set_tests_properties(Slurm.ServeExecutor PROPERTIES LABELS slurm TIMEOUT 300 SKIP_RETURN_CODE 77
   RESOURCE_LOCK slurm_cluster)
+# The workflow examples of docs/cluster.md (docs/examples/workflows/) run on their own one-node
+# cluster: the sbatch script, the Snakefile with Snakemake, the Nextflow process's script.
+add_test(NAME Slurm.WorkflowExamples
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/slurm/run_workflow_tests.sh $<TARGET_FILE:tracevol>
+    ${TRACEVOL_ROOT})
+set_tests_properties(Slurm.WorkflowExamples PROPERTIES LABELS slurm TIMEOUT 300
+  SKIP_RETURN_CODE 77 RESOURCE_LOCK slurm_cluster)
+# docs/cluster.md shows those files word for word (no copy of them that drifts).
+add_test(NAME Docs.ClusterPageShowsTheWorkflowExamples
+  COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/slurm/workflow_examples.py docs
+    ${TRACEVOL_ROOT}/docs/cluster.md ${TRACEVOL_ROOT}/docs/examples/workflows)
+set_tests_properties(Docs.ClusterPageShowsTheWorkflowExamples PROPERTIES LABELS unit TIMEOUT 30)
