@@ -32,6 +32,11 @@ public:
     virtual Vec3 cell_size() const = 0;
     // Largest speed over the domain and the whole time range (critical-point thresholds).
     virtual double max_speed() const = 0;
+
+    // The field itself when v does not depend on t (a steady field seen through time), else
+    // null. A pathline stops at a critical point only in a steady field: a time-varying one at
+    // rest (a flow started from rest) may move again. Its curl also gives the up vector.
+    virtual const FieldSampler* as_steady() const { return nullptr; }
 };
 
 }  // namespace tracevol

@@ -463,13 +463,13 @@ TEST_F(VtkPolydataReader, BadValues) {
                  "non-finite value nan in 'POINTS'", ":line 6");
     expect_error(write("c.vtk", replaced(base, "2 0 1", "2 0 1.5")), ErrorKind::Format,
                  "expected an integer in 'LINES', got 1.5", ":line 8");
-    for (const char* code : {"8", "-1", "2.5"}) {
+    for (const char* code : {"10", "-1", "2.5"}) {
         SCOPED_TRACE(code);
         expect_error(write("d.vtk", base + "CELL_DATA 1\nFIELD f 1\ntermination_begin 1 1 float\n" +
                                         code + "\n"),
                      ErrorKind::Format,
                      "array 'termination_begin': termination code " + std::string(code) +
-                         " is not an integer from 0 to 7",
+                         " is not an integer from 0 to 9",
                      ":line 12");
     }
     expect_error(write("e.vtk", base + "POINT_DATA 2\nFIELD f 1\nup 3 2 string\na\nb\nc\n"),

@@ -68,9 +68,11 @@ Vec3 tangent_of(const StreamlinePoint& p) { return normalize(p.velocity); }
 void write_streamlines_vtk(const std::string& path, const std::vector<Streamline>& lines,
                            const PolydataWriteOptions& options) {
     std::size_t npoints = 0, ncells = 0;
+    bool pathlines = false;  // then a time array too
     for (const auto& l : lines) {
         npoints += l.points.size();
         ncells += l.points.empty() ? 0 : 1;
+        pathlines |= l.is_pathline();
     }
     // Legacy VTK connectivity is int32.
     if (npoints + ncells > std::uint64_t(INT32_MAX)) {
@@ -81,8 +83,9 @@ void write_streamlines_vtk(const std::string& path, const std::vector<Streamline
     write_file_atomically(path, [&](std::ostream& out) {
         ArrayWriter w(out, options.binary);
         out << "# vtk DataFile Version 4.2\n";
-        out << "tracevol streamlines; termination codes: 0 seed 1 out_of_domain 2 critical_point "
-               "3 loop 4 max_steps 5 max_length 6 invalid_value 7 step_underflow\n";
+        out << (pathlines ? "tracevol pathlines" : "tracevol streamlines")
+            << "; termination codes: 0 seed 1 out_of_domain 2 critical_point 3 loop 4 max_steps "
+               "5 max_length 6 invalid_value 7 step_underflow 8 out_of_time 9 max_time\n";
         out << (options.binary ? "BINARY\n" : "ASCII\n");
         out << "DATASET POLYDATA\n";
         // float32 keeps 7 digits of a coordinate: positions far from the origin compared with
@@ -139,7 +142,7 @@ void write_streamlines_vtk(const std::string& path, const std::vector<Streamline
         for (const auto& l : lines)
             for (const auto& p : l.points) w.put3(p.velocity);
         w.end();
-        out << "FIELD FieldData " << (options.up ? 4 : 3) << '\n';
+        out << "FIELD FieldData " << (options.up ? 4 : 3) + (pathlines ? 1 : 0) << '\n';
         auto vector_field = [&](const char* name, auto value_of) {
             out << name << " 3 " << npoints << " float\n";
             for (const auto& l : lines)
@@ -156,6 +159,15 @@ void write_streamlines_vtk(const std::string& path, const std::vector<Streamline
         if (options.up) vector_field("up", [](const StreamlinePoint& p) { return p.up; });
         scalar_field("arc_length", [](const StreamlinePoint& p) { return p.arc_length; });
         scalar_field("l", [](const StreamlinePoint& p) { return p.l; });
+        if (pathlines) {
+            // The time at each point, in double: a time of 1e6 keeps its steps.
+            out << "time 1 " << npoints << " double\n";
+            for (const auto& l : lines)
+                if (!l.points.empty())
+                    for (std::size_t i = 0; i < l.points.size(); ++i)
+                        w.put(l.is_pathline() ? l.times[i] : 0.0);
+            w.end();
+        }
     });
 }
 

@@ -1,7 +1,7 @@
 // Streamlines as VTK legacy POLYDATA (file version 4.2, which ParaView, VisIt and VTK 5-9 all
 // read): one polyline cell per seed; point arrays velocity (the active vectors) and, as FIELD
-// data that every VTK reader loads, tangent, up, arc_length and l; cell arrays seed_id and the
-// two termination codes. Written atomically. Depends on streamline.h.
+// data that every VTK reader loads, tangent, up, arc_length, l and, for pathlines, time; cell
+// arrays seed_id and the two termination codes. Written atomically. Depends on streamline.h.
 #pragma once
 
 #include <string>

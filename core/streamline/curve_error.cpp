@@ -57,6 +57,22 @@ CurveError flow_curve_error(const AnalyticField& f, const Streamline& line) {
     return e;
 }
 
+CurveError pathline_error(const AnalyticTimeField& f, const Streamline& line) {
+    CurveError e;
+    if (line.points.empty() || line.times.size() != line.points.size()) return e;
+    const double t0 = line.times[line.seed_index];
+    double sum = 0;
+    for (std::size_t i = 0; i < line.points.size(); ++i) {
+        const double d =
+            distance(f.path_map(line.seed, t0, line.times[i]), line.points[i].position);
+        sum += d;
+        e.max = std::max(e.max, d);
+        ++e.points;
+    }
+    e.mean = sum / double(e.points);
+    return e;
+}
+
 CurveError polyline_error(const Streamline& reference, const Streamline& line) {
     CurveError e;
     const auto& ref = reference.points;

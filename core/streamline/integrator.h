@@ -20,6 +20,7 @@ struct HalfLine {
     // Arc length from the seed to each position: the integration parameter in arc-length
     // mode (exact to the integrator's tolerance), the sum of chords in time mode.
     std::vector<double> arc_lengths;
+    std::vector<double> times;  // pathlines: the time at each position; streamlines: empty
     Termination reason = Termination::Seed;
     int steps = 0;
     int rejected = 0;

@@ -44,6 +44,10 @@ std::string_view to_string(Termination t) {
             return "invalid_value";
         case Termination::StepUnderflow:
             return "step_underflow";
+        case Termination::OutOfTime:
+            return "out_of_time";
+        case Termination::MaxTime:
+            return "max_time";
     }
     return "?";
 }

@@ -31,8 +31,11 @@ enum class Termination : std::uint8_t {
     MaxLength = 5,
     InvalidValue = 6,   // reached a NaN/Inf region; the last point is the last valid one
     StepUnderflow = 7,  // the error controller needed a step below the minimum
+    // Pathlines only (core/streamline/pathline.h):
+    OutOfTime = 8,  // reached the end of the field's time range (no data beyond it)
+    MaxTime = 9,    // ran for the duration asked for, inside the field's time range
 };
-inline constexpr int kTerminationCount = 8;
+inline constexpr int kTerminationCount = 10;
 
 std::string_view to_string(Integrator i);
 std::string_view to_string(Direction d);
@@ -97,8 +100,12 @@ struct Streamline {
     int steps_backward = 0, steps_forward = 0;     // accepted steps
     int rejected_steps = 0;
     std::int64_t field_evals = 0;  // samples taken by the integrator (not counting the up vector)
+    // Pathlines (core/streamline/pathline.h): the time the particle is at points[i], one per
+    // point; streamlines: empty (they pay nothing for it).
+    std::vector<double> times;
 
     double length() const { return points.empty() ? 0.0 : points.back().arc_length; }
+    bool is_pathline() const { return !times.empty(); }
 };
 
 // Adds `by` to every seed and point position: the pipeline and the `trace` and `seed` commands

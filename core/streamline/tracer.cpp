@@ -1,72 +1,53 @@
 #include "core/streamline/tracer.h"
 
-#include <atomic>
-
 #include "core/streamline/integrator.h"
+#include "core/streamline/line_assembly.h"
 #include "core/streamline/up_vector.h"
-#include "core/util/parallel.h"
 
 namespace tracevol {
 
-namespace {
-
-// trace_streamline under an optional control; *status says whether it was stopped (the line is
-// then empty, and nothing stays charged for it).
-Streamline trace_controlled(const FieldSampler& field, const Vec3& seed,
-                            const IntegrationOptions& o, const StageControl* control,
-                            StageStatus* status) {
-    Streamline line;
-    line.seed = seed;
-    HalfLine back, fwd;
-    struct Release {  // the half-lines' scratch, once they are gone
-        const StageControl* control;
-        const HalfLine &back, &fwd;
-        ~Release() {
-            if (control) control->release(back.charged + fwd.charged);
-        }
-    } release{control, back, fwd};
-    *status = StageStatus::Done;
-    if (o.direction != Direction::Forward)
-        back = integrate_half_line(field, seed, -1.0, o, control);
-    if (back.status == StageStatus::Done && o.direction != Direction::Backward)
-        fwd = integrate_half_line(field, seed, +1.0, o, control);
-    if (back.status != StageStatus::Done || fwd.status != StageStatus::Done) {
-        *status = back.status != StageStatus::Done ? back.status : fwd.status;
-        return {};
-    }
+bool assembly::stitch(const HalfLine& back, const HalfLine& fwd, Direction direction,
+                      const StageControl* control, Streamline* out) {
+    Streamline& line = *out;
     // The seed's own status (outside, invalid) is the same for both halves.
-    const HalfLine& any = o.direction == Direction::Backward ? back : fwd;
+    const HalfLine& any = direction == Direction::Backward ? back : fwd;
     if (any.positions.empty()) {
         line.begin_reason = line.end_reason = any.reason;
         line.field_evals = back.evals + fwd.evals;
-        return line;
+        return true;
     }
-    const std::size_t nb = o.direction == Direction::Forward ? 0 : back.positions.size() - 1;
-    const std::size_t nf = o.direction == Direction::Backward ? 0 : fwd.positions.size() - 1;
-    if (control && !control->try_charge((nb + 1 + nf) * sizeof(StreamlinePoint))) {
-        *status = StageStatus::OverBudget;
-        return {};
-    }
-    line.points.resize(nb + 1 + nf);
+    const std::size_t nb = direction == Direction::Forward ? 0 : back.positions.size() - 1;
+    const std::size_t nf = direction == Direction::Backward ? 0 : fwd.positions.size() - 1;
+    const bool timed = !any.times.empty();
+    const std::size_t n = nb + 1 + nf;
+    if (control &&
+        !control->try_charge(n * (sizeof(StreamlinePoint) + (timed ? sizeof(double) : 0))))
+        return false;
+    line.points.resize(n);
+    if (timed) line.times.resize(n);
     // Arc length runs from the backward end: the seed sits at the backward half's length.
     const double seed_arc = nb > 0 ? back.arc_lengths[nb] : 0.0;
     for (std::size_t i = 0; i < nb; ++i) {
-        line.points[i].position = back.positions[nb - i];
-        line.points[i].velocity = back.velocities[nb - i];
-        line.points[i].arc_length = seed_arc - back.arc_lengths[nb - i];
+        StreamlinePoint& p = line.points[i];
+        p.position = back.positions[nb - i];
+        p.velocity = back.velocities[nb - i];
+        p.arc_length = seed_arc - back.arc_lengths[nb - i];
+        if (timed) line.times[i] = back.times[nb - i];
     }
-    const HalfLine& at_seed = o.direction == Direction::Backward ? back : fwd;
-    line.points[nb].position = at_seed.positions[0];
-    line.points[nb].velocity = at_seed.velocities[0];
+    line.points[nb].position = any.positions[0];
+    line.points[nb].velocity = any.velocities[0];
     line.points[nb].arc_length = seed_arc;
+    if (timed) line.times[nb] = any.times[0];
     for (std::size_t i = 1; i <= nf; ++i) {
-        line.points[nb + i].position = fwd.positions[i];
-        line.points[nb + i].velocity = fwd.velocities[i];
-        line.points[nb + i].arc_length = seed_arc + fwd.arc_lengths[i];
+        StreamlinePoint& p = line.points[nb + i];
+        p.position = fwd.positions[i];
+        p.velocity = fwd.velocities[i];
+        p.arc_length = seed_arc + fwd.arc_lengths[i];
+        if (timed) line.times[nb + i] = fwd.times[i];
     }
     line.seed_index = nb;
-    line.begin_reason = o.direction == Direction::Forward ? Termination::Seed : back.reason;
-    line.end_reason = o.direction == Direction::Backward ? Termination::Seed : fwd.reason;
+    line.begin_reason = direction == Direction::Forward ? Termination::Seed : back.reason;
+    line.end_reason = direction == Direction::Backward ? Termination::Seed : fwd.reason;
     line.steps_backward = back.steps;
     line.steps_forward = fwd.steps;
     line.rejected_steps = back.rejected + fwd.rejected;
@@ -74,8 +55,23 @@ Streamline trace_controlled(const FieldSampler& field, const Vec3& seed,
 
     const double s = line.points.back().arc_length;
     for (auto& pt : line.points) pt.l = s > 0 ? pt.arc_length / s : 0.0;
-    if (o.compute_up) compute_up_vectors(field, line.points, line.seed_index);
-    return line;
+    return true;
+}
+
+namespace {
+
+// trace_streamline under an optional control (see assembly::trace_one).
+Streamline trace_controlled(const FieldSampler& field, const Vec3& seed,
+                            const IntegrationOptions& o, const StageControl* control,
+                            StageStatus* status) {
+    return assembly::trace_one(
+        seed, o.direction, control, status,
+        [&](double sign, const StageControl* c) {
+            return integrate_half_line(field, seed, sign, o, c);
+        },
+        [&](Streamline& line) {
+            if (o.compute_up) compute_up_vectors(field, line.points, line.seed_index);
+        });
 }
 
 }  // namespace
@@ -88,37 +84,19 @@ Streamline trace_streamline(const FieldSampler& field, const Vec3& seed,
 
 std::vector<Streamline> trace_streamlines(const FieldSampler& field, const std::vector<Vec3>& seeds,
                                           const IntegrationOptions& options, int threads) {
-    std::vector<Streamline> lines(seeds.size());
-    parallel_for(seeds.size(), threads, [&](std::size_t begin, std::size_t end) {
-        for (std::size_t i = begin; i < end; ++i)
-            lines[i] = trace_streamline(field, seeds[i], options);
-    });
-    return lines;
+    return assembly::trace_all(seeds, threads,
+                               [&](const Vec3& seed, const StageControl* c, StageStatus* s) {
+                                   return trace_controlled(field, seed, options, c, s);
+                               });
 }
 
 StageStatus trace_streamlines(const FieldSampler& field, const std::vector<Vec3>& seeds,
                               const IntegrationOptions& options, int threads,
                               const StageControl& control, std::vector<Streamline>* lines) {
-    lines->assign(seeds.size(), Streamline{});
-    // The first stop wins; the other threads see it before their next line.
-    std::atomic<int> stop{int(StageStatus::Done)};
-    parallel_for(seeds.size(), threads, [&](std::size_t begin, std::size_t end) {
-        for (std::size_t i = begin; i < end; ++i) {
-            if (stop.load(std::memory_order_relaxed) != int(StageStatus::Done)) return;
-            if (control.cancelled()) {
-                stop = int(StageStatus::Cancelled);
-                return;
-            }
-            StageStatus s;
-            (*lines)[i] = trace_controlled(field, seeds[i], options, &control, &s);
-            if (s != StageStatus::Done) {
-                int done = int(StageStatus::Done);
-                stop.compare_exchange_strong(done, int(s));
-                return;
-            }
-        }
-    });
-    return StageStatus(stop.load());
+    return assembly::trace_all(seeds, threads, control, lines,
+                               [&](const Vec3& seed, const StageControl* c, StageStatus* s) {
+                                   return trace_controlled(field, seed, options, c, s);
+                               });
 }
 
 }  // namespace tracevol

@@ -20,10 +20,11 @@ Streamline trace_streamline(const FieldSampler& field, const Vec3& seed,
 std::vector<Streamline> trace_streamlines(const FieldSampler& field, const std::vector<Vec3>& seeds,
                                           const IntegrationOptions& options, int threads = 0);
 
-// Bytes a line's points hold: what a controlled trace charges to the budget for it (and what
-// whoever frees the line releases).
+// Bytes a line's points (and a pathline's times) hold: what a controlled trace charges to the
+// budget for it (and what whoever frees the line releases).
 inline std::uint64_t line_bytes(const Streamline& line) {
-    return std::uint64_t(line.points.size()) * sizeof(StreamlinePoint);
+    return std::uint64_t(line.points.size()) * sizeof(StreamlinePoint) +
+           std::uint64_t(line.times.size()) * sizeof(double);
 }
 
 // The same into *lines, under `control`: every line looks at the flag before it starts and

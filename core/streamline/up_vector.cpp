@@ -55,14 +55,19 @@ double twist_rate(const FieldSampler& field, const Vec3& p, const Vec3& v) {
 
 void compute_up_vectors(const FieldSampler& field, std::vector<StreamlinePoint>& pts,
                         std::size_t seed_index, bool twist) {
+    std::vector<double> rate(pts.size(), 0.0);
+    if (twist)
+        for (std::size_t i = 0; i < pts.size(); ++i)
+            rate[i] = twist_rate(field, pts[i].position, pts[i].velocity);
+    compute_up_vectors(pts, seed_index, rate);
+}
+
+void compute_up_vectors(std::vector<StreamlinePoint>& pts, std::size_t seed_index,
+                        const std::vector<double>& rate) {
     const std::size_t n = pts.size();
     if (n == 0) return;
     std::vector<Vec3> tangent(n);
-    std::vector<double> rate(n, 0.0);
-    for (std::size_t i = 0; i < n; ++i) {
-        tangent[i] = tangent_at(pts, i);
-        if (twist) rate[i] = twist_rate(field, pts[i].position, pts[i].velocity);
-    }
+    for (std::size_t i = 0; i < n; ++i) tangent[i] = tangent_at(pts, i);
     pts[seed_index].up = initial_up(tangent[seed_index]);
     // step from i to j (j = i +/- 1); the turn angle's sign follows the direction of travel.
     auto step = [&](std::size_t i, std::size_t j, double sign) {

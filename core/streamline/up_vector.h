@@ -21,4 +21,8 @@ double twist_rate(const FieldSampler& field, const Vec3& p, const Vec3& v);
 void compute_up_vectors(const FieldSampler& field, std::vector<StreamlinePoint>& points,
                         std::size_t seed_index, bool twist = true);
 
+// The same with the twist rate at each point given (pathlines: the curl at the point's time).
+void compute_up_vectors(std::vector<StreamlinePoint>& points, std::size_t seed_index,
+                        const std::vector<double>& rates);
+
 }  // namespace tracevol

@@ -29,12 +29,19 @@ constexpr int kSpeedLattice = 65;
 const std::vector<const FieldInfo*>& registry() {
     static const std::vector<const FieldInfo*> fields = [] {
         std::vector<const FieldInfo*> f = {
-            &builtin::abc_field_info(),     &builtin::burgers_field_info(),
-            &builtin::hill_field_info(),    &builtin::lorenz_field_info(),
-            &builtin::shear_field_info(),   &builtin::sink_field_info(),
-            &builtin::source_field_info(),  &builtin::spiral_field_info(),
-            &builtin::tornado_field_info(), &builtin::uniform_field_info(),
+            &builtin::abc_field_info(),
+            &builtin::burgers_field_info(),
+            &builtin::hill_field_info(),
+            &builtin::lorenz_field_info(),
+            &builtin::shear_field_info(),
+            &builtin::sink_field_info(),
+            &builtin::source_field_info(),
+            &builtin::spiral_field_info(),
+            &builtin::tornado_field_info(),
+            &builtin::uniform_field_info(),
             &builtin::zero_field_info(),
+            &builtin::rotating_uniform_field_info(),
+            &builtin::translating_vortex_field_info(),
         };
         std::sort(f.begin(), f.end(), [](const FieldInfo* a, const FieldInfo* b) {
             return std::string_view(a->name) < std::string_view(b->name);
@@ -297,11 +304,10 @@ std::string builtin_field_help() {
     return s;
 }
 
-std::unique_ptr<AnalyticField> make_analytic_field(const std::string& name,
-                                                   const std::map<std::string, double>& params) {
-    const std::string context = std::string(kPrefix) + name;
-    const FieldInfo& info = find_field(name, context);
-    builtin::Params full;
+builtin::Params builtin::full_params(const FieldInfo& info,
+                                     const std::map<std::string, double>& params,
+                                     const std::string& context) {
+    Params full;
     for (const auto& [key, value] : params) {
         const ParamInfo* p = find_param(info, key);
         if (p == nullptr) unknown_param(info, key, context);
@@ -311,7 +317,14 @@ std::unique_ptr<AnalyticField> make_analytic_field(const std::string& name,
         const auto it = params.find(p.name);
         full[p.name] = it == params.end() ? p.default_value : it->second;
     }
-    return info.make(full);
+    return full;
+}
+
+std::unique_ptr<AnalyticField> make_analytic_field(const std::string& name,
+                                                   const std::map<std::string, double>& params) {
+    const std::string context = std::string(kPrefix) + name;
+    const FieldInfo& info = find_field(name, context);
+    return info.make(builtin::full_params(info, params, context));
 }
 
 VectorField make_builtin_grid(std::string_view text, int threads) {

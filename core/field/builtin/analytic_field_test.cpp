@@ -488,7 +488,8 @@ TEST(BuiltinSpec, FactoryErrorsListTheKnownNames) {
         FAIL();
     } catch (const Error& e) {
         EXPECT_EQ(e.kind(), ErrorKind::InvalidArgument);
-        EXPECT_NE(e.message().find("tornado, uniform, zero"), std::string::npos) << e.message();
+        EXPECT_NE(e.message().find("tornado, translating_vortex, uniform, zero"), std::string::npos)
+            << e.message();
     }
     try {
         make("spiral", {{"omega", 1}});
@@ -501,9 +502,10 @@ TEST(BuiltinSpec, FactoryErrorsListTheKnownNames) {
 }
 
 TEST(BuiltinSpec, NamesAndHelp) {
-    const std::vector<std::string> expected = {"abc",     "burgers", "hill",   "lorenz",
-                                               "shear",   "sink",    "source", "spiral",
-                                               "tornado", "uniform", "zero"};
+    const std::vector<std::string> expected = {
+        "abc",  "burgers", "hill",   "lorenz",  "rotating_uniform",   "shear",
+        "sink", "source",  "spiral", "tornado", "translating_vortex", "uniform",
+        "zero"};
     EXPECT_EQ(builtin_field_names(), expected);
     const std::string help = builtin_field_help();
     for (const std::string& name : expected) {
