@@ -21,8 +21,10 @@
 #include "core/coherence/display_coherence.h"
 #include "core/coherence/nearest_line_field.h"
 #include "core/field/builtin/analytic_field.h"
+#include "core/field/builtin/analytic_time_field.h"
 #include "core/field/load_field.h"
 #include "core/field/slab_field.h"
+#include "core/field/time_adapters.h"
 #include "core/image/image_io.h"
 #include "core/image/image_io_module.h"
 #include "core/io/atomic_file.h"
@@ -30,6 +32,7 @@
 #include "core/io/vtk_polydata_writer.h"
 #include "core/render/gl_context.h"
 #include "core/render/raycaster.h"
+#include "core/streamline/pathline.h"
 #include "core/streamline/tracer.h"
 #include "core/streamline/up_vector.h"
 #include "core/trace/empty_space.h"
@@ -81,7 +84,7 @@ std::string lines_key(const std::string& field, const LinesSpec& l, Dims seeding
     // 2: lines relative to the field's box corner.
     h.add(std::string("lines/2")).add(field).add(std::int64_t(l.source));
     const SeedingOptions& s = l.seeding;
-    if (l.source == LinesSource::Automatic) {
+    if (lines_seed_automatically(l)) {
         h.add(std::int64_t(seeding_grid.x)).add(std::int64_t(seeding_grid.y));
         h.add(std::int64_t(seeding_grid.z));
         h.add(s.theta_deg).add(std::int64_t(s.initial)).add(std::int64_t(s.k_initial));
@@ -96,13 +99,18 @@ std::string lines_key(const std::string& field, const LinesSpec& l, Dims seeding
     }
     for (const Vec3& p : l.seeds) h.add(p);
     if (l.source == LinesSource::File) hash_file(h.add(l.file), l.file);
+    if (l.source == LinesSource::Pathlines) {
+        h.add(std::int64_t(l.release_time.has_value())).add(l.release_time.value_or(0));
+        h.add(std::int64_t(l.duration.has_value())).add(l.duration.value_or(0));
+    }
     hash_integration(h, l.source == LinesSource::Automatic ? s.integration : l.integration);
     return h.hex();
 }
 
 // --- cache files ----------------------------------------------------------------------------
 
-constexpr char kLinesMagic[8] = {'T', 'V', 'L', 'I', 'N', 'E', 'S', '1'};
+// 2: a pathline's times after its points.
+constexpr char kLinesMagic[8] = {'T', 'V', 'L', 'I', 'N', 'E', 'S', '2'};
 constexpr char kTraceMagic[8] = {'T', 'V', 'T', 'R', 'A', 'C', 'E', '1'};
 
 template <typename T>
@@ -129,6 +137,8 @@ void save_lines(const std::string& path, const std::vector<Streamline>& lines) {
             put(o, l.field_evals);
             put(o, std::uint64_t(l.points.size()));
             for (const StreamlinePoint& p : l.points) put(o, p);
+            put(o, std::uint64_t(l.times.size()));
+            for (double t : l.times) put(o, t);
         }
     });
 }
@@ -156,6 +166,12 @@ std::optional<std::vector<Streamline>> load_lines(const std::string& path) {
         l.points.resize(points);
         if (points && !in.read(reinterpret_cast<char*>(l.points.data()),
                                std::streamsize(points * sizeof(StreamlinePoint))))
+            return {};
+        std::uint64_t times = 0;
+        if (!get(in, times) || (times != 0 && times != points)) return {};
+        l.times.resize(times);
+        if (times && !in.read(reinterpret_cast<char*>(l.times.data()),
+                              std::streamsize(times * sizeof(double))))
             return {};
     }
     return lines;
@@ -335,8 +351,9 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
 
     // Lines: those kept, and for automatic seeding the cached candidates (at most k_max).
     const LinesSpec& ls = spec.lines;
-    const bool automatic = ls.source == LinesSource::Automatic;
-    const IntegrationOptions& io = automatic ? ls.seeding.integration : ls.integration;
+    const bool automatic = lines_seed_automatically(ls);
+    const IntegrationOptions& io =
+        ls.source == LinesSource::Automatic ? ls.seeding.integration : ls.integration;
     const std::uint64_t per_line = points_per_line(io, field_dims, box);
     std::uint64_t kept_points = 0, candidate_points = 0;
     if (automatic) {
@@ -352,7 +369,7 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
         kept_points = kept * per_line;
         candidate_points = std::uint64_t(so.k_max) * per_line;
         e.lines += vc;  // the seeder's taken mask
-    } else if (ls.source == LinesSource::Seeds) {
+    } else if (ls.source == LinesSource::Seeds || ls.source == LinesSource::Pathlines) {
         kept_points = std::uint64_t(ls.seeds.size()) * per_line;
     } else {
         // A file: at most one point per 12 bytes (three binary floats), the densest VTK form.
@@ -361,6 +378,7 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
         kept_points = ec ? 0 : std::uint64_t(size) / 12;
     }
     e.lines += (kept_points + candidate_points) * sizeof(StreamlinePoint);
+    if (ls.source == LinesSource::Pathlines) e.lines += kept_points * sizeof(double);  // times
     // Segments are about points: a nearest-line field holds a table of them.
     const std::uint64_t segment_table = kept_points * SegmentTable::kBytesPerSegment;
     if (coherence)
@@ -682,14 +700,102 @@ void stage_field(PipelineRun& r) {
     }
 }
 
+std::string num_text(double v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.6g", v);
+    return b;
+}
+
+// The field pathlines run on, in the lines' frame (the box's corner at the origin): a builtin
+// time-varying field's exact formula, or the field itself, steady.
+std::unique_ptr<TimeSampler> pathline_field(const PipelineRun& r) {
+    const std::string& source = r.spec.field.source;
+    if (is_builtin_name(source)) {
+        const BuiltinSpec b = parse_builtin_spec(source);
+        if (is_time_dependent_builtin(b.name)) {
+            auto f = make_analytic_time_field(b);
+            f->move_to_local_frame();
+            return f;
+        }
+    }
+    return std::make_unique<SteadyTimeField>(r.field);
+}
+
+// Pathlines from the spec's seeds, or from the automatic seeding (§3.2) of the field at the
+// release time: each of its streamlines' seeds releases a particle.
+void trace_pathline_stage(PipelineRun& r, const TimeSampler& field, const VoxelGrid& grid) {
+    const LinesSpec& ls = r.spec.lines;
+    PathlineOptions po;
+    po.integration = ls.integration;
+    po.release_time = *ls.release_time;
+    if (ls.duration) po.duration = *ls.duration;
+    std::vector<Vec3> seeds;
+    if (!ls.seeds.empty()) {
+        seeds = r.shifted(ls.seeds);
+    } else {
+        const FieldAtTime at(field, po.release_time);
+        SeedingOptions so = ls.seeding;
+        so.integration.direction = Direction::Both;  // the streamlines that choose the seeds
+        so.threads = r.options.threads;
+        so.control = r.control;
+        r.seeding = seed_by_coherence(field.as_steady() ? *field.as_steady() : at, grid, so);
+        std::uint64_t held = 0;
+        for (const Streamline& l : r.seeding.lines) {
+            seeds.push_back(l.seed);
+            held += line_bytes(l);
+        }
+        // Its lines and volumes are the streamlines', not the pathlines drawn: the coherence
+        // stage builds its own from these.
+        r.seeding.lines.clear();
+        r.control.release(held);
+        r.seeding.nearest.reset();
+        r.seeding.coherence.reset();
+    }
+    throw_if_stopped(trace_pathlines(field, seeds, po, r.options.threads, r.control, &r.lines),
+                     "lines", r.control);
+    if (ls.seeds.empty()) {
+        // As the seeding drops streamlines shorter than min_length_voxels: a particle released
+        // where the flow leaves the box would draw a dot.
+        const double shortest = ls.seeding.min_length_voxels * min_component(grid.spacing);
+        std::uint64_t freed = 0;
+        std::erase_if(r.lines, [&](const Streamline& l) {
+            if (l.length() >= shortest) return false;
+            freed += line_bytes(l);
+            return true;
+        });
+        r.control.release(freed);
+    }
+}
+
 // 2. Lines.
 void stage_lines(PipelineRun& r) {
     const RenderSpec& spec = r.spec;
+    std::unique_ptr<TimeSampler> time_field;
+    if (spec.lines.source == LinesSource::Pathlines) {
+        // The release time defaults to the start of the field's time range (0 when it has
+        // none); the report echoes the time used.
+        time_field = pathline_field(r);
+        const TimeRange range = time_field->time_range();
+        std::optional<double>& t0 = r.spec.lines.release_time;
+        if (!t0) t0 = std::isfinite(range.begin) ? range.begin : 0.0;
+        if (!range.contains(*t0)) {
+            throw Error(ErrorKind::InvalidArgument, "/lines/release_time",
+                        num_text(*t0) + " is outside the field's time range [" +
+                            num_text(range.begin) + ", " + num_text(range.end) + "]");
+        }
+    }
     r.lkey = lines_key(r.field_id, spec.lines, spec.volumes.coherence);
     const std::string lines_cache = r.cache_path("lines-" + r.lkey + ".bin");
+    const bool pathlines = spec.lines.source == LinesSource::Pathlines;
     const char* lines_why = spec.lines.source == LinesSource::Automatic ? "automatic seeding"
                             : spec.lines.source == LinesSource::Seeds   ? "trace the given seeds"
-                                                                        : "read the lines file";
+                            : pathlines && spec.lines.seeds.empty()
+                                ? "pathlines from automatic seeds at the release time"
+                            : pathlines ? "pathlines from the given seeds"
+                                        : "read the lines file";
+    const VoxelGrid seeding_grid =
+        spec.volumes.coherence.x > 0 ? VoxelGrid::spanning(r.field.bounds(), spec.volumes.coherence)
+                                     : VoxelGrid::of(r.field);
     bool lines_cached = false;
     r.stage("lines", true, lines_why, [&] {
         auto load = [&] {
@@ -701,16 +807,14 @@ void stage_lines(PipelineRun& r) {
         };
         auto build = [&] {
             if (spec.lines.source == LinesSource::Automatic) {
-                const VoxelGrid grid =
-                    spec.volumes.coherence.x > 0
-                        ? VoxelGrid::spanning(r.field.bounds(), spec.volumes.coherence)
-                        : VoxelGrid::of(r.field);
                 SeedingOptions so = spec.lines.seeding;
                 so.seeds = r.shifted(so.seeds);
                 so.threads = r.options.threads;
                 so.control = r.control;
-                r.seeding = seed_by_coherence(r.field, grid, so);
+                r.seeding = seed_by_coherence(r.field, seeding_grid, so);
                 r.lines = std::move(r.seeding.lines);
+            } else if (pathlines) {
+                trace_pathline_stage(r, *time_field, seeding_grid);
             } else if (spec.lines.source == LinesSource::Seeds) {
                 throw_if_stopped(
                     trace_streamlines(r.field, r.shifted(spec.lines.seeds), spec.lines.integration,

@@ -42,6 +42,7 @@ enum class LinesSource {
     Automatic,  // the coherence seeding loop (seeding options below)
     Seeds,      // trace the given seed points
     File,       // read a VTK POLYDATA file of lines (as `tracevol trace` writes)
+    Pathlines,  // trace pathlines, dx/dt = v(x, t), from the seeds or from automatic seeds
 };
 
 // The spec's seeding defaults: the core's, with coverage up to 8 lines (docs/spec.md), so
@@ -54,14 +55,27 @@ inline SeedingOptions spec_seeding_defaults() {
 
 struct LinesSpec {
     LinesSource source = LinesSource::Automatic;
-    // Automatic: theta, K, budgets...; seeding.integration is used.
+    // Automatic (and Pathlines without seeds): theta, K, budgets...; seeding.integration is
+    // used.
     SeedingOptions seeding = spec_seeding_defaults();
-    std::vector<Vec3> seeds;         // Seeds
-    std::string file;                // File
-    IntegrationOptions integration;  // Seeds (and Automatic, copied into seeding.integration)
+    std::vector<Vec3> seeds;  // Seeds; Pathlines: where particles are released (empty: seeded
+                              // automatically in the field at the release time)
+    std::string file;         // File
+    // Seeds and Pathlines (and Automatic, copied into seeding.integration).
+    IntegrationOptions integration;
     // integration.max_length as given; 0 world units means ten times the box diagonal.
     Length max_length{0, LengthUnit::World};
+    // Pathlines: when the particles are released (unset: the start of the field's time range,
+    // 0 for a steady field) and how long each direction runs (unset: to the end of the range).
+    std::optional<double> release_time;
+    std::optional<double> duration;
 };
+
+// The coherence seeding loop runs: automatic lines, or pathlines from automatic seeds.
+inline bool lines_seed_automatically(const LinesSpec& l) {
+    return l.source == LinesSource::Automatic ||
+           (l.source == LinesSource::Pathlines && l.seeds.empty());
+}
 
 struct VolumesSpec {
     // Voxels per axis of the coherence and trace volumes over the field's box; 0 = the field's

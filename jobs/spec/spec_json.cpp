@@ -10,6 +10,7 @@
 #include <utility>
 
 #include "core/field/builtin/analytic_field.h"
+#include "core/field/builtin/analytic_time_field.h"
 #include "core/io/file_bytes.h"
 #include "core/util/error.h"
 
@@ -631,7 +632,8 @@ private:
 
 const Names<LinesSource> kLinesSources = {{"automatic", LinesSource::Automatic},
                                           {"seeds", LinesSource::Seeds},
-                                          {"file", LinesSource::File}};
+                                          {"file", LinesSource::File},
+                                          {"pathlines", LinesSource::Pathlines}};
 const Names<InitialLines> kInitial = {{"centre", InitialLines::Centre},
                                       {"center", InitialLines::Centre},
                                       {"seeds", InitialLines::Seeds},
@@ -764,8 +766,9 @@ bool read_points(Checker& c, const Json& v, const std::string& ptr, std::vector<
     return ok;
 }
 
+// `pathlines`: integrated in time, without cell-face steps.
 void check_integration(Checker& c, const Json* v, const std::string& ptr, IntegrationOptions* o,
-                       Length* max_length) {
+                       Length* max_length, bool pathlines) {
     const Json* j = object_or_null(c, v, ptr);
     if (!j) return;
     Obj ob(c, *j, ptr);
@@ -781,7 +784,12 @@ void check_integration(Checker& c, const Json* v, const std::string& ptr, Integr
         steps_ok &= !ob.has("min_step") || ob.number("min_step", kStepCells, &o->min_step);
     if (var.use("max_step", {"dp54", "rk4-angle"}))
         steps_ok &= !ob.has("max_step") || ob.number("max_step", kStepCells, &o->max_step);
-    if (var.use("cell_steps", {"dp54"})) ob.boolean("cell_steps", &o->cell_steps);
+    if (pathlines)
+        ob.forbid("cell_steps",
+                  "has no effect with lines source \"pathlines\" (steps are in time, and end "
+                  "where the time range does)");
+    else if (var.use("cell_steps", {"dp54"}))
+        ob.boolean("cell_steps", &o->cell_steps);
     bool angles_ok = true;
     if (var.use("max_angle_deg", {"rk4-angle"}))
         angles_ok &=
@@ -791,7 +799,11 @@ void check_integration(Checker& c, const Json* v, const std::string& ptr, Integr
             !ob.has("min_angle_deg") || ob.number("min_angle_deg", kAngleDeg, &o->min_angle_deg);
     ob.choice("direction", kDirections, &o->direction);
     bool time = !o->normalize;
-    if (ob.boolean("time", &time)) o->normalize = !time;
+    if (pathlines)
+        ob.forbid("time",
+                  "has no effect with lines source \"pathlines\": they are integrated in time");
+    else if (ob.boolean("time", &time))
+        o->normalize = !time;
     ob.integer("max_steps", 1, 100000000, &o->max_steps);
     if (const Json* m = ob.get("max_length")) {
         if (read_length(c, *m, ob.at("max_length"), kNonNegative, RelativeTo::Grid, max_length) &&
@@ -832,9 +844,22 @@ void check_lines(Checker& c, const Json* v, LinesSpec* l) {
     o.choice("source", kLinesSources, &l->source);
     Variant var(o, "source", std::string(to_string(l->source)));
     SeedingOptions& s = l->seeding;
-    const bool automatic = l->source == LinesSource::Automatic;
+    const bool pathlines = l->source == LinesSource::Pathlines;
+    // Pathlines without seeds start from the automatic seeding of the field at the release
+    // time: the seeding keys apply to them too.
+    const bool pathline_seeds = pathlines && o.has("seeds");
+    const bool automatic = l->source == LinesSource::Automatic || (pathlines && !pathline_seeds);
+    auto seeding = [&](std::string_view key) {
+        if (pathline_seeds) {
+            o.forbid(key,
+                     "has no effect: the pathlines start from the given seeds (leave seeds out "
+                     "to seed them automatically)");
+            return false;
+        }
+        return var.use(key, {"automatic", "pathlines"});
+    };
 
-    if (var.use("theta_deg", {"automatic"})) o.number("theta_deg", kThetaDeg, &s.theta_deg);
+    if (seeding("theta_deg")) o.number("theta_deg", kThetaDeg, &s.theta_deg);
     bool initial_given = false;
     if (var.use("initial", {"automatic"})) {
         initial_given = o.has("initial");
@@ -844,32 +869,30 @@ void check_lines(Checker& c, const Json* v, LinesSpec* l) {
     }
     // K bounds follow an explicit k_initial unless given (as `tracevol seed` does).
     bool k_ok = true, k_min_given = false, k_max_given = false;
-    if (var.use("k_initial", {"automatic"}))
+    if (seeding("k_initial"))
         k_ok &= !o.has("k_initial") || o.integer("k_initial", 1, 10000000, &s.k_initial);
-    if (var.use("k_min", {"automatic"})) {
+    if (seeding("k_min")) {
         k_min_given = o.has("k_min");
         k_ok &= !k_min_given || o.integer("k_min", 1, 10000000, &s.k_min);
     }
-    if (var.use("k_max", {"automatic"})) {
+    if (seeding("k_max")) {
         k_max_given = o.has("k_max");
         k_ok &= !k_max_given || o.integer("k_max", 1, 10000000, &s.k_max);
     }
     if (!k_min_given) s.k_min = std::min(s.k_min, s.k_initial);
     if (!k_max_given) s.k_max = std::max(s.k_max, s.k_initial);
-    if (var.use("k_factor", {"automatic"})) o.number("k_factor", closed(1, 100), &s.k_factor);
-    if (var.use("k_improvement", {"automatic"})) o.number("k_improvement", kUnit, &s.k_improvement);
-    if (var.use("insert_per_iteration", {"automatic"}))
+    if (seeding("k_factor")) o.number("k_factor", closed(1, 100), &s.k_factor);
+    if (seeding("k_improvement")) o.number("k_improvement", kUnit, &s.k_improvement);
+    if (seeding("insert_per_iteration"))
         o.integer("insert_per_iteration", 1, 1000, &s.insert_per_iteration);
-    if (var.use("score", {"automatic"})) o.choice("score", kScores, &s.score);
-    if (var.use("max_lines", {"automatic"})) o.integer("max_lines", 0, 1000000, &s.max_lines);
-    if (var.use("min_lines", {"automatic"})) o.integer("min_lines", 0, 1000000, &s.min_lines);
-    if (var.use("max_iterations", {"automatic"}))
-        o.integer("max_iterations", 1, 100000000, &s.max_iterations);
-    if (var.use("max_seconds", {"automatic"}))
-        o.number("max_seconds", closed(0, 1e7), &s.max_seconds);
-    if (var.use("min_length_voxels", {"automatic"}))
+    if (seeding("score")) o.choice("score", kScores, &s.score);
+    if (seeding("max_lines")) o.integer("max_lines", 0, 1000000, &s.max_lines);
+    if (seeding("min_lines")) o.integer("min_lines", 0, 1000000, &s.min_lines);
+    if (seeding("max_iterations")) o.integer("max_iterations", 1, 100000000, &s.max_iterations);
+    if (seeding("max_seconds")) o.number("max_seconds", closed(0, 1e7), &s.max_seconds);
+    if (seeding("min_length_voxels"))
         o.number("min_length_voxels", closed(0, 1e6), &s.min_length_voxels);
-    if (var.use("min_spacing_voxels", {"automatic"}))
+    if (seeding("min_spacing_voxels"))
         o.number("min_spacing_voxels", closed(0, 1e6), &s.min_spacing_voxels);
     if (automatic && k_ok) {
         if (s.k_min > s.k_max) {
@@ -889,6 +912,8 @@ void check_lines(Checker& c, const Json* v, LinesSpec* l) {
             read_points(c, *p, seeds_ptr, &l->seeds);
         else
             c.error(seeds_ptr, "missing: source \"seeds\" needs a list of [x, y, z] points");
+    } else if (pathlines) {
+        if (const Json* p = o.get("seeds")) read_points(c, *p, seeds_ptr, &l->seeds);
     } else if (automatic && s.initial == InitialLines::Seeds) {
         if (const Json* p = o.get("seeds"))
             read_points(c, *p, seeds_ptr, &s.seeds);
@@ -899,8 +924,16 @@ void check_lines(Checker& c, const Json* v, LinesSpec* l) {
                               " (only with initial \"seeds\")");
     } else {
         o.forbid("seeds",
-                 "has no effect with source \"file\" (only with \"seeds\", or "
-                 "\"automatic\" with initial \"seeds\")");
+                 "has no effect with source \"file\" (only with \"seeds\", \"pathlines\", "
+                 "or \"automatic\" with initial \"seeds\")");
+    }
+    if (var.use("release_time", {"pathlines"})) {
+        double t = 0;
+        if (o.number("release_time", kAnyFinite, &t)) l->release_time = t;
+    }
+    if (var.use("duration", {"pathlines"})) {
+        double d = 0;
+        if (o.number("duration", kPositive, &d)) l->duration = d;
     }
 
     if (var.use("file", {"file"})) {
@@ -912,11 +945,34 @@ void check_lines(Checker& c, const Json* v, LinesSpec* l) {
                                       "trace` writes)");
         }
     }
-    if (var.use("integration", {"automatic", "seeds"}))
+    // Pathlines run forward in time from the release unless asked otherwise.
+    if (pathlines) l->integration.direction = Direction::Forward;
+    if (var.use("integration", {"automatic", "seeds", "pathlines"}))
         check_integration(c, o.get("integration"), o.at("integration"), &l->integration,
-                          &l->max_length);
+                          &l->max_length, pathlines);
     s.integration = l->integration;
     o.finish();
+}
+
+// Pathlines on a builtin time-varying field: its time range is known now (a file's, when it
+// is read).
+void check_release_time(Checker& c, const RenderSpec& spec) {
+    const LinesSpec& l = spec.lines;
+    if (l.source != LinesSource::Pathlines || !l.release_time ||
+        !is_builtin_name(spec.field.source))
+        return;
+    try {
+        const BuiltinSpec b = parse_builtin_spec(spec.field.source);
+        if (!is_time_dependent_builtin(b.name)) return;
+        const TimeRange r = make_analytic_time_field(b)->time_range();
+        if (!r.contains(*l.release_time)) {
+            c.error("/lines/release_time", num(*l.release_time) +
+                                               " is outside the field's time range [" +
+                                               num(r.begin) + ", " + num(r.end) + "]");
+        }
+    } catch (const Error&) {
+        // A bad builtin name: check_field reported it.
+    }
 }
 
 struct VolumesGiven {
@@ -1296,6 +1352,7 @@ void check_document(Checker& c, const Json& j, RenderSpec* spec) {
     spec->version = kRenderSpecVersion;
     check_field(c, top.get("field"), &spec->field);
     check_lines(c, top.get("lines"), &spec->lines);
+    check_release_time(c, *spec);
     const VolumesGiven given = check_volumes(c, top.get("volumes"), &spec->volumes);
     check_views(c, top.get("views"), &spec->views);
     check_animation(c, top.get("animation"), &spec->animation);
@@ -1305,7 +1362,8 @@ void check_document(Checker& c, const Json& j, RenderSpec* spec) {
     if (given.coherence && !spec_uses_coherence_volume(*spec)) {
         c.error("/volumes/coherence",
                 "has no effect: no stage uses the coherence volume (it is built for lines "
-                "source \"automatic\", coherence and blend views, and output coherence_vti)");
+                "source \"automatic\" and \"pathlines\" without seeds, coherence and blend "
+                "views, and output coherence_vti)");
     }
     if (given.trace && !spec_uses_trace_volume(*spec)) {
         c.error("/volumes/trace",
@@ -1319,7 +1377,7 @@ void check_document(Checker& c, const Json& j, RenderSpec* spec) {
 Json vec_json(const Vec3& v) { return Json::array({v.x, v.y, v.z}); }
 Json dims_json(const Dims& d) { return Json::array({d.x, d.y, d.z}); }
 
-Json integration_json(const IntegrationOptions& o) {
+Json integration_json(const IntegrationOptions& o, bool pathlines = false) {
     Json j;
     j["integrator"] = std::string(to_string(o.integrator));
     if (o.integrator == Integrator::DormandPrince54) {
@@ -1331,13 +1389,13 @@ Json integration_json(const IntegrationOptions& o) {
         j["min_step"] = o.min_step;
         j["max_step"] = o.max_step;
     }
-    if (o.integrator == Integrator::DormandPrince54) j["cell_steps"] = o.cell_steps;
+    if (o.integrator == Integrator::DormandPrince54 && !pathlines) j["cell_steps"] = o.cell_steps;
     if (o.integrator == Integrator::Rk4AngleAdaptive) {
         j["max_angle_deg"] = o.max_angle_deg;
         j["min_angle_deg"] = o.min_angle_deg;
     }
     j["direction"] = std::string(to_string(o.direction));
-    j["time"] = !o.normalize;
+    if (!pathlines) j["time"] = !o.normalize;
     j["max_steps"] = o.max_steps;
     j["max_length"] = o.max_length;  // lines_json writes the length as given over it
     j["critical_speed"] = o.critical_speed;
@@ -1351,6 +1409,24 @@ Json points_json(const std::vector<Vec3>& points) {
     return a;
 }
 
+// The automatic seeding's keys after theta_deg and initial.
+void seeding_json(const SeedingOptions& s, Json* out) {
+    Json& j = *out;
+    j["k_initial"] = s.k_initial;
+    j["k_min"] = s.k_min;
+    j["k_max"] = s.k_max;
+    j["k_factor"] = s.k_factor;
+    j["k_improvement"] = s.k_improvement;
+    j["insert_per_iteration"] = s.insert_per_iteration;
+    j["score"] = std::string(to_string(s.score));
+    j["max_lines"] = s.max_lines;
+    j["min_lines"] = s.min_lines;
+    j["max_iterations"] = s.max_iterations;
+    j["max_seconds"] = s.max_seconds;
+    j["min_length_voxels"] = s.min_length_voxels;
+    j["min_spacing_voxels"] = s.min_spacing_voxels;
+}
+
 Json lines_json(const LinesSpec& l) {
     Json j;
     j["source"] = std::string(to_string(l.source));
@@ -1359,24 +1435,23 @@ Json lines_json(const LinesSpec& l) {
         j["theta_deg"] = s.theta_deg;
         j["initial"] = std::string(to_string(s.initial));
         if (s.initial == InitialLines::Seeds) j["seeds"] = points_json(s.seeds);
-        j["k_initial"] = s.k_initial;
-        j["k_min"] = s.k_min;
-        j["k_max"] = s.k_max;
-        j["k_factor"] = s.k_factor;
-        j["k_improvement"] = s.k_improvement;
-        j["insert_per_iteration"] = s.insert_per_iteration;
-        j["score"] = std::string(to_string(s.score));
-        j["max_lines"] = s.max_lines;
-        j["min_lines"] = s.min_lines;
-        j["max_iterations"] = s.max_iterations;
-        j["max_seconds"] = s.max_seconds;
-        j["min_length_voxels"] = s.min_length_voxels;
-        j["min_spacing_voxels"] = s.min_spacing_voxels;
+        seeding_json(s, &j);
         j["integration"] = integration_json(s.integration);
         j["integration"]["max_length"] = length_json(l.max_length);
     } else if (l.source == LinesSource::Seeds) {
         j["seeds"] = points_json(l.seeds);
         j["integration"] = integration_json(l.integration);
+        j["integration"]["max_length"] = length_json(l.max_length);
+    } else if (l.source == LinesSource::Pathlines) {
+        if (!l.seeds.empty()) {
+            j["seeds"] = points_json(l.seeds);
+        } else {
+            j["theta_deg"] = l.seeding.theta_deg;
+            seeding_json(l.seeding, &j);
+        }
+        if (l.release_time) j["release_time"] = *l.release_time;
+        if (l.duration) j["duration"] = *l.duration;
+        j["integration"] = integration_json(l.integration, true);
         j["integration"]["max_length"] = length_json(l.max_length);
     } else {
         j["file"] = l.file;
@@ -1956,7 +2031,8 @@ std::vector<SpecError> resolve_field_box(RenderSpec* spec, const Box& box, Dims 
             }
         }
     };
-    if (spec->lines.source == LinesSource::Seeds) check_points(spec->lines.seeds);
+    if (spec->lines.source == LinesSource::Seeds || spec->lines.source == LinesSource::Pathlines)
+        check_points(spec->lines.seeds);
     if (spec->lines.source == LinesSource::Automatic &&
         spec->lines.seeding.initial == InitialLines::Seeds) {
         check_points(spec->lines.seeding.seeds);
@@ -2056,7 +2132,7 @@ std::vector<SpecError> check_spec_files(const RenderSpec& spec) {
 static bool spec_draws_frames(const RenderSpec& spec) { return spec.output.png || spec.output.exr; }
 
 bool spec_uses_coherence_volume(const RenderSpec& spec) {
-    if (spec.lines.source == LinesSource::Automatic || spec.output.coherence_vti) return true;
+    if (lines_seed_automatically(spec.lines) || spec.output.coherence_vti) return true;
     return spec_draws_frames(spec) &&
            std::any_of(spec.views.begin(), spec.views.end(),
                        [](const ViewSpec& v) { return mode_needs_coherence(v.view.mode); });
@@ -2077,6 +2153,8 @@ std::string_view to_string(LinesSource source) {
             return "seeds";
         case LinesSource::File:
             return "file";
+        case LinesSource::Pathlines:
+            return "pathlines";
     }
     return "?";
 }

@@ -123,8 +123,8 @@ TEST(SpecJson, FadeDefaultsToAHardEdgeAntiAliasedAtThePixelScale) {
     RenderSpec spec;
     ASSERT_TRUE(check(R"({"version": 1, "views": [{"thickness": 0.004}]})", &spec).empty());
     EXPECT_EQ(spec.views[0].view.fade, 0);
-    ASSERT_TRUE(check(R"({"version": 1, "views": [{"thickness": 0.004, "fade": 0.002}]})", &spec)
-                    .empty());
+    ASSERT_TRUE(
+        check(R"({"version": 1, "views": [{"thickness": 0.004, "fade": 0.002}]})", &spec).empty());
     EXPECT_EQ(spec.views[0].view.fade, 0.002);
     EXPECT_EQ(only_error(R"({"version": 1, "views": [{"thickness": 0.01, "fade": 0.02}]})"),
               "/views/0/fade: 0.02 is not in [0, 0.01] (at most thickness)");
@@ -268,7 +268,8 @@ TEST(SpecJson, OutOfRange) {
 TEST(SpecJson, KeysWithoutEffectAreErrors) {
     EXPECT_EQ(only_error(R"({"version": 1, "lines": {"source": "seeds", "seeds": [[0, 0, 0]],
         "theta_deg": 30}})"),
-              "/lines/theta_deg: has no effect with source \"seeds\" (only with \"automatic\")");
+              "/lines/theta_deg: has no effect with source \"seeds\" (only with \"automatic\", "
+              "\"pathlines\")");
     EXPECT_EQ(only_error(R"({"version": 1, "lines": {"integration": {"integrator": "rk4",
         "tolerance": 1e-4}}})"),
               "/lines/integration/tolerance: has no effect with integrator \"rk4\" (only with "
@@ -285,12 +286,12 @@ TEST(SpecJson, KeysWithoutEffectAreErrors) {
     EXPECT_EQ(only_error(R"({"version": 1, "lines": {"source": "file", "file": "a.vtk",
         "integration": {}}, "volumes": {"trace": 64}})"),
               "/lines/integration: has no effect with source \"file\" (only with \"automatic\", "
-              "\"seeds\")");
+              "\"seeds\", \"pathlines\")");
     EXPECT_EQ(only_error(R"({"version": 1, "field": "builtin:abc", "lines": {"source": "seeds",
         "seeds": [[1, 1, 1]]}, "volumes": {"coherence": 32}})"),
               "/volumes/coherence: has no effect: no stage uses the coherence volume (it is "
-              "built for lines source \"automatic\", coherence and blend views, and output "
-              "coherence_vti)");
+              "built for lines source \"automatic\" and \"pathlines\" without seeds, coherence "
+              "and blend views, and output coherence_vti)");
     EXPECT_EQ(only_error(R"({"version": 1, "field": {"source": "builtin:abc", "array": "v"}})"),
               "/field/array: builtin fields have one vector array; array is for files");
     EXPECT_EQ(only_error(R"({"version": 1, "views": [{"camera": {"up": [0, 1, 0]}}]})"),
@@ -325,6 +326,66 @@ TEST(SpecJson, MissingAndInconsistent) {
               "/field: headerless .raw files need a layout that");
     EXPECT_EQ(only_error(R"({"version": 1, "field": "builtin:tornado:64:q=1"})").substr(0, 15),
               "/field: builtin");
+}
+
+TEST(SpecJson, PathlinesTakeSeedsOrAutomaticSeedsAndATimeSpan) {
+    RenderSpec spec;
+    ASSERT_TRUE(check(R"({"version": 1, "field": "builtin:rotating_uniform:32",
+        "lines": {"source": "pathlines", "seeds": [[0, 0, 0]], "release_time": 2.5}})",
+                      &spec)
+                    .empty());
+    EXPECT_EQ(spec.lines.source, LinesSource::Pathlines);
+    EXPECT_EQ(spec.lines.release_time, 2.5);
+    EXPECT_FALSE(spec.lines.duration.has_value());  // to the end of the time range
+    EXPECT_EQ(spec.lines.integration.direction, Direction::Forward);
+    EXPECT_FALSE(lines_seed_automatically(spec.lines));
+    EXPECT_FALSE(spec_uses_coherence_volume(spec));
+    const Json lines = resolved_spec_json(spec)["lines"];
+    EXPECT_FALSE(lines.contains("duration"));
+    EXPECT_FALSE(lines["integration"].contains("time"));
+    EXPECT_FALSE(lines["integration"].contains("cell_steps"));
+
+    // Without seeds: the automatic seeding's keys apply (not initial: the seeds are its lines').
+    ASSERT_TRUE(check(R"({"version": 1, "lines": {"source": "pathlines", "theta_deg": 30,
+        "max_lines": 20, "duration": 5, "integration": {"direction": "both"}}})",
+                      &spec)
+                    .empty());
+    EXPECT_TRUE(lines_seed_automatically(spec.lines));
+    EXPECT_TRUE(spec_uses_coherence_volume(spec));
+    EXPECT_EQ(spec.lines.seeding.theta_deg, 30);
+    EXPECT_EQ(spec.lines.seeding.max_lines, 20);
+    EXPECT_EQ(spec.lines.duration, 5);
+    EXPECT_EQ(spec.lines.integration.direction, Direction::Both);
+    EXPECT_EQ(only_error(R"({"version": 1, "lines": {"source": "pathlines", "initial": "none"}})"),
+              "/lines/initial: has no effect with source \"pathlines\" (only with "
+              "\"automatic\")");
+
+    // Keys that do not apply, and bad values, at their pointers.
+    EXPECT_EQ(only_error(R"({"version": 1, "lines": {"source": "pathlines",
+        "seeds": [[0.5, 0.5, 0.5]], "k_max": 100}})"),
+              "/lines/k_max: has no effect: the pathlines start from the given seeds (leave seeds "
+              "out to seed them automatically)");
+    EXPECT_EQ(only_error(R"({"version": 1, "lines": {"source": "seeds",
+        "seeds": [[0.5, 0.5, 0.5]], "release_time": 1}})"),
+              "/lines/release_time: has no effect with source \"seeds\" (only with "
+              "\"pathlines\")");
+    const auto errors = check(R"({"version": 1, "field": "builtin:translating_vortex",
+        "lines": {"source": "pathlines", "release_time": 5, "duration": 0,
+                  "integration": {"time": false, "cell_steps": true}}})");
+    EXPECT_EQ(pointers(errors),
+              (std::set<std::string>{"/lines/release_time", "/lines/duration",
+                                     "/lines/integration/time", "/lines/integration/cell_steps"}))
+        << joined(errors);
+    EXPECT_NE(joined(errors).find("/lines/release_time: 5 is outside the field's time range "
+                                  "[0, 4]"),
+              std::string::npos)
+        << joined(errors);
+    // Seeds outside the box, once it is known.
+    ASSERT_TRUE(
+        check(R"({"version": 1, "lines": {"source": "pathlines", "seeds": [[2, 0, 0]]}})", &spec)
+            .empty());
+    EXPECT_EQ(pointers(resolve_field_box(&spec, {{0, 0, 0}, {1, 1, 1}}, {8, 8, 8})),
+              (std::set<std::string>{"/lines/seeds/0"}));
 }
 
 TEST(SpecJson, DuplicateKey) {
@@ -554,6 +615,11 @@ std::vector<std::string> variant_specs() {
         R"({"version": 1, "field": "data/flow.vti", "output": {"coherence_vti": true,
             "trace_vti": true, "exr": true}})",
         R"({"version": 1, "field": {"source": "data/flow.vtu", "resample": {"dims": [32, 32, 8]}}})",
+        R"({"version": 1, "field": "builtin:translating_vortex:16", "lines": {"source": "pathlines",
+            "seeds": [[0, 0, 0]], "release_time": 1, "duration": 2,
+            "integration": {"direction": "forward"}}})",
+        R"({"version": 1, "lines": {"source": "pathlines",
+            "integration": {"direction": "forward"}}})",
     };
 }
 
