@@ -1,20 +1,24 @@
 // tracevol bench trace: the integrators' work-precision table. For each field, integrator and
 // tolerance (or step), lines from fixed seeds are traced to a fixed length and compared with
 // the exact solution (spiral, burgers: closed-form flow maps) or with a reference traced at a
-// far tighter tolerance (tornado). Prints a table, writes CSV, and compares field evaluations
-// at equal error against fixed-step RK4.
+// far tighter tolerance (tornado); pathlines through the time-varying builtins over their
+// whole time range, against their closed forms. Prints the tables, writes CSV, and compares
+// field evaluations at equal error against fixed-step RK4.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <limits>
 #include <memory>
 
 #include "core/field/builtin/analytic_field.h"
+#include "core/field/builtin/analytic_time_field.h"
 #include "core/field/load_field.h"
 #include "core/io/atomic_file.h"
 #include "core/streamline/curve_error.h"
+#include "core/streamline/pathline.h"
 #include "core/streamline/tracer.h"
 #include "core/util/error.h"
 #include "core/util/parallel.h"
@@ -27,10 +31,11 @@ namespace tracevol::cli {
 namespace {
 
 struct BenchField {
-    std::string label;  // as printed
-    std::string name;   // builtin name
-    bool exact;         // integrate the analytic field (true) or its grid
-    double length;      // arc length each line is traced to (forward)
+    std::string label;       // as printed
+    std::string name;        // builtin name
+    bool exact;              // integrate the analytic field (true) or its grid
+    double length;           // arc length each line is traced to (forward); pathlines: none
+    bool pathlines = false;  // a time-varying builtin: pathlines over its whole time range
 };
 
 struct Setting {
@@ -126,6 +131,39 @@ double rk4_evals_at(const std::vector<Row>& rk4, double err) {
     return -1;
 }
 
+// A row from the lines of one setting; error_of(i) measures line i.
+template <class ErrorOf>
+Row tally(const std::string& field, const Setting& s, double secs,
+          const std::vector<Streamline>& lines, ErrorOf&& error_of) {
+    Row r;
+    r.field = field;
+    r.setting = s;
+    r.seconds = secs;
+    double err_sum = 0;
+    std::size_t err_points = 0;
+    for (std::size_t i = 0; i < lines.size(); ++i) {
+        const Streamline& l = lines[i];
+        ++r.lines;
+        r.points += l.points.size();
+        r.evals += l.field_evals;
+        r.steps += l.steps_forward + l.steps_backward;
+        const CurveError e = error_of(i);
+        err_sum += e.mean * double(e.points);
+        err_points += e.points;
+        r.max_err = std::max(r.max_err, e.max);
+    }
+    r.mean_err = err_points ? err_sum / double(err_points) : 0;
+    return r;
+}
+
+// `time`: the time column's value (ms for the batch, or us per line).
+void print_row(const Row& r, double time, int threads) {
+    const double per_core = double(r.steps) / (r.seconds * resolve_threads(threads));
+    std::printf("%-18s %-10s %-13s %7zu %10zu %10lld %10.2e %10.2e %9.2f %12.3g\n", r.field.c_str(),
+                integrator_label(r.setting).c_str(), setting_label(r.setting).c_str(), r.lines,
+                r.points, static_cast<long long>(r.evals), r.mean_err, r.max_err, time, per_core);
+}
+
 int bench_trace(const std::vector<std::string>& argv) {
     const std::vector<OptionSpec> specs = {
         {"csv", true, false, "FILE  write the table as CSV (default out/bench/trace.csv)"},
@@ -151,6 +189,8 @@ int bench_trace(const std::vector<std::string>& argv) {
         {"burgers (exact)", "builtin:burgers", true, 2.0},
         {"tornado (exact)", "builtin:tornado", true, 1.5},
         {"tornado 64^3 grid", "builtin:tornado:64", false, 1.5},
+        {"vortex", "builtin:translating_vortex", true, 0, true},
+        {"rotating", "builtin:rotating_uniform", true, 0, true},
     };
     std::vector<Setting> settings;
     const std::vector<double> tols =
@@ -165,17 +205,74 @@ int bench_trace(const std::vector<std::string>& argv) {
     for (double t : tols) settings.push_back({Integrator::DormandPrince54, t, true});
     for (double s : steps) settings.push_back({Integrator::Rk4, s});
     for (double a : angles) settings.push_back({Integrator::Rk4AngleAdaptive, a});
+    // Pathlines: RK4 from 16 cells, where its error on these smooth fields shows.
+    std::vector<Setting> path_settings;
+    for (double t : tols) path_settings.push_back({Integrator::DormandPrince54, t});
+    for (double s :
+         quick ? std::vector<double>{8, 2} : std::vector<double>{16, 8, 4, 2, 1, 0.5, 0.25, 0.125})
+        path_settings.push_back({Integrator::Rk4, s});
+    for (double a : angles) path_settings.push_back({Integrator::Rk4AngleAdaptive, a});
+    // The second step limit of the pathline rows (cells; the spec's largest max_step).
+    constexpr double kWideStep = 100;
 
     std::printf(
         "tracevol bench trace\nmachine: %s\nthreads: %d, %d seeds per field, lines "
         "traced forward to a fixed arc length; errors in world units\n",
         machine_description().c_str(), resolve_threads(threads), nseeds);
     std::printf("reference: closed-form flow map (exact fields) or DP5(4) at tol 1e-10 (grid)\n\n");
-    std::printf("%-18s %-10s %-13s %7s %10s %10s %10s %10s %9s %12s\n", "field", "integrator",
-                "setting", "lines", "points", "evals", "mean err", "max err", "ms", "steps/s/core");
+    auto header = [](bool pathlines) {
+        std::printf("%-18s %-10s %-13s %7s %10s %10s %10s %10s %9s %12s\n", "field", "integrator",
+                    "setting", "lines", "points", "evals", "mean err", "max err",
+                    pathlines ? "us/line" : "ms", "steps/s/core");
+    };
+    header(false);
 
     std::vector<Row> rows;
+    bool pathline_header = false;
     for (const BenchField& bf : fields) {
+        if (bf.pathlines) {
+            if (!pathline_header) {
+                std::printf(
+                    "pathlines (vortex: builtin:translating_vortex, rotating: "
+                    "builtin:rotating_uniform), released at the start of the field's time range, "
+                    "forward to its end (or out of the box), with the largest step of max N "
+                    "cells; error: distance to the exact position at each point's time; time: "
+                    "best of 5 runs\n");
+                header(true);
+                pathline_header = true;
+            }
+            const BuiltinSpec b = parse_builtin_spec(bf.name);
+            const auto field = make_analytic_time_field(b);
+            const auto seeds = bench_seeds(field->bounds(), nseeds);
+            // At the default limit these smooth fields' pathlines are exact to round-off at any
+            // tolerance (DP5(4) only); with it lifted the tolerance sets the step.
+            for (const double limit : {max_step, kWideStep}) {
+                char label[64];
+                std::snprintf(label, sizeof label, "%s max %g", bf.label.c_str(), limit);
+                for (const Setting& s : path_settings) {
+                    if (limit != kWideStep && s.integrator != Integrator::DormandPrince54) continue;
+                    PathlineOptions o;
+                    o.integration = options_for(s, bf.length, limit);
+                    o.release_time = field->time_range().begin;
+                    // Rows of microseconds: the best of five runs, against a shared machine.
+                    std::vector<Streamline> lines;
+                    double secs = std::numeric_limits<double>::infinity();
+                    for (int run = 0; run < 5; ++run) {
+                        const auto t0 = std::chrono::steady_clock::now();
+                        lines = trace_pathlines(*field, seeds, o, threads);
+                        secs = std::min(secs, std::chrono::duration<double>(
+                                                  std::chrono::steady_clock::now() - t0)
+                                                  .count());
+                    }
+                    Row r = tally(label, s, secs, lines,
+                                  [&](std::size_t i) { return pathline_error(*field, lines[i]); });
+                    print_row(r, 1e6 * secs / double(lines.size()), threads);
+                    rows.push_back(r);
+                }
+                std::printf("\n");
+            }
+            continue;
+        }
         const auto analytic = load_analytic_field(bf.name);
         VectorField grid;
         const FieldSampler* field = analytic.get();
@@ -201,30 +298,11 @@ int bench_trace(const std::vector<std::string>& argv) {
             const auto lines = trace_streamlines(*field, seeds, o, threads);
             const double secs =
                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-            Row r;
-            r.field = bf.label;
-            r.setting = s;
-            r.seconds = secs;
-            double err_sum = 0;
-            std::size_t err_points = 0;
-            for (std::size_t i = 0; i < lines.size(); ++i) {
-                const Streamline& l = lines[i];
-                ++r.lines;
-                r.points += l.points.size();
-                r.evals += l.field_evals;
-                r.steps += l.steps_forward + l.steps_backward;
-                const CurveError e = reference.empty() ? flow_curve_error(*analytic, l)
-                                                       : polyline_error(reference[i], l);
-                err_sum += e.mean * double(e.points);
-                err_points += e.points;
-                r.max_err = std::max(r.max_err, e.max);
-            }
-            r.mean_err = err_points ? err_sum / double(err_points) : 0;
-            const double per_core = double(r.steps) / (secs * resolve_threads(threads));
-            std::printf("%-18s %-10s %-13s %7zu %10zu %10lld %10.2e %10.2e %9.2f %12.3g\n",
-                        r.field.c_str(), integrator_label(s).c_str(), setting_label(s).c_str(),
-                        r.lines, r.points, static_cast<long long>(r.evals), r.mean_err, r.max_err,
-                        1e3 * secs, per_core);
+            Row r = tally(bf.label, s, secs, lines, [&](std::size_t i) {
+                return reference.empty() ? flow_curve_error(*analytic, lines[i])
+                                         : polyline_error(reference[i], lines[i]);
+            });
+            print_row(r, 1e3 * secs, threads);
             rows.push_back(r);
         }
         std::printf("\n");
@@ -234,12 +312,16 @@ int bench_trace(const std::vector<std::string>& argv) {
     std::printf("field evaluations at equal max error, relative to fixed-step RK4:\n");
     std::printf("%-18s %-10s %-13s %10s %12s %12s %8s\n", "field", "integrator", "setting",
                 "max err", "evals", "rk4 evals", "ratio");
-    for (const BenchField& bf : fields) {
+    std::vector<std::string> labels;  // the rows' fields, in order
+    for (const Row& r : rows)
+        if (labels.empty() || labels.back() != r.field) labels.push_back(r.field);
+    for (const std::string& label : labels) {
         std::vector<Row> rk4;
         for (const Row& r : rows)
-            if (r.field == bf.label && r.setting.integrator == Integrator::Rk4) rk4.push_back(r);
+            if (r.field == label && r.setting.integrator == Integrator::Rk4) rk4.push_back(r);
+        if (rk4.empty()) continue;  // the pathlines' default-limit rows: DP5(4) alone
         for (const Row& r : rows) {
-            if (r.field != bf.label || r.setting.integrator == Integrator::Rk4) continue;
+            if (r.field != label || r.setting.integrator == Integrator::Rk4) continue;
             const double e = rk4_evals_at(rk4, r.max_err);
             if (e < 0) {
                 std::printf("%-18s %-10s %-13s %10.2e %12lld %12s %8s\n", r.field.c_str(),

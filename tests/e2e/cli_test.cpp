@@ -230,6 +230,10 @@ TEST(Cli, BenchTraceQuickPrintsATableAndWritesCsv) {
     EXPECT_GT(rows, 10u);
     EXPECT_NE(text.find("tornado (exact),dp54,"), std::string::npos);
     EXPECT_NE(text.find("tornado 64^3 grid,rk4,"), std::string::npos);
+    // Pathlines against their closed forms, at both step limits.
+    EXPECT_NE(r.out.find("us/line"), std::string::npos);
+    EXPECT_NE(text.find("vortex max 2,dp54,"), std::string::npos);
+    EXPECT_NE(text.find("rotating max 100,rk4,"), std::string::npos);
 }
 
 TEST(Cli, SeedWritesLinesCoherenceAndAReport) {
