@@ -77,13 +77,11 @@ HalfLine integrate_half_line(const FieldSampler& field, const Vec3& seed, double
     // Step sizes are lengths in cell units; in time mode convert with the maximum speed.
     const double to_param = o.normalize ? unit : unit / std::max(max_speed, 1e-300);
     const bool adaptive = o.integrator != Integrator::Rk4;
-    const double h_min = o.min_step * to_param;
-    const double h_max = o.max_step * to_param;
-    double h = (adaptive ? o.initial_step : o.fixed_step) * to_param;
+    const rk::StepSize steps(o, to_param);
+    const double h_min = steps.min(), h_max = steps.max();
+    double h = steps.first();
     const double atol = o.abs_tolerance * unit;
     const double max_len = o.max_length > 0 ? o.max_length : 10 * length(box.size());
-    const double cos_max_angle = std::cos(o.max_angle_deg * M_PI / 180);
-    const double cos_min_angle = std::cos(o.min_angle_deg * M_PI / 180);
 
     Vec3 p = seed, k1, v1;
     const Eval first = f(0.0, p, &k1, &v1);
@@ -148,13 +146,10 @@ HalfLine integrate_half_line(const FieldSampler& field, const Vec3& seed, double
             // A stage left the domain, hit an invalid region or a zero: shrink toward it, then
             // stop there.
             if (!at_min) {
-                double next = 0.5 * h_try;
-                if (r.status == Eval::OutOfDomain) {
-                    const Vec3 d = normalize(k1);
-                    const double t_exit = ray_exit_distance(box, p, d) / speed_scale;
-                    if (t_exit > h_min && t_exit < h_try) next = std::min(next, 0.99 * t_exit);
-                }
-                h = std::max(h_min, next);
+                const double exit = r.status == Eval::OutOfDomain
+                                        ? ray_exit_distance(box, p, normalize(k1)) / speed_scale
+                                        : std::numeric_limits<double>::infinity();
+                h = steps.after_failure(h_try, exit);
                 ++out.rejected;
                 continue;
             }
@@ -186,7 +181,7 @@ HalfLine integrate_half_line(const FieldSampler& field, const Vec3& seed, double
                 // singularity) of the field lies inside it.
                 return finish(turn < 0 ? Termination::CriticalPoint : Termination::StepUnderflow);
             }
-            h = std::max(h_min, h_try * std::max(0.2, 0.9 * std::pow(r.err, -0.2)));
+            h = steps.after_error(h_try, r.err);
             ++out.rejected;
             continue;
         }
@@ -204,11 +199,12 @@ HalfLine integrate_half_line(const FieldSampler& field, const Vec3& seed, double
                 continue;
             }
         }
-        if (folded || (o.integrator == Integrator::Rk4AngleAdaptive && turn < cos_max_angle)) {
+        if (folded ||
+            (o.integrator == Integrator::Rk4AngleAdaptive && turn < steps.cos_max_angle())) {
             // A reversal across one step straddles a zero of the field; an angle-adaptive step
             // that turns too far is retried at half the size.
             if (adaptive && !at_min) {
-                h = std::max(h_min, 0.5 * h_try);
+                h = steps.halved(h_try);
                 ++out.rejected;
                 continue;
             }
@@ -236,15 +232,7 @@ HalfLine integrate_half_line(const FieldSampler& field, const Vec3& seed, double
         out.velocities.push_back(r.v);
         ++out.steps;
 
-        if (o.integrator == Integrator::DormandPrince54) {
-            const double grow = r.err > 0 ? 0.9 * std::pow(r.err, -0.2) : 5.0;
-            // A step cut short at a face says nothing against the step the controller wanted.
-            if (!(to_face && grow >= 1)) h = std::clamp(h_try * std::min(5.0, grow), h_min, h_max);
-        } else if (o.integrator == Integrator::Rk4AngleAdaptive) {
-            h = turn > cos_min_angle ? std::min(2 * h_try, h_max) : h_try;
-        } else {
-            h = o.fixed_step * to_param;
-        }
+        h = steps.after_accept(h, h_try, r.err, turn, to_face);
     }
 }
 

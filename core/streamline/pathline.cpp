@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "core/field/time_adapters.h"
 #include "core/streamline/line_assembly.h"
@@ -103,13 +104,11 @@ HalfLine integrate_pathline_half(const TimeSampler& field, const Vec3& seed, dou
     const double to_time = unit / std::max(max_speed, 1e-300);
     const bool adaptive = o.integrator != Integrator::Rk4;
     const bool dp = o.integrator == Integrator::DormandPrince54;
-    const double h_min = o.min_step * to_time;
-    const double h_max = o.max_step * to_time;
-    double h = (adaptive ? o.initial_step : o.fixed_step) * to_time;
+    const rk::StepSize steps(o, to_time);
+    const double h_min = steps.min(), h_max = steps.max();
+    double h = steps.first();
     const double atol = o.abs_tolerance * unit;
     const double max_len = o.max_length > 0 ? o.max_length : 10 * length(box.size());
-    const double cos_max_angle = std::cos(o.max_angle_deg * M_PI / 180);
-    const double cos_min_angle = std::cos(o.min_angle_deg * M_PI / 180);
 
     double t = t0;
     f.at(t, 0);
@@ -166,12 +165,10 @@ HalfLine integrate_pathline_half(const TimeSampler& field, const Vec3& seed, dou
             // A stage left the domain or the time range, hit an invalid region or a steady
             // zero: shrink toward it, then stop there.
             if (!at_min) {
-                double next = 0.5 * h_try;
-                if (r.status == Eval::OutOfDomain && speed > 0) {
-                    const double t_exit = ray_exit_distance(box, p, k1 / speed) / speed;
-                    if (t_exit > h_min && t_exit < h_try) next = std::min(next, 0.99 * t_exit);
-                }
-                h = std::max(h_min, next);
+                const double exit = r.status == Eval::OutOfDomain && speed > 0
+                                        ? ray_exit_distance(box, p, k1 / speed) / speed
+                                        : std::numeric_limits<double>::infinity();
+                h = steps.after_failure(h_try, exit);
                 ++out.rejected;
                 continue;
             }
@@ -202,13 +199,14 @@ HalfLine integrate_pathline_half(const TimeSampler& field, const Vec3& seed, dou
             if (at_min) {
                 return finish(folded ? Termination::CriticalPoint : Termination::StepUnderflow, &f);
             }
-            h = std::max(h_min, h_try * std::max(0.2, 0.9 * std::pow(r.err, -0.2)));
+            h = steps.after_error(h_try, r.err);
             ++out.rejected;
             continue;
         }
-        if (folded || (o.integrator == Integrator::Rk4AngleAdaptive && turn < cos_max_angle)) {
+        if (folded ||
+            (o.integrator == Integrator::Rk4AngleAdaptive && turn < steps.cos_max_angle())) {
             if (adaptive && !at_min) {
-                h = std::max(h_min, 0.5 * h_try);
+                h = steps.halved(h_try);
                 ++out.rejected;
                 continue;
             }
@@ -229,15 +227,7 @@ HalfLine integrate_pathline_half(const TimeSampler& field, const Vec3& seed, dou
         push(p, r.v, len, t);
         ++out.steps;
 
-        if (dp) {
-            const double grow = r.err > 0 ? 0.9 * std::pow(r.err, -0.2) : 5.0;
-            // A step cut short at the end of the time says nothing against the one wanted.
-            if (!(to_end && grow >= 1)) h = std::clamp(h_try * std::min(5.0, grow), h_min, h_max);
-        } else if (o.integrator == Integrator::Rk4AngleAdaptive) {
-            h = turn > cos_min_angle ? std::min(2 * h_try, h_max) : h_try;
-        } else {
-            h = o.fixed_step * to_time;
-        }
+        h = steps.after_accept(h, h_try, r.err, turn, to_end);
     }
 }
 

@@ -107,6 +107,63 @@ StepResult rk4_step(F& f, const Vec3& p, const Vec3& k1, double h) {
     return r;
 }
 
+// The step limits and size rules both integrators follow, in the parameter's units (arc
+// length or time): the options' cells times `to_param`.
+class StepSize {
+public:
+    StepSize(const IntegrationOptions& o, double to_param)
+        : integrator_(o.integrator),
+          h_min_(o.min_step * to_param),
+          h_max_(o.max_step * to_param),
+          fixed_(o.fixed_step * to_param),
+          first_((o.integrator != Integrator::Rk4 ? o.initial_step : o.fixed_step) * to_param),
+          cos_min_angle_(std::cos(o.min_angle_deg * M_PI / 180)),
+          cos_max_angle_(std::cos(o.max_angle_deg * M_PI / 180)) {}
+
+    double min() const { return h_min_; }
+    double max() const { return h_max_; }
+    double first() const { return first_; }
+    // Angle-adaptive RK4 retries a step whose turn's cosine is below this.
+    double cos_max_angle() const { return cos_max_angle_; }
+
+    // After an evaluation failed (the domain's end, an invalid value, a zero): half the step,
+    // or just short of where the current direction leaves the box (`exit`, in parameter units;
+    // infinity when that is not why).
+    double after_failure(double h_try, double exit) const {
+        double next = 0.5 * h_try;
+        if (exit > h_min_ && exit < h_try) next = std::min(next, 0.99 * exit);
+        return std::max(h_min_, next);
+    }
+    // After DP5(4) rejected a step with error norm err > 1.
+    double after_error(double h_try, double err) const {
+        return std::max(h_min_, h_try * std::max(0.2, 0.9 * std::pow(err, -0.2)));
+    }
+    // After a reversal, or an angle-adaptive step that turned too far.
+    double halved(double h_try) const { return std::max(h_min_, 0.5 * h_try); }
+    // After an accepted step of h_try (h: the step wanted before it): DP5(4) grows with its
+    // error, at most 5x, but a step cut short (at a cell face, at the end of the time) says
+    // nothing against the step wanted; angle-adaptive RK4 doubles below the smaller angle
+    // (`turn`: the cosine of the step's turn); RK4 keeps its step.
+    double after_accept(double h, double h_try, double err, double turn, bool cut_short) const {
+        switch (integrator_) {
+            case Integrator::DormandPrince54: {
+                const double grow = err > 0 ? 0.9 * std::pow(err, -0.2) : 5.0;
+                if (cut_short && grow >= 1) return h;
+                return std::clamp(h_try * std::min(5.0, grow), h_min_, h_max_);
+            }
+            case Integrator::Rk4AngleAdaptive:
+                return turn > cos_min_angle_ ? std::min(2 * h_try, h_max_) : h_try;
+            case Integrator::Rk4:
+                break;
+        }
+        return fixed_;
+    }
+
+private:
+    Integrator integrator_;
+    double h_min_, h_max_, fixed_, first_, cos_min_angle_, cos_max_angle_;
+};
+
 // Counts how often a line enters each voxel of the field's cell grid (the paper's loop test).
 // Every voxel a segment passes through counts (a 3D DDA walk), so the count does not depend
 // on where the steps happen to land.
