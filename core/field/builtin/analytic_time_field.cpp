@@ -108,7 +108,7 @@ void AnalyticTimeField::init_max_speed() {
 // --- the builtin side -------------------------------------------------------------------------
 
 std::vector<builtin::ParamInfo> builtin::time_params(double t_end) {
-    return {{"t", 0, "time of the snapshot streamlines, seeding and volumes see"},
+    return {{"t", 0, "time of the snapshot streamlines, info and the volumes see"},
             {"t_begin", 0, "start of the time range pathlines see"},
             {"t_end", t_end, "end of the time range pathlines see"}};
 }
