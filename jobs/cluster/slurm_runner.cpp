@@ -183,11 +183,20 @@ RenderSpec chain_spec(const Json& chain) {
     return spec;
 }
 
-// Frames whose files are not all there.
+// Frames whose files are not all there: those the frames tasks write, or, once every video is
+// written, those the spec keeps (a video is renamed into place only complete, after every frame
+// was drawn; the frames only it needed may be gone then).
 std::vector<int> missing_frames(const RenderSpec& spec, const std::string& out) {
+    const std::vector<std::string> videos = video_files(spec);
+    const bool encoded =
+        !videos.empty() && std::all_of(videos.begin(), videos.end(), [&](const std::string& v) {
+            std::error_code ec;
+            return fs::is_regular_file(fs::path(out) / v, ec);
+        });
     std::vector<int> missing;
     for (int f = 0; f < spec.animation.frames; ++f) {
-        for (const std::string& file : frame_files(spec, f)) {
+        for (const std::string& file :
+             frame_files(spec, f, encoded ? FrameFiles::Kept : FrameFiles::Written)) {
             std::error_code ec;
             if (!fs::is_regular_file(fs::path(out) / file, ec)) {
                 missing.push_back(f);
@@ -297,10 +306,14 @@ std::vector<std::string> chain_job_ids(const Json& chain, bool latest_only) {
 
 // The chain's state from the queue, the task reports and progress files, and report.json.
 ChainState chain_state(const Json& chain, const std::string& out) {
+    return chain_state(chain, out, squeue(chain_job_ids(chain, true)));
+}
+
+ChainState chain_state(const Json& chain, const std::string& out,
+                       const std::vector<QueueEntry>& q) {
     ChainState st;
     const auto& sub = chain["submissions"].back();
     const int number = sub["number"];
-    const std::vector<QueueEntry> q = squeue(chain_job_ids(chain, true));
     std::map<std::string, std::string> job_state;  // "prepare" / "frames" / "finalize"
     int running_tasks = 0, pending_tasks = 0;
     for (const auto& [k, v] : sub["jobs"].items()) {
