@@ -15,6 +15,7 @@
 
 #include "core/field/readers/field_reader.h"
 #include "core/util/error.h"
+#include "core/testing/scratch_dir.h"
 
 namespace tracevol {
 namespace {
@@ -26,6 +27,7 @@ fs::path temp_dir() {
                        ("tracevol_vti_writer_" + std::to_string(::getpid()) + "_" +
                         ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::create_directories(d);
+    test_support::remove_if_the_test_passes(d);
     return d;
 }
 

@@ -9,6 +9,7 @@
 
 #include "core/io/file_bytes.h"
 #include "core/util/error.h"
+#include "core/testing/scratch_dir.h"
 
 namespace tracevol {
 namespace {
@@ -20,6 +21,7 @@ fs::path temp_dir() {
                        ("tracevol_vtk_writer_" + std::to_string(::getpid()) + "_" +
                         ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::create_directories(d);
+    test_support::remove_if_the_test_passes(d);
     return d;
 }
 

@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "core/io/atomic_file.h"
+#include "core/testing/scratch_dir.h"
 
 namespace tracevol {
 namespace {
@@ -25,6 +26,7 @@ fs::path temp_dir(const std::string& name) {
                        ("tracevol_cache_test_" + name + "_" + std::to_string(::getpid()));
     fs::remove_all(d);
     fs::create_directories(d);
+    test_support::remove_if_the_test_passes(d);
     return d;
 }
 

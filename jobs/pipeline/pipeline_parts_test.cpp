@@ -12,6 +12,7 @@
 #include "core/util/error.h"
 #include "jobs/pipeline/pipeline.h"
 #include "jobs/spec/spec_json.h"
+#include "core/testing/scratch_dir.h"
 
 namespace tracevol {
 namespace {
@@ -33,6 +34,7 @@ fs::path dir_of(const char* name) {
     const fs::path d = fs::temp_directory_path() /
                        (std::string("tracevol_parts_") + name + "_" + std::to_string(::getpid()));
     fs::remove_all(d);
+    test_support::remove_if_the_test_passes(d);
     return d;
 }
 

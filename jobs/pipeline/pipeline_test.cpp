@@ -16,6 +16,7 @@
 #include "core/image/image_io.h"
 #include "core/util/error.h"
 #include "jobs/spec/spec_json.h"
+#include "core/testing/scratch_dir.h"
 
 namespace tracevol {
 namespace {
@@ -35,6 +36,7 @@ fs::path out_dir(const char* name) {
     const fs::path d = fs::temp_directory_path() / (std::string("tracevol_pipeline_") + name + "_" +
                                                     std::to_string(::getpid()));
     fs::remove_all(d);
+    test_support::remove_if_the_test_passes(d);
     return d;
 }
 

@@ -13,6 +13,8 @@
 #include <sstream>
 #include <string>
 
+#include "core/testing/scratch_dir.h"
+
 namespace tracevol::e2e {
 
 struct Result {
@@ -28,7 +30,8 @@ inline std::string slurp(const std::filesystem::path& p) {
 }
 
 // An empty folder named after the running test and this process, under the system temp
-// directory (two checkouts may run the suite on one machine at once).
+// directory (two checkouts may run the suite on one machine at once); removed when the test
+// ends, unless it failed.
 inline std::filesystem::path work_dir() {
     namespace fs = std::filesystem;
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
@@ -37,6 +40,7 @@ inline std::filesystem::path work_dir() {
                                      info->name() + "_" + std::to_string(::getpid()));
     fs::remove_all(d);
     fs::create_directories(d);
+    test_support::remove_if_the_test_passes(d);
     return d;
 }
 
