@@ -2,14 +2,14 @@
 // 256^3 (the paper's Table 2), and ms per 640 x 480 frame of the raycaster, unlit and lit, for
 // each GL backend that works here; with --hd, ms per 1920 x 1080 and 3840 x 2160 frame of 256^3
 // and 512^3 volumes and what each volume holds on the CPU and in GL. Prints tables and writes CSV.
-#include <time.h>
-
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <iostream>
+#include <utility>
+#include <vector>
 
 #include "core/field/builtin/analytic_field.h"
 #include "core/io/atomic_file.h"
@@ -30,14 +30,6 @@ namespace {
 
 double since(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-// CPU seconds of the whole process, llvmpipe's threads included: on a shared machine the wall
-// time of a frame grows with the others' load, its CPU time much less.
-double process_cpu_seconds() {
-    timespec t{};
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-    return double(t.tv_sec) + 1e-9 * double(t.tv_nsec);
 }
 
 // MemAvailable of /proc/meminfo in bytes; 0 if unknown.
@@ -74,9 +66,25 @@ std::vector<int> parse_grids(const std::string& text) {
     return grids;
 }
 
+// "1920x1080,3840x2160" (--hd-sizes): frame sizes in [16, 16384].
+std::vector<std::pair<int, int>> parse_sizes(const std::string& text) {
+    std::vector<std::pair<int, int>> sizes;
+    std::stringstream in(text);
+    std::string item;
+    while (std::getline(in, item, ',')) {
+        int w = 0, h = 0, used = 0;
+        if (std::sscanf(item.c_str(), "%dx%d%n", &w, &h, &used) != 2 ||
+            used != int(item.size()) || w < 16 || h < 16 || w > 16384 || h > 16384)
+            throw Error(ErrorKind::InvalidArgument, "--hd-sizes",
+                        "'" + text + "' is not a list of WxH in [16, 16384], e.g. 1920x1080");
+        sizes.emplace_back(w, h);
+    }
+    return sizes;
+}
+
 // The HD table: frames of 17 tornado lines (fixed seeds) at thickness 0.006, lit and unlit.
-void bench_hd(const std::vector<int>& grids, int frames, int threads, const std::string& backend,
-              std::string* csv) {
+void bench_hd(const std::vector<int>& grids, const std::vector<std::pair<int, int>>& sizes,
+              int frames, int threads, const std::string& backend, std::string* csv) {
     const auto analytic = make_analytic_field("tornado", {});
     const VectorField field = analytic->sample_grid({64, 64, 64});
     const int line_count = 17;
@@ -92,8 +100,8 @@ void bench_hd(const std::vector<int>& grids, int frames, int threads, const std:
         "(+%.0f staged during upload), GL %.1f B/voxel; MemAvailable %.1f GiB\n",
         line_count, thickness, fade, frames, kHdCpuBytesPerVoxel, kHdStagingBytesPerVoxel,
         kHdGlBytesPerVoxel, available / 1073741824.0);
-    std::printf("%-8s %7s %11s %9s %10s %10s %12s %10s %10s\n", "backend", "grid", "frame",
-                "lighting", "ms", "Mpx/s", "Mpx*smp/s", "CPU GiB", "GL GiB");
+    std::printf("%-8s %7s %11s %9s %10s %10s %10s %12s %10s %10s\n", "backend", "grid", "frame",
+                "lighting", "ms", "cpu ms", "Mpx/s", "Mpx*smp/s", "CPU GiB", "GL GiB");
     GlContextOptions go;
     go.backend = backend == "all" ? "" : backend;
     std::unique_ptr<GlContext> context = create_gl_context(go);
@@ -131,7 +139,7 @@ void bench_hd(const std::vector<int>& grids, int frames, int threads, const std:
             raycaster.set_volumes(rv);
         }
         tv.reset();
-        for (const auto& [w, h] : {std::pair{1920, 1080}, std::pair{3840, 2160}}) {
+        for (const auto& [w, h] : sizes) {
             RaycastView view;
             view.width = w;
             view.height = h;
@@ -142,18 +150,20 @@ void bench_hd(const std::vector<int>& grids, int frames, int threads, const std:
                 view.lighting = lit == 1;
                 raycaster.render(view);  // warm-up: shader variant, texture residency
                 const auto t0 = std::chrono::steady_clock::now();
+                const double c0 = cpu_seconds();
                 for (int f = 0; f < frames; ++f) raycaster.render(view);
-                const double s = since(t0) / frames;
+                const double s = since(t0) / frames, cpu_s = (cpu_seconds() - c0) / frames;
                 const double mpx = double(w) * h / 1e6;
                 const double samples = n / view.step_voxels;
-                std::printf("%-8s %5d^3 %5dx%-5d %9s %10.0f %10.2f %12.0f %10.2f %10.2f\n",
+                std::printf("%-8s %5d^3 %5dx%-5d %9s %10.0f %10.0f %10.2f %12.0f %10.2f %10.2f\n",
                             context->backend().c_str(), n, w, h, lit ? "lit" : "unlit", 1e3 * s,
-                            mpx / s, mpx * samples / s, cpu / 1073741824.0, gl / 1073741824.0);
+                            1e3 * cpu_s, mpx / s, mpx * samples / s, cpu / 1073741824.0,
+                            gl / 1073741824.0);
                 std::fflush(stdout);
                 char row[256];
-                std::snprintf(row, sizeof row, "hd,%s,\"%s\",%d,%d,%d,%.2f,%dx%d\n",
+                std::snprintf(row, sizeof row, "hd,%s,\"%s\",%d,%d,%d,%.2f,%dx%d,%.2f\n",
                               context->backend().c_str(), context->info().renderer.c_str(), n,
-                              line_count, lit, 1e3 * s, w, h);
+                              line_count, lit, 1e3 * s, w, h, 1e3 * cpu_s);
                 *csv += row;
             }
         }
@@ -175,6 +185,7 @@ int bench_render(const std::vector<std::string>& argv) {
          "only the HD table: 1920 x 1080 and 3840 x 2160 frames, lit and unlit, and each "
          "volume's memory"},
         {"hd-grids", true, false, "N,N  the HD table's grids (default 256,512)"},
+        {"hd-sizes", true, false, "WxH,WxH  the HD table's frames (default 1920x1080,3840x2160)"},
         {"help", false, false, "show this help"},
     };
     const Args args(argv, specs);
@@ -189,13 +200,14 @@ int bench_render(const std::vector<std::string>& argv) {
     const std::string csv = args.str_or("csv", "out/bench/render.csv");
     const std::string backend_arg = args.str_or("backend", "all");
     if (args.flag("hd")) {
-        std::string out = "table,backend,renderer,grid,lines,lighting,ms,frame\n";
+        const std::vector<int> grids = parse_grids(args.str_or("hd-grids", "256,512"));
+        const auto sizes = parse_sizes(args.str_or("hd-sizes", "1920x1080,3840x2160"));
+        std::string out = "table,backend,renderer,grid,lines,lighting,ms,frame,cpu_ms\n";
         std::printf("tracevol bench render --hd\nmachine: %s\nthreads: %d (volume builds)\n",
                     machine_description().c_str(), resolve_threads(threads));
         const char* lp = std::getenv("LP_NUM_THREADS");
         std::printf("llvmpipe threads: %s\n", lp ? lp : "LP_NUM_THREADS unset (one per core)");
-        bench_hd(parse_grids(args.str_or("hd-grids", "256,512")), frames, threads, backend_arg,
-                 &out);
+        bench_hd(grids, sizes, frames, threads, backend_arg, &out);
         write_file_atomically(csv, [&](std::ostream& o) { o << out; });
         std::printf("\nCSV written to %s\n", csv.c_str());
         return 0;
@@ -307,10 +319,10 @@ int bench_render(const std::vector<std::string>& argv) {
                 view.lighting = lit == 1;
                 raycaster.render(view);  // warm-up: shader variants, texture residency
                 const auto t0 = std::chrono::steady_clock::now();
-                const double c0 = process_cpu_seconds();
+                const double c0 = cpu_seconds();
                 for (int f = 0; f < frames; ++f) raycaster.render(view);
                 ms[lit] = 1e3 * since(t0) / frames;
-                cpu_ms[lit] = 1e3 * (process_cpu_seconds() - c0) / frames;
+                cpu_ms[lit] = 1e3 * (cpu_seconds() - c0) / frames;
                 char row[256];
                 std::snprintf(row, sizeof row, "frame,%s,\"%s\",%d,%d,%d,%.2f,%.2f\n", b.c_str(),
                               context->info().renderer.c_str(), tv.grid.dims.x, frame_lines, lit,
