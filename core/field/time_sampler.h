@@ -5,6 +5,8 @@
 // at every time (every step of a series shares one grid).
 #pragma once
 
+#include <vector>
+
 #include "core/field/field_sampler.h"
 #include "core/math/vec3.h"
 
@@ -16,7 +18,9 @@ struct TimeRange {
     bool contains(double t) const { return t >= begin && t <= end; }
 };
 
-enum class TimeSampleStatus { Ok, OutOfDomain, Invalid, OutOfTime };
+// NotLoaded: t is inside time_range() but outside loaded_range() (a series holds two steps at
+// a time): load() the interval first. Never returned by a sampler that holds all of its times.
+enum class TimeSampleStatus { Ok, OutOfDomain, Invalid, OutOfTime, NotLoaded };
 
 class TimeSampler {
 public:
@@ -32,6 +36,25 @@ public:
     virtual Vec3 cell_size() const = 0;
     // Largest speed over the domain and the whole time range (critical-point thresholds).
     virtual double max_speed() const = 0;
+
+    // The times where v may have a kink in t, ascending: a series' step times (linear in time
+    // between them). Empty for a field smooth in time (the default). An integrator ends its
+    // steps on them rather than stepping across one.
+    virtual std::vector<double> time_knots() const { return {}; }
+
+    // The times sample() answers now without reading anything: all of time_range() by default;
+    // a series holds the two steps around one interval, [t_k, t_k+1].
+    virtual TimeRange loaded_range() const { return time_range(); }
+
+    // Makes sample() answer from t onwards (a series reads the two steps of the interval that
+    // holds t, t_k <= t < t_k+1, or the last one at the end time, dropping the others) and
+    // returns loaded_range(). Not safe against concurrent sample() calls: call it between the
+    // parallel passes of a tracer, which traces every line to the end of the range it returns.
+    // Throws what reading a step throws. The default loads nothing.
+    virtual TimeRange load(double t) {
+        (void)t;
+        return loaded_range();
+    }
 };
 
 }  // namespace tracevol

@@ -277,6 +277,13 @@ BuiltinSpec parse_builtin_spec(std::string_view text) {
     return spec;
 }
 
+std::vector<std::string> builtin_fields_with_param(std::string_view param) {
+    std::vector<std::string> names;
+    for (const FieldInfo* f : registry())
+        if (find_param(*f, param) != nullptr) names.emplace_back(f->name);
+    return names;
+}
+
 std::vector<std::string> builtin_field_names() {
     std::vector<std::string> names;
     for (const FieldInfo* f : registry()) names.emplace_back(f->name);

@@ -68,6 +68,8 @@ BuiltinSpec parse_builtin_spec(std::string_view text);
 
 // Names of the builtin fields, sorted.
 std::vector<std::string> builtin_field_names();
+// Those that take the parameter `param` ("t": the fields a builtin series varies in time).
+std::vector<std::string> builtin_fields_with_param(std::string_view param);
 // One-line description of each parameter a field takes, for --help and error messages.
 std::string builtin_field_help();
 

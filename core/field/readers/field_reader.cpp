@@ -28,6 +28,54 @@ std::string num(double v) {
 
 }  // namespace
 
+std::string resolve_in_folder(const std::string& folder_path, const std::string& name,
+                              const std::string& context, const std::string& noun,
+                              const std::string& rule) {
+    namespace fs = std::filesystem;
+    const fs::path rel(name);
+    const auto refuse = [&](const std::string& why) {
+        return Error(ErrorKind::InvalidArgument, context, noun + " '" + name + "' " + why + rule);
+    };
+    if (name.empty()) throw refuse("is empty");
+    if (rel.is_absolute() || name.front() == '/' || name.front() == '\\' || rel.has_root_name()) {
+        throw refuse("is an absolute path");
+    }
+    for (const fs::path& part : rel) {
+        if (part == "..") throw refuse("leaves the folder ('..')");
+    }
+    std::error_code ec;
+    const fs::path folder = fs::weakly_canonical(fs::absolute(fs::path(folder_path)), ec);
+    const fs::path full = fs::weakly_canonical(folder / rel, ec);
+    if (ec) throw refuse("cannot be resolved (" + ec.message() + ")");
+    const auto [f_end, _] = std::mismatch(folder.begin(), folder.end(), full.begin(), full.end());
+    if (f_end != folder.end()) throw refuse("leads outside the folder through a link");
+    if (!fs::is_regular_file(full, ec)) {
+        throw Error(ErrorKind::Io, context,
+                    noun + " '" + name + "' does not exist (looked for " + full.string() + ")");
+    }
+    return full.string();
+}
+
+std::string resolve_named_file(const std::string& path, const std::string& name,
+                               std::uint64_t offset, const std::string& noun) {
+    namespace fs = std::filesystem;
+    const fs::path folder = fs::absolute(fs::path(path)).parent_path();
+    try {
+        return resolve_in_folder(folder.string(), name, at_byte(path, offset), noun,
+                                 "; the " + noun +
+                                     "s must lie in the folder of the file that names them, or "
+                                     "below it: copy them there (and name them relative to it)");
+    } catch (const Error& e) {
+        if (e.kind() != ErrorKind::Io) throw;
+        // Said as the file names it: beside the summary.
+        std::error_code ec;
+        const fs::path full = fs::weakly_canonical(folder / name, ec);
+        throw Error(ErrorKind::Io, e.context(),
+                    noun + " '" + name + "' does not exist beside " +
+                        fs::path(path).filename().string() + " (looked for " + full.string() + ")");
+    }
+}
+
 void check_field_dims(const std::string& path, Dims dims) {
     int flat = 0;
     for (int a = 0; a < 3; ++a) flat += dims[a] < 2;

@@ -69,6 +69,19 @@ void check_field_dims(const std::string& path, Dims dims);
 // it before reading samples.
 void check_field_grid(const std::string& path, Dims dims, Vec3 origin, Vec3 spacing);
 
+// The file `name` (relative) inside `folder` or below it: an absolute name, '..' or a link
+// that leads outside is refused (InvalidArgument: "NOUN 'NAME' WHY" + `rule`), a missing file
+// is an Io error; both at `context`. Returns the canonical path. The server confines series
+// names to a job's folder with it.
+std::string resolve_in_folder(const std::string& folder, const std::string& name,
+                              const std::string& context, const std::string& noun,
+                              const std::string& rule);
+
+// The same for a file that another file names (a piece of a .vtm or .pvt*, a dataset of a
+// .pvd), at byte `offset` of `path`, inside path's folder.
+std::string resolve_named_file(const std::string& path, const std::string& name,
+                               std::uint64_t offset, const std::string& noun);
+
 VectorField read_vtk_legacy(const std::string& path, const ReadOptions& options = {});
 VectorField read_vti(const std::string& path, const ReadOptions& options = {});
 // .vtm (multiblock) and .pvti, .pvtr, .pvts, .pvtu (parallel pieces): the pieces, each inside

@@ -98,37 +98,6 @@ std::vector<PieceName> piece_names(const std::string& path, std::string* type) {
     return names;
 }
 
-// The piece's path, inside the summary's folder, or an error saying why not.
-std::string resolve_piece(const std::string& path, const PieceName& piece) {
-    const std::string here = at_byte(path, piece.offset);
-    const fs::path name(piece.name);
-    const auto refuse = [&](const std::string& why) {
-        return Error(ErrorKind::InvalidArgument, here,
-                     "piece '" + piece.name + "' " + why +
-                         "; the pieces must lie in the folder of the file that names them, or "
-                         "below it: copy them there (and name them relative to it)");
-    };
-    if (name.is_absolute() || piece.name.front() == '/' || piece.name.front() == '\\' ||
-        name.has_root_name()) {
-        throw refuse("is an absolute path");
-    }
-    for (const fs::path& part : name) {
-        if (part == "..") throw refuse("leaves the folder ('..')");
-    }
-    std::error_code ec;
-    const fs::path folder = fs::weakly_canonical(fs::absolute(fs::path(path)).parent_path(), ec);
-    const fs::path full = fs::weakly_canonical(folder / name, ec);
-    if (ec) throw refuse("cannot be resolved (" + ec.message() + ")");
-    const auto [f_end, _] = std::mismatch(folder.begin(), folder.end(), full.begin(), full.end());
-    if (f_end != folder.end()) throw refuse("leads outside the folder through a link");
-    if (!fs::is_regular_file(full, ec)) {
-        throw Error(ErrorKind::Io, here,
-                    "piece '" + piece.name + "' does not exist beside " +
-                        fs::path(path).filename().string() + " (looked for " + full.string() + ")");
-    }
-    return full.string();
-}
-
 struct MergeResult {
     std::size_t points_before = 0, points_after = 0;
     std::uint64_t ghost_cells = 0;
@@ -297,7 +266,7 @@ VectorField read_vtk_collection(const std::string& path, const ReadOptions& opti
                 "To Image) and send the .vti");
     }
     std::vector<std::string> paths;
-    for (const PieceName& n : names) paths.push_back(resolve_piece(path, n));
+    for (const PieceName& n : names) paths.push_back(resolve_named_file(path, n.name, n.offset, "piece"));
 
     // Each piece as a mesh, appended to one: its point ids move past the points before it.
     MeshField all;
