@@ -214,7 +214,11 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
     }
     std::size_t changed = 0;
     if (!initial.empty()) {
-        std::vector<Streamline> lines = trace(initial, o.integration);
+        std::vector<Streamline> lines;
+        if (o.initial == InitialLines::Seeds && o.initial_lines)
+            lines = std::move(*o.initial_lines);
+        else
+            lines = trace(initial, o.integration);
         std::vector<Streamline> kept;
         for (auto& l : lines) {
             if (l.points.size() >= 2)

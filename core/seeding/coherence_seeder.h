@@ -48,6 +48,9 @@ struct SeedingOptions {
     double theta_deg = 40;  // target: mean coherence >= cos(theta)
     InitialLines initial = InitialLines::Centre;
     std::vector<Vec3> seeds;  // for InitialLines::Seeds
+    // For InitialLines::Seeds: the lines through `seeds` already traced with `integration`
+    // (temporal_seeding.h), moved in instead of traced again; they stay charged as traced.
+    std::vector<Streamline>* initial_lines = nullptr;
 
     // Candidates per iteration: the K lowest-coherence unmarked voxels below cos(theta). K
     // grows by k_factor when an iteration raised the mean coherence by less than

@@ -128,6 +128,8 @@ int cmd_validate(const std::vector<std::string>& argv) {
     resolve_spec_paths(&spec, std::filesystem::path(path).parent_path().string());
     if (field) spec.field.source = *field;  // relative to the working folder, as typed
     rounds.add_later(check_spec_files(spec));
+    // A series: its steps found (a glob, a .pvd), its times and the frames' times checked.
+    if (rounds.clean_under("/field")) rounds.add_later(resolve_field_series(&spec));
 
     // 3. The field's box and size, once the field is known.
     std::optional<Box> box;

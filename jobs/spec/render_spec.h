@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/appearance/appearance_texture.h"
+#include "core/field/field_series.h"
 #include "core/field/readers/field_reader.h"
 #include "core/math/camera.h"
 #include "core/render/raycaster.h"
@@ -31,11 +32,19 @@ struct Length {
 };
 
 struct FieldSpec {
-    std::string source = "builtin:tornado:64";  // a file path or builtin:NAME[:N]
-    std::string array;                          // for files with several vector arrays
+    // A file path or builtin:NAME[:N]. For a series of files, empty until
+    // resolve_field_series() found the steps, then the first step's file.
+    std::string source = "builtin:tornado:64";
+    std::string array;  // for files with several vector arrays
     std::uint64_t max_memory = kDefaultMemoryLimit;
     // The uniform grid curvilinear and unstructured files are resampled onto.
     ResampleOptions resample;
+    // A time series (field.series: a glob, a list of files or a .pvd; or a builtin source
+    // with field.times); kind None for one field. Every step is read with the keys above.
+    SeriesSource series;
+    // The steps, files and times, once resolve_field_series() found them; empty before.
+    std::vector<SeriesStep> steps;
+    bool is_series() const { return series.kind != SeriesKind::None; }
 };
 
 enum class LinesSource {
@@ -52,8 +61,16 @@ inline SeedingOptions spec_seeding_defaults() {
     return s;
 }
 
+// How automatic seeding goes from one frame time of a time animation to the next.
+enum class TemporalSeeding {
+    Coherent,     // from the previous time's seeds, retraced; lines that merged or died
+                  // dropped, lines added until the target is met (docs/spec.md)
+    Independent,  // each time seeded anew
+};
+
 struct LinesSpec {
     LinesSource source = LinesSource::Automatic;
+    TemporalSeeding temporal = TemporalSeeding::Coherent;  // automatic, time animations
     // Automatic: theta, K, budgets...; seeding.integration is used.
     SeedingOptions seeding = spec_seeding_defaults();
     std::vector<Vec3> seeds;         // Seeds
@@ -106,11 +123,27 @@ struct ViewSpec {
     bool lengths_resolved = false;
 };
 
+// animation.time: which times of a series the frames show.
+enum class TimeMode {
+    None,   // every frame at the field's time (a series: its first step)
+    Steps,  // the series' step times, frames_per_step frames per step interval
+    Range,  // [time_from, time_to]: cut at the step times inside, frames_per_step per piece,
+            // or `frames` evenly spaced when frames is given
+};
+
 struct AnimationSpec {
     int frames = 1;
     double l_offset_per_frame = 0;   // added to the views' l_offset at each frame
     double orbit_deg_per_frame = 0;  // the camera turns about orbit_axis through its target
     Vec3 orbit_axis{0, 0, 1};
+    TimeMode time = TimeMode::None;
+    double time_from = 0, time_to = 0;
+    int frames_per_step = 1;
+    bool frames_given = false;  // animation.frames was in the spec
+    // Each frame's time, once resolve_field_series() ran (then frames == its size); empty for
+    // TimeMode::None.
+    std::vector<double> frame_times;
+    bool animates_time() const { return time != TimeMode::None; }
 };
 
 struct OutputSpec {

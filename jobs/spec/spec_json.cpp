@@ -632,6 +632,8 @@ private:
 const Names<LinesSource> kLinesSources = {{"automatic", LinesSource::Automatic},
                                           {"seeds", LinesSource::Seeds},
                                           {"file", LinesSource::File}};
+const Names<TemporalSeeding> kTemporal = {{"coherent", TemporalSeeding::Coherent},
+                                           {"independent", TemporalSeeding::Independent}};
 const Names<InitialLines> kInitial = {{"centre", InitialLines::Centre},
                                       {"center", InitialLines::Centre},
                                       {"seeds", InitialLines::Seeds},
@@ -714,6 +716,83 @@ void check_resample(Checker& c, const Json* v, const std::string& ptr, ResampleO
     o.finish();
 }
 
+// field.times: the steps' times, finite and strictly increasing.
+void check_times(Checker& c, const Json& v, const std::string& ptr, std::vector<double>* out) {
+    if (!v.is_array() || v.empty() || v.size() > 100000) {
+        c.error(ptr, "expected a list of 1 to 100000 times, got " + describe(v));
+        return;
+    }
+    std::vector<double> times;
+    bool ok = true;
+    for (std::size_t i = 0; i < v.size(); ++i) {
+        double t = 0;
+        if (!read_number(c, v[i], child(ptr, i), kAnyFinite, &t)) {
+            ok = false;
+            continue;
+        }
+        if (!times.empty() && !(t > times.back())) {
+            c.error(child(ptr, i), num(t) + " is not after " + num(times.back()) +
+                                       ": the steps' times must increase");
+            ok = false;
+        }
+        times.push_back(t);
+    }
+    if (ok) *out = std::move(times);
+}
+
+// field.series: a glob ("data/flow_*.vti"), a .pvd collection, or a list of files.
+void check_series(Checker& c, const Json& v, const std::string& ptr, SeriesSource* s) {
+    auto has_wildcard = [](const std::string& p) {
+        return p.find_first_of("*?[") != std::string::npos;
+    };
+    auto check_step_file = [&](const std::string& p, const std::string& where) {
+        if (is_builtin_name(p)) {
+            c.error(where, "a series of builtin fields is field.source with field.times");
+            return;
+        }
+        FieldSpec one;
+        one.source = p;
+        Checker inner;
+        check_field_source(inner, where, one);
+        for (SpecError& e : inner.errors) c.error(e.pointer, e.message);
+    };
+    if (v.is_string()) {
+        const std::string& p = v.get_ref<const std::string&>();
+        if (p.empty()) {
+            c.error(ptr, "must not be empty");
+        } else if (lower_extension(p) == ".pvd") {
+            *s = {SeriesKind::Pvd, p, {}, {}};
+        } else if (has_wildcard(p)) {
+            *s = {SeriesKind::Glob, p, {}, {}};
+            // The steps' format, where the pattern's extension is plain.
+            if (const std::string ext = lower_extension(p); !ext.empty() && !has_wildcard(ext))
+                check_step_file(p, ptr);
+        } else {
+            c.error(ptr, in_quotes(p) +
+                             " is neither a glob (with * or ?) nor a .pvd collection; one field "
+                             "is field.source, several files a list");
+        }
+        return;
+    }
+    if (!v.is_array() || v.empty() || v.size() > 100000) {
+        c.error(ptr,
+                "expected a glob, a .pvd or a list of 1 to 100000 files, got " + describe(v));
+        return;
+    }
+    SeriesSource list{SeriesKind::List, "", {}, {}};
+    bool ok = true;
+    for (std::size_t i = 0; i < v.size(); ++i) {
+        std::string f;
+        if (!read_string(c, v[i], child(ptr, i), true, &f)) {
+            ok = false;
+            continue;
+        }
+        check_step_file(f, child(ptr, i));
+        list.files.push_back(f);
+    }
+    if (ok) *s = std::move(list);
+}
+
 void check_field(Checker& c, const Json* v, FieldSpec* f) {
     const std::string ptr = "/field";
     if (v && v->is_string()) {  // shorthand: "field": "builtin:tornado:64"
@@ -725,22 +804,66 @@ void check_field(Checker& c, const Json* v, FieldSpec* f) {
         return;
     }
     Obj o(c, v ? *v : empty_object(), ptr);
-    const bool source_ok = !o.has("source") || o.string("source", true, &f->source);
-    if (source_ok && is_builtin_name(f->source)) {
+    const Json* series = o.get("series");
+    if (series) {
+        f->source.clear();  // the first step's file, once resolve_field_series found it
+        o.forbid("source", "give source (one field) or series (a time series), not both");
+        check_series(c, *series, o.at("series"), &f->series);
+    }
+    const bool source_ok = series || !o.has("source") || o.string("source", true, &f->source);
+    const bool builtin = !series && source_ok && is_builtin_name(f->source);
+    if (builtin) {
         o.forbid("array", "builtin fields have one vector array; array is for files");
     } else {
         o.string("array", false, &f->array);
     }
     if (const Json* m = o.get("max_memory")) read_bytes(c, *m, o.at("max_memory"), &f->max_memory);
-    if (source_ok && is_builtin_name(f->source)) {
+    if (builtin) {
         o.forbid("resample",
                  "builtin fields are sampled on their own grid; resample is for "
                  "curvilinear and unstructured files");
     } else if (const Json* r = o.get("resample")) {
         check_resample(c, r, o.at("resample"), &f->resample);
     }
+    std::vector<double> times;
+    const Json* tj = o.get("times");
+    if (tj) check_times(c, *tj, o.at("times"), &times);
     o.finish();
-    if (source_ok) check_field_source(c, o.at("source"), *f);
+    if (!series && source_ok) check_field_source(c, o.at("source"), *f);
+    if (!tj) return;
+    const std::string tptr = o.at("times");
+    if (builtin && source_ok) {
+        // A builtin field at several values of its time parameter.
+        f->series = {SeriesKind::Builtin, f->source, {}, times};
+        try {
+            const BuiltinSpec b = parse_builtin_spec(f->source);
+            const std::vector<std::string> timed = builtin_fields_with_param("t");
+            if (std::find(timed.begin(), timed.end(), b.name) == timed.end()) {
+                std::string list;
+                for (const std::string& n : timed) list += (list.empty() ? "" : ", ") + n;
+                c.error(tptr, "builtin:" + b.name +
+                                  " has no time parameter t; a builtin series varies t of: " +
+                                  list);
+            } else if (b.params.count("t")) {
+                c.error(o.at("source"), "sets t, which field.times gives each step");
+            }
+        } catch (const Error&) {
+            // check_field_source reported it
+        }
+    } else if (f->series.kind == SeriesKind::Pvd) {
+        c.error(tptr, "a .pvd gives its steps' times (timestep); times is for files that carry "
+                      "none");
+    } else if (f->is_series()) {
+        f->series.times = times;
+        if (f->series.kind == SeriesKind::List && !times.empty() &&
+            times.size() != f->series.files.size())
+            c.error(tptr, std::to_string(times.size()) + " times for " +
+                              std::to_string(f->series.files.size()) +
+                              " files: give one time per step");
+    } else if (!series) {
+        c.error(tptr, "has no effect on one field: times is for a series (field.series, or a "
+                      "builtin source with a time parameter)");
+    }
 }
 
 bool read_points(Checker& c, const Json& v, const std::string& ptr, std::vector<Vec3>* out) {
@@ -835,6 +958,7 @@ void check_lines(Checker& c, const Json* v, LinesSpec* l) {
     const bool automatic = l->source == LinesSource::Automatic;
 
     if (var.use("theta_deg", {"automatic"})) o.number("theta_deg", kThetaDeg, &s.theta_deg);
+    if (var.use("temporal", {"automatic"})) o.choice("temporal", kTemporal, &l->temporal);
     bool initial_given = false;
     if (var.use("initial", {"automatic"})) {
         initial_given = o.has("initial");
@@ -1242,11 +1366,46 @@ void check_animation(Checker& c, const Json* v, AnimationSpec* a) {
     const Json* j = object_or_null(c, v, ptr);
     if (!j) return;
     Obj o(c, *j, ptr);
+    a->frames_given = o.has("frames");
     o.integer("frames", 1, 100000, &a->frames);
     o.number("l_offset_per_frame", kLOffsetPerFrame, &a->l_offset_per_frame);
     o.number("orbit_deg_per_frame", kOrbitDeg, &a->orbit_deg_per_frame);
     o.vec3("orbit_axis", true, &a->orbit_axis);
+    // time: "steps" (the series' step times) or {"from": T0, "to": T1}.
+    if (const Json* t = o.get("time")) {
+        const std::string tptr = o.at("time");
+        if (t->is_string() && t->get_ref<const std::string&>() == "steps") {
+            a->time = TimeMode::Steps;
+        } else if (t->is_object()) {
+            Obj r(c, *t, tptr);
+            const bool from = r.has("from") && r.number("from", kAnyFinite, &a->time_from);
+            const bool to = r.has("to") && r.number("to", kAnyFinite, &a->time_to);
+            if (!r.has("from")) c.error(r.at("from"), "missing: the time of the first frame");
+            if (!r.has("to")) c.error(r.at("to"), "missing: the time of the last frame");
+            r.finish();
+            if (from && to && !(a->time_to > a->time_from))
+                c.error(r.at("to"), num(a->time_to) + " is not after from (" +
+                                        num(a->time_from) + ")");
+            a->time = TimeMode::Range;
+        } else {
+            c.error(tptr, "expected \"steps\" or {\"from\": T0, \"to\": T1}, got " + describe(*t));
+        }
+    }
+    const bool fps_given = o.has("frames_per_step");
+    if (fps_given && !a->animates_time()) {
+        o.forbid("frames_per_step", "has no effect without animation.time");
+    } else {
+        o.integer("frames_per_step", 1, 10000, &a->frames_per_step);
+    }
     o.finish();
+    if (a->time == TimeMode::Steps && a->frames_given)
+        c.error(o.at("frames"),
+                "follows from the series' steps and frames_per_step under time \"steps\" (for "
+                "frames evenly spaced in time, give time {\"from\", \"to\"} and frames)");
+    if (a->time == TimeMode::Range && a->frames_given && fps_given)
+        c.error(o.at("frames_per_step"),
+                "give frames (evenly spaced from from to to) or frames_per_step (per step "
+                "interval), not both");
 }
 
 void check_output(Checker& c, const Json* v, OutputSpec* out) {
@@ -1268,6 +1427,21 @@ void check_output(Checker& c, const Json* v, OutputSpec* out) {
         c.error(ptr,
                 "png, exr, lines_vtk, coherence_vti and trace_vti are all false: nothing would be "
                 "written");
+}
+
+// What a time animation asks of the other sections.
+void check_time_animation(Checker& c, const RenderSpec& spec) {
+    const AnimationSpec& a = spec.animation;
+    if (a.animates_time() && !spec.field.is_series()) {
+        c.error("/animation/time",
+                "the field is not a series: give field.series (a glob, a list of files or a "
+                ".pvd) or a builtin source with field.times");
+    }
+    if (a.animates_time() && spec.lines.source == LinesSource::File) {
+        c.error("/lines/source",
+                "a lines file holds the lines of one time; a time animation traces them at each "
+                "frame's time (source \"automatic\" or \"seeds\")");
+    }
 }
 
 void check_document(Checker& c, const Json& j, RenderSpec* spec) {
@@ -1302,6 +1476,10 @@ void check_document(Checker& c, const Json& j, RenderSpec* spec) {
     check_output(c, top.get("output"), &spec->output);
     top.finish();
 
+    check_time_animation(c, *spec);
+    if (const Json* l = top.get("lines");
+        l && l->is_object() && l->contains("temporal") && !spec->animation.animates_time())
+        c.error("/lines/temporal", "has no effect without animation.time");
     if (given.coherence && !spec_uses_coherence_volume(*spec)) {
         c.error("/volumes/coherence",
                 "has no effect: no stage uses the coherence volume (it is built for lines "
@@ -1351,12 +1529,14 @@ Json points_json(const std::vector<Vec3>& points) {
     return a;
 }
 
-Json lines_json(const LinesSpec& l) {
+Json lines_json(const LinesSpec& l, bool animates_time) {
     Json j;
     j["source"] = std::string(to_string(l.source));
     if (l.source == LinesSource::Automatic) {
         const SeedingOptions& s = l.seeding;
         j["theta_deg"] = s.theta_deg;
+        if (animates_time)
+            j["temporal"] = l.temporal == TemporalSeeding::Coherent ? "coherent" : "independent";
         j["initial"] = std::string(to_string(s.initial));
         if (s.initial == InitialLines::Seeds) j["seeds"] = points_json(s.seeds);
         j["k_initial"] = s.k_initial;
@@ -1722,6 +1902,7 @@ std::string read_spec_file(const std::string& path) {
 RenderSpec read_render_spec(const std::string& path) {
     RenderSpec spec = parse_render_spec(read_spec_file(path), path);
     resolve_spec_paths(&spec, fs::path(path).parent_path().string());
+    throw_spec_errors(resolve_field_series(&spec), path);
     return spec;
 }
 
@@ -1732,6 +1913,9 @@ void resolve_spec_paths(RenderSpec* spec, const std::string& base_dir) {
         p = (fs::path(base_dir) / p).lexically_normal().string();
     };
     if (!is_builtin_name(spec->field.source)) fix(spec->field.source);
+    SeriesSource& series = spec->field.series;
+    if (series.kind == SeriesKind::Glob || series.kind == SeriesKind::Pvd) fix(series.pattern);
+    for (std::string& f : series.files) fix(f);
     if (spec->lines.source == LinesSource::File) fix(spec->lines.file);
     for (ViewSpec& v : spec->views) fix(v.appearance.file);
 }
@@ -1740,11 +1924,21 @@ nlohmann::ordered_json resolved_spec_json(const RenderSpec& spec) {
     Json j;
     j["version"] = spec.version;
     Json field;
-    field["source"] = spec.field.source;
-    if (!is_builtin_name(spec.field.source)) field["array"] = spec.field.array;
+    const SeriesSource& series = spec.field.series;
+    const bool builtin = is_builtin_name(spec.field.source) && series.kind != SeriesKind::Glob &&
+                         series.kind != SeriesKind::List && series.kind != SeriesKind::Pvd;
+    if (series.kind == SeriesKind::Glob || series.kind == SeriesKind::Pvd) {
+        field["series"] = series.pattern;
+    } else if (series.kind == SeriesKind::List) {
+        field["series"] = series.files;
+    } else {
+        field["source"] = spec.field.source;
+    }
+    if (!series.times.empty()) field["times"] = series.times;
+    if (!builtin) field["array"] = spec.field.array;
     field["max_memory"] = spec.field.max_memory;
     const ResampleOptions& rs = spec.field.resample;
-    if (is_builtin_name(spec.field.source)) {
+    if (builtin) {
         // sampled on their own grid: no resampling
     } else if (rs.dims.count() > 0) {
         field["resample"] = {{"dims", Json::array({rs.dims.x, rs.dims.y, rs.dims.z})}};
@@ -1752,7 +1946,7 @@ nlohmann::ordered_json resolved_spec_json(const RenderSpec& spec) {
         field["resample"] = {{"max_points", rs.max_points}};
     }
     j["field"] = field;
-    j["lines"] = lines_json(spec.lines);
+    j["lines"] = lines_json(spec.lines, spec.animation.animates_time());
     Json volumes = Json::object();
     if (spec_uses_coherence_volume(spec)) {
         volumes["coherence"] = spec.volumes.coherence == Dims{0, 0, 0} ? Json(0)
@@ -1768,10 +1962,18 @@ nlohmann::ordered_json resolved_spec_json(const RenderSpec& spec) {
     for (const ViewSpec& v : spec.views) views.push_back(view_json(v));
     j["views"] = views;
     const AnimationSpec& a = spec.animation;
-    j["animation"] = {{"frames", a.frames},
-                      {"l_offset_per_frame", a.l_offset_per_frame},
-                      {"orbit_deg_per_frame", a.orbit_deg_per_frame},
-                      {"orbit_axis", vec_json(a.orbit_axis)}};
+    Json anim;
+    // Under time "steps" (and a range cut at the steps) the frames follow from the series.
+    const bool frames_follow =
+        a.time == TimeMode::Steps || (a.time == TimeMode::Range && !a.frames_given);
+    if (!frames_follow) anim["frames"] = a.frames;
+    anim["l_offset_per_frame"] = a.l_offset_per_frame;
+    anim["orbit_deg_per_frame"] = a.orbit_deg_per_frame;
+    anim["orbit_axis"] = vec_json(a.orbit_axis);
+    if (a.time == TimeMode::Steps) anim["time"] = "steps";
+    if (a.time == TimeMode::Range) anim["time"] = {{"from", a.time_from}, {"to", a.time_to}};
+    if (frames_follow) anim["frames_per_step"] = a.frames_per_step;
+    j["animation"] = anim;
     const OutputSpec& o = spec.output;
     j["output"] = {{"png", o.png},
                    {"exr", o.exr},
@@ -2020,7 +2222,9 @@ std::vector<SpecError> check_spec_files(const RenderSpec& spec) {
         c.error(ptr, "no such file: " + in_quotes(path));
         return false;
     };
-    if (!is_builtin_name(spec.field.source)) exists("/field/source", spec.field.source);
+    // A series' files are found (and checked) by resolve_field_series.
+    if (!spec.field.is_series() && !is_builtin_name(spec.field.source))
+        exists("/field/source", spec.field.source);
     if (spec.lines.source == LinesSource::File) exists("/lines/file", spec.lines.file);
     for (std::size_t i = 0; i < spec.views.size(); ++i) {
         const AppearanceSpec& a = spec.views[i].appearance;

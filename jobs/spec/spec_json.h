@@ -45,9 +45,25 @@ RenderSpec parse_render_spec(const std::string& json_text, const std::string& so
 // Error(InvalidArgument, path): naming one is a bad argument; an unreadable one throws Io.
 std::string read_spec_file(const std::string& path);
 
-// Reads a spec file (read_spec_file) and makes its relative file paths (field, lines file,
-// appearance textures) relative to the spec's folder, as resolve_spec_paths() does.
+// Reads a spec file (read_spec_file), makes its relative file paths (field, series, lines file,
+// appearance textures) relative to the spec's folder, as resolve_spec_paths() does, and finds
+// a series' steps (resolve_field_series).
 RenderSpec read_render_spec(const std::string& path);
+
+// A series' steps and the frames' times: finds the steps (field.steps, in ascending time;
+// field.source becomes the first step's file), checks the times and, for animation.time, sets
+// animation.frame_times and animation.frames. With `confine_to` every file must lie in that
+// folder (the server: a job's uploads; find_series_steps). Returns the errors at their JSON
+// pointers (/field/series, /field/times, /animation/time/...); no-op without a series or
+// once the steps are known. Run resolve_spec_paths first.
+std::vector<SpecError> resolve_field_series(RenderSpec* spec, const std::string& confine_to = "");
+
+// The frames' times of `a` over a series with these step times (ascending), or an error at its
+// JSON pointer: "steps" gives frames_per_step frames per step interval and the last step; a
+// range cuts [from, to] at the step times inside it the same way, or spaces `frames` evenly.
+std::vector<double> animation_frame_times(const AnimationSpec& a,
+                                          const std::vector<double>& step_times,
+                                          SpecError* error);
 
 // Prefixes relative file paths in the spec with base_dir (a spec's paths are relative to
 // where the spec lives, not to the working directory). Builtin field names are left alone.
