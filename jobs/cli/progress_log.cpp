@@ -54,11 +54,13 @@ void ProgressLog::write_locked(const std::string& line, Clock::time_point now) {
 
 void ProgressLog::update(const PipelineProgress& p, Clock::time_point now) {
     std::lock_guard<std::mutex> lock(m_);
-    if (p.stage != stage_) {
+    // A time animation's stages run per frame time: "lines at t = 2.5".
+    const std::string label = p.time ? p.stage + format(" at t = %g", *p.time) : p.stage;
+    if (label != stage_) {
         // The frames stage reports its end twice (its last frame, then the stage itself): an
         // end for a stage that is not running is that second one.
         if (p.fraction >= 1) return;
-        stage_ = p.stage;
+        stage_ = label;
         stage_start_ = now;
         fraction_ = 0;
         eta_seconds_ = -1;

@@ -1,6 +1,8 @@
 #include "jobs/pipeline/pipeline.h"
 
 #include <algorithm>
+#include <array>
+#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -21,6 +23,7 @@
 #include "core/coherence/display_coherence.h"
 #include "core/coherence/nearest_line_field.h"
 #include "core/field/builtin/analytic_field.h"
+#include "core/field/field_series.h"
 #include "core/field/load_field.h"
 #include "core/field/slab_field.h"
 #include "core/image/image_io.h"
@@ -30,6 +33,7 @@
 #include "core/io/vtk_polydata_writer.h"
 #include "core/render/gl_context.h"
 #include "core/render/raycaster.h"
+#include "core/seeding/temporal_seeding.h"
 #include "core/streamline/tracer.h"
 #include "core/streamline/up_vector.h"
 #include "core/trace/empty_space.h"
@@ -71,6 +75,16 @@ std::string field_key(const FieldSpec& f) {
         h.add(std::int64_t(f.resample.dims.x)).add(std::int64_t(f.resample.dims.y));
         h.add(std::int64_t(f.resample.dims.z)).add(std::int64_t(f.resample.max_points));
     }
+    return h.hex();
+}
+
+// The field at a time between two steps of a series: a step's own key at its time, else both
+// steps' keys and the weight, so that each step's products are keyed by that step's content.
+std::string series_time_key(const std::vector<std::string>& step_keys, const StepInterval& iv) {
+    if (iv.weight == 0 || iv.lo == iv.hi) return step_keys[iv.lo];
+    if (iv.weight == 1) return step_keys[iv.hi];
+    Hasher h;
+    h.add(std::string("series-time/1")).add(step_keys[iv.lo]).add(step_keys[iv.hi]).add(iv.weight);
     return h.hex();
 }
 
@@ -315,6 +329,8 @@ std::pair<VoxelGrid, double> trace_grid_and_band(const RenderSpec& spec, const B
 MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Box& box) {
     MemoryEstimate e;
     e.field = voxels(field_dims) * (12 + 1);  // samples and validity
+    // A series holds the two steps around the frame's time and the field at that time.
+    if (spec.field.is_series()) e.field *= 3;
     // What runs: the same rules as run_pipeline's.
     const bool frames = !spec.views.empty() && (spec.output.png || spec.output.exr);
     bool coherence = spec_uses_coherence_volume(spec) || spec.output.coherence_vti;
@@ -515,6 +531,30 @@ struct PipelineRun {
     std::string gl_backend, gl_renderer, gl_version;
     // How long the frames waited for the image module (started in run_pipeline); -1: never.
     double image_io_waited = -1;
+    // The frames stage_frames draws in this call: [first, last], or one time's frames.
+    int frame_lo = 0, frame_hi = -1;
+    // Kept from one call of stage_frames to the next (a time animation renders per time).
+    std::unique_ptr<GlContext> own_context;
+    std::unique_ptr<Raycaster> raycaster;
+
+    // A series: its steps (two held) and each step's content key.
+    std::unique_ptr<FieldSeries> series;
+    std::vector<std::string> step_keys;
+    std::optional<double> field_time;  // the time r.field is at
+    // A time animation: the frame time the stages work at (stage reports carry it), and
+    // while true the time's volumes may be built in any part (only lines come from prepare).
+    std::optional<double> time;
+    bool time_volumes = false;
+    // Temporal coherence: the previous time's lines' seeds and lines key.
+    std::vector<Vec3> previous_seeds;
+    std::string previous_lkey;
+    bool has_previous = false;
+    // Why the lines dropped at this time were dropped (died, merged, over max_lines), when
+    // this run seeded them (not read from the cache).
+    std::optional<std::array<int, 3>> temporal_drops;
+    nlohmann::ordered_json times = nlohmann::ordered_json::array();  // per time, for the report
+    // A time animation's per-time outputs: for each of lines, coherence, trace, (time, file).
+    std::map<std::string, std::vector<std::pair<double, std::string>>> time_outputs;
 
     bool in(std::initializer_list<PipelinePart> parts) const {
         return std::find(parts.begin(), parts.end(), options.part) != parts.end();
@@ -535,7 +575,7 @@ struct PipelineRun {
         const double eta = fraction > 0 && fraction < 1 ? elapsed * (1 - fraction) / fraction
                            : fraction >= 1              ? 0.0
                                                         : -1.0;
-        options.progress({stage, fraction, eta});
+        options.progress({stage, fraction, eta, time});
     }
     std::string cache_path(const std::string& name) const {
         return use_cache ? (fs::path(options.cache_dir) / name).string() : "";
@@ -549,6 +589,7 @@ struct PipelineRun {
         r.name = name;
         r.run = run;
         r.why = why;
+        r.time = time;
         current_stage = name;
         cancelled();
         const auto t0 = std::chrono::steady_clock::now();
@@ -582,7 +623,7 @@ struct PipelineRun {
             build();
             return false;
         }
-        if (cache_only()) {
+        if (cache_only() && !time_volumes) {
             if (load()) return true;
             throw Error(ErrorKind::Io, path,
                         std::string("not in the cache: the ") + part_name(options.part) +
@@ -626,7 +667,7 @@ void plan_stages(PipelineRun& r) {
 // process still writing (another task of the same job, maybe on another host, writes into the
 // same folders): is_abandoned_temporary.
 void remove_stale_temporaries(const fs::path& out) {
-    for (const fs::path& d : {out, out / "frames"}) {
+    for (const fs::path& d : {out, out / "frames", out / "lines", out / "coherence", out / "trace"}) {
         std::error_code ec;
         for (const auto& e : fs::directory_iterator(d, ec))
             if (is_abandoned_temporary(e.path().string())) fs::remove(e.path(), ec);
@@ -634,15 +675,59 @@ void remove_stale_temporaries(const fs::path& out) {
 }
 
 // 1. Field.
+// The first time a series is shown at: the first frame's, or its first step's.
+double first_time(const RenderSpec& spec) {
+    return spec.animation.frame_times.empty() ? spec.field.steps.front().time
+                                              : spec.animation.frame_times.front();
+}
+
+// A series: its steps found (where the caller did not), each read once (grids checked, two
+// held), each step's content key.
+void open_series(PipelineRun& r, const ReadOptions& ro) {
+    RenderSpec& spec = r.spec;
+    if (spec.field.steps.empty()) {
+        // The server finds them itself, confined to the job's uploads (resolve_field_series).
+        if (!r.options.allow_external_files)
+            throw Error(ErrorKind::InvalidArgument, "/field/series",
+                        "the series' steps were not found before the job ran");
+        throw_spec_errors(resolve_field_series(&spec), "spec");
+    }
+    const std::size_t n = spec.field.steps.size();
+    r.series = std::make_unique<FieldSeries>(spec.field.steps, ro, r.options.threads, r.control,
+                                             [&](std::size_t i) {
+                                                 r.report("field", double(i + 1) / double(n + 1));
+                                             });
+    for (const SeriesStep& st : spec.field.steps) {
+        FieldSpec one = spec.field;
+        one.series = {};
+        one.steps.clear();
+        one.source = st.source;
+        r.step_keys.push_back(field_key(one));
+    }
+}
+
 void stage_field(PipelineRun& r) {
     RenderSpec& spec = r.spec;
-    r.stage("field", true, "every stage needs the domain", [&] {
+    const bool series = spec.field.is_series();
+    r.stage("field", true,
+            series ? "every stage needs the domain; every step of the series read once to check "
+                     "its grid"
+                   : "every stage needs the domain",
+            [&] {
         ReadOptions ro;
         ro.memory_limit = std::min(spec.field.max_memory, r.options.memory_limit);
         ro.array_name = spec.field.array;
         ro.resample = spec.field.resample;
         ro.allow_external_files = r.options.allow_external_files;
-        r.field = load_field(spec.field.source, ro, r.options.threads);
+        if (series) {
+            open_series(r, ro);
+            r.field_time = first_time(spec);
+            r.field = r.series->field_at(*r.field_time);
+            // The two steps held beside the field at the frame's time.
+            r.control.charge("field", 2 * std::uint64_t(r.series->step_bytes()));
+        } else {
+            r.field = load_field(spec.field.source, ro, r.options.threads);
+        }
         r.flat_axis = r.field.flat_axis();
         // A plane has no depth for the volumes: a slab one cell thick, with the trace volume's
         // layers on its faces and on the plane itself. Its volumes get 3 voxels across the
@@ -662,7 +747,8 @@ void stage_field(PipelineRun& r) {
             set_flat(2);
         }
         r.control.charge("field", r.field.memory_bytes());
-        r.field_id = field_key(spec.field);
+        r.field_id = series ? series_time_key(r.step_keys, r.series->interval_at(*r.field_time))
+                            : field_key(spec.field);
         throw_spec_errors(resolve_field_box(&spec, r.field.bounds(), r.field.dims()),
                           spec.field.source);
         if (r.flat_axis >= 0) set_flat(3);
@@ -674,6 +760,7 @@ void stage_field(PipelineRun& r) {
         return false;
     });
     r.result.field_notes = r.field.notes();
+    if (series) r.result.field_notes.push_back("series: " + describe_series(spec.field.steps));
     r.estimate = estimate_memory(spec, r.field.dims(), r.field.bounds());
     if (r.estimate.total() > r.options.memory_limit) {
         throw Error(ErrorKind::LimitExceeded, "render",
@@ -683,13 +770,32 @@ void stage_field(PipelineRun& r) {
 }
 
 // 2. Lines.
+// Whether each time's seeding starts from the previous time's lines.
+bool temporal_chain(const RenderSpec& spec) {
+    return spec.animation.animates_time() && spec.lines.source == LinesSource::Automatic &&
+           spec.lines.temporal == TemporalSeeding::Coherent;
+}
+
+// The lines' key at r.field_id. Seeded from the previous time's lines, those lines are part of
+// it: a chain of keys back to the first time, which needs no lines to compute.
+std::string current_lines_key(const PipelineRun& r) {
+    const RenderSpec& spec = r.spec;
+    std::string key = lines_key(r.field_id, spec.lines, spec.volumes.coherence);
+    if (!temporal_chain(spec) || !r.has_previous) return key;
+    Hasher h;
+    h.add(std::string("lines-temporal/1")).add(key).add(r.previous_lkey);
+    return h.hex();
+}
+
 void stage_lines(PipelineRun& r) {
     const RenderSpec& spec = r.spec;
-    r.lkey = lines_key(r.field_id, spec.lines, spec.volumes.coherence);
+    r.lkey = current_lines_key(r);
+    const bool from_previous = temporal_chain(spec) && r.has_previous;
     const std::string lines_cache = r.cache_path("lines-" + r.lkey + ".bin");
-    const char* lines_why = spec.lines.source == LinesSource::Automatic ? "automatic seeding"
-                            : spec.lines.source == LinesSource::Seeds   ? "trace the given seeds"
-                                                                        : "read the lines file";
+    const char* lines_why = from_previous ? "automatic seeding from the previous time's seeds"
+                            : spec.lines.source == LinesSource::Automatic ? "automatic seeding"
+                            : spec.lines.source == LinesSource::Seeds     ? "trace the given seeds"
+                                                                          : "read the lines file";
     bool lines_cached = false;
     r.stage("lines", true, lines_why, [&] {
         auto load = [&] {
@@ -709,7 +815,14 @@ void stage_lines(PipelineRun& r) {
                 so.seeds = r.shifted(so.seeds);
                 so.threads = r.options.threads;
                 so.control = r.control;
-                r.seeding = seed_by_coherence(r.field, grid, so);
+                if (from_previous) {
+                    TemporalSeedingResult t =
+                        seed_from_previous(r.field, grid, so, r.previous_seeds);
+                    r.seeding = std::move(t.seeding);
+                    r.temporal_drops = {t.died, t.merged, t.over_budget};
+                } else {
+                    r.seeding = seed_by_coherence(r.field, grid, so);
+                }
                 r.lines = std::move(r.seeding.lines);
             } else if (spec.lines.source == LinesSource::Seeds) {
                 throw_if_stopped(
@@ -750,7 +863,8 @@ void stage_coherence(PipelineRun& r) {
     ck.add(std::string("coherence/2")).add(r.lkey).add(std::int64_t(grid.dims.x));
     ck.add(std::int64_t(grid.dims.y)).add(std::int64_t(grid.dims.z));
     const std::string coherence_cache = r.cache_path("coherence-" + ck.hex() + ".bin");
-    const PipelinePart part = r.options.part;
+    // A time animation's frames and finalize parts build each time's volume themselves.
+    const PipelinePart part = r.time_volumes ? PipelinePart::All : r.options.part;
     bool run = r.need_coherence;
     std::string why = r.need_coherence ? r.coherence_why : "no view or output shows coherence";
     if (run && part == PipelinePart::Prepare && !r.seeding.coherence && !r.draws_coherence) {
@@ -904,6 +1018,8 @@ void resolve_frame_range(PipelineRun& r) {
                             " is not within 0:" + std::to_string(r.total_frames - 1));
         }
     }
+    r.frame_lo = r.first;
+    r.frame_hi = r.last;
 }
 
 // 6. Frames.
@@ -922,15 +1038,17 @@ void stage_frames(PipelineRun& r) {
         const VoxelGrid& trace_grid = r.trace_grid;
         const TraceVolume& trace = r.trace;
         const Vec3 shift = r.shift;
-        std::unique_ptr<GlContext> own_context;
         GlContext* context = options.gl_context;
         if (context) {
+            context->make_current();
+        } else if (r.own_context) {
+            context = r.own_context.get();
             context->make_current();
         } else {
             GlContextOptions go;
             go.backend = options.backend;
-            own_context = create_gl_context(go);
-            context = own_context.get();
+            r.own_context = create_gl_context(go);
+            context = r.own_context.get();
         }
         r.gl_backend = context->info().backend;
         r.gl_renderer = context->info().renderer;
@@ -944,7 +1062,8 @@ void stage_frames(PipelineRun& r) {
             held.charge("frames", trace_grid.count() * kTraceRenderBytesPerVoxel +
                                       trace_grid.count() / 8 * sizeof(float));
         if (need_normals) held.charge("frames", r.normals.size() * sizeof(float));
-        Raycaster raycaster(*context);
+        if (!r.raycaster) r.raycaster = std::make_unique<Raycaster>(*context);
+        Raycaster& raycaster = *r.raycaster;
         // GL works in trace voxels from the box's corner (RaycastVolumes::unit), so that
         // float32 and binary16 keep their precision at any origin and scale.
         // The coherence volume as drawn: the volume, or (a frames part) prepare's arrays of it.
@@ -999,7 +1118,7 @@ void stage_frames(PipelineRun& r) {
         }
         raycaster.set_volumes(rv);
         fs::create_directories(r.out / "frames");
-        const std::size_t work = std::size_t(r.last - r.first + 1) * spec.views.size();
+        const std::size_t work = std::size_t(r.frame_hi - r.frame_lo + 1) * spec.views.size();
         std::size_t done = 0;
         // Each view's appearance texture is made (or read) once; it is uploaded again only
         // when the view changes.
@@ -1021,7 +1140,7 @@ void stage_frames(PipelineRun& r) {
             }
         }
         std::size_t bound = textures.size();
-        for (int f = r.first; f <= r.last; ++f) {
+        for (int f = r.frame_lo; f <= r.frame_hi; ++f) {
             const std::vector<std::string> names = frame_files(spec, f);
             std::size_t next_name = 0;
             for (std::size_t vi = 0; vi < spec.views.size(); ++vi) {
@@ -1072,18 +1191,20 @@ void stage_outputs(PipelineRun& r) {
             run ? "lines, volumes and report.json"
                 : std::string(part_name(r.options.part)) + ": the finalize job writes them",
             [&] {
-                if (spec.output.lines_vtk) {
+                // A time animation wrote them per time (write_time_outputs).
+                const bool per_time = spec.animation.animates_time();
+                if (spec.output.lines_vtk && !per_time) {
                     std::vector<Streamline> world = r.lines;  // back to world coordinates
                     translate(&world, r.shift);
                     write_streamlines_vtk((r.out / "lines.vtk").string(), world);
                     r.result.files.push_back("lines.vtk");
                 }
-                if (spec.output.coherence_vti && r.coherence) {
+                if (spec.output.coherence_vti && r.coherence && !per_time) {
                     write_coherence_vti((r.out / "coherence.vti").string(), *r.nearest,
                                         *r.coherence, r.shift);
                     r.result.files.push_back("coherence.vti");
                 }
-                if (spec.output.trace_vti && r.need_trace) {
+                if (spec.output.trace_vti && r.need_trace && !per_time) {
                     write_trace_volume_vti((r.out / "trace.vti").string(), r.trace,
                                            r.normals.empty() ? nullptr : &r.normals, r.shift);
                     r.result.files.push_back("trace.vti");
@@ -1126,6 +1247,19 @@ void write_report(PipelineRun& r) {
                                        : nlohmann::ordered_json(nullptr)},
         {"invalid_samples", field.stats().invalid_count},
         {"notes", field.notes()}};
+    // A series: its steps (file names, not paths) and times; a time animation: each frame time.
+    if (r.series) {
+        auto& tj = j["time"] = nlohmann::ordered_json::object();
+        auto& steps = tj["steps"] = nlohmann::ordered_json::array();
+        for (const SeriesStep& st : spec.field.steps) {
+            const std::string name = is_builtin_name(st.source)
+                                         ? st.source
+                                         : fs::path(st.source).filename().string();
+            steps.push_back({{"source", name}, {"time", st.time}});
+        }
+        tj["steps_read"] = r.series->reads();
+        tj["frames"] = r.times;
+    }
     auto& st = j["stages"] = nlohmann::ordered_json::array();
     for (const StageReport& s : result.stages) {
         auto& o =
@@ -1136,6 +1270,7 @@ void write_report(PipelineRun& r) {
                                                    {"seconds", s.seconds},
                                                    {"memory_bytes", s.memory_bytes},
                                                    {"peak_memory_bytes", s.peak_memory_bytes}});
+        if (s.time) o["time"] = *s.time;
         if (options.process_rss) o["process_peak_rss_bytes"] = s.process_peak_rss_bytes;
     }
     j["memory_estimate_bytes"] = r.estimate.total();
@@ -1216,6 +1351,221 @@ void write_report(PipelineRun& r) {
     if (options.report_path.empty()) result.files.push_back("report.json");
 }
 
+
+// --- time animations -------------------------------------------------------------------------
+
+std::string time_text(double t) {
+    char buf[32];
+    const auto end = std::to_chars(buf, buf + sizeof buf, t).ptr;
+    return std::string(buf, end);
+}
+
+// The field at a frame's time: the series' steps around it, linear in time, made into the
+// field stage_field made of the first (a slab for a 2-D field, at the box's corner).
+void field_at_time(PipelineRun& r, double t) {
+    const StepInterval iv = r.series->interval_at(t);
+    r.field_id = series_time_key(r.step_keys, iv);
+    if (r.field_time && *r.field_time == t) return;
+    const std::string lo = std::to_string(iv.lo), hi = std::to_string(iv.hi);
+    const std::string why = iv.lo == iv.hi || iv.weight == 0 ? "step " + lo
+                            : iv.weight == 1                 ? "step " + hi
+                                                             : "steps " + lo + " and " + hi +
+                                                   ", linear in time (weight " +
+                                                   time_text(iv.weight) + ")";
+    r.stage("field", true, why, [&] {
+        r.field = VectorField();  // two steps and one field at a time
+        VectorField f = r.series->field_at(t);
+        if (r.flat_axis >= 0) f = slab_of_flat_field(f);
+        f.move_to_local_frame();  // the same corner at every time: one grid
+        r.field = std::move(f);
+        r.field_time = t;
+        return false;
+    });
+}
+
+bool seed_less(const Vec3& a, const Vec3& b) {
+    return std::tie(a.x, a.y, a.z) < std::tie(b.x, b.y, b.z);
+}
+
+// What the report says of one time: its frames, steps, lines and, for automatic seeding, the
+// lines kept from the previous time (those through one of its seeds), added and dropped, and
+// the coherence reached.
+nlohmann::ordered_json time_entry(const PipelineRun& r, int f, int g, double t) {
+    const StepInterval iv = r.series->interval_at(t);
+    nlohmann::ordered_json e = {{"time", t},
+                                {"frames", {f, g}},
+                                {"steps", {iv.lo, iv.hi}},
+                                {"weight", iv.weight},
+                                {"lines", r.lines.size()}};
+    if (r.spec.lines.source != LinesSource::Automatic) return e;
+    std::vector<Vec3> previous = r.previous_seeds;
+    std::sort(previous.begin(), previous.end(), seed_less);
+    std::size_t kept = 0;
+    for (const Streamline& l : r.lines)
+        kept += std::binary_search(previous.begin(), previous.end(), l.seed, seed_less);
+    e["kept"] = kept;
+    e["added"] = r.lines.size() - kept;
+    e["dropped"] = r.has_previous ? r.previous_seeds.size() - kept : 0;
+    if (r.temporal_drops) {
+        e["dropped_because"] = {{"died", (*r.temporal_drops)[0]},
+                                {"merged", (*r.temporal_drops)[1]},
+                                {"max_lines", (*r.temporal_drops)[2]}};
+    }
+    e["target"] = std::cos(r.spec.lines.seeding.theta_deg * M_PI / 180);
+    if (!r.seeding.iterations.empty()) {
+        e["coherence"] = r.seeding.iterations.back().mean_coherence;
+        e["stop"] = std::string(to_string(r.seeding.stop));
+    }
+    return e;
+}
+
+// The number of a time's files: its first frame's.
+std::string time_file(const std::string& kind, int frame, const char* ext) {
+    char name[64];
+    std::snprintf(name, sizeof name, "%s/%s_%04d%s", kind.c_str(), kind.c_str(), frame, ext);
+    return name;
+}
+
+// lines.vtk, coherence.vti and trace.vti of one time: lines/lines_NNNN.vtk (ParaView opens the
+// numbered files as one series), coherence/coherence_NNNN.vti, trace/trace_NNNN.vti, NNNN the
+// time's first frame.
+void write_time_outputs(PipelineRun& r, int frame, double t) {
+    const RenderSpec& spec = r.spec;
+    auto add = [&](const std::string& kind, const std::string& name) {
+        r.result.files.push_back(name);
+        r.time_outputs[kind].push_back({t, name});
+    };
+    if (spec.output.lines_vtk) {
+        fs::create_directories(r.out / "lines");
+        std::vector<Streamline> world = r.lines;
+        translate(&world, r.shift);
+        const std::string name = time_file("lines", frame, ".vtk");
+        write_streamlines_vtk((r.out / name).string(), world);
+        add("lines", name);
+    }
+    if (spec.output.coherence_vti && r.coherence) {
+        fs::create_directories(r.out / "coherence");
+        const std::string name = time_file("coherence", frame, ".vti");
+        write_coherence_vti((r.out / name).string(), *r.nearest, *r.coherence, r.shift);
+        add("coherence", name);
+    }
+    if (spec.output.trace_vti && r.need_trace) {
+        fs::create_directories(r.out / "trace");
+        const std::string name = time_file("trace", frame, ".vti");
+        write_trace_volume_vti((r.out / name).string(), r.trace,
+                               r.normals.empty() ? nullptr : &r.normals, r.shift);
+        add("trace", name);
+    }
+}
+
+// A ParaView collection (.pvd) of each time's .vti files, with their times: coherence.pvd,
+// trace.pvd. (ParaView's .pvd reads XML datasets only; the legacy lines_NNNN.vtk open as a
+// numbered file series, their times in report.json.)
+void write_time_collections(PipelineRun& r) {
+    for (const char* kind : {"coherence", "trace"}) {
+        const auto it = r.time_outputs.find(kind);
+        if (it == r.time_outputs.end()) continue;
+        const std::string name = std::string(kind) + ".pvd";
+        write_file_atomically((r.out / name).string(), [&](std::ostream& o) {
+            o << "<?xml version=\"1.0\"?>\n"
+                 "<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n"
+                 "  <Collection>\n";
+            for (const auto& [t, file] : it->second)
+                o << "    <DataSet timestep=\"" << time_text(t) << "\" group=\"\" part=\"0\" file=\""
+                  << file << "\"/>\n";
+            o << "  </Collection>\n</VTKFile>\n";
+        });
+        r.result.files.push_back(name);
+    }
+}
+
+// What one time held, dropped before the next (its seeds kept for temporal seeding): the
+// budget goes back to what the series itself holds.
+void end_time(PipelineRun& r, std::uint64_t base) {
+    r.lines.clear();
+    r.lines.shrink_to_fit();
+    r.seeding = SeedingResult{};
+    r.nearest.reset();
+    r.coherence.reset();
+    r.coherence_arrays.reset();
+    r.trace = TraceVolume{};
+    r.normals = {};
+    r.temporal_drops.reset();
+    const std::uint64_t used = r.budget.used();
+    if (used > base) r.budget.release(used - base);
+}
+
+// A time animation: per frame time, the field at that time, its lines (seeded from the previous
+// time's under temporal coherence), its volumes, its frames and its outputs. Prepare seeds every
+// time (a chain from the first under temporal coherence); frames and finalize read each time's
+// lines from the cache and build its volumes themselves; a frame range of a full run seeds the
+// times before it too, so that its lines are those of the whole animation.
+void run_time_animation(PipelineRun& r) {
+    const RenderSpec& spec = r.spec;
+    resolve_frame_range(r);
+    const std::vector<double>& ft = spec.animation.frame_times;
+    const PipelinePart part = r.options.part;
+    int lo = r.first, hi = r.last;
+    if (part == PipelinePart::Prepare || part == PipelinePart::Finalize) {
+        lo = 0;
+        hi = r.total_frames - 1;
+    }
+    const int start = temporal_chain(spec) && part == PipelinePart::All ? 0 : lo;
+    const bool renders = r.in({PipelinePart::All, PipelinePart::Frames});
+    const bool writes = r.in({PipelinePart::All, PipelinePart::Finalize});
+    const std::uint64_t base = r.budget.used();
+    if (temporal_chain(spec) && start > 0) {
+        // A part that reads prepare's lines: the chain of keys up to its first time, and the
+        // seeds of the time before it (for the lines kept, added and dropped).
+        for (int f = 0; f < start; ++f) {
+            if (f > 0 && ft[f] == ft[f - 1]) continue;
+            r.field_id = series_time_key(r.step_keys, r.series->interval_at(ft[f]));
+            r.lkey = current_lines_key(r);
+            r.previous_lkey = r.lkey;
+            r.has_previous = true;
+        }
+        if (auto before = load_lines(r.cache_path("lines-" + r.lkey + ".bin"))) {
+            for (const Streamline& l : *before) r.previous_seeds.push_back(l.seed);
+        }
+    }
+    for (int f = start; f <= hi;) {
+        int g = f;  // the frames at this time
+        while (g < hi && ft[g + 1] == ft[f]) ++g;
+        const double t = ft[f];
+        r.time = t;
+        r.cancelled();
+        field_at_time(r, t);
+        stage_lines(r);
+        nlohmann::ordered_json entry = time_entry(r, f, g, t);
+        if (g >= lo && part != PipelinePart::Prepare) {
+            r.time_volumes = true;
+            if (part != PipelinePart::Finalize || spec.output.coherence_vti) stage_coherence(r);
+            if (part != PipelinePart::Finalize || spec.output.trace_vti) {
+                stage_trace_volume(r);
+                stage_normals(r);
+            }
+            r.time_volumes = false;
+            if (renders) {
+                r.frame_lo = std::max(f, lo);
+                r.frame_hi = g;
+                stage_frames(r);
+            }
+            if (writes) write_time_outputs(r, f, t);
+            if (!entry.contains("coherence") && r.coherence && entry.contains("target"))
+                entry["coherence"] = r.coherence->stats(entry["target"].get<double>()).mean;
+        }
+        r.times.push_back(entry);
+        r.previous_seeds.clear();
+        for (const Streamline& l : r.lines) r.previous_seeds.push_back(l.seed);
+        r.previous_lkey = r.lkey;
+        r.has_previous = true;
+        f = g + 1;
+        if (f <= hi) end_time(r, base);  // the last time's state stays for the report
+    }
+    r.time.reset();
+    if (writes) write_time_collections(r);
+}
+
 }  // namespace
 
 std::vector<std::string> frame_files(const RenderSpec& spec, int f) {
@@ -1257,16 +1607,23 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     if (r.use_cache) fs::create_directories(options.cache_dir);
 
     stage_field(r);
-    stage_lines(r);
-    stage_coherence(r);
-    frame_trace_cameras(r);
-    stage_trace_volume(r);
-    stage_normals(r);
+    if (r.spec.animation.animates_time()) {
+        // Per frame time; the default camera frames the box, the same at every time.
+        run_time_animation(r);
+    } else {
+        stage_lines(r);
+        stage_coherence(r);
+        frame_trace_cameras(r);
+        stage_trace_volume(r);
+        stage_normals(r);
+    }
     // Not while other parts of the same job read the cache: the parts' cache is the job's own.
     if (r.use_cache && options.part == PipelinePart::All)
         trim_cache(options.cache_dir, options.cache_limit);
-    resolve_frame_range(r);
-    stage_frames(r);
+    if (!r.spec.animation.animates_time()) {
+        resolve_frame_range(r);
+        stage_frames(r);
+    }
     stage_outputs(r);
     write_report(r);
     return std::move(r.result);

@@ -23,6 +23,7 @@ struct PipelineProgress {
     std::string stage;
     double fraction = 0;      // of that stage, in [0, 1]
     double eta_seconds = -1;  // for that stage; -1 when unknown
+    std::optional<double> time;  // a time animation's stages: the frame time they work at
 };
 
 // Which stages of a spec a run does. All stages run in every part, in the same order; a part
@@ -72,6 +73,8 @@ struct StageReport {
     bool run = false;
     bool cached = false;
     std::string why;  // why it ran, was cached or was skipped
+    // In a time animation, the frame time the stage worked at (each such stage runs per time).
+    std::optional<double> time;
     double seconds = 0;
     // What the job's own accounting (the memory budget) held after the stage, and the most
     // it held during it: the stages' volumes, lines and scratch, not the process's.

@@ -554,6 +554,14 @@ std::vector<std::string> variant_specs() {
         R"({"version": 1, "field": "data/flow.vti", "output": {"coherence_vti": true,
             "trace_vti": true, "exr": true}})",
         R"({"version": 1, "field": {"source": "data/flow.vtu", "resample": {"dims": [32, 32, 8]}}})",
+        R"({"version": 1, "field": {"source": "builtin:tornado:32", "times": [0, 5, 10]},
+            "animation": {"time": "steps", "frames_per_step": 2}})",
+        R"({"version": 1, "field": {"series": "data/flow_*.vti", "times": [0, 1]},
+            "lines": {"temporal": "independent"},
+            "animation": {"time": {"from": 0, "to": 1}, "frames": 4}})",
+        R"({"version": 1, "field": {"series": ["a.vti", "b.vti"]},
+            "animation": {"time": {"from": 0, "to": 1}}})",
+        R"({"version": 1, "field": {"series": "run.pvd"}})",
     };
 }
 

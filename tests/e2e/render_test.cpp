@@ -37,7 +37,11 @@ fs::path small_copy(const fs::path& example, const fs::path& dir, int frames = -
     nlohmann::json j = nlohmann::json::parse(slurp(example));
     j["output"]["width"] = 96;
     j["output"]["height"] = 72;
-    if (frames > 0) j["animation"]["frames"] = frames;
+    // A time animation's frames follow from its series: one per step.
+    if (frames > 0 && j.contains("animation") && j["animation"].contains("time"))
+        j["animation"]["frames_per_step"] = 1;
+    else if (frames > 0)
+        j["animation"]["frames"] = frames;
     // Files the spec names are relative to its own folder: point them at the original.
     if (j.contains("lines") && j["lines"].contains("file")) {
         const fs::path f = j["lines"]["file"].get<std::string>();

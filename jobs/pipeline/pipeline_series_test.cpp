@@ -1,0 +1,342 @@
+// Time animations over a series: frames at the series' times that differ and repeat byte for
+// byte (threads, frame ranges, cluster parts), in-between frames re-traced in the field at the
+// interpolated time, a series of .vti files and its .pvd drawing what the builtin series draws,
+// temporal against independent seeding, the per-step cache and memory estimate, and a step on
+// another grid refused before anything is written.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "core/field/builtin/analytic_field.h"
+#include "core/field/field_series.h"
+#include "core/io/file_bytes.h"
+#include "core/io/vti_writer.h"
+#include "core/io/vtk_polydata_reader.h"
+#include "core/streamline/tracer.h"
+#include "core/util/error.h"
+#include "jobs/pipeline/pipeline.h"
+#include "jobs/spec/spec_json.h"
+
+namespace tracevol {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path scratch(const std::string& name) {
+    const fs::path d = fs::temp_directory_path() /
+                       ("tracevol_series_" + name + "_" + std::to_string(::getpid()));
+    fs::remove_all(d);
+    fs::create_directories(d);
+    return d;
+}
+
+// The tornado at t = 0, 10, 20 (its centre drifts with t), two frames per step interval.
+const char* kTornadoTimes = R"({"version": 1,
+    "field": {"source": "builtin:tornado:20", "times": [0, 10, 20]},
+    "lines": {"source": "automatic", "k_initial": 200, "k_min": 200, "k_max": 600},
+    "volumes": {"trace": 32},
+    "views": [{"mode": "trace", "thickness": 0.03}],
+    "animation": {"time": "steps", "frames_per_step": 2},
+    "output": {"width": 48, "height": 36, "lines_vtk": true}})";
+
+RenderSpec spec_of(const std::string& text) {
+    RenderSpec spec = parse_render_spec(text, "test");
+    throw_spec_errors(resolve_field_series(&spec), "test");
+    return spec;
+}
+
+std::string bytes_of(const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+PipelineResult render(const RenderSpec& spec, const fs::path& out, int threads = 2,
+                      PipelinePart part = PipelinePart::All,
+                      std::optional<std::pair<int, int>> frames = std::nullopt,
+                      const std::string& cache = "") {
+    PipelineOptions o;
+    o.out_dir = out.string();
+    o.backend = "osmesa";
+    o.threads = threads;
+    o.part = part;
+    o.frames = frames;
+    o.cache_dir = cache;
+    return run_pipeline(spec, o);
+}
+
+nlohmann::json report_of(const fs::path& out) {
+    return nlohmann::json::parse(bytes_of(out / "report.json"));
+}
+
+TEST(TimeAnimation, FramesFollowTheStepsDifferAndRepeatForAnyThreadCount) {
+    const RenderSpec spec = spec_of(kTornadoTimes);
+    ASSERT_EQ(spec.animation.frames, 5);
+    EXPECT_EQ(spec.animation.frame_times, (std::vector<double>{0, 5, 10, 15, 20}));
+    const fs::path a = scratch("threads_a"), b = scratch("threads_b");
+    render(spec, a, 1);
+    render(spec, b, 3);
+    std::vector<std::string> frames;
+    for (int f = 0; f < 5; ++f) {
+        char name[32];
+        std::snprintf(name, sizeof name, "frames/frame_%04d.png", f);
+        frames.push_back(bytes_of(a / name));
+        ASSERT_FALSE(frames.back().empty()) << name;
+        EXPECT_EQ(frames.back(), bytes_of(b / name)) << name << ": another thread count";
+        if (f > 0) EXPECT_NE(frames[f], frames[f - 1]) << name << ": the flow moved";
+        char lines[32];
+        std::snprintf(lines, sizeof lines, "lines/lines_%04d.vtk", f);
+        EXPECT_TRUE(fs::exists(a / lines)) << lines;
+    }
+    const nlohmann::json rep = report_of(a);
+    ASSERT_EQ(rep["time"]["frames"].size(), 5u);
+    EXPECT_EQ(rep["time"]["steps"].size(), 3u);
+    EXPECT_EQ(rep["time"]["frames"][1]["time"], 5.0);
+    EXPECT_EQ(rep["time"]["frames"][1]["weight"], 0.5);
+    // Two steps held at a time: each step read by the scan, then steps 0 and 1 again.
+    EXPECT_LE(rep["time"]["steps_read"].get<int>(), 5);
+    for (const auto& e : rep["time"]["frames"]) {
+        EXPECT_GE(e["coherence"].get<double>(), e["target"].get<double>()) << e.dump();
+        EXPECT_EQ(e["kept"].get<int>() + e["added"].get<int>(), e["lines"].get<int>());
+    }
+    EXPECT_EQ(rep["time"]["frames"][0]["kept"], 0);  // nothing before the first time
+    EXPECT_GT(rep["time"]["frames"][1]["kept"].get<int>(), 0);
+    fs::remove_all(a);
+    fs::remove_all(b);
+}
+
+TEST(TimeAnimation, AFrameRangeAndTheClusterPartsDrawTheFullRunsFrames) {
+    const RenderSpec spec = spec_of(kTornadoTimes);
+    const fs::path full = scratch("range_full"), part = scratch("range_part");
+    render(spec, full);
+    // Frames 3 and 4 alone: the temporal chain seeds times 0 to 2 first.
+    render(spec, part, 2, PipelinePart::All, std::pair{3, 4});
+    for (const char* f : {"frames/frame_0003.png", "frames/frame_0004.png", "lines/lines_0003.vtk"})
+        EXPECT_EQ(bytes_of(full / f), bytes_of(part / f)) << f;
+    EXPECT_FALSE(fs::exists(part / "frames/frame_0002.png"));
+
+    // Prepare, two frames tasks and finalize through one cache.
+    const fs::path cluster = scratch("range_cluster"), cache = scratch("range_cache");
+    render(spec, cluster, 2, PipelinePart::Prepare, std::nullopt, cache.string());
+    render(spec, cluster, 2, PipelinePart::Frames, std::pair{0, 1}, cache.string());
+    render(spec, cluster, 1, PipelinePart::Frames, std::pair{2, 4}, cache.string());
+    render(spec, cluster, 2, PipelinePart::Finalize, std::nullopt, cache.string());
+    for (int f = 0; f < 5; ++f) {
+        char frame[32], lines[32];
+        std::snprintf(frame, sizeof frame, "frames/frame_%04d.png", f);
+        std::snprintf(lines, sizeof lines, "lines/lines_%04d.vtk", f);
+        EXPECT_EQ(bytes_of(full / frame), bytes_of(cluster / frame)) << frame;
+        EXPECT_EQ(bytes_of(full / lines), bytes_of(cluster / lines)) << lines;
+    }
+    // A frames task without prepare's lines in the cache is an error, not a different chain.
+    const fs::path empty_cache = scratch("range_empty_cache");
+    try {
+        render(spec, scratch("range_nolines"), 2, PipelinePart::Frames, std::pair{4, 4},
+               empty_cache.string());
+        FAIL() << "a frames task seeded lines prepare should have left";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("not in the cache"), std::string::npos) << e.what();
+    }
+    for (const fs::path& d : {full, part, cluster, cache, empty_cache}) fs::remove_all(d);
+}
+
+TEST(TimeAnimation, AnInBetweenFrameIsTracedInTheFieldAtItsTime) {
+    // Fixed seeds: the lines at t = 2.5, a quarter of the way from step 0 to step 1, are the
+    // lines of the field 0.75 v(t0) + 0.25 v(t1), not of either step (nor a blend of images).
+    const RenderSpec spec = spec_of(R"({"version": 1,
+        "field": {"source": "builtin:tornado:16", "times": [0, 10]},
+        "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.2], [0.3, 0.6, 0.5]]},
+        "animation": {"time": {"from": 0, "to": 10}, "frames": 5},
+        "output": {"png": false, "lines_vtk": true}})");
+    ASSERT_EQ(spec.animation.frame_times, (std::vector<double>{0, 2.5, 5, 7.5, 10}));
+    const fs::path out = scratch("between");
+    render(spec, out);
+    FieldSeries series(spec.field.steps, {}, 1);
+    for (int f : {0, 1, 4}) {
+        const VectorField field = series.field_at(spec.animation.frame_times[f]);
+        const std::vector<Streamline> expected =
+            trace_streamlines(field, spec.lines.seeds, spec.lines.integration, 1);
+        char name[32];
+        std::snprintf(name, sizeof name, "lines/lines_%04d.vtk", f);
+        const std::vector<Streamline> got = read_streamlines_vtk((out / name).string());
+        ASSERT_EQ(got.size(), expected.size()) << name;
+        for (std::size_t i = 0; i < got.size(); ++i) {
+            ASSERT_EQ(got[i].points.size(), expected[i].points.size()) << name << " line " << i;
+            // The file holds float32 positions.
+            EXPECT_NEAR(got[i].points.back().position.x, expected[i].points.back().position.x,
+                        1e-6);
+            EXPECT_NEAR(got[i].points.back().position.y, expected[i].points.back().position.y,
+                        1e-6);
+        }
+    }
+    EXPECT_NE(bytes_of(out / "lines/lines_0001.vtk"), bytes_of(out / "lines/lines_0000.vtk"));
+    EXPECT_NE(bytes_of(out / "lines/lines_0001.vtk"), bytes_of(out / "lines/lines_0002.vtk"));
+    fs::remove_all(out);
+}
+
+// The builtin tornado at t, written as a .vti (float32 samples: what the builtin grid holds).
+void write_tornado_vti(const fs::path& path, double t, int n) {
+    const VectorField f = make_analytic_field("tornado", {{"t", t}})->sample_grid({n, n, n}, 1);
+    VtiImage img;
+    img.dims = f.dims();
+    img.origin = f.origin();
+    img.spacing = f.spacing();
+    img.arrays.push_back(VtiArray::of("velocity", f.data(), 3));
+    img.active_vectors = "velocity";
+    write_vti(path.string(), img);
+}
+
+TEST(TimeAnimation, VtiFilesAndTheirPvdDrawWhatTheBuiltinSeriesDraws) {
+    const fs::path dir = scratch("vti");
+    fs::create_directories(dir / "data");
+    for (int t : {0, 10, 20}) write_tornado_vti(dir / "data" / ("tornado_" + std::to_string(t) + ".vti"), t, 20);
+    std::ofstream(dir / "data" / "run.pvd") << R"(<?xml version="1.0"?>
+<VTKFile type="Collection" version="0.1">
+  <Collection>
+    <DataSet timestep="0" file="tornado_0.vti"/>
+    <DataSet timestep="10" file="tornado_10.vti"/>
+    <DataSet timestep="20" file="tornado_20.vti"/>
+  </Collection>
+</VTKFile>
+)";
+    std::string builtin = kTornadoTimes;
+    const std::string from = R"("field": {"source": "builtin:tornado:20", "times": [0, 10, 20]})";
+    auto with_field = [&](const std::string& field) {
+        std::string s = builtin;
+        s.replace(s.find(from), from.size(), "\"field\": " + field);
+        return s;
+    };
+    const fs::path a = dir / "builtin", b = dir / "pvd", c = dir / "glob";
+    render(spec_of(builtin), a);
+    // Relative to the spec's folder, as read_render_spec makes them.
+    std::ofstream(dir / "pvd.json") << with_field(R"({"series": "data/run.pvd"})");
+    std::ofstream(dir / "glob.json")
+        << with_field(R"({"series": "data/tornado_*.vti", "times": [0, 10, 20]})");
+    render(read_render_spec((dir / "pvd.json").string()), b);
+    render(read_render_spec((dir / "glob.json").string()), c);
+    for (int f = 0; f < 5; ++f) {
+        char name[32];
+        std::snprintf(name, sizeof name, "frames/frame_%04d.png", f);
+        EXPECT_EQ(bytes_of(a / name), bytes_of(b / name)) << name << " (.pvd)";
+        EXPECT_EQ(bytes_of(a / name), bytes_of(c / name)) << name << " (glob)";
+    }
+    const nlohmann::json rep = report_of(b);
+    EXPECT_EQ(rep["time"]["steps"][1]["source"], "tornado_10.vti");
+    EXPECT_EQ(rep["time"]["steps"][1]["time"], 10.0);
+    // Without times the files' steps are at 0, 1, 2, in numeric order (tornado_0, _10, _20).
+    std::ofstream(dir / "plain.json") << with_field(R"({"series": "data/tornado_*.vti"})");
+    const RenderSpec plain = read_render_spec((dir / "plain.json").string());
+    EXPECT_EQ(plain.animation.frame_times, (std::vector<double>{0, 0.5, 1, 1.5, 2}));
+    EXPECT_EQ(fs::path(plain.field.steps[1].source).filename(), "tornado_10.vti");
+    fs::remove_all(dir);
+}
+
+TEST(TimeAnimation, AStepOnAnotherGridIsRefusedNamingItAndNothingIsWritten) {
+    const fs::path dir = scratch("grid");
+    write_tornado_vti(dir / "flow_1.vti", 0, 12);
+    write_tornado_vti(dir / "flow_2.vti", 1, 12);
+    write_tornado_vti(dir / "flow_10.vti", 2, 14);  // the third step, in numeric order
+    std::ofstream(dir / "spec.json") << R"({"version": 1,
+        "field": {"series": "flow_*.vti"},
+        "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5]]},
+        "volumes": {"trace": 16},
+        "animation": {"time": "steps"},
+        "output": {"width": 16, "height": 16, "lines_vtk": true}})";
+    const RenderSpec spec = read_render_spec((dir / "spec.json").string());
+    ASSERT_EQ(spec.animation.frames, 3);
+    try {
+        render(spec, dir / "out");
+        FAIL() << "a step on another grid was rendered";
+    } catch (const Error& e) {
+        EXPECT_EQ(fs::path(e.context()).filename(), "flow_10.vti") << e.what();
+        EXPECT_NE(std::string(e.what()).find("has 14 x 14 x 14 points where the first step"),
+                  std::string::npos)
+            << e.what();
+    }
+    EXPECT_FALSE(fs::exists(dir / "out" / "frames"));
+    EXPECT_FALSE(fs::exists(dir / "out" / "lines"));
+    EXPECT_FALSE(fs::exists(dir / "out" / "report.json"));
+    fs::remove_all(dir);
+}
+
+TEST(TimeAnimation, TemporalSeedingChangesFewerLinesThanIndependent) {
+    const RenderSpec coherent = spec_of(kTornadoTimes);
+    std::string text = kTornadoTimes;
+    const std::string automatic = "\"source\": \"automatic\"";
+    text.replace(text.find(automatic), automatic.size(),
+                 automatic + ", \"temporal\": \"independent\"");
+    const RenderSpec independent = spec_of(text);
+    ASSERT_EQ(independent.lines.temporal, TemporalSeeding::Independent);
+    const fs::path a = scratch("temporal_a"), b = scratch("temporal_b");
+    render(coherent, a);
+    render(independent, b);
+    auto changed = [](const nlohmann::json& rep) {
+        int n = 0;
+        for (const auto& e : rep["time"]["frames"]) n += e["added"].get<int>() + e["dropped"].get<int>();
+        return n;
+    };
+    const nlohmann::json ra = report_of(a), rb = report_of(b);
+    EXPECT_LT(changed(ra), changed(rb));
+    // Both meet the target at every time.
+    for (const auto* rep : {&ra, &rb})
+        for (const auto& e : (*rep)["time"]["frames"])
+            EXPECT_GE(e["coherence"].get<double>(), e["target"].get<double>());
+    fs::remove_all(a);
+    fs::remove_all(b);
+}
+
+TEST(TimeAnimation, EachTimesLinesAreCachedByItsStepsContent) {
+    const RenderSpec spec = spec_of(kTornadoTimes);
+    const fs::path out = scratch("cache_out"), cache = scratch("cache_dir");
+    render(spec, out, 2, PipelinePart::All, std::nullopt, cache.string());
+    const std::string first = bytes_of(out / "frames/frame_0003.png");
+    const PipelineResult again = render(spec, out, 2, PipelinePart::All, std::nullopt, cache.string());
+    int cached_lines = 0, lines = 0;
+    for (const StageReport& s : again.stages) {
+        if (s.name != "lines") continue;
+        ++lines;
+        cached_lines += s.cached;
+        EXPECT_TRUE(s.time.has_value());
+    }
+    EXPECT_EQ(lines, 5);
+    EXPECT_EQ(cached_lines, 5);
+    EXPECT_EQ(bytes_of(out / "frames/frame_0003.png"), first);
+    fs::remove_all(out);
+    fs::remove_all(cache);
+}
+
+TEST(TimeAnimation, TheMemoryEstimateCountsTwoStepsAndTheFieldAtTheFramesTime) {
+    const RenderSpec series = spec_of(kTornadoTimes);
+    RenderSpec one = parse_render_spec(R"({"version": 1, "field": "builtin:tornado:20",
+        "lines": {"source": "automatic", "k_initial": 200, "k_min": 200, "k_max": 600},
+        "volumes": {"trace": 32}, "views": [{"mode": "trace", "thickness": 0.03}],
+        "output": {"width": 48, "height": 36, "lines_vtk": true}})",
+                                       "one");
+    const Box box{{0, 0, 0}, {1, 1, 1}};
+    const MemoryEstimate a = estimate_memory(series, {20, 20, 20}, box);
+    const MemoryEstimate b = estimate_memory(one, {20, 20, 20}, box);
+    EXPECT_EQ(a.field, 3 * b.field);
+    EXPECT_EQ(a.lines, b.lines);
+}
+
+TEST(TimeAnimation, TheOrbitAndTheLOffsetCombineWithTime) {
+    std::string text = kTornadoTimes;
+    text.replace(text.find("\"frames_per_step\": 2"), 20,
+                 "\"frames_per_step\": 1, \"orbit_deg_per_frame\": 30, \"l_offset_per_frame\": 0.1");
+    const RenderSpec spec = spec_of(text);
+    ASSERT_EQ(spec.animation.frames, 3);
+    const fs::path out = scratch("orbit");
+    render(spec, out);
+    // Frame 2 at t = 20 seen from 60 degrees round differs from the same time unturned.
+    const fs::path plain = scratch("orbit_plain");
+    render(spec_of(kTornadoTimes), plain);
+    EXPECT_NE(bytes_of(out / "frames/frame_0002.png"), bytes_of(plain / "frames/frame_0004.png"));
+    EXPECT_FALSE(bytes_of(out / "frames/frame_0002.png").empty());
+    fs::remove_all(out);
+    fs::remove_all(plain);
+}
+
+}  // namespace
+}  // namespace tracevol
