@@ -436,6 +436,7 @@ paths:
               properties:
                 spec: {type: string, description: the render spec (JSON)}
                 field: {type: string, format: binary, description: "the field file, read by its extension: .vtk, .vti, .vtr, .vts, .vtu, .nrrd (attached data) or .vec; .vtm and .pvt* (which name other files) are refused"}
+                series: {type: array, items: {type: string, format: binary}, description: "a time series' files, one part each, named by their plain file names as the spec's field.series names them (a glob, a list or an uploaded .pvd); not with field"}
             encoding:
               spec: {contentType: application/json}
       responses:

@@ -558,8 +558,8 @@ void HttpServer::Impl::routes() {
     });
 }
 
-// POST /v1/jobs: multipart/form-data (a "spec" part and an optional "field" part, the field
-// streamed to disk) or application/json (the spec alone).
+// POST /v1/jobs: multipart/form-data (a "spec" part and an optional "field" part, or "series"
+// parts, one per file of a series, each streamed to disk) or application/json (the spec alone).
 void HttpServer::Impl::submit(const httplib::Request& req, httplib::Response& res,
                               const httplib::ContentReader& reader) {
     SubmitRequest sr;
@@ -598,16 +598,23 @@ void HttpServer::Impl::submit(const httplib::Request& req, httplib::Response& re
                     have_spec = true;
                     return true;
                 }
-                if (part == "field" && upload.empty()) {
-                    upload = service.new_upload_path();
-                    sr.field_filename = file.filename;
-                    out.open(upload, std::ios::binary);
+                if ((part == "field" && upload.empty()) || part == "series") {
+                    out.close();
+                    const std::string path = service.new_upload_path();
+                    if (part == "field") {
+                        upload = path;
+                        sr.field_filename = file.filename;
+                    } else {
+                        sr.series.push_back({path, file.filename});
+                    }
+                    out.open(path, std::ios::binary);
                     if (!out) failure_status = 500, failure = "cannot store the upload";
                     return bool(out);
                 }
                 failure = part == "spec" || part == "field"
                               ? "the '" + part + "' part appears twice"
-                              : "unknown part '" + part + "' (expected 'spec' and 'field')";
+                              : "unknown part '" + part +
+                                    "' (expected 'spec' and 'field', or 'series' parts)";
                 return false;
             },
             [&](const char* data, std::size_t n) {
@@ -620,7 +627,7 @@ void HttpServer::Impl::submit(const httplib::Request& req, httplib::Response& re
                 sr.upload_bytes += n;
                 if (sr.upload_bytes > max_upload) {
                     failure_status = 413;
-                    failure = "the field upload is larger than the server's limit of " +
+                    failure = "the upload is larger than the server's limit of " +
                               std::to_string(max_upload) + " bytes";
                     return false;
                 }
@@ -648,6 +655,7 @@ void HttpServer::Impl::submit(const httplib::Request& req, httplib::Response& re
     if (!ok) {
         std::error_code ec;
         if (!sr.field_path.empty()) std::filesystem::remove(sr.field_path, ec);
+        for (const SeriesUpload& u : sr.series) std::filesystem::remove(u.path, ec);
         if (failure.empty() && res.status == 413) {
             failure_status = 413;
             failure = "the request is larger than the server's upload limit of " +

@@ -20,6 +20,7 @@
 #include <thread>
 
 #include "core/field/builtin/analytic_field.h"
+#include "core/field/field_series.h"
 #include "core/field/load_field.h"
 #include "core/io/atomic_file.h"
 #include "core/render/gl_context.h"
@@ -534,7 +535,14 @@ void JobService::Impl::run_job(const JobRecord& job, GlContext* gl) {
     };
     try {
         RenderSpec spec = parse_render_spec(job.spec_json, "spec");
-        if (!job.field_file.empty()) spec.field.source = field_path;
+        if (spec.field.is_series() && spec.field.series.kind != SeriesKind::Builtin) {
+            // The uploaded series' folder: its steps found in it again, confined to it.
+            throw_spec_errors(resolve_field_series(&spec, field_path), "spec");
+        } else if (spec.field.is_series()) {
+            throw_spec_errors(resolve_field_series(&spec), "spec");
+        } else if (!job.field_file.empty()) {
+            spec.field.source = field_path;
+        }
         PipelineOptions po;
         po.allow_external_files = false;  // an upload must not make the server open a file
         po.out_dir = out.string();
@@ -756,6 +764,8 @@ void JobService::Impl::run_slurm_job(const JobRecord& job, RunningJob& rj) {
         RenderSpec spec;
         try {
             spec = parse_render_spec(job.spec_json, "spec");
+            // A builtin series' frames follow from its times (uploaded series are refused).
+            throw_spec_errors(resolve_field_series(&spec), "spec");
         } catch (const Error& e) {
             fail("bad_spec", e.what());
             return;
@@ -975,6 +985,39 @@ void JobService::Impl::rethrow_for_client() const {
     }
 }
 
+namespace {
+
+// The folder an uploaded series stays in: in the job's folder once submitted.
+constexpr const char* kSeriesFolder = "series";
+
+// Whether the client's name of a series file may name it in the job's folder: one plain
+// component (no folder, no '..', not hidden), printable, of an uploadable format or a .pvd.
+std::string series_name_problem(const std::string& name) {
+    if (name.empty()) return "has no file name";
+    if (name.size() > 255) return "is longer than 255 characters";
+    for (char c : name)
+        if (c == '/' || c == '\\' || static_cast<unsigned char>(c) < 0x20 || c == 0x7f)
+            return "is not a plain file name (no folders, no control characters)";
+    if (name.front() == '.') return "starts with '.'";
+    const std::string ext = lower(fs::path(name).extension().string());
+    if (ext != ".pvd" && !kUploadExtensions.count(ext))
+        return "is not a .vtk, .vti, .vtr, .vts, .vtu, .nrrd (data attached), .vec or .pvd file";
+    return "";
+}
+
+// An uploaded series' files, moved under their names into a folder of their own (removed again
+// unless release()d: the submission failed).
+struct StagedSeries {
+    fs::path folder;
+    bool keep = false;
+    ~StagedSeries() {
+        std::error_code ec;
+        if (!keep && !folder.empty()) fs::remove_all(folder, ec);
+    }
+};
+
+}  // namespace
+
 JobService::JobService(const ServiceOptions& options) : impl_(std::make_unique<Impl>(options)) {}
 JobService::~JobService() = default;
 
@@ -994,6 +1037,17 @@ SubmitResult JobService::submit(const SubmitRequest& req) try {
             if (!path->empty()) fs::remove(*path, ec);
         }
     } remove_upload{&field_path};
+    // The series' uploads not yet staged (staged ones go with the staging folder).
+    std::vector<std::string> series_uploads;
+    for (const SeriesUpload& u : req.series) series_uploads.push_back(u.path);
+    struct RemoveAllOnExit {
+        std::vector<std::string>* paths;
+        ~RemoveAllOnExit() {
+            std::error_code ec;
+            for (const std::string& p : *paths) fs::remove(p, ec);
+        }
+    } remove_series{&series_uploads};
+    StagedSeries staged;
 
     // 1. The spec: every error at once, each with its pointer.
     std::vector<SpecError> errors;
@@ -1009,7 +1063,25 @@ SubmitResult JobService::submit(const SubmitRequest& req) try {
 
     // 2. The server reads no file a spec names, only what was uploaded with it.
     const bool uploaded = !field_path.empty();
-    if (!uploaded && !is_builtin_name(spec.field.source))
+    // A series of files names the files uploaded with it ('series' parts); a builtin series
+    // needs none.
+    const bool file_series = spec.field.is_series() && spec.field.series.kind != SeriesKind::Builtin;
+    if (!req.series.empty() && !file_series)
+        errors.push_back({"/field", "the request uploads a series ('series' parts); name its files "
+                                    "in field.series"});
+    if (file_series && (uploaded || req.series.empty()))
+        errors.push_back({"/field/series",
+                          uploaded ? "upload a series' files as 'series' parts, not as 'field'"
+                                   : "names files; upload each as a 'series' part of a "
+                                     "multipart/form-data request"});
+    if (file_series && s.options.executor == Executor::Slurm)
+        errors.push_back({"/field/series",
+                          "this server runs its jobs through Slurm, which does not take an "
+                          "uploaded series yet; use a builtin field, or render the series with "
+                          "tracevol submit --to slurm"});
+    if (file_series) {
+        // Errors above first: nothing is staged for a request that is refused anyway.
+    } else if (!uploaded && !is_builtin_name(spec.field.source))
         errors.push_back({"/field/source",
                           "names a file; upload the field as the 'field' part of a "
                           "multipart/form-data request, or name a builtin field"});
@@ -1026,8 +1098,48 @@ SubmitResult JobService::submit(const SubmitRequest& req) try {
     Box box;
     Dims dims{0, 0, 0};
     std::string ext;
-    const std::string field_name = upload_display_name(req.field_filename);
-    if (uploaded) {
+    const std::string field_name =
+        file_series ? std::string(kSeriesFolder) : upload_display_name(req.field_filename);
+    if (file_series) {
+        // Each file under its own name in a folder of the request's own; the series is found
+        // there, confined to it (no folder, '..' or link leads out), and every step read.
+        staged.folder = s.uploads_dir / (random_uuid() + ".series");
+        fs::create_directories(staged.folder);
+        for (std::size_t i = 0; i < req.series.size(); ++i) {
+            const std::string& name = req.series[i].filename;
+            const std::string problem = series_name_problem(name);
+            if (!problem.empty())
+                throw ServiceError(ServiceErrorKind::BadRequest, "bad_field",
+                                   "series file '" + upload_display_name(name) + "' " + problem);
+            if (fs::exists(staged.folder / name))
+                throw ServiceError(ServiceErrorKind::BadRequest, "bad_field",
+                                   "series file '" + name + "' is uploaded twice");
+            fs::rename(req.series[i].path, staged.folder / name);
+            series_uploads[i].clear();
+        }
+        const std::vector<std::string> staged_paths{staged.folder.string()};
+        try {
+            errors = resolve_field_series(&spec, staged.folder.string());
+            if (!errors.empty()) {
+                for (SpecError& e : errors)
+                    e.message = s.client_message(e.message, staged_paths, field_name);
+                throw spec_errors(errors);
+            }
+            ReadOptions ro;
+            ro.memory_limit = std::min(spec.field.max_memory, s.options.job_memory);
+            ro.array_name = spec.field.array;
+            ro.resample = spec.field.resample;
+            ro.allow_external_files = false;  // an upload must not make the server open a file
+            const FieldSeries series(spec.field.steps, ro);
+            box = series.bounds();
+            dims = series.dims();
+        } catch (const Error& e) {
+            const bool big = e.kind() == ErrorKind::LimitExceeded;
+            throw ServiceError(big ? ServiceErrorKind::TooLarge : ServiceErrorKind::BadRequest,
+                               big ? "field_too_large" : "bad_field",
+                               s.client_message(e.what(), staged_paths, field_name));
+        }
+    } else if (uploaded) {
         ext = lower(fs::path(req.field_filename).extension().string());
         if (kReferencingExtensions.count(ext))
             throw ServiceError(
@@ -1073,6 +1185,10 @@ SubmitResult JobService::submit(const SubmitRequest& req) try {
             throw ServiceError(ServiceErrorKind::BadRequest, "bad_spec", e.what(), "/field/source");
         }
     }
+    if (spec.field.is_series() && !file_series) {  // a builtin series: its steps and frames
+        errors = resolve_field_series(&spec);
+        if (!errors.empty()) throw spec_errors(errors);
+    }
     errors = resolve_field_box(&spec, box, dims);
     if (!errors.empty()) throw spec_errors(errors);
     const MemoryEstimate need = estimate_memory(spec, dims, box);
@@ -1093,12 +1209,21 @@ SubmitResult JobService::submit(const SubmitRequest& req) try {
     ContentHash h;
     h.add(req.spec_text);
     if (uploaded) h.add_file(field_path);
+    for (const SeriesUpload& u : req.series)
+        h.add(u.filename).add_file((staged.folder / u.filename).string());
     rec.request_hash = h.hex();
     const fs::path folder = s.jobs_dir / rec.id;
     fs::create_directories(folder);
     write_file_atomically((folder / "spec.json").string(),
                           [&](std::ostream& o) { o << req.spec_text; });
-    if (uploaded) {
+    if (file_series) {
+        // field_file names the series' folder; the run finds the steps in it again.
+        rec.field_file = kSeriesFolder;
+        write_file_atomically((folder / kUploadNameFile).string(),
+                              [&](std::ostream& o) { o << field_name; });
+        fs::rename(staged.folder, folder / kSeriesFolder);
+        staged.folder.clear();
+    } else if (uploaded) {
         rec.field_file = "field" + ext;
         write_file_atomically((folder / kUploadNameFile).string(),
                               [&](std::ostream& o) { o << field_name; });

@@ -82,10 +82,19 @@ struct Caller {
     bool admin = true;
 };
 
+// One file of an uploaded series: on disk (from new_upload_path()) and the client's name for it,
+// the name the spec's field.series gives it.
+struct SeriesUpload {
+    std::string path;
+    std::string filename;
+};
+
 struct SubmitRequest {
     std::string spec_text;
     std::string field_path;      // an upload on disk (from new_upload_path()); "" = none
     std::string field_filename;  // the client's name for it: its extension picks the reader
+    // The files of a series (the 'series' parts): its steps and any .pvd, by their names.
+    std::vector<SeriesUpload> series;
     std::uint64_t upload_bytes = 0;
     std::string idempotency_key;  // "" = none; a key is the submitter's own
     std::string owner;            // Caller::name of the submitter

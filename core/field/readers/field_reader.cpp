@@ -53,7 +53,9 @@ std::string resolve_in_folder(const std::string& folder_path, const std::string&
         throw Error(ErrorKind::Io, context,
                     noun + " '" + name + "' does not exist (looked for " + full.string() + ")");
     }
-    return full.string();
+    // The path as the caller's folder spells it (the same file), so that messages show it as
+    // the caller knows it (the server replaces its own folders' names in what a client reads).
+    return (fs::path(folder_path) / rel).lexically_normal().string();
 }
 
 std::string resolve_named_file(const std::string& path, const std::string& name,

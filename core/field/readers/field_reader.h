@@ -71,7 +71,8 @@ void check_field_grid(const std::string& path, Dims dims, Vec3 origin, Vec3 spac
 
 // The file `name` (relative) inside `folder` or below it: an absolute name, '..' or a link
 // that leads outside is refused (InvalidArgument: "NOUN 'NAME' WHY" + `rule`), a missing file
-// is an Io error; both at `context`. Returns the canonical path. The server confines series
+// is an Io error; both at `context`. Returns folder / name, lexically normalised (the file
+// checked, as the caller's folder names it). The server confines series
 // names to a job's folder with it.
 std::string resolve_in_folder(const std::string& folder, const std::string& name,
                               const std::string& context, const std::string& noun,
