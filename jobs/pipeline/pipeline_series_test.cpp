@@ -1,7 +1,8 @@
 // Time animations over a series: frames at the series' times that differ and repeat byte for
 // byte (threads, frame ranges, cluster parts), in-between frames re-traced in the field at the
 // interpolated time, a series of .vti files and its .pvd drawing what the builtin series draws,
-// temporal against independent seeding, the per-step cache and memory estimate, and a step on
+// temporal against independent seeding (lines changed, frame-to-frame RMSE), the per-step cache
+// and memory estimate, and a step on
 // another grid refused before anything is written.
 #include <gtest/gtest.h>
 #include <unistd.h>
@@ -12,6 +13,8 @@
 
 #include "core/field/builtin/analytic_field.h"
 #include "core/field/field_series.h"
+#include "core/image/image_compare.h"
+#include "core/image/image_io.h"
 #include "core/io/file_bytes.h"
 #include "core/io/vti_writer.h"
 #include "core/io/vtk_polydata_reader.h"
@@ -279,6 +282,20 @@ TEST(TimeAnimation, TemporalSeedingChangesFewerLinesThanIndependent) {
     };
     const nlohmann::json ra = report_of(a), rb = report_of(b);
     EXPECT_LT(changed(ra), changed(rb));
+    // Lines that persist draw frames that change less from one to the next.
+    auto mean_rmse = [](const fs::path& out) {
+        double sum = 0;
+        for (int f = 0; f < 4; ++f) {
+            char x[32], y[32];
+            std::snprintf(x, sizeof x, "frames/frame_%04d.png", f);
+            std::snprintf(y, sizeof y, "frames/frame_%04d.png", f + 1);
+            sum += compare_images(read_image((out / x).string()), read_image((out / y).string()),
+                                  {})
+                       .rmse;
+        }
+        return sum / 4;
+    };
+    EXPECT_LT(mean_rmse(a), mean_rmse(b));
     // Both meet the target at every time.
     for (const auto* rep : {&ra, &rb})
         for (const auto& e : (*rep)["time"]["frames"])
