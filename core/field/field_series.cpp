@@ -74,7 +74,8 @@ bool natural_less(const std::string& a, const std::string& b) {
             j = je;
             continue;
         }
-        if (a[i] != b[j]) return static_cast<unsigned char>(a[i]) < static_cast<unsigned char>(b[j]);
+        if (a[i] != b[j])
+            return static_cast<unsigned char>(a[i]) < static_cast<unsigned char>(b[j]);
         ++i;
         ++j;
     }
@@ -220,8 +221,8 @@ std::vector<SeriesStep> find_series_steps(const SeriesSource& s, const std::stri
             }
             const std::vector<std::string> files = expand_series_glob(pattern);
             for (std::size_t i = 0; i < files.size(); ++i) {
-                const std::string shown = confined ? fs::path(files[i]).filename().string()
-                                                   : files[i];
+                const std::string shown =
+                    confined ? fs::path(files[i]).filename().string() : files[i];
                 steps.push_back({confined ? located(shown, s.pattern) : files[i], double(i)});
             }
             break;
@@ -241,8 +242,10 @@ std::vector<SeriesStep> find_series_steps(const SeriesSource& s, const std::stri
                 std::string list;
                 for (const std::string& n : timed) list += (list.empty() ? "" : ", ") + n;
                 throw Error(ErrorKind::InvalidArgument, s.pattern,
-                            "builtin:" + b.name + " has no time parameter t; a builtin series "
-                            "varies t of: " + list);
+                            "builtin:" + b.name +
+                                " has no time parameter t; a builtin series "
+                                "varies t of: " +
+                                list);
             }
             if (b.params.count("t")) {
                 throw Error(ErrorKind::InvalidArgument, s.pattern,
@@ -268,8 +271,8 @@ std::vector<SeriesStep> find_series_steps(const SeriesSource& s, const std::stri
         if (!(steps[i].time > steps[i - 1].time)) {
             throw Error(ErrorKind::InvalidArgument, "times",
                         "times[" + std::to_string(i) + "] = " + num(steps[i].time) +
-                            " is not after times[" + std::to_string(i - 1) + "] = " +
-                            num(steps[i - 1].time) + ": the steps' times must increase");
+                            " is not after times[" + std::to_string(i - 1) +
+                            "] = " + num(steps[i - 1].time) + ": the steps' times must increase");
         }
     }
     return steps;
@@ -374,9 +377,9 @@ const VectorField& FieldSeries::step(std::size_t i, std::optional<std::size_t> k
 StepInterval FieldSeries::interval_at(double t) const {
     const TimeRange r = time_range();
     if (!r.contains(t))
-        throw Error(ErrorKind::InvalidArgument, "time",
-                    num(t) + " is outside the series' times [" + num(r.begin) + ", " +
-                        num(r.end) + "]");
+        throw Error(
+            ErrorKind::InvalidArgument, "time",
+            num(t) + " is outside the series' times [" + num(r.begin) + ", " + num(r.end) + "]");
     if (steps_.size() == 1) return {0, 0, 0};
     // The last step at or before t, but never the last step itself (its interval ends there).
     const auto it = std::upper_bound(steps_.begin(), steps_.end(), t,
@@ -438,8 +441,9 @@ TimeRange FieldSeries::time_range() const { return {steps_.front().time, steps_.
 
 Box FieldSeries::bounds() const {
     // As VectorField::bounds computes it, to the bit.
-    return {origin_, {origin_.x + (dims_.x - 1) * spacing_.x, origin_.y + (dims_.y - 1) * spacing_.y,
-                      origin_.z + (dims_.z - 1) * spacing_.z}};
+    return {origin_,
+            {origin_.x + (dims_.x - 1) * spacing_.x, origin_.y + (dims_.y - 1) * spacing_.y,
+             origin_.z + (dims_.z - 1) * spacing_.z}};
 }
 
 std::vector<double> FieldSeries::time_knots() const {

@@ -55,7 +55,8 @@ class SeriesFiles : public ScratchDirTest {};
 
 TEST_F(SeriesFiles, GlobOfTenStepsIsReadInNumericOrder) {
     // flow_2 ... flow_11: lexically flow_10 and flow_11 would come before flow_2.
-    for (int n = 2; n <= 11; ++n) write_uniform_vti((dir_ / ("flow_" + std::to_string(n) + ".vti")).string(), float(n));
+    for (int n = 2; n <= 11; ++n)
+        write_uniform_vti((dir_ / ("flow_" + std::to_string(n) + ".vti")).string(), float(n));
     write_uniform_vti((dir_ / "other_1.vti").string(), 99);
     const std::string pattern = (dir_ / "flow_*.vti").string();
     SeriesSource src{SeriesKind::Glob, pattern, {}, {}};
@@ -75,11 +76,13 @@ TEST_F(SeriesFiles, GlobOfTenStepsIsReadInNumericOrder) {
 }
 
 TEST_F(SeriesFiles, GlobErrors) {
-    EXPECT_NE(message_of([&] { expand_series_glob((dir_ / "nothing_*.vti").string()); })
-                  .find("matches no file"),
+    EXPECT_NE(message_of([&] {
+                  expand_series_glob((dir_ / "nothing_*.vti").string());
+              }).find("matches no file"),
               std::string::npos);
-    EXPECT_NE(message_of([&] { expand_series_glob((dir_ / "*" / "a.vti").string()); })
-                  .find("only in the file name"),
+    EXPECT_NE(message_of([&] {
+                  expand_series_glob((dir_ / "*" / "a.vti").string());
+              }).find("only in the file name"),
               std::string::npos);
 }
 
@@ -108,8 +111,9 @@ TEST_F(SeriesFiles, PvdTimestepsAreTheTimesSortedAsParaViewSortsThem) {
     // Linear in time: at 1.25, halfway between a (1) and b (2).
     EXPECT_FLOAT_EQ(series.field_at(1.25).at(2, 2, 2).x, 1.5f);
     // The .pvd gives the times; times alongside it is a mistake.
-    EXPECT_NE(message_of([&] { find_series_steps({SeriesKind::Pvd, pvd, {}, {0, 1, 2}}); })
-                  .find("a .pvd gives its steps' times"),
+    EXPECT_NE(message_of([&] {
+                  find_series_steps({SeriesKind::Pvd, pvd, {}, {0, 1, 2}});
+              }).find("a .pvd gives its steps' times"),
               std::string::npos);
 }
 
@@ -129,9 +133,10 @@ TEST_F(SeriesFiles, PvdErrorsNameTheByte) {
 <DataSet timestep="0" file="../a.vti"/></Collection></VTKFile>)");
     const std::string m3 = message_of([&] { read_pvd(up); });
     EXPECT_NE(m3.find("dataset '../a.vti' leaves the folder"), std::string::npos) << m3;
-    const std::string abs = write("abs.pvd", "<VTKFile type=\"Collection\"><Collection>"
-                                             "<DataSet timestep=\"0\" file=\"/etc/passwd\"/>"
-                                             "</Collection></VTKFile>");
+    const std::string abs = write("abs.pvd",
+                                  "<VTKFile type=\"Collection\"><Collection>"
+                                  "<DataSet timestep=\"0\" file=\"/etc/passwd\"/>"
+                                  "</Collection></VTKFile>");
     EXPECT_NE(message_of([&] { read_pvd(abs); }).find("is an absolute path"), std::string::npos);
     const std::string notime = write("notime.pvd", R"(<VTKFile type="Collection"><Collection>
 <DataSet file="a.vti"/></Collection></VTKFile>)");
@@ -168,17 +173,21 @@ TEST_F(SeriesFiles, ListTimesMustMatchAndIncrease) {
     write_uniform_vti((dir_ / "b.vti").string(), 2);
     const std::string a = (dir_ / "a.vti").string(), b = (dir_ / "b.vti").string();
     EXPECT_EQ(find_series_steps({SeriesKind::List, "", {a, b}, {3, 4}})[1].time, 4);
-    EXPECT_NE(message_of([&] { find_series_steps({SeriesKind::List, "", {a, b}, {4, 3}}); })
-                  .find("times[1] = 3 is not after times[0] = 4"),
+    EXPECT_NE(message_of([&] {
+                  find_series_steps({SeriesKind::List, "", {a, b}, {4, 3}});
+              }).find("times[1] = 3 is not after times[0] = 4"),
               std::string::npos);
-    EXPECT_NE(message_of([&] { find_series_steps({SeriesKind::List, "", {a, b}, {1, 1}}); })
-                  .find("is not after"),
+    EXPECT_NE(message_of([&] {
+                  find_series_steps({SeriesKind::List, "", {a, b}, {1, 1}});
+              }).find("is not after"),
               std::string::npos);
-    EXPECT_NE(message_of([&] { find_series_steps({SeriesKind::List, "", {a, b}, {1}}); })
-                  .find("1 times for 2 steps"),
+    EXPECT_NE(message_of([&] {
+                  find_series_steps({SeriesKind::List, "", {a, b}, {1}});
+              }).find("1 times for 2 steps"),
               std::string::npos);
-    const std::string m =
-        message_of([&] { find_series_steps({SeriesKind::List, "", {a, (dir_ / "c.vti").string()}, {}}); });
+    const std::string m = message_of([&] {
+        find_series_steps({SeriesKind::List, "", {a, (dir_ / "c.vti").string()}, {}});
+    });
     EXPECT_NE(m.find("series step 1"), std::string::npos) << m;
     EXPECT_NE(m.find("no such file"), std::string::npos) << m;
 }
@@ -190,31 +199,37 @@ TEST_F(SeriesFiles, ConfinedToAFolderNamesOnlyFilesInIt) {
     write_uniform_vti((dir_ / "secret.vti").string(), 3);
     const std::string job = (dir_ / "job").string();
     EXPECT_EQ(find_series_steps({SeriesKind::Glob, "flow_*.vti", {}, {}}, job).size(), 2u);
-    EXPECT_NE(message_of([&] { find_series_steps({SeriesKind::Glob, "../*.vti", {}, {}}, job); })
-                  .find("without folders"),
+    EXPECT_NE(message_of([&] {
+                  find_series_steps({SeriesKind::Glob, "../*.vti", {}, {}}, job);
+              }).find("without folders"),
               std::string::npos);
     EXPECT_NE(
-        message_of([&] { find_series_steps({SeriesKind::List, "", {"flow_1.vti", "../secret.vti"}, {}}, job); })
-            .find("leaves the folder"),
+        message_of([&] {
+            find_series_steps({SeriesKind::List, "", {"flow_1.vti", "../secret.vti"}, {}}, job);
+        }).find("leaves the folder"),
         std::string::npos);
-    EXPECT_NE(message_of([&] {
-                  find_series_steps({SeriesKind::List, "", {(dir_ / "secret.vti").string()}, {}}, job);
-              }).find("is an absolute path"),
-              std::string::npos);
+    EXPECT_NE(
+        message_of([&] {
+            find_series_steps({SeriesKind::List, "", {(dir_ / "secret.vti").string()}, {}}, job);
+        }).find("is an absolute path"),
+        std::string::npos);
     // A link inside the folder that leads out of it, found by the glob or named.
     fs::create_symlink(dir_ / "secret.vti", dir_ / "job" / "flow_3.vti");
-    EXPECT_NE(message_of([&] { find_series_steps({SeriesKind::Glob, "flow_*.vti", {}, {}}, job); })
-                  .find("leads outside the folder through a link"),
+    EXPECT_NE(message_of([&] {
+                  find_series_steps({SeriesKind::Glob, "flow_*.vti", {}, {}}, job);
+              }).find("leads outside the folder through a link"),
               std::string::npos);
     // A .pvd in the folder whose dataset lies outside it.
     std::ofstream(dir_ / "job" / "run.pvd")
         << R"(<VTKFile type="Collection"><Collection><DataSet timestep="0" file="../secret.vti"/>
 </Collection></VTKFile>)";
-    EXPECT_NE(message_of([&] { find_series_steps({SeriesKind::Pvd, "run.pvd", {}, {}}, job); })
-                  .find("leaves the folder"),
+    EXPECT_NE(message_of([&] {
+                  find_series_steps({SeriesKind::Pvd, "run.pvd", {}, {}}, job);
+              }).find("leaves the folder"),
               std::string::npos);
-    EXPECT_NE(message_of([&] { find_series_steps({SeriesKind::Pvd, "../run.pvd", {}, {}}, job); })
-                  .find("leaves the folder"),
+    EXPECT_NE(message_of([&] {
+                  find_series_steps({SeriesKind::Pvd, "../run.pvd", {}, {}}, job);
+              }).find("leaves the folder"),
               std::string::npos);
 }
 
@@ -239,19 +254,23 @@ TEST(BuiltinSeries, TornadoAtSeveralTimesIsLinearBetweenSteps) {
     FieldSeries four(steps, {}, 4);
     EXPECT_EQ(four.field_at(1.25).data(), mid.data());
 
-    EXPECT_NE(message_of([] { find_series_steps({SeriesKind::Builtin, "builtin:abc:8", {}, {0, 1}}); })
-                  .find("has no time parameter t"),
+    EXPECT_NE(message_of([] {
+                  find_series_steps({SeriesKind::Builtin, "builtin:abc:8", {}, {0, 1}});
+              }).find("has no time parameter t"),
               std::string::npos);
-    EXPECT_NE(message_of([] { find_series_steps({SeriesKind::Builtin, "builtin:tornado:8:t=1", {}, {0, 1}}); })
-                  .find("sets t"),
+    EXPECT_NE(message_of([] {
+                  find_series_steps({SeriesKind::Builtin, "builtin:tornado:8:t=1", {}, {0, 1}});
+              }).find("sets t"),
               std::string::npos);
-    EXPECT_NE(message_of([] { find_series_steps({SeriesKind::Builtin, "builtin:tornado:8", {}, {}}); })
-                  .find("needs times"),
+    EXPECT_NE(message_of([] {
+                  find_series_steps({SeriesKind::Builtin, "builtin:tornado:8", {}, {}});
+              }).find("needs times"),
               std::string::npos);
 }
 
 TEST(BuiltinSeries, AtMostTwoStepsAreReadAndOnlyWhenNeeded) {
-    const auto steps = find_series_steps({SeriesKind::Builtin, "builtin:tornado:8", {}, {0, 1, 2, 3}});
+    const auto steps =
+        find_series_steps({SeriesKind::Builtin, "builtin:tornado:8", {}, {0, 1, 2, 3}});
     FieldSeries series(steps, {}, 1);
     EXPECT_EQ(series.reads(), 4u);  // the scan: each step once
     series.field_at(2.5);           // steps 2 and 3: the scan left them held

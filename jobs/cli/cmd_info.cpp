@@ -66,11 +66,12 @@ int info_series(const Args& args, const SeriesSource& source) {
         auto& js = j["series"] = nlohmann::ordered_json::array();
         for (std::size_t i = 0; i < steps.size(); ++i) {
             const FieldStats& st = series.info(i).stats;
-            js.push_back({{"source", steps[i].source},
-                          {"time", steps[i].time},
-                          {"speed", {{"min", st.min_speed}, {"max", st.max_speed}, {"mean", st.mean_speed}}},
-                          {"invalid_samples", st.invalid_count},
-                          {"notes", series.info(i).notes}});
+            js.push_back(
+                {{"source", steps[i].source},
+                 {"time", steps[i].time},
+                 {"speed", {{"min", st.min_speed}, {"max", st.max_speed}, {"mean", st.mean_speed}}},
+                 {"invalid_samples", st.invalid_count},
+                 {"notes", series.info(i).notes}});
         }
         j["times"] = {{"first", steps.front().time}, {"last", steps.back().time}};
         j["dims"] = {d.x, d.y, d.z};

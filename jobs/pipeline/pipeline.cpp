@@ -667,7 +667,8 @@ void plan_stages(PipelineRun& r) {
 // process still writing (another task of the same job, maybe on another host, writes into the
 // same folders): is_abandoned_temporary.
 void remove_stale_temporaries(const fs::path& out) {
-    for (const fs::path& d : {out, out / "frames", out / "lines", out / "coherence", out / "trace"}) {
+    for (const fs::path& d :
+         {out, out / "frames", out / "lines", out / "coherence", out / "trace"}) {
         std::error_code ec;
         for (const auto& e : fs::directory_iterator(d, ec))
             if (is_abandoned_temporary(e.path().string())) fs::remove(e.path(), ec);
@@ -693,10 +694,9 @@ void open_series(PipelineRun& r, const ReadOptions& ro) {
         throw_spec_errors(resolve_field_series(&spec), "spec");
     }
     const std::size_t n = spec.field.steps.size();
-    r.series = std::make_unique<FieldSeries>(spec.field.steps, ro, r.options.threads, r.control,
-                                             [&](std::size_t i) {
-                                                 r.report("field", double(i + 1) / double(n + 1));
-                                             });
+    r.series = std::make_unique<FieldSeries>(
+        spec.field.steps, ro, r.options.threads, r.control,
+        [&](std::size_t i) { r.report("field", double(i + 1) / double(n + 1)); });
     for (const SeriesStep& st : spec.field.steps) {
         FieldSpec one = spec.field;
         one.series = {};
@@ -709,11 +709,11 @@ void open_series(PipelineRun& r, const ReadOptions& ro) {
 void stage_field(PipelineRun& r) {
     RenderSpec& spec = r.spec;
     const bool series = spec.field.is_series();
-    r.stage("field", true,
-            series ? "every stage needs the domain; every step of the series read once to check "
-                     "its grid"
-                   : "every stage needs the domain",
-            [&] {
+    const std::string why =
+        series ? "every stage needs the domain; every step of the series read once to check its "
+                 "grid"
+               : "every stage needs the domain";
+    r.stage("field", true, why, [&] {
         ReadOptions ro;
         ro.memory_limit = std::min(spec.field.max_memory, r.options.memory_limit);
         ro.array_name = spec.field.array;
@@ -1252,9 +1252,8 @@ void write_report(PipelineRun& r) {
         auto& tj = j["time"] = nlohmann::ordered_json::object();
         auto& steps = tj["steps"] = nlohmann::ordered_json::array();
         for (const SeriesStep& st : spec.field.steps) {
-            const std::string name = is_builtin_name(st.source)
-                                         ? st.source
-                                         : fs::path(st.source).filename().string();
+            const std::string name =
+                is_builtin_name(st.source) ? st.source : fs::path(st.source).filename().string();
             steps.push_back({{"source", name}, {"time", st.time}});
         }
         tj["steps_read"] = r.series->reads();
@@ -1351,7 +1350,6 @@ void write_report(PipelineRun& r) {
     if (options.report_path.empty()) result.files.push_back("report.json");
 }
 
-
 // --- time animations -------------------------------------------------------------------------
 
 std::string time_text(double t) {
@@ -1368,10 +1366,10 @@ void field_at_time(PipelineRun& r, double t) {
     if (r.field_time && *r.field_time == t) return;
     const std::string lo = std::to_string(iv.lo), hi = std::to_string(iv.hi);
     const std::string why = iv.lo == iv.hi || iv.weight == 0 ? "step " + lo
-                            : iv.weight == 1                 ? "step " + hi
-                                                             : "steps " + lo + " and " + hi +
-                                                   ", linear in time (weight " +
-                                                   time_text(iv.weight) + ")";
+                            : iv.weight == 1
+                                ? "step " + hi
+                                : "steps " + lo + " and " + hi + ", linear in time (weight " +
+                                      time_text(iv.weight) + ")";
     r.stage("field", true, why, [&] {
         r.field = VectorField();  // two steps and one field at a time
         VectorField f = r.series->field_at(t);
@@ -1471,8 +1469,8 @@ void write_time_collections(PipelineRun& r) {
                  "<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n"
                  "  <Collection>\n";
             for (const auto& [t, file] : it->second)
-                o << "    <DataSet timestep=\"" << time_text(t) << "\" group=\"\" part=\"0\" file=\""
-                  << file << "\"/>\n";
+                o << "    <DataSet timestep=\"" << time_text(t)
+                  << "\" group=\"\" part=\"0\" file=\"" << file << "\"/>\n";
             o << "  </Collection>\n</VTKFile>\n";
         });
         r.result.files.push_back(name);

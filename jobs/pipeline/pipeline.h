@@ -21,8 +21,8 @@ class GlContext;
 
 struct PipelineProgress {
     std::string stage;
-    double fraction = 0;      // of that stage, in [0, 1]
-    double eta_seconds = -1;  // for that stage; -1 when unknown
+    double fraction = 0;         // of that stage, in [0, 1]
+    double eta_seconds = -1;     // for that stage; -1 when unknown
     std::optional<double> time;  // a time animation's stages: the frame time they work at
 };
 

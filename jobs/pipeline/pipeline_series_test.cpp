@@ -29,8 +29,8 @@ namespace {
 namespace fs = std::filesystem;
 
 fs::path scratch(const std::string& name) {
-    const fs::path d = fs::temp_directory_path() /
-                       ("tracevol_series_" + name + "_" + std::to_string(::getpid()));
+    const fs::path d =
+        fs::temp_directory_path() / ("tracevol_series_" + name + "_" + std::to_string(::getpid()));
     fs::remove_all(d);
     fs::create_directories(d);
     return d;
@@ -194,7 +194,8 @@ void write_tornado_vti(const fs::path& path, double t, int n) {
 TEST(TimeAnimation, VtiFilesAndTheirPvdDrawWhatTheBuiltinSeriesDraws) {
     const fs::path dir = scratch("vti");
     fs::create_directories(dir / "data");
-    for (int t : {0, 10, 20}) write_tornado_vti(dir / "data" / ("tornado_" + std::to_string(t) + ".vti"), t, 20);
+    for (int t : {0, 10, 20})
+        write_tornado_vti(dir / "data" / ("tornado_" + std::to_string(t) + ".vti"), t, 20);
     std::ofstream(dir / "data" / "run.pvd") << R"(<?xml version="1.0"?>
 <VTKFile type="Collection" version="0.1">
   <Collection>
@@ -277,7 +278,8 @@ TEST(TimeAnimation, TemporalSeedingChangesFewerLinesThanIndependent) {
     render(independent, b);
     auto changed = [](const nlohmann::json& rep) {
         int n = 0;
-        for (const auto& e : rep["time"]["frames"]) n += e["added"].get<int>() + e["dropped"].get<int>();
+        for (const auto& e : rep["time"]["frames"])
+            n += e["added"].get<int>() + e["dropped"].get<int>();
         return n;
     };
     const nlohmann::json ra = report_of(a), rb = report_of(b);
@@ -289,9 +291,9 @@ TEST(TimeAnimation, TemporalSeedingChangesFewerLinesThanIndependent) {
             char x[32], y[32];
             std::snprintf(x, sizeof x, "frames/frame_%04d.png", f);
             std::snprintf(y, sizeof y, "frames/frame_%04d.png", f + 1);
-            sum += compare_images(read_image((out / x).string()), read_image((out / y).string()),
-                                  {})
-                       .rmse;
+            sum +=
+                compare_images(read_image((out / x).string()), read_image((out / y).string()), {})
+                    .rmse;
         }
         return sum / 4;
     };
@@ -309,7 +311,8 @@ TEST(TimeAnimation, EachTimesLinesAreCachedByItsStepsContent) {
     const fs::path out = scratch("cache_out"), cache = scratch("cache_dir");
     render(spec, out, 2, PipelinePart::All, std::nullopt, cache.string());
     const std::string first = bytes_of(out / "frames/frame_0003.png");
-    const PipelineResult again = render(spec, out, 2, PipelinePart::All, std::nullopt, cache.string());
+    const PipelineResult again =
+        render(spec, out, 2, PipelinePart::All, std::nullopt, cache.string());
     int cached_lines = 0, lines = 0;
     for (const StageReport& s : again.stages) {
         if (s.name != "lines") continue;
@@ -340,8 +343,9 @@ TEST(TimeAnimation, TheMemoryEstimateCountsTwoStepsAndTheFieldAtTheFramesTime) {
 
 TEST(TimeAnimation, TheOrbitAndTheLOffsetCombineWithTime) {
     std::string text = kTornadoTimes;
-    text.replace(text.find("\"frames_per_step\": 2"), 20,
-                 "\"frames_per_step\": 1, \"orbit_deg_per_frame\": 30, \"l_offset_per_frame\": 0.1");
+    text.replace(
+        text.find("\"frames_per_step\": 2"), 20,
+        "\"frames_per_step\": 1, \"orbit_deg_per_frame\": 30, \"l_offset_per_frame\": 0.1");
     const RenderSpec spec = spec_of(text);
     ASSERT_EQ(spec.animation.frames, 3);
     const fs::path out = scratch("orbit");

@@ -1065,15 +1065,17 @@ SubmitResult JobService::submit(const SubmitRequest& req) try {
     const bool uploaded = !field_path.empty();
     // A series of files names the files uploaded with it ('series' parts); a builtin series
     // needs none.
-    const bool file_series = spec.field.is_series() && spec.field.series.kind != SeriesKind::Builtin;
+    const bool file_series =
+        spec.field.is_series() && spec.field.series.kind != SeriesKind::Builtin;
     if (!req.series.empty() && !file_series)
-        errors.push_back({"/field", "the request uploads a series ('series' parts); name its files "
-                                    "in field.series"});
+        errors.push_back({"/field",
+                          "the request uploads a series ('series' parts); name its files "
+                          "in field.series"});
     if (file_series && (uploaded || req.series.empty()))
-        errors.push_back({"/field/series",
-                          uploaded ? "upload a series' files as 'series' parts, not as 'field'"
-                                   : "names files; upload each as a 'series' part of a "
-                                     "multipart/form-data request"});
+        errors.push_back(
+            {"/field/series", uploaded ? "upload a series' files as 'series' parts, not as 'field'"
+                                       : "names files; upload each as a 'series' part of a "
+                                         "multipart/form-data request"});
     if (file_series && s.options.executor == Executor::Slurm)
         errors.push_back({"/field/series",
                           "this server runs its jobs through Slurm, which does not take an "

@@ -633,7 +633,7 @@ const Names<LinesSource> kLinesSources = {{"automatic", LinesSource::Automatic},
                                           {"seeds", LinesSource::Seeds},
                                           {"file", LinesSource::File}};
 const Names<TemporalSeeding> kTemporal = {{"coherent", TemporalSeeding::Coherent},
-                                           {"independent", TemporalSeeding::Independent}};
+                                          {"independent", TemporalSeeding::Independent}};
 const Names<InitialLines> kInitial = {{"centre", InitialLines::Centre},
                                       {"center", InitialLines::Centre},
                                       {"seeds", InitialLines::Seeds},
@@ -775,8 +775,7 @@ void check_series(Checker& c, const Json& v, const std::string& ptr, SeriesSourc
         return;
     }
     if (!v.is_array() || v.empty() || v.size() > 100000) {
-        c.error(ptr,
-                "expected a glob, a .pvd or a list of 1 to 100000 files, got " + describe(v));
+        c.error(ptr, "expected a glob, a .pvd or a list of 1 to 100000 files, got " + describe(v));
         return;
     }
     SeriesSource list{SeriesKind::List, "", {}, {}};
@@ -841,9 +840,9 @@ void check_field(Checker& c, const Json* v, FieldSpec* f) {
             if (std::find(timed.begin(), timed.end(), b.name) == timed.end()) {
                 std::string list;
                 for (const std::string& n : timed) list += (list.empty() ? "" : ", ") + n;
-                c.error(tptr, "builtin:" + b.name +
-                                  " has no time parameter t; a builtin series varies t of: " +
-                                  list);
+                c.error(tptr,
+                        "builtin:" + b.name +
+                            " has no time parameter t; a builtin series varies t of: " + list);
             } else if (b.params.count("t")) {
                 c.error(o.at("source"), "sets t, which field.times gives each step");
             }
@@ -851,8 +850,9 @@ void check_field(Checker& c, const Json* v, FieldSpec* f) {
             // check_field_source reported it
         }
     } else if (f->series.kind == SeriesKind::Pvd) {
-        c.error(tptr, "a .pvd gives its steps' times (timestep); times is for files that carry "
-                      "none");
+        c.error(tptr,
+                "a .pvd gives its steps' times (timestep); times is for files that carry "
+                "none");
     } else if (f->is_series()) {
         f->series.times = times;
         if (f->series.kind == SeriesKind::List && !times.empty() &&
@@ -861,8 +861,9 @@ void check_field(Checker& c, const Json* v, FieldSpec* f) {
                               std::to_string(f->series.files.size()) +
                               " files: give one time per step");
     } else if (!series) {
-        c.error(tptr, "has no effect on one field: times is for a series (field.series, or a "
-                      "builtin source with a time parameter)");
+        c.error(tptr,
+                "has no effect on one field: times is for a series (field.series, or a "
+                "builtin source with a time parameter)");
     }
 }
 
@@ -1384,8 +1385,8 @@ void check_animation(Checker& c, const Json* v, AnimationSpec* a) {
             if (!r.has("to")) c.error(r.at("to"), "missing: the time of the last frame");
             r.finish();
             if (from && to && !(a->time_to > a->time_from))
-                c.error(r.at("to"), num(a->time_to) + " is not after from (" +
-                                        num(a->time_from) + ")");
+                c.error(r.at("to"),
+                        num(a->time_to) + " is not after from (" + num(a->time_from) + ")");
             a->time = TimeMode::Range;
         } else {
             c.error(tptr, "expected \"steps\" or {\"from\": T0, \"to\": T1}, got " + describe(*t));

@@ -62,8 +62,7 @@ std::vector<SpecError> resolve_field_series(RenderSpec* spec, const std::string&
 // JSON pointer: "steps" gives frames_per_step frames per step interval and the last step; a
 // range cuts [from, to] at the step times inside it the same way, or spaces `frames` evenly.
 std::vector<double> animation_frame_times(const AnimationSpec& a,
-                                          const std::vector<double>& step_times,
-                                          SpecError* error);
+                                          const std::vector<double>& step_times, SpecError* error);
 
 // Prefixes relative file paths in the spec with base_dir (a spec's paths are relative to
 // where the spec lives, not to the working directory). Builtin field names are left alone.

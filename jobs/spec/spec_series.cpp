@@ -31,8 +31,7 @@ std::vector<double> frames_between(const std::vector<double>& knots, int n) {
 }  // namespace
 
 std::vector<double> animation_frame_times(const AnimationSpec& a,
-                                          const std::vector<double>& step_times,
-                                          SpecError* error) {
+                                          const std::vector<double>& step_times, SpecError* error) {
     if (a.time == TimeMode::None || step_times.empty()) return {};
     if (a.time == TimeMode::Steps) return frames_between(step_times, a.frames_per_step);
     const double lo = step_times.front(), hi = step_times.back();
@@ -53,8 +52,9 @@ std::vector<double> animation_frame_times(const AnimationSpec& a,
     if (a.frames_given) {
         std::vector<double> t;
         for (int f = 0; f < a.frames; ++f)
-            t.push_back(a.frames == 1 ? a.time_from
-                                      : a.time_from + (a.time_to - a.time_from) * f / (a.frames - 1));
+            t.push_back(a.frames == 1
+                            ? a.time_from
+                            : a.time_from + (a.time_to - a.time_from) * f / (a.frames - 1));
         return t;
     }
     std::vector<double> knots{a.time_from};
@@ -73,7 +73,7 @@ std::vector<SpecError> resolve_field_series(RenderSpec* spec, const std::string&
         } catch (const Error& e) {
             // Times belong to /field/times; a name, a file or a .pvd to the series.
             const bool times = e.context() == "times";
-            const std::string ptr = times                                   ? "/field/times"
+            const std::string ptr = times                                  ? "/field/times"
                                     : f.series.kind == SeriesKind::Builtin ? "/field/source"
                                                                            : "/field/series";
             return {{ptr, times ? e.message() : e.what()}};

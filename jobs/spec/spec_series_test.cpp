@@ -81,8 +81,9 @@ TEST(SpecSeries, BadSeriesKeysNameTheirPointer) {
     EXPECT_EQ(only_error(R"({"version": 1, "field": {"series": ["a.vti", "b.png"]}})")
                   .rfind("/field/series/1: \"b.png\" is neither builtin:NAME nor a file", 0),
               0u);
-    EXPECT_EQ(only_error(R"({"version": 1, "field": {"series": "f_*.txt"}})").rfind("/field/series:", 0),
-              0u);
+    EXPECT_EQ(
+        only_error(R"({"version": 1, "field": {"series": "f_*.txt"}})").rfind("/field/series:", 0),
+        0u);
     EXPECT_EQ(only_error(R"({"version": 1, "field": {"series": ["a.vti", "b.vti"],
         "times": [0, 1, 2]}})"),
               "/field/times: 3 times for 2 files: give one time per step");
@@ -96,11 +97,12 @@ TEST(SpecSeries, BadSeriesKeysNameTheirPointer) {
     EXPECT_EQ(only_error(R"({"version": 1, "field": {"source": "a.vti", "times": [0, 1]}})"),
               "/field/times: has no effect on one field: times is for a series (field.series, "
               "or a builtin source with a time parameter)");
-    EXPECT_EQ(only_error(R"({"version": 1, "field": {"source": "builtin:abc:16", "times": [0, 1]}})")
-                  .rfind("/field/times: builtin:abc has no time parameter t; a builtin series "
-                         "varies t of: tornado",
-                         0),
-              0u);
+    EXPECT_EQ(
+        only_error(R"({"version": 1, "field": {"source": "builtin:abc:16", "times": [0, 1]}})")
+            .rfind("/field/times: builtin:abc has no time parameter t; a builtin series "
+                   "varies t of: tornado",
+                   0),
+        0u);
     EXPECT_EQ(only_error(R"({"version": 1, "field": {"source": "builtin:tornado:16:t=2",
         "times": [0, 1]}})"),
               "/field/source: sets t, which field.times gives each step");
@@ -124,14 +126,16 @@ TEST(SpecSeries, BadTimeAnimationKeysNameTheirPointer) {
     EXPECT_EQ(only_error("{\"version\": 1, " + series +
                          ", \"animation\": {\"time\": {\"from\": 5, \"to\": 5}}}"),
               "/animation/time/to: 5 is not after from (5)");
-    EXPECT_EQ(only_error("{\"version\": 1, " + series + ", \"animation\": {\"time\": {\"from\": 1}}}"),
-              "/animation/time/to: missing: the time of the last frame");
+    EXPECT_EQ(
+        only_error("{\"version\": 1, " + series + ", \"animation\": {\"time\": {\"from\": 1}}}"),
+        "/animation/time/to: missing: the time of the last frame");
     EXPECT_EQ(only_error("{\"version\": 1, " + series + ", \"animation\": {\"time\": \"all\"}}"),
               "/animation/time: expected \"steps\" or {\"from\": T0, \"to\": T1}, got \"all\"");
     EXPECT_EQ(only_error(R"({"version": 1, "animation": {"frames_per_step": 2}})"),
               "/animation/frames_per_step: has no effect without animation.time");
-    EXPECT_EQ(only_error("{\"version\": 1, " + series + ", \"lines\": {\"temporal\": \"independent\"}}"),
-              "/lines/temporal: has no effect without animation.time");
+    EXPECT_EQ(
+        only_error("{\"version\": 1, " + series + ", \"lines\": {\"temporal\": \"independent\"}}"),
+        "/lines/temporal: has no effect without animation.time");
     EXPECT_EQ(only_error("{\"version\": 1, " + series +
                          ", \"lines\": {\"source\": \"seeds\", \"seeds\": [[0.5, 0.5, 0.5]], "
                          "\"temporal\": \"coherent\"}, \"animation\": {\"time\": \"steps\"}}"),
@@ -174,10 +178,12 @@ TEST(SpecSeries, FrameTimesOfARange) {
 }
 
 TEST(SpecSeries, AGlobIsFoundBesideTheSpecInNumericOrder) {
-    const fs::path dir = fs::temp_directory_path() / ("tracevol_spec_series_" + std::to_string(::getpid()));
+    const fs::path dir =
+        fs::temp_directory_path() / ("tracevol_spec_series_" + std::to_string(::getpid()));
     fs::remove_all(dir);
     fs::create_directories(dir / "data");
-    for (int n : {2, 3, 10}) std::ofstream(dir / "data" / ("flow_" + std::to_string(n) + ".vti")) << "x";
+    for (int n : {2, 3, 10})
+        std::ofstream(dir / "data" / ("flow_" + std::to_string(n) + ".vti")) << "x";
     std::ofstream(dir / "spec.json") << R"({"version": 1, "field": {"series": "data/flow_*.vti",
         "times": [0, 0.5, 4]}, "animation": {"time": "steps"}})";
     const RenderSpec s = read_render_spec((dir / "spec.json").string());

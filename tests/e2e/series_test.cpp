@@ -96,7 +96,8 @@ TEST(SeriesCli, RenderATimeAnimationOfAGlobAndRefuseAStepOnAnotherGrid) {
     ASSERT_EQ(report["time"]["frames"].size(), 5u);
     EXPECT_EQ(report["time"]["steps"][2]["source"], "flow_4.vti");
     for (int f = 0; f < 5; ++f)
-        EXPECT_TRUE(fs::exists(dir / "out" / "frames" / ("frame_000" + std::to_string(f) + ".png")));
+        EXPECT_TRUE(
+            fs::exists(dir / "out" / "frames" / ("frame_000" + std::to_string(f) + ".png")));
     EXPECT_NE(slurp(dir / "out/frames/frame_0001.png"), slurp(dir / "out/frames/frame_0002.png"));
     // validate resolves the series too, and prints the frames' count.
     const Result v = tracevol("validate " + (dir / "spec.json").string());

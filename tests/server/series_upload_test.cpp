@@ -90,12 +90,11 @@ TEST_F(SeriesUpload, AGlobOfUploadedStepsRendersInNumericOrder) {
     const std::string pvd = R"(<VTKFile type="Collection"><Collection>
 <DataSet timestep="0" file="flow_1.nrrd"/><DataSet timestep="0.5" file="flow_2.nrrd"/>
 </Collection></VTKFile>)";
-    const auto p = c.Post(
-        "/v1/jobs", items(R"({"version": 1, "field": {"series": "run.pvd"},
+    const auto p = c.Post("/v1/jobs", items(R"({"version": 1, "field": {"series": "run.pvd"},
             "lines": {"source": "seeds", "seeds": [[0.2, 0.5, 0.5]]},
             "animation": {"time": "steps", "frames_per_step": 2},
             "output": {"png": false, "lines_vtk": true}})",
-                          {{"series", pvd, "run.pvd", "application/xml"}}));
+                                            {{"series", pvd, "run.pvd", "application/xml"}}));
     ASSERT_TRUE(p);
     ASSERT_EQ(p->status, 202) << p->body;
     const json pj = wait_state(c, json::parse(p->body)["id"], {"succeeded", "failed"});
@@ -124,10 +123,13 @@ TEST_F(SeriesUpload, NamesThatLeaveTheJobsFolderAreRefused) {
         refused(c, items(spec_with("[\"" + (dir_ / "secret.nrrd").string() + "\"]")), "bad_spec");
     EXPECT_NE(abs.find("is an absolute path"), std::string::npos) << abs;
     // A .pvd whose datasets lie outside the job's folder.
-    for (const std::string& target : {std::string("../secret.nrrd"), (dir_ / "secret.nrrd").string()}) {
+    for (const std::string& target :
+         {std::string("../secret.nrrd"), (dir_ / "secret.nrrd").string()}) {
         SCOPED_TRACE(target);
-        const std::string pvd = "<VTKFile type=\"Collection\"><Collection><DataSet timestep=\"0\" "
-                                "file=\"" + target + "\"/></Collection></VTKFile>";
+        const std::string pvd =
+            "<VTKFile type=\"Collection\"><Collection><DataSet timestep=\"0\" "
+            "file=\"" +
+            target + "\"/></Collection></VTKFile>";
         const std::string b = refused(
             c, items(spec_with(R"("run.pvd")"), {{"series", pvd, "run.pvd", "application/xml"}}),
             "bad_spec");
@@ -136,21 +138,22 @@ TEST_F(SeriesUpload, NamesThatLeaveTheJobsFolderAreRefused) {
             << b;
     }
     // A part whose name is a path, or not a field's format.
-    const std::string path = refused(
-        c, items(spec_with(R"("flow_*.nrrd")"), {{"series", nrrd_of(1), "../x.nrrd", ""}}),
-        "bad_field");
+    const std::string path =
+        refused(c, items(spec_with(R"("flow_*.nrrd")"), {{"series", nrrd_of(1), "../x.nrrd", ""}}),
+                "bad_field");
     EXPECT_NE(path.find("is not a plain file name"), std::string::npos) << path;
-    const std::string sh = refused(
-        c, items(spec_with(R"("flow_*.nrrd")"), {{"series", "#!/bin/sh", "run.sh", ""}}),
-        "bad_field");
+    const std::string sh =
+        refused(c, items(spec_with(R"("flow_*.nrrd")"), {{"series", "#!/bin/sh", "run.sh", ""}}),
+                "bad_field");
     EXPECT_NE(sh.find("run.sh' is not a .vtk"), std::string::npos) << sh;
     // A series named but not uploaded; uploaded as 'field'; a step on another grid.
-    const std::string none = refused(c, {{"spec", kSeriesSpec, "", "application/json"}}, "bad_spec");
+    const std::string none =
+        refused(c, {{"spec", kSeriesSpec, "", "application/json"}}, "bad_spec");
     EXPECT_NE(none.find("upload each as a 'series' part"), std::string::npos) << none;
-    const std::string field = refused(c,
-                                      {{"spec", kSeriesSpec, "", "application/json"},
-                                       {"field", nrrd_of(1), "flow_1.nrrd", ""}},
-                                      "bad_spec");
+    const std::string field = refused(
+        c,
+        {{"spec", kSeriesSpec, "", "application/json"}, {"field", nrrd_of(1), "flow_1.nrrd", ""}},
+        "bad_spec");
     EXPECT_NE(field.find("not as 'field'"), std::string::npos) << field;
     httplib::MultipartFormDataItems grid = items(kSeriesSpec);
     grid[1].content = nrrd_of(10, 3);  // flow_10, the third step

@@ -266,7 +266,8 @@ VectorField read_vtk_collection(const std::string& path, const ReadOptions& opti
                 "To Image) and send the .vti");
     }
     std::vector<std::string> paths;
-    for (const PieceName& n : names) paths.push_back(resolve_named_file(path, n.name, n.offset, "piece"));
+    for (const PieceName& n : names)
+        paths.push_back(resolve_named_file(path, n.name, n.offset, "piece"));
 
     // Each piece as a mesh, appended to one: its point ids move past the points before it.
     MeshField all;
