@@ -113,15 +113,8 @@ std::vector<std::string> expand_series_glob(const std::string& pattern) {
 
 std::vector<SeriesStep> read_pvd(const std::string& path) {
     using namespace vtk_xml;
-    const std::uint64_t size = file_size(path);
-    if (size > kMaxPvdBytes) {
-        throw Error(ErrorKind::LimitExceeded, path,
-                    "a .pvd collection of " + std::to_string(size) +
-                        " bytes; it names its datasets and should be a few KiB (at most " +
-                        std::to_string(kMaxPvdBytes >> 20) + " MiB)");
-    }
-    const std::vector<std::uint8_t> bytes = read_file_range(path, 0, size, kMaxPvdBytes);
-    const std::string_view text(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+    const std::string text =
+        read_summary_text(path, kMaxPvdBytes, "a .pvd collection", "its datasets");
     XmlScanner xs(text, true, path);
     XmlTag t;
     struct Named {
@@ -138,11 +131,7 @@ std::vector<SeriesStep> read_pvd(const std::string& path) {
             continue;
         }
         if (!root) {
-            if (t.name != "VTKFile") {
-                throw Error(ErrorKind::Format, at_byte(path, t.offset),
-                            "not a VTK XML file: the root element is <" + t.name + ">");
-            }
-            const XmlAttr* ty = t.find("type");
+            const XmlAttr* ty = vtk_file_type(path, t);
             if (!ty || ty->value != "Collection") {
                 throw Error(ErrorKind::Format, at_byte(path, ty ? ty->offset : t.offset),
                             "VTKFile type is '" + (ty ? ty->value : std::string()) +

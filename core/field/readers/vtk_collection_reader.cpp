@@ -38,15 +38,8 @@ struct PieceName {
 };
 
 std::vector<PieceName> piece_names(const std::string& path, std::string* type) {
-    const std::uint64_t size = file_size(path);
-    if (size > kMaxSummaryBytes) {
-        throw Error(ErrorKind::LimitExceeded, path,
-                    "a multiblock or parallel summary of " + std::to_string(size) +
-                        " bytes; it names its pieces and should be a few KiB (at most " +
-                        std::to_string(kMaxSummaryBytes >> 20) + " MiB)");
-    }
-    const std::vector<std::uint8_t> bytes = read_file_range(path, 0, size, kMaxSummaryBytes);
-    const std::string_view text(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+    const std::string text =
+        read_summary_text(path, kMaxSummaryBytes, "a multiblock or parallel summary", "its pieces");
     XmlScanner xs(text, true, path);
     XmlTag t;
     std::vector<PieceName> names;
@@ -58,11 +51,7 @@ std::vector<PieceName> piece_names(const std::string& path, std::string* type) {
             continue;
         }
         if (!root) {
-            if (t.name != "VTKFile") {
-                throw Error(ErrorKind::Format, at_byte(path, t.offset),
-                            "not a VTK XML file: the root element is <" + t.name + ">");
-            }
-            const XmlAttr* ty = t.find("type");
+            const XmlAttr* ty = vtk_file_type(path, t);
             *type = ty ? ty->value : "";
             const bool known = *type == "vtkMultiBlockDataSet" || *type == "PImageData" ||
                                *type == "PRectilinearGrid" || *type == "PStructuredGrid" ||

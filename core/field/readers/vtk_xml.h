@@ -319,4 +319,30 @@ private:
     std::size_t pos_ = 0;
 };
 
+// The text of a small XML file that names other files (a .vtm, .pvt*, .pvd), read whole: one
+// of more than max_bytes is refused as LimitExceeded, `what` saying what it is ("a .pvd
+// collection") and `names` what it names ("its datasets").
+inline std::string read_summary_text(const std::string& path, std::uint64_t max_bytes,
+                                     const std::string& what, const std::string& names) {
+    const std::uint64_t size = file_size(path);
+    if (size > max_bytes) {
+        throw Error(ErrorKind::LimitExceeded, path,
+                    what + " of " + std::to_string(size) + " bytes; it names " + names +
+                        " and should be a few KiB (at most " + std::to_string(max_bytes >> 20) +
+                        " MiB)");
+    }
+    const std::vector<std::uint8_t> bytes = read_file_range(path, 0, size, max_bytes);
+    return std::string(bytes.begin(), bytes.end());
+}
+
+// The root tag of a VTK XML file: <VTKFile>, else a Format error at its byte. Returns its
+// type attribute (null when there is none).
+inline const XmlAttr* vtk_file_type(const std::string& path, const XmlTag& root) {
+    if (root.name != "VTKFile") {
+        throw Error(ErrorKind::Format, at_byte(path, root.offset),
+                    "not a VTK XML file: the root element is <" + root.name + ">");
+    }
+    return root.find("type");
+}
+
 }  // namespace tracevol::vtk_xml
