@@ -71,7 +71,12 @@ int cmd_render(const std::vector<std::string>& argv) {
         throw Error(ErrorKind::InvalidArgument, "render", "give exactly one SPEC.json");
     }
     RenderSpec spec = read_render_spec(args.positional()[0]);  // all spec errors at once
-    if (auto f = args.str("field")) spec.field.source = *f;
+    if (auto f = args.str("field")) {
+        if (spec.field.is_series())
+            throw Error(ErrorKind::InvalidArgument, "--field",
+                        "the spec's field is a series; --field replaces one field");
+        spec.field.source = *f;
+    }
     if (!is_builtin_name(spec.field.source) && !std::filesystem::exists(spec.field.source)) {
         throw Error(ErrorKind::InvalidArgument, spec.field.source, "field file does not exist");
     }

@@ -447,6 +447,9 @@ int cmd_submit(const std::vector<std::string>& argv) {
     RenderSpec spec = read_render_spec(spec_path);  // every spec error now, not on a node
     std::optional<std::string> field;
     if (auto f = args.str("field")) {
+        if (spec.field.is_series())
+            throw Error(ErrorKind::InvalidArgument, "--field",
+                        "the spec's field is a series; --field replaces one field");
         field = is_builtin_name(*f) ? *f : absolute(*f);
         spec.field.source = *field;
     }
