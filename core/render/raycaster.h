@@ -9,6 +9,7 @@
 #include <array>
 #include <cstdint>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "core/appearance/appearance_texture.h"
@@ -46,6 +47,10 @@ struct RaycastVolumes {
     // length and the camera go to GL in the frame q = (p - grid.origin) / unit, so that
     // float32 and binary16 lose nothing to the field's origin or scale (docs/accuracy.md).
     double unit = 0;
+    // The seam flags (line_seams) that carved appearances (appearance_carved) draw with: a
+    // pass over the volume and 1 byte a voxel, left out where no view draws one. A carved
+    // appearance over volumes set without them is refused by render().
+    bool seams = true;
     // For the rate at which l changes per voxel (the appearance's footprint along the line),
     // estimated from `trace` on upload; 0 = all hardware threads. The bytes do not depend on it.
     int threads = 0;
@@ -57,6 +62,23 @@ struct RaycastVolumes {
 // voxels keeps its own line's rate; 0 along an axis with no such neighbour.
 std::vector<std::uint16_t> l_rate(const std::uint16_t* trace, const Dims& dims, const Vec3& spacing,
                                   int threads = 0);
+
+// 255 at every voxel of such a volume beside a seam, 0 elsewhere: a voxel whose l differs from a
+// neighbour's (of 26, holding a line) by more than three times its own line's change over the
+// step (l_rate `rate`): the neighbour carries another line, or another pass of the same one.
+// Filtering across a seam blends two lines' l (the carved raycaster variant then sweeps through
+// every phase of the appearance in a thin sheet): there it filters only the corners of the
+// nearest one's line.
+std::vector<std::uint8_t> line_seams(const std::uint16_t* trace, const std::uint16_t* rate,
+                                     const Dims& dims, const Vec3& spacing, int threads = 0);
+
+// Whether the appearance has alpha both above and below 1/2: shapes carved out of the tube
+// (arrows), whose surfaces the carved shader variant finds and lights (raycast.frag).
+bool appearance_carved(const AppearanceTexture& texture);
+
+// The shader variant a view draws with, e.g. "trace lit carved", "coherence_slice": what a
+// report names each compile by.
+std::string shader_variant_name(RenderMode mode, bool lighting, bool carved);
 
 struct ClipPlane {
     Vec3 normal{0, 0, 1};
@@ -90,12 +112,17 @@ struct RaycastView {
 
 class Raycaster {
 public:
-    // Compiles the shaders in `context` (current on this thread); throws Error with the
-    // compiler's log.
+    // Makes `context` current on this thread; compiles nothing: render() compiles the program
+    // a view needs on first use, or compile() ahead of it.
     explicit Raycaster(GlContext& context);
     ~Raycaster();
     Raycaster(const Raycaster&) = delete;
     Raycaster& operator=(const Raycaster&) = delete;
+
+    // Compiles (once) the program that views of this mode and lighting need, drawing an
+    // appearance that is carved (appearance_carved) or not; throws Error with the compiler's
+    // log. A job that knows its views compiles only their variants, and says how long each took.
+    void compile(RenderMode mode, bool lighting, bool carved) { program(mode, lighting, carved); }
 
     void set_volumes(const RaycastVolumes& volumes);
     void set_appearance(const AppearanceTexture& texture);
@@ -110,20 +137,25 @@ public:
     static constexpr double kBandSeconds = 0.1;
 
 private:
-    ShaderProgram& program(RenderMode mode, bool lighting);
+    ShaderProgram& program(RenderMode mode, bool lighting, bool carved);
     void upload(unsigned& texture, int components, const void* data, bool half, bool wrap_r,
                 const Dims& dims, bool rgba8 = false);
 
     GlContext& context_;
     const GlFunctions& gl_;
-    // One program per mode and lighting, compiled on first use (shaders/raycast.frag).
-    std::array<std::optional<ShaderProgram>, 8> programs_;
+    // One program per mode, lighting and carving, compiled on first use (shaders/raycast.frag).
+    std::array<std::optional<ShaderProgram>, 16> programs_;
     unsigned vao_ = 0;
     unsigned trace_tex_ = 0, normals_tex_ = 0, coherence_tex_ = 0, appearance_tex_ = 0;
     unsigned distance_tex_ = 0;  // the trace volume's d alone, widened to R32F: +4 bytes/voxel
     unsigned l_rate_tex_ = 0;    // l_rate() as R16F: +2 bytes/voxel
+    unsigned seam_tex_ = 0;      // line_seams() as R8: +1 byte/voxel
     Dims appearance_dims_;
     int appearance_levels_ = 1;
+    // The appearance has alpha both above and below 1/2: shapes carved out of the tube (arrows),
+    // whose surfaces the carved shader variant finds and lights (raycast.frag).
+    bool appearance_carved_ = false;
+    bool has_seams_ = false;  // set_volumes uploaded line_seams
     unsigned skip_tex_ = 0;  // EmptySpaceVolume::radius (R32F)
     VoxelGrid skip_grid_;
     float band_ = 0;

@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <future>
 #include <initializer_list>
 #include <limits>
 #include <map>
@@ -23,9 +24,11 @@
 #include "core/coherence/display_coherence.h"
 #include "core/coherence/nearest_line_field.h"
 #include "core/field/builtin/analytic_field.h"
+#include "core/field/builtin/analytic_time_field.h"
 #include "core/field/field_series.h"
 #include "core/field/load_field.h"
 #include "core/field/slab_field.h"
+#include "core/field/time_adapters.h"
 #include "core/image/image_io.h"
 #include "core/image/image_io_module.h"
 #include "core/io/atomic_file.h"
@@ -33,7 +36,9 @@
 #include "core/io/vtk_polydata_writer.h"
 #include "core/render/gl_context.h"
 #include "core/render/raycaster.h"
+#include "core/render/shader_cache.h"
 #include "core/seeding/temporal_seeding.h"
+#include "core/streamline/pathline.h"
 #include "core/streamline/tracer.h"
 #include "core/streamline/up_vector.h"
 #include "core/trace/empty_space.h"
@@ -42,6 +47,9 @@
 #include "core/util/error.h"
 #include "core/util/parallel.h"
 #include "core/util/stage_control.h"
+#include "core/video/video_module.h"
+#include "core/video/video_writer.h"
+#include "jobs/cluster/slurm_chain.h"
 #include "jobs/pipeline/artifact_cache.h"
 #include "jobs/spec/spec_json.h"
 
@@ -95,7 +103,7 @@ std::string lines_key(const std::string& field, const LinesSpec& l, Dims seeding
     // 2: lines relative to the field's box corner.
     h.add(std::string("lines/2")).add(field).add(std::int64_t(l.source));
     const SeedingOptions& s = l.seeding;
-    if (l.source == LinesSource::Automatic) {
+    if (lines_seed_automatically(l)) {
         h.add(std::int64_t(seeding_grid.x)).add(std::int64_t(seeding_grid.y));
         h.add(std::int64_t(seeding_grid.z));
         h.add(s.theta_deg).add(std::int64_t(s.initial)).add(std::int64_t(s.k_initial));
@@ -110,13 +118,18 @@ std::string lines_key(const std::string& field, const LinesSpec& l, Dims seeding
     }
     for (const Vec3& p : l.seeds) h.add(p);
     if (l.source == LinesSource::File) hash_file(h.add(l.file), l.file);
+    if (l.source == LinesSource::Pathlines) {
+        h.add(std::int64_t(l.release_time.has_value())).add(l.release_time.value_or(0));
+        h.add(std::int64_t(l.duration.has_value())).add(l.duration.value_or(0));
+    }
     hash_integration(h, l.source == LinesSource::Automatic ? s.integration : l.integration);
     return h.hex();
 }
 
 // --- cache files ----------------------------------------------------------------------------
 
-constexpr char kLinesMagic[8] = {'T', 'V', 'L', 'I', 'N', 'E', 'S', '1'};
+// 2: a pathline's times after its points.
+constexpr char kLinesMagic[8] = {'T', 'V', 'L', 'I', 'N', 'E', 'S', '2'};
 constexpr char kTraceMagic[8] = {'T', 'V', 'T', 'R', 'A', 'C', 'E', '1'};
 
 template <typename T>
@@ -143,6 +156,8 @@ void save_lines(const std::string& path, const std::vector<Streamline>& lines) {
             put(o, l.field_evals);
             put(o, std::uint64_t(l.points.size()));
             for (const StreamlinePoint& p : l.points) put(o, p);
+            put(o, std::uint64_t(l.times.size()));
+            for (double t : l.times) put(o, t);
         }
     });
 }
@@ -170,6 +185,12 @@ std::optional<std::vector<Streamline>> load_lines(const std::string& path) {
         l.points.resize(points);
         if (points && !in.read(reinterpret_cast<char*>(l.points.data()),
                                std::streamsize(points * sizeof(StreamlinePoint))))
+            return {};
+        std::uint64_t times = 0;
+        if (!get(in, times) || (times != 0 && times != points)) return {};
+        l.times.resize(times);
+        if (times && !in.read(reinterpret_cast<char*>(l.times.data()),
+                              std::streamsize(times * sizeof(double))))
             return {};
     }
     return lines;
@@ -264,10 +285,10 @@ std::uint64_t lines_bytes(const std::vector<Streamline>& lines) {
 // kept in the Image (20) and the rows flipped on the way (16), the encoder's copy (EXR: half
 // RGBA and a float Z, 12).
 constexpr std::uint64_t kFrameBytesPerPixel = 20 + 20 + 16 + 12;
-// Per voxel uploaded for the raycaster: trace RGBA16F, its d widened to R32F and the rate of l
-// as R16F, each staged in memory and held by the driver (llvmpipe keeps textures in memory):
-// 2 x (8 + 4 + 2).
-constexpr std::uint64_t kTraceRenderBytesPerVoxel = 28;
+// Per voxel uploaded for the raycaster: trace RGBA16F, its d widened to R32F, the rate of l as
+// R16F, each staged in memory and held by the driver (llvmpipe keeps textures in memory):
+// 2 x (8 + 4 + 2); and the seam flags as R8, held.
+constexpr std::uint64_t kTraceRenderBytesPerVoxel = 29;
 // Coherence and distance as one RG32F texture: staged, held, and resampled onto the trace
 // grid when the grids differ: 3 x 8.
 constexpr std::uint64_t kCoherenceRenderBytesPerVoxel = 24;
@@ -298,14 +319,14 @@ std::uint64_t points_per_line(const IntegrationOptions& o, Dims dims, const Box&
 }  // namespace
 
 std::uint64_t MemoryEstimate::total() const {
-    return field + lines + coherence + trace_volume + normals + frames;
+    return field + lines + coherence + trace_volume + normals + frames + video;
 }
 
 std::string MemoryEstimate::describe() const {
     auto mib = [](std::uint64_t b) { return std::to_string((b + (1 << 19)) >> 20); };
     return mib(total()) + " MiB (field " + mib(field) + ", lines " + mib(lines) + ", coherence " +
            mib(coherence) + ", trace volume " + mib(trace_volume) + ", normals " + mib(normals) +
-           ", frames " + mib(frames) + ")";
+           ", frames " + mib(frames) + ", video " + mib(video) + ")";
 }
 
 // The trace volume's grid and the band it is exact in. The band is render_band of the thickest
@@ -332,7 +353,8 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
     // A series holds the two steps around the frame's time and the field at that time.
     if (spec.field.is_series()) e.field *= 3;
     // What runs: the same rules as run_pipeline's.
-    const bool frames = !spec.views.empty() && (spec.output.png || spec.output.exr);
+    const bool frames =
+        !spec.views.empty() && (spec.output.png || spec.output.exr || spec.output.video);
     bool coherence = spec_uses_coherence_volume(spec) || spec.output.coherence_vti;
     bool trace = spec_uses_trace_volume(spec) || spec.output.trace_vti, lit = false;
     bool draws_coherence = false;  // uploaded for the frames
@@ -351,8 +373,9 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
 
     // Lines: those kept, and for automatic seeding the cached candidates (at most k_max).
     const LinesSpec& ls = spec.lines;
-    const bool automatic = ls.source == LinesSource::Automatic;
-    const IntegrationOptions& io = automatic ? ls.seeding.integration : ls.integration;
+    const bool automatic = lines_seed_automatically(ls);
+    const IntegrationOptions& io =
+        ls.source == LinesSource::Automatic ? ls.seeding.integration : ls.integration;
     const std::uint64_t per_line = points_per_line(io, field_dims, box);
     std::uint64_t kept_points = 0, candidate_points = 0;
     if (automatic) {
@@ -368,7 +391,7 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
         kept_points = kept * per_line;
         candidate_points = std::uint64_t(so.k_max) * per_line;
         e.lines += vc;  // the seeder's taken mask
-    } else if (ls.source == LinesSource::Seeds) {
+    } else if (ls.source == LinesSource::Seeds || ls.source == LinesSource::Pathlines) {
         kept_points = std::uint64_t(ls.seeds.size()) * per_line;
     } else {
         // A file: at most one point per 12 bytes (three binary floats), the densest VTK form.
@@ -377,12 +400,13 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
         kept_points = ec ? 0 : std::uint64_t(size) / 12;
     }
     e.lines += (kept_points + candidate_points) * sizeof(StreamlinePoint);
+    if (ls.source == LinesSource::Pathlines) e.lines += kept_points * sizeof(double);  // times
     // Segments are about points: a nearest-line field holds a table of them.
     const std::uint64_t segment_table = kept_points * SegmentTable::kBytesPerSegment;
     if (coherence)
         e.coherence =
             vc * (NearestLineField::kBytesPerVoxel + NearestLineField::kUpdateBytesPerVoxel +
-                  CoherenceVolume::kBytesPerVoxel) +
+                  CoherenceVolume::bytes_per_voxel(spec.volumes.coherence.x == 0)) +
             segment_table;
     if (trace)
         e.trace_volume =
@@ -400,6 +424,8 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
         if (draws_coherence)
             e.frames += vr * kCoherenceRenderBytesPerVoxel + vc * 8;  // + the filtered copy
     }
+    if (frames && spec.output.video)
+        e.video = std::uint64_t(spec.output.width) * spec.output.height * kVideoBytesPerPixel;
     return e;
 }
 
@@ -481,6 +507,84 @@ const char* part_name(PipelinePart p) {
     return "?";
 }
 
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+    return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// What the frames draw with, made before any volume is there: the GL context, the raycaster
+// with the shader variants of the spec's views compiled, and each view's appearance texture.
+// run_pipeline makes it on a thread while the CPU stages run (set_up_frames_async); the
+// bytes of a frame do not depend on where it was made.
+struct FramesSetup {
+    std::unique_ptr<GlContext> own_context;  // before raycaster: destroyed after it
+    GlContext* context = nullptr;
+    std::unique_ptr<Raycaster> raycaster;
+    std::vector<AppearanceTexture> textures;
+    FramesSetupReport report;
+};
+
+FramesSetup set_up_frames(const std::vector<ViewSpec>& views, const PipelineOptions& options) {
+    FramesSetup s;
+    auto t0 = Clock::now();
+    s.context = options.gl_context;
+    if (s.context) {
+        s.context->make_current();
+    } else {
+        GlContextOptions go;
+        go.backend = options.backend;
+        s.own_context = create_gl_context(go);
+        s.context = s.own_context.get();
+    }
+    s.report.context_seconds = seconds_since(t0);
+    t0 = Clock::now();
+    for (std::size_t vi = 0; vi < views.size(); ++vi) {
+        const AppearanceSpec& a = views[vi].appearance;
+        if (a.file.empty()) {
+            s.textures.push_back(make_appearance(a.builtin));
+        } else if (!is_nrrd_appearance(a.file)) {
+            s.textures.push_back(read_appearance_raw(a.file, a.file_dims));
+        } else {
+            s.textures.push_back(read_appearance_nrrd(a.file, options.allow_external_files));
+            const Dims d = s.textures.back().dims;
+            if (a.file_dims != Dims{0, 0, 0} && a.file_dims != d) {
+                throw Error(ErrorKind::InvalidArgument,
+                            "/views/" + std::to_string(vi) + "/appearance/dims",
+                            appearance_dims_disagree(a.file_dims, a.file, d));
+            }
+        }
+    }
+    s.report.appearance_seconds = seconds_since(t0);
+    const ShaderCacheState cache = shader_cache_state();
+    s.report.shader_cache = cache.who;
+    s.report.shader_cache_files = cache.files;
+    s.raycaster = std::make_unique<Raycaster>(*s.context);
+    // Only the variants the views draw with, each once.
+    for (std::size_t vi = 0; vi < views.size(); ++vi) {
+        const RaycastView& v = views[vi].view;
+        const bool carved = appearance_carved(s.textures[vi]);
+        const std::string name = shader_variant_name(v.mode, v.lighting, carved);
+        if (std::any_of(s.report.compile_seconds.begin(), s.report.compile_seconds.end(),
+                        [&](const auto& c) { return c.first == name; }))
+            continue;
+        t0 = Clock::now();
+        s.raycaster->compile(v.mode, v.lighting, carved);
+        s.report.compile_seconds.emplace_back(name, seconds_since(t0));
+    }
+    return s;
+}
+
+// set_up_frames on its own thread, the context released there for the frames stage to take.
+std::future<FramesSetup> set_up_frames_async(std::vector<ViewSpec> views,
+                                             const PipelineOptions& options) {
+    return std::async(std::launch::async, [views = std::move(views), &options] {
+        FramesSetup s = set_up_frames(views, options);
+        s.context->release_current();
+        s.report.context_on_thread = true;
+        return s;
+    });
+}
+
 // What one run of the pipeline carries from stage to stage. The stages below are functions of
 // it, called in order by run_pipeline; a part (prepare, a frame range, finalize) calls the same
 // functions and skips, with a reason in the report, the stages another part does.
@@ -528,14 +632,11 @@ struct PipelineRun {
     std::vector<float> normals;
     // frames
     int total_frames = 0, first = 0, last = -1;
-    std::string gl_backend, gl_renderer, gl_version;
+    std::string gl_backend, gl_renderer, gl_version, gl_device;
     // How long the frames waited for the image module (started in run_pipeline); -1: never.
     double image_io_waited = -1;
     // The frames stage_frames draws in this call: [first, last], or one time's frames.
     int frame_lo = 0, frame_hi = -1;
-    // Kept from one call of stage_frames to the next (a time animation renders per time).
-    std::unique_ptr<GlContext> own_context;
-    std::unique_ptr<Raycaster> raycaster;
 
     // A series: its steps (two held) and each step's content key.
     std::unique_ptr<FieldSeries> series;
@@ -555,6 +656,15 @@ struct PipelineRun {
     nlohmann::ordered_json times = nlohmann::ordered_json::array();  // per time, for the report
     // A time animation's per-time outputs: for each of lines, coherence, trace, (time, file).
     std::map<std::string, std::vector<std::pair<double, std::string>>> time_outputs;
+    // outputs: the videos written, one per view, and why none was when the spec has one.
+    std::vector<std::pair<std::string, VideoInfo>> videos;
+    std::string videos_skipped;
+    // The GL context and shaders, made on a thread during the CPU stages (run_pipeline);
+    // invalid when the frames stage makes them itself.
+    std::future<FramesSetup> frames_setup;
+    // What the frames draw with, taken from frames_setup or made by the first call of
+    // stage_frames and kept to the next (a time animation renders per time).
+    std::optional<FramesSetup> setup;
 
     bool in(std::initializer_list<PipelinePart> parts) const {
         return std::find(parts.begin(), parts.end(), options.part) != parts.end();
@@ -640,7 +750,8 @@ void plan_stages(PipelineRun& r) {
     r.need_trace = spec.output.trace_vti;
     r.coherence_why = spec.output.coherence_vti ? "output coherence.vti" : "";
     r.trace_why = spec.output.trace_vti ? "output trace.vti" : "";
-    r.need_frames = !spec.views.empty() && (spec.output.png || spec.output.exr);
+    r.need_frames =
+        !spec.views.empty() && (spec.output.png || spec.output.exr || spec.output.video);
     for (std::size_t i = 0; r.need_frames && i < spec.views.size(); ++i) {
         const RaycastView& v = spec.views[i].view;
         if (v.mode != RenderMode::Trace) {
@@ -769,6 +880,73 @@ void stage_field(PipelineRun& r) {
     }
 }
 
+std::string num_text(double v) {
+    char b[32];
+    std::snprintf(b, sizeof b, "%.6g", v);
+    return b;
+}
+
+// The field pathlines run on, in the lines' frame (the box's corner at the origin): a builtin
+// time-varying field's exact formula, or the field itself, steady.
+std::unique_ptr<TimeSampler> pathline_field(const PipelineRun& r) {
+    const std::string& source = r.spec.field.source;
+    if (is_builtin_name(source)) {
+        const BuiltinSpec b = parse_builtin_spec(source);
+        if (is_time_dependent_builtin(b.name)) {
+            auto f = make_analytic_time_field(b);
+            f->move_to_local_frame();
+            return f;
+        }
+    }
+    return std::make_unique<SteadyTimeField>(r.field);
+}
+
+// Pathlines from the spec's seeds, or from the automatic seeding (§3.2) of the field at the
+// release time: each of its streamlines' seeds releases a particle.
+void trace_pathline_stage(PipelineRun& r, const TimeSampler& field, const VoxelGrid& grid) {
+    const LinesSpec& ls = r.spec.lines;
+    PathlineOptions po;
+    po.integration = ls.integration;
+    po.release_time = *ls.release_time;
+    if (ls.duration) po.duration = *ls.duration;
+    std::vector<Vec3> seeds;
+    if (!ls.seeds.empty()) {
+        seeds = r.shifted(ls.seeds);
+    } else {
+        const FieldAtTime at(field, po.release_time);
+        SeedingOptions so = ls.seeding;
+        so.integration.direction = Direction::Both;  // the streamlines that choose the seeds
+        so.threads = r.options.threads;
+        so.control = r.control;
+        r.seeding = seed_by_coherence(field.as_steady() ? *field.as_steady() : at, grid, so);
+        std::uint64_t held = 0;
+        for (const Streamline& l : r.seeding.lines) {
+            seeds.push_back(l.seed);
+            held += line_bytes(l);
+        }
+        // Its lines and volumes are the streamlines', not the pathlines drawn: the coherence
+        // stage builds its own from these.
+        r.seeding.lines.clear();
+        r.control.release(held);
+        r.seeding.nearest.reset();
+        r.seeding.coherence.reset();
+    }
+    throw_if_stopped(trace_pathlines(field, seeds, po, r.options.threads, r.control, &r.lines),
+                     "lines", r.control);
+    if (ls.seeds.empty()) {
+        // As the seeding drops streamlines shorter than min_length_voxels: a particle released
+        // where the flow leaves the box would draw a dot.
+        const double shortest = ls.seeding.min_length_voxels * min_component(grid.spacing);
+        std::uint64_t freed = 0;
+        std::erase_if(r.lines, [&](const Streamline& l) {
+            if (l.length() >= shortest) return false;
+            freed += line_bytes(l);
+            return true;
+        });
+        r.control.release(freed);
+    }
+}
+
 // 2. Lines.
 // Whether each time's seeding starts from the previous time's lines.
 bool temporal_chain(const RenderSpec& spec) {
@@ -789,13 +967,34 @@ std::string current_lines_key(const PipelineRun& r) {
 
 void stage_lines(PipelineRun& r) {
     const RenderSpec& spec = r.spec;
+    std::unique_ptr<TimeSampler> time_field;
+    if (spec.lines.source == LinesSource::Pathlines) {
+        // The release time defaults to the start of the field's time range (0 when it has
+        // none); the report echoes the time used.
+        time_field = pathline_field(r);
+        const TimeRange range = time_field->time_range();
+        std::optional<double>& t0 = r.spec.lines.release_time;
+        if (!t0) t0 = std::isfinite(range.begin) ? range.begin : 0.0;
+        if (!range.contains(*t0)) {
+            throw Error(ErrorKind::InvalidArgument, "/lines/release_time",
+                        num_text(*t0) + " is outside the field's time range [" +
+                            num_text(range.begin) + ", " + num_text(range.end) + "]");
+        }
+    }
     r.lkey = current_lines_key(r);
     const bool from_previous = temporal_chain(spec) && r.has_previous;
     const std::string lines_cache = r.cache_path("lines-" + r.lkey + ".bin");
+    const bool pathlines = spec.lines.source == LinesSource::Pathlines;
     const char* lines_why = from_previous ? "automatic seeding from the previous time's seeds"
                             : spec.lines.source == LinesSource::Automatic ? "automatic seeding"
-                            : spec.lines.source == LinesSource::Seeds     ? "trace the given seeds"
-                                                                          : "read the lines file";
+                            : spec.lines.source == LinesSource::Seeds   ? "trace the given seeds"
+                            : pathlines && spec.lines.seeds.empty()
+                                ? "pathlines from automatic seeds at the release time"
+                            : pathlines ? "pathlines from the given seeds"
+                                        : "read the lines file";
+    const VoxelGrid seeding_grid =
+        spec.volumes.coherence.x > 0 ? VoxelGrid::spanning(r.field.bounds(), spec.volumes.coherence)
+                                     : VoxelGrid::of(r.field);
     bool lines_cached = false;
     r.stage("lines", true, lines_why, [&] {
         auto load = [&] {
@@ -807,23 +1006,21 @@ void stage_lines(PipelineRun& r) {
         };
         auto build = [&] {
             if (spec.lines.source == LinesSource::Automatic) {
-                const VoxelGrid grid =
-                    spec.volumes.coherence.x > 0
-                        ? VoxelGrid::spanning(r.field.bounds(), spec.volumes.coherence)
-                        : VoxelGrid::of(r.field);
                 SeedingOptions so = spec.lines.seeding;
                 so.seeds = r.shifted(so.seeds);
                 so.threads = r.options.threads;
                 so.control = r.control;
                 if (from_previous) {
                     TemporalSeedingResult t =
-                        seed_from_previous(r.field, grid, so, r.previous_seeds);
+                        seed_from_previous(r.field, seeding_grid, so, r.previous_seeds);
                     r.seeding = std::move(t.seeding);
                     r.temporal_drops = {t.died, t.merged, t.over_budget};
                 } else {
-                    r.seeding = seed_by_coherence(r.field, grid, so);
+                    r.seeding = seed_by_coherence(r.field, seeding_grid, so);
                 }
                 r.lines = std::move(r.seeding.lines);
+            } else if (pathlines) {
+                trace_pathline_stage(r, *time_field, seeding_grid);
             } else if (spec.lines.source == LinesSource::Seeds) {
                 throw_if_stopped(
                     trace_streamlines(r.field, r.shifted(spec.lines.seeds), spec.lines.integration,
@@ -948,7 +1145,7 @@ void stage_trace_volume(PipelineRun& r) {
     std::tie(r.trace_grid, r.band) = trace_grid_and_band(spec, r.field.bounds());
     const VoxelGrid& trace_grid = r.trace_grid;
     Hasher tk;
-    tk.add(std::string("trace/2"))  // 2: the grid reaches past the box (render_grid)
+    tk.add(std::string("trace/3"))  // 2: the grid reaches past the box (render_grid); 3: |(U, V)| = d
         .add(r.lkey)
         .add(std::int64_t(trace_grid.dims.x))
         .add(std::int64_t(trace_grid.dims.y));
@@ -1027,8 +1224,8 @@ void stage_frames(PipelineRun& r) {
     const RenderSpec& spec = r.spec;
     const PipelineOptions& options = r.options;
     bool run = r.need_frames;
-    std::string why =
-        r.need_frames ? "the spec has views and asks for PNG or EXR" : "no frames asked for";
+    std::string why = r.need_frames ? "the spec has views and asks for PNG, EXR or a video"
+                                    : "no frames asked for";
     if (run && !r.in({PipelinePart::All, PipelinePart::Frames})) {
         run = false;
         why = std::string(part_name(options.part)) + ": the frames tasks render them";
@@ -1038,21 +1235,27 @@ void stage_frames(PipelineRun& r) {
         const VoxelGrid& trace_grid = r.trace_grid;
         const TraceVolume& trace = r.trace;
         const Vec3 shift = r.shift;
-        GlContext* context = options.gl_context;
-        if (context) {
-            context->make_current();
-        } else if (r.own_context) {
-            context = r.own_context.get();
-            context->make_current();
-        } else {
-            GlContextOptions go;
-            go.backend = options.backend;
-            r.own_context = create_gl_context(go);
-            context = r.own_context.get();
+        // The context, the views' shaders and appearances, once: a time animation's later
+        // times draw with the first's.
+        const bool first_call = !r.setup;
+        if (first_call && r.frames_setup.valid()) {
+            const auto t0 = Clock::now();
+            r.setup = r.frames_setup.get();  // rethrows what failed there (an appearance file)
+            r.setup->report.waited_seconds = seconds_since(t0);
+        } else if (first_call) {
+            r.setup = set_up_frames(spec.views, options);
         }
+        FramesSetup& setup = *r.setup;
+        // The parts are the first frame's: later times' staging and uploads are not counted.
+        FramesSetupReport later;
+        FramesSetupReport& parts = first_call ? setup.report : later;
+        GlContext* context = setup.context;
+        Raycaster& raycaster = *setup.raycaster;
+        const std::vector<AppearanceTexture>& textures = setup.textures;
         r.gl_backend = context->info().backend;
         r.gl_renderer = context->info().renderer;
         r.gl_version = context->info().version;
+        r.gl_device = context->info().device;
         // What this stage holds until its end (frame buffers, staged and uploaded volumes),
         // charged up front as the estimate counts it.
         HeldCharge held(r.control);
@@ -1062,8 +1265,7 @@ void stage_frames(PipelineRun& r) {
             held.charge("frames", trace_grid.count() * kTraceRenderBytesPerVoxel +
                                       trace_grid.count() / 8 * sizeof(float));
         if (need_normals) held.charge("frames", r.normals.size() * sizeof(float));
-        if (!r.raycaster) r.raycaster = std::make_unique<Raycaster>(*context);
-        Raycaster& raycaster = *r.raycaster;
+        auto t0 = Clock::now();
         // GL works in trace voxels from the box's corner (RaycastVolumes::unit), so that
         // float32 and binary16 keep their precision at any origin and scale.
         // The coherence volume as drawn: the volume, or (a frames part) prepare's arrays of it.
@@ -1093,6 +1295,9 @@ void stage_frames(PipelineRun& r) {
         rv.grid = need_trace ? trace_grid : *coherence_grid;
         rv.unit = frame_unit;
         rv.threads = options.threads;
+        // Seam flags only for a carved appearance (arrows, particles): a pass over the volume.
+        rv.seams = std::any_of(textures.begin(), textures.end(),
+                               [](const AppearanceTexture& t) { return appearance_carved(t); });
         if (need_trace) {
             rv.trace = half.data();
             rv.normals = need_normals ? r.normals.data() : nullptr;
@@ -1116,29 +1321,15 @@ void stage_frames(PipelineRun& r) {
                 rv.coherence_distance = distance_on_grid.data();
             }
         }
+        parts.staging_seconds = seconds_since(t0);
+        t0 = Clock::now();
         raycaster.set_volumes(rv);
+        parts.upload_seconds = seconds_since(t0);
         fs::create_directories(r.out / "frames");
         const std::size_t work = std::size_t(r.frame_hi - r.frame_lo + 1) * spec.views.size();
         std::size_t done = 0;
-        // Each view's appearance texture is made (or read) once; it is uploaded again only
-        // when the view changes.
-        std::vector<AppearanceTexture> textures;
-        for (std::size_t vi = 0; vi < spec.views.size(); ++vi) {
-            const AppearanceSpec& a = spec.views[vi].appearance;
-            if (a.file.empty()) {
-                textures.push_back(make_appearance(a.builtin));
-            } else if (!is_nrrd_appearance(a.file)) {
-                textures.push_back(read_appearance_raw(a.file, a.file_dims));
-            } else {
-                textures.push_back(read_appearance_nrrd(a.file, options.allow_external_files));
-                const Dims d = textures.back().dims;
-                if (a.file_dims != Dims{0, 0, 0} && a.file_dims != d) {
-                    throw Error(ErrorKind::InvalidArgument,
-                                "/views/" + std::to_string(vi) + "/appearance/dims",
-                                appearance_dims_disagree(a.file_dims, a.file, d));
-                }
-            }
-        }
+        // Each view's appearance texture was made (or read) once, in set_up_frames; it is
+        // uploaded again only when the view changes.
         std::size_t bound = textures.size();
         for (int f = r.frame_lo; f <= r.frame_hi; ++f) {
             const std::vector<std::string> names = frame_files(spec, f);
@@ -1163,10 +1354,12 @@ void stage_frames(PipelineRun& r) {
                 if (spec.animation.orbit_deg_per_frame != 0)
                     v.camera = orbit(v.camera, f * spec.animation.orbit_deg_per_frame,
                                      spec.animation.orbit_axis);
+                t0 = Clock::now();
                 const Image image = raycaster.render(v, r.control);
+                if (parts.first_frame_seconds < 0) parts.first_frame_seconds = seconds_since(t0);
                 // The module has loaded on its own thread since run_pipeline began.
                 if (r.image_io_waited < 0) image_codec_module(&r.image_io_waited);
-                if (spec.output.png) {
+                if (spec.output.png || spec.output.video) {  // a video is encoded from them
                     const std::string& name = names[next_name++];
                     write_png((r.out / name).string(), image);
                     r.result.files.push_back(name);
@@ -1179,8 +1372,91 @@ void stage_frames(PipelineRun& r) {
                 r.report("frames", double(++done) / double(work));
             }
         }
+        if (first_call) r.result.frames_setup = parts;
         return false;
     });
+}
+
+// The frames that no view's PNG is on disk for yet (a frame range's run, a finalize before
+// every frames task ended): the videos wait for them.
+std::vector<int> frames_missing_for_video(const PipelineRun& r) {
+    std::vector<int> missing;
+    for (int f = 0; f < r.total_frames; ++f) {
+        if (r.in({PipelinePart::All}) && f >= r.first && f <= r.last) continue;  // just drawn
+        for (const std::string& name : frame_files(r.spec, f)) {
+            std::error_code ec;
+            if (name.size() > 4 && name.compare(name.size() - 4, 4, ".png") == 0 &&
+                !fs::is_regular_file(r.out / name, ec)) {
+                missing.push_back(f);
+                break;
+            }
+        }
+    }
+    return missing;
+}
+
+// The videos, one per view, from the PNG frames in OUT/frames (this run's, or those a frame
+// range or the frames tasks left), each under a temporary name until complete; then the frame
+// files the spec does not keep go.
+void write_videos(PipelineRun& r) {
+    const RenderSpec& spec = r.spec;
+    const std::vector<int> missing = frames_missing_for_video(r);
+    if (!missing.empty()) {
+        const std::string which = "frames " + describe_frames(missing) + " of 0-" +
+                                  std::to_string(r.total_frames - 1) + " are not in frames/";
+        // Finalize is there to complete the job; a frame range may be one of several runs.
+        if (r.in({PipelinePart::Finalize}))
+            throw Error(ErrorKind::Io, "frames",
+                        which +
+                            ": the frames tasks did not all finish (the videos need every "
+                            "frame)");
+        r.videos_skipped = which + " yet: a run that draws them writes the videos";
+        return;
+    }
+    HeldCharge held(r.control);
+    held.charge("outputs",
+                std::uint64_t(spec.output.width) * spec.output.height * kVideoBytesPerPixel);
+    if (r.image_io_waited < 0) image_codec_module(&r.image_io_waited);  // to read the frames
+    const std::vector<std::string> names = video_files(spec);
+    const std::size_t work = names.size() * std::size_t(r.total_frames);
+    std::size_t done = 0;
+    for (std::size_t vi = 0; vi < names.size(); ++vi) {
+        const double* bg = spec.views[vi].view.background;
+        const VideoInfo info = write_video(
+            (r.out / names[vi]).string(), r.total_frames, spec.output.width, spec.output.height,
+            *spec.output.video, {bg[0], bg[1], bg[2]}, [&](int f) {
+                r.cancelled();  // every frame: a long encode stops within one
+                // This view's PNG: frame_files lists each view's PNG before its EXR.
+                const std::vector<std::string> files = frame_files(spec, f);
+                const std::string& name = files[vi * (files.size() / spec.views.size())];
+                const std::string path = (r.out / name).string();
+                Image image = read_image(path);
+                if (image.width != spec.output.width || image.height != spec.output.height)
+                    throw Error(ErrorKind::Format, path,
+                                "is " + std::to_string(image.width) + " x " +
+                                    std::to_string(image.height) + ", not the spec's " +
+                                    std::to_string(spec.output.width) + " x " +
+                                    std::to_string(spec.output.height) +
+                                    " (a frame of another render in this folder?)");
+                r.report("outputs", double(++done) / double(work));
+                return image;
+            });
+        r.videos.push_back({names[vi], info});
+        r.result.files.push_back(names[vi]);
+    }
+    // Every video is complete: the frames only they needed go.
+    for (int f = 0; f < r.total_frames; ++f) {
+        const std::vector<std::string> kept = frame_files(spec, f, FrameFiles::Kept);
+        for (const std::string& name : frame_files(spec, f)) {
+            if (std::find(kept.begin(), kept.end(), name) != kept.end()) continue;
+            std::error_code ec;
+            fs::remove(r.out / name, ec);
+            auto& files = r.result.files;
+            files.erase(std::remove(files.begin(), files.end(), name), files.end());
+        }
+    }
+    std::error_code ec;
+    if (fs::is_empty(r.out / "frames", ec)) fs::remove(r.out / "frames", ec);  // only videos
 }
 
 // 7. Artifacts.
@@ -1188,7 +1464,8 @@ void stage_outputs(PipelineRun& r) {
     const RenderSpec& spec = r.spec;
     const bool run = r.in({PipelinePart::All, PipelinePart::Finalize});
     r.stage("outputs", run,
-            run ? "lines, volumes and report.json"
+            run ? std::string(spec.output.video ? "videos, " : "") +
+                      "lines, volumes and report.json"
                 : std::string(part_name(r.options.part)) + ": the finalize job writes them",
             [&] {
                 // A time animation wrote them per time (write_time_outputs).
@@ -1209,8 +1486,10 @@ void stage_outputs(PipelineRun& r) {
                                            r.normals.empty() ? nullptr : &r.normals, r.shift);
                     r.result.files.push_back("trace.vti");
                 }
+                if (spec.output.video && r.need_frames) write_videos(r);
                 return false;
             });
+    if (!r.videos_skipped.empty()) r.result.stages.back().why += "; no videos: " + r.videos_skipped;
 }
 
 // The report: what ran and why, what it held, what the lines and volumes came to.
@@ -1223,17 +1502,24 @@ void write_report(PipelineRun& r) {
     j["tracevol"] = {{"version", "0.1.0"}, {"report", 1}};
     if (options.part != PipelinePart::All) j["part"] = part_name(options.part);
     j["spec"] = resolved_spec_json(spec);  // with every default and the box-dependent ones
-    j["gl"] = {{"backend", r.gl_backend}, {"renderer", r.gl_renderer}, {"version", r.gl_version}};
+    j["gl"] = {{"backend", r.gl_backend},
+               {"renderer", r.gl_renderer},
+               {"version", r.gl_version},
+               {"device", r.gl_device}};
+    // Modules relative to the executable's folder ("libtracevol_image_oiio.so", or
+    // "../lib/tracevol/..."): which copy it was, and no server path in a client's report.
+    std::error_code ec;
+    const fs::path exe_dir = fs::read_symlink("/proc/self/exe", ec).parent_path();
+    auto module_name = [&](const std::string& path) {
+        return ec ? fs::path(path).filename().string()
+                  : fs::path(path).lexically_relative(exe_dir).string();
+    };
     // The image module (OpenImageIO): what its load cost on its own thread, and how long the
-    // first frame's write waited for it; null when this run wrote no frame.
+    // first frame's write (or a video's first read) waited for it; null when this run wrote
+    // and read no frame.
     if (r.image_io_waited >= 0) {
         const ImageModuleLoad m = image_module_load();
-        // Relative to the executable's folder ("libtracevol_image_oiio.so", or
-        // "../lib/tracevol/..."): which copy it was, and no server path in a client's report.
-        std::error_code ec;
-        const fs::path exe_dir = fs::read_symlink("/proc/self/exe", ec).parent_path();
-        j["image_io"] = {{"module", ec ? fs::path(m.path).filename().string()
-                                       : fs::path(m.path).lexically_relative(exe_dir).string()},
+        j["image_io"] = {{"module", module_name(m.path)},
                          {"library", m.library},
                          {"load_seconds", m.load_seconds},
                          {"frames_waited_seconds", r.image_io_waited}};
@@ -1260,6 +1546,7 @@ void write_report(PipelineRun& r) {
         tj["frames"] = r.times;
     }
     auto& st = j["stages"] = nlohmann::ordered_json::array();
+    bool parts_given = false;  // a time animation's first frames stage has them
     for (const StageReport& s : result.stages) {
         auto& o =
             st.emplace_back(nlohmann::ordered_json{{"name", s.name},
@@ -1271,6 +1558,24 @@ void write_report(PipelineRun& r) {
                                                    {"peak_memory_bytes", s.peak_memory_bytes}});
         if (s.time) o["time"] = *s.time;
         if (options.process_rss) o["process_peak_rss_bytes"] = s.process_peak_rss_bytes;
+        if (s.name == "frames" && s.run && !parts_given) {
+            parts_given = true;
+            const FramesSetupReport& f = result.frames_setup;
+            auto compile = nlohmann::ordered_json::array();
+            for (const auto& [variant, seconds] : f.compile_seconds)
+                compile.push_back({{"variant", variant}, {"seconds", seconds}});
+            o["parts"] = {{"context_seconds", f.context_seconds},
+                          {"context_on_thread", f.context_on_thread},
+                          {"waited_seconds", f.waited_seconds},
+                          {"shader_cache", {{"folder", f.shader_cache},
+                                            {"files_before", f.shader_cache_files},
+                                            {"warm", f.shader_cache_files > 0}}},
+                          {"compile", compile},
+                          {"appearance_seconds", f.appearance_seconds},
+                          {"staging_seconds", f.staging_seconds},
+                          {"upload_seconds", f.upload_seconds},
+                          {"first_frame_seconds", f.first_frame_seconds}};
+        }
     }
     j["memory_estimate_bytes"] = r.estimate.total();
     j["memory"] = {{"limit_bytes", options.memory_limit},
@@ -1281,7 +1586,8 @@ void write_report(PipelineRun& r) {
                      {"coherence", r.estimate.coherence},
                      {"trace_volume", r.estimate.trace_volume},
                      {"normals", r.estimate.normals},
-                     {"frames", r.estimate.frames}}}};
+                     {"frames", r.estimate.frames},
+                     {"video", r.estimate.video}}}};
     std::map<std::string, int> reasons;
     std::int64_t steps = 0, rejected = 0, evals = 0;
     std::size_t points = 0;
@@ -1340,6 +1646,36 @@ void write_report(PipelineRun& r) {
     for (const ViewSpec& v : spec.views)
         views.push_back({{"name", v.name}, {"mode", std::string(to_string(v.view.mode))}});
     j["frames"] = {{"first", r.first}, {"last", r.last}, {"of", r.total_frames}};
+    // The videos (docs/spec.md, "The report"), and the video module's load (null: none written).
+    auto& videos = j["videos"] = nlohmann::ordered_json::array();
+    for (std::size_t vi = 0; vi < r.videos.size(); ++vi) {
+        const auto& [path, v] = r.videos[vi];
+        auto& e = videos.emplace_back(nlohmann::ordered_json{
+            {"path", path},
+            {"view", spec.views[vi].name},
+            {"format", to_string(spec.output.video->format)},
+            {"codec", v.codec},
+            {"encoder", v.encoder},
+            {"frames", v.frames},
+            {"fps", v.rate.value()},
+            {"frame_rate", std::to_string(v.rate.num) + "/" + std::to_string(v.rate.den)},
+            {"width", v.width},
+            {"height", v.height},
+            {"padded", v.padded},
+            {"quality", spec.output.video->quality},
+            {"bytes", v.bytes}});
+        if (v.crf >= 0) e["crf"] = v.crf;
+        if (v.qscale >= 0) e["qscale"] = v.qscale;
+    }
+    if (!r.videos_skipped.empty()) j["videos_skipped"] = r.videos_skipped;
+    if (!r.videos.empty()) {
+        const VideoModuleLoad m = video_module_load();
+        j["video_io"] = {{"module", module_name(m.path)},
+                         {"library", m.library},
+                         {"load_seconds", m.load_seconds}};
+    } else {
+        j["video_io"] = nullptr;
+    }
     j["files"] = result.files;
     j["seconds"] =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - r.t_start).count();
@@ -1566,20 +1902,40 @@ void run_time_animation(PipelineRun& r) {
 
 }  // namespace
 
-std::vector<std::string> frame_files(const RenderSpec& spec, int f) {
+namespace {
+// "frame_0007" with one view, else "frame_0007_NAME" (the view's index where it has no name);
+// f < 0 gives the view's suffix alone ("" or "_NAME").
+std::string frame_stem(const RenderSpec& spec, int f, std::size_t vi) {
+    const ViewSpec& vs = spec.views[vi];
+    const std::string suffix =
+        spec.views.size() == 1 ? "" : "_" + (vs.name.empty() ? std::to_string(vi) : vs.name);
+    if (f < 0) return suffix;
+    char name[32];
+    std::snprintf(name, sizeof name, "frame_%04d", f);
+    return name + suffix;
+}
+}  // namespace
+
+std::vector<std::string> frame_files(const RenderSpec& spec, int f, FrameFiles which) {
+    const OutputSpec& o = spec.output;
+    const bool kept = which == FrameFiles::Kept;
+    const bool png = kept ? o.png && o.frames : o.png || o.video.has_value();
+    const bool exr = kept ? o.exr && o.frames : o.exr;
     std::vector<std::string> files;
     for (std::size_t vi = 0; vi < spec.views.size(); ++vi) {
-        const ViewSpec& vs = spec.views[vi];
-        char name[64];
-        if (spec.views.size() == 1) {
-            std::snprintf(name, sizeof name, "frame_%04d", f);
-        } else {
-            std::snprintf(name, sizeof name, "frame_%04d_%s", f,
-                          vs.name.empty() ? std::to_string(vi).c_str() : vs.name.c_str());
-        }
-        if (spec.output.png) files.push_back("frames/" + std::string(name) + ".png");
-        if (spec.output.exr) files.push_back("frames/" + std::string(name) + ".exr");
+        const std::string name = "frames/" + frame_stem(spec, f, vi);
+        if (png) files.push_back(name + ".png");
+        if (exr) files.push_back(name + ".exr");
     }
+    return files;
+}
+
+std::vector<std::string> video_files(const RenderSpec& spec) {
+    std::vector<std::string> files;
+    if (!spec.output.video) return files;
+    for (std::size_t vi = 0; vi < spec.views.size(); ++vi)
+        files.push_back("video" + frame_stem(spec, -1, vi) +
+                        video_extension(spec.output.video->format));
     return files;
 }
 
@@ -1598,7 +1954,15 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     // missing module fails the job now); the server's later jobs find it loaded. A job that
     // fails before its frames still waits for the load on its way out (image_io_module.h).
     const ImageIoLoadWait wait_for_the_load;
-    if (r.need_frames && renders) start_image_io_load();
+    const bool encodes =
+        r.need_frames && r.spec.output.video &&
+        (options.part == PipelinePart::All || options.part == PipelinePart::Finalize);
+    if (r.need_frames && (renders || encodes)) start_image_io_load();
+    if (encodes) video_module_path();  // a missing video module fails the job now, too
+    // The GL context and the views' shaders on a thread of their own while the CPU stages run.
+    // A caller's context is current on the caller's thread: made ready in the frames stage.
+    if (r.need_frames && renders && !options.gl_context)
+        r.frames_setup = set_up_frames_async(input.views, options);
     r.out = fs::path(options.out_dir);
     remove_stale_temporaries(r.out);
     r.use_cache = !options.cache_dir.empty();

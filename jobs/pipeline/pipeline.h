@@ -32,7 +32,8 @@ struct PipelineProgress {
 //   Prepare   field, lines, trace volume, normals, and the coherence a view draws, into the
 //             cache (no GL, no frames);
 //   Frames    the frames of PipelineOptions::frames, reading lines and volumes from the cache;
-//   Finalize  lines.vtk, coherence.vti and trace.vti, reading the cache.
+//   Finalize  lines.vtk, coherence.vti and trace.vti, reading the cache, and the videos, from
+//             the frame files the frames tasks left.
 // Frames and Finalize never build a cached artifact: one missing from the cache is an error.
 enum class PipelinePart { All, Prepare, Frames, Finalize };
 
@@ -84,8 +85,28 @@ struct StageReport {
     std::uint64_t process_peak_rss_bytes = 0;
 };
 
+// What the frames stage spent before its first pixel, part by part (report.json's frames stage,
+// "parts"): the GL context, each shader variant its views draw with, the volumes made ready
+// and uploaded, the appearances, and the first frame (draw and read-back).
+struct FramesSetupReport {
+    // The context was created on a thread while the CPU stages ran; `waited_seconds` is how
+    // long the frames stage then waited for it (and for the compiles done there).
+    bool context_on_thread = false;
+    double context_seconds = 0, waited_seconds = 0;
+    std::vector<std::pair<std::string, double>> compile_seconds;  // shader_variant_name, s
+    // Mesa's on-disk cache (core/render/shader_cache.h) before the compiles: who chose its
+    // folder and how many files it held (0: cold).
+    std::string shader_cache;
+    std::size_t shader_cache_files = 0;
+    double appearance_seconds = 0;  // making or reading each view's appearance texture
+    double staging_seconds = 0;     // binary16 trace volume, empty-space grid, resampling
+    double upload_seconds = 0;      // set_volumes: textures, l_rate and seams
+    double first_frame_seconds = -1;
+};
+
 struct PipelineResult {
     std::vector<StageReport> stages;
+    FramesSetupReport frames_setup;  // when the frames stage ran
     std::vector<std::string> files;  // written, relative to out_dir
     // What the field's reader did (VectorField::notes), also in the report's field.notes.
     std::vector<std::string> field_notes;
@@ -99,15 +120,26 @@ struct PipelineResult {
 // when total() passes its memory limit.
 struct MemoryEstimate {
     std::uint64_t field = 0, lines = 0, coherence = 0, trace_volume = 0, normals = 0, frames = 0;
+    std::uint64_t video = 0;  // the encoder's frames and lookahead (kVideoBytesPerPixel)
     std::uint64_t total() const;
-    // "1234 MiB (field 3, lines 1100, coherence 20, trace volume 90, normals 0, frames 21)"
+    // "1234 MiB (field 3, lines 1100, coherence 20, trace volume 90, normals 0, frames 21,
+    // video 0)"
     std::string describe() const;
 };
 MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Box& field_box);
 
-// The files frame `frame` of the spec is written to, relative to out_dir
-// ("frames/frame_0007.png", or one per view: "frames/frame_0007_NAME.png"), PNG before EXR.
-std::vector<std::string> frame_files(const RenderSpec& spec, int frame);
+// The files of frame `frame` of the spec, relative to out_dir ("frames/frame_0007.png", or one
+// per view: "frames/frame_0007_NAME.png"), PNG before EXR: those the frames stage writes
+// (Written: PNG for png or a video, whose source they are; EXR for exr), or those still there
+// once the outputs stage has written the videos (Kept: a video's PNG frames go unless the spec
+// keeps PNG frames, output.png with output.frames).
+enum class FrameFiles { Written, Kept };
+std::vector<std::string> frame_files(const RenderSpec& spec, int frame,
+                                     FrameFiles which = FrameFiles::Written);
+
+// The videos of the spec, one per view, relative to out_dir: "video.mp4", or with several views
+// "video_NAME.mp4" (NAME as in the frame files); none without output.video.
+std::vector<std::string> video_files(const RenderSpec& spec);
 
 // Runs the spec. Throws Error: InvalidArgument for a spec the data cannot satisfy or an
 // unknown GL backend (before any stage runs), LimitExceeded for the memory estimate or when a

@@ -123,8 +123,8 @@ TEST(SpecJson, FadeDefaultsToAHardEdgeAntiAliasedAtThePixelScale) {
     RenderSpec spec;
     ASSERT_TRUE(check(R"({"version": 1, "views": [{"thickness": 0.004}]})", &spec).empty());
     EXPECT_EQ(spec.views[0].view.fade, 0);
-    ASSERT_TRUE(check(R"({"version": 1, "views": [{"thickness": 0.004, "fade": 0.002}]})", &spec)
-                    .empty());
+    ASSERT_TRUE(
+        check(R"({"version": 1, "views": [{"thickness": 0.004, "fade": 0.002}]})", &spec).empty());
     EXPECT_EQ(spec.views[0].view.fade, 0.002);
     EXPECT_EQ(only_error(R"({"version": 1, "views": [{"thickness": 0.01, "fade": 0.02}]})"),
               "/views/0/fade: 0.02 is not in [0, 0.01] (at most thickness)");
@@ -268,7 +268,8 @@ TEST(SpecJson, OutOfRange) {
 TEST(SpecJson, KeysWithoutEffectAreErrors) {
     EXPECT_EQ(only_error(R"({"version": 1, "lines": {"source": "seeds", "seeds": [[0, 0, 0]],
         "theta_deg": 30}})"),
-              "/lines/theta_deg: has no effect with source \"seeds\" (only with \"automatic\")");
+              "/lines/theta_deg: has no effect with source \"seeds\" (only with \"automatic\", "
+              "\"pathlines\")");
     EXPECT_EQ(only_error(R"({"version": 1, "lines": {"integration": {"integrator": "rk4",
         "tolerance": 1e-4}}})"),
               "/lines/integration/tolerance: has no effect with integrator \"rk4\" (only with "
@@ -285,12 +286,12 @@ TEST(SpecJson, KeysWithoutEffectAreErrors) {
     EXPECT_EQ(only_error(R"({"version": 1, "lines": {"source": "file", "file": "a.vtk",
         "integration": {}}, "volumes": {"trace": 64}})"),
               "/lines/integration: has no effect with source \"file\" (only with \"automatic\", "
-              "\"seeds\")");
+              "\"seeds\", \"pathlines\")");
     EXPECT_EQ(only_error(R"({"version": 1, "field": "builtin:abc", "lines": {"source": "seeds",
         "seeds": [[1, 1, 1]]}, "volumes": {"coherence": 32}})"),
               "/volumes/coherence: has no effect: no stage uses the coherence volume (it is "
-              "built for lines source \"automatic\", coherence and blend views, and output "
-              "coherence_vti)");
+              "built for lines source \"automatic\" and \"pathlines\" without seeds, coherence "
+              "and blend views, and output coherence_vti)");
     EXPECT_EQ(only_error(R"({"version": 1, "field": {"source": "builtin:abc", "array": "v"}})"),
               "/field/array: builtin fields have one vector array; array is for files");
     EXPECT_EQ(only_error(R"({"version": 1, "views": [{"camera": {"up": [0, 1, 0]}}]})"),
@@ -317,14 +318,133 @@ TEST(SpecJson, MissingAndInconsistent) {
               "/views/0/name: \"a b\" is not 1 to 64 letters, digits, '_' or '-' (it names "
               "files)");
     EXPECT_EQ(only_error(R"({"version": 1, "output": {"png": false}})"),
-              "/output: png, exr, lines_vtk, coherence_vti and trace_vti are all false: nothing "
-              "would be written");
+              "/output: png, exr, video, lines_vtk, coherence_vti and trace_vti are all off: "
+              "nothing would be written");
     // Lines or volumes alone are a valid job (no GL context is made for it).
     EXPECT_TRUE(check(R"({"version": 1, "output": {"png": false, "lines_vtk": true}})").empty());
     EXPECT_EQ(only_error(R"({"version": 1, "field": "flow.raw"})").substr(0, 48),
               "/field: headerless .raw files need a layout that");
     EXPECT_EQ(only_error(R"({"version": 1, "field": "builtin:tornado:64:q=1"})").substr(0, 15),
               "/field: builtin");
+}
+
+TEST(SpecJson, PathlinesTakeSeedsOrAutomaticSeedsAndATimeSpan) {
+    RenderSpec spec;
+    ASSERT_TRUE(check(R"({"version": 1, "field": "builtin:rotating_uniform:32",
+        "lines": {"source": "pathlines", "seeds": [[0, 0, 0]], "release_time": 2.5}})",
+                      &spec)
+                    .empty());
+    EXPECT_EQ(spec.lines.source, LinesSource::Pathlines);
+    EXPECT_EQ(spec.lines.release_time, 2.5);
+    EXPECT_FALSE(spec.lines.duration.has_value());  // to the end of the time range
+    EXPECT_EQ(spec.lines.integration.direction, Direction::Forward);
+    EXPECT_FALSE(lines_seed_automatically(spec.lines));
+    EXPECT_FALSE(spec_uses_coherence_volume(spec));
+    const Json lines = resolved_spec_json(spec)["lines"];
+    EXPECT_FALSE(lines.contains("duration"));
+    EXPECT_FALSE(lines["integration"].contains("time"));
+    EXPECT_FALSE(lines["integration"].contains("cell_steps"));
+
+    // Without seeds: the automatic seeding's keys apply (not initial: the seeds are its lines').
+    ASSERT_TRUE(check(R"({"version": 1, "lines": {"source": "pathlines", "theta_deg": 30,
+        "max_lines": 20, "duration": 5, "integration": {"direction": "both"}}})",
+                      &spec)
+                    .empty());
+    EXPECT_TRUE(lines_seed_automatically(spec.lines));
+    EXPECT_TRUE(spec_uses_coherence_volume(spec));
+    EXPECT_EQ(spec.lines.seeding.theta_deg, 30);
+    EXPECT_EQ(spec.lines.seeding.max_lines, 20);
+    EXPECT_EQ(spec.lines.duration, 5);
+    EXPECT_EQ(spec.lines.integration.direction, Direction::Both);
+    EXPECT_EQ(only_error(R"({"version": 1, "lines": {"source": "pathlines", "initial": "none"}})"),
+              "/lines/initial: has no effect with source \"pathlines\" (only with "
+              "\"automatic\")");
+
+    // Keys that do not apply, and bad values, at their pointers.
+    EXPECT_EQ(only_error(R"({"version": 1, "lines": {"source": "pathlines",
+        "seeds": [[0.5, 0.5, 0.5]], "k_max": 100}})"),
+              "/lines/k_max: has no effect: the pathlines start from the given seeds (leave seeds "
+              "out to seed them automatically)");
+    EXPECT_EQ(only_error(R"({"version": 1, "lines": {"source": "seeds",
+        "seeds": [[0.5, 0.5, 0.5]], "release_time": 1}})"),
+              "/lines/release_time: has no effect with source \"seeds\" (only with "
+              "\"pathlines\")");
+    const auto errors = check(R"({"version": 1, "field": "builtin:translating_vortex",
+        "lines": {"source": "pathlines", "release_time": 5, "duration": 0,
+                  "integration": {"time": false, "cell_steps": true}}})");
+    EXPECT_EQ(pointers(errors),
+              (std::set<std::string>{"/lines/release_time", "/lines/duration",
+                                     "/lines/integration/time", "/lines/integration/cell_steps"}))
+        << joined(errors);
+    EXPECT_NE(joined(errors).find("/lines/release_time: 5 is outside the field's time range "
+                                  "[0, 4]"),
+              std::string::npos)
+        << joined(errors);
+    // Seeds outside the box, once it is known.
+    ASSERT_TRUE(
+        check(R"({"version": 1, "lines": {"source": "pathlines", "seeds": [[2, 0, 0]]}})", &spec)
+            .empty());
+    EXPECT_EQ(pointers(resolve_field_box(&spec, {{0, 0, 0}, {1, 1, 1}}, {8, 8, 8})),
+              (std::set<std::string>{"/lines/seeds/0"}));
+}
+
+TEST(SpecJson, VideoKeysDefaultsAndErrors) {
+    RenderSpec spec;
+    ASSERT_TRUE(check(R"({"version": 1, "output": {"video": {}}})", &spec).empty());
+    ASSERT_TRUE(spec.output.video.has_value());
+    EXPECT_EQ(spec.output.video->format, VideoFormat::Mp4);
+    EXPECT_EQ(spec.output.video->fps, 24);
+    EXPECT_EQ(spec.output.video->quality, 65);
+    EXPECT_TRUE(spec.output.frames);
+    EXPECT_EQ(resolved_spec_json(spec)["output"]["video"],
+              Json({{"format", "mp4"}, {"fps", 24}, {"quality", 65}}));
+    // null is no video; without one, frames and video are not echoed.
+    ASSERT_TRUE(check(R"({"version": 1, "output": {"video": null}})", &spec).empty());
+    EXPECT_FALSE(spec.output.video.has_value());
+    EXPECT_FALSE(resolved_spec_json(spec)["output"].contains("video"));
+    EXPECT_FALSE(resolved_spec_json(spec)["output"].contains("frames"));
+
+    // Only the video: png and exr are not echoed (they have no effect).
+    ASSERT_TRUE(check(R"({"version": 1, "output": {"video": {"format": "webm", "fps": 29.97,
+        "quality": 90}, "frames": false}})",
+                      &spec)
+                    .empty());
+    EXPECT_EQ(spec.output.video->format, VideoFormat::Webm);
+    EXPECT_EQ(spec.output.video->fps, 29.97);
+    EXPECT_FALSE(spec.output.frames);
+    const Json out = resolved_spec_json(spec)["output"];
+    EXPECT_FALSE(out.contains("png"));
+    EXPECT_EQ(out["frames"], false);
+    // A video is a frame output: the views draw, the volumes they need are built.
+    EXPECT_TRUE(spec_uses_trace_volume(spec));
+    ASSERT_TRUE(check(R"({"version": 1, "volumes": {"trace": 64},
+        "output": {"png": false, "video": {}}})")
+                    .empty());
+
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"video": {"format": "avi"}}})"),
+              "/output/video/format: expected one of \"mp4\", \"webm\", got \"avi\"");
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"video": {"fps": 0}}})"),
+              "/output/video/fps: 0 is not in (0, 240]");
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"video": {"fps": -24}}})"),
+              "/output/video/fps: -24 is not in (0, 240]");
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"video": {"quality": 101}}})"),
+              "/output/video/quality: 101 is not in [0, 100]");
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"video": {"codec": "h264"}}})").substr(0, 34),
+              "/output/video/codec: unknown key (");
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"video": "mp4"}})"),
+              "/output/video: expected an object, got \"mp4\"");
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"frames": false}})"),
+              "/output/frames: false keeps no frame file, which only makes sense with a video "
+              "(output.video)");
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"video": {}, "frames": false,
+        "exr": true}})"),
+              "/output/exr: has no effect with frames false (only the videos are kept)");
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"video": {}, "frames": false,
+        "png": true}})"),
+              "/output/png: has no effect with frames false (only the videos are kept)");
+    // A video with errors of its own is still a video: no "nothing would be written" on top.
+    EXPECT_EQ(only_error(R"({"version": 1, "output": {"png": false, "video": {"fps": 0}}})"),
+              "/output/video/fps: 0 is not in (0, 240]");
 }
 
 TEST(SpecJson, DuplicateKey) {
@@ -562,6 +682,13 @@ std::vector<std::string> variant_specs() {
         R"({"version": 1, "field": {"series": ["a.vti", "b.vti"]},
             "animation": {"time": {"from": 0, "to": 1}}})",
         R"({"version": 1, "field": {"series": "run.pvd"}})",
+        R"({"version": 1, "field": "builtin:translating_vortex:16", "lines": {"source": "pathlines",
+            "seeds": [[0, 0, 0]], "release_time": 1, "duration": 2,
+            "integration": {"direction": "forward"}}})",
+        R"({"version": 1, "lines": {"source": "pathlines",
+            "integration": {"direction": "forward"}}})",
+        R"({"version": 1, "output": {"video": {}}})",
+        R"({"version": 1, "output": {"video": {"format": "webm"}, "frames": false}})",
     };
 }
 
