@@ -8,6 +8,7 @@
 #include "core/streamline/line_assembly.h"
 #include "core/streamline/runge_kutta.h"
 #include "core/streamline/up_vector.h"
+#include "core/util/error.h"
 
 namespace tracevol {
 
@@ -51,6 +52,7 @@ public:
                 return Eval::OutOfTime;
             case TimeSampleStatus::NotLoaded:
                 // Past what the sampler holds (a series' two steps): the half ends there.
+                // trace_pathline(s) refuse such a sampler before tracing.
                 return Eval::OutOfTime;
         }
         if (!is_finite(v)) return Eval::Invalid;
@@ -236,6 +238,16 @@ HalfLine integrate_pathline_half(const TimeSampler& field, const Vec3& seed, dou
 
 namespace {
 
+// Pathlines run to the ends of the field's time range: a sampler that holds only part of it
+// (a series reads two steps at a time) would cut them short there.
+void require_whole_range(const TimeSampler& field) {
+    const TimeRange range = field.time_range(), loaded = field.loaded_range();
+    if (loaded.begin <= range.begin && loaded.end >= range.end) return;
+    throw Error(ErrorKind::InvalidArgument, "pathlines",
+                "the field holds only part of its time range at a time (a series reads two "
+                "steps at a time); pathlines need all of it");
+}
+
 Streamline trace_controlled(const TimeSampler& field, const Vec3& seed, const PathlineOptions& o,
                             const StageControl* control, StageStatus* status) {
     return assembly::trace_one(
@@ -258,12 +270,14 @@ Streamline trace_controlled(const TimeSampler& field, const Vec3& seed, const Pa
 }  // namespace
 
 Streamline trace_pathline(const TimeSampler& field, const Vec3& seed, const PathlineOptions& o) {
+    require_whole_range(field);
     StageStatus status;
     return trace_controlled(field, seed, o, nullptr, &status);
 }
 
 std::vector<Streamline> trace_pathlines(const TimeSampler& field, const std::vector<Vec3>& seeds,
                                         const PathlineOptions& options, int threads) {
+    require_whole_range(field);
     return assembly::trace_all(seeds, threads,
                                [&](const Vec3& seed, const StageControl* c, StageStatus* s) {
                                    return trace_controlled(field, seed, options, c, s);
@@ -273,6 +287,7 @@ std::vector<Streamline> trace_pathlines(const TimeSampler& field, const std::vec
 StageStatus trace_pathlines(const TimeSampler& field, const std::vector<Vec3>& seeds,
                             const PathlineOptions& options, int threads,
                             const StageControl& control, std::vector<Streamline>* lines) {
+    require_whole_range(field);
     return assembly::trace_all(seeds, threads, control, lines,
                                [&](const Vec3& seed, const StageControl* c, StageStatus* s) {
                                    return trace_controlled(field, seed, options, c, s);

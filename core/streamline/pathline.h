@@ -43,6 +43,10 @@ HalfLine integrate_pathline_half(const TimeSampler& field, const Vec3& seed, dou
                                  const PathlineOptions& options,
                                  const StageControl* control = nullptr);
 
+// The field must answer over its whole time range at once (loaded_range() covers
+// time_range(), as every sampler but a series of more than two steps does): trace_pathline
+// and trace_pathlines throw InvalidArgument before tracing otherwise. On such a sampler
+// integrate_pathline_half ends a half out_of_time where what it holds ends.
 Streamline trace_pathline(const TimeSampler& field, const Vec3& seed,
                           const PathlineOptions& options);
 

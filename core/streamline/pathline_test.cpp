@@ -1,6 +1,7 @@
 // Pathlines against closed forms: the translating vortex (trochoids) and the rotating uniform
 // flow (circles, where every streamline is straight); the time range's and the domain's ends;
-// a steady field's pathline against its streamline; determinism.
+// a steady field's pathline against its streamline; determinism; a series that holds part of
+// its time range refused.
 #include "core/streamline/pathline.h"
 
 #include <gtest/gtest.h>
@@ -11,6 +12,7 @@
 
 #include "core/field/builtin/analytic_field.h"
 #include "core/field/builtin/analytic_time_field.h"
+#include "core/field/field_series.h"
 #include "core/field/time_adapters.h"
 #include "core/streamline/curve_error.h"
 #include "core/streamline/tracer.h"
@@ -323,6 +325,41 @@ TEST(Pathline, SameLinesForAnyThreadCount) {
         EXPECT_EQ(controlled[i].points.size(), one[i].points.size());
     cancel = true;
     EXPECT_EQ(trace_pathlines(*f, seeds, o, 2, control, &controlled), StageStatus::Cancelled);
+}
+
+TEST(Pathline, ASamplerHoldingPartOfItsTimeRangeIsRefused) {
+    // A series of three steps holds two at a time: its pathlines would stop at the second.
+    auto series = [](std::vector<double> times) {
+        return FieldSeries(
+            find_series_steps({SeriesKind::Builtin, "builtin:tornado:8", {}, std::move(times)}),
+            {}, 1);
+    };
+    const Vec3 seed{0.4, 0.45, 0.5};
+    const PathlineOptions o = forward(1e-4);
+    auto refusal = [&](const TimeSampler& f) {
+        try {
+            trace_pathlines(f, {seed}, o, 1);
+        } catch (const Error& e) {
+            EXPECT_EQ(e.kind(), ErrorKind::InvalidArgument);
+            return std::string(e.what());
+        }
+        return std::string();
+    };
+    FieldSeries three = series({0, 1, 2});
+    three.load(0);
+    EXPECT_NE(refusal(three).find("pathlines need all of it"), std::string::npos);
+    EXPECT_THROW(trace_pathline(three, seed, o), Error);
+    std::vector<Streamline> lines;
+    EXPECT_THROW(trace_pathlines(three, {seed}, o, 1, StageControl{}, &lines), Error);
+
+    // Two steps are the whole range once loaded, and are traced to its end.
+    FieldSeries two = series({0, 1});
+    EXPECT_NE(refusal(two).find("pathlines need all of it"), std::string::npos);  // none held
+    two.load(0);
+    const Streamline l = trace_pathline(two, seed, o);
+    ASSERT_GE(l.points.size(), 2u);
+    EXPECT_EQ(l.end_reason, Termination::OutOfTime);
+    EXPECT_EQ(l.times.back(), 1.0);
 }
 
 TEST(AnalyticTimeField, BuiltinNamesParametersAndSnapshots) {

@@ -1520,9 +1520,18 @@ void check_output(Checker& c, const Json* v, OutputSpec* out) {
                 "would be written");
 }
 
-// What a time animation asks of the other sections.
+// What a time animation, and a series, ask of the other sections.
 void check_time_animation(Checker& c, const RenderSpec& spec) {
     const AnimationSpec& a = spec.animation;
+    // Pathlines sample their field at every time of its range at once; a series holds two
+    // steps at a time (FieldSeries), which the pathline tracer cannot step through yet.
+    if (spec.field.is_series() && spec.lines.source == LinesSource::Pathlines) {
+        c.error("/lines/source",
+                "\"pathlines\" cannot run on a series (field.series or field.times) yet: give a "
+                "time-varying builtin field without times (its pathlines follow its formula), "
+                "or trace streamlines at each frame's time (source \"automatic\" or \"seeds\" "
+                "with animation.time)");
+    }
     if (a.animates_time() && !spec.field.is_series()) {
         c.error("/animation/time",
                 "the field is not a series: give field.series (a glob, a list of files or a "

@@ -100,7 +100,7 @@ TEST(SpecSeries, BadSeriesKeysNameTheirPointer) {
     EXPECT_EQ(
         only_error(R"({"version": 1, "field": {"source": "builtin:abc:16", "times": [0, 1]}})")
             .rfind("/field/times: builtin:abc has no time parameter t; a builtin series "
-                   "varies t of: tornado",
+                   "varies t of: rotating_uniform, tornado, translating_vortex",
                    0),
         0u);
     EXPECT_EQ(only_error(R"({"version": 1, "field": {"source": "builtin:tornado:16:t=2",
@@ -155,6 +155,26 @@ TEST(SpecSeries, BadTimeAnimationKeysNameTheirPointer) {
     const auto errors = resolve_field_series(&s);
     ASSERT_EQ(errors.size(), 1u);
     EXPECT_EQ(errors[0].to_string(), "/animation/time/to: 12 is outside the series' times [0, 10]");
+}
+
+TEST(SpecSeries, PathlinesOnASeriesAreRefusedAtLinesSource) {
+    const std::string refused =
+        "/lines/source: \"pathlines\" cannot run on a series (field.series or field.times) yet: "
+        "give a time-varying builtin field without times (its pathlines follow its formula), or "
+        "trace streamlines at each frame's time (source \"automatic\" or \"seeds\" with "
+        "animation.time)";
+    // A builtin series, a glob, with and without a time animation, seeds given or not.
+    EXPECT_EQ(only_error(R"({"version": 1, "field": {"source": "builtin:translating_vortex:16",
+        "times": [0, 1, 2]}, "lines": {"source": "pathlines"}})"),
+              refused);
+    EXPECT_EQ(only_error(R"({"version": 1, "field": {"series": "f_*.vti"},
+        "lines": {"source": "pathlines", "seeds": [[0.5, 0.5, 0.5]]},
+        "animation": {"time": "steps"}})"),
+              refused);
+    // The same field without times runs pathlines through its formula.
+    EXPECT_TRUE(check(R"({"version": 1, "field": "builtin:translating_vortex:16",
+        "lines": {"source": "pathlines"}})")
+                    .empty());
 }
 
 TEST(SpecSeries, FrameTimesOfARange) {
