@@ -1,7 +1,8 @@
 // End-to-end: `tracevol render` with output.video. ffprobe (an independent reader) counts the
 // frames and reads the codec, size and rate; ffmpeg decodes the first frame, which must be
 // within 35 dB PSNR of the PNG frame the render wrote. Also frames: false, odd sizes, several
-// views, frame ranges into one folder, and the same bytes whatever --threads says.
+// views, frame ranges into one folder, the same bytes whatever --threads says, and a time
+// animation's video with its first frame's parts.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -170,6 +171,60 @@ TEST(Video, SameBytesWhateverTheThreadCount) {
     const std::string a = slurp(dir / "one" / "video.webm");
     EXPECT_FALSE(a.empty());
     EXPECT_TRUE(a == slurp(dir / "two" / "video.webm"));
+}
+
+TEST(Video, ATimeAnimationsVideoHasEveryFrameTimeAndTheFirstFramesParts) {
+    // The tornado at t = 0, 10, 20, two frames per step interval: 5 frame times, each traced
+    // in the field at its time and drawn with the one context and shaders.
+    const fs::path dir = work_dir();
+    json j = json::parse(R"({"version": 1,
+        "field": {"source": "builtin:tornado:20", "times": [0, 10, 20]},
+        "lines": {"source": "automatic", "k_initial": 200, "k_min": 200, "k_max": 600},
+        "volumes": {"trace": 32},
+        "views": [{"mode": "trace", "thickness": 0.03, "lighting": true}],
+        "animation": {"time": "steps", "frames_per_step": 2},
+        "output": {"width": 64, "height": 48, "video": {"fps": 10}}})");
+    const fs::path spec = dir / "spec.json";
+    std::ofstream(spec) << j.dump(2);
+    const fs::path out = dir / "out";
+    const Result whole = tracevol("render " + spec.string() +
+                                  " --quiet --no-cache --backend osmesa --out " + out.string());
+    ASSERT_EQ(whole.status, 0) << whole.err;
+    const json r = report_of(out);
+    ASSERT_EQ(r["time"]["frames"].size(), 5u) << r.dump(2);
+    ASSERT_EQ(r["videos"].size(), 1u) << r.dump(2);
+    EXPECT_EQ(r["videos"][0]["frames"], 5);
+    auto p = probe(out / "video.mp4");
+    EXPECT_EQ(p["nb_read_frames"], "5");
+    EXPECT_EQ(p["r_frame_rate"], "10/1");
+    const tracevol::Image png = tracevol::read_image((out / "frames/frame_0000.png").string());
+    EXPECT_GE(rgb_psnr(first_frame(out / "video.mp4", dir), png, 64, 48), 35.0);
+    // One frames stage per time; the first has the parts, made on the context thread.
+    int frames_stages = 0;
+    for (const json& s : r["stages"]) {
+        if (s["name"] != "frames" || !s["run"].get<bool>()) continue;
+        EXPECT_TRUE(s.contains("time")) << s.dump();
+        if (frames_stages++ == 0) {
+            ASSERT_TRUE(s.contains("parts")) << s.dump(2);
+            EXPECT_EQ(s["parts"]["context_on_thread"], true);
+            EXPECT_GE(s["parts"]["first_frame_seconds"].get<double>(), 0.0);
+            ASSERT_EQ(s["parts"]["compile"].size(), 1u) << s.dump(2);
+            EXPECT_EQ(s["parts"]["compile"][0]["variant"], "trace lit");
+        } else {
+            EXPECT_FALSE(s.contains("parts")) << s.dump(2);
+        }
+    }
+    EXPECT_EQ(frames_stages, 5);
+
+    // Two frame ranges into one folder: the second run writes the video, the same bytes.
+    const fs::path parts = dir / "parts";
+    for (const char* range : {"0:1", "2:4"}) {
+        const Result part = tracevol("render " + spec.string() +
+                                     " --quiet --no-cache --backend osmesa --frames " + range +
+                                     " --out " + parts.string());
+        ASSERT_EQ(part.status, 0) << part.err;
+    }
+    EXPECT_EQ(slurp(parts / "video.mp4"), slurp(out / "video.mp4"));
 }
 
 TEST(Video, ValidateNamesTheBadVideoKeys) {
