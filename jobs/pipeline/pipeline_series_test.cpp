@@ -2,8 +2,8 @@
 // byte (threads, frame ranges, cluster parts), in-between frames re-traced in the field at the
 // interpolated time, a series of .vti files and its .pvd drawing what the builtin series draws,
 // temporal against independent seeding (lines changed, frame-to-frame RMSE), the per-step cache
-// and memory estimate, and a step on
-// another grid refused before anything is written.
+// and memory estimate, a video from the cluster parts' frames, and a step on another grid
+// refused before anything is written.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -88,7 +88,9 @@ TEST(TimeAnimation, FramesFollowTheStepsDifferAndRepeatForAnyThreadCount) {
         frames.push_back(bytes_of(a / name));
         ASSERT_FALSE(frames.back().empty()) << name;
         EXPECT_EQ(frames.back(), bytes_of(b / name)) << name << ": another thread count";
-        if (f > 0) EXPECT_NE(frames[f], frames[f - 1]) << name << ": the flow moved";
+        if (f > 0) {
+            EXPECT_NE(frames[f], frames[f - 1]) << name << ": the flow moved";
+        }
         char lines[32];
         std::snprintf(lines, sizeof lines, "lines/lines_%04d.vtk", f);
         EXPECT_TRUE(fs::exists(a / lines)) << lines;
@@ -111,7 +113,8 @@ TEST(TimeAnimation, FramesFollowTheStepsDifferAndRepeatForAnyThreadCount) {
 }
 
 TEST(TimeAnimation, AFrameRangeAndTheClusterPartsDrawTheFullRunsFrames) {
-    const RenderSpec spec = spec_of(kTornadoTimes);
+    RenderSpec spec = spec_of(kTornadoTimes);
+    spec.output.video = VideoSettings{};  // finalize encodes it from the frames tasks' frames
     const fs::path full = scratch("range_full"), part = scratch("range_part");
     render(spec, full);
     // Frames 3 and 4 alone: the temporal chain seeds times 0 to 2 first.
@@ -133,6 +136,10 @@ TEST(TimeAnimation, AFrameRangeAndTheClusterPartsDrawTheFullRunsFrames) {
         EXPECT_EQ(bytes_of(full / frame), bytes_of(cluster / frame)) << frame;
         EXPECT_EQ(bytes_of(full / lines), bytes_of(cluster / lines)) << lines;
     }
+    EXPECT_FALSE(fs::exists(part / "video.mp4"));  // frames 0-2 are not there
+    const std::string video = bytes_of(full / "video.mp4");
+    EXPECT_FALSE(video.empty());
+    EXPECT_EQ(bytes_of(cluster / "video.mp4"), video);
     // A frames task without prepare's lines in the cache is an error, not a different chain.
     const fs::path empty_cache = scratch("range_empty_cache");
     try {
