@@ -331,8 +331,8 @@ TEST(Pathline, ASamplerHoldingPartOfItsTimeRangeIsRefused) {
     // A series of three steps holds two at a time: its pathlines would stop at the second.
     auto series = [](std::vector<double> times) {
         return FieldSeries(
-            find_series_steps({SeriesKind::Builtin, "builtin:tornado:8", {}, std::move(times)}),
-            {}, 1);
+            find_series_steps({SeriesKind::Builtin, "builtin:tornado:8", {}, std::move(times)}), {},
+            1);
     };
     const Vec3 seed{0.4, 0.45, 0.5};
     const PathlineOptions o = forward(1e-4);

@@ -987,7 +987,7 @@ void stage_lines(PipelineRun& r) {
     const bool pathlines = spec.lines.source == LinesSource::Pathlines;
     const char* lines_why = from_previous ? "automatic seeding from the previous time's seeds"
                             : spec.lines.source == LinesSource::Automatic ? "automatic seeding"
-                            : spec.lines.source == LinesSource::Seeds   ? "trace the given seeds"
+                            : spec.lines.source == LinesSource::Seeds     ? "trace the given seeds"
                             : pathlines && spec.lines.seeds.empty()
                                 ? "pathlines from automatic seeds at the release time"
                             : pathlines ? "pathlines from the given seeds"

@@ -219,9 +219,9 @@ TEST(Video, ATimeAnimationsVideoHasEveryFrameTimeAndTheFirstFramesParts) {
     // Two frame ranges into one folder: the second run writes the video, the same bytes.
     const fs::path parts = dir / "parts";
     for (const char* range : {"0:1", "2:4"}) {
-        const Result part = tracevol("render " + spec.string() +
-                                     " --quiet --no-cache --backend osmesa --frames " + range +
-                                     " --out " + parts.string());
+        const Result part =
+            tracevol("render " + spec.string() + " --quiet --no-cache --backend osmesa --frames " +
+                     range + " --out " + parts.string());
         ASSERT_EQ(part.status, 0) << part.err;
     }
     EXPECT_EQ(slurp(parts / "video.mp4"), slurp(out / "video.mp4"));
