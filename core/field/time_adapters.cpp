@@ -23,6 +23,7 @@ SampleStatus FieldAtTime::sample(const Vec3& p, Vec3* v) const {
             return SampleStatus::Invalid;
         case TimeSampleStatus::OutOfDomain:
         case TimeSampleStatus::OutOfTime:
+        case TimeSampleStatus::NotLoaded:
             break;
     }
     return SampleStatus::OutOfDomain;

@@ -38,7 +38,8 @@ class FieldAtTime final : public FieldSampler {
 public:
     FieldAtTime(const TimeSampler& field, double t) : field_(field), t_(t) {}
 
-    // A time outside the field's range reads as outside its domain: nothing is there.
+    // A time outside the field's range, or outside what it holds now (NotLoaded: load() it
+    // first), reads as outside its domain: nothing is there.
     SampleStatus sample(const Vec3& p, Vec3* v) const override;
     // A steady field's own curl (exact for the analytic ones); else central differences.
     SampleStatus curl(const Vec3& p, Vec3* c) const override;

@@ -246,8 +246,13 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
     }
     std::size_t changed = 0;
     if (!initial.empty()) {
+        // Lines moved in (temporal seeding) were traced by the caller: nothing to time here.
         const auto trace_start = std::chrono::steady_clock::now();
-        std::vector<Streamline> lines = trace(initial, o.integration);
+        std::vector<Streamline> lines;
+        if (o.initial == InitialLines::Seeds && o.initial_lines)
+            lines = std::move(*o.initial_lines);
+        else
+            lines = trace(initial, o.integration);
         trace_seconds = seconds_since(trace_start);
         std::vector<Streamline> kept;
         for (auto& l : lines) {
