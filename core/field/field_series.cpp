@@ -334,7 +334,18 @@ FieldSeries::FieldSeries(std::vector<SeriesStep> steps, const ReadOptions& optio
 
 VectorField FieldSeries::read(std::size_t i) {
     ++reads_;
-    return load_field(steps_[i].source, options_, threads_);
+    VectorField f = load_field(steps_[i].source, options_, threads_);
+    if (local_) f.move_to_local_frame();
+    return f;
+}
+
+Vec3 FieldSeries::move_to_local_frame() {
+    const Vec3 corner = origin_;
+    origin_ = {0, 0, 0};
+    local_ = true;
+    for (auto& h : held_)
+        if (h) h->field.move_to_local_frame();
+    return corner;
 }
 
 const VectorField* FieldSeries::held(std::size_t i) const {

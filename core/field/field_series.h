@@ -111,6 +111,11 @@ public:
     // at a step's time). NaN where either step is invalid. Notes and grid are the first step's.
     VectorField field_at(double t);
 
+    // Moves the grid's corner to (0, 0, 0), as VectorField::move_to_local_frame, for the steps
+    // held and every step read later; returns where it was (world = local + the result).
+    // sample(), bounds() and field_at() then answer in that frame (pathlines in the lines').
+    Vec3 move_to_local_frame();
+
     // TimeSampler
     TimeSampleStatus sample(const Vec3& p, double t, Vec3* v) const override;
     TimeRange time_range() const override;
@@ -141,6 +146,7 @@ private:
     std::array<std::optional<Held>, 2> held_;
     // The interval sample() answers, set by load(): steps window_.lo and window_.hi held.
     std::optional<StepInterval> window_;
+    bool local_ = false;  // steps are read into the local frame (move_to_local_frame)
 };
 
 // "3 steps, times 0 to 10" and the like, for notes.

@@ -44,4 +44,15 @@ VectorField slab_of_flat_field(const VectorField& field) {
     return out;
 }
 
+TimeSampleStatus SlabTimeField::sample(const Vec3& p, double t, Vec3* v) const {
+    if (!time_range().contains(t)) return TimeSampleStatus::OutOfTime;
+    // The slack VectorField::sample gives its far face, in the slab's cells.
+    const double slack = 1e-9 * cell_[axis_];
+    if (!(p[axis_] >= slab_.lo[axis_] - slack) || !(p[axis_] <= slab_.hi[axis_] + slack))
+        return TimeSampleStatus::OutOfDomain;
+    Vec3 q = p;
+    q[axis_] = plane_.bounds().lo[axis_];
+    return plane_.sample(q, t, v);
+}
+
 }  // namespace tracevol

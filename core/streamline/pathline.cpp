@@ -1,8 +1,10 @@
 #include "core/streamline/pathline.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "core/field/time_adapters.h"
 #include "core/streamline/line_assembly.h"
@@ -19,7 +21,7 @@ using rk::StepResult;
 
 // dx/dt = sign v(x, t) with its status; counts samples. A stage at fraction c of the step
 // [t, t + sign h] samples the field at its own time, kept inside [lo, hi] (the half-line's
-// span) against rounding.
+// span within the interval being traced) against rounding.
 class TimeRhs {
 public:
     TimeRhs(const TimeSampler& field, double sign, double critical_speed, bool steady, double lo,
@@ -51,8 +53,8 @@ public:
             case TimeSampleStatus::OutOfTime:
                 return Eval::OutOfTime;
             case TimeSampleStatus::NotLoaded:
-                // Past what the sampler holds (a series' two steps): the half ends there.
-                // trace_pathline(s) refuse such a sampler before tracing.
+                // The batch loads each interval before sampling it and keeps the stages' times
+                // inside it: not reached, but a half would end here rather than guess.
                 return Eval::OutOfTime;
         }
         if (!is_finite(v)) return Eval::Invalid;
@@ -76,94 +78,169 @@ private:
 
 }  // namespace
 
-HalfLine integrate_pathline_half(const TimeSampler& field, const Vec3& seed, double sign,
-                                 const PathlineOptions& po, const StageControl* control) {
-    const IntegrationOptions& o = po.integration;
+namespace {
+
+// What every half-line of a batch shares: the field, the options and what follows from them.
+struct PathSetup {
+    PathSetup(const TimeSampler& f, const PathlineOptions& o)
+        : field(f),
+          po(o),
+          box(f.bounds()),
+          cell(f.cell_size()),
+          unit(min_component(cell)),
+          max_speed(f.max_speed()),
+          range(f.time_range()),
+          steady(f.as_steady() != nullptr),
+          // Steps are times: a length in cells over the fastest speed the field reaches.
+          steps(o.integration, unit / std::max(max_speed, 1e-300)),
+          adaptive(o.integration.integrator != Integrator::Rk4),
+          dp(o.integration.integrator == Integrator::DormandPrince54),
+          atol(o.integration.abs_tolerance * unit),
+          max_len(o.integration.max_length > 0 ? o.integration.max_length
+                                               : 10 * length(box.size())) {}
+
+    // Where a half in direction `sign` ends in time, and why: the duration asked for, or the
+    // field's range.
+    void stop_of(double sign, double* t_stop, Termination* reason) const {
+        const double duration = std::max(0.0, po.duration);
+        const double limit = po.release_time + sign * duration;
+        const double bound = sign > 0 ? range.end : range.begin;
+        const bool by_duration = sign > 0 ? limit < bound : limit > bound;
+        *t_stop = by_duration ? limit : bound;
+        *reason = by_duration ? Termination::MaxTime : Termination::OutOfTime;
+    }
+
+    const TimeSampler& field;
+    const PathlineOptions& po;
+    Box box;
+    Vec3 cell;
+    double unit, max_speed;
+    TimeRange range;
+    bool steady;
+    rk::StepSize steps;
+    bool adaptive, dp;
+    double atol, max_len;
+};
+
+// One direction of one pathline between the intervals of a batch: its points so far and the
+// integrator's state where the last interval left it.
+struct PathHalf {
     HalfLine out;
-    const Box box = field.bounds();
-    const Vec3 cell = field.cell_size();
-    const double unit = min_component(cell);
-    const double max_speed = field.max_speed();
-    const TimeRange range = field.time_range();
-    const double t0 = po.release_time;
-    const bool steady = field.as_steady() != nullptr;
+    std::vector<double> rates;  // twist rate at each point, taken while its time is held
+    double sign = 1;
+    double t_stop = 0;
+    Termination stop_reason = Termination::OutOfTime;
+    double lo = 0, hi = 0;  // the span of times it may sample
+    Vec3 p, k1;             // position and derivative there
+    double t = 0, h = 0, len = 0;
+    std::optional<rk::VisitCounter> visits;
+    int next_check = 0;  // steps at the next look at the control
+    bool started = false, done = false;
+};
 
-    // Where this half ends in time, and why: the duration asked for, or the field's range.
-    const double duration = std::max(0.0, po.duration);
-    const double limit = t0 + sign * duration;
-    const double bound = sign > 0 ? range.end : range.begin;
-    const bool by_duration = sign > 0 ? limit < bound : limit > bound;
-    const double t_stop = by_duration ? limit : bound;
-    const Termination stop_reason = by_duration ? Termination::MaxTime : Termination::OutOfTime;
+// Prepares a half from `seed` at the release time; a release outside the range ends it there.
+void start_half(const PathSetup& s, const Vec3& seed, double sign, PathHalf* half) {
+    PathHalf& a = *half;
+    a.sign = sign;
+    s.stop_of(sign, &a.t_stop, &a.stop_reason);
+    const double t0 = s.po.release_time;
+    a.t = t0;
+    a.p = seed;
+    a.h = s.steps.first();
+    a.lo = std::min(t0, a.t_stop);
+    a.hi = std::max(t0, a.t_stop);
+    if (!s.range.contains(t0)) {
+        a.out.reason = Termination::OutOfTime;
+        a.done = true;
+    }
+}
 
-    auto finish = [&](Termination t, const TimeRhs* f) {
-        out.reason = t;
-        if (f) out.evals = f->evals;
-        return out;
-    };
-    if (!range.contains(t0)) return finish(Termination::OutOfTime, nullptr);
-    TimeRhs f(field, sign, o.critical_speed * max_speed, steady, std::min(t0, t_stop),
-              std::max(t0, t_stop));
-
-    // Steps are times: a length in cells over the fastest speed the field reaches.
-    const double to_time = unit / std::max(max_speed, 1e-300);
-    const bool adaptive = o.integrator != Integrator::Rk4;
-    const bool dp = o.integrator == Integrator::DormandPrince54;
-    const rk::StepSize steps(o, to_time);
-    const double h_min = steps.min(), h_max = steps.max();
-    double h = steps.first();
-    const double atol = o.abs_tolerance * unit;
-    const double max_len = o.max_length > 0 ? o.max_length : 10 * length(box.size());
-
-    double t = t0;
-    f.at(t, 0);
-    Vec3 p = seed, k1, v1;
-    const Eval first = f(0.0, p, &k1, &v1);
-    if (first != Eval::Ok && first != Eval::Critical) return finish(rk::termination_of(first), &f);
-    auto push = [&](const Vec3& q, const Vec3& v, double s, double time) {
+// Integrates `half` through the interval [iv_lo, iv_hi] (its stages' times kept inside it and
+// inside the half's span), up to the interval's end in its direction or until it terminates.
+// The field must hold the interval.
+void advance_half(const PathSetup& s, double iv_lo, double iv_hi, const StageControl* control,
+                  PathHalf* half) {
+    PathHalf& a = *half;
+    const IntegrationOptions& o = s.po.integration;
+    const double sign = a.sign;
+    TimeRhs f(s.field, sign, o.critical_speed * s.max_speed, s.steady, std::max(a.lo, iv_lo),
+              std::min(a.hi, iv_hi));
+    f.evals = a.out.evals;
+    HalfLine& out = a.out;
+    auto push = [&](const Vec3& q, const Vec3& v, double len, double time) {
         out.positions.push_back(q);
         out.velocities.push_back(v);
-        out.arc_lengths.push_back(s);
+        out.arc_lengths.push_back(len);
         out.times.push_back(time);
     };
-    if (first == Eval::Critical) {
-        Vec3 v;
-        push(p, field.sample(p, t, &v) == TimeSampleStatus::Ok ? v : Vec3{}, 0, t);
-        return finish(Termination::CriticalPoint, &f);
-    }
-    push(p, v1, 0, t);
+    // The twist at the points this interval added, while their times are held.
+    auto leave = [&] {
+        out.evals = f.evals;
+        if (!o.compute_up) return;
+        for (std::size_t i = a.rates.size(); i < out.positions.size(); ++i) {
+            a.rates.push_back(twist_rate(FieldAtTime(s.field, out.times[i]), out.positions[i],
+                                         out.velocities[i]));
+        }
+    };
+    auto finish = [&](Termination t) {
+        out.reason = t;
+        a.done = true;
+        leave();
+    };
 
-    // The loop test is a steady field's, as for streamlines: in a time-varying one a particle
-    // may cross its own path, and the time range bounds the work.
-    rk::VisitCounter visits(box, cell);
-    visits.start(p);
-    double len = 0;
-    int next_check = 0;  // steps at the next look at `control`
+    const double h_min = s.steps.min(), h_max = s.steps.max();
+    Vec3& p = a.p;
+    Vec3& k1 = a.k1;
+    double& t = a.t;
+    double& h = a.h;
+    double& len = a.len;
+    if (!a.started) {
+        a.started = true;
+        f.at(t, 0);
+        Vec3 v1;
+        const Eval first = f(0.0, p, &k1, &v1);
+        if (first != Eval::Ok && first != Eval::Critical) return finish(rk::termination_of(first));
+        if (first == Eval::Critical) {
+            Vec3 v;
+            push(p, s.field.sample(p, t, &v) == TimeSampleStatus::Ok ? v : Vec3{}, 0, t);
+            return finish(Termination::CriticalPoint);
+        }
+        push(p, v1, 0, t);
+        // The loop test is a steady field's, as for streamlines: in a time-varying one a
+        // particle may cross its own path, and the time range bounds the work.
+        if (s.steady) {
+            a.visits.emplace(s.box, s.cell);
+            a.visits->start(p);
+        }
+    }
+    // Where this interval ends for the half: its own end, or the interval's in its direction.
+    const double target = sign > 0 ? std::min(a.t_stop, iv_hi) : std::max(a.t_stop, iv_lo);
     for (;;) {
-        if (t == t_stop) return finish(stop_reason, &f);
-        if (out.steps >= o.max_steps) return finish(Termination::MaxSteps, &f);
-        if (control && out.steps >= next_check) {
-            next_check = out.steps + kControlSteps;
+        if (t == a.t_stop) return finish(a.stop_reason);
+        if (t == target) return leave();  // on to the next interval
+        if (out.steps >= o.max_steps) return finish(Termination::MaxSteps);
+        if (control && out.steps >= a.next_check) {
+            a.next_check = out.steps + kControlSteps;
             const std::uint64_t chunk = std::uint64_t(kControlSteps) * kPathHalfBytesPerPoint;
             if (control->cancelled())
                 out.status = StageStatus::Cancelled;
             else if (!control->try_charge(chunk))
                 out.status = StageStatus::OverBudget;
-            if (out.status != StageStatus::Done) return finish(Termination::Seed, &f);
+            if (out.status != StageStatus::Done) return finish(Termination::Seed);
             out.charged += chunk;
         }
-        const double remaining = max_len - len;
-        if (remaining <= 0.5 * o.min_step * unit) return finish(Termination::MaxLength, &f);
+        const double remaining = s.max_len - len;
+        if (remaining <= 0.5 * o.min_step * s.unit) return finish(Termination::MaxLength);
         const double speed = length(k1);
         double h_try = std::min(h, h_max);
         if (speed > 0) h_try = std::min(h_try, std::max(remaining / speed, h_min));
-        // The last step ends on t_stop exactly, however short.
-        const double time_left = sign * (t_stop - t);
+        // The last step of the interval ends on its end exactly, however short.
+        const double time_left = sign * (target - t);
         const bool to_end = h_try >= time_left;
         if (to_end) h_try = time_left;
         f.at(t, h_try);
-        const StepResult r = dp ? rk::dp54_step<true>(f, p, k1, h_try, atol, o.rel_tolerance)
-                                : rk::rk4_step<true>(f, p, k1, h_try);
+        const StepResult r = s.dp ? rk::dp54_step<true>(f, p, k1, h_try, s.atol, o.rel_tolerance)
+                                  : rk::rk4_step<true>(f, p, k1, h_try);
         const bool at_min = h_try <= h_min * (1 + 1e-9);
 
         if (r.status != Eval::Ok) {
@@ -171,9 +248,9 @@ HalfLine integrate_pathline_half(const TimeSampler& field, const Vec3& seed, dou
             // zero: shrink toward it, then stop there.
             if (!at_min) {
                 const double exit = r.status == Eval::OutOfDomain && speed > 0
-                                        ? ray_exit_distance(box, p, k1 / speed) / speed
+                                        ? ray_exit_distance(s.box, p, k1 / speed) / speed
                                         : std::numeric_limits<double>::infinity();
-                h = steps.after_failure(h_try, exit);
+                h = s.steps.after_failure(h_try, exit);
                 ++out.rejected;
                 continue;
             }
@@ -182,48 +259,47 @@ HalfLine integrate_pathline_half(const TimeSampler& field, const Vec3& seed, dou
                 // time the particle gets there.
                 const Vec3 d = k1 / speed;
                 const Vec3 q =
-                    rk::clip_to_box(box, p, d, ray_exit_distance(box, p, d), h_try * speed);
+                    rk::clip_to_box(s.box, p, d, ray_exit_distance(s.box, p, d), h_try * speed);
                 const double dist = distance(q, p);
                 const double tq = f.time(std::min(1.0, dist / (speed * h_try)));
                 Vec3 v;
-                const bool ok = field.sample(q, tq, &v) == TimeSampleStatus::Ok;
+                const bool ok = s.field.sample(q, tq, &v) == TimeSampleStatus::Ok;
                 ++f.evals;
                 if (dist > 0) {
                     push(q, ok ? v : out.velocities.back(), len + dist, tq);
                     ++out.steps;
                 }
             }
-            return finish(rk::termination_of(r.status), &f);
+            return finish(rk::termination_of(r.status));
         }
 
         const double turn = dot(normalize(k1), normalize(r.k));
         // In a steady field a reversal across one step straddles a zero of the field; in a
         // time-varying one the flow may simply turn around.
-        const bool folded = steady && turn < 0;
-        if (dp && r.err > 1) {
-            if (at_min) {
-                return finish(folded ? Termination::CriticalPoint : Termination::StepUnderflow, &f);
-            }
-            h = steps.after_error(h_try, r.err);
+        const bool folded = s.steady && turn < 0;
+        if (s.dp && r.err > 1) {
+            if (at_min)
+                return finish(folded ? Termination::CriticalPoint : Termination::StepUnderflow);
+            h = s.steps.after_error(h_try, r.err);
             ++out.rejected;
             continue;
         }
         if (folded ||
-            (o.integrator == Integrator::Rk4AngleAdaptive && turn < steps.cos_max_angle())) {
-            if (adaptive && !at_min) {
-                h = steps.halved(h_try);
+            (o.integrator == Integrator::Rk4AngleAdaptive && turn < s.steps.cos_max_angle())) {
+            if (s.adaptive && !at_min) {
+                h = s.steps.halved(h_try);
                 ++out.rejected;
                 continue;
             }
-            if (folded) return finish(Termination::CriticalPoint, &f);
+            if (folded) return finish(Termination::CriticalPoint);
         }
 
-        const double t_new = to_end ? t_stop : t + sign * h_try;
-        if (steady && visits.walk(p, r.p) > o.loop_visits) {
+        const double t_new = to_end ? target : t + sign * h_try;
+        if (s.steady && a.visits->walk(p, r.p) > o.loop_visits) {
             // Keep the step that closed the loop: the line ends where it met itself.
             push(r.p, r.v, len + r.ds, t_new);
             ++out.steps;
-            return finish(Termination::Loop, &f);
+            return finish(Termination::Loop);
         }
         len += r.ds;
         p = r.p;
@@ -232,66 +308,240 @@ HalfLine integrate_pathline_half(const TimeSampler& field, const Vec3& seed, dou
         push(p, r.v, len, t);
         ++out.steps;
 
-        h = steps.after_accept(h, h_try, r.err, turn, to_end);
+        h = s.steps.after_accept(h, h_try, r.err, turn, to_end);
     }
 }
 
-namespace {
-
-// Pathlines run to the ends of the field's time range: a sampler that holds only part of it
-// (a series reads two steps at a time) would cut them short there.
-void require_whole_range(const TimeSampler& field) {
-    const TimeRange range = field.time_range(), loaded = field.loaded_range();
-    if (loaded.begin <= range.begin && loaded.end >= range.end) return;
-    throw Error(ErrorKind::InvalidArgument, "pathlines",
-                "the field holds only part of its time range at a time (a series reads two "
-                "steps at a time); pathlines need all of it");
+// The intervals time_knots() cut the range into, as their bounds, ascending: [b_i, b_i+1].
+std::vector<double> interval_bounds(const TimeSampler& field) {
+    const TimeRange range = field.time_range();
+    std::vector<double> b{range.begin};
+    for (double k : field.time_knots())
+        if (k > b.back() && k < range.end) b.push_back(k);
+    b.push_back(range.end);
+    return b;
 }
 
-Streamline trace_controlled(const TimeSampler& field, const Vec3& seed, const PathlineOptions& o,
-                            const StageControl* control, StageStatus* status) {
-    return assembly::trace_one(
-        seed, o.integration.direction, control, status,
-        [&](double sign, const StageControl* c) {
-            return integrate_pathline_half(field, seed, sign, o, c);
-        },
-        [&](Streamline& line) {
-            if (!o.integration.compute_up) return;
-            // The twist is the flow's rotation at each point's own time.
-            std::vector<double> rates(line.points.size());
-            for (std::size_t i = 0; i < rates.size(); ++i) {
-                const StreamlinePoint& p = line.points[i];
-                rates[i] = twist_rate(FieldAtTime(field, line.times[i]), p.position, p.velocity);
+// The interval a half starts in: forward, the one whose start is the last at or before the
+// release (the last interval at the range's end); backward, the one whose end is the first at
+// or after it (the first at the range's start).
+std::size_t first_interval(const std::vector<double>& b, double t0, double sign) {
+    const std::size_t n = b.size() - 1;
+    if (sign > 0) {
+        const auto it = std::upper_bound(b.begin(), b.end(), t0);
+        const std::size_t i = it == b.begin() ? 0 : std::size_t(it - b.begin()) - 1;
+        return std::min(i, n - 1);
+    }
+    const auto it = std::lower_bound(b.begin(), b.end(), t0);
+    const std::size_t i = it == b.begin() ? 0 : std::size_t(it - b.begin()) - 1;
+    return std::min(i, n - 1);
+}
+
+bool holds(const TimeSampler& field, double lo, double hi) {
+    const TimeRange loaded = field.loaded_range();
+    return loaded.begin <= lo && loaded.end >= hi;
+}
+
+// The times the halves of `direction` may sample, from the release to their stops.
+TimeRange needed_span(const PathSetup& s, Direction direction) {
+    const double t0 = s.po.release_time;
+    TimeRange need{t0, t0};
+    Termination why;
+    if (direction != Direction::Forward) s.stop_of(-1, &need.begin, &why);
+    if (direction != Direction::Backward) s.stop_of(+1, &need.end, &why);
+    return need;
+}
+
+// One line from its halves (as assembly::trace_one does), the up vectors from the halves'
+// twist rates. False when the control refuses the line's bytes.
+bool assemble(const PathHalf& back, const PathHalf& fwd, Direction direction, bool compute_up,
+              const StageControl* control, Streamline* line) {
+    if (!assembly::stitch(back.out, fwd.out, direction, control, line)) return false;
+    if (line->points.empty() || !compute_up) return true;
+    const std::size_t nb = line->seed_index;
+    const PathHalf& any = direction == Direction::Backward ? back : fwd;
+    std::vector<double> rates(line->points.size());
+    for (std::size_t i = 0; i < nb; ++i) rates[i] = back.rates[nb - i];
+    rates[nb] = any.rates[0];
+    for (std::size_t i = nb + 1; i < rates.size(); ++i) rates[i] = fwd.rates[i - nb];
+    compute_up_vectors(line->points, line->seed_index, rates);
+    return true;
+}
+
+// The batch: every line interval by interval (see pathline.h). `loader` is the field when the
+// tracer may load it, else null (then the field must hold what the lines need).
+StageStatus trace_batch(const TimeSampler& field, TimeSampler* loader,
+                        const std::vector<Vec3>& seeds, const PathlineOptions& po, int threads,
+                        const StageControl* control, const PathlineProgress& progress,
+                        std::vector<Streamline>* lines) {
+    const PathSetup s(field, po);
+    const Direction direction = po.integration.direction;
+    const double t0 = po.release_time;
+    const bool released = s.range.contains(t0);
+    if (!loader && released) {
+        const TimeRange need = needed_span(s, direction);
+        if (!holds(field, need.begin, need.end)) {
+            throw Error(ErrorKind::InvalidArgument, "pathlines",
+                        "the field does not hold the times the lines need (a series holds two "
+                        "steps at a time): pass it to the tracer non-const, so that it can load "
+                        "them");
+        }
+    }
+    const std::size_t n = seeds.size();
+    lines->assign(n, Streamline{});
+    const bool wants[2] = {direction != Direction::Forward, direction != Direction::Backward};
+    // halves[0][i]: line i backward, halves[1][i]: forward; a direction not traced has none.
+    // What they hold between intervals is charged up front.
+    const std::uint64_t state_bytes =
+        std::uint64_t(n) * (int(wants[0]) + int(wants[1])) * sizeof(PathHalf);
+    if (control && !control->try_charge(state_bytes)) return StageStatus::OverBudget;
+    std::vector<PathHalf> halves[2];
+    struct Release {  // what the halves still hold when the batch ends, however it ends
+        const StageControl* control;
+        std::vector<PathHalf> (&halves)[2];
+        std::uint64_t state;
+        ~Release() {
+            if (!control) return;
+            control->release(state);
+            for (const auto& v : halves)
+                for (const PathHalf& h : v) control->release(h.out.charged);
+        }
+    } release{control, halves, state_bytes};
+    for (int d = 0; d < 2; ++d) {
+        if (!wants[d]) continue;
+        halves[d].resize(n);
+        for (std::size_t i = 0; i < n; ++i)
+            start_half(s, seeds[i], d == 0 ? -1.0 : 1.0, &halves[d][i]);
+    }
+    std::vector<char> assembled(n, 0);
+    const PathHalf none;  // the half of a direction not traced
+
+    std::atomic<int> stop{int(StageStatus::Done)};
+    // Line i once none of its halves runs: stitched, its halves' points freed.
+    auto finish_line = [&](std::size_t i) {
+        const PathHalf& back = wants[0] ? halves[0][i] : none;
+        const PathHalf& fwd = wants[1] ? halves[1][i] : none;
+        if (assembled[i] || (wants[0] && !back.done) || (wants[1] && !fwd.done)) return;
+        (*lines)[i].seed = seeds[i];
+        if (!assemble(back, fwd, direction, po.integration.compute_up, control, &(*lines)[i])) {
+            int done = int(StageStatus::Done);
+            stop.compare_exchange_strong(done, int(StageStatus::OverBudget));
+            return;
+        }
+        assembled[i] = 1;
+        for (int d = 0; d < 2; ++d) {
+            if (!wants[d]) continue;
+            PathHalf& h = halves[d][i];
+            if (control) control->release(h.out.charged);
+            h = PathHalf{};
+            h.done = true;
+        }
+    };
+    auto stopped = [&] { return StageStatus(stop.load()) != StageStatus::Done; };
+
+    const std::vector<double> b = interval_bounds(field);
+    // The intervals each direction walks: up from the release to the forward stop (a stop on
+    // a knot ends the interval below it), down to the backward one.
+    std::size_t first[2] = {0, 0}, count[2] = {0, 0};
+    for (int d = 0; d < 2 && released; ++d) {
+        if (!wants[d]) continue;
+        const double sign = d == 0 ? -1.0 : 1.0;
+        double t_stop;
+        Termination why;
+        s.stop_of(sign, &t_stop, &why);
+        first[d] = first_interval(b, t0, sign);
+        const std::size_t last = first_interval(b, t_stop, -sign);
+        count[d] = sign > 0 ? std::max(last, first[d]) - first[d] + 1
+                            : first[d] - std::min(last, first[d]) + 1;
+    }
+    const std::size_t total = count[0] + count[1];
+    std::size_t walked = 0;
+    for (int d = 0; d < 2 && released; ++d) {
+        for (std::size_t k = 0; k < count[d]; ++k) {
+            const std::size_t iv = d == 0 ? first[d] - k : first[d] + k;
+            const bool live = std::any_of(halves[d].begin(), halves[d].end(),
+                                          [](const PathHalf& h) { return !h.done; });
+            if (!live) break;  // no step beyond is read
+            if (control && control->cancelled()) return StageStatus::Cancelled;
+            const double lo = b[iv], hi = b[iv + 1];
+            if (!holds(field, lo, hi)) {
+                // Only a sampler that holds part of its range (a series) gets here; loading
+                // the interval's middle reads its two steps.
+                const TimeRange got = loader->load(0.5 * (lo + hi));
+                if (!(got.begin <= lo && got.end >= hi)) {
+                    throw Error(ErrorKind::Internal, "pathlines",
+                                "the field did not load the interval it was asked for");
+                }
             }
-            compute_up_vectors(line.points, line.seed_index, rates);
-        });
+            parallel_for(n, threads, [&](std::size_t begin, std::size_t end) {
+                for (std::size_t i = begin; i < end; ++i) {
+                    if (stopped()) return;
+                    PathHalf& h = halves[d][i];
+                    if (h.done) continue;
+                    advance_half(s, lo, hi, control, &h);
+                    if (h.out.status != StageStatus::Done) {
+                        int done = int(StageStatus::Done);
+                        stop.compare_exchange_strong(done, int(h.out.status));
+                        return;
+                    }
+                    if (h.done) finish_line(i);
+                }
+            });
+            if (stopped()) return StageStatus(stop.load());
+            ++walked;
+            if (progress) progress(double(walked) / double(total));
+        }
+    }
+    if (progress && walked < total) progress(1.0);
+    // Lines never released, and any whose halves ended before a pass reached them.
+    parallel_for(n, threads, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t i = begin; i < end; ++i) {
+            if (stopped()) return;
+            finish_line(i);
+        }
+    });
+    return StageStatus(stop.load());
 }
 
 }  // namespace
 
+Streamline trace_pathline(TimeSampler& field, const Vec3& seed, const PathlineOptions& o) {
+    std::vector<Streamline> lines;
+    trace_batch(field, &field, {seed}, o, 1, nullptr, {}, &lines);
+    return std::move(lines[0]);
+}
+
+std::vector<Streamline> trace_pathlines(TimeSampler& field, const std::vector<Vec3>& seeds,
+                                        const PathlineOptions& options, int threads) {
+    std::vector<Streamline> lines;
+    trace_batch(field, &field, seeds, options, threads, nullptr, {}, &lines);
+    return lines;
+}
+
+StageStatus trace_pathlines(TimeSampler& field, const std::vector<Vec3>& seeds,
+                            const PathlineOptions& options, int threads,
+                            const StageControl& control, std::vector<Streamline>* lines,
+                            const PathlineProgress& progress) {
+    return trace_batch(field, &field, seeds, options, threads, &control, progress, lines);
+}
+
 Streamline trace_pathline(const TimeSampler& field, const Vec3& seed, const PathlineOptions& o) {
-    require_whole_range(field);
-    StageStatus status;
-    return trace_controlled(field, seed, o, nullptr, &status);
+    std::vector<Streamline> lines;
+    trace_batch(field, nullptr, {seed}, o, 1, nullptr, {}, &lines);
+    return std::move(lines[0]);
 }
 
 std::vector<Streamline> trace_pathlines(const TimeSampler& field, const std::vector<Vec3>& seeds,
                                         const PathlineOptions& options, int threads) {
-    require_whole_range(field);
-    return assembly::trace_all(seeds, threads,
-                               [&](const Vec3& seed, const StageControl* c, StageStatus* s) {
-                                   return trace_controlled(field, seed, options, c, s);
-                               });
+    std::vector<Streamline> lines;
+    trace_batch(field, nullptr, seeds, options, threads, nullptr, {}, &lines);
+    return lines;
 }
 
 StageStatus trace_pathlines(const TimeSampler& field, const std::vector<Vec3>& seeds,
                             const PathlineOptions& options, int threads,
                             const StageControl& control, std::vector<Streamline>* lines) {
-    require_whole_range(field);
-    return assembly::trace_all(seeds, threads, control, lines,
-                               [&](const Vec3& seed, const StageControl* c, StageStatus* s) {
-                                   return trace_controlled(field, seed, options, c, s);
-                               });
+    return trace_batch(field, nullptr, seeds, options, threads, &control, {}, lines);
 }
 
 }  // namespace tracevol

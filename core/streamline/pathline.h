@@ -8,6 +8,7 @@
 // Depends on core/field/time_sampler.h, integrator.h, up_vector.h, core/util/stage_control.h.
 #pragma once
 
+#include <functional>
 #include <limits>
 #include <vector>
 
@@ -35,27 +36,44 @@ struct PathlineOptions {
 // Bytes a pathline half-line holds per point (a streamline's, and the time).
 inline constexpr std::size_t kPathHalfBytesPerPoint = kHalfLineBytesPerPoint + sizeof(double);
 
-// One direction from `seed` at release_time, forward in time (sign +1) or backward (-1). A
-// seed outside the domain, in an invalid region or released outside the time range yields no
-// points (reason out_of_domain, invalid_value or out_of_time). Control as for
-// integrate_half_line.
-HalfLine integrate_pathline_half(const TimeSampler& field, const Vec3& seed, double sign,
-                                 const PathlineOptions& options,
-                                 const StageControl* control = nullptr);
+// How the tracer walks time: the field's time_knots() inside its range cut the range into
+// intervals (a series' step intervals; the whole range for a field smooth in time). Every line
+// of a batch is traced through one interval, in parallel, before the next: its steps end on
+// the interval's end (never across a kink of a series' piecewise-linear time dependence), and
+// its state (position, time, step size, arc length, twist rates, visits) carries over. Between
+// intervals, on the calling thread and with no sampling in flight, the tracer load()s the next
+// interval where the field does not hold it: a series then holds two steps at a time. Forward
+// halves walk the intervals upwards from the release, backward ones downwards. The batch stops
+// as soon as no line is left running: later steps are never read.
+//
+// A seed outside the domain, in an invalid region or released outside the time range yields a
+// line without points (reason out_of_domain, invalid_value or out_of_time). Lines come back in
+// seed order, the same for any thread count (0: all hardware threads). `progress(f)`, if
+// given, is called on the calling thread after each interval with the fraction of the
+// intervals done.
+using PathlineProgress = std::function<void(double)>;
 
-// The field must answer over its whole time range at once (loaded_range() covers
-// time_range(), as every sampler but a series of more than two steps does): trace_pathline
-// and trace_pathlines throw InvalidArgument before tracing otherwise. On such a sampler
-// integrate_pathline_half ends a half out_of_time where what it holds ends.
+// These load the intervals they need into `field` (TimeSampler::load) and leave it holding
+// the last one they traced. Errors reading a step propagate.
+Streamline trace_pathline(TimeSampler& field, const Vec3& seed, const PathlineOptions& options);
+std::vector<Streamline> trace_pathlines(TimeSampler& field, const std::vector<Vec3>& seeds,
+                                        const PathlineOptions& options, int threads = 0);
+// The same under `control`: cancellation is looked at between intervals and, within one,
+// every kControlSteps steps of each line, as is the budget for the points; *lines is complete
+// only when Done is returned.
+StageStatus trace_pathlines(TimeSampler& field, const std::vector<Vec3>& seeds,
+                            const PathlineOptions& options, int threads,
+                            const StageControl& control, std::vector<Streamline>* lines,
+                            const PathlineProgress& progress = {});
+
+// A field that cannot be loaded from here: it must already hold every interval the lines may
+// need (loaded_range() covering the release time to the end of each direction's duration or
+// time range, as an analytic or steady field always does); else InvalidArgument before
+// tracing, saying to pass it non-const.
 Streamline trace_pathline(const TimeSampler& field, const Vec3& seed,
                           const PathlineOptions& options);
-
-// One pathline per seed, in seed order, the same for any thread count (0: all hardware
-// threads).
 std::vector<Streamline> trace_pathlines(const TimeSampler& field, const std::vector<Vec3>& seeds,
                                         const PathlineOptions& options, int threads = 0);
-
-// The same under `control`, as trace_streamlines' controlled form.
 StageStatus trace_pathlines(const TimeSampler& field, const std::vector<Vec3>& seeds,
                             const PathlineOptions& options, int threads,
                             const StageControl& control, std::vector<Streamline>* lines);

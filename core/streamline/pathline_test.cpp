@@ -1,11 +1,13 @@
 // Pathlines against closed forms: the translating vortex (trochoids) and the rotating uniform
 // flow (circles, where every streamline is straight); the time range's and the domain's ends;
-// a steady field's pathline against its streamline; determinism; a series that holds part of
-// its time range refused.
+// a steady field's pathline against its streamline; determinism; a series traced interval by
+// interval, two steps held (its error against the spacing of its steps, both directions,
+// cancellation between intervals), steps ending on a field's time knots.
 #include "core/streamline/pathline.h"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <functional>
@@ -327,39 +329,252 @@ TEST(Pathline, SameLinesForAnyThreadCount) {
     EXPECT_EQ(trace_pathlines(*f, seeds, o, 2, control, &controlled), StageStatus::Cancelled);
 }
 
-TEST(Pathline, ASamplerHoldingPartOfItsTimeRangeIsRefused) {
-    // A series of three steps holds two at a time: its pathlines would stop at the second.
-    auto series = [](std::vector<double> times) {
-        return FieldSeries(
-            find_series_steps({SeriesKind::Builtin, "builtin:tornado:8", {}, std::move(times)}), {},
-            1);
-    };
-    const Vec3 seed{0.4, 0.45, 0.5};
-    const PathlineOptions o = forward(1e-4);
-    auto refusal = [&](const TimeSampler& f) {
-        try {
-            trace_pathlines(f, {seed}, o, 1);
-        } catch (const Error& e) {
-            EXPECT_EQ(e.kind(), ErrorKind::InvalidArgument);
-            return std::string(e.what());
-        }
-        return std::string();
-    };
-    FieldSeries three = series({0, 1, 2});
-    three.load(0);
-    EXPECT_NE(refusal(three).find("pathlines need all of it"), std::string::npos);
-    EXPECT_THROW(trace_pathline(three, seed, o), Error);
-    std::vector<Streamline> lines;
-    EXPECT_THROW(trace_pathlines(three, {seed}, o, 1, StageControl{}, &lines), Error);
+// A builtin series: `name` sampled on a 16^3 grid at `n` times evenly over [0, t_end].
+FieldSeries builtin_series(const char* name, int n, double t_end) {
+    std::vector<double> times;
+    for (int i = 0; i < n; ++i) times.push_back(t_end * i / (n - 1));
+    return FieldSeries(
+        find_series_steps({SeriesKind::Builtin, std::string("builtin:") + name + ":16", {}, times}),
+        {}, 1);
+}
 
-    // Two steps are the whole range once loaded, and are traced to its end.
-    FieldSeries two = series({0, 1});
-    EXPECT_NE(refusal(two).find("pathlines need all of it"), std::string::npos);  // none held
-    two.load(0);
-    const Streamline l = trace_pathline(two, seed, o);
-    ASSERT_GE(l.points.size(), 2u);
+// Seeds whose circles (radius 0.5 about seed + (0, 0.5, 0)) stay inside the box.
+const std::vector<Vec3> kCircleSeeds{{0.0, -0.2, 0.0}, {-0.2, -0.3, 0.2}, {0.1, -0.1, -0.3}};
+
+TEST(Pathline, ASeriesIsTracedThroughEveryStepTwoAtATime) {
+    // The rotating uniform flow at 9 times over [0, 6]: uniform in space, so the grid holds it
+    // exactly; between steps the series is linear in time, the flow is not.
+    const auto exact = time_field("rotating_uniform");
+    FieldSeries series = builtin_series("rotating_uniform", 9, 6);
+    ASSERT_EQ(series.reads(), 9u);  // the scan, which leaves steps 7 and 8 held
+    const std::vector<Streamline> lines = trace_pathlines(series, kCircleSeeds, forward(1e-6), 2);
+    // Interval 0 reads steps 0 and 1, each later one its upper step: each step once more.
+    EXPECT_EQ(series.reads(), 18u);
+    EXPECT_EQ(series.loaded_range().begin, 5.25);  // the last interval stays held
+    ASSERT_EQ(lines.size(), kCircleSeeds.size());
+    for (const Streamline& l : lines) {
+        EXPECT_EQ(l.end_reason, Termination::OutOfTime);
+        EXPECT_EQ(l.times.front(), 0.0);
+        EXPECT_EQ(l.times.back(), 6.0);
+        // Every step ends on the knots: each step time is a point's time.
+        for (const SeriesStep& st : series.steps())
+            EXPECT_TRUE(std::find(l.times.begin(), l.times.end(), st.time) != l.times.end())
+                << st.time;
+        for (std::size_t i = 1; i < l.times.size(); ++i) ASSERT_GT(l.times[i], l.times[i - 1]);
+        for (const StreamlinePoint& p : l.points) EXPECT_NEAR(length(p.up), 1, 1e-9);
+        // The chord of the turning vector between steps is shorter than the arc: the particle
+        // lags the exact one by O(dt^2) (0.75 here: about 1e-2).
+        const double err = pathline_error(*exact, l).max;
+        EXPECT_LT(err, 0.05);
+        EXPECT_GT(err, 1e-4);
+    }
+}
+
+TEST(Pathline, ASeriesErrorShrinksWithItsTimeSpacing) {
+    const auto exact = time_field("rotating_uniform");
+    auto worst = [&](int steps) {
+        FieldSeries series = builtin_series("rotating_uniform", steps, 6);
+        double e = 0;
+        for (const Streamline& l : trace_pathlines(series, kCircleSeeds, forward(1e-6), 1))
+            e = std::max(e, pathline_error(*exact, l).max);
+        return e;
+    };
+    const double e5 = worst(5), e17 = worst(17);
+    // Linear in time between steps: second order, 4x the steps about 16x less error.
+    EXPECT_GT(e5 / e17, 8) << "5 steps " << e5 << ", 17 steps " << e17;
+    EXPECT_LT(e5 / e17, 32) << "5 steps " << e5 << ", 17 steps " << e17;
+
+    // The translating vortex is linear in x and in t: the grid and the steps' linear
+    // interpolation hold it exactly, and its pathlines are exact to the float32 samples, at
+    // any spacing.
+    const auto vortex = time_field("translating_vortex");
+    const std::vector<Vec3> seeds{{-0.5, 0.3, 0.0}, {-0.2, -0.4, 0.3}};
+    for (int steps : {5, 17}) {
+        FieldSeries series = builtin_series("translating_vortex", steps, 4);
+        for (const Streamline& l : trace_pathlines(series, seeds, forward(1e-7), 1)) {
+            ASSERT_GT(l.points.size(), 20u);
+            EXPECT_LT(pathline_error(*vortex, l).max, 1e-5) << steps << " steps";
+        }
+    }
+}
+
+TEST(Pathline, ASeriesWalksBackwardAndBothWaysTheSameForAnyThreadCount) {
+    FieldSeries series = builtin_series("rotating_uniform", 9, 6);
+    PathlineOptions o = forward(1e-6, 3.0);
+    o.integration.direction = Direction::Both;
+    // Released at 3 these circle about seed + (-0.07, -0.49, 0), inside the box; the last
+    // leaves it.
+    std::vector<Vec3> seeds;
+    for (int i = 0; i < 12; ++i) seeds.push_back({-0.1 + 0.05 * i, 0.3 - 0.02 * i, 0.03 * i});
+    seeds.push_back({0.8, 0.3, 0.0});
+    const auto one = trace_pathlines(series, seeds, o, 1);
+    const auto two = trace_pathlines(series, seeds, o, 2);
+    ASSERT_EQ(one.size(), two.size());
+    for (std::size_t i = 0; i < one.size(); ++i) {
+        ASSERT_EQ(one[i].points.size(), two[i].points.size());
+        EXPECT_EQ(one[i].begin_reason, two[i].begin_reason);
+        EXPECT_EQ(one[i].end_reason, two[i].end_reason);
+        for (std::size_t k = 0; k < one[i].points.size(); ++k) {
+            ASSERT_EQ(one[i].points[k].position, two[i].points[k].position);
+            ASSERT_EQ(one[i].points[k].up, two[i].points[k].up);
+            ASSERT_EQ(one[i].times[k], two[i].times[k]);
+        }
+    }
+    EXPECT_TRUE(one.back().begin_reason == Termination::OutOfDomain ||
+                one.back().end_reason == Termination::OutOfDomain);
+    // Released at 3, back to the range's start and on to its end, through the seed.
+    const Streamline& l = one[0];
+    EXPECT_EQ(l.begin_reason, Termination::OutOfTime);
     EXPECT_EQ(l.end_reason, Termination::OutOfTime);
-    EXPECT_EQ(l.times.back(), 1.0);
+    EXPECT_EQ(l.times.front(), 0.0);
+    EXPECT_EQ(l.times.back(), 6.0);
+    EXPECT_EQ(l.times[l.seed_index], 3.0);
+    EXPECT_EQ(l.points[l.seed_index].position, seeds[0]);
+    for (std::size_t i = 1; i < l.points.size(); ++i) {
+        ASSERT_GT(l.times[i], l.times[i - 1]);
+        ASSERT_GT(l.points[i].arc_length, l.points[i - 1].arc_length);
+    }
+    // The backward half alone is the reverse of the stitched line's first part.
+    o.integration.direction = Direction::Backward;
+    const Streamline back = trace_pathline(series, seeds[0], o);
+    ASSERT_EQ(back.points.size(), l.seed_index + 1);
+    for (std::size_t k = 0; k < back.points.size(); ++k)
+        ASSERT_EQ(back.points[k].position, l.points[k].position);
+}
+
+TEST(Pathline, ASeriesReleasedOnAStepOrAtItsEndsTakesItsOwnFirstPoint) {
+    FieldSeries series = builtin_series("rotating_uniform", 9, 6);  // steps 0.75 apart
+    const Vec3 seed{0.0, -0.2, 0.0};
+    // On step 4's time for no time at all: the seed's point alone, max_time.
+    PathlineOptions o = forward(1e-6, 3.0);
+    o.duration = 0;
+    Streamline l = trace_pathline(series, seed, o);
+    ASSERT_EQ(l.points.size(), 1u);
+    EXPECT_EQ(l.end_reason, Termination::MaxTime);
+    EXPECT_EQ(l.times[0], 3.0);
+    // To a stop on a step's time: it ends there, the interval above is not read.
+    o.duration = 1.5;
+    const std::size_t reads = series.reads();
+    l = trace_pathline(series, seed, o);
+    EXPECT_EQ(l.end_reason, Termination::MaxTime);
+    EXPECT_EQ(l.times.back(), 4.5);
+    EXPECT_LE(series.reads(), reads + 3);  // steps 3 to 6 at most, 4.5 being step 6
+    EXPECT_EQ(series.loaded_range().end, 4.5);
+    // Forward from the last time and backward from the first: one point, out_of_time.
+    l = trace_pathline(series, seed, forward(1e-6, 6.0));
+    ASSERT_EQ(l.points.size(), 1u);
+    EXPECT_EQ(l.end_reason, Termination::OutOfTime);
+    o = forward(1e-6, 0.0);
+    o.integration.direction = Direction::Backward;
+    l = trace_pathline(series, seed, o);
+    ASSERT_EQ(l.points.size(), 1u);
+    EXPECT_EQ(l.begin_reason, Termination::OutOfTime);
+    // Released outside the steps' times: no points, and nothing read.
+    const std::size_t before = series.reads();
+    l = trace_pathline(series, seed, forward(1e-6, 7.0));
+    EXPECT_TRUE(l.points.empty());
+    EXPECT_EQ(l.end_reason, Termination::OutOfTime);
+    EXPECT_EQ(series.reads(), before);
+}
+
+TEST(Pathline, ACancelBetweenIntervalsStopsBeforeTheNextStepIsRead) {
+    FieldSeries series = builtin_series("rotating_uniform", 9, 6);
+    std::atomic<bool> cancel{false};
+    MemoryBudget budget(1ull << 30);
+    const StageControl control{&cancel, &budget};
+    std::vector<double> seen;
+    std::vector<Streamline> lines;
+    const std::size_t before = series.reads();
+    const StageStatus st =
+        trace_pathlines(series, kCircleSeeds, forward(1e-6), 2, control, &lines, [&](double f) {
+            seen.push_back(f);
+            cancel = true;  // after the first interval
+        });
+    EXPECT_EQ(st, StageStatus::Cancelled);
+    EXPECT_EQ(seen, (std::vector<double>{1.0 / 8}));
+    EXPECT_EQ(series.reads(), before + 2);  // interval 0's steps only
+    EXPECT_EQ(budget.used(), 0u);           // the unfinished lines' points released
+    // Uncancelled, the progress runs through all 8 intervals to 1, and the budget holds the
+    // lines.
+    cancel = false;
+    seen.clear();
+    EXPECT_EQ(trace_pathlines(series, kCircleSeeds, forward(1e-6), 2, control, &lines,
+                              [&](double f) { seen.push_back(f); }),
+              StageStatus::Done);
+    ASSERT_EQ(seen.size(), 8u);
+    EXPECT_EQ(seen.back(), 1.0);
+    EXPECT_GT(budget.used(), 0u);
+    // A budget too small for the points stops the batch over budget.
+    MemoryBudget tiny(4096);
+    EXPECT_EQ(trace_pathlines(series, kCircleSeeds, forward(1e-6), 2, {nullptr, &tiny}, &lines),
+              StageStatus::OverBudget);
+}
+
+TEST(Pathline, ASeriesSeenConstMustHoldTheTimesTheLinesNeed) {
+    FieldSeries series = builtin_series("rotating_uniform", 3, 6);  // holds [3, 6] after the scan
+    series.load(4);
+    const FieldSeries& held = series;
+    const Vec3 seed{0.0, -0.2, 0.0};
+    try {
+        trace_pathline(held, seed, forward(1e-6));
+        ADD_FAILURE() << "traced a field it could not load";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.kind(), ErrorKind::InvalidArgument);
+        EXPECT_NE(std::string(e.what()).find("non-const"), std::string::npos) << e.what();
+    }
+    // Released inside what it holds, and no longer than it: traced, to the end of its range.
+    PathlineOptions o = forward(1e-6, 3.5);
+    const Streamline l = trace_pathline(held, seed, o);
+    EXPECT_EQ(l.end_reason, Termination::OutOfTime);
+    EXPECT_EQ(l.times.back(), 6.0);
+    o.release_time = 1;
+    o.duration = 1.5;
+    EXPECT_THROW(trace_pathline(held, seed, o), Error);
+}
+
+TEST(Pathline, StepsEndOnTheFieldsTimeKnots) {
+    // Uniform +x at speed a(t), piecewise linear with a kink at t = 0.5: a(t) = 2 min(t, 1 - t);
+    // x(t) = x0 + t^2 before the kink, x0 + 0.5 - (1 - t)^2 after.
+    auto a = [](double t) { return 2 * std::min(t, 1 - t); };
+    auto x_at = [](double t) { return -0.5 + (t <= 0.5 ? t * t : 0.5 - (1 - t) * (1 - t)); };
+    class Kinked final : public TimeSampler {
+    public:
+        Kinked(std::function<double(double)> a, std::vector<double> knots)
+            : a_(std::move(a)), knots_(std::move(knots)) {}
+        TimeSampleStatus sample(const Vec3& p, double t, Vec3* v) const override {
+            if (!time_range().contains(t)) return TimeSampleStatus::OutOfTime;
+            if (!bounds().contains(p)) return TimeSampleStatus::OutOfDomain;
+            *v = {a_(t), 0, 0};
+            return TimeSampleStatus::Ok;
+        }
+        TimeRange time_range() const override { return {0, 1}; }
+        Box bounds() const override { return {{-1, -1, -1}, {1, 1, 1}}; }
+        Vec3 cell_size() const override { return {0.05, 0.05, 0.05}; }
+        double max_speed() const override { return 1; }
+        std::vector<double> time_knots() const override { return knots_; }
+
+    private:
+        std::function<double(double)> a_;
+        std::vector<double> knots_;
+    };
+    PathlineOptions o = forward(1e-6);
+    o.integration.max_step = 100;  // the tolerance sets the step
+    auto error_of = [&](const Streamline& l) {
+        double e = 0;
+        for (std::size_t i = 0; i < l.points.size(); ++i)
+            e = std::max(e, std::abs(l.points[i].position.x - x_at(l.times[i])));
+        return e;
+    };
+    Kinked knotted(a, {0, 0.5, 1}), smooth(a, {});
+    const Streamline k = trace_pathline(knotted, {-0.5, 0, 0}, o);
+    const Streamline s = trace_pathline(smooth, {-0.5, 0, 0}, o);
+    // Ending a step on the kink, each step integrates a polynomial exactly: round-off, and no
+    // step rejected; stepping across it costs rejected steps and error near the tolerance.
+    EXPECT_TRUE(std::find(k.times.begin(), k.times.end(), 0.5) != k.times.end());
+    EXPECT_LT(error_of(k), 1e-13);
+    EXPECT_EQ(k.rejected_steps, 0);
+    EXPECT_GT(s.rejected_steps, 0);
+    EXPECT_GT(error_of(s), 100 * error_of(k));
 }
 
 TEST(AnalyticTimeField, BuiltinNamesParametersAndSnapshots) {

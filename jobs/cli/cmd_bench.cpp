@@ -15,6 +15,7 @@
 
 #include "core/field/builtin/analytic_field.h"
 #include "core/field/builtin/analytic_time_field.h"
+#include "core/field/field_series.h"
 #include "core/field/load_field.h"
 #include "core/io/atomic_file.h"
 #include "core/streamline/curve_error.h"
@@ -237,7 +238,8 @@ int bench_trace(const std::vector<std::string>& argv) {
                     "builtin:rotating_uniform), released at the start of the field's time range, "
                     "forward to its end (or out of the box), with the largest step of max N "
                     "cells; error: distance to the exact position at each point's time; time: "
-                    "best of 5 runs\n");
+                    "best of 5 runs; 'series N': the field on 32^3 grids at N times, linear in "
+                    "time between them, the steps' reads included\n");
                 header(true);
                 pathline_header = true;
             }
@@ -271,6 +273,39 @@ int bench_trace(const std::vector<std::string>& argv) {
                 }
                 std::printf("\n");
             }
+            // The same field as a series of 32^3 grids at N evenly spaced times, linear in time
+            // between them (the pathlines walk its intervals, two steps held): the error of
+            // the data's time spacing, and the time with the steps' reads.
+            for (const int n : quick ? std::vector<int>{5, 17} : std::vector<int>{5, 9, 17, 33}) {
+                const TimeRange range = field->time_range();
+                std::vector<double> times;
+                for (int i = 0; i < n; ++i)
+                    times.push_back(range.begin + (range.end - range.begin) * i / (n - 1));
+                FieldSeries series(
+                    find_series_steps(
+                        {SeriesKind::Builtin, "builtin:" + b.name + ":32", {}, times}),
+                    {}, threads);
+                const Setting s{Integrator::DormandPrince54, 1e-3};
+                PathlineOptions o;
+                o.integration = options_for(s, bf.length, max_step);
+                o.release_time = range.begin;
+                std::vector<Streamline> lines;
+                double secs = std::numeric_limits<double>::infinity();
+                for (int run = 0; run < 5; ++run) {
+                    const auto t0 = std::chrono::steady_clock::now();
+                    lines = trace_pathlines(series, seeds, o, threads);
+                    secs = std::min(
+                        secs, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+                                  .count());
+                }
+                char label[64];
+                std::snprintf(label, sizeof label, "%s series %d", bf.label.c_str(), n);
+                Row r = tally(label, s, secs, lines,
+                              [&](std::size_t i) { return pathline_error(*field, lines[i]); });
+                print_row(r, 1e6 * secs / double(lines.size()), threads);
+                rows.push_back(r);
+            }
+            std::printf("\n");
             continue;
         }
         const auto analytic = load_analytic_field(bf.name);

@@ -96,6 +96,15 @@ std::string series_time_key(const std::vector<std::string>& step_keys, const Ste
     return h.hex();
 }
 
+// The whole series, every step's content and time: what pathlines through it depend on.
+std::string series_key(const std::vector<std::string>& step_keys,
+                       const std::vector<SeriesStep>& steps) {
+    Hasher h;
+    h.add(std::string("series/1")).add(std::int64_t(steps.size()));
+    for (std::size_t i = 0; i < steps.size(); ++i) h.add(step_keys[i]).add(steps[i].time);
+    return h.hex();
+}
+
 // `seeding_grid`: the coherence volume's resolution, the grid automatic seeding works on (0 x 0
 // x 0: the field's own grid, which the field's key already fixes).
 std::string lines_key(const std::string& field, const LinesSpec& l, Dims seeding_grid) {
@@ -886,24 +895,35 @@ std::string num_text(double v) {
     return b;
 }
 
-// The field pathlines run on, in the lines' frame (the box's corner at the origin): a builtin
-// time-varying field's exact formula, or the field itself, steady.
-std::unique_ptr<TimeSampler> pathline_field(const PipelineRun& r) {
+// The field pathlines run on, in the lines' frame (the box's corner at the origin): the series
+// itself (a 2-D one as the slab the other stages see), read two steps at a time as the tracer
+// walks its intervals; a builtin time-varying field's exact formula; or the field itself,
+// steady. *owned keeps what is made here.
+TimeSampler& pathline_field(PipelineRun& r, std::unique_ptr<TimeSampler>* owned) {
+    if (r.series) {
+        r.series->move_to_local_frame();
+        if (r.flat_axis < 0) return *r.series;
+        *owned = std::make_unique<SlabTimeField>(*r.series, r.flat_axis, r.field.bounds(),
+                                                 r.field.cell_size());
+        return **owned;
+    }
     const std::string& source = r.spec.field.source;
     if (is_builtin_name(source)) {
         const BuiltinSpec b = parse_builtin_spec(source);
         if (is_time_dependent_builtin(b.name)) {
             auto f = make_analytic_time_field(b);
             f->move_to_local_frame();
-            return f;
+            *owned = std::move(f);
+            return **owned;
         }
     }
-    return std::make_unique<SteadyTimeField>(r.field);
+    *owned = std::make_unique<SteadyTimeField>(r.field);
+    return **owned;
 }
 
 // Pathlines from the spec's seeds, or from the automatic seeding (§3.2) of the field at the
 // release time: each of its streamlines' seeds releases a particle.
-void trace_pathline_stage(PipelineRun& r, const TimeSampler& field, const VoxelGrid& grid) {
+void trace_pathline_stage(PipelineRun& r, TimeSampler& field, const VoxelGrid& grid) {
     const LinesSpec& ls = r.spec.lines;
     PathlineOptions po;
     po.integration = ls.integration;
@@ -913,6 +933,7 @@ void trace_pathline_stage(PipelineRun& r, const TimeSampler& field, const VoxelG
     if (!ls.seeds.empty()) {
         seeds = r.shifted(ls.seeds);
     } else {
+        field.load(po.release_time);  // a series: the two steps around it
         const FieldAtTime at(field, po.release_time);
         SeedingOptions so = ls.seeding;
         so.integration.direction = Direction::Both;  // the streamlines that choose the seeds
@@ -931,7 +952,8 @@ void trace_pathline_stage(PipelineRun& r, const TimeSampler& field, const VoxelG
         r.seeding.nearest.reset();
         r.seeding.coherence.reset();
     }
-    throw_if_stopped(trace_pathlines(field, seeds, po, r.options.threads, r.control, &r.lines),
+    throw_if_stopped(trace_pathlines(field, seeds, po, r.options.threads, r.control, &r.lines,
+                                     [&](double f) { r.report("lines", f); }),
                      "lines", r.control);
     if (ls.seeds.empty()) {
         // As the seeding drops streamlines shorter than min_length_voxels: a particle released
@@ -958,7 +980,10 @@ bool temporal_chain(const RenderSpec& spec) {
 // it: a chain of keys back to the first time, which needs no lines to compute.
 std::string current_lines_key(const PipelineRun& r) {
     const RenderSpec& spec = r.spec;
-    std::string key = lines_key(r.field_id, spec.lines, spec.volumes.coherence);
+    // Pathlines through a series run through all of its steps, whatever time the field is at.
+    const bool whole = r.series && spec.lines.source == LinesSource::Pathlines;
+    std::string key = lines_key(whole ? series_key(r.step_keys, spec.field.steps) : r.field_id,
+                                spec.lines, spec.volumes.coherence);
     if (!temporal_chain(spec) || !r.has_previous) return key;
     Hasher h;
     h.add(std::string("lines-temporal/1")).add(key).add(r.previous_lkey);
@@ -967,11 +992,12 @@ std::string current_lines_key(const PipelineRun& r) {
 
 void stage_lines(PipelineRun& r) {
     const RenderSpec& spec = r.spec;
-    std::unique_ptr<TimeSampler> time_field;
+    std::unique_ptr<TimeSampler> owned;
+    TimeSampler* time_field = nullptr;
     if (spec.lines.source == LinesSource::Pathlines) {
         // The release time defaults to the start of the field's time range (0 when it has
         // none); the report echoes the time used.
-        time_field = pathline_field(r);
+        time_field = &pathline_field(r, &owned);
         const TimeRange range = time_field->time_range();
         std::optional<double>& t0 = r.spec.lines.release_time;
         if (!t0) t0 = std::isfinite(range.begin) ? range.begin : 0.0;

@@ -16,9 +16,9 @@
 #include "core/image/image_compare.h"
 #include "core/image/image_io.h"
 #include "core/io/file_bytes.h"
-#include "core/io/vti_writer.h"
 #include "core/io/vtk_polydata_reader.h"
 #include "core/streamline/tracer.h"
+#include "core/testing/field_vti.h"
 #include "core/util/error.h"
 #include "jobs/pipeline/pipeline.h"
 #include "jobs/spec/spec_json.h"
@@ -188,14 +188,8 @@ TEST(TimeAnimation, AnInBetweenFrameIsTracedInTheFieldAtItsTime) {
 
 // The builtin tornado at t, written as a .vti (float32 samples: what the builtin grid holds).
 void write_tornado_vti(const fs::path& path, double t, int n) {
-    const VectorField f = make_analytic_field("tornado", {{"t", t}})->sample_grid({n, n, n}, 1);
-    VtiImage img;
-    img.dims = f.dims();
-    img.origin = f.origin();
-    img.spacing = f.spacing();
-    img.arrays.push_back(VtiArray::of("velocity", f.data(), 3));
-    img.active_vectors = "velocity";
-    write_vti(path.string(), img);
+    test_support::write_field_vti(
+        path, make_analytic_field("tornado", {{"t", t}})->sample_grid({n, n, n}, 1));
 }
 
 TEST(TimeAnimation, VtiFilesAndTheirPvdDrawWhatTheBuiltinSeriesDraws) {

@@ -1085,9 +1085,11 @@ void check_lines(Checker& c, const Json* v, LinesSpec* l) {
 
 // Pathlines on a builtin time-varying field: its time range is known now (a file's, when it
 // is read).
+// A builtin time-varying field's range is its formula's; a series' is its steps' times, which
+// resolve_field_series checks once it has found them.
 void check_release_time(Checker& c, const RenderSpec& spec) {
     const LinesSpec& l = spec.lines;
-    if (l.source != LinesSource::Pathlines || !l.release_time ||
+    if (l.source != LinesSource::Pathlines || !l.release_time || spec.field.is_series() ||
         !is_builtin_name(spec.field.source))
         return;
     try {
@@ -1520,22 +1522,20 @@ void check_output(Checker& c, const Json* v, OutputSpec* out) {
                 "would be written");
 }
 
-// What a time animation, and a series, ask of the other sections.
+// What a time animation asks of the other sections.
 void check_time_animation(Checker& c, const RenderSpec& spec) {
     const AnimationSpec& a = spec.animation;
-    // Pathlines sample their field at every time of its range at once; a series holds two
-    // steps at a time (FieldSeries), which the pathline tracer cannot step through yet.
-    if (spec.field.is_series() && spec.lines.source == LinesSource::Pathlines) {
-        c.error("/lines/source",
-                "\"pathlines\" cannot run on a series (field.series or field.times) yet: give a "
-                "time-varying builtin field without times (its pathlines follow its formula), "
-                "or trace streamlines at each frame's time (source \"automatic\" or \"seeds\" "
-                "with animation.time)");
-    }
     if (a.animates_time() && !spec.field.is_series()) {
         c.error("/animation/time",
                 "the field is not a series: give field.series (a glob, a list of files or a "
                 ".pvd) or a builtin source with field.times");
+    }
+    if (a.animates_time() && spec.lines.source == LinesSource::Pathlines) {
+        c.error("/animation/time",
+                "pathlines run through the whole series at once, so every frame time would draw "
+                "the same lines: animate them with the camera (orbit_deg_per_frame) or along the "
+                "lines (l_offset_per_frame), or trace streamlines at each frame's time (source "
+                "\"automatic\" or \"seeds\")");
     }
     if (a.animates_time() && spec.lines.source == LinesSource::File) {
         c.error("/lines/source",

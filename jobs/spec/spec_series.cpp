@@ -80,6 +80,14 @@ std::vector<SpecError> resolve_field_series(RenderSpec* spec, const std::string&
         }
         if (f.series.kind != SeriesKind::Builtin) f.source = f.steps.front().source;
     }
+    // Pathlines run through the steps' times, from a release inside them.
+    const std::optional<double>& t0 = spec->lines.release_time;
+    if (spec->lines.source == LinesSource::Pathlines && t0 &&
+        !(*t0 >= f.steps.front().time && *t0 <= f.steps.back().time)) {
+        return {{"/lines/release_time", num(*t0) + " is outside the series' times [" +
+                                            num(f.steps.front().time) + ", " +
+                                            num(f.steps.back().time) + "]"}};
+    }
     AnimationSpec& a = spec->animation;
     if (!a.animates_time() || !a.frame_times.empty()) return {};
     std::vector<double> times;

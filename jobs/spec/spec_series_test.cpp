@@ -157,24 +157,38 @@ TEST(SpecSeries, BadTimeAnimationKeysNameTheirPointer) {
     EXPECT_EQ(errors[0].to_string(), "/animation/time/to: 12 is outside the series' times [0, 10]");
 }
 
-TEST(SpecSeries, PathlinesOnASeriesAreRefusedAtLinesSource) {
-    const std::string refused =
-        "/lines/source: \"pathlines\" cannot run on a series (field.series or field.times) yet: "
-        "give a time-varying builtin field without times (its pathlines follow its formula), or "
-        "trace streamlines at each frame's time (source \"automatic\" or \"seeds\" with "
-        "animation.time)";
-    // A builtin series, a glob, with and without a time animation, seeds given or not.
-    EXPECT_EQ(only_error(R"({"version": 1, "field": {"source": "builtin:translating_vortex:16",
-        "times": [0, 1, 2]}, "lines": {"source": "pathlines"}})"),
-              refused);
+TEST(SpecSeries, PathlinesRunOnASeriesReleasedInsideItsTimes) {
+    // A builtin series and a glob, seeds given or not: no error.
+    EXPECT_EQ(joined(check(R"({"version": 1, "field": {"source": "builtin:translating_vortex:16",
+        "times": [0, 5, 10]}, "lines": {"source": "pathlines", "release_time": 6}})")),
+              "");
+    EXPECT_EQ(joined(check(R"({"version": 1, "field": {"series": "f_*.vti"},
+        "lines": {"source": "pathlines", "seeds": [[0.5, 0.5, 0.5]], "release_time": 2}})")),
+              "");
+    // The release time is checked against the steps' times (not the builtin formula's range,
+    // [0, 4] here), once they are known.
+    RenderSpec spec;
+    ASSERT_TRUE(check(R"({"version": 1, "field": {"source": "builtin:translating_vortex:16",
+        "times": [0, 5, 10]}, "lines": {"source": "pathlines", "release_time": 12}})",
+                      &spec)
+                    .empty());
+    const auto errors = resolve_field_series(&spec);
+    ASSERT_EQ(errors.size(), 1u);
+    EXPECT_EQ(errors[0].to_string(),
+              "/lines/release_time: 12 is outside the series' times [0, 10]");
+    ASSERT_TRUE(check(R"({"version": 1, "field": {"source": "builtin:translating_vortex:16",
+        "times": [0, 5, 10]}, "lines": {"source": "pathlines", "release_time": 10}})",
+                      &spec)
+                    .empty());
+    EXPECT_TRUE(resolve_field_series(&spec).empty());
+    // A time animation would draw the same pathlines at every frame time.
     EXPECT_EQ(only_error(R"({"version": 1, "field": {"series": "f_*.vti"},
         "lines": {"source": "pathlines", "seeds": [[0.5, 0.5, 0.5]]},
         "animation": {"time": "steps"}})"),
-              refused);
-    // The same field without times runs pathlines through its formula.
-    EXPECT_TRUE(check(R"({"version": 1, "field": "builtin:translating_vortex:16",
-        "lines": {"source": "pathlines"}})")
-                    .empty());
+              "/animation/time: pathlines run through the whole series at once, so every frame "
+              "time would draw the same lines: animate them with the camera "
+              "(orbit_deg_per_frame) or along the lines (l_offset_per_frame), or trace "
+              "streamlines at each frame's time (source \"automatic\" or \"seeds\")");
 }
 
 TEST(SpecSeries, FrameTimesOfARange) {

@@ -1,5 +1,6 @@
 // End-to-end: `tracevol render` with lines source "pathlines": a builtin time-varying field's
-// pathlines drawn and written with their times, on the closed form; a steady field's pathlines
+// pathlines drawn and written with their times, on the closed form; a series of .vti files'
+// pathlines drawn through all of its steps to the end of its times; a steady field's pathlines
 // are its streamlines traced in time; bad release times and keys are spec errors.
 #include <gtest/gtest.h>
 
@@ -10,10 +11,12 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "core/field/builtin/analytic_field.h"
 #include "core/field/builtin/analytic_time_field.h"
 #include "core/image/image.h"
 #include "core/image/image_io.h"
 #include "core/io/vtk_polydata_reader.h"
+#include "core/testing/field_vti.h"
 #include "tests/e2e/e2e_support.h"
 
 namespace {
@@ -114,6 +117,62 @@ TEST(PathlinesCli, BadReleaseTimesAndKeysAreSpecErrors) {
         EXPECT_NE(r.err.find(p), std::string::npos) << p << "\n" << r.err;
     EXPECT_NE(r.err.find("outside the field's time range [0, 2]"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(dir / "out" / "report.json"));
+}
+
+// The translating vortex at t on 16^3 points, as a .vti of a series.
+void write_vortex(const fs::path& path, double t) {
+    tracevol::test_support::write_field_vti(
+        path, tracevol::make_analytic_field("translating_vortex", {{"t", t}})
+                  ->sample_grid({16, 16, 16}, 1));
+}
+
+TEST(PathlinesCli, ASeriesOfFilesRendersItsPathlinesToTheEndOfItsTimes) {
+    // 9 files at t = 0, 0.5, ..., 4 in a folder beside the spec, found by a glob; times given.
+    const fs::path dir = work_dir();
+    fs::create_directories(dir / "run");
+    for (int i = 0; i < 9; ++i)
+        write_vortex(dir / "run" / ("vortex_" + std::to_string(i) + ".vti"), 0.5 * i);
+    std::ofstream(dir / "spec.json") << R"({"version": 1,
+        "field": {"series": "run/vortex_*.vti", "times": [0, 0.5, 1, 1.5, 2, 2.5, 3, 3.5, 4]},
+        "lines": {"source": "pathlines",
+                  "seeds": [[-0.5, 0.3, -0.4], [-0.5, -0.3, 0.0], [-0.2, 0.2, 0.3], [0.9, 0.0, 0.0]]},
+        "volumes": {"trace": 48},
+        "animation": {"frames": 2, "orbit_deg_per_frame": 20},
+        "output": {"width": 96, "height": 72, "lines_vtk": true}})";
+    const Result r = tracevol("render " + (dir / "spec.json").string() + common(dir));
+    ASSERT_EQ(r.status, 0) << r.err;
+
+    // Both frames draw the lines.
+    for (const char* name : {"frame_0000.png", "frame_0001.png"}) {
+        const tracevol::Image img = tracevol::read_image((dir / "out/frames" / name).string());
+        int drawn = 0;  // pixels unlike the background of the corner
+        for (std::size_t i = 0; i < img.rgba.size(); i += 4) {
+            float d = 0;
+            for (int c = 0; c < 4; ++c) d = std::max(d, std::abs(img.rgba[i + c] - img.rgba[c]));
+            drawn += d > 0.1f;
+        }
+        EXPECT_GT(drawn, 200) << name;
+    }
+
+    // Released at the series' first time (the default); three particles stay in the box to
+    // its last time and end out_of_time, the one released near its edge leaves it.
+    const auto report = nlohmann::json::parse(slurp(dir / "out/report.json"));
+    EXPECT_EQ(report["spec"]["lines"]["release_time"], 0.0);
+    EXPECT_EQ(report["integration"]["lines"], 4);
+    EXPECT_EQ(report["integration"]["terminations"]["out_of_time"], 3);
+    EXPECT_EQ(report["integration"]["terminations"]["out_of_domain"], 1);
+    EXPECT_EQ(report["time"]["steps"].size(), 9u);
+    const auto lines = tracevol::read_streamlines_vtk((dir / "out/lines.vtk").string());
+    ASSERT_EQ(lines.size(), 4u);
+    const auto field = tracevol::make_analytic_time_field("translating_vortex", {});
+    const tracevol::Vec3 seeds[3] = {{-0.5, 0.3, -0.4}, {-0.5, -0.3, 0.0}, {-0.2, 0.2, 0.3}};
+    for (int i = 0; i < 3; ++i) {
+        EXPECT_EQ(lines[i].end_reason, tracevol::Termination::OutOfTime);
+        // Where the closed form puts the particle at t = 4 (the series holds this field
+        // exactly: float32 samples and positions).
+        EXPECT_LT(distance(lines[i].points.back().position, field->path_map(seeds[i], 0, 4)), 1e-5);
+    }
+    EXPECT_EQ(lines[3].end_reason, tracevol::Termination::OutOfDomain);
 }
 
 }  // namespace

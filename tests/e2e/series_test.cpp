@@ -8,7 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/field/builtin/analytic_field.h"
-#include "core/io/vti_writer.h"
+#include "core/testing/field_vti.h"
 #include "tests/e2e/e2e_support.h"
 
 namespace {
@@ -21,15 +21,8 @@ using tracevol::e2e::work_dir;
 
 // The tornado at time t on n^3 points, as ParaView would save it.
 void write_tornado(const fs::path& path, double t, int n) {
-    const tracevol::VectorField f =
-        tracevol::make_analytic_field("tornado", {{"t", t}})->sample_grid({n, n, n}, 1);
-    tracevol::VtiImage img;
-    img.dims = f.dims();
-    img.origin = f.origin();
-    img.spacing = f.spacing();
-    img.arrays.push_back(tracevol::VtiArray::of("velocity", f.data(), 3));
-    img.active_vectors = "velocity";
-    tracevol::write_vti(path.string(), img);
+    tracevol::test_support::write_field_vti(
+        path, tracevol::make_analytic_field("tornado", {{"t", t}})->sample_grid({n, n, n}, 1));
 }
 
 // flow_2 ... flow_N+1 at t = 0, 10, 20, ...: lexically flow_10 and flow_11 sort before flow_2.
