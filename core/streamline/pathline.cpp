@@ -174,13 +174,24 @@ void advance_half(const PathSetup& s, double iv_lo, double iv_hi, const StageCon
         out.times.push_back(time);
     };
     // The twist at the points this interval added, while their times are held.
+    // Bytes a point holds here: the half-line's, and its twist rate.
+    const std::uint64_t point_bytes = kPathHalfBytesPerPoint + (o.compute_up ? sizeof(double) : 0);
     auto leave = [&] {
         out.evals = f.evals;
-        if (!o.compute_up) return;
-        for (std::size_t i = a.rates.size(); i < out.positions.size(); ++i) {
-            a.rates.push_back(twist_rate(FieldAtTime(s.field, out.times[i]), out.positions[i],
-                                         out.velocities[i]));
+        if (o.compute_up) {
+            for (std::size_t i = a.rates.size(); i < out.positions.size(); ++i) {
+                a.rates.push_back(twist_rate(FieldAtTime(s.field, out.times[i]), out.positions[i],
+                                             out.velocities[i]));
+            }
         }
+        // Between intervals a half holds only its points' charge, not the steps charged ahead:
+        // every line of a batch waits there at once. The next interval charges ahead anew.
+        const std::uint64_t held = std::uint64_t(out.positions.size()) * point_bytes;
+        if (control && out.charged > held) {
+            control->release(out.charged - held);
+            out.charged = held;
+        }
+        a.next_check = out.steps;
     };
     auto finish = [&](Termination t) {
         out.reason = t;
@@ -221,7 +232,7 @@ void advance_half(const PathSetup& s, double iv_lo, double iv_hi, const StageCon
         if (out.steps >= o.max_steps) return finish(Termination::MaxSteps);
         if (control && out.steps >= a.next_check) {
             a.next_check = out.steps + kControlSteps;
-            const std::uint64_t chunk = std::uint64_t(kControlSteps) * kPathHalfBytesPerPoint;
+            const std::uint64_t chunk = std::uint64_t(kControlSteps) * point_bytes;
             if (control->cancelled())
                 out.status = StageStatus::Cancelled;
             else if (!control->try_charge(chunk))

@@ -510,6 +510,26 @@ TEST(Pathline, ACancelBetweenIntervalsStopsBeforeTheNextStepIsRead) {
               StageStatus::OverBudget);
 }
 
+TEST(Pathline, BetweenIntervalsTheBudgetHoldsThePointsNotTheStepsChargedAhead) {
+    // 400 lines wait between intervals at once. Each charges 1024 steps ahead while it runs
+    // (as a streamline does), about 72 KiB: 29 MiB if they all kept it; their points are under
+    // 2 MiB.
+    FieldSeries series = builtin_series("rotating_uniform", 9, 6);
+    std::vector<Vec3> seeds;
+    for (int i = 0; i < 400; ++i) seeds.push_back({0.001 * (i % 20), -0.2 + 0.001 * (i / 20), 0});
+    MemoryBudget budget(4u << 20);
+    std::vector<Streamline> lines;
+    ASSERT_EQ(trace_pathlines(series, seeds, forward(1e-6), 2, {nullptr, &budget}, &lines),
+              StageStatus::Done)
+        << budget.overrun_message();
+    ASSERT_EQ(lines.size(), seeds.size());
+    std::uint64_t points = 0;
+    for (const Streamline& l : lines) points += l.points.size();
+    EXPECT_GT(points, 400u * 15);
+    // What stays charged is the lines themselves (their points and times).
+    EXPECT_EQ(budget.used(), points * (sizeof(StreamlinePoint) + sizeof(double)));
+}
+
 TEST(Pathline, ASeriesSeenConstMustHoldTheTimesTheLinesNeed) {
     FieldSeries series = builtin_series("rotating_uniform", 3, 6);  // holds [3, 6] after the scan
     series.load(4);
