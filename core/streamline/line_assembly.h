@@ -1,7 +1,8 @@
-// Private to core/streamline: a whole line from its two half-lines, and the batch drivers that
-// trace seeds in parallel (with and without a StageControl), shared by the streamline tracer
-// (tracer.cpp) and the pathline tracer (pathline.cpp). Depends on integrator.h and
-// core/util/parallel.h.
+// Private to core/streamline: a whole line from its two half-lines (stitch, shared by the
+// streamline tracer, tracer.cpp, and the pathline tracer, pathline.cpp), and the batch drivers
+// that trace seeds in parallel line by line (with and without a StageControl) for streamlines;
+// pathlines walk their batch interval by interval instead (pathline.h). Depends on
+// integrator.h and core/util/parallel.h.
 #pragma once
 
 #include <atomic>

@@ -173,9 +173,9 @@ void advance_half(const PathSetup& s, double iv_lo, double iv_hi, const StageCon
         out.arc_lengths.push_back(len);
         out.times.push_back(time);
     };
-    // The twist at the points this interval added, while their times are held.
     // Bytes a point holds here: the half-line's, and its twist rate.
     const std::uint64_t point_bytes = kPathHalfBytesPerPoint + (o.compute_up ? sizeof(double) : 0);
+    // On leaving the interval: the twist at the points it added, while their times are held.
     auto leave = [&] {
         out.evals = f.evals;
         if (o.compute_up) {
