@@ -45,11 +45,12 @@ std::uint64_t available_memory() {
 
 // Bytes per voxel of one trace volume as the frames stage holds it. CPU: TraceVolume's d, l,
 // U, V (float) and nearest line (int32), the binary16 (d, l, U, V) staged for upload, the
-// normals (3 floats) and, while set_volumes runs, d widened to float, l_rate and the seams.
-// GL (llvmpipe keeps textures in memory): trace RGBA16F 8, distance R32F 4, l_rate R16F 2,
-// seam R8 1, normals RGB32F 12; the empty-space grid (every second voxel, R32F) adds 0.5 to each.
-constexpr double kHdCpuBytesPerVoxel = 20 + 8 + 12 + 0.5, kHdStagingBytesPerVoxel = 4 + 2 + 1;
-constexpr double kHdGlBytesPerVoxel = 8 + 4 + 2 + 1 + 12 + 0.5;
+// normals (3 floats) and, while set_volumes runs, d widened to float and l_rate. GL (llvmpipe
+// keeps textures in memory): trace RGBA16F 8, distance R32F 4, l_rate R16F 2, normals RGB32F
+// 12; the empty-space grid (every second voxel, R32F) adds 0.5 to each. The seam flags (R8, 1
+// more in GL and staged) are made for carved appearances only, and the table draws strips.
+constexpr double kHdCpuBytesPerVoxel = 20 + 8 + 12 + 0.5, kHdStagingBytesPerVoxel = 4 + 2;
+constexpr double kHdGlBytesPerVoxel = 8 + 4 + 2 + 12 + 0.5;
 
 std::vector<int> parse_grids(const std::string& text) {
     std::vector<int> grids;
@@ -131,6 +132,7 @@ void bench_hd(const std::vector<int>& grids, const std::vector<std::pair<int, in
         rv.unit = unit;
         rv.band = float(tv->band / unit);
         rv.threads = threads;
+        rv.seams = false;  // strips are not carved: the pipeline leaves the seam pass out too
         {
             const std::vector<std::uint16_t> half = tv->rgba16f(threads, unit);
             rv.trace = half.data();
@@ -306,6 +308,7 @@ int bench_render(const std::vector<std::string>& argv) {
             rv.empty_space = &empty;
             rv.band = tv.band;
             rv.normals = gradient.data();
+            rv.seams = false;  // strips, as in the HD table
             raycaster.set_volumes(rv);
             RaycastView view;
             view.width = width;
