@@ -162,6 +162,59 @@ void save_lines(const std::string& path, const std::vector<Streamline>& lines) {
     });
 }
 
+// What automatic seeding reports ("seeding": its stop, target, history; "coherence": the mean
+// and fraction below target of its volume), kept beside the lines it made (lines-KEY.json): a
+// later run that takes those lines from the cache reports them without building the coherence
+// volume again, when no view or output needs it.
+nlohmann::ordered_json seeding_sections(const RenderSpec& spec, const SeedingResult& seeding,
+                                        const CoherenceVolume* coherence) {
+    nlohmann::ordered_json j = nlohmann::ordered_json::object();
+    if (!seeding.iterations.empty()) {
+        auto& it = j["seeding"] = nlohmann::ordered_json::object();
+        it["stop"] = std::string(to_string(seeding.stop));
+        it["target"] = seeding.target;
+        it["reached"] = seeding.iterations.back().mean_coherence;
+        it["min_lines"] = spec.lines.seeding.min_lines;
+        it["coverage_lines"] = std::count_if(seeding.iterations.begin(), seeding.iterations.end(),
+                                             [](const SeedingIteration& s) { return s.coverage; });
+        it["traced"] = seeding.traced;
+        it["reused"] = seeding.reused;
+        auto& h = it["history"] = nlohmann::ordered_json::array();
+        for (const SeedingIteration& s : seeding.iterations)
+            h.push_back({{"lines", s.lines},
+                         {"k", s.k},
+                         {"mean_coherence", s.mean_coherence},
+                         {"fraction_below", s.fraction_below},
+                         {"coverage", s.coverage},
+                         {"seconds", s.seconds}});
+    }
+    if (coherence) {
+        const double target = std::cos(spec.lines.seeding.theta_deg * M_PI / 180);
+        const CoherenceStats s = coherence->stats(target);
+        j["coherence"] = {{"mean", s.mean},
+                          {"fraction_below_target", s.fraction_below},
+                          {"target", target}};
+    }
+    return j;
+}
+
+void save_seeding_record(const std::string& path, const nlohmann::ordered_json& sections) {
+    write_file_atomically(path, [&](std::ostream& o) { o << sections.dump(); });
+}
+
+// Empty unless the file holds both sections (missing, damaged: the coherence stage runs).
+std::optional<nlohmann::ordered_json> load_seeding_record(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return {};
+    std::ostringstream text;
+    text << in.rdbuf();
+    nlohmann::ordered_json j = nlohmann::ordered_json::parse(text.str(), nullptr, false);
+    if (j.is_discarded() || !j.is_object() || !j.contains("seeding") || !j.contains("coherence") ||
+        !j["seeding"].is_object() || !j["coherence"].is_object())
+        return {};
+    return j;
+}
+
 // Empty when the file is missing, truncated or of another format: the stage then runs.
 std::optional<std::vector<Streamline>> load_lines(const std::string& path) {
     std::ifstream in(path, std::ios::binary);
@@ -606,6 +659,10 @@ struct PipelineRun {
     // What the views and outputs need (plan_stages).
     bool need_coherence = false, need_trace = false, need_normals = false, need_frames = false;
     bool draws_coherence = false;  // a view shows it: the frames stage uploads it
+    // Only automatic seeding needs the coherence volume: lines from the cache with their
+    // seeding's record (cached_seeding) leave it out.
+    bool coherence_for_seeding_only = false;
+    std::optional<nlohmann::ordered_json> cached_seeding;
     std::string coherence_why, trace_why;
     fs::path out;
     bool use_cache = false;
@@ -768,7 +825,7 @@ void plan_stages(PipelineRun& r) {
     }
     // The same rule the spec parser applies to volume resolutions.
     if (!r.need_coherence && spec_uses_coherence_volume(spec)) {
-        r.need_coherence = true;
+        r.need_coherence = r.coherence_for_seeding_only = true;
         r.coherence_why = "automatic seeding builds it";
     }
     r.need_trace = r.need_trace || spec_uses_trace_volume(spec);
@@ -984,6 +1041,7 @@ void stage_lines(PipelineRun& r) {
     r.lkey = current_lines_key(r);
     const bool from_previous = temporal_chain(spec) && r.has_previous;
     const std::string lines_cache = r.cache_path("lines-" + r.lkey + ".bin");
+    const std::string seeding_record = r.cache_path("lines-" + r.lkey + ".json");
     const bool pathlines = spec.lines.source == LinesSource::Pathlines;
     const char* lines_why = from_previous ? "automatic seeding from the previous time's seeds"
                             : spec.lines.source == LinesSource::Automatic ? "automatic seeding"
@@ -1002,6 +1060,8 @@ void stage_lines(PipelineRun& r) {
             if (!cached) return false;
             r.lines = std::move(*cached);
             r.control.charge("lines", lines_bytes(r.lines));
+            if (spec.lines.source == LinesSource::Automatic)
+                r.cached_seeding = load_seeding_record(seeding_record);
             return true;
         };
         auto build = [&] {
@@ -1019,6 +1079,9 @@ void stage_lines(PipelineRun& r) {
                     r.seeding = seed_by_coherence(r.field, seeding_grid, so);
                 }
                 r.lines = std::move(r.seeding.lines);
+                if (r.use_cache)
+                    save_seeding_record(seeding_record,
+                                        seeding_sections(spec, r.seeding, r.seeding.coherence.get()));
             } else if (pathlines) {
                 trace_pathline_stage(r, *time_field, seeding_grid);
             } else if (spec.lines.source == LinesSource::Seeds) {
@@ -1064,6 +1127,11 @@ void stage_coherence(PipelineRun& r) {
     const PipelinePart part = r.time_volumes ? PipelinePart::All : r.options.part;
     bool run = r.need_coherence;
     std::string why = r.need_coherence ? r.coherence_why : "no view or output shows coherence";
+    if (run && r.coherence_for_seeding_only && r.cached_seeding) {
+        run = false;
+        why = "no view or output shows coherence; the lines and what their seeding reached came "
+              "from the cache";
+    }
     if (run && part == PipelinePart::Prepare && !r.seeding.coherence && !r.draws_coherence) {
         run = false;
         why = "prepare: no view draws it; finalize builds it (" + r.coherence_why + ")";
@@ -1611,33 +1679,17 @@ void write_report(PipelineRun& r) {
                         {"integrator", std::string(to_string(io.integrator))},
                         // Per-step error bound the controller held (DP5(4)), in world units.
                         {"local_error_bound", io.abs_tolerance * min_component(field.cell_size())}};
-    const SeedingResult& seeding = r.seeding;
-    if (!seeding.iterations.empty()) {
-        auto& it = j["seeding"] = nlohmann::ordered_json::object();
-        it["stop"] = std::string(to_string(seeding.stop));
-        it["target"] = seeding.target;
-        it["reached"] = seeding.iterations.back().mean_coherence;
-        it["min_lines"] = spec.lines.seeding.min_lines;
-        it["coverage_lines"] = std::count_if(seeding.iterations.begin(), seeding.iterations.end(),
-                                             [](const SeedingIteration& s) { return s.coverage; });
-        it["traced"] = seeding.traced;
-        it["reused"] = seeding.reused;
-        auto& h = it["history"] = nlohmann::ordered_json::array();
-        for (const SeedingIteration& s : seeding.iterations)
-            h.push_back({{"lines", s.lines},
-                         {"k", s.k},
-                         {"mean_coherence", s.mean_coherence},
-                         {"fraction_below", s.fraction_below},
-                         {"coverage", s.coverage},
-                         {"seconds", s.seconds}});
+    const nlohmann::ordered_json sections = seeding_sections(spec, r.seeding, r.coherence.get());
+    if (sections.contains("seeding")) {
+        j["seeding"] = sections["seeding"];
+    } else if (r.cached_seeding) {
+        j["seeding"] = (*r.cached_seeding)["seeding"];
+        j["seeding"]["cached"] = true;
     }
-    if (r.coherence) {
-        const CoherenceStats s =
-            r.coherence->stats(std::cos(spec.lines.seeding.theta_deg * M_PI / 180));
-        j["coherence"] = {{"mean", s.mean},
-                          {"fraction_below_target", s.fraction_below},
-                          {"target", std::cos(spec.lines.seeding.theta_deg * M_PI / 180)}};
-    }
+    if (sections.contains("coherence"))
+        j["coherence"] = sections["coherence"];
+    else if (r.cached_seeding)
+        j["coherence"] = (*r.cached_seeding)["coherence"];
     const Box field_box = field.bounds();
     for (const SpecError& w : spec_warnings(spec, &field_box))
         result.warnings.push_back(w.to_string());
@@ -1749,6 +1801,9 @@ nlohmann::ordered_json time_entry(const PipelineRun& r, int f, int g, double t) 
     if (!r.seeding.iterations.empty()) {
         e["coherence"] = r.seeding.iterations.back().mean_coherence;
         e["stop"] = std::string(to_string(r.seeding.stop));
+    } else if (r.cached_seeding) {
+        e["coherence"] = (*r.cached_seeding)["seeding"].value("reached", 0.0);
+        e["stop"] = (*r.cached_seeding)["seeding"].value("stop", std::string());
     }
     return e;
 }
@@ -1825,6 +1880,7 @@ void end_time(PipelineRun& r, std::uint64_t base) {
     r.trace = TraceVolume{};
     r.normals = {};
     r.temporal_drops.reset();
+    r.cached_seeding.reset();
     const std::uint64_t used = r.budget.used();
     if (used > base) r.budget.release(used - base);
 }

@@ -9,10 +9,10 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "core/testing/scratch_dir.h"
 #include "core/util/error.h"
 #include "jobs/pipeline/pipeline.h"
 #include "jobs/spec/spec_json.h"
-#include "core/testing/scratch_dir.h"
 
 namespace tracevol {
 namespace {

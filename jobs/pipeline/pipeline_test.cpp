@@ -14,9 +14,9 @@
 #include <thread>
 
 #include "core/image/image_io.h"
+#include "core/testing/scratch_dir.h"
 #include "core/util/error.h"
 #include "jobs/spec/spec_json.h"
-#include "core/testing/scratch_dir.h"
 
 namespace tracevol {
 namespace {
@@ -54,6 +54,51 @@ TEST(Pipeline, RunsOnlyTheStagesTheSpecNeeds) {
     EXPECT_EQ(by_name["normals"].why, "no view is lit");
     EXPECT_TRUE(fs::exists(fs::path(o.out_dir) / "frames" / "frame_0000.png"));
     EXPECT_TRUE(fs::exists(fs::path(o.out_dir) / "report.json"));
+}
+
+// Automatic seeding builds the coherence volume; lines taken from the cache bring what their
+// seeding reached with them (lines-KEY.json), so a run whose views and outputs show no
+// coherence leaves the volume out and reports the same sections. Without that record (an
+// older cache, a damaged file) the volume is built as before.
+TEST(Pipeline, CachedAutomaticLinesLeaveTheCoherenceVolumeOutWhenNothingShowsIt) {
+    const fs::path dir = out_dir("cached_seeding");
+    PipelineOptions o;
+    o.backend = "osmesa";
+    o.cache_dir = (dir / "cache").string();
+    auto run = [&](const char* name) {
+        o.out_dir = (dir / name).string();
+        const PipelineResult r = run_pipeline(small_spec(), o);
+        std::map<std::string, StageReport> by_name;
+        for (const StageReport& s : r.stages) by_name[s.name] = s;
+        return std::pair{by_name, nlohmann::json::parse(r.report_json)};
+    };
+    const auto [first, first_report] = run("first");
+    EXPECT_TRUE(first.at("coherence").run);
+    ASSERT_TRUE(first_report.contains("seeding"));
+    EXPECT_FALSE(first_report["seeding"].contains("cached"));
+
+    const auto [second, second_report] = run("second");
+    EXPECT_NE(second.at("lines").why.find("cached"), std::string::npos) << second.at("lines").why;
+    EXPECT_FALSE(second.at("coherence").run) << second.at("coherence").why;
+    EXPECT_NE(second.at("coherence").why.find("from the cache"), std::string::npos);
+    ASSERT_TRUE(second_report.contains("seeding"));
+    EXPECT_EQ(second_report["seeding"]["cached"], true);
+    nlohmann::json seeding = second_report["seeding"];
+    seeding.erase("cached");
+    EXPECT_EQ(seeding, first_report["seeding"]);
+    EXPECT_EQ(second_report["coherence"], first_report["coherence"]);
+    EXPECT_TRUE(fs::exists(dir / "second" / "frames" / "frame_0000.png"));
+
+    std::size_t records = 0;
+    for (const auto& e : fs::directory_iterator(dir / "cache"))
+        if (e.path().extension() == ".json" && e.path().filename().string().rfind("lines-", 0) == 0) {
+            std::ofstream(e.path()) << "{\"seeding\": ";  // damaged
+            ++records;
+        }
+    EXPECT_EQ(records, 1u);
+    const auto [third, third_report] = run("third");
+    EXPECT_TRUE(third.at("coherence").run) << third.at("coherence").why;
+    EXPECT_EQ(third_report["coherence"], first_report["coherence"]);
 }
 
 TEST(Pipeline, ALineThatLeavesTheBoxEndsInARoundCapBeyondTheFace) {
