@@ -82,33 +82,33 @@ Streamline trace_streamline(const FieldSampler& field, const Vec3& seed,
     return trace_controlled(field, seed, o, nullptr, &status);
 }
 
+namespace {
+
+// One line per call, as line_assembly's batches take it.
+auto line_tracer(const FieldSampler& field, const IntegrationOptions& options) {
+    return [&field, &options](const Vec3& seed, const StageControl* c, StageStatus* s) {
+        return trace_controlled(field, seed, options, c, s);
+    };
+}
+
+}  // namespace
+
 std::vector<Streamline> trace_streamlines(const FieldSampler& field, const std::vector<Vec3>& seeds,
                                           const IntegrationOptions& options, int threads) {
-    return assembly::trace_all(seeds, threads,
-                               [&](const Vec3& seed, const StageControl* c, StageStatus* s) {
-                                   return trace_controlled(field, seed, options, c, s);
-                               });
+    return assembly::trace_all(seeds, threads, line_tracer(field, options));
 }
 
 StageStatus trace_streamlines(const FieldSampler& field, const std::vector<Vec3>& seeds,
                               const IntegrationOptions& options, int threads,
                               const StageControl& control, std::vector<Streamline>* lines) {
-    return assembly::trace_all(seeds, threads, control, lines,
-                               [&](const Vec3& seed, const StageControl* c, StageStatus* s) {
-                                   return trace_controlled(field, seed, options, c, s);
-                               });
+    return assembly::trace_all(seeds, threads, control, lines, line_tracer(field, options));
 }
 
 StageStatus trace_streamlines(const FieldSampler& field, const std::vector<Vec3>& seeds,
                               const IntegrationOptions& options, int threads,
                               const StageControl& control,
                               const std::function<void(std::size_t i, Streamline&& line)>& take) {
-    return assembly::trace_each(
-        seeds, threads, control,
-        [&](const Vec3& seed, const StageControl* c, StageStatus* s) {
-            return trace_controlled(field, seed, options, c, s);
-        },
-        take);
+    return assembly::trace_each(seeds, threads, control, line_tracer(field, options), take);
 }
 
 }  // namespace tracevol

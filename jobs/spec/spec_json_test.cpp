@@ -13,6 +13,7 @@
 #include "core/field/load_field.h"
 #include "core/testing/scratch_dir.h"
 #include "core/util/error.h"
+#include "jobs/spec/spec_test_support.h"
 
 namespace tracevol {
 namespace {
@@ -22,21 +23,8 @@ using Json = nlohmann::ordered_json;
 
 const std::string kDocs = TRACEVOL_DOCS_DIR;
 
-std::vector<SpecError> check(const std::string& text, RenderSpec* out = nullptr) {
-    std::vector<SpecError> errors;
-    const Json j = parse_spec_text(text, "test.json", &errors);
-    RenderSpec spec;
-    const auto more = check_render_spec(j, &spec);
-    errors.insert(errors.end(), more.begin(), more.end());
-    if (out) *out = spec;
-    return errors;
-}
-
-std::string joined(const std::vector<SpecError>& errors) {
-    std::string s;
-    for (const auto& e : errors) s += e.to_string() + "\n";
-    return s;
-}
+using spec_test::check;
+using spec_test::joined;
 
 std::set<std::string> pointers(const std::vector<SpecError>& errors) {
     std::set<std::string> p;

@@ -9,27 +9,15 @@
 
 #include "core/util/error.h"
 #include "jobs/spec/spec_json.h"
+#include "jobs/spec/spec_test_support.h"
 
 namespace tracevol {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::vector<SpecError> check(const std::string& text, RenderSpec* out = nullptr) {
-    std::vector<SpecError> errors;
-    const nlohmann::ordered_json j = parse_spec_text(text, "test.json", &errors);
-    RenderSpec spec;
-    const auto more = check_render_spec(j, &spec);
-    errors.insert(errors.end(), more.begin(), more.end());
-    if (out) *out = spec;
-    return errors;
-}
-
-std::string joined(const std::vector<SpecError>& errors) {
-    std::string s;
-    for (const auto& e : errors) s += e.to_string() + "\n";
-    return s;
-}
+using spec_test::check;
+using spec_test::joined;
 
 // The spec's one error, "pointer: message".
 std::string only_error(const std::string& text) {
