@@ -285,7 +285,10 @@ vec4 soft_side(vec3 origin, vec3 dir, float t, vec4 tv, vec3 tc) {
 // tube is nearly opaque, and where it lands between the surface d = T and one step inside it
 // would show as the ray lattice (rings and saw-teeth in the texture and the lighting). Where
 // the previous sample was outside, moves the sample's t, its texture coordinate tc and the
-// trace values l, U, V in tv to the surface crossing (two secant steps on the filtered d). Its
+// trace values l, U, V in tv to the surface crossing (two secant steps on the filtered d).
+// "Outside" as the search judged it, by that sample's own footprint: the level here is a step's
+// footprint wider, and a sample between the two drew nothing yet kept this one unmoved (a lone
+// pixel of U, V from up to a step inside); such a crossing lies at the previous sample. Its
 // d becomes the lower one of this sample and the next: where the ray goes on into the tube the
 // crossing covers the pixel (the next sample, one step deeper and not moved, would show through
 // one barely inside); where the ray grazes the edge, alpha stays the footprint's ramp.
@@ -294,10 +297,10 @@ bool at_surface(vec3 origin, vec3 dir, float footprint, inout float t, inout vec
     float level = reach(footprint);
     if (max(u_fade, footprint) >= u_step || tv.r >= level) return false;
     float ta = t - u_step, da = textureLod(u_distance, to_texture(origin + ta * dir), 0.0).r;
-    if (da < level) return false;
+    if (da < reach(ta * u_pixel_angle)) return false;
     float tb = t, db = tv.r;
     for (int k = 0; k < 2; ++k) {
-        float tm = mix(ta, tb, (da - level) / max(da - db, 1e-12));
+        float tm = mix(ta, tb, clamp((da - level) / max(da - db, 1e-12), 0.0, 1.0));
         float dm = textureLod(u_distance, to_texture(origin + tm * dir), 0.0).r;
         if (dm >= level) {
             ta = tm;
@@ -307,7 +310,7 @@ bool at_surface(vec3 origin, vec3 dir, float footprint, inout float t, inout vec
             db = dm;
         }
     }
-    float ts = mix(ta, tb, (da - level) / max(da - db, 1e-12));
+    float ts = mix(ta, tb, clamp((da - level) / max(da - db, 1e-12), 0.0, 1.0));
     float dn = textureLod(u_distance, to_texture(origin + (t + u_step) * dir), 0.0).r;
     tc = to_texture(origin + ts * dir);
     tv = vec4(min(tv.r, dn), textureLod(u_trace, tc, 0.0).gba);

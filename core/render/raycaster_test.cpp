@@ -701,6 +701,54 @@ TEST(Raycaster, FadeZeroIsASharpEdgeAntiAliasedAtThePixelScale) {
     }
 }
 
+// Pixels darker by more than `by` than each of their four neighbours, all of them opaque: on
+// strips (soft stripes many pixels wide here) a lone dark pixel is a defect, not the texture.
+int isolated_dark_pixels(const Image& img, float by) {
+    auto at = [&](int x, int y, int c) { return img.rgba[4 * (std::size_t(y) * img.width + x) + c]; };
+    int n = 0;
+    for (int y = 1; y + 1 < img.height; ++y) {
+        for (int x = 1; x + 1 < img.width; ++x) {
+            const int nx[4] = {x + 1, x - 1, x, x}, ny[4] = {y, y, y + 1, y - 1};
+            bool opaque = at(x, y, 3) >= 0.99f, darker = true;
+            for (int k = 0; k < 4 && opaque && darker; ++k) {
+                opaque = at(nx[k], ny[k], 3) >= 0.99f;
+                darker = at(nx[k], ny[k], 0) - at(x, y, 0) > by;
+            }
+            n += opaque && darker;
+        }
+    }
+    return n;
+}
+
+TEST(Raycaster, HardEdgesLeaveNoIsolatedDarkPixels) {
+    // Fade 0 with halos (the default spec's look) on a straight tilted line with strips. The
+    // first sample inside a tube moves to the surface crossing unless the sample before it drew;
+    // that one was judged by its own footprint, the crossing test by the wider footprint one
+    // step further. Where it fell between the two, it drew nothing and the next sample did not
+    // move: a sample up to a step inside showed its U, V, a lone pixel of the dark stripe in a
+    // light one (1-in-10^4 pixels in a 1280x960 close-up of the tornado).
+    const double t = 0.05;
+    const Vec3 a{0, 0.5, 0.425}, b{1, 0.5, 0.575};
+    struct Case {
+        int n;
+        double distance, fov;
+    };
+    // Measured before the fix: 34 and 13.
+    for (const Case c : {Case{48, 0.4, 40}, Case{64, 0.7, 20}}) {
+        auto s = line_scene(a, b, {0.3, 0.2, 1}, t, c.n);
+        s->raycaster->set_appearance(make_appearance(Appearance::Strips));
+        RaycastView v = base_view();
+        v.width = 640;
+        v.height = 480;
+        v.camera = {{0.45, 0.5 - c.distance, 0.55}, {0.5, 0.5, 0.5}, {0, 0, 1}, c.fov};
+        v.thickness = t;
+        v.fade = 0;
+        v.halo = true;
+        v.background[3] = 0;
+        EXPECT_EQ(isolated_dark_pixels(s->raycaster->render(v), 0.2f), 0) << c.n << "^3";
+    }
+}
+
 TEST(Raycaster, SeamFlagsAreLeftOutUnlessACarvedAppearanceDrawsWithThem) {
     // Volumes set without seam flags (no carved view: a pass over the volume saved) draw
     // strips as before and refuse arrows, which would blend lines at seams without them.
