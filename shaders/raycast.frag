@@ -21,7 +21,7 @@ layout(location = 1) out float o_depth;
 // appearance texture, and coherence (c, d-scale) for the coherence views.
 uniform sampler3D u_trace;
 uniform sampler3D u_distance;  // u_trace's d alone: the same binary16 values, as floats
-uniform sampler3D u_normals;
+uniform sampler3D u_normals;  // the gradient of d (eq. 6) and, in alpha, u_l_rate's value
 uniform sampler3D u_appearance;  // mipmapped: the level follows the pixel's footprint
 uniform vec3 u_appearance_size;    // texels per axis at level 0
 uniform float u_appearance_max_lod;
@@ -124,10 +124,23 @@ vec3 appearance_coord(vec4 t) {
 // The appearance's mip level where a pixel is `footprint` wide, from the texels the footprint
 // covers: across, 2T spans the texture's x and y; along, l changes by |grad l| per unit length.
 // Isotropic: the larger one wins. Computed, not taken from derivatives (textureLod everywhere).
-float appearance_lod(vec3 tc, float footprint) {
+float appearance_lod_at_rate(float rate, float footprint) {
     float across = max(u_appearance_size.x, u_appearance_size.y) / (2.0 * u_thickness);
-    float along = textureLod(u_l_rate, tc, 0.0).r * u_l_scale * u_appearance_size.z;
+    float along = rate * u_l_scale * u_appearance_size.z;
     return clamp(log2(max(footprint * max(across, along), 1e-30)), 0.0, u_appearance_max_lod);
+}
+
+// |grad l| at tc. Lit views have it in the normals' alpha (one fetch for both, see trace_color).
+float l_rate_at(vec3 tc) {
+#if TRACEVOL_LIGHTING
+    return textureLod(u_normals, tc, 0.0).a;
+#else
+    return textureLod(u_l_rate, tc, 0.0).r;
+#endif
+}
+
+float appearance_lod(vec3 tc, float footprint) {
+    return appearance_lod_at_rate(l_rate_at(tc), footprint);
 }
 
 // Eq. (7): Phong lighting of colour rgb with the unit normal n, two-sided.
@@ -142,11 +155,12 @@ vec3 shade(vec3 rgb, vec3 n, vec3 ray_dir) {
 }
 
 // The tube's normal at tc: the distance gradient of eq. (6); zero where it vanishes.
-vec3 tube_normal(vec3 tc) {
-    vec3 g = textureLod(u_normals, tc, 0.0).rgb;
+vec3 unit_or_zero(vec3 g) {
     float len = length(g);
     return len > 1e-12 ? g / len : vec3(0.0);
 }
+
+vec3 tube_normal(vec3 tc) { return unit_or_zero(textureLod(u_normals, tc, 0.0).rgb); }
 
 // Appearance texel a drawn with edge alpha `alpha` from eq. (5): alpha times a's (at least
 // alpha_floor), lit by eq. (7) with the unit normal n (none where n is zero).
@@ -160,20 +174,24 @@ vec4 shade_texel(vec4 a, float alpha, vec3 ray_dir, vec3 n, float alpha_floor) {
     return vec4(rgb, alpha);
 }
 
-// The trace volume sample t = (d, l, U, V) at texture coordinate tc, where a pixel is
-// `footprint` wide, drawn so.
-vec4 trace_color_lit(vec4 t, vec3 tc, vec3 ray_dir, float footprint, vec3 n, float alpha_floor) {
+// The trace volume sample t = (d, l, U, V) where a pixel is `footprint` wide, drawn so with the
+// appearance's mip level lod and the unit normal n (none where zero).
+vec4 trace_color_lit(vec4 t, float lod, vec3 ray_dir, float footprint, vec3 n, float alpha_floor) {
     float alpha = edge_alpha(t.r, footprint);
     if (alpha <= 0.0) return vec4(0.0);
-    vec4 a = textureLod(u_appearance, appearance_coord(t), appearance_lod(tc, footprint));
-    return shade_texel(a, alpha, ray_dir, n, alpha_floor);
+    return shade_texel(textureLod(u_appearance, appearance_coord(t), lod), alpha, ray_dir, n,
+                       alpha_floor);
 }
 
+// The same at texture coordinate tc: lit, the normal and the l rate in one fetch.
 vec4 trace_color(vec4 t, vec3 tc, vec3 ray_dir, float footprint) {
+    if (edge_alpha(t.r, footprint) <= 0.0) return vec4(0.0);
 #if TRACEVOL_LIGHTING
-    return trace_color_lit(t, tc, ray_dir, footprint, tube_normal(tc), 0.0);
+    vec4 nr = textureLod(u_normals, tc, 0.0);
+    return trace_color_lit(t, appearance_lod_at_rate(nr.a, footprint), ray_dir, footprint,
+                           unit_or_zero(nr.rgb), 0.0);
 #else
-    return trace_color_lit(t, tc, ray_dir, footprint, vec3(0.0), 0.0);
+    return trace_color_lit(t, appearance_lod(tc, footprint), ray_dir, footprint, vec3(0.0), 0.0);
 #endif
 }
 
@@ -271,13 +289,13 @@ vec3 surface_normal(vec3 g, vec3 tc) {
 // A sample on a carved shape's soft side at ray distance t: lit by the shape's normal.
 vec4 soft_side(vec3 origin, vec3 dir, float t, vec4 tv, vec3 tc) {
     float footprint = t * u_pixel_angle;
+    float lod = appearance_lod(tc, footprint);
 #if TRACEVOL_LIGHTING
-    vec3 n = surface_normal(carved_gradient(origin + t * dir, tv, appearance_lod(tc, footprint)),
-                            tc);
+    vec3 n = surface_normal(carved_gradient(origin + t * dir, tv, lod), tc);
 #else
     vec3 n = vec3(0.0);
 #endif
-    return trace_color_lit(tv, tc, dir, footprint, n, 0.0);
+    return trace_color_lit(tv, lod, dir, footprint, n, 0.0);
 }
 #endif
 
@@ -292,13 +310,23 @@ vec4 soft_side(vec3 origin, vec3 dir, float t, vec4 tv, vec3 tc) {
 // d becomes the lower one of this sample and the next: where the ray goes on into the tube the
 // crossing covers the pixel (the next sample, one step deeper and not moved, would show through
 // one barely inside); where the ray grazes the edge, alpha stays the footprint's ramp.
-bool at_surface(vec3 origin, vec3 dir, float footprint, inout float t, inout vec4 tv,
-                inout vec3 tc) {
+// d is the filtered d at t; d_before that of the sample a step before where the search fetched
+// it, else negative. Returns the trace sample tv (fetched once: at the crossing, or at t).
+bool at_surface(vec3 origin, vec3 dir, float footprint, inout float t, float d, float d_before,
+                out vec4 tv, inout vec3 tc) {
     float level = reach(footprint);
-    if (max(u_fade, footprint) >= u_step || tv.r >= level) return false;
-    float ta = t - u_step, da = textureLod(u_distance, to_texture(origin + ta * dir), 0.0).r;
-    if (da < reach(ta * u_pixel_angle)) return false;
-    float tb = t, db = tv.r;
+    float ta = t - u_step;
+    if (max(u_fade, footprint) >= u_step || d >= level) {
+        tv = textureLod(u_trace, tc, 0.0);
+        return false;
+    }
+    float da = d_before >= 0.0 ? d_before
+                               : textureLod(u_distance, to_texture(origin + ta * dir), 0.0).r;
+    if (da < reach(ta * u_pixel_angle)) {
+        tv = textureLod(u_trace, tc, 0.0);
+        return false;
+    }
+    float tb = t, db = d;
     for (int k = 0; k < 2; ++k) {
         float tm = mix(ta, tb, clamp((da - level) / max(da - db, 1e-12), 0.0, 1.0));
         float dm = textureLod(u_distance, to_texture(origin + tm * dir), 0.0).r;
@@ -313,7 +341,7 @@ bool at_surface(vec3 origin, vec3 dir, float footprint, inout float t, inout vec
     float ts = mix(ta, tb, clamp((da - level) / max(da - db, 1e-12), 0.0, 1.0));
     float dn = textureLod(u_distance, to_texture(origin + (t + u_step) * dir), 0.0).r;
     tc = to_texture(origin + ts * dir);
-    tv = vec4(min(tv.r, dn), textureLod(u_trace, tc, 0.0).gba);
+    tv = vec4(min(d, dn), textureLod(u_trace, tc, 0.0).gba);
     t = ts;
     return true;
 }
@@ -378,6 +406,8 @@ void main() {
     // (p - lo) / spacing can only pick a neighbour at a tie, which the margins cover.
     vec3 c0 = (origin - u_box_lo) / u_skip_spacing, cd = dir / u_skip_spacing;
     int i = 0;
+    int last_fetched = -2;  // the last sample whose d the search fetched, and that d
+    float last_d = 0.0;
 #if TRACEVOL_CARVED
     int prev_i = -2;  // the last sample drawn and its alpha: where a carved surface lies between
     float prev_alpha = 0.0;
@@ -388,7 +418,7 @@ void main() {
 #endif
     for (;;) {
         bool found = false;
-        float t = 0.0;
+        float t = 0.0, d_found = 0.0, d_before = -1.0;
         vec3 tc = vec3(0.0);
         for (; i < 1000000; ++i) {
             t = enter + (float(i) + 0.5) * u_step;
@@ -409,6 +439,9 @@ void main() {
             }
             tc = to_texture(p);
             float d = textureLod(u_distance, tc, 0.0).r;
+            d_before = last_fetched == i - 1 ? last_d : -1.0;  // for the surface search
+            last_fetched = i;
+            last_d = d;
             // Nothing within r of here is drawn (filtered d stays >= T there), by either of two
             // bounds. Inside the band d is the exact distance to the nearest line, trilinear
             // filtering of a 1-Lipschitz distance is off by at most half a voxel diagonal:
@@ -423,6 +456,7 @@ void main() {
                 continue;
             }
             if (d >= reach_t) continue;  // alpha 0 by eq. (5)
+            d_found = d;
             found = true;
             break;
         }
@@ -434,8 +468,8 @@ void main() {
         }
         int si = i++;
         float footprint = t * u_pixel_angle;
-        vec4 tv = textureLod(u_trace, tc, 0.0);
-        bool moved = at_surface(origin, dir, footprint, t, tv, tc);
+        vec4 tv;
+        bool moved = at_surface(origin, dir, footprint, t, d_found, d_before, tv, tc);
 #if TRACEVOL_CARVED
         tv = one_line(tc, tv);
         vec4 s;
@@ -545,9 +579,10 @@ void main() {
             // opaque, weighted by T's alpha elsewhere so empty space keeps C's colour.
             vec4 c = coherence_color(tc);
             float footprint = t * u_pixel_angle, ts = t;
-            vec4 tv = textureLod(u_trace, tc, 0.0);
+            vec4 tv;
             vec3 tcs = tc;
-            at_surface(origin, dir, footprint, ts, tv, tcs);
+            at_surface(origin, dir, footprint, ts, textureLod(u_distance, tc, 0.0).r, -1.0, tv,
+                       tcs);
             vec4 tr = trace_color(tv, tcs, dir, footprint);
             float a = c.a + (1.0 - c.a) * tr.a;
             vec3 rgb = c.a * c.rgb + (1.0 - c.a) * tr.a * tr.rgb;
