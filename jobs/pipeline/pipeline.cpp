@@ -1376,11 +1376,17 @@ void stage_frames(PipelineRun& r) {
                                                                    : nullptr;
         const double frame_unit =
             min_component(need_trace ? trace_grid.spacing : coherence_grid->spacing);
-        const std::vector<std::uint16_t> half =
+        std::vector<std::uint16_t> half =
             need_trace ? trace.rgba16f(options.threads, frame_unit) : std::vector<std::uint16_t>{};
         EmptySpaceVolume empty;
         if (need_trace)
             empty = build_empty_space(r.lines, trace_grid, 2, options.threads, r.control);
+        const float band = need_trace ? float(trace.band / frame_unit) : 0.0f;
+        // GL draws from `half` and the normals from here on. Unless trace.vti is written, the
+        // float volume (20 bytes a voxel) goes before the upload and the normals (12) after
+        // it, so that the upload's peak does not hold them all: a 256^3 frame held 1.3 GB.
+        const bool keep_trace = spec.output.trace_vti;
+        if (need_trace && !keep_trace) r.trace = TraceVolume{};
         // The trace volume's grid is the render grid; coherence is drawn from its own grid,
         // so a coherence-only scene uses the coherence grid. The coherence volume is
         // uploaded (and resampled) only for a view that shows it, not because automatic
@@ -1396,7 +1402,7 @@ void stage_frames(PipelineRun& r) {
             rv.trace = half.data();
             rv.normals = need_normals ? r.normals.data() : nullptr;
             rv.empty_space = &empty;
-            rv.band = float(trace.band / frame_unit);
+            rv.band = band;
         }
         // Coherence is drawn from its own grid; a blend view interpolates it onto the trace
         // grid, clear (c = 1) beyond the field's box, where the trace grid reaches.
@@ -1419,6 +1425,11 @@ void stage_frames(PipelineRun& r) {
         t0 = Clock::now();
         raycaster.set_volumes(rv);
         parts.upload_seconds = seconds_since(t0);
+        half = {};
+        empty = EmptySpaceVolume{};
+        coherence_on_grid = {};
+        distance_on_grid = {};
+        if (!keep_trace) r.normals = {};
         fs::create_directories(r.out / "frames");
         const std::size_t work = std::size_t(r.frame_hi - r.frame_lo + 1) * spec.views.size();
         std::size_t done = 0;

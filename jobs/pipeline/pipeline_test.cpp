@@ -139,6 +139,37 @@ TEST(Pipeline, ALineThatLeavesTheBoxEndsInARoundCapBeyondTheFace) {
     fs::remove_all(o.out_dir);
 }
 
+TEST(Pipeline, FramesDrawnAfterTheCpuVolumesWentAreTheFramesDrawnWithThemKept) {
+    // Unless trace.vti is written, the frames stage drops the float trace volume before the
+    // upload and the normals after it (the upload's peak held both: 1.3 GB for a 256^3 HD
+    // frame, 0.94 GB without). What GL draws from must not change: a lit view, two frames of an
+    // l-offset animation, with and without trace.vti.
+    const char* spec_text = R"({"version": 1, "field": "builtin:tornado:16",
+        "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.3], [0.3, 0.6, 0.6]]},
+        "volumes": {"trace": 32},
+        "views": [{"mode": "trace", "appearance": "bands", "lighting": true, "thickness": 0.06}],
+        "animation": {"frames": 2, "l_offset_per_frame": 0.05},
+        "output": {"width": 48, "height": 32, "trace_vti": TRACE_VTI}})";
+    const fs::path dir = out_dir("dropped_volumes");
+    auto frames = [&](const char* trace_vti) {
+        std::string text = spec_text;
+        text.replace(text.find("TRACE_VTI"), 9, trace_vti);
+        PipelineOptions o;
+        o.backend = "osmesa";
+        o.out_dir = (dir / trace_vti).string();
+        run_pipeline(parse_render_spec(text, "test"), o);
+        EXPECT_EQ(fs::exists(dir / trace_vti / "trace.vti"), std::string(trace_vti) == "true");
+        std::vector<std::vector<float>> out;
+        for (const char* f : {"frame_0000.png", "frame_0001.png"})
+            out.push_back(read_image((dir / trace_vti / "frames" / f).string()).rgba);
+        return out;
+    };
+    const auto kept = frames("true"), dropped = frames("false");
+    ASSERT_EQ(kept.size(), 2u);
+    EXPECT_NE(kept[0], kept[1]);  // the animation moves the texture
+    EXPECT_EQ(kept, dropped);
+}
+
 TEST(Pipeline, ALinesOnlyJobMakesNoVolumesAndNoGlContext) {
     PipelineOptions o;
     o.out_dir = out_dir("lines_only").string();
