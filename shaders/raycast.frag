@@ -21,7 +21,7 @@ layout(location = 1) out float o_depth;
 // appearance texture, and coherence (c, d-scale) for the coherence views.
 uniform sampler3D u_trace;
 uniform sampler3D u_distance;  // u_trace's d alone: the same binary16 values, as floats
-uniform sampler3D u_normals;  // the gradient of d (eq. 6) and, in alpha, u_l_rate's value
+uniform sampler3D u_normals;
 uniform sampler3D u_appearance;  // mipmapped: the level follows the pixel's footprint
 uniform vec3 u_appearance_size;    // texels per axis at level 0
 uniform float u_appearance_max_lod;
@@ -124,23 +124,10 @@ vec3 appearance_coord(vec4 t) {
 // The appearance's mip level where a pixel is `footprint` wide, from the texels the footprint
 // covers: across, 2T spans the texture's x and y; along, l changes by |grad l| per unit length.
 // Isotropic: the larger one wins. Computed, not taken from derivatives (textureLod everywhere).
-float appearance_lod_at_rate(float rate, float footprint) {
-    float across = max(u_appearance_size.x, u_appearance_size.y) / (2.0 * u_thickness);
-    float along = rate * u_l_scale * u_appearance_size.z;
-    return clamp(log2(max(footprint * max(across, along), 1e-30)), 0.0, u_appearance_max_lod);
-}
-
-// |grad l| at tc. Lit views have it in the normals' alpha (one fetch for both, see trace_color).
-float l_rate_at(vec3 tc) {
-#if TRACEVOL_LIGHTING
-    return textureLod(u_normals, tc, 0.0).a;
-#else
-    return textureLod(u_l_rate, tc, 0.0).r;
-#endif
-}
-
 float appearance_lod(vec3 tc, float footprint) {
-    return appearance_lod_at_rate(l_rate_at(tc), footprint);
+    float across = max(u_appearance_size.x, u_appearance_size.y) / (2.0 * u_thickness);
+    float along = textureLod(u_l_rate, tc, 0.0).r * u_l_scale * u_appearance_size.z;
+    return clamp(log2(max(footprint * max(across, along), 1e-30)), 0.0, u_appearance_max_lod);
 }
 
 // Eq. (7): Phong lighting of colour rgb with the unit normal n, two-sided.
@@ -155,12 +142,11 @@ vec3 shade(vec3 rgb, vec3 n, vec3 ray_dir) {
 }
 
 // The tube's normal at tc: the distance gradient of eq. (6); zero where it vanishes.
-vec3 unit_or_zero(vec3 g) {
+vec3 tube_normal(vec3 tc) {
+    vec3 g = textureLod(u_normals, tc, 0.0).rgb;
     float len = length(g);
     return len > 1e-12 ? g / len : vec3(0.0);
 }
-
-vec3 tube_normal(vec3 tc) { return unit_or_zero(textureLod(u_normals, tc, 0.0).rgb); }
 
 // Appearance texel a drawn with edge alpha `alpha` from eq. (5): alpha times a's (at least
 // alpha_floor), lit by eq. (7) with the unit normal n (none where n is zero).
@@ -183,16 +169,15 @@ vec4 trace_color_lit(vec4 t, float lod, vec3 ray_dir, float footprint, vec3 n, f
                        alpha_floor);
 }
 
-// The same at texture coordinate tc: lit, the normal and the l rate in one fetch.
+// The same at texture coordinate tc.
 vec4 trace_color(vec4 t, vec3 tc, vec3 ray_dir, float footprint) {
     if (edge_alpha(t.r, footprint) <= 0.0) return vec4(0.0);
 #if TRACEVOL_LIGHTING
-    vec4 nr = textureLod(u_normals, tc, 0.0);
-    return trace_color_lit(t, appearance_lod_at_rate(nr.a, footprint), ray_dir, footprint,
-                           unit_or_zero(nr.rgb), 0.0);
+    vec3 n = tube_normal(tc);
 #else
-    return trace_color_lit(t, appearance_lod(tc, footprint), ray_dir, footprint, vec3(0.0), 0.0);
+    vec3 n = vec3(0.0);
 #endif
+    return trace_color_lit(t, appearance_lod(tc, footprint), ray_dir, footprint, n, 0.0);
 }
 
 #if TRACEVOL_CARVED

@@ -7,7 +7,6 @@
 #include <string>
 
 #include "core/trace/half_float.h"
-#include "core/trace/large_array.h"
 #include "core/trace/trace_volume.h"
 #include "core/util/error.h"
 #include "core/util/parallel.h"
@@ -183,7 +182,6 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
                     "volumes need at least 2 voxels per axis");
     }
     grid_ = v.grid;
-    std::vector<std::uint16_t> rate;  // the l rate, binary16, kept for the normals' alpha
     has_trace_ = v.trace != nullptr;
     has_seams_ = has_trace_ && v.seams;
     has_normals_ = v.normals != nullptr;
@@ -198,7 +196,7 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
         upload(distance_tex_, 1, d.data(), false, false, grid_.dims);
         // In the frame GL works in (below), as binary16: the rate only chooses a mip level.
         const Vec3 spacing = v.unit > 0 ? v.grid.spacing / v.unit : v.grid.spacing;
-        rate = l_rate(v.trace, grid_.dims, spacing, v.threads);
+        const std::vector<std::uint16_t> rate = l_rate(v.trace, grid_.dims, spacing, v.threads);
         upload(l_rate_tex_, 1, rate.data(), true, false, grid_.dims);
         if (has_seams_) {
             const std::vector<std::uint8_t> seam =
@@ -238,24 +236,7 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
         gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
         gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
     }
-    if (has_normals_) {
-        // The normal and the l rate in one RGBA16F texture: a lit sample needs both, and one
-        // binary16 fetch costs llvmpipe less than a float RGB one and a binary16 R one (a
-        // normal to 2^-11 moves the shading by less than a level of 8 bits).
-        std::vector<std::uint16_t> packed;
-        assign_large(packed, 4 * grid_.count(), std::uint16_t(0));
-        parallel_for(
-            grid_.count(), v.threads,
-            [&](std::size_t b, std::size_t e) {
-                for (std::size_t i = b; i < e; ++i) {
-                    for (int c = 0; c < 3; ++c)
-                        packed[4 * i + c] = float_to_half(v.normals[3 * i + c]);
-                    if (!rate.empty()) packed[4 * i + 3] = rate[i];
-                }
-            },
-            1 << 14);
-        upload(normals_tex_, 4, packed.data(), true, false, grid_.dims);
-    }
+    if (has_normals_) upload(normals_tex_, 3, v.normals, false, false, grid_.dims);
     if (has_coherence_) {
         // c and d interleaved for one RG texture.
         std::vector<float> cd(2 * grid_.count());

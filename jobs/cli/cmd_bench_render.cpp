@@ -45,13 +45,12 @@ std::uint64_t available_memory() {
 
 // Bytes per voxel of one trace volume as the frames stage holds it. CPU: TraceVolume's d, l,
 // U, V (float) and nearest line (int32), the binary16 (d, l, U, V) staged for upload, the
-// normals (3 floats) and, while set_volumes runs, at most l_rate with the normals and l_rate
-// packed as binary16 (2 + 8; d widened to float, 4, goes before them). GL (llvmpipe keeps textures in memory): trace RGBA16F 8,
-// distance R32F 4, l_rate R16F 2, normals and l_rate RGBA16F 8; the empty-space grid (every
-// second voxel, R32F) adds 0.5 to each. The seam flags (R8, 1 more in GL and staged) are made
-// for carved appearances only, and the table draws strips.
-constexpr double kHdCpuBytesPerVoxel = 20 + 8 + 12 + 0.5, kHdStagingBytesPerVoxel = 2 + 8;
-constexpr double kHdGlBytesPerVoxel = 8 + 4 + 2 + 8 + 0.5;
+// normals (3 floats) and, while set_volumes runs, d widened to float and l_rate. GL (llvmpipe
+// keeps textures in memory): trace RGBA16F 8, distance R32F 4, l_rate R16F 2, normals RGB32F
+// 12; the empty-space grid (every second voxel, R32F) adds 0.5 to each. The seam flags (R8, 1
+// more in GL and staged) are made for carved appearances only, and the table draws strips.
+constexpr double kHdCpuBytesPerVoxel = 20 + 8 + 12 + 0.5, kHdStagingBytesPerVoxel = 4 + 2;
+constexpr double kHdGlBytesPerVoxel = 8 + 4 + 2 + 12 + 0.5;
 
 std::vector<int> parse_grids(const std::string& text) {
     std::vector<int> grids;

@@ -482,7 +482,7 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
         if (trace)
             e.frames += vt * kTraceRenderBytesPerVoxel +
                         vt / 8 * (NearestLineField::kBytesPerVoxel + 4 + 4) + segment_table;
-        if (lit) e.frames += vt * (8 + 8);  // normals and l rate as RGBA16F: staged, held
+        if (lit) e.frames += vt * 12;  // the normals' texture
         if (draws_coherence)
             e.frames += vr * kCoherenceRenderBytesPerVoxel + vc * 8;  // + the filtered copy
     }
