@@ -555,4 +555,81 @@ StageStatus trace_pathlines(const TimeSampler& field, const std::vector<Vec3>& s
     return trace_batch(field, nullptr, seeds, options, threads, &control, {}, lines);
 }
 
+namespace {
+
+// The point a fraction w of the way from a to b (in time): every quantity linear, the up vector
+// normalised (the earlier one where the blend cancels).
+StreamlinePoint between(const StreamlinePoint& a, const StreamlinePoint& b, double w) {
+    StreamlinePoint p;
+    p.position = a.position + (b.position - a.position) * w;
+    p.velocity = a.velocity + (b.velocity - a.velocity) * w;
+    p.arc_length = a.arc_length + (b.arc_length - a.arc_length) * w;
+    p.l = a.l + (b.l - a.l) * w;
+    const Vec3 up = a.up * (1 - w) + b.up * w;
+    const double n = length(up);
+    p.up = n > 1e-12 ? up / n : a.up;
+    return p;
+}
+
+}  // namespace
+
+Streamline cut_pathline(const Streamline& line, double release_time, double t) {
+    if (!line.is_pathline()) return line;
+    Streamline out;
+    out.seed = line.seed;
+    out.rejected_steps = line.rejected_steps;
+    out.field_evals = line.field_evals;
+    const std::vector<double>& times = line.times;
+    const std::size_t n = times.size(), s = line.seed_index;
+    if (n == 0 || s >= n) return out;
+    // The half on t's side of the release, if the line has one.
+    const bool forward = t > release_time, backward = t < release_time;
+    if ((forward && line.end_reason == Termination::Seed) ||
+        (backward && line.begin_reason == Termination::Seed))
+        return out;
+    std::size_t first = s, last = s;  // the sampled points kept, [first, last]
+    bool cut = false;                 // a point at t ends the kept points
+    StreamlinePoint at_t;
+    if (forward) {
+        // The last point at or before t; past it the line runs on (or ended).
+        last = std::size_t(std::upper_bound(times.begin() + s, times.end(), t) - times.begin()) - 1;
+        if (last + 1 < n && times[last] < t) {
+            cut = true;
+            at_t = between(line.points[last], line.points[last + 1],
+                           (t - times[last]) / (times[last + 1] - times[last]));
+        }
+        out.end_reason = last + 1 < n ? Termination::MaxTime : line.end_reason;
+    } else if (backward) {
+        first =
+            std::size_t(std::lower_bound(times.begin(), times.begin() + s + 1, t) - times.begin());
+        if (first > 0 && times[first] > t) {
+            cut = true;
+            at_t = between(line.points[first], line.points[first - 1],
+                           (times[first] - t) / (times[first] - times[first - 1]));
+        }
+        out.begin_reason = first > 0 ? Termination::MaxTime : line.begin_reason;
+    }
+    out.points.reserve(last - first + 1 + cut);
+    out.times.reserve(last - first + 1 + cut);
+    if (cut && backward) {
+        out.points.push_back(at_t);
+        out.times.push_back(t);
+    }
+    out.points.insert(out.points.end(), line.points.begin() + std::ptrdiff_t(first),
+                      line.points.begin() + std::ptrdiff_t(last) + 1);
+    out.times.insert(out.times.end(), times.begin() + std::ptrdiff_t(first),
+                     times.begin() + std::ptrdiff_t(last) + 1);
+    if (cut && forward) {
+        out.points.push_back(at_t);
+        out.times.push_back(t);
+    }
+    out.seed_index = s - first + (cut && backward);
+    out.steps_forward = int(out.points.size() - 1 - out.seed_index);
+    out.steps_backward = int(out.seed_index);
+    // Arc length from the kept part's first point, as for any line.
+    const double base = out.points.front().arc_length;
+    for (StreamlinePoint& p : out.points) p.arc_length -= base;
+    return out;
+}
+
 }  // namespace tracevol

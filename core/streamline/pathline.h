@@ -78,4 +78,18 @@ StageStatus trace_pathlines(const TimeSampler& field, const std::vector<Vec3>& s
                             const PathlineOptions& options, int threads,
                             const StageControl& control, std::vector<Streamline>* lines);
 
+// A particle path as a time animation shows it at time t (ParaView's particle paths): the part
+// of `line` (a pathline: times ascending along its points) swept between the release time and
+// t, the points whose times lie in [min(release, t), max(release, t)], ended where the line
+// runs past t by a point at t exactly, interpolated linearly in time between the two points
+// around it: position, velocity, arc length and l (the line's own l, so the texture stays on
+// the particle's path as the line grows), the up vector blended and normalised. The result is
+// a prefix (forward) or suffix (backward) of the polyline the whole line draws. A line that
+// ended before t keeps its end and its reason; an end cut at t has reason max_time (the frame's
+// time is, for it, the end of the run). Before its release (t on the other side of the release
+// from all of its points) the line has no points; at the release it is its seed alone. The
+// counts are those of the steps kept (the interpolated point counts as one); evaluations and
+// rejected steps stay the whole line's. A streamline (no times) comes back unchanged.
+Streamline cut_pathline(const Streamline& line, double release_time, double t);
+
 }  // namespace tracevol

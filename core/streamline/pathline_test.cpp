@@ -597,6 +597,81 @@ TEST(Pathline, StepsEndOnTheFieldsTimeKnots) {
     EXPECT_GT(error_of(s), 100 * error_of(k));
 }
 
+// A frame at time t of a time animation: the line swept from the release to t. Checked on the
+// rotating uniform flow's circles released at 3, both ways: no point past t, the end on t
+// exactly (on the whole line's polyline, its l and up between the points around t), a line
+// that ended earlier kept whole, the backward half for a t before the release, nothing for a
+// forward-only line there.
+TEST(Pathline, ACutAtATimeEndsOnItAndHoldsNoPointPastIt) {
+    const auto f = time_field("rotating_uniform");
+    PathlineOptions o = forward(1e-6, 3.0);
+    o.integration.direction = Direction::Both;
+    const Vec3 seed_point{-0.1, 0.3, 0.0};  // its circle lies inside the box
+    const Streamline l = trace_pathline(*f, seed_point, o);
+    ASSERT_EQ(l.begin_reason, Termination::OutOfTime);
+    ASSERT_EQ(l.end_reason, Termination::OutOfTime);
+    ASSERT_GT(l.points.size(), 20u);
+    const double t0 = 3.0;
+    for (double t : {3.3, 4.0, 4.71, 5.999}) {
+        const Streamline c = cut_pathline(l, t0, t);
+        ASSERT_GE(c.points.size(), 2u) << t;
+        ASSERT_EQ(c.points.size(), c.times.size());
+        EXPECT_EQ(c.seed_index, 0u);
+        EXPECT_EQ(c.times.front(), t0);
+        EXPECT_EQ(c.points.front().position, l.points[l.seed_index].position);
+        EXPECT_EQ(c.times.back(), t) << "the end is at the frame's time";
+        EXPECT_EQ(c.end_reason, Termination::MaxTime);
+        EXPECT_EQ(c.begin_reason, Termination::Seed);
+        for (double ti : c.times) ASSERT_LE(ti, t);
+        // The sampled points are the whole line's; the last one lies between its two around t.
+        const std::size_t k = l.seed_index + c.points.size() - 2;  // the last sample kept
+        for (std::size_t i = 0; i + 1 < c.points.size(); ++i)
+            ASSERT_EQ(c.points[i].position, l.points[l.seed_index + i].position);
+        ASSERT_LT(l.times[k], t);
+        ASSERT_GT(l.times[k + 1], t);
+        const double w = (t - l.times[k]) / (l.times[k + 1] - l.times[k]);
+        const StreamlinePoint& a = l.points[k];
+        const StreamlinePoint& b = l.points[k + 1];
+        const StreamlinePoint& e = c.points.back();
+        EXPECT_LT(distance(e.position, a.position + (b.position - a.position) * w), 1e-12);
+        EXPECT_NEAR(e.l, a.l + (b.l - a.l) * w, 1e-12);
+        EXPECT_NEAR(length(e.up), 1.0, 1e-12);
+        EXPECT_GT(dot(e.up, a.up), 0.99);
+        // Where the particle is at t (the closed form), to within the sagitta of the chord
+        // between the two samples (radius 0.5).
+        const double chord = distance(a.position, b.position);
+        EXPECT_LT(distance(e.position, f->path_map(seed_point, t0, t)), chord * chord / 4 + 1e-5);
+        // Arc length from the cut's first point.
+        EXPECT_EQ(c.points.front().arc_length, 0.0);
+        EXPECT_NEAR(
+            c.points.back().arc_length,
+            a.arc_length + (b.arc_length - a.arc_length) * w - l.points[l.seed_index].arc_length,
+            1e-12);
+    }
+    // Past the line's own end: its forward half whole, with its reason.
+    const Streamline all = cut_pathline(l, t0, 9.0);
+    EXPECT_EQ(all.points.size(), l.points.size() - l.seed_index);
+    EXPECT_EQ(all.times.back(), l.times.back());
+    EXPECT_EQ(all.end_reason, Termination::OutOfTime);
+    // Before the release: the backward half from t to the seed.
+    const Streamline back = cut_pathline(l, t0, 1.5);
+    EXPECT_EQ(back.times.front(), 1.5);
+    EXPECT_EQ(back.times.back(), t0);
+    EXPECT_EQ(back.seed_index, back.points.size() - 1);
+    EXPECT_EQ(back.points.back().position, l.points[l.seed_index].position);
+    EXPECT_EQ(back.begin_reason, Termination::MaxTime);
+    EXPECT_EQ(back.end_reason, Termination::Seed);
+    for (double ti : back.times) ASSERT_GE(ti, 1.5);
+    // At the release: the seed alone.
+    const Streamline at_release = cut_pathline(l, t0, t0);
+    ASSERT_EQ(at_release.points.size(), 1u);
+    EXPECT_EQ(at_release.times[0], t0);
+    // A forward-only line before its release has no points: the particle is not there yet.
+    const Streamline fwd = trace_pathline(*f, seed_point, forward(1e-6, 3.0));
+    EXPECT_TRUE(cut_pathline(fwd, t0, 2.0).points.empty());
+    EXPECT_EQ(cut_pathline(fwd, t0, 4.0).times.back(), 4.0);
+}
+
 TEST(AnalyticTimeField, BuiltinNamesParametersAndSnapshots) {
     const BuiltinSpec b = parse_builtin_spec("builtin:translating_vortex:32:omega=2:t=1.5");
     EXPECT_TRUE(is_time_dependent_builtin(b.name));

@@ -463,6 +463,9 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
     }
     e.lines += (kept_points + candidate_points) * sizeof(StreamlinePoint);
     if (ls.source == LinesSource::Pathlines) e.lines += kept_points * sizeof(double);  // times
+    // A time animation holds the pathlines traced and each frame time's cut of them.
+    if (ls.source == LinesSource::Pathlines && spec.animation.animates_time())
+        e.lines += kept_points * (sizeof(StreamlinePoint) + sizeof(double));
     // Segments are about points: a nearest-line field holds a table of them.
     const std::uint64_t segment_table = kept_points * SegmentTable::kBytesPerSegment;
     if (coherence)
@@ -712,6 +715,12 @@ struct PipelineRun {
     // while true the time's volumes may be built in any part (only lines come from prepare).
     std::optional<double> time;
     bool time_volumes = false;
+    // Pathlines in a time animation: every line traced once over the animation's times (its key
+    // in pathlines_key), cut at each frame's time into `lines`; the duration they ran, when the
+    // animation's times end before the field's time range does.
+    std::vector<Streamline> pathlines;
+    std::string pathlines_key;
+    std::optional<double> pathline_duration;
     // Temporal coherence: the previous time's lines' seeds and lines key.
     std::vector<Vec3> previous_seeds;
     std::string previous_lkey;
@@ -986,6 +995,7 @@ void trace_pathline_stage(PipelineRun& r, TimeSampler& field, const VoxelGrid& g
     po.integration = ls.integration;
     po.release_time = *ls.release_time;
     if (ls.duration) po.duration = *ls.duration;
+    if (r.pathline_duration) po.duration = *r.pathline_duration;
     std::vector<Vec3> seeds;
     if (!ls.seeds.empty()) {
         seeds = r.shifted(ls.seeds);
@@ -1026,6 +1036,35 @@ void trace_pathline_stage(PipelineRun& r, TimeSampler& field, const VoxelGrid& g
     }
 }
 
+// A time animation of pathlines: the lines are traced once and cut at each frame's time.
+bool time_pathlines(const RenderSpec& spec) {
+    return spec.animation.animates_time() && spec.lines.source == LinesSource::Pathlines;
+}
+
+// How long pathlines in a time animation run per direction: from the release to the frame time
+// farthest from it on that direction's side (the spec's duration when shorter), so that no step
+// is taken past the last frame. The span is widened by ulps until release + span reaches the
+// frame's time in floating point, so that the last frame's lines end on it (a frame at the end
+// of the field's time range: the lines run to it, out_of_time there, as without an animation).
+double animation_pathline_duration(const RenderSpec& spec) {
+    const std::vector<double>& ft = spec.animation.frame_times;
+    const double t0 = *spec.lines.release_time;
+    const Direction d = spec.lines.integration.direction;
+    double span = 0;
+    auto widen = [&](double sign, double frame) {
+        double s = sign * (frame - t0);
+        if (s <= 0) return;
+        while (sign > 0 ? t0 + s < frame : t0 - s > frame)
+            s = std::nextafter(s, std::numeric_limits<double>::infinity());
+        span = std::max(span, s);
+    };
+    for (double t : ft) {
+        if (d != Direction::Backward) widen(+1, t);
+        if (d != Direction::Forward) widen(-1, t);
+    }
+    return std::min(span, spec.lines.duration.value_or(std::numeric_limits<double>::infinity()));
+}
+
 // 2. Lines.
 // Whether each time's seeding starts from the previous time's lines.
 bool temporal_chain(const RenderSpec& spec) {
@@ -1041,6 +1080,11 @@ std::string current_lines_key(const PipelineRun& r) {
     const bool whole = r.series && spec.lines.source == LinesSource::Pathlines;
     std::string key = lines_key(whole ? series_key(r.step_keys, spec.field.steps) : r.field_id,
                                 spec.lines, spec.volumes.coherence);
+    if (r.pathline_duration) {
+        Hasher h;
+        h.add(std::string("pathlines-animation/1")).add(key).add(*r.pathline_duration);
+        key = h.hex();
+    }
     if (!temporal_chain(spec) || !r.has_previous) return key;
     Hasher h;
     h.add(std::string("lines-temporal/1")).add(key).add(r.previous_lkey);
@@ -1063,6 +1107,7 @@ void stage_lines(PipelineRun& r) {
                         num_text(*t0) + " is outside the field's time range [" +
                             num_text(range.begin) + ", " + num_text(range.end) + "]");
         }
+        if (time_pathlines(spec)) r.pathline_duration = animation_pathline_duration(spec);
     }
     r.lkey = current_lines_key(r);
     const bool from_previous = temporal_chain(spec) && r.has_previous;
@@ -1157,6 +1202,11 @@ void stage_coherence(PipelineRun& r) {
         run = false;
         why = "no view or output shows coherence; the lines and what their seeding reached came "
               "from the cache";
+    }
+    if (run && r.coherence_for_seeding_only && time_pathlines(r.spec) && r.time) {
+        run = false;
+        why = "no view or output shows coherence (the pathlines' automatic seeding built its own "
+              "at the release time)";
     }
     if (run && part == PipelinePart::Prepare && !r.seeding.coherence && !r.draws_coherence) {
         run = false;
@@ -1685,7 +1735,8 @@ void write_report(PipelineRun& r) {
     std::map<std::string, int> reasons;
     std::int64_t steps = 0, rejected = 0, evals = 0;
     std::size_t points = 0;
-    for (const Streamline& l : r.lines) {
+    // A time animation's pathlines: the lines traced, not the last frame's cut of them.
+    for (const Streamline& l : r.pathlines.empty() ? r.lines : r.pathlines) {
         ++reasons[std::string(to_string(l.begin_reason))];
         ++reasons[std::string(to_string(l.end_reason))];
         steps += l.steps_backward + l.steps_forward;
@@ -1696,7 +1747,7 @@ void write_report(PipelineRun& r) {
     const IntegrationOptions& io = spec.lines.source == LinesSource::Automatic
                                        ? spec.lines.seeding.integration
                                        : spec.lines.integration;
-    j["integration"] = {{"lines", r.lines.size()},
+    j["integration"] = {{"lines", r.pathlines.empty() ? r.lines.size() : r.pathlines.size()},
                         {"points", points},
                         {"accepted_steps", steps},
                         {"rejected_steps", rejected},
@@ -1804,11 +1855,17 @@ bool seed_less(const Vec3& a, const Vec3& b) {
 // the coherence reached.
 nlohmann::ordered_json time_entry(const PipelineRun& r, int f, int g, double t) {
     const StepInterval iv = r.series->interval_at(t);
+    // Pathlines: those drawn at t (released, or a backward line's part before the release).
+    const std::size_t lines =
+        time_pathlines(r.spec)
+            ? std::size_t(std::count_if(r.lines.begin(), r.lines.end(),
+                                        [](const Streamline& l) { return !l.points.empty(); }))
+            : r.lines.size();
     nlohmann::ordered_json e = {{"time", t},
                                 {"frames", {f, g}},
                                 {"steps", {iv.lo, iv.hi}},
                                 {"weight", iv.weight},
-                                {"lines", r.lines.size()}};
+                                {"lines", lines}};
     if (r.spec.lines.source != LinesSource::Automatic) return e;
     std::vector<Vec3> previous = r.previous_seeds;
     std::sort(previous.begin(), previous.end(), seed_less);
@@ -1894,12 +1951,34 @@ void write_time_collections(PipelineRun& r) {
     }
 }
 
+// The pathlines as the frame at time t shows them (cut_pathline): each line swept from its
+// release up to t, the lines in the order traced (one before its release has no points, so
+// the others keep their index). The cut's key, the whole lines' and t, keys its volumes.
+void cut_pathlines_at(PipelineRun& r, double t) {
+    const double release = *r.spec.lines.release_time;
+    r.stage("lines", true,
+            "the pathlines (traced once, " + r.pathlines_key + ") from their release at " +
+                time_text(release) + " up to the frame's time",
+            [&] {
+                r.lines.clear();
+                r.lines.reserve(r.pathlines.size());
+                for (const Streamline& l : r.pathlines)
+                    r.lines.push_back(cut_pathline(l, release, t));
+                r.control.charge("lines", lines_bytes(r.lines));
+                return false;
+            });
+    Hasher h;
+    h.add(std::string("pathlines-cut/1")).add(r.pathlines_key).add(t);
+    r.lkey = h.hex();
+}
+
 // What one time held, dropped before the next (its seeds kept for temporal seeding): the
 // budget goes back to what the series itself holds.
 void end_time(PipelineRun& r, std::uint64_t base) {
     r.lines.clear();
     r.lines.shrink_to_fit();
-    r.seeding = SeedingResult{};
+    // Pathlines seeded once, before the first time: their seeding's report stays.
+    if (!time_pathlines(r.spec)) r.seeding = SeedingResult{};
     r.nearest.reset();
     r.coherence.reset();
     r.coherence_arrays.reset();
@@ -1929,6 +2008,18 @@ void run_time_animation(PipelineRun& r) {
     const int start = temporal_chain(spec) && part == PipelinePart::All ? 0 : lo;
     const bool renders = r.in({PipelinePart::All, PipelinePart::Frames});
     const bool writes = r.in({PipelinePart::All, PipelinePart::Finalize});
+    const bool pathlines = time_pathlines(spec);
+    if (pathlines) {
+        // Once, over the whole animation's times, whatever frames this part draws: a frame
+        // range cuts the lines a full run cuts.
+        stage_lines(r);
+        r.pathlines = std::move(r.lines);
+        r.lines.clear();
+        r.pathlines_key = r.lkey;
+    }
+    // Only coherence looks at the field at a frame's time when the lines are pathlines.
+    const bool field_per_time = !pathlines || (r.need_coherence && !r.coherence_for_seeding_only &&
+                                               part != PipelinePart::Prepare);
     const std::uint64_t base = r.budget.used();
     if (temporal_chain(spec) && start > 0) {
         // A part that reads prepare's lines: the chain of keys up to its first time, and the
@@ -1950,8 +2041,11 @@ void run_time_animation(PipelineRun& r) {
         const double t = ft[f];
         r.time = t;
         r.cancelled();
-        field_at_time(r, t);
-        stage_lines(r);
+        if (field_per_time) field_at_time(r, t);
+        if (pathlines)
+            cut_pathlines_at(r, t);
+        else
+            stage_lines(r);
         nlohmann::ordered_json entry = time_entry(r, f, g, t);
         if (g >= lo && part != PipelinePart::Prepare) {
             r.time_volumes = true;

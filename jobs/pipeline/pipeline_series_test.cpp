@@ -7,8 +7,11 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "core/field/builtin/analytic_field.h"
@@ -19,6 +22,7 @@
 #include "core/io/vtk_polydata_reader.h"
 #include "core/streamline/tracer.h"
 #include "core/testing/field_vti.h"
+#include "core/testing/scratch_dir.h"
 #include "core/util/error.h"
 #include "jobs/pipeline/pipeline.h"
 #include "jobs/spec/spec_json.h"
@@ -358,6 +362,174 @@ TEST(TimeAnimation, TheOrbitAndTheLOffsetCombineWithTime) {
     EXPECT_FALSE(bytes_of(out / "frames/frame_0002.png").empty());
     fs::remove_all(out);
     fs::remove_all(plain);
+}
+
+// --- pathlines in a time animation (particle paths) ------------------------------------------
+
+// Four particles released at t = 1 into the moving tornado, steps at 0, 2, 4, 6, two frames per
+// step interval: frames at 0, 1, ..., 6, the first before the release. The last particle leaves
+// the box between t = 2 and 3; the others run to the series' end.
+const char* kPathlinesInTime = R"({"version": 1,
+    "field": {"source": "builtin:tornado:20", "times": [0, 2, 4, 6]},
+    "lines": {"source": "pathlines", "release_time": 1,
+              "seeds": [[0.5, 0.45, 0.2], [0.35, 0.6, 0.5], [0.62, 0.4, 0.75], [0.9, 0.9, 0.9]]},
+    "volumes": {"trace": 24},
+    "views": [{"mode": "trace", "thickness": 0.03}],
+    "animation": {"time": "steps", "frames_per_step": 2},
+    "output": {"width": 48, "height": 36, "lines_vtk": true}})";
+
+// The point times of a pathline file (its "time" array: big-endian doubles, in point order);
+// empty when it holds none (no line at all).
+std::vector<double> vtk_times(const fs::path& path) {
+    const std::string b = bytes_of(path);
+    const std::string tag = "\ntime 1 ";
+    const std::size_t at = b.find(tag);
+    if (at == std::string::npos) return {};
+    const std::size_t n = std::stoul(b.substr(at + tag.size()));
+    std::size_t p = b.find('\n', at + 1) + 1;
+    std::vector<double> t(n);
+    for (std::size_t i = 0; i < n; ++i, p += 8) {
+        std::uint64_t u = 0;
+        for (int k = 0; k < 8; ++k) u = (u << 8) | std::uint8_t(b[p + k]);
+        std::memcpy(&t[i], &u, 8);
+    }
+    return t;
+}
+
+std::string frame_name(const char* kind, int f) {
+    char name[48];
+    std::snprintf(name, sizeof name, "%s/%s_%04d.%s", kind,
+                  std::strcmp(kind, "lines") ? "frame" : "lines", f,
+                  std::strcmp(kind, "lines") ? "png" : "vtk");
+    return name;
+}
+
+TEST(TimeAnimation, PathlinesGrowFromTheirReleaseToEachFramesTime) {
+    const RenderSpec spec = spec_of(kPathlinesInTime);
+    ASSERT_EQ(spec.animation.frame_times, (std::vector<double>{0, 1, 2, 3, 4, 5, 6}));
+    const fs::path out = scratch("paths"), whole = scratch("paths_whole");
+    test_support::remove_if_the_test_passes(out);
+    test_support::remove_if_the_test_passes(whole);
+    const PipelineResult result = render(spec, out);
+    // The same pathlines without the animation: traced to the end of the series, as the last
+    // frame's are.
+    RenderSpec still = spec_of(kPathlinesInTime);
+    still.animation = AnimationSpec{};
+    render(still, whole);
+    const std::vector<Streamline> full = read_streamlines_vtk((whole / "lines.vtk").string());
+    const std::vector<double> full_times = vtk_times(whole / "lines.vtk");
+    ASSERT_EQ(full.size(), 4u);
+    ASSERT_EQ(full[3].end_reason, Termination::OutOfDomain);
+    // Traced once (the stage without a time), cut at every frame's time.
+    int traced = 0, cuts = 0;
+    for (const StageReport& s : result.stages)
+        if (s.name == "lines") (s.time ? cuts : traced) += 1;
+    EXPECT_EQ(traced, 1);
+    EXPECT_EQ(cuts, 7);
+    const nlohmann::json rep = report_of(out);
+    int ended_early = 0;  // frames that show a line which ended before their time
+    for (int f = 0; f < 7; ++f) {
+        const double t = spec.animation.frame_times[f];
+        const fs::path file = out / frame_name("lines", f);
+        const std::vector<Streamline> got = read_streamlines_vtk(file.string());
+        const std::vector<double> times = vtk_times(file);
+        SCOPED_TRACE("frame " + std::to_string(f) + ", t = " + std::to_string(t));
+        EXPECT_EQ(rep["time"]["frames"][f]["lines"].get<std::size_t>(), got.size());
+        if (t < 1) {
+            // Before the release: no particle, nothing drawn.
+            EXPECT_TRUE(got.empty());
+            continue;
+        }
+        ASSERT_EQ(got.size(), full.size());
+        std::size_t at = 0, full_at = 0;  // the lines' first point in the time arrays
+        for (std::size_t i = 0; i < got.size(); ++i) {
+            const std::vector<StreamlinePoint>& p = got[i].points;
+            const std::vector<StreamlinePoint>& q = full[i].points;
+            ASSERT_LE(p.size(), q.size());
+            const double last = times[at + p.size() - 1];
+            EXPECT_EQ(times[at], 1.0) << "line " << i << " starts at its release";
+            for (std::size_t k = 0; k < p.size(); ++k) ASSERT_LE(times[at + k], t);
+            const double full_last = full_times[full_at + q.size() - 1];
+            if (full_last > t) {
+                EXPECT_EQ(last, t) << "line " << i << " runs on: it ends on the frame's time";
+            } else {
+                EXPECT_EQ(p.size(), q.size()) << "line " << i << " ended before: kept whole";
+                ended_early += full_last < t;
+            }
+            // The points before the end are the whole line's; the end lies on its segment.
+            for (std::size_t k = 0; k + 1 < p.size(); ++k)
+                ASSERT_EQ(p[k].position, q[k].position) << "line " << i << " point " << k;
+            if (p.size() >= 2 && p.size() <= q.size()) {
+                const std::size_t k = p.size() - 1;
+                const Vec3 a = q[k - 1].position, b = q[k].position, e = p[k].position;
+                EXPECT_LT(length(cross(b - a, e - a)), 1e-5 * length(b - a) + 1e-7);
+                EXPECT_LE(dot(e - a, b - a), dot(b - a, b - a) * (1 + 1e-5));
+            }
+            at += p.size();
+            full_at += q.size();
+        }
+    }
+    // The last frame, at the series' end, draws the whole lines.
+    EXPECT_EQ(bytes_of(out / frame_name("lines", 6)), bytes_of(whole / "lines.vtk"));
+    // At the release the particles are dots; then the lines grow, frame by frame.
+    for (int f = 2; f < 7; ++f)
+        EXPECT_NE(bytes_of(out / frame_name("frames", f)),
+                  bytes_of(out / frame_name("frames", f - 1)))
+            << f;
+    EXPECT_EQ(rep["integration"]["lines"], 4);
+    EXPECT_EQ(ended_early, 4) << "the particle that left the box, at t = 3 to 6";
+}
+
+TEST(TimeAnimation, PathlinesOfAFrameRangeAndOfTheClusterPartsAreTheFullRunsBytes) {
+    RenderSpec spec = spec_of(kPathlinesInTime);
+    spec.output.video = VideoSettings{};
+    const fs::path full = scratch("paths_full"), part = scratch("paths_part");
+    const fs::path cluster = scratch("paths_cluster"), cache = scratch("paths_cache");
+    for (const fs::path& d : {full, part, cluster, cache})
+        test_support::remove_if_the_test_passes(d);
+    render(spec, full, 2);
+    // Frames 3 to 5 alone, on another thread count: the lines traced over the whole animation
+    // all the same.
+    render(spec, part, 1, PipelinePart::All, std::pair{3, 5});
+    for (int f = 3; f <= 5; ++f)
+        for (const char* kind : {"frames", "lines"})
+            EXPECT_EQ(bytes_of(full / frame_name(kind, f)), bytes_of(part / frame_name(kind, f)))
+                << frame_name(kind, f);
+    EXPECT_FALSE(fs::exists(part / frame_name("frames", 2)));
+    // Prepare traces them, two frames tasks cut and draw, finalize writes the lines and video.
+    render(spec, cluster, 2, PipelinePart::Prepare, std::nullopt, cache.string());
+    render(spec, cluster, 2, PipelinePart::Frames, std::pair{0, 2}, cache.string());
+    render(spec, cluster, 1, PipelinePart::Frames, std::pair{3, 6}, cache.string());
+    render(spec, cluster, 2, PipelinePart::Finalize, std::nullopt, cache.string());
+    for (int f = 0; f < 7; ++f)
+        for (const char* kind : {"frames", "lines"})
+            EXPECT_EQ(bytes_of(full / frame_name(kind, f)), bytes_of(cluster / frame_name(kind, f)))
+                << frame_name(kind, f);
+    EXPECT_FALSE(bytes_of(full / "video.mp4").empty());
+    EXPECT_EQ(bytes_of(cluster / "video.mp4"), bytes_of(full / "video.mp4"));
+}
+
+TEST(TimeAnimation, APathlineFramesTraceVolumeIsKeyedByItsCutTime) {
+    const fs::path out = scratch("paths_keys"), cache = scratch("paths_keys_cache");
+    test_support::remove_if_the_test_passes(out);
+    test_support::remove_if_the_test_passes(cache);
+    render(spec_of(kPathlinesInTime), out, 2, PipelinePart::All, std::nullopt, cache.string());
+    // One frame per step: times 0, 2, 4, 6, all cut before; the lines (to the same last frame)
+    // from the cache.
+    std::string text = kPathlinesInTime;
+    text.replace(text.find("\"frames_per_step\": 2"), 20, "\"frames_per_step\": 4");
+    const PipelineResult again =
+        render(spec_of(text), out, 2, PipelinePart::All, std::nullopt, cache.string());
+    std::map<double, bool> trace_cached;
+    bool lines_cached = false;
+    for (const StageReport& s : again.stages) {
+        if (s.name == "lines" && !s.time) lines_cached = s.cached;
+        if (s.name == "trace_volume" && s.time) trace_cached[*s.time] = s.cached;
+    }
+    EXPECT_TRUE(lines_cached);
+    ASSERT_EQ(trace_cached.size(), 13u);  // 0, 0.5, ..., 6
+    for (const auto& [t, cached] : trace_cached)
+        EXPECT_EQ(cached, t == std::floor(t)) << "t = " << t << ": cut before only at whole times";
 }
 
 }  // namespace

@@ -1530,13 +1530,6 @@ void check_time_animation(Checker& c, const RenderSpec& spec) {
                 "the field is not a series: give field.series (a glob, a list of files or a "
                 ".pvd) or a builtin source with field.times");
     }
-    if (a.animates_time() && spec.lines.source == LinesSource::Pathlines) {
-        c.error("/animation/time",
-                "pathlines run through the whole series at once, so every frame time would draw "
-                "the same lines: animate them with the camera (orbit_deg_per_frame) or along the "
-                "lines (l_offset_per_frame), or trace streamlines at each frame's time (source "
-                "\"automatic\" or \"seeds\")");
-    }
     if (a.animates_time() && spec.lines.source == LinesSource::File) {
         c.error("/lines/source",
                 "a lines file holds the lines of one time; a time animation traces them at each "

@@ -169,14 +169,11 @@ TEST(SpecSeries, PathlinesRunOnASeriesReleasedInsideItsTimes) {
                       &spec)
                     .empty());
     EXPECT_TRUE(resolve_field_series(&spec).empty());
-    // A time animation would draw the same pathlines at every frame time.
-    EXPECT_EQ(only_error(R"({"version": 1, "field": {"series": "f_*.vti"},
+    // A time animation draws them growing (particle paths): accepted, on a series.
+    EXPECT_EQ(joined(check(R"({"version": 1, "field": {"series": "f_*.vti"},
         "lines": {"source": "pathlines", "seeds": [[0.5, 0.5, 0.5]]},
-        "animation": {"time": "steps"}})"),
-              "/animation/time: pathlines run through the whole series at once, so every frame "
-              "time would draw the same lines: animate them with the camera "
-              "(orbit_deg_per_frame) or along the lines (l_offset_per_frame), or trace "
-              "streamlines at each frame's time (source \"automatic\" or \"seeds\")");
+        "animation": {"time": "steps"}})")),
+              "");
 }
 
 TEST(SpecSeries, FrameTimesOfARange) {
