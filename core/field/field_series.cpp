@@ -3,14 +3,18 @@
 #include <fnmatch.h>
 
 #include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <limits>
+#include <optional>
 #include <string_view>
 
 #include "core/field/builtin/analytic_field.h"
 #include "core/field/load_field.h"
+#include "core/field/readers/field_reader.h"
 #include "core/field/readers/vtk_xml.h"
 #include "core/io/file_bytes.h"
 #include "core/util/error.h"
@@ -178,7 +182,87 @@ std::vector<SeriesStep> read_pvd(const std::string& path) {
     return steps;
 }
 
-std::vector<SeriesStep> find_series_steps(const SeriesSource& s, const std::string& confine_to) {
+const char* to_string(SeriesTimes t) {
+    switch (t) {
+        case SeriesTimes::Given:
+            return "given";
+        case SeriesTimes::Pvd:
+            return "pvd";
+        case SeriesTimes::TimeValue:
+            return "time_value";
+        case SeriesTimes::Index:
+            return "index";
+    }
+    return "?";
+}
+
+const char* describe(SeriesTimes t) {
+    switch (t) {
+        case SeriesTimes::Given:
+            return "given (times)";
+        case SeriesTimes::Pvd:
+            return "the .pvd's timestep attributes";
+        case SeriesTimes::TimeValue:
+            return "each file's TimeValue (FieldData)";
+        case SeriesTimes::Index:
+            return "none in the files: 0, 1, 2, ... in order";
+    }
+    return "?";
+}
+
+namespace {
+
+bool is_vtk_xml_dataset(const std::string& path) {
+    std::string ext = fs::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](unsigned char c) { return char(std::tolower(c)); });
+    return ext == ".vti" || ext == ".vtr" || ext == ".vts" || ext == ".vtu";
+}
+
+// The files' own times (TimeValue), where every step has one: the steps sorted by them. False
+// when none has one. `shown(i)` is step i's name as the messages give it.
+bool take_time_values(std::vector<SeriesStep>* steps,
+                      const std::function<std::string(std::size_t)>& shown) {
+    std::vector<std::optional<double>> t(steps->size());
+    std::optional<std::size_t> with, without;
+    for (std::size_t i = 0; i < steps->size(); ++i) {
+        const std::string& file = (*steps)[i].source;
+        if (is_vtk_xml_dataset(file)) t[i] = read_vtk_xml_time_value(file);
+        if (t[i] && !with) with = i;
+        if (!t[i] && !without) without = i;
+    }
+    if (!with) return false;
+    if (without) {
+        throw Error(ErrorKind::InvalidArgument, (*steps)[*without].source,
+                    "has no TimeValue, while " + shown(*with) + " gives its time as one (" +
+                        num(*t[*with]) +
+                        "): give every step a TimeValue, or none, or give the series' times");
+    }
+    std::vector<std::size_t> order(steps->size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t a, std::size_t b) { return *t[a] < *t[b]; });
+    std::vector<SeriesStep> sorted;
+    for (std::size_t k = 0; k < order.size(); ++k) {
+        const std::size_t i = order[k];
+        if (k > 0 && *t[i] == *t[order[k - 1]]) {
+            throw Error(ErrorKind::InvalidArgument, (*steps)[i].source,
+                        "has TimeValue " + num(*t[i]) + ", as " + shown(order[k - 1]) +
+                            " has: two steps at one time (give the series' times)");
+        }
+        sorted.push_back({(*steps)[i].source, *t[i]});
+    }
+    *steps = std::move(sorted);
+    return true;
+}
+
+}  // namespace
+
+std::vector<SeriesStep> find_series_steps(const SeriesSource& s, const std::string& confine_to,
+                                          SeriesTimes* times_from) {
+    SeriesTimes from_dummy;
+    SeriesTimes& from = times_from ? *times_from : from_dummy;
+    from = s.times.empty() ? SeriesTimes::Index : SeriesTimes::Given;
     const bool confined = !confine_to.empty();
     // A name the series gives, as the reader opens it: inside confine_to when confined.
     auto located = [&](const std::string& name, const std::string& context) {
@@ -223,6 +307,7 @@ std::vector<SeriesStep> find_series_steps(const SeriesSource& s, const std::stri
                             "a .pvd gives its steps' times (timestep); times is for files that "
                             "carry none");
             }
+            from = SeriesTimes::Pvd;
             return steps;
         case SeriesKind::Builtin: {
             const BuiltinSpec b = parse_builtin_spec(s.pattern);
@@ -247,6 +332,15 @@ std::vector<SeriesStep> find_series_steps(const SeriesSource& s, const std::stri
             for (double t : s.times) steps.push_back({s.pattern + ":t=" + num(t), t});
             break;
         }
+    }
+    if (s.times.empty() && s.kind != SeriesKind::Builtin) {
+        const auto shown = [&](std::size_t i) {
+            std::string name = "'";  // appended: GCC 12 warns falsely (-Wrestrict) on "'" + ...
+            name += confined ? fs::path(steps[i].source).filename().string() : steps[i].source;
+            name += '\'';
+            return name;
+        };
+        if (take_time_values(&steps, shown)) from = SeriesTimes::TimeValue;
     }
     if (!s.times.empty()) {
         if (s.times.size() != steps.size()) {

@@ -59,14 +59,30 @@ std::vector<std::string> expand_series_glob(const std::string& pattern);
 // byte.
 std::vector<SeriesStep> read_pvd(const std::string& path);
 
+// Where a series' times came from.
+enum class SeriesTimes {
+    Given,      // SeriesSource::times (the spec's field.times, `info --times`)
+    Pvd,        // the .pvd's timestep attributes
+    TimeValue,  // each file's TimeValue field data (VTK XML, as ParaView writes a series)
+    Index,      // none: 0, 1, 2, ... in order
+};
+// "given", "pvd", "time_value", "index"; and in words ("each file's TimeValue", ...).
+const char* to_string(SeriesTimes t);
+const char* describe(SeriesTimes t);
+
 // The steps of a series, in ascending time. Times come from `times` (as many as steps,
-// strictly ascending), else from the .pvd, else 0, 1, 2, ...; a builtin series needs times and
-// a field with a parameter t that its name does not set. With `confine_to` non-empty every file
-// (the list's, the glob's matches, the .pvd and its datasets) must lie inside that folder
-// (relative names only, no '..', no link out): the server's rule for a job's uploads. Errors
-// name the file or the index.
+// strictly ascending), else from the .pvd, else, for a glob or a list, from each file's
+// TimeValue (read_vtk_xml_time_value) where every step has one (the steps then sorted by it,
+// as ParaView's file series are; some steps with one and some without is an error naming the
+// first without, two at one time an error naming both), else 0, 1, 2, ...; a builtin series
+// needs times and a field with a parameter t that its name does not set. With `confine_to`
+// non-empty every file (the list's, the glob's matches, the .pvd and its datasets) must lie
+// inside that folder (relative names only, no '..', no link out): the server's rule for a job's
+// uploads. Errors name the file or the index. *times_from, when given, says where the times
+// came from.
 std::vector<SeriesStep> find_series_steps(const SeriesSource& source,
-                                          const std::string& confine_to = "");
+                                          const std::string& confine_to = "",
+                                          SeriesTimes* times_from = nullptr);
 
 // The two steps around a time t: t = (1 - weight) * t_lo + weight * t_hi; lo == hi for a
 // single step. At a step's time the weight is 0 (that step is lo), at the last step's 1.

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 
@@ -231,6 +232,91 @@ TEST_F(SeriesFiles, ConfinedToAFolderNamesOnlyFilesInIt) {
                   find_series_steps({SeriesKind::Pvd, "../run.pvd", {}, {}}, job);
               }).find("leaves the folder"),
               std::string::npos);
+}
+
+// A uniform field as write_uniform_vti writes it, carrying its time as ParaView does: a
+// FieldData array TimeValue in the ImageData element.
+void write_timed_vti(const std::string& path, float value, double time) {
+    write_uniform_vti(path, value);
+    std::ifstream in(path, std::ios::binary);
+    std::string s((std::istreambuf_iterator<char>(in)), {});
+    in.close();
+    const std::size_t end = s.find('>', s.find("<ImageData")) + 1;
+    char field[160];
+    std::snprintf(field, sizeof field,
+                  "\n<FieldData><DataArray type=\"Float64\" Name=\"TimeValue\" "
+                  "NumberOfTuples=\"1\" format=\"ascii\">%.17g</DataArray></FieldData>",
+                  time);
+    s.insert(end, field);
+    std::ofstream(path, std::ios::binary) << s;
+}
+
+TEST_F(SeriesFiles, EachFilesTimeValueGivesItsTimeWhereEveryStepHasOne) {
+    // Named against their times: the steps follow the times, as ParaView orders them.
+    const std::string a = (dir_ / "flow_1.vti").string(), b = (dir_ / "flow_2.vti").string(),
+                      c = (dir_ / "flow_3.vti").string();
+    write_timed_vti(a, 1, 0.5);
+    write_timed_vti(b, 2, 0.25);
+    write_timed_vti(c, 3, 1.75);
+    const std::string glob = (dir_ / "flow_*.vti").string();
+    SeriesTimes from = SeriesTimes::Given;
+    std::vector<SeriesStep> steps = find_series_steps({SeriesKind::Glob, glob, {}, {}}, "", &from);
+    EXPECT_EQ(from, SeriesTimes::TimeValue);
+    EXPECT_EQ(steps, (std::vector<SeriesStep>{{b, 0.25}, {a, 0.5}, {c, 1.75}}));
+    steps = find_series_steps({SeriesKind::List, "", {a, c}, {}}, "", &from);
+    EXPECT_EQ(from, SeriesTimes::TimeValue);
+    EXPECT_EQ(steps, (std::vector<SeriesStep>{{a, 0.5}, {c, 1.75}}));
+    // The series' own times win, in the files' order.
+    steps = find_series_steps({SeriesKind::Glob, glob, {}, {0, 1, 2}}, "", &from);
+    EXPECT_EQ(from, SeriesTimes::Given);
+    EXPECT_EQ(steps, (std::vector<SeriesStep>{{a, 0}, {b, 1}, {c, 2}}));
+    // The steps read as a series, FieldData and all.
+    FieldSeries series(find_series_steps({SeriesKind::Glob, glob, {}, {}}), {}, 1);
+    EXPECT_EQ(series.step(0).at(1, 1, 1).x, 2.0f);
+    EXPECT_EQ(series.time_range().end, 1.75);
+    // In the server's confinement, the same.
+    fs::create_directories(dir_ / "job");
+    write_timed_vti((dir_ / "job" / "s_1.vti").string(), 1, 4);
+    write_timed_vti((dir_ / "job" / "s_2.vti").string(), 1, 3);
+    steps = find_series_steps({SeriesKind::Glob, "s_*.vti", {}, {}}, (dir_ / "job").string());
+    ASSERT_EQ(steps.size(), 2u);
+    EXPECT_EQ(fs::path(steps[0].source).filename(), "s_2.vti");
+}
+
+TEST_F(SeriesFiles, TimeValuesOnSomeStepsOnlyOrTwiceAtOneTimeAreErrorsNamingTheFile) {
+    const std::string a = (dir_ / "flow_1.vti").string(), b = (dir_ / "flow_2.vti").string(),
+                      c = (dir_ / "flow_3.vti").string();
+    write_timed_vti(a, 1, 0.5);
+    write_uniform_vti(b, 2);  // none
+    write_timed_vti(c, 3, 0.5);
+    try {
+        find_series_steps({SeriesKind::List, "", {a, b}, {}});
+        ADD_FAILURE() << "a step without TimeValue beside one with it";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.context(), b);
+        EXPECT_NE(std::string(e.what()).find("has no TimeValue, while '" + a +
+                                             "' gives its time as one (0.5)"),
+                  std::string::npos)
+            << e.what();
+    }
+    try {
+        find_series_steps({SeriesKind::List, "", {a, c}, {}});
+        ADD_FAILURE() << "two steps at one time";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.context(), c);
+        EXPECT_NE(std::string(e.what()).find("has TimeValue 0.5, as '" + a + "' has"),
+                  std::string::npos)
+            << e.what();
+    }
+    // Times given settle both; none at all is 0, 1, 2, ...
+    EXPECT_EQ(find_series_steps({SeriesKind::List, "", {a, b, c}, {0, 1, 2}}).size(), 3u);
+    write_uniform_vti(a, 1);
+    write_uniform_vti(c, 3);
+    SeriesTimes from = SeriesTimes::Given;
+    const std::vector<SeriesStep> steps =
+        find_series_steps({SeriesKind::List, "", {a, b, c}, {}}, "", &from);
+    EXPECT_EQ(from, SeriesTimes::Index);
+    EXPECT_EQ(steps[2].time, 2.0);
 }
 
 TEST(BuiltinSeries, TornadoAtSeveralTimesIsLinearBetweenSteps) {

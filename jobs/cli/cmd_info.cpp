@@ -48,8 +48,9 @@ SeriesSource series_of(const Args& args) {
 
 int info_series(const Args& args, const SeriesSource& source) {
     std::vector<SeriesStep> steps;
+    SeriesTimes times_from = SeriesTimes::Index;
     try {
-        steps = find_series_steps(source);
+        steps = find_series_steps(source, "", &times_from);
     } catch (const Error& e) {
         if (e.context() != "times") throw;
         throw Error(e.kind(), "--times", e.message());  // the times are the option's
@@ -73,7 +74,9 @@ int info_series(const Args& args, const SeriesSource& source) {
                  {"invalid_samples", st.invalid_count},
                  {"notes", series.info(i).notes}});
         }
-        j["times"] = {{"first", steps.front().time}, {"last", steps.back().time}};
+        j["times"] = {{"first", steps.front().time},
+                      {"last", steps.back().time},
+                      {"from", to_string(times_from)}};
         j["dims"] = {d.x, d.y, d.z};
         j["samples"] = d.count();
         j["origin"] = {o.x, o.y, o.z};
@@ -85,6 +88,7 @@ int info_series(const Args& args, const SeriesSource& source) {
         return 0;
     }
     std::printf("series    %s\n", describe_series(steps).c_str());
+    std::printf("times     %s\n", describe(times_from));
     for (std::size_t i = 0; i < steps.size(); ++i) {
         const FieldStats& st = series.info(i).stats;
         std::printf("step %-4zu t = %-10g %s  (speed max %.6g, %zu invalid)\n", i, steps[i].time,
@@ -106,9 +110,11 @@ int info_series(const Args& args, const SeriesSource& source) {
 
 int cmd_info(const std::vector<std::string>& argv) {
     auto specs = field_option_specs();
-    specs.push_back({"times", true, false,
-                     "T0,T1,...  a series' times (a glob or several files: default 0, 1, 2, ...; "
-                     "a builtin field with a time parameter t: required)"});
+    specs.push_back(
+        {"times", true, false,
+         "T0,T1,...  a series' times (a glob or several files: default each file's TimeValue, "
+         "else 0, 1, 2, ...; "
+         "a builtin field with a time parameter t: required)"});
     specs.push_back({"json", false, false, "print JSON instead of text"});
     specs.push_back({"help", false, false, "show this help"});
     const Args args(argv, specs);
@@ -118,8 +124,9 @@ int cmd_info(const std::vector<std::string>& argv) {
                      "T0,T1,...]\n"
                      "       tracevol info builtin:tornado:64 --times 0,5,10\n\n"
                      "A series (a glob, quoted, in numeric order of the names; a ParaView .pvd; "
-                     "several\nfiles; a builtin field at several t) prints its steps, their times "
-                     "and the grid\nthey share; every step is read once to check it.\n\n"
+                     "several\nfiles; a builtin field at several t) prints its steps, their times, "
+                     "where the\ntimes came from and the grid they share; every step is read once "
+                     "to check it.\n\n"
                   << format_options(specs);
         return 0;
     }

@@ -38,6 +38,8 @@ TEST(SeriesCli, InfoPrintsTheStepsTheirTimesAndTheGrid) {
     const Result r = tracevol("info '" + (dir / "data" / "flow_*.vti").string() + "'");
     ASSERT_EQ(r.status, 0) << r.err;
     EXPECT_NE(r.out.find("series    10 steps, times 0 to 9"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("times     none in the files: 0, 1, 2, ... in order"), std::string::npos)
+        << r.out;
     // Numeric order: step 8 is flow_10, step 9 flow_11.
     EXPECT_NE(r.out.find("step 0    t = 0          flow_2.vti"), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("step 8    t = 8          flow_10.vti"), std::string::npos) << r.out;
@@ -57,15 +59,69 @@ TEST(SeriesCli, InfoPrintsTheStepsTheirTimesAndTheGrid) {
     EXPECT_EQ(j["series"][0]["time"], 0.25);
     EXPECT_EQ(fs::path(j["series"][0]["source"].get<std::string>()).filename(), "flow_2.vti");
     EXPECT_EQ(j["dims"], nlohmann::json({8, 8, 8}));
+    EXPECT_EQ(j["times"]["from"], "pvd");
 
     const Result b = tracevol("info builtin:tornado:8 --times 0,5,10");
     ASSERT_EQ(b.status, 0) << b.err;
     EXPECT_NE(b.out.find("step 2    t = 10         builtin:tornado:8:t=10"), std::string::npos)
         << b.out;
+    EXPECT_NE(b.out.find("times     given (times)"), std::string::npos) << b.out;
     const Result bad = tracevol("info builtin:tornado:8 --times 0,5,5");
     EXPECT_EQ(bad.status, 2);
     EXPECT_NE(bad.err.find("--times: times[2] = 5 is not after times[1] = 5"), std::string::npos)
         << bad.err;
+    fs::remove_all(dir);
+}
+
+// The tornado at t as ParaView saves a step of a series: its time in FieldData (TimeValue).
+void write_timed_tornado(const fs::path& path, double t, int n) {
+    write_tornado(path, t, n);
+    std::string s = slurp(path);
+    const std::size_t end = s.find('>', s.find("<ImageData")) + 1;
+    s.insert(end,
+             "\n<FieldData><DataArray type=\"Float64\" Name=\"TimeValue\" NumberOfTuples=\"1\" "
+             "format=\"ascii\">" +
+                 std::to_string(t) + "</DataArray></FieldData>");
+    std::ofstream(path, std::ios::binary) << s;
+}
+
+TEST(SeriesCli, TheFilesTimeValuesAreTheSeriesTimesUnlessTheSpecGivesTimes) {
+    const fs::path dir = work_dir();
+    fs::create_directories(dir / "data");
+    for (int i = 0; i < 3; ++i)
+        write_timed_tornado(dir / "data" / ("flow_" + std::to_string(i) + ".vti"), 2.5 * i, 8);
+    const std::string glob = "'" + (dir / "data" / "flow_*.vti").string() + "'";
+    const Result r = tracevol("info " + glob);
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("times     each file's TimeValue (FieldData)"), std::string::npos)
+        << r.out;
+    EXPECT_NE(r.out.find("step 2    t = 5          flow_2.vti"), std::string::npos) << r.out;
+    const Result j = tracevol("info " + glob + " --json");
+    ASSERT_EQ(j.status, 0) << j.err;
+    EXPECT_EQ(nlohmann::json::parse(j.out)["times"]["from"], "time_value");
+    const Result given = tracevol("info " + glob + " --times 0,1,2 --json");
+    ASSERT_EQ(given.status, 0) << given.err;
+    EXPECT_EQ(nlohmann::json::parse(given.out)["times"]["from"], "given");
+    EXPECT_EQ(nlohmann::json::parse(given.out)["times"]["last"], 2.0);
+    // A render over them: frames at the files' times.
+    std::ofstream(dir / "spec.json") << R"({"version": 1,
+        "field": {"series": "data/flow_*.vti"},
+        "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5]]},
+        "animation": {"time": "steps"},
+        "output": {"png": false, "lines_vtk": true}})";
+    const Result render = tracevol("render " + (dir / "spec.json").string() + " --quiet --out " +
+                                   (dir / "out").string());
+    ASSERT_EQ(render.status, 0) << render.err;
+    const auto report = nlohmann::json::parse(slurp(dir / "out" / "report.json"));
+    EXPECT_EQ(report["time"]["steps"][2]["time"], 5.0);
+    EXPECT_EQ(report["time"]["frames"][1]["time"], 2.5);
+    // One step without a time among them: an error naming it, nothing written.
+    write_tornado(dir / "data" / "flow_3.vti", 7.5, 8);
+    const Result mixed = tracevol("render " + (dir / "spec.json").string() + " --quiet --out " +
+                                  (dir / "out2").string());
+    EXPECT_EQ(mixed.status, 2) << mixed.err;
+    EXPECT_NE(mixed.err.find("flow_3.vti: has no TimeValue"), std::string::npos) << mixed.err;
+    EXPECT_FALSE(fs::exists(dir / "out2" / "report.json"));
     fs::remove_all(dir);
 }
 

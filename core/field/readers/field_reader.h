@@ -85,6 +85,13 @@ std::string resolve_named_file(const std::string& path, const std::string& name,
 
 VectorField read_vtk_legacy(const std::string& path, const ReadOptions& options = {});
 VectorField read_vti(const std::string& path, const ReadOptions& options = {});
+// The time a VTK XML dataset (.vti, .vtr, .vts, .vtu) carries as ParaView writes it: the
+// dataset's FieldData array "TimeValue", one value (any number type, any encoding); nullopt when
+// the file has none. Reads the markup up to the first <Piece> (and an appended value), not the
+// samples. Throws Error(Format, file:byte) for a TimeValue of more than one value or not finite,
+// and the reader's errors for the markup.
+std::optional<double> read_vtk_xml_time_value(const std::string& path,
+                                              const ReadOptions& options = {});
 // .vtm (multiblock) and .pvti, .pvtr, .pvts, .pvtu (parallel pieces): the pieces, each inside
 // the file's folder, merged and resampled onto a uniform grid; refused outright without
 // ReadOptions::allow_external_files.

@@ -144,6 +144,7 @@ struct Layout {
     Dims dims;
     Vec3 origin{0, 0, 0}, spacing{1, 1, 1};
     std::vector<Piece> pieces;
+    std::vector<ArrayInfo> field_arrays;          // the dataset's FieldData (ParaView's TimeValue)
     std::optional<std::uint64_t> appended_start;  // file offset of the byte after '_'
     std::uint64_t appended_tag = 0;
     bool appended_base64 = false;
@@ -181,6 +182,34 @@ public:
         read_markup();
         choose_array();
         return load();
+    }
+
+    // The dataset's FieldData array TimeValue: its one value, or none. The markup is read only
+    // up to the first <Piece> (VTK writes FieldData before it), unless the value is appended.
+    std::optional<double> read_time_value() {
+        if (size_ == 0) {
+            throw Error(ErrorKind::Format, path_,
+                        "empty file; expected VTK XML starting with '<?xml' or '<VTKFile'");
+        }
+        time_only_ = true;
+        read_markup();
+        const auto it = std::find_if(layout_.field_arrays.begin(), layout_.field_arrays.end(),
+                                     [](const ArrayInfo& a) { return a.name == kTimeValueName; });
+        if (it == layout_.field_arrays.end()) return std::nullopt;
+        const ArrayInfo& a = *it;
+        if (a.components != 1 || a.tuples.value_or(1) != 1) {
+            fail(ErrorKind::Format, a.tag_offset,
+                 std::string("FieldData array '") + kTimeValueName + "' holds " +
+                     std::to_string(a.tuples.value_or(1)) + " tuples of " +
+                     std::to_string(a.components) +
+                     " components; ParaView writes the dataset's time as one value");
+        }
+        const double t = read_tuples<double>(a, 1, 1, "field value")[0];
+        if (!std::isfinite(t)) {
+            fail(ErrorKind::Format, a.tag_offset,
+                 std::string("FieldData array '") + kTimeValueName + "' is not a finite time");
+        }
+        return t;
     }
 
 private:
@@ -293,6 +322,9 @@ private:
                 } else if (under({}) && t.name == "AppendedData") {
                     if (on_appended(t, &xs, complete)) break;
                 } else if (under({ds}) && t.name == "Piece") {
+                    // Reading the time alone: FieldData came before the first piece; only an
+                    // appended value needs the rest of the markup (where its data starts).
+                    if (time_only_ && !appended_time_value()) return;
                     on_piece(t);
                 } else if (under({ds, "Piece"}) && t.name == "PointData") {
                     if (const XmlAttr* v = t.find("Vectors")) {
@@ -302,6 +334,10 @@ private:
                     if (const XmlAttr* v = t.find("Vectors")) {
                         layout_.pieces.back().active_cell_vectors = *v;
                     }
+                } else if (under({ds, "FieldData"}) && t.name == "DataArray") {
+                    layout_.field_arrays.push_back(on_array(t));
+                    if (t.kind == XmlTag::Kind::Start)
+                        pending_content = &layout_.field_arrays.back();
                 } else if ((under({ds, "Piece", "PointData"}) || under({ds, "Piece", "CellData"}) ||
                             (layout_.grid == Grid::Rectilinear &&
                              under({ds, "Piece", "Coordinates"})) ||
@@ -1455,9 +1491,18 @@ private:
         return out;
     }
 
+    bool appended_time_value() const {
+        return std::any_of(
+            layout_.field_arrays.begin(), layout_.field_arrays.end(),
+            [](const ArrayInfo& a) { return a.name == kTimeValueName && a.format == "appended"; });
+    }
+
+    static constexpr const char* kTimeValueName = "TimeValue";
+
     std::string path_;
     const ReadOptions& options_;
     std::uint64_t size_;
+    bool time_only_ = false;          // read_time_value: the markup up to the first piece will do
     std::vector<std::uint8_t> head_;  // the file's start: all of the markup
     std::string_view text_;           // head_ as text
     Layout layout_;
@@ -1472,6 +1517,10 @@ private:
 
 VectorField read_vti(const std::string& path, const ReadOptions& options) {
     return VtiReader(path, options).read();
+}
+
+std::optional<double> read_vtk_xml_time_value(const std::string& path, const ReadOptions& options) {
+    return VtiReader(path, options).read_time_value();
 }
 
 MeshField read_vtk_xml_mesh(const std::string& path, const ReadOptions& options) {

@@ -498,5 +498,109 @@ TEST_F(VtiReader, UnsupportedVariantsAreNamed) {
                  ErrorKind::Unsupported, {"axis 1 is negative"});
 }
 
+// --- The dataset's time (FieldData TimeValue, as ParaView writes a time series) ---
+
+// `fixture` with a FieldData block holding `arrays` after its <ImageData ...> tag.
+std::string with_field_data(const std::string& fixture_text, const std::string& arrays) {
+    const std::size_t image = fixture_text.find("<ImageData");
+    const std::size_t end = fixture_text.find('>', image) + 1;
+    return fixture_text.substr(0, end) + "\n  <FieldData>\n    " + arrays + "\n  </FieldData>" +
+           fixture_text.substr(end);
+}
+
+// VTK's binary form of one value: the UInt32 byte count, then the value, little-endian.
+template <typename T>
+std::string binary_value(T v) {
+    std::uint8_t b[4 + sizeof(T)];
+    const std::uint32_t n = sizeof(T);
+    std::memcpy(b, &n, 4);
+    std::memcpy(b + 4, &v, sizeof(T));
+    return std::string(reinterpret_cast<const char*>(b), sizeof b);
+}
+
+TEST_F(VtiReader, TimeValueIsReadFromFieldDataInEveryEncoding) {
+    const std::string ascii =
+        write("ascii.vti",
+              with_field_data(fixture("vti_ascii.vti"),
+                              "<DataArray type=\"Float64\" Name=\"TimeValue\" "
+                              "NumberOfTuples=\"1\" format=\"ascii\">\n 2.5\n </DataArray>"));
+    EXPECT_EQ(read_vtk_xml_time_value(ascii), 2.5);
+    expect_fixture_field(read_vti(ascii));  // the field reads as without it
+    // Inline base64, as the fixture's arrays.
+    const std::string v = binary_value(7.25);
+    const std::string b64 =
+        base64_encode(reinterpret_cast<const std::uint8_t*>(v.data()), v.size());
+    const std::string binary =
+        write("binary.vti", with_field_data(fixture("vti_binary_u32.vti"),
+                                            "<DataArray type=\"Float64\" Name=\"TimeValue\" "
+                                            "NumberOfTuples=\"1\" format=\"binary\">" +
+                                                b64 + "</DataArray>"));
+    EXPECT_EQ(read_vtk_xml_time_value(binary), 7.25);
+    // Appended raw, a Float32, after the other arrays' data.
+    std::string raw = fixture("vti_appended_raw_u32.vti");
+    const std::size_t blob = raw.find('_', raw.find("<AppendedData")) + 1;
+    const std::size_t blob_end = raw.find("\n  </AppendedData>");
+    raw.insert(blob_end, binary_value(1.5f));
+    raw = with_field_data(raw,
+                          "<DataArray type=\"Float32\" Name=\"TimeValue\" "
+                          "NumberOfTuples=\"1\" format=\"appended\" offset=\"" +
+                              std::to_string(blob_end - blob) + "\"/>");
+    const std::string appended = write("appended.vti", raw);
+    EXPECT_EQ(read_vtk_xml_time_value(appended), 1.5);
+    expect_fixture_field(read_vti(appended));
+    // None: no FieldData, or FieldData without TimeValue.
+    EXPECT_FALSE(read_vtk_xml_time_value(kDataDir + "vti_ascii.vti").has_value());
+    EXPECT_FALSE(read_vtk_xml_time_value(
+                     write("other.vti", with_field_data(fixture("vti_ascii.vti"),
+                                                        "<DataArray type=\"Int32\" Name=\"CYCLE\" "
+                                                        "NumberOfTuples=\"1\" format=\"ascii\">4"
+                                                        "</DataArray>")))
+                     .has_value());
+}
+
+TEST_F(VtiReader, TimeValueIsReadWithoutTheSamples) {
+    // The markup after the first piece is not read: a file broken there still gives its time.
+    std::string s = with_field_data(fixture("vti_ascii.vti"),
+                                    "<DataArray type=\"Float64\" Name=\"TimeValue\" "
+                                    "NumberOfTuples=\"1\" format=\"ascii\">3</DataArray>");
+    s = s.substr(0, s.find("<PointData")) + "<PointData><DataArray Name=\"trunc";
+    const std::string broken = write("broken.vti", s);
+    EXPECT_EQ(read_vtk_xml_time_value(broken), 3.0);
+    expect_error(broken, ErrorKind::Format, {"file ends inside"});
+}
+
+TEST_F(VtiReader, ATimeValueOfSeveralValuesOrNotFiniteIsAnError) {
+    auto error_of = [&](const std::string& path) {
+        try {
+            read_vtk_xml_time_value(path);
+        } catch (const Error& e) {
+            return std::string(e.what());
+        }
+        return std::string("no error");
+    };
+    const std::string two =
+        write("two.vti", with_field_data(fixture("vti_ascii.vti"),
+                                         "<DataArray type=\"Float64\" Name=\"TimeValue\" "
+                                         "NumberOfTuples=\"2\" format=\"ascii\">1 2</DataArray>"));
+    EXPECT_NE(error_of(two).find(two + ":"), std::string::npos) << error_of(two);
+    EXPECT_NE(error_of(two).find("FieldData array 'TimeValue' holds 2 tuples of 1 components"),
+              std::string::npos)
+        << error_of(two);
+    const std::string nan =
+        write("nan.vti", with_field_data(fixture("vti_ascii.vti"),
+                                         "<DataArray type=\"Float64\" Name=\"TimeValue\" "
+                                         "NumberOfTuples=\"1\" format=\"ascii\">nan</DataArray>"));
+    EXPECT_NE(error_of(nan).find("FieldData array 'TimeValue' is not a finite time"),
+              std::string::npos)
+        << error_of(nan);
+    const std::string word = write(
+        "word.vti", with_field_data(fixture("vti_ascii.vti"),
+                                    "<DataArray type=\"Float64\" Name=\"TimeValue\" "
+                                    "NumberOfTuples=\"1\" format=\"ascii\">soon</DataArray>"));
+    EXPECT_NE(error_of(word).find("expected a number in array 'TimeValue', found 'soon'"),
+              std::string::npos)
+        << error_of(word);
+}
+
 }  // namespace
 }  // namespace tracevol
