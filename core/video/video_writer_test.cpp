@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -196,6 +197,62 @@ TEST_F(VideoWriterTest, AFrameOfAnotherSizeIsAnError) {
     });
     EXPECT_EQ(e.kind(), ErrorKind::InvalidArgument);
     EXPECT_NE(e.message().find("frame 1 is 32 x 48, not 64 x 48"), std::string::npos)
+        << e.message();
+    EXPECT_TRUE(fs::is_empty(dir_));
+}
+
+// The MP4 fallback where FFmpeg lacks libx264: the test hook TRACEVOL_VIDEO_AVOID_ENCODERS
+// (docs/testing.md) makes the module see no libx264, so MPEG-4 part 2 encodes the file.
+class AvoidedEncoders {
+public:
+    explicit AvoidedEncoders(const char* names) {
+        ::setenv("TRACEVOL_VIDEO_AVOID_ENCODERS", names, 1);
+    }
+    ~AvoidedEncoders() { ::unsetenv("TRACEVOL_VIDEO_AVOID_ENCODERS"); }
+};
+
+TEST_F(VideoWriterTest, WithoutLibx264Mp4IsMpeg4Part2WithTheFramesSizeAndRate) {
+    const AvoidedEncoders no_x264("libx264");
+    const std::string path = (dir_ / "v.mp4").string();
+    const VideoInfo info = encode(path, 12, 96, 72, {VideoFormat::Mp4, 24, 65});
+    EXPECT_EQ(info.codec, "mpeg4");
+    EXPECT_EQ(info.encoder, "mpeg4");
+    EXPECT_EQ(info.crf, -1);
+    EXPECT_EQ(info.qscale, 12);  // 1 + 30 * 35 / 100, rounded
+    EXPECT_EQ(info.frames, 12);
+    EXPECT_EQ(info.bytes, fs::file_size(path));
+    auto p = probe_video(path);
+    EXPECT_EQ(p["codec_name"], "mpeg4");
+    EXPECT_EQ(p["width"], "96");
+    EXPECT_EQ(p["height"], "72");
+    EXPECT_EQ(p["r_frame_rate"], "24/1");
+    EXPECT_EQ(p["nb_read_frames"], "12");
+    EXPECT_EQ(p["pix_fmt"], "yuv420p");
+    const double psnr = rgb_psnr(first_frame(path, dir_), test_frame(96, 72, 0));
+    EXPECT_GE(psnr, 35.0);
+    std::printf("mpeg4 first frame: %.1f dB, %llu bytes\n", psnr, (unsigned long long)info.bytes);
+    // Odd sizes are padded as for H.264; the same frames give the same bytes.
+    const std::string odd = (dir_ / "odd.mp4").string();
+    const VideoInfo o = encode(odd, 3, 95, 71, {VideoFormat::Mp4, 30, 65});
+    EXPECT_TRUE(o.padded);
+    p = probe_video(odd);
+    EXPECT_EQ(p["width"], "96");
+    EXPECT_EQ(p["height"], "72");
+    EXPECT_EQ(p["r_frame_rate"], "30/1");
+    EXPECT_EQ(p["nb_read_frames"], "3");
+    EXPECT_GE(test_support::rgb_psnr(first_frame(odd, dir_), test_frame(95, 71, 0), 95, 71), 35.0);
+    const std::string again = (dir_ / "again.mp4").string();
+    encode(again, 12, 96, 72, {VideoFormat::Mp4, 24, 65});
+    std::ifstream ia(path, std::ios::binary), ib(again, std::ios::binary);
+    EXPECT_TRUE(std::string((std::istreambuf_iterator<char>(ia)), {}) ==
+                std::string((std::istreambuf_iterator<char>(ib)), {}));
+}
+
+TEST_F(VideoWriterTest, WithNeitherLibx264NorMpeg4AnMp4IsUnsupportedAndLeavesNoFile) {
+    const AvoidedEncoders neither("libx264,mpeg4");
+    const Error e = error_of([&] { encode((dir_ / "v.mp4").string(), 2, 64, 48, {}); });
+    EXPECT_EQ(e.kind(), ErrorKind::Unsupported);
+    EXPECT_NE(e.message().find("neither libx264 nor an MPEG-4 encoder"), std::string::npos)
         << e.message();
     EXPECT_TRUE(fs::is_empty(dir_));
 }

@@ -5,6 +5,7 @@
 // animation's video with its first frame's parts.
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -91,6 +92,33 @@ TEST(Video, Mp4BesideTheFramesWithTheirCountRateAndSize) {
     const double psnr = rgb_psnr(first_frame(out / "video.mp4", dir), png, 96, 72);
     EXPECT_GE(psnr, 35.0);
     std::printf("[ psnr     ] mp4 first frame against its PNG: %.1f dB\n", psnr);
+}
+
+TEST(Video, WithoutLibx264TheMp4IsMpeg4Part2AndTheReportSaysSo) {
+    // The test hook of docs/testing.md: the module takes libx264 as missing.
+    ::setenv("TRACEVOL_VIDEO_AVOID_ENCODERS", "libx264", 1);
+    const fs::path dir = work_dir();
+    const fs::path out = dir / "out";
+    render(video_spec(dir, {{"video", {{"format", "mp4"}, {"fps", 12}}}}), out);
+    ::unsetenv("TRACEVOL_VIDEO_AVOID_ENCODERS");
+    const json r = report_of(out);
+    ASSERT_EQ(r["videos"].size(), 1u) << r.dump(2);
+    const json& v = r["videos"][0];
+    EXPECT_EQ(v["codec"], "mpeg4");
+    EXPECT_EQ(v["encoder"], "mpeg4");
+    EXPECT_EQ(v["qscale"], 12);
+    EXPECT_FALSE(v.contains("crf"));
+    EXPECT_EQ(v["frames"], 6);
+    auto p = probe(out / "video.mp4");
+    EXPECT_EQ(p["codec_name"], "mpeg4");
+    EXPECT_EQ(p["nb_read_frames"], "6");
+    EXPECT_EQ(p["r_frame_rate"], "12/1");
+    EXPECT_EQ(p["width"], "96");
+    EXPECT_EQ(p["height"], "72");
+    const tracevol::Image png = tracevol::read_image((out / "frames/frame_0000.png").string());
+    const double psnr = rgb_psnr(first_frame(out / "video.mp4", dir), png, 96, 72);
+    EXPECT_GE(psnr, 35.0);
+    std::printf("[ psnr     ] mpeg4 first frame against its PNG: %.1f dB\n", psnr);
 }
 
 TEST(Video, WebmAloneWithFramesFalse) {

@@ -14,10 +14,12 @@ extern "C" {
 #include <algorithm>
 #include <cmath>
 #include <cstdarg>
+#include <cstdlib>
 #include <cstring>
 #include <exception>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/video/video_codec.h"
@@ -63,6 +65,25 @@ Status guarded(Body&& body) {
     }
 }
 
+// The test hook of docs/testing.md: encoders named in TRACEVOL_VIDEO_AVOID_ENCODERS (a comma-
+// separated list, "libx264") count as missing, so that the MPEG-4 fallback of an MP4 runs on a
+// machine whose FFmpeg has libx264.
+bool avoided(const char* name) {
+    const char* list = std::getenv("TRACEVOL_VIDEO_AVOID_ENCODERS");
+    if (!list) return false;
+    const std::string_view all(list), want(name);
+    for (std::size_t at = 0; at <= all.size();) {
+        const std::size_t comma = std::min(all.find(',', at), all.size());
+        if (all.substr(at, comma - at) == want) return true;
+        at = comma + 1;
+    }
+    return false;
+}
+
+const AVCodec* encoder_named(const char* name) {
+    return avoided(name) ? nullptr : avcodec_find_encoder_by_name(name);
+}
+
 // quality 0..100 (100 best) onto a codec scale whose `best` end is its lowest number.
 int scaled(int quality, int best, int worst) {
     const int q = std::clamp(quality, 0, 100);
@@ -88,7 +109,7 @@ public:
         const bool webm = s.container == Container::Webm;
         const AVCodec* codec = nullptr;
         if (webm) {
-            codec = avcodec_find_encoder_by_name("libvpx-vp9");
+            codec = encoder_named("libvpx-vp9");
             if (!codec)
                 return failure(ErrorKind::Unsupported,
                                "this FFmpeg has no VP9 encoder (libvpx-vp9): WebM cannot be "
@@ -96,8 +117,8 @@ public:
         } else {
             // H.264 where FFmpeg was built with libx264 (Debian's is); else MPEG-4 part 2,
             // which every libavcodec has.
-            codec = avcodec_find_encoder_by_name("libx264");
-            if (!codec) codec = avcodec_find_encoder(AV_CODEC_ID_MPEG4);
+            codec = encoder_named("libx264");
+            if (!codec) codec = encoder_named("mpeg4");
             if (!codec)
                 return failure(ErrorKind::Unsupported,
                                "this FFmpeg has neither libx264 nor an MPEG-4 encoder");
