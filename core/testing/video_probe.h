@@ -48,6 +48,18 @@ inline std::map<std::string, std::string> probe_video(const std::string& path) {
     return kv;
 }
 
+// Expects ffprobe to read `codec` at width x height, frame rate `rate` ("24/1") and `frames`
+// decoded frames in the file's first video stream.
+inline void expect_video_stream(const std::string& path, const std::string& codec, int width,
+                                int height, const std::string& rate, int frames) {
+    auto p = probe_video(path);
+    EXPECT_EQ(p["codec_name"], codec) << path;
+    EXPECT_EQ(p["width"], std::to_string(width)) << path;
+    EXPECT_EQ(p["height"], std::to_string(height)) << path;
+    EXPECT_EQ(p["r_frame_rate"], rate) << path;
+    EXPECT_EQ(p["nb_read_frames"], std::to_string(frames)) << path;
+}
+
 // The video's first frame as ffmpeg decodes it, written to `png` and read back.
 inline Image decode_first_frame(const std::string& video, const std::string& png) {
     const std::string cmd =

@@ -90,12 +90,8 @@ TEST_F(VideoWriterTest, Mp4IsH264WithTheFramesSizeAndRate) {
     EXPECT_EQ(info.frames, 12);
     EXPECT_FALSE(info.padded);
     EXPECT_EQ(info.bytes, fs::file_size(path));
+    test_support::expect_video_stream(path, "h264", 96, 72, "24/1", 12);
     auto p = probe_video(path);
-    EXPECT_EQ(p["codec_name"], "h264");
-    EXPECT_EQ(p["width"], "96");
-    EXPECT_EQ(p["height"], "72");
-    EXPECT_EQ(p["r_frame_rate"], "24/1");
-    EXPECT_EQ(p["nb_read_frames"], "12");
     EXPECT_EQ(p["pix_fmt"], "yuv420p");
     EXPECT_EQ(p["color_space"], "bt709");
     const double psnr = rgb_psnr(first_frame(path, dir_), test_frame(96, 72, 0));
@@ -221,13 +217,8 @@ TEST_F(VideoWriterTest, WithoutLibx264Mp4IsMpeg4Part2WithTheFramesSizeAndRate) {
     EXPECT_EQ(info.qscale, 12);  // 1 + 30 * 35 / 100, rounded
     EXPECT_EQ(info.frames, 12);
     EXPECT_EQ(info.bytes, fs::file_size(path));
-    auto p = probe_video(path);
-    EXPECT_EQ(p["codec_name"], "mpeg4");
-    EXPECT_EQ(p["width"], "96");
-    EXPECT_EQ(p["height"], "72");
-    EXPECT_EQ(p["r_frame_rate"], "24/1");
-    EXPECT_EQ(p["nb_read_frames"], "12");
-    EXPECT_EQ(p["pix_fmt"], "yuv420p");
+    test_support::expect_video_stream(path, "mpeg4", 96, 72, "24/1", 12);
+    EXPECT_EQ(probe_video(path)["pix_fmt"], "yuv420p");
     const double psnr = rgb_psnr(first_frame(path, dir_), test_frame(96, 72, 0));
     EXPECT_GE(psnr, 35.0);
     std::printf("mpeg4 first frame: %.1f dB, %llu bytes\n", psnr, (unsigned long long)info.bytes);
@@ -235,11 +226,7 @@ TEST_F(VideoWriterTest, WithoutLibx264Mp4IsMpeg4Part2WithTheFramesSizeAndRate) {
     const std::string odd = (dir_ / "odd.mp4").string();
     const VideoInfo o = encode(odd, 3, 95, 71, {VideoFormat::Mp4, 30, 65});
     EXPECT_TRUE(o.padded);
-    p = probe_video(odd);
-    EXPECT_EQ(p["width"], "96");
-    EXPECT_EQ(p["height"], "72");
-    EXPECT_EQ(p["r_frame_rate"], "30/1");
-    EXPECT_EQ(p["nb_read_frames"], "3");
+    test_support::expect_video_stream(odd, "mpeg4", 96, 72, "30/1", 3);
     EXPECT_GE(test_support::rgb_psnr(first_frame(odd, dir_), test_frame(95, 71, 0), 95, 71), 35.0);
     const std::string again = (dir_ / "again.mp4").string();
     encode(again, 12, 96, 72, {VideoFormat::Mp4, 24, 65});

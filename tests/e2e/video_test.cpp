@@ -82,12 +82,8 @@ TEST(Video, Mp4BesideTheFramesWithTheirCountRateAndSize) {
     const json files = r["files"];
     EXPECT_NE(std::find(files.begin(), files.end(), "video.mp4"), files.end());
     EXPECT_NE(std::find(files.begin(), files.end(), "frames/frame_0005.png"), files.end());
-    auto p = probe(out / "video.mp4");
-    EXPECT_EQ(p["codec_name"], "h264");
-    EXPECT_EQ(p["nb_read_frames"], "6");
-    EXPECT_EQ(p["r_frame_rate"], "12/1");
-    EXPECT_EQ(p["width"], "96");
-    EXPECT_EQ(p["height"], "72");
+    tracevol::test_support::expect_video_stream((out / "video.mp4").string(), "h264", 96, 72,
+                                                "12/1", 6);
     const tracevol::Image png = tracevol::read_image((out / "frames/frame_0000.png").string());
     const double psnr = rgb_psnr(first_frame(out / "video.mp4", dir), png, 96, 72);
     EXPECT_GE(psnr, 35.0);
@@ -109,12 +105,8 @@ TEST(Video, WithoutLibx264TheMp4IsMpeg4Part2AndTheReportSaysSo) {
     EXPECT_EQ(v["qscale"], 12);
     EXPECT_FALSE(v.contains("crf"));
     EXPECT_EQ(v["frames"], 6);
-    auto p = probe(out / "video.mp4");
-    EXPECT_EQ(p["codec_name"], "mpeg4");
-    EXPECT_EQ(p["nb_read_frames"], "6");
-    EXPECT_EQ(p["r_frame_rate"], "12/1");
-    EXPECT_EQ(p["width"], "96");
-    EXPECT_EQ(p["height"], "72");
+    tracevol::test_support::expect_video_stream((out / "video.mp4").string(), "mpeg4", 96, 72,
+                                                "12/1", 6);
     const tracevol::Image png = tracevol::read_image((out / "frames/frame_0000.png").string());
     const double psnr = rgb_psnr(first_frame(out / "video.mp4", dir), png, 96, 72);
     EXPECT_GE(psnr, 35.0);
