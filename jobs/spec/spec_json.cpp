@@ -2225,6 +2225,23 @@ std::vector<SpecError> spec_warnings(const RenderSpec& spec, const Box* box) {
                                     "0.5) samples every voxel"});
         }
     }
+    // Particle paths: a frame on the side of the release its lines do not run to draws none.
+    const LinesSpec& l = spec.lines;
+    const std::vector<double>& ft = spec.animation.frame_times;
+    if (l.source == LinesSource::Pathlines && l.release_time && !ft.empty()) {
+        const double t0 = *l.release_time;
+        const Direction d = l.integration.direction;
+        const bool any = std::any_of(ft.begin(), ft.end(), [&](double t) {
+            return t == t0 || (t > t0 && d != Direction::Backward) ||
+                   (t < t0 && d != Direction::Forward);
+        });
+        if (!any)
+            warnings.push_back({"/lines/release_time",
+                                num(t0) + " is " + (d == Direction::Forward ? "after" : "before") +
+                                    " every frame's time, and the pathlines run " +
+                                    (d == Direction::Forward ? "forward" : "backward") +
+                                    " from it: every frame is drawn without them"});
+    }
     return warnings;
 }
 

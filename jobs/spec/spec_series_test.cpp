@@ -176,6 +176,28 @@ TEST(SpecSeries, PathlinesRunOnASeriesReleasedInsideItsTimes) {
               "");
 }
 
+TEST(SpecSeries, PathlinesReleasedAfterEveryFrameAreWarnedAbout) {
+    auto warnings = [](const std::string& text) {
+        RenderSpec spec;
+        EXPECT_TRUE(check(text, &spec).empty()) << text;
+        EXPECT_TRUE(resolve_field_series(&spec).empty());
+        return spec_warnings(spec);
+    };
+    const std::string before = R"({"version": 1, "field": {"source": "builtin:tornado:8",
+        "times": [0, 5, 10]}, "lines": {"source": "pathlines", "seeds": [[0.5, 0.5, 0.5]],
+        "release_time": 8)";
+    const std::string frames = R"(}, "animation": {"time": {"from": 0, "to": 5}}})";
+    const std::vector<SpecError> w = warnings(before + frames);
+    ASSERT_EQ(w.size(), 1u);
+    EXPECT_EQ(w[0].to_string(),
+              "/lines/release_time: 8 is after every frame's time, and the pathlines run forward "
+              "from it: every frame is drawn without them");
+    // Backward lines draw there; so do forward ones once a frame reaches the release.
+    EXPECT_TRUE(
+        warnings(before + R"(, "integration": {"direction": "backward"})" + frames).empty());
+    EXPECT_TRUE(warnings(before + R"(}, "animation": {"time": {"from": 0, "to": 8}}})").empty());
+}
+
 TEST(SpecSeries, FrameTimesOfARange) {
     AnimationSpec a;
     a.time = TimeMode::Range;
