@@ -492,9 +492,11 @@ TEST(TimeAnimation, PathlinesOfAFrameRangeAndOfTheClusterPartsAreTheFullRunsByte
     // all the same.
     render(spec, part, 1, PipelinePart::All, std::pair{3, 5});
     for (int f = 3; f <= 5; ++f)
-        for (const char* kind : {"frames", "lines"})
+        for (const char* kind : {"frames", "lines"}) {
+            EXPECT_FALSE(bytes_of(full / frame_name(kind, f)).empty()) << frame_name(kind, f);
             EXPECT_EQ(bytes_of(full / frame_name(kind, f)), bytes_of(part / frame_name(kind, f)))
                 << frame_name(kind, f);
+        }
     EXPECT_FALSE(fs::exists(part / frame_name("frames", 2)));
     // Prepare traces them, two frames tasks cut and draw, finalize writes the lines and video.
     render(spec, cluster, 2, PipelinePart::Prepare, std::nullopt, cache.string());
@@ -507,6 +509,27 @@ TEST(TimeAnimation, PathlinesOfAFrameRangeAndOfTheClusterPartsAreTheFullRunsByte
                 << frame_name(kind, f);
     EXPECT_FALSE(bytes_of(full / "video.mp4").empty());
     EXPECT_EQ(bytes_of(cluster / "video.mp4"), bytes_of(full / "video.mp4"));
+}
+
+TEST(TimeAnimation, PathlinesThroughVtiFilesGrowAsThroughTheBuiltinSeries) {
+    const fs::path dir = scratch("paths_vti");
+    test_support::remove_if_the_test_passes(dir);
+    fs::create_directories(dir / "data");
+    for (int t : {0, 2, 4, 6})
+        write_tornado_vti(dir / "data" / ("tornado_" + std::to_string(t) + ".vti"), t, 20);
+    std::string files = kPathlinesInTime;
+    const std::string from = R"("field": {"source": "builtin:tornado:20", "times": [0, 2, 4, 6]})";
+    files.replace(files.find(from), from.size(),
+                  R"("field": {"series": "data/tornado_*.vti", "times": [0, 2, 4, 6]})");
+    std::ofstream(dir / "spec.json") << files;
+    render(spec_of(kPathlinesInTime), dir / "builtin");
+    render(read_render_spec((dir / "spec.json").string()), dir / "files");
+    for (int f : {1, 3, 6})
+        for (const char* kind : {"frames", "lines"}) {
+            const std::string a = bytes_of(dir / "builtin" / frame_name(kind, f));
+            EXPECT_FALSE(a.empty()) << frame_name(kind, f);
+            EXPECT_EQ(a, bytes_of(dir / "files" / frame_name(kind, f))) << frame_name(kind, f);
+        }
 }
 
 TEST(TimeAnimation, APathlineFramesTraceVolumeIsKeyedByItsCutTime) {
