@@ -164,7 +164,7 @@ TEST(SeriesPathlines, ABuiltinSeriesAndItsVtiFilesGiveTheSameBytesOnAnyThreadCou
     // time; forward, and both ways from the middle of the range.
     const std::string seeded =
         R"("seeds": [[-0.5, 0.3, 0.0], [-0.2, -0.4, 0.3], [0.1, 0.2, -0.5], [0.9, 0.0, 0.0]])";
-    for (const std::string lines :
+    for (const std::string& lines :
          {seeded, std::string(),
           seeded + R"(, "release_time": 2, "integration": {"direction": "both"})"}) {
         const fs::path a = dir / "builtin", b = dir / "files1", c = dir / "files2";
