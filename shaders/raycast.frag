@@ -295,18 +295,18 @@ vec4 soft_side(vec3 origin, vec3 dir, float t, vec4 tv, vec3 tc) {
 // d becomes the lower one of this sample and the next: where the ray goes on into the tube the
 // crossing covers the pixel (the next sample, one step deeper and not moved, would show through
 // one barely inside); where the ray grazes the edge, alpha stays the footprint's ramp.
-// d is the filtered d at t; d_before that of the sample a step before where the search fetched
-// it, else negative. Returns the trace sample tv (fetched once: at the crossing, or at t).
-bool at_surface(vec3 origin, vec3 dir, float footprint, inout float t, float d, float d_before,
-                out vec4 tv, inout vec3 tc) {
+// d is the filtered d at t (the search's). Returns the trace sample tv, fetched once: at the
+// crossing, or at t. (Keeping the search's d of the sample before, to save a fetch here, cost
+// more in the search's loop than it saved: +7% of llvmpipe's instructions per frame.)
+bool at_surface(vec3 origin, vec3 dir, float footprint, inout float t, float d, out vec4 tv,
+                inout vec3 tc) {
     float level = reach(footprint);
     float ta = t - u_step;
     if (max(u_fade, footprint) >= u_step || d >= level) {
         tv = textureLod(u_trace, tc, 0.0);
         return false;
     }
-    float da = d_before >= 0.0 ? d_before
-                               : textureLod(u_distance, to_texture(origin + ta * dir), 0.0).r;
+    float da = textureLod(u_distance, to_texture(origin + ta * dir), 0.0).r;
     if (da < reach(ta * u_pixel_angle)) {
         tv = textureLod(u_trace, tc, 0.0);
         return false;
@@ -391,8 +391,6 @@ void main() {
     // (p - lo) / spacing can only pick a neighbour at a tie, which the margins cover.
     vec3 c0 = (origin - u_box_lo) / u_skip_spacing, cd = dir / u_skip_spacing;
     int i = 0;
-    int last_fetched = -2;  // the last sample whose d the search fetched, and that d
-    float last_d = 0.0;
 #if TRACEVOL_CARVED
     int prev_i = -2;  // the last sample drawn and its alpha: where a carved surface lies between
     float prev_alpha = 0.0;
@@ -403,7 +401,7 @@ void main() {
 #endif
     for (;;) {
         bool found = false;
-        float t = 0.0, d_found = 0.0, d_before = -1.0;
+        float t = 0.0, d_found = 0.0;
         vec3 tc = vec3(0.0);
         for (; i < 1000000; ++i) {
             t = enter + (float(i) + 0.5) * u_step;
@@ -424,9 +422,6 @@ void main() {
             }
             tc = to_texture(p);
             float d = textureLod(u_distance, tc, 0.0).r;
-            d_before = last_fetched == i - 1 ? last_d : -1.0;  // for the surface search
-            last_fetched = i;
-            last_d = d;
             // Nothing within r of here is drawn (filtered d stays >= T there), by either of two
             // bounds. Inside the band d is the exact distance to the nearest line, trilinear
             // filtering of a 1-Lipschitz distance is off by at most half a voxel diagonal:
@@ -454,7 +449,7 @@ void main() {
         int si = i++;
         float footprint = t * u_pixel_angle;
         vec4 tv;
-        bool moved = at_surface(origin, dir, footprint, t, d_found, d_before, tv, tc);
+        bool moved = at_surface(origin, dir, footprint, t, d_found, tv, tc);
 #if TRACEVOL_CARVED
         tv = one_line(tc, tv);
         vec4 s;
@@ -566,8 +561,7 @@ void main() {
             float footprint = t * u_pixel_angle, ts = t;
             vec4 tv;
             vec3 tcs = tc;
-            at_surface(origin, dir, footprint, ts, textureLod(u_distance, tc, 0.0).r, -1.0, tv,
-                       tcs);
+            at_surface(origin, dir, footprint, ts, textureLod(u_distance, tc, 0.0).r, tv, tcs);
             vec4 tr = trace_color(tv, tcs, dir, footprint);
             float a = c.a + (1.0 - c.a) * tr.a;
             vec3 rgb = c.a * c.rgb + (1.0 - c.a) * tr.a * tr.rgb;
