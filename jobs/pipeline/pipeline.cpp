@@ -1434,7 +1434,7 @@ void stage_frames(PipelineRun& r) {
         const float band = need_trace ? float(trace.band / frame_unit) : 0.0f;
         // GL draws from `half` and the normals from here on. Unless trace.vti is written, the
         // float volume (20 bytes a voxel) goes before the upload and the normals (12) after
-        // it, so that the upload's peak does not hold them all: a 256^3 frame held 1.3 GB.
+        // it, so that the upload's peak does not hold them all: a 256^3 frame held 1.26 GiB.
         const bool keep_trace = spec.output.trace_vti;
         if (need_trace && !keep_trace) r.trace = TraceVolume{};
         // The trace volume's grid is the render grid; coherence is drawn from its own grid,

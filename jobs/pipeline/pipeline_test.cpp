@@ -141,8 +141,8 @@ TEST(Pipeline, ALineThatLeavesTheBoxEndsInARoundCapBeyondTheFace) {
 
 TEST(Pipeline, FramesDrawnAfterTheCpuVolumesWentAreTheFramesDrawnWithThemKept) {
     // Unless trace.vti is written, the frames stage drops the float trace volume before the
-    // upload and the normals after it (the upload's peak held both: 1.3 GB for a 256^3 HD
-    // frame, 0.94 GB without). What GL draws from must not change: a lit view, two frames of an
+    // upload and the normals after it (the upload's peak held both: 1.26 GiB for a 256^3 HD
+    // frame, 0.97 GiB without). What GL draws from must not change: a lit view, two frames of an
     // l-offset animation, with and without trace.vti.
     const char* spec_text = R"({"version": 1, "field": "builtin:tornado:16",
         "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.3], [0.3, 0.6, 0.6]]},
