@@ -296,8 +296,9 @@ vec4 soft_side(vec3 origin, vec3 dir, float t, vec4 tv, vec3 tc) {
 // crossing covers the pixel (the next sample, one step deeper and not moved, would show through
 // one barely inside); where the ray grazes the edge, alpha stays the footprint's ramp.
 // d is the filtered d at t (the search's). Returns the trace sample tv, fetched once: at the
-// crossing, or at t. (Keeping the search's d of the sample before, to save a fetch here, cost
-// more in the search's loop than it saved: +7% of llvmpipe's instructions per frame.)
+// crossing, or at t. (Keeping the search's d of the sample before, to save a fetch here, put
+// bookkeeping in every step of the search's loop and gained nothing measurable:
+// docs/performance.md.)
 bool at_surface(vec3 origin, vec3 dir, float footprint, inout float t, float d, out vec4 tv,
                 inout vec3 tc) {
     float level = reach(footprint);

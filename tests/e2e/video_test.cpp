@@ -93,10 +93,12 @@ TEST(Video, Mp4BesideTheFramesWithTheirCountRateAndSize) {
 TEST(Video, WithoutLibx264TheMp4IsMpeg4Part2AndTheReportSaysSo) {
     // The test hook of docs/testing.md: the module takes libx264 as missing.
     ::setenv("TRACEVOL_VIDEO_AVOID_ENCODERS", "libx264", 1);
+    struct Unset {  // also when the render throws: the later tests must find libx264
+        ~Unset() { ::unsetenv("TRACEVOL_VIDEO_AVOID_ENCODERS"); }
+    } unset;
     const fs::path dir = work_dir();
     const fs::path out = dir / "out";
     render(video_spec(dir, {{"video", {{"format", "mp4"}, {"fps", 12}}}}), out);
-    ::unsetenv("TRACEVOL_VIDEO_AVOID_ENCODERS");
     const json r = report_of(out);
     ASSERT_EQ(r["videos"].size(), 1u) << r.dump(2);
     const json& v = r["videos"][0];
