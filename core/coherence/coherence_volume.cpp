@@ -205,31 +205,43 @@ std::vector<std::uint32_t> CoherenceVolume::lowest(std::size_t k, double thresho
                     "taken mask has " + std::to_string(taken.size()) + " entries, expected " +
                         std::to_string(coherence_.size()));
     }
-    using Entry = std::pair<float, std::uint32_t>;  // (c, voxel): a total order
-    const std::size_t slice = static_cast<std::size_t>(grid_.dims.x) * grid_.dims.y;
-    std::vector<std::vector<Entry>> per_slice(grid_.dims.z);
     if (k == 0) return {};
-    parallel_for(per_slice.size(), options_.threads, [&](std::size_t k0, std::size_t k1) {
-        for (std::size_t z = k0; z < k1; ++z) {
-            std::vector<Entry>& out = per_slice[z];
-            for (std::size_t v = z * slice; v < (z + 1) * slice; ++v) {
-                if (state_[v] != VoxelState::Valid || !(coherence_[v] < threshold)) continue;
-                if (!taken.empty() && taken[v]) continue;
-                out.push_back({coherence_[v], static_cast<std::uint32_t>(v)});
-            }
-            // No slice can contribute more than k: keep the memory to k per slice.
-            if (out.size() > k) {
-                std::nth_element(out.begin(), out.begin() + k, out.end());
+    using Entry = std::pair<float, std::uint32_t>;  // (c, voxel): a total order
+    // Each chunk of the volume keeps its k lowest in one pass: once it holds 2k entries it
+    // keeps the k lowest, and from then on takes only voxels below the k-th of them (a later
+    // voxel with an equal c has a larger index, so it sorts after). Where every voxel below the
+    // threshold was collected (a quarter to a half of the grid), the pass now mostly compares.
+    const std::size_t n = coherence_.size();
+    const std::size_t chunks = std::min<std::size_t>(32, n);
+    const VoxelState* state = state_.data();
+    const float* coherence = coherence_.data();
+    const std::uint8_t* mask = taken.empty() ? nullptr : taken.data();
+    std::vector<std::vector<Entry>> per_chunk(chunks);
+    parallel_for(chunks, options_.threads, [&](std::size_t c0, std::size_t c1) {
+        for (std::size_t c = c0; c < c1; ++c) {
+            std::vector<Entry>& out = per_chunk[c];
+            double below = threshold;
+            auto keep_k = [&] {
+                std::nth_element(out.begin(), out.begin() + (k - 1), out.end());
                 out.resize(k);
+                below = out[k - 1].first;
+            };
+            const std::size_t end = (c + 1) * n / chunks;
+            for (std::size_t v = c * n / chunks; v < end; ++v) {
+                if (!(coherence[v] < below) || state[v] != VoxelState::Valid) continue;
+                if (mask && mask[v]) continue;
+                out.push_back({coherence[v], static_cast<std::uint32_t>(v)});
+                if (out.size() >= 2 * k) keep_k();
             }
+            if (out.size() > k) keep_k();
         }
     });
     std::vector<Entry> all;
-    for (const auto& s : per_slice) all.insert(all.end(), s.begin(), s.end());
-    const std::size_t n = std::min(k, all.size());
-    std::partial_sort(all.begin(), all.begin() + n, all.end());
-    std::vector<std::uint32_t> out(n);
-    for (std::size_t i = 0; i < n; ++i) out[i] = all[i].second;
+    for (const auto& e : per_chunk) all.insert(all.end(), e.begin(), e.end());
+    const std::size_t m = std::min(k, all.size());
+    std::partial_sort(all.begin(), all.begin() + m, all.end());
+    std::vector<std::uint32_t> out(m);
+    for (std::size_t i = 0; i < m; ++i) out[i] = all[i].second;
     return out;
 }
 

@@ -10,7 +10,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
-#include <unordered_map>
+#include <vector>
 
 #include "core/math/vec3.h"
 #include "core/streamline/streamline.h"
@@ -220,12 +220,49 @@ private:
         current_ = v;
         const std::uint64_t key = std::uint64_t(v[0] + 1) | (std::uint64_t(v[1] + 1) << 21) |
                                   (std::uint64_t(v[2] + 1) << 42);
-        return ++visits_[key];
+        return ++slot(key).count;
+    }
+
+    // The counts in an open-addressing table (linear probing, at most half full): a line
+    // enters millions of voxels in a large grid, and a node-based map paid an allocation for
+    // each of them (a fifth of the candidates' tracing time in the seeding loop).
+    struct Entry {
+        std::uint64_t key;  // kEmpty or a voxel's key (below 2^63)
+        int count;
+    };
+    static constexpr std::uint64_t kEmpty = ~std::uint64_t(0);
+    Entry& slot(std::uint64_t key) {
+        if (2 * (used_ + 1) > table_.size()) grow();
+        const std::size_t mask = table_.size() - 1;
+        for (std::size_t i = hash(key) & mask;; i = (i + 1) & mask) {
+            Entry& e = table_[i];
+            if (e.key == key) return e;
+            if (e.key == kEmpty) {
+                ++used_;
+                e = {key, 0};
+                return e;
+            }
+        }
+    }
+    static std::size_t hash(std::uint64_t key) {
+        return static_cast<std::size_t>((key * 0x9E3779B97F4A7C15ull) >> 24);
+    }
+    void grow() {
+        std::vector<Entry> old(std::max<std::size_t>(256, 2 * table_.size()), Entry{kEmpty, 0});
+        old.swap(table_);
+        const std::size_t mask = table_.size() - 1;
+        for (const Entry& e : old) {
+            if (e.key == kEmpty) continue;
+            std::size_t i = hash(e.key) & mask;
+            while (table_[i].key != kEmpty) i = (i + 1) & mask;
+            table_[i] = e;
+        }
     }
 
     Vec3 lo_, cell_;
     std::array<std::int64_t, 3> current_{-2, -2, -2};
-    std::unordered_map<std::uint64_t, int> visits_;
+    std::vector<Entry> table_;  // a power of two entries (none until the first count)
+    std::size_t used_ = 0;
 };
 
 // The last point of a line that leaves `box`: from p (inside) along unit d by at most `reach`
