@@ -149,6 +149,11 @@ void CoherenceVolume::update(const NearestLineField& nearest, const NearestLineU
     options_.control.throw_if_cancelled("coherence volume");
 }
 
+void CoherenceVolume::update_voxels(const NearestLineField& nearest,
+                                    std::span<const std::uint32_t> voxels) {
+    for (std::uint32_t v : voxels) compute(nearest, v);
+}
+
 void CoherenceVolume::update_all(const NearestLineField& nearest) {
     if (!(nearest.grid() == grid_)) {
         throw Error(ErrorKind::InvalidArgument, "coherence volume",

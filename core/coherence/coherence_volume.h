@@ -61,6 +61,10 @@ public:
     void update(const NearestLineField& nearest, std::span<const std::uint32_t> changed);
     // Recomputes every voxel.
     void update_all(const NearestLineField& nearest);
+    // Recomputes `voxels` on the calling thread: for NearestLineField::add_lines' visitor,
+    // which hands over each block's changed voxels while they are in cache (calls for
+    // different voxels may run at once).
+    void update_voxels(const NearestLineField& nearest, std::span<const std::uint32_t> voxels);
 
     const VoxelGrid& grid() const { return grid_; }
     int threads() const { return options_.threads; }

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -157,6 +158,84 @@ TEST(Coherence, IncrementalEqualsFullAndAnyThreadCount) {
     for (float c : c_full.coherence()) {
         ASSERT_GE(c, -1.0f);
         ASSERT_LE(c, 1.0f);
+    }
+}
+
+TEST(Coherence, UpdatedBlockByBlockWithTheNearestLinesItIsTheSameAsAfterThem) {
+    // add_lines' visitor hands each block's changed voxels to update_voxels while the update
+    // runs: the same bytes as a separate update afterwards, the same count, no lists kept.
+    const auto tornado = make_analytic_field("tornado", {});
+    const VectorField field = tornado->sample_grid({20, 22, 24}, 2);
+    IntegrationOptions o;
+    o.max_steps = 200;
+    o.compute_up = false;
+    const std::vector<Streamline> lines = trace_streamlines(
+        field, {{0.3, 0.4, 0.2}, {0.6, 0.5, 0.5}, {0.45, 0.7, 0.8}, {0.2, 0.2, 0.6}}, o, 2);
+    const VoxelGrid grid = VoxelGrid::of(field);
+    NearestLineField apart(grid);
+    CoherenceVolume c_apart(field, grid);
+    std::vector<std::size_t> counts;
+    for (const Streamline& l : lines) {
+        const NearestLineUpdate u = apart.add_line(l);
+        counts.push_back(u.changed_count(grid.count()));
+        c_apart.update(apart, u);
+    }
+    for (int threads : {1, 2, 3}) {
+        NearestLineOptions no;
+        no.threads = threads;
+        CoherenceOptions co;
+        co.threads = threads;
+        NearestLineField together(grid, no);
+        CoherenceVolume c_together(field, grid, co);
+        std::vector<int> seen(grid.count(), 0);
+        for (std::size_t i = 0; i < lines.size(); ++i) {
+            std::fill(seen.begin(), seen.end(), 0);
+            const NearestLineUpdate u =
+                together.add_lines({&lines[i], 1}, [&](std::span<const std::uint32_t> voxels) {
+                    for (std::uint32_t v : voxels) ++seen[v];  // each voxel in one block
+                    c_together.update_voxels(together, voxels);
+                });
+            EXPECT_EQ(u.changed_count(grid.count()), counts[i]) << i;
+            EXPECT_TRUE(u.changed.empty());
+            std::size_t visited = 0;
+            for (int n : seen) {
+                ASSERT_LE(n, 1);
+                visited += std::size_t(n);
+            }
+            EXPECT_EQ(visited, counts[i]) << i;
+        }
+        EXPECT_EQ(std::memcmp(c_apart.coherence().data(), c_together.coherence().data(),
+                              grid.count() * sizeof(float)),
+                  0);
+        EXPECT_EQ(c_apart.state(), c_together.state());
+        EXPECT_EQ(apart.segment_id(), together.segment_id());
+    }
+}
+
+TEST(Coherence, LowestIsTheStartOfASortOfEveryVoxelBelowTheThreshold) {
+    // Many equal values (ties by index), a taken mask, and k from 1 to past the count: each
+    // chunk's running cut must keep exactly what a sort of every eligible voxel would.
+    const VectorField field = turning_field({33, 17, 9}, kPi / 6);
+    const VoxelGrid grid = VoxelGrid::of(field);
+    NearestLineField nearest(grid);
+    CoherenceVolume coherence(field, grid);
+    coherence.update(nearest, nearest.add_line(straight({-1, 3.3, 2}, {40, 3.3, 2})));
+    std::vector<std::uint8_t> taken(grid.count(), 0);
+    for (std::size_t v = 0; v < taken.size(); v += 7) taken[v] = 1;
+    for (const double threshold : {0.9, 0.0, -0.5}) {
+        std::vector<std::pair<float, std::uint32_t>> all;
+        for (std::size_t v = 0; v < grid.count(); ++v) {
+            if (coherence.coherence()[v] < threshold && !taken[v])
+                all.push_back({coherence.coherence()[v], std::uint32_t(v)});
+        }
+        std::sort(all.begin(), all.end());
+        ASSERT_GT(all.size(), 200u);
+        for (const std::size_t k : {std::size_t(1), std::size_t(3), std::size_t(40),
+                                    std::size_t(150), all.size(), all.size() + 5}) {
+            const std::vector<std::uint32_t> low = coherence.lowest(k, threshold, taken);
+            ASSERT_EQ(low.size(), std::min(k, all.size()));
+            for (std::size_t i = 0; i < low.size(); ++i) ASSERT_EQ(low[i], all[i].second) << k;
+        }
     }
 }
 

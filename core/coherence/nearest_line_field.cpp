@@ -1,6 +1,7 @@
 #include "core/coherence/nearest_line_field.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -94,13 +95,14 @@ public:
     explicit BlockWorker(const UpdateContext& ctx)
         : ctx_(ctx), stamp_(ctx.buckets.last() - ctx.buckets.first(), 0), levels_(8) {}
 
-    // Updates one block; with `changed`, sets it to the block's changed voxels (exactly sized:
-    // the lists of a large update add up to one entry per changed voxel, no slack).
-    void run(std::size_t block, std::vector<std::uint32_t>* changed) {
+    // Updates one block and returns its changed voxels (valid until the next call); with
+    // `changed`, also sets it to them (exactly sized: the lists of a large update add up to one
+    // entry per changed voxel, no slack).
+    std::span<const std::uint32_t> run(std::size_t block, std::vector<std::uint32_t>* changed) {
         scratch_.clear();
-        changed_ = changed ? &scratch_ : nullptr;
         update(block);
         if (changed) changed->assign(scratch_.begin(), scratch_.end());
+        return scratch_;
     }
 
 private:
@@ -272,7 +274,7 @@ private:
                     ctx_.segment_id[v] = best;
                     ctx_.t[v] = static_cast<float>(best_t);
                     ctx_.distance[v] = static_cast<float>(std::sqrt(best_d2));
-                    if (changed_) changed_->push_back(static_cast<std::uint32_t>(v));
+                    scratch_.push_back(static_cast<std::uint32_t>(v));
                 }
             }
         }
@@ -283,7 +285,6 @@ private:
     std::uint32_t stamp_value_ = 0;
     std::vector<std::vector<Candidate>> levels_;  // one candidate list per refinement depth
     std::vector<std::uint32_t> scratch_;          // the block's changed voxels
-    std::vector<std::uint32_t>* changed_ = nullptr;
 };
 
 Box bounds_of(const std::vector<Segment>& segments, std::size_t first, std::size_t last) {
@@ -328,6 +329,11 @@ NearestLineField::NearestLineField(const VoxelGrid& grid, const NearestLineOptio
 }
 
 NearestLineUpdate NearestLineField::add_lines(std::span<const Streamline> lines) {
+    return add_lines(lines, ChangedVoxels{});
+}
+
+NearestLineUpdate NearestLineField::add_lines(std::span<const Streamline> lines,
+                                              const ChangedVoxels& visit) {
     const std::size_t first = table_.size();
     const int lines_before = table_.line_count();
     std::uint64_t new_segments = 0;
@@ -367,7 +373,9 @@ NearestLineUpdate NearestLineField::add_lines(std::span<const Streamline> lines)
     // The first build changes every voxel: no list to collect.
     update.all_changed = first == 0;
     std::vector<std::vector<std::uint32_t>>& changed = update.changed;
-    changed.resize(update.all_changed ? 0 : block_count);
+    const bool lists = !update.all_changed && !visit;
+    changed.resize(lists ? block_count : 0);
+    std::atomic<std::size_t> changed_total{0};
     const int threads = resolve_threads(options_.threads);
     // Several chunks per thread balance blocks of very different cost; each chunk pays for one
     // worker's scratch.
@@ -376,21 +384,24 @@ NearestLineUpdate NearestLineField::add_lines(std::span<const Streamline> lines)
         block_count, threads,
         [&](std::size_t begin, std::size_t end) {
             BlockWorker worker(ctx);
+            std::size_t count = 0;
             for (std::size_t b = begin; b < end; ++b) {
-                if (control.cancelled()) return;  // a block takes microseconds to milliseconds
-                worker.run(b, update.all_changed ? nullptr : &changed[b]);
+                if (control.cancelled()) break;  // a block takes microseconds to milliseconds
+                const std::span<const std::uint32_t> voxels =
+                    worker.run(b, lists ? &changed[b] : nullptr);
+                count += voxels.size();
+                if (visit && !voxels.empty()) visit(voxels);
             }
+            changed_total += count;
         },
         grain);
     control.throw_if_cancelled("nearest-line field");
+    update.changed_total = update.all_changed ? 0 : changed_total.load();
     return update;
 }
 
 std::size_t NearestLineUpdate::changed_count(std::size_t voxels) const {
-    if (all_changed) return voxels;
-    std::size_t n = 0;
-    for (const auto& c : changed) n += c.size();
-    return n;
+    return all_changed ? voxels : changed_total;
 }
 
 std::vector<std::uint32_t> NearestLineUpdate::changed_voxels() const {

@@ -7,6 +7,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <limits>
 #include <span>
 #include <vector>
@@ -34,7 +35,9 @@ struct NearestLineUpdate {
     // Otherwise the voxels whose nearest segment changed, one list per block of the update's
     // traversal (blocks of 8^3 voxels, x fastest), in block order; the same lists for any
     // thread count. Kept apart, not joined, so that the lists are never held twice.
+    // Left empty when add_lines was given a ChangedVoxels visitor.
     std::vector<std::vector<std::uint32_t>> changed;
+    std::size_t changed_total = 0;  // voxels whose nearest segment changed (not all_changed)
     std::size_t segments_added = 0;
 
     std::size_t changed_count(std::size_t voxels) const;
@@ -65,6 +68,13 @@ public:
     // Error(LimitExceeded) when the budget refuses the new segments (the set is then as it
     // was) and Error(Cancelled) when the flag was set (the field is then unusable).
     NearestLineUpdate add_lines(std::span<const Streamline> lines);
+    // Called by add_lines for each block of voxels as soon as it is updated, on the thread
+    // that updated it, with the block's voxels whose nearest segment changed (all of them on the
+    // first build), so that what depends on them is recomputed while they are in cache (one
+    // pass over the volumes instead of two, and no changed lists). Calls for different blocks
+    // may run at once; a voxel belongs to one block. The update then holds no lists.
+    using ChangedVoxels = std::function<void(std::span<const std::uint32_t> voxels)>;
+    NearestLineUpdate add_lines(std::span<const Streamline> lines, const ChangedVoxels& visit);
     NearestLineUpdate add_line(const Streamline& line) { return add_lines({&line, 1}); }
 
     const VoxelGrid& grid() const { return grid_; }

@@ -115,6 +115,38 @@ double VectorField::distance_to_cell_face(const Vec3& p, const Vec3& d) const {
 
 SampleStatus VectorField::sample(const Vec3& p, Vec3* v) const {
     if (data_.empty()) return SampleStatus::OutOfDomain;
+    if (mask_.empty() && dims_.x > 1 && dims_.y > 1 && dims_.z > 1) {
+        // The common case (every sample valid, no flat axis) with the same arithmetic as the
+        // general one below, in the same order, so the same bits: the three axes at once and
+        // the corners unrolled, without the per-corner tests (a third of a tracer's time).
+        const double ux = (p.x - origin_.x) / spacing_.x;
+        const double uy = (p.y - origin_.y) / spacing_.y;
+        const double uz = (p.z - origin_.z) / spacing_.z;
+        if (!(ux >= -1e-9) || !(ux <= (dims_.x - 1) + 1e-9) || !(uy >= -1e-9) ||
+            !(uy <= (dims_.y - 1) + 1e-9) || !(uz >= -1e-9) || !(uz <= (dims_.z - 1) + 1e-9)) {
+            return SampleStatus::OutOfDomain;
+        }
+        const int cx = std::clamp(static_cast<int>(std::floor(ux)), 0, dims_.x - 2);
+        const int cy = std::clamp(static_cast<int>(std::floor(uy)), 0, dims_.y - 2);
+        const int cz = std::clamp(static_cast<int>(std::floor(uz)), 0, dims_.z - 2);
+        const double fx = std::clamp(ux - cx, 0.0, 1.0);
+        const double fy = std::clamp(uy - cy, 0.0, 1.0);
+        const double fz = std::clamp(uz - cz, 0.0, 1.0);
+        const double gx[2] = {1 - fx, fx}, gy[2] = {1 - fy, fy}, gz[2] = {1 - fz, fz};
+        const float* base = &data_[3 * index(cx, cy, cz)];
+        const std::size_t sy = 3 * static_cast<std::size_t>(dims_.x);
+        const std::size_t sz = sy * static_cast<std::size_t>(dims_.y);
+        double acc[3] = {0, 0, 0};
+        for (int c = 0; c < 8; ++c) {
+            const double w = gx[c & 1] * gy[(c >> 1) & 1] * gz[c >> 2];
+            const float* s = base + ((c & 1) ? 3 : 0) + ((c & 2) ? sy : 0) + ((c & 4) ? sz : 0);
+            acc[0] += w * s[0];
+            acc[1] += w * s[1];
+            acc[2] += w * s[2];
+        }
+        *v = {acc[0], acc[1], acc[2]};
+        return SampleStatus::Ok;
+    }
     int i0[3];
     double f[3];
     for (int a = 0; a < 3; ++a) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 
 #include "core/util/error.h"
 
@@ -60,6 +61,39 @@ TEST(VectorField, NanSamplesAreMaskedAndCounted) {
     EXPECT_EQ(f.sample({0.5, 0.5, 0.5}, &v), SampleStatus::Invalid);
     EXPECT_EQ(f.sample({1.5, 1.5, 1.5}, &v), SampleStatus::Invalid);
     EXPECT_DOUBLE_EQ(f.stats().max_speed, std::sqrt(3.0));
+}
+
+TEST(VectorField, AMaskedFieldSamplesTheSameBitsAwayFromItsInvalidSamples) {
+    // A field with every sample valid takes a shorter path through sample() than one with a
+    // mask: away from the invalid sample both must give the same bits.
+    const Dims d{6, 5, 7};
+    std::vector<float> data(3 * d.count());
+    for (std::size_t i = 0; i < data.size(); ++i) data[i] = float(std::sin(0.7 * double(i)) * 3.1);
+    std::vector<float> masked = data;
+    masked[3 * (d.count() - 1)] = NAN;  // the far corner sample
+    const VectorField plain(d, {-0.3, 1.1, 2}, {0.37, 0.5, 0.29}, std::move(data));
+    const VectorField with_mask(d, {-0.3, 1.1, 2}, {0.37, 0.5, 0.29}, std::move(masked));
+    const Box b = plain.bounds();
+    int compared = 0;
+    for (int i = 0; i <= 40; ++i) {
+        for (int j = 0; j <= 10; ++j) {
+            // From the lower faces into the first cells of the upper ones, away from the far
+            // corner.
+            const Vec3 p{b.lo.x + (b.hi.x - b.lo.x) * i / 40.0 * 0.999,
+                         b.lo.y + (b.hi.y - b.lo.y) * j / 10.0 * 0.7,
+                         b.lo.z + (b.hi.z - b.lo.z) * std::fmod(0.37 * (i + j), 1.0) * 0.8};
+            Vec3 u, v;
+            ASSERT_EQ(plain.sample(p, &u), SampleStatus::Ok);
+            ASSERT_EQ(with_mask.sample(p, &v), SampleStatus::Ok);
+            ASSERT_EQ(std::memcmp(&u, &v, sizeof u), 0) << p.x << " " << p.y << " " << p.z;
+            ++compared;
+        }
+    }
+    EXPECT_EQ(compared, 41 * 11);
+    Vec3 v;
+    EXPECT_EQ(plain.sample(b.hi, &v), SampleStatus::Ok);
+    EXPECT_EQ(with_mask.sample(b.hi, &v), SampleStatus::Invalid);
+    EXPECT_EQ(plain.sample(b.hi + Vec3{0, 0, 0.01}, &v), SampleStatus::OutOfDomain);
 }
 
 TEST(VectorField, RejectsBadGeometry) {

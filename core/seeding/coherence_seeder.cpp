@@ -206,13 +206,19 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
     double update_seconds = 0;  // of the last insertion
     double trace_seconds = 0;   // of the last iteration's candidates
 
+    // The coherence of each block of voxels is recomputed as soon as its nearest segments are,
+    // while they are in cache.
+    auto add_to_volumes = [&](const std::vector<Streamline>& lines) {
+        return nearest.add_lines(lines, [&](std::span<const std::uint32_t> voxels) {
+            coh.update_voxels(nearest, voxels);
+        });
+    };
     auto insert = [&](std::vector<Streamline> lines) {
         if (o.integration.compute_up) {
             for (auto& l : lines) compute_up_vectors(field, l.points, l.seed_index);
         }
         const auto u0 = std::chrono::steady_clock::now();
-        const NearestLineUpdate update = nearest.add_lines(lines);
-        coh.update(nearest, update);
+        const NearestLineUpdate update = add_to_volumes(lines);
         update_seconds = seconds_since(u0);
         for (const auto& l : lines) mark_line(l, grid, voxel, taken);
         for (auto& l : lines) res.lines.push_back(std::move(l));
@@ -263,8 +269,7 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
         }
         // compute_up was already honoured by the trace.
         const auto u0 = std::chrono::steady_clock::now();
-        const NearestLineUpdate update = nearest.add_lines(kept);
-        coh.update(nearest, update);
+        const NearestLineUpdate update = add_to_volumes(kept);
         update_seconds = seconds_since(u0);
         changed = update.changed_count(grid.count());
         for (const auto& l : kept) mark_line(l, grid, voxel, taken);

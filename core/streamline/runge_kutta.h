@@ -147,7 +147,10 @@ public:
     double after_accept(double h, double h_try, double err, double turn, bool cut_short) const {
         switch (integrator_) {
             case Integrator::DormandPrince54: {
-                const double grow = err > 0 ? 0.9 * std::pow(err, -0.2) : 5.0;
+                // Below kGrowsFivefold, 0.9 err^-0.2 exceeds 5.004: the cap of 5 applies, and the
+                // power (a tenth of a smooth line's integration time) need not be taken.
+                constexpr double kGrowsFivefold = 1.88e-4;
+                const double grow = err > kGrowsFivefold ? 0.9 * std::pow(err, -0.2) : 5.0;
                 if (cut_short && grow >= 1) return h;
                 return std::clamp(h_try * std::min(5.0, grow), h_min_, h_max_);
             }
@@ -194,7 +197,7 @@ public:
         }
         int worst = 0;
         // A segment spans a few voxels; the bound only guards against pathological input.
-        for (int guard = 0; v != end && guard < 64; ++guard) {
+        for (int guard = 0; !same(v, end) && guard < 64; ++guard) {
             const int i =
                 t_max[0] < t_max[1] ? (t_max[0] < t_max[2] ? 0 : 2) : (t_max[1] < t_max[2] ? 1 : 2);
             if (t_max[i] > 1) break;
@@ -202,11 +205,15 @@ public:
             t_max[i] += t_delta[i];
             worst = std::max(worst, count(v));
         }
-        if (v != end) worst = std::max(worst, count(end));
+        if (!same(v, end)) worst = std::max(worst, count(end));
         return worst;
     }
 
 private:
+    // std::array's == compiles to a call of memcmp here.
+    static bool same(const std::array<std::int64_t, 3>& a, const std::array<std::int64_t, 3>& b) {
+        return a[0] == b[0] && a[1] == b[1] && a[2] == b[2];
+    }
     std::array<std::int64_t, 3> voxel_of(const Vec3& p) const {
         std::array<std::int64_t, 3> v;
         for (int i = 0; i < 3; ++i) {
@@ -216,7 +223,7 @@ private:
         return v;
     }
     int count(const std::array<std::int64_t, 3>& v) {
-        if (v == current_) return 0;
+        if (same(v, current_)) return 0;
         current_ = v;
         const std::uint64_t key = std::uint64_t(v[0] + 1) | (std::uint64_t(v[1] + 1) << 21) |
                                   (std::uint64_t(v[2] + 1) << 42);

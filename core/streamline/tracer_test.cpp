@@ -13,6 +13,7 @@
 
 #include "core/field/vector_field.h"
 #include "core/streamline/integrator.h"
+#include "core/streamline/runge_kutta.h"
 
 namespace tracevol {
 namespace {
@@ -328,6 +329,28 @@ TEST(Tracer, GeometryIsUnchangedWhenTheFieldIsScaled) {
         // float32 storage of the scaled samples perturbs directions by ~1e-7.
         EXPECT_LT(worst, 1e-5);
     }
+}
+
+TEST(Integrator, VisitCountsSurviveTheirTablesGrowth) {
+    // A walk through 60 000 voxels (the table doubles many times), then the same walk again:
+    // every voxel counts twice, and a third voxel row once.
+    const Box box{{0, 0, 0}, {400, 400, 4}};
+    rk::VisitCounter visits(box, {1, 1, 1});
+    auto row = [](int y, int z) {
+        return std::pair{Vec3{0.5, y + 0.5, z + 0.5}, Vec3{399.5, y + 0.5, z + 0.5}};
+    };
+    int worst = 0;
+    for (int pass = 0; pass < 2; ++pass) {
+        for (int r = 0; r < 150; ++r) {
+            const auto [a, b] = row(r % 150, r / 150);
+            visits.start(a);
+            worst = std::max(worst, visits.walk(a, b));
+        }
+        EXPECT_EQ(worst, pass + 1);
+    }
+    const auto [a, b] = row(200, 1);
+    visits.start(a);
+    EXPECT_EQ(visits.walk(a, b), 1);
 }
 
 TEST(Integrator, RayExitDistance) {
