@@ -151,7 +151,15 @@ void CoherenceVolume::update(const NearestLineField& nearest, const NearestLineU
 
 void CoherenceVolume::update_voxels(const NearestLineField& nearest,
                                     std::span<const std::uint32_t> voxels) {
-    for (std::uint32_t v : voxels) compute(nearest, v);
+    // The field's vectors at a block's voxels are rarely in cache (the nearest-line update
+    // does not read them): ask for them a few voxels ahead.
+    constexpr std::size_t kAhead = 8;
+    const float* field = own_ ? own_->data().data() : direction_.data();
+    const std::size_t n = voxels.size();
+    for (std::size_t i = 0; i < n; ++i) {
+        if (i + kAhead < n) __builtin_prefetch(field + 3 * std::size_t(voxels[i + kAhead]));
+        compute(nearest, voxels[i]);
+    }
 }
 
 void CoherenceVolume::update_all(const NearestLineField& nearest) {

@@ -6,6 +6,10 @@
 #include <limits>
 #include <string>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "core/util/error.h"
 #include "core/util/parallel.h"
 
@@ -83,7 +87,7 @@ Candidate candidate(const Segment& s, std::int32_t id, const Vec3& c, double d_d
     const Vec3 v = (c - s.a) - s.ab * t;
     const double d = length(v);
     if (d < d_direction) return {id, d, Vec3{}, 1};
-    return {id, d, v / d, 0};
+    return {id, d, v * (1 / d), 0};  // n only bounds (with eps of slack): one division
 }
 
 double abs_dot(const Vec3& e, const Vec3& n) {
@@ -132,7 +136,7 @@ private:
                 d_min = std::min(d_min, k.d);
             },
             [&] { return std::min(d_min + 2 * h, current + h) + ctx_.eps; });
-        refine(node, c, e, current, 0);
+        refine(node, e, current, 0);
     }
 
     Vec3 centre(const Node& n) const {
@@ -161,8 +165,8 @@ private:
         return double(m) * (1 + 1e-6);
     }
 
-    // levels_[depth] holds the candidates seen from c, the node's centre.
-    void refine(const Node& node, const Vec3& c, const Vec3& e, double current, int depth) {
+    // levels_[depth] holds the candidates seen from the node's centre; e is its half-extent.
+    void refine(const Node& node, const Vec3& e, double current, int depth) {
         std::vector<Candidate>& cands = levels_[depth];
         if (cands.empty()) return;
         const double h = length(e);
@@ -197,7 +201,7 @@ private:
             split = split || n > kLeaf;
         }
         if (!split) {
-            leaf(node, c, cands);
+            leaf(node, cands);
             return;
         }
         std::vector<Candidate>& next = levels_[depth + 1];
@@ -218,65 +222,117 @@ private:
                     for (const Candidate& k : cands) {
                         next.push_back(candidate(ctx_.segments[k.id], k.id, cc, ctx_.d_direction));
                     }
-                    refine(child, cc, half_extent(child), current_bound(child), depth + 1);
+                    refine(child, half_extent(child), current_bound(child), depth + 1);
                 }
             }
         }
     }
 
-    // The exact minimum per voxel p = c + δ. Candidates sorted by d let the scan stop at the
-    // first with d - h beyond the best distance; (*) skips others without evaluating them.
-    // Bounds are compared squared, so that the loop takes no square root.
-    void leaf(const Node& node, const Vec3& c, std::vector<Candidate>& cands) {
-        std::sort(cands.begin(), cands.end(), [](const Candidate& a, const Candidate& b) {
-            return a.d < b.d || (a.d == b.d && a.id < b.id);
-        });
-        const double eps = ctx_.eps;
-        const double h = length(half_extent(node));
-        auto beyond = [](double lower, double d2) { return lower > 0 && lower * lower > d2; };
+    // The exact minimum per voxel over the leaf's candidates, every candidate at all (up to 8)
+    // voxels at once: the same expression as segment_distance2, lane by lane, so the same bits,
+    // in loops the compiler vectorises. With the ids ascending and strict comparisons, a tie
+    // goes to the lowest id, as in the full rebuild. The current segment (a lower id than any
+    // new one) is looked up only where the best candidate's distance comes within the float
+    // rounding of the stored distance; elsewhere that distance decides.
+    void leaf(const Node& node, std::vector<Candidate>& cands) {
+        std::sort(cands.begin(), cands.end(),
+                  [](const Candidate& a, const Candidate& b) { return a.id < b.id; });
+        constexpr int kLanes = kLeaf * kLeaf * kLeaf;
+        alignas(16) double px[kLanes], py[kLanes], pz[kLanes];
+        // Ids held as doubles (exact below 2^53), so that one mask picks all three.
+        alignas(16) double best_d2[kLanes], best_t[kLanes], best_id[kLanes];
+        std::size_t voxel[kLanes];
+        int lanes = 0;
         for (int k = node.lo[2]; k < node.hi[2]; ++k) {
             for (int j = node.lo[1]; j < node.hi[1]; ++j) {
                 for (int i = node.lo[0]; i < node.hi[0]; ++i) {
-                    const std::size_t v = ctx_.grid.index(i, j, k);
                     const Vec3 p = ctx_.grid.position(i, j, k);
-                    const Vec3 delta = p - c;
-                    const std::int32_t current = ctx_.segment_id[v];
-                    std::int32_t best = current;
-                    double best_d2 = std::numeric_limits<double>::infinity(), best_t = 0;
-                    // Until a candidate passes the tests, the stored distance (rounded up past
-                    // its float rounding, so never below the exact one) stands in for the
-                    // current segment's: whatever it rules out the exact distance would too, and
-                    // most voxels of a leaf keep their segment without looking it up.
-                    bool exact = current < 0;
-                    if (!exact) {
-                        const double bound = double(ctx_.distance[v]) * (1 + 1e-6);
-                        best_d2 = bound * bound;
-                    }
-                    for (const Candidate& cand : cands) {
-                        if (beyond(cand.d - h - eps, best_d2)) break;
-                        const double lower = cand.d + dot(delta, cand.n) - cand.iso * h - eps;
-                        if (beyond(lower, best_d2)) continue;
-                        if (!exact) {
-                            exact = true;
-                            best_d2 = segment_distance2(ctx_.segments[current], p, &best_t);
-                            if (beyond(cand.d - h - eps, best_d2)) break;
-                            if (beyond(lower, best_d2)) continue;
-                        }
-                        double t;
-                        const double d2 = segment_distance2(ctx_.segments[cand.id], p, &t);
-                        if (d2 < best_d2 || (d2 == best_d2 && cand.id < best)) {
-                            best = cand.id;
-                            best_d2 = d2;
-                            best_t = t;
-                        }
-                    }
-                    if (best == current) continue;
-                    ctx_.segment_id[v] = best;
-                    ctx_.t[v] = static_cast<float>(best_t);
-                    ctx_.distance[v] = static_cast<float>(std::sqrt(best_d2));
-                    scratch_.push_back(static_cast<std::uint32_t>(v));
+                    px[lanes] = p.x;
+                    py[lanes] = p.y;
+                    pz[lanes] = p.z;
+                    voxel[lanes++] = ctx_.grid.index(i, j, k);
                 }
             }
+        }
+        for (int l = lanes; l < kLanes; ++l) px[l] = px[0], py[l] = py[0], pz[l] = pz[0];
+        for (int l = 0; l < kLanes; ++l) {
+            best_d2[l] = std::numeric_limits<double>::infinity();
+            best_t[l] = 0;
+            best_id[l] = -1;
+        }
+        for (const Candidate& cand : cands) {
+            const Segment& s = ctx_.segments[cand.id];
+#if defined(__SSE2__)
+            // Two voxels per instruction: IEEE operations lane by lane, the same bits.
+            const __m128d ax = _mm_set1_pd(s.a.x), ay = _mm_set1_pd(s.a.y), az = _mm_set1_pd(s.a.z);
+            const __m128d bx = _mm_set1_pd(s.ab.x), by = _mm_set1_pd(s.ab.y),
+                          bz = _mm_set1_pd(s.ab.z);
+            const __m128d inv = _mm_set1_pd(s.inv_len2), zero = _mm_setzero_pd(),
+                          one = _mm_set1_pd(1.0), id = _mm_set1_pd(double(cand.id));
+            for (int l = 0; l < kLanes; l += 2) {
+                const __m128d wx = _mm_sub_pd(_mm_load_pd(px + l), ax);
+                const __m128d wy = _mm_sub_pd(_mm_load_pd(py + l), ay);
+                const __m128d wz = _mm_sub_pd(_mm_load_pd(pz + l), az);
+                const __m128d raw =
+                    _mm_mul_pd(_mm_add_pd(_mm_add_pd(_mm_mul_pd(wx, bx), _mm_mul_pd(wy, by)),
+                                          _mm_mul_pd(wz, bz)),
+                               inv);
+                // t > 0 ? (t < 1 ? t : 1) : 0, a NaN giving 0
+                const __m128d below_one = _mm_cmplt_pd(raw, one);
+                const __m128d t = _mm_and_pd(
+                    _mm_cmpgt_pd(raw, zero),
+                    _mm_or_pd(_mm_and_pd(below_one, raw), _mm_andnot_pd(below_one, one)));
+                const __m128d dx = _mm_sub_pd(wx, _mm_mul_pd(bx, t));
+                const __m128d dy = _mm_sub_pd(wy, _mm_mul_pd(by, t));
+                const __m128d dz = _mm_sub_pd(wz, _mm_mul_pd(bz, t));
+                const __m128d d2 = _mm_add_pd(_mm_add_pd(_mm_mul_pd(dx, dx), _mm_mul_pd(dy, dy)),
+                                              _mm_mul_pd(dz, dz));
+                const __m128d old = _mm_load_pd(best_d2 + l);
+                const __m128d nearer = _mm_cmplt_pd(d2, old);
+                auto pick = [&](__m128d a, __m128d b) {
+                    return _mm_or_pd(_mm_and_pd(nearer, a), _mm_andnot_pd(nearer, b));
+                };
+                _mm_store_pd(best_d2 + l, pick(d2, old));
+                _mm_store_pd(best_t + l, pick(t, _mm_load_pd(best_t + l)));
+                _mm_store_pd(best_id + l, pick(id, _mm_load_pd(best_id + l)));
+            }
+#else
+            for (int l = 0; l < kLanes; ++l) {
+                const double wx = px[l] - s.a.x, wy = py[l] - s.a.y, wz = pz[l] - s.a.z;
+                double t = (wx * s.ab.x + wy * s.ab.y + wz * s.ab.z) * s.inv_len2;
+                t = t > 0 ? (t < 1 ? t : 1) : 0;
+                const double dx = wx - s.ab.x * t, dy = wy - s.ab.y * t, dz = wz - s.ab.z * t;
+                const double d2 = dx * dx + dy * dy + dz * dz;
+                if (d2 < best_d2[l]) {
+                    best_d2[l] = d2;
+                    best_t[l] = t;
+                    best_id[l] = double(cand.id);
+                }
+            }
+#endif
+        }
+        for (int l = 0; l < lanes; ++l) {
+            const std::size_t v = voxel[l];
+            const std::int32_t current = ctx_.segment_id[v];
+            const auto best = static_cast<std::int32_t>(best_id[l]);
+            if (best < 0) continue;
+            if (current >= 0) {
+                // The stored distance is the exact one rounded to float (relative error below
+                // 6e-8, absolute below 1e-45 among subnormals).
+                const double f = ctx_.distance[v];
+                const double below = f * (1 - 1e-6) - 1e-45, above = f * (1 + 1e-6) + 1e-45;
+                if (!(below > 0 && best_d2[l] < below * below)) {
+                    if (best_d2[l] > above * above) continue;
+                    double t;
+                    const double exact =
+                        segment_distance2(ctx_.segments[current], {px[l], py[l], pz[l]}, &t);
+                    if (!(best_d2[l] < exact)) continue;
+                }
+            }
+            ctx_.segment_id[v] = best;
+            ctx_.t[v] = static_cast<float>(best_t[l]);
+            ctx_.distance[v] = static_cast<float>(std::sqrt(best_d2[l]));
+            scratch_.push_back(static_cast<std::uint32_t>(v));
         }
     }
 
