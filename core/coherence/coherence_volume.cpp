@@ -8,6 +8,7 @@
 #include "core/io/file_bytes.h"
 #include "core/io/vti_writer.h"
 #include "core/util/error.h"
+#include "core/util/large_array.h"
 #include "core/util/parallel.h"
 
 namespace tracevol {
@@ -22,9 +23,9 @@ CoherenceVolume::CoherenceVolume(const FieldSampler& field, const VoxelGrid& gri
     own_ = own;
     checked_product("coherence grid", options.memory_limit, {n, bytes_per_voxel(own)});
     charged_.charge("coherence volume", n * bytes_per_voxel(own));
-    if (!own) direction_.assign(3 * n, 0.0f);
-    coherence_.assign(n, 1.0f);
-    state_.assign(n, VoxelState::NoLine);
+    if (!own) assign_large(direction_, 3 * n, 0.0f);
+    assign_large(coherence_, n, 1.0f);
+    assign_large(state_, n, VoxelState::NoLine);
 
     const double zero = options.zero_speed * field.max_speed();
     parallel_for(static_cast<std::size_t>(grid.dims.z), options.threads,

@@ -11,6 +11,7 @@
 #endif
 
 #include "core/util/error.h"
+#include "core/util/large_array.h"
 #include "core/util/parallel.h"
 
 namespace tracevol {
@@ -379,9 +380,10 @@ NearestLineField::NearestLineField(const VoxelGrid& grid, const NearestLineOptio
     }
     charged_ = HeldCharge(options.control);
     charged_.charge("nearest-line field", n * kBytesPerVoxel);
-    segment_id_.assign(n, -1);
-    t_.assign(n, 0.0f);
-    distance_.assign(n, kNoDistance);
+    // Huge pages where the kernel allows: at 256^3 these 200 MB cost 50k page faults otherwise.
+    assign_large(segment_id_, n, std::int32_t(-1));
+    assign_large(t_, n, 0.0f);
+    assign_large(distance_, n, kNoDistance);
 }
 
 NearestLineUpdate NearestLineField::add_lines(std::span<const Streamline> lines) {

@@ -9,6 +9,7 @@
 #include "core/streamline/tracer.h"
 #include "core/streamline/up_vector.h"
 #include "core/util/error.h"
+#include "core/util/large_array.h"
 #include "core/util/parallel.h"
 
 namespace tracevol {
@@ -175,7 +176,8 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
     IntegrationOptions trace_options = o.integration;
     trace_options.compute_up = false;         // only the inserted lines need it
     control.charge("seeding", grid.count());  // taken
-    std::vector<std::uint8_t> taken(grid.count(), 0);
+    std::vector<std::uint8_t> taken;
+    assign_large(taken, grid.count(), std::uint8_t(0));
     CandidateCache cache(0.5 * voxel);
     // A candidate's points are released when the cache drops them.
     auto drop = [&](long id) {

@@ -2,7 +2,7 @@
 
 #include <cstring>
 
-#include "core/trace/large_array.h"
+#include "core/util/large_array.h"
 #include "core/util/parallel.h"
 
 namespace tracevol {

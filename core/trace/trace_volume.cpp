@@ -9,7 +9,7 @@
 #include "core/coherence/segment_grid.h"
 #include "core/io/vti_writer.h"
 #include "core/trace/half_float.h"
-#include "core/trace/large_array.h"
+#include "core/util/large_array.h"
 #include "core/util/error.h"
 #include "core/util/parallel.h"
 

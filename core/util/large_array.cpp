@@ -1,4 +1,4 @@
-#include "core/trace/large_array.h"
+#include "core/util/large_array.h"
 
 #include <cstdint>
 
