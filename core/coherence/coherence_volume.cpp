@@ -4,6 +4,10 @@
 #include <cmath>
 #include <utility>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 #include "core/field/vector_field.h"
 #include "core/io/file_bytes.h"
 #include "core/io/vti_writer.h"
@@ -150,6 +154,36 @@ void CoherenceVolume::update(const NearestLineField& nearest, const NearestLineU
     options_.control.throw_if_cancelled("coherence volume");
 }
 
+#if defined(__SSE2__)
+namespace {
+
+// Lane by lane, the scalar expressions of direction(), SegmentTable::tangent() and compute():
+// IEEE operations on two voxels at once give the same bits (the two square roots and six
+// divisions of a voxel, one after the other, were most of its time).
+struct Lanes {
+    __m128d x, y, z;
+};
+
+inline Lanes load(const Vec3& a, const Vec3& b) {
+    return {_mm_set_pd(b.x, a.x), _mm_set_pd(b.y, a.y), _mm_set_pd(b.z, a.z)};
+}
+inline __m128d dot(const Lanes& a, const Lanes& b) {
+    return _mm_add_pd(_mm_add_pd(_mm_mul_pd(a.x, b.x), _mm_mul_pd(a.y, b.y)), _mm_mul_pd(a.z, b.z));
+}
+// normalize(), where both lanes have a positive, finite length; false otherwise.
+inline bool normalized(Lanes& a) {
+    const __m128d n = _mm_sqrt_pd(dot(a, a));
+    const __m128d ok =
+        _mm_and_pd(_mm_cmpgt_pd(n, _mm_setzero_pd()), _mm_cmplt_pd(n, _mm_set1_pd(HUGE_VAL)));
+    if (_mm_movemask_pd(ok) != 3) return false;
+    a = {_mm_div_pd(a.x, n), _mm_div_pd(a.y, n), _mm_div_pd(a.z, n)};
+    return true;
+}
+inline __m128d rounded_to_float(__m128d x) { return _mm_cvtps_pd(_mm_cvtpd_ps(x)); }
+
+}  // namespace
+#endif
+
 void CoherenceVolume::update_voxels(const NearestLineField& nearest,
                                     std::span<const std::uint32_t> voxels) {
     // The field's vectors at a block's voxels are rarely in cache (the nearest-line update
@@ -157,7 +191,58 @@ void CoherenceVolume::update_voxels(const NearestLineField& nearest,
     constexpr std::size_t kAhead = 8;
     const float* field = own_ ? own_->data().data() : direction_.data();
     const std::size_t n = voxels.size();
-    for (std::size_t i = 0; i < n; ++i) {
+    std::size_t i = 0;
+#if defined(__SSE2__)
+    const std::int32_t* segment = nearest.segment_id().data();
+    const float* ts = nearest.t().data();
+    const SegmentTable& table = nearest.segments();
+    auto plain = [&](std::uint32_t v) {
+        const VoxelState s = state_[v];
+        return (s == VoxelState::Valid || s == VoxelState::NoLine) && segment[v] >= 0;
+    };
+    for (; i + 2 <= n; i += 2) {
+        if (i + kAhead + 1 < n) {
+            __builtin_prefetch(field + 3 * std::size_t(voxels[i + kAhead]));
+            __builtin_prefetch(field + 3 * std::size_t(voxels[i + kAhead + 1]));
+        }
+        const std::uint32_t v0 = voxels[i], v1 = voxels[i + 1];
+        if (plain(v0) && plain(v1)) {
+            const float* a = field + 3 * std::size_t(v0);
+            const float* b = field + 3 * std::size_t(v1);
+            Lanes vp{_mm_set_pd(b[0], a[0]), _mm_set_pd(b[1], a[1]), _mm_set_pd(b[2], a[2])};
+            bool ok = true;
+            if (own_) {
+                ok = normalized(vp);
+                vp = {rounded_to_float(vp.x), rounded_to_float(vp.y), rounded_to_float(vp.z)};
+            }
+            const std::int32_t s0 = segment[v0], s1 = segment[v1];
+            const __m128d t = _mm_set_pd(ts[v1], ts[v0]);
+            const __m128d u = _mm_sub_pd(_mm_set1_pd(1.0), t);
+            const Lanes ta = load(table.tangent_a[s0], table.tangent_a[s1]);
+            const Lanes tb = load(table.tangent_b[s0], table.tangent_b[s1]);
+            Lanes tangent{_mm_add_pd(_mm_mul_pd(ta.x, u), _mm_mul_pd(tb.x, t)),
+                          _mm_add_pd(_mm_mul_pd(ta.y, u), _mm_mul_pd(tb.y, t)),
+                          _mm_add_pd(_mm_mul_pd(ta.z, u), _mm_mul_pd(tb.z, t))};
+            if (ok && normalized(tangent)) {
+                // std::clamp(c, -1, 1)
+                __m128d c = dot(vp, tangent);
+                const __m128d lo = _mm_set1_pd(-1.0), hi = _mm_set1_pd(1.0);
+                const __m128d below = _mm_cmplt_pd(c, lo), above = _mm_cmplt_pd(hi, c);
+                c = _mm_or_pd(_mm_and_pd(below, lo), _mm_andnot_pd(below, c));
+                c = _mm_or_pd(_mm_and_pd(above, hi), _mm_andnot_pd(above, c));
+                alignas(16) float out[4];
+                _mm_store_ps(out, _mm_cvtpd_ps(c));
+                coherence_[v0] = out[0];
+                coherence_[v1] = out[1];
+                state_[v0] = state_[v1] = VoxelState::Valid;
+                continue;
+            }
+        }
+        compute(nearest, v0);  // masked, without a line, or a zero vector: one at a time
+        compute(nearest, v1);
+    }
+#endif
+    for (; i < n; ++i) {
         if (i + kAhead < n) __builtin_prefetch(field + 3 * std::size_t(voxels[i + kAhead]));
         compute(nearest, voxels[i]);
     }

@@ -212,6 +212,69 @@ TEST(Coherence, UpdatedBlockByBlockWithTheNearestLinesItIsTheSameAsAfterThem) {
     }
 }
 
+TEST(Coherence, BlockByBlockGivesTheVoxelByVoxelBytesOnMaskedVoxelsAndCancellingTangents) {
+    // update_voxels takes two voxels at a time where nothing is special; masked voxels, zero
+    // field vectors and a segment whose end tangents cancel (eq. 1 falls back to its direction)
+    // go one at a time. Every case must give compute()'s bytes.
+    const Dims d{14, 11, 9};
+    std::vector<float> data;
+    for (int k = 0; k < d.z; ++k) {
+        for (int j = 0; j < d.y; ++j) {
+            for (int i = 0; i < d.x; ++i) {
+                const bool nan = i > 10 && j > 7, zero = (i + 2 * j + 3 * k) % 17 == 0;
+                data.push_back(nan ? NAN : zero ? 0.0f : float(std::cos(0.4 * i + 0.1 * k)));
+                data.push_back(zero ? 0.0f : float(std::sin(0.3 * j - 0.2 * i)));
+                data.push_back(zero ? 0.0f : float(0.5 + 0.05 * k));
+            }
+        }
+    }
+    const VectorField field(d, {0, 0, 0}, {1, 1, 1}, std::move(data));
+    const VoxelGrid grid = VoxelGrid::of(field);
+    // A line whose field vector turns back along its first segment (the voxels at x = 3 see
+    // t = 0.5 exactly, where eq. 1's interpolation is zero), and two ordinary ones.
+    Streamline back;
+    for (const auto& [p, v] : {std::pair{Vec3{1, 2, 3}, Vec3{1, 0, 0}},
+                               {Vec3{5, 2, 3}, {-1, 0, 0}},
+                               {Vec3{9, 7, 5}, {0, 1, 0}}}) {
+        StreamlinePoint q;
+        q.position = p;
+        q.velocity = v;
+        back.points.push_back(q);
+    }
+    const std::vector<Streamline> lines = {back, straight({0, 9, 1}, {13, 3, 8}),
+                                           straight({12, 0, 0}, {2, 10, 8})};
+    for (const VoxelGrid& g : {grid, VoxelGrid::spanning(field.bounds(), {17, 10, 12})}) {
+        NearestLineField a(g), b(g);
+        CoherenceVolume one(field, g), two(field, g);
+        EXPECT_EQ(one.reads_field(), g == grid);
+        for (const Streamline& l : lines) {
+            one.update(a, a.add_line(l));
+            b.add_lines({&l, 1}, [&](std::span<const std::uint32_t> voxels) {
+                two.update_voxels(b, voxels);
+            });
+        }
+        EXPECT_EQ(
+            std::memcmp(one.coherence().data(), two.coherence().data(), g.count() * sizeof(float)),
+            0);
+        EXPECT_EQ(one.state(), two.state());
+        if (g == grid) {
+            const std::size_t v = g.index(3, 2, 3);  // on the turning segment, at its middle
+            EXPECT_EQ(b.line_of(v), 0);
+            EXPECT_EQ(b.segment_of(v), 0);
+            EXPECT_EQ(b.t()[v], 0.5f);
+            EXPECT_EQ(b.tangent(v), (Vec3{1, 0, 0}));  // the segment's own direction
+            EXPECT_EQ(two.state()[v], VoxelState::Valid);
+        }
+        std::size_t masked = 0, valid = 0;
+        for (VoxelState s : two.state()) {
+            masked += s == VoxelState::InvalidValue || s == VoxelState::ZeroVector;
+            valid += s == VoxelState::Valid;
+        }
+        EXPECT_GT(masked, 0u);
+        EXPECT_GT(valid, g.count() / 2);
+    }
+}
+
 TEST(Coherence, LowestIsTheStartOfASortOfEveryVoxelBelowTheThreshold) {
     // Many equal values (ties by index), a taken mask, and k from 1 to past the count: each
     // chunk's running cut must keep exactly what a sort of every eligible voxel would.
