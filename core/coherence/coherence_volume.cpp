@@ -325,13 +325,34 @@ std::vector<std::uint32_t> CoherenceVolume::lowest(std::size_t k, double thresho
                 out.resize(k);
                 below = out[k - 1].first;
             };
-            const std::size_t end = (c + 1) * n / chunks;
-            for (std::size_t v = c * n / chunks; v < end; ++v) {
-                if (!(coherence[v] < below) || state[v] != VoxelState::Valid) continue;
-                if (mask && mask[v]) continue;
+            auto consider = [&](std::size_t v) {
+                if (!(coherence[v] < below) || state[v] != VoxelState::Valid) return;
+                if (mask && mask[v]) return;
                 out.push_back({coherence[v], static_cast<std::uint32_t>(v)});
                 if (out.size() >= 2 * k) keep_k();
+            };
+            std::size_t v = c * n / chunks;
+            const std::size_t end = (c + 1) * n / chunks;
+#if defined(__SSE2__)
+            // Four voxels at a time against the float that stands for `below` (c < below for a
+            // float c exactly when c < the least float >= below): most groups hold none.
+            auto float_cut = [](double x) {
+                float f = static_cast<float>(x);
+                if (double(f) < x) f = std::nextafter(f, HUGE_VALF);
+                return f;
+            };
+            double cut_for = below;
+            __m128 cut = _mm_set1_ps(float_cut(below));
+            for (; v + 4 <= end; v += 4) {
+                if (below != cut_for) {
+                    cut_for = below;
+                    cut = _mm_set1_ps(float_cut(below));
+                }
+                if (_mm_movemask_ps(_mm_cmplt_ps(_mm_loadu_ps(coherence + v), cut)) == 0) continue;
+                for (std::size_t w = v; w < v + 4; ++w) consider(w);
             }
+#endif
+            for (; v < end; ++v) consider(v);
             if (out.size() > k) keep_k();
         }
     });
