@@ -17,6 +17,20 @@
 
 namespace tracevol {
 
+namespace {
+
+// sqrt(x2) <= z, the square root taken only where x2 lies within rounding of z^2: the one
+// square root per voxel was most of the volume's set-up.
+bool length_at_most(double x2, double z) {
+    const double z2 = z * z;
+    if (!(z2 > 1e-290 && z2 < 1e290)) return std::sqrt(x2) <= z;  // z^2 under- or overflows
+    if (x2 <= z2 * (1 - 1e-15)) return true;
+    if (x2 >= z2 * (1 + 1e-15)) return false;
+    return std::sqrt(x2) <= z;
+}
+
+}  // namespace
+
 CoherenceVolume::CoherenceVolume(const FieldSampler& field, const VoxelGrid& grid,
                                  const CoherenceOptions& options)
     : grid_(grid), options_(options), charged_(options.control) {
@@ -61,7 +75,7 @@ CoherenceVolume::CoherenceVolume(const FieldSampler& field, const VoxelGrid& gri
                                      continue;
                                  }
                                  // "<=" so that an all-zero field (max speed 0) is all ZeroVector.
-                                 if (length(u) <= zero) {
+                                 if (length_at_most(dot(u, u), zero)) {
                                      state_[v] = VoxelState::ZeroVector;
                                      continue;
                                  }

@@ -88,6 +88,36 @@ TEST(Coherence, LowestFirstSkippingTakenVoxels) {
     EXPECT_THROW(coherence.lowest(1, 0.0, std::vector<std::uint8_t>(3)), Error);
 }
 
+TEST(Coherence, AVectorIsZeroUpToAndIncludingTheZeroSpeed) {
+    // |v| <= zero_speed * max speed: around the threshold itself, both sides, and far off.
+    std::vector<float> data(3 * 8, 0.0f);
+    for (std::size_t i = 0; i < data.size(); i += 3) data[i] = 1;  // max speed 1
+    const float below = std::nextafter(1e-6f, 0.0f), above = std::nextafter(1e-6f, 1.0f);
+    data[3 * 1] = 1e-6f;  // 9.99999997e-07 < 1e-6: zero
+    data[3 * 2] = below;  // zero
+    data[3 * 3] = above;  // 1.00000011e-06: a direction
+    data[3 * 4] = 0;
+    data[3 * 4 + 1] = 1e-6f;            // along y, the same
+    data[3 * 5] = data[3 * 5 + 1] = 0;  // exactly zero
+    const VectorField field({2, 2, 2}, {0, 0, 0}, {1, 1, 1}, std::move(data));
+    CoherenceOptions o;
+    o.zero_speed = 1e-6;
+    const CoherenceVolume c(field, VoxelGrid::of(field), o);
+    const std::vector<VoxelState> want = {
+        VoxelState::NoLine,     VoxelState::ZeroVector, VoxelState::ZeroVector, VoxelState::NoLine,
+        VoxelState::ZeroVector, VoxelState::ZeroVector, VoxelState::NoLine,     VoxelState::NoLine};
+    EXPECT_EQ(c.state(), want);
+    // A threshold exactly at a vector's length counts it as zero ("<=").
+    std::vector<float> exact(3 * 8, 0.0f);
+    for (std::size_t i = 0; i < exact.size(); i += 3) exact[i] = 4;
+    exact[3 * 2] = 0.5f;
+    const VectorField f2({2, 2, 2}, {0, 0, 0}, {1, 1, 1}, std::move(exact));
+    o.zero_speed = 0.125;  // 0.5 / 4, exactly
+    EXPECT_EQ(CoherenceVolume(f2, VoxelGrid::of(f2), o).state()[2], VoxelState::ZeroVector);
+    o.zero_speed = std::nextafter(0.125, 0.0);
+    EXPECT_EQ(CoherenceVolume(f2, VoxelGrid::of(f2), o).state()[2], VoxelState::NoLine);
+}
+
 TEST(Coherence, MasksInvalidZeroAndOutsideVoxels) {
     std::vector<float> data(3 * 4 * 4 * 4, 0.0f);
     for (std::size_t i = 0; i < data.size(); i += 3) data[i] = 1;  // v = x
