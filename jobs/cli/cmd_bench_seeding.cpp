@@ -44,10 +44,13 @@ Volumes make_volumes(const FieldSampler& field, const VoxelGrid& grid, int threa
             std::make_unique<CoherenceVolume>(field, grid, co)};
 }
 
-// Seconds to add `lines` and update the coherence of the voxels that changed.
+// Seconds to add `lines` and update the coherence of the voxels that changed, block by block
+// as the seeding loop does it.
 double timed_add(Volumes& v, const std::vector<Streamline>& lines) {
     const auto t0 = std::chrono::steady_clock::now();
-    v.coherence->update(*v.nearest, v.nearest->add_lines(lines));
+    v.nearest->add_lines(lines, [&](std::span<const std::uint32_t> voxels) {
+        v.coherence->update_voxels(*v.nearest, voxels);
+    });
     return since(t0);
 }
 
