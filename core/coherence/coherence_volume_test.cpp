@@ -150,14 +150,29 @@ TEST(Coherence, MasksInvalidZeroAndOutsideVoxels) {
     EXPECT_NEAR(c2.coherence()[wide.index(1, 1, 1)], 1, 1e-7);
 }
 
-TEST(Coherence, IncrementalEqualsFullAndAnyThreadCount) {
-    const auto tornado = make_analytic_field("tornado", {});
-    const VectorField field = tornado->sample_grid({24, 24, 24}, 2);
+// Four short lines through a sampled tornado, and volumes with a thread count.
+std::vector<Streamline> tornado_lines(const VectorField& field) {
     IntegrationOptions o;
     o.max_steps = 200;
     o.compute_up = false;
-    const std::vector<Streamline> lines = trace_streamlines(
+    return trace_streamlines(
         field, {{0.3, 0.4, 0.2}, {0.6, 0.5, 0.5}, {0.45, 0.7, 0.8}, {0.2, 0.2, 0.6}}, o, 2);
+}
+NearestLineOptions nearest_on(int threads) {
+    NearestLineOptions o;
+    o.threads = threads;
+    return o;
+}
+CoherenceOptions coherence_on(int threads) {
+    CoherenceOptions o;
+    o.threads = threads;
+    return o;
+}
+
+TEST(Coherence, IncrementalEqualsFullAndAnyThreadCount) {
+    const auto tornado = make_analytic_field("tornado", {});
+    const VectorField field = tornado->sample_grid({24, 24, 24}, 2);
+    const std::vector<Streamline> lines = tornado_lines(field);
     const VoxelGrid grid = VoxelGrid::of(field);
 
     NearestLineField full(grid);
@@ -166,12 +181,8 @@ TEST(Coherence, IncrementalEqualsFullAndAnyThreadCount) {
     c_full.update_all(full);
 
     for (int threads : {1, 3}) {
-        NearestLineOptions no;
-        no.threads = threads;
-        CoherenceOptions co;
-        co.threads = threads;
-        NearestLineField step(grid, no);
-        CoherenceVolume c_step(field, grid, co);
+        NearestLineField step(grid, nearest_on(threads));
+        CoherenceVolume c_step(field, grid, coherence_on(threads));
         for (const Streamline& l : lines) c_step.update(step, step.add_line(l));
         EXPECT_EQ(std::memcmp(c_full.coherence().data(), c_step.coherence().data(),
                               grid.count() * sizeof(float)),
@@ -196,11 +207,7 @@ TEST(Coherence, UpdatedBlockByBlockWithTheNearestLinesItIsTheSameAsAfterThem) {
     // runs: the same bytes as a separate update afterwards, the same count, no lists kept.
     const auto tornado = make_analytic_field("tornado", {});
     const VectorField field = tornado->sample_grid({20, 22, 24}, 2);
-    IntegrationOptions o;
-    o.max_steps = 200;
-    o.compute_up = false;
-    const std::vector<Streamline> lines = trace_streamlines(
-        field, {{0.3, 0.4, 0.2}, {0.6, 0.5, 0.5}, {0.45, 0.7, 0.8}, {0.2, 0.2, 0.6}}, o, 2);
+    const std::vector<Streamline> lines = tornado_lines(field);
     const VoxelGrid grid = VoxelGrid::of(field);
     NearestLineField apart(grid);
     CoherenceVolume c_apart(field, grid);
@@ -211,12 +218,8 @@ TEST(Coherence, UpdatedBlockByBlockWithTheNearestLinesItIsTheSameAsAfterThem) {
         c_apart.update(apart, u);
     }
     for (int threads : {1, 2, 3}) {
-        NearestLineOptions no;
-        no.threads = threads;
-        CoherenceOptions co;
-        co.threads = threads;
-        NearestLineField together(grid, no);
-        CoherenceVolume c_together(field, grid, co);
+        NearestLineField together(grid, nearest_on(threads));
+        CoherenceVolume c_together(field, grid, coherence_on(threads));
         std::vector<int> seen(grid.count(), 0);
         for (std::size_t i = 0; i < lines.size(); ++i) {
             std::fill(seen.begin(), seen.end(), 0);
