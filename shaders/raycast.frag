@@ -160,21 +160,24 @@ vec4 shade_texel(vec4 a, float alpha, vec3 ray_dir, vec3 n, float alpha_floor) {
     return vec4(rgb, alpha);
 }
 
-// The trace volume sample t = (d, l, U, V) at texture coordinate tc, where a pixel is
-// `footprint` wide, drawn so.
-vec4 trace_color_lit(vec4 t, vec3 tc, vec3 ray_dir, float footprint, vec3 n, float alpha_floor) {
+// The trace volume sample t = (d, l, U, V) where a pixel is `footprint` wide, drawn so with the
+// appearance's mip level lod and the unit normal n (none where zero).
+vec4 trace_color_lit(vec4 t, float lod, vec3 ray_dir, float footprint, vec3 n, float alpha_floor) {
     float alpha = edge_alpha(t.r, footprint);
     if (alpha <= 0.0) return vec4(0.0);
-    vec4 a = textureLod(u_appearance, appearance_coord(t), appearance_lod(tc, footprint));
-    return shade_texel(a, alpha, ray_dir, n, alpha_floor);
+    return shade_texel(textureLod(u_appearance, appearance_coord(t), lod), alpha, ray_dir, n,
+                       alpha_floor);
 }
 
+// The same at texture coordinate tc.
 vec4 trace_color(vec4 t, vec3 tc, vec3 ray_dir, float footprint) {
+    if (edge_alpha(t.r, footprint) <= 0.0) return vec4(0.0);
 #if TRACEVOL_LIGHTING
-    return trace_color_lit(t, tc, ray_dir, footprint, tube_normal(tc), 0.0);
+    vec3 n = tube_normal(tc);
 #else
-    return trace_color_lit(t, tc, ray_dir, footprint, vec3(0.0), 0.0);
+    vec3 n = vec3(0.0);
 #endif
+    return trace_color_lit(t, appearance_lod(tc, footprint), ray_dir, footprint, n, 0.0);
 }
 
 #if TRACEVOL_CARVED
@@ -271,13 +274,13 @@ vec3 surface_normal(vec3 g, vec3 tc) {
 // A sample on a carved shape's soft side at ray distance t: lit by the shape's normal.
 vec4 soft_side(vec3 origin, vec3 dir, float t, vec4 tv, vec3 tc) {
     float footprint = t * u_pixel_angle;
+    float lod = appearance_lod(tc, footprint);
 #if TRACEVOL_LIGHTING
-    vec3 n = surface_normal(carved_gradient(origin + t * dir, tv, appearance_lod(tc, footprint)),
-                            tc);
+    vec3 n = surface_normal(carved_gradient(origin + t * dir, tv, lod), tc);
 #else
     vec3 n = vec3(0.0);
 #endif
-    return trace_color_lit(tv, tc, dir, footprint, n, 0.0);
+    return trace_color_lit(tv, lod, dir, footprint, n, 0.0);
 }
 #endif
 
@@ -285,19 +288,32 @@ vec4 soft_side(vec3 origin, vec3 dir, float t, vec4 tv, vec3 tc) {
 // tube is nearly opaque, and where it lands between the surface d = T and one step inside it
 // would show as the ray lattice (rings and saw-teeth in the texture and the lighting). Where
 // the previous sample was outside, moves the sample's t, its texture coordinate tc and the
-// trace values l, U, V in tv to the surface crossing (two secant steps on the filtered d). Its
+// trace values l, U, V in tv to the surface crossing (two secant steps on the filtered d).
+// "Outside" as the search judged it, by that sample's own footprint: the level here is a step's
+// footprint wider, and a sample between the two drew nothing yet kept this one unmoved (a lone
+// pixel of U, V from up to a step inside); such a crossing lies at the previous sample. Its
 // d becomes the lower one of this sample and the next: where the ray goes on into the tube the
 // crossing covers the pixel (the next sample, one step deeper and not moved, would show through
 // one barely inside); where the ray grazes the edge, alpha stays the footprint's ramp.
-bool at_surface(vec3 origin, vec3 dir, float footprint, inout float t, inout vec4 tv,
+// d is the filtered d at t (the search's). Returns the trace sample tv, fetched once: at the
+// crossing, or at t. (Keeping the search's d of the sample before, to save a fetch here, cost
+// more in the search's loop than it saved: +7% of llvmpipe's instructions per frame.)
+bool at_surface(vec3 origin, vec3 dir, float footprint, inout float t, float d, out vec4 tv,
                 inout vec3 tc) {
     float level = reach(footprint);
-    if (max(u_fade, footprint) >= u_step || tv.r >= level) return false;
-    float ta = t - u_step, da = textureLod(u_distance, to_texture(origin + ta * dir), 0.0).r;
-    if (da < level) return false;
-    float tb = t, db = tv.r;
+    float ta = t - u_step;
+    if (max(u_fade, footprint) >= u_step || d >= level) {
+        tv = textureLod(u_trace, tc, 0.0);
+        return false;
+    }
+    float da = textureLod(u_distance, to_texture(origin + ta * dir), 0.0).r;
+    if (da < reach(ta * u_pixel_angle)) {
+        tv = textureLod(u_trace, tc, 0.0);
+        return false;
+    }
+    float tb = t, db = d;
     for (int k = 0; k < 2; ++k) {
-        float tm = mix(ta, tb, (da - level) / max(da - db, 1e-12));
+        float tm = mix(ta, tb, clamp((da - level) / max(da - db, 1e-12), 0.0, 1.0));
         float dm = textureLod(u_distance, to_texture(origin + tm * dir), 0.0).r;
         if (dm >= level) {
             ta = tm;
@@ -307,10 +323,10 @@ bool at_surface(vec3 origin, vec3 dir, float footprint, inout float t, inout vec
             db = dm;
         }
     }
-    float ts = mix(ta, tb, (da - level) / max(da - db, 1e-12));
+    float ts = mix(ta, tb, clamp((da - level) / max(da - db, 1e-12), 0.0, 1.0));
     float dn = textureLod(u_distance, to_texture(origin + (t + u_step) * dir), 0.0).r;
     tc = to_texture(origin + ts * dir);
-    tv = vec4(min(tv.r, dn), textureLod(u_trace, tc, 0.0).gba);
+    tv = vec4(min(d, dn), textureLod(u_trace, tc, 0.0).gba);
     t = ts;
     return true;
 }
@@ -385,7 +401,7 @@ void main() {
 #endif
     for (;;) {
         bool found = false;
-        float t = 0.0;
+        float t = 0.0, d_found = 0.0;
         vec3 tc = vec3(0.0);
         for (; i < 1000000; ++i) {
             t = enter + (float(i) + 0.5) * u_step;
@@ -420,6 +436,7 @@ void main() {
                 continue;
             }
             if (d >= reach_t) continue;  // alpha 0 by eq. (5)
+            d_found = d;
             found = true;
             break;
         }
@@ -431,8 +448,8 @@ void main() {
         }
         int si = i++;
         float footprint = t * u_pixel_angle;
-        vec4 tv = textureLod(u_trace, tc, 0.0);
-        bool moved = at_surface(origin, dir, footprint, t, tv, tc);
+        vec4 tv;
+        bool moved = at_surface(origin, dir, footprint, t, d_found, tv, tc);
 #if TRACEVOL_CARVED
         tv = one_line(tc, tv);
         vec4 s;
@@ -542,9 +559,9 @@ void main() {
             // opaque, weighted by T's alpha elsewhere so empty space keeps C's colour.
             vec4 c = coherence_color(tc);
             float footprint = t * u_pixel_angle, ts = t;
-            vec4 tv = textureLod(u_trace, tc, 0.0);
+            vec4 tv;
             vec3 tcs = tc;
-            at_surface(origin, dir, footprint, ts, tv, tcs);
+            at_surface(origin, dir, footprint, ts, textureLod(u_distance, tc, 0.0).r, tv, tcs);
             vec4 tr = trace_color(tv, tcs, dir, footprint);
             float a = c.a + (1.0 - c.a) * tr.a;
             vec3 rgb = c.a * c.rgb + (1.0 - c.a) * tr.a * tr.rgb;

@@ -1530,13 +1530,6 @@ void check_time_animation(Checker& c, const RenderSpec& spec) {
                 "the field is not a series: give field.series (a glob, a list of files or a "
                 ".pvd) or a builtin source with field.times");
     }
-    if (a.animates_time() && spec.lines.source == LinesSource::Pathlines) {
-        c.error("/animation/time",
-                "pathlines run through the whole series at once, so every frame time would draw "
-                "the same lines: animate them with the camera (orbit_deg_per_frame) or along the "
-                "lines (l_offset_per_frame), or trace streamlines at each frame's time (source "
-                "\"automatic\" or \"seeds\")");
-    }
     if (a.animates_time() && spec.lines.source == LinesSource::File) {
         c.error("/lines/source",
                 "a lines file holds the lines of one time; a time animation traces them at each "
@@ -2231,6 +2224,23 @@ std::vector<SpecError> spec_warnings(const RenderSpec& spec, const Box* box) {
                                     "rope-like bands across the tubes; at most 1 (default "
                                     "0.5) samples every voxel"});
         }
+    }
+    // Particle paths: a frame on the side of the release its lines do not run to draws none.
+    const LinesSpec& l = spec.lines;
+    const std::vector<double>& ft = spec.animation.frame_times;
+    if (l.source == LinesSource::Pathlines && l.release_time && !ft.empty()) {
+        const double t0 = *l.release_time;
+        const Direction d = l.integration.direction;
+        const bool any = std::any_of(ft.begin(), ft.end(), [&](double t) {
+            return t == t0 || (t > t0 && d != Direction::Backward) ||
+                   (t < t0 && d != Direction::Forward);
+        });
+        if (!any)
+            warnings.push_back({"/lines/release_time",
+                                num(t0) + " is " + (d == Direction::Forward ? "after" : "before") +
+                                    " every frame's time, and the pathlines run " +
+                                    (d == Direction::Forward ? "forward" : "backward") +
+                                    " from it: every frame is drawn without them"});
     }
     return warnings;
 }

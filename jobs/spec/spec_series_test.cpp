@@ -169,14 +169,33 @@ TEST(SpecSeries, PathlinesRunOnASeriesReleasedInsideItsTimes) {
                       &spec)
                     .empty());
     EXPECT_TRUE(resolve_field_series(&spec).empty());
-    // A time animation would draw the same pathlines at every frame time.
-    EXPECT_EQ(only_error(R"({"version": 1, "field": {"series": "f_*.vti"},
+    // A time animation draws them growing (particle paths): accepted, on a series.
+    EXPECT_EQ(joined(check(R"({"version": 1, "field": {"series": "f_*.vti"},
         "lines": {"source": "pathlines", "seeds": [[0.5, 0.5, 0.5]]},
-        "animation": {"time": "steps"}})"),
-              "/animation/time: pathlines run through the whole series at once, so every frame "
-              "time would draw the same lines: animate them with the camera "
-              "(orbit_deg_per_frame) or along the lines (l_offset_per_frame), or trace "
-              "streamlines at each frame's time (source \"automatic\" or \"seeds\")");
+        "animation": {"time": "steps"}})")),
+              "");
+}
+
+TEST(SpecSeries, PathlinesReleasedAfterEveryFrameAreWarnedAbout) {
+    auto warnings = [](const std::string& text) {
+        RenderSpec spec;
+        EXPECT_TRUE(check(text, &spec).empty()) << text;
+        EXPECT_TRUE(resolve_field_series(&spec).empty());
+        return spec_warnings(spec);
+    };
+    const std::string before = R"({"version": 1, "field": {"source": "builtin:tornado:8",
+        "times": [0, 5, 10]}, "lines": {"source": "pathlines", "seeds": [[0.5, 0.5, 0.5]],
+        "release_time": 8)";
+    const std::string frames = R"(}, "animation": {"time": {"from": 0, "to": 5}}})";
+    const std::vector<SpecError> w = warnings(before + frames);
+    ASSERT_EQ(w.size(), 1u);
+    EXPECT_EQ(w[0].to_string(),
+              "/lines/release_time: 8 is after every frame's time, and the pathlines run forward "
+              "from it: every frame is drawn without them");
+    // Backward lines draw there; so do forward ones once a frame reaches the release.
+    EXPECT_TRUE(
+        warnings(before + R"(, "integration": {"direction": "backward"})" + frames).empty());
+    EXPECT_TRUE(warnings(before + R"(}, "animation": {"time": {"from": 0, "to": 8}}})").empty());
 }
 
 TEST(SpecSeries, FrameTimesOfARange) {
