@@ -200,13 +200,10 @@ inline __m128d rounded_to_float(__m128d x) { return _mm_cvtps_pd(_mm_cvtpd_ps(x)
 
 void CoherenceVolume::update_voxels(const NearestLineField& nearest,
                                     std::span<const std::uint32_t> voxels) {
-    // The field's vectors at a block's voxels are rarely in cache (the nearest-line update
-    // does not read them): ask for them a few voxels ahead.
-    constexpr std::size_t kAhead = 8;
-    const float* field = own_ ? own_->data().data() : direction_.data();
     const std::size_t n = voxels.size();
     std::size_t i = 0;
 #if defined(__SSE2__)
+    const float* field = own_ ? own_->data().data() : direction_.data();
     const std::int32_t* segment = nearest.segment_id().data();
     const float* ts = nearest.t().data();
     const SegmentTable& table = nearest.segments();
@@ -215,10 +212,6 @@ void CoherenceVolume::update_voxels(const NearestLineField& nearest,
         return (s == VoxelState::Valid || s == VoxelState::NoLine) && segment[v] >= 0;
     };
     for (; i + 2 <= n; i += 2) {
-        if (i + kAhead + 1 < n) {
-            __builtin_prefetch(field + 3 * std::size_t(voxels[i + kAhead]));
-            __builtin_prefetch(field + 3 * std::size_t(voxels[i + kAhead + 1]));
-        }
         const std::uint32_t v0 = voxels[i], v1 = voxels[i + 1];
         if (plain(v0) && plain(v1)) {
             const float* a = field + 3 * std::size_t(v0);
@@ -256,10 +249,7 @@ void CoherenceVolume::update_voxels(const NearestLineField& nearest,
         compute(nearest, v1);
     }
 #endif
-    for (; i < n; ++i) {
-        if (i + kAhead < n) __builtin_prefetch(field + 3 * std::size_t(voxels[i + kAhead]));
-        compute(nearest, voxels[i]);
-    }
+    for (; i < n; ++i) compute(nearest, voxels[i]);
 }
 
 void CoherenceVolume::update_all(const NearestLineField& nearest) {
