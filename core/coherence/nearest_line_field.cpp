@@ -33,9 +33,9 @@ namespace tracevol {
 // buckets at a time (a block far from every line would otherwise look at thousands of empty
 // buckets). The block is then halved down to kLeaf^3 voxels, each part keeping
 // the candidates that pass the tests at its own centre, and the voxels of the last level take
-// the exact minimum over what is left, skipping a candidate whose lower bound in (*) already
-// exceeds the best distance found. Every test has eps of slack, far above the rounding of any
-// distance, so the minimum is the brute-force one.
+// the exact minimum over what is left (each of them against every candidate left, two voxels
+// per instruction). Every test has eps of slack, far above the rounding of any distance, so
+// the minimum is the brute-force one.
 // Each voxel belongs to one block and is written by one worker: the bytes do not depend on the
 // thread count. An update sees only the new segments, whose ids exceed every old one, so a new
 // segment replaces the current one only if strictly nearer: exactly the full rebuild's choice.
@@ -230,9 +230,10 @@ private:
     }
 
     // The exact minimum per voxel over the leaf's candidates, every candidate at all (up to 8)
-    // voxels at once: the same expression as segment_distance2, lane by lane, so the same bits,
-    // in loops the compiler vectorises. With the ids ascending and strict comparisons, a tie
-    // goes to the lowest id, as in the full rebuild. The current segment (a lower id than any
+    // voxels: the same expression as segment_distance2, lane by lane, so the same bits, two
+    // voxels per instruction with SSE2 (always there on x86-64; elsewhere one at a time). With
+    // the ids ascending and strict comparisons, a tie goes to the lowest id, as in the full
+    // rebuild. The current segment (a lower id than any
     // new one) is looked up only where the best candidate's distance comes within the float
     // rounding of the stored distance; elsewhere that distance decides.
     void leaf(const Node& node, std::vector<Candidate>& cands) {
