@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -87,6 +88,36 @@ TEST(Coherence, LowestFirstSkippingTakenVoxels) {
     EXPECT_THROW(coherence.lowest(1, 0.0, std::vector<std::uint8_t>(3)), Error);
 }
 
+TEST(Coherence, AVectorIsZeroUpToAndIncludingTheZeroSpeed) {
+    // |v| <= zero_speed * max speed: around the threshold itself, both sides, and far off.
+    std::vector<float> data(3 * 8, 0.0f);
+    for (std::size_t i = 0; i < data.size(); i += 3) data[i] = 1;  // max speed 1
+    const float below = std::nextafter(1e-6f, 0.0f), above = std::nextafter(1e-6f, 1.0f);
+    data[3 * 1] = 1e-6f;  // 9.99999997e-07 < 1e-6: zero
+    data[3 * 2] = below;  // zero
+    data[3 * 3] = above;  // 1.00000011e-06: a direction
+    data[3 * 4] = 0;
+    data[3 * 4 + 1] = 1e-6f;            // along y, the same
+    data[3 * 5] = data[3 * 5 + 1] = 0;  // exactly zero
+    const VectorField field({2, 2, 2}, {0, 0, 0}, {1, 1, 1}, std::move(data));
+    CoherenceOptions o;
+    o.zero_speed = 1e-6;
+    const CoherenceVolume c(field, VoxelGrid::of(field), o);
+    const std::vector<VoxelState> want = {
+        VoxelState::NoLine,     VoxelState::ZeroVector, VoxelState::ZeroVector, VoxelState::NoLine,
+        VoxelState::ZeroVector, VoxelState::ZeroVector, VoxelState::NoLine,     VoxelState::NoLine};
+    EXPECT_EQ(c.state(), want);
+    // A threshold exactly at a vector's length counts it as zero ("<=").
+    std::vector<float> exact(3 * 8, 0.0f);
+    for (std::size_t i = 0; i < exact.size(); i += 3) exact[i] = 4;
+    exact[3 * 2] = 0.5f;
+    const VectorField f2({2, 2, 2}, {0, 0, 0}, {1, 1, 1}, std::move(exact));
+    o.zero_speed = 0.125;  // 0.5 / 4, exactly
+    EXPECT_EQ(CoherenceVolume(f2, VoxelGrid::of(f2), o).state()[2], VoxelState::ZeroVector);
+    o.zero_speed = std::nextafter(0.125, 0.0);
+    EXPECT_EQ(CoherenceVolume(f2, VoxelGrid::of(f2), o).state()[2], VoxelState::NoLine);
+}
+
 TEST(Coherence, MasksInvalidZeroAndOutsideVoxels) {
     std::vector<float> data(3 * 4 * 4 * 4, 0.0f);
     for (std::size_t i = 0; i < data.size(); i += 3) data[i] = 1;  // v = x
@@ -119,14 +150,29 @@ TEST(Coherence, MasksInvalidZeroAndOutsideVoxels) {
     EXPECT_NEAR(c2.coherence()[wide.index(1, 1, 1)], 1, 1e-7);
 }
 
-TEST(Coherence, IncrementalEqualsFullAndAnyThreadCount) {
-    const auto tornado = make_analytic_field("tornado", {});
-    const VectorField field = tornado->sample_grid({24, 24, 24}, 2);
+// Four short lines through a sampled tornado, and volumes with a thread count.
+std::vector<Streamline> tornado_lines(const VectorField& field) {
     IntegrationOptions o;
     o.max_steps = 200;
     o.compute_up = false;
-    const std::vector<Streamline> lines = trace_streamlines(
+    return trace_streamlines(
         field, {{0.3, 0.4, 0.2}, {0.6, 0.5, 0.5}, {0.45, 0.7, 0.8}, {0.2, 0.2, 0.6}}, o, 2);
+}
+NearestLineOptions nearest_on(int threads) {
+    NearestLineOptions o;
+    o.threads = threads;
+    return o;
+}
+CoherenceOptions coherence_on(int threads) {
+    CoherenceOptions o;
+    o.threads = threads;
+    return o;
+}
+
+TEST(Coherence, IncrementalEqualsFullAndAnyThreadCount) {
+    const auto tornado = make_analytic_field("tornado", {});
+    const VectorField field = tornado->sample_grid({24, 24, 24}, 2);
+    const std::vector<Streamline> lines = tornado_lines(field);
     const VoxelGrid grid = VoxelGrid::of(field);
 
     NearestLineField full(grid);
@@ -135,12 +181,8 @@ TEST(Coherence, IncrementalEqualsFullAndAnyThreadCount) {
     c_full.update_all(full);
 
     for (int threads : {1, 3}) {
-        NearestLineOptions no;
-        no.threads = threads;
-        CoherenceOptions co;
-        co.threads = threads;
-        NearestLineField step(grid, no);
-        CoherenceVolume c_step(field, grid, co);
+        NearestLineField step(grid, nearest_on(threads));
+        CoherenceVolume c_step(field, grid, coherence_on(threads));
         for (const Streamline& l : lines) c_step.update(step, step.add_line(l));
         EXPECT_EQ(std::memcmp(c_full.coherence().data(), c_step.coherence().data(),
                               grid.count() * sizeof(float)),
@@ -157,6 +199,139 @@ TEST(Coherence, IncrementalEqualsFullAndAnyThreadCount) {
     for (float c : c_full.coherence()) {
         ASSERT_GE(c, -1.0f);
         ASSERT_LE(c, 1.0f);
+    }
+}
+
+TEST(Coherence, UpdatedBlockByBlockWithTheNearestLinesItIsTheSameAsAfterThem) {
+    // add_lines' visitor hands each block's changed voxels to update_voxels while the update
+    // runs: the same bytes as a separate update afterwards, the same count, no lists kept.
+    const auto tornado = make_analytic_field("tornado", {});
+    const VectorField field = tornado->sample_grid({20, 22, 24}, 2);
+    const std::vector<Streamline> lines = tornado_lines(field);
+    const VoxelGrid grid = VoxelGrid::of(field);
+    NearestLineField apart(grid);
+    CoherenceVolume c_apart(field, grid);
+    std::vector<std::size_t> counts;
+    for (const Streamline& l : lines) {
+        const NearestLineUpdate u = apart.add_line(l);
+        counts.push_back(u.changed_count(grid.count()));
+        c_apart.update(apart, u);
+    }
+    for (int threads : {1, 2, 3}) {
+        NearestLineField together(grid, nearest_on(threads));
+        CoherenceVolume c_together(field, grid, coherence_on(threads));
+        std::vector<int> seen(grid.count(), 0);
+        for (std::size_t i = 0; i < lines.size(); ++i) {
+            std::fill(seen.begin(), seen.end(), 0);
+            const NearestLineUpdate u =
+                together.add_lines({&lines[i], 1}, [&](std::span<const std::uint32_t> voxels) {
+                    for (std::uint32_t v : voxels) ++seen[v];  // each voxel in one block
+                    c_together.update_voxels(together, voxels);
+                });
+            EXPECT_EQ(u.changed_count(grid.count()), counts[i]) << i;
+            EXPECT_TRUE(u.changed.empty());
+            std::size_t visited = 0;
+            for (int n : seen) {
+                ASSERT_LE(n, 1);
+                visited += std::size_t(n);
+            }
+            EXPECT_EQ(visited, counts[i]) << i;
+        }
+        EXPECT_EQ(std::memcmp(c_apart.coherence().data(), c_together.coherence().data(),
+                              grid.count() * sizeof(float)),
+                  0);
+        EXPECT_EQ(c_apart.state(), c_together.state());
+        EXPECT_EQ(apart.segment_id(), together.segment_id());
+    }
+}
+
+TEST(Coherence, BlockByBlockGivesTheVoxelByVoxelBytesOnMaskedVoxelsAndCancellingTangents) {
+    // update_voxels takes two voxels at a time where nothing is special; masked voxels, zero
+    // field vectors and a segment whose end tangents cancel (eq. 1 falls back to its direction)
+    // go one at a time. Every case must give compute()'s bytes.
+    const Dims d{14, 11, 9};
+    std::vector<float> data;
+    for (int k = 0; k < d.z; ++k) {
+        for (int j = 0; j < d.y; ++j) {
+            for (int i = 0; i < d.x; ++i) {
+                const bool nan = i > 10 && j > 7, zero = (i + 2 * j + 3 * k) % 17 == 0;
+                data.push_back(nan ? NAN : zero ? 0.0f : float(std::cos(0.4 * i + 0.1 * k)));
+                data.push_back(zero ? 0.0f : float(std::sin(0.3 * j - 0.2 * i)));
+                data.push_back(zero ? 0.0f : float(0.5 + 0.05 * k));
+            }
+        }
+    }
+    const VectorField field(d, {0, 0, 0}, {1, 1, 1}, std::move(data));
+    const VoxelGrid grid = VoxelGrid::of(field);
+    // A line whose field vector turns back along its first segment (the voxels at x = 3 see
+    // t = 0.5 exactly, where eq. 1's interpolation is zero), and two ordinary ones.
+    Streamline back;
+    for (const auto& [p, v] : {std::pair{Vec3{1, 2, 3}, Vec3{1, 0, 0}},
+                               {Vec3{5, 2, 3}, {-1, 0, 0}},
+                               {Vec3{9, 7, 5}, {0, 1, 0}}}) {
+        StreamlinePoint q;
+        q.position = p;
+        q.velocity = v;
+        back.points.push_back(q);
+    }
+    const std::vector<Streamline> lines = {back, straight({0, 9, 1}, {13, 3, 8}),
+                                           straight({12, 0, 0}, {2, 10, 8})};
+    for (const VoxelGrid& g : {grid, VoxelGrid::spanning(field.bounds(), {17, 10, 12})}) {
+        NearestLineField a(g), b(g);
+        CoherenceVolume one(field, g), two(field, g);
+        EXPECT_EQ(one.reads_field(), g == grid);
+        for (const Streamline& l : lines) {
+            one.update(a, a.add_line(l));
+            b.add_lines({&l, 1}, [&](std::span<const std::uint32_t> voxels) {
+                two.update_voxels(b, voxels);
+            });
+        }
+        EXPECT_EQ(
+            std::memcmp(one.coherence().data(), two.coherence().data(), g.count() * sizeof(float)),
+            0);
+        EXPECT_EQ(one.state(), two.state());
+        if (g == grid) {
+            const std::size_t v = g.index(3, 2, 3);  // on the turning segment, at its middle
+            EXPECT_EQ(b.line_of(v), 0);
+            EXPECT_EQ(b.segment_of(v), 0);
+            EXPECT_EQ(b.t()[v], 0.5f);
+            EXPECT_EQ(b.tangent(v), (Vec3{1, 0, 0}));  // the segment's own direction
+            EXPECT_EQ(two.state()[v], VoxelState::Valid);
+        }
+        std::size_t masked = 0, valid = 0;
+        for (VoxelState s : two.state()) {
+            masked += s == VoxelState::InvalidValue || s == VoxelState::ZeroVector;
+            valid += s == VoxelState::Valid;
+        }
+        EXPECT_GT(masked, 0u);
+        EXPECT_GT(valid, g.count() / 2);
+    }
+}
+
+TEST(Coherence, LowestIsTheStartOfASortOfEveryVoxelBelowTheThreshold) {
+    // Many equal values (ties by index), a taken mask, and k from 1 to past the count: each
+    // chunk's running cut must keep exactly what a sort of every eligible voxel would.
+    const VectorField field = turning_field({33, 17, 9}, kPi / 6);
+    const VoxelGrid grid = VoxelGrid::of(field);
+    NearestLineField nearest(grid);
+    CoherenceVolume coherence(field, grid);
+    coherence.update(nearest, nearest.add_line(straight({-1, 3.3, 2}, {40, 3.3, 2})));
+    std::vector<std::uint8_t> taken(grid.count(), 0);
+    for (std::size_t v = 0; v < taken.size(); v += 7) taken[v] = 1;
+    for (const double threshold : {0.9, 0.0, -0.5}) {
+        std::vector<std::pair<float, std::uint32_t>> all;
+        for (std::size_t v = 0; v < grid.count(); ++v) {
+            if (coherence.coherence()[v] < threshold && !taken[v])
+                all.push_back({coherence.coherence()[v], std::uint32_t(v)});
+        }
+        std::sort(all.begin(), all.end());
+        ASSERT_GT(all.size(), 200u);
+        for (const std::size_t k : {std::size_t(1), std::size_t(3), std::size_t(40),
+                                    std::size_t(150), all.size(), all.size() + 5}) {
+            const std::vector<std::uint32_t> low = coherence.lowest(k, threshold, taken);
+            ASSERT_EQ(low.size(), std::min(k, all.size()));
+            for (std::size_t i = 0; i < low.size(); ++i) ASSERT_EQ(low[i], all[i].second) << k;
+        }
     }
 }
 

@@ -9,6 +9,7 @@
 #include "core/streamline/tracer.h"
 #include "core/streamline/up_vector.h"
 #include "core/util/error.h"
+#include "core/util/large_array.h"
 #include "core/util/parallel.h"
 
 namespace tracevol {
@@ -175,7 +176,8 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
     IntegrationOptions trace_options = o.integration;
     trace_options.compute_up = false;         // only the inserted lines need it
     control.charge("seeding", grid.count());  // taken
-    std::vector<std::uint8_t> taken(grid.count(), 0);
+    std::vector<std::uint8_t> taken;
+    assign_large(taken, grid.count(), std::uint8_t(0));
     CandidateCache cache(0.5 * voxel);
     // A candidate's points are released when the cache drops them.
     auto drop = [&](long id) {
@@ -206,13 +208,19 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
     double update_seconds = 0;  // of the last insertion
     double trace_seconds = 0;   // of the last iteration's candidates
 
+    // The coherence of each block of voxels is recomputed as soon as its nearest segments are,
+    // while they are in cache.
+    auto add_to_volumes = [&](const std::vector<Streamline>& lines) {
+        return nearest.add_lines(lines, [&](std::span<const std::uint32_t> voxels) {
+            coh.update_voxels(nearest, voxels);
+        });
+    };
     auto insert = [&](std::vector<Streamline> lines) {
         if (o.integration.compute_up) {
             for (auto& l : lines) compute_up_vectors(field, l.points, l.seed_index);
         }
         const auto u0 = std::chrono::steady_clock::now();
-        const NearestLineUpdate update = nearest.add_lines(lines);
-        coh.update(nearest, update);
+        const NearestLineUpdate update = add_to_volumes(lines);
         update_seconds = seconds_since(u0);
         for (const auto& l : lines) mark_line(l, grid, voxel, taken);
         for (auto& l : lines) res.lines.push_back(std::move(l));
@@ -263,8 +271,7 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
         }
         // compute_up was already honoured by the trace.
         const auto u0 = std::chrono::steady_clock::now();
-        const NearestLineUpdate update = nearest.add_lines(kept);
-        coh.update(nearest, update);
+        const NearestLineUpdate update = add_to_volumes(kept);
         update_seconds = seconds_since(u0);
         changed = update.changed_count(grid.count());
         for (const auto& l : kept) mark_line(l, grid, voxel, taken);
