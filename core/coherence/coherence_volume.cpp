@@ -252,6 +252,12 @@ void CoherenceVolume::update_voxels(const NearestLineField& nearest,
     for (; i < n; ++i) compute(nearest, voxels[i]);
 }
 
+NearestLineUpdate CoherenceVolume::add_lines(NearestLineField& nearest,
+                                             std::span<const Streamline> lines) {
+    return nearest.add_lines(
+        lines, [&](std::span<const std::uint32_t> voxels) { update_voxels(nearest, voxels); });
+}
+
 void CoherenceVolume::update_all(const NearestLineField& nearest) {
     if (!(nearest.grid() == grid_)) {
         throw Error(ErrorKind::InvalidArgument, "coherence volume",

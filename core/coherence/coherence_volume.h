@@ -56,7 +56,8 @@ public:
                     const CoherenceOptions& options = {});
     // Move-only: it holds a charge on the budget.
 
-    // After nearest.add_lines(): recomputes the voxels that update says changed.
+    // After nearest.add_lines(): recomputes the voxels that update says changed (add_lines
+    // below does both at once).
     void update(const NearestLineField& nearest, const NearestLineUpdate& update);
     void update(const NearestLineField& nearest, std::span<const std::uint32_t> changed);
     // Recomputes every voxel.
@@ -65,6 +66,10 @@ public:
     // which hands over each block's changed voxels while they are in cache (calls for
     // different voxels may run at once).
     void update_voxels(const NearestLineField& nearest, std::span<const std::uint32_t> voxels);
+    // nearest.add_lines(lines) with each block's changed voxels recomputed here as soon as the
+    // block is updated (one pass over the volumes, no changed lists); the same bytes as
+    // update(nearest, nearest.add_lines(lines)). The update returned holds no lists.
+    NearestLineUpdate add_lines(NearestLineField& nearest, std::span<const Streamline> lines);
 
     const VoxelGrid& grid() const { return grid_; }
     int threads() const { return options_.threads; }

@@ -282,9 +282,7 @@ TEST(Coherence, BlockByBlockGivesTheVoxelByVoxelBytesOnMaskedVoxelsAndCancelling
         EXPECT_EQ(one.reads_field(), g == grid);
         for (const Streamline& l : lines) {
             one.update(a, a.add_line(l));
-            b.add_lines({&l, 1}, [&](std::span<const std::uint32_t> voxels) {
-                two.update_voxels(b, voxels);
-            });
+            EXPECT_TRUE(two.add_lines(b, {&l, 1}).changed.empty());  // update_voxels per block
         }
         EXPECT_EQ(
             std::memcmp(one.coherence().data(), two.coherence().data(), g.count() * sizeof(float)),

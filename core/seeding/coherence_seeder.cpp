@@ -207,20 +207,12 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
     };
     double update_seconds = 0;  // of the last insertion
     double trace_seconds = 0;   // of the last iteration's candidates
-
-    // The coherence of each block of voxels is recomputed as soon as its nearest segments are,
-    // while they are in cache.
-    auto add_to_volumes = [&](const std::vector<Streamline>& lines) {
-        return nearest.add_lines(lines, [&](std::span<const std::uint32_t> voxels) {
-            coh.update_voxels(nearest, voxels);
-        });
-    };
     auto insert = [&](std::vector<Streamline> lines) {
         if (o.integration.compute_up) {
             for (auto& l : lines) compute_up_vectors(field, l.points, l.seed_index);
         }
         const auto u0 = std::chrono::steady_clock::now();
-        const NearestLineUpdate update = add_to_volumes(lines);
+        const NearestLineUpdate update = coh.add_lines(nearest, lines);
         update_seconds = seconds_since(u0);
         for (const auto& l : lines) mark_line(l, grid, voxel, taken);
         for (auto& l : lines) res.lines.push_back(std::move(l));
@@ -271,7 +263,7 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
         }
         // compute_up was already honoured by the trace.
         const auto u0 = std::chrono::steady_clock::now();
-        const NearestLineUpdate update = add_to_volumes(kept);
+        const NearestLineUpdate update = coh.add_lines(nearest, kept);
         update_seconds = seconds_since(u0);
         changed = update.changed_count(grid.count());
         for (const auto& l : kept) mark_line(l, grid, voxel, taken);
@@ -488,8 +480,7 @@ SeedingResult seed_baseline(const FieldSampler& field, const VoxelGrid& grid,
     co.memory_limit = o.memory_limit;
     r.coherence = std::make_unique<CoherenceVolume>(field, grid, co);
     const auto u0 = std::chrono::steady_clock::now();
-    const NearestLineUpdate update = r.nearest->add_lines(r.lines);
-    r.coherence->update(*r.nearest, update);
+    const NearestLineUpdate update = r.coherence->add_lines(*r.nearest, r.lines);
     const CoherenceStats s = r.coherence->stats(r.target);
     SeedingIteration it;
     it.lines = int(r.lines.size());
@@ -513,7 +504,7 @@ double mean_coherence_of(const FieldSampler& field, const VoxelGrid& grid,
     CoherenceOptions co;
     co.threads = threads;
     CoherenceVolume coh(field, grid, co);
-    coh.update(nearest, nearest.add_lines(lines));
+    coh.add_lines(nearest, lines);
     return coh.stats(0).mean;
 }
 

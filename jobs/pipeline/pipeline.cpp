@@ -1240,7 +1240,7 @@ void stage_coherence(PipelineRun& r) {
             co.threads = r.options.threads;
             co.control = r.control;
             r.coherence = std::make_unique<CoherenceVolume>(r.field, grid, co);
-            r.coherence->update(*r.nearest, r.nearest->add_lines(r.lines));
+            r.coherence->add_lines(*r.nearest, r.lines);
         }
         // What the views draw: coherence box-filtered over 3 x 3 x 3 sub-points where the
         // nearest line changes (core/coherence/display_coherence.h: no voxel stairs there).
