@@ -301,35 +301,38 @@ vec4 soft_side(vec3 origin, vec3 dir, float t, vec4 tv, vec3 tc) {
 // docs/performance.md.)
 bool at_surface(vec3 origin, vec3 dir, float footprint, inout float t, float d, out vec4 tv,
                 inout vec3 tc) {
+    // One fetch of the trace sample, after the branches: a CPU driver runs every fetch in a
+    // branch for the whole SIMD group, taken or not (docs/performance.md).
     float level = reach(footprint);
     float ta = t - u_step;
-    if (max(u_fade, footprint) >= u_step || d >= level) {
-        tv = textureLod(u_trace, tc, 0.0);
-        return false;
-    }
-    float da = textureLod(u_distance, to_texture(origin + ta * dir), 0.0).r;
-    if (da < reach(ta * u_pixel_angle)) {
-        tv = textureLod(u_trace, tc, 0.0);
-        return false;
-    }
-    float tb = t, db = d;
-    for (int k = 0; k < 2; ++k) {
-        float tm = mix(ta, tb, clamp((da - level) / max(da - db, 1e-12), 0.0, 1.0));
-        float dm = textureLod(u_distance, to_texture(origin + tm * dir), 0.0).r;
-        if (dm >= level) {
-            ta = tm;
-            da = dm;
-        } else {
-            tb = tm;
-            db = dm;
+    bool moved = false;
+    float d_drawn = d;
+    if (max(u_fade, footprint) < u_step && d < level) {
+        float da = textureLod(u_distance, to_texture(origin + ta * dir), 0.0).r;
+        if (da >= reach(ta * u_pixel_angle)) {
+            float tb = t, db = d;
+            for (int k = 0; k < 2; ++k) {
+                float tm = mix(ta, tb, clamp((da - level) / max(da - db, 1e-12), 0.0, 1.0));
+                float dm = textureLod(u_distance, to_texture(origin + tm * dir), 0.0).r;
+                if (dm >= level) {
+                    ta = tm;
+                    da = dm;
+                } else {
+                    tb = tm;
+                    db = dm;
+                }
+            }
+            float ts = mix(ta, tb, clamp((da - level) / max(da - db, 1e-12), 0.0, 1.0));
+            float dn = textureLod(u_distance, to_texture(origin + (t + u_step) * dir), 0.0).r;
+            tc = to_texture(origin + ts * dir);
+            d_drawn = min(d, dn);
+            t = ts;
+            moved = true;
         }
     }
-    float ts = mix(ta, tb, clamp((da - level) / max(da - db, 1e-12), 0.0, 1.0));
-    float dn = textureLod(u_distance, to_texture(origin + (t + u_step) * dir), 0.0).r;
-    tc = to_texture(origin + ts * dir);
-    tv = vec4(min(d, dn), textureLod(u_trace, tc, 0.0).gba);
-    t = ts;
-    return true;
+    tv = textureLod(u_trace, tc, 0.0);
+    if (moved) tv.r = d_drawn;
+    return moved;
 }
 
 // Skipping (trace views only): the lattice index of the last sample within r of t; the caller
