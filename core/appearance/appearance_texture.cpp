@@ -4,6 +4,8 @@
 #include <array>
 #include <cctype>
 #include <cmath>
+#include <map>
+#include <mutex>
 
 #include "core/field/readers/nrrd_array.h"
 #include "core/io/file_bytes.h"
@@ -303,6 +305,23 @@ std::vector<AppearanceTexture> appearance_mip_levels(const AppearanceTexture& t)
         levels.push_back(std::move(level));
     }
     return levels;
+}
+
+MippedAppearance with_mip_levels(AppearanceTexture t) {
+    MippedAppearance m;
+    m.levels = appearance_mip_levels(t);
+    m.texture = std::move(t);
+    return m;
+}
+
+std::shared_ptr<const MippedAppearance> builtin_appearance(Appearance a) {
+    static std::mutex mutex;
+    static std::map<Appearance, std::shared_ptr<const MippedAppearance>> made;
+    // Made under the lock: two jobs that want the same one at once make it once.
+    const std::lock_guard<std::mutex> lock(mutex);
+    std::shared_ptr<const MippedAppearance>& m = made[a];
+    if (!m) m = std::make_shared<const MippedAppearance>(with_mip_levels(make_appearance(a)));
+    return m;
 }
 
 AppearanceTexture read_appearance_raw(const std::string& path, Dims dims,

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -41,6 +42,19 @@ AppearanceTexture make_appearance(Appearance a, int along = 0);
 // the box average of the texels it covers, colour weighted by alpha (straight alpha stays
 // right where alpha varies) and the plain average where alpha is 0. Deterministic.
 std::vector<AppearanceTexture> appearance_mip_levels(const AppearanceTexture& t);
+
+// A texture with its mip levels, as the raycaster uploads it.
+struct MippedAppearance {
+    AppearanceTexture texture;
+    std::vector<AppearanceTexture> levels;  // appearance_mip_levels(texture)
+};
+MippedAppearance with_mip_levels(AppearanceTexture t);
+
+// The built-in appearance `a` at its own resolution with its levels, made once per process by
+// the first call for it (later calls, from any thread, share it), so that a server's jobs do
+// not make them again: on the 2-core VM, strips 0.017 s and 0.039 s of levels, arrows 0.08 s
+// and 0.33 s. Held until the process ends (at most the seven built-ins, 11 MB for arrows).
+std::shared_ptr<const MippedAppearance> builtin_appearance(Appearance a);
 
 // A user texture: `dims.count()` RGBA8 texels, x fastest, after `header_bytes` bytes.
 // Errors name the file and the size expected.

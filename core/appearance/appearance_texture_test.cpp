@@ -9,6 +9,7 @@
 #include <cstring>
 #include <fstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "core/io/file_bytes.h"
@@ -43,6 +44,31 @@ TEST(Appearance, EveryBuiltInIsDeterministicAndNamed) {
         EXPECT_NE(std::string(e.what()).find("/views/0/appearance"), std::string::npos);
         EXPECT_NE(std::string(e.what()).find("strips"), std::string::npos);
     }
+}
+
+TEST(Appearance, ABuiltInIsMadeOncePerProcessWithItsLevels) {
+    // Two threads asking at once get the one texture; it is make_appearance's, and its levels
+    // are appearance_mip_levels' of it.
+    std::shared_ptr<const MippedAppearance> a, b;
+    std::thread other([&] { a = builtin_appearance(Appearance::Particles); });
+    b = builtin_appearance(Appearance::Particles);
+    other.join();
+    ASSERT_NE(a, nullptr);
+    EXPECT_EQ(a, b);
+    EXPECT_EQ(builtin_appearance(Appearance::Particles), a);
+    const AppearanceTexture t = make_appearance(Appearance::Particles);
+    EXPECT_EQ(a->texture.dims, t.dims);
+    EXPECT_EQ(a->texture.rgba, t.rgba);
+    const std::vector<AppearanceTexture> levels = appearance_mip_levels(t);
+    ASSERT_EQ(a->levels.size(), levels.size());
+    for (std::size_t i = 0; i < levels.size(); ++i) {
+        EXPECT_EQ(a->levels[i].dims, levels[i].dims) << i;
+        EXPECT_EQ(a->levels[i].rgba, levels[i].rgba) << i;
+    }
+    EXPECT_NE(builtin_appearance(Appearance::Strips), a);
+    const MippedAppearance m = with_mip_levels(t);
+    EXPECT_EQ(m.texture.rgba, t.rgba);
+    EXPECT_EQ(m.levels.size(), levels.size());
 }
 
 TEST(Appearance, PatternsVaryAsDocumented) {

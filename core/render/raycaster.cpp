@@ -251,15 +251,23 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
 }
 
 void Raycaster::set_appearance(const AppearanceTexture& t) {
+    MippedAppearance m;
+    m.levels = appearance_mip_levels(t);
+    m.texture = t;
+    set_appearance(m);
+}
+
+void Raycaster::set_appearance(const MippedAppearance& m) {
+    const AppearanceTexture& t = m.texture;
     context_.make_current();
     if (t.rgba.size() != t.dims.count() * 4 || t.dims.count() == 0) {
         throw Error(ErrorKind::InvalidArgument, "appearance",
                     "texture size does not match its dims");
     }
     upload(appearance_tex_, 4, t.rgba.data(), false, true, t.dims, /*rgba8=*/true);
-    // The mip levels, made here (not by glGenerateMipmap) so that every driver samples the same
-    // texels; trilinear between them.
-    const std::vector<AppearanceTexture> levels = appearance_mip_levels(t);
+    // The mip levels, made by appearance_mip_levels (not by glGenerateMipmap) so that every
+    // driver samples the same texels; trilinear between them.
+    const std::vector<AppearanceTexture>& levels = m.levels;
     for (std::size_t i = 0; i < levels.size(); ++i) {
         gl_.glTexImage3D(GL_TEXTURE_3D, GLint(i + 1), GL_RGBA8, levels[i].dims.x, levels[i].dims.y,
                          levels[i].dims.z, 0, GL_RGBA, GL_UNSIGNED_BYTE, levels[i].rgba.data());

@@ -126,6 +126,8 @@ public:
 
     void set_volumes(const RaycastVolumes& volumes);
     void set_appearance(const AppearanceTexture& texture);
+    // The same with its mip levels made already (appearance_mip_levels' of the texture).
+    void set_appearance(const MippedAppearance& appearance);
     // Throws Error(InvalidArgument) when the view needs a volume that was not given, and
     // Error(Cancelled, "frame") when control's flag is set between two bands. The bands, each
     // drawn and finished on its own, give the bytes of one draw.

@@ -585,7 +585,9 @@ struct FramesSetup {
     std::unique_ptr<GlContext> own_context;  // before raycaster: destroyed after it
     GlContext* context = nullptr;
     std::unique_ptr<Raycaster> raycaster;
-    std::vector<AppearanceTexture> textures;
+    // Each view's appearance with its mip levels: the built-ins shared by every job of the
+    // process (builtin_appearance), a file's made for this job.
+    std::vector<std::shared_ptr<const MippedAppearance>> appearances;
     FramesSetupReport report;
 };
 
@@ -606,17 +608,21 @@ FramesSetup set_up_frames(const std::vector<ViewSpec>& views, const PipelineOpti
     for (std::size_t vi = 0; vi < views.size(); ++vi) {
         const AppearanceSpec& a = views[vi].appearance;
         if (a.file.empty()) {
-            s.textures.push_back(make_appearance(a.builtin));
-        } else if (!is_nrrd_appearance(a.file)) {
-            s.textures.push_back(read_appearance_raw(a.file, a.file_dims));
+            s.appearances.push_back(builtin_appearance(a.builtin));
         } else {
-            s.textures.push_back(read_appearance_nrrd(a.file, options.allow_external_files));
-            const Dims d = s.textures.back().dims;
-            if (a.file_dims != Dims{0, 0, 0} && a.file_dims != d) {
-                throw Error(ErrorKind::InvalidArgument,
-                            "/views/" + std::to_string(vi) + "/appearance/dims",
-                            appearance_dims_disagree(a.file_dims, a.file, d));
+            AppearanceTexture t;
+            if (!is_nrrd_appearance(a.file)) {
+                t = read_appearance_raw(a.file, a.file_dims);
+            } else {
+                t = read_appearance_nrrd(a.file, options.allow_external_files);
+                if (a.file_dims != Dims{0, 0, 0} && a.file_dims != t.dims) {
+                    throw Error(ErrorKind::InvalidArgument,
+                                "/views/" + std::to_string(vi) + "/appearance/dims",
+                                appearance_dims_disagree(a.file_dims, a.file, t.dims));
+                }
             }
+            s.appearances.push_back(
+                std::make_shared<const MippedAppearance>(with_mip_levels(std::move(t))));
         }
     }
     s.report.appearance_seconds = seconds_since(t0);
@@ -627,7 +633,7 @@ FramesSetup set_up_frames(const std::vector<ViewSpec>& views, const PipelineOpti
     // Only the variants the views draw with, each once.
     for (std::size_t vi = 0; vi < views.size(); ++vi) {
         const RaycastView& v = views[vi].view;
-        const bool carved = appearance_carved(s.textures[vi]);
+        const bool carved = appearance_carved(s.appearances[vi]->texture);
         const std::string name = shader_variant_name(v.mode, v.lighting, carved);
         if (std::any_of(s.report.compile_seconds.begin(), s.report.compile_seconds.end(),
                         [&](const auto& c) { return c.first == name; }))
@@ -1395,7 +1401,7 @@ void stage_frames(PipelineRun& r) {
         FramesSetupReport& parts = first_call ? setup.report : later;
         GlContext* context = setup.context;
         Raycaster& raycaster = *setup.raycaster;
-        const std::vector<AppearanceTexture>& textures = setup.textures;
+        const auto& appearances = setup.appearances;
         r.gl_backend = context->info().backend;
         r.gl_renderer = context->info().renderer;
         r.gl_version = context->info().version;
@@ -1446,8 +1452,8 @@ void stage_frames(PipelineRun& r) {
         rv.unit = frame_unit;
         rv.threads = options.threads;
         // Seam flags only for a carved appearance (arrows, particles): a pass over the volume.
-        rv.seams = std::any_of(textures.begin(), textures.end(),
-                               [](const AppearanceTexture& t) { return appearance_carved(t); });
+        rv.seams = std::any_of(appearances.begin(), appearances.end(),
+                               [](const auto& a) { return appearance_carved(a->texture); });
         if (need_trace) {
             rv.trace = half.data();
             rv.normals = need_normals ? r.normals.data() : nullptr;
@@ -1483,9 +1489,9 @@ void stage_frames(PipelineRun& r) {
         fs::create_directories(r.out / "frames");
         const std::size_t work = std::size_t(r.frame_hi - r.frame_lo + 1) * spec.views.size();
         std::size_t done = 0;
-        // Each view's appearance texture was made (or read) once, in set_up_frames; it is
-        // uploaded again only when the view changes.
-        std::size_t bound = textures.size();
+        // Each view's appearance texture and its mip levels were made (or read) in
+        // set_up_frames, on its thread; they are uploaded again only when the view changes.
+        std::size_t bound = appearances.size();
         for (int f = r.frame_lo; f <= r.frame_hi; ++f) {
             const std::vector<std::string> names = frame_files(spec, f);
             std::size_t next_name = 0;
@@ -1493,7 +1499,7 @@ void stage_frames(PipelineRun& r) {
                 r.cancelled();
                 const ViewSpec& vs = spec.views[vi];
                 if (bound != vi) {
-                    raycaster.set_appearance(textures[vi]);
+                    raycaster.set_appearance(*appearances[vi]);
                     bound = vi;
                 }
                 RaycastView v = vs.view;

@@ -98,7 +98,9 @@ struct FramesSetupReport {
     // folder and how many files it held (0: cold).
     std::string shader_cache;
     std::size_t shader_cache_files = 0;
-    double appearance_seconds = 0;  // making or reading each view's appearance texture
+    // Making or reading each view's appearance texture and its mip levels (a built-in one is
+    // made once per process: 0 for a server's later jobs).
+    double appearance_seconds = 0;
     double staging_seconds = 0;     // binary16 trace volume, empty-space grid, resampling
     double upload_seconds = 0;      // set_volumes: textures, l_rate and seams
     double first_frame_seconds = -1;
