@@ -120,6 +120,8 @@ image_codec::Codec& load_image_module_at(const std::string& path) {
     return *codec;
 }
 
+std::string image_module_path() { return first_existing_candidate(); }
+
 void start_image_io_load() {
     Loader& l = loader();
     std::lock_guard<std::mutex> lock(l.m);

@@ -31,6 +31,10 @@ struct ImageModuleLoad {
     std::string error;        // why it failed, when it did
 };
 
+// The module's path, or Error(Io) naming every place searched, as start_image_io_load throws
+// when none exists; starts nothing (for a caller that starts the load later).
+std::string image_module_path();
+
 // Starts loading the module on a thread of its own, if nothing has yet; returns at once.
 // Throws Error(Io) now, naming every place searched, when no candidate exists; a
 // module that exists but does not load fails at first use (image_codec_module).

@@ -591,7 +591,10 @@ struct FramesSetup {
     FramesSetupReport report;
 };
 
-FramesSetup set_up_frames(const std::vector<ViewSpec>& views, const PipelineOptions& options) {
+// With `start_image_io`, the image module's load starts once the context exists (see
+// run_pipeline).
+FramesSetup set_up_frames(const std::vector<ViewSpec>& views, const PipelineOptions& options,
+                          bool start_image_io = false) {
     FramesSetup s;
     auto t0 = Clock::now();
     s.context = options.gl_context;
@@ -604,6 +607,7 @@ FramesSetup set_up_frames(const std::vector<ViewSpec>& views, const PipelineOpti
         s.context = s.own_context.get();
     }
     s.report.context_seconds = seconds_since(t0);
+    if (start_image_io) start_image_io_load();
     t0 = Clock::now();
     for (std::size_t vi = 0; vi < views.size(); ++vi) {
         const AppearanceSpec& a = views[vi].appearance;
@@ -647,9 +651,9 @@ FramesSetup set_up_frames(const std::vector<ViewSpec>& views, const PipelineOpti
 
 // set_up_frames on its own thread, the context released there for the frames stage to take.
 std::future<FramesSetup> set_up_frames_async(std::vector<ViewSpec> views,
-                                             const PipelineOptions& options) {
-    return std::async(std::launch::async, [views = std::move(views), &options] {
-        FramesSetup s = set_up_frames(views, options);
+                                             const PipelineOptions& options, bool start_image_io) {
+    return std::async(std::launch::async, [views = std::move(views), &options, start_image_io] {
+        FramesSetup s = set_up_frames(views, options, start_image_io);
         s.context->release_current();
         s.report.context_on_thread = true;
         return s;
@@ -2141,21 +2145,33 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
                     std::string(part_name(options.part)) +
                         " needs a cache folder: the parts share their artifacts through it");
     }
-    PipelineRun r(input, options);
-    plan_stages(r);
     // OpenImageIO's ~260 libraries load on their own thread while the CPU stages run (a
     // missing module fails the job now); the server's later jobs find it loaded. A job that
-    // fails before its frames still waits for the load on its way out (image_io_module.h).
+    // fails before its frames still waits for the load on its way out (image_io_module.h):
+    // declared before r, this waits after r's frames setup thread, which may start the load,
+    // has ended.
     const ImageIoLoadWait wait_for_the_load;
+    PipelineRun r(input, options);
+    plan_stages(r);
     const bool encodes =
         r.need_frames && r.spec.output.video &&
         (options.part == PipelinePart::All || options.part == PipelinePart::Finalize);
-    if (r.need_frames && (renders || encodes)) start_image_io_load();
-    if (encodes) video_module_path();  // a missing video module fails the job now, too
     // The GL context and the views' shaders on a thread of their own while the CPU stages run.
     // A caller's context is current on the caller's thread: made ready in the frames stage.
-    if (r.need_frames && renders && !options.gl_context)
-        r.frames_setup = set_up_frames_async(input.views, options);
+    const bool setup_on_thread = r.need_frames && renders && !options.gl_context;
+    if (r.need_frames && (renders || encodes)) {
+        // Made beside the module's load, the context's own dlopen calls (Mesa's driver,
+        // libLLVM) wait for the loader's lock between the module's libraries: 0.05 s alone,
+        // up to 0.36 s beside it (docs/performance.md). So that thread starts the load once
+        // its context exists.
+        if (setup_on_thread)
+            image_module_path();
+        else
+            start_image_io_load();
+    }
+    if (encodes) video_module_path();  // a missing video module fails the job now, too
+    if (setup_on_thread)
+        r.frames_setup = set_up_frames_async(input.views, options, true);
     r.out = fs::path(options.out_dir);
     remove_stale_temporaries(r.out);
     r.use_cache = !options.cache_dir.empty();
