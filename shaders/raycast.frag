@@ -74,6 +74,12 @@ vec3 to_texture(vec3 p) {
     return (f * (u_dims - 1.0) + 0.5) / u_dims;
 }
 
+// The texture coordinate along this pixel's ray, tc(t) = g_tc0 + t g_tcd: to_texture of
+// origin + t dir, affine in t, set once per ray by main (one multiply-add per coordinate at a
+// step instead of a subtraction and two divisions).
+vec3 g_tc0, g_tcd;
+vec3 ray_texture(float t) { return g_tc0 + t * g_tcd; }
+
 bool clipped(vec3 p) {
     for (int i = 0; i < u_clip_count; ++i)
         if (dot(u_clip[i].xyz, p) + u_clip[i].w < 0.0) return true;
@@ -308,12 +314,12 @@ bool at_surface(vec3 origin, vec3 dir, float footprint, inout float t, float d, 
     bool moved = false;
     float d_drawn = d;
     if (max(u_fade, footprint) < u_step && d < level) {
-        float da = textureLod(u_distance, to_texture(origin + ta * dir), 0.0).r;
+        float da = textureLod(u_distance, ray_texture(ta), 0.0).r;
         if (da >= reach(ta * u_pixel_angle)) {
             float tb = t, db = d;
             for (int k = 0; k < 2; ++k) {
                 float tm = mix(ta, tb, clamp((da - level) / max(da - db, 1e-12), 0.0, 1.0));
-                float dm = textureLod(u_distance, to_texture(origin + tm * dir), 0.0).r;
+                float dm = textureLod(u_distance, ray_texture(tm), 0.0).r;
                 if (dm >= level) {
                     ta = tm;
                     da = dm;
@@ -323,8 +329,8 @@ bool at_surface(vec3 origin, vec3 dir, float footprint, inout float t, float d, 
                 }
             }
             float ts = mix(ta, tb, clamp((da - level) / max(da - db, 1e-12), 0.0, 1.0));
-            float dn = textureLod(u_distance, to_texture(origin + (t + u_step) * dir), 0.0).r;
-            tc = to_texture(origin + ts * dir);
+            float dn = textureLod(u_distance, ray_texture(t + u_step), 0.0).r;
+            tc = ray_texture(ts);
             d_drawn = min(d, dn);
             t = ts;
             moved = true;
@@ -357,6 +363,9 @@ void main() {
     vec4 far = u_inv_view_proj * vec4(v_ndc, 1.0, 1.0);
     vec3 origin = u_eye;
     vec3 dir = normalize(far.xyz / far.w - near.xyz / near.w);
+    vec3 texels_per_unit = (u_dims - 1.0) / (max(u_box_hi - u_box_lo, vec3(1e-30)) * u_dims);
+    g_tc0 = to_texture(origin);
+    g_tcd = dir * texels_per_unit;
 
     // Slab test against the box.
     vec3 inv = 1.0 / dir;
@@ -410,9 +419,8 @@ void main() {
         for (; i < 1000000; ++i) {
             t = enter + (float(i) + 0.5) * u_step;
             if (t >= leave) break;
-            vec3 p = origin + t * dir;
             if (u_skip_empty && u_skip_dims.x > 0) {
-                // The coarse node c nearest to p holds R = D - h_coarse - h_fine: nothing within
+                // The coarse node c nearest to the sample p holds R = D - h_coarse - h_fine: nothing within
                 // R - T of c's farthest point is drawn, and p is |p - c| <= h_coarse from c.
                 // (Even given back, h_fine keeps 0.05 of a diagonal for rounding.)
                 vec3 f = c0 + t * cd;
@@ -424,7 +432,7 @@ void main() {
                     continue;
                 }
             }
-            tc = to_texture(p);
+            tc = ray_texture(t);
             float d = textureLod(u_distance, tc, 0.0).r;
             // Nothing within r of here is drawn (filtered d stays >= T there), by either of two
             // bounds. Inside the band d is the exact distance to the nearest line, trilinear
