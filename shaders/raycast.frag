@@ -420,9 +420,10 @@ void main() {
             t = enter + (float(i) + 0.5) * u_step;
             if (t >= leave) break;
             if (u_skip_empty && u_skip_dims.x > 0) {
-                // The coarse node c nearest to the sample p holds R = D - h_coarse - h_fine: nothing within
-                // R - T of c's farthest point is drawn, and p is |p - c| <= h_coarse from c.
-                // (Even given back, h_fine keeps 0.05 of a diagonal for rounding.)
+                // The coarse node c nearest to the sample p holds R = D - h_coarse - h_fine:
+                // nothing within R - T of c's farthest point is drawn, and p is |p - c| <=
+                // h_coarse from c. (Even given back, h_fine keeps 0.05 of a diagonal for
+                // rounding.)
                 vec3 f = c0 + t * cd;
                 ivec3 c = clamp(ivec3(f + 0.5), ivec3(0), u_skip_dims - 1);
                 float r = texelFetch(u_skip, c, 0).r - reach(t * u_pixel_angle) + u_skip_margin_back +

@@ -271,6 +271,10 @@ void downsample_axis(const std::vector<double>& src, Dims sd, int axis, int chan
 }  // namespace
 
 std::vector<AppearanceTexture> appearance_mip_levels(const AppearanceTexture& t) {
+    if (t.dims.x < 1 || t.dims.y < 1 || t.dims.z < 1 || t.rgba.size() != t.dims.count() * 4) {
+        throw Error(ErrorKind::InvalidArgument, "appearance",
+                    "texture size does not match its dims");
+    }
     // Per texel: alpha-weighted r, g, b, alpha, then plain r, g, b (for where alpha is 0).
     constexpr int kChannels = 7;
     Dims dims = t.dims;

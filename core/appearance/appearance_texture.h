@@ -40,7 +40,8 @@ AppearanceTexture make_appearance(Appearance a, int along = 0);
 // The mipmap levels below `t`, each half the one above per axis (rounded down, at least 1),
 // down to 1 x 1 x 1: what the raycaster samples where a pixel covers many texels. Each texel is
 // the box average of the texels it covers, colour weighted by alpha (straight alpha stays
-// right where alpha varies) and the plain average where alpha is 0. Deterministic.
+// right where alpha varies) and the plain average where alpha is 0. Deterministic. Throws
+// Error(InvalidArgument) when the bytes do not fill the dims.
 std::vector<AppearanceTexture> appearance_mip_levels(const AppearanceTexture& t);
 
 // A texture with its mip levels, as the raycaster uploads it.

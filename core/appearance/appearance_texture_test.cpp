@@ -69,6 +69,11 @@ TEST(Appearance, ABuiltInIsMadeOncePerProcessWithItsLevels) {
     const MippedAppearance m = with_mip_levels(t);
     EXPECT_EQ(m.texture.rgba, t.rgba);
     EXPECT_EQ(m.levels.size(), levels.size());
+    // Bytes that do not fill the dims are refused, not read past.
+    AppearanceTexture short_texture = t;
+    short_texture.rgba.pop_back();
+    EXPECT_THROW(appearance_mip_levels(short_texture), Error);
+    EXPECT_THROW(with_mip_levels(AppearanceTexture{{4, 4, 4}, {}}), Error);
 }
 
 TEST(Appearance, PatternsVaryAsDocumented) {

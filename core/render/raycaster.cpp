@@ -250,15 +250,14 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
     }
 }
 
-void Raycaster::set_appearance(const AppearanceTexture& t) {
-    MippedAppearance m;
-    m.levels = appearance_mip_levels(t);
-    m.texture = t;
-    set_appearance(m);
-}
+void Raycaster::set_appearance(const AppearanceTexture& t) { upload_appearance(t, nullptr); }
 
 void Raycaster::set_appearance(const MippedAppearance& m) {
-    const AppearanceTexture& t = m.texture;
+    upload_appearance(m.texture, &m.levels);
+}
+
+void Raycaster::upload_appearance(const AppearanceTexture& t,
+                                  const std::vector<AppearanceTexture>* made) {
     context_.make_current();
     if (t.rgba.size() != t.dims.count() * 4 || t.dims.count() == 0) {
         throw Error(ErrorKind::InvalidArgument, "appearance",
@@ -267,7 +266,9 @@ void Raycaster::set_appearance(const MippedAppearance& m) {
     upload(appearance_tex_, 4, t.rgba.data(), false, true, t.dims, /*rgba8=*/true);
     // The mip levels, made by appearance_mip_levels (not by glGenerateMipmap) so that every
     // driver samples the same texels; trilinear between them.
-    const std::vector<AppearanceTexture>& levels = m.levels;
+    std::vector<AppearanceTexture> own;
+    if (made == nullptr) own = appearance_mip_levels(t);
+    const std::vector<AppearanceTexture>& levels = made ? *made : own;
     for (std::size_t i = 0; i < levels.size(); ++i) {
         gl_.glTexImage3D(GL_TEXTURE_3D, GLint(i + 1), GL_RGBA8, levels[i].dims.x, levels[i].dims.y,
                          levels[i].dims.z, 0, GL_RGBA, GL_UNSIGNED_BYTE, levels[i].rgba.data());

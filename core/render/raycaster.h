@@ -142,6 +142,8 @@ private:
     ShaderProgram& program(RenderMode mode, bool lighting, bool carved);
     void upload(unsigned& texture, int components, const void* data, bool half, bool wrap_r,
                 const Dims& dims, bool rgba8 = false);
+    // set_appearance's work; `levels` null: made here from t (after t's size is checked).
+    void upload_appearance(const AppearanceTexture& t, const std::vector<AppearanceTexture>* levels);
 
     GlContext& context_;
     const GlFunctions& gl_;

@@ -778,6 +778,13 @@ TEST(Raycaster, RefusesViewsItCannotDraw) {
     v = base_view();
     v.clip_planes.resize(9);
     EXPECT_THROW(scene().raycaster->render(v), Error);
+    // A texture whose bytes do not fill its dims is refused, never read past its end.
+    AppearanceTexture short_texture = make_appearance(Appearance::Strips);
+    short_texture.rgba.resize(short_texture.rgba.size() / 2);
+    EXPECT_THROW(bare.set_appearance(short_texture), Error);
+    MippedAppearance short_levels;
+    short_levels.texture = short_texture;
+    EXPECT_THROW(bare.set_appearance(short_levels), Error);
 }
 
 }  // namespace

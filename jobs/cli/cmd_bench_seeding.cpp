@@ -48,9 +48,7 @@ Volumes make_volumes(const FieldSampler& field, const VoxelGrid& grid, int threa
 // as the seeding loop does it.
 double timed_add(Volumes& v, const std::vector<Streamline>& lines) {
     const auto t0 = std::chrono::steady_clock::now();
-    v.nearest->add_lines(lines, [&](std::span<const std::uint32_t> voxels) {
-        v.coherence->update_voxels(*v.nearest, voxels);
-    });
+    v.coherence->add_lines(*v.nearest, lines);
     return since(t0);
 }
 

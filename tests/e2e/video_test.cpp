@@ -63,6 +63,14 @@ std::map<std::string, std::string> probe(const fs::path& video) {
 
 json report_of(const fs::path& out) { return json::parse(slurp(out / "report.json")); }
 
+// video.mp4's first frame decodes to its PNG (96 x 72) within lossy coding's error.
+void expect_first_frame_is_the_png(const fs::path& out, const fs::path& dir, const char* what) {
+    const tracevol::Image png = tracevol::read_image((out / "frames/frame_0000.png").string());
+    const double psnr = rgb_psnr(first_frame(out / "video.mp4", dir), png, 96, 72);
+    EXPECT_GE(psnr, 35.0);
+    std::printf("[ psnr     ] %s first frame against its PNG: %.1f dB\n", what, psnr);
+}
+
 TEST(Video, Mp4BesideTheFramesWithTheirCountRateAndSize) {
     const fs::path dir = work_dir();
     const fs::path out = dir / "out";
@@ -84,10 +92,7 @@ TEST(Video, Mp4BesideTheFramesWithTheirCountRateAndSize) {
     EXPECT_NE(std::find(files.begin(), files.end(), "frames/frame_0005.png"), files.end());
     tracevol::test_support::expect_video_stream((out / "video.mp4").string(), "h264", 96, 72,
                                                 "12/1", 6);
-    const tracevol::Image png = tracevol::read_image((out / "frames/frame_0000.png").string());
-    const double psnr = rgb_psnr(first_frame(out / "video.mp4", dir), png, 96, 72);
-    EXPECT_GE(psnr, 35.0);
-    std::printf("[ psnr     ] mp4 first frame against its PNG: %.1f dB\n", psnr);
+    expect_first_frame_is_the_png(out, dir, "mp4");
 }
 
 TEST(Video, WithoutLibx264TheMp4IsMpeg4Part2AndTheReportSaysSo) {
@@ -109,10 +114,7 @@ TEST(Video, WithoutLibx264TheMp4IsMpeg4Part2AndTheReportSaysSo) {
     EXPECT_EQ(v["frames"], 6);
     tracevol::test_support::expect_video_stream((out / "video.mp4").string(), "mpeg4", 96, 72,
                                                 "12/1", 6);
-    const tracevol::Image png = tracevol::read_image((out / "frames/frame_0000.png").string());
-    const double psnr = rgb_psnr(first_frame(out / "video.mp4", dir), png, 96, 72);
-    EXPECT_GE(psnr, 35.0);
-    std::printf("[ psnr     ] mpeg4 first frame against its PNG: %.1f dB\n", psnr);
+    expect_first_frame_is_the_png(out, dir, "mpeg4");
 }
 
 TEST(Video, WebmAloneWithFramesFalse) {
