@@ -13,6 +13,13 @@
 #ifndef TRACEVOL_LIGHTING
 #define TRACEVOL_LIGHTING 0
 #endif
+// 1 where the view's fade is thinner than a ray step, so that an edge's ramp can fall between
+// two samples (at_surface's search); with 0 the search is left out: it would never move a
+// sample there, and llvmpipe runs its fetches for every drawn sample all the same (about a sixth
+// of a 1080p frame, docs/performance.md).
+#ifndef TRACEVOL_SURFACE_SEARCH
+#define TRACEVOL_SURFACE_SEARCH 1
+#endif
 in vec2 v_ndc;
 layout(location = 0) out vec4 o_color;
 layout(location = 1) out float o_depth;
@@ -304,15 +311,17 @@ vec4 soft_side(vec3 origin, vec3 dir, float t, vec4 tv, vec3 tc) {
 // d is the filtered d at t (the search's). Returns the trace sample tv, fetched once: at the
 // crossing, or at t. (Keeping the search's d of the sample before, to save a fetch here, put
 // bookkeeping in every step of the search's loop and gained nothing measurable:
-// docs/performance.md.)
+// docs/performance.md.) Without TRACEVOL_SURFACE_SEARCH (the fade is a step or wider) it only
+// fetches tv at t.
 bool at_surface(vec3 origin, vec3 dir, float footprint, inout float t, float d, out vec4 tv,
                 inout vec3 tc) {
     // One fetch of the trace sample, after the branches: a CPU driver runs every fetch in a
     // branch for the whole SIMD group, taken or not (docs/performance.md).
-    float level = reach(footprint);
-    float ta = t - u_step;
     bool moved = false;
     float d_drawn = d;
+#if TRACEVOL_SURFACE_SEARCH
+    float level = reach(footprint);
+    float ta = t - u_step;
     if (max(u_fade, footprint) < u_step && d < level) {
         float da = textureLod(u_distance, ray_texture(ta), 0.0).r;
         if (da >= reach(ta * u_pixel_angle)) {
@@ -336,6 +345,7 @@ bool at_surface(vec3 origin, vec3 dir, float footprint, inout float t, float d, 
             moved = true;
         }
     }
+#endif
     tv = textureLod(u_trace, tc, 0.0);
     if (moved) tv.r = d_drawn;
     return moved;

@@ -109,16 +109,22 @@ Raycaster::~Raycaster() {
     if (vao_) gl_.glDeleteVertexArrays(1, &vao_);
 }
 
-namespace {
-
-// Lighting only changes the views that draw the trace volume; carved surfaces are found in
-// trace views.
-bool variant_lit(RenderMode mode, bool lighting) {
-    return lighting && (mode == RenderMode::Trace || mode == RenderMode::Blend);
+ShaderVariant shader_variant(const RaycastView& v, bool carved, const VoxelGrid& grid,
+                             double unit) {
+    ShaderVariant s;
+    s.mode = v.mode;
+    // Lighting only changes the views that draw the trace volume; carved surfaces are found in
+    // trace views.
+    const bool draws_trace = v.mode == RenderMode::Trace || v.mode == RenderMode::Blend;
+    s.lighting = v.lighting && draws_trace;
+    s.carved = carved && v.mode == RenderMode::Trace;
+    // As render() hands u_fade and u_step to the shader, whose search runs only where
+    // max(u_fade, footprint) < u_step.
+    const double u = unit > 0 ? unit : 1;
+    s.sharp =
+        draws_trace && float(v.fade / u) < float(v.step_voxels * min_component(grid.spacing) / u);
+    return s;
 }
-bool variant_carved(RenderMode mode, bool carved) { return carved && mode == RenderMode::Trace; }
-
-}  // namespace
 
 bool appearance_carved(const AppearanceTexture& t) {
     bool opaque = false, clear = false;
@@ -126,32 +132,38 @@ bool appearance_carved(const AppearanceTexture& t) {
     return opaque && clear;
 }
 
-std::string shader_variant_name(RenderMode mode, bool lighting, bool carved) {
+std::string shader_variant_name(const ShaderVariant& v) {
     static constexpr const char* kModes[] = {"trace", "coherence_slice", "coherence_volume",
                                              "blend"};
-    std::string name = kModes[int(mode)];
-    if (variant_lit(mode, lighting)) name += " lit";
-    if (variant_carved(mode, carved)) name += " carved";
+    std::string name = kModes[int(v.mode)];
+    if (v.lighting) name += " lit";
+    if (v.carved) name += " carved";
+    if (v.sharp) name += " sharp";
     return name;
 }
 
-ShaderProgram& Raycaster::program(RenderMode mode, bool lighting, bool carved) {
-    lighting = variant_lit(mode, lighting);
-    carved = variant_carved(mode, carved);
-    std::optional<ShaderProgram>& p =
-        programs_[std::size_t(mode) * 4 + (lighting ? 2 : 0) + (carved ? 1 : 0)];
-    if (!p) {
-        // The variant's defines go right after the #version line, which must come first.
-        const std::string_view source = embedded("raycast.frag");
-        const std::size_t eol = source.find('\n') + 1;
-        std::string text(source.substr(0, eol));
-        text += "#define TRACEVOL_MODE " + std::to_string(int(mode)) + "\n";
-        text += "#define TRACEVOL_LIGHTING " + std::string(lighting ? "1" : "0") + "\n";
-        text += "#define TRACEVOL_CARVED " + std::string(carved ? "1" : "0") + "\n";
-        text += source.substr(eol);
-        p.emplace(gl_, "raycast", embedded("fullscreen.vert"), text);
-    }
-    return *p;
+bool Raycaster::compiled(const ShaderVariant& v) const {
+    return std::any_of(programs_.begin(), programs_.end(),
+                       [&](const auto& p) { return p.first == v; });
+}
+
+ShaderProgram& Raycaster::program(const ShaderVariant& v) {
+    for (auto& [variant, program] : programs_)
+        if (variant == v) return program;
+    // The variant's defines go right after the #version line, which must come first.
+    const std::string_view source = embedded("raycast.frag");
+    const std::size_t eol = source.find('\n') + 1;
+    std::string text(source.substr(0, eol));
+    auto define = [&](const char* name, int value) {
+        text += std::string("#define ") + name + " " + std::to_string(value) + "\n";
+    };
+    define("TRACEVOL_MODE", int(v.mode));
+    define("TRACEVOL_LIGHTING", v.lighting);
+    define("TRACEVOL_CARVED", v.carved);
+    define("TRACEVOL_SURFACE_SEARCH", v.sharp);
+    text += source.substr(eol);
+    ShaderProgram program(gl_, "raycast", embedded("fullscreen.vert"), text);
+    return programs_.emplace_back(v, std::move(program)).second;
 }
 
 void Raycaster::upload(unsigned& texture, int components, const void* data, bool half, bool wrap_r,
@@ -325,7 +337,9 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
         throw Error(ErrorKind::InvalidArgument, "raycaster",
                     "a carved appearance needs the volumes' seam flags (RaycastVolumes::seams)");
     }
-    const ShaderProgram& program = this->program(v.mode, v.lighting, appearance_carved_);
+    ShaderVariant variant = shader_variant(v, appearance_carved_, grid_, unit_);
+    if (surface_search_ && needs_trace) variant.sharp = *surface_search_;
+    const ShaderProgram& program = this->program(variant);
     program.use();
 
     // Everything GL sees is in the frame q = (p - origin_) / unit_ (the identity unless

@@ -6,8 +6,8 @@
 // core/util/stage_control.h.
 #pragma once
 
-#include <array>
 #include <cstdint>
+#include <deque>
 #include <optional>
 #include <string>
 #include <vector>
@@ -76,10 +76,6 @@ std::vector<std::uint8_t> line_seams(const std::uint16_t* trace, const std::uint
 // (arrows), whose surfaces the carved shader variant finds and lights (raycast.frag).
 bool appearance_carved(const AppearanceTexture& texture);
 
-// The shader variant a view draws with, e.g. "trace lit carved", "coherence_slice": what a
-// report names each compile by.
-std::string shader_variant_name(RenderMode mode, bool lighting, bool carved);
-
 struct ClipPlane {
     Vec3 normal{0, 0, 1};
     double offset = 0;  // keeps points with dot(normal, p) + offset >= 0
@@ -110,6 +106,26 @@ struct RaycastView {
     double distance_scale = 0.1;  // B = clamp(d / scale, 0, 1)
 };
 
+// The shader variant a view draws with: one program per set of raycast.frag's defines, code for
+// nothing the view does not use (CPU drivers run both sides of every branch).
+struct ShaderVariant {
+    RenderMode mode = RenderMode::Trace;
+    bool lighting = false;  // trace and blend views
+    bool carved = false;    // trace views of a carved appearance (appearance_carved)
+    // Trace and blend views whose fade is thinner than a ray step: the surface search of hard
+    // edges (at_surface in raycast.frag), which never moves a sample where the fade is wider.
+    bool sharp = false;
+    bool operator==(const ShaderVariant&) const = default;
+};
+
+// The variant that view v draws with over volumes on `grid` set with RaycastVolumes::unit
+// `unit` (0: world units), an appearance that is carved or not: what render() picks, so that a
+// job can compile it before its volumes exist.
+ShaderVariant shader_variant(const RaycastView& v, bool carved, const VoxelGrid& grid, double unit);
+
+// E.g. "trace lit carved", "trace sharp", "coherence_slice": what a report names each compile by.
+std::string shader_variant_name(const ShaderVariant& variant);
+
 class Raycaster {
 public:
     // Makes `context` current on this thread; compiles nothing: render() compiles the program
@@ -119,10 +135,12 @@ public:
     Raycaster(const Raycaster&) = delete;
     Raycaster& operator=(const Raycaster&) = delete;
 
-    // Compiles (once) the program that views of this mode and lighting need, drawing an
-    // appearance that is carved (appearance_carved) or not; throws Error with the compiler's
-    // log. A job that knows its views compiles only their variants, and says how long each took.
-    void compile(RenderMode mode, bool lighting, bool carved) { program(mode, lighting, carved); }
+    // Compiles (once) the program of a variant (shader_variant); throws Error with the
+    // compiler's log. A job that knows its views compiles only their variants, and says how
+    // long each took.
+    void compile(const ShaderVariant& variant) { program(variant); }
+    // Whether that variant's program is compiled already.
+    bool compiled(const ShaderVariant& variant) const;
 
     void set_volumes(const RaycastVolumes& volumes);
     void set_appearance(const AppearanceTexture& texture);
@@ -137,18 +155,23 @@ public:
     // fixes n rows; -1 draws the frame at once. For the test that bands change nothing.
     void set_band_rows(int rows) { band_rows_ = rows; }
     static constexpr double kBandSeconds = 0.1;
+    // Draws trace and blend views with the surface search in (true) or out (false) whatever
+    // shader_variant says; nullopt (the default) follows it. For the test that leaving it out
+    // where the fade is a step or wider changes no byte.
+    void set_surface_search(std::optional<bool> in) { surface_search_ = in; }
 
 private:
-    ShaderProgram& program(RenderMode mode, bool lighting, bool carved);
+    ShaderProgram& program(const ShaderVariant& variant);
     void upload(unsigned& texture, int components, const void* data, bool half, bool wrap_r,
                 const Dims& dims, bool rgba8 = false);
     // set_appearance's work; `levels` null: made here from t (after t's size is checked).
-    void upload_appearance(const AppearanceTexture& t, const std::vector<AppearanceTexture>* levels);
+    void upload_appearance(const AppearanceTexture& t,
+                           const std::vector<AppearanceTexture>* levels);
 
     GlContext& context_;
     const GlFunctions& gl_;
-    // One program per mode, lighting and carving, compiled on first use (shaders/raycast.frag).
-    std::array<std::optional<ShaderProgram>, 16> programs_;
+    // One program per variant, compiled on first use (shaders/raycast.frag).
+    std::deque<std::pair<ShaderVariant, ShaderProgram>> programs_;  // stable references
     unsigned vao_ = 0;
     unsigned trace_tex_ = 0, normals_tex_ = 0, coherence_tex_ = 0, appearance_tex_ = 0;
     unsigned distance_tex_ = 0;  // the trace volume's d alone, widened to R32F: +4 bytes/voxel
@@ -160,10 +183,11 @@ private:
     // whose surfaces the carved shader variant finds and lights (raycast.frag).
     bool appearance_carved_ = false;
     bool has_seams_ = false;  // set_volumes uploaded line_seams
-    unsigned skip_tex_ = 0;  // EmptySpaceVolume::radius (R32F)
+    unsigned skip_tex_ = 0;   // EmptySpaceVolume::radius (R32F)
     VoxelGrid skip_grid_;
     float band_ = 0;
     int band_rows_ = 0;
+    std::optional<bool> surface_search_;
     std::optional<Framebuffer> target_;  // float colour + first-hit depth, resized on demand
     VoxelGrid grid_;
     double unit_ = 1;  // the frame GL works in: q = (p - origin_) / unit_

@@ -566,6 +566,54 @@ double alpha_at(const Image& img, int x, int y) {
     return img.rgba[4 * (std::size_t(y) * img.width + x) + 3];
 }
 
+TEST(Raycaster, TheSurfaceSearchIsCompiledInOnlyWhereTheFadeIsThinnerThanAStep) {
+    const VoxelGrid grid = VoxelGrid::spanning({{0, 0, 0}, {1, 1, 1}}, {101, 101, 101});
+    RaycastView v;  // step 0.5 voxel: 0.005
+    v.fade = 0.004;
+    EXPECT_TRUE(shader_variant(v, false, grid, 0).sharp);
+    EXPECT_EQ(shader_variant_name(shader_variant(v, false, grid, 0)), "trace sharp");
+    v.fade = 0.005;
+    EXPECT_FALSE(shader_variant(v, false, grid, 0).sharp);
+    v.fade = 0;
+    v.step_voxels = 0.25;
+    EXPECT_TRUE(shader_variant(v, false, grid, 0.01).sharp);  // the same in any unit
+    v.lighting = true;
+    v.mode = RenderMode::Blend;
+    EXPECT_EQ(shader_variant_name(shader_variant(v, true, grid, 0)), "blend lit sharp");
+    v.mode = RenderMode::CoherenceVolume;  // draws no tube: no search, no lighting
+    EXPECT_EQ(shader_variant_name(shader_variant(v, true, grid, 0)), "coherence_volume");
+}
+
+TEST(Raycaster, LeavingOutTheSurfaceSearchWhereTheFadeIsAStepOrWiderChangesNoByte) {
+    // The scene's fade (0.012) is wider than its step (0.0106): render() leaves the search out;
+    // drawn with it in, every byte is the same, lit or not, blended, and carved.
+    Raycaster& r = *scene().raycaster;
+    ASSERT_FALSE(shader_variant(base_view(), false, scene().grid, 0).sharp);
+    auto expect_same = [](Raycaster& raycaster, const RaycastView& v, const std::string& what) {
+        raycaster.set_surface_search(true);
+        const Image with = raycaster.render(v);
+        raycaster.set_surface_search(std::nullopt);
+        const Image without = raycaster.render(v);
+        EXPECT_EQ(with.rgba, without.rgba) << what;
+        EXPECT_EQ(with.depth, without.depth) << what;
+        EXPECT_GT(*std::max_element(without.rgba.begin(), without.rgba.end()), 0.0f) << what;
+    };
+    for (RenderMode mode : {RenderMode::Trace, RenderMode::Blend}) {
+        for (bool lit : {false, true}) {
+            RaycastView v = base_view();
+            v.mode = mode;
+            v.lighting = lit;
+            expect_same(r, v, "mode " + std::to_string(int(mode)) + (lit ? " lit" : ""));
+        }
+    }
+    StraightTube tube;
+    tube.raycaster.set_appearance(make_appearance(Appearance::Arrows));
+    RaycastView v = tube.view(1.2, 40);
+    v.fade = 0.8 * StraightTube::kRadius;  // its step is 0.5 / 47
+    v.lighting = false;
+    expect_same(tube.raycaster, v, "arrows");
+}
+
 TEST(Raycaster, ArrowsPointDownstream) {
     // Paper Fig. 4a: seen from the side, each arrow's width shrinks downstream (+x, to the
     // right) over its head, then jumps back up at the next one's base. Per column, the width is
@@ -704,7 +752,9 @@ TEST(Raycaster, FadeZeroIsASharpEdgeAntiAliasedAtThePixelScale) {
 // Pixels darker by more than `by` than each of their four neighbours, all of them opaque: on
 // strips (soft stripes many pixels wide here) a lone dark pixel is a defect, not the texture.
 int isolated_dark_pixels(const Image& img, float by) {
-    auto at = [&](int x, int y, int c) { return img.rgba[4 * (std::size_t(y) * img.width + x) + c]; };
+    auto at = [&](int x, int y, int c) {
+        return img.rgba[4 * (std::size_t(y) * img.width + x) + c];
+    };
     int n = 0;
     for (int y = 1; y + 1 < img.height; ++y) {
         for (int x = 1; x + 1 < img.width; ++x) {

@@ -6,8 +6,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
-#include <sstream>
 #include <iostream>
+#include <sstream>
 #include <utility>
 #include <vector>
 
@@ -74,8 +74,8 @@ std::vector<std::pair<int, int>> parse_sizes(const std::string& text) {
     std::string item;
     while (std::getline(in, item, ',')) {
         int w = 0, h = 0, used = 0;
-        if (std::sscanf(item.c_str(), "%dx%d%n", &w, &h, &used) != 2 ||
-            used != int(item.size()) || w < 16 || h < 16 || w > 16384 || h > 16384)
+        if (std::sscanf(item.c_str(), "%dx%d%n", &w, &h, &used) != 2 || used != int(item.size()) ||
+            w < 16 || h < 16 || w > 16384 || h > 16384)
             throw Error(ErrorKind::InvalidArgument, "--hd-sizes",
                         "'" + text + "' is not a list of WxH in [16, 16384], e.g. 1920x1080");
         sizes.emplace_back(w, h);
@@ -83,26 +83,45 @@ std::vector<std::pair<int, int>> parse_sizes(const std::string& text) {
     return sizes;
 }
 
-// The HD table: frames of 17 tornado lines (fixed seeds) at thickness 0.006, lit and unlit.
+// "0.003,0" (--hd-fades): fades in [0, 0.006], the table's thickness.
+std::vector<double> parse_fades(const std::string& text) {
+    std::vector<double> fades;
+    std::stringstream in(text);
+    std::string item;
+    while (std::getline(in, item, ',')) {
+        char* end = nullptr;
+        const double f = std::strtod(item.c_str(), &end);
+        if (item.empty() || *end != 0 || !(f >= 0 && f <= 0.006))
+            throw Error(ErrorKind::InvalidArgument, "--hd-fades",
+                        "'" + text + "' is not a list of fades in [0, 0.006], e.g. 0.003,0");
+        fades.push_back(f);
+    }
+    return fades;
+}
+
+// The HD table: frames of 17 tornado lines (fixed seeds) at thickness 0.006, lit and unlit, at
+// each fade (0.003: a ramp wider than a step; 0, the spec's default: hard edges, which draw with
+// the surface search, raycast.frag).
 void bench_hd(const std::vector<int>& grids, const std::vector<std::pair<int, int>>& sizes,
-              int frames, int threads, const std::string& backend, std::string* csv) {
+              const std::vector<double>& fades, int frames, int threads, const std::string& backend,
+              std::string* csv) {
     const auto analytic = make_analytic_field("tornado", {});
     const VectorField field = analytic->sample_grid({64, 64, 64});
     const int line_count = 17;
-    const auto lines = trace_streamlines(field, random_seeds(field.bounds(), line_count, 7), {},
-                                         threads);
-    const double thickness = 0.006, fade = 0.003;
+    const auto lines =
+        trace_streamlines(field, random_seeds(field.bounds(), line_count, 7), {}, threads);
+    const double thickness = 0.006;
     const std::uint64_t available = available_memory();
     std::printf(
-        "\nHD frames: tornado, %d lines from fixed seeds traced on 64^3, thickness %.3f, fade "
-        "%.3f, strips texture, step 0.5 voxel; mean of %d frame(s) after one warm-up. "
+        "\nHD frames: tornado, %d lines from fixed seeds traced on 64^3, thickness %.3f, "
+        "strips texture, step 0.5 voxel; mean of %d frame(s) after one warm-up. "
         "Mpx*samples/s: pixels x (grid size / 0.5 voxel step, the samples of a ray through the "
         "box's depth without skipping) per second.\nmemory per volume: CPU %.1f B/voxel held "
         "(+%.0f staged during upload), GL %.1f B/voxel; MemAvailable %.1f GiB\n",
-        line_count, thickness, fade, frames, kHdCpuBytesPerVoxel, kHdStagingBytesPerVoxel,
+        line_count, thickness, frames, kHdCpuBytesPerVoxel, kHdStagingBytesPerVoxel,
         kHdGlBytesPerVoxel, available / 1073741824.0);
-    std::printf("%-8s %7s %11s %9s %10s %10s %10s %12s %10s %10s\n", "backend", "grid", "frame",
-                "lighting", "ms", "cpu ms", "Mpx/s", "Mpx*smp/s", "CPU GiB", "GL GiB");
+    std::printf("%-8s %7s %11s %9s %6s %10s %10s %10s %12s %10s %10s\n", "backend", "grid", "frame",
+                "lighting", "fade", "ms", "cpu ms", "Mpx/s", "Mpx*smp/s", "CPU GiB", "GL GiB");
     GlContextOptions go;
     go.backend = backend == "all" ? "" : backend;
     std::unique_ptr<GlContext> context = create_gl_context(go);
@@ -113,10 +132,11 @@ void bench_hd(const std::vector<int>& grids, const std::vector<std::pair<int, in
         const double cpu = voxels * (kHdCpuBytesPerVoxel + kHdStagingBytesPerVoxel);
         const double gl = voxels * kHdGlBytesPerVoxel;
         if (available > 0 && cpu + gl > 0.85 * double(available)) {
-            std::printf("%-8s %5d^3  skipped: needs %.1f GiB (CPU %.1f + GL %.1f), %.1f GiB "
-                        "available\n",
-                        context->backend().c_str(), n, (cpu + gl) / 1073741824.0,
-                        cpu / 1073741824.0, gl / 1073741824.0, available / 1073741824.0);
+            std::printf(
+                "%-8s %5d^3  skipped: needs %.1f GiB (CPU %.1f + GL %.1f), %.1f GiB "
+                "available\n",
+                context->backend().c_str(), n, (cpu + gl) / 1073741824.0, cpu / 1073741824.0,
+                gl / 1073741824.0, available / 1073741824.0);
             continue;
         }
         const VoxelGrid grid = VoxelGrid::spanning(field.bounds(), {n, n, n});
@@ -147,8 +167,9 @@ void bench_hd(const std::vector<int>& grids, const std::vector<std::pair<int, in
             view.height = h;
             view.camera = default_camera(grid.bounds());
             view.thickness = thickness;
-            view.fade = fade;
-            for (int lit = 0; lit < 2; ++lit) {
+            for (int run = 0; run < 2 * int(fades.size()); ++run) {
+                const int lit = run % 2;
+                view.fade = fades[run / 2];
                 view.lighting = lit == 1;
                 raycaster.render(view);  // warm-up: shader variant, texture residency
                 const auto t0 = std::chrono::steady_clock::now();
@@ -157,15 +178,15 @@ void bench_hd(const std::vector<int>& grids, const std::vector<std::pair<int, in
                 const double s = since(t0) / frames, cpu_s = (cpu_seconds() - c0) / frames;
                 const double mpx = double(w) * h / 1e6;
                 const double samples = n / view.step_voxels;
-                std::printf("%-8s %5d^3 %5dx%-5d %9s %10.0f %10.0f %10.2f %12.0f %10.2f %10.2f\n",
-                            context->backend().c_str(), n, w, h, lit ? "lit" : "unlit", 1e3 * s,
-                            1e3 * cpu_s, mpx / s, mpx * samples / s, cpu / 1073741824.0,
-                            gl / 1073741824.0);
+                std::printf(
+                    "%-8s %5d^3 %5dx%-5d %9s %6.4g %10.0f %10.0f %10.2f %12.0f %10.2f %10.2f\n",
+                    context->backend().c_str(), n, w, h, lit ? "lit" : "unlit", view.fade, 1e3 * s,
+                    1e3 * cpu_s, mpx / s, mpx * samples / s, cpu / 1073741824.0, gl / 1073741824.0);
                 std::fflush(stdout);
                 char row[256];
-                std::snprintf(row, sizeof row, "hd,%s,\"%s\",%d,%d,%d,%.2f,%dx%d,%.2f\n",
+                std::snprintf(row, sizeof row, "hd,%s,\"%s\",%d,%d,%d,%g,%.2f,%dx%d,%.2f\n",
                               context->backend().c_str(), context->info().renderer.c_str(), n,
-                              line_count, lit, 1e3 * s, w, h, 1e3 * cpu_s);
+                              line_count, lit, view.fade, 1e3 * s, w, h, 1e3 * cpu_s);
                 *csv += row;
             }
         }
@@ -188,6 +209,9 @@ int bench_render(const std::vector<std::string>& argv) {
          "volume's memory"},
         {"hd-grids", true, false, "N,N  the HD table's grids (default 256,512)"},
         {"hd-sizes", true, false, "WxH,WxH  the HD table's frames (default 1920x1080,3840x2160)"},
+        {"hd-fades", true, false,
+         "F,F  the HD table's fades in world units (default 0.003,0: wider than a step of 256^3, "
+         "and hard edges, the spec's default)"},
         {"help", false, false, "show this help"},
     };
     const Args args(argv, specs);
@@ -204,12 +228,13 @@ int bench_render(const std::vector<std::string>& argv) {
     if (args.flag("hd")) {
         const std::vector<int> grids = parse_grids(args.str_or("hd-grids", "256,512"));
         const auto sizes = parse_sizes(args.str_or("hd-sizes", "1920x1080,3840x2160"));
-        std::string out = "table,backend,renderer,grid,lines,lighting,ms,frame,cpu_ms\n";
+        const std::vector<double> fades = parse_fades(args.str_or("hd-fades", "0.003,0"));
+        std::string out = "table,backend,renderer,grid,lines,lighting,fade,ms,frame,cpu_ms\n";
         std::printf("tracevol bench render --hd\nmachine: %s\nthreads: %d (volume builds)\n",
                     machine_description().c_str(), resolve_threads(threads));
         const char* lp = std::getenv("LP_NUM_THREADS");
         std::printf("llvmpipe threads: %s\n", lp ? lp : "LP_NUM_THREADS unset (one per core)");
-        bench_hd(grids, sizes, frames, threads, backend_arg, &out);
+        bench_hd(grids, sizes, fades, frames, threads, backend_arg, &out);
         write_file_atomically(csv, [&](std::ostream& o) { o << out; });
         std::printf("\nCSV written to %s\n", csv.c_str());
         return 0;

@@ -591,9 +591,28 @@ struct FramesSetup {
     FramesSetupReport report;
 };
 
+// What the views' shader variants (shader_variant) depend on beyond the spec as given, known
+// once the field's box is: the views with their lengths in world units, the grid the
+// raycaster draws on and the unit it works in.
+struct VariantInputs {
+    std::vector<RaycastView> views;
+    VoxelGrid grid;
+    double unit = 0;
+};
+
+VariantInputs variant_inputs(const RenderSpec& spec, const Box& box) {
+    VariantInputs in;
+    for (const ViewSpec& vs : spec.views) in.views.push_back(vs.view);
+    in.grid = trace_grid_and_band(spec, box).first;
+    in.unit = min_component(in.grid.spacing);  // as the frames stage's RaycastVolumes::unit
+    return in;
+}
+
 // With `start_image_io`, the image module's load starts once the context exists (see
-// run_pipeline).
+// run_pipeline). `inputs` is called once the context and appearances are made (it may wait for
+// the field stage).
 FramesSetup set_up_frames(const std::vector<ViewSpec>& views, const PipelineOptions& options,
+                          const std::function<VariantInputs()>& inputs,
                           bool start_image_io = false) {
     FramesSetup s;
     auto t0 = Clock::now();
@@ -635,25 +654,31 @@ FramesSetup set_up_frames(const std::vector<ViewSpec>& views, const PipelineOpti
     s.report.shader_cache_files = cache.files;
     s.raycaster = std::make_unique<Raycaster>(*s.context);
     // Only the variants the views draw with, each once.
-    for (std::size_t vi = 0; vi < views.size(); ++vi) {
-        const RaycastView& v = views[vi].view;
+    const VariantInputs in = inputs();
+    for (std::size_t vi = 0; vi < views.size() && vi < in.views.size(); ++vi) {
         const bool carved = appearance_carved(s.appearances[vi]->texture);
-        const std::string name = shader_variant_name(v.mode, v.lighting, carved);
+        const ShaderVariant variant = shader_variant(in.views[vi], carved, in.grid, in.unit);
+        const std::string name = shader_variant_name(variant);
         if (std::any_of(s.report.compile_seconds.begin(), s.report.compile_seconds.end(),
                         [&](const auto& c) { return c.first == name; }))
             continue;
         t0 = Clock::now();
-        s.raycaster->compile(v.mode, v.lighting, carved);
+        s.raycaster->compile(variant);
         s.report.compile_seconds.emplace_back(name, seconds_since(t0));
     }
     return s;
 }
 
-// set_up_frames on its own thread, the context released there for the frames stage to take.
+// set_up_frames on its own thread, the context released there for the frames stage to take;
+// it compiles once `inputs` is ready (a broken promise ends it with the error, never read).
 std::future<FramesSetup> set_up_frames_async(std::vector<ViewSpec> views,
-                                             const PipelineOptions& options, bool start_image_io) {
-    return std::async(std::launch::async, [views = std::move(views), &options, start_image_io] {
-        FramesSetup s = set_up_frames(views, options, start_image_io);
+                                             const PipelineOptions& options,
+                                             std::shared_future<VariantInputs> inputs,
+                                             bool start_image_io) {
+    return std::async(std::launch::async, [views = std::move(views), &options,
+                                           inputs = std::move(inputs), start_image_io] {
+        FramesSetup s = set_up_frames(
+            views, options, [&] { return inputs.get(); }, start_image_io);
         s.context->release_current();
         s.report.context_on_thread = true;
         return s;
@@ -1397,7 +1422,8 @@ void stage_frames(PipelineRun& r) {
             r.setup = r.frames_setup.get();  // rethrows what failed there (an appearance file)
             r.setup->report.waited_seconds = seconds_since(t0);
         } else if (first_call) {
-            r.setup = set_up_frames(spec.views, options);
+            r.setup = set_up_frames(spec.views, options,
+                                    [&] { return variant_inputs(spec, r.field.bounds()); });
         }
         FramesSetup& setup = *r.setup;
         // The parts are the first frame's: later times' staging and uploads are not counted.
@@ -1496,6 +1522,8 @@ void stage_frames(PipelineRun& r) {
         // Each view's appearance texture and its mip levels were made (or read) in
         // set_up_frames, on its thread; they are uploaded again only when the view changes.
         std::size_t bound = appearances.size();
+        std::vector<bool> carved;
+        for (const auto& a : appearances) carved.push_back(appearance_carved(a->texture));
         for (int f = r.frame_lo; f <= r.frame_hi; ++f) {
             const std::vector<std::string> names = frame_files(spec, f);
             std::size_t next_name = 0;
@@ -1519,6 +1547,15 @@ void stage_frames(PipelineRun& r) {
                 if (spec.animation.orbit_deg_per_frame != 0)
                     v.camera = orbit(v.camera, f * spec.animation.orbit_deg_per_frame,
                                      spec.animation.orbit_axis);
+                // Compiled ahead from the same views, grid and unit (set_up_frames); a
+                // variant that was not is compiled here and named in the report all the same.
+                const ShaderVariant variant = shader_variant(v, carved[vi], rv.grid, rv.unit);
+                if (!raycaster.compiled(variant)) {
+                    t0 = Clock::now();
+                    raycaster.compile(variant);
+                    parts.compile_seconds.emplace_back(shader_variant_name(variant),
+                                                       seconds_since(t0));
+                }
                 t0 = Clock::now();
                 const Image image = raycaster.render(v, r.control);
                 if (parts.first_frame_seconds < 0) parts.first_frame_seconds = seconds_since(t0);
@@ -2170,14 +2207,20 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
             start_image_io_load();
     }
     if (encodes) video_module_path();  // a missing video module fails the job now, too
+    // The shader variants wait for the field's box (shader_variant): promised once the field
+    // stage resolved it. Declared after r, so that a job that fails before breaks the promise
+    // before r's frames setup thread is waited for.
+    std::promise<VariantInputs> variants;
     if (setup_on_thread)
-        r.frames_setup = set_up_frames_async(input.views, options, true);
+        r.frames_setup =
+            set_up_frames_async(input.views, options, variants.get_future().share(), true);
     r.out = fs::path(options.out_dir);
     remove_stale_temporaries(r.out);
     r.use_cache = !options.cache_dir.empty();
     if (r.use_cache) fs::create_directories(options.cache_dir);
 
     stage_field(r);
+    if (setup_on_thread) variants.set_value(variant_inputs(r.spec, r.field.bounds()));
     if (r.spec.animation.animates_time()) {
         // Per frame time; the default camera frames the box, the same at every time.
         run_time_animation(r);

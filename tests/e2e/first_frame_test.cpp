@@ -19,12 +19,15 @@ using tracevol::e2e::Result;
 using tracevol::e2e::slurp;
 using tracevol::e2e::work_dir;
 
-// A lit trace view and an unlit one: two variants, neither the unlit trace one twice.
-std::string two_view_spec(const fs::path& dir) {
-    const fs::path p = dir / "two_views.json";
+// Lit trace views with hard edges (the default: with the surface search) and with a fade wider
+// than a ray step of the 128^3 trace volume (0.5 / 127), a coherence slice: three variants.
+std::string views_spec(const fs::path& dir) {
+    const fs::path p = dir / "views.json";
     std::ofstream(p) << R"({"version": 1, "field": "builtin:tornado:16",
         "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5]]},
         "views": [{"name": "lit", "mode": "trace", "lighting": true},
+                  {"name": "soft", "mode": "trace", "lighting": true, "thickness": 0.012,
+                   "fade": 0.006},
                   {"name": "slice", "mode": "coherence_slice"}],
         "output": {"width": 24, "height": 16, "png": true}})";
     return p.string();
@@ -60,14 +63,16 @@ protected:
 
 TEST_F(FirstFrame, TheReportNamesEachPartAndOnlyTheViewsVariants) {
     const fs::path dir = work_dir();
-    const nlohmann::json p = render_parts(two_view_spec(dir), dir / "out", dir / "cache");
+    const nlohmann::json p = render_parts(views_spec(dir), dir / "out", dir / "cache");
     ASSERT_TRUE(p.is_object()) << p.dump();
     EXPECT_TRUE(p["context_on_thread"].get<bool>());
     EXPECT_GT(p["context_seconds"].get<double>(), 0.0);
     EXPECT_GE(p["waited_seconds"].get<double>(), 0.0);
-    ASSERT_EQ(p["compile"].size(), 2u) << p.dump(2);
-    EXPECT_EQ(p["compile"][0]["variant"], "trace lit");
-    EXPECT_EQ(p["compile"][1]["variant"], "coherence_slice");
+    // Each compiled ahead (none again in the frames stage, which would add an entry).
+    ASSERT_EQ(p["compile"].size(), 3u) << p.dump(2);
+    EXPECT_EQ(p["compile"][0]["variant"], "trace lit sharp");
+    EXPECT_EQ(p["compile"][1]["variant"], "trace lit");
+    EXPECT_EQ(p["compile"][2]["variant"], "coherence_slice");
     for (const auto& c : p["compile"]) EXPECT_GT(c["seconds"].get<double>(), 0.0);
     EXPECT_GT(p["upload_seconds"].get<double>(), 0.0);
     EXPECT_GT(p["first_frame_seconds"].get<double>(), 0.0);
@@ -77,7 +82,7 @@ TEST_F(FirstFrame, TheReportNamesEachPartAndOnlyTheViewsVariants) {
 
 TEST_F(FirstFrame, ASecondRenderFindsTheShaderCacheWarmAndTheSameFrames) {
     const fs::path dir = work_dir();
-    const std::string spec = two_view_spec(dir);
+    const std::string spec = views_spec(dir);
     const fs::path cache = dir / "cache";
     const nlohmann::json cold = render_parts(spec, dir / "a", cache);
     EXPECT_EQ(cold["shader_cache"]["folder"], "tracevol") << cold.dump(2);
@@ -92,14 +97,15 @@ TEST_F(FirstFrame, ASecondRenderFindsTheShaderCacheWarmAndTheSameFrames) {
     EXPECT_TRUE(warm["shader_cache"]["warm"].get<bool>()) << warm.dump(2);
     EXPECT_GT(warm["shader_cache"]["files_before"].get<int>(), 0);
     // Neither the cache nor the context's thread changes a byte.
-    for (const char* f : {"frames/frame_0000_lit.png", "frames/frame_0000_slice.png"})
+    for (const char* f :
+         {"frames/frame_0000_lit.png", "frames/frame_0000_soft.png", "frames/frame_0000_slice.png"})
         EXPECT_EQ(slurp(dir / "a" / f), slurp(dir / "b" / f)) << f;
 }
 
 TEST_F(FirstFrame, AFolderTheUserNamesIsKept) {
     const fs::path dir = work_dir();
     ::setenv("MESA_SHADER_CACHE_DIR", (dir / "mine").c_str(), 1);
-    const nlohmann::json p = render_parts(two_view_spec(dir), dir / "out", dir / "cache");
+    const nlohmann::json p = render_parts(views_spec(dir), dir / "out", dir / "cache");
     EXPECT_EQ(p["shader_cache"]["folder"], "user") << p.dump(2);
     EXPECT_FALSE(fs::exists(dir / "cache" / "mesa-shaders"));
     EXPECT_TRUE(fs::exists(dir / "mine"));

@@ -233,7 +233,7 @@ TEST(Video, ATimeAnimationsVideoHasEveryFrameTimeAndTheFirstFramesParts) {
             EXPECT_EQ(s["parts"]["context_on_thread"], true);
             EXPECT_GE(s["parts"]["first_frame_seconds"].get<double>(), 0.0);
             ASSERT_EQ(s["parts"]["compile"].size(), 1u) << s.dump(2);
-            EXPECT_EQ(s["parts"]["compile"][0]["variant"], "trace lit");
+            EXPECT_EQ(s["parts"]["compile"][0]["variant"], "trace lit sharp");
         } else {
             EXPECT_FALSE(s.contains("parts")) << s.dump(2);
         }
