@@ -4,8 +4,8 @@
 import json
 import sys
 
-from paraview.simple import (AddLight, ColorBy, GetActiveViewOrCreate, LegacyVTKReader,
-                             SaveScreenshot, Show, Tube)
+from paraview.simple import AddLight, ColorBy, LegacyVTKReader, SaveScreenshot, Show, Tube
+from tracevol_view import tracevol_view
 
 lines_vtk, camera_json, out_png = sys.argv[1:4]
 view_spec = json.load(open(camera_json))
@@ -17,19 +17,8 @@ tubes.Radius = view_spec["thickness"]
 tubes.NumberofSides = 16
 tubes.Capping = 1
 
-view = GetActiveViewOrCreate("RenderView")
+view = tracevol_view(view_spec)
 width, height = view_spec["size"]
-view.ViewSize = [width, height]
-view.OrientationAxesVisibility = 0
-view.Background = view_spec["background"][:3]
-try:  # ParaView 5.10+: the background is the palette's unless told otherwise
-    view.UseColorPaletteForBackground = 0
-except AttributeError:
-    pass
-view.CameraPosition = camera["eye"]
-view.CameraFocalPoint = camera["target"]
-view.CameraViewUp = camera["up"]
-view.CameraViewAngle = camera["fov_deg"]  # vertical, as tracevol's
 
 # One directional light from tracevol's light_dir (towards the light), no light kit.
 view.UseLight = 0
