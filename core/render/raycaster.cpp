@@ -166,20 +166,26 @@ ShaderProgram& Raycaster::program(const ShaderVariant& v) {
     return programs_.emplace_back(v, std::move(program)).second;
 }
 
-void Raycaster::upload(unsigned& texture, int components, const void* data, bool half, bool wrap_r,
-                       const Dims& dims, bool rgba8) {
-    static constexpr GLenum kFormats[] = {GL_RED, GL_RG, GL_RGB, GL_RGBA};
-    static constexpr GLenum kHalf[] = {GL_R16F, GL_RG16F, GL_RGB16F, GL_RGBA16F};
-    static constexpr GLenum kFloat[] = {GL_R32F, GL_RG32F, GL_RGB32F, GL_RGBA32F};
+void Raycaster::upload(unsigned& texture, Texels format, const void* data, const Dims& dims,
+                       bool linear, bool wrap_r) {
+    struct Gl {
+        GLenum internal, format, type;
+    };
+    static constexpr Gl kGl[] = {{GL_R8, GL_RED, GL_UNSIGNED_BYTE},
+                                 {GL_R16F, GL_RED, GL_HALF_FLOAT},
+                                 {GL_RGBA16F, GL_RGBA, GL_HALF_FLOAT},
+                                 {GL_R32F, GL_RED, GL_FLOAT},
+                                 {GL_RG32F, GL_RG, GL_FLOAT},
+                                 {GL_RGB32F, GL_RGB, GL_FLOAT},
+                                 {GL_RGBA8, GL_RGBA, GL_UNSIGNED_BYTE}};
+    const Gl& g = kGl[int(format)];
     if (!texture) gl_.glGenTextures(1, &texture);
     gl_.glBindTexture(GL_TEXTURE_3D, texture);
     gl_.glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    const GLenum internal = rgba8 ? GL_RGBA8 : (half ? kHalf : kFloat)[components - 1];
-    const GLenum type = rgba8 ? GL_UNSIGNED_BYTE : (half ? GL_HALF_FLOAT : GL_FLOAT);
-    gl_.glTexImage3D(GL_TEXTURE_3D, 0, GLint(internal), dims.x, dims.y, dims.z, 0,
-                     kFormats[components - 1], type, data);
-    gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-    gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    gl_.glTexImage3D(GL_TEXTURE_3D, 0, GLint(g.internal), dims.x, dims.y, dims.z, 0, g.format,
+                     g.type, data);
+    for (GLenum f : {GL_TEXTURE_MIN_FILTER, GL_TEXTURE_MAG_FILTER})
+        gl_.glTexParameteri(GL_TEXTURE_3D, f, linear ? GL_LINEAR : GL_NEAREST);
     gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
     gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
     gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_WRAP_R, wrap_r ? GL_REPEAT : GL_CLAMP_TO_EDGE);
@@ -199,31 +205,21 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
     has_normals_ = v.normals != nullptr;
     has_coherence_ = v.coherence != nullptr;
     if (has_trace_) {
-        upload(trace_tex_, 4, v.trace, true, false, grid_.dims);
+        upload(trace_tex_, Texels::RGBA16F, v.trace, grid_.dims);
         // d alone, the same binary16 values widened to float (exactly): what the ray's search
         // for the next sample that may draw fetches. One float channel filters about a third
         // faster than four binary16 ones on llvmpipe, and than one binary16 channel.
         std::vector<float> d(grid_.count());
         for (std::size_t i = 0; i < d.size(); ++i) d[i] = half_to_float(v.trace[4 * i]);
-        upload(distance_tex_, 1, d.data(), false, false, grid_.dims);
+        upload(distance_tex_, Texels::R32F, d.data(), grid_.dims);
         // In the frame GL works in (below), as binary16: the rate only chooses a mip level.
         const Vec3 spacing = v.unit > 0 ? v.grid.spacing / v.unit : v.grid.spacing;
         const std::vector<std::uint16_t> rate = l_rate(v.trace, grid_.dims, spacing, v.threads);
-        upload(l_rate_tex_, 1, rate.data(), true, false, grid_.dims);
+        upload(l_rate_tex_, Texels::R16F, rate.data(), grid_.dims);
         if (has_seams_) {
             const std::vector<std::uint8_t> seam =
                 line_seams(v.trace, rate.data(), grid_.dims, spacing, v.threads);
-            if (!seam_tex_) gl_.glGenTextures(1, &seam_tex_);
-            gl_.glBindTexture(GL_TEXTURE_3D, seam_tex_);
-            gl_.glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-            gl_.glTexImage3D(GL_TEXTURE_3D, 0, GL_R8, grid_.dims.x, grid_.dims.y, grid_.dims.z, 0,
-                             GL_RED, GL_UNSIGNED_BYTE, seam.data());
-            for (GLenum f : {GL_TEXTURE_MIN_FILTER, GL_TEXTURE_MAG_FILTER})
-                gl_.glTexParameteri(GL_TEXTURE_3D, f, GL_NEAREST);
-            for (GLenum w : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R})
-                gl_.glTexParameteri(GL_TEXTURE_3D, w, GL_CLAMP_TO_EDGE);
-            gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAX_LEVEL, 0);
-            check_gl_error(gl_, "seam texture upload");
+            upload(seam_tex_, Texels::R8, seam.data(), grid_.dims, /*linear=*/false);
         }
     }
     skip_grid_ = {};
@@ -241,14 +237,12 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
         if (v.unit > 0) {
             std::vector<float> r(e.radius);
             for (float& x : r) x *= to_frame;
-            upload(skip_tex_, 1, r.data(), false, false, e.grid.dims);
+            upload(skip_tex_, Texels::R32F, r.data(), e.grid.dims, /*linear=*/false);
         } else {
-            upload(skip_tex_, 1, e.radius.data(), false, false, e.grid.dims);
+            upload(skip_tex_, Texels::R32F, e.radius.data(), e.grid.dims, /*linear=*/false);
         }
-        gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-        gl_.glTexParameteri(GL_TEXTURE_3D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
     }
-    if (has_normals_) upload(normals_tex_, 3, v.normals, false, false, grid_.dims);
+    if (has_normals_) upload(normals_tex_, Texels::RGB32F, v.normals, grid_.dims);
     if (has_coherence_) {
         // c and d interleaved for one RG texture.
         std::vector<float> cd(2 * grid_.count());
@@ -258,7 +252,7 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
                                                                : v.coherence_distance[i])
                                                  : 0.0f;
         }
-        upload(coherence_tex_, 2, cd.data(), false, false, grid_.dims);
+        upload(coherence_tex_, Texels::RG32F, cd.data(), grid_.dims);
     }
 }
 
@@ -275,7 +269,7 @@ void Raycaster::upload_appearance(const AppearanceTexture& t,
         throw Error(ErrorKind::InvalidArgument, "appearance",
                     "texture size does not match its dims");
     }
-    upload(appearance_tex_, 4, t.rgba.data(), false, true, t.dims, /*rgba8=*/true);
+    upload(appearance_tex_, Texels::RGBA8, t.rgba.data(), t.dims, /*linear=*/true, /*wrap_r=*/true);
     // The mip levels, made by appearance_mip_levels (not by glGenerateMipmap) so that every
     // driver samples the same texels; trilinear between them.
     std::vector<AppearanceTexture> own;

@@ -162,8 +162,11 @@ public:
 
 private:
     ShaderProgram& program(const ShaderVariant& variant);
-    void upload(unsigned& texture, int components, const void* data, bool half, bool wrap_r,
-                const Dims& dims, bool rgba8 = false);
+    // The texel formats the volumes and the appearance go to GL in.
+    enum class Texels { R8, R16F, RGBA16F, R32F, RG32F, RGB32F, RGBA8 };
+    // One level of a 3D texture, filtered linearly (or nearest), clamped (or repeated along r).
+    void upload(unsigned& texture, Texels format, const void* data, const Dims& dims,
+                bool linear = true, bool wrap_r = false);
     // set_appearance's work; `levels` null: made here from t (after t's size is checked).
     void upload_appearance(const AppearanceTexture& t,
                            const std::vector<AppearanceTexture>* levels);
