@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <utility>
 #include <vector>
@@ -52,51 +53,55 @@ std::uint64_t available_memory() {
 constexpr double kHdCpuBytesPerVoxel = 20 + 8 + 12 + 0.5, kHdStagingBytesPerVoxel = 4 + 2;
 constexpr double kHdGlBytesPerVoxel = 8 + 4 + 2 + 12 + 0.5;
 
-std::vector<int> parse_grids(const std::string& text) {
-    std::vector<int> grids;
+// The items of a comma-separated option value, each parsed by `one` (which returns nullopt for
+// an item it refuses): all of them, or Error naming `option` and `what` the list must hold.
+template <typename T, typename F>
+std::vector<T> parse_list(const std::string& text, const char* option, const std::string& what,
+                          F&& one) {
+    std::vector<T> items;
     std::stringstream in(text);
     std::string item;
     while (std::getline(in, item, ',')) {
-        char* end = nullptr;
-        const long n = std::strtol(item.c_str(), &end, 10);
-        if (item.empty() || *end != 0 || n < 16 || n > 1024)
-            throw Error(ErrorKind::InvalidArgument, "--hd-grids",
-                        "'" + text + "' is not a list of sizes in [16, 1024], e.g. 256,512");
-        grids.push_back(int(n));
+        const std::optional<T> v = item.empty() ? std::nullopt : one(item);
+        if (!v) throw Error(ErrorKind::InvalidArgument, option, "'" + text + "' is not " + what);
+        items.push_back(*v);
     }
-    return grids;
+    return items;
+}
+
+// "256,512" (--hd-grids): grid sizes in [16, 1024].
+std::vector<int> parse_grids(const std::string& text) {
+    return parse_list<int>(text, "--hd-grids", "a list of sizes in [16, 1024], e.g. 256,512",
+                           [](const std::string& item) -> std::optional<int> {
+                               char* end = nullptr;
+                               const long n = std::strtol(item.c_str(), &end, 10);
+                               if (*end != 0 || n < 16 || n > 1024) return std::nullopt;
+                               return int(n);
+                           });
 }
 
 // "1920x1080,3840x2160" (--hd-sizes): frame sizes in [16, 16384].
 std::vector<std::pair<int, int>> parse_sizes(const std::string& text) {
-    std::vector<std::pair<int, int>> sizes;
-    std::stringstream in(text);
-    std::string item;
-    while (std::getline(in, item, ',')) {
-        int w = 0, h = 0, used = 0;
-        if (std::sscanf(item.c_str(), "%dx%d%n", &w, &h, &used) != 2 || used != int(item.size()) ||
-            w < 16 || h < 16 || w > 16384 || h > 16384)
-            throw Error(ErrorKind::InvalidArgument, "--hd-sizes",
-                        "'" + text + "' is not a list of WxH in [16, 16384], e.g. 1920x1080");
-        sizes.emplace_back(w, h);
-    }
-    return sizes;
+    return parse_list<std::pair<int, int>>(
+        text, "--hd-sizes", "a list of WxH in [16, 16384], e.g. 1920x1080",
+        [](const std::string& item) -> std::optional<std::pair<int, int>> {
+            int w = 0, h = 0, used = 0;
+            if (std::sscanf(item.c_str(), "%dx%d%n", &w, &h, &used) != 2 ||
+                used != int(item.size()) || w < 16 || h < 16 || w > 16384 || h > 16384)
+                return std::nullopt;
+            return std::pair{w, h};
+        });
 }
 
 // "0.003,0" (--hd-fades): fades in [0, 0.006], the table's thickness.
 std::vector<double> parse_fades(const std::string& text) {
-    std::vector<double> fades;
-    std::stringstream in(text);
-    std::string item;
-    while (std::getline(in, item, ',')) {
-        char* end = nullptr;
-        const double f = std::strtod(item.c_str(), &end);
-        if (item.empty() || *end != 0 || !(f >= 0 && f <= 0.006))
-            throw Error(ErrorKind::InvalidArgument, "--hd-fades",
-                        "'" + text + "' is not a list of fades in [0, 0.006], e.g. 0.003,0");
-        fades.push_back(f);
-    }
-    return fades;
+    return parse_list<double>(text, "--hd-fades", "a list of fades in [0, 0.006], e.g. 0.003,0",
+                              [](const std::string& item) -> std::optional<double> {
+                                  char* end = nullptr;
+                                  const double f = std::strtod(item.c_str(), &end);
+                                  if (*end != 0 || !(f >= 0 && f <= 0.006)) return std::nullopt;
+                                  return f;
+                              });
 }
 
 // The HD table: frames of 17 tornado lines (fixed seeds) at thickness 0.006, lit and unlit, at
