@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "core/field/builtin/analytic_field.h"
+#include "core/streamline/line_refine.h"
 #include "core/io/atomic_file.h"
 #include "core/render/raycaster.h"
 #include "core/seeding/coherence_seeder.h"
@@ -113,8 +114,9 @@ void bench_hd(const std::vector<int>& grids, const std::vector<std::pair<int, in
     const auto analytic = make_analytic_field("tornado", {});
     const VectorField field = analytic->sample_grid({64, 64, 64});
     const int line_count = 17;
-    const auto lines =
-        trace_streamlines(field, random_seeds(field.bounds(), line_count, 7), {}, threads);
+    // Drawn as the pipeline draws them (refine_for_drawing).
+    const auto lines = refine_for_drawing(
+        trace_streamlines(field, random_seeds(field.bounds(), line_count, 7), {}, threads));
     const double thickness = 0.006;
     const std::uint64_t available = available_memory();
     std::printf(
@@ -250,8 +252,8 @@ int bench_render(const std::vector<std::string>& argv) {
     // 60 tornado lines from fixed random seeds, traced on the 64^3 grid.
     const auto analytic = make_analytic_field("tornado", {});
     const VectorField field = analytic->sample_grid({64, 64, 64});
-    const auto all_lines =
-        trace_streamlines(field, random_seeds(field.bounds(), 60, 7), {}, threads);
+    const auto all_lines = refine_for_drawing(
+        trace_streamlines(field, random_seeds(field.bounds(), 60, 7), {}, threads));
     // Thickness 1.5 voxels of a 128^3 grid, fade half of it; the band is the paper's 3 voxels of
     // a 128^3 grid (Table 2), which covers thickness plus fade.
     const double thickness = 1.5 / 127, fade = 0.5 * thickness, band = 3.0 / 127;

@@ -38,6 +38,7 @@
 #include "core/render/raycaster.h"
 #include "core/render/shader_cache.h"
 #include "core/seeding/temporal_seeding.h"
+#include "core/streamline/line_refine.h"
 #include "core/streamline/pathline.h"
 #include "core/streamline/tracer.h"
 #include "core/streamline/up_vector.h"
@@ -730,6 +731,8 @@ struct PipelineRun {
     std::optional<CoherenceArrays> coherence_arrays;
     // trace volume, normals
     VoxelGrid trace_grid;
+    // The lines as drawn (refine_for_drawing): the trace volume's and the empty-space grid's.
+    std::vector<Streamline> drawn_lines;
     double band = 0;
     std::string tkey;
     TraceVolume trace;
@@ -1324,7 +1327,14 @@ void stage_trace_volume(PipelineRun& r) {
     std::tie(r.trace_grid, r.band) = trace_grid_and_band(spec, r.field.bounds());
     const VoxelGrid& trace_grid = r.trace_grid;
     Hasher tk;
-    tk.add(std::string("trace/3"))  // 2: the grid reaches past the box (render_grid); 3: |(U, V)| = d
+    // What the trace volume and the empty-space grid are made from: the lines with points added
+    // where a step turns (a tight spiral's steps drawn straight were a polygon in HD frames).
+    if (r.need_trace) {
+        r.drawn_lines = refine_for_drawing(r.lines);
+        r.control.charge("lines", lines_bytes(r.drawn_lines));
+    }
+    // 2: the grid reaches past the box (render_grid); 3: |(U, V)| = d; 4: refine_for_drawing
+    tk.add(std::string("trace/4"))
         .add(r.lkey)
         .add(std::int64_t(trace_grid.dims.x))
         .add(std::int64_t(trace_grid.dims.y));
@@ -1350,7 +1360,7 @@ void stage_trace_volume(PipelineRun& r) {
                     to.band = r.band;
                     to.threads = r.options.threads;
                     to.control = r.control;
-                    r.trace = build_trace_volume(r.lines, trace_grid, to);
+                    r.trace = build_trace_volume(r.drawn_lines, trace_grid, to);
                     if (r.use_cache) save_trace(trace_cache, r.trace);
                 };
                 trace_cached = r.cached_or_build(trace_cache, load, build);
@@ -1466,7 +1476,7 @@ void stage_frames(PipelineRun& r) {
             need_trace ? trace.rgba16f(options.threads, frame_unit) : std::vector<std::uint16_t>{};
         EmptySpaceVolume empty;
         if (need_trace)
-            empty = build_empty_space(r.lines, trace_grid, 2, options.threads, r.control);
+            empty = build_empty_space(r.drawn_lines, trace_grid, 2, options.threads, r.control);
         const float band = need_trace ? float(trace.band / frame_unit) : 0.0f;
         // GL draws from `half` and the normals from here on. Unless trace.vti is written, the
         // float volume (20 bytes a voxel) goes before the upload and the normals (12) after
