@@ -352,6 +352,8 @@ constexpr std::uint64_t kFrameBytesPerPixel = 20 + 20 + 16 + 12;
 // R16F, each staged in memory and held by the driver (llvmpipe keeps textures in memory):
 // 2 x (8 + 4 + 2); and the seam flags as R8, held.
 constexpr std::uint64_t kTraceRenderBytesPerVoxel = 29;
+// The most a drawn piece of a line turns (refine_for_drawing), degrees.
+constexpr double kDrawnTurnDeg = 10;
 // Coherence and distance as one RG32F texture: staged, held, and resampled onto the trace
 // grid when the grids differ: 3 x 8.
 constexpr std::uint64_t kCoherenceRenderBytesPerVoxel = 24;
@@ -1330,11 +1332,13 @@ void stage_trace_volume(PipelineRun& r) {
     // What the trace volume and the empty-space grid are made from: the lines with points added
     // where a step turns (a tight spiral's steps drawn straight were a polygon in HD frames).
     if (r.need_trace) {
-        r.drawn_lines = refine_for_drawing(r.lines);
+        r.drawn_lines = refine_for_drawing(r.lines, kDrawnTurnDeg);
         r.control.charge("lines", lines_bytes(r.drawn_lines));
     }
-    // 2: the grid reaches past the box (render_grid); 3: |(U, V)| = d; 4: refine_for_drawing
-    tk.add(std::string("trace/4"))
+    // 2: the grid reaches past the box (render_grid); 3: |(U, V)| = d; 5: refine_for_drawing at
+    // the angle that follows
+    tk.add(std::string("trace/5"))
+        .add(kDrawnTurnDeg)
         .add(r.lkey)
         .add(std::int64_t(trace_grid.dims.x))
         .add(std::int64_t(trace_grid.dims.y));
