@@ -591,6 +591,8 @@ struct FramesSetup {
     // Each view's appearance with its mip levels: the built-ins shared by every job of the
     // process (builtin_appearance), a file's made for this job.
     std::vector<std::shared_ptr<const MippedAppearance>> appearances;
+    // Whether each is carved (appearance_carved: a pass over its texels), found once.
+    std::vector<bool> carved;
     FramesSetupReport report;
 };
 
@@ -651,6 +653,7 @@ FramesSetup set_up_frames(const std::vector<ViewSpec>& views, const PipelineOpti
                 std::make_shared<const MippedAppearance>(with_mip_levels(std::move(t))));
         }
     }
+    for (const auto& a : s.appearances) s.carved.push_back(appearance_carved(a->texture));
     s.report.appearance_seconds = seconds_since(t0);
     const ShaderCacheState cache = shader_cache_state();
     s.report.shader_cache = cache.who;
@@ -659,8 +662,7 @@ FramesSetup set_up_frames(const std::vector<ViewSpec>& views, const PipelineOpti
     // Only the variants the views draw with, each once.
     const VariantInputs in = inputs();
     for (std::size_t vi = 0; vi < views.size() && vi < in.views.size(); ++vi) {
-        const bool carved = appearance_carved(s.appearances[vi]->texture);
-        const ShaderVariant variant = shader_variant(in.views[vi], carved, in.grid, in.unit);
+        const ShaderVariant variant = shader_variant(in.views[vi], s.carved[vi], in.grid, in.unit);
         const std::string name = shader_variant_name(variant);
         if (std::any_of(s.report.compile_seconds.begin(), s.report.compile_seconds.end(),
                         [&](const auto& c) { return c.first == name; }))
@@ -1496,8 +1498,7 @@ void stage_frames(PipelineRun& r) {
         rv.unit = frame_unit;
         rv.threads = options.threads;
         // Seam flags only for a carved appearance (arrows, particles): a pass over the volume.
-        rv.seams = std::any_of(appearances.begin(), appearances.end(),
-                               [](const auto& a) { return appearance_carved(a->texture); });
+        rv.seams = std::find(setup.carved.begin(), setup.carved.end(), true) != setup.carved.end();
         if (need_trace) {
             rv.trace = half.data();
             rv.normals = need_normals ? r.normals.data() : nullptr;
@@ -1536,8 +1537,6 @@ void stage_frames(PipelineRun& r) {
         // Each view's appearance texture and its mip levels were made (or read) in
         // set_up_frames, on its thread; they are uploaded again only when the view changes.
         std::size_t bound = appearances.size();
-        std::vector<bool> carved;
-        for (const auto& a : appearances) carved.push_back(appearance_carved(a->texture));
         for (int f = r.frame_lo; f <= r.frame_hi; ++f) {
             const std::vector<std::string> names = frame_files(spec, f);
             std::size_t next_name = 0;
@@ -1563,7 +1562,8 @@ void stage_frames(PipelineRun& r) {
                                      spec.animation.orbit_axis);
                 // Compiled ahead from the same views, grid and unit (set_up_frames); a
                 // variant that was not is compiled here and named in the report all the same.
-                const ShaderVariant variant = shader_variant(v, carved[vi], rv.grid, rv.unit);
+                const ShaderVariant variant =
+                    shader_variant(v, setup.carved[vi], rv.grid, rv.unit);
                 if (!raycaster.compiled(variant)) {
                     t0 = Clock::now();
                     raycaster.compile(variant);
@@ -2049,6 +2049,8 @@ void cut_pathlines_at(PipelineRun& r, double t) {
 void end_time(PipelineRun& r, std::uint64_t base) {
     r.lines.clear();
     r.lines.shrink_to_fit();
+    r.drawn_lines.clear();
+    r.drawn_lines.shrink_to_fit();
     // Pathlines seeded once, before the first time: their seeding's report stays.
     if (!time_pathlines(r.spec)) r.seeding = SeedingResult{};
     r.nearest.reset();
