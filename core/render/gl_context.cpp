@@ -3,6 +3,7 @@
 #include <cstdlib>
 
 #include "core/render/dynamic_library.h"
+#include "core/render/shader_cache.h"
 #include "core/util/error.h"
 
 namespace tracevol {
@@ -84,6 +85,7 @@ std::string resolve_gl_backend(const std::string& backend) {
 
 std::unique_ptr<GlContext> create_gl_context(const GlContextOptions& options) {
     const std::string name = resolve_gl_backend(options.backend);
+    make_shader_cache_dir();  // Mesa reads its cache folder when it opens the screen
     if (name == "auto") {
         std::vector<std::string> attempts;
         for (const BackendEntry& b : kBackends) {

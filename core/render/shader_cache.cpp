@@ -3,12 +3,14 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
+#include <mutex>
 
 namespace tracevol {
 
 namespace {
 
 bool set_by_tracevol = false;
+std::once_flag made_once;
 
 const char* env(const char* name) {
     const char* v = std::getenv(name);
@@ -27,12 +29,24 @@ std::string mesa_default_dir() {
 void use_shader_cache_dir(const std::string& dir) {
     if (dir.empty() || set_by_tracevol) return;
     if (env("MESA_SHADER_CACHE_DIR") || env("MESA_GLSL_CACHE_DIR")) return;
-    // Not created here: Mesa makes it (with its parents) when it first writes, so a run that
-    // stops before loading GL (a bad option) leaves no folder behind; where it cannot, Mesa
-    // renders without a cache.
+    // Not created here but before the first context (make_shader_cache_dir), so that a run
+    // that stops before loading GL (a bad option) leaves no folder behind.
     ::setenv("MESA_SHADER_CACHE_DIR", dir.c_str(), 0);
     ::setenv("MESA_GLSL_CACHE_DIR", dir.c_str(), 0);
     set_by_tracevol = true;
+}
+
+void make_shader_cache_dir() {
+    if (!set_by_tracevol) return;
+    std::call_once(made_once, [] {
+        // Mesa 22 makes only the last level of the folder it is given, and renders without a
+        // cache where the parents are missing (a --no-cache run on a fresh machine, whose
+        // artifact cache was never made). Where this fails, Mesa says so and renders anyway.
+        if (const char* d = env("MESA_SHADER_CACHE_DIR")) {
+            std::error_code ec;
+            std::filesystem::create_directories(d, ec);
+        }
+    });
 }
 
 ShaderCacheState shader_cache_state() {

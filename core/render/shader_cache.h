@@ -11,10 +11,15 @@
 namespace tracevol {
 
 // Sets MESA_SHADER_CACHE_DIR (and MESA_GLSL_CACHE_DIR, its name before Mesa 20) to `dir`,
-// creating it, unless the user set either. Empty `dir`: nothing. Call it once, before any
-// thread starts (setenv is not safe against another thread's getenv) and before the first
-// GL context; a later call changes nothing.
+// unless the user set either. Empty `dir`: nothing. Call it once, before any thread starts
+// (setenv is not safe against another thread's getenv) and before the first GL context; a
+// later call changes nothing.
 void use_shader_cache_dir(const std::string& dir);
+
+// Makes the folder use_shader_cache_dir set, with its parents (Mesa makes only the last
+// level); nothing where the user chose the folder or none was set. create_gl_context calls it
+// before every context; it works once per process and is safe from any thread.
+void make_shader_cache_dir();
 
 // Where the cache is and what it held, for a report. `who`: "tracevol" (use_shader_cache_dir
 // set it), "user" (the environment named a folder), "mesa default" or "disabled"

@@ -48,14 +48,15 @@ nlohmann::json render_parts(const std::string& spec, const fs::path& out, const 
 class FirstFrame : public ::testing::Test {
 protected:
     void SetUp() override {
-        for (const char* v :
-             {"MESA_SHADER_CACHE_DIR", "MESA_GLSL_CACHE_DIR", "MESA_SHADER_CACHE_DISABLE"}) {
+        for (const char* v : {"MESA_SHADER_CACHE_DIR", "MESA_GLSL_CACHE_DIR",
+                              "MESA_SHADER_CACHE_DISABLE", "TRACEVOL_CACHE_DIR"}) {
             if (const char* x = std::getenv(v)) saved_.emplace_back(v, x);
             ::unsetenv(v);
         }
     }
     void TearDown() override {
-        for (const char* v : {"MESA_SHADER_CACHE_DIR", "MESA_GLSL_CACHE_DIR"}) ::unsetenv(v);
+        for (const char* v : {"MESA_SHADER_CACHE_DIR", "MESA_GLSL_CACHE_DIR", "TRACEVOL_CACHE_DIR"})
+            ::unsetenv(v);
         for (const auto& [k, x] : saved_) ::setenv(k.c_str(), x.c_str(), 1);
     }
     std::vector<std::pair<std::string, std::string>> saved_;
@@ -100,6 +101,28 @@ TEST_F(FirstFrame, ASecondRenderFindsTheShaderCacheWarmAndTheSameFrames) {
     for (const char* f :
          {"frames/frame_0000_lit.png", "frames/frame_0000_soft.png", "frames/frame_0000_slice.png"})
         EXPECT_EQ(slurp(dir / "a" / f), slurp(dir / "b" / f)) << f;
+}
+
+// --no-cache on a machine whose artifact cache was never made: Mesa makes only the last level
+// of its folder, so without tracevol making the parents it rendered with no cache (and said so
+// on stderr) at every run.
+TEST_F(FirstFrame, ANoCacheRenderOnAFreshMachineStillKeepsMesasShaders) {
+    const fs::path dir = work_dir();
+    const fs::path home = dir / "fresh" / "tracevol";
+    ::setenv("TRACEVOL_CACHE_DIR", home.c_str(), 1);
+    const Result r = tracevol::e2e::tracevol("render " + views_spec(dir) +
+                                             " --quiet --no-cache --out " + (dir / "out").string());
+    ASSERT_EQ(r.status, 0) << r.out << r.err;
+    EXPECT_EQ(r.err.find("shader cache"), std::string::npos) << r.err;
+    std::size_t files = 0;
+    for (const auto& e : fs::recursive_directory_iterator(home / "mesa-shaders"))
+        files += e.is_regular_file();
+    EXPECT_GT(files, 0u);
+    // The stages' artifacts are not cached: only Mesa's folder is there.
+    std::size_t entries = 0;
+    for (const auto& e : fs::directory_iterator(home))
+        entries += e.path().filename() != "mesa-shaders";
+    EXPECT_EQ(entries, 0u);
 }
 
 TEST_F(FirstFrame, AFolderTheUserNamesIsKept) {
