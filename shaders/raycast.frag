@@ -44,6 +44,11 @@ uniform vec3 u_skip_spacing;
 uniform float u_skip_half_diagonal;  // h_coarse of core/trace/empty_space.h
 uniform float u_skip_margin_back;    // what R's h_fine holds back beyond need (raycaster.cpp)
 uniform float u_voxel_diagonal;  // of the trace volume's voxels: the reach of trilinear filtering
+// Trace views: each pixel's span through the drawable hull (ray_interval.frag), red the
+// nearest face's t and alpha the farthest (red > alpha where the ray crosses none): no sample
+// outside it can be drawn, so the search starts and ends there.
+uniform bool u_interval;
+uniform sampler2D u_interval_t;
 
 uniform mat4 u_inv_view_proj;  // clip space to world
 uniform vec3 u_eye;
@@ -414,6 +419,18 @@ void main() {
     // (p - lo) / spacing can only pick a neighbour at a tie, which the margins cover.
     vec3 c0 = (origin - u_box_lo) / u_skip_spacing, cd = dir / u_skip_spacing;
     int i = 0;
+    float stop = leave;
+    if (u_interval) {
+        // Two samples before the nearest face, one step past the farthest: the rounding of t
+        // here and in the hull's pass is far inside that.
+        vec4 span = texelFetch(u_interval_t, ivec2(gl_FragCoord.xy), 0);
+        if (span.r > span.a) {
+            stop = enter;
+        } else {
+            i = max(0, int(floor(clamp((span.r - enter) / u_step, -1.0, 1.0e6))) - 2);
+            stop = min(leave, span.a + u_step);
+        }
+    }
 #if TRACEVOL_CARVED
     int prev_i = -2;  // the last sample drawn and its alpha: where a carved surface lies between
     float prev_alpha = 0.0;
@@ -428,7 +445,7 @@ void main() {
         vec3 tc = vec3(0.0);
         for (; i < 1000000; ++i) {
             t = enter + (float(i) + 0.5) * u_step;
-            if (t >= leave) break;
+            if (t >= stop) break;
             if (u_skip_empty && u_skip_dims.x > 0) {
                 // The coarse node c nearest to the sample p holds R = D - h_coarse - h_fine:
                 // nothing within R - T of c's farthest point is drawn, and p is |p - c| <=

@@ -24,6 +24,7 @@
     X(glBlendFunc, PFNGLBLENDFUNCPROC)                               \
     X(glBlendFuncSeparate, PFNGLBLENDFUNCSEPARATEPROC)               \
     X(glBlendEquation, PFNGLBLENDEQUATIONPROC)                       \
+    X(glBlendEquationSeparate, PFNGLBLENDEQUATIONSEPARATEPROC)       \
     X(glDepthFunc, PFNGLDEPTHFUNCPROC)                               \
     X(glDepthMask, PFNGLDEPTHMASKPROC)                               \
     X(glColorMask, PFNGLCOLORMASKPROC)                               \

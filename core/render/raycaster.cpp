@@ -16,6 +16,11 @@ namespace tracevol {
 
 namespace {
 
+// Voxels per drawable-hull block along each axis (core/trace/drawable_hull.h): blocks of 2 or 3
+// hold the hull closer to the tubes but have more faces to draw, 8 fewer faces but more space
+// inside; 4 drew fastest (docs/performance.md, "Each ray's span").
+constexpr int kHullBlock = 4;
+
 std::string_view embedded(const char* name) {
     const std::string_view source = shader_source(name);
     if (source.empty())
@@ -97,6 +102,14 @@ std::vector<std::uint8_t> line_seams(const std::uint16_t* trace, const std::uint
 Raycaster::Raycaster(GlContext& context)
     : context_((context.make_current(), context)), gl_(context.gl()) {
     gl_.glGenVertexArrays(1, &vao_);
+    gl_.glGenVertexArrays(1, &hull_vao_);
+    gl_.glGenBuffers(1, &hull_buffer_);
+    gl_.glBindVertexArray(hull_vao_);
+    gl_.glBindBuffer(GL_ARRAY_BUFFER, hull_buffer_);
+    gl_.glEnableVertexAttribArray(0);
+    gl_.glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 3 * sizeof(float), nullptr);
+    gl_.glBindVertexArray(0);
+    gl_.glBindBuffer(GL_ARRAY_BUFFER, 0);
     check_gl_error(gl_, "raycaster set-up");
 }
 
@@ -106,7 +119,11 @@ Raycaster::~Raycaster() {
                       &coherence_tex_, &appearance_tex_, &skip_tex_})
         if (*t) gl_.glDeleteTextures(1, t);
     target_.reset();
+    spans_.reset();
+    spans_program_.reset();
     if (vao_) gl_.glDeleteVertexArrays(1, &vao_);
+    if (hull_vao_) gl_.glDeleteVertexArrays(1, &hull_vao_);
+    if (hull_buffer_) gl_.glDeleteBuffers(1, &hull_buffer_);
 }
 
 ShaderVariant shader_variant(const RaycastView& v, bool carved, const VoxelGrid& grid,
@@ -140,6 +157,14 @@ std::string shader_variant_name(const ShaderVariant& v) {
     if (v.carved) name += " carved";
     if (v.sharp) name += " sharp";
     return name;
+}
+
+void Raycaster::compile(const ShaderVariant& v) {
+    program(v);
+    if (v.mode == RenderMode::Trace && !spans_program_) {
+        spans_program_.emplace(gl_, "ray spans", embedded("ray_interval.vert"),
+                               embedded("ray_interval.frag"));
+    }
 }
 
 bool Raycaster::compiled(const ShaderVariant& v) const {
@@ -201,6 +226,7 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
     }
     grid_ = v.grid;
     has_trace_ = v.trace != nullptr;
+    blocks_ = {};
     has_seams_ = has_trace_ && v.seams;
     has_normals_ = v.normals != nullptr;
     has_coherence_ = v.coherence != nullptr;
@@ -212,6 +238,7 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
         std::vector<float> d(grid_.count());
         for (std::size_t i = 0; i < d.size(); ++i) d[i] = half_to_float(v.trace[4 * i]);
         upload(distance_tex_, Texels::R32F, d.data(), grid_.dims);
+        blocks_ = distance_blocks(d.data(), grid_, kHullBlock, v.threads);
         // In the frame GL works in (below), as binary16: the rate only chooses a mip level.
         const Vec3 spacing = v.unit > 0 ? v.grid.spacing / v.unit : v.grid.spacing;
         const std::vector<std::uint16_t> rate = l_rate(v.trace, grid_.dims, spacing, v.threads);
@@ -223,6 +250,7 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
         }
     }
     skip_grid_ = {};
+    hull_threshold_ = -1;
     band_ = v.band;  // in the frame's units already
     unit_ = v.unit > 0 ? v.unit : 1;
     origin_ = v.unit > 0 ? v.grid.origin : Vec3{0, 0, 0};
@@ -365,9 +393,9 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
     gl_.glUniform1f(loc("u_edge"), float(edge));
     // A hard edge's ramp reaches half a footprint past it, within the band (an empty voxel
     // holds d >= band); without a known band, not past the edge.
-    gl_.glUniform1f(loc("u_reach_max"),
-                    band_ > 0 ? float(std::min(double(band_), L(draw_reach(v.thickness, grid_))))
-                              : float(edge));
+    const float reach_max =
+        band_ > 0 ? float(std::min(double(band_), L(draw_reach(v.thickness, grid_)))) : float(edge);
+    gl_.glUniform1f(loc("u_reach_max"), reach_max);
     gl_.glUniform1f(loc("u_fade"), float(L(v.fade)));
     // A pixel's width at unit distance, on the image's vertical (pinhole: the same across).
     gl_.glUniform1f(loc("u_pixel_angle"),
@@ -437,6 +465,20 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
         gl_.glBindTexture(GL_TEXTURE_3D, units[u].second);
         gl_.glUniform1i(loc(units[u].first), u);
     }
+    // The spans pass draws into a target of its own, then the frame's target and program again.
+    bool spans = false;
+    if (skip && ray_spans_ && !blocks_.least.empty()) {
+        spans = draw_ray_spans(v, camera, box, reach_max);
+        target_->bind();
+        program.use();
+    }
+    last_spans_ = spans;
+    gl_.glUniform1i(loc("u_interval"), spans ? 1 : 0);
+    // Always a unit of its own: samplers of two types on one unit fail the draw.
+    gl_.glActiveTexture(GL_TEXTURE8);
+    gl_.glBindTexture(GL_TEXTURE_2D, spans ? spans_->color_texture() : 0);
+    gl_.glUniform1i(loc("u_interval_t"), 8);
+    gl_.glActiveTexture(GL_TEXTURE0);
     gl_.glBindVertexArray(vao_);
     // One 1920x1080 frame can take tens of seconds on llvmpipe: drawn in bands of rows, each
     // finished before the next, a cancel waits one band. Adaptive bands start at 8 rows and
@@ -470,6 +512,63 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
     for (float& d : depth)
         d = d >= 1e38f ? std::numeric_limits<float>::infinity() : float(d * s);  // world again
     return from_premultiplied(v.width, v.height, target_->read_rgba_f32(), std::move(depth));
+}
+
+bool Raycaster::draw_ray_spans(const RaycastView& v, const Camera& camera, const Box& box,
+                               double threshold) {
+    // d is in the frame's units, the blocks' boxes in world units. The threshold allows for
+    // float rounding in trilinear weights; the blocks grow by a fiftieth of a block, far more
+    // than a pixel centre's ray in this pass and the frame's ray differ by in float.
+    const double at = threshold * (1 + 1e-4);
+    const double grow = 0.02 * blocks_.factor * min_component(blocks_.fine.spacing);
+    // The faces behind an eye inside it are not drawn: its rays start inside.
+    if (in_drawable_hull(blocks_, at, grow, v.camera.eye)) return false;
+    if (at != hull_threshold_) {
+        const std::optional<std::vector<float>> hull =
+            drawable_hull(blocks_, at, grow, origin_, unit_, blocks_.least.size());
+        hull_threshold_ = at;
+        hull_too_large_ = !hull;
+        hull_vertices_ = hull ? int(hull->size() / 3) : 0;
+        gl_.glBindBuffer(GL_ARRAY_BUFFER, hull_buffer_);
+        gl_.glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(hull ? hull->size() * sizeof(float) : 0),
+                         hull ? hull->data() : nullptr, GL_STATIC_DRAW);
+        gl_.glBindBuffer(GL_ARRAY_BUFFER, 0);
+        check_gl_error(gl_, "drawable hull upload");
+    }
+    if (hull_too_large_) return false;
+    if (!spans_ || spans_->width() != v.width || spans_->height() != v.height) {
+        FramebufferOptions fo;
+        fo.width = v.width;
+        fo.height = v.height;
+        fo.color = ColorFormat::Rgba32f;
+        spans_.reset();
+        spans_.emplace(gl_, fo);
+    }
+    spans_->clear({3.0e38f, 0.0f, 0.0f, 0.0f});  // no face: red > alpha
+    if (hull_vertices_ == 0) return true;
+    if (!spans_program_) {
+        spans_program_.emplace(gl_, "ray spans", embedded("ray_interval.vert"),
+                               embedded("ray_interval.frag"));
+    }
+    spans_program_->use();
+    const Mat4 vp = view_projection(camera, double(v.width) / v.height, box);
+    float m[16];
+    for (int i = 0; i < 16; ++i) m[i] = float(vp[i]);
+    gl_.glUniformMatrix4fv(spans_program_->uniform_location("u_view_proj"), 1, GL_FALSE, m);
+    gl_.glUniform3f(spans_program_->uniform_location("u_eye"), float(camera.eye.x),
+                    float(camera.eye.y), float(camera.eye.z));
+    // MIN into red, MAX into alpha; no near or far plane cuts a face off (depth clamp).
+    gl_.glEnable(GL_BLEND);
+    gl_.glBlendEquationSeparate(GL_MIN, GL_MAX);
+    gl_.glBlendFunc(GL_ONE, GL_ONE);
+    gl_.glEnable(GL_DEPTH_CLAMP);
+    gl_.glBindVertexArray(hull_vao_);
+    gl_.glDrawArrays(GL_TRIANGLES, 0, hull_vertices_);
+    gl_.glDisable(GL_DEPTH_CLAMP);
+    gl_.glDisable(GL_BLEND);
+    gl_.glBlendEquation(GL_FUNC_ADD);
+    check_gl_error(gl_, "ray spans");
+    return true;
 }
 
 }  // namespace tracevol

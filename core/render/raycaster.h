@@ -19,6 +19,7 @@
 #include "core/render/framebuffer.h"
 #include "core/render/gl_context.h"
 #include "core/render/shader_program.h"
+#include "core/trace/drawable_hull.h"
 #include "core/trace/empty_space.h"
 #include "core/util/stage_control.h"
 
@@ -138,7 +139,8 @@ public:
     // Compiles (once) the program of a variant (shader_variant); throws Error with the
     // compiler's log. A job that knows its views compiles only their variants, and says how
     // long each took.
-    void compile(const ShaderVariant& variant) { program(variant); }
+    // A trace variant compiles the spans pass's program too (set_ray_spans).
+    void compile(const ShaderVariant& variant);
     // Whether that variant's program is compiled already.
     bool compiled(const ShaderVariant& variant) const;
 
@@ -159,6 +161,14 @@ public:
     // shader_variant says; nullopt (the default) follows it. For the test that leaving it out
     // where the fade is a step or wider changes no byte.
     void set_surface_search(std::optional<bool> in) { surface_search_ = in; }
+    // Trace views start and end each ray's search where it meets the drawable hull
+    // (core/trace/drawable_hull.h), rasterised in a pass of
+    // its own before the frame (the default); false searches the whole box. For the test that
+    // the spans change no byte.
+    void set_ray_spans(bool on) { ray_spans_ = on; }
+    // Whether the last render() drew its spans pass, and the faces of the hull it drew.
+    bool last_frame_had_spans() const { return last_spans_; }
+    int hull_faces() const { return hull_vertices_ / 6; }
 
 private:
     ShaderProgram& program(const ShaderVariant& variant);
@@ -170,6 +180,11 @@ private:
     // set_appearance's work; `levels` null: made here from t (after t's size is checked).
     void upload_appearance(const AppearanceTexture& t,
                            const std::vector<AppearanceTexture>* levels);
+    // The spans pass: draws the hull of what may be drawn at `threshold` (frame units: the view's
+    // u_reach_max) into spans_ for view v through `camera` (frame) and leaves spans_ bound;
+    // false (nothing drawn) where the eye is inside the hull or the hull is too large.
+    bool draw_ray_spans(const RaycastView& v, const Camera& camera, const Box& box,
+                        double threshold);
 
     GlContext& context_;
     const GlFunctions& gl_;
@@ -188,6 +203,16 @@ private:
     bool has_seams_ = false;  // set_volumes uploaded line_seams
     unsigned skip_tex_ = 0;   // EmptySpaceVolume::radius (R32F)
     VoxelGrid skip_grid_;
+    // The trace volume's d in blocks, for the drawable hull of each view's threshold.
+    DistanceBlocks blocks_;
+    bool ray_spans_ = true;
+    std::optional<ShaderProgram> spans_program_;  // shaders/ray_interval.*
+    std::optional<Framebuffer> spans_;  // RGBA32F: red the nearest face, alpha the farthest
+    unsigned hull_vao_ = 0, hull_buffer_ = 0;
+    int hull_vertices_ = 0;
+    double hull_threshold_ = -1;  // what the buffer holds the hull of; < 0 none
+    bool hull_too_large_ = false;
+    bool last_spans_ = false;
     float band_ = 0;
     int band_rows_ = 0;
     std::optional<bool> surface_search_;

@@ -614,6 +614,68 @@ TEST(Raycaster, LeavingOutTheSurfaceSearchWhereTheFadeIsAStepOrWiderChangesNoByt
     expect_same(tube.raycaster, v, "arrows");
 }
 
+TEST(Raycaster, StartingAndEndingEachRaysSearchAtTheDrawableHullChangesNoByte) {
+    auto expect_same = [](Raycaster& raycaster, const RaycastView& v, const std::string& what,
+                          bool spans) {
+        raycaster.set_ray_spans(false);
+        const Image whole = raycaster.render(v);
+        EXPECT_FALSE(raycaster.last_frame_had_spans()) << what;
+        raycaster.set_ray_spans(true);
+        const Image spanned = raycaster.render(v);
+        EXPECT_EQ(raycaster.last_frame_had_spans(), spans) << what;
+        EXPECT_EQ(whole.rgba, spanned.rgba) << what;
+        EXPECT_EQ(whole.depth, spanned.depth) << what;
+        EXPECT_GT(*std::max_element(whole.rgba.begin(), whole.rgba.end()), 0.0f) << what;
+    };
+    Raycaster& r = *scene().raycaster;
+    for (bool lit : {false, true}) {
+        for (double fade : {kFade, 0.0}) {
+            RaycastView v = base_view();
+            v.lighting = lit;
+            v.fade = fade;
+            expect_same(r, v, std::string(lit ? "lit" : "unlit") + " fade " + std::to_string(fade),
+                        true);
+        }
+    }
+    EXPECT_GT(r.hull_faces(), 0);
+    RaycastView v = base_view();
+    v.halo = true;
+    v.thickness = 2 * kThickness;
+    expect_same(r, v, "halo, thicker", true);
+    v = base_view();
+    v.clip_planes = {{{0, 1, 0}, -0.5}};
+    v.depth_cue = 0.4;
+    expect_same(r, v, "clipped", true);
+    // Eyes inside the box: in empty space (spans drawn, no face behind the eye is needed) and
+    // on a line (inside the hull: no spans).
+    v = base_view();
+    v.camera.eye = {0.05, 0.05, 0.95};
+    v.camera.fov_deg = 80;
+    expect_same(r, v, "eye in the box", true);
+    v.camera.eye = scene().lines[1].points[scene().lines[1].points.size() / 2].position;
+    expect_same(r, v, "eye on a line", false);
+    // Views that draw no trace have no spans.
+    v = base_view();
+    v.mode = RenderMode::Blend;
+    expect_same(r, v, "blend", false);
+    // Carved: which samples are found decides where surfaces lie between them.
+    StraightTube tube;
+    tube.raycaster.set_appearance(make_appearance(Appearance::Arrows));
+    for (double fade : {0.0, 0.8 * StraightTube::kRadius}) {
+        v = tube.view(1.2, 40);
+        v.fade = fade;
+        v.lighting = false;
+        expect_same(tube.raycaster, v, "arrows fade " + std::to_string(fade), true);
+    }
+    // An empty view: the hull is off screen, every ray's span is empty.
+    v = tube.view(1.2, 40);
+    v.camera.target = {0.5, 0.5, 5.0};
+    tube.raycaster.set_ray_spans(true);
+    const Image none = tube.raycaster.render(v);
+    EXPECT_TRUE(tube.raycaster.last_frame_had_spans());
+    EXPECT_EQ(*std::max_element(none.rgba.begin(), none.rgba.end()), 0.0f);
+}
+
 TEST(Raycaster, ArrowsPointDownstream) {
     // Paper Fig. 4a: seen from the side, each arrow's width shrinks downstream (+x, to the
     // right) over its head, then jumps back up at the next one's base. Per column, the width is

@@ -346,12 +346,14 @@ std::uint64_t lines_bytes(const std::vector<Streamline>& lines) {
 
 // One frame in flight, per pixel: the float framebuffer and first-hit plane (20), the read-back
 // kept in the Image (20) and the rows flipped on the way (16), the encoder's copy (EXR: half
-// RGBA and a float Z, 12).
-constexpr std::uint64_t kFrameBytesPerPixel = 20 + 20 + 16 + 12;
+// RGBA and a float Z, 12), the RGBA32F target of the ray spans pass (16).
+constexpr std::uint64_t kFrameBytesPerPixel = 20 + 20 + 16 + 12 + 16;
 // Per voxel uploaded for the raycaster: trace RGBA16F, its d widened to R32F, the rate of l as
 // R16F, each staged in memory and held by the driver (llvmpipe keeps textures in memory):
-// 2 x (8 + 4 + 2); and the seam flags as R8, held.
-constexpr std::uint64_t kTraceRenderBytesPerVoxel = 29;
+// 2 x (8 + 4 + 2); the seam flags as R8, held; the drawable hull's blocks of 4^3 voxels, made
+// through a float per 4 voxels (1), and at most a face a block, 72 bytes in memory and in GL
+// (2.3).
+constexpr std::uint64_t kTraceRenderBytesPerVoxel = 33;
 // The most a drawn piece of a line turns (refine_for_drawing), degrees.
 constexpr double kDrawnTurnDeg = 10;
 // Coherence and distance as one RG32F texture: staged, held, and resampled onto the trace
