@@ -49,6 +49,7 @@ uniform float u_voxel_diagonal;  // of the trace volume's voxels: the reach of t
 // outside it can be drawn, so the search starts and ends there.
 uniform bool u_interval;
 uniform sampler2D u_interval_t;
+uniform int u_span_scale;  // frame pixels per spans texel along each axis
 
 uniform mat4 u_inv_view_proj;  // clip space to world
 uniform vec3 u_eye;
@@ -423,7 +424,7 @@ void main() {
     if (u_interval) {
         // Two samples before the nearest face, one step past the farthest: the rounding of t
         // here and in the hull's pass is far inside that.
-        vec4 span = texelFetch(u_interval_t, ivec2(gl_FragCoord.xy), 0);
+        vec4 span = texelFetch(u_interval_t, ivec2(gl_FragCoord.xy) / u_span_scale, 0);
         if (span.r > span.a) {
             stop = enter;
         } else {

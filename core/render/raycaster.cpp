@@ -478,6 +478,7 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
     gl_.glActiveTexture(GL_TEXTURE8);
     gl_.glBindTexture(GL_TEXTURE_2D, spans ? spans_->color_texture() : 0);
     gl_.glUniform1i(loc("u_interval_t"), 8);
+    gl_.glUniform1i(loc("u_span_scale"), last_span_scale_);
     gl_.glActiveTexture(GL_TEXTURE0);
     gl_.glBindVertexArray(vao_);
     // One 1920x1080 frame can take tens of seconds on llvmpipe: drawn in bands of rows, each
@@ -516,17 +517,35 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
 
 bool Raycaster::draw_ray_spans(const RaycastView& v, const Camera& camera, const Box& box,
                                double threshold) {
+    // Drawn at 1/scale of the frame's size, each texel's ray stands for scale x scale of the
+    // frame's: theirs pass within (scale - 1) / sqrt(2) pixels of it, so at ray distance t
+    // within that many times t * pixel angle; grown by as much (at the box's farthest
+    // corner), the hull holds a point at the same t on the texel's ray for every drawable
+    // sample of theirs, so the texel's span holds their spans.
+    const int scale = span_scale_ > 0 ? span_scale_ : (double(v.width) * v.height >= 1e6 ? 2 : 1);
+    const int sw = (v.width + scale - 1) / scale, sh = (v.height + scale - 1) / scale;
+    double far = 0;
+    for (int c = 0; c < 8; ++c) {
+        const Vec3 corner{c & 1 ? box.hi.x : box.lo.x, c & 2 ? box.hi.y : box.lo.y,
+                          c & 4 ? box.hi.z : box.lo.z};
+        far = std::max(far, length(corner - camera.eye));
+    }
+    const double pixel_angle = 2 * std::tan(v.camera.fov_deg * M_PI / 360) / v.height;
+    const double lateral = (scale - 1) * M_SQRT1_2 * pixel_angle * far * unit_;  // world
     // d is in the frame's units, the blocks' boxes in world units. The threshold allows for
     // float rounding in trilinear weights; the blocks grow by a fiftieth of a block, far more
-    // than a pixel centre's ray in this pass and the frame's ray differ by in float.
+    // than a texel's ray in this pass and the frame's ray differ by in float, plus the
+    // lateral reach rounded up to a sixteenth of a block (so that nearby views share a hull).
     const double at = threshold * (1 + 1e-4);
-    const double grow = 0.02 * blocks_.factor * min_component(blocks_.fine.spacing);
+    const double block = blocks_.factor * min_component(blocks_.fine.spacing);
+    const double grow = block * (0.02 + std::ceil(16 * lateral / block) / 16);
     // The faces behind an eye inside it are not drawn: its rays start inside.
     if (in_drawable_hull(blocks_, at, grow, v.camera.eye)) return false;
-    if (at != hull_threshold_) {
+    if (at != hull_threshold_ || grow != hull_grow_) {
         const std::optional<std::vector<float>> hull =
             drawable_hull(blocks_, at, grow, origin_, unit_, blocks_.least.size());
         hull_threshold_ = at;
+        hull_grow_ = grow;
         hull_too_large_ = !hull;
         hull_vertices_ = hull ? int(hull->size() / 3) : 0;
         gl_.glBindBuffer(GL_ARRAY_BUFFER, hull_buffer_);
@@ -536,10 +555,11 @@ bool Raycaster::draw_ray_spans(const RaycastView& v, const Camera& camera, const
         check_gl_error(gl_, "drawable hull upload");
     }
     if (hull_too_large_) return false;
-    if (!spans_ || spans_->width() != v.width || spans_->height() != v.height) {
+    last_span_scale_ = scale;
+    if (!spans_ || spans_->width() != sw || spans_->height() != sh) {
         FramebufferOptions fo;
-        fo.width = v.width;
-        fo.height = v.height;
+        fo.width = sw;
+        fo.height = sh;
         fo.color = ColorFormat::Rgba32f;
         spans_.reset();
         spans_.emplace(gl_, fo);
@@ -551,7 +571,16 @@ bool Raycaster::draw_ray_spans(const RaycastView& v, const Camera& camera, const
                                embedded("ray_interval.frag"));
     }
     spans_program_->use();
-    const Mat4 vp = view_projection(camera, double(v.width) / v.height, box);
+    // The frame's projection, its window scaled onto the smaller target: the texel (X, Y)'s
+    // centre is the frame's window point (scale X + scale / 2, scale Y + scale / 2).
+    Mat4 fit{};
+    const double sx = double(v.width) / (scale * sw), sy = double(v.height) / (scale * sh);
+    fit[0] = sx;
+    fit[5] = sy;
+    fit[10] = fit[15] = 1;
+    fit[12] = sx - 1;
+    fit[13] = sy - 1;
+    const Mat4 vp = multiply(fit, view_projection(camera, double(v.width) / v.height, box));
     float m[16];
     for (int i = 0; i < 16; ++i) m[i] = float(vp[i]);
     gl_.glUniformMatrix4fv(spans_program_->uniform_location("u_view_proj"), 1, GL_FALSE, m);

@@ -166,6 +166,9 @@ public:
     // its own before the frame (the default); false searches the whole box. For the test that
     // the spans change no byte.
     void set_ray_spans(bool on) { ray_spans_ = on; }
+    // Frame pixels per spans texel along each axis: 0 (the default) takes 2 from a megapixel
+    // up, else 1. For the test that either changes no byte.
+    void set_span_scale(int scale) { span_scale_ = scale; }
     // Whether the last render() drew its spans pass, and the faces of the hull it drew.
     bool last_frame_had_spans() const { return last_spans_; }
     int hull_faces() const { return hull_vertices_ / 6; }
@@ -182,7 +185,8 @@ private:
                            const std::vector<AppearanceTexture>* levels);
     // The spans pass: draws the hull of what may be drawn at `threshold` (frame units: the view's
     // u_reach_max) into spans_ for view v through `camera` (frame) and leaves spans_ bound;
-    // false (nothing drawn) where the eye is inside the hull or the hull is too large.
+    // false (nothing drawn) where the eye is inside the hull or the hull is too large. Sets
+    // last_span_scale_.
     bool draw_ray_spans(const RaycastView& v, const Camera& camera, const Box& box,
                         double threshold);
 
@@ -213,6 +217,9 @@ private:
     double hull_threshold_ = -1;  // what the buffer holds the hull of; < 0 none
     bool hull_too_large_ = false;
     bool last_spans_ = false;
+    int span_scale_ = 0;
+    int last_span_scale_ = 1;  // what the last spans pass drew at
+    double hull_grow_ = -1;    // what the buffer's hull was grown by
     float band_ = 0;
     int band_rows_ = 0;
     std::optional<bool> surface_search_;

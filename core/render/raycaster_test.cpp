@@ -628,15 +628,27 @@ TEST(Raycaster, StartingAndEndingEachRaysSearchAtTheDrawableHullChangesNoByte) {
         EXPECT_GT(*std::max_element(whole.rgba.begin(), whole.rgba.end()), 0.0f) << what;
     };
     Raycaster& r = *scene().raycaster;
-    for (bool lit : {false, true}) {
-        for (double fade : {kFade, 0.0}) {
-            RaycastView v = base_view();
-            v.lighting = lit;
-            v.fade = fade;
-            expect_same(r, v, std::string(lit ? "lit" : "unlit") + " fade " + std::to_string(fade),
-                        true);
+    // Spans drawn at the frame's size (the default below a megapixel), at half and a third
+    // of it (each texel's ray then stands for 2 x 2 or 3 x 3 of the frame's).
+    for (int scale : {1, 2, 3}) {
+        r.set_span_scale(scale);
+        for (bool lit : {false, true}) {
+            for (double fade : {kFade, 0.0}) {
+                RaycastView v = base_view();
+                v.lighting = lit;
+                v.fade = fade;
+                expect_same(r, v,
+                            std::string(lit ? "lit" : "unlit") + " fade " + std::to_string(fade) +
+                                " scale " + std::to_string(scale),
+                            true);
+            }
         }
+        RaycastView v = base_view();
+        v.width = 161;  // not a multiple of the scale
+        v.height = 97;
+        expect_same(r, v, "161 x 97, scale " + std::to_string(scale), true);
     }
+    r.set_span_scale(0);
     EXPECT_GT(r.hull_faces(), 0);
     RaycastView v = base_view();
     v.halo = true;
