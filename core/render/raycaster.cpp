@@ -468,7 +468,7 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
     // The spans pass draws into a target of its own, then the frame's target and program again.
     bool spans = false;
     if (skip && ray_spans_ && !blocks_.least.empty()) {
-        spans = draw_ray_spans(v, camera, box, reach_max);
+        spans = draw_ray_spans(v, camera, box, edge, L(v.fade), reach_max);
         target_->bind();
         program.use();
     }
@@ -516,7 +516,7 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
 }
 
 bool Raycaster::draw_ray_spans(const RaycastView& v, const Camera& camera, const Box& box,
-                               double threshold) {
+                               double edge, double fade, double reach_max) {
     // Drawn at 1/scale of the frame's size, each texel's ray stands for scale x scale of the
     // frame's: theirs pass within (scale - 1) / sqrt(2) pixels of it, so at ray distance t
     // within that many times t * pixel angle; grown by as much (at the box's farthest
@@ -531,6 +531,10 @@ bool Raycaster::draw_ray_spans(const RaycastView& v, const Camera& camera, const
         far = std::max(far, length(corner - camera.eye));
     }
     const double pixel_angle = 2 * std::tan(v.camera.fov_deg * M_PI / 360) / v.height;
+    // The most filtered d that draws in this view: raycast.frag's reach() at the widest
+    // footprint a sample inside the box has, t * pixel angle with t at the farthest corner.
+    const double threshold =
+        std::min(reach_max, edge + 0.5 * std::max(far * pixel_angle - fade, 0.0));
     const double lateral = (scale - 1) * M_SQRT1_2 * pixel_angle * far * unit_;  // world
     // d is in the frame's units, the blocks' boxes in world units. The threshold allows for
     // float rounding in trilinear weights; the blocks grow by a fiftieth of a block, far more
