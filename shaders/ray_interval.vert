@@ -1,5 +1,5 @@
 #version 450 core
-// The drawable hull (core/trace/empty_space.h, drawable_hull): faces in the raycaster's frame.
+// The drawable hull (core/trace/drawable_hull.h): faces in the raycaster's frame.
 layout(location = 0) in vec3 a_position;
 uniform mat4 u_view_proj;
 out vec3 v_position;

@@ -161,10 +161,15 @@ std::string shader_variant_name(const ShaderVariant& v) {
 
 void Raycaster::compile(const ShaderVariant& v) {
     program(v);
-    if (v.mode == RenderMode::Trace && !spans_program_) {
+    if (v.mode == RenderMode::Trace) spans_program();
+}
+
+ShaderProgram& Raycaster::spans_program() {
+    if (!spans_program_) {
         spans_program_.emplace(gl_, "ray spans", embedded("ray_interval.vert"),
                                embedded("ray_interval.frag"));
     }
+    return *spans_program_;
 }
 
 bool Raycaster::compiled(const ShaderVariant& v) const {
@@ -570,11 +575,8 @@ bool Raycaster::draw_ray_spans(const RaycastView& v, const Camera& camera, const
     }
     spans_->clear({3.0e38f, 0.0f, 0.0f, 0.0f});  // no face: red > alpha
     if (hull_vertices_ == 0) return true;
-    if (!spans_program_) {
-        spans_program_.emplace(gl_, "ray spans", embedded("ray_interval.vert"),
-                               embedded("ray_interval.frag"));
-    }
-    spans_program_->use();
+    const ShaderProgram& program = spans_program();
+    program.use();
     // The frame's projection, its window scaled onto the smaller target: the texel (X, Y)'s
     // centre is the frame's window point (scale X + scale / 2, scale Y + scale / 2).
     Mat4 fit{};
@@ -587,9 +589,9 @@ bool Raycaster::draw_ray_spans(const RaycastView& v, const Camera& camera, const
     const Mat4 vp = multiply(fit, view_projection(camera, double(v.width) / v.height, box));
     float m[16];
     for (int i = 0; i < 16; ++i) m[i] = float(vp[i]);
-    gl_.glUniformMatrix4fv(spans_program_->uniform_location("u_view_proj"), 1, GL_FALSE, m);
-    gl_.glUniform3f(spans_program_->uniform_location("u_eye"), float(camera.eye.x),
-                    float(camera.eye.y), float(camera.eye.z));
+    gl_.glUniformMatrix4fv(program.uniform_location("u_view_proj"), 1, GL_FALSE, m);
+    gl_.glUniform3f(program.uniform_location("u_eye"), float(camera.eye.x), float(camera.eye.y),
+                    float(camera.eye.z));
     // MIN into red, MAX into alpha; no near or far plane cuts a face off (depth clamp).
     gl_.glEnable(GL_BLEND);
     gl_.glBlendEquationSeparate(GL_MIN, GL_MAX);

@@ -162,9 +162,8 @@ public:
     // where the fade is a step or wider changes no byte.
     void set_surface_search(std::optional<bool> in) { surface_search_ = in; }
     // Trace views start and end each ray's search where it meets the drawable hull
-    // (core/trace/drawable_hull.h), rasterised in a pass of
-    // its own before the frame (the default); false searches the whole box. For the test that
-    // the spans change no byte.
+    // (core/trace/drawable_hull.h), rasterised in a pass of its own before the frame (the
+    // default); false searches the whole box. For the test that the spans change no byte.
     void set_ray_spans(bool on) { ray_spans_ = on; }
     // Frame pixels per spans texel along each axis: 0 (the default) takes 2 from a megapixel
     // up, else 1. For the test that either changes no byte.
@@ -185,11 +184,12 @@ private:
                            const std::vector<AppearanceTexture>* levels);
     // The spans pass: draws the hull of what may be drawn (edge, fade and reach_max: the view's
     // u_edge, u_fade and u_reach_max, frame units) into spans_ for view v through `camera`
-    // (frame) and leaves spans_ bound;
-    // false (nothing drawn) where the eye is inside the hull or the hull is too large. Sets
-    // last_span_scale_.
+    // (frame) and leaves spans_ bound; false (nothing drawn) where the eye is inside the hull
+    // or the hull is too large. Sets last_span_scale_.
     bool draw_ray_spans(const RaycastView& v, const Camera& camera, const Box& box, double edge,
                         double fade, double reach_max);
+    // shaders/ray_interval.*, compiled on first use.
+    ShaderProgram& spans_program();
 
     GlContext& context_;
     const GlFunctions& gl_;
@@ -215,12 +215,12 @@ private:
     std::optional<Framebuffer> spans_;  // RGBA32F: red the nearest face, alpha the farthest
     unsigned hull_vao_ = 0, hull_buffer_ = 0;
     int hull_vertices_ = 0;
-    double hull_threshold_ = -1;  // what the buffer holds the hull of; < 0 none
+    double hull_threshold_ = -1;  // the threshold and growth the buffer's hull has; < 0 none
+    double hull_grow_ = -1;
     bool hull_too_large_ = false;
     bool last_spans_ = false;
     int span_scale_ = 0;
     int last_span_scale_ = 1;  // what the last spans pass drew at
-    double hull_grow_ = -1;    // what the buffer's hull was grown by
     float band_ = 0;
     int band_rows_ = 0;
     std::optional<bool> surface_search_;
