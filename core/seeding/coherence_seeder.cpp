@@ -139,6 +139,12 @@ std::vector<std::uint32_t> farthest_voxels(const NearestLineField& nearest,
     return out;
 }
 
+// Candidates are traced this many voxels at a time, and a voxel that a line of an earlier batch
+// passes through is left out. A constant, not a multiple of the thread count, so that the same
+// voxels are left out for any thread count. On the 64^3 tornado batches of 32 traced 1765
+// candidates, of 256 3138, all K at once 5334; 32 still keeps two cores busy.
+constexpr std::size_t kCandidateBatch = 32;
+
 double seconds_since(std::chrono::steady_clock::time_point t0) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -178,6 +184,11 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
     control.charge("seeding", grid.count());  // taken
     std::vector<std::uint8_t> taken;
     assign_large(taken, grid.count(), std::uint8_t(0));
+    std::vector<std::uint8_t> crossed;
+    if (o.skip_crossed) {
+        control.charge("seeding", grid.count());
+        assign_large(crossed, grid.count(), std::uint8_t(0));
+    }
     CandidateCache cache(0.5 * voxel);
     // A candidate's points are released when the cache drops them.
     auto drop = [&](long id) {
@@ -218,7 +229,8 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
         for (auto& l : lines) res.lines.push_back(std::move(l));
         return update.changed_count(grid.count());
     };
-    auto record = [&](int k, std::size_t traced, std::size_t reused, std::size_t changed) {
+    auto record = [&](int k, std::size_t traced, std::size_t reused, std::size_t crossed_out,
+                      std::size_t changed) {
         const CoherenceStats s = coh.stats(res.target);
         SeedingIteration it;
         it.lines = int(res.lines.size());
@@ -228,12 +240,14 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
         it.seconds = seconds_since(t0);
         it.traced = traced;
         it.reused = reused;
+        it.crossed = crossed_out;
         it.changed_voxels = changed;
         it.update_seconds = update_seconds;
         it.trace_seconds = trace_seconds;
         res.iterations.push_back(it);
         res.traced += traced;
         res.reused += reused;
+        res.crossed += crossed_out;
     };
 
     // The initial set.
@@ -269,7 +283,7 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
         for (const auto& l : kept) mark_line(l, grid, voxel, taken);
         for (auto& l : kept) res.lines.push_back(std::move(l));
     }
-    record(0, initial.size(), 0, changed);
+    record(0, initial.size(), 0, 0, changed);
 
     int k = std::clamp(o.k_initial, o.k_min, o.k_max);
     std::vector<long> live;  // cache ids kept from the previous iteration
@@ -315,43 +329,70 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
             break;
         }
 
-        // Reuse cached candidates, trace the rest.
+        // Reuse cached candidates and trace the rest, kCandidateBatch voxels at a time in their
+        // order. A voxel that a line of an earlier batch passes through is left out this time:
+        // its line would be nearly that one (a cached line of it stays cached).
         std::vector<long> ids(voxels.size(), -1);
-        std::vector<Vec3> to_trace;
-        std::vector<std::size_t> slot_of;  // to_trace[i] fills ids[slot_of[i]]
-        std::size_t reused = 0;
-        for (std::size_t i = 0; i < voxels.size(); ++i) {
-            const std::uint32_t v = voxels[i];
-            if (!res.lines.empty() && nearest.distance()[v] < o.min_spacing_voxels * voxel) {
-                taken[v] = 1;  // too close to a line already there
-                continue;
-            }
-            const Vec3 p = voxel_position(grid, v);
-            const long id = cache.find(p);
-            if (id >= 0) {
-                ids[i] = id;
-                ++reused;
-            } else {
-                slot_of.push_back(i);
-                to_trace.push_back(p);
-            }
-        }
-        // Cached candidates no voxel asked for again go before the new ones are traced, so that
-        // the cache holds at most k lines (the ones the next K worst voxels mostly ask for
-        // again are kept).
+        std::vector<long> found(voxels.size(), -1);  // -2: too close to an inserted line
+        std::vector<long> kept;                      // cached, left out, still cached
+        std::size_t reused = 0, traced_count = 0, crossed_count = 0;
         {
             std::vector<long> asked;
-            for (long id : ids)
-                if (id >= 0) asked.push_back(id);
+            for (std::size_t i = 0; i < voxels.size(); ++i) {
+                const std::uint32_t v = voxels[i];
+                if (!res.lines.empty() && nearest.distance()[v] < o.min_spacing_voxels * voxel) {
+                    taken[v] = 1;  // too close to a line already there
+                    found[i] = -2;
+                    continue;
+                }
+                found[i] = cache.find(voxel_position(grid, v));
+                if (found[i] >= 0) asked.push_back(found[i]);
+            }
+            // Cached candidates no voxel asked for again go before the new ones are traced, so
+            // that the cache holds at most k lines (the ones the next K worst voxels mostly ask
+            // for again are kept).
             std::sort(asked.begin(), asked.end());
             for (long id : live)
                 if (!std::binary_search(asked.begin(), asked.end(), id)) drop(id);
         }
-        const auto trace_start = std::chrono::steady_clock::now();
-        std::vector<CandidatePath> traced = trace_paths(to_trace);
-        trace_seconds = seconds_since(trace_start);
-        for (std::size_t j = 0; j < traced.size(); ++j)
-            ids[slot_of[j]] = cache.add(std::move(traced[j]));
+        trace_seconds = 0;
+        std::vector<std::uint32_t> crossed_voxels;  // to clear `crossed` after the iteration
+        const std::size_t batch = o.skip_crossed ? kCandidateBatch : voxels.size();
+        for (std::size_t b0 = 0; b0 < voxels.size(); b0 += batch) {
+            const std::size_t b1 = std::min(voxels.size(), b0 + batch);
+            std::vector<Vec3> to_trace;
+            std::vector<std::size_t> slot_of;  // to_trace[j] fills ids[slot_of[j]]
+            for (std::size_t i = b0; i < b1; ++i) {
+                if (found[i] == -2) continue;
+                if (o.skip_crossed && crossed[voxels[i]]) {
+                    if (found[i] >= 0) kept.push_back(found[i]);
+                    ++crossed_count;
+                } else if (found[i] >= 0) {
+                    ids[i] = found[i];
+                    ++reused;
+                } else {
+                    slot_of.push_back(i);
+                    to_trace.push_back(voxel_position(grid, voxels[i]));
+                }
+            }
+            const auto trace_start = std::chrono::steady_clock::now();
+            std::vector<CandidatePath> traced = trace_paths(to_trace);
+            trace_seconds += seconds_since(trace_start);
+            traced_count += traced.size();
+            for (std::size_t j = 0; j < traced.size(); ++j)
+                ids[slot_of[j]] = cache.add(std::move(traced[j]));
+            if (!o.skip_crossed) continue;
+            for (std::size_t i = b0; i < b1; ++i) {
+                if (ids[i] < 0) continue;
+                walk_line(cache.line(ids[i]), 0.5 * voxel, [&](const Vec3& p) {
+                    const std::size_t c = nearest_voxel(grid, p);
+                    if (crossed[c]) return;
+                    crossed[c] = 1;
+                    crossed_voxels.push_back(std::uint32_t(c));
+                });
+            }
+        }
+        for (std::uint32_t c : crossed_voxels) crossed[c] = 0;
 
         // Too short a line never qualifies; its voxel is not offered again.
         std::vector<std::size_t> usable;
@@ -367,13 +408,13 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
         }
         // Only this iteration's candidates stay cached: the next K worst voxels are mostly the
         // same ones.
-        std::vector<long> now;
+        std::vector<long> now = kept;
         for (std::size_t i : usable) now.push_back(ids[i]);
         std::sort(now.begin(), now.end());
         live = now;
         if (usable.empty()) {
             update_seconds = 0;
-            record(k, to_trace.size(), reused, 0);
+            record(k, traced_count, reused, crossed_count, 0);
             continue;
         }
 
@@ -406,14 +447,14 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
         trace_seconds += seconds_since(retrace_start);
         const double before = last.mean_coherence;
         changed = insert(std::move(chosen));
-        record(k, to_trace.size(), reused, changed);
+        record(k, traced_count, reused, crossed_count, changed);
         res.iterations.back().coverage = coverage;
         const double gain = res.iterations.back().mean_coherence - before;
         k = gain < o.k_improvement ? std::min(o.k_max, int(std::ceil(k * o.k_factor)))
                                    : std::max(o.k_min, int(std::floor(k / o.k_factor)));
     }
     for (long id : live) drop(id);  // the cache and `taken` go with this frame
-    control.release(grid.count());
+    control.release(grid.count() * (o.skip_crossed ? 2 : 1));
     return res;
 }
 

@@ -60,7 +60,10 @@ struct SeedingOptions {
     int k_max = 3000;
     double k_factor = 1.5;
     double k_improvement = 0.01;
-    int insert_per_iteration = 1;  // m, the best-scoring candidates inserted each time
+    int insert_per_iteration = 1;
+    // A candidate voxel that an earlier candidate's line (of this iteration) passes through is
+    // not traced: its line would be nearly that one. Off traces all K (the paper's loop).
+    bool skip_crossed = true;  // m, the best-scoring candidates inserted each time
     LineScore score = LineScore::Accumulated;
 
     // Budgets; 0 means none (max_lines 0 still stops at the target).
@@ -97,6 +100,7 @@ struct SeedingIteration {
     double seconds = 0;         // since the start
     std::size_t traced = 0;     // candidate lines traced this iteration
     std::size_t reused = 0;     // candidates taken from the cache
+    std::size_t crossed = 0;    // candidates left out: an earlier candidate's line crosses them
     std::size_t changed_voxels = 0;
     // Adding the inserted lines to the nearest-line and coherence volumes.
     double update_seconds = 0;
@@ -110,7 +114,7 @@ struct SeedingResult {
     std::vector<SeedingIteration> iterations;  // [0] is the initial set
     SeedingStop stop = SeedingStop::Exhausted;
     double target = 0;  // cos(theta)
-    std::size_t traced = 0, reused = 0;
+    std::size_t traced = 0, reused = 0, crossed = 0;
     // The final nearest-line and coherence volumes (for coherence.vti).
     std::unique_ptr<NearestLineField> nearest;
     std::unique_ptr<CoherenceVolume> coherence;

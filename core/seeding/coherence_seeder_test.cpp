@@ -110,6 +110,30 @@ TEST(CoherenceSeeder, SameLinesForAnyThreadCount) {
     EXPECT_EQ(a.coherence->coherence(), b.coherence->coherence());
 }
 
+
+TEST(CoherenceSeeder, LeavesOutCandidatesThatAnEarlierCandidatesLineCrosses) {
+    const VectorField f = tornado(32);
+    const VoxelGrid grid = VoxelGrid::of(f);
+    SeedingOptions o = fast_options();
+    const SeedingResult skip = seed_by_coherence(f, grid, o);
+    o.skip_crossed = false;
+    const SeedingResult every = seed_by_coherence(f, grid, o);
+    for (const SeedingResult* r : {&skip, &every}) {
+        EXPECT_EQ(r->stop, SeedingStop::Target);
+        EXPECT_GE(r->iterations.back().mean_coherence, r->target);
+        for (std::size_t i = 1; i < r->iterations.size(); ++i) {
+            const SeedingIteration& it = r->iterations[i];
+            EXPECT_LE(it.traced + it.reused + it.crossed, std::size_t(it.k)) << i;
+        }
+    }
+    EXPECT_EQ(every.crossed, 0u);
+    // Most of a batch's voxels lie on the lines of the voxels before them: the tornado's lines
+    // spiral through the whole box.
+    EXPECT_GT(skip.crossed, skip.traced);
+    EXPECT_LT(skip.traced, every.traced);
+    // Leaving them out costs no lines here (8 either way on the 64^3 tornado, docs/performance.md).
+    EXPECT_LE(skip.lines.size(), every.lines.size() + 1);
+}
 TEST(CoherenceSeeder, BudgetsStopTheLoopAndSaySo) {
     const VectorField f = tornado(24);
     SeedingOptions o = fast_options();
@@ -158,8 +182,18 @@ TEST(CoherenceSeeder, StopsWithLimitExceededAtItsBudgetAndCancelledAtTheFlag) {
     const VectorField f = tornado(24);
     const VoxelGrid grid = VoxelGrid::of(f);
     SeedingOptions o = fast_options();
-    // Room for the volumes and a few lines, not for a batch of 200 candidates.
-    MemoryBudget budget(grid.count() * 40 + (std::uint64_t(256) << 10));
+    // The run's peak is its candidates, while they are cached; a budget halfway between what
+    // the result holds (the volumes and lines) and that peak runs out on the way.
+    std::uint64_t held = 0, peak = 0;
+    {
+        MemoryBudget free_run(std::uint64_t(1) << 40);
+        o.control.budget = &free_run;
+        const SeedingResult r = seed_by_coherence(f, grid, o);
+        held = free_run.used();
+        peak = free_run.peak();
+    }
+    ASSERT_GT(peak, held + (std::uint64_t(64) << 10));
+    MemoryBudget budget((held + peak) / 2);
     o.control.budget = &budget;
     try {
         seed_by_coherence(f, grid, o);
@@ -167,7 +201,7 @@ TEST(CoherenceSeeder, StopsWithLimitExceededAtItsBudgetAndCancelledAtTheFlag) {
     } catch (const Error& e) {
         EXPECT_EQ(e.kind(), ErrorKind::LimitExceeded);
         EXPECT_EQ(e.context(), "seeding");
-        EXPECT_NE(e.message().find("over the job's memory limit of 0.78 MiB"), std::string::npos)
+        EXPECT_NE(e.message().find("over the job's memory limit of"), std::string::npos)
             << e.what();
     }
     std::atomic<bool> cancel{true};

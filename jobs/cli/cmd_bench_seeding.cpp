@@ -1,7 +1,7 @@
 // tracevol bench seeding: the coherence seeding loop on the tornado at 64^3 to 256^3 and on ABC
 // (64^3): lines, iterations, coherence reached, wall and CPU time (and the parts of it that
 // trace candidates and update the volumes), peak resident memory per coherence voxel, full and
-// incremental coherence updates, candidates traced and reused; the timing targets; and
+// incremental coherence updates, candidates traced, reused and left out; the timing targets; and
 // the coherence method against the random and grid baselines at every line count. Prints
 // tables and writes CSV.
 #include <algorithm>
@@ -62,6 +62,9 @@ int bench_seeding(const std::vector<std::string>& argv) {
         {"size", true, true,
          "N  tornado N^3 (repeatable; default 64, 128, 192 and 256, and ABC 64^3)"},
         {"quick", false, false, "small grids only (for smoke tests)"},
+        {"every-candidate", false, false,
+         "trace every candidate voxel's line, also where an earlier candidate's line passes (the "
+         "paper's loop, for comparison)"},
         {"help", false, false, "show this help"},
     };
     const Args args(argv, specs);
@@ -103,12 +106,15 @@ int bench_seeding(const std::vector<std::string>& argv) {
     defaults.threads = threads;
     // Small grids need small batches; the paper's [1000, 3000] is for 128^3 and up.
     if (quick) defaults.k_initial = defaults.k_min = 200, defaults.k_max = 600;
+    defaults.skip_crossed = !args.flag("every-candidate");
 
     std::printf(
         "tracevol bench seeding\nmachine: %s\nthreads: %d; theta %g degrees, K in [%d, %d], "
-        "score %s; coherence grid = the field's grid\n\n",
+        "score %s; %s; coherence grid = the field's grid\n\n",
         machine_description().c_str(), resolve_threads(threads), defaults.theta_deg, defaults.k_min,
-        defaults.k_max, std::string(to_string(defaults.score)).c_str());
+        defaults.k_max, std::string(to_string(defaults.score)).c_str(),
+        defaults.skip_crossed ? "candidates crossed by an earlier one left out"
+                              : "every candidate traced");
     const bool rss = reset_peak_rss();
     std::printf(
         "peak MB: the process's resident high-water mark from loading the field to the end of "
@@ -120,7 +126,7 @@ int bench_seeding(const std::vector<std::string>& argv) {
     std::string runs_csv =
         "field,threads,lines,iterations,mean_coherence,stop,total_seconds,cpu_seconds,"
         "trace_seconds,update_seconds,peak_rss_bytes,bytes_per_voxel,full_update_seconds,"
-        "incremental_update_ms,traced,reused\n";
+        "incremental_update_ms,traced,reused,crossed\n";
     std::string base_csv = "field,lines,coherence,random_mean5,grid,beats_both\n";
     std::string updates_table;
     std::vector<std::string> comparisons;
@@ -162,15 +168,15 @@ int bench_seeding(const std::vector<std::string>& argv) {
         Volumes v = make_volumes(field, grid, threads);
         const double full = timed_add(v, r.lines);
         char row[512];
-        std::snprintf(row, sizeof row, "%-20s %9.3f %9.1f %8zu %8zu\n", c.field.c_str(), full,
-                      1e3 * incremental, r.traced, r.reused);
+        std::snprintf(row, sizeof row, "%-20s %9.3f %9.1f %8zu %8zu %8zu\n", c.field.c_str(),
+                      full, 1e3 * incremental, r.traced, r.reused, r.crossed);
         updates_table += row;
         std::snprintf(row, sizeof row,
-                      "%s,%d,%zu,%zu,%.6f,%s,%.4f,%.4f,%.4f,%.4f,%llu,%.2f,%.4f,%.3f,%zu,%zu\n",
+                      "%s,%d,%zu,%zu,%.6f,%s,%.4f,%.4f,%.4f,%.4f,%llu,%.2f,%.4f,%.3f,%zu,%zu,%zu\n",
                       c.field.c_str(), resolve_threads(threads), r.lines.size(),
                       r.iterations.size() - 1, mean, std::string(to_string(r.stop)).c_str(), total,
                       cpu, trace, update, static_cast<unsigned long long>(peak), per_voxel, full,
-                      1e3 * incremental, r.traced, r.reused);
+                      1e3 * incremental, r.traced, r.reused, r.crossed);
         runs_csv += row;
 
         if (!c.compare) continue;
@@ -203,8 +209,9 @@ int bench_seeding(const std::vector<std::string>& argv) {
     }
     std::printf(
         "\nfull s: adding the final lines to fresh volumes (allocated beforehand); incr ms: the "
-        "mean in-run update per inserted line\n%-20s %9s %9s %8s %8s\n%s",
-        "field", "full s", "incr ms", "traced", "reused", updates_table.c_str());
+        "mean in-run update per inserted line; crossed: candidates left out, an earlier one's line "
+        "passing through their voxel\n%-20s %9s %9s %8s %8s %8s\n%s",
+        "field", "full s", "incr ms", "traced", "reused", "crossed", updates_table.c_str());
 
     // The timing targets: a full rebuild from 20 lines and one incremental line.
     const std::string target_field = quick ? "builtin:tornado:32" : "builtin:tornado:128";

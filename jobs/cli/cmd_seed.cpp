@@ -47,6 +47,9 @@ std::vector<OptionSpec> seed_specs() {
         {"insert", true, false,
          "M  lines inserted per iteration (default " + std::to_string(d.insert_per_iteration) +
              ")"},
+        {"every-candidate", false, false,
+         "trace every candidate voxel's line, also where an earlier candidate's line passes "
+         "(slower)"},
         {"score", true, false,
          "NAME  accumulated (default: most incoherence repaired) or mean (eq. 2)"},
         {"min-length", true, false,
@@ -103,6 +106,7 @@ nlohmann::ordered_json iteration_json(const SeedingIteration& it) {
             {"seconds", it.seconds},
             {"traced", it.traced},
             {"reused", it.reused},
+            {"crossed", it.crossed},
             {"changed_voxels", it.changed_voxels},
             {"update_seconds", it.update_seconds},
             {"trace_seconds", it.trace_seconds},
@@ -144,6 +148,7 @@ int cmd_seed(const std::vector<std::string>& argv) {
     if (o.k_min > o.k_max)
         throw Error(ErrorKind::InvalidArgument, "--k-min", "must not exceed --k-max");
     o.insert_per_iteration = args.int_or("insert", o.insert_per_iteration, 1, 1000);
+    o.skip_crossed = !args.has("every-candidate");
     const std::string score = args.str_or("score", "accumulated");
     if (score == "mean") {
         o.score = LineScore::Mean;
@@ -228,6 +233,7 @@ int cmd_seed(const std::vector<std::string>& argv) {
     j["threads"] = resolve_threads(o.threads);
     j["traced"] = result.traced;
     j["reused"] = result.reused;
+    j["crossed"] = result.crossed;
     j["seconds"] = {{"load", secs(t0, t1)}, {"seed", secs(t1, t2)}, {"write", secs(t2, t3)}};
     auto& iters = j["iterations"] = nlohmann::ordered_json::array();
     for (const auto& it : result.iterations) iters.push_back(iteration_json(it));

@@ -110,8 +110,9 @@ std::string series_key(const std::vector<std::string>& step_keys,
 // x 0: the field's own grid, which the field's key already fixes).
 std::string lines_key(const std::string& field, const LinesSpec& l, Dims seeding_grid) {
     Hasher h;
-    // 2: lines relative to the field's box corner.
-    h.add(std::string("lines/2")).add(field).add(std::int64_t(l.source));
+    // 2: lines relative to the field's box corner; 3: candidates crossed by an earlier one left
+    // out (SeedingOptions::skip_crossed).
+    h.add(std::string("lines/3")).add(field).add(std::int64_t(l.source));
     const SeedingOptions& s = l.seeding;
     if (lines_seed_automatically(l)) {
         h.add(std::int64_t(seeding_grid.x)).add(std::int64_t(seeding_grid.y));
@@ -122,6 +123,7 @@ std::string lines_key(const std::string& field, const LinesSpec& l, Dims seeding
             .add(s.k_factor)
             .add(s.k_improvement);
         h.add(std::int64_t(s.insert_per_iteration)).add(std::int64_t(s.score));
+        h.add(std::int64_t(s.skip_crossed));
         h.add(std::int64_t(s.max_lines)).add(std::int64_t(s.max_iterations)).add(s.max_seconds);
         h.add(s.min_length_voxels).add(s.min_spacing_voxels);
         for (const Vec3& p : s.seeds) h.add(p);
@@ -189,6 +191,7 @@ nlohmann::ordered_json seeding_sections(const RenderSpec& spec, const SeedingRes
                                              [](const SeedingIteration& s) { return s.coverage; });
         it["traced"] = seeding.traced;
         it["reused"] = seeding.reused;
+        it["crossed"] = seeding.crossed;
         auto& h = it["history"] = nlohmann::ordered_json::array();
         for (const SeedingIteration& s : seeding.iterations)
             h.push_back({{"lines", s.lines},

@@ -1015,6 +1015,11 @@ void check_lines(Checker& c, const Json* v, LinesSpec* l) {
     if (seeding("insert_per_iteration"))
         o.integer("insert_per_iteration", 1, 1000, &s.insert_per_iteration);
     if (seeding("score")) o.choice("score", kScores, &s.score);
+    if (seeding("every_candidate")) {
+        bool every = !s.skip_crossed;
+        o.boolean("every_candidate", &every);
+        s.skip_crossed = !every;
+    }
     if (seeding("max_lines")) o.integer("max_lines", 0, 1000000, &s.max_lines);
     if (seeding("min_lines")) o.integer("min_lines", 0, 1000000, &s.min_lines);
     if (seeding("max_iterations")) o.integer("max_iterations", 1, 100000000, &s.max_iterations);
@@ -1634,6 +1639,7 @@ void seeding_json(const SeedingOptions& s, Json* out) {
     j["k_improvement"] = s.k_improvement;
     j["insert_per_iteration"] = s.insert_per_iteration;
     j["score"] = std::string(to_string(s.score));
+    j["every_candidate"] = !s.skip_crossed;
     j["max_lines"] = s.max_lines;
     j["min_lines"] = s.min_lines;
     j["max_iterations"] = s.max_iterations;

@@ -247,7 +247,7 @@ TEST(Cli, BenchSeedingQuickReportsTimeAndMemoryPerVoxel) {
     const std::string text = slurp(csv);
     ASSERT_EQ(text.rfind("field,threads,lines,iterations,mean_coherence,stop,total_seconds,"
                          "cpu_seconds,trace_seconds,update_seconds,peak_rss_bytes,bytes_per_voxel,"
-                         "full_update_seconds,incremental_update_ms,traced,reused\n",
+                         "full_update_seconds,incremental_update_ms,traced,reused,crossed\n",
                          0),
               0u);
     // One row per grid, each with a peak that at least holds the field (12 bytes a voxel).
@@ -257,7 +257,7 @@ TEST(Cli, BenchSeedingQuickReportsTimeAndMemoryPerVoxel) {
         std::vector<std::string> cells;
         std::stringstream row(text.substr(at, text.find('\n', at) - at));
         for (std::string cell; std::getline(row, cell, ',');) cells.push_back(cell);
-        ASSERT_EQ(cells.size(), 16u);
+        ASSERT_EQ(cells.size(), 17u);
         EXPECT_EQ(cells[5], "target");
         EXPECT_GT(std::stod(cells[11]), 12.0) << field;
     }
