@@ -110,7 +110,6 @@ TEST(CoherenceSeeder, SameLinesForAnyThreadCount) {
     EXPECT_EQ(a.coherence->coherence(), b.coherence->coherence());
 }
 
-
 TEST(CoherenceSeeder, LeavesOutCandidatesThatAnEarlierCandidatesLineCrosses) {
     const VectorField f = tornado(32);
     const VoxelGrid grid = VoxelGrid::of(f);

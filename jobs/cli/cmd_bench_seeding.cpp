@@ -1,9 +1,9 @@
 // tracevol bench seeding: the coherence seeding loop on the tornado at 64^3 to 256^3 and on ABC
 // (64^3): lines, iterations, coherence reached, wall and CPU time (and the parts of it that
 // trace candidates and update the volumes), peak resident memory per coherence voxel, full and
-// incremental coherence updates, candidates traced, reused and left out; the timing targets; and
-// the coherence method against the random and grid baselines at every line count. Prints
-// tables and writes CSV.
+// incremental coherence updates, candidates traced, reused and left out; the timing
+// targets; and the coherence method against the random and grid baselines at every line count.
+// Prints tables and writes CSV.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -168,8 +168,8 @@ int bench_seeding(const std::vector<std::string>& argv) {
         Volumes v = make_volumes(field, grid, threads);
         const double full = timed_add(v, r.lines);
         char row[512];
-        std::snprintf(row, sizeof row, "%-20s %9.3f %9.1f %8zu %8zu %8zu\n", c.field.c_str(),
-                      full, 1e3 * incremental, r.traced, r.reused, r.crossed);
+        std::snprintf(row, sizeof row, "%-20s %9.3f %9.1f %8zu %8zu %8zu\n", c.field.c_str(), full,
+                      1e3 * incremental, r.traced, r.reused, r.crossed);
         updates_table += row;
         std::snprintf(row, sizeof row,
                       "%s,%d,%zu,%zu,%.6f,%s,%.4f,%.4f,%.4f,%.4f,%llu,%.2f,%.4f,%.3f,%zu,%zu,%zu\n",
