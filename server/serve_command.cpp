@@ -22,6 +22,7 @@
 #include "core/render/gl_context.h"
 #include "core/render/shader_cache.h"
 #include "core/util/error.h"
+#include "core/util/parallel.h"
 #include "jobs/cli/args.h"
 #include "jobs/cli/field_options.h"
 #include "jobs/service/job_service.h"
@@ -192,6 +193,7 @@ int cmd_serve(const std::vector<std::string>& argv) {
     // Mesa's compiled shaders in the data dir (unless the environment names a folder): set
     // before the first thread starts and before any job opens GL.
     use_shader_cache_dir((std::filesystem::path(so.data_dir) / "mesa-shaders").string());
+    start_parallel_workers(0);  // before the load holds the loader's lock (parallel.h)
     start_image_io_load();
     raise_descriptor_limit();
     JobService service(so);

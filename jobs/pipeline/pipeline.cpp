@@ -2217,6 +2217,8 @@ PipelineResult run_pipeline(const RenderSpec& input, const PipelineOptions& opti
     // The GL context and the views' shaders on a thread of their own while the CPU stages run.
     // A caller's context is current on the caller's thread: made ready in the frames stage.
     const bool setup_on_thread = r.need_frames && renders && !options.gl_context;
+    // The CPU stages' workers start before the module's load holds the loader's lock.
+    start_parallel_workers(options.threads);
     if (r.need_frames && (renders || encodes)) {
         // Made beside the module's load, the context's own dlopen calls (Mesa's driver,
         // libLLVM) wait for the loader's lock between the module's libraries: 0.05 s alone,
