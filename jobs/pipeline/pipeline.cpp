@@ -460,7 +460,7 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
                                        : vc;  // each voxel seeds at most one line
         kept_points = kept * per_line;
         candidate_points = std::uint64_t(so.k_max) * per_line;
-        e.lines += vc;  // the seeder's taken mask
+        e.lines += vc * (so.skip_crossed ? 2 : 1);  // the seeder's taken and crossed masks
     } else if (ls.source == LinesSource::Seeds || ls.source == LinesSource::Pathlines) {
         kept_points = std::uint64_t(ls.seeds.size()) * per_line;
     } else {
