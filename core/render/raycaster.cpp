@@ -241,7 +241,12 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
         // for the next sample that may draw fetches. One float channel filters about a third
         // faster than four binary16 ones on llvmpipe, and than one binary16 channel.
         std::vector<float> d(grid_.count());
-        for (std::size_t i = 0; i < d.size(); ++i) d[i] = half_to_float(v.trace[4 * i]);
+        parallel_for(
+            d.size(), v.threads,
+            [&](std::size_t b, std::size_t e) {
+                for (std::size_t i = b; i < e; ++i) d[i] = half_to_float(v.trace[4 * i]);
+            },
+            1 << 16);
         upload(distance_tex_, Texels::R32F, d.data(), grid_.dims);
         blocks_ = distance_blocks(d.data(), grid_, kHullBlock, v.threads);
         // In the frame GL works in (below), as binary16: the rate only chooses a mip level.

@@ -2,6 +2,11 @@
 
 #include <cstring>
 
+#if defined(__x86_64__) || defined(__i386__)
+#include <immintrin.h>
+#define TRACEVOL_HAS_F16C_PATH 1
+#endif
+
 #include "core/util/large_array.h"
 #include "core/util/parallel.h"
 
@@ -70,13 +75,52 @@ std::uint16_t float_to_half_up(float f) {
     return h & 0x8000u ? static_cast<std::uint16_t>(h - 1) : static_cast<std::uint16_t>(h + 1);
 }
 
+namespace {
+
+#ifdef TRACEVOL_HAS_F16C_PATH
+bool cpu_has_f16c() {
+    static const bool has = __builtin_cpu_supports("avx") && __builtin_cpu_supports("f16c");
+    return has;
+}
+
+// The whole groups of eight; returns how many were converted.
+__attribute__((target("avx,f16c"))) std::size_t floats_to_half_f16c(const float* in, std::size_t n,
+                                                                    float scale,
+                                                                    std::uint16_t* out) {
+    constexpr int kNearestEven = _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC;
+    const __m256 s = _mm256_set1_ps(scale);
+    const bool scaled = scale != 1;
+    std::size_t i = 0;
+    for (; i + 8 <= n; i += 8) {
+        __m256 x = _mm256_loadu_ps(in + i);
+        if (scaled) x = _mm256_mul_ps(x, s);  // the scalar path's one float multiply
+        _mm_storeu_si128(reinterpret_cast<__m128i*>(out + i), _mm256_cvtps_ph(x, kNearestEven));
+    }
+    return i;
+}
+
+#endif
+
+}  // namespace
+
+void floats_to_half(const float* in, std::size_t n, float scale, std::uint16_t* out) {
+    std::size_t i = 0;
+#ifdef TRACEVOL_HAS_F16C_PATH
+    if (cpu_has_f16c()) i = floats_to_half_f16c(in, n, scale, out);
+#endif
+    if (scale != 1)
+        for (; i < n; ++i) out[i] = float_to_half(in[i] * scale);
+    else
+        for (; i < n; ++i) out[i] = float_to_half(in[i]);
+}
+
 std::vector<std::uint16_t> floats_to_half(std::span<const float> values, int threads) {
     std::vector<std::uint16_t> out;
     assign_large(out, values.size(), std::uint16_t(0));
     parallel_for(
         values.size(), threads,
         [&](std::size_t b, std::size_t e) {
-            for (std::size_t i = b; i < e; ++i) out[i] = float_to_half(values[i]);
+            floats_to_half(values.data() + b, e - b, 1.0f, out.data() + b);
         },
         1 << 16);
     return out;

@@ -129,6 +129,50 @@ TEST(HalfFloat, RoundUpGivesTheSmallestHalfNotBelow) {
     EXPECT_EQ(float_to_half_up(-std::ldexp(1.0f, -30)), 0x8000);  // -0 >= -2^-30
 }
 
+TEST(HalfFloat, TheBulkConversionGivesTheScalarBitsForEveryKindOfFloat) {
+    // Bit patterns from every exponent (subnormals, NaNs with payloads and infinities
+    // included), each with low mantissas around the rounding point, in a run whose length is
+    // no multiple of eight (the tail goes through the scalar path).
+    std::vector<float> values;
+    for (std::uint32_t sign : {0u, 0x80000000u})
+        for (std::uint32_t e = 0; e < 256; ++e)
+            for (std::uint32_t m : {0u, 1u, 0xfffu, 0x1000u, 0x1001u, 0x2000u, 0x3000u, 0x7fe000u,
+                                    0x7ff000u, 0x7fffffu, 0x400000u, 0x12345u}) {
+                const std::uint32_t x = sign | e << 23 | m;
+                float f;
+                std::memcpy(&f, &x, 4);
+                values.push_back(f);
+            }
+    values.push_back(1.0f);
+    ASSERT_NE(values.size() % 8, 0u);
+    for (float scale : {1.0f, 0.25f, 3.0f, 1e-3f}) {
+        std::vector<std::uint16_t> bulk(values.size());
+        floats_to_half(values.data(), values.size(), scale, bulk.data());
+        for (std::size_t i = 0; i < values.size(); ++i) {
+            const float x = scale != 1 ? values[i] * scale : values[i];
+            ASSERT_EQ(bulk[i], float_to_half(x)) << i << " " << values[i] << " x " << scale;
+        }
+    }
+}
+
+// Every one of the 2^32 floats (17 s on one core of this project's VM, so not in the suite):
+// tracevol_core_tests --gtest_also_run_disabled_tests --gtest_filter='*EveryFloat*'.
+TEST(HalfFloat, DISABLED_TheBulkConversionGivesTheScalarBitsForEveryFloat) {
+    constexpr std::size_t kBlock = std::size_t(1) << 20;
+    std::vector<float> in(kBlock);
+    std::vector<std::uint16_t> out(kBlock);
+    std::uint64_t differ = 0;
+    for (std::uint64_t base = 0; base < (std::uint64_t(1) << 32); base += kBlock) {
+        for (std::size_t j = 0; j < kBlock; ++j) {
+            const auto x = static_cast<std::uint32_t>(base + j);
+            std::memcpy(&in[j], &x, 4);
+        }
+        floats_to_half(in.data(), kBlock, 1.0f, out.data());
+        for (std::size_t j = 0; j < kBlock; ++j) differ += out[j] != float_to_half(in[j]);
+    }
+    EXPECT_EQ(differ, 0u);
+}
+
 TEST(HalfFloat, ArrayConversionIsElementWise) {
     std::vector<float> values;
     for (int i = 0; i < 200000; ++i)

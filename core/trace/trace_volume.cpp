@@ -470,20 +470,27 @@ std::vector<std::uint16_t> TraceVolume::rgba16f(int threads, double unit) const 
     const bool scaled = unit != 1;
     const float inv = float(1 / unit);
     const std::uint16_t empty_d = float_to_half_up(scaled ? float(band / unit) : band);
+    const float s = scaled ? inv : 1.0f;
     parallel_for(
         n, threads,
         [&](std::size_t b, std::size_t e) {
-            for (std::size_t i = b; i < e; ++i) {
-                if (scaled) {
-                    out[4 * i + 0] = line[i] < 0 ? empty_d : float_to_half(d[i] * inv);
-                    out[4 * i + 2] = float_to_half(u[i] * inv);
-                    out[4 * i + 3] = float_to_half(v[i] * inv);
-                } else {
-                    out[4 * i + 0] = line[i] < 0 ? empty_d : float_to_half(d[i]);
-                    out[4 * i + 2] = float_to_half(u[i]);
-                    out[4 * i + 3] = float_to_half(v[i]);
+            // Each channel converted in runs (eight at a time where the CPU can), then
+            // interleaved.
+            constexpr std::size_t kRun = 512;
+            std::uint16_t hd[kRun], hl[kRun], hu[kRun], hv[kRun];
+            for (std::size_t r = b; r < e; r += kRun) {
+                const std::size_t m = std::min(kRun, e - r);
+                floats_to_half(d.data() + r, m, s, hd);
+                floats_to_half(l.data() + r, m, 1.0f, hl);
+                floats_to_half(u.data() + r, m, s, hu);
+                floats_to_half(v.data() + r, m, s, hv);
+                std::uint16_t* o = out.data() + 4 * r;
+                for (std::size_t i = 0; i < m; ++i) {
+                    o[4 * i + 0] = line[r + i] < 0 ? empty_d : hd[i];
+                    o[4 * i + 1] = hl[i];
+                    o[4 * i + 2] = hu[i];
+                    o[4 * i + 3] = hv[i];
                 }
-                out[4 * i + 1] = float_to_half(l[i]);
             }
         },
         1 << 15);
