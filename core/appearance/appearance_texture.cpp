@@ -250,6 +250,27 @@ void downsample_axis(const std::vector<double>& src, Dims sd, int axis, int chan
     (axis == 0 ? out.x : axis == 1 ? out.y : out.z) = m;
     dst->assign(out.count() * channels, 0.0);
     const double ratio = double(n) / m;
+    if (n == 2 * m) {
+        // Pairs: each weight is exactly 1/2, so 0.5 a + 0.5 b in this order is the general
+        // loop's sum, bit for bit, without its bounds and weights per texel.
+        const std::size_t stride = (axis == 0   ? 1
+                                    : axis == 1 ? std::size_t(sd.x)
+                                                : std::size_t(sd.x) * sd.y) *
+                                   channels;
+        for (int k = 0; k < out.z; ++k)
+            for (int j = 0; j < out.y; ++j)
+                for (int i = 0; i < out.x; ++i) {
+                    const int si = axis == 0 ? 2 * i : i, sj = axis == 1 ? 2 * j : j,
+                              sk = axis == 2 ? 2 * k : k;
+                    double* o = dst->data() + ((std::size_t(k) * out.y + j) * out.x + i) * channels;
+                    const double* a =
+                        src.data() + ((std::size_t(sk) * sd.y + sj) * sd.x + si) * channels;
+                    const double* b = a + stride;
+                    for (int c = 0; c < channels; ++c) o[c] = 0.5 * a[c] + 0.5 * b[c];
+                }
+        *dd = out;
+        return;
+    }
     for (int k = 0; k < out.z; ++k)
         for (int j = 0; j < out.y; ++j)
             for (int i = 0; i < out.x; ++i) {
