@@ -106,6 +106,21 @@ TEST(SpecJson, SeedsImplyInitialSeeds) {
     EXPECT_TRUE(spec.lines.seeds.empty());
 }
 
+TEST(SpecJson, EveryCandidateTurnsOffLeavingCrossedCandidatesOut) {
+    RenderSpec spec;
+    ASSERT_TRUE(check(R"({"version": 1})", &spec).empty());
+    EXPECT_TRUE(spec.lines.seeding.skip_crossed);
+    ASSERT_TRUE(check(R"({"version": 1, "lines": {"every_candidate": true}})", &spec).empty());
+    EXPECT_FALSE(spec.lines.seeding.skip_crossed);
+    EXPECT_EQ(only_error(R"({"version": 1, "lines": {"every_candidate": "yes"}})"),
+              "/lines/every_candidate: expected true or false, got \"yes\"");
+    // Seeds of their own give the pathlines no seeding to change.
+    EXPECT_NE(only_error(R"({"version": 1, "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5]],
+                                                   "every_candidate": true}})")
+                  .find("/lines/every_candidate"),
+              std::string::npos);
+}
+
 TEST(SpecJson, FadeDefaultsToAHardEdgeAntiAliasedAtThePixelScale) {
     // Issue 16 item 10: T/2 looked out of focus in close-ups; 0 is sharp at every zoom.
     RenderSpec spec;
