@@ -3,6 +3,7 @@
 #include <cstring>
 
 #if defined(__x86_64__) || defined(__i386__)
+#include <cpuid.h>
 #include <immintrin.h>
 #define TRACEVOL_HAS_F16C_PATH 1
 #endif
@@ -78,8 +79,14 @@ std::uint16_t float_to_half_up(float f) {
 namespace {
 
 #ifdef TRACEVOL_HAS_F16C_PATH
+// AVX (with the OS saving its registers, which __builtin_cpu_supports checks) and F16C (CPUID
+// leaf 1, ECX bit 29: clang 14's __builtin_cpu_supports does not know "f16c").
 bool cpu_has_f16c() {
-    static const bool has = __builtin_cpu_supports("avx") && __builtin_cpu_supports("f16c");
+    static const bool has = [] {
+        unsigned eax = 0, ebx = 0, ecx = 0, edx = 0;
+        return __builtin_cpu_supports("avx") && __get_cpuid(1, &eax, &ebx, &ecx, &edx) &&
+               (ecx & bit_F16C) != 0;
+    }();
     return has;
 }
 
