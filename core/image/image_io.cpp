@@ -13,6 +13,7 @@
 #include "core/image/image_io_module.h"
 #include "core/io/atomic_file.h"
 #include "core/util/error.h"
+#include "core/util/parallel.h"
 
 namespace tracevol {
 
@@ -42,16 +43,36 @@ void check(const image_codec::CodecStatus& status, const std::string& path) {
 
 }  // namespace
 
+Rgba8Image quantize_rgba8(const Image& image, int threads) {
+    check_image(image, "image");
+    Rgba8Image out;
+    out.width = image.width;
+    out.height = image.height;
+    out.rgba.resize(image.rgba.size());
+    parallel_for(
+        image.rgba.size(), threads,
+        [&](std::size_t b, std::size_t e) {
+            for (std::size_t i = b; i < e; ++i) out.rgba[i] = quantize_unorm8(image.rgba[i]);
+        },
+        std::size_t(1) << 18);
+    return out;
+}
+
+void write_png(const std::string& path, const Rgba8Image& image) {
+    require_extension(path, ".png", "PNG");
+    if (image.width <= 0 || image.height <= 0 ||
+        image.rgba.size() != std::size_t(image.width) * std::size_t(image.height) * 4)
+        throw Error(ErrorKind::InvalidArgument, path, "pixel data does not match the size");
+    image_codec::Codec& codec = image_codec_module();
+    write_named_file_atomically(path, [&](const std::string& tmp) {
+        check(codec.write_png_rgba8(tmp, image.width, image.height, image.rgba.data()), path);
+    });
+}
+
 void write_png(const std::string& path, const Image& image) {
     check_image(image, path);
     require_extension(path, ".png", "PNG");
-    std::vector<std::uint8_t> pixels(image.rgba.size());
-    std::transform(image.rgba.begin(), image.rgba.end(), pixels.begin(), quantize_unorm8);
-
-    image_codec::Codec& codec = image_codec_module();
-    write_named_file_atomically(path, [&](const std::string& tmp) {
-        check(codec.write_png_rgba8(tmp, image.width, image.height, pixels.data()), path);
-    });
+    write_png(path, quantize_rgba8(image));
 }
 
 void write_exr(const std::string& path, const Image& image) {

@@ -6,6 +6,7 @@
 // core/util/error.h.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -17,6 +18,15 @@ namespace tracevol {
 // it neither premultiplies nor divides), values quantised by quantize_unorm8, no colour-space
 // chunk, no timestamp, zlib level 6. Depth is not stored. Throws Error naming `path`.
 void write_png(const std::string& path, const Image& image);
+
+// write_png in two halves, so that a frame's encoding can run beside the next frame's drawing:
+// the quantised pixels (4 bytes a pixel, on all threads), then their encoding and atomic write.
+struct Rgba8Image {
+    int width = 0, height = 0;
+    std::vector<std::uint8_t> rgba;  // width * height * 4, rows top to bottom
+};
+Rgba8Image quantize_rgba8(const Image& image, int threads = 0);
+void write_png(const std::string& path, const Rgba8Image& image);
 
 // OpenEXR, zip compression, scanlines, and the fixed capture date 2000:01:01 00:00:00 (OIIO
 // would otherwise stamp the current time). Channels R G B A as half floats holding

@@ -349,8 +349,35 @@ std::uint64_t lines_bytes(const std::vector<Streamline>& lines) {
 
 // One frame in flight, per pixel: the float framebuffer and first-hit plane (20), the read-back
 // kept in the Image (20) and the rows flipped on the way (16), the encoder's copy (EXR: half
-// RGBA and a float Z, 12), the RGBA32F target of the ray spans pass (16).
-constexpr std::uint64_t kFrameBytesPerPixel = 20 + 20 + 16 + 12 + 16;
+// RGBA and a float Z, 12), the RGBA32F target of the ray spans pass (16), the previous frame's
+// 8-bit pixels while its PNG is written (4, FrameWriter).
+constexpr std::uint64_t kFrameBytesPerPixel = 20 + 20 + 16 + 12 + 16 + 4;
+// A frame's PNG encoded and written on a thread of its own while the next frame is drawn: zlib
+// is single-threaded, about 80 ms of a 1080p frame. One write at a time; write() and wait()
+// rethrow what the previous write threw (naming its file), and the destructor waits for a
+// write still running, so a job that stops leaves none behind (each is atomic anyway).
+class FrameWriter {
+public:
+    FrameWriter() = default;
+    FrameWriter(const FrameWriter&) = delete;
+    FrameWriter& operator=(const FrameWriter&) = delete;
+    ~FrameWriter() {
+        if (pending_.valid()) pending_.wait();
+    }
+    void write(std::string path, Rgba8Image pixels) {
+        wait();
+        pending_ = std::async(
+            std::launch::async,
+            [path = std::move(path), pixels = std::move(pixels)] { write_png(path, pixels); });
+    }
+    void wait() {
+        if (pending_.valid()) pending_.get();
+    }
+
+private:
+    std::future<void> pending_;
+};
+
 // Per voxel uploaded for the raycaster: trace RGBA16F, its d widened to R32F, the rate of l as
 // R16F, each staged in memory and held by the driver (llvmpipe keeps textures in memory):
 // 2 x (8 + 4 + 2); the seam flags as R8, held; the drawable hull's blocks of 4^3 voxels, made
@@ -1542,6 +1569,7 @@ void stage_frames(PipelineRun& r) {
         // Each view's appearance texture and its mip levels were made (or read) in
         // set_up_frames, on its thread; they are uploaded again only when the view changes.
         std::size_t bound = appearances.size();
+        FrameWriter writer;
         for (int f = r.frame_lo; f <= r.frame_hi; ++f) {
             const std::vector<std::string> names = frame_files(spec, f);
             std::size_t next_name = 0;
@@ -1582,7 +1610,7 @@ void stage_frames(PipelineRun& r) {
                 if (r.image_io_waited < 0) image_codec_module(&r.image_io_waited);
                 if (spec.output.png || spec.output.video) {  // a video is encoded from them
                     const std::string& name = names[next_name++];
-                    write_png((r.out / name).string(), image);
+                    writer.write((r.out / name).string(), quantize_rgba8(image, options.threads));
                     r.result.files.push_back(name);
                 }
                 if (spec.output.exr) {
@@ -1593,6 +1621,7 @@ void stage_frames(PipelineRun& r) {
                 r.report("frames", double(++done) / double(work));
             }
         }
+        writer.wait();
         if (first_call) r.result.frames_setup = parts;
         return false;
     });

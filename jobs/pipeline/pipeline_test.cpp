@@ -170,6 +170,53 @@ TEST(Pipeline, FramesDrawnAfterTheCpuVolumesWentAreTheFramesDrawnWithThemKept) {
     EXPECT_EQ(kept, dropped);
 }
 
+TEST(Pipeline, AFrameWrittenBesideTheNextOnesDrawingFailsTheJobNamingIt) {
+    // Frames are written on a thread while the next one is drawn (FrameWriter): the same bytes
+    // as one after the other, and a write that fails still fails the job, naming its file.
+    const char* spec_text = R"({"version": 1, "field": "builtin:tornado:16",
+        "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.3]]},
+        "volumes": {"trace": 24},
+        "views": [{"mode": "trace", "thickness": 0.06}],
+        "animation": {"frames": 4, "orbit_deg_per_frame": 20},
+        "output": {"width": 40, "height": 30}})";
+    const fs::path dir = out_dir("frame_writer");
+    PipelineOptions o;
+    o.backend = "osmesa";
+    o.out_dir = (dir / "all").string();
+    const PipelineResult all = run_pipeline(parse_render_spec(spec_text, "test"), o);
+    std::vector<std::string> pngs;
+    for (const std::string& f : all.files)
+        if (f.ends_with(".png")) pngs.push_back(f);
+    ASSERT_EQ(pngs, (std::vector<std::string>{"frames/frame_0000.png", "frames/frame_0001.png",
+                                              "frames/frame_0002.png", "frames/frame_0003.png"}));
+    // Each frame as write_png makes it from the frame drawn alone (a frame range).
+    for (int f = 0; f < 4; ++f) {
+        o.out_dir = (dir / ("one" + std::to_string(f))).string();
+        o.frames = std::make_pair(f, f);
+        run_pipeline(parse_render_spec(spec_text, "test"), o);
+        const std::string name = "frames/frame_000" + std::to_string(f) + ".png";
+        std::ifstream a(dir / "all" / name, std::ios::binary),
+            b(fs::path(o.out_dir) / name, std::ios::binary);
+        EXPECT_EQ(std::string(std::istreambuf_iterator<char>(a), {}),
+                  std::string(std::istreambuf_iterator<char>(b), {}))
+            << name;
+    }
+    // The last frame cannot be made (a folder is in the way): its write ends after the drawing
+    // does, and still fails the job, naming it.
+    o.frames.reset();
+    o.out_dir = (dir / "blocked").string();
+    fs::create_directories(dir / "blocked" / "frames" / "frame_0003.png" / "x");
+    try {
+        run_pipeline(parse_render_spec(spec_text, "test"), o);
+        FAIL() << "the blocked frame did not fail the job";
+    } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("frame_0003.png"), std::string::npos) << e.what();
+    }
+    EXPECT_TRUE(fs::exists(dir / "blocked" / "frames" / "frame_0002.png"));
+    for (const auto& e : fs::directory_iterator(dir / "blocked" / "frames"))
+        EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << e.path();
+}
+
 TEST(Pipeline, ALinesOnlyJobMakesNoVolumesAndNoGlContext) {
     PipelineOptions o;
     o.out_dir = out_dir("lines_only").string();
