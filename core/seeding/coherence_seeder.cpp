@@ -356,7 +356,12 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
                 if (!std::binary_search(asked.begin(), asked.end(), id)) drop(id);
         }
         trace_seconds = 0;
-        std::vector<std::uint32_t> crossed_voxels;  // to clear `crossed` after the iteration
+        // The voxels nearest to a line's points every half voxel: marked here, cleared by the
+        // same walk after the batches (no list of them, which could hold the whole grid).
+        auto walk_voxels = [&](const CandidatePath& line, std::uint8_t value) {
+            walk_line(line, 0.5 * voxel,
+                      [&](const Vec3& p) { crossed[nearest_voxel(grid, p)] = value; });
+        };
         const std::size_t batch = o.skip_crossed ? kCandidateBatch : voxels.size();
         for (std::size_t b0 = 0; b0 < voxels.size(); b0 += batch) {
             const std::size_t b1 = std::min(voxels.size(), b0 + batch);
@@ -382,17 +387,12 @@ SeedingResult seed_by_coherence(const FieldSampler& field, const VoxelGrid& grid
             for (std::size_t j = 0; j < traced.size(); ++j)
                 ids[slot_of[j]] = cache.add(std::move(traced[j]));
             if (!o.skip_crossed) continue;
-            for (std::size_t i = b0; i < b1; ++i) {
-                if (ids[i] < 0) continue;
-                walk_line(cache.line(ids[i]), 0.5 * voxel, [&](const Vec3& p) {
-                    const std::size_t c = nearest_voxel(grid, p);
-                    if (crossed[c]) return;
-                    crossed[c] = 1;
-                    crossed_voxels.push_back(std::uint32_t(c));
-                });
-            }
+            for (std::size_t i = b0; i < b1; ++i)
+                if (ids[i] >= 0) walk_voxels(cache.line(ids[i]), 1);
         }
-        for (std::uint32_t c : crossed_voxels) crossed[c] = 0;
+        if (o.skip_crossed)
+            for (long id : ids)
+                if (id >= 0) walk_voxels(cache.line(id), 0);
 
         // Too short a line never qualifies; its voxel is not offered again.
         std::vector<std::size_t> usable;
