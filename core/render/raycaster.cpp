@@ -408,8 +408,8 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
     gl_.glUniform1f(loc("u_reach_max"), reach_max);
     gl_.glUniform1f(loc("u_fade"), float(L(v.fade)));
     // A pixel's width at unit distance, on the image's vertical (pinhole: the same across).
-    gl_.glUniform1f(loc("u_pixel_angle"),
-                    float(2 * std::tan(v.camera.fov_deg * M_PI / 360) / v.height));
+    const double pixel_angle = 2 * std::tan(v.camera.fov_deg * M_PI / 360) / v.height;
+    gl_.glUniform1f(loc("u_pixel_angle"), float(pixel_angle));
     gl_.glUniform3f(loc("u_appearance_size"), float(appearance_dims_.x), float(appearance_dims_.y),
                     float(appearance_dims_.z));
     gl_.glUniform1f(loc("u_appearance_max_lod"), float(appearance_levels_ - 1));
@@ -478,7 +478,7 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
     // The spans pass draws into a target of its own, then the frame's target and program again.
     bool spans = false;
     if (skip && ray_spans_ && !blocks_.least.empty()) {
-        spans = draw_ray_spans(v, camera, box, edge, L(v.fade), reach_max);
+        spans = draw_ray_spans(v, camera, box, edge, L(v.fade), reach_max, pixel_angle);
         target_->bind();
         program.use();
     }
@@ -526,7 +526,7 @@ Image Raycaster::render(const RaycastView& v, const StageControl& control) {
 }
 
 bool Raycaster::draw_ray_spans(const RaycastView& v, const Camera& camera, const Box& box,
-                               double edge, double fade, double reach_max) {
+                               double edge, double fade, double reach_max, double pixel_angle) {
     // Drawn at 1/scale of the frame's size, each texel's ray stands for scale x scale of the
     // frame's: theirs pass within (scale - 1) / sqrt(2) pixels of it, so at ray distance t
     // within that many times t * pixel angle; grown by as much (at the box's farthest
@@ -540,7 +540,6 @@ bool Raycaster::draw_ray_spans(const RaycastView& v, const Camera& camera, const
                           c & 4 ? box.hi.z : box.lo.z};
         far = std::max(far, length(corner - camera.eye));
     }
-    const double pixel_angle = 2 * std::tan(v.camera.fov_deg * M_PI / 360) / v.height;
     // The most filtered d that draws in this view: raycast.frag's reach() at the widest
     // footprint a sample inside the box has, t * pixel angle with t at the farthest corner.
     const double threshold =

@@ -182,12 +182,13 @@ private:
     // set_appearance's work; `levels` null: made here from t (after t's size is checked).
     void upload_appearance(const AppearanceTexture& t,
                            const std::vector<AppearanceTexture>* levels);
-    // The spans pass: draws the hull of what may be drawn (edge, fade and reach_max: the view's
-    // u_edge, u_fade and u_reach_max, frame units) into spans_ for view v through `camera`
+    // The spans pass: draws the hull of what may be drawn (edge, fade, reach_max and
+    // pixel_angle: the view's u_edge, u_fade, u_reach_max and u_pixel_angle, lengths in frame
+    // units) into spans_ for view v through `camera`
     // (frame) and leaves spans_ bound; false (nothing drawn) where the eye is inside the hull
     // or the hull is too large. Sets last_span_scale_.
     bool draw_ray_spans(const RaycastView& v, const Camera& camera, const Box& box, double edge,
-                        double fade, double reach_max);
+                        double fade, double reach_max, double pixel_angle);
     // shaders/ray_interval.*, compiled on first use.
     ShaderProgram& spans_program();
 

@@ -34,7 +34,12 @@ public:
             return false;
         {
             std::lock_guard<std::mutex> lock(m_);
-            grow(extra);
+            try {
+                grow(extra);
+            } catch (...) {  // a thread that cannot start: the pool stays usable
+                taken_.store(false, std::memory_order_release);
+                throw;
+            }
             job_ = &job;
             wanted_ = extra;
             running_ = extra;
