@@ -17,6 +17,7 @@
 #include "core/util/error.h"
 #include "jobs/cli/args.h"
 #include "jobs/cli/commands.h"
+#include "jobs/spec/spec_json.h"
 
 namespace tracevol::cli {
 
@@ -200,7 +201,7 @@ int run_compare(const std::vector<std::string>& argv) {
         j["pixel_threshold"] = options.pixel_threshold;
         j["diff"] =
             wrote_diff ? nlohmann::ordered_json(*diff_path) : nlohmann::ordered_json(nullptr);
-        std::cout << j.dump(2) << "\n";
+        std::cout << json_text(j, 2) << "\n";
         return pass ? 0 : 1;
     }
 

@@ -11,6 +11,7 @@
 #include "core/util/error.h"
 #include "jobs/cli/commands.h"
 #include "jobs/cli/field_options.h"
+#include "jobs/spec/spec_json.h"
 
 namespace tracevol::cli {
 
@@ -84,7 +85,7 @@ int info_series(const Args& args, const SeriesSource& source) {
         j["bounds"] = {{b.lo.x, b.hi.x}, {b.lo.y, b.hi.y}, {b.lo.z, b.hi.z}};
         j["max_speed"] = series.max_speed();
         j["step_memory_bytes"] = series.step_bytes();
-        std::cout << j.dump(2) << "\n";
+        std::cout << json_text(j, 2) << "\n";
         return 0;
     }
     std::printf("series    %s\n", describe_series(steps).c_str());
@@ -161,7 +162,7 @@ int cmd_info(const std::vector<std::string>& argv) {
             j["flat_axis"] = nullptr;
         }
         j["notes"] = f.notes();
-        std::cout << j.dump(2) << "\n";
+        std::cout << json_text(j, 2) << "\n";
         return 0;
     }
     std::printf("field     %s\n", name.c_str());

@@ -17,6 +17,7 @@
 #include "jobs/cli/commands.h"
 #include "jobs/cli/field_options.h"
 #include "jobs/cli/integration_options.h"
+#include "jobs/spec/spec_json.h"
 
 namespace tracevol::cli {
 
@@ -239,7 +240,7 @@ int cmd_seed(const std::vector<std::string>& argv) {
     for (const auto& it : result.iterations) iters.push_back(iteration_json(it));
     auto& seeds = j["seeds"] = nlohmann::ordered_json::array();
     for (const auto& l : result.lines) seeds.push_back({l.seed.x, l.seed.y, l.seed.z});
-    const std::string text = j.dump(2) + "\n";
+    const std::string text = json_text(j, 2) + "\n";
     write_file_atomically((dir / "seeding.json").string(), [&](std::ostream& out) { out << text; });
     if (args.flag("json")) std::cout << text;
     std::fprintf(stderr,

@@ -14,6 +14,7 @@
 #include "jobs/cli/commands.h"
 #include "jobs/cli/field_options.h"
 #include "jobs/cli/integration_options.h"
+#include "jobs/spec/spec_json.h"
 
 namespace tracevol::cli {
 
@@ -173,7 +174,7 @@ int cmd_trace(const std::vector<std::string>& argv) {
                            {"rejected", l.rejected_steps},
                            {"field_evaluations", l.field_evals}});
         }
-        std::cout << j.dump(2) << "\n";
+        std::cout << json_text(j, 2) << "\n";
     } else {
         std::fprintf(stderr, "traced %zu lines (%zu points, %lld field evaluations) in %.3f s",
                      lines.size(), points, static_cast<long long>(evals), secs(t1, t2));

@@ -212,7 +212,7 @@ nlohmann::ordered_json seeding_sections(const RenderSpec& spec, const SeedingRes
 }
 
 void save_seeding_record(const std::string& path, const nlohmann::ordered_json& sections) {
-    write_file_atomically(path, [&](std::ostream& o) { o << sections.dump(); });
+    write_file_atomically(path, [&](std::ostream& o) { o << json_text(sections); });
 }
 
 // Empty unless the file holds both sections (missing, damaged: the coherence stage runs).
@@ -1914,7 +1914,7 @@ void write_report(PipelineRun& r) {
     j["files"] = result.files;
     j["seconds"] =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - r.t_start).count();
-    result.report_json = j.dump(2) + "\n";
+    result.report_json = json_text(j, 2) + "\n";
     const std::string path =
         options.report_path.empty() ? (r.out / "report.json").string() : options.report_path;
     write_file_atomically(path, [&](std::ostream& o) { o << result.report_json; });

@@ -26,6 +26,7 @@
 #include "core/render/gl_context.h"
 #include "core/util/content_hash.h"
 #include "core/util/error.h"
+#include "core/util/utf8.h"
 #include "jobs/cluster/queue_poller.h"
 #include "jobs/cluster/slurm_chain.h"
 #include "jobs/cluster/slurm_runner.h"
@@ -70,7 +71,7 @@ std::string error_body(const std::string& code, const std::string& detail,
                        const std::string& pointer = "") {
     json j = {{"error", code}, {"detail", detail}};
     if (!pointer.empty()) j["pointer"] = pointer;
-    return j.dump();
+    return json_text(j);
 }
 
 // The short code a failed job's error carries, by library error kind.
@@ -111,7 +112,7 @@ ServiceError spec_errors(const std::vector<SpecError>& errors) {
         all.push_back({{"pointer", e.pointer}, {"message", e.message}});
     }
     ServiceError err(ServiceErrorKind::BadRequest, "bad_spec", detail, errors.front().pointer);
-    err.errors_json = all.dump(-1, ' ', false, json::error_handler_t::replace);
+    err.errors_json = json_text(all);
     return err;
 }
 
@@ -200,13 +201,26 @@ void redact_json_strings(json* j, const std::vector<std::string>& roots,
     }
 }
 
-// The client's name for its upload, fit for messages: the last component of the name it sent
-// (a browser may send a whole path), printable, at most 100 characters.
+// The client's name for its upload, fit for messages and for report.json: the last component
+// of the name it sent (a browser may send a whole path), at most 100 bytes cut at a character,
+// control characters and bytes that are not UTF-8 each shown as '?'.
 std::string upload_display_name(const std::string& filename) {
-    std::string name = filename.substr(filename.find_last_of("/\\") + 1);
-    if (name.size() > 100) name = name.substr(0, 100) + "...";
-    for (char& c : name)
-        if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
+    const std::string_view last =
+        std::string_view(filename).substr(filename.find_last_of("/\\") + 1);
+    const std::string_view kept = prefix_of(last, 100);
+    std::string name;
+    for (std::size_t i = 0; i < kept.size();) {
+        const std::size_t n = utf8_sequence(kept, i);
+        const auto c = static_cast<unsigned char>(kept[i]);
+        if (n == 0 || (n == 1 && (c < 0x20 || c == 0x7f))) {
+            name += '?';
+            ++i;
+        } else {
+            name.append(kept, i, n);
+            i += n;
+        }
+    }
+    if (kept.size() < last.size()) name += "...";
     return name.empty() ? "the uploaded field" : name;
 }
 
@@ -282,7 +296,7 @@ std::string ServiceError::body_json() const {
         if (!errors.is_discarded()) j["errors"] = std::move(errors);
     }
     if (retry_after_s > 0) j["retry_after_s"] = retry_after_s;
-    return j.dump(-1, ' ', false, json::error_handler_t::replace);
+    return json_text(j);
 }
 
 struct JobService::Impl {
@@ -608,7 +622,7 @@ void JobService::Impl::run_job(const JobRecord& job, GlContext* gl) {
             const json before = doc;
             redact_json_strings(&doc, server_roots, {field_path}, field_name);
             if (doc != before) {
-                report = doc.dump(2) + "\n";
+                report = json_text(doc, 2) + "\n";
                 write_file_atomically((out / "report.json").string(),
                                       [&](std::ostream& o) { o << report; });
             }
@@ -891,7 +905,7 @@ void JobService::Impl::run_slurm_job(const JobRecord& job, RunningJob& rj) {
             if (report && report->value("status", "") == "ok") {
                 // The report names the field where the server keeps it: the client's name instead.
                 redact_json_strings(&*report, server_roots, {field_path}, field_name);
-                const std::string text = report->dump(2) + "\n";
+                const std::string text = json_text(*report, 2) + "\n";
                 write_file_atomically((out / "report.json").string(),
                                       [&](std::ostream& o) { o << text; });
                 finish(JobState::Succeeded, "", text);
@@ -1056,6 +1070,8 @@ std::string series_name_problem(const std::string& name) {
     for (char c : name)
         if (c == '/' || c == '\\' || static_cast<unsigned char>(c) < 0x20 || c == 0x7f)
             return "is not a plain file name (no folders, no control characters)";
+    // The spec names the files, and a spec is UTF-8; so is everything report.json holds.
+    if (first_invalid_utf8(name) != std::string_view::npos) return "is not UTF-8";
     if (name.front() == '.') return "starts with '.'";
     const std::string ext = lower(fs::path(name).extension().string());
     if (ext != ".pvd" && !kUploadExtensions.count(ext))
@@ -1309,13 +1325,13 @@ SubmitResult JobService::submit(const SubmitRequest& req) try {
         ++s.generation;
     }
     s.work_cv.notify_one();
-    return {r->job.id, r->inserted, s.job_view(r->job, false).dump()};
+    return {r->job.id, r->inserted, json_text(s.job_view(r->job, false))};
 } catch (...) {
     impl_->rethrow_for_client();
 }
 
 std::string JobService::job_json(const std::string& id, const Caller& who) try {
-    return impl_->job_view(impl_->require(id, who), true).dump();
+    return json_text(impl_->job_view(impl_->require(id, who), true));
 } catch (...) {
     impl_->rethrow_for_client();
 }
@@ -1348,7 +1364,7 @@ std::string JobService::list_json(const std::string& state, const std::string& p
     if (more) rows.resize(std::size_t(limit));
     for (const JobRecord& r : rows) j["jobs"].push_back(impl_->job_view(r, false));
     if (more) j["next_page_token"] = std::to_string(rows.back().seq);
-    return j.dump();
+    return json_text(j);
 } catch (...) {
     impl_->rethrow_for_client();
 }

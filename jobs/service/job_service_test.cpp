@@ -241,6 +241,28 @@ TEST_F(JobServiceTest, AReportNamesTheUploadByTheClientsName) {
     EXPECT_EQ(json::parse(text), j["report"]);
 }
 
+TEST_F(JobServiceTest, AnUploadNamedWithBytesThatAreNotUtf8StillRunsAndIsNamedPrintably) {
+    // The name goes into report.json, which is JSON: a byte that is not UTF-8 there failed the
+    // job at its last stage. Each such byte and each control character shows as '?', and a
+    // long name is cut at a character, not inside one.
+    JobService s(options());
+    SubmitRequest r;
+    r.spec_text = tracevol_test::kUploadSpec;
+    r.field_path = s.new_upload_path();
+    r.field_filename = "fl\xff\xfeow\x01.nrrd";
+    std::ofstream(r.field_path, std::ios::binary)
+        << tracevol_test::kNrrdHeader + "\n" + tracevol_test::uniform_samples();
+    const std::string id = s.submit(r).id;
+    ASSERT_EQ(s.wait(id, 60), "succeeded") << s.job_json(id);
+    const json j = json::parse(s.job_json(id));
+    EXPECT_EQ(j["report"]["spec"]["field"]["source"], "fl??ow?.nrrd");
+    // 99 ASCII bytes and a 2-byte character: the cut keeps whole characters only.
+    const std::string long_name = std::string(99, 'a') + "\xc3\xa9" + ".nrrd";
+    const ServiceError e = refusal(s, kUploadSpec, long_name, kNrrdHeader + "sizes: 3\n\n");
+    const std::string what = e.what();
+    EXPECT_EQ(what.rfind(std::string(99, 'a') + "...:", 0), 0u) << what;
+}
+
 TEST_F(JobServiceTest, AJobEstimatedAboveTheMemoryLimitIsRefusedCountingItsLines) {
     ServiceOptions o = options();
     o.job_memory = std::uint64_t(1) << 30;

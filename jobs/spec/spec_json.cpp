@@ -15,6 +15,7 @@
 #include "core/field/builtin/analytic_time_field.h"
 #include "core/io/file_bytes.h"
 #include "core/util/error.h"
+#include "core/util/utf8.h"
 
 namespace tracevol {
 
@@ -35,43 +36,6 @@ std::string num(double v) {
     char buf[32];
     const auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general);
     return std::string(buf, r.ptr);
-}
-
-// The length of the well-formed UTF-8 sequence that starts at s[i] (RFC 3629: no overlong
-// forms, no surrogates, nothing above U+10FFFF; the rules nlohmann's lexer applies), or 0.
-std::size_t utf8_sequence(std::string_view s, std::size_t i) {
-    const auto byte = [&](std::size_t k) { return static_cast<unsigned char>(s[k]); };
-    const unsigned char c = byte(i);
-    if (c < 0x80) return 1;
-    std::size_t n = 0;
-    unsigned char lo = 0x80, hi = 0xBF;  // the second byte's range
-    if (c >= 0xC2 && c <= 0xDF) {
-        n = 2;
-    } else if (c >= 0xE0 && c <= 0xEF) {
-        n = 3;
-        if (c == 0xE0) lo = 0xA0;  // overlong below U+0800
-        if (c == 0xED) hi = 0x9F;  // surrogates
-    } else if (c >= 0xF0 && c <= 0xF4) {
-        n = 4;
-        if (c == 0xF0) lo = 0x90;  // overlong below U+10000
-        if (c == 0xF4) hi = 0x8F;  // above U+10FFFF
-    } else {
-        return 0;
-    }
-    if (s.size() - i < n || byte(i + 1) < lo || byte(i + 1) > hi) return 0;
-    for (std::size_t k = 2; k < n; ++k)
-        if (byte(i + k) < 0x80 || byte(i + k) > 0xBF) return 0;
-    return n;
-}
-
-// Where the first byte that is not part of well-formed UTF-8 is, or npos.
-std::size_t first_invalid_utf8(std::string_view s) {
-    for (std::size_t i = 0; i < s.size();) {
-        const std::size_t n = utf8_sequence(s, i);
-        if (n == 0) return i;
-        i += n;
-    }
-    return std::string_view::npos;
 }
 
 std::string hex_byte(unsigned char c) {
@@ -117,17 +81,6 @@ std::string in_quotes(std::string_view s) {
     out += printable(s, true);
     out += '"';
     return out;
-}
-
-// At most `max` bytes of s, cut at a character boundary.
-std::string_view prefix_of(std::string_view s, std::size_t max) {
-    std::size_t end = 0;
-    while (end < s.size()) {
-        const std::size_t n = std::max<std::size_t>(1, utf8_sequence(s, end));
-        if (end + n > max) break;
-        end += n;
-    }
-    return s.substr(0, end);
 }
 
 // A value as an error message shows it: scalars as JSON (strings through in_quotes, so even a
@@ -2121,7 +2074,7 @@ void format_into(const Json& j, int indent, std::string* out) {
         for (auto it = j.begin(); it != j.end(); ++it) {
             if (it != j.begin()) *out += ",\n";
             *out += pad;
-            *out += Json(it.key()).dump();
+            *out += json_text(Json(it.key()));
             *out += ": ";
             format_into(it.value(), indent + 2, out);
         }
@@ -2143,11 +2096,11 @@ void format_into(const Json& j, int indent, std::string* out) {
         *out += '[';
         for (std::size_t i = 0; i < j.size(); ++i) {
             if (i > 0) *out += ", ";
-            *out += j[i].dump();
+            *out += json_text(j[i]);
         }
         *out += ']';
     } else {
-        *out += j.dump();
+        *out += json_text(j);
     }
 }
 

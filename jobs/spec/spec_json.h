@@ -75,6 +75,15 @@ nlohmann::ordered_json resolved_spec_json(const RenderSpec& spec);
 // A spec as text for people: two-space indents, arrays of numbers ([x, y, z]) on one line.
 std::string format_spec_json(const nlohmann::ordered_json& j);
 
+// A document tracevol writes or answers with (report.json, seeding.json, --json output, error
+// bodies) as JSON text. A string in it with bytes that are not UTF-8 (a file name on a Latin-1
+// disk, given on the command line) gets U+FFFD for each such byte, where nlohmann's own dump
+// throws, which failed a job after all its work was done.
+template <typename JsonT>
+std::string json_text(const JsonT& j, int indent = -1) {
+    return j.dump(indent, ' ', false, JsonT::error_handler_t::replace);
+}
+
 // What needs the field's box and grid, once they are known: gives volumes set by one number
 // (the longest axis) the box's aspect ratio, turns every length into world units (echoed so
 // in the resolved spec; field_dims gives the cells), fills the default cameras

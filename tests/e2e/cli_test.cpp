@@ -268,6 +268,38 @@ TEST(Cli, BenchSeedingQuickReportsTimeAndMemoryPerVoxel) {
     EXPECT_NE(bad.err.find("--size"), std::string::npos) << bad.err;
 }
 
+TEST(Cli, FilesInAFolderWhoseNameIsNotUtf8AreReadAndTheirReportsWritten) {
+    // A Latin-1 disk: "daten_\xe9" is no UTF-8. seeding.json, report.json and --json output
+    // are JSON, which is; they name the file with U+FFFD for the byte instead of failing once
+    // the work is done (as they did: "internal error: invalid UTF-8 byte").
+    const fs::path dir = work_dir() / "daten_\xe9";
+    fs::create_directories(dir);
+    {
+        std::ofstream f(dir / "flow.vtk");
+        f << "# vtk DataFile Version 3.0\nuniform\nASCII\nDATASET STRUCTURED_POINTS\n"
+             "DIMENSIONS 4 4 4\nORIGIN 0 0 0\nSPACING 1 1 1\nPOINT_DATA 64\nVECTORS v float\n";
+        for (int i = 0; i < 64; ++i) f << "1 0.2 0\n";
+    }
+    std::ofstream(dir / "spec.json")
+        << R"({"version": 1, "field": "flow.vtk", "lines": {"source": "automatic"},
+               "views": [{"mode": "trace"}], "output": {"width": 16, "height": 12}})";
+    const std::string shown = "daten_\xef\xbf\xbd";  // U+FFFD
+    const Result seed = tracevol("seed --field '" + (dir / "flow.vtk").string() + "' --out '" +
+                                 (dir / "seed").string() + "'");
+    ASSERT_EQ(seed.status, 0) << seed.err;
+    const auto seeding = nlohmann::json::parse(slurp(dir / "seed" / "seeding.json"));
+    EXPECT_NE(seeding["field"].get<std::string>().find(shown), std::string::npos);
+    const Result info = tracevol("info '" + (dir / "flow.vtk").string() + "' --json");
+    ASSERT_EQ(info.status, 0) << info.err;
+    EXPECT_TRUE(nlohmann::json::accept(info.out)) << info.out;
+    const Result render = tracevol("render '" + (dir / "spec.json").string() +
+                                   "' --no-cache --quiet --out '" + (dir / "out").string() + "'");
+    ASSERT_EQ(render.status, 0) << render.err;
+    const auto report = nlohmann::json::parse(slurp(dir / "out" / "report.json"));
+    EXPECT_NE(report["spec"]["field"]["source"].get<std::string>().find(shown), std::string::npos);
+    EXPECT_TRUE(fs::exists(dir / "out" / "frames" / "frame_0000.png"));
+}
+
 TEST(Cli, SeedWritesLinesCoherenceAndAReport) {
     const fs::path dir = work_dir();
     const std::string common =

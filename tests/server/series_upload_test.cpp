@@ -146,6 +146,12 @@ TEST_F(SeriesUpload, NamesThatLeaveTheJobsFolderAreRefused) {
         refused(c, items(spec_with(R"("flow_*.nrrd")"), {{"series", "#!/bin/sh", "run.sh", ""}}),
                 "bad_field");
     EXPECT_NE(sh.find("run.sh' is not a .vtk"), std::string::npos) << sh;
+    // A name that is not UTF-8 (the spec names the files, and report.json holds the names).
+    const std::string bytes = refused(
+        c, items(spec_with(R"("flow_*.nrrd")"), {{"series", nrrd_of(1), "flow_\xff.nrrd", ""}}),
+        "bad_field");
+    EXPECT_NE(bytes.find("is not UTF-8"), std::string::npos) << bytes;
+    EXPECT_NE(bytes.find("flow_?.nrrd"), std::string::npos) << bytes;  // shown printably
     // A series named but not uploaded; uploaded as 'field'; a step on another grid.
     const std::string none =
         refused(c, {{"spec", kSeriesSpec, "", "application/json"}}, "bad_spec");
