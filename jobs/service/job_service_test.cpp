@@ -59,12 +59,12 @@ protected:
         ADD_FAILURE() << "accepted: " << spec << " with " << field_name;
         return ServiceError(ServiceErrorKind::Internal, "", "");
     }
-    // Submits kUploadSpec with the small NRRD field uploaded as flow.nrrd; returns the job id.
-    static std::string submit_upload(JobService& s) {
+    // Submits kUploadSpec with the small NRRD field uploaded as `name`; returns the job id.
+    static std::string submit_upload(JobService& s, const std::string& name = "flow.nrrd") {
         SubmitRequest r;
         r.spec_text = tracevol_test::kUploadSpec;
         r.field_path = s.new_upload_path();
-        r.field_filename = "flow.nrrd";
+        r.field_filename = name;
         std::ofstream(r.field_path, std::ios::binary)
             << tracevol_test::kNrrdHeader + "\n" + tracevol_test::uniform_samples();
         return s.submit(r).id;
@@ -246,13 +246,7 @@ TEST_F(JobServiceTest, AnUploadNamedWithBytesThatAreNotUtf8StillRunsAndIsNamedPr
     // job at its last stage. Each such byte and each control character shows as '?', and a
     // long name is cut at a character, not inside one.
     JobService s(options());
-    SubmitRequest r;
-    r.spec_text = tracevol_test::kUploadSpec;
-    r.field_path = s.new_upload_path();
-    r.field_filename = "fl\xff\xfeow\x01.nrrd";
-    std::ofstream(r.field_path, std::ios::binary)
-        << tracevol_test::kNrrdHeader + "\n" + tracevol_test::uniform_samples();
-    const std::string id = s.submit(r).id;
+    const std::string id = submit_upload(s, "fl\xff\xfeow\x01.nrrd");
     ASSERT_EQ(s.wait(id, 60), "succeeded") << s.job_json(id);
     const json j = json::parse(s.job_json(id));
     EXPECT_EQ(j["report"]["spec"]["field"]["source"], "fl??ow?.nrrd");
