@@ -122,6 +122,29 @@ Rgba pattern(Appearance a, double x, double y, double r) {
     return {1, 1, 1, 1};
 }
 
+// The cross-section coordinates and l that pattern(a, ...) reads; the others it ignores, so
+// make_appearance evaluates it once per distinct value of those it reads and copies the rest.
+struct PatternReads {
+    bool x, y, r;
+};
+PatternReads pattern_reads(Appearance a) {
+    switch (a) {
+        case Appearance::Strips:
+            return {true, false, false};
+        case Appearance::Lines:
+            return {true, true, false};
+        case Appearance::Bands:
+            return {false, false, true};
+        case Appearance::Solid:
+            return {false, false, false};
+        case Appearance::Noise:
+        case Appearance::Arrows:
+        case Appearance::Particles:
+            break;
+    }
+    return {true, true, true};
+}
+
 // An NRRD texture's header, checked: how many channels, the texel grid and the sample layout.
 struct NrrdTexture {
     NrrdHeader header;
@@ -220,18 +243,27 @@ AppearanceTexture make_appearance(Appearance a, int along) {
     const int across = across_texels(a);
     t.dims = {across, across, along};
     t.rgba.resize(t.dims.count() * 4);
-    std::size_t o = 0;
+    const PatternReads reads = pattern_reads(a);
+    std::uint8_t* texel = t.rgba.data();
     for (int k = 0; k < along; ++k) {
         const double r = (k + 0.5) / along;
         for (int j = 0; j < across; ++j) {
             const double y = 2 * (j + 0.5) / across - 1;
-            for (int i = 0; i < across; ++i) {
+            for (int i = 0; i < across; ++i, texel += 4) {
+                // A texel that differs only in what the pattern ignores repeats one made before
+                // it (x runs fastest): strips are made from one row, lines from one slice.
+                const int si = reads.x ? i : 0, sj = reads.y ? j : 0, sk = reads.r ? k : 0;
+                if (si != i || sj != j || sk != k) {
+                    const std::size_t from = (std::size_t(sk) * across + sj) * across + si;
+                    std::copy_n(t.rgba.data() + 4 * from, 4, texel);
+                    continue;
+                }
                 const double x = 2 * (i + 0.5) / across - 1;
                 const Rgba c = pattern(a, x, y, r);
-                t.rgba[o++] = to_byte(c.r);
-                t.rgba[o++] = to_byte(c.g);
-                t.rgba[o++] = to_byte(c.b);
-                t.rgba[o++] = to_byte(c.a);
+                texel[0] = to_byte(c.r);
+                texel[1] = to_byte(c.g);
+                texel[2] = to_byte(c.b);
+                texel[3] = to_byte(c.a);
             }
         }
     }
@@ -289,6 +321,65 @@ void downsample_axis(const std::vector<double>& src, Dims sd, int axis, int chan
     *dd = out;
 }
 
+// Per texel of a level being made: alpha-weighted r, g, b, alpha, then plain r, g, b (for where
+// alpha is 0).
+constexpr int kLevelChannels = 7;
+
+// b / 255.0 for every byte b: the same doubles without a division per channel.
+const std::array<double, 256>& unit_bytes() {
+    static const std::array<double, 256> table = [] {
+        std::array<double, 256> t{};
+        for (int b = 0; b < 256; ++b) t[b] = b / 255.0;
+        return t;
+    }();
+    return table;
+}
+
+// Channel c of texel `i` of the texture itself, as a level's doubles.
+double texture_channel(const AppearanceTexture& t, std::size_t i, int c) {
+    const std::array<double, 256>& unit = unit_bytes();
+    const std::uint8_t* texel = t.rgba.data() + 4 * i;
+    if (c < 3) return unit[texel[3]] * unit[texel[c]];
+    return unit[c == 3 ? texel[3] : texel[c - 4]];
+}
+
+// The three passes of downsample_axis in one, where each axis is even or 1 (every built-in and
+// most textures, at every level): x pairs, then pairs of those along y, then along z, each
+// 0.5 a + 0.5 b as there and in that order, so the same bits without the passes' buffers; an
+// axis of 1 is copied, as downsample_axis's general loop does (0 + 1 v). `value(texel, c)` is
+// the level above, which each output reads once: the first level reads the bytes directly.
+// Returns false, doing nothing, for an odd axis above 1.
+template <class Value>
+bool halve_all_axes(const Value& value, Dims sd, std::vector<double>* dst, Dims* dd) {
+    const auto halves = [](int n) { return n == 1 || n % 2 == 0; };
+    if (!halves(sd.x) || !halves(sd.y) || !halves(sd.z)) return false;
+    const Dims out{std::max(1, sd.x / 2), std::max(1, sd.y / 2), std::max(1, sd.z / 2)};
+    const std::size_t sx = sd.x > 1 ? 1 : 0, sy = sd.y > 1 ? std::size_t(sd.x) : 0,
+                      sz = sd.z > 1 ? std::size_t(sd.x) * sd.y : 0;
+    dst->resize(out.count() * kLevelChannels);
+    double* o = dst->data();
+    for (int k = 0; k < out.z; ++k)
+        for (int j = 0; j < out.y; ++j)
+            for (int i = 0; i < out.x; ++i, o += kLevelChannels) {
+                // Texel (2i, 2j, 2k) above: index 0 along an axis of 1.
+                const std::size_t first = (std::size_t(2 * k) * sd.y + 2 * j) * sd.x + 2 * i;
+                for (int c = 0; c < kLevelChannels; ++c) {
+                    double q[2][2];
+                    for (int dz = 0; dz < 2; ++dz)
+                        for (int dy = 0; dy < 2; ++dy) {
+                            const std::size_t v = first + dz * sz + dy * sy;
+                            q[dz][dy] =
+                                sx ? 0.5 * value(v, c) + 0.5 * value(v + sx, c) : value(v, c);
+                        }
+                    const double y0 = sy ? 0.5 * q[0][0] + 0.5 * q[0][1] : q[0][0];
+                    const double y1 = sy ? 0.5 * q[1][0] + 0.5 * q[1][1] : q[1][0];
+                    o[c] = sz ? 0.5 * y0 + 0.5 * y1 : y0;
+                }
+            }
+    *dd = out;
+    return true;
+}
+
 }  // namespace
 
 std::vector<AppearanceTexture> appearance_mip_levels(const AppearanceTexture& t) {
@@ -296,25 +387,28 @@ std::vector<AppearanceTexture> appearance_mip_levels(const AppearanceTexture& t)
         throw Error(ErrorKind::InvalidArgument, "appearance",
                     "texture size does not match its dims");
     }
-    // Per texel: alpha-weighted r, g, b, alpha, then plain r, g, b (for where alpha is 0).
-    constexpr int kChannels = 7;
+    constexpr int kChannels = kLevelChannels;
     Dims dims = t.dims;
-    std::vector<double> cur(dims.count() * kChannels);
-    for (std::size_t i = 0; i < dims.count(); ++i) {
-        const double a = t.rgba[4 * i + 3] / 255.0;
-        for (int c = 0; c < 3; ++c) {
-            const double v = t.rgba[4 * i + c] / 255.0;
-            cur[kChannels * i + c] = a * v;
-            cur[kChannels * i + 4 + c] = v;
-        }
-        cur[kChannels * i + 3] = a;
-    }
+    std::vector<double> cur, next;
+    const auto from_texture = [&t](std::size_t i, int c) { return texture_channel(t, i, c); };
+    const auto from_level = [&cur](std::size_t i, int c) { return cur[kChannels * i + c]; };
     std::vector<AppearanceTexture> levels;
-    std::vector<double> next;
     while (dims.x > 1 || dims.y > 1 || dims.z > 1) {
-        for (int axis = 0; axis < 3; ++axis) {
-            downsample_axis(cur, dims, axis, kChannels, &next, &dims);
+        const bool first = levels.empty();
+        if (first ? halve_all_axes(from_texture, dims, &next, &dims)
+                  : halve_all_axes(from_level, dims, &next, &dims)) {
             cur.swap(next);
+        } else {
+            if (first) {  // the texture as doubles, for the passes one axis at a time
+                cur.resize(dims.count() * kChannels);
+                for (std::size_t i = 0; i < dims.count(); ++i)
+                    for (int c = 0; c < kChannels; ++c)
+                        cur[kChannels * i + c] = texture_channel(t, i, c);
+            }
+            for (int axis = 0; axis < 3; ++axis) {
+                downsample_axis(cur, dims, axis, kChannels, &next, &dims);
+                cur.swap(next);
+            }
         }
         AppearanceTexture level;
         level.dims = dims;

@@ -53,8 +53,8 @@ MippedAppearance with_mip_levels(AppearanceTexture t);
 
 // The built-in appearance `a` at its own resolution with its levels, made once per process by
 // the first call for it (later calls, from any thread, share it), so that a server's jobs do
-// not make them again: on the 2-core VM, strips 0.017 s and 0.039 s of levels, arrows 0.08 s
-// and 0.33 s. Held until the process ends (at most the seven built-ins, 11 MB for arrows).
+// not make them again: on the 2-core VM, strips 0.001 s and 0.003 s of levels, arrows 0.046 s
+// and 0.02 s. Held until the process ends (at most the seven built-ins, 11 MB for arrows).
 std::shared_ptr<const MippedAppearance> builtin_appearance(Appearance a);
 
 // A user texture: `dims.count()` RGBA8 texels, x fastest, after `header_bytes` bytes.

@@ -76,6 +76,81 @@ TEST(Appearance, ABuiltInIsMadeOncePerProcessWithItsLevels) {
     EXPECT_THROW(with_mip_levels(AppearanceTexture{{4, 4, 4}, {}}), Error);
 }
 
+// FNV-1a of a texture's bytes, then its levels', then the levels' of the same appearance
+// made 37 texels along l (odd: the levels' general path where an axis does not halve).
+std::uint64_t appearance_hash(Appearance a) {
+    std::uint64_t h = 1469598103934665603ull;
+    const auto add = [&h](const AppearanceTexture& t) {
+        for (std::uint8_t b : t.rgba) h = (h ^ b) * 1099511628211ull;
+    };
+    const AppearanceTexture t = make_appearance(a);
+    add(t);
+    for (const AppearanceTexture& level : appearance_mip_levels(t)) add(level);
+    for (const AppearanceTexture& level : appearance_mip_levels(make_appearance(a, 37))) add(level);
+    return h;
+}
+
+TEST(Appearance, BuiltInsAndTheirLevelsKeepTheirBytes) {
+    // Golden frames and users' images are made from these bytes: a faster way to make a
+    // texture or its levels must give the same ones (these are from before the levels were
+    // made in one pass and a pattern once per value it reads). A pattern changed on purpose
+    // changes its hash here, with its golden frames.
+    const std::vector<std::pair<Appearance, std::uint64_t>> expected = {
+        {Appearance::Strips, 0x87a18768da5962b3ull}, {Appearance::Lines, 0xc48276caea77495dull},
+        {Appearance::Noise, 0x0841cb4002fad1f5ull},  {Appearance::Arrows, 0x0c6e129c306e9a46ull},
+        {Appearance::Bands, 0x8af18774ab9a92c3ull},  {Appearance::Particles, 0xacb9b2b8d2984343ull},
+        {Appearance::Solid, 0xc27d9c660da81c83ull}};
+    for (const auto& [a, hash] : expected) EXPECT_EQ(appearance_hash(a), hash) << to_string(a);
+}
+
+TEST(Appearance, EachLevelIsTheBoxAverageWeightedByAlpha) {
+    // Textures of varying colour and alpha, all axes even (the levels made in one pass) and one
+    // odd (one axis at a time), against a plain box average of the texels each texel of the
+    // first level covers (in part where an axis does not halve), computed here.
+    for (const Dims dims : {Dims{8, 4, 6}, Dims{8, 6, 5}}) {
+        AppearanceTexture t;
+        t.dims = dims;
+        t.rgba.resize(dims.count() * 4);
+        for (std::size_t i = 0; i < dims.count(); ++i)
+            for (int c = 0; c < 4; ++c) t.rgba[4 * i + c] = std::uint8_t((i * 37 + c * 91) % 256);
+        const std::vector<AppearanceTexture> levels = appearance_mip_levels(t);
+        ASSERT_FALSE(levels.empty());
+        const AppearanceTexture& l0 = levels[0];
+        ASSERT_EQ(l0.dims, (Dims{dims.x / 2, dims.y / 2, dims.z / 2}));
+        EXPECT_EQ(levels.back().dims, (Dims{1, 1, 1}));
+        // How much of source texel s target t covers along an axis of n halved to m.
+        const auto weight = [](int n, int m, int target, int s) {
+            const double ratio = double(n) / m;
+            return std::max(
+                0.0, std::min(s + 1.0, (target + 1) * ratio) - std::max(double(s), target * ratio));
+        };
+        for (int k = 0; k < l0.dims.z; ++k)
+            for (int j = 0; j < l0.dims.y; ++j)
+                for (int i = 0; i < l0.dims.x; ++i) {
+                    double sum[4] = {}, total = 0;
+                    for (int z = 0; z < dims.z; ++z)
+                        for (int y = 0; y < dims.y; ++y)
+                            for (int x = 0; x < dims.x; ++x) {
+                                const double w = weight(dims.x, l0.dims.x, i, x) *
+                                                 weight(dims.y, l0.dims.y, j, y) *
+                                                 weight(dims.z, l0.dims.z, k, z);
+                                if (w == 0) continue;
+                                const std::array<int, 4> v = texel(t, x, y, z);
+                                const double alpha = v[3] / 255.0;
+                                for (int c = 0; c < 3; ++c) sum[c] += w * alpha * v[c] / 255.0;
+                                sum[3] += w * alpha;
+                                total += w;
+                            }
+                    const std::array<int, 4> got = texel(l0, i, j, k);
+                    const double alpha = sum[3] / total;
+                    for (int c = 0; c < 3; ++c)
+                        EXPECT_NEAR(got[c], sum[c] / sum[3] * 255, 0.51)
+                            << dims.z << ": " << i << j << k << c;
+                    EXPECT_NEAR(got[3], alpha * 255, 0.51) << dims.z << ": " << i << j << k;
+                }
+    }
+}
+
 TEST(Appearance, PatternsVaryAsDocumented) {
     // Strips vary across U only.
     const AppearanceTexture s = make_appearance(Appearance::Strips, 16);
