@@ -9,6 +9,7 @@
 #include "core/trace/half_float.h"
 #include "core/trace/trace_volume.h"
 #include "core/util/error.h"
+#include "core/util/large_array.h"
 #include "core/util/parallel.h"
 #include "shaders/embedded_shaders.h"
 
@@ -50,7 +51,8 @@ void for_each_line_voxel(const std::uint16_t* trace, const Dims& dims, int threa
 
 std::vector<std::uint16_t> l_rate(const std::uint16_t* trace, const Dims& dims, const Vec3& spacing,
                                   int threads) {
-    std::vector<std::uint16_t> rate(dims.count(), 0);
+    std::vector<std::uint16_t> rate;
+    assign_large(rate, dims.count(), std::uint16_t(0));
     const std::size_t stride[3] = {1, std::size_t(dims.x), std::size_t(dims.x) * dims.y};
     const int n[3] = {dims.x, dims.y, dims.z};
     const double h[3] = {spacing.x, spacing.y, spacing.z};
@@ -76,7 +78,8 @@ std::vector<std::uint16_t> l_rate(const std::uint16_t* trace, const Dims& dims, 
 
 std::vector<std::uint8_t> line_seams(const std::uint16_t* trace, const std::uint16_t* rate,
                                      const Dims& dims, const Vec3& spacing, int threads) {
-    std::vector<std::uint8_t> seam(dims.count(), 0);
+    std::vector<std::uint8_t> seam;
+    assign_large(seam, dims.count(), std::uint8_t(0));
     const std::ptrdiff_t sy = dims.x, sz = std::ptrdiff_t(dims.x) * dims.y;
     for_each_line_voxel(trace, dims, threads, [&](int i, int j, int k, std::size_t v) {
         const double l = half_to_float(trace[4 * v + 1]);
@@ -240,7 +243,8 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
         // d alone, the same binary16 values widened to float (exactly): what the ray's search
         // for the next sample that may draw fetches. One float channel filters about a third
         // faster than four binary16 ones on llvmpipe, and than one binary16 channel.
-        std::vector<float> d(grid_.count());
+        std::vector<float> d;
+        assign_large(d, grid_.count(), 0.0f);
         parallel_for(
             d.size(), v.threads,
             [&](std::size_t b, std::size_t e) {

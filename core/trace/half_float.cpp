@@ -44,31 +44,6 @@ std::uint16_t float_to_half(float f) {
     return static_cast<std::uint16_t>(sign | q);
 }
 
-float half_to_float(std::uint16_t h) {
-    const std::uint32_t sign = static_cast<std::uint32_t>(h & 0x8000u) << 16;
-    const std::uint32_t e = (h >> 10) & 0x1fu;
-    std::uint32_t m = h & 0x3ffu;
-    std::uint32_t x;
-    if (e == 31) {
-        x = sign | 0x7f800000u | (m << 13);
-    } else if (e != 0) {
-        x = sign | ((e + 112) << 23) | (m << 13);
-    } else if (m == 0) {
-        x = sign;
-    } else {
-        // Subnormal: shift the leading one up to the implicit bit, one exponent step each.
-        int shift = 0;
-        while (!(m & 0x400u)) {
-            m <<= 1;
-            ++shift;
-        }
-        x = sign | static_cast<std::uint32_t>(113 - shift) << 23 | ((m & 0x3ffu) << 13);
-    }
-    float f;
-    std::memcpy(&f, &x, 4);
-    return f;
-}
-
 std::uint16_t float_to_half_up(float f) {
     const std::uint16_t h = float_to_half(f);
     if (!(half_to_float(h) < f)) return h;  // also NaN

@@ -4,6 +4,7 @@
 // not depend on the FPU's rounding mode or flush-to-zero flags. Depends on nothing.
 #pragma once
 
+#include <bit>
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -11,7 +12,30 @@
 namespace tracevol {
 
 std::uint16_t float_to_half(float f);
-float half_to_float(std::uint16_t h);  // exact: every half is a float
+// Exact: every half is a float. Inline: the raycaster's staging widens every voxel's d with it
+// and l_rate reads seven per voxel (an out-of-line call was half of their time).
+inline float half_to_float(std::uint16_t h) {
+    const std::uint32_t sign = static_cast<std::uint32_t>(h & 0x8000u) << 16;
+    const std::uint32_t e = (h >> 10) & 0x1fu;
+    std::uint32_t m = h & 0x3ffu;
+    std::uint32_t x;
+    if (e == 31) {
+        x = sign | 0x7f800000u | (m << 13);
+    } else if (e != 0) {
+        x = sign | ((e + 112) << 23) | (m << 13);
+    } else if (m == 0) {
+        x = sign;
+    } else {
+        // Subnormal: shift the leading one up to the implicit bit, one exponent step each.
+        int shift = 0;
+        while (!(m & 0x400u)) {
+            m <<= 1;
+            ++shift;
+        }
+        x = sign | static_cast<std::uint32_t>(113 - shift) << 23 | ((m & 0x3ffu) << 13);
+    }
+    return std::bit_cast<float>(x);
+}
 // The smallest half >= f (f finite; NaN gives NaN): a sentinel encoded this way still compares
 // >= the float it stands for after the upload.
 std::uint16_t float_to_half_up(float f);
