@@ -90,6 +90,10 @@ public:
             spec.attribute("oiio:UnassociatedAlpha", 1);  // our alpha is straight already
             spec.attribute("oiio:dither", 0);
             spec.attribute("png:compressionLevel", 6);
+            // Every row filtered by Sub (PNG_FILTER_SUB) instead of libpng's choice per row among
+            // all five: within 2% of its size on tracevol's frames, a third less time to encode
+            // (1080p: 89 -> 56 ms; docs/performance.md, "PNG rows filtered by Sub").
+            spec.attribute("png:filter", 0x10);
             // No DateTime, no colour space: the file depends on the pixels only.
             return write_with_oiio(path, "PNG", spec, OIIO::TypeDesc::UINT8, rgba);
         });
