@@ -37,7 +37,8 @@ endif()
 
 if(TRACEVOL_BUILD_TESTS AND image_tests)
   add_executable(tracevol_image_tests ${image_tests})
+  # zlib: a test inflates a written PNG's rows to check how they were filtered.
   target_link_libraries(tracevol_image_tests PRIVATE tracevol_image GTest::gtest_main
-    ${CMAKE_DL_LIBS})
+    ZLIB::ZLIB ${CMAKE_DL_LIBS})
   gtest_discover_tests(tracevol_image_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 endif()

@@ -4,6 +4,7 @@
 #include "core/image/image_io.h"
 
 #include <gtest/gtest.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <cmath>
@@ -101,6 +102,38 @@ TEST_F(ImageIoTest, PngRoundTripIsExactAfterQuantisationAndKeepsStraightAlpha) {
     EXPECT_EQ(info.format, "png");
     EXPECT_EQ(info.channel_names, (std::vector<std::string>{"R", "G", "B", "A"}));
     EXPECT_EQ(info.channel_types, (std::vector<std::string>(4, "uint8")));
+}
+
+// The filter type byte of every row of an 8-bit RGBA PNG: its IDAT chunks joined and inflated.
+std::vector<int> png_row_filters(const std::string& png, int width, int height) {
+    std::string idat;
+    for (std::size_t at = 8;
+         at + 12 <= png.size();) {  // after the signature: length, type, data, CRC
+        const auto byte = [&](std::size_t i) { return std::uint32_t(std::uint8_t(png[i])); };
+        const std::uint32_t length =
+            byte(at) << 24 | byte(at + 1) << 16 | byte(at + 2) << 8 | byte(at + 3);
+        if (png.compare(at + 4, 4, "IDAT") == 0) idat += png.substr(at + 8, length);
+        at += 12 + std::size_t(length);
+    }
+    const std::size_t row = 1 + std::size_t(width) * 4;
+    std::string rows(row * height, '\0');
+    uLongf size = uLongf(rows.size());
+    EXPECT_EQ(uncompress(reinterpret_cast<Bytef*>(rows.data()), &size,
+                         reinterpret_cast<const Bytef*>(idat.data()), uLong(idat.size())),
+              Z_OK);
+    EXPECT_EQ(size, rows.size());
+    std::vector<int> filters;
+    for (int y = 0; y < height; ++y) filters.push_back(std::uint8_t(rows[y * row]));
+    return filters;
+}
+
+TEST_F(ImageIoTest, PngRowsAreAllFilteredBySub) {
+    // Sub on every row (type 1): about as small as libpng's choice per row for tracevol's
+    // frames, a third faster to write (docs/performance.md). libpng's own choice gives other
+    // types to most of these rows (Paeth, here).
+    const Image im = gradient(false);
+    write_png(path("g.png"), im);
+    EXPECT_EQ(png_row_filters(read_bytes(dir_ / "g.png"), 16, 8), std::vector<int>(8, 1));
 }
 
 TEST_F(ImageIoTest, ExrRoundTripWithinHalfPrecisionWithFloatDepth) {
