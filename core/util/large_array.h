@@ -1,8 +1,10 @@
 // Allocating the big per-voxel arrays: on Linux their storage is reserved first and marked for
 // transparent huge pages (madvise), so that first touching it costs one page fault per 2 MiB
 // instead of one per 4 KiB. On some VMs those faults cost 20 to 50 times the fill itself
-// (336 MB of a 256^3 trace volume: 1.5 s against 0.05 s). Elsewhere, or where the kernel says
-// no, it is a plain assign. Depends on nothing but the standard library.
+// (336 MB of a 256^3 trace volume: 1.5 s against 0.05 s). The kernel then clears each page as
+// it is first written, which is most of what is left: the pages are asked for on all threads
+// at once (MADV_POPULATE_WRITE), not one by one by the fill. Elsewhere, or where the kernel
+// says no, it is a plain assign. Depends on core/util/parallel.h.
 #pragma once
 
 #include <cstddef>
@@ -14,14 +16,21 @@ namespace tracevol {
 // ranges, or when refused.
 void advise_huge_pages(void* p, std::size_t bytes);
 
-// v.assign(n, value), with fresh storage advised for huge pages before it is first touched.
-// Storage that is already large enough is reused as it is.
+// Has the kernel back [p, p + bytes) with writable pages now, 2 MiB pieces on all hardware
+// threads, rather than at each first write; does nothing off Linux, for small ranges (below
+// 8 MiB, where threads would cost more than they save), or where the kernel has no
+// MADV_POPULATE_WRITE (before Linux 5.14).
+void populate_pages(void* p, std::size_t bytes);
+
+// v.assign(n, value), with fresh storage advised for huge pages and populated before it is
+// first touched. Storage that is already large enough is reused as it is.
 template <typename T>
 void assign_large(std::vector<T>& v, std::size_t n, const T& value) {
     if (v.capacity() < n) {
         std::vector<T>().swap(v);
         v.reserve(n);
         advise_huge_pages(v.data(), n * sizeof(T));
+        populate_pages(v.data(), n * sizeof(T));
     }
     v.assign(n, value);
 }
