@@ -26,21 +26,19 @@ void advise_huge_pages(void* p, std::size_t bytes) {
 }
 
 void populate_pages(void* p, std::size_t bytes) {
-#if defined(__linux__) && defined(MADV_POPULATE_WRITE)
-    constexpr std::uintptr_t kPiece = std::uintptr_t(2) << 20;
+    constexpr std::size_t kPiece = std::size_t(2) << 20, kPage = 4096;
     if (!p || bytes < 4 * kPiece) return;
-    const auto begin = reinterpret_cast<std::uintptr_t>(p) & ~(std::uintptr_t(4095));
-    const auto end = reinterpret_cast<std::uintptr_t>(p) + bytes;
-    const std::size_t pieces = (end - begin + kPiece - 1) / kPiece;
-    // A kernel without it says EINVAL at once; the fill then touches the pages as before.
+    // A write to each page: ordinary page faults. madvise(MADV_POPULATE_WRITE) did the same
+    // work, but the 16^3 job, whose critical path is OpenImageIO's load on another thread, got
+    // 7-10 ms slower with it (most likely its mmap lock held against the load's mmap calls);
+    // with the writes it did not, and the larger jobs gained as much (docs/performance.md).
+    auto* storage = static_cast<unsigned char*>(p);
+    const std::size_t pieces = (bytes + kPiece - 1) / kPiece;
     parallel_for(pieces, 0, [&](std::size_t b, std::size_t e) {
-        const std::uintptr_t lo = begin + b * kPiece, hi = std::min(end, begin + e * kPiece);
-        (void)madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_POPULATE_WRITE);
+        const std::size_t hi = std::min(bytes, e * kPiece);
+        for (std::size_t at = b * kPiece; at < hi; at += kPage)
+            *static_cast<volatile unsigned char*>(storage + at) = 0;
     });
-#else
-    (void)p;
-    (void)bytes;
-#endif
 }
 
 }  // namespace tracevol

@@ -14,7 +14,7 @@
 namespace tracevol {
 namespace {
 
-#if defined(__linux__) && defined(MADV_POPULATE_WRITE)
+#if defined(__linux__)
 long minor_faults() {
     rusage u{};
     getrusage(RUSAGE_SELF, &u);
@@ -23,7 +23,7 @@ long minor_faults() {
 
 TEST(LargeArray, PopulatedPagesAreNotFaultedInAgainByTheFill) {
     // 32 MiB of fresh pages kept small (no huge pages), so that a fill faults once per 4 KiB
-    // page (8192 times) unless populate_pages had the kernel back them first.
+    // page (8192 times) unless populate_pages faulted them in first.
     constexpr std::size_t kBytes = std::size_t(32) << 20;
     const auto map = [] {
         void* p = mmap(nullptr, kBytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
@@ -31,13 +31,6 @@ TEST(LargeArray, PopulatedPagesAreNotFaultedInAgainByTheFill) {
         madvise(p, kBytes, MADV_NOHUGEPAGE);
         return static_cast<char*>(p);
     };
-    char* probe = map();
-    if (madvise(probe, 4096, MADV_POPULATE_WRITE) != 0) {
-        munmap(probe, kBytes);
-        GTEST_SKIP() << "this kernel has no MADV_POPULATE_WRITE (Linux 5.14 or later)";
-    }
-    munmap(probe, kBytes);
-
     char* plain = map();
     long before = minor_faults();
     std::memset(plain, 1, kBytes);
