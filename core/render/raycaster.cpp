@@ -238,6 +238,12 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
     has_seams_ = has_trace_ && v.seams;
     has_normals_ = v.normals != nullptr;
     has_coherence_ = v.coherence != nullptr;
+    // The normals first, so that their owner can free its copy (normals_uploaded) before the
+    // other volumes are staged and copied: the upload's peak.
+    if (has_normals_) {
+        upload(normals_tex_, Texels::RGB32F, v.normals, grid_.dims);
+        if (v.normals_uploaded) v.normals_uploaded();
+    }
     if (has_trace_) {
         upload(trace_tex_, Texels::RGBA16F, v.trace, grid_.dims);
         // d alone, the same binary16 values widened to float (exactly): what the ray's search
@@ -284,7 +290,6 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
             upload(skip_tex_, Texels::R32F, e.radius.data(), e.grid.dims, /*linear=*/false);
         }
     }
-    if (has_normals_) upload(normals_tex_, Texels::RGB32F, v.normals, grid_.dims);
     if (has_coherence_) {
         // c and d interleaved for one RG texture.
         std::vector<float> cd(2 * grid_.count());

@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <deque>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -40,6 +41,9 @@ struct RaycastVolumes {
     // (EmptySpaceVolume::radius assumes any band >= T and keeps a whole diagonal).
     float band = 0;
     const float* normals = nullptr;             // 3 floats, the gradient of d (eq. 6): lighting
+    // Called once GL holds the normals, before the other volumes are staged and copied (the
+    // upload's peak), so that their owner can free its copy; may be empty.
+    std::function<void()> normals_uploaded;
     const float* coherence = nullptr;           // c in [-1, 1]: the coherence modes
     const float* coherence_distance = nullptr;  // d of the nearest line, for B = Scale(d)
     // 0: trace's d, U, V, `band`, the empty-space radius and coherence_distance are in world

@@ -69,5 +69,17 @@ TEST(LargeArray, AssignLargeFillsAndReusesStorageThatIsLargeEnough) {
     advise_huge_pages(small.data(), small.size());
 }
 
+TEST(LargeArray, ReleaseFreesTheStorageWhereAssigningBracesKeepsIt) {
+    std::vector<float> v(1 << 20, 1.0f);
+    v = {};  // operator=(initializer_list): the size goes, the storage stays
+    EXPECT_TRUE(v.empty());
+    EXPECT_GE(v.capacity(), std::size_t(1) << 20);
+    release(v);
+    EXPECT_EQ(v.capacity(), 0u);
+    std::vector<std::uint16_t> empty;
+    release(empty);  // nothing to free
+    EXPECT_EQ(empty.capacity(), 0u);
+}
+
 }  // namespace
 }  // namespace tracevol

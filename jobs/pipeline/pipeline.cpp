@@ -46,6 +46,7 @@
 #include "core/trace/trace_volume.h"
 #include "core/util/content_hash.h"
 #include "core/util/error.h"
+#include "core/util/large_array.h"
 #include "core/util/parallel.h"
 #include "core/util/stage_control.h"
 #include "core/video/video_module.h"
@@ -321,13 +322,6 @@ void trim_cache(const std::string& dir, std::uint64_t limit) {
         const auto size = fs::file_size(p, ec);
         if (fs::remove(p, ec)) total -= size;
     }
-}
-
-// The kernel's high-water mark of this process's resident memory goes back to the current
-// RSS (Linux >= 4.0); false where that is not allowed.
-bool reset_peak_rss() {
-    std::ofstream f("/proc/self/clear_refs");
-    return bool(f << "5") && bool(f.flush());
 }
 
 // VmHWM of /proc/self/status, in bytes; 0 if unreadable.
@@ -854,7 +848,6 @@ struct PipelineRun {
         const auto t0 = std::chrono::steady_clock::now();
         stage_start = t0;
         budget.reset_peak();
-        const bool rss = options.process_rss && reset_peak_rss();
         if (run) {
             report(name, 0);
             try {
@@ -869,7 +862,7 @@ struct PipelineRun {
         r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         r.memory_bytes = budget.used();
         r.peak_memory_bytes = budget.peak();
-        r.process_peak_rss_bytes = rss ? peak_rss() : 0;
+        r.process_peak_rss_bytes = options.process_rss ? peak_rss() : 0;
         result.stages.push_back(r);
     }
 
@@ -1512,15 +1505,16 @@ void stage_frames(PipelineRun& r) {
             min_component(need_trace ? trace_grid.spacing : coherence_grid->spacing);
         std::vector<std::uint16_t> half =
             need_trace ? trace.rgba16f(options.threads, frame_unit) : std::vector<std::uint16_t>{};
+        const float band = need_trace ? float(trace.band / frame_unit) : 0.0f;
+        // GL draws from `half` and the normals from here on. Unless trace.vti is written, the
+        // float volume (20 bytes a voxel) goes now, before the empty-space grid is built, and
+        // the normals (12) once GL holds them (normals_uploaded below), so that no peak holds
+        // them all (docs/performance.md, "The whole HD job's memory").
+        const bool keep_trace = spec.output.trace_vti;
+        if (need_trace && !keep_trace) r.trace = TraceVolume{};
         EmptySpaceVolume empty;
         if (need_trace)
             empty = build_empty_space(r.drawn_lines, trace_grid, 2, options.threads, r.control);
-        const float band = need_trace ? float(trace.band / frame_unit) : 0.0f;
-        // GL draws from `half` and the normals from here on. Unless trace.vti is written, the
-        // float volume (20 bytes a voxel) goes before the upload and the normals (12) after
-        // it, so that the upload's peak does not hold them all: a 256^3 frame held 1.26 GiB.
-        const bool keep_trace = spec.output.trace_vti;
-        if (need_trace && !keep_trace) r.trace = TraceVolume{};
         // The trace volume's grid is the render grid; coherence is drawn from its own grid,
         // so a coherence-only scene uses the coherence grid. The coherence volume is
         // uploaded (and resampled) only for a view that shows it, not because automatic
@@ -1534,6 +1528,9 @@ void stage_frames(PipelineRun& r) {
         if (need_trace) {
             rv.trace = half.data();
             rv.normals = need_normals ? r.normals.data() : nullptr;
+            // Gone once GL holds them (unless trace.vti is written), before the other volumes'
+            // staging and GL copies are made: the upload's peak (docs/performance.md).
+            if (need_normals && !keep_trace) rv.normals_uploaded = [&r] { release(r.normals); };
             rv.empty_space = &empty;
             rv.band = band;
         }
@@ -1558,11 +1555,11 @@ void stage_frames(PipelineRun& r) {
         t0 = Clock::now();
         raycaster.set_volumes(rv);
         parts.upload_seconds = seconds_since(t0);
-        half = {};
+        release(half);
         empty = EmptySpaceVolume{};
-        coherence_on_grid = {};
-        distance_on_grid = {};
-        if (!keep_trace) r.normals = {};
+        release(coherence_on_grid);
+        release(distance_on_grid);
+        if (!keep_trace) release(r.normals);
         fs::create_directories(r.out / "frames");
         const std::size_t work = std::size_t(r.frame_hi - r.frame_lo + 1) * spec.views.size();
         std::size_t done = 0;
@@ -2091,7 +2088,7 @@ void end_time(PipelineRun& r, std::uint64_t base) {
     r.coherence.reset();
     r.coherence_arrays.reset();
     r.trace = TraceVolume{};
-    r.normals = {};
+    release(r.normals);
     r.temporal_drops.reset();
     r.cached_seeding.reset();
     const std::uint64_t used = r.budget.used();

@@ -63,9 +63,10 @@ struct PipelineOptions {
     // iteration and every band of rows of a frame (about 0.1 s each), so within a fraction of
     // a second (docs/api.md gives measured latencies).
     const std::atomic<bool>* cancel = nullptr;
-    // Report the process's peak resident memory per stage (resetting the kernel's high-water
-    // mark through /proc/self/clear_refs before each): right for a process that runs one job,
-    // as `tracevol render` does; a server running several jobs at once turns it off.
+    // Report the process's peak resident memory so far after each stage (VmHWM): right for a
+    // process that runs one job, as `tracevol render` does; a server running several jobs at
+    // once turns it off. The kernel's high-water mark is not reset (/proc/self/clear_refs):
+    // that made /usr/bin/time, and anything else reading it, see only the last stage's peak.
     bool process_rss = true;
 };
 
@@ -80,8 +81,8 @@ struct StageReport {
     // What the job's own accounting (the memory budget) held after the stage, and the most
     // it held during it: the stages' volumes, lines and scratch, not the process's.
     std::uint64_t memory_bytes = 0, peak_memory_bytes = 0;
-    // With PipelineOptions::process_rss: the process's peak resident memory during the stage
-    // (VmHWM after a reset at its start); 0 when off or when the kernel does not allow it.
+    // With PipelineOptions::process_rss: the process's peak resident memory up to the end of
+    // the stage (VmHWM, never reset); 0 when off or unreadable.
     std::uint64_t process_peak_rss_bytes = 0;
 };
 

@@ -408,6 +408,44 @@ TEST(Pipeline, AStageStopsAtTheBudgetWhenTheEstimateWasTooLow) {
     EXPECT_GT(report["stages"][1]["process_peak_rss_bytes"].get<std::uint64_t>(), 0u);
 }
 
+// VmHWM of this process, in KiB (0 if unreadable).
+std::uint64_t peak_rss_kib() {
+    std::ifstream f("/proc/self/status");
+    for (std::string line; std::getline(f, line);)
+        if (line.rfind("VmHWM:", 0) == 0) return std::stoull(line.substr(6));
+    return 0;
+}
+
+TEST(Pipeline, ARunLeavesTheProcesssPeakMemoryAsItWasAndReportsIt) {
+    // A peak made before the run (96 MiB touched, then freed) is still the process's peak
+    // after it: the run does not reset the kernel's high-water mark, which made /usr/bin/time
+    // and the report's last stage show only the last stage's peak.
+    {
+        std::vector<char> spike(std::size_t(96) << 20);
+        for (std::size_t i = 0; i < spike.size(); i += 4096) spike[i] = 1;
+        ASSERT_EQ(spike[4096], 1);
+    }
+    const std::uint64_t before = peak_rss_kib();
+    if (before == 0) GTEST_SKIP() << "no VmHWM in /proc/self/status here";
+    const RenderSpec spec = parse_render_spec(R"({"version": 1, "field": "builtin:tornado:16",
+        "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5]]},
+        "output": {"png": false, "lines_vtk": true}})",
+                                              "peak");
+    PipelineOptions o;
+    o.out_dir = out_dir("peak").string();
+    const PipelineResult r = run_pipeline(spec, o);
+    EXPECT_GE(peak_rss_kib(), before);
+    // Each stage reports the peak so far: never below the one before, the last the run's.
+    const auto report = nlohmann::json::parse(r.report_json);
+    std::uint64_t so_far = 0;
+    for (const auto& stage : report["stages"]) {
+        const auto peak = stage["process_peak_rss_bytes"].get<std::uint64_t>();
+        EXPECT_GE(peak, so_far) << stage["name"];
+        so_far = peak;
+    }
+    EXPECT_GE(so_far, before * 1024);
+}
+
 TEST(Pipeline, AnUnknownBackendFailsBeforeAnyStage) {
     PipelineOptions o;
     o.out_dir = out_dir("backend").string();

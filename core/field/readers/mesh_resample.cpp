@@ -10,6 +10,7 @@
 
 #include "core/io/file_bytes.h"
 #include "core/util/error.h"
+#include "core/util/large_array.h"
 #include "core/util/parallel.h"
 
 namespace tracevol {
@@ -670,7 +671,7 @@ VectorField resample_mesh(const Mesh& input, const std::vector<float>& values,
     std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
     double h = sorted[sorted.size() / 2];
     const double median_cell = h;
-    sorted = {};
+    release(sorted);
     if (!(h > 0)) h = diag / 64;  // degenerate median cell: a coarse default
 
     // The grid: fixed, or at spacing h grown until it fits max_points and the memory limit.

@@ -9,6 +9,7 @@
 #include "core/field/readers/mesh_resample.h"
 #include "core/io/file_bytes.h"
 #include "core/util/error.h"
+#include "core/util/large_array.h"
 
 namespace tracevol {
 
@@ -175,7 +176,7 @@ VectorField resample_rectilinear(const AxisCoordinates& coords, std::vector<floa
                 }
                 for (int a = 0; a < 3; ++a) out[3 * p + a] = ok ? float(acc[a]) : nan;
             }
-    values = {};
+    release(values);
     const double ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     double coarsest = 0;
@@ -319,7 +320,7 @@ VectorField resample_oriented(Dims dims, Vec3 origin, const std::array<Vec3, 3>&
                 if (!inside) ++outside;
                 for (int a = 0; a < 3; ++a) out[3 * p + a] = ok ? float(acc[a]) : nan;
             }
-    values = {};
+    release(values);
     const double ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     char note[400];

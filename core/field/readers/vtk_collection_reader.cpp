@@ -21,6 +21,7 @@
 #include "core/field/readers/vtk_xml.h"
 #include "core/io/file_bytes.h"
 #include "core/util/error.h"
+#include "core/util/large_array.h"
 
 namespace tracevol {
 
@@ -236,7 +237,7 @@ MergeResult merge_pieces(MeshField* all, const std::vector<std::size_t>& piece_s
         if (!any_valid[q]) values[3 * q] = values[3 * q + 1] = values[3 * q + 2] = nan;
     }
     all->values = std::move(values);
-    all->cell_values = {};
+    release(all->cell_values);
     return r;
 }
 
@@ -293,7 +294,7 @@ VectorField read_vtk_collection(const std::string& path, const ReadOptions& opti
             all.cell_values.insert(all.cell_values.end(), piece.cell_values.begin(),
                                    piece.cell_values.end());
         } else {
-            all.cell_values = {};
+            release(all.cell_values);
         }
         if (!piece.cell_valid.empty() || !all.cell_valid.empty()) {
             all.cell_valid.resize(cells_before, 1);
