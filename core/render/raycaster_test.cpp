@@ -234,6 +234,39 @@ TEST(Raycaster, EmptySpaceSkippingWithABandOfTLeavesTheImageUnchanged) {
     EXPECT_EQ(fast.depth, slow.depth);
 }
 
+TEST(Raycaster, NormalsUploadedIsCalledOnceAndTheNormalsAreNotReadAfterIt) {
+    // The pipeline frees its normals in the callback (before the other volumes' copies): a
+    // callback that overwrites them must leave the lit frame as it is.
+    Scene& s = scene();
+    std::vector<float> normals = s.gradient;
+    Raycaster raycaster(*s.context);
+    RaycastVolumes v;
+    v.grid = s.grid;
+    v.trace = s.trace16.data();
+    v.empty_space = &s.empty;
+    v.band = float(s.trace.band);
+    v.normals = normals.data();
+    int calls = 0;
+    v.normals_uploaded = [&] {
+        ++calls;
+        std::fill(normals.begin(), normals.end(), 0.0f);
+    };
+    raycaster.set_volumes(v);
+    EXPECT_EQ(calls, 1);
+    raycaster.set_appearance(make_appearance(Appearance::Strips));
+    RaycastView view = base_view();
+    view.lighting = true;
+    const Image with_callback = raycaster.render(view);
+    const Image as_built = scene().raycaster->render(view);
+    EXPECT_EQ(with_callback.rgba, as_built.rgba);
+    // Without normals there is nothing to call back for.
+    RaycastVolumes unlit = v;
+    unlit.normals = nullptr;
+    calls = 0;
+    raycaster.set_volumes(unlit);
+    EXPECT_EQ(calls, 0);
+}
+
 // One straight line from a to b (l from 0 to 1) with a constant up vector, as the tracer gives
 // for a uniform flow, in a unit box on an n^3 trace grid with the band render_band() gives.
 struct LineScene {
