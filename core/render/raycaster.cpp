@@ -259,13 +259,15 @@ void Raycaster::set_volumes(const RaycastVolumes& v) {
             1 << 16);
         upload(distance_tex_, Texels::R32F, d.data(), grid_.dims);
         blocks_ = distance_blocks(d.data(), grid_, kHullBlock, v.threads);
+        release(d);  // each staged copy goes once GL holds its own and nothing reads it
         // In the frame GL works in (below), as binary16: the rate only chooses a mip level.
         const Vec3 spacing = v.unit > 0 ? v.grid.spacing / v.unit : v.grid.spacing;
-        const std::vector<std::uint16_t> rate = l_rate(v.trace, grid_.dims, spacing, v.threads);
+        std::vector<std::uint16_t> rate = l_rate(v.trace, grid_.dims, spacing, v.threads);
         upload(l_rate_tex_, Texels::R16F, rate.data(), grid_.dims);
         if (has_seams_) {
-            const std::vector<std::uint8_t> seam =
+            std::vector<std::uint8_t> seam =
                 line_seams(v.trace, rate.data(), grid_.dims, spacing, v.threads);
+            release(rate);
             upload(seam_tex_, Texels::R8, seam.data(), grid_.dims, /*linear=*/false);
         }
     }

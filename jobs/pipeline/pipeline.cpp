@@ -767,6 +767,9 @@ struct PipelineRun {
     std::string tkey;
     TraceVolume trace;
     std::vector<float> normals;
+    // The binary16 copy of `trace` the frames draw from, when the normals stage made it
+    // (stage_binary16_early); empty otherwise.
+    std::vector<std::uint16_t> trace16;
     // frames
     int total_frames = 0, first = 0, last = -1;
     std::string gl_backend, gl_renderer, gl_version, gl_device;
@@ -1401,11 +1404,36 @@ void stage_trace_volume(PipelineRun& r) {
 }
 
 // 5. Normals: the trace volume's distance gradient (eq. 6), cached beside it.
+// Whether the normals stage makes the frames' binary16 trace volume first: when this process
+// draws lit frames and writes no trace.vti, the float volume's l, U, V and line (16 of its 20
+// bytes a voxel) can then go before the normals are made, since the gradient reads only d, so
+// that no moment holds the float volume, the normals and the binary16 copy together (the HD
+// job's peak, docs/performance.md "The whole HD job's memory"). The same bytes either way.
+bool stage_binary16_early(const PipelineRun& r) {
+    return r.need_trace && r.need_normals && r.need_frames &&
+           r.in({PipelinePart::All, PipelinePart::Frames}) && !r.spec.output.trace_vti;
+}
+
 void stage_normals(PipelineRun& r) {
     const std::string normals_cache = r.cache_path("normals-" + r.tkey + ".bin");
     bool normals_cached = false;
+    const bool early = stage_binary16_early(r);
     r.stage("normals", r.need_trace && r.need_normals,
             r.need_normals ? "a view is lit (eq. 6)" : "no view is lit", [&] {
+                if (early) {
+                    // As stage_frames makes it (its frame unit, the trace voxel's smallest side).
+                    TraceVolume& t = r.trace;
+                    r.control.charge("normals", t.d.size() * 4 * sizeof(std::uint16_t));
+                    r.trace16 = t.rgba16f(r.options.threads, min_component(r.trace_grid.spacing));
+                    const std::uint64_t freed =
+                        (t.l.size() + t.u.size() + t.v.size()) * sizeof(float) +
+                        t.line.size() * sizeof(std::int32_t);
+                    release(t.l);
+                    release(t.u);
+                    release(t.v);
+                    release(t.line);
+                    r.control.release(freed);
+                }
                 auto load = [&] {
                     auto cached = load_normals(normals_cache, 3 * r.trace_grid.count());
                     if (!cached) return false;
@@ -1420,6 +1448,8 @@ void stage_normals(PipelineRun& r) {
                 return normals_cached;
             });
     if (normals_cached) r.result.stages.back().why += " (cached: " + r.tkey + ")";
+    if (early && r.need_trace && r.need_normals)
+        r.result.stages.back().why += "; the frames' binary16 trace volume made first";
 }
 
 void resolve_frame_range(PipelineRun& r) {
@@ -1503,8 +1533,11 @@ void stage_frames(PipelineRun& r) {
                                                                    : nullptr;
         const double frame_unit =
             min_component(need_trace ? trace_grid.spacing : coherence_grid->spacing);
-        std::vector<std::uint16_t> half =
-            need_trace ? trace.rgba16f(options.threads, frame_unit) : std::vector<std::uint16_t>{};
+        // Made by the normals stage already (stage_binary16_early), or here.
+        std::vector<std::uint16_t> half = !r.trace16.empty() ? std::move(r.trace16)
+                                          : need_trace ? trace.rgba16f(options.threads, frame_unit)
+                                                       : std::vector<std::uint16_t>{};
+        release(r.trace16);
         const float band = need_trace ? float(trace.band / frame_unit) : 0.0f;
         // GL draws from `half` and the normals from here on. Unless trace.vti is written, the
         // float volume (20 bytes a voxel) goes now, before the empty-space grid is built, and
@@ -2089,6 +2122,7 @@ void end_time(PipelineRun& r, std::uint64_t base) {
     r.coherence_arrays.reset();
     r.trace = TraceVolume{};
     release(r.normals);
+    release(r.trace16);
     r.temporal_drops.reset();
     r.cached_seeding.reset();
     const std::uint64_t used = r.budget.used();

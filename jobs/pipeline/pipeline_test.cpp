@@ -140,10 +140,11 @@ TEST(Pipeline, ALineThatLeavesTheBoxEndsInARoundCapBeyondTheFace) {
 }
 
 TEST(Pipeline, FramesDrawnAfterTheCpuVolumesWentAreTheFramesDrawnWithThemKept) {
-    // Unless trace.vti is written, the frames stage drops the float trace volume before the
-    // upload and the normals after it (the upload's peak held both: 1.26 GiB for a 256^3 HD
-    // frame, 0.97 GiB without). What GL draws from must not change: a lit view, two frames of an
-    // l-offset animation, with and without trace.vti.
+    // Unless trace.vti is written, the normals stage makes the binary16 copy first and drops
+    // the float volume's l, U, V and line, the frames stage drops the rest of it before the
+    // empty-space grid and the normals once GL holds them (the HD job's peak 1.18 -> 0.88
+    // GiB). What GL draws from must not change: a lit view, two frames of an l-offset
+    // animation, with and without trace.vti.
     const char* spec_text = R"({"version": 1, "field": "builtin:tornado:16",
         "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.3], [0.3, 0.6, 0.6]]},
         "volumes": {"trace": 32},
@@ -165,6 +166,16 @@ TEST(Pipeline, FramesDrawnAfterTheCpuVolumesWentAreTheFramesDrawnWithThemKept) {
         return out;
     };
     const auto kept = frames("true"), dropped = frames("false");
+    // The early binary16 copy ran only without trace.vti.
+    const auto normals_why = [&](const char* trace_vti) {
+        std::ifstream f(dir / trace_vti / "report.json");
+        const nlohmann::json report = nlohmann::json::parse(f);
+        for (const auto& stage : report["stages"])
+            if (stage["name"] == "normals") return stage["why"].get<std::string>();
+        return std::string();
+    };
+    EXPECT_NE(normals_why("false").find("binary16 trace volume made first"), std::string::npos);
+    EXPECT_EQ(normals_why("true").find("binary16"), std::string::npos);
     ASSERT_EQ(kept.size(), 2u);
     EXPECT_NE(kept[0], kept[1]);  // the animation moves the texture
     EXPECT_EQ(kept, dropped);
