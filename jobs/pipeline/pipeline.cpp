@@ -1403,7 +1403,6 @@ void stage_trace_volume(PipelineRun& r) {
     if (trace_cached) r.result.stages.back().why += " (cached: " + r.tkey + ")";
 }
 
-// 5. Normals: the trace volume's distance gradient (eq. 6), cached beside it.
 // Whether the normals stage makes the frames' binary16 trace volume first: when this process
 // draws lit frames and writes no trace.vti, the float volume's l, U, V and line (16 of its 20
 // bytes a voxel) can then go before the normals are made, since the gradient reads only d, so
@@ -1414,6 +1413,7 @@ bool stage_binary16_early(const PipelineRun& r) {
            r.in({PipelinePart::All, PipelinePart::Frames}) && !r.spec.output.trace_vti;
 }
 
+// 5. Normals: the trace volume's distance gradient (eq. 6), cached beside it.
 void stage_normals(PipelineRun& r) {
     const std::string normals_cache = r.cache_path("normals-" + r.tkey + ".bin");
     bool normals_cached = false;
@@ -1448,8 +1448,7 @@ void stage_normals(PipelineRun& r) {
                 return normals_cached;
             });
     if (normals_cached) r.result.stages.back().why += " (cached: " + r.tkey + ")";
-    if (early && r.need_trace && r.need_normals)
-        r.result.stages.back().why += "; the frames' binary16 trace volume made first";
+    if (early) r.result.stages.back().why += "; the frames' binary16 trace volume made first";
 }
 
 void resolve_frame_range(PipelineRun& r) {
