@@ -5,6 +5,7 @@
 #include <utility>
 
 #include "core/util/error.h"
+#include "core/util/large_array.h"
 
 namespace tracevol {
 
@@ -89,13 +90,16 @@ std::vector<T> read_pixels(const GlFunctions& gl, GLuint fbo, GLenum read_buffer
     gl.glPixelStorei(GL_PACK_ALIGNMENT, 1);
     gl.glPixelStorei(GL_PACK_ROW_LENGTH, 0);
     const std::size_t row = std::size_t(width) * std::size_t(channels);
-    std::vector<T> bottom_up(row * std::size_t(height));
-    gl.glReadPixels(0, 0, width, height, format, type, bottom_up.data());
+    // One buffer, its rows swapped in place: a 1080p float frame is 33 MB of fresh pages, and
+    // a second buffer for the flip cost as many page faults again.
+    std::vector<T> out;
+    assign_large(out, row * std::size_t(height), T{});
+    gl.glReadPixels(0, 0, width, height, format, type, out.data());
     check_gl_error(gl, "framebuffer read-back");
-    std::vector<T> out(bottom_up.size());
-    for (int y = 0; y < height; ++y) {
-        std::copy_n(bottom_up.begin() + std::ptrdiff_t(row * std::size_t(height - 1 - y)), row,
-                    out.begin() + std::ptrdiff_t(row * std::size_t(y)));
+    for (int y = 0; y < height / 2; ++y) {
+        const auto top = out.begin() + std::ptrdiff_t(row * std::size_t(y));
+        std::swap_ranges(top, top + std::ptrdiff_t(row),
+                         out.begin() + std::ptrdiff_t(row * std::size_t(height - 1 - y)));
     }
     return out;
 }

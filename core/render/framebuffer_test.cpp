@@ -37,13 +37,14 @@ protected:
 // Every pixel against uv at its centre. Tolerances: the varyings are interpolated in float32
 // (relative error ~1e-7 on values <= 1, so 1e-5 is loose); half floats keep 11 significant
 // bits, so values <= 1 are within 2^-11 ~ 4.9e-4 of the truth.
-void expect_uv_float_image(const std::vector<float>& rgba, float tolerance) {
-    ASSERT_EQ(rgba.size(), std::size_t(kWidth) * kHeight * 4);
-    for (int y = 0; y < kHeight; ++y) {
-        for (int x = 0; x < kWidth; ++x) {
-            const float* p = &rgba[(std::size_t(y) * kWidth + std::size_t(x)) * 4];
-            ASSERT_NEAR(p[0], uv_u(x, kWidth), tolerance) << x << "," << y;
-            ASSERT_NEAR(p[1], uv_v(y, kHeight), tolerance) << x << "," << y;
+void expect_uv_float_image(const std::vector<float>& rgba, float tolerance, int width = kWidth,
+                           int height = kHeight) {
+    ASSERT_EQ(rgba.size(), std::size_t(width) * height * 4);
+    for (int y = 0; y < height; ++y) {
+        for (int x = 0; x < width; ++x) {
+            const float* p = &rgba[(std::size_t(y) * width + std::size_t(x)) * 4];
+            ASSERT_NEAR(p[0], uv_u(x, width), tolerance) << x << "," << y;
+            ASSERT_NEAR(p[1], uv_v(y, height), tolerance) << x << "," << y;
             ASSERT_EQ(p[2], 0.25f) << x << "," << y;  // exact in half and single precision
             ASSERT_EQ(p[3], 1.0f) << x << "," << y;
         }
@@ -54,6 +55,13 @@ TEST_P(FramebufferTest, Rgba32fHoldsInterpolatedUv) {
     Framebuffer fb(gl(), {kWidth, kHeight, ColorFormat::Rgba32f});
     draw_uv_scene(*context_, fb);
     expect_uv_float_image(fb.read_rgba_f32(), 1e-5f);
+}
+
+// The rows are flipped in place on read-back: an odd height keeps its middle row where it is.
+TEST_P(FramebufferTest, AnOddHeightReadsBackTopRowFirst) {
+    Framebuffer fb(gl(), {kWidth, kHeight - 1, ColorFormat::Rgba32f});
+    draw_uv_scene(*context_, fb);
+    expect_uv_float_image(fb.read_rgba_f32(), 1e-5f, kWidth, kHeight - 1);
 }
 
 TEST_P(FramebufferTest, Rgba16fHoldsInterpolatedUvToHalfPrecision) {
