@@ -164,7 +164,7 @@ int cmd_validate(const std::vector<std::string>& argv) {
     if (box) rounds.add_later(resolve_field_box(&spec, *box, *dims));
     if (dims && box && rounds.errors().empty()) {
         const MemoryEstimate need = estimate_memory(spec, *dims, *box);
-        if (need.total() > memory_limit) {
+        if (need.peak() > memory_limit) {
             rounds.add(
                 {{"", "the spec needs about " + need.describe() + ", more than --max-memory (" +
                           std::to_string(memory_limit >> 20) + " MiB)"}});

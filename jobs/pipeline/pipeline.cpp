@@ -179,8 +179,19 @@ void save_lines(const std::string& path, const std::vector<Streamline>& lines) {
 // and fraction below target of its volume), kept beside the lines it made (lines-KEY.json): a
 // later run that takes those lines from the cache reports them without building the coherence
 // volume again, when no view or output needs it.
+// The mean coherence automatic seeding aims at, cos(theta).
+double seeding_target(const RenderSpec& spec) {
+    return std::cos(spec.lines.seeding.theta_deg * M_PI / 180);
+}
+
+std::optional<CoherenceStats> stats_at_target(const RenderSpec& spec,
+                                              const CoherenceVolume* coherence) {
+    if (!coherence) return {};
+    return coherence->stats(seeding_target(spec));
+}
+
 nlohmann::ordered_json seeding_sections(const RenderSpec& spec, const SeedingResult& seeding,
-                                        const CoherenceVolume* coherence) {
+                                        std::optional<CoherenceStats> stats) {
     nlohmann::ordered_json j = nlohmann::ordered_json::object();
     if (!seeding.iterations.empty()) {
         auto& it = j["seeding"] = nlohmann::ordered_json::object();
@@ -202,12 +213,10 @@ nlohmann::ordered_json seeding_sections(const RenderSpec& spec, const SeedingRes
                          {"coverage", s.coverage},
                          {"seconds", s.seconds}});
     }
-    if (coherence) {
-        const double target = std::cos(spec.lines.seeding.theta_deg * M_PI / 180);
-        const CoherenceStats s = coherence->stats(target);
-        j["coherence"] = {{"mean", s.mean},
-                          {"fraction_below_target", s.fraction_below},
-                          {"target", target}};
+    if (stats) {
+        j["coherence"] = {{"mean", stats->mean},
+                          {"fraction_below_target", stats->fraction_below},
+                          {"target", seeding_target(spec)}};
     }
     return j;
 }
@@ -342,10 +351,10 @@ std::uint64_t lines_bytes(const std::vector<Streamline>& lines) {
 // --- the memory estimate ----------------------------------------------------------------------
 
 // One frame in flight, per pixel: the float framebuffer and first-hit plane (20), the read-back
-// kept in the Image (20) and the rows flipped on the way (16), the encoder's copy (EXR: half
-// RGBA and a float Z, 12), the RGBA32F target of the ray spans pass (16), the previous frame's
-// 8-bit pixels while its PNG is written (4, FrameWriter).
-constexpr std::uint64_t kFrameBytesPerPixel = 20 + 20 + 16 + 12 + 16 + 4;
+// kept in the Image (20, its rows flipped in place), the encoder's copy (EXR: half RGBA and a
+// float Z, 12), the RGBA32F target of the ray spans pass (16), the previous frame's 8-bit pixels
+// while its PNG is written (4, FrameWriter).
+constexpr std::uint64_t kFrameBytesPerPixel = 20 + 20 + 12 + 16 + 4;
 // A frame's PNG encoded and written on a thread of its own while the next frame is drawn: zlib
 // is single-threaded, about 80 ms of a 1080p frame. One write at a time; write() and wait()
 // rethrow what the previous write threw (naming its file), and the destructor waits for a
@@ -409,15 +418,32 @@ std::uint64_t points_per_line(const IntegrationOptions& o, Dims dims, const Box&
 
 }  // namespace
 
-std::uint64_t MemoryEstimate::total() const {
-    return field + lines + coherence + trace_volume + normals + frames + video;
+std::uint64_t MemoryEstimate::Stage::bytes() const {
+    return field + lines + seeding + drawn_lines + coherence + trace_volume + normals + frames +
+           video;
+}
+
+const MemoryEstimate::Stage* MemoryEstimate::peak_stage() const {
+    const Stage* most = nullptr;
+    for (const Stage& s : stages)
+        if (!most || s.bytes() > most->bytes()) most = &s;
+    return most;
+}
+
+std::uint64_t MemoryEstimate::peak() const {
+    const Stage* s = peak_stage();
+    return s ? s->bytes() : 0;
 }
 
 std::string MemoryEstimate::describe() const {
     auto mib = [](std::uint64_t b) { return std::to_string((b + (1 << 19)) >> 20); };
-    return mib(total()) + " MiB (field " + mib(field) + ", lines " + mib(lines) + ", coherence " +
-           mib(coherence) + ", trace volume " + mib(trace_volume) + ", normals " + mib(normals) +
-           ", frames " + mib(frames) + ", video " + mib(video) + ")";
+    const Stage none{"none", 0, 0, 0, 0, 0, 0, 0, 0, 0};
+    const Stage& s = peak_stage() ? *peak_stage() : none;
+    return mib(s.bytes()) + " MiB at the " + s.name + " stage (field " + mib(s.field) + ", lines " +
+           mib(s.lines) + ", seeding " + mib(s.seeding) + ", drawn lines " + mib(s.drawn_lines) +
+           ", coherence " + mib(s.coherence) + ", trace volume " + mib(s.trace_volume) +
+           ", normals " + mib(s.normals) + ", frames " + mib(s.frames) + ", video " + mib(s.video) +
+           ")";
 }
 
 // The trace volume's grid and the band it is exact in. The band is render_band of the thickest
@@ -481,7 +507,7 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
                                        : vc;  // each voxel seeds at most one line
         kept_points = kept * per_line;
         candidate_points = std::uint64_t(so.k_max) * per_line;
-        e.lines += vc * (so.skip_crossed ? 2 : 1);  // the seeder's taken and crossed masks
+        e.seeding += vc * (so.skip_crossed ? 2 : 1);  // the seeder's taken and crossed masks
     } else if (ls.source == LinesSource::Seeds || ls.source == LinesSource::Pathlines) {
         kept_points = std::uint64_t(ls.seeds.size()) * per_line;
     } else {
@@ -490,7 +516,8 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
         const auto size = fs::file_size(ls.file, ec);
         kept_points = ec ? 0 : std::uint64_t(size) / 12;
     }
-    e.lines += (kept_points + candidate_points) * sizeof(StreamlinePoint);
+    e.lines += kept_points * sizeof(StreamlinePoint);
+    e.seeding += candidate_points * sizeof(StreamlinePoint);
     if (ls.source == LinesSource::Pathlines) e.lines += kept_points * sizeof(double);  // times
     // A time animation holds the pathlines traced and each frame time's cut of them.
     if (ls.source == LinesSource::Pathlines && spec.animation.animates_time())
@@ -520,6 +547,37 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
     }
     if (frames && spec.output.video)
         e.video = std::uint64_t(spec.output.width) * spec.output.height * kVideoBytesPerPixel;
+
+    // What each stage holds at once (run_pipeline's order and what each stage frees). The lines
+    // stay to the end, with a copy refined for drawing from the trace volume's stage on (at
+    // least as many points); automatic seeding holds its candidates and its coherence volume
+    // while it runs; the coherence volume stays only for a view or coherence.vti; the float
+    // trace volume and the normals go in the frames stage unless trace.vti is written.
+    e.drawn_lines = trace ? kept_points * sizeof(StreamlinePoint) : 0;
+    const std::uint64_t kept_coherence =
+        draws_coherence || spec.output.coherence_vti ? e.coherence : 0;
+    const bool keeps_trace = spec.output.trace_vti;
+    using Stage = MemoryEstimate::Stage;
+    const std::uint64_t f = e.field, l = e.lines, dl = e.drawn_lines;
+    e.stages.push_back(Stage{"field", f, 0, 0, 0, 0, 0, 0, 0, 0});
+    e.stages.push_back(Stage{"lines", f, l, e.seeding, 0, automatic ? e.coherence : 0, 0, 0, 0, 0});
+    if (coherence) e.stages.push_back(Stage{"coherence", f, l, 0, 0, e.coherence, 0, 0, 0, 0});
+    if (trace)
+        e.stages.push_back(
+            Stage{"trace_volume", f, l, 0, dl, kept_coherence, e.trace_volume, 0, 0, 0});
+    if (trace && lit)  // with the frames' binary16 copy, made here when the frames follow
+        e.stages.push_back(Stage{"normals", f, l, 0, dl, kept_coherence,
+                                 e.trace_volume + (frames ? vt * 8 : 0), e.normals, 0, 0});
+    // Until its binary16 copy is made: all of the float volume, or its d alone where the
+    // normals stage made the copy (stage_binary16_early).
+    const bool early_binary16 = trace && lit && frames && !keeps_trace;
+    if (frames)
+        e.stages.push_back(Stage{"frames", f, l, 0, dl, kept_coherence,
+                                 early_binary16 ? vt * 4 : e.trace_volume, e.normals, e.frames, 0});
+    if (e.video)
+        e.stages.push_back(Stage{"outputs", f, l, 0, dl, kept_coherence,
+                                 keeps_trace ? e.trace_volume : 0, keeps_trace ? e.normals : 0, 0,
+                                 e.video});
     return e;
 }
 
@@ -758,6 +816,9 @@ struct PipelineRun {
     // coherence: the volume itself, or (a frames part) what the frames draw of it
     std::unique_ptr<NearestLineField> nearest;
     std::unique_ptr<CoherenceVolume> coherence;
+    // The report's statistics of the volume at the seeding's target, kept when the volume
+    // itself went after the coherence stage (coherence_for_seeding_only).
+    std::optional<CoherenceStats> coherence_stats;
     std::optional<CoherenceArrays> coherence_arrays;
     // trace volume, normals
     VoxelGrid trace_grid;
@@ -1018,7 +1079,7 @@ void stage_field(PipelineRun& r) {
     r.result.field_notes = r.field.notes();
     if (series) r.result.field_notes.push_back("series: " + describe_series(spec.field.steps));
     r.estimate = estimate_memory(spec, r.field.dims(), r.field.bounds());
-    if (r.estimate.total() > r.options.memory_limit) {
+    if (r.estimate.peak() > r.options.memory_limit) {
         throw Error(ErrorKind::LimitExceeded, "render",
                     "the spec needs about " + r.estimate.describe() + ", more than the limit of " +
                         std::to_string(r.options.memory_limit >> 20) + " MiB");
@@ -1221,8 +1282,10 @@ void stage_lines(PipelineRun& r) {
                 }
                 r.lines = std::move(r.seeding.lines);
                 if (r.use_cache)
-                    save_seeding_record(seeding_record,
-                                        seeding_sections(spec, r.seeding, r.seeding.coherence.get()));
+                    save_seeding_record(
+                        seeding_record,
+                        seeding_sections(spec, r.seeding,
+                                         stats_at_target(spec, r.seeding.coherence.get())));
             } else if (pathlines) {
                 trace_pathline_stage(r, *time_field, seeding_grid);
             } else if (spec.lines.source == LinesSource::Seeds) {
@@ -1328,6 +1391,16 @@ void stage_coherence(PipelineRun& r) {
         return false;
     });
     if (cached) r.result.stages.back().why += " (cached: " + ck.hex() + ")";
+    // Kept for the seeding alone, the volume goes now, its statistics kept for the report: at
+    // 512^3 the nearest-line field and the coherence volume are 4 GB that the trace volume and
+    // the frames would otherwise be built beside.
+    if (r.coherence_for_seeding_only) {
+        if (r.coherence) r.coherence_stats = stats_at_target(r.spec, r.coherence.get());
+        r.nearest.reset();
+        r.coherence.reset();
+        r.seeding.nearest.reset();
+        r.seeding.coherence.reset();
+    }
 }
 
 // A trace view's default camera frames what it draws, the lines' points grown by the tube's
@@ -1438,6 +1511,7 @@ void stage_normals(PipelineRun& r) {
                     auto cached = load_normals(normals_cache, 3 * r.trace_grid.count());
                     if (!cached) return false;
                     r.normals = std::move(*cached);
+                    r.control.charge("normals", r.normals.size() * sizeof(float));  // as built
                     return true;
                 };
                 auto build = [&] {
@@ -1508,6 +1582,8 @@ void stage_frames(PipelineRun& r) {
         r.gl_device = context->info().device;
         // What this stage holds until its end (frame buffers, staged and uploaded volumes),
         // charged up front as the estimate counts it.
+        // The binary16 copy the normals stage made is the staged copy the held charge counts.
+        r.control.release(r.trace16.size() * sizeof(std::uint16_t));
         HeldCharge held(r.control);
         held.charge("frames",
                     std::uint64_t(spec.output.width) * spec.output.height * kFrameBytesPerPixel);
@@ -1543,7 +1619,17 @@ void stage_frames(PipelineRun& r) {
         // the normals (12) once GL holds them (normals_uploaded below), so that no peak holds
         // them all (docs/performance.md, "The whole HD job's memory").
         const bool keep_trace = spec.output.trace_vti;
-        if (need_trace && !keep_trace) r.trace = TraceVolume{};
+        if (need_trace && !keep_trace) {
+            const TraceVolume& t = r.trace;
+            r.control.release((t.d.size() + t.l.size() + t.u.size() + t.v.size()) * sizeof(float) +
+                              t.line.size() * sizeof(std::int32_t));
+            r.trace = TraceVolume{};
+        }
+        // The normals' memory and their charge go together (GL holds its own copy then).
+        auto drop_normals = [&r] {
+            r.control.release(r.normals.size() * sizeof(float));
+            release(r.normals);
+        };
         EmptySpaceVolume empty;
         if (need_trace)
             empty = build_empty_space(r.drawn_lines, trace_grid, 2, options.threads, r.control);
@@ -1562,7 +1648,7 @@ void stage_frames(PipelineRun& r) {
             rv.normals = need_normals ? r.normals.data() : nullptr;
             // Gone once GL holds them (unless trace.vti is written), before the other volumes'
             // staging and GL copies are made: the upload's peak (docs/performance.md).
-            if (need_normals && !keep_trace) rv.normals_uploaded = [&r] { release(r.normals); };
+            if (need_normals && !keep_trace) rv.normals_uploaded = drop_normals;
             rv.empty_space = &empty;
             rv.band = band;
         }
@@ -1591,7 +1677,7 @@ void stage_frames(PipelineRun& r) {
         empty = EmptySpaceVolume{};
         release(coherence_on_grid);
         release(distance_on_grid);
-        if (!keep_trace) release(r.normals);
+        if (!keep_trace) drop_normals();
         fs::create_directories(r.out / "frames");
         const std::size_t work = std::size_t(r.frame_hi - r.frame_lo + 1) * spec.views.size();
         std::size_t done = 0;
@@ -1856,17 +1942,21 @@ void write_report(PipelineRun& r) {
                           {"first_frame_seconds", f.first_frame_seconds}};
         }
     }
-    j["memory_estimate_bytes"] = r.estimate.total();
-    j["memory"] = {{"limit_bytes", options.memory_limit},
-                   {"peak_bytes", r.budget.peak_since_start()},
-                   {"estimate",
-                    {{"field", r.estimate.field},
-                     {"lines", r.estimate.lines},
-                     {"coherence", r.estimate.coherence},
-                     {"trace_volume", r.estimate.trace_volume},
-                     {"normals", r.estimate.normals},
-                     {"frames", r.estimate.frames},
-                     {"video", r.estimate.video}}}};
+    j["memory_estimate_bytes"] = r.estimate.peak();
+    j["memory"] = {
+        {"limit_bytes", options.memory_limit},
+        {"peak_bytes", r.budget.peak_since_start()},
+        {"estimate",
+         {{"peak_stage", r.estimate.peak_stage() ? r.estimate.peak_stage()->name : "none"},
+          {"field", r.estimate.field},
+          {"lines", r.estimate.lines},
+          {"seeding", r.estimate.seeding},
+          {"drawn_lines", r.estimate.drawn_lines},
+          {"coherence", r.estimate.coherence},
+          {"trace_volume", r.estimate.trace_volume},
+          {"normals", r.estimate.normals},
+          {"frames", r.estimate.frames},
+          {"video", r.estimate.video}}}};
     std::map<std::string, int> reasons;
     std::int64_t steps = 0, rejected = 0, evals = 0;
     std::size_t points = 0;
@@ -1891,7 +1981,9 @@ void write_report(PipelineRun& r) {
                         {"integrator", std::string(to_string(io.integrator))},
                         // Per-step error bound the controller held (DP5(4)), in world units.
                         {"local_error_bound", io.abs_tolerance * min_component(field.cell_size())}};
-    const nlohmann::ordered_json sections = seeding_sections(spec, r.seeding, r.coherence.get());
+    const nlohmann::ordered_json sections = seeding_sections(
+        spec, r.seeding,
+        r.coherence ? stats_at_target(spec, r.coherence.get()) : r.coherence_stats);
     if (sections.contains("seeding")) {
         j["seeding"] = sections["seeding"];
     } else if (r.cached_seeding) {
@@ -2015,7 +2107,7 @@ nlohmann::ordered_json time_entry(const PipelineRun& r, int f, int g, double t) 
                                 {"merged", (*r.temporal_drops)[1]},
                                 {"max_lines", (*r.temporal_drops)[2]}};
     }
-    e["target"] = std::cos(r.spec.lines.seeding.theta_deg * M_PI / 180);
+    e["target"] = seeding_target(r.spec);
     if (!r.seeding.iterations.empty()) {
         e["coherence"] = r.seeding.iterations.back().mean_coherence;
         e["stop"] = std::string(to_string(r.seeding.stop));
@@ -2118,6 +2210,7 @@ void end_time(PipelineRun& r, std::uint64_t base) {
     if (!time_pathlines(r.spec)) r.seeding = SeedingResult{};
     r.nearest.reset();
     r.coherence.reset();
+    r.coherence_stats.reset();
     r.coherence_arrays.reset();
     r.trace = TraceVolume{};
     release(r.normals);
@@ -2199,8 +2292,12 @@ void run_time_animation(PipelineRun& r) {
                 stage_frames(r);
             }
             if (writes) write_time_outputs(r, f, t);
-            if (!entry.contains("coherence") && r.coherence && entry.contains("target"))
-                entry["coherence"] = r.coherence->stats(entry["target"].get<double>()).mean;
+            if (!entry.contains("coherence") && entry.contains("target")) {
+                if (r.coherence)
+                    entry["coherence"] = r.coherence->stats(entry["target"].get<double>()).mean;
+                else if (r.coherence_stats)
+                    entry["coherence"] = r.coherence_stats->mean;
+            }
         }
         r.times.push_back(entry);
         r.previous_seeds.clear();

@@ -118,15 +118,27 @@ struct PipelineResult {
     std::string report_json;  // as written to report.json
 };
 
-// What each stage of a spec would hold at most, in bytes, as if all were held at once (the
-// formula is in docs/spec.md, "Memory"). Lines are counted at their longest; a job is refused
-// when total() passes its memory limit.
+// What each part of a spec's job would hold at most, in bytes, and which parts are held at
+// once (the formulas are in docs/spec.md, "Memory"). Lines are counted at their longest; a job
+// is refused when peak() passes its memory limit.
 struct MemoryEstimate {
     std::uint64_t field = 0, lines = 0, coherence = 0, trace_volume = 0, normals = 0, frames = 0;
-    std::uint64_t video = 0;  // the encoder's frames and lookahead (kVideoBytesPerPixel)
-    std::uint64_t total() const;
-    // "1234 MiB (field 3, lines 1100, coherence 20, trace volume 90, normals 0, frames 21,
-    // video 0)"
+    std::uint64_t video = 0;        // the encoder's frames and lookahead (kVideoBytesPerPixel)
+    std::uint64_t seeding = 0;      // automatic seeding's candidates and masks, gone with its stage
+    std::uint64_t drawn_lines = 0;  // the lines refined for drawing (refine_for_drawing)
+    // The stages that run, each as the parts it holds (the ones before it left, the ones after
+    // it not yet made): what is alive at its most.
+    struct Stage {
+        const char* name;
+        std::uint64_t field, lines, seeding, drawn_lines, coherence, trace_volume, normals, frames,
+            video;
+        std::uint64_t bytes() const;
+    };
+    std::vector<Stage> stages;
+    // The most any stage holds, and that stage (an empty job: 0, none).
+    std::uint64_t peak() const;
+    const Stage* peak_stage() const;
+    // "1318 MiB at the frames stage (field 3, lines 10, seeding 0, drawn lines 10, ...)"
     std::string describe() const;
 };
 MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Box& field_box);

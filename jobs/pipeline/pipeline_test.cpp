@@ -13,6 +13,8 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "core/coherence/coherence_volume.h"
+#include "core/coherence/nearest_line_field.h"
 #include "core/image/image_io.h"
 #include "core/testing/scratch_dir.h"
 #include "core/util/error.h"
@@ -304,8 +306,101 @@ TEST(Pipeline, TheMemoryEstimateCountsTheVideoEncoder) {
     spec.output.video = VideoSettings{};
     const MemoryEstimate with = estimate_memory(spec, {24, 24, 24}, Box{{0, 0, 0}, {1, 1, 1}});
     EXPECT_EQ(with.video, 32u * 24 * kVideoBytesPerPixel);
-    EXPECT_EQ(with.total(), without.total() + with.video);
-    EXPECT_NE(with.describe().find(", video 0)"), std::string::npos) << with.describe();
+    // The encoder runs in the outputs stage, once the frames stage's buffers went.
+    ASSERT_EQ(without.stages.back().name, std::string("frames"));
+    ASSERT_EQ(with.stages.back().name, std::string("outputs"));
+    EXPECT_EQ(with.stages.back().video, with.video);
+    EXPECT_EQ(with.stages.back().frames, 0u);
+    EXPECT_GE(with.peak(), without.peak());
+    EXPECT_NE(without.describe().find(", video 0)"), std::string::npos) << without.describe();
+}
+
+// The estimate is the most any stage holds, not the sum of all: for each of these scenes what
+// the stages charged to the budget stays under it, so a job the estimate admits is not stopped
+// by its own accounting, and the peak is below the parts' sum once volumes go between stages.
+TEST(Pipeline, TheEstimateIsTheStagesPeakAndCoversWhatTheyHold) {
+    struct Scene {
+        const char* name;
+        bool frees;  // something goes before the peak (the seeding's volumes, the float volume)
+        const char* json;
+    };
+    const Scene scenes[] = {
+        {"lit", true, R"({"version": 1, "field": "builtin:tornado:24",
+            "lines": {"source": "automatic", "k_initial": 200, "k_min": 200, "k_max": 600},
+            "volumes": {"trace": 32},
+            "views": [{"mode": "trace", "thickness": 0.03, "lighting": true}],
+            "output": {"width": 32, "height": 24}})"},
+        // The volumes outweigh the frame, as in an HD job: what goes in the frames stage (the
+        // normals, the float volume, the normals stage's binary16 copy) must be given back.
+        {"lit_fine_trace", true, R"({"version": 1, "field": "builtin:tornado:24",
+            "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5], [0.3, 0.6, 0.4]]},
+            "volumes": {"trace": 96},
+            "views": [{"mode": "trace", "lighting": true}],
+            "output": {"width": 16, "height": 12}})"},
+        {"lit_trace_vti", false, R"({"version": 1, "field": "builtin:tornado:24",
+            "lines": {"source": "seeds", "seeds": [[0.5, 0.5, 0.5], [0.3, 0.6, 0.4]]},
+            "volumes": {"trace": 32},
+            "views": [{"mode": "trace", "lighting": true}],
+            "output": {"width": 32, "height": 24, "exr": true, "trace_vti": true}})"},
+        {"coherence_views", true, R"({"version": 1, "field": "builtin:abc:24",
+            "lines": {"source": "automatic", "k_initial": 200, "k_min": 200, "k_max": 600},
+            "volumes": {"trace": 32},
+            "views": [{"mode": "blend"}, {"mode": "coherence_slice"}],
+            "output": {"width": 32, "height": 24, "coherence_vti": true}})"},
+        {"unlit_seeds", false, R"({"version": 1, "field": "builtin:hill:24",
+            "lines": {"source": "seeds", "seeds": [[0.1, 0.2, 0.3], [-0.2, 0.1, 0.4]]},
+            "volumes": {"trace": 40},
+            "views": [{"mode": "trace"}], "output": {"width": 40, "height": 30}})"},
+    };
+    for (const Scene& sc : scenes) {
+        SCOPED_TRACE(sc.name);
+        PipelineOptions o;
+        o.out_dir = out_dir((std::string("estimate_peak_") + sc.name).c_str()).string();
+        o.threads = 2;
+        const PipelineResult r = run_pipeline(parse_render_spec(sc.json, sc.name), o);
+        const auto report = nlohmann::json::parse(r.report_json);
+        const auto estimate = report["memory_estimate_bytes"].get<std::uint64_t>();
+        const auto held = report["memory"]["peak_bytes"].get<std::uint64_t>();
+        EXPECT_GT(held, 0u);
+        EXPECT_LE(held, estimate) << report["memory"].dump();
+        const auto& parts = report["memory"]["estimate"];
+        std::uint64_t sum = 0;
+        for (const char* k : {"field", "lines", "seeding", "drawn_lines", "coherence",
+                              "trace_volume", "normals", "frames", "video"})
+            sum += parts[k].get<std::uint64_t>();
+        if (sc.frees) EXPECT_LT(estimate, sum) << parts.dump();
+        EXPECT_LE(estimate, sum) << parts.dump();
+        EXPECT_TRUE(parts["peak_stage"].is_string());
+    }
+}
+
+// Automatic seeding's nearest-line field and coherence volume go after the coherence stage when
+// no view or output shows them; the report still gives the coherence they reached.
+TEST(Pipeline, TheSeedingsVolumesGoWhenNothingShowsThem) {
+    auto run = [](bool coherence_vti) {
+        RenderSpec spec = small_spec();
+        spec.output.coherence_vti = coherence_vti;
+        PipelineOptions o;
+        o.out_dir =
+            out_dir(coherence_vti ? "seeding_volumes_kept" : "seeding_volumes_gone").string();
+        return nlohmann::json::parse(run_pipeline(spec, o).report_json);
+    };
+    const auto gone = run(false), kept = run(true);
+    auto held_after = [](const nlohmann::json& report, const char* stage) {
+        for (const auto& s : report["stages"])
+            if (s["name"] == stage) return s["memory_bytes"].get<std::uint64_t>();
+        ADD_FAILURE() << stage;
+        return std::uint64_t(0);
+    };
+    // 24^3 voxels of the nearest-line field and the coherence volume (on the field's grid).
+    const std::uint64_t volumes =
+        std::uint64_t(24 * 24 * 24) *
+        (NearestLineField::kBytesPerVoxel + CoherenceVolume::bytes_per_voxel(/*own_grid=*/true));
+    EXPECT_GE(held_after(kept, "trace_volume"), held_after(gone, "trace_volume") + volumes);
+    EXPECT_EQ(held_after(kept, "coherence"), held_after(gone, "coherence"));
+    ASSERT_TRUE(gone.contains("coherence"));
+    EXPECT_EQ(gone["coherence"], kept["coherence"]);
+    EXPECT_EQ(gone["coherence"]["mean"], gone["seeding"]["reached"]);
 }
 
 TEST(Pipeline, ACancelBeforeTheFirstStageNamesIt) {
@@ -372,7 +467,7 @@ TEST(Pipeline, TheEstimateCountsTheLines) {
     const MemoryEstimate e = estimate_memory(spec, {64, 64, 64}, box);
     // Per line at most 2 x (10 diagonals / 2 cells + 1) + 1 points of 88 bytes: about 96 kB.
     EXPECT_GT(e.lines, std::uint64_t(100000) * 90000);
-    EXPECT_GT(e.total(), std::uint64_t(1) << 30);
+    EXPECT_GT(e.peak(), std::uint64_t(1) << 30);
     PipelineOptions o;
     o.out_dir = out_dir("estimate").string();
     o.memory_limit = std::uint64_t(1) << 30;
@@ -385,7 +480,7 @@ TEST(Pipeline, TheEstimateCountsTheLines) {
         "field": "builtin:tornado:64", "lines": {"source": "seeds", "seeds": )" +
                               seeds_json(100000) + R"(, "integration": {"max_steps": 5}}})",
                           "short lines");
-    EXPECT_LT(estimate_memory(short_lines, {64, 64, 64}, box).total(), std::uint64_t(1) << 30);
+    EXPECT_LT(estimate_memory(short_lines, {64, 64, 64}, box).peak(), std::uint64_t(1) << 30);
 }
 
 TEST(Pipeline, AStageStopsAtTheBudgetWhenTheEstimateWasTooLow) {
@@ -400,7 +495,7 @@ TEST(Pipeline, AStageStopsAtTheBudgetWhenTheEstimateWasTooLow) {
                                               "hill");
     const std::uint64_t limit = std::uint64_t(6) << 20;
     const MemoryEstimate e = estimate_memory(spec, {32, 32, 32}, {{-2, -2, -2}, {2, 2, 2}});
-    ASSERT_LT(e.total(), limit) << e.describe();  // the estimate lets it start
+    ASSERT_LT(e.peak(), limit) << e.describe();  // the estimate lets it start
     PipelineOptions o;
     o.out_dir = out_dir("budget").string();
     o.memory_limit = limit;

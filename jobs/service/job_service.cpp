@@ -1268,7 +1268,7 @@ SubmitResult JobService::submit(const SubmitRequest& req) try {
     errors = resolve_field_box(&spec, box, dims);
     if (!errors.empty()) throw spec_errors(errors);
     const MemoryEstimate need = estimate_memory(spec, dims, box);
-    if (need.total() > s.options.job_memory)
+    if (need.peak() > s.options.job_memory)
         throw ServiceError(ServiceErrorKind::TooLarge, "job_too_large",
                            "the spec needs about " + need.describe() + ", more than the server's " +
                                std::to_string(s.options.job_memory >> 20) + " MiB per job");
