@@ -94,7 +94,7 @@ int cmd_validate(const std::vector<std::string>& argv) {
                "(default cameras, slice positions, seeds, thickness) and the memory estimate\n"
                "render refuses above --max-memory. A builtin field gives its box; a field\n"
                "file is read only with --load-field. A check that cannot run because of an\n"
-               "earlier error says so.\n\n"
+               "earlier error says so. A valid spec's memory estimate goes to stderr.\n\n"
             << format_options(specs);
         return 0;
     }
@@ -162,8 +162,9 @@ int cmd_validate(const std::vector<std::string>& argv) {
         field_note = "field file found, not read; --load-field reads it and checks its box";
     }
     if (box) rounds.add_later(resolve_field_box(&spec, *box, *dims));
+    std::optional<MemoryEstimate> estimate;
     if (dims && box && rounds.errors().empty()) {
-        const MemoryEstimate need = estimate_memory(spec, *dims, *box);
+        const MemoryEstimate& need = estimate.emplace(estimate_memory(spec, *dims, *box));
         if (need.peak() > memory_limit) {
             rounds.add(
                 {{"", "the spec needs about " + need.describe() + ", more than --max-memory (" +
@@ -177,6 +178,12 @@ int cmd_validate(const std::vector<std::string>& argv) {
     for (const SpecError& w : spec_warnings(spec, box ? &*box : nullptr))
         std::fprintf(stderr, "tracevol validate: warning: %s\n", w.to_string().c_str());
     std::fprintf(stderr, "tracevol validate: %s is valid (%s)\n", path.c_str(), field_note.c_str());
+    // What render would check against --max-memory, for sizing --max-memory, --job-memory or a
+    // cluster job's memory (docs/spec.md, "Memory").
+    if (estimate)
+        std::fprintf(stderr,
+                     "tracevol validate: memory estimate: %s, under --max-memory (%s MiB)\n",
+                     estimate->describe().c_str(), std::to_string(memory_limit >> 20).c_str());
     return 0;
 }
 

@@ -488,7 +488,12 @@ TEST(Cli, ValidateTakesThreadsAndMaxMemoryAsRenderDoes) {
                  (dir / "out").string());
     EXPECT_EQ(r.status, 2) << r.err;
     EXPECT_NE(r.err.find("more than the limit of 1024 MiB"), std::string::npos) << r.err;
-    EXPECT_EQ(tracevol("validate " + spec + " --max-memory 64G").status, 0);
+    r = tracevol("validate " + spec + " --max-memory 64G");
+    EXPECT_EQ(r.status, 0) << r.err;
+    // A valid spec's estimate is printed, with the stage that holds the most.
+    EXPECT_NE(r.err.find("memory estimate: "), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(" MiB at the frames stage (field "), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("under --max-memory (65536 MiB)"), std::string::npos) << r.err;
     // --threads reads the field with --load-field.
     const std::string file =
         write_file(dir, "file.json",
