@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -381,12 +382,14 @@ private:
     std::future<void> pending_;
 };
 
-// Per voxel uploaded for the raycaster: trace RGBA16F, its d widened to R32F, the rate of l as
-// R16F, each staged in memory and held by the driver (llvmpipe keeps textures in memory):
-// 2 x (8 + 4 + 2); the seam flags as R8, held; the drawable hull's blocks of 4^3 voxels, made
-// through a float per 4 voxels (1), and at most a face a block, 72 bytes in memory and in GL
-// (2.3).
-constexpr std::uint64_t kTraceRenderBytesPerVoxel = 33;
+// Per voxel of the trace grid the raycaster's volumes take, staged in memory for the upload
+// and held by the driver once uploaded (llvmpipe keeps textures in memory). Staged: the
+// binary16 trace volume (8), its d widened to float (4), the rate of l (2), the seam flags (1)
+// and the drawable hull's float per 4 voxels (1), gone once set_volumes returned. In GL: trace
+// RGBA16F (8), d R32F (4), the rate R16F (2), the seams R8 (1) and the hull's faces, at most
+// one a block of 4^3 voxels, 72 bytes in memory and in GL (3, rounded up).
+constexpr std::uint64_t kTraceStagedBytesPerVoxel = 8 + 4 + 2 + 1 + 1;
+constexpr std::uint64_t kTraceGlBytesPerVoxel = 8 + 4 + 2 + 1 + 3;
 // The most a drawn piece of a line turns (refine_for_drawing), degrees.
 constexpr double kDrawnTurnDeg = 10;
 // Coherence and distance as one RG32F texture: staged, held, and resampled onto the trace
@@ -533,17 +536,26 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
         e.trace_volume =
             vt * TraceVolume::kBytesPerVoxel + kept_points * kTraceBuildBytesPerSegment;
     if (trace && lit) e.normals = vt * 12;
+    // The frames stage in three steps, as it charges them: the staging (the float volume's
+    // last part until its binary16 copy exists, the CPU normals, the empty-space grid's build,
+    // the normals' and coherence's textures), the upload (the trace volume's textures beside
+    // the staging; the CPU normals gone once GL holds theirs) and the drawing (GL's copies and
+    // one frame's buffers).
+    std::uint64_t staged = 0, gl_trace = 0, gl_other = 0, empty_build = 0, pixels = 0;
     if (frames) {
         const std::uint64_t vr = trace ? vt : vc;
-        e.frames = std::uint64_t(spec.output.width) * spec.output.height * kFrameBytesPerPixel;
-        // The uploaded trace volume, and the empty-space grid (every second voxel: a nearest-line
-        // field and the radius) with its segment table.
-        if (trace)
-            e.frames += vt * kTraceRenderBytesPerVoxel +
-                        vt / 8 * (NearestLineField::kBytesPerVoxel + 4 + 4) + segment_table;
-        if (lit) e.frames += vt * 12;  // the normals' texture
+        pixels = std::uint64_t(spec.output.width) * spec.output.height * kFrameBytesPerPixel;
+        // The empty-space grid: every second voxel, a nearest-line field with its segment table
+        // while it is built, then its radius, in memory until the upload and in GL.
+        if (trace) {
+            staged += vt * kTraceStagedBytesPerVoxel + vt / 8 * 4;
+            gl_trace = vt * kTraceGlBytesPerVoxel + vt / 8 * 4;
+            empty_build = vt / 8 * (NearestLineField::kBytesPerVoxel + 4) + segment_table;
+        }
+        if (lit) gl_other += vt * 12;  // the normals' texture
         if (draws_coherence)
-            e.frames += vr * kCoherenceRenderBytesPerVoxel + vc * 8;  // + the filtered copy
+            gl_other += vr * kCoherenceRenderBytesPerVoxel + vc * 8;  // + the filtered copy
+        e.frames = staged + gl_trace + gl_other + empty_build + pixels;
     }
     if (frames && spec.output.video)
         e.video = std::uint64_t(spec.output.width) * spec.output.height * kVideoBytesPerPixel;
@@ -569,11 +581,20 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
         e.stages.push_back(Stage{"normals", f, l, 0, dl, kept_coherence,
                                  e.trace_volume + (frames ? vt * 8 : 0), e.normals, 0, 0});
     // Until its binary16 copy is made: all of the float volume, or its d alone where the
-    // normals stage made the copy (stage_binary16_early).
+    // normals stage made the copy (stage_binary16_early). The normals stay in memory with
+    // trace.vti, or go once GL holds them.
     const bool early_binary16 = trace && lit && frames && !keeps_trace;
-    if (frames)
-        e.stages.push_back(Stage{"frames", f, l, 0, dl, kept_coherence,
-                                 early_binary16 ? vt * 4 : e.trace_volume, e.normals, e.frames, 0});
+    const std::uint64_t kept_trace = keeps_trace ? e.trace_volume : 0;
+    const std::uint64_t kept_normals = keeps_trace ? e.normals : 0;
+    if (frames) {
+        e.stages.push_back(Stage{"frames_staging", f, l, 0, dl, kept_coherence,
+                                 early_binary16 ? vt * 4 : e.trace_volume, e.normals,
+                                 staged + gl_other + empty_build, 0});
+        e.stages.push_back(Stage{"frames_upload", f, l, 0, dl, kept_coherence, kept_trace,
+                                 kept_normals, staged + gl_trace + gl_other, 0});
+        e.stages.push_back(Stage{"frames", f, l, 0, dl, kept_coherence, kept_trace, kept_normals,
+                                 gl_trace + gl_other + pixels, 0});
+    }
     if (e.video)
         e.stages.push_back(Stage{"outputs", f, l, 0, dl, kept_coherence,
                                  keeps_trace ? e.trace_volume : 0, keeps_trace ? e.normals : 0, 0,
@@ -1580,17 +1601,16 @@ void stage_frames(PipelineRun& r) {
         r.gl_renderer = context->info().renderer;
         r.gl_version = context->info().version;
         r.gl_device = context->info().device;
-        // What this stage holds until its end (frame buffers, staged and uploaded volumes),
-        // charged up front as the estimate counts it.
-        // The binary16 copy the normals stage made is the staged copy the held charge counts.
+        // What this stage holds, charged in the steps the estimate counts (estimate_memory):
+        // the staging and the normals' texture now; GL's other copies once the normals are in
+        // GL (and their CPU copy gone); the frame's buffers once the staging went. The binary16
+        // copy the normals stage made is part of the staging.
         r.control.release(r.trace16.size() * sizeof(std::uint16_t));
-        HeldCharge held(r.control);
-        held.charge("frames",
-                    std::uint64_t(spec.output.width) * spec.output.height * kFrameBytesPerPixel);
-        if (need_trace)  // + the empty-space radius, on a grid of every second voxel
-            held.charge("frames", trace_grid.count() * kTraceRenderBytesPerVoxel +
-                                      trace_grid.count() / 8 * sizeof(float));
+        HeldCharge held(r.control), staging(r.control);
+        const std::uint64_t vt = need_trace ? trace_grid.count() : 0;
+        staging.charge("frames", vt * kTraceStagedBytesPerVoxel + vt / 8 * sizeof(float));
         if (need_normals) held.charge("frames", r.normals.size() * sizeof(float));
+        const std::uint64_t trace_gl = vt * kTraceGlBytesPerVoxel + vt / 8 * sizeof(float);
         auto t0 = Clock::now();
         // GL works in trace voxels from the box's corner (RaycastVolumes::unit), so that
         // float32 and binary16 keep their precision at any origin and scale.
@@ -1641,6 +1661,7 @@ void stage_frames(PipelineRun& r) {
         rv.grid = need_trace ? trace_grid : *coherence_grid;
         rv.unit = frame_unit;
         rv.threads = options.threads;
+        std::exception_ptr refused;  // by the budget, inside set_volumes
         // Seam flags only for a carved appearance (arrows, particles): a pass over the volume.
         rv.seams = std::find(setup.carved.begin(), setup.carved.end(), true) != setup.carved.end();
         if (need_trace) {
@@ -1648,7 +1669,19 @@ void stage_frames(PipelineRun& r) {
             rv.normals = need_normals ? r.normals.data() : nullptr;
             // Gone once GL holds them (unless trace.vti is written), before the other volumes'
             // staging and GL copies are made: the upload's peak (docs/performance.md).
-            if (need_normals && !keep_trace) rv.normals_uploaded = drop_normals;
+            if (need_normals && !keep_trace) {
+                // Called inside set_volumes: a refusal is thrown once it returned.
+                rv.normals_uploaded = [&] {
+                    drop_normals();
+                    try {
+                        held.charge("frames", trace_gl);
+                    } catch (...) {
+                        refused = std::current_exception();
+                    }
+                };
+            } else {
+                held.charge("frames", trace_gl);
+            }
             rv.empty_space = &empty;
             rv.band = band;
         }
@@ -1672,12 +1705,16 @@ void stage_frames(PipelineRun& r) {
         parts.staging_seconds = seconds_since(t0);
         t0 = Clock::now();
         raycaster.set_volumes(rv);
+        if (refused) std::rethrow_exception(refused);
         parts.upload_seconds = seconds_since(t0);
         release(half);
         empty = EmptySpaceVolume{};
         release(coherence_on_grid);
         release(distance_on_grid);
         if (!keep_trace) drop_normals();
+        staging.release(staging.bytes());
+        held.charge("frames",
+                    std::uint64_t(spec.output.width) * spec.output.height * kFrameBytesPerPixel);
         fs::create_directories(r.out / "frames");
         const std::size_t work = std::size_t(r.frame_hi - r.frame_lo + 1) * spec.views.size();
         std::size_t done = 0;

@@ -492,7 +492,7 @@ TEST(Cli, ValidateTakesThreadsAndMaxMemoryAsRenderDoes) {
     EXPECT_EQ(r.status, 0) << r.err;
     // A valid spec's estimate is printed, with the stage that holds the most.
     EXPECT_NE(r.err.find("memory estimate: "), std::string::npos) << r.err;
-    EXPECT_NE(r.err.find(" MiB at the frames stage (field "), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(" MiB at the frames_staging stage (field "), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("under --max-memory (65536 MiB)"), std::string::npos) << r.err;
     // --threads reads the field with --load-field.
     const std::string file =
