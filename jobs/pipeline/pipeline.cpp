@@ -566,19 +566,23 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
     // while it runs; the coherence volume stays only for a view or coherence.vti; the float
     // trace volume and the normals go in the frames stage unless trace.vti is written.
     e.drawn_lines = trace ? kept_points * sizeof(StreamlinePoint) : 0;
-    const std::uint64_t kept_coherence =
-        draws_coherence || spec.output.coherence_vti ? e.coherence : 0;
+    // The coherence volume stays for coherence.vti alone; what the views draw of it (coherence
+    // and distance, filtered) from the coherence stage on, counted in the frames' GL part there.
+    const std::uint64_t drawn_coherence = draws_coherence ? vc * 8 : 0;
+    const std::uint64_t kept_coherence = spec.output.coherence_vti ? e.coherence : 0;
     const bool keeps_trace = spec.output.trace_vti;
     using Stage = MemoryEstimate::Stage;
     const std::uint64_t f = e.field, l = e.lines, dl = e.drawn_lines;
     e.stages.push_back(Stage{"field", f, 0, 0, 0, 0, 0, 0, 0, 0});
     e.stages.push_back(Stage{"lines", f, l, e.seeding, 0, automatic ? e.coherence : 0, 0, 0, 0, 0});
-    if (coherence) e.stages.push_back(Stage{"coherence", f, l, 0, 0, e.coherence, 0, 0, 0, 0});
-    if (trace)
+    if (coherence)
         e.stages.push_back(
-            Stage{"trace_volume", f, l, 0, dl, kept_coherence, e.trace_volume, 0, 0, 0});
+            Stage{"coherence", f, l, 0, 0, e.coherence + drawn_coherence, 0, 0, 0, 0});
+    if (trace)
+        e.stages.push_back(Stage{"trace_volume", f, l, 0, dl, kept_coherence + drawn_coherence,
+                                 e.trace_volume, 0, 0, 0});
     if (trace && lit)  // with the frames' binary16 copy, made here when the frames follow
-        e.stages.push_back(Stage{"normals", f, l, 0, dl, kept_coherence,
+        e.stages.push_back(Stage{"normals", f, l, 0, dl, kept_coherence + drawn_coherence,
                                  e.trace_volume + (frames ? vt * 8 : 0), e.normals, 0, 0});
     // Until its binary16 copy is made: all of the float volume, or its d alone where the
     // normals stage made the copy (stage_binary16_early). The normals stay in memory with
@@ -596,7 +600,7 @@ MemoryEstimate estimate_memory(const RenderSpec& spec, Dims field_dims, const Bo
                                  gl_trace + gl_other + pixels, 0});
     }
     if (e.video)
-        e.stages.push_back(Stage{"outputs", f, l, 0, dl, kept_coherence,
+        e.stages.push_back(Stage{"outputs", f, l, 0, dl, kept_coherence + drawn_coherence,
                                  keeps_trace ? e.trace_volume : 0, keeps_trace ? e.normals : 0, 0,
                                  e.video});
     return e;
@@ -1412,10 +1416,11 @@ void stage_coherence(PipelineRun& r) {
         return false;
     });
     if (cached) r.result.stages.back().why += " (cached: " + ck.hex() + ")";
-    // Kept for the seeding alone, the volume goes now, its statistics kept for the report: at
-    // 512^3 the nearest-line field and the coherence volume are 4 GB that the trace volume and
-    // the frames would otherwise be built beside.
-    if (r.coherence_for_seeding_only) {
+    // Unless coherence.vti is written, the volume goes now, its statistics kept for the report
+    // and what the views draw of it in coherence_arrays: at 512^3 the nearest-line field and the
+    // coherence volume are 4 GB that the trace volume and the frames would otherwise be built
+    // beside.
+    if (!r.spec.output.coherence_vti) {
         if (r.coherence) r.coherence_stats = stats_at_target(r.spec, r.coherence.get());
         r.nearest.reset();
         r.coherence.reset();

@@ -374,33 +374,47 @@ TEST(Pipeline, TheEstimateIsTheStagesPeakAndCoversWhatTheyHold) {
     }
 }
 
-// Automatic seeding's nearest-line field and coherence volume go after the coherence stage when
-// no view or output shows them; the report still gives the coherence they reached.
-TEST(Pipeline, TheSeedingsVolumesGoWhenNothingShowsThem) {
-    auto run = [](bool coherence_vti) {
-        RenderSpec spec = small_spec();
-        spec.output.coherence_vti = coherence_vti;
-        PipelineOptions o;
-        o.out_dir =
-            out_dir(coherence_vti ? "seeding_volumes_kept" : "seeding_volumes_gone").string();
-        return nlohmann::json::parse(run_pipeline(spec, o).report_json);
-    };
-    const auto gone = run(false), kept = run(true);
-    auto held_after = [](const nlohmann::json& report, const char* stage) {
-        for (const auto& s : report["stages"])
-            if (s["name"] == stage) return s["memory_bytes"].get<std::uint64_t>();
-        ADD_FAILURE() << stage;
-        return std::uint64_t(0);
-    };
-    // 24^3 voxels of the nearest-line field and the coherence volume (on the field's grid).
-    const std::uint64_t volumes =
-        std::uint64_t(24 * 24 * 24) *
-        (NearestLineField::kBytesPerVoxel + CoherenceVolume::bytes_per_voxel(/*own_grid=*/true));
-    EXPECT_GE(held_after(kept, "trace_volume"), held_after(gone, "trace_volume") + volumes);
-    EXPECT_EQ(held_after(kept, "coherence"), held_after(gone, "coherence"));
-    ASSERT_TRUE(gone.contains("coherence"));
-    EXPECT_EQ(gone["coherence"], kept["coherence"]);
-    EXPECT_EQ(gone["coherence"]["mean"], gone["seeding"]["reached"]);
+// Automatic seeding's nearest-line field and coherence volume go after the coherence stage
+// unless coherence.vti is written, whether or not a view draws coherence (it draws the filtered
+// copy made in that stage); the report still gives the coherence they reached.
+TEST(Pipeline, TheSeedingsVolumesGoUnlessCoherenceVtiIsWritten) {
+    for (const bool coherence_view : {false, true}) {
+        SCOPED_TRACE(coherence_view ? "with a coherence view" : "a trace view alone");
+        auto run = [&](bool coherence_vti) {
+            RenderSpec spec =
+                parse_render_spec(std::string(R"({"version": 1, "field": "builtin:tornado:24",
+                "lines": {"source": "automatic", "k_initial": 200, "k_min": 200, "k_max": 600},
+                "volumes": {"trace": 32}, "views": [{"mode": "trace", "thickness": 0.03})") +
+                                      (coherence_view ? R"(, {"mode": "coherence_slice"})" : "") +
+                                      R"(], "output": {"width": 32, "height": 24}})",
+                                  "test");
+            spec.output.coherence_vti = coherence_vti;
+            PipelineOptions o;
+            o.out_dir =
+                out_dir((std::string("seeding_volumes_") + (coherence_vti ? "kept" : "gone") +
+                         (coherence_view ? "_view" : ""))
+                            .c_str())
+                    .string();
+            return nlohmann::json::parse(run_pipeline(spec, o).report_json);
+        };
+        const auto gone = run(false), kept = run(true);
+        auto held_after = [](const nlohmann::json& report, const char* stage) {
+            for (const auto& s : report["stages"])
+                if (s["name"] == stage) return s["memory_bytes"].get<std::uint64_t>();
+            ADD_FAILURE() << stage;
+            return std::uint64_t(0);
+        };
+        // 24^3 voxels of the nearest-line field and the coherence volume (on the field's grid).
+        const std::uint64_t volumes =
+            std::uint64_t(24 * 24 * 24) * (NearestLineField::kBytesPerVoxel +
+                                           CoherenceVolume::bytes_per_voxel(/*own_grid=*/true));
+        EXPECT_GE(held_after(kept, "trace_volume"), held_after(gone, "trace_volume") + volumes);
+        EXPECT_EQ(held_after(kept, "coherence"), held_after(gone, "coherence"));
+        ASSERT_TRUE(gone.contains("coherence"));
+        EXPECT_EQ(gone["coherence"], kept["coherence"]);
+        EXPECT_EQ(gone["coherence"]["mean"], gone["seeding"]["reached"]);
+        EXPECT_LE(gone["memory"]["peak_bytes"], gone["memory_estimate_bytes"]);
+    }
 }
 
 TEST(Pipeline, ACancelBeforeTheFirstStageNamesIt) {
