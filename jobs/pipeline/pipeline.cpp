@@ -176,10 +176,6 @@ void save_lines(const std::string& path, const std::vector<Streamline>& lines) {
     });
 }
 
-// What automatic seeding reports ("seeding": its stop, target, history; "coherence": the mean
-// and fraction below target of its volume), kept beside the lines it made (lines-KEY.json): a
-// later run that takes those lines from the cache reports them without building the coherence
-// volume again, when no view or output needs it.
 // The mean coherence automatic seeding aims at, cos(theta).
 double seeding_target(const RenderSpec& spec) {
     return std::cos(spec.lines.seeding.theta_deg * M_PI / 180);
@@ -191,6 +187,10 @@ std::optional<CoherenceStats> stats_at_target(const RenderSpec& spec,
     return coherence->stats(seeding_target(spec));
 }
 
+// What automatic seeding reports ("seeding": its stop, target, history; "coherence": the mean
+// and fraction below target of its volume), kept beside the lines it made (lines-KEY.json): a
+// later run that takes those lines from the cache reports them without building the coherence
+// volume again, when no view or output needs it.
 nlohmann::ordered_json seeding_sections(const RenderSpec& spec, const SeedingResult& seeding,
                                         std::optional<CoherenceStats> stats) {
     nlohmann::ordered_json j = nlohmann::ordered_json::object();
@@ -842,7 +842,7 @@ struct PipelineRun {
     std::unique_ptr<NearestLineField> nearest;
     std::unique_ptr<CoherenceVolume> coherence;
     // The report's statistics of the volume at the seeding's target, kept when the volume
-    // itself went after the coherence stage (coherence_for_seeding_only).
+    // itself went after the coherence stage (no coherence.vti): coherence_stats_now().
     std::optional<CoherenceStats> coherence_stats;
     std::optional<CoherenceArrays> coherence_arrays;
     // trace volume, normals
@@ -973,6 +973,12 @@ struct PipelineRun {
         return load_or_build(path, load, build, [&] { cancelled(); }) == ArtifactSource::Cache;
     }
 };
+
+// The coherence volume's statistics at the seeding's target: from the volume while it is held,
+// else those kept when it went after the coherence stage.
+std::optional<CoherenceStats> coherence_stats_now(const PipelineRun& r) {
+    return r.coherence ? stats_at_target(r.spec, r.coherence.get()) : r.coherence_stats;
+}
 
 // What the views and outputs need, and why (the reasons go to the report).
 void plan_stages(PipelineRun& r) {
@@ -1524,14 +1530,12 @@ void stage_normals(PipelineRun& r) {
                     TraceVolume& t = r.trace;
                     r.control.charge("normals", t.d.size() * 4 * sizeof(std::uint16_t));
                     r.trace16 = t.rgba16f(r.options.threads, min_component(r.trace_grid.spacing));
-                    const std::uint64_t freed =
-                        (t.l.size() + t.u.size() + t.v.size()) * sizeof(float) +
-                        t.line.size() * sizeof(std::int32_t);
+                    const std::uint64_t before = t.memory_bytes();
                     release(t.l);
                     release(t.u);
                     release(t.v);
                     release(t.line);
-                    r.control.release(freed);
+                    r.control.release(before - t.memory_bytes());
                 }
                 auto load = [&] {
                     auto cached = load_normals(normals_cache, 3 * r.trace_grid.count());
@@ -1645,9 +1649,7 @@ void stage_frames(PipelineRun& r) {
         // them all (docs/performance.md, "The whole HD job's memory").
         const bool keep_trace = spec.output.trace_vti;
         if (need_trace && !keep_trace) {
-            const TraceVolume& t = r.trace;
-            r.control.release((t.d.size() + t.l.size() + t.u.size() + t.v.size()) * sizeof(float) +
-                              t.line.size() * sizeof(std::int32_t));
+            r.control.release(r.trace.memory_bytes());
             r.trace = TraceVolume{};
         }
         // The normals' memory and their charge go together (GL holds its own copy then).
@@ -2023,9 +2025,8 @@ void write_report(PipelineRun& r) {
                         {"integrator", std::string(to_string(io.integrator))},
                         // Per-step error bound the controller held (DP5(4)), in world units.
                         {"local_error_bound", io.abs_tolerance * min_component(field.cell_size())}};
-    const nlohmann::ordered_json sections = seeding_sections(
-        spec, r.seeding,
-        r.coherence ? stats_at_target(spec, r.coherence.get()) : r.coherence_stats);
+    const nlohmann::ordered_json sections =
+        seeding_sections(spec, r.seeding, coherence_stats_now(r));
     if (sections.contains("seeding")) {
         j["seeding"] = sections["seeding"];
     } else if (r.cached_seeding) {
@@ -2334,12 +2335,8 @@ void run_time_animation(PipelineRun& r) {
                 stage_frames(r);
             }
             if (writes) write_time_outputs(r, f, t);
-            if (!entry.contains("coherence") && entry.contains("target")) {
-                if (r.coherence)
-                    entry["coherence"] = r.coherence->stats(entry["target"].get<double>()).mean;
-                else if (r.coherence_stats)
-                    entry["coherence"] = r.coherence_stats->mean;
-            }
+            if (!entry.contains("coherence"))
+                if (const auto stats = coherence_stats_now(r)) entry["coherence"] = stats->mean;
         }
         r.times.push_back(entry);
         r.previous_seeds.clear();
